@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Set up a fresh Debian/Ubuntu machine for gesture_synth: system tools, then a venv in .venv
+# with the package and its test tools. With --ros, also the real ROS 2 Jazzy rclpy from PyPI
+# and the audio_common_msgs interface (scripts/setup_ros.sh).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+want_ros=0
+for arg in "$@"; do [ "$arg" = "--ros" ] && want_ros=1; done
+
+need=()
+for tool in espeak-ng sox ffmpeg; do command -v "$tool" >/dev/null || need+=("$tool"); done
+ldconfig -p 2>/dev/null | grep -q libsndfile || need+=(libsndfile1)
+if [ ${#need[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}" >/dev/null
+  else
+    echo "Please install: ${need[*]} (e.g. sudo apt-get install ${need[*]})" >&2
+    exit 1
+  fi
+fi
+
+PY=${PYTHON:-python3}
+[ -x .venv/bin/python ] || "$PY" -m venv .venv
+.venv/bin/python -m pip install -q --upgrade pip >/dev/null
+.venv/bin/python -m pip install -q -e ".[dev]"
+if [ "$want_ros" = 1 ]; then bash scripts/setup_ros.sh; fi

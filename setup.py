@@ -1,0 +1,74 @@
+"""Packaging for gesture_synth: an ament_python ROS 2 package that also installs with pip."""
+
+from glob import glob
+import os
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'gesture_synth'
+
+NODES = {
+    'audio_source': 'gesture_synth.nodes.audio_source:main',
+    'prosody_node': 'gesture_synth.nodes.prosody_node:main',
+    'decoder_node': 'gesture_synth.nodes.decoder_node:main',
+    'player_node': 'gesture_synth.nodes.player_node:main',
+    'gesture_pipeline': 'gesture_synth.nodes.pipeline_node:main',
+    'dynamixel_arms': 'gesture_synth.nodes.dynamixel_node:main',
+}
+
+
+def share(folder: str, pattern: str = '*'):
+    """Install every file of ``folder`` matching ``pattern`` under share/<package>/<folder>."""
+    files = [f for f in glob(os.path.join(folder, pattern)) if os.path.isfile(f)]
+    return (os.path.join('share', PACKAGE, folder), files)
+
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*', 'benchmarks']),
+    package_data={PACKAGE: ['data/*.npz', 'data/*.yaml', 'data/*.wav']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+        share('launch', '*.launch.py'),
+        share('config', '*.yaml'),
+        share('urdf'),
+    ],
+    python_requires='>=3.10',
+    install_requires=[
+        'numpy>=1.24',
+        'scipy>=1.10',
+        'librosa>=0.10',
+        'hmmlearn>=0.3',
+        'numba>=0.58',
+        'soundfile>=0.12',
+        'PyYAML>=6',
+        'tqdm>=4.60',
+        'matplotlib>=3.6',
+    ],
+    extras_require={
+        'dynamixel': ['dynamixel-sdk>=3.7.31', 'pyserial>=3.5'],
+        'mic': ['sounddevice>=0.4'],
+        'render': ['imageio-ffmpeg>=0.4'],
+        'bag': ['rosbags>=0.10'],
+        'urdf': ['yourdfpy>=0.0.56'],
+        'eval': ['praat-parselmouth>=0.4'],
+        'dev': [
+            'pytest>=7', 'flake8>=6', 'flake8-docstrings', 'pep257', 'praat-parselmouth>=0.4',
+            'dynamixel-sdk>=3.7.31', 'pyserial>=3.5', 'rosbags>=0.10', 'yourdfpy>=0.0.56',
+            'imageio-ffmpeg>=0.4',
+        ],
+    },
+    zip_safe=True,
+    maintainer='gesture_synth maintainers',
+    maintainer_email='maintainers@gesture-synth.org',
+    description='Prosody-driven beat gesture synthesis (HSMM + unit selection) for ROS 2 robots.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'gesture-synth = gesture_synth.cli:main',
+        ] + [f'{name} = {target}' for name, target in NODES.items()],
+    },
+)

@@ -1,0 +1,62 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Shared fixtures: a seeded generator, the real ZEGGS take, and espeak-ng speech."""
+
+import os
+import pathlib
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS', REPO.parent / 'shared' / 'data' / 'zeggs'))
+ZEGGS_WAV = ZEGGS / '067_Speech_2_x_1_0.wav'
+ZEGGS_BVH = ZEGGS / '067_Speech_2_x_1_0_30fps.bvh'
+
+
+@pytest.fixture
+def rng():
+    """Return a generator with a fixed seed, so that every test is repeatable."""
+    return np.random.default_rng(20161011)
+
+
+@pytest.fixture(scope='session')
+def zeggs():
+    """Return the paths of the real ZEGGS take (read at run time only; never committed)."""
+    if not (ZEGGS_WAV.exists() and ZEGGS_BVH.exists()):
+        pytest.skip(f'the ZEGGS take is not at {ZEGGS}; set GESTURE_SYNTH_ZEGGS')
+    return {'wav': ZEGGS_WAV, 'bvh': ZEGGS_BVH}
+
+
+def espeak(path: pathlib.Path, text: str, *, voice: str = 'en-us', speed: int = 160,
+           pitch: int = 50) -> pathlib.Path:
+    """Speak text into the WAV file path with espeak-ng and return the path."""
+    exe = shutil.which('espeak-ng')
+    if exe is None:
+        pytest.fail('espeak-ng is not installed: run scripts/setup.sh')
+    subprocess.run([exe, '-v', voice, '-s', str(speed), '-p', str(pitch), '-w', str(path), text],
+                   check=True, capture_output=True)
+    return path
+
+
+@pytest.fixture(scope='session')
+def sentence_wav(tmp_path_factory):
+    """Return a WAV of an espeak-ng sentence the model has never heard (another voice)."""
+    path = tmp_path_factory.mktemp('speech') / 'sentence.wav'
+    return espeak(path, 'Robots that move their arms while they talk are easier to follow, '
+                        'and a beat on every stressed word makes the rhythm visible.',
+                  voice='en-gb', speed=150, pitch=40)
