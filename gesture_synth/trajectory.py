@@ -60,18 +60,22 @@ class Trajectory:
         """Time of the last sample [s] (0 for an empty trajectory)."""
         return float(self.times[-1]) if len(self.times) else 0.0
 
-    def concatenate(self, other: 'Trajectory') -> 'Trajectory':
-        """Return this trajectory followed by other (same joints, later times)."""
-        if list(other.joint_names) != list(self.joint_names):
-            raise ParameterError('Cannot join trajectories of different joints: '
-                                 f'{self.joint_names} vs {other.joint_names}.')
-        return Trajectory(list(self.joint_names),
-                          np.concatenate([self.times, other.times]),
-                          np.concatenate([self.positions, other.positions]),
-                          np.concatenate([self.labels, other.labels]))
-
     def sample(self, t_s) -> np.ndarray:
         """Linearly interpolate the positions at times t_s [shape=(m, n_joints), rad]."""
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
         return np.stack([np.interp(t, self.times, self.positions[:, j])
                          for j in range(self.positions.shape[1])], axis=1)
+
+
+def join_trajectories(parts: list, joint_names) -> Trajectory:
+    """Join consecutive trajectory pieces (same joints, increasing times) into one."""
+    parts = [p for p in parts if len(p)]
+    if not parts:
+        return Trajectory(list(joint_names), np.zeros(0), np.zeros((0, len(joint_names))))
+    for p in parts:
+        if list(p.joint_names) != list(joint_names):
+            raise ParameterError('Cannot join trajectories of different joints: '
+                                 f'{list(p.joint_names)} vs {list(joint_names)}.')
+    return Trajectory(list(joint_names), np.concatenate([p.times for p in parts]),
+                      np.concatenate([p.positions for p in parts]),
+                      np.concatenate([p.labels for p in parts]))

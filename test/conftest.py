@@ -23,7 +23,8 @@ import numpy as np
 import pytest
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS', REPO.parent / 'shared' / 'data' / 'zeggs'))
+ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS',
+                                    REPO.parent / 'shared' / 'data' / 'zeggs'))
 ZEGGS_WAV = ZEGGS / '067_Speech_2_x_1_0.wav'
 ZEGGS_BVH = ZEGGS / '067_Speech_2_x_1_0_30fps.bvh'
 

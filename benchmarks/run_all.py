@@ -1,0 +1,62 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""Run every benchmark of ``benchmarks/`` and print their tables.
+
+Usage: ``python benchmarks/run_all.py [--quick] [NAME ...]``; ``--quick`` is the CI smoke run.
+Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdown table.
+"""
+
+import argparse
+import importlib.util
+import pathlib
+import sys
+import time
+
+HERE = pathlib.Path(__file__).resolve().parent
+
+
+def load(path: pathlib.Path):
+    """Import a benchmark file as a module."""
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def main(argv=None) -> int:
+    """Run the chosen benchmarks (all by default) and print each table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--quick', action='store_true', help='small inputs (CI smoke run)')
+    parser.add_argument('names', nargs='*', help='benchmarks to run, e.g. decode features')
+    args = parser.parse_args(argv)
+    files = sorted(HERE.glob('bench_*.py'))
+    if args.names:
+        files = [f for f in files if f.stem[len('bench_'):] in args.names]
+    failed = 0
+    for path in files:
+        start = time.perf_counter()
+        print(f'\n## {path.stem}\n', flush=True)
+        try:
+            print(load(path).run(quick=args.quick))
+        except Exception as exc:  # one broken benchmark must not hide the others
+            failed += 1
+            print(f'FAILED: {type(exc).__name__}: {exc}')
+        print(f'\n({time.perf_counter() - start:.1f} s)', flush=True)
+    return 1 if failed else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,91 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""Time warping, boundary smoothing and bounds of the synthesized trajectory (§5)."""
+
+import numpy as np
+import pytest
+
+from gesture_synth.animation import blend_weights, TrajectoryBuilder, warp_phrase
+from gesture_synth.baseline import baseline_trajectory
+from gesture_synth.pool import GesturePool
+from gesture_synth.trajectory import join_trajectories
+from gesture_synth.unit_selection import PhraseRequest, select_units
+
+
+def smooth_pool(rng, n_phrases=12, n_channels=4):
+    phrases, labels, rhythm = [], [], []
+    for i in range(n_phrases):
+        n = int(rng.integers(20, 60))
+        t = np.linspace(0, 1, n)[:, None]
+        base = rng.uniform(-1.5, 1.5, n_channels)
+        phrases.append(base + 0.4 * np.sin(2 * np.pi * t * rng.uniform(0.5, 2, n_channels)))
+        labels.append(i % 3)
+        rhythm.append(np.full(8, 1 / 8))
+    return GesturePool.from_phrases([f'j{k}' for k in range(n_channels)], 30.0, labels,
+                                    phrases, rhythm)
+
+
+def test_warp_keeps_endpoints_and_length():
+    frames = np.linspace(0, 1, 10)[:, None]
+    out = warp_phrase(frames, np.arange(20) / 30.0, 20 / 30.0)
+    assert out.shape == (20, 1)
+    assert out[0, 0] == pytest.approx(0.0)
+    assert out[-1, 0] == pytest.approx(1.0)
+    assert np.all(np.diff(out[:, 0]) >= 0)
+
+
+def test_blend_weights_start_at_one_and_end_at_zero():
+    w = blend_weights(30, 12, 4.0)
+    assert w[0] == pytest.approx(1.0)
+    assert np.all(w[12:] == 0)
+    assert np.all(np.diff(w[:13]) < 0)
+
+
+def test_synthesized_motion_is_continuous_and_in_range(rng):
+    pool = smooth_pool(rng)
+    reqs, t = [], 0.0
+    for _ in range(15):
+        d = float(rng.uniform(0.4, 2.5))
+        reqs.append(PhraseRequest(int(rng.integers(3)), t, d, np.full(8, 1 / 8)))
+        t += d
+    units = select_units(pool, reqs)
+    builder = TrajectoryBuilder(pool.channel_names, 30.0, max_step=pool.max_step(),
+                                limits=pool.joint_range())
+    traj = join_trajectories([builder.append(pool.phrase(u), r.start_s, r.duration_s, r.label)
+                              for r, u in zip(reqs, units)], pool.channel_names)
+    steps = np.abs(np.diff(traj.positions, axis=0))
+    assert np.all(steps <= pool.max_step()[None, :] + 1e-12)
+    low, high = pool.joint_range()
+    assert np.all(traj.positions >= low - 1e-12) and np.all(traj.positions <= high + 1e-12)
+    np.testing.assert_allclose(np.diff(traj.times), 1 / 30.0, rtol=1e-9)
+    assert traj.duration_s == pytest.approx(t - 1 / 30.0, abs=1 / 30.0)
+
+
+def test_no_two_pi_jump_across_a_boundary():
+    a = np.full((10, 1), np.pi - 0.05)
+    b = np.full((10, 1), -np.pi + 0.05)      # the same direction, one turn away
+    builder = TrajectoryBuilder(['j'], 30.0)
+    first = builder.append(a, 0.0, 10 / 30)
+    second = builder.append(b, 10 / 30, 10 / 30)
+    joined = np.concatenate([first.positions, second.positions])
+    assert np.max(np.abs(np.diff(joined[:, 0]))) < 0.2
+
+
+def test_baseline_covers_the_duration(rng):
+    pool = smooth_pool(rng)
+    traj = baseline_trajectory(pool, 12.0, fps=30.0, rng=rng)
+    assert len(traj) == 360
+    assert set(np.unique(traj.labels)) <= {0, 1, 2}

@@ -1,0 +1,108 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""The model file refuses what it cannot trust: corrupt, truncated, newer, or foreign files."""
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+from gesture_synth.errors import ModelFileError
+from gesture_synth.model_file import (FORMAT_VERSION, load_model_file, ModelFile,
+                                      save_model_file)
+
+
+def tiny_model():
+    return ModelFile({'note': 'test'}, {'prosody': {'a': np.arange(3)},
+                                        'hsmm': {'pi': np.ones(2) / 2},
+                                        'pool': {'names': np.array(['x', 'y'])}}, 'HIERARCHY')
+
+
+def test_round_trip(tmp_path):
+    path = save_model_file(tmp_path / 'm.npz', tiny_model())
+    back = load_model_file(path)
+    assert back.settings == {'note': 'test'}
+    np.testing.assert_array_equal(back.components['prosody']['a'], np.arange(3))
+    assert list(back.components['pool']['names']) == ['x', 'y']
+    assert back.skeleton_bvh == 'HIERARCHY'
+    assert back.version == FORMAT_VERSION
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ModelFileError, match='No model file'):
+        load_model_file(tmp_path / 'none.npz')
+
+
+def test_truncated_file(tmp_path):
+    path = save_model_file(tmp_path / 'm.npz', tiny_model())
+    data = path.read_bytes()
+    path.write_bytes(data[:len(data) // 2])
+    with pytest.raises(ModelFileError, match='corrupt, truncated'):
+        load_model_file(path)
+
+
+def test_garbage_file(tmp_path):
+    path = tmp_path / 'm.npz'
+    path.write_text('this is not a model')
+    with pytest.raises(ModelFileError, match='corrupt, truncated'):
+        load_model_file(path)
+
+
+def rewrite_header(path, **changes):
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    header = json.loads(str(arrays['header']))
+    header.update(changes)
+    arrays['header'] = np.array(json.dumps(header))
+    np.savez(path, **arrays)
+
+
+def test_newer_format_is_refused(tmp_path):
+    path = save_model_file(tmp_path / 'm.npz', tiny_model())
+    rewrite_header(path, version=FORMAT_VERSION + 1, written_by='gesture_synth 9.0')
+    with pytest.raises(ModelFileError, match='Upgrade gesture_synth'):
+        load_model_file(path)
+
+
+def test_old_format_is_refused(tmp_path):
+    path = save_model_file(tmp_path / 'm.npz', tiny_model())
+    rewrite_header(path, version=0)
+    with pytest.raises(ModelFileError, match='old model format'):
+        load_model_file(path)
+
+
+def test_foreign_npz_is_refused(tmp_path):
+    path = tmp_path / 'other.npz'
+    np.savez(path, x=np.arange(3))
+    with pytest.raises(ModelFileError, match='no header'):
+        load_model_file(path)
+
+
+def test_no_pickle_inside(tmp_path):
+    path = save_model_file(tmp_path / 'm.npz', tiny_model())
+    with zipfile.ZipFile(path) as zf:
+        for name in zf.namelist():
+            with zf.open(name) as fh:
+                np.lib.format.read_magic(fh)
+                header = np.lib.format.read_array_header_1_0(fh)
+                assert header[2] != np.dtype(object)
+
+
+def test_object_arrays_are_refused(tmp_path):
+    bad = ModelFile({}, {'prosody': {'x': np.array([{}, 1], dtype=object)}})
+    with pytest.raises(ModelFileError, match='plain array'):
+        save_model_file(tmp_path / 'm.npz', bad)
