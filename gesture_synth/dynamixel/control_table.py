@@ -1,0 +1,200 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Dynamixel control tables (Protocol 2.0): addresses, sizes, units and model numbers.
+
+One table, :data:`FIELDS`, maps a field name to its ``(address, size)`` per model family:
+``'X'`` (XL430, XC430, XM430, XH430, XM540, XH540, ...), ``'MX2'`` (MX-28/64/106 with
+Protocol 2.0 firmware: the X layout) and ``'XL320'`` (its own, smaller layout). A field that
+a family lacks is absent from its entry. Addresses are those of the ROBOTIS e-manual; the
+model numbers are those that PING returns (checked against ROBOTIS' Dynamixel2Arduino list).
+
+Units (:class:`ModelInfo`): positions in ticks (4096 a turn for X/MX, 1024 over 300 degrees
+for the XL-320), velocities in units of 0.229 rev/min (X/MX) or 0.111 rev/min (XL-320).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from gesture_synth.errors import DynamixelError
+
+FAMILIES = ('X', 'MX2', 'XL320')
+
+# field: {family: (address, size in bytes)}
+FIELDS = {
+    'model_number': {'X': (0, 2), 'MX2': (0, 2), 'XL320': (0, 2)},
+    'firmware_version': {'X': (6, 1), 'MX2': (6, 1), 'XL320': (2, 1)},
+    'id': {'X': (7, 1), 'MX2': (7, 1), 'XL320': (3, 1)},
+    'baud_rate': {'X': (8, 1), 'MX2': (8, 1), 'XL320': (4, 1)},
+    'return_delay_time': {'X': (9, 1), 'MX2': (9, 1), 'XL320': (5, 1)},
+    'drive_mode': {'X': (10, 1), 'MX2': (10, 1)},
+    'operating_mode': {'X': (11, 1), 'MX2': (11, 1), 'XL320': (11, 1)},  # XL320: control mode
+    'temperature_limit': {'X': (31, 1), 'MX2': (31, 1), 'XL320': (12, 1)},
+    'max_voltage_limit': {'X': (32, 2), 'MX2': (32, 2), 'XL320': (14, 1)},
+    'min_voltage_limit': {'X': (34, 2), 'MX2': (34, 2), 'XL320': (13, 1)},
+    'velocity_limit': {'X': (44, 4), 'MX2': (44, 4)},
+    'max_position_limit': {'X': (48, 4), 'MX2': (48, 4), 'XL320': (8, 2)},  # CCW angle limit
+    'min_position_limit': {'X': (52, 4), 'MX2': (52, 4), 'XL320': (6, 2)},  # CW angle limit
+    'status_return_level': {'X': (68, 1), 'MX2': (68, 1), 'XL320': (17, 1)},
+    'shutdown': {'X': (63, 1), 'MX2': (63, 1), 'XL320': (18, 1)},
+    'torque_enable': {'X': (64, 1), 'MX2': (64, 1), 'XL320': (24, 1)},
+    'led': {'X': (65, 1), 'MX2': (65, 1), 'XL320': (25, 1)},
+    'registered_instruction': {'X': (69, 1), 'MX2': (69, 1), 'XL320': (47, 1)},
+    'hardware_error_status': {'X': (70, 1), 'MX2': (70, 1), 'XL320': (50, 1)},
+    'profile_acceleration': {'X': (108, 4), 'MX2': (108, 4)},
+    'profile_velocity': {'X': (112, 4), 'MX2': (112, 4), 'XL320': (32, 2)},  # XL320: moving speed
+    'goal_position': {'X': (116, 4), 'MX2': (116, 4), 'XL320': (30, 2)},
+    'moving': {'X': (122, 1), 'MX2': (122, 1), 'XL320': (49, 1)},
+    'present_current': {'X': (126, 2), 'MX2': (126, 2), 'XL320': (41, 2)},  # load on some
+    'present_velocity': {'X': (128, 4), 'MX2': (128, 4), 'XL320': (39, 2)},
+    'present_position': {'X': (132, 4), 'MX2': (132, 4), 'XL320': (37, 2)},
+    'present_input_voltage': {'X': (144, 2), 'MX2': (144, 2), 'XL320': (45, 1)},
+    'present_temperature': {'X': (146, 1), 'MX2': (146, 1), 'XL320': (46, 1)},
+    'indirect_address': {'X': (168, 2), 'MX2': (168, 2)},  # 28 entries of 2 bytes
+    'indirect_data': {'X': (224, 1), 'MX2': (224, 1)},  # 28 entries of 1 byte
+}
+
+INDIRECT_SLOTS = 28
+
+# first RAM address: below it is EEPROM, writable only while torque is off
+EEPROM_END = {'X': 64, 'MX2': 64, 'XL320': 24}
+TABLE_SIZE = {'X': 662, 'MX2': 662, 'XL320': 53}
+
+# operating-mode value of position control
+POSITION_MODE = {'X': 3, 'MX2': 3, 'XL320': 2}
+
+# hardware-error bits per family: bit -> name
+HARDWARE_ERROR_BITS = {
+    'X': {0: 'input voltage', 2: 'overheating', 3: 'motor encoder', 4: 'electrical shock',
+          5: 'overload'},
+    'MX2': {0: 'input voltage', 2: 'overheating', 3: 'motor encoder', 4: 'electrical shock',
+            5: 'overload'},
+    'XL320': {0: 'overload', 1: 'overheating', 2: 'input voltage'},
+}
+
+# the block that one sync read returns per servo, mapped through indirect addresses:
+# (field, size) in order; X and MX-2.0 only
+STATE_BLOCK = (('present_position', 4), ('present_velocity', 4), ('present_current', 2),
+               ('present_input_voltage', 2), ('present_temperature', 1),
+               ('hardware_error_status', 1))
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelInfo:
+    """What the driver and the emulator need to know of one servo model.
+
+    Attributes
+    ----------
+    name, number : str, int
+        The ROBOTIS model name and the model number that PING returns.
+    family : str
+        One of :data:`FAMILIES`: selects the control-table layout.
+    ticks_per_rad : float
+        Position resolution (ticks per radian at the horn).
+    center_tick : int
+        The tick of 0 rad.
+    max_tick : int
+        The largest position tick in position mode.
+    velocity_unit : float
+        rad/s per velocity unit (Profile Velocity, Present Velocity).
+    default_velocity_limit : int
+        Velocity Limit at the factory, in velocity units.
+    """
+
+    name: str
+    number: int
+    family: str
+    ticks_per_rad: float
+    center_tick: int
+    max_tick: int
+    velocity_unit: float
+    default_velocity_limit: int
+
+
+_RPM = 2.0 * math.pi / 60.0
+_X_TPR = 4096 / (2.0 * math.pi)
+
+
+def _x(name: str, number: int, vlimit: int, family: str = 'X') -> ModelInfo:
+    return ModelInfo(name, number, family, _X_TPR, 2048, 4095, 0.229 * _RPM, vlimit)
+
+
+MODELS = {m.number: m for m in (
+    _x('XL430-W250', 1060, 265), _x('2XL430-W250', 1090, 265),
+    _x('XC430-W150', 1070, 460), _x('XC430-W240', 1080, 306),
+    _x('XM430-W210', 1030, 330), _x('XM430-W350', 1020, 200),
+    _x('XH430-W210', 1010, 230), _x('XH430-W350', 1000, 210),
+    _x('XH430-V210', 1050, 230), _x('XH430-V350', 1040, 210),
+    _x('XM540-W150', 1130, 230), _x('XM540-W270', 1120, 128),
+    _x('XH540-W150', 1110, 230), _x('XH540-W270', 1100, 128),
+    _x('XL330-M077', 1190, 1620), _x('XL330-M288', 1200, 445),
+    _x('MX-28(2.0)', 30, 230, 'MX2'), _x('MX-64(2.0)', 311, 285, 'MX2'),
+    _x('MX-106(2.0)', 321, 210, 'MX2'),
+    ModelInfo('XL-320', 350, 'XL320', 1023 / math.radians(300.0), 512, 1023, 0.111 * _RPM,
+              1023),
+)}
+
+_BY_NAME = {m.name.upper(): m for m in MODELS.values()}
+_BY_NAME.update({m.name.upper().replace('(2.0)', ''): m for m in MODELS.values()})
+
+
+def model_by_number(number: int) -> ModelInfo:
+    """Return the :class:`ModelInfo` of a model number that PING returned.
+
+    Raises
+    ------
+    DynamixelError
+        For a model number that is not in :data:`MODELS`.
+    """
+    try:
+        return MODELS[int(number)]
+    except KeyError:
+        known = ', '.join(f'{m.name}={n}' for n, m in sorted(MODELS.items()))
+        raise DynamixelError(f'unknown Dynamixel model number {number}; known: {known}') from None
+
+
+def model_by_name(name: str) -> ModelInfo:
+    """Return the :class:`ModelInfo` of a model name such as ``'XM430-W350'`` or ``'MX-28'``."""
+    try:
+        return _BY_NAME[str(name).strip().upper()]
+    except KeyError:
+        known = ', '.join(sorted(m.name for m in MODELS.values()))
+        raise DynamixelError(f'unknown Dynamixel model {name!r}; known: {known}') from None
+
+
+def field(family: str, name: str) -> tuple:
+    """Return ``(address, size)`` of control-table field ``name`` in ``family``.
+
+    Raises
+    ------
+    DynamixelError
+        If the family has no such field (e.g. profile acceleration on the XL-320).
+    """
+    try:
+        return FIELDS[name][family]
+    except KeyError:
+        raise DynamixelError(f'the {family} control table has no field {name!r}; fields: '
+                             f'{sorted(k for k, v in FIELDS.items() if family in v)}') from None
+
+
+def has_field(family: str, name: str) -> bool:
+    """Return whether ``family`` has control-table field ``name``."""
+    return family in FIELDS.get(name, {})
+
+
+def supports_sync_read(family: str) -> bool:
+    """Return whether the family answers SYNC_READ (the XL-320 does not)."""
+    return family != 'XL320'
