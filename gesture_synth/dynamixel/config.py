@@ -81,6 +81,7 @@ class ArmConfig:
     profile_velocity: float = 4.0
     profile_acceleration: float = 20.0
     reping_period_s: float = 1.0
+    latency_timer_ms: float = 16.0
 
     @property
     def names(self) -> tuple:
@@ -205,7 +206,7 @@ def _check_config(c: ArmConfig) -> None:
         if getattr(c, key) not in MODES:
             raise ParameterError(f'{key}={getattr(c, key)!r}; use one of {sorted(MODES)}')
     for key in ('command_period_s', 'watchdog_s', 'rest_velocity', 'rest_tolerance',
-                'shutdown_timeout_s', 'reping_period_s'):
+                'shutdown_timeout_s', 'reping_period_s', 'latency_timer_ms'):
         if not getattr(c, key) > 0:
             raise ParameterError(f'{key}={getattr(c, key)} must be > 0')
     for key in ('profile_velocity', 'profile_acceleration'):

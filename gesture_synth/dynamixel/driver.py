@@ -104,6 +104,25 @@ def velocity_to_rad_s(joint: JointConfig, units: int) -> float:
     return units * joint.info.velocity_unit / (joint.direction * joint.gear_ratio)
 
 
+class _Port(sdk.PortHandler):
+    """The SDK's port with the USB adapter's latency timer (ms) as a parameter.
+
+    The SDK waits ``tx time + 2 * LATENCY_TIMER + 2`` ms for a status packet with its module
+    constant LATENCY_TIMER = 16 ms (an FTDI adapter's default); a slower link (a busy
+    machine, an emulator) needs more.
+    """
+
+    def __init__(self, port_name: str, latency_timer_ms: float):
+        super().__init__(port_name)
+        self.latency_timer_ms = float(latency_timer_ms)
+
+    def setPacketTimeout(self, packet_length: int) -> None:  # noqa: N802 (the SDK's name)
+        """Start the reply timeout of a packet of ``packet_length`` bytes."""
+        self.packet_start_time = self.getCurrentTime()
+        self.packet_timeout = (self.tx_time_per_byte * packet_length
+                               + self.latency_timer_ms * 2.0 + 2.0)
+
+
 class DynamixelArm:
     """The servo bus of one or more arms, in joint-space radians.
 
@@ -122,7 +141,7 @@ class DynamixelArm:
     def __init__(self, config: ArmConfig):
         self.config = config
         self.joints = {j.name: j for j in config.joints}
-        self.port = sdk.PortHandler(config.port)
+        self.port = _Port(config.port, config.latency_timer_ms)
         self.packet = sdk.PacketHandler(2.0)
         self.lock = threading.RLock()
         self.models = {}

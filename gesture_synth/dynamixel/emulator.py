@@ -490,11 +490,15 @@ class Emulator:
                 servo.write(addr, block[k + 1:k + step])
 
     def _chain(self, items: list, inst: int) -> list:
-        """Answer a SYNC_READ/BULK_READ: each servo in turn; a silent one stops the chain."""
+        """Answer a SYNC_READ/BULK_READ: each servo in turn; a silent one stops the chain.
+
+        The XL-320 does not answer SYNC_READ.
+        """
         replies = []
         for dxl_id, addr, length in items:
             servo = self._live(dxl_id)
-            if servo is None:
+            if servo is None or (inst == p.INST_SYNC_READ
+                                 and not ct.supports_sync_read(servo.family)):
                 break
             error, data = servo.read(addr, length)
             replies.append(self._status(servo, error, data))

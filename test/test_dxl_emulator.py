@@ -1,0 +1,234 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The emulator against the real dynamixel-sdk over a pseudo-terminal."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import dynamixel_sdk as sdk
+import pytest
+
+from gesture_synth.dynamixel import control_table as ct
+from gesture_synth.dynamixel import protocol as p
+from gesture_synth.dynamixel.emulator import Emulator
+from gesture_synth.errors import ParameterError
+
+SERVOS = {1: 'XM430-W350', 2: 'MX-64', 3: 'XL-320', 4: 'XL430-W250'}
+
+
+def _wait(condition, timeout=2.0):
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, 'the emulator did not get there in time'
+        time.sleep(0.001)
+
+
+@pytest.fixture
+def bus(monkeypatch):
+    # the emulator shares this process (and 2 busy cores): allow 100 ms for a reply
+    monkeypatch.setattr(sdk.port_handler, 'LATENCY_TIMER', 50)
+    emu = Emulator(SERVOS, time_scale=None)
+    port = sdk.PortHandler(emu.start())
+    assert port.openPort() and port.setBaudRate(1000000)
+    yield emu, port, sdk.PacketHandler(2.0)
+    port.closePort()
+    emu.stop()
+
+
+def test_ping_returns_model_numbers(bus):
+    emu, port, ph = bus
+    got = {i: ph.ping(port, i)[:2] for i in (1, 2, 3, 4)}
+    assert got == {1: (1020, 0), 2: (311, 0), 3: (350, 0), 4: (1060, 0)}
+    assert ph.ping(port, 9)[1] == sdk.COMM_RX_TIMEOUT
+
+
+def test_broadcast_ping_lists_every_servo(bus):
+    emu, port, ph = bus
+    found, comm = ph.broadcastPing(port)
+    assert comm == sdk.COMM_SUCCESS
+    assert {i: v[0] for i, v in found.items()} == {1: 1020, 2: 311, 3: 350, 4: 1060}
+
+
+def test_write_read_round_trip_and_eeprom_lock(bus):
+    emu, port, ph = bus
+    assert ph.write4ByteTxRx(port, 1, 112, 77) == (sdk.COMM_SUCCESS, 0)
+    assert ph.read4ByteTxRx(port, 1, 112) == (77, sdk.COMM_SUCCESS, 0)
+    assert ph.write1ByteTxRx(port, 1, 11, 3) == (sdk.COMM_SUCCESS, 0)  # EEPROM, torque off
+    assert ph.write1ByteTxRx(port, 1, 64, 1) == (sdk.COMM_SUCCESS, 0)
+    assert emu.torque(1)
+    assert ph.write1ByteTxRx(port, 1, 11, 3) == (sdk.COMM_SUCCESS, p.ERR_ACCESS)
+    assert ph.read1ByteTxRx(port, 1, 2000)[2] == p.ERR_ACCESS
+
+
+def test_goal_outside_the_position_limits_is_refused(bus):
+    emu, port, ph = bus
+    assert ph.write4ByteTxRx(port, 1, 48, 3000)[1] == 0   # max position limit
+    assert ph.write4ByteTxRx(port, 1, 116, 3001)[1] == p.ERR_DATA_LIMIT
+    assert emu.read_field(1, 'goal_position') == 2048
+    assert ph.write4ByteTxRx(port, 1, 116, 2999)[1] == 0
+    assert emu.servos[1].goal_log == [2999]
+
+
+@pytest.mark.parametrize('dxl_id', [1, 3])
+def test_motion_at_the_profile_velocity(bus, dxl_id):
+    emu, port, ph = bus
+    servo = emu.servos[dxl_id]
+    fam, info = servo.family, servo.model
+    pv, pv_size = ct.field(fam, 'profile_velocity')
+    goal, g_size = ct.field(fam, 'goal_position')
+    write = {2: ph.write2ByteTxRx, 4: ph.write4ByteTxRx}
+    assert write[pv_size](port, dxl_id, pv, 50) == (0, 0)
+    assert ph.write1ByteTxRx(port, dxl_id, ct.field(fam, 'torque_enable')[0], 1) == (0, 0)
+    start = info.center_tick
+    assert write[g_size](port, dxl_id, goal, start + 400) == (0, 0)
+    emu.advance(0.25)
+    speed = 50 * info.velocity_unit * info.ticks_per_rad  # ticks per second
+    pos = servo.get('present_position')
+    assert abs(pos - (start + 0.25 * speed)) <= 1
+    assert servo.get('moving') == 1
+    emu.advance(100.0)
+    assert servo.get('present_position') == start + 400
+    assert servo.get('moving') == 0
+
+
+def test_no_motion_without_torque(bus):
+    emu, port, ph = bus
+    assert ph.write4ByteTxRx(port, 1, 116, 2500) == (0, 0)
+    emu.advance(10.0)
+    assert emu.read_field(1, 'present_position') == 2048
+
+
+def test_sync_write_and_sync_read_round_trip(bus):
+    emu, port, ph = bus
+    writer = sdk.GroupSyncWrite(port, ph, 116, 4)
+    for dxl_id, tick in ((1, 1000), (2, 3000), (4, 2100)):
+        assert writer.addParam(dxl_id, list(tick.to_bytes(4, 'little')))
+    assert writer.txPacket() == sdk.COMM_SUCCESS
+    reader = sdk.GroupSyncRead(port, ph, 116, 4)
+    for dxl_id in (1, 2, 4):
+        reader.addParam(dxl_id)
+    assert reader.txRxPacket() == sdk.COMM_SUCCESS
+    assert [reader.getData(i, 116, 4) for i in (1, 2, 4)] == [1000, 3000, 2100]
+
+
+def test_xl320_does_not_answer_sync_read(bus):
+    emu, port, ph = bus
+    reader = sdk.GroupSyncRead(port, ph, 37, 2)
+    reader.addParam(3)
+    assert reader.txRxPacket() == sdk.COMM_RX_TIMEOUT
+    assert ph.read2ByteTxRx(port, 3, 37) == (512, 0, 0)
+
+
+def test_bulk_read(bus):
+    emu, port, ph = bus
+    reader = sdk.GroupBulkRead(port, ph)
+    assert reader.addParam(1, 132, 4) and reader.addParam(3, 0, 2)
+    assert reader.txRxPacket() == sdk.COMM_SUCCESS
+    assert reader.getData(1, 132, 4) == 2048 and reader.getData(3, 0, 2) == 350
+
+
+def test_indirect_addresses_map_to_their_targets(bus):
+    emu, port, ph = bus
+    assert ph.write2ByteTxRx(port, 1, 168, 132) == (0, 0)
+    assert ph.write2ByteTxRx(port, 1, 170, 133) == (0, 0)
+    assert ph.read2ByteTxRx(port, 1, 224) == (2048, 0, 0)
+
+
+def test_reg_write_waits_for_action(bus):
+    emu, port, ph = bus
+    assert ph.regWriteTxRx(port, 1, 65, 1, [1]) == (0, 0)
+    assert emu.read_field(1, 'led') == 0
+    seen = emu.packets_seen
+    assert ph.action(port, 1) == 0   # no status packet is awaited: wait for the emulator
+    _wait(lambda: emu.packets_seen > seen)
+    assert emu.read_field(1, 'led') == 1
+
+
+def test_hardware_error_alert_and_reboot(bus):
+    emu, port, ph = bus
+    ph.write1ByteTxRx(port, 1, 64, 1)
+    emu.inject_hardware_error(1, 0b100100)  # overheating + overload: both in Shutdown
+    assert not emu.torque(1)
+    value, comm, error = ph.read1ByteTxRx(port, 1, 70)
+    assert (value, comm, error) == (0b100100, 0, p.ERR_ALERT)
+    assert ph.write1ByteTxRx(port, 1, 64, 1)[1] == p.ERR_ALERT
+    assert not emu.torque(1)
+    assert ph.reboot(port, 1) == (0, 0)
+    assert ph.read1ByteTxRx(port, 1, 70) == (0, 0, 0)
+
+
+def test_vanish_and_reappear(bus):
+    emu, port, ph = bus
+    emu.vanish(2)
+    assert ph.ping(port, 2)[1] == sdk.COMM_RX_TIMEOUT
+    emu.reappear(2)
+    assert ph.ping(port, 2)[:2] == (311, 0)
+
+
+def test_corrupted_reply_then_recovery(bus):
+    emu, port, ph = bus
+    emu.corrupt_next_reply(1)
+    assert ph.ping(port, 1)[1] == sdk.COMM_RX_CORRUPT
+    assert ph.ping(port, 1)[:2] == (1020, 0)
+
+
+def test_bad_instruction_crc_gets_a_crc_error(bus):
+    emu, port, ph = bus
+    frame = bytearray(p.encode(1, p.INST_PING))
+    frame[-2] ^= 1
+    port.writePort(bytes(frame))
+    port.setPacketTimeout(11)
+    packet, comm = ph.rxPacket(port, False)
+    assert comm == 0 and packet[8] == p.ERR_CRC
+
+
+def test_unknown_instruction_and_factory_reset(bus):
+    emu, port, ph = bus
+    port.is_using = False
+    ph.write4ByteTxRx(port, 1, 112, 99)
+    ph.write1ByteTxRx(port, 1, 65, 1)
+    assert ph.factoryReset(port, 1, 0xFF) == (0, 0)
+    assert emu.read_field(1, 'profile_velocity') == 0 and emu.read_field(1, 'led') == 0
+    reply = emu.handle(p.decode(p.encode(1, 0x70)))
+    assert p.decode(reply[0]).params == bytes([p.ERR_INSTRUCTION])
+
+
+def test_bad_construction():
+    with pytest.raises(ParameterError, match='out of 0..252'):
+        Emulator({300: 'XM430-W350'})
+    with pytest.raises(ParameterError, match='at least one'):
+        Emulator({})
+
+
+def test_cli_prints_the_device_and_stops_on_sigint():
+    proc = subprocess.Popen([sys.executable, '-m', 'gesture_synth.dynamixel.emulator',
+                             '--config', 'config/dynamixel.yaml'], stdout=subprocess.PIPE,
+                            text=True, cwd=os.path.dirname(os.path.dirname(__file__)))
+    try:
+        device = proc.stdout.readline().strip()
+        assert device.startswith('/dev/pts/')
+        port = sdk.PortHandler(device)
+        assert port.openPort()
+        ph = sdk.PacketHandler(2.0)
+        assert ph.ping(port, 8)[:2] == (1060, 0)
+        port.closePort()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=10)
+        proc.stdout.close()
+    assert code == 0
