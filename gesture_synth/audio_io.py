@@ -1,0 +1,193 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Reading speech audio, checking that it is usable, and decoding raw PCM.
+
+Every stage downstream works on mono float audio in [-1, 1] at ``WORKING_SR``:
+:func:`load_audio` reads WAV/FLAC (anything libsndfile reads) at any rate, mixes channels
+down and resamples with a polyphase filter (``scipy.signal.resample_poly``: deterministic,
+no state), :func:`check_speech` refuses audio that would give meaningless prosody, and
+:func:`pcm_to_float` turns the raw bytes of an ``audio_common_msgs`` message into samples.
+"""
+
+import logging
+import math
+import os
+import warnings
+
+import numpy as np
+import scipy.signal
+import soundfile
+
+from gesture_synth.errors import AudioError, ParameterError
+from gesture_synth.timing import WORKING_SR
+
+logger = logging.getLogger(__name__)
+
+#: RMS level below which audio counts as silent [dBFS].
+SILENCE_DBFS = -60.0
+#: |sample| at or above which a sample counts as clipped.
+CLIP_LEVEL = 0.999
+#: Fraction of clipped samples above which check_speech warns.
+CLIP_FRACTION = 1e-3
+
+_CONVERT = 'convert it with: ffmpeg -i INPUT -ac 1 -ar 16000 speech.wav'
+#: Leading bytes of the containers libsndfile reads, to tell "corrupt" from "not audio".
+_MAGIC = (b'RIFF', b'RIFX', b'RF64', b'fLaC', b'OggS', b'FORM', b'.snd', b'caff', b'wvpk')
+#: Raw PCM layouts: format name -> (numpy dtype, scale to [-1, 1], offset).
+_PCM = {
+    'U8': ('u1', 1 / 128, -128.0),
+    'S8': ('i1', 1 / 128, 0.0),
+    'S16LE': ('<i2', 1 / 2 ** 15, 0.0),
+    'S16BE': ('>i2', 1 / 2 ** 15, 0.0),
+    'S24LE': (None, 1 / 2 ** 23, 0.0),
+    'S32LE': ('<i4', 1 / 2 ** 31, 0.0),
+    'S32BE': ('>i4', 1 / 2 ** 31, 0.0),
+    'F32LE': ('<f4', 1.0, 0.0),
+    'F32BE': ('>f4', 1.0, 0.0),
+    'F64LE': ('<f8', 1.0, 0.0),
+}
+#: Raw PCM formats that pcm_to_float accepts (GStreamer / audio_common names).
+PCM_FORMATS = tuple(_PCM)
+
+
+def load_audio(path, *, sr: int = WORKING_SR) -> tuple[np.ndarray, int]:
+    """Read a sound file as mono float32 at sr.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        WAV, FLAC or any other format libsndfile reads; any rate, any number of channels.
+    sr : int
+        Rate to resample to [Hz].
+
+    Returns
+    -------
+    y : np.ndarray [shape=(n_samples,), float32]
+        Channels averaged, in [-1, 1] for integer files (float files keep their values).
+    sr : int
+        The rate of y [Hz].
+
+    Raises
+    ------
+    AudioError
+        The file is missing, is not an audio file, or is corrupt.
+    """
+    if not (isinstance(sr, (int, np.integer)) and sr > 0):
+        raise ParameterError(f'sr={sr!r} must be a positive integer rate, e.g. {WORKING_SR}')
+    data, native = _read(os.fspath(path))
+    y = data.mean(axis=1) if data.shape[1] > 1 else data[:, 0]
+    if native != sr and len(y):
+        g = math.gcd(int(native), int(sr))
+        y = scipy.signal.resample_poly(y.astype(np.float64), sr // g, native // g)
+        logger.debug('resampled %s from %d Hz to %d Hz', path, native, sr)
+    return np.asarray(y, dtype=np.float32), int(sr)
+
+
+def _read(path: str) -> tuple[np.ndarray, int]:
+    """Read all frames [shape=(n, channels)] and the native rate, or raise AudioError."""
+    if not os.path.isfile(path):
+        raise AudioError(f'no such audio file: {path!r}; give the path of a WAV or FLAC file')
+    try:
+        data, native = soundfile.read(path, dtype='float32', always_2d=True)
+    except (soundfile.LibsndfileError, RuntimeError, TypeError, ValueError) as exc:
+        with open(path, 'rb') as fh:
+            head = fh.read(4)
+        if head in _MAGIC:
+            raise AudioError(f'{path!r} looks like audio but cannot be decoded (corrupt or '
+                             f'truncated: {exc}); re-export it, or {_CONVERT}') from None
+        raise AudioError(f'{path!r} is not an audio file that can be read (need WAV or '
+                         f'FLAC): {exc}; {_CONVERT}') from None
+    return data, native
+
+
+def check_speech(y: np.ndarray, sr: int, *, min_duration_s: float = 1.0) -> None:
+    """Raise AudioError unless y is usable speech; warn when it is clipped.
+
+    Checks, in order: mono shape, finite samples, length >= min_duration_s, RMS above
+    ``SILENCE_DBFS``. Warns (UserWarning) when more than ``CLIP_FRACTION`` of the samples
+    are at full scale (|y| >= ``CLIP_LEVEL``): the pitch and intensity of clipped speech
+    are distorted but still usable.
+    """
+    y = np.asarray(y)
+    if y.ndim != 1:
+        raise AudioError(f'audio must be mono [shape=(n_samples,)], got shape {y.shape}; '
+                         'load it with load_audio, which mixes channels down')
+    bad = int(np.count_nonzero(~np.isfinite(y)))
+    if bad:
+        raise AudioError(f'audio has {bad} NaN or infinite samples (first at sample '
+                         f'{int(np.argmax(~np.isfinite(y)))}); re-export the file, or '
+                         f'{_CONVERT}')
+    duration = len(y) / sr
+    if duration < min_duration_s:
+        raise AudioError(f'audio is {duration:.3f} s long, shorter than the '
+                         f'{min_duration_s} s needed; give at least {min_duration_s} s of '
+                         'speech')
+    rms = float(np.sqrt(np.mean(np.square(y, dtype=np.float64))))
+    level = 20 * np.log10(rms) if rms > 0 else -np.inf
+    if level < SILENCE_DBFS:
+        raise AudioError(f'audio is silent: RMS {level:.1f} dBFS is below {SILENCE_DBFS} '
+                         'dBFS; check the microphone or the file (is it the right one?)')
+    clipped = float(np.mean(np.abs(y) >= CLIP_LEVEL))
+    if clipped > CLIP_FRACTION:
+        warnings.warn(f'{100 * clipped:.2f}% of the samples are at full scale: the '
+                      'recording is clipped, pitch and intensity will be distorted; '
+                      'record with a lower input gain', stacklevel=2)
+
+
+def load_speech(path, *, sr: int = WORKING_SR,
+                min_duration_s: float = 1.0) -> tuple[np.ndarray, int]:
+    """Return :func:`load_audio` after :func:`check_speech` has accepted it."""
+    y, sr = load_audio(path, sr=sr)
+    check_speech(y, sr, min_duration_s=min_duration_s)
+    return y, sr
+
+
+def pcm_to_float(data: bytes, sample_format: str, channels: int) -> np.ndarray:
+    """Decode interleaved raw PCM into mono float32 samples in [-1, 1].
+
+    Parameters
+    ----------
+    data : bytes
+        Interleaved samples (e.g. ``audio_common_msgs/AudioData.data``).
+    sample_format : str
+        One of ``PCM_FORMATS`` (GStreamer names as in ``AudioInfo.sample_format``).
+    channels : int
+        Number of interleaved channels; they are averaged.
+
+    Returns
+    -------
+    np.ndarray [shape=(n_frames,), float32]
+    """
+    name = str(sample_format).upper()
+    if name not in _PCM:
+        raise AudioError(f'unknown PCM sample format {sample_format!r}; supported: '
+                         f'{", ".join(PCM_FORMATS)}')
+    if not (isinstance(channels, (int, np.integer)) and channels >= 1):
+        raise AudioError(f'channels={channels!r} must be an integer >= 1')
+    dtype, scale, offset = _PCM[name]
+    width = 3 if dtype is None else np.dtype(dtype).itemsize
+    raw = bytes(data)
+    if len(raw) % (width * channels):
+        raise AudioError(f'{len(raw)} bytes of {name} is not a whole number of '
+                         f'{channels}-channel frames of {width * channels} bytes; the '
+                         'message is truncated or sample_format/channels are wrong')
+    if dtype is None:
+        b = np.frombuffer(raw, dtype=np.uint8).reshape(-1, 3).astype(np.int32)
+        ints = b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16)
+        values = np.where(ints >= 2 ** 23, ints - 2 ** 24, ints).astype(np.float64)
+    else:
+        values = np.frombuffer(raw, dtype=dtype).astype(np.float64)
+    samples = ((values + offset) * scale).reshape(-1, channels).mean(axis=1)
+    return samples.astype(np.float32)

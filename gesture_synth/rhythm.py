@@ -1,0 +1,187 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Speech rhythm: low-frequency spectrum of the vocalic amplitude envelope (§2.3, eq. 8).
+
+After Tilsen & Johnson (2008): the speech is band-passed to 700–1300 Hz (4th-order
+Butterworth edges) to keep mostly vocalic energy, full-wave rectified, low-passed at 10 Hz
+(4th-order Butterworth) and down-sampled to 80 Hz: that is the *rhythm envelope*, computed
+once per utterance (or streamed, :class:`RhythmEnvelope`). All filters are causal IIR
+filters run with carried state, so streaming and batch give the same envelope; the price is
+a group delay of a few tens of ms, small beside a gesture phrase.
+
+For a span of the envelope (a gesture phrase), :func:`rhythm_vectors` removes the mean,
+applies a sin² (Hann) taper, zero-pads to at least ``MIN_FFT`` points (12.8 s at 80 Hz,
+i.e. 0.078 Hz bins, so even short spans have a smooth spectrum), and sums the power in
+d = 8 bands of 1 Hz from 0.5 to 8.5 Hz (syllable rates; band n is centred on n Hz). The
+vector is normalised to sum 1 (eq. 8); a span with no modulation (silence, a constant)
+gets the uniform vector.
+"""
+
+import logging
+
+import numba
+import numpy as np
+import scipy.signal
+
+from gesture_synth.errors import ParameterError
+from gesture_synth.timing import WORKING_SR
+
+logger = logging.getLogger(__name__)
+
+#: Pass band that keeps vocalic energy [Hz].
+BAND_HZ = (700.0, 1300.0)
+#: Cut-off of the envelope low-pass [Hz].
+ENVELOPE_CUTOFF_HZ = 10.0
+#: Rate of the rhythm envelope [Hz].
+ENVELOPE_RATE = 80
+#: Number of bands d of eq. 8.
+N_BANDS = 8
+#: Frequency range the bands cover [Hz].
+BAND_RANGE_HZ = (0.5, 8.5)
+#: Shortest FFT of a span [envelope samples].
+MIN_FFT = 1024
+
+
+class RhythmEnvelope:
+    """Streaming rhythm envelope: push audio of any chunk size, get 80 Hz envelope samples.
+
+    Envelope sample j is the filtered, rectified signal at input sample ``j · sr / 80``;
+    its time is ``j / 80`` s. State is a few filter sections: memory does not grow.
+
+    Parameters
+    ----------
+    sr : int
+        Input rate [Hz]; a multiple of ``ENVELOPE_RATE`` (e.g. 16000).
+    """
+
+    def __init__(self, *, sr: int = WORKING_SR):
+        if not (isinstance(sr, (int, np.integer)) and sr > 2 * BAND_HZ[1]
+                and sr % ENVELOPE_RATE == 0):
+            raise ParameterError(f'sr={sr!r} must be an integer multiple of {ENVELOPE_RATE} '
+                                 f'above {2 * BAND_HZ[1]:.0f} Hz, e.g. {WORKING_SR}')
+        self.sr = int(sr)
+        self.rate = ENVELOPE_RATE
+        self._step = self.sr // ENVELOPE_RATE
+        self._band = scipy.signal.butter(4, BAND_HZ, btype='bandpass', fs=sr, output='sos')
+        self._low = scipy.signal.butter(4, ENVELOPE_CUTOFF_HZ, fs=sr, output='sos')
+        self._zi_band = np.zeros((self._band.shape[0], 2))
+        self._zi_low = np.zeros((self._low.shape[0], 2))
+        self._phase = 0
+        self._pending: list[np.ndarray] = []
+        self._n_pending = 0
+
+    def push(self, samples: np.ndarray) -> np.ndarray:
+        """Filter the next samples; return the envelope samples they complete [shape=(m,)]."""
+        x = np.asarray(samples, dtype=np.float64).reshape(-1)
+        if self._n_pending + len(x) < self._step:  # tiny chunks: filter them together
+            self._pending.append(x)
+            self._n_pending += len(x)
+            return np.zeros(0)
+        if self._pending:
+            x = np.concatenate(self._pending + [x])
+            self._pending, self._n_pending = [], 0
+        band, self._zi_band = scipy.signal.sosfilt(self._band, x, zi=self._zi_band)
+        low, self._zi_low = scipy.signal.sosfilt(self._low, np.abs(band), zi=self._zi_low)
+        first = (-self._phase) % self._step
+        self._phase = (self._phase + len(x)) % self._step
+        return low[first::self._step].copy()
+
+
+def rhythm_envelope(y: np.ndarray, *, sr: int = WORKING_SR) -> tuple[np.ndarray, int]:
+    """Return the rhythm envelope of a whole utterance and its rate [shape=(m,)], Hz."""
+    y = np.asarray(y)
+    if y.ndim != 1:
+        raise ParameterError(f'y must be mono [shape=(n_samples,)], got shape {y.shape}')
+    stream = RhythmEnvelope(sr=sr)
+    return stream.push(y), stream.rate
+
+
+def rhythm_vector(envelope: np.ndarray, rate: float, start_s: float, end_s: float, *,
+                  n_bands: int = N_BANDS) -> np.ndarray:
+    """Return eq. 8's rhythm vector of the span [start_s, end_s) [shape=(n_bands,)]."""
+    return rhythm_vectors(envelope, rate, [start_s], [end_s], n_bands=n_bands)[0]
+
+
+def rhythm_vectors(envelope: np.ndarray, rate: float, starts_s, ends_s, *,
+                   n_bands: int = N_BANDS,
+                   band_range_hz: tuple[float, float] = BAND_RANGE_HZ) -> np.ndarray:
+    """Return eq. 8's rhythm vector of many spans at once [shape=(n_spans, n_bands)].
+
+    Parameters
+    ----------
+    envelope : np.ndarray [shape=(m,)]
+        From :func:`rhythm_envelope` (or a stream).
+    rate : float
+        Envelope rate [Hz].
+    starts_s, ends_s : array_like [shape=(n_spans,), s]
+        Span limits; clipped to the envelope. Empty or flat spans give uniform vectors.
+    n_bands : int
+        d, the number of equal-width bands over ``band_range_hz``.
+
+    Returns
+    -------
+    np.ndarray
+        Non-negative, finite rows that each sum to 1.
+    """
+    env = np.asarray(envelope, dtype=np.float64).reshape(-1)
+    starts = np.atleast_1d(np.asarray(starts_s, dtype=np.float64))
+    ends = np.atleast_1d(np.asarray(ends_s, dtype=np.float64))
+    lo, hi = band_range_hz
+    if starts.shape != ends.shape or n_bands < 1 or not 0 <= lo < hi <= rate / 2:
+        raise ParameterError(f'need starts and ends of one shape ({starts.shape} vs '
+                             f'{ends.shape}), n_bands >= 1 (got {n_bands}) and 0 <= '
+                             f'{lo} < {hi} <= rate/2 = {rate / 2}')
+    i0 = np.clip(np.rint(starts * rate), 0, len(env)).astype(np.int64)
+    i1 = np.clip(np.rint(ends * rate), 0, len(env)).astype(np.int64)
+    i1 = np.maximum(i1, i0)
+    n_fft = np.maximum(MIN_FFT, 2 ** np.ceil(np.log2(np.maximum(i1 - i0, 1)))).astype(int)
+    out = np.empty((len(starts), n_bands))
+    for size in np.unique(n_fft):
+        rows = np.flatnonzero(n_fft == size)
+        out[rows] = _band_energies(env, i0[rows], i1[rows], int(size), rate, n_bands, lo, hi)
+    return out
+
+
+def _band_energies(env, i0, i1, n_fft, rate, n_bands, lo, hi):
+    """Tapered power spectra of the spans, summed per band and normalised."""
+    segments = _tapered_segments(env, i0, i1, n_fft)
+    power = np.abs(np.fft.rfft(segments, axis=1)) ** 2
+    freqs = np.fft.rfftfreq(n_fft, d=1.0 / rate)
+    band = np.floor((freqs - lo) / (hi - lo) * n_bands).astype(int)
+    member = (band[:, None] == np.arange(n_bands)[None, :]) & (freqs[:, None] < hi)
+    energy = power @ member.astype(np.float64)
+    total = energy.sum(axis=1, keepdims=True)
+    flat = total[:, 0] <= 1e-20 * np.maximum(1.0, np.sum(segments ** 2, axis=1))
+    energy[flat] = 1.0
+    total[flat] = n_bands
+    return energy / total
+
+
+@numba.njit(cache=True)
+def _tapered_segments(env, i0, i1, n_fft):
+    """Mean-removed, sin²-tapered spans, zero-padded to n_fft [shape=(n_spans, n_fft)]."""
+    out = np.zeros((len(i0), n_fft))
+    for r in range(len(i0)):
+        n = i1[r] - i0[r]
+        if n == 0:
+            continue
+        mean = 0.0
+        for j in range(n):
+            mean += env[i0[r] + j]
+        mean /= n
+        for j in range(n):
+            taper = np.sin(np.pi * (j + 0.5) / n) ** 2
+            out[r, j] = (env[i0[r] + j] - mean) * taper
+    return out
