@@ -31,6 +31,7 @@ SYNC_READ). A servo that stops answering is marked missing and reported in
 from __future__ import annotations
 
 import collections
+import contextlib
 import dataclasses
 import logging
 import math
@@ -152,6 +153,21 @@ class DynamixelArm:
         self._sync_read = None
         self.is_open = False
 
+    @contextlib.contextmanager
+    def _bus(self):
+        """Hold the bus lock for one transaction.
+
+        The SDK's ``port.is_using`` flag is not a lock, and an exception (KeyboardInterrupt)
+        inside a transaction leaves it set, after which every call answers "port is in use";
+        under our lock it is always safe to clear.
+        """
+        with self.lock:
+            self.port.is_using = False
+            try:
+                yield
+            finally:
+                self.port.is_using = False
+
     # -- SDK return codes ------------------------------------------------------------------
     def _check(self, comm: int, error: int, what: str, dxl_id: Optional[int] = None) -> None:
         """Raise :class:`DynamixelError` for a failed transaction, SDK text included."""
@@ -167,7 +183,7 @@ class DynamixelArm:
         addr, size = ct.field(family, name)
         fn = {1: self.packet.write1ByteTxRx, 2: self.packet.write2ByteTxRx,
               4: self.packet.write4ByteTxRx}[size]
-        with self.lock:
+        with self._bus():
             comm, error = fn(self.port, dxl_id, addr, int(value) & ((1 << 8 * size) - 1))
         self._check(comm, error, f'write {name}={value}', dxl_id)
 
@@ -175,7 +191,7 @@ class DynamixelArm:
         addr, size = ct.field(family, name)
         fn = {1: self.packet.read1ByteTxRx, 2: self.packet.read2ByteTxRx,
               4: self.packet.read4ByteTxRx}[size]
-        with self.lock:
+        with self._bus():
             value, comm, error = fn(self.port, dxl_id, addr)
         self._check(comm, error, f'read {name}', dxl_id)
         return value
@@ -189,7 +205,7 @@ class DynamixelArm:
         DynamixelError
             If the port cannot be opened, or no configured servo answers.
         """
-        with self.lock:
+        with self._bus():
             try:
                 ok = self.port.openPort() and self.port.setBaudRate(self.config.baud)
             except Exception as exc:  # pyserial raises SerialException (an OSError)
@@ -204,13 +220,16 @@ class DynamixelArm:
             raise DynamixelError(f'no servo answers on {self.config.port}: pinged IDs '
                                  f'{[j.dxl_id for j in self.config.joints]}')
         for name in found:
-            self.setup_servo(name)
+            try:
+                self.setup_servo(name)
+            except DynamixelError as exc:
+                self._lost(name, exc)
         self._build_sync_read()
         return self
 
     def close(self) -> None:
         """Close the port (torque is left as it is: see the safety supervisor)."""
-        with self.lock:
+        with self._bus():
             if self.is_open:
                 self.port.closePort()
                 self.is_open = False
@@ -225,7 +244,7 @@ class DynamixelArm:
     def ping(self, name: str) -> Optional[ct.ModelInfo]:
         """Ping the servo of joint ``name``; return its model, or None if it does not answer."""
         joint = self.joints[name]
-        with self.lock:
+        with self._bus():
             number, comm, error = self.packet.ping(self.port, joint.dxl_id)
         if comm != sdk.COMM_SUCCESS:
             return None
@@ -274,15 +293,14 @@ class DynamixelArm:
             self._write(dxl_id, fam, 'profile_acceleration', min(pa, 32767))
         if ct.supports_sync_read(fam):
             base, _ = ct.field(fam, 'indirect_address')
-            k = 0
+            block = []
             for field_name, size in ct.STATE_BLOCK:
                 addr, _ = ct.field(fam, field_name)
                 for b in range(size):
-                    with self.lock:
-                        comm, error = self.packet.write2ByteTxRx(self.port, dxl_id,
-                                                                 base + 2 * k, addr + b)
-                    self._check(comm, error, 'write indirect address', dxl_id)
-                    k += 1
+                    block += [(addr + b) & 0xFF, (addr + b) >> 8]
+            with self._bus():
+                comm, error = self.packet.writeTxRx(self.port, dxl_id, base, len(block), block)
+            self._check(comm, error, 'write indirect addresses', dxl_id)
         if self.torque_wanted:
             self._write(dxl_id, fam, 'torque_enable', 1)
 
@@ -328,7 +346,7 @@ class DynamixelArm:
             tick = rad_to_tick(joint, q)
             groups.setdefault((addr, size), []).append(
                 (joint.dxl_id, list(tick.to_bytes(size, 'little', signed=True))))
-        with self.lock:
+        with self._bus():
             for (addr, size), items in groups.items():
                 group = sdk.GroupSyncWrite(self.port, self.packet, addr, size)
                 for dxl_id, data in items:
@@ -370,7 +388,7 @@ class DynamixelArm:
         group = self._sync_read
         if group is None or not group.data_dict:
             return set()
-        with self.lock:
+        with self._bus():
             comm = group.txRxPacket()
         if comm != sdk.COMM_SUCCESS:
             text = f'sync read: {self.packet.getTxRxResult(comm)}; reading one by one'
@@ -404,7 +422,7 @@ class DynamixelArm:
             addr, _ = ct.field(fam, 'indirect_data')
             length = sum(s for _, s in ct.STATE_BLOCK)
             fields = tuple(f for f, _ in ct.STATE_BLOCK)
-        with self.lock:
+        with self._bus():
             data, comm, error = self.packet.readTxRx(self.port, joint.dxl_id, addr, length)
         self._check(comm, error, 'read state', joint.dxl_id)
         if fam == 'XL320':
@@ -483,7 +501,7 @@ class DynamixelArm:
         if name not in self.joints:
             raise ParameterError(f'unknown joint {name!r}; configured: {list(self.joints)}')
         dxl_id = self.joints[name].dxl_id
-        with self.lock:
+        with self._bus():
             comm, error = self.packet.reboot(self.port, dxl_id)
         self._check(comm, error & ~0x80, 'reboot', dxl_id)
         deadline = time.monotonic() + 1.0

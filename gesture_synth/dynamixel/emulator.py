@@ -225,9 +225,11 @@ class Servo:
         goal = int.from_bytes(self.table[addr:addr + size], 'little', signed=True)
         error = goal - self.position
         if self.torque and error != 0.0 and dt > 0.0:
-            step = min(abs(error), self._speed_ticks() * dt)
+            speed = self._speed_ticks()
+            step = min(abs(error), speed * dt)
             self.position += step if error > 0 else -step
-            self.velocity = (step / dt) * (1 if error > 0 else -1)
+            arrived = step == abs(error)
+            self.velocity = 0.0 if arrived else speed * (1 if error > 0 else -1)
         else:
             self.velocity = 0.0
         moving = self.torque and abs(goal - self.position) > 0.5

@@ -36,6 +36,7 @@ from __future__ import annotations
 import logging
 import math
 import numbers
+import signal
 import threading
 import time
 import warnings
@@ -320,8 +321,19 @@ class ArmSupervisor:
                                self.config.shutdown_timeout_s)
             self._at_rest(self.config.on_shutdown)
 
-    def run(self, stop: threading.Event) -> None:
-        """Run :meth:`step` every command period until ``stop`` is set, then shut down."""
+    def run(self, stop: Optional[threading.Event] = None, *,
+            handle_signals: bool = True) -> None:
+        """Run :meth:`step` every command period until ``stop`` is set, then shut down.
+
+        With ``handle_signals`` (and in the main thread), SIGINT and SIGTERM set ``stop``
+        instead of raising in the middle of a bus transaction, so that the slow move to rest
+        and the torque off of :meth:`shutdown` always happen.
+        """
+        stop = threading.Event() if stop is None else stop
+        old = {}
+        if handle_signals and threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                old[sig] = signal.signal(sig, lambda *_: stop.set())
         period = self.config.command_period_s
         try:
             nxt = self.clock()
@@ -330,4 +342,8 @@ class ArmSupervisor:
                 nxt += period
                 self.sleep(max(0.0, nxt - self.clock()))
         finally:
-            self.shutdown()
+            try:
+                self.shutdown()
+            finally:
+                for sig, handler in old.items():
+                    signal.signal(sig, handler)

@@ -1,0 +1,218 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The driver (real dynamixel-sdk) against the emulator over a pseudo-terminal."""
+
+import logging
+import math
+import pathlib
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from gesture_synth.dynamixel import control_table as ct
+from gesture_synth.dynamixel.config import config_from_params, load_config
+from gesture_synth.dynamixel.driver import DynamixelArm, rad_to_tick, tick_to_rad
+from gesture_synth.dynamixel.emulator import Emulator, servos_from_config
+from gesture_synth.errors import DynamixelError, ParameterError
+
+YAML = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'dynamixel.yaml'
+TICK = 1.0 / ct.model_by_name('XM430-W350').ticks_per_rad  # one tick in rad
+
+
+def _advance(emu, arm, seconds):
+    """Let simulated time pass once the emulator has handled every write (a ping answers last)."""
+    arm.ping(arm.config.joints[0].name)
+    emu.advance(seconds)
+
+
+@pytest.fixture
+def config():
+    # the emulator shares this process with the SDK's busy loop: allow 100 ms per reply
+    return load_config(YAML, latency_timer_ms=50.0, reping_period_s=1e9)
+
+
+@pytest.fixture
+def rig(config):
+    emu = Emulator(servos_from_config(config), time_scale=None)
+    arm = DynamixelArm(config.replace(port=emu.start())).open()
+    yield emu, arm
+    arm.close()
+    emu.stop()
+
+
+def test_identification(rig, config):
+    emu, arm = rig
+    assert {n: m.name for n, m in arm.models.items()} == {j.name: j.info.name
+                                                          for j in config.joints}
+    assert arm.missing == set()
+    assert arm.models['left_shoulder_pitch'].number == 1020
+    assert arm.models['left_elbow'].number == 1060
+
+
+def test_setup_writes_mode_limits_and_profile(rig, config):
+    emu, arm = rig
+    for j in config.joints:
+        lo, hi = sorted((rad_to_tick(j, j.lower), rad_to_tick(j, j.upper)))
+        assert emu.read_field(j.dxl_id, 'min_position_limit') == lo
+        assert emu.read_field(j.dxl_id, 'max_position_limit') == hi
+        assert emu.read_field(j.dxl_id, 'operating_mode') == 3
+        expected = round(config.profile_velocity / j.info.velocity_unit)
+        assert emu.read_field(j.dxl_id, 'profile_velocity') == expected
+    assert not any(emu.torque(j.dxl_id) for j in config.joints)
+
+
+def test_sync_write_read_round_trip(rig, config, rng):
+    emu, arm = rig
+    arm.set_torque(True)
+    assert all(emu.torque(j.dxl_id) for j in config.joints)
+    goal = {j.name: float(rng.uniform(j.lower, j.upper)) for j in config.joints}
+    arm.write_positions(goal)
+    _advance(emu, arm, 0.0)
+    for j in config.joints:  # the emulator received the ticks of each goal
+        assert emu.read_field(j.dxl_id, 'goal_position') == rad_to_tick(j, goal[j.name])
+    _advance(emu, arm, 30.0)
+    state = arm.read_state()
+    assert state.missing == ()
+    assert_allclose([state.position[n] for n in goal], list(goal.values()), atol=0.6 * TICK,
+                    rtol=0)
+    assert_allclose(list(state.velocity.values()), 0.0, atol=1e-12)
+    assert_allclose(list(state.voltage.values()), 12.0)
+    assert_allclose(list(state.temperature.values()), 35.0)
+    assert set(state.hardware_error.values()) == {0}
+
+
+def test_velocity_is_reported_while_moving(rig, config):
+    emu, arm = rig
+    arm.set_torque(True)
+    arm.write_positions({'left_elbow': 2.0, 'right_elbow': 2.0})
+    _advance(emu, arm, 0.1)
+    state = arm.read_state()
+    speed = config.profile_velocity
+    # the right arm's servos turn the other way, the joints the same way
+    assert_allclose([state.velocity['left_elbow'], state.velocity['right_elbow']],
+                    [speed, speed], rtol=0.02)
+    assert 0 < state.position['left_elbow'] < 2.0
+
+
+def test_offset_direction_and_gear_ratio():
+    cfg = config_from_params({'joints': {
+        'a': {'id': 1, 'model': 'XM430-W350', 'offset': 0.3, 'direction': -1,
+              'gear_ratio': 2.0, 'lower': -1.0, 'upper': 1.0}}})
+    j = cfg.joints[0]
+    tpr = 4096 / (2 * math.pi)
+    assert rad_to_tick(j, 0.0) == round(2048 + 0.3 * tpr)
+    assert rad_to_tick(j, 0.5) == round(2048 + (0.3 - 1.0) * tpr)
+    for q in np.linspace(-1.0, 1.0, 21):
+        assert abs(tick_to_rad(j, rad_to_tick(j, q)) - q) <= 0.5 / (2.0 * tpr) + 1e-12
+
+
+def test_xl320_falls_back_to_individual_reads():
+    cfg = config_from_params({'latency_timer_ms': 50.0, 'joints': {
+        'x': {'id': 1, 'model': 'XM430-W350', 'lower': -1, 'upper': 1},
+        'small': {'id': 2, 'model': 'XL-320', 'lower': -1, 'upper': 1}}})
+    with Emulator(servos_from_config(cfg), time_scale=None) as emu:
+        with DynamixelArm(cfg.replace(port=emu.device)) as arm:
+            assert list(arm._sync_read.data_dict) == [1]
+            arm.set_torque(True)
+            arm.write_positions({'x': 0.5, 'small': -0.7})
+            _advance(emu, arm, 30.0)
+            state = arm.read_state()
+    assert_allclose(state.position['x'], 0.5, atol=TICK)
+    assert_allclose(state.position['small'], -0.7, atol=0.005)
+    assert state.voltage['small'] == pytest.approx(7.4)
+
+
+def test_servo_that_disappears_and_comes_back(rig, config, caplog):
+    emu, arm = rig
+    arm.set_torque(True)
+    emu.vanish(3)
+    with caplog.at_level(logging.WARNING):
+        state = arm.read_state()
+    assert state.missing == ('left_shoulder_yaw',)
+    assert len(state.position) == 7
+    assert 'left_shoulder_yaw (ID 3) is missing' in caplog.text
+    arm.write_positions({'left_elbow': 1.0, 'left_shoulder_yaw': 0.5})  # the rest keep going
+    _advance(emu, arm, 30.0)
+    assert arm.read_state().position['left_elbow'] == pytest.approx(1.0, abs=TICK)
+    assert arm.reping() == []
+    emu.reappear(3)
+    assert not emu.torque(3)
+    assert arm.reping() == ['left_shoulder_yaw']
+    assert emu.torque(3)   # torque was wanted: set up again and switched on
+    state = arm.read_state()
+    assert state.missing == () and len(state.position) == 8
+
+
+def test_periodic_reping(config):
+    cfg = config.replace(reping_period_s=1e-6)
+    with Emulator(servos_from_config(cfg), time_scale=None) as emu:
+        emu.vanish(5)
+        with DynamixelArm(cfg.replace(port=emu.device)) as arm:
+            assert arm.missing == {'right_shoulder_pitch'}
+            emu.reappear(5)
+            assert arm.read_state().missing == ()
+
+
+def test_corrupted_crc_is_reported_and_recovered(rig, config):
+    emu, arm = rig
+    emu.corrupt_next_reply(2)
+    state = arm.read_state()
+    assert state.missing == () and len(state.position) == 8
+    assert any('Incorrect status packet' in e for e in arm.errors)
+    assert arm.read_state().missing == ()
+
+
+def test_reboot_clears_a_hardware_error(rig, config):
+    emu, arm = rig
+    arm.set_torque(True)
+    emu.inject_hardware_error(4, 0b100000)   # overload
+    state = arm.read_state()
+    assert state.hardware_error['left_elbow'] == 0b100000
+    assert not emu.torque(4)
+    assert arm.hardware_error('left_elbow') == 0b100000
+    arm.reboot('left_elbow')
+    assert arm.read_state().hardware_error['left_elbow'] == 0
+    assert emu.torque(4)
+    with pytest.raises(ParameterError, match='unknown joint'):
+        arm.reboot('tail')
+
+
+def test_sdk_error_texts_become_exceptions(rig):
+    emu, arm = rig
+    arm.set_torque(True)
+    with pytest.raises(DynamixelError, match=r'\[RxPacketError\] Writing or Reading'):
+        arm._write(1, 'X', 'operating_mode', 3)   # EEPROM while torque is on
+    emu.vanish(1)
+    with pytest.raises(DynamixelError, match=r'\[TxRxResult\] There is no status packet'):
+        arm._read(1, 'X', 'torque_enable')
+
+
+def test_open_failures(config):
+    with pytest.raises(DynamixelError, match='cannot open'):
+        DynamixelArm(config.replace(port='/nonexistent/tty')).open()
+    with Emulator({100: 'XM430-W350'}) as emu:
+        with pytest.raises(DynamixelError, match='no servo answers'):
+            DynamixelArm(config.replace(port=emu.device)).open()
+
+
+def test_model_mismatch_is_logged_and_the_real_model_used(config, caplog):
+    servos = servos_from_config(config)
+    servos[1] = 'XM540-W270'
+    with Emulator(servos, time_scale=None) as emu:
+        with caplog.at_level(logging.WARNING):
+            with DynamixelArm(config.replace(port=emu.device)) as arm:
+                assert arm.models['left_shoulder_pitch'].name == 'XM540-W270'
+    assert 'the config says XM430-W350' in caplog.text
