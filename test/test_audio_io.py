@@ -1,0 +1,144 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Loading, checking and decoding speech audio: rates, channels and a bad-input table."""
+
+import numpy as np
+import pytest
+import soundfile
+from numpy.testing import assert_allclose
+
+from gesture_synth.audio_io import (PCM_FORMATS, check_speech, load_audio, load_speech,
+                                    pcm_to_float)
+from gesture_synth.errors import AudioError
+
+
+def tone(f, seconds, sr, amp=0.5):
+    """Return a sine of f Hz [shape=(seconds·sr,)]."""
+    return amp * np.sin(2 * np.pi * f * np.arange(int(seconds * sr)) / sr)
+
+
+def peak_hz(y, sr):
+    """Return the frequency of the largest spectral peak of y."""
+    spectrum = np.abs(np.fft.rfft(y * np.hanning(len(y))))
+    return np.fft.rfftfreq(len(y), 1 / sr)[np.argmax(spectrum)]
+
+
+@pytest.mark.parametrize('native', [8000, 16000, 22050, 44100, 48000])
+@pytest.mark.parametrize('channels', [1, 2])
+def test_load_any_rate_and_channels(tmp_path, native, channels):
+    y = tone(440.0, 1.5, native)
+    data = np.column_stack([y] * channels) if channels > 1 else y
+    path = tmp_path / 'a.wav'
+    soundfile.write(path, data, native, subtype='PCM_16')
+    out, sr = load_audio(path)
+    assert sr == 16000 and out.dtype == np.float32 and out.ndim == 1
+    assert abs(len(out) - 1.5 * 16000) <= 1
+    assert_allclose(peak_hz(out, sr), 440.0, atol=1.0)
+    assert_allclose(np.abs(out[1000:-1000]).max(), 0.5, atol=0.02)
+
+
+def test_stereo_is_mixed_down(tmp_path):
+    left, right = tone(300.0, 1.2, 16000), np.zeros(int(1.2 * 16000))
+    soundfile.write(tmp_path / 's.flac', np.column_stack([left, right]), 16000)
+    out, _ = load_audio(tmp_path / 's.flac')
+    assert_allclose(out, left / 2, atol=1e-4)
+
+
+def write_bad(tmp_path, kind):
+    """Write a bad input file of the given kind and return its path."""
+    path = tmp_path / f'{kind}.wav'
+    if kind == 'silent':
+        soundfile.write(path, np.zeros(32000), 16000)
+    elif kind == 'quiet':
+        soundfile.write(path, tone(200.0, 2.0, 16000, amp=1e-4), 16000, subtype='FLOAT')
+    elif kind == 'nan':
+        y = tone(200.0, 2.0, 16000).astype(np.float32)
+        y[5000] = np.nan
+        soundfile.write(path, y, 16000, subtype='FLOAT')
+    elif kind == 'short':
+        soundfile.write(path, tone(200.0, 0.5, 16000), 16000)
+    elif kind == 'text':
+        path.write_text('this is not a sound file\n' * 20)
+    elif kind == 'truncated':
+        soundfile.write(path, tone(200.0, 2.0, 16000), 16000)
+        path.write_bytes(path.read_bytes()[:30])
+    elif kind == 'missing':
+        pass
+    return path
+
+
+@pytest.mark.parametrize('kind,match', [
+    ('silent', 'silent.*dBFS'),
+    ('quiet', 'silent'),
+    ('nan', 'NaN or infinite.*sample 5000'),
+    ('short', r'0\.500 s long.*at least 1\.0 s'),
+    ('text', 'not an audio file.*ffmpeg'),
+    ('truncated', 'corrupt or truncated'),
+    ('missing', 'no such audio file'),
+])
+def test_bad_input_table(tmp_path, kind, match):
+    path = write_bad(tmp_path, kind)
+    with pytest.raises(AudioError, match=match):
+        load_speech(path)
+
+
+def test_clipping_warns(tmp_path):
+    y = np.clip(tone(200.0, 2.0, 16000, amp=3.0), -1, 1)
+    soundfile.write(tmp_path / 'c.wav', y, 16000)
+    with pytest.warns(UserWarning, match='clipped'):
+        load_speech(tmp_path / 'c.wav')
+
+
+def test_normal_speech_passes(sentence_wav):
+    y, sr = load_speech(sentence_wav)
+    check_speech(y, sr)
+    assert len(y) / sr > 2.0
+
+
+def test_check_speech_refuses_stereo():
+    with pytest.raises(AudioError, match='mono'):
+        check_speech(np.zeros((16000, 2)), 16000)
+
+
+@pytest.mark.parametrize('fmt,dtype,scale,offset', [
+    ('S16LE', '<i2', 2 ** 15, 0), ('S16BE', '>i2', 2 ** 15, 0), ('S32LE', '<i4', 2 ** 31, 0),
+    ('U8', 'u1', 128, 128), ('S8', 'i1', 128, 0), ('F32LE', '<f4', 1, 0),
+    ('F64LE', '<f8', 1, 0),
+])
+@pytest.mark.parametrize('channels', [1, 2])
+def test_pcm_to_float(rng, fmt, dtype, scale, offset, channels):
+    x = rng.uniform(-0.9, 0.9, size=(100, channels))
+    ints = np.rint(x * scale + offset) if scale != 1 else x
+    data = ints.astype(dtype).tobytes()
+    got = pcm_to_float(data, fmt, channels)
+    assert got.dtype == np.float32 and got.shape == (100,)
+    want = ((ints.astype(float) - offset) / scale).mean(axis=1)
+    assert_allclose(got, want, atol=1e-6)
+
+
+def test_pcm_s24le(rng):
+    ints = rng.integers(-2 ** 23, 2 ** 23, size=50)
+    data = b''.join(int(v).to_bytes(3, 'little', signed=True) for v in ints)
+    assert_allclose(pcm_to_float(data, 'S24LE', 1), ints / 2 ** 23, atol=1e-7)
+
+
+def test_pcm_errors():
+    with pytest.raises(AudioError, match='unknown PCM sample format.*S16LE'):
+        pcm_to_float(b'\0\0', 'MP3', 1)
+    with pytest.raises(AudioError, match='not a whole number'):
+        pcm_to_float(b'\0\0\0', 'S16LE', 1)
+    with pytest.raises(AudioError, match='channels'):
+        pcm_to_float(b'\0\0', 'S16LE', 0)
+    assert 'F32LE' in PCM_FORMATS

@@ -1,0 +1,89 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Speech-rhythm vector (eq. 8): known modulation rates, filters, degenerate spans, streaming."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from gesture_synth.errors import ParameterError
+from gesture_synth.rhythm import (BAND_RANGE_HZ, RhythmEnvelope, rhythm_envelope,
+                                  rhythm_vector, rhythm_vectors)
+
+SR = 16000
+
+
+def am_tone(rate_hz, seconds=4.0, carrier=1000.0, depth=0.8):
+    """Return a carrier amplitude-modulated at rate_hz."""
+    t = np.arange(int(seconds * SR)) / SR
+    return 0.5 * (1 + depth * np.sin(2 * np.pi * rate_hz * t)) * np.sin(2 * np.pi * carrier * t)
+
+
+@pytest.mark.parametrize('rate_hz', [1.0, 2.0, 4.0, 6.0, 8.0])
+def test_modulation_rate_lands_in_its_band(rate_hz):
+    env, rate = rhythm_envelope(am_tone(rate_hz))
+    assert rate == 80 and len(env) == 4 * 80
+    v = rhythm_vector(env, rate, 0.5, 3.5)
+    lo, hi = BAND_RANGE_HZ
+    band = int((rate_hz - lo) // ((hi - lo) / 8))
+    assert np.argmax(v) == band
+    assert v[band] > 0.8
+    assert_allclose(v.sum(), 1.0)
+
+
+def test_band_pass_attenuates_out_of_band_tones():
+    t = np.arange(2 * SR) / SR
+    level = {f: np.sqrt(np.mean(rhythm_envelope(0.5 * np.sin(2 * np.pi * f * t))[0][40:] ** 2))
+             for f in (200.0, 1000.0, 4000.0)}
+    assert level[200.0] < 0.01 * level[1000.0]
+    assert level[4000.0] < 0.01 * level[1000.0]
+
+
+def test_degenerate_spans_are_uniform_and_finite(rng):
+    env, rate = rhythm_envelope(rng.standard_normal(2 * SR))
+    spans = rhythm_vectors(env, rate, [0.0, 1.0, 1.0, 5.0, -1.0], [2.0, 1.0, 1.02, 6.0, 0.1])
+    assert np.isfinite(spans).all() and (spans >= 0).all()
+    assert_allclose(spans.sum(axis=1), 1.0)
+    assert_allclose(spans[[1, 3]], 1 / 8)
+    assert_allclose(rhythm_vector(np.zeros(200), 80, 0.0, 2.0), 1 / 8)
+    assert_allclose(rhythm_vector(np.ones(200), 80, 0.0, 2.0), 1 / 8)
+
+
+def test_batch_equals_one_by_one(rng, sentence_wav):
+    import soundfile
+    y, _ = soundfile.read(sentence_wav)
+    env, rate = rhythm_envelope(y)
+    starts = rng.uniform(0, len(env) / rate, 200)
+    ends = starts + rng.uniform(0.05, 20.0, 200)
+    batch = rhythm_vectors(env, rate, starts, ends)
+    assert_allclose(batch.sum(axis=1), 1.0)
+    for i in range(0, 200, 37):
+        assert_allclose(batch[i], rhythm_vector(env, rate, starts[i], ends[i]), rtol=1e-12)
+
+
+@pytest.mark.parametrize('chunk', [1, 37, 199, 200, 4001])
+def test_stream_equals_batch(rng, chunk):
+    y = rng.standard_normal(SR // 2 if chunk == 1 else 2 * SR)
+    env, _ = rhythm_envelope(y)
+    stream = RhythmEnvelope(sr=SR)
+    got = np.concatenate([stream.push(y[i:i + chunk]) for i in range(0, len(y), chunk)])
+    assert_allclose(got, env, rtol=1e-12, atol=1e-15)
+
+
+def test_bad_arguments():
+    with pytest.raises(ParameterError, match='multiple of 80'):
+        RhythmEnvelope(sr=11025)
+    with pytest.raises(ParameterError, match='one shape'):
+        rhythm_vectors(np.zeros(10), 80, [0, 1], [1])
