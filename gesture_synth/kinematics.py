@@ -142,6 +142,32 @@ def joint_limits(urdf) -> dict:
     return {j.name: (j.lower, j.upper, j.velocity) for j in model.joints if j.type in _MOVING}
 
 
+def collision_boxes(urdf) -> dict:
+    """Return ``{link: [(origin, size), ...]}`` of the URDF's box collision geometry.
+
+    ``origin`` [shape=(4, 4)] is the box centre's pose in the link frame, ``size``
+    [shape=(3,), m] its edge lengths; links without boxes are left out.
+    """
+    text = str(urdf)
+    if not text.lstrip().startswith('<'):
+        with open(text, encoding='utf-8') as f:
+            text = f.read()
+    out = {}
+    for link in ET.fromstring(text).findall('link'):
+        for col in link.findall('collision'):
+            box = col.find('geometry/box')
+            if box is None:
+                continue
+            origin = np.eye(4)
+            o = col.find('origin')
+            if o is not None:
+                origin[:3, :3] = rpy_matrix(_floats(o.get('rpy', '0 0 0'), 3, 'box rpy'))
+                origin[:3, 3] = _floats(o.get('xyz', '0 0 0'), 3, 'box xyz')
+            size = _floats(box.get('size'), 3, f'{link.get("name")} box size')
+            out.setdefault(link.get('name'), []).append((origin, size))
+    return out
+
+
 def forward_kinematics(model, joint_positions) -> dict:
     """Return the pose of every link in the root frame, for T configurations at once.
 
