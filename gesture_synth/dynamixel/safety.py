@@ -226,6 +226,7 @@ class ArmSupervisor:
         self.mode = 'idle'
         self.faults = {}
         self.state = None
+        self._returning_since = 0.0
         self._lock = threading.Lock()
 
     @property
@@ -253,22 +254,34 @@ class ArmSupervisor:
             return self.filter(positions)
 
     def step(self):
-        """Do one control period: watchdog, write the target, read the state; return it."""
+        """Do one control period: watchdog, write the target, read the state; return it.
+
+        When the watchdog has fired, the target moves toward rest by ``rest_step`` a period;
+        once the measured pose is within ``rest_tolerance`` of rest (or after
+        ``shutdown_timeout_s``), the arm relaxes or holds as ``on_watchdog`` says.
+        """
         with self._lock:
+            reached = False
             if self.mode in ('following', 'returning') and self.watchdog.expired():
                 if self.mode == 'following':
                     logger.warning('no command for %.2f s: moving slowly to rest',
                                    self.config.watchdog_s)
+                    self._returning_since = self.clock()
                 self.mode = 'returning'
                 target, reached = step_toward(self.filter.target, self.rest, self.rest_step)
                 self.filter.target.update(target)
-                if reached:
-                    self._at_rest(self.config.on_watchdog)
             if self.mode in ('following', 'returning', 'holding'):
                 self.arm.write_positions(self.filter.target)
             self.state = self.arm.read_state()
             self._check_faults(self.state)
+            if reached and (self._near_rest(self.state) or self.clock() - self._returning_since
+                            > self.config.shutdown_timeout_s):
+                self._at_rest(self.config.on_watchdog)
             return self.state
+
+    def _near_rest(self, state) -> bool:
+        return all(abs(state.position.get(n, q) - q) <= self.config.rest_tolerance
+                   for n, q in self.rest.items())
 
     def _at_rest(self, how: str) -> None:
         if how == 'relax':
@@ -310,9 +323,7 @@ class ArmSupervisor:
                 except Exception as exc:  # the bus is failing: relax below anyway
                     logger.error('slow move to rest failed: %s', exc)
                     break
-                if reached_target and all(
-                        abs(state.position.get(n, q) - q) <= self.config.rest_tolerance
-                        for n, q in self.rest.items()):
+                if reached_target and self._near_rest(state):
                     reached = True
                     break
                 self.sleep(period)

@@ -1,0 +1,321 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Safety: limits, rate limits, rejection, watchdog, shutdown; pure and over the emulator."""
+
+import math
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from gesture_synth.dynamixel.config import load_config
+from gesture_synth.dynamixel.driver import ArmState, DynamixelArm, rad_to_tick
+from gesture_synth.dynamixel.emulator import Emulator, servos_from_config
+from gesture_synth.dynamixel.safety import (ArmSupervisor, SafetyFilter, Watchdog,
+                                            decode_hardware_error, merge_limits, step_toward)
+from gesture_synth.errors import ParameterError
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+YAML = REPO / 'config' / 'dynamixel.yaml'
+LIMITS = {'a': (-1.0, 1.0), 'b': (0.0, 2.0)}
+ADVERSARIAL = [float('nan'), float('inf'), -float('inf'), 1e300, -1e9, 'x', None, True]
+
+
+class FakeClock:
+    """Manual time for the watchdog and the supervisor."""
+
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+    def sleep(self, dt):
+        self.t += dt
+
+
+class FakeArm:
+    """Records what the supervisor sends; positions follow goals at once."""
+
+    def __init__(self, names):
+        self.joints = {n: None for n in names}
+        self.goals = []
+        self.torque = False
+        self.position = {n: 0.0 for n in names}
+        self.errors = {}
+
+    def read_state(self):
+        return ArmState(position=dict(self.position), hardware_error=dict(self.errors))
+
+    def write_positions(self, positions):
+        self.goals.append(dict(positions))
+        self.position.update(positions)
+
+    def set_torque(self, on):
+        self.torque = on
+
+
+# -- pure pieces -----------------------------------------------------------------------------
+def test_decode_hardware_error():
+    assert decode_hardware_error(0) == []
+    assert decode_hardware_error(0b111101) == ['input voltage', 'overheating', 'motor encoder',
+                                               'electrical shock', 'overload']
+    assert decode_hardware_error(0b011, 'XL320') == ['overload', 'overheating']
+    assert decode_hardware_error(0b10) == ['unknown bit 1']
+
+
+def test_random_commands_never_exceed_limits_or_rate(rng):
+    filt = SafetyFilter(LIMITS, {'a': 2.0, 'b': 1.0}, 0.02)
+    last = dict(filt.target)
+    for _ in range(2000):
+        cmd = {n: float(rng.normal(0.0, 5.0)) for n in LIMITS if rng.random() < 0.8}
+        out = filt(cmd)
+        for n, (lo, hi) in LIMITS.items():
+            assert lo <= out[n] <= hi
+        assert abs(out['a'] - last['a']) <= 2.0 * 0.02 + 1e-12
+        assert abs(out['b'] - last['b']) <= 1.0 * 0.02 + 1e-12
+        last = out
+
+
+def test_a_reachable_command_is_reached():
+    filt = SafetyFilter(LIMITS, 1.0, 0.1)
+    for _ in range(11):
+        out = filt({'a': 0.75, 'b': 5.0})
+    assert_allclose([out['a'], out['b']], [0.75, 1.1], atol=1e-12)
+
+
+@pytest.mark.parametrize('bad', ADVERSARIAL)
+def test_adversarial_values_are_rejected_and_the_last_target_kept(bad):
+    filt = SafetyFilter(LIMITS, 10.0, 0.1)
+    filt({'a': 0.5})
+    with pytest.warns(UserWarning, match='rejected joint command'):
+        out = filt({'a': bad, 'b': 0.5})
+    assert out == {'a': 0.5, 'b': 0.5}
+    assert filt.rejected == 1
+
+
+def test_unknown_joint_names_are_rejected():
+    filt = SafetyFilter(LIMITS, 10.0, 0.1)
+    with pytest.warns(UserWarning, match="unknown joint 'tail'"):
+        out = filt({'tail': 0.3, 'a': 0.2})
+    assert out == {'a': 0.2, 'b': 0.0}
+
+
+def test_urdf_limits_are_intersected():
+    assert merge_limits(LIMITS, {'a': (-0.5, 2.0)}) == {'a': (-0.5, 1.0), 'b': (0.0, 2.0)}
+    filt = SafetyFilter(LIMITS, 100.0, 1.0, urdf_limits={'b': (0.5, 1.5)})
+    assert filt({'b': 10.0})['b'] == 1.5
+    with pytest.raises(ParameterError, match='do not overlap'):
+        merge_limits(LIMITS, {'a': (2.0, 3.0)})
+    with pytest.raises(ParameterError, match='period_s'):
+        SafetyFilter(LIMITS, 1.0, 0.0)
+
+
+def test_step_toward():
+    nxt, reached = step_toward({'a': 0.0, 'b': 1.0}, {'a': 1.0, 'b': 0.95}, 0.1)
+    assert_allclose([nxt['a'], nxt['b']], [0.1, 0.95])
+    assert not reached
+    nxt, reached = step_toward(nxt, {'a': 0.1, 'b': 0.95}, 0.1)
+    assert reached
+
+
+def test_watchdog():
+    clock = FakeClock()
+    dog = Watchdog(0.5, clock)
+    clock.t = 0.4
+    assert not dog.expired()
+    dog.feed()
+    clock.t = 0.8
+    assert not dog.expired()
+    clock.t = 0.91
+    assert dog.expired()
+    with pytest.raises(ParameterError, match='timeout_s'):
+        Watchdog(0.0)
+
+
+def _supervisor(**changes):
+    config = load_config(YAML).replace(**changes)
+    clock = FakeClock()
+    arm = FakeArm(config.names)
+    arm.position.update({'left_elbow': 1.0, 'right_elbow': 1.5})
+    return ArmSupervisor(arm, config, clock=clock, sleep=clock.sleep), arm, clock
+
+
+@pytest.mark.parametrize('how', ['relax', 'hold'])
+def test_watchdog_moves_slowly_to_rest_then_relaxes_or_holds(how):
+    sup, arm, clock = _supervisor(on_watchdog=how)
+    sup.start()
+    assert arm.torque and sup.mode == 'following'
+    sup.command({'left_elbow': 1.2})
+    period, steps = sup.config.command_period_s, 0
+    while sup.mode in ('following', 'returning') and steps < 1000:
+        sup.step()
+        clock.sleep(period)
+        steps += 1
+    assert sup.mode == ('relaxed' if how == 'relax' else 'holding')
+    assert arm.torque is (how == 'hold')
+    assert_allclose([arm.goals[-1][n] for n in sup.rest], list(sup.rest.values()), atol=1e-12)
+    # every step of the way back is a slow one
+    elbow = np.array([g['right_elbow'] for g in arm.goals])
+    assert np.max(np.abs(np.diff(elbow))) <= sup.rest_step + 1e-12
+    # the right elbow starts 1.2 rad from rest; 0.5 rad/s after the 0.5 s watchdog
+    assert steps * period == pytest.approx(0.5 + 1.2 / 0.5, abs=0.05)
+
+
+def test_a_command_after_relax_resumes_with_torque():
+    sup, arm, clock = _supervisor()
+    sup.start()
+    arm.set_torque(False)
+    sup.mode = 'relaxed'
+    sup.command({'left_elbow': 0.5})
+    assert arm.torque and sup.mode == 'following'
+
+
+@pytest.mark.parametrize('how', ['relax', 'hold'])
+def test_shutdown_moves_to_rest_then_relaxes_or_holds(how):
+    sup, arm, clock = _supervisor(on_shutdown=how)
+    sup.start()
+    sup.shutdown()
+    assert_allclose([arm.position[n] for n in sup.rest], list(sup.rest.values()), atol=1e-12)
+    assert arm.torque is (how == 'hold')
+    elbow = np.array([g['right_elbow'] for g in arm.goals])
+    assert np.max(np.abs(np.diff(elbow))) <= sup.rest_step + 1e-12
+
+
+def test_hardware_errors_are_decoded_and_reported(caplog):
+    sup, arm, clock = _supervisor()
+    sup.start()
+    arm.errors = {'left_elbow': 0b100100}
+    sup.step()
+    assert sup.faults == {'left_elbow': ['overheating', 'overload']}
+    assert 'hardware error overheating, overload' in caplog.text
+
+
+# -- over the emulator -----------------------------------------------------------------------
+@pytest.fixture
+def bus_rig():
+    config = load_config(YAML, latency_timer_ms=50.0, rest_velocity=4.0, watchdog_s=0.2,
+                         reping_period_s=1e9)
+    emu = Emulator(servos_from_config(config), time_scale=50.0)
+    arm = DynamixelArm(config.replace(port=emu.start())).open()
+    yield emu, arm, config
+    arm.close()
+    emu.stop()
+
+
+def test_limits_never_exceeded_on_the_bus(bus_rig, rng):
+    emu, arm, config = bus_rig
+    sup = ArmSupervisor(arm, config)
+    sup.start()
+    names = list(config.names) + ['tail']
+    with pytest.warns(UserWarning, match='rejected joint command'):
+        for k in range(60):
+            cmd = {n: float(rng.normal(0.0, 4.0)) for n in names[:-1]}
+            if k % 3 == 0:
+                cmd[names[rng.integers(len(names))]] = ADVERSARIAL[k % len(ADVERSARIAL)]
+            sup.command(cmd)
+            sup.step()
+    for j in config.joints:
+        lo, hi = sorted((rad_to_tick(j, j.lower), rad_to_tick(j, j.upper)))
+        log = emu.servos[j.dxl_id].goal_log
+        assert len(log) >= 60
+        assert lo <= min(log) and max(log) <= hi
+        steps = np.abs(np.diff(log)) / j.info.ticks_per_rad
+        assert steps.max() <= j.max_velocity * config.command_period_s + 1.5 / 651
+
+
+def test_watchdog_on_the_bus_relaxes_at_rest(bus_rig):
+    emu, arm, config = bus_rig
+    sup = ArmSupervisor(arm, config)
+    sup.start()
+    for _ in range(10):
+        sup.command({'left_elbow': 1.0, 'right_elbow': 1.0})
+        sup.step()
+    deadline = time.monotonic() + 5.0
+    while sup.mode != 'relaxed' and time.monotonic() < deadline:
+        sup.step()
+        time.sleep(config.command_period_s)
+    assert sup.mode == 'relaxed'
+    assert not any(emu.torque(j.dxl_id) for j in config.joints)
+    for j in config.joints:
+        assert emu.read_field(j.dxl_id, 'goal_position') == rad_to_tick(j, j.rest)
+
+
+def test_torque_off_on_shutdown(bus_rig):
+    emu, arm, config = bus_rig
+    sup = ArmSupervisor(arm, config)
+    sup.start()
+    sup.command({'left_elbow': 0.5})
+    sup.step()
+    assert all(emu.torque(j.dxl_id) for j in config.joints)
+    sup.shutdown()
+    assert not any(emu.torque(j.dxl_id) for j in config.joints)
+    state = arm.read_state()
+    assert_allclose([state.position[n] for n in config.names],
+                    [config.joint(n).rest for n in config.names], atol=config.rest_tolerance)
+
+
+SIGINT_SCRIPT = '''
+import sys
+from gesture_synth.dynamixel.config import load_config
+from gesture_synth.dynamixel.driver import DynamixelArm
+from gesture_synth.dynamixel.safety import ArmSupervisor
+cfg = load_config(sys.argv[1], port=sys.argv[2], latency_timer_ms=50.0, rest_velocity=4.0,
+                  watchdog_s=600.0)
+arm = DynamixelArm(cfg).open()
+sup = ArmSupervisor(arm, cfg)
+sup.start()
+sup.command({'left_elbow': 0.9, 'right_shoulder_pitch': -0.5})
+print('running', flush=True)
+sup.run()
+arm.close()
+print('stopped', sup.mode, flush=True)
+'''
+
+
+def test_torque_off_after_sigint(tmp_path):
+    config = load_config(YAML)
+    with Emulator(servos_from_config(config), time_scale=50.0) as emu:
+        script = tmp_path / 'run_arm.py'
+        script.write_text(SIGINT_SCRIPT)
+        proc = subprocess.Popen([sys.executable, str(script), str(YAML), emu.device],
+                                stdout=subprocess.PIPE, text=True, cwd=str(REPO),
+                                env=dict(os.environ, PYTHONPATH=str(REPO)))
+        try:
+            assert proc.stdout.readline().strip() == 'running'
+            deadline = time.monotonic() + 5.0
+            while not emu.torque(4) and time.monotonic() < deadline:
+                time.sleep(0.01)
+            assert all(emu.torque(j.dxl_id) for j in config.joints)
+            time.sleep(0.3)
+            proc.send_signal(signal.SIGINT)
+            out, _ = proc.communicate(timeout=20)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
+        assert proc.returncode == 0
+        assert out.strip() == 'stopped relaxed'
+        assert not any(emu.torque(j.dxl_id) for j in config.joints)
+        elbow = config.joint('left_elbow')
+        assert emu.servos[4].goal_log[-1] == rad_to_tick(elbow, elbow.rest)
+        assert max(emu.servos[4].goal_log) <= rad_to_tick(elbow, 0.9) + 1
+        assert not math.isnan(emu.read_field(4, 'present_position'))
