@@ -1,0 +1,154 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Playback of planned trajectories on a wall clock: a queue sampled at any time t.
+
+What the player node does between the decoder and the joint-state stream, without ROS:
+trajectories arrive with the time their first point plays; at each tick the player asks
+for the pose at time t. Inside a trajectory the pose is its linear interpolation; within
+``blend_s`` before its start and after its end the pose moves smoothly between the rest
+pose and the trajectory's first/last point; elsewhere the arms rest. A trajectory that
+starts while an earlier one is still playing replaces it from its start on. Every pose is
+clamped to the joint limits.
+"""
+
+from dataclasses import dataclass
+import logging
+
+import numpy as np
+
+from .errors import ParameterError
+from .trajectory import Trajectory
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class _Segment:
+    start: float            # absolute time of the first point [s]
+    times: np.ndarray       # absolute sample times [shape=(n,), s]
+    positions: np.ndarray   # [shape=(n, n_joints), rad], every joint of the player
+
+    @property
+    def end(self) -> float:
+        return float(self.times[-1])
+
+
+def smoothstep(x: np.ndarray) -> np.ndarray:
+    """Return 3x² − 2x³ of x clipped to [0, 1]: 0 → 1 with zero slope at both ends."""
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+class TrajectoryPlayer:
+    """A queue of timed trajectories, sampled with blending to and from rest and clamping.
+
+    Parameters
+    ----------
+    joint_names : list of str
+        The joints of every pose returned.
+    rest : array_like [shape=(n_joints,), rad]
+        Pose when idle.
+    lower, upper : array_like [shape=(n_joints,), rad]
+        Joint limits; every pose is clamped to them (rest too).
+    blend_s : float
+        Time [s] to move between rest and a trajectory's first/last point (0 = jump).
+    """
+
+    def __init__(self, joint_names, rest, lower, upper, *, blend_s: float = 0.4):
+        self.joint_names = list(joint_names)
+        n = len(self.joint_names)
+        self.rest = np.asarray(rest, dtype=float).reshape(n)
+        self.lower = np.asarray(lower, dtype=float).reshape(n)
+        self.upper = np.asarray(upper, dtype=float).reshape(n)
+        if np.any(self.lower > self.upper):
+            raise ParameterError('TrajectoryPlayer lower limits exceed the upper ones.')
+        self.blend_s = blend_s
+        self._segments = []
+
+    @property
+    def blend_s(self) -> float:
+        """Blend time [s] between rest and a trajectory."""
+        return self._blend_s
+
+    @blend_s.setter
+    def blend_s(self, value: float):
+        if not (np.isfinite(value) and 0.0 <= value <= 10.0):
+            raise ParameterError(f'blend_s={value!r} must be in [0, 10] s, e.g. 0.4.')
+        self._blend_s = float(value)
+
+    def __len__(self) -> int:
+        return len(self._segments)
+
+    def enqueue(self, traj: Trajectory, start_s: float) -> None:
+        """Queue traj so that its first point plays at absolute time start_s [s].
+
+        Joints of the player that traj does not name hold their rest pose. A trajectory
+        naming a joint the player does not have is refused (``ParameterError``).
+        """
+        unknown = sorted(set(traj.joint_names) - set(self.joint_names))
+        if unknown:
+            raise ParameterError(f'Trajectory joints {unknown} are not among the player '
+                                 f'joints {self.joint_names}.')
+        if len(traj) == 0:
+            return
+        if not np.all(np.isfinite(traj.positions)):
+            raise ParameterError('Trajectory positions contain NaN or inf.')
+        pos = np.tile(self.rest, (len(traj), 1))
+        idx = [self.joint_names.index(n) for n in traj.joint_names]
+        pos[:, idx] = traj.positions
+        times = start_s + traj.times - traj.times[0]
+        kept = []
+        for seg in self._segments:   # the newcomer replaces what plays from its start on
+            if seg.start >= start_s:
+                continue
+            keep = seg.times < start_s
+            if keep.any():
+                kept.append(_Segment(seg.start, seg.times[keep], seg.positions[keep]))
+        kept.append(_Segment(float(start_s), times, pos))
+        self._segments = sorted(kept, key=lambda s: s.start)
+
+    def clear(self) -> None:
+        """Forget every queued trajectory (the arms go back to rest, blended)."""
+        self._segments = []
+
+    def prune(self, t_s: float) -> None:
+        """Drop trajectories that ended more than blend_s before t_s."""
+        self._segments = [s for s in self._segments if s.end + self.blend_s >= t_s]
+
+    def idle(self, t_s: float) -> bool:
+        """Return True if nothing moves the arms at t_s (the rest pose is played)."""
+        return all(self._weight(s, t_s) == 0.0 for s in self._segments)
+
+    def sample(self, t_s: float) -> np.ndarray:
+        """Return the pose at absolute time t_s [shape=(n_joints,), rad], clamped."""
+        total = np.zeros_like(self.rest)
+        weight = 0.0
+        for seg in self._segments:
+            w = self._weight(seg, t_s)
+            if w > 0.0:
+                target = np.array([np.interp(t_s, seg.times, seg.positions[:, j])
+                                   for j in range(len(self.rest))])
+                total += w * (target - self.rest)
+                weight += w
+        pose = self.rest + total / max(1.0, weight)
+        return np.clip(pose, self.lower, self.upper)
+
+    def _weight(self, seg: _Segment, t_s: float) -> float:
+        if seg.start <= t_s <= seg.end:
+            return 1.0
+        if self.blend_s == 0.0:
+            return 0.0
+        gap = seg.start - t_s if t_s < seg.start else t_s - seg.end
+        return float(smoothstep(1.0 - gap / self.blend_s))

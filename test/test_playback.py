@@ -1,0 +1,100 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The ROS-free trajectory queue of the player node: timing, blending, clamping, errors."""
+
+import numpy as np
+from numpy.testing import assert_allclose
+import pytest
+
+from gesture_synth.errors import ParameterError
+from gesture_synth.playback import TrajectoryPlayer, smoothstep
+from gesture_synth.trajectory import Trajectory
+
+NAMES = ['a', 'b']
+REST = [0.1, -0.2]
+
+
+def _player(blend_s=0.5):
+    return TrajectoryPlayer(NAMES, REST, [-1.0, -1.0], [1.0, 1.0], blend_s=blend_s)
+
+
+def _ramp(n=11, joints=NAMES):
+    t = np.linspace(0.0, 1.0, n)
+    return Trajectory(list(joints), t, np.stack([0.5 * t] * len(joints), axis=1))
+
+
+def test_rest_when_idle():
+    p = _player()
+    assert p.idle(0.0)
+    assert_allclose(p.sample(123.0), REST, atol=0)
+
+
+def test_inside_a_trajectory_it_plays_the_interpolation(rng):
+    p = _player()
+    p.enqueue(_ramp(), start_s=10.0)
+    for t in rng.uniform(10.0, 11.0, size=20):
+        assert_allclose(p.sample(t), [0.5 * (t - 10.0)] * 2, atol=1e-12)
+    assert not p.idle(10.5)
+
+
+def test_blends_in_and_out_of_rest_continuously():
+    p = _player(blend_s=0.5)
+    p.enqueue(_ramp(), start_s=10.0)
+    first, last = np.array([0.0, 0.0]), np.array([0.5, 0.5])
+    assert_allclose(p.sample(9.5), REST, atol=1e-12)           # blend starts
+    assert_allclose(p.sample(9.75), REST + 0.5 * (first - REST), atol=1e-12)
+    assert_allclose(p.sample(11.25), REST + 0.5 * (last - REST), atol=1e-12)
+    assert_allclose(p.sample(11.5), REST, atol=1e-12)          # back at rest
+    t = np.arange(9.0, 12.0, 0.001)
+    poses = np.array([p.sample(x) for x in t])
+    assert np.max(np.abs(np.diff(poses, axis=0))) < 0.005     # no jump anywhere
+
+
+def test_clamped_to_the_limits():
+    p = _player()
+    p.enqueue(Trajectory(NAMES, [0.0, 1.0], [[5.0, -5.0], [5.0, -5.0]]), start_s=0.0)
+    assert_allclose(p.sample(0.5), [1.0, -1.0], atol=0)
+
+
+def test_a_later_trajectory_replaces_the_rest_of_an_earlier_one():
+    p = _player(blend_s=0.0)
+    p.enqueue(_ramp(), start_s=0.0)
+    p.enqueue(Trajectory(NAMES, [0.0, 1.0], [[-0.3, -0.3], [-0.3, -0.3]]), start_s=0.5)
+    assert_allclose(p.sample(0.2), [0.1, 0.1], atol=1e-12)
+    assert_allclose(p.sample(0.7), [-0.3, -0.3], atol=1e-12)
+    p.prune(10.0)
+    assert len(p) == 0
+
+
+def test_joints_not_named_hold_rest():
+    p = _player(blend_s=0.0)
+    p.enqueue(_ramp(joints=['b']), start_s=0.0)
+    assert_allclose(p.sample(1.0), [0.1, 0.5], atol=1e-12)
+
+
+def test_bad_input_is_refused():
+    p = _player()
+    with pytest.raises(ParameterError, match=r"\['zz'\]"):
+        p.enqueue(_ramp(joints=['a', 'zz']), start_s=0.0)
+    with pytest.raises(ParameterError, match='NaN'):
+        p.enqueue(Trajectory(NAMES, [0.0], [[np.nan, 0.0]]), start_s=0.0)
+    with pytest.raises(ParameterError, match='blend_s'):
+        p.blend_s = -1.0
+    assert len(p) == 0
+
+
+def test_smoothstep():
+    assert_allclose(smoothstep(np.array([-1.0, 0.0, 0.5, 1.0, 2.0])), [0, 0, 0.5, 1, 1],
+                    atol=0)
