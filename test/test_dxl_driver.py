@@ -216,3 +216,65 @@ def test_model_mismatch_is_logged_and_the_real_model_used(config, caplog):
             with DynamixelArm(config.replace(port=emu.device)) as arm:
                 assert arm.models['left_shoulder_pitch'].name == 'XM540-W270'
     assert 'the config says XM430-W350' in caplog.text
+
+
+# -- configuration ---------------------------------------------------------------------------
+def test_yaml_names_the_avatar_joints(config):
+    from gesture_synth.dynamixel.config import JOINT_NAMES
+    assert config.names == JOINT_NAMES
+    assert [j.dxl_id for j in config.joints] == list(range(1, 9))
+
+
+def test_dotted_node_parameters_give_the_same_config(config):
+    flat = {'port': config.port, 'latency_timer_ms': 50.0, 'reping_period_s': 1e9,
+            'joint_names': list(config.names)}
+    for j in config.joints:
+        for key, value in (('id', j.dxl_id), ('model', j.model), ('offset', j.offset),
+                           ('direction', j.direction), ('gear_ratio', j.gear_ratio),
+                           ('lower', j.lower), ('upper', j.upper), ('rest', j.rest),
+                           ('max_velocity', j.max_velocity)):
+            flat[f'joints.{j.name}.{key}'] = value
+    assert config_from_params(flat) == config
+
+
+BASE = {'id': 1, 'model': 'XM430-W350', 'lower': -1.0, 'upper': 1.0}
+
+
+@pytest.mark.parametrize('joint, match', [
+    ({**BASE, 'model': 'AX-12'}, 'unknown Dynamixel model'),
+    ({**BASE, 'id': 400}, 'out of 0..252'),
+    ({**BASE, 'direction': 2}, 'direction 2'),
+    ({**BASE, 'lower': 1.0}, 'lower < upper'),
+    ({**BASE, 'rest': 3.0}, 'rest within'),
+    ({**BASE, 'upper': 4.0}, 'outside the XM430-W350 range'),
+    ({**BASE, 'gear_ratio': 0.0}, 'gear_ratio'),
+    ({**BASE, 'colour': 'red'}, 'unknown keys'),
+    ({'id': 1}, 'needs an id and a model'),
+])
+def test_bad_joint_configs(joint, match):
+    with pytest.raises(ParameterError, match=match):
+        config_from_params({'joints': {'j': joint}})
+
+
+@pytest.mark.parametrize('params, match', [
+    ({'on_watchdog': 'drop'}, 'on_watchdog'),
+    ({'watchdog_s': 0}, 'watchdog_s'),
+    ({'speed': 1}, 'unknown Dynamixel config keys'),
+    ({'joint_names': ['j', 'k']}, "'k'"),
+])
+def test_bad_top_level_configs(params, match):
+    with pytest.raises(ParameterError, match=match):
+        config_from_params({'joints': {'j': BASE}, **params})
+    with pytest.raises(ParameterError, match='needs a `joints:`'):
+        config_from_params({})
+
+
+def test_duplicate_ids_and_unreadable_files(tmp_path):
+    with pytest.raises(ParameterError, match='duplicate servo IDs'):
+        config_from_params({'joints': {'a': BASE, 'b': BASE}})
+    with pytest.raises(ParameterError, match='cannot read'):
+        load_config(tmp_path / 'none.yaml')
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('- 1\n- 2\n')
+    with pytest.raises(ParameterError, match='ros__parameters'):
+        load_config(bad)

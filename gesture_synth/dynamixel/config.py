@@ -30,7 +30,7 @@ from typing import Mapping, Optional, Union
 import yaml
 
 from gesture_synth.dynamixel import control_table as ct
-from gesture_synth.errors import ParameterError
+from gesture_synth.errors import DynamixelError, ParameterError
 
 NODE_NAME = 'dynamixel_arms'
 MODES = frozenset({'relax', 'hold'})
@@ -143,7 +143,10 @@ def _joint(name: str, raw: Mapping, default_vmax: float) -> JointConfig:
 
 
 def _check_joint(j: JointConfig) -> None:
-    info = j.info  # raises on an unknown model
+    try:
+        info = j.info
+    except DynamixelError as exc:
+        raise ParameterError(f'joint {j.name!r}: {exc}') from None
     if not 0 <= j.dxl_id <= 252:
         raise ParameterError(f'joint {j.name!r}: id {j.dxl_id} is out of 0..252')
     if j.direction not in (1, -1):
