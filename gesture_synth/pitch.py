@@ -130,17 +130,31 @@ def _difference_batch(seg, n, tau_max, frame_length, hop_length, win_length, n_f
     """Return e(τ) of the n frames that start in seg [shape=(n, tau_max + 1)]."""
     if blocks:
         # frame k = block k ++ block k+1: its spectrum is F_k + exp(-2πi f·hop/N) F_{k+1}.
-        spec = scipy.fft.rfft(seg[:(n + 1) * hop_length].reshape(n + 1, hop_length), n_fft)
+        padded = np.zeros((n + 1, n_fft))
+        padded[:, :hop_length] = seg[:(n + 1) * hop_length].reshape(n + 1, hop_length)
+        spec = scipy.fft.rfft(padded, axis=1)
         shift = np.exp(-2j * np.pi * np.arange(spec.shape[1]) * hop_length / n_fft)
         if 2 * hop_length == n_fft:
-            shift = np.rint(shift.real)
-        head, whole = spec[:-1], spec[:-1] + shift * spec[1:]
+            shift = np.rint(shift.real) + 0j
+        cross = _block_cross_spectrum(spec, shift)
     else:
         frames = np.lib.stride_tricks.sliding_window_view(seg, frame_length)[::hop_length][:n]
         head = scipy.fft.rfft(frames[:, :win_length], n_fft)
-        whole = scipy.fft.rfft(frames, n_fft)
-    corr = scipy.fft.irfft(np.conj(head) * whole, n_fft)[:, :tau_max + 1]
+        cross = np.conj(head) * scipy.fft.rfft(frames, n_fft)
+    corr = scipy.fft.irfft(cross, n_fft)
     return _energy_terms(seg, n, tau_max, hop_length, win_length, corr)
+
+
+@numba.njit(cache=True)
+def _block_cross_spectrum(spec, shift):
+    """conj(F_k) · (F_k + shift · F_{k+1}) for every frame k, in one pass."""
+    n, m = spec.shape[0] - 1, spec.shape[1]
+    out = np.empty((n, m), dtype=np.complex128)
+    for k in range(n):
+        for f in range(m):
+            a = spec[k, f]
+            out[k, f] = a.conjugate() * (a + shift[f] * spec[k + 1, f])
+    return out
 
 
 @numba.njit(cache=True)

@@ -1,0 +1,143 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Benchmark: speed of the prosody feature vector (eq. 1-4) against pitch trackers.
+
+Runs on the real ZEGGS take when it is present (read at run time only), else on a 60 s
+espeak-ng recording. Every row analyses the same 25 ms / 50 ms frames; numba is warmed up
+before timing and each row is the best of a few repeats.
+
+    .venv/bin/python benchmarks/bench_features.py [--quick]
+"""
+
+import argparse
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from gesture_synth.audio_io import load_audio
+from gesture_synth.pitch import yin
+from gesture_synth.prosody import extract_frames, prosody_features
+from gesture_synth.rhythm import rhythm_envelope
+from gesture_synth.timing import FRAME_LENGTH, HOP_LENGTH, WORKING_SR
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+ZEGGS_WAV = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS', REPO.parent / 'shared' / 'data'
+                                        / 'zeggs')) / '067_Speech_2_x_1_0.wav'
+TEXT = ('When a robot talks with its hands, each beat of the arm lands on a stressed '
+        'syllable, and the listener follows the rhythm of the sentence more easily. ')
+
+
+def speech() -> tuple[np.ndarray, str]:
+    """Return the benchmark audio at WORKING_SR and a description of it."""
+    if ZEGGS_WAV.exists():
+        y, _ = load_audio(ZEGGS_WAV)
+        return y, f'ZEGGS take ({len(y) / WORKING_SR:.0f} s)'
+    with tempfile.TemporaryDirectory() as tmp:
+        path = pathlib.Path(tmp) / 'speech.wav'
+        subprocess.run([shutil.which('espeak-ng') or 'espeak-ng', '-w', str(path), TEXT * 8],
+                       check=True, capture_output=True)
+        y, _ = load_audio(path)
+    y = np.resize(y, 60 * WORKING_SR)
+    return y, 'espeak-ng speech (60 s)'
+
+
+def best_times(rows, repeats: int) -> list[float]:
+    """Return each row's fastest call [s], after a warm-up call of every row.
+
+    Rows are timed round-robin, so that load from other processes on a shared machine
+    falls on every row alike; pyin (slow) runs once.
+    """
+    best = [np.inf] * len(rows)
+    for name, x, fn, _ in rows:
+        if 'pyin' not in name:
+            fn(x)
+    for r in range(repeats):
+        for i, (name, x, fn, _) in enumerate(rows):
+            if 'pyin' in name and r > 0:
+                continue
+            t0 = time.perf_counter()
+            fn(x)
+            best[i] = min(best[i], time.perf_counter() - t0)
+    return best
+
+
+def candidates(y: np.ndarray, quick: bool) -> list[tuple[str, np.ndarray, object, bool]]:
+    """Return (name, audio, callable, is_ours) rows to time."""
+    rows = [
+        ('gesture_synth eq. 4 features (YIN + I + c + norm + Δ)', y,
+         lambda x: prosody_features(extract_frames(x)), True),
+        ('gesture_synth YIN pitch alone', y, lambda x: yin(x), True),
+        ('gesture_synth rhythm envelope (eq. 8 input)', y, lambda x: rhythm_envelope(x), True),
+    ]
+    try:
+        import librosa
+        rows.append(('librosa.yin', y, lambda x: librosa.yin(
+            x, fmin=60.0, fmax=500.0, sr=WORKING_SR, frame_length=FRAME_LENGTH,
+            hop_length=HOP_LENGTH, center=False), False))
+        short = y[:10 * WORKING_SR] if quick else y
+        rows.append((f'librosa.pyin ({len(short) / WORKING_SR:.0f} s)', short,
+                     lambda x: librosa.pyin(x, fmin=60.0, fmax=500.0, sr=WORKING_SR,
+                                            frame_length=FRAME_LENGTH,
+                                            hop_length=HOP_LENGTH, center=False), False))
+    except ImportError:
+        pass
+    try:
+        import parselmouth
+        rows.append(('Praat to_pitch (parselmouth)', y, lambda x: parselmouth.Sound(
+            x.astype(np.float64), WORKING_SR).to_pitch(
+                time_step=0.025, pitch_floor=60.0, pitch_ceiling=500.0), False))
+    except ImportError:
+        pass
+    return rows
+
+
+def run(quick: bool) -> str:
+    """Time every row and return a Markdown table with ratios to the best peer."""
+    y, what = speech()
+    if quick:
+        y = y[:20 * WORKING_SR]
+        what += ', first 20 s'
+    repeats = 3 if quick else 7
+    rows = candidates(y, quick)
+    results = []
+    for (name, x, _, ours), seconds in zip(rows, best_times(rows, repeats)):
+        n_frames = 1 + (len(x) - FRAME_LENGTH) // HOP_LENGTH
+        results.append((name, n_frames / seconds, len(x) / WORKING_SR / seconds, ours))
+    best_peer = max((r[2] for r in results if not r[3]), default=float('nan'))
+    lines = [f'Prosody features on {what}, {len(y) / WORKING_SR:.0f} s, '
+             f'best of {repeats} (pyin: 1)', '',
+             '| method | frames/s | × real time | ratio to best peer |',
+             '| --- | ---: | ---: | ---: |']
+    for name, fps, rt, _ in results:
+        lines.append(f'| {name} | {fps:,.0f} | {rt:,.0f} | {rt / best_peer:.2f} |')
+    return '\n'.join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the benchmark table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--quick', action='store_true', help='20 s of audio, CI smoke run')
+    print(run(parser.parse_args(argv).quick))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
