@@ -91,7 +91,11 @@ def run(quick: bool) -> str:
             arm.set_torque(False)
     finally:
         proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=10)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
         proc.stdout.close()
     n = len(config.joints)
     base = np.median(results['sync write + sync read'])

@@ -32,6 +32,7 @@ import argparse
 import logging
 import os
 import select
+import signal
 import threading
 import time
 import tty
@@ -292,6 +293,7 @@ class Emulator:
             return self.device
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave)
+        os.set_blocking(self._master, False)
         self.device = os.ttyname(self._slave)
         self._stop.clear()
         self._thread = threading.Thread(target=self._serve, name='dxl-emulator', daemon=True)
@@ -381,10 +383,10 @@ class Emulator:
 
     def _write(self, data: bytes) -> None:
         view = memoryview(data)
-        while view:
+        while view and not self._stop.is_set():
             try:
                 n = os.write(self._master, view)
-            except BlockingIOError:
+            except BlockingIOError:  # nobody reads the slave: wait, or drop on stop
                 time.sleep(0.0005)
                 continue
             except OSError:
@@ -524,21 +526,26 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main_emulator(args: Optional[argparse.Namespace] = None) -> int:
-    """Serve the servos of ``args.config`` on a pty: print the device path, run until Ctrl-C."""
+    """Serve the servos of ``args.config`` on a pty: print the device path, run until Ctrl-C.
+
+    Stops on SIGINT or SIGTERM and returns 0.
+    """
     from gesture_synth.dynamixel.config import load_config
 
     args = build_parser().parse_args([]) if args is None else args
     config = load_config(args.config)
     emulator = Emulator(servos_from_config(config), time_scale=args.time_scale)
-    device = emulator.start()
-    print(device, flush=True)
+    stop = threading.Event()
+    old = {sig: signal.signal(sig, lambda *_: stop.set())
+           for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        while True:
-            time.sleep(0.5)
-    except KeyboardInterrupt:
-        pass
+        print(emulator.start(), flush=True)
+        while not stop.wait(0.5):
+            pass
     finally:
         emulator.stop()
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
     return 0
 
 
