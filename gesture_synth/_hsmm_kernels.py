@@ -54,6 +54,43 @@ def advance(label, lb, bzero, C, lz, t):
 
 
 @njit(cache=True)
+def _argmax_sum(x, i0, y, k0, n):
+    """Return max_m x[i0+m] + y[k0+m] over m < n and its first argmax (-1 if all -inf).
+
+    Four independent running maxima (unrolled) break the compare-and-branch chain; ties go
+    to the smallest m, as in a plain loop.
+    """
+    b0 = b1 = b2 = b3 = NEG_INF
+    a0 = a1 = a2 = a3 = -1
+    n4 = n - n % 4
+    for m in range(0, n4, 4):
+        v0 = x[i0 + m] + y[k0 + m]
+        v1 = x[i0 + m + 1] + y[k0 + m + 1]
+        v2 = x[i0 + m + 2] + y[k0 + m + 2]
+        v3 = x[i0 + m + 3] + y[k0 + m + 3]
+        if v0 > b0:
+            b0, a0 = v0, m
+        if v1 > b1:
+            b1, a1 = v1, m + 1
+        if v2 > b2:
+            b2, a2 = v2, m + 2
+        if v3 > b3:
+            b3, a3 = v3, m + 3
+    for m in range(n4, n):
+        v0 = x[i0 + m] + y[k0 + m]
+        if v0 > b0:
+            b0, a0 = v0, m
+    best, arg = b0, a0
+    if b1 > best or (b1 == best and a1 >= 0 and (arg < 0 or a1 < arg)):
+        best, arg = b1, a1
+    if b2 > best or (b2 == best and a2 >= 0 and (arg < 0 or a2 < arg)):
+        best, arg = b2, a2
+    if b3 > best or (b3 == best and a3 >= 0 and (arg < 0 or a3 < arg)):
+        best, arg = b3, a3
+    return best, arg
+
+
+@njit(cache=True)
 def durations(t, c, C, lz, Gd, R, table, psi, dur):
     """Best segment of each state ending at t: ψ_t (eq. 17's max over τ) and its duration.
 
@@ -63,15 +100,7 @@ def durations(t, c, C, lz, Gd, R, table, psi, dur):
     M, D = table.shape
     for j in range(M):
         lo = max(t - D, lz[j], c)
-        best = NEG_INF
-        arg = -1
-        base = lo % R
-        off = D - t + lo
-        for m in range(t - lo):
-            v = Gd[j, base + m] + table[j, off + m]
-            if v > best:
-                best = v
-                arg = m
+        best, arg = _argmax_sum(Gd[j], lo % R, table[j], D - t + lo, t - lo)
         if arg >= 0:
             psi[j] = best + C[j]
             dur[j] = t - (lo + arg)
