@@ -88,11 +88,16 @@ def load_audio(path, *, sr: int = WORKING_SR) -> tuple[np.ndarray, int]:
         raise ParameterError(f'sr={sr!r} must be a positive integer rate, e.g. {WORKING_SR}')
     data, native = _read(os.fspath(path))
     y = data.mean(axis=1) if data.shape[1] > 1 else data[:, 0]
+    return resample(y, native, sr), int(sr)
+
+
+def resample(y: np.ndarray, native: int, sr: int) -> np.ndarray:
+    """Resample mono samples from ``native`` to ``sr`` Hz (polyphase) as float32."""
     if native != sr and len(y):
         g = math.gcd(int(native), int(sr))
-        y = scipy.signal.resample_poly(y.astype(np.float64), sr // g, native // g)
-        logger.debug('resampled %s from %d Hz to %d Hz', path, native, sr)
-    return np.asarray(y, dtype=np.float32), int(sr)
+        y = scipy.signal.resample_poly(np.asarray(y, dtype=np.float64), sr // g, native // g)
+        logger.debug('resampled from %d Hz to %d Hz', native, sr)
+    return np.asarray(y, dtype=np.float32)
 
 
 def _read(path: str) -> tuple[np.ndarray, int]:

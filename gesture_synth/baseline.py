@@ -30,7 +30,7 @@ from .unit_selection import continuity_cost
 
 def baseline_trajectory(pool: GesturePool, duration_s: float, *, fps: float,
                         rng: np.random.Generator, n_draws: int = 8,
-                        builder: TrajectoryBuilder = None) -> Trajectory:
+                        builder: TrajectoryBuilder = None) -> tuple:
     """Synthesize ``duration_s`` seconds of baseline motion.
 
     Parameters
@@ -49,11 +49,13 @@ def baseline_trajectory(pool: GesturePool, duration_s: float, *, fps: float,
 
     Returns
     -------
-    Trajectory
+    trajectory : Trajectory
         Samples on [0, duration_s) at ``fps``, labelled with each phrase's class.
+    phrases : list of (label, start_s, duration_s)
+        The phrases played, in order.
     """
     builder = builder or TrajectoryBuilder(pool.channel_names, fps)
-    parts, t, prev = [], 0.0, None
+    parts, phrases, t, prev = [], [], 0.0, None
     while t < duration_s - 1e-9:
         draws = rng.choice(len(pool), size=min(n_draws, len(pool)), replace=False)
         if prev is None:
@@ -64,6 +66,7 @@ def baseline_trajectory(pool: GesturePool, duration_s: float, *, fps: float,
         length = min(pool.durations_s[pick], duration_s - t)
         frames = pool.phrase(pick)[:max(1, int(round(length * pool.fps)))]
         parts.append(builder.append(frames, t, length, int(pool.labels[pick])))
+        phrases.append((int(pool.labels[pick]), t, length))
         t += length
         prev = pick
-    return join_trajectories(parts, pool.channel_names)
+    return join_trajectories(parts, pool.channel_names), phrases

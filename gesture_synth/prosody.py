@@ -33,10 +33,8 @@ Two choices the paper leaves open, made here so that a streaming extractor
   frames (N × 25 ms = 50 ms) ahead, which is the streaming extractor's output lag.
 """
 
-import argparse
 import dataclasses
 import logging
-import sys
 
 import numba
 import numpy as np
@@ -253,31 +251,6 @@ def write_features_csv(path, frames: ProsodyFrames, features: np.ndarray | None 
         fmt += ['%.6f'] * len(FEATURE_NAMES)
     np.savetxt(path, np.column_stack(columns), fmt=fmt, delimiter=',',
                header=','.join(header), comments='')
-
-
-def main_features(argv: list[str] | None = None) -> int:
-    """Command line ``gesture-synth features speech.wav -o features.csv``; return 0.
-
-    Package errors (AudioError, ParameterError) propagate for the CLI to print.
-    """
-    from gesture_synth.audio_io import load_speech
-
-    parser = argparse.ArgumentParser(
-        prog='gesture-synth features',
-        description='Prosody frames (eq. 1-3) of a speech file as CSV, 25 ms per row.')
-    parser.add_argument('audio', help='speech file (WAV or FLAC, any rate, mono or stereo)')
-    parser.add_argument('-o', '--output', default='-', help='CSV file (default: stdout)')
-    parser.add_argument('--fmin', type=float, default=FMIN_HZ, help='lowest pitch [Hz]')
-    parser.add_argument('--fmax', type=float, default=FMAX_HZ, help='highest pitch [Hz]')
-    parser.add_argument('--eq4', action='store_true',
-                        help='also write the normalised eq. 4 features and their deltas')
-    args = parser.parse_args(argv)
-    y, sr = load_speech(args.audio)
-    frames = extract_frames(y, sr=sr, fmin=args.fmin, fmax=args.fmax)
-    features = prosody_features(frames) if args.eq4 else None
-    write_features_csv(sys.stdout if args.output == '-' else args.output, frames, features)
-    logger.info('%d frames from %s', len(frames), args.audio)
-    return 0
 
 
 def expected_frames(n_samples: int, sr: int = WORKING_SR) -> int:

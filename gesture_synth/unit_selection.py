@@ -103,7 +103,7 @@ def unary_cost(pool: GesturePool, request: PhraseRequest, candidates: np.ndarray
 
 
 def fallback_order(pool: GesturePool, n_classes: int, durations_pmf: np.ndarray = None):
-    """Order, for each class, every class from most to least similar.
+    """Rank, for each class, every class from most to least similar.
 
     Similarity is the symmetric KL divergence of the classes' duration pmfs where they are
     given (HSMM ``D``), else the difference of the pools' mean durations.

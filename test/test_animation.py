@@ -86,6 +86,7 @@ def test_no_two_pi_jump_across_a_boundary():
 
 def test_baseline_covers_the_duration(rng):
     pool = smooth_pool(rng)
-    traj = baseline_trajectory(pool, 12.0, fps=30.0, rng=rng)
+    traj, phrases = baseline_trajectory(pool, 12.0, fps=30.0, rng=rng)
     assert len(traj) == 360
+    assert sum(d for _, _, d in phrases) == pytest.approx(12.0)
     assert set(np.unique(traj.labels)) <= {0, 1, 2}

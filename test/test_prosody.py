@@ -16,12 +16,14 @@
 
 import numpy as np
 import pytest
+
+from gesture_synth import cli
 from numpy.testing import assert_allclose
 
 from gesture_synth.audio_io import load_speech
 from gesture_synth.errors import ParameterError
 from gesture_synth.prosody import (ENERGY_FLOOR, NormStats, ProsodyFrames, extract_frames,
-                                   main_features, prosody_features, raw_matrix,
+                                   prosody_features, raw_matrix,
                                    regression_delta, write_features_csv)
 from gesture_synth.timing import prosody_frame_times
 
@@ -109,7 +111,7 @@ def test_regression_delta_by_loop(rng, width):
 
 def test_csv_and_command_line(tmp_path, sentence_wav):
     out = tmp_path / 'f.csv'
-    assert main_features([str(sentence_wav), '-o', str(out), '--eq4']) == 0
+    assert cli.main(['features', str(sentence_wav), '-o', str(out), '--eq4']) == 0
     header = out.read_text().splitlines()[0].split(',')
     assert header[:5] == ['time_s', 'intensity', 'f0_hz', 'confidence', 'voiced']
     table = np.loadtxt(out, delimiter=',', skiprows=1)

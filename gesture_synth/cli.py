@@ -1,0 +1,77 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""The ``gesture-synth`` command: one entry point, one subcommand per job.
+
+Each subcommand lives in the module that does the work; this file only parses arguments
+and turns the package's errors into one-line messages (exit status 2, no traceback).
+"""
+
+import argparse
+import importlib
+import logging
+import sys
+
+from .errors import GestureSynthError
+
+#: subcommand -> (module, function, one-line help). The function takes the parsed args.
+COMMANDS = {
+    'features': ('gesture_synth.commands', 'cmd_features',
+                 'write the per-frame prosody features of a speech file as CSV'),
+    'make-corpus': ('gesture_synth.commands', 'cmd_make_corpus',
+                    'make the synthetic speaker: espeak-ng speech + procedural arm motion'),
+    'train': ('gesture_synth.commands', 'cmd_train',
+              'learn a gesture model from speech + motion-capture pairs'),
+    'synthesize': ('gesture_synth.commands', 'cmd_synthesize',
+                   'make arm motion (BVH/CSV/NPZ) for a speech file'),
+    'evaluate': ('gesture_synth.commands', 'cmd_evaluate',
+                 'HSMM synthesis vs baseline vs real motion on held-out pairs'),
+    'tune': ('gesture_synth.commands', 'cmd_tune',
+             'sweep unit-selection weights (alpha, beta) as in the paper, §6.4'),
+    'dxl-emulator': ('gesture_synth.commands', 'cmd_dxl_emulator',
+                     'emulate the Dynamixel servos of a configuration on a pseudo-terminal'),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser with every subcommand's options."""
+    from . import commands
+    parser = argparse.ArgumentParser(prog='gesture-synth', description=__doc__.splitlines()[0])
+    parser.add_argument('-v', '--verbose', action='store_true', help='log progress details')
+    sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+    for name, (_, func, help_text) in COMMANDS.items():
+        sp = sub.add_parser(name, help=help_text, description=help_text)
+        getattr(commands, 'args_' + func[len('cmd_'):])(sp)
+        sp.set_defaults(_target=COMMANDS[name])
+    return parser
+
+
+def main(argv=None) -> int:
+    """Run ``gesture-synth`` with ``argv`` (default: the process arguments)."""
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format='%(levelname)s %(name)s: %(message)s')
+    module, func, _ = args._target
+    try:
+        return int(getattr(importlib.import_module(module), func)(args) or 0)
+    except GestureSynthError as exc:
+        print(f'gesture-synth {args.command}: error: {exc}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

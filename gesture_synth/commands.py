@@ -1,0 +1,204 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""The subcommands of ``gesture-synth``: argument definitions and thin handlers.
+
+Each ``args_<name>(parser)`` declares the options of one subcommand and each
+``cmd_<name>(args)`` runs it by calling the core; neither holds an algorithm.
+"""
+
+import pathlib
+import sys
+
+
+
+# -- features ---------------------------------------------------------------------------
+def args_features(p) -> None:
+    """Options of ``gesture-synth features``."""
+    from .pitch import FMAX_HZ, FMIN_HZ
+    p.add_argument('audio', help='speech file (WAV or FLAC, any rate, mono or stereo)')
+    p.add_argument('-o', '--output', default='-', help='CSV file (default: standard output)')
+    p.add_argument('--fmin', type=float, default=FMIN_HZ, help='lowest pitch [Hz]')
+    p.add_argument('--fmax', type=float, default=FMAX_HZ, help='highest pitch [Hz]')
+    p.add_argument('--eq4', action='store_true',
+                   help='also write the normalised eq. 4 features and their deltas')
+
+
+def cmd_features(args) -> int:
+    """Write one CSV row per 25 ms frame: time_s, intensity, f0_hz, confidence, ..."""
+    from .audio_io import load_speech
+    from .prosody import extract_frames, prosody_features, write_features_csv
+    y, sr = load_speech(args.audio)
+    frames = extract_frames(y, sr=sr, fmin=args.fmin, fmax=args.fmax)
+    features = prosody_features(frames) if args.eq4 else None
+    write_features_csv(sys.stdout if args.output == '-' else args.output, frames, features)
+    return 0
+
+
+# -- make-corpus ------------------------------------------------------------------------
+def args_make_corpus(p) -> None:
+    """Options of ``gesture-synth make-corpus``."""
+    from .corpus import add_arguments
+    add_arguments(p)
+
+
+def cmd_make_corpus(args) -> int:
+    """Make the synthetic speaker's recordings."""
+    from .corpus import main
+    return main(args)
+
+
+# -- train ------------------------------------------------------------------------------
+def args_train(p) -> None:
+    """Options of ``gesture-synth train``."""
+    p.add_argument('folder', nargs='?', help='folder of X.wav + X.bvh pairs (+ X.seeds.csv)')
+    p.add_argument('--audio', nargs='+', default=[], help='speech files (instead of a folder)')
+    p.add_argument('--bvh', nargs='+', default=[], help='motion files, one per speech file')
+    p.add_argument('--seeds', nargs='+', default=[],
+                   help='labelled seed spans (CSV label,start_s,end_s or TextGrid), one per pair')
+    p.add_argument('-o', '--output', required=True, help='model file to write (.npz)')
+    p.add_argument('--mode', choices=('semi', 'unsupervised'), default=None,
+                   help='gesture clustering (default: semi if seed spans are given)')
+    p.add_argument('--prosody-branches', type=int, default=16, help='M_p (default 16)')
+    p.add_argument('--prosody-states', type=int, default=3, help='N_p (default 3)')
+    p.add_argument('--gesture-branches', type=int, default=40,
+                   help='M_g for unsupervised clustering (default 40)')
+    p.add_argument('--gesture-states', type=int, default=10, help='N_g (default 10)')
+    p.add_argument('--joints', nargs=4, default=None, metavar='JOINT',
+                   help='the four arm joints of the BVH (default LeftArm LeftForeArm '
+                        'RightArm RightForeArm)')
+    p.add_argument('--n-iter', type=int, default=15, help='Baum-Welch iterations')
+    p.add_argument('--seed', type=int, default=0, help='random seed')
+    p.add_argument('--plot', default=None, help='duration histogram PNG (default: beside -o)')
+    p.add_argument('--quiet', action='store_true', help='no progress bars')
+
+
+def cmd_train(args) -> int:
+    """Train a model, print its summary and write the Fig. 5-like duration plot."""
+    from .errors import ParameterError
+    from .plots import duration_histograms
+    from .training import find_recordings, Recording, train, TrainingSettings
+    if args.folder:
+        recordings = find_recordings(args.folder)
+    else:
+        if not args.audio or len(args.audio) != len(args.bvh):
+            raise ParameterError('Give a folder, or as many --bvh files as --audio files '
+                                 f'(got {len(args.audio)} audio, {len(args.bvh)} bvh).')
+        if args.seeds and len(args.seeds) != len(args.audio):
+            raise ParameterError('Give one --seeds file per --audio file.')
+        seeds = args.seeds or [None] * len(args.audio)
+        recordings = [Recording(pathlib.Path(a), pathlib.Path(b), s and pathlib.Path(s))
+                      for a, b, s in zip(args.audio, args.bvh, seeds)]
+    mode = args.mode or ('semi' if any(r.seeds for r in recordings) else 'unsupervised')
+    settings = TrainingSettings(mode=mode, prosody_branches=args.prosody_branches,
+                                prosody_states=args.prosody_states,
+                                gesture_branches=args.gesture_branches,
+                                gesture_states=args.gesture_states, n_iter=args.n_iter,
+                                seed=args.seed)
+    if args.joints:
+        settings.joints = tuple(args.joints)
+    model, report = train(recordings, settings, progress=not args.quiet)
+    out = pathlib.Path(args.output)
+    model.save(out)
+    plot = pathlib.Path(args.plot) if args.plot else out.with_suffix('.durations.png')
+    duration_histograms(report.prosodic_unit_durations_s, report.gesture_durations_s, plot)
+    print(report.summary())
+    print(f'model: {out}\nduration histograms: {plot}')
+    return 0
+
+
+# -- synthesize -------------------------------------------------------------------------
+def args_synthesize(p) -> None:
+    """Options of ``gesture-synth synthesize``."""
+    p.add_argument('audio', help='speech file (WAV or FLAC)')
+    p.add_argument('-m', '--model', default=None, help='model file (default: the shipped one)')
+    p.add_argument('-o', '--output', default=None, help='BVH file on the model skeleton')
+    p.add_argument('--csv', default=None, help='also write joint angles as CSV [rad]')
+    p.add_argument('--npz', default=None, help='also write times, angles, labels as NPZ')
+    p.add_argument('--alpha', type=float, default=None, help='unit selection α (eq. 21)')
+    p.add_argument('--beta', type=float, default=None, help='unit selection β (eq. 21)')
+    p.add_argument('--baseline', action='store_true',
+                   help='the paper\'s baseline instead (random phrases, continuity only)')
+    p.add_argument('--seed', type=int, default=0, help='random seed of the baseline')
+
+
+def cmd_synthesize(args) -> int:
+    """Synthesize arm motion for a speech file and write it."""
+    from .errors import ParameterError
+    from . import outputs
+    if not (args.output or args.csv or args.npz):
+        raise ParameterError('Say where to write the motion: -o out.bvh, --csv, or --npz.')
+    result = outputs.synthesize_file(args.audio, model_path=args.model, alpha=args.alpha,
+                                     beta=args.beta, baseline=args.baseline, seed=args.seed)
+    written = outputs.write_all(result, bvh=args.output, csv=args.csv, npz=args.npz)
+    traj = result.trajectory
+    print(f'{len(traj)} frames ({len(traj) / result.fps:.2f} s, speech '
+          f'{result.audio_s:.2f} s), {len(result.segments)} gesture phrases -> '
+          + ', '.join(str(w) for w in written))
+    return 0
+
+
+# -- evaluate / tune ----------------------------------------------------------------------
+def _held_out_arguments(p) -> None:
+    """Options shared by evaluate and tune: the held-out pairs, model and output."""
+    p.add_argument('folder', nargs='?', help='folder of held-out X.wav + X.bvh pairs')
+    p.add_argument('--audio', nargs='+', default=[], help='held-out speech files')
+    p.add_argument('--bvh', nargs='+', default=[], help='their real motion, one per file')
+    p.add_argument('-m', '--model', default=None, help='model file (default: the shipped one)')
+    p.add_argument('-o', '--output', default='evaluation', help='folder for tables and PNGs')
+    p.add_argument('--seed', type=int, default=0, help='random seed (baseline, chance)')
+    p.add_argument('--shifts', type=int, default=10, help='shifts per chance control')
+
+
+def args_evaluate(p) -> None:
+    """Options of ``gesture-synth evaluate``."""
+    _held_out_arguments(p)
+    p.add_argument('--alpha', type=float, default=None, help='unit selection α')
+    p.add_argument('--beta', type=float, default=None, help='unit selection β')
+
+
+def cmd_evaluate(args) -> int:
+    """HSMM synthesis vs baseline vs real motion on held-out pairs (table + PNG)."""
+    from .evaluation import main_evaluate
+    return main_evaluate(args)
+
+
+def args_tune(p) -> None:
+    """Options of ``gesture-synth tune``."""
+    _held_out_arguments(p)
+    p.add_argument('--steps', type=int, default=6, help='grid points per weight (0..1)')
+
+
+def cmd_tune(args) -> int:
+    """Sweep (α, β) on held-out pairs and draw Fig. 6-like maps."""
+    from .evaluation import main_tune
+    return main_tune(args)
+
+
+# -- dxl-emulator -----------------------------------------------------------------------
+def args_dxl_emulator(p) -> None:
+    """Options of ``gesture-synth dxl-emulator``."""
+    p.add_argument('--config', default='config/dynamixel.yaml',
+                   help='the ROS 2 parameter file naming the joints (id, model)')
+    p.add_argument('--time-scale', type=float, default=1.0,
+                   help='simulated seconds per real second of servo motion')
+
+
+def cmd_dxl_emulator(args) -> int:
+    """Serve emulated servos on a pseudo-terminal until Ctrl-C."""
+    from .dynamixel.emulator import main_emulator
+    return main_emulator(args)
+
+
