@@ -24,7 +24,7 @@ import numpy as np
 
 from .animation import TrajectoryBuilder
 from .pool import GesturePool
-from .trajectory import Trajectory, join_trajectories
+from .trajectory import join_trajectories
 from .unit_selection import continuity_cost
 
 

@@ -23,7 +23,6 @@ import pathlib
 import sys
 
 
-
 # -- features ---------------------------------------------------------------------------
 def args_features(p) -> None:
     """Options of ``gesture-synth features``."""
@@ -200,5 +199,3 @@ def cmd_dxl_emulator(args) -> int:
     """Serve emulated servos on a pseudo-terminal until Ctrl-C."""
     from .dynamixel.emulator import main_emulator
     return main_emulator(args)
-
-

@@ -83,7 +83,7 @@ def prosody_on_motion_grid(frames, n: int, fps: float) -> np.ndarray:
 
 def score_methods(synth: Synthesizer, take: HeldOut, *, rng: np.random.Generator,
                   n_shifts: int = 10) -> dict:
-    """Scores of the HSMM synthesis, the baseline and the real motion for one take."""
+    """Score the HSMM synthesis, the baseline and the real motion of one take."""
     decoded = synth.decode(take.audio, WORKING_SR)
     hsmm_traj, _ = synth.realise(decoded.requests)
     base_traj, phrases = baseline_trajectory(synth.model.pool, len(take.audio) / WORKING_SR,
@@ -107,7 +107,7 @@ def score_methods(synth: Synthesizer, take: HeldOut, *, rng: np.random.Generator
 
 def evaluate_recordings(synth: Synthesizer, recordings: list, *, seed: int = 0,
                         n_shifts: int = 10, progress: bool = True) -> dict:
-    """Mean of every score over the held-out recordings, per method."""
+    """Average every score over the held-out recordings, per method."""
     rng = np.random.default_rng(seed)
     per_take = [score_methods(synth, load_held_out(r, synth), rng=rng, n_shifts=n_shifts)
                 for r in tqdm(recordings, desc='evaluate', unit='take', disable=not progress)]
@@ -120,7 +120,7 @@ def evaluate_recordings(synth: Synthesizer, recordings: list, *, seed: int = 0,
 
 
 def format_table(scores: dict) -> str:
-    """A Markdown table of the main scores per method, with the paper's figures beside."""
+    """Return a Markdown table of the main scores per method, the paper's figures beside."""
     methods = list(scores)
     head = '| score | ' + ' | '.join(methods) + ' | paper (HSMM / baseline) |'
     lines = [head, '|' + '---|' * (len(methods) + 2)]
@@ -130,13 +130,13 @@ def format_table(scores: dict) -> str:
             continue
         paper = PAPER.get(key)
         ref = f'{paper["hsmm"]:.2f} / {paper["baseline"]:.2f}' if paper else ''
-        lines.append(f'| {key} | ' + ' | '.join('—' if np.isnan(v) else f'{v:.3f}'
-                                                  for v in vals) + f' | {ref} |')
+        cells = ' | '.join('—' if np.isnan(v) else f'{v:.3f}' for v in vals)
+        lines.append(f'| {key} | {cells} | {ref} |')
     return '\n'.join(lines)
 
 
 def held_out_recordings(args) -> list:
-    """The held-out pairs named on the command line (a folder, or --audio/--bvh lists)."""
+    """Return the held-out pairs named on the command line (folder or --audio/--bvh)."""
     if args.folder:
         return find_recordings(args.folder)
     if not args.audio or len(args.audio) != len(args.bvh):

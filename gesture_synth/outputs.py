@@ -64,7 +64,7 @@ def synthesize_file(audio_path, *, model_path=None, alpha=None, beta=None,
 
 
 def to_arm_motion(result: SynthesisResult) -> ArmMotion:
-    """The trajectory as an ArmMotion in the model's joints and channel orders."""
+    """Return the trajectory as an ArmMotion in the model's joints and channel orders."""
     orders = result.synthesizer.model.settings.get('channel_orders')
     if not orders:
         raise ModelFileError('The model does not record its joints\' channel orders; '

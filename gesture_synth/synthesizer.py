@@ -128,7 +128,7 @@ class Synthesizer:
         return self.model.pool.fps
 
     def new_builder(self) -> TrajectoryBuilder:
-        """Return a trajectory builder bounded by the pool's own motion (steps and joint ranges)."""
+        """Return a trajectory builder bounded by the pool's own steps and joint ranges."""
         pool = self.model.pool
         return TrajectoryBuilder(pool.channel_names, pool.fps, max_step=pool.max_step(),
                                  limits=pool.joint_range())
@@ -161,7 +161,7 @@ class Synthesizer:
         return Decoded(segments, labels, float(loglik), frames, requests)
 
     def realise(self, requests: list, *, alpha: float = None, beta: float = None) -> tuple:
-        """Unit selection (eq. 18–21) and smoothing: return (trajectory, chosen units)."""
+        """Select units (eq. 18–21) and smooth them: return (trajectory, chosen units)."""
         alpha = self.alpha if alpha is None else alpha
         beta = self.beta if beta is None else beta
         units = select_units(self.model.pool, requests, alpha=alpha, beta=beta,

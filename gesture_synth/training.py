@@ -280,13 +280,13 @@ def build_pool(takes: list, segments: list) -> GesturePool:
 
 
 def prosody_prior(takes: list) -> dict:
-    """Mean and spread of the prosody features: the warm-up of live normalisation."""
+    """Return mean and spread of the prosody features: the warm-up of live normalisation."""
     x = np.concatenate([t.prosody_x for t in takes])
     return {'mean': x.mean(axis=0), 'std': x.std(axis=0)}
 
 
 def skeleton_text(rec: Recording) -> str:
-    """The training skeleton with its first frame, as BVH text (to write results on)."""
+    """Return the training skeleton with its first frame as BVH text (to write results on)."""
     bvh = read_bvh(rec.bvh)
     bvh.frames = bvh.frames[:1]
     return format_bvh(bvh)
