@@ -1,0 +1,147 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""audio_source: play a WAV/FLAC file onto the `audio` topic at real-time pace.
+
+Publishes ``audio_common_msgs/AudioDataStamped`` chunks of interleaved S16LE samples on
+``audio`` (header stamp = wall time of the chunk's first sample) and one latched
+``audio_common_msgs/AudioInfo`` on ``audio_info``, as audio_common's capture node does, so
+that the rest of the graph cannot tell a file from a microphone.
+"""
+
+import sys
+
+from audio_common_msgs.msg import AudioDataStamped, AudioInfo
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+import soundfile
+
+from .ros_bridge import (AUDIO_QOS, LATCHED_QOS, bridge_logging, describe, to_time_msg,
+                         unbridge_logging)
+
+
+class AudioSource(Node):
+    """Publish a sound file in chunks at real-time pace (``rate_factor`` times faster)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('audio_source', **kwargs)
+        self.declare_parameter('file', '', describe('WAV/FLAC file to play (read-only).',
+                                                    read_only=True))
+        self.declare_parameter('chunk_ms', 20.0, describe(
+            'Length of one published chunk [ms].', lo=1.0, hi=1000.0))
+        self.declare_parameter('loop', False, describe('Start again at the end of the file.'))
+        self.declare_parameter('rate_factor', 1.0, describe(
+            'Playback speed: 1 = real time, 2 = twice as fast (for tests).', lo=0.01, hi=100.0))
+        self.declare_parameter('frame_id', 'audio', describe('header.frame_id of the chunks.'))
+        path = self.get_parameter('file').value
+        if not path:
+            raise ValueError('audio_source needs the parameter file:=<a WAV or FLAC file>.')
+        self._samples, self._rate = soundfile.read(path, dtype='int16', always_2d=True)
+        self._channels = self._samples.shape[1]
+        self._chunk_ms = float(self.get_parameter('chunk_ms').value)
+        self._rate_factor = float(self.get_parameter('rate_factor').value)
+        self._pos = 0
+        self._t_next = None
+        self._pub = self.create_publisher(AudioDataStamped, 'audio', AUDIO_QOS)
+        info = self.create_publisher(AudioInfo, 'audio_info', LATCHED_QOS)
+        info.publish(AudioInfo(channels=self._channels, sample_rate=int(self._rate),
+                               sample_format='S16LE', bitrate=0, coding_format='wave'))
+        self._info_pub = info
+        self._timer = None
+        self._restart_timer()
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self._log_handler = bridge_logging(self)
+        self.get_logger().info(f'playing {path}: {len(self._samples) / self._rate:.2f} s, '
+                               f'{self._rate} Hz, {self._channels} channel(s)')
+
+    @property
+    def chunk_frames(self) -> int:
+        """Samples (per channel) in one chunk."""
+        return max(1, int(round(self._chunk_ms * 1e-3 * self._rate)))
+
+    def _period_s(self) -> float:
+        return self.chunk_frames / self._rate / self._rate_factor
+
+    def _restart_timer(self) -> None:
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        self._timer = self.create_timer(self._period_s(), self._tick)
+
+    def _on_parameters(self, params) -> SetParametersResult:
+        for p in params:
+            if p.name == 'chunk_ms' and not 1.0 <= float(p.value) <= 1000.0:
+                return SetParametersResult(successful=False,
+                                           reason=f'chunk_ms={p.value} must be in [1, 1000].')
+            if p.name == 'rate_factor' and not 0.01 <= float(p.value) <= 100.0:
+                return SetParametersResult(successful=False,
+                                           reason=f'rate_factor={p.value} must be in '
+                                                  '[0.01, 100].')
+        for p in params:
+            if p.name == 'chunk_ms':
+                self._chunk_ms = float(p.value)
+            elif p.name == 'rate_factor':
+                self._rate_factor = float(p.value)
+        if any(p.name in ('chunk_ms', 'rate_factor') for p in params):
+            self._restart_timer()
+        return SetParametersResult(successful=True)
+
+    def _tick(self) -> None:
+        if self._pos >= len(self._samples):
+            if not self.get_parameter('loop').value:
+                self.destroy_timer(self._timer)
+                self.get_logger().info('end of file')
+                return
+            self._pos = 0
+        now = self.get_clock().now().nanoseconds * 1e-9
+        if self._t_next is None or abs(self._t_next - now) > 0.5:
+            self._t_next = now   # start (or resync after a stall) at the wall clock
+        chunk = self._samples[self._pos:self._pos + self.chunk_frames]
+        msg = AudioDataStamped()
+        msg.header.stamp = to_time_msg(self._t_next)
+        msg.header.frame_id = self.get_parameter('frame_id').value
+        msg.audio.data = np.ascontiguousarray(chunk, dtype='<i2').tobytes()
+        self._pub.publish(msg)
+        self._pos += len(chunk)
+        self._t_next += len(chunk) / self._rate / self._rate_factor
+
+    def destroy_node(self):
+        """Detach the logging bridge, then destroy the node."""
+        unbridge_logging(self._log_handler)
+        return super().destroy_node()
+
+
+def main(args=None) -> int:
+    """Run the audio_source node until shut down."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = AudioSource()
+        rclpy.spin(node)
+    except KeyboardInterrupt:
+        pass
+    except (ValueError, RuntimeError) as exc:
+        print(f'audio_source: {exc}', file=sys.stderr)
+        return 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

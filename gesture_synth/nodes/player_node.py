@@ -1,0 +1,170 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""player_node: planned gesture trajectories in, a steady joint-state stream out.
+
+Subscribes ``gesture_trajectory`` (``trajectory_msgs/JointTrajectory`` with URDF joint names;
+header stamp = wall time of its first point) and publishes ``sensor_msgs/JointState`` on
+``joint_states`` at ``publish_rate_hz``: the queued motion sampled at the wall clock, the rest
+pose when idle, blended over ``blend_s`` and clamped to the URDF limits
+(:class:`gesture_synth.playback.TrajectoryPlayer` does all of that).
+"""
+
+import sys
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import ParameterType, SetParametersResult
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from ..errors import GestureSynthError
+from ..kinematics import load_urdf
+from ..playback import TrajectoryPlayer
+from .ros_bridge import (JOINT_STATE_QOS, TRAJECTORY_QOS, bridge_logging, describe,
+                         joint_state_msg, msg_to_trajectory, share_path, unbridge_logging)
+
+RATE_RANGE = (1.0, 1000.0)
+BLEND_RANGE = (0.0, 10.0)
+
+
+class PlayerNode(Node):
+    """Sample queued JointTrajectory messages at a steady rate onto joint_states."""
+
+    def __init__(self, **kwargs):
+        super().__init__('player_node', **kwargs)
+        self.declare_parameter('urdf', '', describe(
+            "URDF whose moving joints are published and whose limits clamp them ('' = the "
+            'shipped avatar; read-only).', read_only=True))
+        self.declare_parameter('publish_rate_hz', 50.0, describe(
+            'Rate of joint_states [Hz].', lo=RATE_RANGE[0], hi=RATE_RANGE[1]))
+        self.declare_parameter('blend_s', 0.4, describe(
+            'Time to blend between rest and a trajectory [s].', lo=BLEND_RANGE[0],
+            hi=BLEND_RANGE[1]))
+        self.declare_parameter('rest', [0.0], describe(
+            'Rest pose [rad], one per URDF joint in URDF order; [0.0] = all zero.',
+            kind=ParameterType.PARAMETER_DOUBLE_ARRAY))
+        self.declare_parameter('frame_id', '', describe('header.frame_id of joint_states.'))
+        self.declare_parameter('warn_period_s', 2.0, describe(
+            'Shortest time between two warnings about bad trajectories [s].', lo=0.0, hi=60.0))
+        urdf = self.get_parameter('urdf').value or share_path('urdf/avatar.urdf')
+        model = load_urdf(urdf)
+        moving = [j for j in model.joints if j.type != 'fixed' and j.type != 'prismatic']
+        names = [j.name for j in moving]
+        rest = self._rest(self.get_parameter('rest').value, len(names))
+        self.player = TrajectoryPlayer(names, rest, [j.lower for j in moving],
+                                       [j.upper for j in moving],
+                                       blend_s=self.get_parameter('blend_s').value)
+        self._pub = self.create_publisher(JointState, 'joint_states', JOINT_STATE_QOS)
+        self.create_subscription(JointTrajectory, 'gesture_trajectory', self._on_trajectory,
+                                 TRAJECTORY_QOS)
+        self._timer = None
+        self._start_timer(self.get_parameter('publish_rate_hz').value)
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self._log_handler = bridge_logging(self)
+        self.get_logger().info(f'publishing {len(names)} joints of {urdf} at '
+                               f'{self.get_parameter("publish_rate_hz").value:g} Hz')
+
+    @staticmethod
+    def _rest(values, n: int) -> np.ndarray:
+        values = list(values)
+        if values in ([], [0.0]):
+            return np.zeros(n)
+        if len(values) != n:
+            raise ValueError(f'rest has {len(values)} values; the URDF has {n} joints.')
+        return np.asarray(values, dtype=float)
+
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _start_timer(self, rate_hz: float) -> None:
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        self._timer = self.create_timer(1.0 / rate_hz, self._tick)
+
+    def _tick(self) -> None:
+        now = self._now_s()
+        self.player.prune(now)
+        self._pub.publish(joint_state_msg(self.player.joint_names, self.player.sample(now), now,
+                                          self.get_parameter('frame_id').value))
+
+    def _on_trajectory(self, msg: JointTrajectory) -> None:
+        try:
+            traj, start = msg_to_trajectory(msg)
+            if start == 0.0:
+                start = self._now_s()   # an unstamped trajectory plays at once
+            self.player.enqueue(traj, start)
+        except GestureSynthError as exc:
+            self.get_logger().warning(
+                f'ignored a gesture_trajectory: {exc}',
+                throttle_duration_sec=float(self.get_parameter('warn_period_s').value))
+
+    def _on_parameters(self, params) -> SetParametersResult:
+        for p in params:
+            if p.name == 'publish_rate_hz':
+                v = float(p.value)
+                if not RATE_RANGE[0] <= v <= RATE_RANGE[1]:
+                    return SetParametersResult(
+                        successful=False, reason=f'publish_rate_hz={v:g} must be in '
+                                                 f'[{RATE_RANGE[0]:g}, {RATE_RANGE[1]:g}] Hz.')
+            elif p.name == 'blend_s':
+                v = float(p.value)
+                if not BLEND_RANGE[0] <= v <= BLEND_RANGE[1]:
+                    return SetParametersResult(
+                        successful=False, reason=f'blend_s={v:g} must be in '
+                                                 f'[{BLEND_RANGE[0]:g}, {BLEND_RANGE[1]:g}] s.')
+            elif p.name == 'rest':
+                try:
+                    self._rest(p.value, len(self.player.joint_names))
+                except ValueError as exc:
+                    return SetParametersResult(successful=False, reason=str(exc))
+        for p in params:
+            if p.name == 'publish_rate_hz':
+                self._start_timer(float(p.value))
+            elif p.name == 'blend_s':
+                self.player.blend_s = float(p.value)
+            elif p.name == 'rest':
+                self.player.rest = np.clip(self._rest(p.value, len(self.player.joint_names)),
+                                           self.player.lower, self.player.upper)
+        return SetParametersResult(successful=True)
+
+    def destroy_node(self):
+        """Detach the logging bridge, then destroy the node."""
+        unbridge_logging(self._log_handler)
+        return super().destroy_node()
+
+
+def main(args=None) -> int:
+    """Run the player_node until shut down."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PlayerNode()
+        rclpy.spin(node)
+    except KeyboardInterrupt:
+        pass
+    except (ValueError, RuntimeError) as exc:
+        print(f'player_node: {exc}', file=sys.stderr)
+        return 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,178 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""What every node shares: QoS profiles, the logging bridge, message <-> core conversions.
+
+The core logs with :mod:`logging`; :func:`bridge_logging` forwards those records to the
+node's ROS logger so that they reach ``/rosout``. Only rclpy API that Humble also has.
+"""
+
+import logging
+import os
+import pathlib
+
+from builtin_interfaces.msg import Duration, Time
+import numpy as np
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType)
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from ..errors import ParameterError
+from ..trajectory import Trajectory
+
+PACKAGE = 'gesture_synth'
+
+#: Audio chunks: reliable (a lost chunk is a gap in the prosody), deep enough for 2 s of
+#: 20 ms chunks. Matches audio_common's capture node (reliable, depth 10).
+AUDIO_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                       history=HistoryPolicy.KEEP_LAST)
+#: Latched topics (audio_info, robot_description style): a late subscriber gets the last one.
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                         history=HistoryPolicy.KEEP_LAST)
+#: Planned trajectories and labels: reliable, a few in flight.
+TRAJECTORY_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                            history=HistoryPolicy.KEEP_LAST)
+#: joint_states: reliable publisher (matches robot_state_publisher's best-effort
+#: subscription and reliable ones alike), shallow: only the newest pose matters.
+JOINT_STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                             history=HistoryPolicy.KEEP_LAST)
+
+
+class RosLogHandler(logging.Handler):
+    """A logging handler that writes records to a ROS node's logger."""
+
+    def __init__(self, node):
+        super().__init__()
+        self._log = node.get_logger()
+
+    def emit(self, record: logging.LogRecord) -> None:
+        """Forward one record at the matching ROS severity."""
+        msg = self.format(record)
+        if record.levelno >= logging.ERROR:
+            self._log.error(msg)
+        elif record.levelno >= logging.WARNING:
+            self._log.warning(msg)
+        elif record.levelno >= logging.INFO:
+            self._log.info(msg)
+        else:
+            self._log.debug(msg)
+
+
+def bridge_logging(node, name: str = PACKAGE, level: int = logging.INFO) -> RosLogHandler:
+    """Send the core's log records (logger ``name``) to the node's ROS logger."""
+    handler = RosLogHandler(node)
+    handler.setFormatter(logging.Formatter('%(name)s: %(message)s'))
+    core = logging.getLogger(name)
+    core.addHandler(handler)
+    core.setLevel(level)
+    return handler
+
+
+def unbridge_logging(handler: RosLogHandler, name: str = PACKAGE) -> None:
+    """Undo :func:`bridge_logging` (call before destroying the node)."""
+    logging.getLogger(name).removeHandler(handler)
+
+
+def share_path(relative: str) -> str:
+    """Return the path of ``relative`` (e.g. ``'urdf/avatar.urdf'``) in the package share.
+
+    The installed share directory when the package is in the ament index (colcon install),
+    else the source tree (pip / editable install).
+    """
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        base = get_package_share_directory(PACKAGE)
+    except (ImportError, LookupError, ValueError):
+        base = str(pathlib.Path(__file__).resolve().parents[2])
+    path = os.path.join(base, relative)
+    if not os.path.exists(path):
+        raise ParameterError(f'{relative!r} is not in the package share ({base}); give an '
+                             'absolute path instead.')
+    return path
+
+
+def describe(description: str, *, lo=None, hi=None, step=0.0, read_only=False,
+             kind=None) -> ParameterDescriptor:
+    """Return a ParameterDescriptor with a description and an optional [lo, hi] range."""
+    d = ParameterDescriptor(description=description, read_only=read_only)
+    if kind is not None:
+        d.type = kind
+    if lo is not None and isinstance(lo, int) and isinstance(hi, int):
+        d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=int(step))]
+        d.type = ParameterType.PARAMETER_INTEGER
+    elif lo is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi),
+                                                     step=float(step))]
+        d.type = ParameterType.PARAMETER_DOUBLE
+    return d
+
+
+def to_time_msg(t_s: float) -> Time:
+    """Convert seconds to builtin_interfaces/Time."""
+    ns = int(round(t_s * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def from_time_msg(stamp) -> float:
+    """Convert builtin_interfaces/Time (or Duration) to seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def to_duration_msg(t_s: float) -> Duration:
+    """Convert seconds (>= 0) to builtin_interfaces/Duration."""
+    ns = int(round(t_s * 1e9))
+    return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def trajectory_to_msg(traj: Trajectory, start_s: float, frame_id: str = '') -> JointTrajectory:
+    """Return traj as a JointTrajectory whose header stamp is when its first point plays."""
+    msg = JointTrajectory()
+    msg.header.stamp = to_time_msg(start_s)
+    msg.header.frame_id = frame_id
+    msg.joint_names = list(traj.joint_names)
+    t0 = traj.times[0] if len(traj) else 0.0
+    for t, row in zip(traj.times, traj.positions):
+        msg.points.append(JointTrajectoryPoint(positions=[float(v) for v in row],
+                                               time_from_start=to_duration_msg(t - t0)))
+    return msg
+
+
+def msg_to_trajectory(msg: JointTrajectory) -> tuple:
+    """Return (Trajectory, start time [s]) of a JointTrajectory; ParameterError if malformed."""
+    names = list(msg.joint_names)
+    if len(set(names)) != len(names):
+        raise ParameterError(f'JointTrajectory names a joint twice: {names}.')
+    rows = []
+    for k, p in enumerate(msg.points):
+        if len(p.positions) != len(names):
+            raise ParameterError(f'JointTrajectory point {k} has {len(p.positions)} positions '
+                                 f'for {len(names)} joints.')
+        rows.append(list(p.positions))
+    times = [from_time_msg(p.time_from_start) for p in msg.points]
+    traj = Trajectory(names, np.asarray(times, dtype=float),
+                      np.asarray(rows, dtype=float).reshape(len(times), len(names)))
+    return traj, from_time_msg(msg.header.stamp)
+
+
+def joint_state_msg(names, positions, stamp_s: float, frame_id: str = '') -> JointState:
+    """Return a JointState of positions [rad] at stamp_s [s]."""
+    msg = JointState()
+    msg.header.stamp = to_time_msg(stamp_s)
+    msg.header.frame_id = frame_id
+    msg.name = list(names)
+    msg.position = [float(v) for v in positions]
+    return msg

@@ -1,0 +1,92 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Helpers for the node tests with the real rclpy: one context per test, a spinning thread.
+
+Every test run gets its own ROS_DOMAIN_ID (from the process id) so that parallel runs on
+one machine, and a running ROS graph, do not hear each other.
+"""
+
+import contextlib
+import os
+import threading
+import time
+
+import pytest
+
+rclpy = pytest.importorskip('rclpy', reason='the real rclpy is not installed: '
+                                            'run scripts/setup_ros.sh')
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
+
+#: Domain of this test run: 1..200 (valid DDS domains on Linux go to 232).
+DOMAIN_ID = 1 + os.getpid() % 200
+
+
+def require_audio_msgs():
+    """Skip the test unless the audio_common_msgs build of setup_ros.sh is importable."""
+    return pytest.importorskip('audio_common_msgs.msg',
+                               reason='audio_common_msgs is not built: run scripts/setup_ros.sh')
+
+
+@contextlib.contextmanager
+def ros_context():
+    """Yield an initialised rclpy Context on this run's domain; shut it down afterwards."""
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN_ID)
+    try:
+        yield ctx
+    finally:
+        if ctx.ok():
+            rclpy.shutdown(context=ctx)
+
+
+class Spinner:
+    """Spin nodes in a background thread; stop and destroy them on exit.
+
+    Use as ``with Spinner(ctx, node_a, node_b) as spin: spin.wait_for(lambda: ..., 5.0)``.
+    """
+
+    def __init__(self, ctx, *nodes):
+        self.ctx = ctx
+        self.nodes = list(nodes)
+        self.executor = MultiThreadedExecutor(num_threads=2, context=ctx)
+        for node in self.nodes:
+            self.executor.add_node(node)
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self):
+        with contextlib.suppress(ExternalShutdownException):
+            self.executor.spin()
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.executor.shutdown(timeout_sec=2.0)
+        self._thread.join(timeout=5.0)
+        for node in self.nodes:
+            node.destroy_node()
+        return False
+
+    @staticmethod
+    def wait_for(predicate, timeout_s: float = 10.0, poll_s: float = 0.01) -> bool:
+        """Return True as soon as predicate() holds, False after timeout_s."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            time.sleep(poll_s)
+        return bool(predicate())

@@ -1,0 +1,127 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""player_node with the real rclpy: steady joint_states, limits, rest, bad input survives."""
+
+import pathlib
+
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from gesture_synth.kinematics import joint_limits
+from rosutil import ros_context, Spinner
+
+pytestmark = pytest.mark.ros
+URDF = pathlib.Path(__file__).resolve().parents[1] / 'urdf' / 'avatar.urdf'
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def _graph(ctx, **params):
+    import rclpy
+    from gesture_synth.nodes.player_node import PlayerNode
+    from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS, TRAJECTORY_QOS
+    overrides = [Parameter('urdf', value=str(URDF))]
+    overrides += [Parameter(k, value=v) for k, v in params.items()]
+    player = PlayerNode(context=ctx, parameter_overrides=overrides)
+    probe = rclpy.create_node('test_probe', context=ctx)
+    states = []
+    probe.create_subscription(JointState, 'joint_states', states.append, JOINT_STATE_QOS)
+    pub = probe.create_publisher(JointTrajectory, 'gesture_trajectory', TRAJECTORY_QOS)
+    return player, probe, states, pub
+
+
+def _trajectory(names, positions, start_s, dt=0.02):
+    from gesture_synth.nodes.ros_bridge import to_duration_msg, to_time_msg
+    msg = JointTrajectory()
+    msg.header.stamp = to_time_msg(start_s)
+    msg.joint_names = list(names)
+    for k, row in enumerate(positions):
+        msg.points.append(JointTrajectoryPoint(positions=[float(v) for v in row],
+                                               time_from_start=to_duration_msg(k * dt)))
+    return msg
+
+
+def test_steady_rate_rest_pose_and_limits():
+    with ros_context() as ctx:
+        player, probe, states, pub = _graph(ctx, publish_rate_hz=100.0, blend_s=0.1)
+        limits = joint_limits(URDF)
+        names = list(limits)
+        with Spinner(ctx, player, probe) as spin:
+            assert spin.wait_for(lambda: len(states) >= 20 and pub.get_subscription_count())
+            idle = list(states)
+            # a trajectory far outside the limits, starting now, 0.6 s long
+            now = player.get_clock().now().nanoseconds * 1e-9
+            pub.publish(_trajectory(names, np.full((31, len(names)), 9.0), now + 0.05))
+            n0 = len(states)
+            assert spin.wait_for(lambda: len(states) >= n0 + 60)
+            moving = list(states)[n0:]
+            assert spin.wait_for(lambda: len(states) >= n0 + 120)
+    assert all(list(m.name) == names for m in idle)
+    for m in idle:
+        np.testing.assert_allclose(m.position, 0.0, atol=0)        # rest pose when idle
+    lo = np.array([limits[n][0] for n in names])
+    hi = np.array([limits[n][1] for n in names])
+    pos = np.array([m.position for m in moving])
+    assert np.all(pos >= lo - 1e-12) and np.all(pos <= hi + 1e-12)
+    assert np.any(np.isclose(pos, hi).all(axis=1))                 # it did play, clamped
+    stamps = np.array([_stamp(m) for m in idle + moving])
+    period = np.median(np.diff(stamps))
+    assert period == pytest.approx(0.01, rel=0.2)
+
+
+def test_bad_trajectories_do_not_kill_it():
+    with ros_context() as ctx:
+        player, probe, states, pub = _graph(ctx, publish_rate_hz=50.0)
+        with Spinner(ctx, player, probe) as spin:
+            assert spin.wait_for(lambda: len(states) >= 3 and pub.get_subscription_count())
+            pub.publish(_trajectory(['no_such_joint'], [[1.0]], 0.0))
+            bad = _trajectory(['left_elbow', 'right_elbow'], [[1.0, 1.0]], 0.0)
+            bad.points[0].positions = [1.0]                          # too few positions
+            pub.publish(bad)
+            n0 = len(states)
+            assert spin.wait_for(lambda: len(states) >= n0 + 10)
+    assert len(player.player) == 0
+
+
+def test_unstamped_trajectory_plays_at_once():
+    with ros_context() as ctx:
+        player, probe, states, pub = _graph(ctx, publish_rate_hz=50.0, blend_s=0.0)
+        with Spinner(ctx, player, probe) as spin:
+            assert spin.wait_for(lambda: len(states) >= 3 and pub.get_subscription_count())
+            pub.publish(_trajectory(['left_elbow'], np.full((200, 1), 1.0), 0.0))
+            i = player.player.joint_names.index('left_elbow')
+            assert spin.wait_for(lambda: states and states[-1].position[i] == 1.0)
+
+
+def test_bad_parameters_are_refused_with_a_reason():
+    with ros_context() as ctx:
+        player, probe, _, _ = _graph(ctx)
+        try:
+            for name, value in (('publish_rate_hz', 0.0), ('publish_rate_hz', 5000.0),
+                                ('blend_s', -1.0), ('rest', [0.1, 0.2])):
+                result, = player.set_parameters([Parameter(name, value=value)])
+                assert not result.successful, name
+                assert result.reason, name
+            result, = player.set_parameters([Parameter('publish_rate_hz', value=20.0)])
+            assert result.successful
+            assert player.get_parameter('publish_rate_hz').value == 20.0
+        finally:
+            player.destroy_node()
+            probe.destroy_node()
