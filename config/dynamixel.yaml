@@ -5,6 +5,9 @@
 # Per joint: id (bus ID), model (ROBOTIS name), offset (servo horn angle from its centre
 # at joint angle 0, rad), direction (+1/-1), gear_ratio (servo turns per joint turn),
 # lower/upper (joint limits), rest (rest pose), max_velocity (rad/s, optional).
+# Joint angles follow the avatar URDF (urdf/avatar.urdf), whose left and right joints share
+# one sign convention: a mirrored servo mounting is `direction: -1`, not mirrored limits.
+# The limits here lie inside the URDF's; the node can also intersect them (`urdf:`).
 dynamixel_arms:
   ros__parameters:
     port: /dev/ttyUSB0
@@ -26,7 +29,7 @@ dynamixel_arms:
     joints:
       left_shoulder_pitch:
         {id: 1, model: XM430-W350, offset: 0.0, direction: 1, gear_ratio: 1.0,
-         lower: -1.57, upper: 1.57, rest: 0.0}
+         lower: -0.9, upper: 1.57, rest: 0.0}
       left_shoulder_roll:
         {id: 2, model: XM430-W350, offset: 0.0, direction: 1, gear_ratio: 1.0,
          lower: -0.2, upper: 1.57, rest: 0.1}
@@ -38,10 +41,10 @@ dynamixel_arms:
          lower: 0.0, upper: 2.2, rest: 0.3}
       right_shoulder_pitch:
         {id: 5, model: XM430-W350, offset: 0.0, direction: -1, gear_ratio: 1.0,
-         lower: -1.57, upper: 1.57, rest: 0.0}
+         lower: -0.9, upper: 1.57, rest: 0.0}
       right_shoulder_roll:
         {id: 6, model: XM430-W350, offset: 0.0, direction: -1, gear_ratio: 1.0,
-         lower: -1.57, upper: 0.2, rest: -0.1}
+         lower: -0.2, upper: 1.57, rest: 0.1}
       right_shoulder_yaw:
         {id: 7, model: XL430-W250, offset: 0.0, direction: -1, gear_ratio: 1.0,
          lower: -1.2, upper: 1.2, rest: 0.0}

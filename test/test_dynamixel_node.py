@@ -1,0 +1,120 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""dynamixel_arms with the real rclpy over the emulator: the lifecycle, step by step."""
+
+import pathlib
+
+import pytest
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from gesture_synth.dynamixel.config import load_config
+from gesture_synth.dynamixel.driver import rad_to_tick
+from gesture_synth.dynamixel.emulator import Emulator, servos_from_config
+from rosutil import ros_context, Spinner
+
+pytestmark = pytest.mark.ros
+REPO = pathlib.Path(__file__).resolve().parents[1]
+YAML = REPO / 'config' / 'dynamixel.yaml'
+URDF = REPO / 'urdf' / 'avatar.urdf'
+
+
+def _torques(emu, config):
+    return [emu.torque(j.dxl_id) for j in config.joints]
+
+
+def _node(ctx, device):
+    from gesture_synth.nodes.dynamixel_node import DynamixelArmNode
+    overrides = [Parameter('port', value=device), Parameter('latency_timer_ms', value=50.0),
+                 Parameter('rest_velocity', value=4.0), Parameter('watchdog_s', value=30.0),
+                 Parameter('diagnostics_period_s', value=0.1),
+                 Parameter('urdf', value=str(URDF))]
+    return DynamixelArmNode(context=ctx, parameter_overrides=overrides)
+
+
+def test_lifecycle_configure_activate_command_deactivate_cleanup():
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.lifecycle import TransitionCallbackReturn as R
+    from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS
+    config = load_config(YAML)
+    with Emulator(servos_from_config(config), time_scale=20.0) as emu, ros_context() as ctx:
+        node = _node(ctx, emu.device)
+        probe = rclpy.create_node('dxl_probe', context=ctx)
+        measured, diags = [], []
+        probe.create_subscription(JointState, 'dynamixel/joint_states', measured.append,
+                                  JOINT_STATE_QOS)
+        probe.create_subscription(DiagnosticArray, 'diagnostics', diags.append, 10)
+        cmd_pub = probe.create_publisher(JointState, 'joint_states', JOINT_STATE_QOS)
+        with Spinner(ctx, node, probe) as spin:
+            assert node.trigger_configure() == R.SUCCESS
+            assert node.arm is not None and node.arm.missing == set()
+            assert not any(_torques(emu, config))          # configured: still relaxed
+            assert node.trigger_activate() == R.SUCCESS
+            assert all(_torques(emu, config))              # active: torque on
+            assert spin.wait_for(lambda: cmd_pub.get_subscription_count() > 0)
+            goal = {'left_elbow': 1.0, 'right_shoulder_pitch': 0.4,
+                    'right_shoulder_roll': 9.0,            # beyond the limit: clamped
+                    'tail': 0.2}                           # unknown: rejected, logged
+            msg = JointState(name=list(goal), position=list(goal.values()))
+
+            def arrived():
+                cmd_pub.publish(msg)
+                pos = measured[-1] if measured else None
+                if pos is None:
+                    return False
+                got = dict(zip(pos.name, pos.position))
+                return abs(got['left_elbow'] - 1.0) < 0.01 and abs(
+                    got['right_shoulder_roll'] - 1.57) < 0.01
+
+            assert spin.wait_for(arrived, 10.0, poll_s=0.02)
+            elbow = config.joint('left_elbow')
+            assert emu.read_field(4, 'goal_position') == rad_to_tick(elbow, 1.0)
+            assert spin.wait_for(lambda: len(diags) > 0)
+            status = {s.name: s for s in diags[-1].status}
+            assert len(status) == 8
+            assert all(s.level == s.OK for s in status.values())
+            assert node.trigger_deactivate() == R.SUCCESS
+            assert not any(_torques(emu, config))          # deactivated: at rest, relaxed
+            assert emu.read_field(4, 'goal_position') == rad_to_tick(elbow, elbow.rest)
+            n = len(measured)
+            cmd_pub.publish(msg)                           # inactive: commands are ignored
+            spin.wait_for(lambda: False, 0.2)
+            assert emu.read_field(4, 'goal_position') == rad_to_tick(elbow, elbow.rest)
+            assert len(measured) == n
+            assert node.trigger_cleanup() == R.SUCCESS
+            assert node.arm is None
+            assert not any(_torques(emu, config))
+
+
+def test_configure_fails_cleanly_without_a_bus():
+    from rclpy.lifecycle import TransitionCallbackReturn as R
+    with ros_context() as ctx:
+        node = _node(ctx, '/nonexistent/tty')
+        with Spinner(ctx, node):
+            assert node.trigger_configure() == R.FAILURE
+            assert node.arm is None
+
+
+def test_parameters_mirror_the_yaml():
+    config = load_config(YAML)
+    with ros_context() as ctx:
+        node = _node(ctx, '/dev/null')
+        try:
+            got = node.arm_config()
+        finally:
+            node.destroy_node()
+    assert got.joints == config.joints
+    assert got.port == '/dev/null' and got.latency_timer_ms == 50.0
