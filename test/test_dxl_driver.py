@@ -278,3 +278,9 @@ def test_duplicate_ids_and_unreadable_files(tmp_path):
     bad.write_text('- 1\n- 2\n')
     with pytest.raises(ParameterError, match='ros__parameters'):
         load_config(bad)
+
+
+def test_write_positions_refuses_unknown_joints(rig):
+    emu, arm = rig
+    with pytest.raises(ParameterError, match=r"unknown joints \['tail'\]"):
+        arm.write_positions({'tail': 0.0})

@@ -232,3 +232,10 @@ def test_cli_prints_the_device_and_stops_on_sigint():
         code = proc.wait(timeout=10)
         proc.stdout.close()
     assert code == 0
+
+
+def test_read_only_fields_refuse_writes(bus):
+    emu, port, ph = bus
+    assert ph.write4ByteTxRx(port, 1, 132, 100)[1] == p.ERR_ACCESS   # present position
+    assert ph.write2ByteTxRx(port, 3, 0, 1)[1] == p.ERR_ACCESS       # XL-320 model number
+    assert emu.read_field(1, 'present_position') == 2048

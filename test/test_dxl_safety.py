@@ -61,13 +61,16 @@ class FakeArm:
         self.torque = False
         self.position = {n: 0.0 for n in names}
         self.errors = {}
+        self.missing = set()
 
     def read_state(self):
-        return ArmState(position=dict(self.position), hardware_error=dict(self.errors))
+        return ArmState(position={n: q for n, q in self.position.items()
+                                  if n not in self.missing},
+                        hardware_error=dict(self.errors), missing=tuple(sorted(self.missing)))
 
     def write_positions(self, positions):
         self.goals.append(dict(positions))
-        self.position.update(positions)
+        self.position.update({n: q for n, q in positions.items() if n not in self.missing})
 
     def set_torque(self, on):
         self.torque = on
@@ -319,3 +322,26 @@ def test_torque_off_after_sigint(tmp_path):
         assert emu.servos[4].goal_log[-1] == rad_to_tick(elbow, elbow.rest)
         assert max(emu.servos[4].goal_log) <= rad_to_tick(elbow, 0.9) + 1
         assert not math.isnan(emu.read_field(4, 'present_position'))
+
+
+def test_a_servo_that_comes_back_is_followed_from_where_it_is():
+    sup, arm, clock = _supervisor()
+    sup.start()
+    for _ in range(3):
+        sup.command({'left_elbow': 2.0})
+        sup.step()
+    target_before = sup.filter.target['left_elbow']
+    arm.missing.add('left_elbow')
+    sup.step()
+    arm.position['left_elbow'] = 0.2     # it fell while it was unpowered
+    read = arm.read_state
+
+    def back_on_reping():                # as the driver: it answers a re-ping in the read
+        arm.missing.clear()
+        return read()
+    arm.read_state = back_on_reping
+    sup.step()
+    assert target_before > 1.0
+    assert sup.filter.target['left_elbow'] == pytest.approx(0.2)
+    out = sup.command({'left_elbow': 2.0})
+    assert out['left_elbow'] == pytest.approx(0.2 + 3.0 * sup.config.command_period_s)

@@ -73,6 +73,10 @@ INDIRECT_SLOTS = 28
 EEPROM_END = {'X': 64, 'MX2': 64, 'XL320': 24}
 TABLE_SIZE = {'X': 662, 'MX2': 662, 'XL320': 53}
 
+# read-only address ranges [start, stop) per family (model, firmware, status, present values)
+READ_ONLY = {'X': ((0, 7), (70, 71), (120, 168)), 'MX2': ((0, 7), (70, 71), (120, 168)),
+             'XL320': ((0, 3), (37, 47), (49, 51))}
+
 # operating-mode value of position control
 POSITION_MODE = {'X': 3, 'MX2': 3, 'XL320': 2}
 

@@ -334,9 +334,17 @@ class DynamixelArm:
     def write_positions(self, positions: Mapping[str, float]) -> None:
         """Send goal positions (rad) in one SYNC_WRITE per address layout.
 
-        Joints that are missing are skipped; names must be configured joints (the safety
-        filter has already rejected anything else).
+        Joints that are missing are skipped.
+
+        Raises
+        ------
+        ParameterError
+            For a joint name that is not configured (the safety filter rejects those first).
         """
+        unknown = set(positions) - set(self.joints)
+        if unknown:
+            raise ParameterError(f'unknown joints {sorted(unknown)}; configured: '
+                                 f'{list(self.joints)}')
         groups = {}
         for name, q in positions.items():
             if name in self.missing:

@@ -179,6 +179,8 @@ class Servo:
         if not data or addr + len(data) > len(self.table):
             return p.ERR_ACCESS
         targets = [self._map(a) for a in range(addr, addr + len(data))]
+        if any(lo <= a < hi for a in targets for lo, hi in ct.READ_ONLY[self.family]):
+            return p.ERR_ACCESS | self._alert()
         if self.torque and min(targets) < ct.EEPROM_END[self.family]:
             return p.ERR_ACCESS | self._alert()
         goal, gsize = ct.field(self.family, 'goal_position')

@@ -227,6 +227,7 @@ class ArmSupervisor:
         self.faults = {}
         self.state = None
         self._returning_since = 0.0
+        self._missing = set()
         self._lock = threading.Lock()
 
     @property
@@ -239,6 +240,7 @@ class ArmSupervisor:
         self.state = self.arm.read_state()
         self.filter.reset(self.rest)
         self.filter.reset(self.state.position)
+        self._missing = set(getattr(self.state, 'missing', ()))
         self.arm.write_positions(self.filter.target)
         self.arm.set_torque(True)
         self.watchdog.feed()
@@ -273,11 +275,22 @@ class ArmSupervisor:
             if self.mode in ('following', 'returning', 'holding'):
                 self.arm.write_positions(self.filter.target)
             self.state = self.arm.read_state()
+            self._resync_returned(self.state)
             self._check_faults(self.state)
             if reached and (self._near_rest(self.state) or self.clock() - self._returning_since
                             > self.config.shutdown_timeout_s):
                 self._at_rest(self.config.on_watchdog)
             return self.state
+
+    def _resync_returned(self, state) -> None:
+        """Restart the rate limit of a servo that answers again from where it really is."""
+        missing = set(getattr(state, 'missing', ()))
+        back = {n: state.position[n] for n in self._missing - missing if n in state.position}
+        if back:
+            self.filter.reset(back)
+            logger.info('joints %s are back: following from their measured pose',
+                        sorted(back))
+        self._missing = missing
 
     def _near_rest(self, state) -> bool:
         return all(abs(state.position.get(n, q) - q) <= self.config.rest_tolerance
