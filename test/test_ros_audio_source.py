@@ -16,10 +16,11 @@
 
 import numpy as np
 import pytest
-from rclpy.parameter import Parameter
 import soundfile
 
-from rosutil import require_audio_msgs, ros_context, Spinner
+from rosutil import require_audio_msgs, ros_context, Spinner  # skips this module without rclpy
+
+from rclpy.parameter import Parameter  # noqa: E402, I100
 
 pytestmark = pytest.mark.ros
 

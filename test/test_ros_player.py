@@ -18,12 +18,13 @@ import pathlib
 
 import numpy as np
 import pytest
-from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from gesture_synth.kinematics import joint_limits
-from rosutil import ros_context, Spinner
+from rosutil import ros_context, Spinner  # skips this module without rclpy
+
+from rclpy.parameter import Parameter  # noqa: E402, I100
+from sensor_msgs.msg import JointState  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
 
 pytestmark = pytest.mark.ros
 URDF = pathlib.Path(__file__).resolve().parents[1] / 'urdf' / 'avatar.urdf'
