@@ -254,7 +254,7 @@ def add_export_bag_arguments(p) -> None:
 def main_export_bag(args) -> int:
     """Run ``gesture-synth export-bag``: synthesize, retarget, write the bag."""
     from .audio_io import load_speech
-    from .baseline import baseline_trajectory
+    from .render import baseline_motion
     from .retarget import Retargeter
     from .synthesizer import Synthesizer
     urdf = pathlib.Path(args.urdf) if args.urdf else resource_path('urdf/avatar.urdf')
@@ -263,9 +263,7 @@ def main_export_bag(args) -> int:
     y, sr = load_speech(args.audio)
     synth = Synthesizer.load(args.model)
     if args.baseline:
-        traj = baseline_trajectory(synth.model.pool, len(y) / sr, fps=synth.fps,
-                                   rng=np.random.default_rng(args.seed),
-                                   builder=synth.new_builder())
+        traj = baseline_motion(synth, len(y) / sr, args.seed)
     else:
         traj = synth.plan(y, sr).trajectory
     out = export_bag(args.output, retarget.apply(traj), (y, sr), urdf_path=str(urdf),

@@ -478,7 +478,7 @@ def _video_codec(exe: str) -> list:
     out = subprocess.run([exe, '-hide_banner', '-encoders'], capture_output=True,
                          text=True).stdout
     if 'libx264' in out:
-        return ['-c:v', 'libx264', '-preset', 'veryfast', '-crf', '20']
+        return ['-c:v', 'libx264', '-preset', 'superfast', '-crf', '20', '-tune', 'animation']
     return ['-c:v', 'mpeg4', '-q:v', '3']
 
 
@@ -577,6 +577,14 @@ def add_render_arguments(p) -> None:
     p.add_argument('--quiet', action='store_true', help='no progress bar')
 
 
+def baseline_motion(synth, duration_s: float, seed: int) -> Trajectory:
+    """Return the paper's baseline (§6.1) for a Synthesizer's pool, as a Trajectory."""
+    from .baseline import baseline_trajectory
+    out = baseline_trajectory(synth.model.pool, duration_s, fps=synth.fps,
+                              rng=np.random.default_rng(seed), builder=synth.new_builder())
+    return out[0] if isinstance(out, tuple) else out  # (trajectory, phrases) or trajectory
+
+
 def performance_tracks(args):
     """Synthesize the tracks to show for parsed ``render`` arguments.
 
@@ -590,7 +598,6 @@ def performance_tracks(args):
     urdf : pathlib.Path
     """
     from .audio_io import load_speech
-    from .baseline import baseline_trajectory
     from .retarget import Retargeter
     from .synthesizer import Synthesizer
     urdf = pathlib.Path(args.urdf) if args.urdf else resource_path('urdf/avatar.urdf')
@@ -604,9 +611,7 @@ def performance_tracks(args):
         from .bvh import read_bvh
         from .motion import arm_motion
         real = arm_motion(read_bvh(args.compare)).to_trajectory()
-        base = baseline_trajectory(synth.model.pool, len(y) / sr, fps=synth.fps,
-                                   rng=np.random.default_rng(args.seed),
-                                   builder=synth.new_builder())
+        base = baseline_motion(synth, len(y) / sr, args.seed)
         tracks = [('real motion', retarget.apply(real)), tracks[0],
                   ('baseline', retarget.apply(base))]
     return tracks, (y, sr), plan, list(synth.model.class_names), urdf

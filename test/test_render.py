@@ -207,3 +207,43 @@ def test_ffmpeg_failure_is_reported(model, tmp_path):
     with pytest.raises(render.GestureSynthError, match='ffmpeg failed'):
         render.render_video([('x', pose(model))], speech(1.0), tmp_path / 'no' / 'a.mp4',
                             urdf=URDF, size=(320, 240), progress=False)
+
+
+def tiny_model(zeggs, folder: pathlib.Path) -> pathlib.Path:
+    """Train a small model on the ZEGGS take (a few seconds) and return its path."""
+    from gesture_synth.training import Recording, train, TrainingSettings
+    settings = TrainingSettings(mode='unsupervised', prosody_branches=4, prosody_states=2,
+                                gesture_branches=4, gesture_states=3, n_iter=3)
+    model, _ = train([Recording(zeggs['wav'], zeggs['bvh'])], settings, progress=False)
+    model.save(folder / 'tiny.npz')
+    return folder / 'tiny.npz'
+
+
+def speech_clip(zeggs, path: pathlib.Path, start_s: float, end_s: float) -> pathlib.Path:
+    """Write a piece of the ZEGGS speech to path (at run time only) and return path."""
+    import soundfile
+    from gesture_synth.audio_io import load_speech
+    y, sr = load_speech(zeggs['wav'])
+    soundfile.write(path, y[int(start_s * sr):int(end_s * sr)], sr)
+    return path
+
+
+@pytest.mark.slow
+def test_render_command_compares_real_hsmm_and_baseline(zeggs, tmp_path):
+    import argparse
+    model_path = tiny_model(zeggs, tmp_path)
+    wav = speech_clip(zeggs, tmp_path / 'clip.wav', 5.0, 7.0)
+    parser = argparse.ArgumentParser()
+    render.add_render_arguments(parser)
+    args = parser.parse_args([str(wav), '-m', str(model_path), '-o', str(tmp_path / 'c.mp4'),
+                              '--compare', str(zeggs['bvh']), '--size', '960', '240',
+                              '--still', str(tmp_path / 'c.png'), '--quiet'])
+    assert render.main_render(args) == 0
+    streams = ffprobe_streams(tmp_path / 'c.mp4')
+    assert abs(streams['video'] - 2.0) <= 1 / 30 + 1e-6
+    assert abs(streams['audio'] - 2.0) <= 0.05
+    img = np.asarray(Image.open(tmp_path / 'c.png').convert('RGB'))
+    assert img.shape == (240, 960, 3)
+    for k in range(3):  # every column shows a left arm
+        column = img[:, k * 320:(k + 1) * 320]
+        assert (column == render.COLOURS['left']).all(axis=2).sum() > 20
