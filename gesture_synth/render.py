@@ -45,6 +45,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from .errors import GestureSynthError, ParameterError
 from .kinematics import forward_kinematics, load_urdf
+from .timing import HOP_S
 from .trajectory import Trajectory
 
 logger = logging.getLogger(__name__)
@@ -346,7 +347,7 @@ class FrameRasterizer:
         t0, t1 = page * self.page_s, (page + 1) * self.page_s
         band_h = max(4, (y1 - y0) // 8)
         for cls, start, n in self.class_track:
-            s, e = max(start * 0.025, t0), min((start + n) * 0.025, t1)
+            s, e = max(start * HOP_S, t0), min((start + n) * HOP_S, t1)
             if e > s:
                 draw.rectangle([self._strip_x(s, page), y0 + 2, self._strip_x(e, page),
                                 y0 + 2 + band_h], fill=CLASS_COLOURS[int(cls) % 8])
@@ -360,8 +361,8 @@ class FrameRasterizer:
         for key, values in (('intensity', np.asarray(self.prosody.intensity, dtype=float)),
                             ('f0', np.asarray(self.prosody.f0_hz, dtype=float))):
             v = np.where(values > 0, values, np.nan) if key == 'f0' else values
-            lo, hi = np.nanmin(v) if np.isfinite(v).any() else 0, np.nanmax(v) if \
-                np.isfinite(v).any() else 1
+            finite = v[np.isfinite(v)]
+            lo, hi = (finite.min(), finite.max()) if len(finite) else (0.0, 1.0)
             y = bottom - (v[sel] - lo) / max(hi - lo, 1e-9) * (bottom - top)
             x = self._strip_x(t[sel], page)
             for run in _finite_runs(y):
