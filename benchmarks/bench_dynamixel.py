@@ -38,6 +38,7 @@ sys.path.insert(0, str(REPO))
 
 from gesture_synth.dynamixel.config import load_config  # noqa: E402
 from gesture_synth.dynamixel.driver import DynamixelArm  # noqa: E402
+from gesture_synth.errors import DynamixelError  # noqa: E402
 
 YAML = REPO / 'config' / 'dynamixel.yaml'
 
@@ -53,28 +54,35 @@ def _wire_ms(n: int, sync: bool) -> float:
 
 
 def _time_cycles(arm: DynamixelArm, n_cycles: int, individually: bool,
-                 rng: np.random.Generator) -> np.ndarray:
+                 rng: np.random.Generator) -> tuple:
+    """Return the cycle times (s) and the number of cycles that failed (a reply timeout)."""
     joints = arm.config.joints
     times = np.empty(n_cycles)
+    failed = 0
     for k in range(n_cycles):
         goal = {j.name: float(rng.uniform(max(j.lower, j.rest - 0.1), min(j.upper, j.rest + 0.1)))
                 for j in joints}
         t0 = time.perf_counter()
-        if individually:
-            arm.write_positions_individually(goal)
-        else:
-            arm.write_positions(goal)
-        state = arm.read_state(individually=individually)
+        try:
+            if individually:
+                arm.write_positions_individually(goal)
+            else:
+                arm.write_positions(goal)
+            state = arm.read_state(individually=individually)
+        except DynamixelError:
+            state = None
         times[k] = time.perf_counter() - t0
-        if state.missing:
-            raise RuntimeError(f'servos went missing during the benchmark: {state.missing}')
-    return times
+        if state is None or state.missing or arm.errors:
+            failed += 1
+            arm.errors.clear()
+            arm.reping()
+    return times, failed
 
 
 def run(quick: bool) -> str:
     """Return the Markdown table of the cycle times (median, p99) and control rates."""
     n_cycles = 100 if quick else 1000
-    config = load_config(YAML, latency_timer_ms=50.0, reping_period_s=1e9)
+    config = load_config(YAML, latency_timer_ms=200.0, reping_period_s=1e9)
     proc = subprocess.Popen([sys.executable, '-m', 'gesture_synth.dynamixel.emulator',
                              '--config', str(YAML), '--time-scale', '1'],
                             stdout=subprocess.PIPE, text=True, cwd=str(REPO))
@@ -98,15 +106,15 @@ def run(quick: bool) -> str:
             proc.wait()
         proc.stdout.close()
     n = len(config.joints)
-    base = np.median(results['sync write + sync read'])
+    base = np.median(results['sync write + sync read'][0])
     lines = [f'Dynamixel control cycle, {n} servos over a pty, {n_cycles} cycles',
              '', '| method | median (ms) | p99 (ms) | rate at median (Hz) | '
-             'ratio to sync (median) | 1 Mbaud wire time (ms) |',
-             '|---|---|---|---|---|---|']
-    for (name, t), sync in zip(results.items(), (True, False)):
+             'ratio to sync (median) | failed cycles | 1 Mbaud wire time (ms) |',
+             '|---|---|---|---|---|---|---|']
+    for (name, (t, failed)), sync in zip(results.items(), (True, False)):
         med, p99 = np.median(t), np.percentile(t, 99)
         lines.append(f'| {name} | {med * 1e3:.2f} | {p99 * 1e3:.2f} | {1.0 / med:.0f} | '
-                     f'{med / base:.2f} | {_wire_ms(n, sync):.2f} |')
+                     f'{med / base:.2f} | {failed} | {_wire_ms(n, sync):.2f} |')
     return '\n'.join(lines)
 
 

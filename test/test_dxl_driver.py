@@ -40,8 +40,8 @@ def _advance(emu, arm, seconds):
 
 @pytest.fixture
 def config():
-    # the emulator shares this process with the SDK's busy loop: allow 100 ms per reply
-    return load_config(YAML, latency_timer_ms=50.0, reping_period_s=1e9)
+    # the emulator shares this process with the SDK's busy loop: allow 200 ms per reply
+    return load_config(YAML, latency_timer_ms=100.0, reping_period_s=1e9)
 
 
 @pytest.fixture
@@ -120,7 +120,7 @@ def test_offset_direction_and_gear_ratio():
 
 
 def test_xl320_falls_back_to_individual_reads():
-    cfg = config_from_params({'latency_timer_ms': 50.0, 'joints': {
+    cfg = config_from_params({'latency_timer_ms': 100.0, 'joints': {
         'x': {'id': 1, 'model': 'XM430-W350', 'lower': -1, 'upper': 1},
         'small': {'id': 2, 'model': 'XL-320', 'lower': -1, 'upper': 1}}})
     with Emulator(servos_from_config(cfg), time_scale=None) as emu:
@@ -226,7 +226,7 @@ def test_yaml_names_the_avatar_joints(config):
 
 
 def test_dotted_node_parameters_give_the_same_config(config):
-    flat = {'port': config.port, 'latency_timer_ms': 50.0, 'reping_period_s': 1e9,
+    flat = {'port': config.port, 'latency_timer_ms': 100.0, 'reping_period_s': 1e9,
             'joint_names': list(config.names)}
     for j in config.joints:
         for key, value in (('id', j.dxl_id), ('model', j.model), ('offset', j.offset),

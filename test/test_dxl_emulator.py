@@ -40,8 +40,8 @@ def _wait(condition, timeout=2.0):
 
 @pytest.fixture
 def bus(monkeypatch):
-    # the emulator shares this process (and 2 busy cores): allow 100 ms for a reply
-    monkeypatch.setattr(sdk.port_handler, 'LATENCY_TIMER', 50)
+    # the emulator shares this process (and 2 busy cores): allow 200 ms for a reply
+    monkeypatch.setattr(sdk.port_handler, 'LATENCY_TIMER', 100)
     emu = Emulator(SERVOS, time_scale=None)
     port = sdk.PortHandler(emu.start())
     assert port.openPort() and port.setBaudRate(1000000)

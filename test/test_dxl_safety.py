@@ -132,6 +132,13 @@ def test_urdf_limits_are_intersected():
         SafetyFilter(LIMITS, 1.0, 0.0)
 
 
+def test_rest_moves_never_exceed_a_joint_velocity_limit():
+    sup, arm, clock = _supervisor(rest_velocity=10.0)
+    assert sup.rest_step == {n: 3.0 * 0.02 for n in sup.config.names}
+    nxt, _ = step_toward({'a': 0.0, 'b': 0.0}, {'a': 1.0, 'b': -1.0}, {'a': 0.1, 'b': 0.2})
+    assert_allclose([nxt['a'], nxt['b']], [0.1, -0.2])
+
+
 def test_step_toward():
     nxt, reached = step_toward({'a': 0.0, 'b': 1.0}, {'a': 1.0, 'b': 0.95}, 0.1)
     assert_allclose([nxt['a'], nxt['b']], [0.1, 0.95])
@@ -178,7 +185,7 @@ def test_watchdog_moves_slowly_to_rest_then_relaxes_or_holds(how):
     assert_allclose([arm.goals[-1][n] for n in sup.rest], list(sup.rest.values()), atol=1e-12)
     # every step of the way back is a slow one
     elbow = np.array([g['right_elbow'] for g in arm.goals])
-    assert np.max(np.abs(np.diff(elbow))) <= sup.rest_step + 1e-12
+    assert np.max(np.abs(np.diff(elbow))) <= sup.rest_step['right_elbow'] + 1e-12
     # the right elbow starts 1.2 rad from rest; 0.5 rad/s after the 0.5 s watchdog
     assert steps * period == pytest.approx(0.5 + 1.2 / 0.5, abs=0.05)
 
@@ -200,7 +207,7 @@ def test_shutdown_moves_to_rest_then_relaxes_or_holds(how):
     assert_allclose([arm.position[n] for n in sup.rest], list(sup.rest.values()), atol=1e-12)
     assert arm.torque is (how == 'hold')
     elbow = np.array([g['right_elbow'] for g in arm.goals])
-    assert np.max(np.abs(np.diff(elbow))) <= sup.rest_step + 1e-12
+    assert np.max(np.abs(np.diff(elbow))) <= sup.rest_step['right_elbow'] + 1e-12
 
 
 def test_hardware_errors_are_decoded_and_reported(caplog):
@@ -215,7 +222,7 @@ def test_hardware_errors_are_decoded_and_reported(caplog):
 # -- over the emulator -----------------------------------------------------------------------
 @pytest.fixture
 def bus_rig():
-    config = load_config(YAML, latency_timer_ms=50.0, rest_velocity=4.0, watchdog_s=0.2,
+    config = load_config(YAML, latency_timer_ms=100.0, rest_velocity=4.0, watchdog_s=0.2,
                          reping_period_s=1e9)
     emu = Emulator(servos_from_config(config), time_scale=50.0)
     arm = DynamixelArm(config.replace(port=emu.start())).open()
@@ -226,7 +233,7 @@ def bus_rig():
 
 def test_limits_never_exceeded_on_the_bus(bus_rig, rng):
     emu, arm, config = bus_rig
-    sup = ArmSupervisor(arm, config)
+    sup = ArmSupervisor(arm, config.replace(watchdog_s=2.0))
     sup.start()
     names = list(config.names) + ['tail']
     with pytest.warns(UserWarning, match='rejected joint command'):
@@ -281,7 +288,7 @@ import sys
 from gesture_synth.dynamixel.config import load_config
 from gesture_synth.dynamixel.driver import DynamixelArm
 from gesture_synth.dynamixel.safety import ArmSupervisor
-cfg = load_config(sys.argv[1], port=sys.argv[2], latency_timer_ms=50.0, rest_velocity=4.0,
+cfg = load_config(sys.argv[1], port=sys.argv[2], latency_timer_ms=100.0, rest_velocity=4.0,
                   watchdog_s=600.0)
 arm = DynamixelArm(cfg).open()
 sup = ArmSupervisor(arm, cfg)

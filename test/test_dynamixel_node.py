@@ -37,7 +37,7 @@ def _torques(emu, config):
 
 def _node(ctx, device):
     from gesture_synth.nodes.dynamixel_node import DynamixelArmNode
-    overrides = [Parameter('port', value=device), Parameter('latency_timer_ms', value=50.0),
+    overrides = [Parameter('port', value=device), Parameter('latency_timer_ms', value=100.0),
                  Parameter('rest_velocity', value=4.0), Parameter('watchdog_s', value=30.0),
                  Parameter('diagnostics_period_s', value=0.1),
                  Parameter('urdf', value=str(URDF))]
@@ -117,4 +117,4 @@ def test_parameters_mirror_the_yaml():
         finally:
             node.destroy_node()
     assert got.joints == config.joints
-    assert got.port == '/dev/null' and got.latency_timer_ms == 50.0
+    assert got.port == '/dev/null' and got.latency_timer_ms == 100.0

@@ -91,8 +91,10 @@ def merge_limits(limits: Mapping[str, tuple], urdf_limits: Optional[Mapping] = N
 
 
 def step_toward(current: Mapping[str, float], goal: Mapping[str, float],
-                max_step: float) -> tuple:
+                max_step) -> tuple:
     """Move every joint of ``current`` at most ``max_step`` rad toward ``goal``.
+
+    ``max_step`` is one value (rad) or a mapping joint name -> rad.
 
     Returns
     -------
@@ -104,7 +106,8 @@ def step_toward(current: Mapping[str, float], goal: Mapping[str, float],
     nxt = {}
     for name, q in current.items():
         g = goal.get(name, q)
-        nxt[name] = q + min(max(g - q, -max_step), max_step)
+        step = max_step[name] if isinstance(max_step, Mapping) else max_step
+        nxt[name] = q + min(max(g - q, -step), step)
     reached = all(abs(goal.get(n, q) - q) <= 1e-12 for n, q in nxt.items())
     return nxt, reached
 
@@ -231,9 +234,13 @@ class ArmSupervisor:
         self._lock = threading.Lock()
 
     @property
-    def rest_step(self) -> float:
-        """The largest step (rad) of a slow move to rest."""
-        return self.config.rest_velocity * self.config.command_period_s
+    def rest_step(self) -> dict:
+        """Joint name -> largest step (rad) of a slow move to rest.
+
+        ``rest_velocity * command_period_s``, but never more than the joint's own limit.
+        """
+        return {n: min(self.config.rest_velocity * self.config.command_period_s, step)
+                for n, step in self.filter.max_step.items()}
 
     def start(self) -> None:
         """Begin from the measured pose, torque on, and follow commands."""
