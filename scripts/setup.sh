@@ -9,7 +9,11 @@ for arg in "$@"; do [ "$arg" = "--ros" ] && want_ros=1; done
 
 need=()
 for tool in espeak-ng sox ffmpeg; do command -v "$tool" >/dev/null || need+=("$tool"); done
+command -v xmllint >/dev/null || need+=(libxml2-utils)
 ldconfig -p 2>/dev/null | grep -q libsndfile || need+=(libsndfile1)
+if [ "$want_ros" = 1 ]; then
+  for tool in cmake g++; do command -v "$tool" >/dev/null || need+=("$tool"); done
+fi
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     apt-get update -qq
