@@ -27,6 +27,7 @@ Usage: ``python benchmarks/bench_decode.py [--quick]``.
 """
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -166,15 +167,16 @@ def run(quick: bool) -> str:
         for x in labels[:500]:
             dec.push(x)
         ts = np.empty(len(labels) - 500)
+        cpu = np.empty(len(labels) - 500)
         for i, x in enumerate(labels[500:]):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             dec.push(x)
-            ts[i] = time.perf_counter() - t0
+            ts[i], cpu[i] = time.perf_counter() - t0, time.thread_time() - c0
         rows.append((f'`IncrementalDecoder.push`, lag {lag} frames ({lag * 0.025:g} s)', 7,
                      float(np.sum(ts)) * HOUR / len(ts), np.nan,
-                     f'per frame: median {np.median(ts) * 1e6:.0f} µs, '
-                     f'p99 {np.percentile(ts, 99) * 1e6:.0f} µs, max {ts.max() * 1e3:.1f} ms '
-                     f'({len(ts)} frames)'))
+                     f'per frame wall: median {np.median(ts) * 1e6:.0f} µs, '
+                     f'p99 {np.percentile(ts, 99) * 1e6:.0f} µs, max {ts.max() * 1e3:.1f} ms; '
+                     f'CPU p99 {np.percentile(cpu, 99) * 1e6:.0f} µs ({len(ts)} frames)'))
     out = ['| decoder | M | s per hour (144000 frames, D = 400) | × ours | how |',
            '|---|---|---|---|---|']
     for name, m, t, ratio, note in rows:
@@ -182,6 +184,8 @@ def run(quick: bool) -> str:
         rs = '' if np.isnan(ratio) else f'{ratio:.3g}'
         out.append(f'| {name} | {m} | {ts} | {rs} | {note} |')
     out.append('')
+    out.append(f'Load average while running: {os.getloadavg()[0]:.1f} on {os.cpu_count()} '
+               'cores (wall times include preemption by other work).')
     out.append('chadhmm was not measured: `pip install chadhmm` pulls torch and the CUDA '
                'wheels (several GB).')
     return '\n'.join(out)

@@ -23,8 +23,9 @@ survivors share the root, that phrase is on every path that can still become opt
 it is committed (survivor-path convergence); it never changes afterwards.
 
 When the lag bound forces a decision (frames older than ``lag_frames`` still uncommitted),
-the best survivor (right-censored score) is chosen and its phrases are committed up to the
-first boundary that satisfies the bound; the recursion is then constrained (entries at the
+the best survivor (right-censored score) among those that can meet the bound is chosen and
+its phrases are committed up to its first boundary at least lag/2 frames old (or all of its
+closed phrases); the recursion is then constrained (entries at the
 new boundary may only come from the committed phrase) and replayed over the window, so the
 future stays consistent with the commitment. If every survivor is still inside one long
 open phrase, the best way to end a phrase exactly now is committed instead.
@@ -193,7 +194,9 @@ class IncrementalDecoder:
     def _force(self, scan) -> list:
         """Meet the lag bound: commit the best survivor's phrases up to frame t - lag."""
         h, t, R, Rb = self.model, self._t, self._R, self._Rb
-        target = max(t - self.lag_frames, t - h.d_max)
+        # commit up to half the lag (not just the bound) so that forcing, and its replay of
+        # the window, happens at most every lag/2 frames: amortised O(M·D) a frame
+        target = t - min(self.lag_frames // 2, h.d_max)
         rs, rj = int(scan[5]), int(scan[6])
         out = []
         if rs >= 0:
