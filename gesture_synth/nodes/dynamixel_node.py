@@ -29,7 +29,6 @@ file of the same form overrides them), plus ``config_file``, ``urdf`` and
 ``diagnostics_period_s``. They are read at *configure*.
 """
 
-import pathlib
 import sys
 import warnings
 
@@ -46,10 +45,9 @@ from ..dynamixel.driver import DynamixelArm
 from ..dynamixel.safety import ArmSupervisor
 from ..errors import GestureSynthError
 from .ros_bridge import (JOINT_STATE_QOS, TRAJECTORY_QOS, bridge_logging, describe,
-                         to_time_msg, unbridge_logging)
+                         share_path, to_time_msg, unbridge_logging)
 
 NODE_NAME = 'dynamixel_arms'
-DEFAULT_CONFIG = pathlib.Path(__file__).resolve().parents[2] / 'config' / 'dynamixel.yaml'
 JOINT_KEYS = ('id', 'model', 'offset', 'direction', 'gear_ratio', 'lower', 'upper', 'rest',
               'max_velocity')
 
@@ -81,15 +79,16 @@ class DynamixelArmNode(LifecycleNode):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         self._log_handler = bridge_logging(self)
-        self.declare_parameter('config_file', str(DEFAULT_CONFIG), describe(
-            'YAML whose dynamixel_arms parameters are the defaults (read at start).',
-            read_only=True))
+        self.declare_parameter('config_file', '', describe(
+            "YAML whose dynamixel_arms parameters are the defaults, read at start ('' = the "
+            "package's config/dynamixel.yaml).", read_only=True))
         self.declare_parameter('urdf', '', describe(
             "URDF whose joint limits are intersected with the YAML's ('' = YAML only).",
             read_only=True))
         self.declare_parameter('diagnostics_period_s', 1.0, describe(
             'Period of the diagnostics [s].', lo=0.05, hi=60.0))
-        base = load_config(self.get_parameter('config_file').value)
+        base = load_config(self.get_parameter('config_file').value
+                           or share_path('config/dynamixel.yaml'))
         self._declare_config(base)
         self.arm = None
         self.supervisor = None
