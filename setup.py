@@ -62,6 +62,7 @@ setup(
         'PyYAML>=6',
         'tqdm>=4.60',
         'matplotlib>=3.6',
+        'Pillow>=9',
     ],
     extras_require={
         'dynamixel': ['dynamixel-sdk>=3.7.31', 'pyserial>=3.5'],
@@ -73,7 +74,7 @@ setup(
         'dev': [
             'pytest>=7', 'flake8>=6', 'flake8-docstrings', 'pep257', 'praat-parselmouth>=0.4',
             'dynamixel-sdk>=3.7.31', 'pyserial>=3.5', 'rosbags>=0.10', 'yourdfpy>=0.0.56',
-            'imageio-ffmpeg>=0.4',
+            'imageio-ffmpeg>=0.4', 'gaussian-hsmm==0.1.0',
         ],
     },
     zip_safe=True,

@@ -40,6 +40,10 @@ COMMANDS = {
                  'HSMM synthesis vs baseline vs real motion on held-out pairs'),
     'tune': ('gesture_synth.commands', 'cmd_tune',
              'sweep unit-selection weights (alpha, beta) as in the paper, §6.4'),
+    'render': ('gesture_synth.commands', 'cmd_render',
+               'render the avatar to MP4 with the speech (front and side views)'),
+    'export-bag': ('gesture_synth.commands', 'cmd_export_bag',
+                   'write a performance as a rosbag2 (MCAP) that ros2 bag play and Foxglove read'),
     'dxl-emulator': ('gesture_synth.commands', 'cmd_dxl_emulator',
                      'emulate the Dynamixel servos of a configuration on a pseudo-terminal'),
 }

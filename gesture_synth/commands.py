@@ -186,6 +186,31 @@ def cmd_tune(args) -> int:
     return main_tune(args)
 
 
+# -- render / export-bag -----------------------------------------------------------------
+def args_render(p) -> None:
+    """Options of ``gesture-synth render``."""
+    from .render import add_render_arguments
+    add_render_arguments(p)
+
+
+def cmd_render(args) -> int:
+    """Render the avatar with the synthesized (and optionally real and baseline) motion."""
+    from .render import main_render
+    return main_render(args)
+
+
+def args_export_bag(p) -> None:
+    """Options of ``gesture-synth export-bag``."""
+    from .bag_export import add_export_bag_arguments
+    add_export_bag_arguments(p)
+
+
+def cmd_export_bag(args) -> int:
+    """Write joint states, TF, robot description and audio as a rosbag2."""
+    from .bag_export import main_export_bag
+    return main_export_bag(args)
+
+
 # -- dxl-emulator -----------------------------------------------------------------------
 def args_dxl_emulator(p) -> None:
     """Options of ``gesture-synth dxl-emulator``."""

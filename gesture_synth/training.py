@@ -92,6 +92,7 @@ class Take:
     name: str
     audio: np.ndarray
     motion: ArmMotion
+    frames: prosody.ProsodyFrames
     prosody_x: np.ndarray
     gesture_x: np.ndarray
     seeds: list = field(default_factory=list)   # (label, start_s, end_s)
@@ -159,7 +160,7 @@ def load_take(rec: Recording, settings: TrainingSettings) -> Take:
     y = y[:int(round(min(audio_s, motion_s) * WORKING_SR))]
     frames = prosody.extract_frames(y, sr=WORKING_SR)
     seeds = labels_io.read_labels(rec.seeds) if rec.seeds else []
-    return Take(rec.wav.stem, y, motion, prosody.prosody_features(frames),
+    return Take(rec.wav.stem, y, motion, frames, prosody.prosody_features(frames),
                 gesture_features(motion), [tuple(s) for s in seeds])
 
 
@@ -280,9 +281,10 @@ def build_pool(takes: list, segments: list) -> GesturePool:
 
 
 def prosody_prior(takes: list) -> dict:
-    """Return mean and spread of the prosody features: the warm-up of live normalisation."""
-    x = np.concatenate([t.prosody_x for t in takes])
-    return {'mean': x.mean(axis=0), 'std': x.std(axis=0)}
+    """Return the raw prosody statistics of all the speech: warm-up of live normalisation."""
+    stats = prosody.NormStats.from_frames(
+        prosody.ProsodyFrames.concatenate([t.frames for t in takes]))
+    return {'mean': stats.mean, 'std': stats.std}
 
 
 def skeleton_text(rec: Recording) -> str:
