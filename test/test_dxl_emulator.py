@@ -239,3 +239,16 @@ def test_read_only_fields_refuse_writes(bus):
     assert ph.write4ByteTxRx(port, 1, 132, 100)[1] == p.ERR_ACCESS   # present position
     assert ph.write2ByteTxRx(port, 3, 0, 1)[1] == p.ERR_ACCESS       # XL-320 model number
     assert emu.read_field(1, 'present_position') == 2048
+
+
+def test_reply_delay_beyond_the_timeout_is_no_answer(monkeypatch):
+    monkeypatch.setattr(sdk.port_handler, 'LATENCY_TIMER', 100)   # 202 ms to answer
+    with Emulator({1: 'XM430-W350'}, reply_delay_s=0.3) as emu:
+        port = sdk.PortHandler(emu.device)
+        assert port.openPort()
+        ph = sdk.PacketHandler(2.0)
+        assert ph.ping(port, 1)[1] == sdk.COMM_RX_TIMEOUT
+        emu.reply_delay_s = 0.01
+        time.sleep(0.35)                                          # let the late reply pass
+        assert ph.ping(port, 1)[:2] == (1020, 0)
+        port.closePort()

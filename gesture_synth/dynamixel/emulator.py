@@ -96,7 +96,7 @@ class Servo:
         self.table[addr:addr + size] = (int(value) & ((1 << 8 * size) - 1)).to_bytes(size,
                                                                                      'little')
 
-    def factory_reset(self, keep_id: bool = False) -> None:
+    def factory_reset(self) -> None:
         """Reset the control table to factory values (as FACTORY_RESET does)."""
         m = self.model
         self.table = bytearray(ct.TABLE_SIZE[self.family])
