@@ -279,6 +279,14 @@ class _BranchGaussianHMM(hmm.GaussianHMM):
         self.n_states = n_states
         self.penalty = None  # [shape=(n_frames, S)] added to the log-likelihood while fitting
 
+    def _get_n_fit_scalars_per_param(self):
+        """Count free parameters of the structured model (hmmlearn counts a dense S×S)."""
+        counts = super()._get_n_fit_scalars_per_param()
+        n_total = self.n_components
+        counts['s'] = self.n_branches - 1
+        counts['t'] = int(topology_mask(self.n_branches, self.n_states).sum()) - n_total
+        return counts
+
     def loglik(self, x: np.ndarray) -> np.ndarray:
         """Return emission log-likelihoods [shape=(n_frames, S)].
 
@@ -697,9 +705,10 @@ class ParallelBranchHMM:
         lengths = _check_lengths(lengths, len(X))
         m, n = int(self.n_branches), int(self.n_states)
         names = self._names(m)
-        if len(X) < m * n:
+        if len(X) < max(m * n, 2):
             raise ParameterError(f'X has {len(X)} frames; {m} branches of {n} states need at '
-                                 f'least {m * n}. Use fewer branches or states, or more data.')
+                                 f'least {max(m * n, 2)}. Use fewer branches or states, or more '
+                                 'data.')
         seeds = np.random.default_rng(_seed_int(self.random_state)).integers(
             2 ** 31 - 1, size=int(self.n_init))
         short = min(int(self.n_iter), _RESTART_ITER) if self.n_init > 1 else int(self.n_iter)
