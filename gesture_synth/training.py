@@ -71,6 +71,8 @@ class TrainingSettings:
     n_iter: int = 15
     d_max: int = D_MAX_FRAMES
     seed: int = 0
+    merge_repeats: bool = True
+    duration_bandwidth: float = 5.0
     alpha: float = 0.2
     beta: float = 0.5
 
@@ -213,7 +215,8 @@ def train(recordings: list, settings: TrainingSettings = None, *,
     grid = [motion_to_prosody_segments(seg, t.motion.fps, len(lab))
             for seg, t, lab in zip(gesture_segments, takes, prosody_labels)]
     hsmm = HSMM.estimate(list(zip(grid, prosody_labels)), n_states=len(class_names),
-                         n_labels=settings.prosody_branches, d_max=settings.d_max)
+                         n_labels=settings.prosody_branches, d_max=settings.d_max,
+                         duration_bandwidth=settings.duration_bandwidth)
     steps.update()
     pool = build_pool(takes, gesture_segments)
     steps.update()
@@ -261,7 +264,25 @@ def fit_gestures(takes: list, settings: TrainingSettings) -> tuple:
         hmm.fit(x, lengths=lengths)
         names = [f'g{k}' for k in range(settings.gesture_branches)]
     segments = hmm.predict_segments(x, lengths=lengths)
+    if settings.merge_repeats:
+        segments = [merge_repeats(s) for s in segments]
     return hmm, names, segments
+
+
+def merge_repeats(segments: list) -> list:
+    """Join consecutive segments of the same class into one gesture phrase.
+
+    A left-to-right branch that runs through its states and re-enters itself mostly marks
+    a hold or a second beat inside one phrase, not a new phrase: left split, such phrases
+    would bias the duration model (eq. 16) towards short durations.
+    """
+    out = []
+    for label, start, n in segments:
+        if out and out[-1][0] == label and out[-1][1] + out[-1][2] == start:
+            out[-1] = (label, out[-1][1], out[-1][2] + n)
+        else:
+            out.append((label, start, n))
+    return out
 
 
 def build_pool(takes: list, segments: list) -> GesturePool:
