@@ -115,11 +115,22 @@ class HSMM:
         Emission pmf b_j(k) over the K prosody labels, eq. 10.
     D : array_like [shape=(M, d_max)]
         Duration pmf, ``D[j, n-1]`` = P(n frames), eq. 11.
+    emission_weight : float
+        Exponent w on every emission probability, b_j(ξ)^w, in decoding and scoring (1: the
+        paper's HSMM). Frame-level prosody labels are strongly correlated (a prosodic unit
+        spans about ten frames), so eq. 17 with w = 1 counts the same evidence about ten
+        times and lets it outvote the duration model: phrases come out too short. w ≈ 1 /
+        (mean prosodic-unit length in frames) weighs each unit once.
 
     Zeros are allowed everywhere (log 0 = -inf is handled exactly).
     """
 
-    def __init__(self, pi, A, B, D):
+    def __init__(self, pi, A, B, D, *, emission_weight: float = 1.0):
+        w = float(emission_weight)
+        if not (np.isfinite(w) and w > 0):
+            raise ParameterError(f'emission_weight must be a positive number, got '
+                                 f'{emission_weight!r}; 1 is the plain HSMM.')
+        self.emission_weight = w
         self.pi = _as_pmf(pi, 'pi', 1)
         m = self.pi.shape[0]
         self.A = _as_pmf(A, 'A', 2, allow_zero_rows=True)
@@ -140,7 +151,7 @@ class HSMM:
         self.log_D = _log(self.D)
         log_b = _log(self.B)
         self.b_zero = self.B == 0
-        self.log_b_finite = np.where(self.b_zero, 0.0, log_b)
+        self.log_b_finite = np.where(self.b_zero, 0.0, self.emission_weight * log_b)
         surv = np.cumsum(self.D[:, ::-1], axis=1)[:, ::-1]      # P(dur >= n), n = 1..d_max
         self.log_surv = _log(np.clip(surv, 0.0, 1.0))
         self.ldr = np.ascontiguousarray(self.log_D[:, ::-1])
@@ -230,7 +241,7 @@ class HSMM:
         states, lens = seg[:, 0], seg[:, 2]
         if np.any(lens > self.d_max):
             return -np.inf
-        log_b = _log(self.B)[:, lab]
+        log_b = self.emission_weight * _log(self.B)[:, lab]
         total = self.log_pi[states[0]] + self.log_A[states[:-1], states[1:]].sum()
         dur = self.log_D[states, lens - 1]
         if right_censored:
@@ -318,7 +329,7 @@ class HSMM:
     def to_dict(self) -> dict:
         """Return the parameters as plain float64 arrays (keys pi, A, B, D) for the model file."""
         return {'pi': self.pi.copy(), 'A': self.A.copy(), 'B': self.B.copy(),
-                'D': self.D.copy()}
+                'D': self.D.copy(), 'emission_weight': np.array(self.emission_weight)}
 
     @classmethod
     def from_dict(cls, d: dict) -> 'HSMM':
@@ -326,7 +337,8 @@ class HSMM:
         missing = {'pi', 'A', 'B', 'D'} - set(d)
         if missing:
             raise ParameterError(f'HSMM parameters lack {sorted(missing)}; expected pi, A, B, D.')
-        return cls(d['pi'], d['A'], d['B'], d['D'])
+        return cls(d['pi'], d['A'], d['B'], d['D'],
+                   emission_weight=float(d.get('emission_weight', 1.0)))
 
 
 def _backtrace(T: int, j: int, last: int, dur_all: np.ndarray, prev_all: np.ndarray) -> list:

@@ -167,7 +167,7 @@ class Synthesizer:
         units = select_units(self.model.pool, requests, alpha=alpha, beta=beta,
                              candidates=self.candidates)
         builder = self.new_builder()
-        parts = [builder.append(self._scaled(self.model.pool.phrase(u)), r.start_s,
+        parts = [builder.append(self.scaled(self.model.pool.phrase(u)), r.start_s,
                                 r.duration_s, r.label) for r, u in zip(requests, units)]
         return join_trajectories(parts, self.model.channel_names), units
 
@@ -187,7 +187,26 @@ class Synthesizer:
         return [PhraseRequest(int(seg[0]), float(a), float(b - a), vec)
                 for seg, a, b, vec in zip(segments, starts, ends, vectors)]
 
-    def _scaled(self, frames: np.ndarray) -> np.ndarray:
+    # -- live timing ----------------------------------------------------------------------
+    def push(self, samples: np.ndarray) -> Trajectory:
+        """Live timing: feed speech at the working rate; return the newly committed samples.
+
+        Nothing returned is revised later; the samples trail the speech by at most
+        ``lag_s`` (see :mod:`gesture_synth.live`).
+        """
+        if self._live is None:
+            from .live import LiveSynthesizer
+            self._live = LiveSynthesizer(self)
+        return self._live.push(samples)
+
+    def flush(self) -> Trajectory:
+        """Live timing: end the utterance, return the rest, and get ready for a new one."""
+        if self._live is None:
+            return join_trajectories([], self.model.channel_names)
+        out, self._live = self._live.flush(), None
+        return out
+
+    def scaled(self, frames: np.ndarray) -> np.ndarray:
         """Scale a phrase around the pool's mean pose by the amplitude parameter."""
         if self.amplitude == 1.0:
             return frames

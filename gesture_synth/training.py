@@ -73,6 +73,7 @@ class TrainingSettings:
     seed: int = 0
     merge_repeats: bool = True
     duration_bandwidth: float = 5.0
+    emission_weight: float = None            # None: 1 / mean prosodic-unit length (frames)
     alpha: float = 0.2
     beta: float = 0.5
 
@@ -217,6 +218,8 @@ def train(recordings: list, settings: TrainingSettings = None, *,
     hsmm = HSMM.estimate(list(zip(grid, prosody_labels)), n_states=len(class_names),
                          n_labels=settings.prosody_branches, d_max=settings.d_max,
                          duration_bandwidth=settings.duration_bandwidth)
+    weight = settings.emission_weight or 1.0 / mean_run_length(prosody_labels)
+    hsmm = HSMM(hsmm.pi, hsmm.A, hsmm.B, hsmm.D, emission_weight=weight)
     steps.update()
     pool = build_pool(takes, gesture_segments)
     steps.update()
@@ -226,6 +229,12 @@ def train(recordings: list, settings: TrainingSettings = None, *,
                          gesture_hmm=gesture_hmm, skeleton_bvh=skeleton_text(recordings[0]),
                          prior=prosody_prior(takes))
     return model, make_report(takes, prosody_labels, gesture_segments, class_names, grid)
+
+
+def mean_run_length(label_sequences) -> float:
+    """Return the mean length of the runs of equal labels (prosodic units) [frames]."""
+    runs = [1 + np.count_nonzero(np.diff(lab)) for lab in label_sequences if len(lab)]
+    return sum(len(lab) for lab in label_sequences) / max(1, sum(runs))
 
 
 def fit_prosody(takes: list, settings: TrainingSettings) -> tuple:

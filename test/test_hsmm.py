@@ -141,13 +141,28 @@ def test_parameter_validation():
 def test_dict_round_trip(rng):
     h = random_model(rng, 3, 4, 5)
     d = h.to_dict()
-    assert set(d) == {'pi', 'A', 'B', 'D'}
+    assert set(d) == {'pi', 'A', 'B', 'D', 'emission_weight'}
     assert all(isinstance(v, np.ndarray) and v.dtype == np.float64 for v in d.values())
     h2 = HSMM.from_dict(d)
     labels = rng.integers(0, 4, size=30)
     assert h2.decode(labels) == h.decode(labels)
     with pytest.raises(ParameterError, match='lack'):
         HSMM.from_dict({'pi': d['pi']})
+
+
+def test_emission_weight_scales_the_emission_term(rng):
+    h = random_model(rng, 3, 4, 6)
+    w = HSMM(h.pi, h.A, h.B, h.D, emission_weight=0.3)
+    labels = rng.integers(0, 4, size=12)
+    segs, _ = h.decode(labels)
+    log_b = sum(np.log(h.B[s, labels[a:a + n]]).sum() for s, a, n in segs)
+    assert w.log_likelihood(labels, segs) == pytest.approx(
+        h.log_likelihood(labels, segs) - 0.7 * log_b, abs=1e-9)
+    wsegs, wll = w.decode(labels)
+    assert wll == pytest.approx(w.log_likelihood(labels, wsegs), abs=1e-9)
+    assert wll >= w.log_likelihood(labels, segs) - 1e-9
+    with pytest.raises(ParameterError, match='emission_weight'):
+        HSMM(h.pi, h.A, h.B, h.D, emission_weight=0)
 
 
 # ---------------------------------------------------------------- estimation, eq. 13–16
