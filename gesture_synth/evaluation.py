@@ -43,6 +43,7 @@ PAPER = {'duration_kl': {'hsmm': 1.0498, 'baseline': 1.8376},
          'kinetic_energy_rmse': {'hsmm': 0.25, 'baseline': 0.27}}
 #: Scores shown in the comparison table, in order.
 TABLE_SCORES = ('duration_kl', 'duration_kl_class_mean', 'kinetic_energy_rmse',
+                'kinetic_energy_rmse_shape', 'mean_kinetic_energy',
                 'jerkiness_estimated', 'rho_star_motion', 'rho_star_motion_chance_mean',
                 'rho_star_prosody', 'rho_star_prosody_chance_mean', 'gamma_ps_mean',
                 'beat_align_estimated', 'beat_align_estimated_chance_mean')
@@ -95,7 +96,7 @@ def score_methods(synth: Synthesizer, take: HeldOut, *, rng: np.random.Generator
     real = take.real[:n].reshape(n, -1)
     f_p = prosody_on_motion_grid(decoded.frames, n, take.fps)
     common = dict(fps=take.fps, prosody=f_p, rng=rng, n_shifts=n_shifts)
-    return {
+    scores = {
         'hsmm': metrics.evaluate(real, hsmm_traj.positions[:n], ref_segments=take.ref_segments,
                                  est_segments=decoded.segments, **common),
         'baseline': metrics.evaluate(real, base_traj.positions[:n],
@@ -103,6 +104,10 @@ def score_methods(synth: Synthesizer, take: HeldOut, *, rng: np.random.Generator
                                      est_segments=base_segments, **common),
         'real': metrics.evaluate(real, real, **common),
     }
+    for method, traj in (('hsmm', hsmm_traj.positions[:n]), ('baseline', base_traj.positions[:n]),
+                         ('real', real)):
+        scores[method]['mean_kinetic_energy'] = float(metrics.kinetic_energy(traj).mean())
+    return scores
 
 
 def evaluate_recordings(synth: Synthesizer, recordings: list, *, seed: int = 0,
@@ -130,7 +135,7 @@ def format_table(scores: dict) -> str:
             continue
         paper = PAPER.get(key)
         ref = f'{paper["hsmm"]:.2f} / {paper["baseline"]:.2f}' if paper else ''
-        cells = ' | '.join('—' if np.isnan(v) else f'{v:.3f}' for v in vals)
+        cells = ' | '.join('—' if np.isnan(v) else f'{v:.3g}' for v in vals)
         lines.append(f'| {key} | {cells} | {ref} |')
     return '\n'.join(lines)
 

@@ -492,6 +492,8 @@ def evaluate(reference_angles, estimated_angles, *, fps: float = MOTION_FPS, pro
     e_o, e_s = kinetic_energy(ref), kinetic_energy(est)
     win = dict(fps=fps, window_s=window_s, max_lag_s=max_lag_s, hop_s=hop_s)
     scores = {'kinetic_energy_rmse': _safe(kinetic_energy_rmse, e_o, e_s),
+              'kinetic_energy_rmse_shape': _safe(kinetic_energy_rmse, e_o, e_s,
+                                                 normalize='each'),
               'jerkiness_reference': _safe(jerkiness, ref, fps=fps),
               'jerkiness_estimated': _safe(jerkiness, est, fps=fps)}
     scores['rho_star_motion'] = _safe(rho_star, e_s, e_o, **win)

@@ -1,0 +1,121 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""Synthesis for new speech, judged as the paper does (issue: synthesis + animation)."""
+
+import math
+
+import numpy as np
+import pytest
+import soundfile
+
+from gesture_synth import cli
+from gesture_synth.bvh import read_bvh, write_bvh
+from gesture_synth.errors import AudioError
+from gesture_synth.evaluation import evaluate_recordings, format_table
+from gesture_synth.motion import arm_motion
+from gesture_synth.synthesizer import Synthesizer
+from gesture_synth.training import Recording, train, TrainingSettings
+
+
+def test_synthesize_unseen_speech_with_the_shipped_model(sentence_wav, tmp_path, capsys):
+    out = tmp_path / 'out.bvh'
+    assert cli.main(['synthesize', str(sentence_wav), '-o', str(out), '--csv',
+                     str(tmp_path / 'out.csv'), '--npz', str(tmp_path / 'out.npz')]) == 0
+    info = soundfile.info(str(sentence_wav))
+    bvh = read_bvh(out)
+    assert abs(bvh.n_frames - math.ceil(info.duration * bvh.fps)) <= 1
+    motion = arm_motion(bvh)
+    assert np.all(np.isfinite(motion.angles))
+    assert np.ptp(motion.angles, axis=0).max() > 0.05          # the arms really move
+    data = np.load(tmp_path / 'out.npz')
+    assert data['positions'].shape == (bvh.n_frames, 12)
+    assert 'gesture phrases' in capsys.readouterr().out
+
+
+def test_plan_is_deterministic_and_covers_the_speech(sentence_wav):
+    y, sr = soundfile.read(str(sentence_wav))
+    synth = Synthesizer.load(None)
+    a, b = synth.plan(y, sr), synth.plan(y, sr)
+    np.testing.assert_array_equal(a.trajectory.positions, b.trajectory.positions)
+    assert a.trajectory.duration_s == pytest.approx(len(y) / sr, abs=2 / synth.fps)
+    total = sum(n for _, _, n in a.segments)
+    assert total == len(a.prosody_labels)
+    assert a.log_likelihood == pytest.approx(
+        synth.model.hsmm.log_likelihood(a.prosody_labels, a.segments), abs=1e-6)
+
+
+def test_integer_pcm_at_another_rate_is_accepted(sentence_wav):
+    y, sr = soundfile.read(str(sentence_wav), dtype='int16')
+    plan = Synthesizer.load(None).plan(np.stack([y, y], axis=1), sr)
+    assert len(plan.trajectory) > 0
+
+
+def test_silence_is_refused_with_a_clear_message():
+    with pytest.raises(AudioError, match='silent'):
+        Synthesizer.load(None).plan(np.zeros(32000), 16000)
+
+
+def test_hsmm_beats_the_baseline_on_the_synthetic_speaker(synthetic_model):
+    path, _, held_out = synthetic_model
+    scores = evaluate_recordings(Synthesizer.load(path), [held_out], progress=False)
+    print(format_table(scores))
+    assert scores['hsmm']['duration_kl'] < scores['baseline']['duration_kl']
+    assert (scores['hsmm']['kinetic_energy_rmse_shape']
+            < scores['baseline']['kinetic_energy_rmse_shape'])
+
+
+@pytest.mark.slow
+def test_hsmm_beats_the_baseline_on_zeggs(zeggs, tmp_path):
+    """Train on the first 70 % of the real take, test on the rest (files in tmp only)."""
+    y, sr = soundfile.read(str(zeggs['wav']))
+    cut = int(0.7 * read_bvh(zeggs['bvh']).n_frames)
+    for name, frames, samples in (('train', slice(0, cut), slice(0, cut * sr // 30)),
+                                  ('test', slice(cut, None), slice(cut * sr // 30, None))):
+        soundfile.write(str(tmp_path / f'{name}.wav'), y[samples], sr)
+        bvh = read_bvh(zeggs['bvh'])
+        bvh.frames = bvh.frames[frames]
+        write_bvh(bvh, tmp_path / f'{name}.bvh')
+    model, report = train([Recording(tmp_path / 'train.wav', tmp_path / 'train.bvh')],
+                          TrainingSettings(mode='unsupervised', gesture_branches=10),
+                          progress=False)
+    scores = evaluate_recordings(Synthesizer(model),
+                                 [Recording(tmp_path / 'test.wav', tmp_path / 'test.bvh')],
+                                 progress=False)
+    print(report.summary())
+    print(format_table(scores))
+    assert scores['hsmm']['duration_kl'] < scores['baseline']['duration_kl']
+    assert (scores['hsmm']['kinetic_energy_rmse_shape']
+            < scores['baseline']['kinetic_energy_rmse_shape'])
+
+
+def test_evaluate_and_tune_commands(synthetic_model, tmp_path, capsys):
+    path, _, held_out = synthetic_model
+    assert cli.main(['evaluate', '--audio', str(held_out.wav), '--bvh', str(held_out.bvh),
+                     '-m', str(path), '-o', str(tmp_path), '--shifts', '3']) == 0
+    assert (tmp_path / 'evaluation.md').exists() and (tmp_path / 'evaluation.png').exists()
+    assert 'duration_kl' in capsys.readouterr().out
+    assert cli.main(['tune', '--audio', str(held_out.wav), '--bvh', str(held_out.bvh),
+                     '-m', str(path), '-o', str(tmp_path), '--steps', '2']) == 0
+    assert (tmp_path / 'tune_wclc.png').exists() and (tmp_path / 'tune_jerk.png').exists()
+
+
+def test_unreadable_model_is_refused_without_traceback(sentence_wav, tmp_path, capsys):
+    bad = tmp_path / 'bad.npz'
+    bad.write_bytes(b'PK\x03\x04 definitely not a model')
+    assert cli.main(['synthesize', str(sentence_wav), '-m', str(bad), '-o',
+                     str(tmp_path / 'x.bvh')]) == 2
+    err = capsys.readouterr().err
+    assert 'corrupt, truncated' in err and 'Traceback' not in err
