@@ -27,6 +27,8 @@ it being committed: the analysis window and the delta lookahead, the prosody lab
 lag, and the decoder's lag. A player that also plays the speech delays it by ``lag_s``.
 """
 
+from collections import deque
+
 import numpy as np
 
 from .clustering_online import OnlineLabeller
@@ -40,6 +42,8 @@ from .unit_selection import CausalSelector, PhraseRequest
 
 #: Share of the lag budget given to the prosody labeller (the rest goes to the decoder).
 LABELLER_SHARE = 0.25
+#: How many labels and phrases the live objects remember for inspection (bounded memory).
+HISTORY = 100_000
 #: Frames of look-ahead of the regression delta of eq. 4.
 DELTA_FRAMES = 2
 
@@ -132,7 +136,7 @@ class LiveDecoder:
                                        beta=synth.beta)
         self.builder = synth.new_builder()
         self.rhythm = RhythmBuffer(80.0, D_MAX_FRAMES * HOP_S + keep_s + 2.0)
-        self.segments = []                # committed gesture phrases
+        self.segments = deque(maxlen=HISTORY)      # recent committed gesture phrases
 
     @property
     def channel_names(self) -> list:
@@ -155,7 +159,7 @@ class LiveDecoder:
         """Choose, warp and append the units of newly committed phrases."""
         if not phrases:
             return join_trajectories([], self.channel_names)
-        self.segments += [tuple(int(v) for v in p) for p in phrases]
+        self.segments.extend(tuple(int(v) for v in p) for p in phrases)
         starts = np.array([s * HOP_S for _, s, _ in phrases])
         ends = np.array([(s + n) * HOP_S for _, s, n in phrases])
         if end_s is not None:
@@ -187,7 +191,7 @@ class LiveSynthesizer:
         self.label_lag, self.decode_lag = split_lag(self.lag_s)
         self.prosody = LiveProsody(synth.model, self.label_lag)
         self.decoder = LiveDecoder(synth, self.decode_lag, keep_s=self.lag_s)
-        self.labels = []                  # committed prosody labels (for inspection)
+        self.labels = deque(maxlen=HISTORY)        # recent prosody labels (for inspection)
 
     @property
     def channel_names(self) -> list:
@@ -202,13 +206,13 @@ class LiveSynthesizer:
     def push(self, samples: np.ndarray) -> Trajectory:
         """Feed speech at the working rate [shape=(n,)]; return the newly committed samples."""
         labels, envelope = self.prosody.push(samples)
-        self.labels += labels
+        self.labels.extend(labels)
         return self.decoder.push(labels, envelope)
 
     def flush(self) -> Trajectory:
         """End the stream: commit and realise everything that is left."""
         labels = self.prosody.flush()
-        self.labels += labels
+        self.labels.extend(labels)
         head = self.decoder.push(labels)
         tail = self.decoder.flush(end_s=self.prosody.n_samples / WORKING_SR)
         return join_trajectories([head, tail], self.channel_names)

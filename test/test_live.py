@@ -1,0 +1,126 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The live timing: chunked audio in, committed gestures out, within a bounded lag."""
+
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from gesture_synth.audio_io import load_speech
+from gesture_synth.errors import ParameterError
+from gesture_synth.live import LiveSynthesizer, offline_twin, split_lag
+from gesture_synth.synthesizer import Synthesizer
+from gesture_synth.timing import WORKING_SR
+from gesture_synth.trajectory import join_trajectories
+
+
+@pytest.fixture(scope='module')
+def synth():
+    return Synthesizer.load(None)
+
+
+@pytest.fixture(scope='module')
+def speech(sentence_wav):
+    y, _ = load_speech(sentence_wav)
+    return y
+
+
+def stream(synth, y, chunk, lag_s):
+    """Push y in chunks; return the live object, the pieces and the audio time of each."""
+    live = LiveSynthesizer(synth, lag_s)
+    pieces, pushed = [], []
+    for i in range(0, len(y), chunk):
+        pieces.append(live.push(y[i:i + chunk]))
+        pushed.append(min(i + chunk, len(y)) / WORKING_SR)
+    pieces.append(live.flush())
+    pushed.append(len(y) / WORKING_SR)
+    return live, pieces, pushed
+
+
+def test_chunk_size_does_not_change_anything(synth, speech):
+    y = speech[:4 * WORKING_SR]
+    results = []
+    for chunk in (1, 37, 400, 16000):
+        live, pieces, _ = stream(synth, y, chunk, 1.0)
+        results.append((live.labels, live.segments,
+                        join_trajectories(pieces, synth.model.channel_names)))
+    for labels, segments, traj in results[1:]:
+        assert list(labels) == list(results[0][0])
+        assert list(segments) == list(results[0][1])
+        np.testing.assert_array_equal(traj.positions, results[0][2].positions)
+        np.testing.assert_array_equal(traj.times, results[0][2].times)
+
+
+def test_unbounded_lag_equals_offline(synth, speech):
+    live, pieces, _ = stream(synth, speech, 800, 1e4)
+    labels, segments, offline = offline_twin(synth, speech)
+    assert list(live.labels) == list(labels)
+    assert list(live.segments) == [tuple(s) for s in segments]
+    traj = join_trajectories(pieces, synth.model.channel_names)
+    np.testing.assert_allclose(traj.positions, offline.positions, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize('lag_s', [0.25, 0.5, 1.0, 2.0])
+def test_output_is_append_only_and_within_the_lag(synth, speech, lag_s):
+    live, pieces, pushed = stream(synth, speech, 320, lag_s)
+    fps = synth.fps
+    expected = 0
+    for piece, audio_s in zip(pieces[:-1], pushed[:-1]):
+        if len(piece):
+            idx = np.rint(piece.times * fps).astype(int)
+            assert idx[0] == expected and np.all(np.diff(idx) == 1)   # never revised, no gap
+            expected = idx[-1] + 1
+    # every sample up to (audio pushed - lag) has been sent by then
+    sent = 0
+    for piece, audio_s in zip(pieces[:-1], pushed[:-1]):
+        sent += len(piece)
+        assert sent / fps >= audio_s - lag_s - 2 / fps - 0.025
+    total = sum(len(p) for p in pieces)
+    assert total == int(np.ceil(len(speech) / WORKING_SR * fps - 1e-9))
+
+
+def test_facade_push_and_flush(synth, speech):
+    parts = [synth.push(speech[i:i + 1600]) for i in range(0, len(speech), 1600)]
+    parts.append(synth.flush())
+    traj = join_trajectories(parts, synth.model.channel_names)
+    assert traj.duration_s == pytest.approx(len(speech) / WORKING_SR, abs=2 / synth.fps)
+    assert len(synth.flush()) == 0
+
+
+def test_lag_budget_is_split_and_bounded():
+    for lag in (0.1, 0.25, 1.0, 4.0):
+        label, decode = split_lag(lag)
+        assert label >= 1 and decode >= 0
+        assert (label + decode + 2) * 0.025 + 0.05 <= max(lag, 0.15) + 1e-9
+    with pytest.raises(ParameterError, match='lag_s'):
+        Synthesizer.load(None, lag_s=0)
+
+
+@pytest.mark.slow
+def test_one_hour_stream_has_flat_memory(synth, speech):
+    live = LiveSynthesizer(synth, 1.0)
+    chunk = speech[:WORKING_SR]
+    tracemalloc.start()
+    try:
+        for minute in range(60):
+            for _ in range(60):
+                live.push(chunk)
+            if minute == 5:
+                base = tracemalloc.get_traced_memory()[0]
+        grown = tracemalloc.get_traced_memory()[0] - base
+    finally:
+        tracemalloc.stop()
+    assert grown < 10e6, f'memory grew by {grown / 1e6:.1f} MB over 55 minutes'
