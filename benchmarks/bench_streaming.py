@@ -1,0 +1,154 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Benchmark: the live timing — quality against lag, per-frame cost, algorithmic latency.
+
+For lags L in {0.25, 0.5, 1, 2, 4} s the shipped model streams held-out takes of a
+synthetic speaker (made on the fly, seed 99) in 25 ms chunks. Reported per lag:
+
+- frame-wise agreement of the streamed prosody labels and of the streamed gesture labels
+  with offline Viterbi on the same (running-normalised) features;
+- duration KL and kinetic-energy RMSE (eq. 29) of the streamed motion against the real one,
+  beside the offline plan (the peer: unbounded lag, exact decoding);
+- per-frame processing time (median, p99) of prosody (features + labeller), of decoding
+  (HSMM + unit selection + smoothing) and of the whole chain, beside the offline
+  per-frame cost;
+- algorithmic latency: the largest delay from a speech sample to its joint sample.
+
+Usage: ``python benchmarks/bench_streaming.py [--quick]``.
+"""
+
+import argparse
+import pathlib
+import tempfile
+import time
+
+import numpy as np
+
+from gesture_synth import metrics
+from gesture_synth.audio_io import load_speech
+from gesture_synth.bvh import read_bvh
+from gesture_synth.corpus import make_corpus
+from gesture_synth.evaluation import load_held_out
+from gesture_synth.live import LiveSynthesizer, offline_twin
+from gesture_synth.motion import arm_motion
+from gesture_synth.synthesizer import Synthesizer
+from gesture_synth.timing import HOP_LENGTH, HOP_S, WORKING_SR
+from gesture_synth.trajectory import join_trajectories
+from gesture_synth.training import find_recordings
+
+LAGS = (0.25, 0.5, 1.0, 2.0, 4.0)
+
+
+def frame_labels(segments, n):
+    """Expand (state, start, n) segments to one label per frame."""
+    out = np.full(n, -1)
+    for s, a, k in segments:
+        out[a:a + k] = s
+    return out
+
+
+def stream_take(synth, y, lag_s):
+    """Stream one take in 25 ms chunks; return live object, trajectory, timings, latency."""
+    live = LiveSynthesizer(synth, lag_s)
+    t_pros, t_dec, t_all, parts, latency = [], [], [], [], 0.0
+    sent = 0
+    for i in range(0, len(y), HOP_LENGTH):
+        t0 = time.perf_counter()
+        labels, env = live.prosody.push(y[i:i + HOP_LENGTH])
+        t1 = time.perf_counter()
+        piece = live.decoder.push(labels, env)
+        t2 = time.perf_counter()
+        live.labels.extend(labels)
+        t_pros.append(t1 - t0)
+        t_dec.append(t2 - t1)
+        t_all.append(t2 - t0)
+        parts.append(piece)
+        sent += len(piece)
+        audio_s = min(i + HOP_LENGTH, len(y)) / WORKING_SR
+        if len(piece):
+            latency = max(latency, audio_s - piece.times[0])
+    parts.append(live.flush())
+    traj = join_trajectories(parts, synth.model.channel_names)
+    return live, traj, np.array(t_pros), np.array(t_dec), np.array(t_all), latency
+
+
+def score(real, traj, ref_segments, segments, fps):
+    """Duration KL and KE RMSE of one synthesized take against the real motion."""
+    n = min(len(real), len(traj))
+    e_o = metrics.kinetic_energy(real[:n].reshape(n, -1))
+    e_s = metrics.kinetic_energy(traj.positions[:n])
+    return (metrics.duration_kl([k for _, _, k in ref_segments], [k for _, _, k in segments]),
+            metrics.kinetic_energy_rmse(e_o, e_s))
+
+
+def run(quick: bool = False) -> str:
+    """Run the benchmark and return its Markdown tables."""
+    synth = Synthesizer.load(None)
+    with tempfile.TemporaryDirectory() as tmp:
+        make_corpus(tmp, minutes=1 if quick else 4, seed=99, progress=False)
+        recs = find_recordings(pathlib.Path(tmp))[:1 if quick else 3]
+        takes = [load_held_out(r, synth) for r in recs]
+        audio = [load_speech(r.wav)[0] for r in recs]
+        for r, t in zip(recs, takes):
+            t.real = arm_motion(read_bvh(r.bvh)).angles
+    lags = LAGS[:3] if quick else LAGS
+    offline, t_off = [], 0.0
+    for y in audio:
+        t0 = time.perf_counter()
+        offline.append(offline_twin(synth, y))
+        t_off += time.perf_counter() - t0
+    n_frames = sum(len(o[0]) for o in offline)
+    off_scores = [score(t.real, o[2], t.ref_segments, o[1], t.fps) for t, o in zip(takes, offline)]
+    rows = []
+    for lag in lags:
+        agree_p, agree_g, kl, rmse, tp, td, ta, lat = [], [], [], [], [], [], [], 0.0
+        for y, take, (labels, segs, _) in zip(audio, takes, offline):
+            live, traj, p, d, a, latency = stream_take(synth, y, lag)
+            lab = np.asarray(live.labels)
+            agree_p.append(np.mean(lab == labels[:len(lab)]))
+            est = frame_labels(live.segments, len(labels))
+            agree_g.append(np.mean(est == frame_labels(segs, len(labels))))
+            k, r = score(take.real, traj, take.ref_segments, list(live.segments), take.fps)
+            kl.append(k)
+            rmse.append(r)
+            tp.append(p)
+            td.append(d)
+            ta.append(a)
+            lat = max(lat, latency)
+        tp, td, ta = (np.concatenate(x) * 1e3 for x in (tp, td, ta))
+        rows.append((lag, np.mean(agree_p), np.mean(agree_g), np.mean(kl), np.mean(rmse),
+                     np.median(tp), np.percentile(tp, 99), np.median(td), np.percentile(td, 99),
+                     np.median(ta), np.percentile(ta, 99), lat))
+    off_kl = np.mean([s[0] for s in off_scores])
+    off_rmse = np.mean([s[1] for s in off_scores])
+    per_frame_off = t_off / n_frames * 1e3
+    lines = [f'{n_frames} frames ({n_frames * HOP_S:.0f} s of speech) in {len(audio)} takes; '
+             f'offline (peer, unbounded lag): duration KL {off_kl:.3f}, KE RMSE {off_rmse:.3f}, '
+             f'{per_frame_off:.3f} ms per frame.', '',
+             '| lag [s] | prosody labels = offline | gesture labels = offline | duration KL | '
+             'KE RMSE | prosody ms (median / p99) | decode ms (median / p99) | '
+             'chain ms (median / p99) | chain p99 / offline per frame | latency [s] |',
+             '|---|---|---|---|---|---|---|---|---|---|']
+    for r in rows:
+        lines.append(f'| {r[0]:g} | {r[1]:.1%} | {r[2]:.1%} | {r[3]:.3f} | {r[4]:.3f} | '
+                     f'{r[5]:.3f} / {r[6]:.3f} | {r[7]:.3f} / {r[8]:.3f} | '
+                     f'{r[9]:.3f} / {r[10]:.3f} | {r[10] / per_frame_off:.1f} | {r[11]:.2f} |')
+    return '\n'.join(lines)
+
+
+if __name__ == '__main__':
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--quick', action='store_true', help='small input (CI smoke run)')
+    print(run(parser.parse_args().quick))
