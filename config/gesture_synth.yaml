@@ -13,19 +13,28 @@ audio_source:
 
 prosody_node:
   ros__parameters:
-    model: ''                # model file ('' = the shipped model)
-    sample_rate: 16000       # working rate the audio is resampled to [Hz]
-    hop_s: 0.025             # prosody frame shift, the HSMM time step [s]
+    model: ''                # model file ('' = the shipped model); read-only
+    lag_s: 1.0               # live lag budget [s], 0.2..10; must equal decoder_node's; read-only
+    stamped: true            # audio is AudioDataStamped (false: plain AudioData); read-only
+    sample_rate: 16000       # audio rate [Hz] until audio_info arrives (any rate is resampled)
+    channels: 1              # interleaved channels until audio_info arrives
+    sample_format: S16LE     # PCM format until audio_info arrives
+    gap_tolerance_s: 0.1     # a chunk this much later than the last one's end is a gap [s]
+    new_stream_gap_s: 2.0    # a longer gap, or this long without audio, ends the stream [s]
+    warn_period_s: 2.0       # shortest time between two warnings of a kind [s]
 
 decoder_node:
   ros__parameters:
-    model: ''                # model file ('' = the shipped model)
+    model: ''                # model file ('' = the shipped model); read-only
     lag_s: 1.0               # live decoding: commit gestures this long after the speech [s]
-    alpha: 0.2               # unit-selection weight of the rhythm cost (eq. 21)
-    beta: 0.5                # unit-selection weight of the join cost (eq. 21)
-    amplitude: 1.0           # gain on the motion around the neutral pose
-    retarget_config: ''      # retargeting YAML ('' = config/retarget.yaml)
+    alpha: 0.2               # unit-selection weight of eq. 21, 0..1 (live)
+    beta: 0.5                # unit-selection weight of eq. 21 (join cost), 0..1 (live)
+    amplitude: 1.0           # gain on the motion around the pool mean pose, 0..2 (live)
+    retarget_config: ''      # retargeting YAML ('' = config/retarget.yaml); read-only
     urdf: ''                 # URDF the trajectory is retargeted to ('' = urdf/avatar.urdf)
+    max_gap_frames: 400      # frame gaps up to this are filled with the last label
+    frame_id: ''             # header.frame_id of gesture_trajectory
+    warn_period_s: 2.0       # shortest time between two warnings of a kind [s]
 
 player_node:
   ros__parameters:
@@ -38,12 +47,20 @@ player_node:
 
 gesture_pipeline:
   ros__parameters:
-    model: ''                # model file ('' = the shipped model)
+    model: ''                # model file ('' = the shipped model); read-only
+    timing: live             # live (bounded lag) or utterance (plan each utterance whole)
     lag_s: 1.0               # live decoding lag [s]
-    alpha: 0.2               # unit-selection weight of the rhythm cost (eq. 21)
-    beta: 0.5                # unit-selection weight of the join cost (eq. 21)
-    amplitude: 1.0           # gain on the motion around the neutral pose
-    retarget_config: ''      # retargeting YAML ('' = config/retarget.yaml)
-    urdf: ''                 # URDF ('' = urdf/avatar.urdf)
-    publish_rate_hz: 50.0    # joint_states rate [Hz]
-    blend_s: 0.4             # blend between rest and a trajectory [s]
+    max_utterance_s: 30.0    # utterance timing: plan at the latest after this much audio [s]
+    alpha: 0.2               # unit-selection weight of eq. 21, 0..1 (live)
+    beta: 0.5                # unit-selection weight of eq. 21 (join cost), 0..1 (live)
+    amplitude: 1.0           # gain on the motion around the pool mean pose, 0..2 (live)
+    retarget_config: ''      # retargeting YAML ('' = config/retarget.yaml); read-only
+    urdf: ''                 # URDF ('' = urdf/avatar.urdf); read-only
+    frame_id: ''             # header.frame_id of gesture_trajectory
+    stamped: true            # audio is AudioDataStamped (false: plain AudioData); read-only
+    sample_rate: 16000       # audio rate [Hz] until audio_info arrives
+    channels: 1              # interleaved channels until audio_info arrives
+    sample_format: S16LE     # PCM format until audio_info arrives
+    gap_tolerance_s: 0.1     # a chunk this much later than the last one's end is a gap [s]
+    new_stream_gap_s: 2.0    # a longer gap, or this long without audio, ends the stream [s]
+    warn_period_s: 2.0       # shortest time between two warnings of a kind [s]

@@ -1,0 +1,196 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""prosody_node with the real rclpy: frames cover the audio, indices are consecutive.
+
+Also: bad input and gaps are survived and reported; the streaming resampler equals
+scipy's resample_poly.
+"""
+
+import time
+
+import numpy as np
+import pytest
+import scipy.signal
+import soundfile
+
+from rosutil import require_audio_msgs, ros_context, Spinner  # skips this module without rclpy
+
+from rclpy.parameter import Parameter  # noqa: E402, I100
+from std_msgs.msg import Float64MultiArray, Int32MultiArray  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.mark.parametrize('native', [22050, 44100, 48000, 8000, 16000])
+def test_stream_resampler_equals_resample_poly(native, rng):
+    from gesture_synth.nodes.prosody_node import StreamResampler
+    x = rng.standard_normal(native // 2)
+    g = np.gcd(native, 16000)
+    want = scipy.signal.resample_poly(x, 16000 // g, native // g)
+    r, out, i = StreamResampler(native), [], 0
+    while i < len(x):                        # chunks of random size, down to one sample
+        n = int(rng.integers(1, 700))
+        out.append(r.push(x[i:i + n]))
+        i += n
+    out.append(r.flush())
+    got = np.concatenate(out)
+    assert got.shape == want.shape
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)
+
+
+def _chunks(y: np.ndarray, rate: int, chunk_s: float = 0.02):
+    n = int(round(chunk_s * rate))
+    return [y[i:i + n] for i in range(0, len(y), n)]
+
+
+def _audio_msg(msgs, samples: np.ndarray, stamp_s: float):
+    from gesture_synth.nodes.ros_bridge import to_time_msg
+    m = msgs.AudioDataStamped()
+    m.header.stamp = to_time_msg(stamp_s)
+    m.audio.data = np.ascontiguousarray(samples, dtype='<i2').tobytes()
+    return m
+
+
+def _graph(ctx, msgs, rate):
+    import rclpy
+    from gesture_synth.nodes.messages import msg_to_envelope, msg_to_labels
+    from gesture_synth.nodes.prosody_node import AUDIO_SUB_QOS, ProsodyNode, PROSODY_QOS
+    from gesture_synth.nodes.ros_bridge import LATCHED_QOS
+    node = ProsodyNode(context=ctx, parameter_overrides=[
+        Parameter('new_stream_gap_s', value=0.5), Parameter('warn_period_s', value=0.0)])
+    probe = rclpy.create_node('test_probe', context=ctx)
+    labels, envelope = [], []
+    probe.create_subscription(Int32MultiArray, 'prosody_labels',
+                              lambda m: labels.append(msg_to_labels(m)), PROSODY_QOS)
+    probe.create_subscription(Float64MultiArray, 'rhythm_envelope',
+                              lambda m: envelope.append(msg_to_envelope(m)), PROSODY_QOS)
+    audio = probe.create_publisher(msgs.AudioDataStamped, 'audio', AUDIO_SUB_QOS)
+    info = probe.create_publisher(msgs.AudioInfo, 'audio_info', LATCHED_QOS)
+    info.publish(msgs.AudioInfo(channels=1, sample_rate=rate, sample_format='S16LE',
+                                coding_format='wave'))
+    return node, probe, audio, info, labels, envelope
+
+
+def _play(spin, pub, msgs, chunks, rate, t0, pause_s=0.004):
+    t = t0
+    for c in chunks:
+        pub.publish(_audio_msg(msgs, c, t))
+        t += len(c) / rate
+        time.sleep(pause_s)
+    return t
+
+
+def test_labels_cover_the_audio_with_consecutive_frames(sentence_wav):
+    msgs = require_audio_msgs()
+    y, rate = soundfile.read(sentence_wav, dtype='int16')        # espeak: 22050 Hz
+    with ros_context() as ctx:
+        node, probe, audio, _, labels, envelope = _graph(ctx, msgs, rate)
+        with Spinner(ctx, node, probe) as spin:
+            assert spin.wait_for(lambda: audio.get_subscription_count() > 0
+                                 and node.audio.format is not None)
+            _play(spin, audio, msgs, _chunks(y, rate), rate, 1000.0)
+            assert spin.wait_for(lambda: labels and labels[-1].end, timeout_s=20.0)
+    duration = len(y) / rate
+    body, end = labels[:-1], labels[-1]
+    n = sum(len(c.labels) for c in body)
+    assert abs(n - duration / 0.025) <= 2                       # one label per 25 ms
+    firsts = np.array([c.first for c in labels])
+    sizes = np.array([len(c.labels) for c in body])
+    assert firsts[0] == 0 and np.array_equal(firsts[1:], np.cumsum(sizes))
+    assert end.first == n
+    assert all(c.start_s == pytest.approx(1000.0, abs=1e-6) for c in labels)
+    # the same labels as the core's LiveProsody on the whole file resampled at once
+    from gesture_synth.audio_io import pcm_to_float, resample
+    from gesture_synth.live import LiveProsody
+    x = resample(pcm_to_float(y.astype('<i2').tobytes(), 'S16LE', 1), rate, 16000)
+    ref = LiveProsody(node.synth.model, node.label_lag)
+    want = ref.push(x)[0] + ref.flush()
+    got = np.concatenate([c.labels for c in body])
+    assert len(got) == len(want)
+    assert np.mean(got == np.asarray(want)) > 0.99
+    env_first = np.array([c.first for c in envelope])
+    env_sizes = np.array([len(c.samples) for c in envelope])
+    assert env_first[0] == 0 and np.array_equal(env_first[1:], np.cumsum(env_sizes)[:-1])
+    assert abs(env_sizes.sum() - duration * 80.0) <= 2
+    assert node.audio.stats['gaps'] == 0 and node.audio.stats['bad_messages'] == 0
+
+
+def test_bad_messages_do_not_kill_it_and_a_gap_is_reported(sentence_wav):
+    msgs = require_audio_msgs()
+    y, rate = soundfile.read(sentence_wav, dtype='int16')
+    y = y[:int(3.0 * rate)]
+    with ros_context() as ctx:
+        node, probe, audio, info, labels, _ = _graph(ctx, msgs, rate)
+        with Spinner(ctx, node, probe) as spin:
+            assert spin.wait_for(lambda: audio.get_subscription_count() > 0
+                                 and node.audio.format is not None)
+            chunks = _chunks(y, rate)
+            t = _play(spin, audio, msgs, chunks[:50], rate, 500.0)
+            odd = _audio_msg(msgs, chunks[50], t)
+            odd.audio.data = odd.audio.data[:-1]                 # not whole S16LE frames
+            audio.publish(odd)
+            audio.publish(_audio_msg(msgs, chunks[50][:0], t))    # empty
+            info.publish(msgs.AudioInfo(channels=1, sample_rate=rate, sample_format='S17XE'))
+            time.sleep(0.2)
+            _play(spin, audio, msgs, chunks[50:], rate, t + 0.3)  # 0.3 s of stamps missing
+            assert spin.wait_for(lambda: labels and labels[-1].end, timeout_s=20.0)
+    stats = node.audio.stats
+    assert stats['bad_messages'] == 3 and stats['gaps'] == 1 and stats['streams'] == 1
+    assert node.audio.format == (rate, 1, 'S16LE')               # the bad info was ignored
+    n = sum(len(c.labels) for c in labels)
+    assert abs(n - (len(y) / rate + 0.3) / 0.025) <= 2            # the gap is filled
+    firsts = np.array([c.first for c in labels])
+    assert np.array_equal(firsts[1:], np.cumsum([len(c.labels) for c in labels])[:-1])
+
+
+def test_a_long_stamp_jump_starts_a_new_stream(sentence_wav):
+    msgs = require_audio_msgs()
+    y, rate = soundfile.read(sentence_wav, dtype='int16')
+    y = y[:int(1.5 * rate)]
+    with ros_context() as ctx:
+        node, probe, audio, _, labels, _ = _graph(ctx, msgs, rate)
+        node.set_parameters([Parameter('new_stream_gap_s', value=1.0)])
+        with Spinner(ctx, node, probe) as spin:
+            assert spin.wait_for(lambda: audio.get_subscription_count() > 0
+                                 and node.audio.format is not None)
+            t = _play(spin, audio, msgs, _chunks(y, rate), rate, 100.0)
+            _play(spin, audio, msgs, _chunks(y, rate), rate, t + 5.0)
+            assert spin.wait_for(lambda: sum(c.end for c in labels) == 2, timeout_s=20.0)
+    ends = [k for k, c in enumerate(labels) if c.end]
+    first, second = labels[:ends[0] + 1], labels[ends[0] + 1:]
+    assert all(c.start_s == pytest.approx(100.0) for c in first)
+    assert second[0].first == 0 and second[0].start_s == pytest.approx(t + 5.0)
+    assert node.audio.stats['streams'] == 2
+
+
+def test_parameters_of_the_yaml_are_accepted():
+    require_audio_msgs()
+    import pathlib
+    import yaml
+    from gesture_synth.nodes.prosody_node import ProsodyNode
+    cfg = yaml.safe_load((pathlib.Path(__file__).resolve().parents[1] / 'config' /
+                          'gesture_synth.yaml').read_text())['prosody_node']['ros__parameters']
+    with ros_context() as ctx:
+        node = ProsodyNode(context=ctx, parameter_overrides=[
+            Parameter(k, value=v) for k, v in cfg.items()])
+        try:
+            for k, v in cfg.items():
+                assert node.get_parameter(k).value == v, k
+            result, = node.set_parameters([Parameter('lag_s', value=2.0)])
+            assert not result.successful and 'read-only' in result.reason
+            result, = node.set_parameters([Parameter('gap_tolerance_s', value=0.0)])
+            assert not result.successful and result.reason
+        finally:
+            node.destroy_node()
