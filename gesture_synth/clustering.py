@@ -753,8 +753,8 @@ class ParallelBranchHMM:
 
     # -- semi-supervised (§2.2.1) --------------------------------------------------------------
 
-    def fit_semi_supervised(self, X, seeds, *, lengths=None,
-                            max_branches=None) -> 'ParallelBranchHMM':
+    def fit_semi_supervised(self, X, seeds, *, lengths=None, max_branches=None,
+                            drop_other: bool = False) -> 'ParallelBranchHMM':
         """Grow the model one seeded branch at a time (§2.2.1, steps i–vi).
 
         The paper's manual inspection is replaced by seed spans given up front. Step (i):
@@ -780,6 +780,10 @@ class ParallelBranchHMM:
             Frames of each sequence.
         max_branches : int, optional
             Cap on the total number of branches; labels beyond it are dropped (warning).
+        drop_other : bool
+            After the last label's branch, remove the unseeded 'other' branches and retrain,
+            so that every frame goes to a labelled class (the paper's loop ends when no
+            recurrent phrase is left uncovered, §2.2.1 step v).
 
         Returns
         -------
@@ -814,20 +818,38 @@ class ParallelBranchHMM:
         decoded = None
         for k in range(len(labels)):
             self._grow(X, lengths, spans, labels, owner, k, n_other, decoded)
-            penalty = np.zeros((len(X), (k + 1 + n_other) * n))
-            for j in range(k + 1):
-                rows = owner == j
-                penalty[np.ix_(rows, np.arange(penalty.shape[1]))] = -_PIN_PENALTY
-                penalty[np.ix_(rows, np.arange(j * n, (j + 1) * n))] = 0.0
-            self.hmm_.penalty = penalty
-            try:
-                self.hmm_.fit(X, lengths)
-            finally:
-                self.hmm_.penalty = None
-            decoded = self.predict(X, lengths)
+            decoded = self._pinned_fit(X, lengths, owner, k + 1)
             _log.info('semi-supervised step %d (%s): frames per branch %s', k, labels[k],
                       np.bincount(decoded, minlength=k + 1 + n_other).tolist())
+        if drop_other:
+            self._drop_other(len(labels))
+            self._pinned_fit(X, lengths, owner, len(labels))
         return self
+
+    def _pinned_fit(self, X, lengths, owner, n_seeded: int) -> np.ndarray:
+        """Baum-Welch with every seed frame pinned to its branch; return the decoding."""
+        n = int(self.n_states)
+        penalty = np.zeros((len(X), self.n_branches_ * n))
+        for j in range(n_seeded):
+            rows = owner == j
+            penalty[np.ix_(rows, np.arange(penalty.shape[1]))] = -_PIN_PENALTY
+            penalty[np.ix_(rows, np.arange(j * n, (j + 1) * n))] = 0.0
+        self.hmm_.penalty = penalty
+        try:
+            self.hmm_.fit(X, lengths)
+        finally:
+            self.hmm_.penalty = None
+        return self.predict(X, lengths)
+
+    def _drop_other(self, m: int) -> None:
+        """Keep only the m seeded branches (their trained parameters), as §2.2.1 ends."""
+        n, old = int(self.n_states), self.hmm_
+        p_self, _, _ = split_transmat(old.transmat_, self.n_branches_, n)
+        p_state = p_self[:m * n].reshape(m, n).mean(axis=1) if n > 1 else np.full(m, 0.5)
+        raw = old._covars_ if self.covariance_type == 'tied' else old._covars_[:m * n]
+        self.hmm_ = self._make_hmm(m, old.means_[:m * n], raw, _branch_transmat(p_state, n))
+        self.n_branches_ = m
+        self.branch_names_ = self.branch_names_[:m]
 
     def _grow(self, X, lengths, spans, labels, owner, k, n_other, decoded) -> None:
         """Build the model of step k: labels[:k+1] seeded, then n_other 'other' branches."""

@@ -265,7 +265,7 @@ def fit_gestures(takes: list, settings: TrainingSettings) -> tuple:
                                  'use --mode unsupervised.')
         hmm = ParallelBranchHMM(2, settings.gesture_states, n_iter=settings.n_iter,
                                 random_state=settings.seed)
-        hmm.fit_semi_supervised(x, seeds, lengths=lengths)
+        hmm.fit_semi_supervised(x, seeds, lengths=lengths, drop_other=True)
         names = list(hmm.branch_names_)
     else:
         hmm = ParallelBranchHMM(settings.gesture_branches, settings.gesture_states,

@@ -209,6 +209,20 @@ def test_semi_supervised_finds_the_seeded_classes(rng):
     assert np.mean(by_name[y] == pred) >= 0.9  # each label's branch is where its frames go
 
 
+@pytest.mark.parametrize('covariance_type', ['diag', 'tied'])
+def test_semi_supervised_can_drop_the_other_branches(rng, covariance_type):
+    names = ['beat', 'rest', 'wave']
+    x, y = piecewise(rng, n_classes=3, n_segments=60)
+    model = ParallelBranchHMM(2, 3, random_state=0, covariance_type=covariance_type)
+    model.fit_semi_supervised(x, seeds_from_truth(y, names), drop_other=True)
+    assert model.branch_names_ == ['rest', 'beat', 'wave']
+    pred = model.predict(x)
+    assert set(np.unique(pred)) <= {0, 1, 2}
+    by_name = np.array([model.branch_names_.index(nm) for nm in names])
+    assert np.mean(by_name[y] == pred) >= 0.9
+    assert np.all(model.transmat_[~topology_mask(3, 3)] == 0)
+
+
 def test_semi_supervised_max_branches_drops_labels_with_a_warning(rng):
     names = ['beat', 'rest', 'wave']
     x, y = piecewise(rng, n_classes=3, n_segments=40)
