@@ -95,7 +95,7 @@ def continuity_cost(prev_end: np.ndarray, first_pose: np.ndarray) -> np.ndarray:
 
 def unary_cost(pool: GesturePool, request: PhraseRequest, candidates: np.ndarray,
                alpha: float, beta: float) -> np.ndarray:
-    """The part of eq. 21 that does not depend on the previous choice (eq. 19 and 20)."""
+    """Return the part of eq. 21 that does not depend on the previous choice (eq. 19, 20)."""
     d_kappa = np.abs(pool.durations_s[candidates] - request.duration_s)
     d_rhythm = np.linalg.norm(pool.rhythm[candidates] - np.asarray(request.rhythm)[None, :],
                               axis=1)
