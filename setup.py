@@ -56,7 +56,7 @@ setup(
         'numpy>=1.24',
         'scipy>=1.10',
         'librosa>=0.10',
-        'hmmlearn>=0.3',
+        'hmmlearn>=0.3,<0.4',
         'numba>=0.58',
         'soundfile>=0.12',
         'PyYAML>=6',
