@@ -94,6 +94,7 @@ class TrajectoryBuilder:
         self.limits = limits
         self.next_index = 0          # index of the next output sample
         self.last = None             # last sample emitted [n_channels]
+        self._piece = None           # the phrase :meth:`extend` realises (live timing)
 
     def append(self, frames: np.ndarray, start_s: float, duration_s: float,
                label: int = -1) -> Trajectory:
@@ -115,6 +116,94 @@ class TrajectoryBuilder:
         self.next_index = int(idx[-1]) + 1
         self.last = out[-1].copy()
         return Trajectory(self.channel_names, t, out, np.full(len(t), label, dtype=int))
+
+    # -- progressive realisation (live timing) ------------------------------------------
+    def begin(self, frames: np.ndarray, start_s: float, duration_s: float,
+              label: int = -1) -> None:
+        """Make a phrase the current piece, realised sample by sample by :meth:`extend`.
+
+        ``begin`` then ``extend(start_s + duration_s)`` gives exactly what :meth:`append`
+        gives; the difference is that the samples can be taken out a few at a time while the
+        phrase's end is still uncertain (see :meth:`rewarp`). Samples before ``next_index``
+        (already emitted) are never touched: the piece joins the last emitted sample with
+        the usual whole-turn shift and exponential blend at its first emitted sample.
+        """
+        if duration_s <= 0:
+            raise ParameterError(f'duration_s must be > 0, got {duration_s!r}.')
+        self._piece = {'frames': np.asarray(frames, dtype=float), 'a': float(start_s),
+                       'dur': float(duration_s), 'u0': 0.0, 'label': int(label),
+                       'join': None}
+
+    def rewarp(self, end_s: float) -> None:
+        """Move the current piece's end to ``end_s`` [s] from the next sample on.
+
+        The warp becomes piecewise linear: from the next sample's time the rest of the unit
+        is spread over what is left until ``end_s``, starting where the unit is now, so
+        the pose goes on without a jump (only its speed changes) and the running boundary
+        blend continues unchanged.
+        """
+        piece = self._piece
+        t = self.next_index / self.fps
+        if end_s <= t:
+            raise ParameterError(f'end_s = {end_s!r} s is not after the next sample at {t} s.')
+        piece['u0'] = float(self._position(np.array([t]))[0])
+        piece['a'], piece['dur'] = t, float(end_s) - t
+
+    def extend(self, until_s: float) -> Trajectory:
+        """Emit the current piece's samples at times before ``until_s`` [s]; return them."""
+        piece = self._piece
+        end_index = int(np.ceil(until_s * self.fps - 1e-9))
+        idx = np.arange(self.next_index, max(end_index, self.next_index))
+        if piece is None or len(idx) == 0:
+            return self._empty()
+        t = idx / self.fps
+        out = self._piece_frames(self._position(t))
+        if piece['join'] is None:             # first samples: join the last emitted one
+            if self.last is None:             # the stream's first piece, as append: free
+                piece['join'] = None, None, None
+            else:
+                turns = np.round((self.last - out[0]) / (2 * np.pi))
+                piece['join'] = (turns, self.last - (out[0] + 2 * np.pi * turns), idx[0])
+        turns, gap, k0 = piece['join']
+        if k0 is None:
+            if self.limits is not None:
+                out = np.clip(out, self.limits[0], self.limits[1])
+        else:
+            out = out + 2 * np.pi * turns
+            out = self._bound(out + self._blend(idx - k0)[:, None] * gap[None, :])
+        self.next_index = int(idx[-1]) + 1
+        self.last = out[-1].copy()
+        return Trajectory(self.channel_names, t, out,
+                          np.full(len(t), piece['label'], dtype=int))
+
+    def _position(self, t: np.ndarray) -> np.ndarray:
+        """Return the current piece's unit position (frames, 0..n) at times ``t`` [s]."""
+        p = self._piece
+        n = len(p['frames'])
+        rel = np.clip(t - p['a'], 0.0, None)
+        return p['u0'] + rel / p['dur'] * (n - p['u0'])
+
+    def _piece_frames(self, u: np.ndarray) -> np.ndarray:
+        """Interpolate the current piece's frames at unit positions ``u`` (as warp_phrase)."""
+        frames = self._piece['frames']
+        n = len(frames)
+        pos = np.clip(u - 0.5, 0.0, n - 1.0)
+        lo = np.floor(pos).astype(int)
+        hi = np.minimum(lo + 1, n - 1)
+        w = (pos - lo)[:, None]
+        return frames[lo] * (1 - w) + frames[hi] * w
+
+    def _blend(self, k: np.ndarray) -> np.ndarray:
+        """Return the weights of :func:`blend_weights` at sample offsets ``k`` from the join."""
+        window = int(round(self.smooth_s * self.fps))
+        if window <= 0:
+            return np.zeros(len(k))
+        tau = self.tau_s * self.fps
+        k = np.asarray(k, dtype=float)
+        floor = np.exp(-window / tau)
+        w = (np.exp(-k / tau) - floor) / (1.0 - floor)
+        w[k >= window] = 0.0
+        return w
 
     def _join(self, out: np.ndarray) -> np.ndarray:
         """Shift by whole turns to continue the last pose, then blend the jump away."""

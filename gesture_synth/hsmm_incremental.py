@@ -253,6 +253,36 @@ class IncrementalDecoder:
             return (i, start, end - start)
         return (j, s, self._t - s)
 
+    @property
+    def tentative_path(self) -> list:
+        """The best path's uncommitted phrases, ``[(state, start, n_frames), ...]``, in order.
+
+        They tile frames ``committed_frames .. n_pushed - 1``; the last one is still open
+        (its n_frames counts up to the last pushed frame), or has just been closed at the
+        last pushed frame when the best path's next phrase has not started yet. Empty when
+        nothing is uncommitted. All of it may still change; ``tentative`` is its first
+        element.
+        """
+        return self.tentative_since(self._c)
+
+    def tentative_since(self, frame: int) -> list:
+        """Return the tail of :attr:`tentative_path` that covers the frames from ``frame`` on.
+
+        Only the back-pointers after ``frame`` are followed, so asking for the phrase
+        under a playback cursor a short lag behind the stream costs O(1) phrases.
+        """
+        if self._best is None or self._t == self._c:
+            return []
+        s, j = self._best
+        R, path = self._Rb, [(j, s, self._t - s)] if s < self._t else []
+        u = s
+        while u > max(self._c, frame):
+            i = int(self._prev[u % R, j])
+            start = u - int(self._dur[u % R, i])
+            path.append((i, start, u - start))
+            u, j = start, i
+        return path[::-1]
+
     def flush(self) -> list:
         """End the stream: return the remaining phrases of the best path, then reset.
 

@@ -17,14 +17,18 @@
 
 Audio chunks of any size go through the streaming prosody extractor (running
 normalisation), a fixed-lag Viterbi over the prosody clusterer (one label per frame), the
-incremental HSMM decoder (eq. 17 over a sliding window) and causal unit selection. Each
-committed gesture phrase is realised at once and its samples are returned; nothing already
-returned is ever revised. Every stage keeps a bounded window, so memory and per-frame cost
-do not grow with the length of the stream.
+incremental HSMM decoder (eq. 17 over a sliding window) and causal unit selection. The
+motion is streamed within the lag from the decoder's best current knowledge (committed
+phrases, then the best path's uncommitted ones), while the phrase decisions themselves keep
+a lag of at least D_max frames, so that a short lag does not cut long phrases into pieces
+(see :class:`LiveDecoder`). Nothing already returned is ever revised. Every stage keeps a
+bounded window, so memory and per-frame cost do not grow with the length of the stream.
 
-The lag budget ``lag_s`` bounds the delay from a speech sample to the phrase that contains
-it being committed: the analysis window and the delta lookahead, the prosody labeller's
-lag, and the decoder's lag. A player that also plays the speech delays it by ``lag_s``.
+The lag budget ``lag_s`` bounds the delay from a speech sample to the joint samples at its
+time being returned: the analysis window and the delta lookahead, the prosody labeller's
+lag, and the motion's lag behind the labels. A player that also plays the speech delays it
+by ``lag_s``. The committed phrases (``segments``) come later, at most D_max frames
+after their speech.
 """
 
 from collections import deque
@@ -36,7 +40,7 @@ from .hsmm import IncrementalDecoder
 from .prosody import NormStats
 from .prosody_stream import running_features, StreamingProsody
 from .rhythm import rhythm_vectors
-from .timing import D_MAX_FRAMES, FRAME_LENGTH_S, HOP_S, WORKING_SR
+from .timing import FRAME_LENGTH_S, HOP_S, WORKING_SR
 from .trajectory import join_trajectories, Trajectory
 from .unit_selection import CausalSelector, PhraseRequest
 
@@ -49,7 +53,11 @@ DELTA_FRAMES = 2
 
 
 def split_lag(lag_s: float) -> tuple:
-    """Split a lag budget [s] into (labeller, decoder) lags in 25 ms frames."""
+    """Split a lag budget [s] into (labeller, motion) lags in 25 ms frames.
+
+    The second one is :class:`LiveDecoder`'s ``decode_lag``: how far the motion trails the
+    prosody labels (the phrase decisions have a longer lag of their own).
+    """
     total = int(np.floor((lag_s - FRAME_LENGTH_S) / HOP_S)) - DELTA_FRAMES
     total = max(total, 1)
     labeller = max(1, int(round(LABELLER_SHARE * total)))
@@ -121,22 +129,75 @@ class LiveProsody:
         return labels + [lab for _, lab in self.labeller.flush()]
 
 
+def expected_durations(D: np.ndarray) -> np.ndarray:
+    """E[d | d >= n] of every class, for n = 1..d_max [frames] (eq. 11's pmf D).
+
+    Parameters
+    ----------
+    D : np.ndarray [shape=(M, d_max)]
+        Duration pmfs, ``D[j, n-1]`` = P(n frames).
+
+    Returns
+    -------
+    np.ndarray [shape=(M, d_max)]
+        Entry ``[j, n-1]``: the expected length of a class-j phrase already ``n`` frames
+        long (``n`` itself where the pmf has no mass left).
+    """
+    n = np.arange(1, D.shape[1] + 1, dtype=float)
+    mass = np.cumsum(D[:, ::-1], axis=1)[:, ::-1]
+    moment = np.cumsum((D * n)[:, ::-1], axis=1)[:, ::-1]
+    out = np.divide(moment, mass, out=np.zeros_like(moment), where=mass > 1e-300)
+    return np.maximum(out, n[None, :])
+
+
 class LiveDecoder:
     """Second half of the live chain: prosody labels in, trajectory samples out.
 
     This is what the decoder node runs: the incremental HSMM decoder (eq. 17 over a
     sliding window), causal unit selection (eq. 18–21) and smoothing. ``push`` takes the
     labels of consecutive frames and the rhythm envelope that goes with them.
+
+    The motion and the phrase decisions have separate lags. The HSMM decoder commits with a
+    lag of at least D_max frames, so a long phrase is never cut to meet a short lag (every
+    survivor path inside one open phrase). The motion is streamed from the best current
+    knowledge up to ``decode_lag`` frames behind the newest label: committed phrases are
+    played whole as soon as they are committed; beyond them the best path's uncommitted
+    phrases are played, the open one warped to its expected length E[d | d >= elapsed]
+    (from D). A unit is chosen (causally) when its phrase first covers the playback cursor.
+    When the decoder later gives the phrase another end, the unit's rest is re-warped from
+    where it is (:meth:`TrajectoryBuilder.rewarp`); when the phrase under the cursor turns
+    out to be another one, its unit starts from the cursor, time-aligned with the phrase,
+    and the boundary blend joins it. Samples already returned are never revised;
+    ``segments`` holds the committed (final) phrases.
+
+    Parameters
+    ----------
+    synth : Synthesizer
+    decode_lag : int
+        Lag of the motion behind the newest label [25 ms frames]: every sample before
+        frame ``n_pushed - decode_lag`` has been returned by the time that label is pushed.
+    keep_s : float
+        Extra rhythm-envelope history to keep [s] (at least the lag budget).
     """
 
     def __init__(self, synth, decode_lag: int, *, keep_s: float):
         self.synth = synth
-        self.decoder = IncrementalDecoder(synth.model.hsmm, decode_lag)
+        self.motion_lag = int(decode_lag)
+        hsmm = synth.model.hsmm
+        self.decoder = IncrementalDecoder(hsmm, max(self.motion_lag, hsmm.d_max))
         self.selector = CausalSelector(synth.model.pool, synth.candidates, alpha=synth.alpha,
                                        beta=synth.beta)
         self.builder = synth.new_builder()
-        self.rhythm = RhythmBuffer(80.0, D_MAX_FRAMES * HOP_S + keep_s + 2.0)
+        keep = max(keep_s, self.decoder.lag_frames * HOP_S) + hsmm.d_max * HOP_S + 2.0
+        self.rhythm = RhythmBuffer(80.0, keep)
         self.segments = deque(maxlen=HISTORY)      # recent committed gesture phrases
+        self._expected = expected_durations(hsmm.D)
+        self._reset_play()
+
+    def _reset_play(self) -> None:
+        self._piece = None       # (state, start_frame) of the phrase being played
+        self._piece_end = None   # its end the warp aims at [s]
+        self._units = {}         # (state, start_frame) -> unit, of uncommitted played phrases
 
     @property
     def channel_names(self) -> list:
@@ -144,34 +205,93 @@ class LiveDecoder:
         return self.synth.model.channel_names
 
     def push(self, labels, envelope=()) -> Trajectory:
-        """Take the next frames' prosody labels (and rhythm); return newly committed samples."""
+        """Take the next frames' prosody labels (and rhythm); return the new samples."""
         self.rhythm.append(np.asarray(envelope, dtype=float))
-        phrases = []
+        parts = []
         for lab in labels:
-            phrases += self.decoder.push(int(lab))
-        return self.realise(phrases)
+            phrases = self.decoder.push(int(lab))
+            if phrases:
+                parts += self.realise(phrases)
+            parts += self._stream()
+        return join_trajectories(parts, self.channel_names)
 
     def flush(self, end_s: float = None) -> Trajectory:
         """End the stream: commit the rest; the last phrase reaches ``end_s`` if given."""
-        return self.realise(self.decoder.flush(), end_s=end_s)
-
-    def realise(self, phrases: list, *, end_s: float = None) -> Trajectory:
-        """Choose, warp and append the units of newly committed phrases."""
-        if not phrases:
-            return join_trajectories([], self.channel_names)
-        self.segments.extend(tuple(int(v) for v in p) for p in phrases)
-        starts = np.array([s * HOP_S for _, s, _ in phrases])
-        ends = np.array([(s + n) * HOP_S for _, s, n in phrases])
-        if end_s is not None:
-            ends[-1] = max(ends[-1], end_s)
-        vectors = self.rhythm.vectors(starts, ends)
-        pool, parts = self.synth.model.pool, []
-        for (state, _, _), a, b, vec in zip(phrases, starts, ends, vectors):
-            req = PhraseRequest(int(state), float(a), float(b - a), vec)
-            unit = self.selector.select(req)
-            parts.append(self.builder.append(self.synth.scaled(pool.phrase(unit)), req.start_s,
-                                             req.duration_s, req.label))
+        parts = self.realise(self.decoder.flush(), end_s=end_s)
+        self._reset_play()
         return join_trajectories(parts, self.channel_names)
+
+    def realise(self, phrases: list, *, end_s: float = None) -> list:
+        """Play newly committed phrases to their (final) ends; return the new samples."""
+        if not phrases:
+            return []
+        self.segments.extend(tuple(int(v) for v in p) for p in phrases)
+        parts = []
+        for k, (state, start, n) in enumerate(phrases):
+            state, start = int(state), int(start)
+            stop = (start + n) * HOP_S
+            if end_s is not None and k == len(phrases) - 1:
+                stop = max(stop, end_s)
+            key, a = (state, start), start * HOP_S
+            end = a + (stop - a)                  # what append(frames, a, stop - a) reaches
+            if not self._reaches(end):            # nothing of it is left to play
+                if key != self._piece and key not in self._units:
+                    self._units[key] = self._select(state, start, stop, stop)
+                continue
+            self._play(state, start, stop, stop)
+            parts.append(self.builder.extend(end))
+        last = phrases[-1]
+        boundary = last[1] + last[2]
+        self._units = {key: u for key, u in self._units.items() if key[1] >= boundary}
+        return parts
+
+    def _stream(self) -> list:
+        """Play the best path's uncommitted phrases up to the motion's lag behind the labels."""
+        t = self.decoder.n_pushed
+        until = (t - self.motion_lag) * HOP_S
+        parts = []
+        if not self._reaches(until):
+            return parts
+        cursor = self.builder.next_index / self.synth.fps
+        path = self.decoder.tentative_since(int(cursor / HOP_S) - 1)
+        for k, (state, start, n) in enumerate(path):
+            if k == len(path) - 1:                 # the open phrase: its expected end
+                stop = (start + self._expected[state, n - 1]) * HOP_S
+            else:
+                stop = (start + n) * HOP_S
+            if not self._reaches(stop):
+                continue
+            self._play(int(state), int(start), stop, min(stop, t * HOP_S))
+            parts.append(self.builder.extend(min(stop, until)))
+            if not self._reaches(until):
+                break
+        return parts
+
+    def _reaches(self, until_s: float) -> bool:
+        """Whether the builder still has samples to emit before ``until_s`` [s]."""
+        return int(np.ceil(until_s * self.synth.fps - 1e-9)) > self.builder.next_index
+
+    def _select(self, state: int, start: int, stop_s: float, rhythm_stop_s: float) -> int:
+        """Choose the unit of a phrase (eq. 18–21) from the rhythm known so far."""
+        a = start * HOP_S
+        vec = self.rhythm.vectors(np.array([a]), np.array([max(rhythm_stop_s, a)]))[0]
+        return self.selector.select(PhraseRequest(state, a, stop_s - a, vec))
+
+    def _play(self, state: int, start: int, stop_s: float, rhythm_stop_s: float) -> None:
+        """Make (state, start) the phrase being played, aiming its warp at ``stop_s``."""
+        key = (state, start)
+        if key == self._piece:
+            if stop_s != self._piece_end:
+                self.builder.rewarp(stop_s)
+                self._piece_end = stop_s
+            return
+        unit = self._units.get(key)
+        if unit is None:
+            unit = self._units[key] = self._select(state, start, stop_s, rhythm_stop_s)
+        pool = self.synth.model.pool
+        a = start * HOP_S
+        self.builder.begin(self.synth.scaled(pool.phrase(unit)), a, stop_s - a, state)
+        self._piece, self._piece_end = key, stop_s
 
 
 class LiveSynthesizer:

@@ -140,3 +140,25 @@ def test_memory_flat_over_an_hour(rng):
     assert len(labels) == 144000
     assert peak - base < 10 * 2 ** 20
     assert n_frames >= len(labels) - 2000 - 80 - d
+
+
+@pytest.mark.parametrize('lag', [5, 40, 10 ** 9])
+def test_tentative_path_tiles_the_uncommitted_frames(rng, lag):
+    h = random_model(rng, 4, 5, 30)
+    _, labels = h.sample(25, rng)
+    dec = IncrementalDecoder(h, lag)
+    for x in labels[:300]:
+        dec.push(x)
+        path = dec.tentative_path
+        if dec.committed_frames == dec.n_pushed:
+            assert path == []
+            continue
+        assert path[0] == dec.tentative
+        assert path[0][1] == dec.committed_frames
+        ends = [start + n for _, start, n in path]
+        assert [start for _, start, _ in path[1:]] == ends[:-1]        # no gap, no overlap
+        assert ends[-1] == dec.n_pushed and all(1 <= n <= h.d_max for _, _, n in path)
+        for frame in (0, dec.committed_frames, dec.n_pushed - 7, dec.n_pushed - 1):
+            tail = dec.tentative_since(frame)
+            # the suffix of the path whose phrases end after `frame`
+            assert tail == [p for p in path if p[1] + p[2] > frame]

@@ -19,9 +19,10 @@ import tracemalloc
 import numpy as np
 import pytest
 
+from gesture_synth.animation import TrajectoryBuilder
 from gesture_synth.audio_io import load_speech
 from gesture_synth.errors import ParameterError
-from gesture_synth.live import LiveSynthesizer, offline_twin, split_lag
+from gesture_synth.live import expected_durations, LiveSynthesizer, offline_twin, split_lag
 from gesture_synth.synthesizer import Synthesizer
 from gesture_synth.timing import WORKING_SR
 from gesture_synth.trajectory import join_trajectories
@@ -107,6 +108,70 @@ def test_lag_budget_is_split_and_bounded():
         assert (label + decode + 2) * 0.025 + 0.05 <= max(lag, 0.15) + 1e-9
     with pytest.raises(ParameterError, match='lag_s'):
         Synthesizer.load(None, lag_s=0)
+
+
+@pytest.mark.parametrize('lag_s', [0.25, 1.0])
+def test_short_lag_does_not_cut_phrases(synth, speech, lag_s):
+    # phrase decisions keep a lag of D_max frames whatever the motion's lag, so a stream
+    # shorter than D_max is never forced: its phrases are exactly the offline decoding
+    live, pieces, _ = stream(synth, speech, 320, lag_s)
+    assert len(live.labels) < synth.model.hsmm.d_max
+    offline, _ = synth.model.hsmm.decode(np.asarray(live.labels))
+    assert list(live.segments) == [tuple(s) for s in offline]
+    traj = join_trajectories(pieces, synth.model.channel_names)
+    assert np.all(np.abs(np.diff(traj.positions, axis=0))
+                  <= synth.model.pool.max_step()[None, :] + 1e-12)
+
+
+def test_expected_durations_by_brute_force(rng):
+    D = rng.dirichlet(np.ones(12), size=3)
+    D[1, 7:] = 0.0
+    D[1] /= D[1].sum()
+    got = expected_durations(D)
+    for j in range(3):
+        for n in range(1, 13):
+            d = np.arange(n, 13)
+            p = D[j, n - 1:]
+            want = (d * p).sum() / p.sum() if p.sum() > 0 else n
+            assert got[j, n - 1] == pytest.approx(max(want, n), rel=1e-12)
+
+
+def test_progressive_builder_equals_append(rng, synth):
+    pool = synth.model.pool
+    phrases, t = [], 0.0
+    for _ in range(6):
+        d = float(rng.uniform(0.3, 2.0))
+        phrases.append((pool.phrase(int(rng.integers(len(pool)))), t, d, int(rng.integers(5))))
+        t += d + float(rng.uniform(0, 0.2))
+    ref = synth.new_builder()
+    want = join_trajectories([ref.append(*p) for p in phrases], pool.channel_names)
+    builder, parts = synth.new_builder(), []
+    for frames, start, dur, label in phrases:
+        builder.begin(frames, start, dur, label)
+        for cut in np.sort(rng.uniform(start, start + dur, 3)):
+            parts.append(builder.extend(cut))
+        parts.append(builder.extend(start + dur))
+    got = join_trajectories(parts, pool.channel_names)
+    np.testing.assert_array_equal(got.times, want.times)
+    np.testing.assert_array_equal(got.positions, want.positions)
+    np.testing.assert_array_equal(got.labels, want.labels)
+
+
+def test_rewarp_goes_on_from_where_the_unit_is():
+    frames = np.linspace(0.0, 1.0, 31)[:, None]            # a ramp: position = progress
+    builder = TrajectoryBuilder(['j'], 30.0)
+    builder.begin(frames, 0.0, 1.0)
+    first = builder.extend(0.5)                           # half the unit in 0.5 s
+    builder.rewarp(2.0)                                   # the rest over 1.5 s
+    rest = builder.extend(2.0)
+    pos = np.concatenate([first.positions[:, 0], rest.positions[:, 0]])
+    assert len(pos) == 60 and np.all(np.diff(pos) >= 0)   # no jump back
+    # unit position u = 31 t before; from u = 15.5 at t = 0.5 on, 15.5 more frames in 1.5 s
+    np.testing.assert_allclose(np.diff(pos[1:16]), 31 / 900, rtol=1e-9)
+    np.testing.assert_allclose(np.diff(pos[15:58]), 15.5 / 1.5 / 900, rtol=1e-9)
+    assert pos[-1] == pytest.approx(1.0)
+    with pytest.raises(ParameterError, match='end_s'):
+        builder.rewarp(1.0)
 
 
 @pytest.mark.slow
