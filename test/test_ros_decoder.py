@@ -44,7 +44,7 @@ def prosody(sentence_wav):
     from gesture_synth.live import LiveProsody, split_lag
     from gesture_synth.synthesizer import Synthesizer
     y, _ = load_audio(sentence_wav)
-    live = LiveProsody(Synthesizer.load(None).model, split_lag(1.0)[0])
+    live = LiveProsody(Synthesizer.load(None).model, split_lag(0.85)[0])
     labels, envelope = live.push(y)
     return np.asarray(labels + live.flush()), np.asarray(envelope)
 
@@ -86,7 +86,7 @@ def _wait_subscribed(spin, *pubs):
 
 
 def test_same_motion_as_the_core_with_a_gap_filled(prosody):
-    from gesture_synth.live import LiveDecoder, split_lag
+    from gesture_synth.live import LiveDecoder
     from gesture_synth.nodes.messages import envelope_to_msg, labels_to_msg
     labels, envelope = prosody
     gap = (100, 110)                                     # frames 100..109 are lost
@@ -108,12 +108,13 @@ def test_same_motion_as_the_core_with_a_gap_filled(prosody):
             assert spin.wait_for(lambda: node.start_s is None and node.stats['streams'] == 1
                                  and node.stats['frames'] == len(labels), timeout_s=20.0)
             n = len(trajs)
-            assert spin.wait_for(lambda: len(trajs) == node.out.n_published, timeout_s=5.0)
+            assert spin.wait_for(lambda: len(trajs) == node.out.n_published
+                                 and len(phrases) == node.out.n_phrases, timeout_s=5.0)
     assert node.stats['gaps'] == 1 and node.stats['bad_messages'] == 1 and n > 3
     filled = labels.copy()
     filled[gap[0]:gap[1]] = labels[gap[0] - 1]
     synth = node.synth
-    ref = LiveDecoder(synth, split_lag(1.0)[1], keep_s=1.0)
+    ref = LiveDecoder(synth, node.decode_lag, keep_s=1.0)
     head = ref.push(filled, envelope)
     tail = ref.flush(end_s=len(labels) * 0.025)
     want_t = np.concatenate([head.times, tail.times])

@@ -83,9 +83,12 @@ def _graph(ctx, msgs, rate):
     return node, probe, audio, info, labels, envelope
 
 
-def _play(spin, pub, msgs, chunks, rate, t0, pause_s=0.004):
-    t = t0
-    for c in chunks:
+def _play(spin, pub, msgs, chunks, rate, t0, node, pause_s=0.002):
+    """Publish chunks stamped from t0 on, at most 50 in flight (the queue holds 100)."""
+    stats, t = node.audio.stats, t0
+    base = stats['chunks'] + stats['bad_messages']
+    for i, c in enumerate(chunks):
+        assert spin.wait_for(lambda: stats['chunks'] + stats['bad_messages'] >= base + i - 50)
         pub.publish(_audio_msg(msgs, c, t))
         t += len(c) / rate
         time.sleep(pause_s)
@@ -100,7 +103,7 @@ def test_labels_cover_the_audio_with_consecutive_frames(sentence_wav):
         with Spinner(ctx, node, probe) as spin:
             assert spin.wait_for(lambda: audio.get_subscription_count() > 0
                                  and node.audio.format is not None)
-            _play(spin, audio, msgs, _chunks(y, rate), rate, 1000.0)
+            _play(spin, audio, msgs, _chunks(y, rate), rate, 1000.0, node)
             assert spin.wait_for(lambda: labels and labels[-1].end, timeout_s=20.0)
     duration = len(y) / rate
     body, end = labels[:-1], labels[-1]
@@ -137,14 +140,14 @@ def test_bad_messages_do_not_kill_it_and_a_gap_is_reported(sentence_wav):
             assert spin.wait_for(lambda: audio.get_subscription_count() > 0
                                  and node.audio.format is not None)
             chunks = _chunks(y, rate)
-            t = _play(spin, audio, msgs, chunks[:50], rate, 500.0)
+            t = _play(spin, audio, msgs, chunks[:50], rate, 500.0, node)
             odd = _audio_msg(msgs, chunks[50], t)
             odd.audio.data = odd.audio.data[:-1]                 # not whole S16LE frames
             audio.publish(odd)
             audio.publish(_audio_msg(msgs, chunks[50][:0], t))    # empty
             info.publish(msgs.AudioInfo(channels=1, sample_rate=rate, sample_format='S17XE'))
             time.sleep(0.2)
-            _play(spin, audio, msgs, chunks[50:], rate, t + 0.3)  # 0.3 s of stamps missing
+            _play(spin, audio, msgs, chunks[50:], rate, t + 0.3, node)  # 0.3 s missing
             assert spin.wait_for(lambda: labels and labels[-1].end, timeout_s=20.0)
     stats = node.audio.stats
     assert stats['bad_messages'] == 3 and stats['gaps'] == 1 and stats['streams'] == 1
@@ -165,8 +168,8 @@ def test_a_long_stamp_jump_starts_a_new_stream(sentence_wav):
         with Spinner(ctx, node, probe) as spin:
             assert spin.wait_for(lambda: audio.get_subscription_count() > 0
                                  and node.audio.format is not None)
-            t = _play(spin, audio, msgs, _chunks(y, rate), rate, 100.0)
-            _play(spin, audio, msgs, _chunks(y, rate), rate, t + 5.0)
+            t = _play(spin, audio, msgs, _chunks(y, rate), rate, 100.0, node)
+            _play(spin, audio, msgs, _chunks(y, rate), rate, t + 5.0, node)
             assert spin.wait_for(lambda: sum(c.end for c in labels) == 2, timeout_s=20.0)
     ends = [k for k, c in enumerate(labels) if c.end]
     first, second = labels[:ends[0] + 1], labels[ends[0] + 1:]

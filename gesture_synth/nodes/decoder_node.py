@@ -32,6 +32,7 @@ alpha, beta and amplitude may be changed while it runs; model, lag_s, urdf are r
 
 import json
 import sys
+import warnings
 
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
@@ -46,7 +47,7 @@ from ..timing import D_MAX_FRAMES, HOP_S
 from ..trajectory import Trajectory
 from ..unit_selection import check_weights
 from .messages import EnvelopeFeed, msg_to_envelope, msg_to_labels, SAME_START_S
-from .prosody_node import declare_model_parameters, guarded, PROSODY_QOS, run
+from .prosody_node import declare_model_parameters, guarded, PROSODY_QOS, run, warm_up
 from .ros_bridge import (bridge_logging, describe, share_path, TRAJECTORY_QOS,
                          trajectory_to_msg, unbridge_logging)
 
@@ -75,8 +76,9 @@ class GestureOutput:
         d('retarget_config', '', describe(
             "Retargeting YAML ('' = config/retarget.yaml); read-only.", read_only=True))
         d('frame_id', '', describe('header.frame_id of gesture_trajectory.'))
-        d('warn_period_s', 2.0, describe('Shortest time between two warnings of a kind [s].',
-                                         lo=0.0, hi=60.0))
+        if not node.has_parameter('warn_period_s'):
+            d('warn_period_s', 2.0, describe('Shortest time between two warnings of a kind [s].',
+                                             lo=0.0, hi=60.0))
         self.apply_weights()
         urdf = node.get_parameter('urdf').value or share_path('urdf/avatar.urdf')
         config = node.get_parameter('retarget_config').value or share_path(
@@ -88,6 +90,7 @@ class GestureOutput:
         self._phrase_pub = node.create_publisher(String, 'gesture_phrases', TRAJECTORY_QOS)
         self._last = None                   # (absolute time [s], URDF pose) last published
         self.next_phrase = 0                # frames before this are published
+        self.n_phrases = 0
         self.n_published = 0
         node.add_on_set_parameters_callback(self._on_parameters)
 
@@ -156,6 +159,7 @@ class GestureOutput:
             if start < self.next_phrase:
                 continue
             self.next_phrase = start + 1
+            self.n_phrases += 1
             state = int(state)
             name = names[state] if state < len(names) else str(state)
             self._phrase_pub.publish(String(data=json.dumps({
@@ -169,12 +173,15 @@ class DecoderNode(Node):
     def __init__(self, **kwargs):
         super().__init__('decoder_node', **kwargs)
         self._log_handler = bridge_logging(self)
-        self.synth, self.lag_s = declare_model_parameters(self)
+        self.synth, self.lag_s, budget = declare_model_parameters(self)
         self.declare_parameter('max_gap_frames', D_MAX_FRAMES, describe(
             'Longest frame gap filled with the last label; longer ones restart the decoder.',
             lo=0, hi=100000))
         self.out = GestureOutput(self, self.synth)
-        self.decode_lag = split_lag(self.lag_s)[1]
+        self.decode_lag = split_lag(budget)[1]
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore')
+            warm_up(self.synth, split_lag(budget)[0], self.decode_lag, self.out.retarget)
         self.stats = {'frames': 0, 'gaps': 0, 'bad_messages': 0, 'streams': 0}
         self.start_s = None              # stream start stamp; None between streams
         self.feed = EnvelopeFeed()

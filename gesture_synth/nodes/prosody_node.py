@@ -51,7 +51,7 @@ import scipy.signal
 from std_msgs.msg import Float64MultiArray, Int32MultiArray
 
 from ..audio_io import pcm_to_float, PCM_FORMATS
-from ..errors import AudioError, GestureSynthError
+from ..errors import AudioError, GestureSynthError, ParameterError
 from ..live import LiveProsody, split_lag
 from ..synthesizer import Synthesizer
 from ..timing import WORKING_SR
@@ -159,9 +159,10 @@ class AudioInput:
         d('new_stream_gap_s', 2.0, describe(
             'A gap (or a silence of the topic) longer than this ends the stream [s].',
             lo=0.01, hi=60.0))
-        d('warn_period_s', 2.0, describe('Shortest time between two warnings of a kind [s].',
-                                         lo=0.0, hi=60.0))
-        self.stats = {'chunks': 0, 'bad_messages': 0, 'gaps': 0, 'streams': 0}
+        if not node.has_parameter('warn_period_s'):
+            d('warn_period_s', 2.0, describe('Shortest time between two warnings of a kind [s].',
+                                             lo=0.0, hi=60.0))
+        self.stats = {'chunks': 0, 'bad_messages': 0, 'gaps': 0, 'streams': 0, 'ended': 0}
         self.format = None                  # (rate, channels, sample_format) from audio_info
         self.start_s = None                 # stream start stamp [s]; None: no stream
         self.resampler = None
@@ -259,9 +260,12 @@ class AudioInput:
             return
         start_s, self.start_s = self.start_s, None
         tail = self.resampler.flush()
-        if len(tail):
-            self.on_samples(start_s, tail)
-        self.on_end(start_s)
+        try:
+            if len(tail):
+                self.on_samples(start_s, tail)
+            self.on_end(start_s)
+        finally:
+            self.stats['ended'] += 1
 
     def _on_timer(self) -> None:
         if (self.start_s is not None
@@ -287,15 +291,51 @@ def guarded(warn, what: str):
 
 
 def declare_model_parameters(node: Node) -> tuple:
-    """Declare ``model`` and ``lag_s`` (read-only) on node; return (Synthesizer, lag_s)."""
+    """Declare ``model``, ``lag_s``, ``latency_reserve_s`` (read-only) on node.
+
+    Returns (Synthesizer, lag_s, budget_s): the core gets the budget ``lag_s -
+    latency_reserve_s`` (:func:`gesture_synth.live.split_lag`), the rest covers chunking,
+    transport and processing, so that a trajectory stamped speech time + lag_s arrives
+    before it is due.
+    """
     node.declare_parameter('model', '', describe(
         "Model file ('' = the shipped model); read-only.", read_only=True))
     node.declare_parameter('lag_s', 1.0, describe(
-        'Live lag budget [s]: speech to committed gesture (prosody_node and decoder_node '
-        'must agree); read-only.', lo=LAG_RANGE[0], hi=LAG_RANGE[1], read_only=True))
+        'Live lag [s]: motion plays this long after its speech (prosody_node and '
+        'decoder_node must agree); read-only.', lo=LAG_RANGE[0], hi=LAG_RANGE[1],
+        read_only=True))
+    node.declare_parameter('latency_reserve_s', 0.15, describe(
+        'Part of lag_s kept for chunking, transport and processing [s]; read-only.',
+        lo=0.0, hi=5.0, read_only=True))
     lag_s = float(node.get_parameter('lag_s').value)
+    reserve = float(node.get_parameter('latency_reserve_s').value)
+    if lag_s - reserve < 0.1:
+        raise ParameterError(f'latency_reserve_s={reserve:g} leaves less than 0.1 s of '
+                             f'lag_s={lag_s:g} to the decoder; lower it or raise lag_s.')
     synth = Synthesizer.load(node.get_parameter('model').value or None, lag_s=lag_s)
-    return synth, lag_s
+    return synth, lag_s, lag_s - reserve
+
+
+def warm_up(synth, label_lag: int, decode_lag: int = None, retarget=None) -> None:
+    """Run the core once on 2 s of quiet noise (loads the compiled numba code).
+
+    Without it the first chunk of the first stream is slowed by loading, and the first
+    gestures miss their lag.
+    """
+    x = 0.01 * np.random.default_rng(0).standard_normal(2 * WORKING_SR)
+    prosody = LiveProsody(synth.model, label_lag)
+    labels, envelope = prosody.push(x)
+    labels += prosody.flush()
+    if decode_lag is None:
+        return
+    from ..live import LiveDecoder
+    decoder = LiveDecoder(synth, decode_lag, keep_s=synth.lag_s)
+    traj = decoder.push(labels, envelope)
+    tail = decoder.flush(end_s=len(labels) * 0.025)
+    if retarget is not None:
+        for part in (traj, tail):
+            if len(part):
+                retarget.apply(part)
 
 
 class ProsodyNode(Node):
@@ -304,8 +344,9 @@ class ProsodyNode(Node):
     def __init__(self, **kwargs):
         super().__init__('prosody_node', **kwargs)
         self._log_handler = bridge_logging(self)
-        self.synth, self.lag_s = declare_model_parameters(self)
-        self.label_lag = split_lag(self.lag_s)[0]
+        self.synth, self.lag_s, budget = declare_model_parameters(self)
+        self.label_lag = split_lag(budget)[0]
+        warm_up(self.synth, self.label_lag)
         self._labels_pub = self.create_publisher(Int32MultiArray, 'prosody_labels',
                                                  PROSODY_QOS)
         self._env_pub = self.create_publisher(Float64MultiArray, 'rhythm_envelope',
