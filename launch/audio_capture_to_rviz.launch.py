@@ -37,13 +37,14 @@ def generate_launch_description():
             share, 'config', 'gesture_synth.yaml'), description='Parameter file of the nodes.'),
         DeclareLaunchArgument('urdf', default_value=os.path.join(share, 'urdf', 'avatar.urdf'),
                               description='URDF of the avatar.'),
-        # ros-drivers/audio_common: raw S16LE mono 16 kHz on audio / audio_info
+        # ros-drivers/audio_common: raw S16LE mono 16 kHz; it publishes AudioData on `audio`,
+        # AudioDataStamped on `audio_stamped` and AudioInfo on `audio_info` (every 5 s)
         Node(package='audio_capture', executable='audio_capture_node', name='audio_capture',
              parameters=[{'format': 'wave', 'channels': 1, 'depth': 16,
-                          'sample_rate': 16000, 'sample_format': 'S16LE'}],
-             remappings=[('audio', 'audio'), ('audio_info', 'audio_info')]),
+                          'sample_rate': 16000, 'sample_format': 'S16LE'}]),
         Node(package='gesture_synth', executable='prosody_node', name='prosody_node',
-             parameters=[config, {'model': model}]),
+             parameters=[config, {'model': model}],
+             remappings=[('audio', 'audio_stamped')]),
         Node(package='gesture_synth', executable='decoder_node', name='decoder_node',
              parameters=[config, {'model': model, 'urdf': urdf}]),
         Node(package='gesture_synth', executable='player_node', name='player_node',
