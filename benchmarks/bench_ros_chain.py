@@ -1,0 +1,214 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Benchmark: end-to-end latency of the live ROS graph, speech sample in -> motion out.
+
+prosody_node, decoder_node and player_node run as processes of their own (real rclpy, real
+DDS); audio_source plays a WAV at real-time pace in this process. For every
+``gesture_trajectory`` message: *ready latency* = wall time it arrived - wall time of the
+speech sample its first point belongs to (stream start + point time). The player plays it at
+speech + lag_s, so ready latency must stay below lag_s (*slack* = lag_s - ready latency).
+``joint_states`` ticks are timed too (the player's steady rate).
+
+Peer, in the same run: the core alone (:class:`gesture_synth.live.LiveSynthesizer`, same 20 ms
+chunks, same lag budget), whose ready latency is the chunk's end plus its compute time.
+
+Usage: ``python benchmarks/bench_ros_chain.py [--quick]`` (needs the rclpy wheels and
+audio_common_msgs of ROS_ON_PIP.md; quick: a 4 s espeak-ng sentence, full: 15 s of the
+ZEGGS take if present, else a longer sentence).
+"""
+
+import argparse
+import contextlib
+import os
+import pathlib
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+import numpy as np
+import soundfile
+
+LAG_S = 1.0
+RATE_HZ = 50.0
+ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS', pathlib.Path(__file__).resolve()
+                                    .parents[2] / 'shared' / 'data' / 'zeggs'))
+TEXT = ('Robots that move their arms while they talk are easier to follow, and a beat on '
+        'every stressed word makes the rhythm visible.')
+
+
+def speech(folder: pathlib.Path, quick: bool) -> pathlib.Path:
+    """Write the WAV to play: an espeak-ng sentence (quick) or 15 s of the ZEGGS take."""
+    wav = ZEGGS / '067_Speech_2_x_1_0.wav'
+    out = folder / 'speech.wav'
+    if not quick and wav.exists():
+        y, sr = soundfile.read(wav, dtype='int16')
+        soundfile.write(out, y[:15 * sr], sr, subtype='PCM_16')   # temporary, never kept
+        return out
+    text = TEXT.split(',')[0] if quick else ' '.join([TEXT] * 2)
+    subprocess.run([shutil.which('espeak-ng') or 'espeak-ng', '-w', str(out), text],
+                   check=True, capture_output=True)
+    return out
+
+
+def _spawn(module: str, params: dict, domain: int, log) -> subprocess.Popen:
+    args = [sys.executable, '-m', f'gesture_synth.nodes.{module}', '--ros-args']
+    for k, v in params.items():
+        args += ['-p', f'{k}:={v}']
+    return subprocess.Popen(args, env=dict(os.environ, ROS_DOMAIN_ID=str(domain)),
+                            stdout=log, stderr=subprocess.STDOUT)
+
+
+@contextlib.contextmanager
+def _spinning(ctx, node):
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+
+    def spin():
+        with contextlib.suppress(ExternalShutdownException):
+            ex.spin()
+    thread = threading.Thread(target=spin, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        ex.shutdown(timeout_sec=2.0)
+        thread.join(timeout=5.0)
+
+
+def _wait(predicate, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and not predicate():
+        time.sleep(0.01)
+    return bool(predicate())
+
+
+def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
+    """Play wav through the node processes; return ready latencies [s] and tick periods [s]."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Int32MultiArray
+    from trajectory_msgs.msg import JointTrajectory
+    from gesture_synth.nodes.audio_source import AudioSource
+    from gesture_synth.nodes.messages import msg_to_labels
+    from gesture_synth.nodes.prosody_node import PROSODY_QOS
+    from gesture_synth.nodes.ros_bridge import (from_time_msg, JOINT_STATE_QOS,
+                                                msg_to_trajectory, TRAJECTORY_QOS)
+    domain = 201 + os.getpid() % 30
+    with open(logdir / 'nodes.log', 'w') as log:
+        procs = [_spawn('prosody_node', {'lag_s': LAG_S}, domain, log),
+                 _spawn('decoder_node', {'lag_s': LAG_S}, domain, log),
+                 _spawn('player_node', {'publish_rate_hz': RATE_HZ}, domain, log)]
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    got = {'trajs': [], 'ticks': [], 'labels': []}
+    try:
+        probe = rclpy.create_node('bench_probe', context=ctx)
+        clock = probe.get_clock()
+        now = (lambda: clock.now().nanoseconds * 1e-9)
+        probe.create_subscription(JointTrajectory, 'gesture_trajectory', lambda m: got[
+            'trajs'].append((msg_to_trajectory(m)[1], now())), TRAJECTORY_QOS)
+        probe.create_subscription(JointState, 'joint_states', lambda m: got['ticks'].append(
+            from_time_msg(m.header.stamp)), JOINT_STATE_QOS)
+        probe.create_subscription(Int32MultiArray, 'prosody_labels', lambda m: got[
+            'labels'].append(msg_to_labels(m)), PROSODY_QOS)
+        with _spinning(ctx, probe):
+            if not _wait(lambda: got['ticks'] and probe.count_subscribers('audio') >= 1
+                         and probe.count_subscribers('prosody_labels') >= 2, 60.0):
+                raise RuntimeError(f'the nodes did not come up; see {logdir / "nodes.log"}')
+            source = AudioSource(context=ctx, parameter_overrides=[
+                Parameter('file', value=str(wav))])
+            _wait(lambda: source._pub.get_subscription_count() >= 1, 10.0)
+            got['ticks'].clear()
+            with _spinning(ctx, source):
+                _wait(lambda: got['labels'] and got['labels'][-1].end,
+                      soundfile.info(wav).duration + 30.0)
+            time.sleep(0.5)
+            source.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+        for p in procs:
+            p.send_signal(signal.SIGINT)
+        for p in procs:
+            p.wait(timeout=10.0)
+    # the end-of-stream flush (new_stream_gap_s after the audio stops) is not live: drop it
+    start, end = got['labels'][0].start_s, got['labels'][-1].first * 0.025
+    ready = np.array([t - (stamp - LAG_S) for stamp, t in got['trajs']
+                      if t < start + end + LAG_S + 0.5])
+    return {'ready': ready, 'periods': np.diff(np.array(got['ticks']))}
+
+
+def measure_core(wav: pathlib.Path) -> np.ndarray:
+    """Ready latency [s] of the core alone: chunk end (audio time) + compute time - t_first."""
+    from gesture_synth.audio_io import load_audio
+    from gesture_synth.live import LiveSynthesizer
+    from gesture_synth.synthesizer import Synthesizer
+    synth = Synthesizer.load(None, lag_s=LAG_S)
+    y, _ = load_audio(wav)
+    live, out = LiveSynthesizer(synth, LAG_S - 0.15), []
+    for i in range(0, len(y), 320):
+        t0 = time.perf_counter()
+        traj = live.push(y[i:i + 320])
+        if len(traj):
+            out.append((i + 320) / 16000 + time.perf_counter() - t0 - traj.times[0])
+    return np.array(out)
+
+
+def _row(name: str, ready: np.ndarray, ref_p95: float) -> str:
+    p50, p95, mx = np.percentile(ready, 50), np.percentile(ready, 95), ready.max()
+    late = np.mean(ready > LAG_S)
+    return (f'| {name} | {len(ready)} | {1e3 * p50:.0f} | {1e3 * p95:.0f} | {1e3 * mx:.0f} | '
+            f'{100 * late:.0f} % | {p95 / ref_p95:.2f} |')
+
+
+def run(quick: bool) -> str:
+    """Return the Markdown table of the ready latencies (graph vs. core)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = pathlib.Path(tmp)
+        wav = speech(tmp, quick)
+        duration = soundfile.info(wav).duration
+        core = measure_core(wav)
+        graph = measure_graph(wav, tmp)
+    load = os.getloadavg()[0]
+    per = graph['periods']
+    lines = [f'Speech {duration:.1f} s, lag_s {LAG_S} s (budget '
+             f'{LAG_S - 0.15:.2f} s to the core), load average {load:.1f} on '
+             f'{os.cpu_count()} cores.', '',
+             '| chain | trajectory chunks | ready p50 [ms] | p95 [ms] | max [ms] | late '
+             '(> lag_s) | p95 / core |', '| --- | --- | --- | --- | --- | --- | --- |',
+             _row('core alone (LiveSynthesizer, in process)', core, np.percentile(core, 95)),
+             _row('ROS graph (3 node processes + DDS)', graph['ready'],
+                  np.percentile(core, 95)), '',
+             f'joint_states: {len(per) + 1} ticks, period median {1e3 * np.median(per):.1f} ms '
+             f'(configured {1e3 / RATE_HZ:.0f} ms), max {1e3 * per.max():.0f} ms.']
+    return '\n'.join(lines)
+
+
+def main(argv=None) -> int:
+    """Print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--quick', action='store_true', help='a 4 s sentence (CI smoke run)')
+    print(run(parser.parse_args(argv).quick))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
