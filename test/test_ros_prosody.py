@@ -193,7 +193,40 @@ def test_parameters_of_the_yaml_are_accepted():
                 assert node.get_parameter(k).value == v, k
             result, = node.set_parameters([Parameter('lag_s', value=2.0)])
             assert not result.successful and 'read-only' in result.reason
-            result, = node.set_parameters([Parameter('gap_tolerance_s', value=0.0)])
-            assert not result.successful and result.reason
+            for name, value in (('gap_tolerance_s', 0.0), ('sample_format', 'MP3'),
+                                ('channels', 0), ('stamped', False)):
+                result, = node.set_parameters([Parameter(name, value=value)])
+                assert not result.successful and result.reason, name
+            result, = node.set_parameters([Parameter('sample_format', value='F32LE')])
+            assert result.successful
         finally:
             node.destroy_node()
+
+
+def test_unstamped_audio_is_timed_by_its_samples(sentence_wav):
+    msgs = require_audio_msgs()
+    import rclpy
+    from gesture_synth.nodes.messages import msg_to_labels
+    from gesture_synth.nodes.prosody_node import AUDIO_SUB_QOS, ProsodyNode, PROSODY_QOS
+    y, rate = soundfile.read(sentence_wav, dtype='int16')
+    y = y[:int(2.0 * rate)]
+    with ros_context() as ctx:
+        node = ProsodyNode(context=ctx, parameter_overrides=[
+            Parameter('stamped', value=False), Parameter('sample_rate', value=rate),
+            Parameter('new_stream_gap_s', value=0.5)])            # no audio_info: parameters
+        probe = rclpy.create_node('test_probe', context=ctx)
+        labels = []
+        probe.create_subscription(Int32MultiArray, 'prosody_labels',
+                                  lambda m: labels.append(msg_to_labels(m)), PROSODY_QOS)
+        audio = probe.create_publisher(msgs.AudioData, 'audio', AUDIO_SUB_QOS)
+        with Spinner(ctx, node, probe) as spin:
+            assert spin.wait_for(lambda: audio.get_subscription_count() > 0)
+            t0 = node.get_clock().now().nanoseconds * 1e-9
+            for i, c in enumerate(_chunks(y, rate)):
+                assert spin.wait_for(lambda: node.audio.stats['chunks'] >= i - 50)
+                audio.publish(msgs.AudioData(data=np.ascontiguousarray(c, '<i2').tobytes()))
+                time.sleep(0.002)
+            assert spin.wait_for(lambda: labels and labels[-1].end, timeout_s=20.0)
+    assert abs(labels[-1].first - 2.0 / 0.025) <= 2
+    assert labels[0].start_s == pytest.approx(t0, abs=1.0)       # wall time of the first
+    assert node.audio.stats['gaps'] == 0

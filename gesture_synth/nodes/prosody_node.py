@@ -43,6 +43,7 @@ import warnings
 
 from audio_common_msgs.msg import AudioData, AudioDataStamped, AudioInfo
 import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
@@ -175,6 +176,15 @@ class AudioInput:
                                  self._on_audio, AUDIO_SUB_QOS)
         node.create_subscription(AudioInfo, 'audio_info', self._on_info, LATCHED_QOS)
         self._timer = node.create_timer(0.1, self._on_timer)
+        node.add_on_set_parameters_callback(self._on_parameters)
+
+    @staticmethod
+    def _on_parameters(params) -> SetParametersResult:
+        for p in params:
+            if p.name == 'sample_format' and str(p.value).upper() not in PCM_FORMATS:
+                return SetParametersResult(successful=False, reason=(
+                    f'sample_format={p.value!r} must be one of {", ".join(PCM_FORMATS)}.'))
+        return SetParametersResult(successful=True)
 
     def _param(self, name):
         return self.node.get_parameter(name).value
