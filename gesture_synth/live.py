@@ -161,7 +161,7 @@ class LiveDecoder:
     lag of at least D_max frames, so a long phrase is never cut to meet a short lag (every
     survivor path inside one open phrase). The motion is streamed from the best current
     knowledge up to ``decode_lag`` frames behind the newest label: committed phrases are
-    played whole as soon as they are committed; beyond them the best path's uncommitted
+    played as the motion reaches them; beyond them the best path's uncommitted
     phrases are played, the open one warped to its expected length E[d | d >= elapsed]
     (from D). A unit is chosen (causally) when its phrase first covers the playback cursor.
     When the decoder later gives the phrase another end, the unit's rest is re-warped from
@@ -197,7 +197,8 @@ class LiveDecoder:
     def _reset_play(self) -> None:
         self._piece = None       # (state, start_frame) of the phrase being played
         self._piece_end = None   # its end the warp aims at [s]
-        self._units = {}         # (state, start_frame) -> unit, of uncommitted played phrases
+        self._units = {}         # (state, start_frame) -> unit, of phrases not yet done
+        self._final = deque()    # committed phrases not yet played to their end
 
     @property
     def channel_names(self) -> list:
@@ -209,9 +210,7 @@ class LiveDecoder:
         self.rhythm.append(np.asarray(envelope, dtype=float))
         parts = []
         for lab in labels:
-            phrases = self.decoder.push(int(lab))
-            if phrases:
-                parts += self.realise(phrases)
+            self.realise(self.decoder.push(int(lab)))
             parts += self._stream()
         return join_trajectories(parts, self.channel_names)
 
@@ -222,35 +221,43 @@ class LiveDecoder:
         return join_trajectories(parts, self.channel_names)
 
     def realise(self, phrases: list, *, end_s: float = None) -> list:
-        """Play newly committed phrases to their (final) ends; return the new samples."""
-        if not phrases:
-            return []
+        """Queue newly committed phrases; at the end (``end_s`` given) play them all.
+
+        Committed phrases are played when the motion reaches them (not all at once when a
+        burst of them commits), so the per-frame cost stays flat.
+        """
         self.segments.extend(tuple(int(v) for v in p) for p in phrases)
-        parts = []
         for k, (state, start, n) in enumerate(phrases):
-            state, start = int(state), int(start)
-            stop = (start + n) * HOP_S
+            stop = (int(start) + int(n)) * HOP_S
             if end_s is not None and k == len(phrases) - 1:
                 stop = max(stop, end_s)
+            self._final.append((int(state), int(start), int(n), stop))
+        return self._drain(np.inf) if end_s is not None else []
+
+    def _drain(self, until: float) -> list:
+        """Play the queued committed phrases to their final ends, up to ``until`` [s]."""
+        parts = []
+        while self._final and self._reaches(until):
+            state, start, n, stop = self._final[0]
             key, a = (state, start), start * HOP_S
             end = a + (stop - a)                  # what append(frames, a, stop - a) reaches
-            if not self._reaches(end):            # nothing of it is left to play
-                if key != self._piece and key not in self._units:
-                    self._units[key] = self._select(state, start, stop, stop)
-                continue
-            self._play(state, start, stop, stop)
-            parts.append(self.builder.extend(end))
-        last = phrases[-1]
-        boundary = last[1] + last[2]
-        self._units = {key: u for key, u in self._units.items() if key[1] >= boundary}
+            if self._reaches(end):
+                self._play(state, start, stop, stop)
+                parts.append(self.builder.extend(min(end, until)))
+                if self._reaches(end):
+                    break
+            elif key != self._piece and key not in self._units:
+                self._units[key] = self._select(state, start, stop, stop)  # nothing to play
+            self._final.popleft()
+            self._units = {k: u for k, u in self._units.items() if k[1] >= start + n}
         return parts
 
     def _stream(self) -> list:
-        """Play the best path's uncommitted phrases up to the motion's lag behind the labels."""
+        """Play up to the motion's lag behind the labels: committed, then best-path phrases."""
         t = self.decoder.n_pushed
         until = (t - self.motion_lag) * HOP_S
-        parts = []
-        if not self._reaches(until):
+        parts = self._drain(until)
+        if self._final or not self._reaches(until):
             return parts
         cursor = self.builder.next_index / self.synth.fps
         path = self.decoder.tentative_since(int(cursor / HOP_S) - 1)
@@ -269,7 +276,8 @@ class LiveDecoder:
 
     def _reaches(self, until_s: float) -> bool:
         """Whether the builder still has samples to emit before ``until_s`` [s]."""
-        return int(np.ceil(until_s * self.synth.fps - 1e-9)) > self.builder.next_index
+        return until_s == np.inf or int(np.ceil(until_s * self.synth.fps - 1e-9)) > \
+            self.builder.next_index
 
     def _select(self, state: int, start: int, stop_s: float, rhythm_stop_s: float) -> int:
         """Choose the unit of a phrase (eq. 18–21) from the rhythm known so far."""
