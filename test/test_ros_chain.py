@@ -26,6 +26,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -126,18 +127,27 @@ class Graph:
 
     def play(self, wav: pathlib.Path) -> dict:
         """Play wav through the graph; return what the probe saw meanwhile."""
+        from audio_common_msgs.msg import AudioInfo
         from gesture_synth.nodes.audio_source import AudioSource
+        from gesture_synth.nodes.ros_bridge import LATCHED_QOS
         probe, seen = self.probe, self.seen
         assert self.spin.wait_for(lambda: len(seen['states']) >= 5 and probe.count_subscribers(
             'audio') >= 1 and probe.count_subscribers('prosody_labels') >= 2
             and probe.count_publishers('gesture_trajectory') >= 1, timeout_s=60.0)
         for v in seen.values():
             v.clear()
-        # the source publishes as soon as it spins: spin it once prosody_node hears it
+        # the source publishes as soon as it spins: spin it once prosody_node hears it, and
+        # once its latched audio_info is out (chunks before it would use the last format)
         source = AudioSource(context=self.ctx, parameter_overrides=[
             Parameter('file', value=str(wav))])
-        assert self.spin.wait_for(lambda: source._pub.get_subscription_count() >= 1)
-        duration = soundfile.info(wav).duration
+        info = soundfile.info(wav)
+        infos = []
+        sub = probe.create_subscription(AudioInfo, 'audio_info', infos.append, LATCHED_QOS)
+        assert self.spin.wait_for(lambda: source._pub.get_subscription_count() >= 1 and any(
+            i.sample_rate == info.samplerate for i in infos))
+        probe.destroy_subscription(sub)
+        time.sleep(0.3)
+        duration = info.duration
         with _own_thread(self.ctx, source):
             assert self.spin.wait_for(lambda: seen['labels'] and seen['labels'][-1].end,
                                       timeout_s=duration + 30.0)

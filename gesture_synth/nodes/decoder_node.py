@@ -21,7 +21,9 @@ samples to the URDF joints (:class:`gesture_synth.retarget.Retargeter`) and publ
 ``gesture_trajectory`` with header stamp = stream start + time of its first point + lag_s, so
 that the player plays it in step with the speech delayed by lag_s. Each committed phrase is
 also published on ``gesture_phrases`` (``std_msgs/String``, JSON ``{"class", "state",
-"start_s", "duration_s"}``, times from the stream start).
+"start_s", "duration_s"}``, times from the stream start); the decoder commits phrases later
+than the motion (up to D_max = 10 s after their speech, see :class:`LiveDecoder`), so this
+debugging topic trails the motion.
 
 Resynchronisation: a frame gap (lost label messages) of up to ``max_gap_frames`` is filled
 with the last label (the envelope with zeros), so the decoder's clock stays right; a longer
