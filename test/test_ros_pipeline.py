@@ -60,8 +60,13 @@ def _run(wav, **params):
         info = probe.create_publisher(msgs.AudioInfo, 'audio_info', LATCHED_QOS)
         info.publish(msgs.AudioInfo(channels=1, sample_rate=rate, sample_format='S16LE'))
         with Spinner(ctx, node, probe) as spin:
-            assert spin.wait_for(lambda: audio.get_subscription_count() > 0
-                                 and node.audio.format is not None)
+            assert spin.wait_for(lambda: node.audio.format is not None)
+
+            def heard():                     # the best-effort match is made (empty = bad)
+                audio.publish(msgs.AudioDataStamped())
+                return node.audio.stats['bad_messages'] > 0
+            assert spin.wait_for(heard, timeout_s=10.0, poll_s=0.05)
+            time.sleep(0.2)
             n = int(0.02 * rate)
             for k, i in enumerate(range(0, len(y), n)):
                 m = msgs.AudioDataStamped()

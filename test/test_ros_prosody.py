@@ -50,6 +50,20 @@ def test_stream_resampler_equals_resample_poly(native, rng):
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)
 
 
+def _prime(spin, pub, empty, node) -> None:
+    """Send empty chunks until the node has matched the publisher (it counts them as bad).
+
+    A best-effort subscription that has not matched yet loses what is sent: without this
+    the first chunks of a test could vanish.
+    """
+    def heard():
+        pub.publish(empty)
+        return node.audio.stats['bad_messages'] > 0
+    assert spin.wait_for(heard, timeout_s=10.0, poll_s=0.05)
+    time.sleep(0.2)
+    node.audio.stats['bad_messages'] = 0
+
+
 def _chunks(y: np.ndarray, rate: int, chunk_s: float = 0.02):
     n = int(round(chunk_s * rate))
     return [y[i:i + n] for i in range(0, len(y), n)]
@@ -101,8 +115,8 @@ def test_labels_cover_the_audio_with_consecutive_frames(sentence_wav):
     with ros_context() as ctx:
         node, probe, audio, _, labels, envelope = _graph(ctx, msgs, rate)
         with Spinner(ctx, node, probe) as spin:
-            assert spin.wait_for(lambda: audio.get_subscription_count() > 0
-                                 and node.audio.format is not None)
+            assert spin.wait_for(lambda: node.audio.format is not None)
+            _prime(spin, audio, msgs.AudioDataStamped(), node)
             _play(spin, audio, msgs, _chunks(y, rate), rate, 1000.0, node)
             assert spin.wait_for(lambda: labels and labels[-1].end, timeout_s=20.0)
     duration = len(y) / rate
@@ -137,8 +151,8 @@ def test_bad_messages_do_not_kill_it_and_a_gap_is_reported(sentence_wav):
     with ros_context() as ctx:
         node, probe, audio, info, labels, _ = _graph(ctx, msgs, rate)
         with Spinner(ctx, node, probe) as spin:
-            assert spin.wait_for(lambda: audio.get_subscription_count() > 0
-                                 and node.audio.format is not None)
+            assert spin.wait_for(lambda: node.audio.format is not None)
+            _prime(spin, audio, msgs.AudioDataStamped(), node)
             chunks = _chunks(y, rate)
             t = _play(spin, audio, msgs, chunks[:50], rate, 500.0, node)
             odd = _audio_msg(msgs, chunks[50], t)
@@ -166,8 +180,8 @@ def test_a_long_stamp_jump_starts_a_new_stream(sentence_wav):
         node, probe, audio, _, labels, _ = _graph(ctx, msgs, rate)
         node.set_parameters([Parameter('new_stream_gap_s', value=1.0)])
         with Spinner(ctx, node, probe) as spin:
-            assert spin.wait_for(lambda: audio.get_subscription_count() > 0
-                                 and node.audio.format is not None)
+            assert spin.wait_for(lambda: node.audio.format is not None)
+            _prime(spin, audio, msgs.AudioDataStamped(), node)
             t = _play(spin, audio, msgs, _chunks(y, rate), rate, 100.0, node)
             _play(spin, audio, msgs, _chunks(y, rate), rate, t + 5.0, node)
             assert spin.wait_for(lambda: sum(c.end for c in labels) == 2, timeout_s=20.0)
@@ -220,7 +234,7 @@ def test_unstamped_audio_is_timed_by_its_samples(sentence_wav):
                                   lambda m: labels.append(msg_to_labels(m)), PROSODY_QOS)
         audio = probe.create_publisher(msgs.AudioData, 'audio', AUDIO_SUB_QOS)
         with Spinner(ctx, node, probe) as spin:
-            assert spin.wait_for(lambda: audio.get_subscription_count() > 0)
+            _prime(spin, audio, msgs.AudioData(), node)
             t0 = node.get_clock().now().nanoseconds * 1e-9
             for i, c in enumerate(_chunks(y, rate)):
                 assert spin.wait_for(lambda: node.audio.stats['chunks'] >= i - 50)
