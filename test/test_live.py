@@ -14,7 +14,7 @@
 
 """The live timing: chunked audio in, committed gestures out, within a bounded lag."""
 
-import tracemalloc
+import os
 
 import numpy as np
 import pytest
@@ -175,17 +175,19 @@ def test_rewarp_goes_on_from_where_the_unit_is():
 
 
 @pytest.mark.slow
+def resident_bytes() -> int:
+    """Resident set size of this process (Linux /proc), without tracing overhead."""
+    with open('/proc/self/statm') as fh:
+        return int(fh.read().split()[1]) * os.sysconf('SC_PAGE_SIZE')
+
+
 def test_one_hour_stream_has_flat_memory(synth, speech):
     live = LiveSynthesizer(synth, 1.0)
     chunk = speech[:WORKING_SR]
-    tracemalloc.start()
-    try:
-        for minute in range(60):
-            for _ in range(60):
-                live.push(chunk)
-            if minute == 5:
-                base = tracemalloc.get_traced_memory()[0]
-        grown = tracemalloc.get_traced_memory()[0] - base
-    finally:
-        tracemalloc.stop()
+    for minute in range(60):
+        for _ in range(60):
+            live.push(chunk)
+        if minute == 5:
+            base = resident_bytes()
+    grown = resident_bytes() - base
     assert grown < 10e6, f'memory grew by {grown / 1e6:.1f} MB over 55 minutes'
