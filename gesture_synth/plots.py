@@ -51,11 +51,7 @@ def duration_histograms(prosodic_unit_s, gesture_phrase_s, path, *, fps: float =
     ax.set_ylabel('count')
     ax.set_title(title)
     ax.legend()
-    fig.tight_layout()
-    path = pathlib.Path(path)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def score_map(values: np.ndarray, alphas, betas, path, *, title: str, cmap: str = 'viridis'):
@@ -66,11 +62,7 @@ def score_map(values: np.ndarray, alphas, betas, path, *, title: str, cmap: str 
     ax.set_xlabel('α (continuity vs duration)')
     ax.set_ylabel('β (motion vs rhythm)')
     ax.set_title(title)
-    fig.tight_layout()
-    path = pathlib.Path(path)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def bar_table(rows: dict, path, *, title: str):
@@ -84,6 +76,11 @@ def bar_table(rows: dict, path, *, title: str):
         ax.set_title(metric, fontsize=9)
         ax.tick_params(axis='x', labelrotation=30, labelsize=8)
     fig.suptitle(title)
+    return _save(fig, path)
+
+
+def _save(fig, path) -> pathlib.Path:
+    """Lay out, write and close a figure; return the path."""
     fig.tight_layout()
     path = pathlib.Path(path)
     fig.savefig(path)
