@@ -37,6 +37,8 @@ from std_msgs.msg import Int32MultiArray  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
+#: Topics of this run under their own namespace: concurrent runs may share a domain.
+NS = f'/test_{os.getpid()}'
 URDF = pathlib.Path(__file__).resolve().parents[1] / 'urdf' / 'avatar.urdf'
 LAG_S, RATE_HZ, BLEND_S = 1.0, 50.0, 0.4
 #: Silence in front of the speech [s]: covers DDS discovery of a new audio_source process.
@@ -49,7 +51,8 @@ def _stamp(msg) -> float:
 
 def _spawn(module: str, params: dict, log: pathlib.Path) -> subprocess.Popen:
     """Start one node as its own process (its ``main``), on this run's ROS domain."""
-    args = [sys.executable, '-m', f'gesture_synth.nodes.{module}', '--ros-args']
+    args = [sys.executable, '-m', f'gesture_synth.nodes.{module}', '--ros-args', '-r',
+            f'__ns:={NS}']
     for k, v in params.items():
         args += ['-p', f'{k}:={v}']
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID))
@@ -112,7 +115,7 @@ class Graph:
         self.source_codes = []
         self._ctx = ros_context()
         self.ctx = self._ctx.__enter__()
-        probe = rclpy.create_node('test_probe', context=self.ctx)
+        probe = rclpy.create_node('test_probe', context=self.ctx, namespace=NS)
         self.probe, clock, seen = probe, probe.get_clock(), self.seen
         probe.create_subscription(JointState, 'joint_states',
                                   lambda m: seen['states'].append(m), JOINT_STATE_QOS)

@@ -19,6 +19,7 @@ last label, as the node documents) and retargeted at once.
 """
 
 import json
+import os
 import pathlib
 import time
 
@@ -33,6 +34,8 @@ from std_msgs.msg import Float64MultiArray, Int32MultiArray, String  # noqa: E40
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 pytestmark = pytest.mark.ros
+#: Topics of this run under their own namespace: concurrent runs may share a domain.
+NS = f'/test_{os.getpid()}'
 REPO = pathlib.Path(__file__).resolve().parents[1]
 START = 2000.0
 
@@ -54,9 +57,9 @@ def _graph(ctx, **params):
     from gesture_synth.nodes.decoder_node import DecoderNode
     from gesture_synth.nodes.prosody_node import PROSODY_QOS
     from gesture_synth.nodes.ros_bridge import TRAJECTORY_QOS
-    node = DecoderNode(context=ctx, parameter_overrides=[
+    node = DecoderNode(context=ctx, namespace=NS, parameter_overrides=[
         Parameter(k, value=v) for k, v in params.items()])
-    probe = rclpy.create_node('test_probe', context=ctx)
+    probe = rclpy.create_node('test_probe', context=ctx, namespace=NS)
     trajs, phrases = [], []
     probe.create_subscription(JointTrajectory, 'gesture_trajectory', trajs.append,
                               TRAJECTORY_QOS)
@@ -156,7 +159,7 @@ def test_parameters_from_the_yaml_and_live_changes():
     params = cfg['decoder_node']['ros__parameters']
     with ros_context() as ctx:
         from gesture_synth.nodes.decoder_node import DecoderNode
-        node = DecoderNode(context=ctx, parameter_overrides=[
+        node = DecoderNode(context=ctx, namespace=NS, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()])
         try:
             for k, v in params.items():
@@ -175,4 +178,5 @@ def test_parameters_from_the_yaml_and_live_changes():
             node.destroy_node()
         from rclpy.exceptions import ParameterException
         with pytest.raises(ParameterException, match='alpha'):
-            DecoderNode(context=ctx, parameter_overrides=[Parameter('alpha', value=1.5)])
+            DecoderNode(context=ctx, namespace=NS,
+                        parameter_overrides=[Parameter('alpha', value=1.5)])

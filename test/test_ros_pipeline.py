@@ -19,6 +19,7 @@ t + lag_s. Utterance: one trajectory equal to Synthesizer.plan of the utterance.
 """
 
 import json
+import os
 import pathlib
 import time
 
@@ -34,6 +35,8 @@ from std_msgs.msg import String  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 pytestmark = pytest.mark.ros
+#: Topics of this run under their own namespace: concurrent runs may share a domain.
+NS = f'/test_{os.getpid()}'
 REPO = pathlib.Path(__file__).resolve().parents[1]
 START = 3000.0
 
@@ -48,9 +51,9 @@ def _run(wav, **params):
     y, rate = soundfile.read(wav, dtype='int16')
     params.setdefault('new_stream_gap_s', 0.5)
     with ros_context() as ctx:
-        node = PipelineNode(context=ctx, parameter_overrides=[
+        node = PipelineNode(context=ctx, namespace=NS, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()])
-        probe = rclpy.create_node('test_probe', context=ctx)
+        probe = rclpy.create_node('test_probe', context=ctx, namespace=NS)
         trajs, phrases = [], []
         probe.create_subscription(JointTrajectory, 'gesture_trajectory', trajs.append,
                                   TRAJECTORY_QOS)
@@ -136,7 +139,7 @@ def test_parameters_of_the_yaml_are_accepted_and_bad_ones_refused():
     cfg = yaml.safe_load((REPO / 'config' / 'gesture_synth.yaml').read_text())
     params = cfg['gesture_pipeline']['ros__parameters']
     with ros_context() as ctx:
-        node = PipelineNode(context=ctx, parameter_overrides=[
+        node = PipelineNode(context=ctx, namespace=NS, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()])
         try:
             for k, v in params.items():
@@ -149,4 +152,5 @@ def test_parameters_of_the_yaml_are_accepted_and_bad_ones_refused():
         finally:
             node.destroy_node()
         with pytest.raises(ValueError, match='timing'):
-            PipelineNode(context=ctx, parameter_overrides=[Parameter('timing', value='batch')])
+            PipelineNode(context=ctx, namespace=NS,
+                         parameter_overrides=[Parameter('timing', value='batch')])

@@ -18,6 +18,7 @@ Also: bad input and gaps are survived and reported; the streaming resampler equa
 scipy's resample_poly.
 """
 
+import os
 import time
 
 import numpy as np
@@ -31,6 +32,8 @@ from rclpy.parameter import Parameter  # noqa: E402, I100
 from std_msgs.msg import Float64MultiArray, Int32MultiArray  # noqa: E402
 
 pytestmark = pytest.mark.ros
+#: Topics of this run under their own namespace: concurrent runs may share a domain.
+NS = f'/test_{os.getpid()}'
 
 
 @pytest.mark.parametrize('native', [22050, 44100, 48000, 8000, 16000])
@@ -82,9 +85,9 @@ def _graph(ctx, msgs, rate):
     from gesture_synth.nodes.messages import msg_to_envelope, msg_to_labels
     from gesture_synth.nodes.prosody_node import AUDIO_SUB_QOS, ProsodyNode, PROSODY_QOS
     from gesture_synth.nodes.ros_bridge import LATCHED_QOS
-    node = ProsodyNode(context=ctx, parameter_overrides=[
+    node = ProsodyNode(context=ctx, namespace=NS, parameter_overrides=[
         Parameter('new_stream_gap_s', value=0.5), Parameter('warn_period_s', value=0.0)])
-    probe = rclpy.create_node('test_probe', context=ctx)
+    probe = rclpy.create_node('test_probe', context=ctx, namespace=NS)
     labels, envelope = [], []
     probe.create_subscription(Int32MultiArray, 'prosody_labels',
                               lambda m: labels.append(msg_to_labels(m)), PROSODY_QOS)
@@ -200,7 +203,7 @@ def test_parameters_of_the_yaml_are_accepted():
     cfg = yaml.safe_load((pathlib.Path(__file__).resolve().parents[1] / 'config' /
                           'gesture_synth.yaml').read_text())['prosody_node']['ros__parameters']
     with ros_context() as ctx:
-        node = ProsodyNode(context=ctx, parameter_overrides=[
+        node = ProsodyNode(context=ctx, namespace=NS, parameter_overrides=[
             Parameter(k, value=v) for k, v in cfg.items()])
         try:
             for k, v in cfg.items():
@@ -225,10 +228,10 @@ def test_unstamped_audio_is_timed_by_its_samples(sentence_wav):
     y, rate = soundfile.read(sentence_wav, dtype='int16')
     y = y[:int(2.0 * rate)]
     with ros_context() as ctx:
-        node = ProsodyNode(context=ctx, parameter_overrides=[
+        node = ProsodyNode(context=ctx, namespace=NS, parameter_overrides=[
             Parameter('stamped', value=False), Parameter('sample_rate', value=rate),
             Parameter('new_stream_gap_s', value=0.5)])            # no audio_info: parameters
-        probe = rclpy.create_node('test_probe', context=ctx)
+        probe = rclpy.create_node('test_probe', context=ctx, namespace=NS)
         labels = []
         probe.create_subscription(Int32MultiArray, 'prosody_labels',
                                   lambda m: labels.append(msg_to_labels(m)), PROSODY_QOS)
