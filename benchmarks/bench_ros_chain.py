@@ -48,6 +48,8 @@ LAG_S = 1.0
 RATE_HZ = 50.0
 ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS', pathlib.Path(__file__).resolve()
                                     .parents[2] / 'shared' / 'data' / 'zeggs'))
+#: Topics of this run under their own namespace (another run may share the domain).
+NAMESPACE = f'/bench_{os.getpid()}'
 TEXT = ('Robots that move their arms while they talk are easier to follow, and a beat on '
         'every stressed word makes the rhythm visible.')
 
@@ -67,7 +69,8 @@ def speech(folder: pathlib.Path, quick: bool) -> pathlib.Path:
 
 
 def _spawn(module: str, params: dict, domain: int, log) -> subprocess.Popen:
-    args = [sys.executable, '-m', f'gesture_synth.nodes.{module}', '--ros-args']
+    args = [sys.executable, '-m', f'gesture_synth.nodes.{module}', '--ros-args', '-r',
+            f'__ns:={NAMESPACE}']
     for k, v in params.items():
         args += ['-p', f'{k}:={v}']
     return subprocess.Popen(args, env=dict(os.environ, ROS_DOMAIN_ID=str(domain)),
@@ -121,7 +124,7 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
     rclpy.init(context=ctx, domain_id=domain)
     got = {'trajs': [], 'ticks': [], 'labels': []}
     try:
-        probe = rclpy.create_node('bench_probe', context=ctx)
+        probe = rclpy.create_node('bench_probe', context=ctx, namespace=NAMESPACE)
         clock = probe.get_clock()
         now = (lambda: clock.now().nanoseconds * 1e-9)
         probe.create_subscription(JointTrajectory, 'gesture_trajectory', lambda m: got[
@@ -134,7 +137,7 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
             if not _wait(lambda: got['ticks'] and probe.count_subscribers('audio') >= 1
                          and probe.count_subscribers('prosody_labels') >= 2, 60.0):
                 raise RuntimeError(f'the nodes did not come up; see {logdir / "nodes.log"}')
-            source = AudioSource(context=ctx, parameter_overrides=[
+            source = AudioSource(context=ctx, namespace=NAMESPACE, parameter_overrides=[
                 Parameter('file', value=str(wav))])
             _wait(lambda: source._pub.get_subscription_count() >= 1, 10.0)
             got['ticks'].clear()
