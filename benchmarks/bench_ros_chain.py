@@ -102,6 +102,20 @@ def _wait(predicate, timeout_s: float) -> bool:
     return bool(predicate())
 
 
+def _heard(chunks) -> list:
+    """Label chunks of the first stream that ended with at least 2 s of frames, or []."""
+    stream = []
+    for c in chunks:
+        if stream and c.start_s != stream[0].start_s:
+            stream = []
+        stream.append(c)
+        if c.end:
+            if c.first >= 80:
+                return stream
+            stream = []
+    return []
+
+
 def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
     """Play wav through the node processes; return ready latencies [s] and tick periods [s]."""
     import rclpy
@@ -140,10 +154,10 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
             source = AudioSource(context=ctx, namespace=NAMESPACE, parameter_overrides=[
                 Parameter('file', value=str(wav))])
             _wait(lambda: source._pub.get_subscription_count() >= 1, 10.0)
+            time.sleep(0.5)                  # its latched audio_info reaches prosody_node
             got['ticks'].clear()
             with _spinning(ctx, source):
-                _wait(lambda: got['labels'] and got['labels'][-1].end,
-                      soundfile.info(wav).duration + 30.0)
+                _wait(lambda: _heard(got['labels']), soundfile.info(wav).duration + 30.0)
             time.sleep(0.5)
             source.destroy_node()
     finally:
@@ -153,9 +167,10 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
         for p in procs:
             p.wait(timeout=10.0)
     # the end-of-stream flush (new_stream_gap_s after the audio stops) is not live: drop it
-    start, end = got['labels'][0].start_s, got['labels'][-1].first * 0.025
+    labels = _heard(got['labels'])
+    start, end = labels[0].start_s, labels[-1].first * 0.025
     ready = np.array([t - (stamp - LAG_S) for stamp, t in got['trajs']
-                      if t < start + end + LAG_S + 0.5])
+                      if start <= stamp - LAG_S and t < start + end + LAG_S + 0.5])
     return {'ready': ready, 'periods': np.diff(np.array(got['ticks']))}
 
 
