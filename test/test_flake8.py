@@ -26,14 +26,27 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 EXCLUDE = ['.venv', 'build', 'install', 'log', '.git', '.pytest_cache']
 
 
+AMENT_FLAKE8 = """
+import sys
+from ament_flake8.main import main_with_errors
+rc, errors = main_with_errors(argv=sys.argv[1:])
+print('\\n'.join(errors))
+sys.exit(rc)
+"""
+
+
 def test_flake8():
+    # Both run in a fresh interpreter: flake8 forks worker processes, and a fork of this
+    # process (which may hold DDS threads from the rclpy tests) can crash in the child.
     try:
-        from ament_flake8.main import main_with_errors
+        import ament_flake8  # noqa: F401
     except ImportError:
-        main_with_errors = None
-    if main_with_errors is not None:
-        rc, errors = main_with_errors(argv=[str(REPO), '--exclude', *EXCLUDE])
-        assert rc == 0, f'{len(errors)} flake8 errors:\n' + '\n'.join(errors)
+        ament = None
+    else:
+        ament = subprocess.run([sys.executable, '-c', AMENT_FLAKE8, str(REPO), '--exclude',
+                                *EXCLUDE], capture_output=True, text=True, cwd=REPO)
+    if ament is not None:
+        assert ament.returncode == 0, f'ament_flake8 errors:\n{ament.stdout}{ament.stderr}'
     proc = subprocess.run([sys.executable, '-m', 'flake8', '--config', str(REPO / 'setup.cfg'),
                            str(REPO)], capture_output=True, text=True, cwd=REPO)
     assert proc.returncode == 0, f'flake8 errors:\n{proc.stdout}{proc.stderr}'
