@@ -196,3 +196,65 @@ def pcm_to_float(data: bytes, sample_format: str, channels: int) -> np.ndarray:
         values = np.frombuffer(raw, dtype=dtype).astype(np.float64)
     samples = ((values + offset) * scale).reshape(-1, channels).mean(axis=1)
     return samples.astype(np.float32)
+
+
+class StreamResampler:
+    """Rational-rate resampling of a stream in chunks, exact across chunk borders.
+
+    Output sample n is the one ``scipy.signal.resample_poly`` gives for the whole stream
+    (Kaiser-windowed FIR of half length 10·max(up, down), beta 5, zero-phase): the filter's
+    history is carried from chunk to chunk. The outputs that need samples not yet seen wait
+    for the next chunk (about 10 input samples: under a millisecond of delay).
+    """
+
+    def __init__(self, native: int, sr: int = WORKING_SR):
+        g = math.gcd(int(native), int(sr))
+        self.up, self.down = int(sr) // g, int(native) // g
+        self.half = 10 * max(self.up, self.down)
+        self.n_in = self.n_out = 0
+        if self.up == self.down:
+            return
+        h = scipy.signal.firwin(2 * self.half + 1, 1.0 / max(self.up, self.down),
+                                window=('kaiser', 5.0)) * self.up
+        self.taps = -(-len(h) // self.up)
+        poly = np.zeros(self.taps * self.up)
+        poly[:len(h)] = h
+        self.poly = poly.reshape(self.taps, self.up).T      # [phase, k] = h[phase + k·up]
+        self.buffer = np.zeros(self.taps)                   # x[first .. n_in - 1]
+        self.first = -self.taps
+
+    def push(self, x: np.ndarray) -> np.ndarray:
+        """Feed input samples; return every output sample that is now complete."""
+        x = np.asarray(x, dtype=np.float64).reshape(-1)
+        if self.up == self.down:
+            return x.astype(np.float32)
+        self.buffer = np.concatenate([self.buffer, x])
+        self.n_in += len(x)
+        return self._emit(self.n_in)
+
+    def flush(self) -> np.ndarray:
+        """End the stream: return the last outputs (the input continued by zeros)."""
+        if self.up == self.down:
+            return np.zeros(0, dtype=np.float32)
+        total = -(-self.n_in * self.up // self.down)
+        pad = self.half // self.up + 2
+        self.buffer = np.concatenate([self.buffer, np.zeros(pad)])
+        return self._emit(self.n_in + pad, limit=total)
+
+    def _emit(self, available: int, limit: int = None) -> np.ndarray:
+        # output n needs input q = floor((n·down + half) / up) <= available - 1
+        last = ((available - 1) * self.up - self.half) // self.down
+        if limit is not None:
+            last = min(last, limit - 1)
+        n = np.arange(self.n_out, last + 1)
+        if not len(n):
+            return np.zeros(0, dtype=np.float32)
+        p = n * self.down + self.half
+        q, phase = p // self.up, p % self.up
+        idx = q[:, None] - np.arange(self.taps)[None, :] - self.first
+        y = np.einsum('nk,nk->n', self.poly[phase], self.buffer[idx])
+        self.n_out = int(last) + 1
+        drop = max(int(q[-1]) - self.taps + 1 - self.first, 0)   # no later output needs it
+        self.buffer = self.buffer[drop:]
+        self.first += drop
+        return y.astype(np.float32)

@@ -38,7 +38,7 @@ NS = f'/test_{os.getpid()}'
 
 @pytest.mark.parametrize('native', [22050, 44100, 48000, 8000, 16000])
 def test_stream_resampler_equals_resample_poly(native, rng):
-    from gesture_synth.nodes.prosody_node import StreamResampler
+    from gesture_synth.audio_io import StreamResampler
     x = rng.standard_normal(native // 2)
     g = np.gcd(native, 16000)
     want = scipy.signal.resample_poly(x, 16000 // g, native // g)

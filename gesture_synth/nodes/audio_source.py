@@ -24,13 +24,12 @@ import sys
 
 from audio_common_msgs.msg import AudioDataStamped, AudioInfo
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 import soundfile
 
 from .ros_bridge import (AUDIO_QOS, LATCHED_QOS, bridge_logging, describe, to_time_msg,
-                         unbridge_logging)
+                         unbridge_logging, run)
 
 
 class AudioSource(Node):
@@ -125,22 +124,7 @@ class AudioSource(Node):
 
 def main(args=None) -> int:
     """Run the audio_source node until shut down."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = AudioSource()
-        rclpy.spin(node)
-    except KeyboardInterrupt:
-        pass
-    except (ValueError, RuntimeError) as exc:
-        print(f'audio_source: {exc}', file=sys.stderr)
-        return 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run(AudioSource, 'audio_source', args)
 
 
 if __name__ == '__main__':

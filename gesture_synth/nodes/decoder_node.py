@@ -49,7 +49,8 @@ from ..timing import D_MAX_FRAMES, HOP_S
 from ..trajectory import Trajectory
 from ..unit_selection import check_weights
 from .messages import EnvelopeFeed, msg_to_envelope, msg_to_labels, SAME_START_S
-from .prosody_node import declare_model_parameters, guarded, PROSODY_QOS, run, warm_up
+from .prosody_node import declare_model_parameters, guarded, PROSODY_QOS, warm_up
+from .ros_bridge import run
 from .ros_bridge import (bridge_logging, describe, share_path, TRAJECTORY_QOS,
                          trajectory_to_msg, unbridge_logging)
 

@@ -40,7 +40,8 @@ from ..live import LiveSynthesizer, split_lag
 from ..timing import WORKING_SR
 from ..trajectory import Trajectory
 from .decoder_node import GestureOutput
-from .prosody_node import AudioInput, declare_model_parameters, run, warm_up
+from .prosody_node import AudioInput, declare_model_parameters, warm_up
+from .ros_bridge import run
 from .ros_bridge import bridge_logging, describe, unbridge_logging
 
 TIMINGS = ('live', 'utterance')

@@ -24,7 +24,6 @@ pose when idle, blended over ``blend_s`` and clamped to the URDF limits
 import sys
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -34,7 +33,7 @@ from ..errors import GestureSynthError
 from ..kinematics import load_urdf
 from ..playback import TrajectoryPlayer
 from .ros_bridge import (JOINT_STATE_QOS, TRAJECTORY_QOS, bridge_logging, describe,
-                         joint_state_msg, msg_to_trajectory, share_path, unbridge_logging)
+                         joint_state_msg, msg_to_trajectory, share_path, unbridge_logging, run)
 
 RATE_RANGE = (1.0, 1000.0)
 BLEND_RANGE = (0.0, 10.0)
@@ -147,23 +146,8 @@ class PlayerNode(Node):
 
 
 def main(args=None) -> int:
-    """Run the player_node until shut down."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PlayerNode()
-        rclpy.spin(node)
-    except KeyboardInterrupt:
-        pass
-    except (ValueError, RuntimeError) as exc:
-        print(f'player_node: {exc}', file=sys.stderr)
-        return 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    """Run the player_node node until shut down."""
+    return run(PlayerNode, 'player_node', args)
 
 
 if __name__ == '__main__':

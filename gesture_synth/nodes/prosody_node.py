@@ -36,7 +36,6 @@ is not whole frames, empty) is dropped with a throttled warning; the node keeps 
 """
 
 import contextlib
-import math
 import sys
 import time
 import warnings
@@ -44,20 +43,17 @@ import warnings
 from audio_common_msgs.msg import AudioData, AudioDataStamped, AudioInfo
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
-import rclpy
-from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-import scipy.signal
 from std_msgs.msg import Float64MultiArray, Int32MultiArray
 
-from ..audio_io import pcm_to_float, PCM_FORMATS
+from ..audio_io import pcm_to_float, PCM_FORMATS, StreamResampler
 from ..errors import AudioError, GestureSynthError, ParameterError
 from ..live import LiveProsody, split_lag
 from ..synthesizer import Synthesizer
 from ..timing import WORKING_SR
 from .messages import envelope_to_msg, labels_to_msg
-from .ros_bridge import (bridge_logging, describe, from_time_msg, LATCHED_QOS,
+from .ros_bridge import (bridge_logging, describe, from_time_msg, LATCHED_QOS, run,
                          unbridge_logging)
 
 #: Audio subscription: best effort matches every publisher; 100 chunks = 2 s of 20 ms.
@@ -71,68 +67,6 @@ ENVELOPE_RATE = 80.0
 #: coding_format values of AudioInfo that mean raw PCM.
 RAW_CODINGS = ('', 'wave', 'wav', 'raw', 'pcm')
 LAG_RANGE = (0.2, 10.0)
-
-
-class StreamResampler:
-    """Rational-rate resampling of a stream in chunks, exact across chunk borders.
-
-    Output sample n is the one ``scipy.signal.resample_poly`` gives for the whole stream
-    (Kaiser-windowed FIR of half length 10·max(up, down), beta 5, zero-phase): the filter's
-    history is carried from chunk to chunk. The outputs that need samples not yet seen wait
-    for the next chunk (about 10 input samples: under a millisecond of delay).
-    """
-
-    def __init__(self, native: int, sr: int = WORKING_SR):
-        g = math.gcd(int(native), int(sr))
-        self.up, self.down = int(sr) // g, int(native) // g
-        self.half = 10 * max(self.up, self.down)
-        self.n_in = self.n_out = 0
-        if self.up == self.down:
-            return
-        h = scipy.signal.firwin(2 * self.half + 1, 1.0 / max(self.up, self.down),
-                                window=('kaiser', 5.0)) * self.up
-        self.taps = -(-len(h) // self.up)
-        poly = np.zeros(self.taps * self.up)
-        poly[:len(h)] = h
-        self.poly = poly.reshape(self.taps, self.up).T      # [phase, k] = h[phase + k·up]
-        self.buffer = np.zeros(self.taps)                   # x[first .. n_in - 1]
-        self.first = -self.taps
-
-    def push(self, x: np.ndarray) -> np.ndarray:
-        """Feed input samples; return every output sample that is now complete."""
-        x = np.asarray(x, dtype=np.float64).reshape(-1)
-        if self.up == self.down:
-            return x.astype(np.float32)
-        self.buffer = np.concatenate([self.buffer, x])
-        self.n_in += len(x)
-        return self._emit(self.n_in)
-
-    def flush(self) -> np.ndarray:
-        """End the stream: return the last outputs (the input continued by zeros)."""
-        if self.up == self.down:
-            return np.zeros(0, dtype=np.float32)
-        total = -(-self.n_in * self.up // self.down)
-        pad = self.half // self.up + 2
-        self.buffer = np.concatenate([self.buffer, np.zeros(pad)])
-        return self._emit(self.n_in + pad, limit=total)
-
-    def _emit(self, available: int, limit: int = None) -> np.ndarray:
-        # output n needs input q = floor((n·down + half) / up) <= available - 1
-        last = ((available - 1) * self.up - self.half) // self.down
-        if limit is not None:
-            last = min(last, limit - 1)
-        n = np.arange(self.n_out, last + 1)
-        if not len(n):
-            return np.zeros(0, dtype=np.float32)
-        p = n * self.down + self.half
-        q, phase = p // self.up, p % self.up
-        idx = q[:, None] - np.arange(self.taps)[None, :] - self.first
-        y = np.einsum('nk,nk->n', self.poly[phase], self.buffer[idx])
-        self.n_out = int(last) + 1
-        drop = max(int(q[-1]) - self.taps + 1 - self.first, 0)   # no later output needs it
-        self.buffer = self.buffer[drop:]
-        self.first += drop
-        return y.astype(np.float32)
 
 
 class AudioInput:
@@ -397,26 +331,6 @@ class ProsodyNode(Node):
         """Detach the logging bridge, then destroy the node."""
         unbridge_logging(self._log_handler)
         return super().destroy_node()
-
-
-def run(node_class, name: str, args=None) -> int:
-    """Spin one node until shut down (the body of each node's ``main``)."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = node_class()
-        rclpy.spin(node)
-    except KeyboardInterrupt:
-        pass
-    except (ValueError, RuntimeError, ParameterException) as exc:
-        print(f'{name}: {exc}', file=sys.stderr)
-        return 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
 
 
 def main(args=None) -> int:

@@ -21,11 +21,14 @@ node's ROS logger so that they reach ``/rosout``. Only rclpy API that Humble als
 import logging
 import os
 import pathlib
+import sys
 
 from builtin_interfaces.msg import Duration, Time
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType)
+import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -176,3 +179,23 @@ def joint_state_msg(names, positions, stamp_s: float, frame_id: str = '') -> Joi
     msg.name = list(names)
     msg.position = [float(v) for v in positions]
     return msg
+
+
+def run(node_class, name: str, args=None) -> int:
+    """Spin one node until shut down (the body of each node's ``main``)."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_class()
+        rclpy.spin(node)
+    except KeyboardInterrupt:
+        pass
+    except (ValueError, RuntimeError, ParameterException) as exc:
+        print(f'{name}: {exc}', file=sys.stderr)
+        return 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
