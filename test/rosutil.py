@@ -28,7 +28,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy', reason='the real rclpy is not installed: '
                                             'run scripts/setup_ros.sh')
 from rclpy.context import Context  # noqa: E402
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 
 #: Domain of this test run: 1..200 (valid DDS domains on Linux go to 232).
 DOMAIN_ID = 1 + os.getpid() % 200
@@ -61,7 +61,7 @@ class Spinner:
     def __init__(self, ctx, *nodes):
         self.ctx = ctx
         self.nodes = list(nodes)
-        self.executor = MultiThreadedExecutor(num_threads=2, context=ctx)
+        self.executor = SingleThreadedExecutor(context=ctx)
         for node in self.nodes:
             self.executor.add_node(node)
         self._thread = threading.Thread(target=self._run, daemon=True)

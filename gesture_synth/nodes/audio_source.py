@@ -107,14 +107,16 @@ class AudioSource(Node):
         now = self.get_clock().now().nanoseconds * 1e-9
         if self._t_next is None or abs(self._t_next - now) > 0.5:
             self._t_next = now   # start (or resync after a stall) at the wall clock
-        chunk = self._samples[self._pos:self._pos + self.chunk_frames]
-        msg = AudioDataStamped()
-        msg.header.stamp = to_time_msg(self._t_next)
-        msg.header.frame_id = self.get_parameter('frame_id').value
-        msg.audio.data = np.ascontiguousarray(chunk, dtype='<i2').tobytes()
-        self._pub.publish(msg)
-        self._pos += len(chunk)
-        self._t_next += len(chunk) / self._rate / self._rate_factor
+        # publish every chunk that is due: a late callback catches up, the stamps stay regular
+        while self._t_next <= now + 1e-4 and self._pos < len(self._samples):
+            chunk = self._samples[self._pos:self._pos + self.chunk_frames]
+            msg = AudioDataStamped()
+            msg.header.stamp = to_time_msg(self._t_next)
+            msg.header.frame_id = self.get_parameter('frame_id').value
+            msg.audio.data = np.ascontiguousarray(chunk, dtype='<i2').tobytes()
+            self._pub.publish(msg)
+            self._pos += len(chunk)
+            self._t_next += len(chunk) / self._rate / self._rate_factor
 
     def destroy_node(self):
         """Detach the logging bridge, then destroy the node."""

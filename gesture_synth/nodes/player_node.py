@@ -91,12 +91,25 @@ class PlayerNode(Node):
     def _start_timer(self, rate_hz: float) -> None:
         if self._timer is not None:
             self.destroy_timer(self._timer)
-        self._timer = self.create_timer(1.0 / rate_hz, self._tick)
+        self._period = 1.0 / rate_hz
+        self._next_s = None
+        self._timer = self.create_timer(self._period, self._tick)
 
     def _tick(self) -> None:
+        """Publish the pose of the latest tick of the schedule t0 + k / rate.
+
+        The stamp is the scheduled time the pose was sampled at, so a late callback does not
+        make the stamps irregular; ticks that a stall made obsolete are skipped, not replayed.
+        """
         now = self._now_s()
-        self.player.prune(now)
-        self._pub.publish(joint_state_msg(self.player.joint_names, self.player.sample(now), now,
+        if self._next_s is None or now - self._next_s > 1.0:
+            self._next_s = now                        # start, or resync after a long stall
+        if now + 1e-4 < self._next_s:
+            return
+        t = self._next_s + self._period * np.floor((now - self._next_s) / self._period)
+        self._next_s = t + self._period
+        self.player.prune(t)
+        self._pub.publish(joint_state_msg(self.player.joint_names, self.player.sample(t), t,
                                           self.get_parameter('frame_id').value))
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
