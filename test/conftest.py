@@ -29,6 +29,13 @@ ZEGGS_WAV = ZEGGS / '067_Speech_2_x_1_0.wav'
 ZEGGS_BVH = ZEGGS / '067_Speech_2_x_1_0_30fps.bvh'
 
 
+def unavailable(reason: str):
+    """Skip a test whose tool or data is missing here; in CI (CI=true) fail it instead."""
+    if os.environ.get('CI', '').lower() == 'true':
+        pytest.fail(f'CI must provide this: {reason}')
+    pytest.skip(reason)
+
+
 @pytest.fixture
 def rng():
     """Return a generator with a fixed seed, so that every test is repeatable."""
@@ -39,7 +46,7 @@ def rng():
 def zeggs():
     """Return the paths of the real ZEGGS take (read at run time only; never committed)."""
     if not (ZEGGS_WAV.exists() and ZEGGS_BVH.exists()):
-        pytest.skip(f'the ZEGGS take is not at {ZEGGS}; set GESTURE_SYNTH_ZEGGS')
+        unavailable(f'the ZEGGS take is not at {ZEGGS}; set GESTURE_SYNTH_ZEGGS')
     return {'wav': ZEGGS_WAV, 'bvh': ZEGGS_BVH}
 
 

@@ -25,8 +25,11 @@ import time
 
 import pytest
 
-rclpy = pytest.importorskip('rclpy', reason='the real rclpy is not installed: '
-                                            'run scripts/setup_ros.sh')
+if os.environ.get('CI', '').lower() == 'true':
+    import rclpy                         # CI installs the real rclpy: a failure must show
+else:
+    rclpy = pytest.importorskip('rclpy', reason='the real rclpy is not installed: '
+                                                'run scripts/setup_ros.sh')
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 

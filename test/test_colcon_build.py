@@ -22,6 +22,8 @@ import sys
 
 import pytest
 
+from conftest import unavailable
+
 REPO = pathlib.Path(__file__).resolve().parents[1]
 EXECUTABLES = ['audio_source', 'prosody_node', 'decoder_node', 'player_node',
                'gesture_pipeline', 'dynamixel_arms']
@@ -32,7 +34,7 @@ EXECUTABLES = ['audio_source', 'prosody_node', 'decoder_node', 'player_node',
 def test_colcon_build_installs_the_package(tmp_path):
     colcon = shutil.which('colcon', path=os.path.dirname(sys.executable))
     if colcon is None:
-        pytest.skip('colcon is not installed: run scripts/setup_ros.sh')
+        unavailable('colcon is not installed: run scripts/setup_ros.sh')
     pytest.importorskip('ament_package', reason='ament_package is not installed')
     venv = str(pathlib.Path(sys.executable).parents[1])
     env = dict(os.environ)
