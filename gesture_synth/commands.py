@@ -178,6 +178,13 @@ def args_tune(p) -> None:
     """Options of ``gesture-synth tune``."""
     _held_out_arguments(p)
     p.add_argument('--steps', type=int, default=6, help='grid points per weight (0..1)')
+    p.add_argument('--train', default=None,
+                   help='folder of training pairs: also sweep the prosody clustering (§6.3)')
+    p.add_argument('--prosody-branches', type=int, nargs='+', default=[10, 12, 14, 16, 18],
+                   help='M_p values of the prosody sweep (with --train)')
+    p.add_argument('--prosody-states', type=int, nargs='+', default=[2, 3, 4, 5],
+                   help='N_p values of the prosody sweep (with --train)')
+    p.add_argument('--n-iter', type=int, default=15, help='Baum-Welch iterations (sweep)')
 
 
 def cmd_tune(args) -> int:

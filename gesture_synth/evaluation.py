@@ -36,7 +36,8 @@ from .motion import arm_motion, DEFAULT_ARM_JOINTS, gesture_features
 from .plots import bar_table, score_map
 from .synthesizer import Synthesizer
 from .timing import HOP_S, WORKING_SR
-from .training import find_recordings, motion_to_prosody_segments, Recording
+from .training import (find_recordings, motion_to_prosody_segments, Recording, train,
+                       TrainingSettings)
 
 #: The paper's speaker-dependent figures (Table 6 and §6.3) to print beside ours.
 PAPER = {'duration_kl': {'hsmm': 1.0498, 'baseline': 1.8376},
@@ -163,7 +164,8 @@ def main_evaluate(args) -> int:
     bar_table({k: {m: scores[m].get(k, np.nan) for m in scores} for k in chosen},
               out / 'evaluation.png', title='HSMM vs baseline vs real motion')
     print(table)
-    print(f'\nwritten: {out / "evaluation.md"}, {out / "evaluation.png"}')
+    print(f'\nwritten: {out / "evaluation.md"}, {out / "evaluation.png"}, '
+          f'{write_report(out)}')
     return 0
 
 
@@ -210,4 +212,57 @@ def main_tune(args) -> int:
             + f'\n\nBest compromise: α = {grid[j]:.1f}, β = {grid[i]:.1f}\n')
     (out / 'tune.md').write_text(text)
     print(text)
+    if args.train:
+        text = prosody_sweep(args, out)
+        print(text)
+    print(f'report: {write_report(out)}')
     return 0
+
+
+def prosody_sweep(args, out: pathlib.Path) -> str:
+    """Table 3 of §6.3: duration KL of held-out synthesis over (M_p, N_p), table + map."""
+    train_recs = find_recordings(args.train)
+    held = held_out_recordings(args)
+    mps, nps = list(args.prosody_branches), list(args.prosody_states)
+    kl = np.full((len(nps), len(mps)), np.nan)
+    cells = [(i, j) for i in range(len(nps)) for j in range(len(mps))]
+    for i, j in tqdm(cells, desc='prosody sweep'):
+        mode = 'semi' if any(r.seeds for r in train_recs) else 'unsupervised'
+        settings = TrainingSettings(mode=mode, prosody_branches=mps[j], prosody_states=nps[i],
+                                    n_iter=args.n_iter, seed=args.seed)
+        model, _ = train(train_recs, settings, progress=False)
+        synth = Synthesizer(model)
+        ref, est = [], []
+        for rec in held:
+            take = load_held_out(rec, synth)
+            ref += [n for _, _, n in take.ref_segments]
+            est += [n for _, _, n in synth.decode(take.audio, WORKING_SR).segments]
+        kl[i, j] = metrics.duration_kl(ref, est)
+    score_map(kl, mps, nps, out / 'prosody_sweep.png', title='duration KL (lower is better)',
+              cmap='magma')
+    i, j = np.unravel_index(np.nanargmin(kl), kl.shape)
+    lines = ['| N_p \\ M_p | ' + ' | '.join(str(m) for m in mps) + ' |',
+             '|' + '---|' * (len(mps) + 1)]
+    lines += [f'| {n} | ' + ' | '.join(f'{kl[r, c]:.4f}' for c in range(len(mps))) + ' |'
+              for r, n in enumerate(nps)]
+    text = ('# Prosody clustering settings (symmetric KL of durations, Table 3)\n\n'
+            + '\n'.join(lines) + f'\n\nBest: M_p = {mps[j]}, N_p = {nps[i]} '
+            f'(paper: M_p = 16, N_p = 3, KL 1.0498)\n')
+    (out / 'prosody_sweep.md').write_text(text)
+    return text
+
+
+def write_report(out: pathlib.Path) -> pathlib.Path:
+    """Gather the tables and pictures of evaluate and tune in one Markdown report."""
+    parts = ['# gesture_synth evaluation report\n']
+    for table, pictures in (('evaluation.md', ['evaluation.png']),
+                            ('tune.md', ['tune_wclc.png', 'tune_jerk.png']),
+                            ('prosody_sweep.md', ['prosody_sweep.png'])):
+        if (out / table).exists():
+            parts.append((out / table).read_text().replace('# ', '## ', 1))
+            parts += [f'![{p}]({p})\n' for p in pictures if (out / p).exists()]
+    for png in sorted(out.glob('*.durations.png')):
+        parts.append(f'## Duration histograms (Fig. 5)\n\n![{png.name}]({png.name})\n')
+    path = out / 'report.md'
+    path.write_text('\n'.join(parts))
+    return path

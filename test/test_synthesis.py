@@ -27,7 +27,7 @@ from gesture_synth.errors import AudioError
 from gesture_synth.evaluation import evaluate_recordings, format_table
 from gesture_synth.motion import arm_motion
 from gesture_synth.synthesizer import Synthesizer
-from gesture_synth.training import Recording, train, TrainingSettings
+from gesture_synth.training import find_recordings, Recording, train, TrainingSettings
 
 
 def test_synthesize_unseen_speech_with_the_shipped_model(sentence_wav, tmp_path, capsys):
@@ -110,6 +110,26 @@ def test_evaluate_and_tune_commands(synthetic_model, tmp_path, capsys):
     assert cli.main(['tune', '--audio', str(held_out.wav), '--bvh', str(held_out.bvh),
                      '-m', str(path), '-o', str(tmp_path), '--steps', '2']) == 0
     assert (tmp_path / 'tune_wclc.png').exists() and (tmp_path / 'tune_jerk.png').exists()
+    report = (tmp_path / 'report.md').read_text()
+    assert 'tune_wclc.png' in report and 'evaluation.png' in report
+
+
+def test_tune_sweeps_the_prosody_clustering(synthetic_corpus, synthetic_model, tmp_path):
+    path, _, held_out = synthetic_model
+    train_dir = tmp_path / 'train'
+    train_dir.mkdir()
+    for rec in find_recordings(synthetic_corpus)[:2]:
+        for f in (rec.wav, rec.bvh, rec.seeds):
+            (train_dir / f.name).symlink_to(f)
+    out = tmp_path / 'out'
+    assert cli.main(['tune', '--audio', str(held_out.wav), '--bvh', str(held_out.bvh),
+                     '-m', str(path), '-o', str(out), '--steps', '2', '--train', str(train_dir),
+                     '--prosody-branches', '4', '6', '--prosody-states', '2',
+                     '--n-iter', '3']) == 0
+    table = (out / 'prosody_sweep.md').read_text()
+    assert '| 2 |' in table and 'Best: M_p =' in table
+    assert (out / 'prosody_sweep.png').exists()
+    assert 'prosody_sweep.png' in (out / 'report.md').read_text()
 
 
 def test_unreadable_model_is_refused_without_traceback(sentence_wav, tmp_path, capsys):
