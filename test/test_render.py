@@ -24,7 +24,7 @@ from numpy.testing import assert_allclose
 from PIL import Image
 import pytest
 
-from gesture_synth import render
+from gesture_synth import avatar_frames, render
 from gesture_synth.errors import ParameterError
 from gesture_synth.kinematics import forward_kinematics, load_urdf
 from gesture_synth.trajectory import Trajectory
@@ -66,7 +66,7 @@ def colour_at(frame: np.ndarray, xy) -> np.ndarray:
 def draw_one(model, traj: Trajectory, size=(480, 360)) -> tuple:
     """Rasterise the first frame of one track; return (frame, layout)."""
     frame = next(render.render_frames([('pose', traj)], speech(1.0), urdf=model, size=size))
-    raster = render.FrameRasterizer(model, ['pose'], size, 1.0)
+    raster = avatar_frames.FrameRasterizer(model, ['pose'], size, 1.0)
     return frame, raster.layout
 
 
@@ -76,13 +76,13 @@ def test_known_poses_match_forward_kinematics(model):
     assert_allclose(up['left_hand'][:3, 3], SHOULDER + [0, ARM, 0], atol=1e-12)
     fwd = forward_kinematics(model, {'left_shoulder_pitch': np.pi / 2})
     assert_allclose(fwd['left_hand'][:3, 3], SHOULDER + [ARM, 0, 0], atol=1e-12)
-    pts = render.arm_points(model, np.zeros((1, len(model.joint_names))))
+    pts = avatar_frames.arm_points(model, np.zeros((1, len(model.joint_names))))
     assert_allclose(pts['left'][0, 3], SHOULDER + [0, 0, -ARM - 0.18], atol=1e-12)
 
 
 def test_arm_sideways_drawn_at_its_fk_position_in_the_front_view(model):
     frame, lay = draw_one(model, pose(model, left_shoulder_roll=np.pi / 2))
-    left, right = render.COLOURS['left'], render.COLOURS['right']
+    left, right = avatar_frames.COLOURS['left'], avatar_frames.COLOURS['right']
     for point in (SHOULDER + [0, ARM, 0], SHOULDER + [0, 0.29 + 0.13, 0],
                   SHOULDER + [0, ARM + 0.09, 0]):
         assert tuple(colour_at(frame, lay.project(0, 'front', point))) == left
@@ -91,7 +91,7 @@ def test_arm_sideways_drawn_at_its_fk_position_in_the_front_view(model):
     assert lay.project(0, 'front', SHOULDER + [0, ARM, 0])[0] > centre[0]
     # where the hand hangs at rest there is no arm now; the right arm still hangs there
     hang = SHOULDER + [0, 0, -ARM]
-    assert tuple(colour_at(frame, lay.project(0, 'front', hang))) == render.COLOURS['panel']
+    assert tuple(colour_at(frame, lay.project(0, 'front', hang))) == avatar_frames.COLOURS['panel']
     assert tuple(colour_at(frame, lay.project(0, 'front', hang * [1, -1, 1]))) == right
 
 
@@ -99,14 +99,15 @@ def test_arm_forward_drawn_in_the_side_view(model):
     frame, lay = draw_one(model, pose(model, left_shoulder_pitch=np.pi / 2,
                                       right_elbow=np.pi / 2))
     tip = SHOULDER + [ARM + 0.09, 0, 0]
-    assert tuple(colour_at(frame, lay.project(0, 'side', tip))) == render.COLOURS['left']
+    assert tuple(colour_at(frame, lay.project(0, 'side', tip))) == avatar_frames.COLOURS['left']
     # forward points right in the side view
     assert lay.project(0, 'side', tip)[0] > lay.project(0, 'side', [0, 0, 0])[0]
     # the right forearm, bent forward at the elbow, is horizontal at elbow height
     fore = np.array([0.13, -0.20, 0.44 - 0.29])
-    assert tuple(colour_at(frame, lay.project(0, 'side', fore))) == render.COLOURS['right']
+    assert tuple(colour_at(frame, lay.project(0, 'side', fore))) == avatar_frames.COLOURS['right']
     behind = np.array([-0.5, 0.0, 0.44])
-    assert tuple(colour_at(frame, lay.project(0, 'side', behind))) == render.COLOURS['panel']
+    panel = avatar_frames.COLOURS['panel']
+    assert tuple(colour_at(frame, lay.project(0, 'side', behind))) == panel
 
 
 def ffprobe_streams(path) -> dict:
@@ -138,9 +139,9 @@ def test_mp4_has_video_and_speech_as_long_as_the_audio_and_moves_on_time(model, 
     assert set(streams) == {'video', 'audio'}
     assert abs(streams['video'] - duration) <= 1 / fps + 1e-6
     assert abs(streams['audio'] - duration) <= 0.05
-    lay = render.Layout(size, 1)
+    lay = avatar_frames.Layout(size, 1)
     hand = lay.project(0, 'front', SHOULDER + [0, ARM - 0.05, 0])
-    left = np.array(render.COLOURS['left'])
+    left = np.array(avatar_frames.COLOURS['left'])
     before, after = decode_frame(out, 15, size), decode_frame(out, 45, size)  # 0.5 s, 1.5 s
     assert np.abs(colour_at(after, hand) - left).max() < 40
     assert np.abs(colour_at(before, hand) - left).max() > 100
@@ -165,12 +166,12 @@ def test_still_png_and_strip(model, tmp_path):
     img = np.asarray(Image.open(out).convert('RGB'))
     assert img.shape == (300, 640, 3)
     # the cursor is in the middle of the strip (page of 3 s, t = 1.5 s): a black column
-    x0, y0, x1, y1 = render.Layout((640, 300), 2).strip_box()
+    x0, y0, x1, y1 = avatar_frames.Layout((640, 300), 2).strip_box()
     column = img[y0:y1, (x0 + x1) // 2 - 2:(x0 + x1) // 2 + 3]
     assert (column.sum(axis=2) == 0).any()
     # both class bands are drawn
     band = img[y0 + 3, :, :]
-    for c in render.CLASS_COLOURS[:2]:
+    for c in avatar_frames.CLASS_COLOURS[:2]:
         assert (band == c).all(axis=1).any()
 
 
@@ -185,7 +186,7 @@ def test_zeggs_motion_renders_every_frame(model, zeggs):
     frames = list(render.render_frames([('real', traj)], (y[:sr], sr), urdf=URDF,
                                        size=(320, 240)))
     assert len(frames) == 30
-    left = np.array(render.COLOURS['left'])
+    left = np.array(avatar_frames.COLOURS['left'])
     counts = [(f == left).all(axis=2).sum() for f in frames]
     assert min(counts) > 20
     assert any(not np.array_equal(frames[0], f) for f in frames[1:])  # it moves
@@ -246,4 +247,4 @@ def test_render_command_compares_real_hsmm_and_baseline(zeggs, tmp_path):
     assert img.shape == (240, 960, 3)
     for k in range(3):  # every column shows a left arm
         column = img[:, k * 320:(k + 1) * 320]
-        assert (column == render.COLOURS['left']).all(axis=2).sum() > 20
+        assert (column == avatar_frames.COLOURS['left']).all(axis=2).sum() > 20
