@@ -105,6 +105,17 @@ def validate(reference, estimated, *, min_length: int = 2, same_shape: bool = Tr
     return ref, est
 
 
+def angle_array(angles, name: str, min_length: int) -> np.ndarray:
+    """Check Euler angles and return them as [shape=(T, J, 3)] [rad]."""
+    arr, _ = validate(angles, angles, min_length=min_length, names=(name, name))
+    if arr.ndim == 2 and arr.shape[1] % 3 == 0 and arr.shape[1] > 0:
+        arr = arr.reshape(len(arr), -1, 3)
+    if arr.ndim != 3 or arr.shape[2] != 3:
+        raise ParameterError(f'{name} must be [shape=(T, J, 3)] or (T, 3J) Euler angles '
+                             f'[rad]; got shape {arr.shape}.')
+    return arr
+
+
 def _as_2d(x: np.ndarray) -> np.ndarray:
     return x.reshape(len(x), -1)
 
