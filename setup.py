@@ -24,6 +24,7 @@ PACKAGE = 'gesture_synth'
 
 NODES = {
     'audio_source': 'gesture_synth.nodes.audio_source:main',
+    'mic_source': 'gesture_synth.nodes.mic_source:main',
     'prosody_node': 'gesture_synth.nodes.prosody_node:main',
     'decoder_node': 'gesture_synth.nodes.decoder_node:main',
     'player_node': 'gesture_synth.nodes.player_node:main',
@@ -74,7 +75,7 @@ setup(
         'dev': [
             'pytest>=7', 'flake8>=6', 'flake8-docstrings', 'pep257', 'praat-parselmouth>=0.4',
             'dynamixel-sdk>=3.7.31', 'pyserial>=3.5', 'rosbags>=0.10', 'yourdfpy>=0.0.56',
-            'imageio-ffmpeg>=0.4', 'gaussian-hsmm==0.1.0',
+            'imageio-ffmpeg>=0.4', 'gaussian-hsmm==0.1.0', 'sounddevice>=0.4',
         ],
     },
     zip_safe=True,

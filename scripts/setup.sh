@@ -11,6 +11,7 @@ need=()
 for tool in espeak-ng sox ffmpeg; do command -v "$tool" >/dev/null || need+=("$tool"); done
 command -v xmllint >/dev/null || need+=(libxml2-utils)
 ldconfig -p 2>/dev/null | grep -q libsndfile || need+=(libsndfile1)
+ldconfig -p 2>/dev/null | grep -q libportaudio || need+=(libportaudio2)
 if [ "$want_ros" = 1 ]; then
   for tool in cmake g++; do command -v "$tool" >/dev/null || need+=("$tool"); done
 fi
