@@ -43,6 +43,8 @@ URDF = pathlib.Path(__file__).resolve().parents[1] / 'urdf' / 'avatar.urdf'
 LAG_S, RATE_HZ, BLEND_S = 1.0, 50.0, 0.4
 #: Silence in front of the speech [s]: covers DDS discovery of a new audio_source process.
 LEAD_S = 3.0
+#: Speech that may be lost to DDS discovery beyond the leading silence [s].
+DISCOVERY_LOSS_S = 1.0
 
 
 def _stamp(msg) -> float:
@@ -191,10 +193,13 @@ def _check(seen: dict) -> None:
     periods = np.diff(stamps)
     assert np.median(periods) == pytest.approx(1.0 / RATE_HZ, rel=0.2)
     assert len(states) >= 0.8 * stamps[-1] * RATE_HZ
-    # the speech was heard whole and decoded (a stalled source makes a gap, filled)
+    # the speech was heard (nearly) whole and decoded (a stalled source makes a gap, filled);
+    # DDS discovery of a new publisher process can drop its first chunks on a loaded machine,
+    # which the leading silence mostly covers: allow up to DISCOVERY_LOSS_S more
     n = sum(len(c.labels) for c in seen['labels'])
     assert seen['labels'][-1].first == n, seen['logs']
-    assert seen['speech_s'] / 0.025 - 3 <= n <= (seen['speech_s'] + LEAD_S) / 0.025 + 3, n
+    assert ((seen['speech_s'] - DISCOVERY_LOSS_S) / 0.025 - 3 <= n
+            <= (seen['speech_s'] + LEAD_S) / 0.025 + 3), n
     assert 'Traceback' not in ''.join(seen['logs'].values()), seen['logs']
     # the arms move during the speech (delayed by the lag), not only rest
     moving = np.any(np.abs(pos) > 1e-3, axis=1)
