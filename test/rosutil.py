@@ -93,3 +93,13 @@ class Spinner:
                 return True
             time.sleep(poll_s)
         return bool(predicate())
+
+
+def yaml_parameters(node_name: str, file: str = 'gesture_synth.yaml') -> tuple:
+    """Return a node's ``ros__parameters`` from config/ as (dict, parameter overrides)."""
+    import pathlib
+    import yaml
+    from rclpy.parameter import Parameter
+    path = pathlib.Path(__file__).resolve().parents[1] / 'config' / file
+    params = yaml.safe_load(path.read_text())[node_name]['ros__parameters']
+    return params, [Parameter(k, value=v) for k, v in params.items()]

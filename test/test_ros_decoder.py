@@ -20,14 +20,12 @@ last label, as the node documents) and retargeted at once.
 
 import json
 import os
-import pathlib
 import time
 
 import numpy as np
 import pytest
-import yaml
 
-from rosutil import ros_context, Spinner  # skips this module without rclpy
+from rosutil import ros_context, Spinner, yaml_parameters  # skips without rclpy
 
 from rclpy.parameter import Parameter  # noqa: E402, I100
 from std_msgs.msg import Float64MultiArray, Int32MultiArray, String  # noqa: E402
@@ -36,7 +34,6 @@ from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 pytestmark = pytest.mark.ros
 #: Topics of this run under their own namespace: concurrent runs may share a domain.
 NS = f'/test_{os.getpid()}'
-REPO = pathlib.Path(__file__).resolve().parents[1]
 START = 2000.0
 
 
@@ -155,12 +152,10 @@ def test_a_new_stream_restarts_the_decoder(prosody):
 
 
 def test_parameters_from_the_yaml_and_live_changes():
-    cfg = yaml.safe_load((REPO / 'config' / 'gesture_synth.yaml').read_text())
-    params = cfg['decoder_node']['ros__parameters']
+    params, overrides = yaml_parameters('decoder_node')
     with ros_context() as ctx:
         from gesture_synth.nodes.decoder_node import DecoderNode
-        node = DecoderNode(context=ctx, namespace=NS, parameter_overrides=[
-            Parameter(k, value=v) for k, v in params.items()])
+        node = DecoderNode(context=ctx, namespace=NS, parameter_overrides=overrides)
         try:
             for k, v in params.items():
                 assert node.get_parameter(k).value == v, k

@@ -20,15 +20,13 @@ t + lag_s. Utterance: one trajectory equal to Synthesizer.plan of the utterance.
 
 import json
 import os
-import pathlib
 import time
 
 import numpy as np
 import pytest
 import soundfile
-import yaml
 
-from rosutil import require_audio_msgs, ros_context, Spinner  # skips this module without rclpy
+from rosutil import require_audio_msgs, ros_context, Spinner, yaml_parameters
 
 from rclpy.parameter import Parameter  # noqa: E402, I100
 from std_msgs.msg import String  # noqa: E402
@@ -37,7 +35,6 @@ from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 pytestmark = pytest.mark.ros
 #: Topics of this run under their own namespace: concurrent runs may share a domain.
 NS = f'/test_{os.getpid()}'
-REPO = pathlib.Path(__file__).resolve().parents[1]
 START = 3000.0
 
 
@@ -136,11 +133,9 @@ def test_utterance_timing_plans_the_whole_utterance(sentence_wav):
 def test_parameters_of_the_yaml_are_accepted_and_bad_ones_refused():
     require_audio_msgs()
     from gesture_synth.nodes.pipeline_node import PipelineNode
-    cfg = yaml.safe_load((REPO / 'config' / 'gesture_synth.yaml').read_text())
-    params = cfg['gesture_pipeline']['ros__parameters']
+    params, overrides = yaml_parameters('gesture_pipeline')
     with ros_context() as ctx:
-        node = PipelineNode(context=ctx, namespace=NS, parameter_overrides=[
-            Parameter(k, value=v) for k, v in params.items()])
+        node = PipelineNode(context=ctx, namespace=NS, parameter_overrides=overrides)
         try:
             for k, v in params.items():
                 assert node.get_parameter(k).value == v, k

@@ -26,7 +26,7 @@ import pytest
 import scipy.signal
 import soundfile
 
-from rosutil import require_audio_msgs, ros_context, Spinner  # skips this module without rclpy
+from rosutil import require_audio_msgs, ros_context, Spinner, yaml_parameters
 
 from rclpy.parameter import Parameter  # noqa: E402, I100
 from std_msgs.msg import Float64MultiArray, Int32MultiArray  # noqa: E402
@@ -197,14 +197,10 @@ def test_a_long_stamp_jump_starts_a_new_stream(sentence_wav):
 
 def test_parameters_of_the_yaml_are_accepted():
     require_audio_msgs()
-    import pathlib
-    import yaml
     from gesture_synth.nodes.prosody_node import ProsodyNode
-    cfg = yaml.safe_load((pathlib.Path(__file__).resolve().parents[1] / 'config' /
-                          'gesture_synth.yaml').read_text())['prosody_node']['ros__parameters']
+    cfg, overrides = yaml_parameters('prosody_node')
     with ros_context() as ctx:
-        node = ProsodyNode(context=ctx, namespace=NS, parameter_overrides=[
-            Parameter(k, value=v) for k, v in cfg.items()])
+        node = ProsodyNode(context=ctx, namespace=NS, parameter_overrides=overrides)
         try:
             for k, v in cfg.items():
                 assert node.get_parameter(k).value == v, k
