@@ -32,6 +32,8 @@ COMMANDS = {
                  'write the per-frame prosody features of a speech file as CSV'),
     'make-corpus': ('gesture_synth.commands', 'cmd_make_corpus',
                     'make the synthetic speaker: espeak-ng speech + procedural arm motion'),
+    'measure-speaker': ('gesture_synth.commands', 'cmd_measure_speaker',
+                        'measure a speaker\'s gesture statistics from speech + motion pairs'),
     'train': ('gesture_synth.commands', 'cmd_train',
               'learn a gesture model from speech + motion-capture pairs'),
     'synthesize': ('gesture_synth.commands', 'cmd_synthesize',

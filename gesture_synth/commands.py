@@ -59,6 +59,19 @@ def cmd_make_corpus(args) -> int:
     return main(args)
 
 
+# -- measure-speaker --------------------------------------------------------------------
+def args_measure_speaker(p) -> None:
+    """Options of ``gesture-synth measure-speaker``."""
+    from .speaker_stats import add_arguments
+    add_arguments(p)
+
+
+def cmd_measure_speaker(args) -> int:
+    """Measure the gesture statistics of speech + motion pairs into a YAML file."""
+    from .speaker_stats import main
+    return main(args)
+
+
 # -- train ------------------------------------------------------------------------------
 def args_train(p) -> None:
     """Options of ``gesture-synth train``."""
