@@ -83,16 +83,17 @@ def args_train(p) -> None:
     p.add_argument('-o', '--output', required=True, help='model file to write (.npz)')
     p.add_argument('--mode', choices=('semi', 'unsupervised'), default=None,
                    help='gesture clustering (default: semi if seed spans are given)')
-    p.add_argument('--prosody-branches', type=int, default=16, help='M_p (default 16)')
-    p.add_argument('--prosody-states', type=int, default=3, help='N_p (default 3)')
-    p.add_argument('--gesture-branches', type=int, default=40,
+    p.add_argument('--prosody-branches', type=int, default=None, help='M_p (default 16)')
+    p.add_argument('--prosody-states', type=int, default=None, help='N_p (default 3)')
+    p.add_argument('--gesture-branches', type=int, default=None,
                    help='M_g for unsupervised clustering (default 40)')
-    p.add_argument('--gesture-states', type=int, default=10, help='N_g (default 10)')
+    p.add_argument('--gesture-states', type=int, default=None, help='N_g (default 10)')
     p.add_argument('--joints', nargs=4, default=None, metavar='JOINT',
                    help='the four arm joints of the BVH (default LeftArm LeftForeArm '
                         'RightArm RightForeArm)')
-    p.add_argument('--n-iter', type=int, default=15, help='Baum-Welch iterations')
-    p.add_argument('--seed', type=int, default=0, help='random seed')
+    p.add_argument('--n-iter', type=int, default=None,
+                   help='Baum-Welch iterations (default 15)')
+    p.add_argument('--seed', type=int, default=None, help='random seed (default 0)')
     p.add_argument('--plot', default=None, help='duration histogram PNG (default: beside -o)')
     p.add_argument('--quiet', action='store_true', help='no progress bars')
 
@@ -101,7 +102,7 @@ def cmd_train(args) -> int:
     """Train a model, print its summary and write the Fig. 5-like duration plot."""
     from .errors import ParameterError
     from .plots import duration_histograms
-    from .training import find_recordings, Recording, train, TrainingSettings
+    from .training import default_settings, find_recordings, Recording, train
     if args.folder:
         recordings = find_recordings(args.folder)
     else:
@@ -113,14 +114,7 @@ def cmd_train(args) -> int:
         seeds = args.seeds or [None] * len(args.audio)
         recordings = [Recording(pathlib.Path(a), pathlib.Path(b), s and pathlib.Path(s))
                       for a, b, s in zip(args.audio, args.bvh, seeds)]
-    mode = args.mode or ('semi' if any(r.seeds for r in recordings) else 'unsupervised')
-    settings = TrainingSettings(mode=mode, prosody_branches=args.prosody_branches,
-                                prosody_states=args.prosody_states,
-                                gesture_branches=args.gesture_branches,
-                                gesture_states=args.gesture_states, n_iter=args.n_iter,
-                                seed=args.seed)
-    if args.joints:
-        settings.joints = tuple(args.joints)
+    settings = default_settings(recordings, **training_options(args))
     model, report = train(recordings, settings, progress=not args.quiet)
     out = pathlib.Path(args.output)
     model.save(out)
@@ -129,6 +123,14 @@ def cmd_train(args) -> int:
     print(report.summary())
     print(f'model: {out}\nduration histograms: {plot}')
     return 0
+
+
+def training_options(args) -> dict:
+    """Return the training settings named on the command line (None: the default)."""
+    return {'mode': args.mode, 'prosody_branches': args.prosody_branches,
+            'prosody_states': args.prosody_states, 'gesture_branches': args.gesture_branches,
+            'gesture_states': args.gesture_states, 'n_iter': args.n_iter, 'seed': args.seed,
+            'joints': args.joints}
 
 
 # -- synthesize -------------------------------------------------------------------------
@@ -179,10 +181,27 @@ def args_evaluate(p) -> None:
     _held_out_arguments(p)
     p.add_argument('--alpha', type=float, default=None, help='unit selection α')
     p.add_argument('--beta', type=float, default=None, help='unit selection β')
+    p.add_argument('--folds', type=int, default=None, metavar='K',
+                   help='K-fold cross-validation over the pairs laid end to end: train on '
+                        'K-1 contiguous blocks (train\'s defaults), score the held-out one '
+                        'beside its controls; with -m, synthesize with that model instead')
+    p.add_argument('--training', action='append', default=[], metavar='NAME=VALUE',
+                   help='with --folds: a training setting to override, e.g. '
+                        'emission_weight=1.0 (repeatable)')
+    p.add_argument('--synth', action='append', default=[], metavar='NAME=VALUE',
+                   help='with --folds: a Synthesizer keyword argument, e.g. amplitude=0.8 '
+                        '(repeatable)')
 
 
 def cmd_evaluate(args) -> int:
     """HSMM synthesis vs baseline vs real motion on held-out pairs (table + PNG)."""
+    from .errors import ParameterError
+    if args.folds is not None:
+        from .crossval import main_crossval
+        return main_crossval(args)
+    if args.training or args.synth:
+        raise ParameterError('--training and --synth only apply with --folds K '
+                             '(evaluate --folds K DIR --synth NAME=VALUE).')
     from .evaluation import main_evaluate
     return main_evaluate(args)
 

@@ -253,9 +253,10 @@ def prosody_sweep(args, out: pathlib.Path) -> str:
 
 
 def write_report(out: pathlib.Path) -> pathlib.Path:
-    """Gather the tables and pictures of evaluate and tune in one Markdown report."""
+    """Gather the tables and pictures of evaluate (with --folds too) and tune in one report."""
     parts = ['# gesture_synth evaluation report\n']
-    for table, pictures in (('evaluation.md', ['evaluation.png']),
+    for table, pictures in (('crossval.md', ['crossval.png']),
+                            ('evaluation.md', ['evaluation.png']),
                             ('tune.md', ['tune_wclc.png', 'tune_jerk.png']),
                             ('prosody_sweep.md', ['prosody_sweep.png'])):
         if (out / table).exists():

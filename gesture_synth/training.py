@@ -348,3 +348,22 @@ def make_report(takes, prosody_labels, gesture_segments, class_names, grid) -> T
     units = np.concatenate(unit_durs)
     return TrainingReport(list(class_names), per_class, len(units), units, durs, labels,
                           sum(len(t.audio) for t in takes) / WORKING_SR, grid)
+
+
+def default_settings(recordings: list, **overrides) -> TrainingSettings:
+    """Return the settings that ``gesture-synth train`` uses for these recordings.
+
+    The gesture clustering is semi-supervised (§2.2.1) when any recording has labelled seed
+    spans, unsupervised (§2.2.2) otherwise; each keyword that is not None replaces the
+    default of the field of that name (the command line and cross-validation both start
+    here, so the defaults live in one place).
+    """
+    unknown = sorted(set(overrides) - set(TrainingSettings.__dataclass_fields__))
+    if unknown:
+        raise ParameterError(f'unknown training setting(s) {", ".join(unknown)}; known: '
+                             f'{", ".join(TrainingSettings.__dataclass_fields__)}.')
+    chosen = {k: v for k, v in overrides.items() if v is not None}
+    if 'joints' in chosen:
+        chosen['joints'] = tuple(chosen['joints'])
+    chosen.setdefault('mode', 'semi' if any(r.seeds for r in recordings) else 'unsupervised')
+    return TrainingSettings(**chosen)

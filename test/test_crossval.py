@@ -1,0 +1,151 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""K-fold cross-validation with chance controls: an evaluation that can say no (issue 10)."""
+
+import numpy as np
+import pytest
+
+from gesture_synth import cli
+from gesture_synth.crossval import (cross_validate, METHOD_NAMES, METHODS, parse_assignments,
+                                    plan_folds)
+from gesture_synth.errors import ParameterError
+from gesture_synth.model_file import SHIPPED_MODEL
+from gesture_synth.training import default_settings, find_recordings, Recording
+
+#: Quick training for the synthetic-corpus run (the defaults are checked elsewhere).
+QUICK = {'mode': 'unsupervised', 'gesture_branches': 6, 'n_iter': 3}
+
+
+@pytest.fixture(scope='module')
+def small_corpus(synthetic_corpus, tmp_path_factory):
+    """Return a folder with the first two takes of the synthetic speaker (about 2 min)."""
+    folder = tmp_path_factory.mktemp('small_corpus')
+    for rec in find_recordings(synthetic_corpus)[:2]:
+        for f in (rec.wav, rec.bvh):
+            (folder / f.name).symlink_to(f)
+    return folder
+
+
+@pytest.fixture(scope='module')
+def synthetic_cv(small_corpus):
+    """Return a 3-fold cross-validation of the small synthetic corpus."""
+    return cross_validate(find_recordings(small_corpus), 3, training_overrides=QUICK,
+                          n_shifts=1, progress=False)
+
+
+def test_one_take_in_three_folds_gives_three_equal_contiguous_blocks():
+    folds = plan_folds([69.0], 3)
+    assert [(p.start_s, p.end_s) for held, _ in folds for p in held] == [
+        (0.0, 23.0), (23.0, 46.0), (46.0, 69.0)]
+    held, rest = folds[1]
+    assert [(p.start_s, p.end_s) for p in rest] == [(0.0, 23.0), (46.0, 69.0)]
+
+
+def test_blocks_run_across_recordings_and_skip_short_overhangs():
+    folds = plan_folds([30.0, 31.0], 2)                 # blocks of 30.5 s
+    held, rest = folds[0]
+    assert [(p.source, p.start_s, p.end_s) for p in held] == [(0, 0.0, 30.0)]  # 0.5 s dropped
+    assert [(p.source, p.start_s, p.end_s) for p in rest] == [(1, 0.5, 31.0)]
+    assert sum(p.duration_s for p in folds[1][0]) == pytest.approx(30.5)
+
+
+@pytest.mark.parametrize('k, match', [(1, 'at least 2'), (0, 'at least 2'), (2.5, 'integer'),
+                                      (7, r'K ≤ 6'), (40, r'K ≤ 6')])
+def test_impossible_fold_counts_are_refused(k, match):
+    with pytest.raises(ParameterError, match=match):
+        plan_folds([68.8], k)
+
+
+def test_assignments_are_read_as_json_where_they_can_be():
+    assert parse_assignments(['emission_weight=1.0', 'align-beats=false', 'mode=semi',
+                              'x=None'], '--synth') == {
+        'emission_weight': 1.0, 'align_beats': False, 'mode': 'semi', 'x': None}
+    with pytest.raises(ParameterError, match='NAME=VALUE'):
+        parse_assignments(['emission_weight'], '--training')
+
+
+def test_default_settings_are_the_train_commands():
+    seeded = [Recording('a.wav', 'a.bvh', 'a.seeds.csv')]
+    assert default_settings(seeded).mode == 'semi'
+    assert default_settings([Recording('a.wav', 'a.bvh')]).mode == 'unsupervised'
+    assert default_settings(seeded, mode='unsupervised', n_iter=None).n_iter == 15
+    with pytest.raises(ParameterError, match='unknown training setting'):
+        default_settings(seeded, emision_weight=1.0)
+
+
+def test_synthetic_crossval_has_every_control_and_says_yes_or_no(synthetic_cv):
+    result = synthetic_cv
+    assert result.k == 3 and len(result.folds) == 3
+    for fold in result.folds:
+        assert set(fold.scores) == set(METHODS)
+        assert fold.n_mismatched == 3 and 1 <= fold.rank <= 4   # reversed + 2 other folds
+        for method in METHODS:
+            assert np.isfinite(fold.scores[method]['mean_ke'])
+    table = result.table()
+    first = table.splitlines()[0]
+    assert first.startswith('follows the speech: ') and ('yes' in first or 'no' in first)
+    assert f'in {int(np.sum(result.beats_mismatched()))}/3 folds' in first
+    head = next(line for line in table.splitlines() if line.startswith('| score |'))
+    assert head.count('|') == len(METHODS) + 2
+    assert all(METHOD_NAMES[m] in head for m in METHODS)
+    assert '| intensity–log KE r |' in table and '| duration KL (§6.3) |' in table
+    assert 'Rank of the synthesis' in table
+    # the real motion is the real motion: its own duration KL is 0
+    assert result.mean_sd('real', 'duration_kl') == (0.0, 0.0)
+    assert result.mean_sd('real', 'kinetic_energy_rmse')[0] == 0.0
+    print(table)
+
+
+def test_evaluate_folds_command_writes_table_png_and_report(small_corpus, tmp_path, capsys):
+    out = tmp_path / 'out'
+    # -m: synthesize every fold with the shipped model (fast: no training)
+    assert cli.main(['evaluate', '--folds', '2', str(small_corpus), '-m', str(SHIPPED_MODEL),
+                     '-o', str(out), '--shifts', '1', '--synth', 'amplitude=0.9']) == 0
+    assert 'follows the speech: ' in capsys.readouterr().out
+    text = (out / 'crossval.md').read_text()
+    assert text.splitlines()[2].startswith('follows the speech: ')
+    assert (out / 'crossval.png').exists()
+    assert 'crossval.png' in (out / 'report.md').read_text()
+
+
+@pytest.mark.parametrize('argv, match', [
+    (['--folds', '1'], 'at least 2'),
+    (['--folds', '20'], 'K ≤ 13'),
+    (['--training', 'n_iter=3'], 'only apply with --folds'),
+    (['--folds', '2', '--training', 'n_iters=3'], 'unknown training setting'),
+    (['--folds', '2', '--synth', 'no_such_option=1', '-m', str(SHIPPED_MODEL)],
+     'Synthesizer refuses'),
+])
+def test_bad_crossval_input_gives_one_line_errors(small_corpus, tmp_path, capsys, argv, match):
+    assert cli.main(['evaluate', str(small_corpus), '-o', str(tmp_path), *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and 'Traceback' not in err
+    assert match in err
+
+
+@pytest.mark.slow
+def test_zeggs_synthesis_follows_the_speech_better_than_reversed_audio(zeggs, tmp_path):
+    """One 3-fold run on the real take (train's default settings; temporary files only)."""
+    folder = tmp_path / 'zeggs'
+    folder.mkdir()
+    (folder / 'take.wav').symlink_to(zeggs['wav'])
+    (folder / 'take.bvh').symlink_to(zeggs['bvh'])
+    result = cross_validate(find_recordings(folder), 3, n_shifts=1, workdir=tmp_path,
+                            progress=False)
+    print(result.table())
+    assert len(result.folds) == 3
+    ours = result.mean_sd('synthesis', 'intensity_logke_r')[0]
+    reversed_audio = result.mean_sd('reversed', 'intensity_logke_r')[0]
+    assert ours > reversed_audio
