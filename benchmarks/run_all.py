@@ -16,7 +16,16 @@
 """Run every benchmark of ``benchmarks/`` and print their tables.
 
 Usage: ``python benchmarks/run_all.py [--quick] [NAME ...]``; ``--quick`` is the CI smoke run.
-Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdown table.
+Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdown table:
+
+- ``decode``: HSMM decoding of an hour of frames, offline and live, against peers;
+- ``dynamixel``: one servo control cycle over a pty;
+- ``features``: the prosody features against pitch trackers;
+- ``quality``: does the motion follow the speech? 3-fold cross-validation on the real ZEGGS
+  take, paper-faithful settings vs the defaults vs the shipped model, with baseline and real
+  motion (``--quick``: the shipped model only, no training);
+- ``ros_chain``: end-to-end latency of the live ROS graph;
+- ``streaming``: the live timing, quality against lag.
 """
 
 import argparse

@@ -1,0 +1,145 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Benchmark: does the motion follow the speech? 3-fold cross-validation on the ZEGGS take.
+
+Configurations, each trained per fold on the other two blocks (``gesture_synth.crossval``)
+and scored on the held-out speech (mean ± sd over folds):
+
+- paper-faithful: ``TrainingSettings(emission_weight=1.0)`` and
+  ``Synthesizer(rest_in_pauses=False, align_beats=False)``: eq. 17 and §5 as written;
+- new defaults: the training and synthesis defaults of this version;
+- shipped model: ``gesture_synth/data/default_model.npz`` as it is (trained on the synthetic
+  speaker, not retrained), synthesizing each held-out block;
+- baseline (§6.1) and real motion: the controls of the new-defaults run.
+
+A keyword that this version's Synthesizer does not take yet is skipped with a printed note.
+``--quick`` (CI smoke run) synthesizes with the shipped model only: no training.
+The real take is read at run time (``GESTURE_SYNTH_ZEGGS``, default ``../shared/data/zeggs``);
+only temporary files are written.
+
+Usage: ``python benchmarks/bench_quality.py [--quick]``.
+"""
+
+import argparse
+import os
+import pathlib
+import time
+
+import numpy as np
+
+from gesture_synth.crossval import cross_validate, synthesizer_options
+from gesture_synth.gesture_model import GestureModel
+from gesture_synth.training import Recording
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS',
+                                    REPO.parent / 'shared' / 'data' / 'zeggs'))
+TAKE = Recording(ZEGGS / '067_Speech_2_x_1_0.wav', ZEGGS / '067_Speech_2_x_1_0_30fps.bvh')
+K = 3
+
+#: name -> (training overrides, Synthesizer keyword arguments, use the shipped model)
+CONFIGURATIONS = {
+    'paper-faithful': ({'emission_weight': 1.0},
+                       {'rest_in_pauses': False, 'align_beats': False}, False),
+    'new defaults': ({}, {}, False),
+    'shipped model': ({}, {}, True),
+}
+#: (score, column heading, format)
+COLUMNS = (('intensity_logke_r', 'intensity–log KE r', '.2f'),
+           ('pause_ke_ratio', 'KE pauses ÷ speech', '.2f'),
+           ('mean_ke', 'mean KE [rad²/s²]', '.3g'),
+           ('still_fraction', 'still', '.2f'),
+           ('still_fraction_speaking', 'still while speaking', '.2f'),
+           ('mean_joint_speed_deg_s', 'speed [°/s]', '.3g'),
+           ('joint_range_4s_deg', 'range in 4 s [°]', '.3g'),
+           ('median_phrase_ratio', 'median phrase ÷ training', '.2f'),
+           ('duration_kl', 'duration KL', '.3f'),
+           ('kinetic_energy_rmse', 'KE RMSE', '.2f'),
+           ('beat_align_estimated', 'beat align', '.2f'))
+#: Scores that also get a ratio column against the real motion.
+RATIO_SCORES = ('intensity_logke_r', 'mean_ke')
+
+
+def accepted(synth_kwargs: dict, name: str, notes: list) -> dict:
+    """Drop the keywords this Synthesizer does not take yet, noting each one."""
+    known = synthesizer_options()
+    if known is None:
+        return dict(synth_kwargs)
+    for key in sorted(set(synth_kwargs) - set(known)):
+        notes.append(f'{name}: skipped Synthesizer keyword `{key}` (this version does not '
+                     'take it yet).')
+    return {k: v for k, v in synth_kwargs.items() if known is None or k in known}
+
+
+def cell(result, method: str, score: str, fmt: str) -> str:
+    """Return 'mean ± sd' of one score over folds ('—' when undefined)."""
+    m, s = result.mean_sd(method, score)
+    return '—' if not np.isfinite(m) else f'{m:{fmt}} ± {s:{fmt}}'
+
+
+def run(quick: bool) -> str:
+    """Cross-validate every configuration on the ZEGGS take; return the Markdown table."""
+    if not (TAKE.wav.exists() and TAKE.bvh.exists()):
+        return f'The ZEGGS take is not at {ZEGGS} (set GESTURE_SYNTH_ZEGGS): nothing measured.'
+    notes, rows, timings = [], [], {}
+    configs = {'shipped model': CONFIGURATIONS['shipped model']} if quick else CONFIGURATIONS
+    controls = None
+    for name, (overrides, synth_kwargs, shipped) in configs.items():
+        start = time.perf_counter()
+        result = cross_validate([TAKE], K, training_overrides=overrides,
+                                synth_kwargs=accepted(synth_kwargs, name, notes),
+                                model=GestureModel.load(None) if shipped else None,
+                                n_shifts=1 if quick else 3, progress=False)
+        timings[name] = time.perf_counter() - start
+        rows.append((name, result, 'synthesis'))
+        if controls is None or name == 'new defaults':
+            controls = (name, result)
+    rows += [('baseline', controls[1], 'baseline'), ('real motion', controls[1], 'real')]
+    real = {s: controls[1].mean_sd('real', s)[0] for s in RATIO_SCORES}
+    labels = {key: label for key, label, _ in COLUMNS}
+    head = (['configuration'] + list(labels.values())
+            + ['r reversed audio', 'r other-fold audio']
+            + [f'{labels[s]} ÷ real' for s in RATIO_SCORES] + ['follows the speech'])
+    out = ['| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
+    for name, result, method in rows:
+        cells = [cell(result, method, key, fmt) for key, _, fmt in COLUMNS]
+        if method == 'synthesis':
+            cells += [cell(result, 'reversed', 'intensity_logke_r', '.2f'),
+                      cell(result, 'other_fold', 'intensity_logke_r', '.2f')]
+            n = int(np.sum(result.beats_mismatched()))
+            verdict = f'{"yes" if result.follows() else "no"} ({n}/{result.k} folds)'
+        else:
+            cells += ['', '']
+            verdict = ''
+        cells += [f'{result.mean_sd(method, s)[0] / real[s]:.2f}' if real[s] else '—'
+                  for s in RATIO_SCORES]
+        out.append(f'| {name} | ' + ' | '.join(cells + [verdict]) + ' |')
+    out.append('')
+    out.append(f'ZEGGS take {TAKE.wav.name}, {K}-fold contiguous cross-validation; baseline '
+               f'and real motion from the {controls[0]} run. Seconds per configuration: '
+               + ', '.join(f'{n} {t:.0f}' for n, t in timings.items()) + '.')
+    if quick:
+        out.append('--quick: the shipped model only (no training).')
+    out += [f'Note: {n}' for n in notes]
+    for name, result, method in rows:
+        if method == 'synthesis':
+            out += [f'Note ({name}): {n}' for n in result.notes]
+    return '\n'.join(out)
+
+
+if __name__ == '__main__':
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--quick', action='store_true', help='CI smoke run (shipped model)')
+    print(run(parser.parse_args().quick))
