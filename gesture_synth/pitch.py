@@ -26,9 +26,36 @@ integration window = hop) the spectrum of each frame is the sum of the spectra o
 consecutive hop-long blocks, so each block is transformed once and reused by two frames.
 The per-frame decisions (cumulative-mean-normalised difference, absolute threshold, the
 local minimum after it, parabolic refinement and eq. 3's confidence) run in a numba kernel.
+
+**Voicing.** YIN's absolute threshold on d'(τ) alone calls a frame voiced only when its
+first 25 ms are almost exactly periodic, which misses most of the voiced frames that Praat
+finds in real speech (breathy, creaky and rapidly gliding voice). The voiced/unvoiced
+decision therefore follows Boersma (1993, "Accurate short-term analysis of the fundamental
+frequency and the harmonics-to-noise ratio of a sampled sound", IFA Proceedings 17), the
+method behind Praat's ``To Pitch (ac)``, evaluated on the same frame:
+
+* the *strength* of a period τ is the normalised autocorrelation of the mean-removed,
+  Hann-windowed frame, divided by the window's own normalised autocorrelation,
+  ``s(τ) = r_xw(τ) / (r_xw(0) r_w(τ))``, at its local maximum nearest τ (parabolic peak);
+  it is centred on the frame and uses all of it, whereas d' integrates over its first half;
+* τ* is YIN's dip where d' reaches the threshold; elsewhere the peak of s with the best
+  ``s + octave_cost · log2(f)`` among the peaks nearest the lowest dips of d' (a short
+  search instead of the whole autocorrelation, which would double the cost);
+* a frame is voiced when ``s(τ*) > θ_v + max(0, 2 − A / (θ_s / (1 + θ_v)))``, with θ_v the
+  voicing threshold, θ_s the silence threshold and A the frame's local peak amplitude
+  (mean-removed, windowed, within half a longest period of the centre): Praat's strength of
+  the unvoiced candidate. Praat divides A by the peak of the whole recording; a decision
+  that must not look ahead (streaming = batch) divides by full scale instead, so quiet
+  recordings come out less voiced than in Praat: normalise a quiet input's level first.
+
+Praat then smooths the decisions with a Viterbi path over the candidates, but scales its
+transition costs by 10 ms / time step, so at the 25 ms step they are small (a voicing
+switch costs 0.056). Every decision here stays local to its frame, so a stream that keeps
+less than one window of audio reproduces it exactly.
 """
 
 import dataclasses
+import functools
 import logging
 
 import numba
@@ -45,6 +72,14 @@ FMIN_HZ = 60.0
 FMAX_HZ = 500.0
 #: YIN's absolute threshold on the normalised difference (de Cheveigné & Kawahara, step 4).
 THRESHOLD = 0.1
+#: Least autocorrelation strength of a voiced frame, θ_v (Praat's default, Boersma 1993).
+VOICING_THRESHOLD = 0.45
+#: Peak amplitude, relative to full scale, below which frames turn unvoiced, θ_s (Praat's).
+SILENCE_THRESHOLD = 0.03
+#: Strength bonus per octave of frequency when choosing among periods (Praat's default).
+OCTAVE_COST = 0.01
+#: How many of the lowest dips of d' seed the search for τ* where none reaches the threshold.
+N_CANDIDATES = 3
 #: Frames per FFT batch: keeps the working set in cache without a Python loop per frame.
 _BATCH = 512
 
@@ -56,20 +91,27 @@ class PitchTrack:
     Attributes
     ----------
     f0_hz : np.ndarray [shape=(n_frames,), Hz]
-        Fundamental frequency from the parabolically refined lag; 0 where unvoiced.
+        Fundamental frequency from the parabolically refined lag, within [fmin, fmax];
+        0 where unvoiced.
     lag : np.ndarray [shape=(n_frames,), samples, int]
-        τ*, the integer lag of the selected dip of the normalised difference: the first
-        local minimum below the threshold, or the global minimum in the search range when
-        no dip reaches it (then the frame is unvoiced).
+        τ*, the integer lag of the selected period: YIN's first local minimum of d' below
+        the threshold; where no dip reaches it, the autocorrelation peak of best strength
+        after octave cost, searched from the lowest dips of d' (see the module notes).
     confidence : np.ndarray [shape=(n_frames,)]
         Eq. 3, ``1 − e(τ*) / ((1/τ*) Σ_{i=1..τ*} e(i))`` = 1 − d'(τ*); 0 for digital silence.
+    strength : np.ndarray [shape=(n_frames,)]
+        Boersma's windowed, normalised autocorrelation at its peak nearest τ*, at most 1;
+        0 where it is not evaluated: digital silence, and frames too quiet for any strength
+        to beat the unvoiced candidate.
     voiced : np.ndarray [shape=(n_frames,), bool]
-        True where a dip fell below the absolute threshold.
+        True where the strength beats that of the unvoiced candidate (voicing threshold,
+        raised for frames whose peak amplitude nears the silence threshold).
     """
 
     f0_hz: np.ndarray
     lag: np.ndarray
     confidence: np.ndarray
+    strength: np.ndarray
     voiced: np.ndarray
 
 
@@ -79,8 +121,10 @@ def lag_range(sr: int, fmin: float, fmax: float) -> tuple[int, int]:
 
 
 def validate_pitch_args(sr: int, fmin: float, fmax: float, threshold: float,
-                        frame_length: int, win_length: int) -> None:
-    """Raise ParameterError unless the pitch range and threshold fit the frame."""
+                        frame_length: int, win_length: int, *,
+                        voicing_threshold: float = VOICING_THRESHOLD,
+                        silence_threshold: float = SILENCE_THRESHOLD) -> None:
+    """Raise ParameterError unless the pitch range and thresholds fit the frame."""
     if not (isinstance(sr, (int, np.integer)) and sr > 0):
         raise ParameterError(f'sr={sr!r} must be a positive integer sample rate, e.g. 16000')
     if not 0 < fmin < fmax < sr / 2:
@@ -88,6 +132,12 @@ def validate_pitch_args(sr: int, fmin: float, fmax: float, threshold: float,
                              f'sr={sr}; for speech use fmin=60, fmax=500')
     if not 0 < threshold < 1:
         raise ParameterError(f'threshold={threshold} must be in (0, 1); YIN uses 0.1')
+    if not 0 < voicing_threshold < 1:
+        raise ParameterError(f'voicing_threshold={voicing_threshold} must be in (0, 1); '
+                             'Praat uses 0.45')
+    if not 0 <= silence_threshold < 1:
+        raise ParameterError(f'silence_threshold={silence_threshold} must be in [0, 1) of '
+                             'full scale; Praat uses 0.03')
     if not 0 < win_length < frame_length:
         raise ParameterError(f'win_length={win_length} must be in (0, frame_length='
                              f'{frame_length}); use frame_length // 2')
@@ -175,21 +225,133 @@ def _energy_terms(seg, n, tau_max, hop, win, corr):
     return out
 
 
+@functools.lru_cache(maxsize=8)
+def hann_window(frame_length: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return the Hann window of Boersma (1993) and its normalised autocorrelation.
+
+    ``w[i] = 0.5 − 0.5 cos(2π (i + 1) / (N + 1))`` for i = 0..N−1, N = frame_length, and
+    ``r_w(τ) = Σ_j w[j] w[j+τ] / Σ_j w[j]²`` [both shape=(frame_length,)].
+    """
+    window = np.hanning(frame_length + 2)[1:-1]
+    window_ac = np.correlate(window, window, 'full')[frame_length - 1:]
+    window_ac = window_ac / window_ac[0]
+    window.setflags(write=False)
+    window_ac.setflags(write=False)
+    return window, window_ac
+
+
 @numba.njit(cache=True)
-def _yin_decide(diff, tau_min, threshold, sr):
-    """Per frame: d'(τ), the threshold dip, parabolic refinement and eq. 3's confidence."""
+def _cmnd(diff_k, cmnd):
+    """Fill cmnd with d'(τ) of one frame (eq. 2 normalised by its cumulative mean)."""
+    cmnd[0] = 1.0
+    total = 0.0
+    for tau in range(1, len(cmnd)):
+        total += diff_k[tau]
+        cmnd[tau] = diff_k[tau] * tau / total if total > 0.0 else 1.0
+
+
+@numba.njit(cache=True, fastmath={'reassoc', 'contract'})
+def _dot(x, tau):
+    """Σ_j x[j] x[j+τ] (vectorised: rounding may differ from a sequential sum)."""
+    acc = 0.0
+    for j in range(len(x) - tau):
+        acc += x[j] * x[j + tau]
+    return acc
+
+
+@numba.njit(cache=True)
+def _autocorr(xw, energy, window_ac, cache, tau):
+    """Boersma's s(τ) = r_xw(τ) / (r_xw(0) r_w(τ)) of the windowed frame xw, memoised."""
+    if np.isnan(cache[tau]):
+        cache[tau] = _dot(xw, tau) / (energy * window_ac[tau])
+    return cache[tau]
+
+
+@numba.njit(cache=True)
+def _nearest_peak(xw, energy, window_ac, cache, tau, lo, hi):
+    """Climb s(τ) from tau to a local maximum in [lo, hi]; return (lag, refined lag, s)."""
+    here = _autocorr(xw, energy, window_ac, cache, tau)
+    while True:
+        if tau < hi and _autocorr(xw, energy, window_ac, cache, tau + 1) > here:
+            tau += 1
+        elif tau > lo and _autocorr(xw, energy, window_ac, cache, tau - 1) > here:
+            tau -= 1
+        else:
+            break
+        here = cache[tau]
+    a = _autocorr(xw, energy, window_ac, cache, tau - 1)
+    c = _autocorr(xw, energy, window_ac, cache, tau + 1)
+    den = a - 2.0 * here + c
+    shift, peak = 0.0, here
+    if den < 0.0:
+        shift = min(0.5, max(-0.5, 0.5 * (a - c) / den))
+        peak = here - 0.25 * (a - c) * shift
+    if peak > 1.0:  # short windows overshoot 1; reflect as Praat does
+        peak = 1.0 / peak
+    return tau, tau + shift, peak
+
+
+@numba.njit(cache=True, fastmath={'reassoc', 'contract'})
+def _windowed_frame(y, start, window, xw, half_peak):
+    """Write the mean-removed, windowed frame into xw; return (energy, local peak)."""
+    n = len(window)
+    mean = 0.0
+    for j in range(n):
+        mean += y[start + j]
+    mean /= n
+    energy = 0.0
+    for j in range(n):
+        xw[j] = (y[start + j] - mean) * window[j]
+        energy += xw[j] * xw[j]
+    peak = 0.0
+    for j in range(max(0, n // 2 - half_peak), min(n, n // 2 + half_peak)):
+        peak = max(peak, abs(xw[j]))
+    return energy, peak
+
+
+@numba.njit(cache=True)
+def _lowest_dips(cmnd, tau_min, out):
+    """Write the lags of the len(out) lowest local minima of cmnd[tau_min:]; return how many."""
+    m, n_out, found = len(cmnd), len(out), 0
+    for tau in range(tau_min, m):
+        left = cmnd[tau - 1] if tau > tau_min else np.inf
+        right = cmnd[tau + 1] if tau + 1 < m else np.inf
+        if not (cmnd[tau] < left and cmnd[tau] <= right):
+            continue
+        if found < n_out:
+            out[found] = tau
+            found += 1
+            continue
+        worst = 0
+        for i in range(1, n_out):
+            if cmnd[out[i]] > cmnd[out[worst]]:
+                worst = i
+        if cmnd[tau] < cmnd[out[worst]]:
+            out[worst] = tau
+    return found
+
+
+@numba.njit(cache=True)
+def _yin_decide(diff, y, hop, tau_min, threshold, voicing, silence, octave_cost, sr,
+                window, window_ac, half_peak, n_candidates, period_min, period_max):
+    """Per frame: d'(τ), τ*, f0, eq. 3's confidence, the strength s(τ*) and the voicing.
+
+    The refined period is clipped to [period_min, period_max] = [sr/fmax, sr/fmin].
+    """
     n, m = diff.shape
+    tau_max = m - 1
     f0 = np.zeros(n)
     lag = np.zeros(n, dtype=np.int64)
     conf = np.zeros(n)
+    strength = np.zeros(n)
     voiced = np.zeros(n, dtype=np.bool_)
     cmnd = np.empty(m)
+    xw = np.empty(len(window))
+    cache = np.empty(m + 1)
+    dips = np.empty(n_candidates, dtype=np.int64)
+    level = silence / (1.0 + voicing)
     for k in range(n):
-        cmnd[0] = 1.0
-        total = 0.0
-        for tau in range(1, m):
-            total += diff[k, tau]
-            cmnd[tau] = diff[k, tau] * tau / total if total > 0.0 else 1.0
+        _cmnd(diff[k], cmnd)
         best = -1
         for tau in range(tau_min, m):
             if cmnd[tau] < threshold:
@@ -197,28 +359,48 @@ def _yin_decide(diff, tau_min, threshold, sr):
                     tau += 1
                 best = tau
                 break
+        energy, peak = _windowed_frame(y, k * hop, window, xw, half_peak)
+        unvoiced = voicing + max(0.0, 2.0 - peak / level) if level > 0.0 else voicing
+        # strengths are at most 1: a frame too quiet for any to win is not searched
+        search = energy > 0.0 and unvoiced < 1.0
+        cache[:] = np.nan
         if best >= 0:
-            voiced[k] = True
+            shift = 0.0
+            if best < m - 1:
+                a, b, c = cmnd[best - 1], cmnd[best], cmnd[best + 1]
+                den = a - 2.0 * b + c
+                if den > 0.0:
+                    shift = 0.5 * (a - c) / den
+            period = best + shift
+            if search:
+                strength[k] = _nearest_peak(xw, energy, window_ac, cache, best, tau_min,
+                                            tau_max)[2]
         else:
             best = tau_min
             for tau in range(tau_min + 1, m):
                 if cmnd[tau] < cmnd[best]:
                     best = tau
+            period = float(best)
+            if search:
+                score = -np.inf
+                for i in range(_lowest_dips(cmnd, tau_min, dips)):
+                    at, refined, value = _nearest_peak(xw, energy, window_ac, cache, dips[i],
+                                                       tau_min, tau_max)
+                    if value + octave_cost * np.log2(sr / refined) > score:
+                        score = value + octave_cost * np.log2(sr / refined)
+                        best, period, strength[k] = at, refined, value
         lag[k] = best
         conf[k] = 1.0 - cmnd[best]
-        if voiced[k]:
-            shift = 0.0
-            if 0 < best < m - 1:
-                a, b, c = cmnd[best - 1], cmnd[best], cmnd[best + 1]
-                den = a - 2.0 * b + c
-                if den > 0.0:
-                    shift = 0.5 * (a - c) / den
-            f0[k] = sr / (best + shift)
-    return f0, lag, conf, voiced
+        if search and strength[k] > unvoiced:
+            voiced[k] = True
+            f0[k] = sr / min(max(period, period_min), period_max)
+    return f0, lag, conf, strength, voiced
 
 
 def yin(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ,
         fmax: float = FMAX_HZ, threshold: float = THRESHOLD,
+        voicing_threshold: float = VOICING_THRESHOLD,
+        silence_threshold: float = SILENCE_THRESHOLD,
         frame_length: int = FRAME_LENGTH, hop_length: int = HOP_LENGTH,
         win_length: int | None = None) -> PitchTrack:
     """Track the fundamental frequency of y with YIN, one value per prosody frame.
@@ -232,7 +414,13 @@ def yin(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ,
     fmin, fmax : float
         Search range [Hz]; lags ``floor(sr/fmax)`` .. ``ceil(sr/fmin)``.
     threshold : float
-        Absolute threshold on the normalised difference d'(τ); below it a frame is voiced.
+        YIN's absolute threshold on the normalised difference d'(τ): its first dip below
+        it is the period τ*.
+    voicing_threshold : float
+        θ_v, the least strength s(τ*) of a voiced frame (Praat: 0.45).
+    silence_threshold : float
+        θ_s, peak amplitude [fraction of full scale] around which frames turn unvoiced
+        (Praat: 0.03 of the recording's peak); 0 switches the level gate off.
     frame_length, hop_length : int
         Analysis window and hop [samples]; frame k = ``y[k·hop : k·hop + frame_length]``.
     win_length : int, optional
@@ -241,10 +429,13 @@ def yin(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ,
     Returns
     -------
     PitchTrack
-        f0 (0 where unvoiced), τ*, confidence (eq. 3) and the voiced mask, one per frame.
+        f0 (0 where unvoiced), τ*, confidence (eq. 3), strength and the voiced mask, one
+        per frame.
     """
     win_length = frame_length // 2 if win_length is None else int(win_length)
-    validate_pitch_args(sr, fmin, fmax, threshold, frame_length, win_length)
+    validate_pitch_args(sr, fmin, fmax, threshold, frame_length, win_length,
+                        voicing_threshold=voicing_threshold,
+                        silence_threshold=silence_threshold)
     y = np.asarray(y)
     if y.ndim != 1:
         raise ParameterError(f'y must be mono [shape=(n_samples,)], got shape {y.shape}')
@@ -252,5 +443,9 @@ def yin(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ,
     n_frames = n_prosody_frames(len(y), frame_length=frame_length, hop_length=hop_length)
     diff = difference_function(y, n_frames, tau_max=tau_max, frame_length=frame_length,
                                hop_length=hop_length, win_length=win_length)
-    f0, lag, conf, voiced = _yin_decide(diff, tau_min, float(threshold), float(sr))
-    return PitchTrack(f0_hz=f0, lag=lag, confidence=conf, voiced=voiced)
+    window, window_ac = hann_window(frame_length)
+    f0, lag, conf, strength, voiced = _yin_decide(
+        diff, np.asarray(y, dtype=np.float64), hop_length, tau_min, float(threshold),
+        float(voicing_threshold), float(silence_threshold), OCTAVE_COST, float(sr), window,
+        window_ac, tau_max // 2 + 1, N_CANDIDATES, sr / fmax, sr / fmin)
+    return PitchTrack(f0_hz=f0, lag=lag, confidence=conf, strength=strength, voiced=voiced)

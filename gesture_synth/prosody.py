@@ -15,7 +15,9 @@
 """Frame-level prosody of speech (paper §2.1, eq. 1–4).
 
 Raw frames (:func:`extract_frames`) carry, every 25 ms over 50 ms windows, the intensity
-(eq. 1), the YIN fundamental frequency and the confidence-to-pitch (eq. 3). The feature
+(eq. 1), the YIN fundamental frequency, the confidence-to-pitch (eq. 3) and the voicing
+decision (Boersma's autocorrelation strength with Praat's thresholds, see
+:mod:`gesture_synth.pitch`). The feature
 vector of eq. 4 (:func:`prosody_features`) normalises intensity, log F0 and confidence by
 mean and variance and appends their first derivatives.
 
@@ -40,7 +42,8 @@ import numba
 import numpy as np
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.pitch import FMAX_HZ, FMIN_HZ, THRESHOLD, yin
+from gesture_synth.pitch import (FMAX_HZ, FMIN_HZ, SILENCE_THRESHOLD, THRESHOLD,
+                                 VOICING_THRESHOLD, yin)
 from gesture_synth.timing import FRAME_LENGTH_S, HOP_S, WORKING_SR, n_prosody_frames
 
 logger = logging.getLogger(__name__)
@@ -71,7 +74,8 @@ class ProsodyFrames:
     confidence : np.ndarray
         Eq. 3, confidence-to-pitch, 1 − d'(τ*); defined for every frame.
     voiced : np.ndarray [bool]
-        True where YIN found a dip below its threshold.
+        True where the frame's autocorrelation strength beats the unvoiced candidate
+        (:attr:`pitch.PitchTrack.voiced`).
     """
 
     time_s: np.ndarray
@@ -139,6 +143,8 @@ def frame_grid(sr: int) -> tuple[int, int]:
 
 def extract_frames(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ,
                    fmax: float = FMAX_HZ, threshold: float = THRESHOLD,
+                   voicing_threshold: float = VOICING_THRESHOLD,
+                   silence_threshold: float = SILENCE_THRESHOLD,
                    first_frame: int = 0) -> ProsodyFrames:
     """Compute the raw prosody frames of mono audio y.
 
@@ -151,7 +157,12 @@ def extract_frames(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ
     fmin, fmax : float
         Pitch search range [Hz].
     threshold : float
-        YIN's absolute threshold (voicing decision).
+        YIN's absolute threshold on d'(τ) (choice of the period τ*).
+    voicing_threshold, silence_threshold : float
+        The voicing decision (:func:`pitch.yin`): least autocorrelation strength (0.45)
+        and the peak amplitude [fraction of full scale] around which frames turn
+        unvoiced (0.03). The level gate is absolute, so that a stream needs no lookahead:
+        pass ``0.03 * peak`` to reproduce Praat on a quiet recording offline.
     first_frame : int
         Index of y's first frame on the stream's grid (only shifts ``time_s``).
 
@@ -166,6 +177,7 @@ def extract_frames(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ
                              'mix down with audio_io.load_audio')
     frame_length, hop_length = frame_grid(sr)
     track = yin(y, sr=sr, fmin=fmin, fmax=fmax, threshold=threshold,
+                voicing_threshold=voicing_threshold, silence_threshold=silence_threshold,
                 frame_length=frame_length, hop_length=hop_length)
     n = len(track.f0_hz)
     times = ((first_frame + np.arange(n)) * hop_length + frame_length / 2.0) / sr

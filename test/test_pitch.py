@@ -12,18 +12,22 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""YIN against a pure tone, a loop-based eq. 2/3, librosa's yin and Praat on real speech."""
+"""YIN against a pure tone, a loop-based eq. 2/3, librosa's yin, and Praat's voicing."""
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from conftest import espeak
 from gesture_synth.audio_io import load_audio
 from gesture_synth.errors import ParameterError
-from gesture_synth.pitch import difference_function, lag_range, yin
-from gesture_synth.timing import prosody_frame_times
+from gesture_synth.pitch import difference_function, hann_window, lag_range, yin
+from gesture_synth.timing import FRAME_LENGTH, HOP_LENGTH, prosody_frame_times
 
 SR = 16000
+#: Agreement with Praat that the voicing must reach on every clip (issue 10).
+MAX_VOICING_ERROR = 0.12
+MAX_GROSS_ERROR = 0.05
 
 
 def harmonic(f0, seconds=1.0, n_harmonics=5, sr=SR):
@@ -121,3 +125,119 @@ def test_against_librosa_and_praat_on_real_speech(zeggs):
     for other in (ref, praat):
         gross = np.abs(ours.f0_hz[voiced] / other[voiced] - 1) > 0.2
         assert gross.mean() < 0.05
+
+
+def praat_on_our_grid(y, sr=SR, fmin=60.0, fmax=500.0):
+    """Return (y cut to whole frames, Praat's f0 on our frames [Hz], 0 where unvoiced).
+
+    Praat centres its frames in the sound; cutting y to ``window + (n − 1)·hop + 1``
+    samples puts Praat's frame centres on ours (the samples cut belong to no frame).
+    """
+    parselmouth = pytest.importorskip('parselmouth')
+    n = 1 + (len(y) - 1 - FRAME_LENGTH) // HOP_LENGTH
+    y = np.asarray(y[:FRAME_LENGTH + (n - 1) * HOP_LENGTH + 1], dtype=np.float64)
+    pitch = parselmouth.Sound(y, sr).to_pitch(time_step=HOP_LENGTH / sr, pitch_floor=fmin,
+                                              pitch_ceiling=fmax)
+    assert_allclose(pitch.xs(), prosody_frame_times(n), atol=1e-4)
+    return y, pitch.selected_array['frequency']
+
+
+def voicing_scores(track, praat_f0):
+    """Return (voicing-decision error, gross pitch error) of track against Praat."""
+    praat_voiced = praat_f0 > 0
+    error = np.mean(track.voiced != praat_voiced)
+    both = track.voiced & praat_voiced
+    gross = np.mean(np.abs(track.f0_hz[both] / praat_f0[both] - 1) > 0.2)
+    return error, gross
+
+
+def boersma_strength(x, window):
+    """Return s(τ) = r_xw(τ) / (r_xw(0) r_w(τ)) of one frame, straight from its definition."""
+    xw = (x - x.mean()) * window
+    n = len(x)
+    return np.array([np.dot(xw[:n - tau], xw[tau:]) / np.dot(xw, xw)
+                     / (np.dot(window[:n - tau], window[tau:]) / np.dot(window, window))
+                     for tau in range(n // 2)])
+
+
+def climb(s, tau, lo, hi):
+    """Return the local maximum of s reached by climbing from tau within [lo, hi]."""
+    while True:
+        if tau < hi and s[tau + 1] > s[tau]:
+            tau += 1
+        elif tau > lo and s[tau - 1] > s[tau]:
+            tau -= 1
+        else:
+            return tau
+
+
+def test_strength_is_boersmas_autocorrelation(rng):
+    y = harmonic(180.0, 0.3) * np.linspace(0.2, 1.0, int(0.3 * SR))
+    y += 0.05 * rng.standard_normal(len(y))
+    track = yin(y)
+    window, _ = hann_window(800)
+    tau_min, tau_max = lag_range(SR, 60.0, 500.0)
+    for k in range(len(track.lag)):
+        s = boersma_strength(y[k * 400:k * 400 + 800], window)
+        peak = s[climb(s, int(track.lag[k]), tau_min, tau_max)]
+        assert peak <= track.strength[k] <= peak + 0.01   # parabolic refinement adds a bit
+        assert track.voiced[k]
+        if track.confidence[k] > 0.9:                     # YIN's own dip: the period itself
+            assert_allclose(track.f0_hz[k], 180.0, rtol=0.01)
+
+
+def test_voicing_needs_periodicity_and_level(rng):
+    tone = harmonic(150.0)
+    assert yin(tone).voiced.all() and (yin(tone).strength > 0.95).all()
+    noisy = tone + 0.15 * rng.standard_normal(SR)   # about 6 dB SNR: voiced to Praat
+    assert yin(noisy).voiced.mean() > 0.9
+    quiet = 0.01 * tone / np.abs(tone).max()         # peak below the 0.03 silence level
+    assert not yin(quiet).voiced.any()
+    assert yin(quiet, silence_threshold=0.0).voiced.all()
+    assert_allclose(yin(quiet, silence_threshold=0.0).f0_hz, 150.0, rtol=0.01)
+
+
+@pytest.mark.parametrize('kwargs,match', [
+    ({'voicing_threshold': 1.0}, 'voicing_threshold'),
+    ({'silence_threshold': -0.1}, 'silence_threshold'),
+])
+def test_bad_voicing_parameters(kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        yin(np.zeros(SR), **kwargs)
+
+
+@pytest.mark.slow
+def test_voicing_agrees_with_praat_on_real_speech(zeggs):
+    y, sr = load_audio(zeggs['wav'])
+    n_clips = max(1, round(len(y) / (10 * sr)))
+    edges = np.linspace(0, len(y), n_clips + 1).astype(int)
+    for a, b in zip(edges[:-1], edges[1:]):
+        clip, praat_f0 = praat_on_our_grid(y[a:b], sr)
+        error, gross = voicing_scores(yin(clip, sr=sr, fmin=60.0, fmax=500.0), praat_f0)
+        assert error <= MAX_VOICING_ERROR, f'clip at {a / sr:.0f} s'
+        assert gross < MAX_GROSS_ERROR, f'clip at {a / sr:.0f} s'
+
+
+ESPEAK_TEXT = {
+    'en-us': 'When a robot talks with its hands, each beat of the arm lands on a stressed '
+             'syllable, and the listener follows the rhythm of the sentence more easily.',
+    'en-gb': 'Robots that move their arms while they talk are easier to follow, and a beat '
+             'on every stressed word makes the rhythm visible.',
+    'de': 'Wenn ein Roboter mit den Händen spricht, fällt jeder Schlag des Arms auf eine '
+          'betonte Silbe, und der Zuhörer folgt dem Rhythmus leichter.',
+    'fr': 'Quand un robot parle avec ses mains, chaque geste du bras tombe sur une syllabe '
+          'accentuée, et on suit mieux le rythme de la phrase.',
+    'es': 'Cuando un robot habla con las manos, cada golpe del brazo cae en una sílaba '
+          'acentuada, y el oyente sigue mejor el ritmo de la frase.',
+}
+
+
+@pytest.mark.parametrize('voice,pitch', [('en-us', 50), ('en-gb', 20), ('de', 70),
+                                         ('fr', 35), ('es', 85), ('en-us+f3', 60)])
+def test_voicing_agrees_with_praat_on_espeak(tmp_path, voice, pitch):
+    path = espeak(tmp_path / 'speech.wav', ESPEAK_TEXT[voice.split('+')[0]], voice=voice,
+                  speed=150, pitch=pitch)
+    clip, praat_f0 = praat_on_our_grid(load_audio(path)[0])
+    error, gross = voicing_scores(yin(clip), praat_f0)
+    assert error <= MAX_VOICING_ERROR
+    assert gross < MAX_GROSS_ERROR
