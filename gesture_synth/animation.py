@@ -64,6 +64,18 @@ def blend_weights(n: int, window: int, tau: float) -> np.ndarray:
     return w
 
 
+def slew_limit(frames: np.ndarray, max_step: np.ndarray, prev: np.ndarray = None) -> np.ndarray:
+    """Return ``frames`` with no step larger than ``max_step`` [rad], from ``prev`` if given."""
+    out = np.empty_like(np.asarray(frames, dtype=float))
+    if len(out) == 0:
+        return out
+    prev = frames[0] if prev is None else prev
+    for k in range(len(out)):
+        prev = prev + np.clip(frames[k] - prev, -max_step, max_step)
+        out[k] = prev
+    return out
+
+
 class TrajectoryBuilder:
     """Appends warped, smoothed phrases to an output trajectory on a fixed sample grid.
 
@@ -166,8 +178,7 @@ class TrajectoryBuilder:
                 piece['join'] = (turns, self.last - (out[0] + 2 * np.pi * turns), idx[0])
         turns, gap, k0 = piece['join']
         if k0 is None:
-            if self.limits is not None:
-                out = np.clip(out, self.limits[0], self.limits[1])
+            out = self._bound(out)
         else:
             out = out + 2 * np.pi * turns
             out = self._bound(out + self._blend(idx - k0)[:, None] * gap[None, :])
@@ -218,14 +229,9 @@ class TrajectoryBuilder:
         """Apply the slew limit (relative to the last emitted sample) and the joint ranges."""
         if self.limits is not None:
             out = np.clip(out, self.limits[0], self.limits[1])
-        if self.max_step is None or self.last is None:
+        if self.max_step is None:
             return out
-        bounded = np.empty_like(out)
-        prev = self.last
-        for k in range(len(out)):
-            prev = prev + np.clip(out[k] - prev, -self.max_step, self.max_step)
-            bounded[k] = prev
-        return bounded
+        return slew_limit(out, self.max_step, self.last)
 
     def _empty(self) -> Trajectory:
         return Trajectory(self.channel_names, np.zeros(0), np.zeros((0, len(self.channel_names))))

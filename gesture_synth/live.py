@@ -190,6 +190,8 @@ class LiveDecoder:
         self.builder = synth.new_builder()
         keep = max(keep_s, self.decoder.lag_frames * HOP_S) + hsmm.d_max * HOP_S + 2.0
         self.rhythm = RhythmBuffer(80.0, keep)
+        self.rest = synth.rest_stage(80.0) if synth.rest_in_pauses else None
+        self._last = None                          # last returned sample (slew limit)
         self.segments = deque(maxlen=HISTORY)      # recent committed gesture phrases
         self._expected = expected_durations(hsmm.D)
         self._reset_play()
@@ -208,17 +210,28 @@ class LiveDecoder:
     def push(self, labels, envelope=()) -> Trajectory:
         """Take the next frames' prosody labels (and rhythm); return the new samples."""
         self.rhythm.append(np.asarray(envelope, dtype=float))
+        if self.rest is not None:
+            self.rest.push_envelope(np.asarray(envelope, dtype=float))
         parts = []
         for lab in labels:
             self.realise(self.decoder.push(int(lab)))
             parts += self._stream()
-        return join_trajectories(parts, self.channel_names)
+        return self._follow_speech(join_trajectories(parts, self.channel_names))
 
     def flush(self, end_s: float = None) -> Trajectory:
         """End the stream: commit the rest; the last phrase reaches ``end_s`` if given."""
         parts = self.realise(self.decoder.flush(), end_s=end_s)
         self._reset_play()
-        return join_trajectories(parts, self.channel_names)
+        return self._follow_speech(join_trajectories(parts, self.channel_names))
+
+    def _follow_speech(self, traj: Trajectory) -> Trajectory:
+        """Rest in the pauses (as the utterance timing does), then bound the new samples."""
+        if self.rest is None or len(traj) == 0:
+            return traj
+        traj = self.rest.apply(traj)
+        pos = self.synth.model.pool.bound(traj.positions, self._last)
+        self._last = pos[-1].copy()
+        return Trajectory(traj.joint_names, traj.times, pos, traj.labels)
 
     def realise(self, phrases: list, *, end_s: float = None) -> list:
         """Queue newly committed phrases; at the end (``end_s`` given) play them all.
@@ -365,4 +378,5 @@ def offline_twin(synth, audio: np.ndarray) -> tuple:
     builder = synth.new_builder()
     parts = [builder.append(synth.scaled(synth.model.pool.phrase(selector.select(r))),
                             r.start_s, r.duration_s, r.label) for r in requests]
-    return labels, segments, join_trajectories(parts, synth.model.channel_names)
+    traj = join_trajectories(parts, synth.model.channel_names)
+    return labels, segments, synth.rest_in_pauses_of(traj, y) if synth.rest_in_pauses else traj

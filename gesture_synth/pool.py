@@ -24,7 +24,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .animation import slew_limit
 from .errors import ParameterError
+
+
+#: Quantile of the speaker's in-phrase steps used as the slew limit (see max_step).
+STEP_QUANTILE = 0.99
 
 
 @dataclass
@@ -110,14 +115,26 @@ class GesturePool:
         """Return the indices of the phrases of class label."""
         return np.flatnonzero(self.labels == label)
 
-    def max_step(self) -> np.ndarray:
-        """Largest frame-to-frame change inside any phrase [shape=(n_channels,), rad]."""
+    def max_step(self, quantile: float = STEP_QUANTILE) -> np.ndarray:
+        """Per-channel ``quantile`` of the frame-to-frame changes inside the phrases [rad].
+
+        The synthesizer's slew limit. Not the largest step: the largest steps of motion
+        capture are mostly Euler-angle flips and tracking glitches (the ZEGGS take has 113
+        steps over 20° in one frame, up to 72°, i.e. 2,000 °/s), and letting synthesis move
+        that fast anywhere put a stretched phrase's glitch or a boundary blend at glitch
+        speed.
+        """
         steps = np.abs(np.diff(self.frames, axis=0))
         inside = np.ones(len(steps), dtype=bool)
         inside[self.offsets[1:-1] - 1] = False      # a step across two phrases is not one
         if not inside.any():
             return np.zeros(self.n_channels)
-        return steps[inside].max(axis=0)
+        return np.quantile(steps[inside], quantile, axis=0)
+
+    def bound(self, positions: np.ndarray, prev: np.ndarray = None) -> np.ndarray:
+        """Slew-limit (from ``prev`` if given) and clamp samples into the pool's ranges."""
+        low, high = self.joint_range()
+        return np.clip(slew_limit(positions, self.max_step(), prev), low, high)
 
     def joint_range(self) -> tuple:
         """Per-channel (low, high) of all pool angles [rad]."""

@@ -29,8 +29,10 @@ import numpy as np
 
 from . import audio_io, prosody, rhythm
 from .animation import TrajectoryBuilder
+from .beat_alignment import align_strokes
 from .errors import ParameterError
 from .gesture_model import GestureModel
+from .pauses import RestStage
 from .timing import HOP_S, WORKING_SR
 from .trajectory import join_trajectories, Trajectory
 from .unit_selection import (CandidateSets, check_weights, DEFAULT_ALPHA, DEFAULT_BETA,
@@ -87,6 +89,7 @@ class Decoded:
     log_likelihood: float
     frames: object
     requests: list
+    audio: np.ndarray = None
 
 
 class Synthesizer:
@@ -101,11 +104,18 @@ class Synthesizer:
         Unit-selection weights of eq. 21.
     amplitude : float
         Scale of the motion around the pool's mean pose (1 = as recorded).
+    rest_in_pauses : bool
+        Hold the arms still in the speech's pauses (:mod:`gesture_synth.pauses`; not in the
+        paper).
+    align_beats : bool
+        Retime the strokes onto the prosodic peaks (:mod:`gesture_synth.beat_alignment`;
+        not in the paper).
     """
 
     def __init__(self, model: GestureModel, *, lag_s: float = 1.0,
                  alpha: float = DEFAULT_ALPHA, beta: float = DEFAULT_BETA,
-                 amplitude: float = 1.0):
+                 amplitude: float = 1.0, rest_in_pauses: bool = True,
+                 align_beats: bool = True):
         check_weights(alpha, beta)
         if not (np.isfinite(lag_s) and lag_s > 0):
             raise ParameterError(f'lag_s = {lag_s!r} must be a positive number of seconds, '
@@ -114,6 +124,7 @@ class Synthesizer:
             raise ParameterError(f'amplitude = {amplitude!r} must lie in [0, 2].')
         self.model, self.lag_s = model, float(lag_s)
         self.alpha, self.beta, self.amplitude = float(alpha), float(beta), float(amplitude)
+        self.rest_in_pauses, self.align_beats = bool(rest_in_pauses), bool(align_beats)
         self.candidates = CandidateSets(model.pool, model.hsmm.n_states, model.hsmm.D)
         self._live = None
 
@@ -146,6 +157,7 @@ class Synthesizer:
         """
         decoded = self.decode(audio, sample_rate)
         traj, units = self.realise(decoded.requests)
+        traj = self.follow_speech(traj, decoded.frames, decoded.audio)
         return Plan(traj, decoded.segments, units, decoded.prosody_labels,
                     decoded.log_likelihood, decoded.frames)
 
@@ -158,7 +170,7 @@ class Synthesizer:
         segments, loglik = self.model.hsmm.decode(labels)
         requests = self.phrase_requests(segments, y, len(y) / WORKING_SR)
         log.info('decoded %d phrases over %.1f s', len(segments), len(y) / WORKING_SR)
-        return Decoded(segments, labels, float(loglik), frames, requests)
+        return Decoded(segments, labels, float(loglik), frames, requests, y)
 
     def realise(self, requests: list, *, alpha: float = None, beta: float = None) -> tuple:
         """Select units (eq. 18–21) and smooth them: return (trajectory, chosen units)."""
@@ -170,6 +182,33 @@ class Synthesizer:
         parts = [builder.append(self.scaled(self.model.pool.phrase(u)), r.start_s,
                                 r.duration_s, r.label) for r, u in zip(requests, units)]
         return join_trajectories(parts, self.model.channel_names), units
+
+    def follow_speech(self, traj: Trajectory, frames, y: np.ndarray) -> Trajectory:
+        """Put the strokes on the prosodic peaks and rest in the pauses of the speech."""
+        if len(traj) < 2:
+            return traj
+        pos = traj.positions
+        if self.align_beats:
+            pos = align_strokes(pos, self.fps, frames.intensity)
+        traj = Trajectory(traj.joint_names, traj.times, pos, traj.labels)
+        if self.rest_in_pauses:
+            return self.rest_in_pauses_of(traj, y)
+        return Trajectory(traj.joint_names, traj.times, self.model.pool.bound(traj.positions),
+                          traj.labels)
+
+    def rest_in_pauses_of(self, traj: Trajectory, y: np.ndarray) -> Trajectory:
+        """Hold the motion in the pauses of speech ``y`` (the whole utterance at once)."""
+        env, rate = rhythm.rhythm_envelope(y, sr=WORKING_SR)
+        stage = self.rest_stage(rate)
+        stage.push_envelope(env)
+        traj = stage.apply(traj)
+        return Trajectory(traj.joint_names, traj.times, self.model.pool.bound(traj.positions),
+                          traj.labels)
+
+    def rest_stage(self, envelope_rate: float) -> RestStage:
+        """Return a fresh rest stage (:mod:`gesture_synth.pauses`) with the model's g₀."""
+        return RestStage(self.fps, envelope_rate,
+                         pause_gain=float(self.model.settings.get('pause_gain', 0.0)))
 
     def phrase_requests(self, segments, y: np.ndarray, duration_s: float) -> list:
         """Turn decoded segments into unit-selection requests with their speech rhythm.

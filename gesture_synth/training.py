@@ -30,13 +30,15 @@ import pathlib
 import numpy as np
 from tqdm.auto import tqdm
 
-from . import audio_io, labels_io, prosody, rhythm
+from . import audio_io, labels_io, pauses, prosody, rhythm
 from .bvh import format_bvh, read_bvh
-from .clustering import (GESTURE_BRANCHES, GESTURE_STATES, ParallelBranchHMM,
+from .clustering import (GESTURE_STATES, ParallelBranchHMM,
                          PROSODY_BRANCHES, PROSODY_STATES)
 from .errors import MotionError, ParameterError
 from .gesture_model import GestureModel
 from .hsmm import HSMM
+from .model_selection import (choose_emission_weight, choose_gesture_classes,
+                              with_weight)
 from .motion import arm_motion, ArmMotion, DEFAULT_ARM_JOINTS, gesture_features
 from .pool import GesturePool
 from .timing import D_MAX_FRAMES, HOP_S, WORKING_SR
@@ -65,7 +67,7 @@ class TrainingSettings:
     mode: str = 'semi'                       # 'semi' (§2.2.1) or 'unsupervised' (§2.2.2)
     prosody_branches: int = PROSODY_BRANCHES
     prosody_states: int = PROSODY_STATES
-    gesture_branches: int = GESTURE_BRANCHES
+    gesture_branches: int = None             # None: chosen from data (model_selection)
     gesture_states: int = GESTURE_STATES
     joints: tuple = DEFAULT_ARM_JOINTS
     n_iter: int = 15
@@ -73,7 +75,7 @@ class TrainingSettings:
     seed: int = 0
     merge_repeats: bool = True
     duration_bandwidth: float = 5.0
-    emission_weight: float = None            # None: 1 / mean prosodic-unit length (frames)
+    emission_weight: float = None            # None: fitted to the phrase count
     alpha: float = 0.2
     beta: float = 0.5
 
@@ -84,7 +86,7 @@ class TrainingSettings:
                                  "'unsupervised'.")
         for name in ('prosody_branches', 'prosody_states', 'gesture_branches',
                      'gesture_states', 'n_iter', 'd_max'):
-            if int(getattr(self, name)) < 1:
+            if getattr(self, name) is not None and int(getattr(self, name)) < 1:
                 raise ParameterError(f'{name}={getattr(self, name)!r} must be at least 1.')
 
 
@@ -218,23 +220,19 @@ def train(recordings: list, settings: TrainingSettings = None, *,
     hsmm = HSMM.estimate(list(zip(grid, prosody_labels)), n_states=len(class_names),
                          n_labels=settings.prosody_branches, d_max=settings.d_max,
                          duration_bandwidth=settings.duration_bandwidth)
-    weight = settings.emission_weight or 1.0 / mean_run_length(prosody_labels)
-    hsmm = HSMM(hsmm.pi, hsmm.A, hsmm.B, hsmm.D, emission_weight=weight)
+    weight = settings.emission_weight or choose_emission_weight(
+        hsmm, prosody_labels, sum(len(g) for g in grid))
+    hsmm = with_weight(hsmm, weight)
     steps.update()
     pool = build_pool(takes, gesture_segments)
     steps.update()
     steps.close()
     model = GestureModel(prosody_hmm, hsmm, pool, class_names,
-                         settings=settings_dict(settings, takes[0].motion),
+                         settings=dict(settings_dict(settings, takes[0].motion),
+                                       pause_gain=pause_gain(takes)),
                          gesture_hmm=gesture_hmm, skeleton_bvh=skeleton_text(recordings[0]),
                          prior=prosody_prior(takes))
     return model, make_report(takes, prosody_labels, gesture_segments, class_names, grid)
-
-
-def mean_run_length(label_sequences) -> float:
-    """Return the mean length of the runs of equal labels (prosodic units) [frames]."""
-    runs = [1 + np.count_nonzero(np.diff(lab)) for lab in label_sequences if len(lab)]
-    return sum(len(lab) for lab in label_sequences) / max(1, sum(runs))
 
 
 def fit_prosody(takes: list, settings: TrainingSettings) -> tuple:
@@ -268,10 +266,14 @@ def fit_gestures(takes: list, settings: TrainingSettings) -> tuple:
         hmm.fit_semi_supervised(x, seeds, lengths=lengths, drop_other=True)
         names = list(hmm.branch_names_)
     else:
-        hmm = ParallelBranchHMM(settings.gesture_branches, settings.gesture_states,
-                                n_iter=settings.n_iter, random_state=settings.seed)
+        m = settings.gesture_branches or choose_gesture_classes(
+            x, lengths, n_states=settings.gesture_states, n_iter=settings.n_iter,
+            seed=settings.seed, progress=lambda m, ll: log.info(
+                'M_g = %d: held-out log-likelihood %.3f per frame', m, ll))
+        hmm = ParallelBranchHMM(m, settings.gesture_states, n_iter=settings.n_iter,
+                                random_state=settings.seed)
         hmm.fit(x, lengths=lengths)
-        names = [f'g{k}' for k in range(settings.gesture_branches)]
+        names = [f'g{k}' for k in range(m)]
     segments = hmm.predict_segments(x, lengths=lengths)
     if settings.merge_repeats:
         segments = [merge_repeats(s) for s in segments]
@@ -308,6 +310,22 @@ def build_pool(takes: list, segments: list) -> GesturePool:
                                              [(s + n) / fps for _, s, n in segs]))
     rhythms = np.concatenate(rhythms)
     return GesturePool.from_phrases(names, takes[0].motion.fps, labels, phrases, rhythms)
+
+
+def pause_gain(takes: list) -> float:
+    """Return g₀ of :mod:`gesture_synth.pauses`: the speakers' pause ÷ speech joint speed.
+
+    Pooled over the takes by the length of their pauses; 0 (hold still) when the training
+    speech has no pause to measure it in.
+    """
+    ratios, weights = [], []
+    for t in takes:
+        env, rate = rhythm.rhythm_envelope(t.audio, sr=WORKING_SR)
+        ratio, pause_s = pauses.pause_speed_ratio(env, rate, t.motion.angles, t.motion.fps)
+        if np.isfinite(ratio):
+            ratios.append(min(ratio, 1.0))
+            weights.append(pause_s)
+    return float(np.average(ratios, weights=weights)) if ratios else 0.0
 
 
 def prosody_prior(takes: list) -> dict:

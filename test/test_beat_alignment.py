@@ -1,0 +1,74 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Strokes moved onto the prosodic peaks: known-answer beats and the warp's constraints."""
+
+import numpy as np
+
+from gesture_synth.beat_alignment import (align_strokes, beat_anchors, MAX_RATE,
+                                          motion_beats, prosodic_peaks)
+
+FPS, HOP = 30.0, 0.025
+
+
+def strokes_at(times, duration_s):
+    """Motion whose speed peaks at ``times``: a smooth step per stroke on 12 channels."""
+    t = np.arange(int(duration_s * FPS)) / FPS
+    x = sum(np.tanh((t - c) / 0.06) for c in times)
+    return np.repeat(0.2 * x[:, None], 12, axis=1)
+
+
+def intensity_peaks_at(times, duration_s):
+    """Eq. 1-like intensity (natural log) with 10 dB syllable peaks at ``times``."""
+    t = (np.arange(int(duration_s / HOP)) + 0.5) * HOP
+    return -8.0 + sum(2.3 * np.exp(-0.5 * ((t - c) / 0.04) ** 2) for c in times)
+
+
+def test_peaks_and_beats_are_found_where_they_are():
+    peaks = [0.5, 1.3, 2.2, 3.0]
+    np.testing.assert_allclose(prosodic_peaks(intensity_peaks_at(peaks, 3.5)), peaks,
+                               atol=HOP)
+    np.testing.assert_allclose(motion_beats(strokes_at(peaks, 3.5), FPS), peaks,
+                               atol=1.5 / FPS)
+
+
+def test_strokes_move_onto_the_peaks():
+    speech = [0.6, 1.4, 2.3, 3.1]
+    motion = [0.7, 1.5, 2.2, 3.2]               # each stroke 0.1 s off its syllable
+    planned = strokes_at(motion, 4.0)
+    aligned = align_strokes(planned, FPS, intensity_peaks_at(speech, 4.0))
+    np.testing.assert_allclose(motion_beats(aligned, FPS), speech, atol=1.5 / FPS)
+    np.testing.assert_allclose(aligned[[0, -1]], planned[[0, -1]])        # same length
+    lo, hi = planned.min(axis=0), planned.max(axis=0)
+    assert np.all(aligned >= lo - 1e-12) and np.all(aligned <= hi + 1e-12)
+
+
+def test_far_strokes_stay_and_the_warp_keeps_its_rate_bounds(rng):
+    beats = np.sort(rng.uniform(0.2, 9.8, 25))
+    peaks = np.sort(rng.uniform(0.2, 9.8, 30))
+    out, src = beat_anchors(beats, peaks, 10.0)
+    assert out[0] == src[0] == 0 and out[-1] == src[-1] == 10.0
+    rate = np.diff(src) / np.diff(out)
+    assert np.all(rate >= 1 / MAX_RATE - 1e-12) and np.all(rate <= MAX_RATE + 1e-12)
+    assert set(src[1:-1]) <= set(beats) and set(out[1:-1]) <= set(peaks)
+    assert np.all(np.abs(out - src) <= 0.25 + 1e-12)
+    # a stroke with no syllable within reach is not moved
+    out, src = beat_anchors([1.0], [2.0], 3.0)
+    np.testing.assert_array_equal(out, [0.0, 3.0])
+
+
+def test_no_peaks_leaves_the_motion_as_planned():
+    planned = strokes_at([0.5, 1.5], 2.0)
+    flat = np.full(80, -8.0)
+    np.testing.assert_allclose(align_strokes(planned, FPS, flat), planned)

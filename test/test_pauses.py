@@ -1,0 +1,141 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Pauses of the speech and the rest they put on the motion (known-answer signals)."""
+
+import numpy as np
+import pytest
+
+from gesture_synth.errors import ParameterError
+from gesture_synth.pauses import (activity_threshold, envelope_levels, pause_mask,
+                                  pause_speed_ratio, rest_gate, RestFilter, RestStage)
+from gesture_synth.trajectory import Trajectory
+
+RATE, FPS = 80.0, 30.0
+
+
+def speech_envelope(rng, spans, duration_s):
+    """Return an 80 Hz envelope: syllable-rate bursts in ``spans``, a faint floor elsewhere."""
+    t = np.arange(int(duration_s * RATE)) / RATE
+    env = 1e-4 * (1 + 0.1 * rng.random(len(t)))
+    for a, b in spans:
+        inside = (t >= a) & (t < b)
+        env[inside] = 0.1 * (1.2 + np.sin(2 * np.pi * 4 * t[inside]))
+    return env
+
+
+def moving(n, rng):
+    """Return a trajectory that moves all the time (a 1 Hz swing on 12 channels)."""
+    t = np.arange(n) / FPS
+    phase = rng.uniform(0, 2 * np.pi, 12)
+    return Trajectory([f'j{i}' for i in range(12)], t,
+                      0.5 * np.sin(2 * np.pi * t[:, None] + phase[None, :]))
+
+
+def test_threshold_sits_between_floor_and_level():
+    levels = np.concatenate([np.full(50, -9.0), np.full(50, -1.0)])
+    thr = activity_threshold(levels)
+    assert -9.0 < thr < -1.0
+    # a 60 dB range: the threshold is 30 dB (3.45 nats of amplitude) below the level
+    assert thr == pytest.approx(-1.0 - 30 * np.log(10) / 20)
+    with pytest.raises(ParameterError, match='level'):
+        activity_threshold([np.nan])
+
+
+def test_pause_mask_keeps_only_long_silences():
+    active = np.ones(100, dtype=bool)
+    active[10:15] = False             # 5 samples = 0.17 s: a gap between words
+    active[40:70] = False             # 1 s: a pause
+    mask = pause_mask(active, hop_s=1 / FPS)
+    assert not mask[10:15].any()
+    assert mask[40:70].all() and mask.sum() == 30
+
+
+def test_gate_ramps_down_after_and_up_before_a_pause():
+    pause = np.zeros(90, dtype=bool)
+    pause[30:60] = True
+    t = np.arange(90) / FPS
+    g = rest_gate(pause, t, hop_s=1 / FPS, ramp_s=0.2)
+    assert np.all(g[:30] == 1) and np.all(g[60:] == 1)
+    assert g[30] == pytest.approx(1.0) and g[45] == 0.0
+    assert np.all(np.diff(g[30:37]) < 0) and np.all(np.diff(g[53:60]) > 0)
+
+
+def test_filter_holds_in_a_pause_and_returns_to_the_plan(rng):
+    traj = moving(150, rng)
+    gate = np.ones(150)
+    gate[50:80] = 0.0
+    out = RestFilter(FPS, pause_gain=0.0).apply(traj.positions, gate)
+    np.testing.assert_allclose(out[:50], traj.positions[:50])
+    assert np.all(np.abs(np.diff(out[50:80], axis=0)) < 1e-12)          # held still
+    np.testing.assert_allclose(out[-1], traj.positions[-1], atol=1e-3)  # caught up again
+    half = RestFilter(FPS, pause_gain=0.5).apply(traj.positions, gate)
+    speed = np.linalg.norm(np.diff(half, axis=0), axis=1)
+    plan = np.linalg.norm(np.diff(traj.positions, axis=0), axis=1)
+    np.testing.assert_allclose(speed[50:79], 0.5 * plan[50:79], rtol=1e-9)
+
+
+def test_stage_rests_in_the_pause_of_an_envelope(rng):
+    env = speech_envelope(rng, [(0.0, 2.0), (3.0, 5.0)], 5.0)
+    traj = moving(150, rng)
+    stage = RestStage(FPS, RATE)
+    stage.push_envelope(env)
+    out = stage.apply(traj).positions
+    speed = np.linalg.norm(np.diff(out, axis=0), axis=1)
+    assert speed[66:84].max() < 1e-9                    # inside the pause, past the ramps
+    assert speed[:55].min() > 0 and speed[100:].min() > 0
+
+
+@pytest.mark.parametrize('chunk', [1, 7, 40])
+def test_stage_streamed_in_chunks_equals_one_shot(rng, chunk):
+    env = speech_envelope(rng, [(0.0, 2.0), (3.0, 5.5), (6.5, 8.0)], 8.0)
+    traj = moving(240, rng)
+    whole = RestStage(FPS, RATE)
+    whole.push_envelope(env)
+    expected = whole.apply(traj).positions
+    live = RestStage(FPS, RATE)
+    lead = int(RATE * 1.0)                  # the envelope runs a 1 s lag ahead of the motion
+    live.push_envelope(env[:lead])
+    parts, k = [], 0
+    per_env = RATE / FPS
+    while k < len(traj):
+        n = min(chunk, len(traj) - k)
+        live.push_envelope(env[lead + int(k * per_env):lead + int((k + n) * per_env)])
+        piece = Trajectory(traj.joint_names, traj.times[k:k + n], traj.positions[k:k + n])
+        parts.append(live.apply(piece).positions)
+        k += n
+    got = np.concatenate(parts)
+    # the live speech level comes from the speech heard so far; once the first pause has
+    # been heard the two agree sample for sample
+    np.testing.assert_allclose(got[90:], expected[90:], atol=1e-9)
+
+
+def test_speed_ratio_of_a_speaker_who_rests(rng):
+    env = speech_envelope(rng, [(0.0, 2.0), (3.0, 5.0)], 5.0)
+    traj = moving(150, rng).positions
+    slow = traj.copy()
+    t = np.arange(150) / FPS
+    pause = (t >= 2.0) & (t < 3.0)
+    slow[pause] = traj[pause][0] + 0.25 * (traj[pause] - traj[pause][0])
+    ratio, pause_s = pause_speed_ratio(env, RATE, slow, FPS)
+    assert pause_s == pytest.approx(1.0, abs=0.1)
+    assert 0.15 < ratio < 0.4
+    assert np.isnan(pause_speed_ratio(np.full(400, 0.1), RATE, traj, FPS)[0])
+
+
+def test_levels_average_the_envelope_over_each_sample():
+    env = np.repeat([1.0, np.e], 80)                 # 1 s at level 0, 1 s at level 1
+    lv = envelope_levels(env, RATE, FPS, 0, 60)
+    np.testing.assert_allclose(lv[:29], 0.0, atol=1e-12)
+    np.testing.assert_allclose(lv[31:], 1.0, atol=1e-12)
