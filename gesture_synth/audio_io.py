@@ -31,10 +31,14 @@ import scipy.signal
 import soundfile
 
 from gesture_synth.errors import AudioError, ParameterError
-from gesture_synth.timing import WORKING_SR
+from gesture_synth.timing import FRAME_LENGTH_S, WORKING_SR
 
 logger = logging.getLogger(__name__)
 
+#: Shortest usable speech [s]: one prosody analysis window (§2.1). Nothing downstream needs
+#: more (deltas replicate the edges, both HMMs decode a single frame, the HSMM's duration
+#: floor makes any phrase length possible); below it there is no frame to decode at all.
+MIN_SPEECH_S = FRAME_LENGTH_S
 #: RMS level below which audio counts as silent [dBFS].
 SILENCE_DBFS = -60.0
 #: |sample| at or above which a sample counts as clipped.
@@ -117,13 +121,14 @@ def _read(path: str) -> tuple[np.ndarray, int]:
     return data, native
 
 
-def check_speech(y: np.ndarray, sr: int, *, min_duration_s: float = 1.0) -> None:
+def check_speech(y: np.ndarray, sr: int, *, min_duration_s: float = MIN_SPEECH_S) -> None:
     """Raise AudioError unless y is usable speech; warn when it is clipped.
 
-    Checks, in order: mono shape, finite samples, length >= min_duration_s, RMS above
-    ``SILENCE_DBFS``. Warns (UserWarning) when more than ``CLIP_FRACTION`` of the samples
-    are at full scale (|y| >= ``CLIP_LEVEL``): the pitch and intensity of clipped speech
-    are distorted but still usable.
+    Checks, in order: mono shape, finite samples, length >= min_duration_s (default one
+    50 ms analysis window, so "Yes." of 0.3 s is accepted; only empty input is refused),
+    RMS above ``SILENCE_DBFS``. Warns (UserWarning) when more than ``CLIP_FRACTION`` of the
+    samples are at full scale (|y| >= ``CLIP_LEVEL``): the pitch and intensity of clipped
+    speech are distorted but still usable.
     """
     y = np.asarray(y)
     if y.ndim != 1:
@@ -135,10 +140,12 @@ def check_speech(y: np.ndarray, sr: int, *, min_duration_s: float = 1.0) -> None
                          f'{int(np.argmax(~np.isfinite(y)))}); re-export the file, or '
                          f'{_CONVERT}')
     duration = len(y) / sr
-    if duration < min_duration_s:
-        raise AudioError(f'audio is {duration:.3f} s long, shorter than the '
-                         f'{min_duration_s} s needed; give at least {min_duration_s} s of '
-                         'speech')
+    if len(y) == 0 or duration < min_duration_s:
+        what = ('empty' if len(y) == 0 else f'{duration:.3f} s long, shorter than the '
+                f'{min_duration_s:g} s needed')
+        why = ' (one prosody analysis window)' if min_duration_s == MIN_SPEECH_S else ''
+        raise AudioError(f'audio is {what}; give at least {min_duration_s:g} s of '
+                         f'speech{why}')
     rms = float(np.sqrt(np.mean(np.square(y, dtype=np.float64))))
     level = 20 * np.log10(rms) if rms > 0 else -np.inf
     if level < SILENCE_DBFS:
@@ -152,7 +159,7 @@ def check_speech(y: np.ndarray, sr: int, *, min_duration_s: float = 1.0) -> None
 
 
 def load_speech(path, *, sr: int = WORKING_SR,
-                min_duration_s: float = 1.0) -> tuple[np.ndarray, int]:
+                min_duration_s: float = MIN_SPEECH_S) -> tuple[np.ndarray, int]:
     """Return :func:`load_audio` after :func:`check_speech` has accepted it."""
     y, sr = load_audio(path, sr=sr)
     check_speech(y, sr, min_duration_s=min_duration_s)

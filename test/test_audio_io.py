@@ -19,6 +19,8 @@ import pytest
 import soundfile
 from numpy.testing import assert_allclose
 
+from conftest import espeak
+from gesture_synth import cli
 from gesture_synth.audio_io import (PCM_FORMATS, check_speech, load_audio, load_speech,
                                     pcm_to_float)
 from gesture_synth.errors import AudioError
@@ -68,7 +70,9 @@ def write_bad(tmp_path, kind):
         y[5000] = np.nan
         soundfile.write(path, y, 16000, subtype='FLOAT')
     elif kind == 'short':
-        soundfile.write(path, tone(200.0, 0.5, 16000), 16000)
+        soundfile.write(path, tone(200.0, 0.03, 16000), 16000)
+    elif kind == 'empty':
+        soundfile.write(path, np.zeros(0), 16000)
     elif kind == 'text':
         path.write_text('this is not a sound file\n' * 20)
     elif kind == 'truncated':
@@ -83,7 +87,8 @@ def write_bad(tmp_path, kind):
     ('silent', 'silent.*dBFS'),
     ('quiet', 'silent'),
     ('nan', 'NaN or infinite.*sample 5000'),
-    ('short', r'0\.500 s long.*at least 1\.0 s'),
+    ('short', r'0\.030 s long.*at least 0\.05 s of speech \(one prosody analysis window\)'),
+    ('empty', 'audio is empty'),
     ('text', 'not an audio file.*ffmpeg'),
     ('truncated', 'corrupt or truncated'),
     ('missing', 'no such audio file'),
@@ -105,6 +110,25 @@ def test_normal_speech_passes(sentence_wav):
     y, sr = load_speech(sentence_wav)
     check_speech(y, sr)
     assert len(y) / sr > 2.0
+
+
+@pytest.mark.parametrize('seconds', [0.05, 0.3, 0.9])
+def test_short_speech_passes(seconds):
+    check_speech(tone(200.0, seconds, 16000), 16000)
+
+
+@pytest.mark.parametrize('text', ['Yes.', 'Thank you.'])
+def test_short_utterances_synthesize(tmp_path, capsys, text):
+    """0.3–1 s of espeak-ng speech gives a short motion as long as the speech (issue 11)."""
+    wav = espeak(tmp_path / 'short.wav', text)
+    y, sr = load_speech(wav)
+    assert 0.3 <= len(y) / sr <= 1.0
+    out = tmp_path / 'short.npz'
+    assert cli.main(['synthesize', str(wav), '--npz', str(out)]) == 0
+    assert 'gesture phrases' in capsys.readouterr().out
+    with np.load(out) as z:
+        times = z['times']
+    assert abs(times[-1] - len(y) / sr) <= 2 / 30
 
 
 def test_check_speech_refuses_stereo():
