@@ -96,6 +96,8 @@ TABLE_ROWS = (
 )
 #: The score that decides whether the motion follows the speech.
 KEY_SCORE = 'intensity_logke_r'
+#: Scores shown fold by fold under the table.
+PER_FOLD_SCORES = (KEY_SCORE, 'pause_ke_ratio', 'median_phrase_ratio', 'duration_kl')
 
 
 @dataclass
@@ -178,14 +180,29 @@ class CrossValResult:
         ranks = ', '.join(f'{f.rank}/{f.n_mismatched + 1}' for f in self.folds)
         lines += ['', f'Rank of the synthesis\'s intensity–log KE r among the mismatched-audio '
                   f'syntheses (1 = best), per fold: {ranks}.']
-        lines += ['', '| fold | held out [s] | ' + ' | '.join(METHOD_NAMES[m] for m in METHODS)
-                  + ' |', '|' + '---|' * (len(METHODS) + 2)]
+        labels = dict(TABLE_ROWS)
+        lines += ['', '| fold | held out [s] | score | '
+                  + ' | '.join(METHOD_NAMES[m] for m in METHODS) + ' |',
+                  '|' + '---|' * (len(METHODS) + 3)]
         for f in self.folds:
-            cells = ' | '.join(_cell(f.scores[m].get(KEY_SCORE, np.nan)) for m in METHODS)
-            lines.append(f'| {f.index + 1} | {f.span_s[0]:.1f}–{f.span_s[1]:.1f} | {cells} |')
-        lines.append(f'\n(per fold: {dict(TABLE_ROWS)[KEY_SCORE]})')
+            for key in PER_FOLD_SCORES:
+                cells = ' | '.join(_cell(f.scores[m].get(key, np.nan)) for m in METHODS)
+                lines.append(f'| {f.index + 1} | {f.span_s[0]:.1f}–{f.span_s[1]:.1f} | '
+                             f'{labels[key]} | {cells} |')
         lines += [f'\nNote: {n}' for n in self.notes]
         return '\n'.join(lines)
+
+    def to_dict(self) -> dict:
+        """Return every fold's scores, JSON-ready (NaN as None)."""
+        def clean(d):
+            return {k: (float(v) if np.isfinite(v) else None) for k, v in d.items()}
+        return {'k': self.k, 'follows_the_speech': self.follows(), 'verdict': self.verdict(),
+                'notes': list(self.notes),
+                'folds': [{'fold': f.index + 1, 'held_out_s': list(map(float, f.span_s)),
+                           'rank': f.rank, 'n_mismatched': f.n_mismatched,
+                           'training_median_phrase_s': f.training_median_phrase_s,
+                           'scores': {m: clean(f.scores[m]) for m in METHODS}}
+                          for f in self.folds]}
 
 
 def _cell(mean: float, sd: float = None) -> str:
@@ -511,11 +528,12 @@ def parse_assignments(items, option: str) -> dict:
 
 
 def write_outputs(result: CrossValResult, out) -> tuple:
-    """Write OUT/crossval.md and OUT/crossval.png; return their paths."""
+    """Write OUT/crossval.md, .png and .json (every fold's scores); return their paths."""
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     md = out / 'crossval.md'
     md.write_text(f'# Cross-validation ({result.k} folds)\n\n' + result.table() + '\n')
+    (out / 'crossval.json').write_text(json.dumps(result.to_dict(), indent=1) + '\n')
     labels = dict(TABLE_ROWS)
     rows = {labels[key]: {METHOD_NAMES[m]: result.mean_sd(m, key)[0] for m in METHODS}
             for key in PLOT_SCORES}
@@ -539,5 +557,6 @@ def main_crossval(args) -> int:
                             n_shifts=args.shifts)
     md, png = write_outputs(result, args.output)
     print(result.table())
-    print(f'\nwritten: {md}, {png}, {write_report(pathlib.Path(args.output))}')
+    print(f'\nwritten: {md}, {png}, {md.with_suffix(".json")}, '
+          f'{write_report(pathlib.Path(args.output))}')
     return 0

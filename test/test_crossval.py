@@ -14,6 +14,8 @@
 
 """K-fold cross-validation with chance controls: an evaluation that can say no (issue 10)."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -102,6 +104,7 @@ def test_synthetic_crossval_has_every_control_and_says_yes_or_no(synthetic_cv):
     assert all(METHOD_NAMES[m] in head for m in METHODS)
     assert '| intensity–log KE r |' in table and '| duration KL (§6.3) |' in table
     assert 'Rank of the synthesis' in table
+    assert sum(line.startswith('| 2 | ') for line in table.splitlines()) == 4  # per-fold rows
     # the real motion is the real motion: its own duration KL is 0
     assert result.mean_sd('real', 'duration_kl') == (0.0, 0.0)
     assert result.mean_sd('real', 'kinetic_energy_rmse')[0] == 0.0
@@ -117,6 +120,9 @@ def test_evaluate_folds_command_writes_table_png_and_report(small_corpus, tmp_pa
     text = (out / 'crossval.md').read_text()
     assert text.splitlines()[2].startswith('follows the speech: ')
     assert (out / 'crossval.png').exists()
+    saved = json.loads((out / 'crossval.json').read_text())
+    assert saved['k'] == 2 and len(saved['folds']) == 2
+    assert set(saved['folds'][0]['scores']) == set(METHODS)
     assert 'crossval.png' in (out / 'report.md').read_text()
 
 
