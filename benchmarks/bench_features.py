@@ -18,6 +18,11 @@ Runs on the real ZEGGS take when it is present (read at run time only), else on 
 espeak-ng recording. Every row analyses the same 25 ms / 50 ms frames; numba is warmed up
 before timing and each row is the best of a few repeats.
 
+A second table scores the voicing of our tracker and of librosa.pyin against Praat
+(parselmouth ``to_pitch``, 60-500 Hz, 25 ms step) on ~10 s clips, each cut to whole frames
+so that Praat's frame centres fall on ours: the voicing-decision error (frames where
+voiced/unvoiced differ) and the gross pitch error (jointly voiced frames off by > 20 %).
+
     .venv/bin/python benchmarks/bench_features.py [--quick]
 """
 
@@ -131,11 +136,59 @@ def run(quick: bool) -> str:
     return '\n'.join(lines)
 
 
+def on_praat_grid(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return (y cut to whole frames plus one sample, Praat's f0 per frame, 0 = unvoiced)."""
+    import parselmouth
+    n = 1 + (len(y) - 1 - FRAME_LENGTH) // HOP_LENGTH
+    y = np.asarray(y[:FRAME_LENGTH + (n - 1) * HOP_LENGTH + 1], dtype=np.float64)
+    pitch = parselmouth.Sound(y, WORKING_SR).to_pitch(
+        time_step=HOP_LENGTH / WORKING_SR, pitch_floor=60.0, pitch_ceiling=500.0)
+    return y, pitch.selected_array['frequency']
+
+
+def voicing_scores(f0: np.ndarray, voiced: np.ndarray, praat_f0: np.ndarray):
+    """Return (voicing-decision error, gross pitch error) against Praat's f0."""
+    praat_voiced = praat_f0 > 0
+    both = voiced & praat_voiced
+    gross = np.mean(np.abs(f0[both] / praat_f0[both] - 1) > 0.2) if both.any() else np.nan
+    return np.mean(voiced != praat_voiced), gross
+
+
+def voicing(y: np.ndarray, clip_s: float = 10.0) -> str:
+    """Score ours and librosa.pyin against Praat per clip; return a Markdown table."""
+    try:
+        import librosa
+        import parselmouth  # noqa: F401
+    except ImportError:
+        return 'voicing: needs librosa and praat-parselmouth'
+    n_clips = max(1, round(len(y) / (clip_s * WORKING_SR)))
+    edges = np.linspace(0, len(y), n_clips + 1).astype(int)
+    lines = ['| clip | Praat voiced | ours: voicing error | ours: GPE | pyin: voicing error '
+             '| pyin: GPE |', '| --- | ---: | ---: | ---: | ---: | ---: |']
+    for a, b in zip(edges[:-1], edges[1:]):
+        clip, praat_f0 = on_praat_grid(y[a:b])
+        track = yin(clip)
+        p_f0, p_voiced, _ = librosa.pyin(clip, fmin=60.0, fmax=500.0, sr=WORKING_SR,
+                                         frame_length=FRAME_LENGTH, hop_length=HOP_LENGTH,
+                                         center=False)
+        ours = voicing_scores(track.f0_hz, track.voiced, praat_f0)
+        peer = voicing_scores(np.nan_to_num(p_f0), p_voiced, praat_f0)
+        lines.append(f'| {a / WORKING_SR:.0f}-{b / WORKING_SR:.0f} s | '
+                     f'{np.mean(praat_f0 > 0):.0%} | {ours[0]:.1%} | {ours[1]:.1%} | '
+                     f'{peer[0]:.1%} | {peer[1]:.1%} |')
+    return '\n'.join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Print the benchmark table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true', help='20 s of audio, CI smoke run')
-    print(run(parser.parse_args(argv).quick))
+    quick = parser.parse_args(argv).quick
+    print(run(quick))
+    y, what = speech()
+    y = y[:20 * WORKING_SR] if quick else y
+    print(f'\nVoicing against Praat on {what}, {len(y) / WORKING_SR:.0f} s in ~10 s clips\n')
+    print(voicing(y))
     return 0
 
 
