@@ -127,3 +127,17 @@ def test_csv_and_command_line(tmp_path, sentence_wav):
 def test_concatenate_empty():
     empty = ProsodyFrames.concatenate([])
     assert len(empty) == 0 and empty.voiced.dtype == bool
+
+
+def test_voicing_thresholds_reach_the_tracker(rng):
+    t = np.arange(16000) / 16000
+    quiet = 0.01 * np.sin(2 * np.pi * 150 * t)    # peak below the 0.03 silence threshold
+    assert not extract_frames(quiet).voiced.any()
+    frames = extract_frames(quiet, silence_threshold=0.0)
+    assert frames.voiced.all()
+    assert_allclose(frames.f0_hz, 150.0, rtol=0.01)
+    noisy = 10 * quiet + 0.05 * rng.standard_normal(len(t))   # strength 0.6-0.75
+    assert extract_frames(noisy).voiced.all()
+    assert not extract_frames(noisy, voicing_threshold=0.95).voiced.any()
+    with pytest.raises(ParameterError, match='voicing_threshold'):
+        extract_frames(quiet, voicing_threshold=0.0)
