@@ -86,7 +86,8 @@ def args_train(p) -> None:
     p.add_argument('--prosody-branches', type=int, default=None, help='M_p (default 16)')
     p.add_argument('--prosody-states', type=int, default=None, help='N_p (default 3)')
     p.add_argument('--gesture-branches', type=int, default=None,
-                   help='M_g for unsupervised clustering (default 40)')
+                   help='M_g for unsupervised clustering (default: the count of 3-40 with the '
+                        'best held-out likelihood)')
     p.add_argument('--gesture-states', type=int, default=None, help='N_g (default 10)')
     p.add_argument('--joints', nargs=4, default=None, metavar='JOINT',
                    help='the four arm joints of the BVH (default LeftArm LeftForeArm '
