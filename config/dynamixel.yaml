@@ -24,6 +24,8 @@ dynamixel_arms:
     profile_acceleration: 20.0  # servo-side profile acceleration, rad/s^2 (X/MX only)
     reping_period_s: 1.0        # how often a missing servo is pinged again
     latency_timer_ms: 16.0      # USB adapter latency; the reply timeout is 2x this + 2 ms
+    bus_watchdog_s: 0.2         # servo-side: no packet for this long -> the servo stops and
+                                # refuses goals until cleared (a killed process); 0 = off
     joint_names: [left_shoulder_pitch, left_shoulder_roll, left_shoulder_yaw, left_elbow,
                   right_shoulder_pitch, right_shoulder_roll, right_shoulder_yaw, right_elbow]
     joints:

@@ -40,8 +40,9 @@ def _advance(emu, arm, seconds):
 
 @pytest.fixture
 def config():
-    # the emulator shares this process with the SDK's busy loop: allow 200 ms per reply
-    return load_config(YAML, latency_timer_ms=100.0, reping_period_s=1e9)
+    # the emulator shares this process with the SDK's busy loop: allow 200 ms per reply;
+    # these tests jump the manual clock by seconds between packets: no bus watchdog
+    return load_config(YAML, latency_timer_ms=100.0, reping_period_s=1e9, bus_watchdog_s=0.0)
 
 
 @pytest.fixture
@@ -227,7 +228,7 @@ def test_yaml_names_the_avatar_joints(config):
 
 def test_dotted_node_parameters_give_the_same_config(config):
     flat = {'port': config.port, 'latency_timer_ms': 100.0, 'reping_period_s': 1e9,
-            'joint_names': list(config.names)}
+            'bus_watchdog_s': 0.0, 'joint_names': list(config.names)}
     for j in config.joints:
         for key, value in (('id', j.dxl_id), ('model', j.model), ('offset', j.offset),
                            ('direction', j.direction), ('gear_ratio', j.gear_ratio),
@@ -259,6 +260,8 @@ def test_bad_joint_configs(joint, match):
 @pytest.mark.parametrize('params, match', [
     ({'on_watchdog': 'drop'}, 'on_watchdog'),
     ({'watchdog_s': 0}, 'watchdog_s'),
+    ({'bus_watchdog_s': 0.01}, r'bus_watchdog_s=0.01: use 0 \(off\) or 0.02..2.54'),
+    ({'bus_watchdog_s': 3.0}, '20 ms units up to 127'),
     ({'speed': 1}, 'unknown Dynamixel config keys'),
     ({'joint_names': ['j', 'k']}, "'k'"),
 ])
@@ -278,6 +281,16 @@ def test_duplicate_ids_and_unreadable_files(tmp_path):
     bad.write_text('- 1\n- 2\n')
     with pytest.raises(ParameterError, match='ros__parameters'):
         load_config(bad)
+
+
+def test_setup_sets_the_bus_watchdog(config):
+    cfg = config.replace(bus_watchdog_s=0.1)
+    with Emulator(servos_from_config(cfg), time_scale=None) as emu:
+        emu.servos[1].set('bus_watchdog', 0xFF)        # left fired by a killed process
+        with DynamixelArm(cfg.replace(port=emu.device)) as arm:
+            assert arm.bus_watchdog_units() == 5
+            assert [emu.read_field(j.dxl_id, 'bus_watchdog') for j in cfg.joints] == [5] * 8
+            assert arm.read_state().bus_watchdog == {n: 5 for n in cfg.names}
 
 
 def test_write_positions_refuses_unknown_joints(rig):

@@ -252,3 +252,80 @@ def test_reply_delay_beyond_the_timeout_is_no_answer(monkeypatch):
         time.sleep(0.35)                                          # let the late reply pass
         assert ph.ping(port, 1)[:2] == (1020, 0)
         port.closePort()
+
+
+# -- Bus Watchdog (98), as the ROBOTIS e-manual describes it ---------------------------------
+def _start_moving(ph, port, dxl_id=1, goal=3000, watchdog=5):
+    assert ph.write4ByteTxRx(port, dxl_id, 112, 50) == (0, 0)         # profile velocity
+    assert ph.write1ByteTxRx(port, dxl_id, 98, watchdog) == (0, 0)    # 5 x 20 ms = 100 ms
+    assert ph.write1ByteTxRx(port, dxl_id, 64, 1) == (0, 0)           # torque on
+    assert ph.write4ByteTxRx(port, dxl_id, 116, goal) == (0, 0)
+
+
+def test_bus_watchdog_stops_the_servo_and_locks_its_goal(bus):
+    emu, port, ph = bus
+    info = emu.servos[1].model
+    _start_moving(ph, port)
+    emu.advance(1.0)                       # silence: it fires 0.1 s after the last packet
+    speed = 50 * info.velocity_unit * info.ticks_per_rad
+    stopped = ph.read4ByteTxRx(port, 1, 132)[0]
+    assert abs(stopped - (2048 + 0.1 * speed)) <= 1
+    assert ph.read1ByteTxRx(port, 1, 98) == (0xFF, 0, 0)              # -1: watchdog error
+    assert ph.read4ByteTxRx(port, 1, 116)[0] == stopped
+    assert ph.write4ByteTxRx(port, 1, 116, 2100)[1] == p.ERR_DATA_RANGE
+    assert ph.write1ByteTxRx(port, 1, 98, 5)[1] == p.ERR_DATA_RANGE   # clear it first
+    emu.advance(1.0)
+    assert ph.read4ByteTxRx(port, 1, 132)[0] == stopped               # it stays stopped
+    assert emu.torque(1)                                              # (holding)
+    assert ph.write1ByteTxRx(port, 1, 98, 0) == (0, 0)                # 0 clears the error
+    assert ph.write4ByteTxRx(port, 1, 116, 2100) == (0, 0)
+    emu.advance(10.0)
+    assert ph.read4ByteTxRx(port, 1, 132)[0] == 2100
+
+
+def test_any_packet_to_the_servo_keeps_its_bus_watchdog_quiet(bus):
+    emu, port, ph = bus
+    _start_moving(ph, port, goal=2148)
+    reader = sdk.GroupSyncRead(port, ph, 132, 4)
+    assert reader.addParam(1)
+    for k in range(20):                    # 2 s in all, never 100 ms without a packet
+        emu.advance(0.08)
+        if k % 2:
+            assert ph.ping(port, 1)[1:] == (0, 0)
+        else:
+            assert reader.txRxPacket() == sdk.COMM_SUCCESS             # broadcast ID
+    assert not emu.watchdog_tripped(1)
+    assert emu.read_field(1, 'present_position') == 2148
+    for k in range(5):                     # packets to another servo do not count
+        emu.advance(0.08)
+        assert ph.ping(port, 2)[1] == 0
+    assert emu.watchdog_tripped(1)
+
+
+def test_bus_watchdog_sleeps_while_torque_is_off_and_refuses_bad_values(bus):
+    emu, port, ph = bus
+    assert ph.write1ByteTxRx(port, 1, 98, 5) == (0, 0)
+    emu.advance(5.0)
+    assert ph.read1ByteTxRx(port, 1, 98)[0] == 5
+    for bad in (128, 200, 0xFF):
+        assert ph.write1ByteTxRx(port, 1, 98, bad)[1] == p.ERR_DATA_RANGE
+    _start_moving(ph, port)
+    emu.advance(1.0)
+    assert emu.watchdog_tripped(1)
+    assert ph.reboot(port, 1)[0] == 0                                 # a reboot clears it
+    assert ph.read1ByteTxRx(port, 1, 98) == (0, 0, 0)
+    assert ph.write1ByteTxRx(port, 3, 98, 5)[0] == 0                  # the XL-320 has none
+    assert not emu.watchdog_tripped(3)
+
+
+def test_broadcast_write_and_a_muted_servo(bus):
+    emu, port, ph = bus
+    for dxl_id in (1, 2, 4):
+        assert ph.write1ByteTxRx(port, dxl_id, 64, 1) == (0, 0)
+    emu.mute(2)
+    assert ph.ping(port, 2)[1] == sdk.COMM_RX_TIMEOUT                 # hears, never answers
+    assert ph.write1ByteTxOnly(port, p.BROADCAST_ID, 64, 0) == sdk.COMM_SUCCESS
+    assert ph.ping(port, 1)[1] == 0                                   # (after the write)
+    assert not any(emu.torque(i) for i in (1, 2, 4))
+    emu.mute(2, False)
+    assert ph.ping(port, 2)[:2] == (311, 0)

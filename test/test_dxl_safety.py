@@ -31,7 +31,7 @@ from gesture_synth.dynamixel.driver import ArmState, DynamixelArm, rad_to_tick
 from gesture_synth.dynamixel.emulator import Emulator, servos_from_config
 from gesture_synth.dynamixel.safety import (ArmSupervisor, SafetyFilter, Watchdog,
                                             decode_hardware_error, merge_limits, step_toward)
-from gesture_synth.errors import ParameterError
+from gesture_synth.errors import DynamixelError, ParameterError
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 YAML = REPO / 'config' / 'dynamixel.yaml'
@@ -85,12 +85,20 @@ def test_decode_hardware_error():
     assert decode_hardware_error(0b10) == ['unknown bit 1']
 
 
+def _step(filt, dt=None):
+    """One control period of a bare filter: step toward the goal and commit."""
+    out = filt.next_target(filt.period_s if dt is None else dt)
+    filt.commit(out)
+    return out
+
+
 def test_random_commands_never_exceed_limits_or_rate(rng):
     filt = SafetyFilter(LIMITS, {'a': 2.0, 'b': 1.0}, 0.02)
     last = dict(filt.target)
     for _ in range(2000):
-        cmd = {n: float(rng.normal(0.0, 5.0)) for n in LIMITS if rng.random() < 0.8}
-        out = filt(cmd)
+        for _ in range(int(rng.integers(0, 4))):          # 0..3 commands a period
+            filt.want({n: float(rng.normal(0.0, 5.0)) for n in LIMITS if rng.random() < 0.8})
+        out = _step(filt, float(rng.uniform(0.0, 0.1)))  # early, on time or late
         for n, (lo, hi) in LIMITS.items():
             assert lo <= out[n] <= hi
         assert abs(out['a'] - last['a']) <= 2.0 * 0.02 + 1e-12
@@ -98,34 +106,51 @@ def test_random_commands_never_exceed_limits_or_rate(rng):
         last = out
 
 
+def test_an_early_step_moves_less():
+    filt = SafetyFilter(LIMITS, 1.0, 0.1)
+    filt.want({'a': 1.0})
+    assert _step(filt, 0.01)['a'] == pytest.approx(0.01)
+    assert _step(filt, 5.0)['a'] == pytest.approx(0.11)     # a late one does not catch up
+    assert _step(filt, -1.0)['a'] == pytest.approx(0.11)
+
+
+def test_commands_only_set_the_goal():
+    filt = SafetyFilter(LIMITS, 1.0, 0.1)
+    for q in np.linspace(-1.0, 1.0, 1000):                 # a flood between two steps
+        assert filt.want({'a': float(q)}) == {'a': pytest.approx(float(q))}
+    assert filt.target['a'] == 0.0
+    assert _step(filt)['a'] == pytest.approx(0.1)
+
+
 def test_a_reachable_command_is_reached():
     filt = SafetyFilter(LIMITS, 1.0, 0.1)
-    for _ in range(11):
-        out = filt({'a': 0.75, 'b': 5.0})
-    assert_allclose([out['a'], out['b']], [0.75, 1.1], atol=1e-12)
+    filt.want({'a': 0.75, 'b': 5.0})
+    for _ in range(25):
+        out = _step(filt)
+    assert_allclose([out['a'], out['b']], [0.75, 2.0], atol=1e-12)
 
 
 @pytest.mark.parametrize('bad', ADVERSARIAL)
-def test_adversarial_values_are_rejected_and_the_last_target_kept(bad):
+def test_adversarial_values_are_rejected_and_the_last_goal_kept(bad):
     filt = SafetyFilter(LIMITS, 10.0, 0.1)
-    filt({'a': 0.5})
+    filt.want({'a': 0.5})
     with pytest.warns(UserWarning, match='rejected joint command'):
-        out = filt({'a': bad, 'b': 0.5})
-    assert out == {'a': 0.5, 'b': 0.5}
+        assert filt.want({'a': bad, 'b': 0.5}) == {'b': 0.5}
+    assert filt.goal == {'a': 0.5, 'b': 0.5}
     assert filt.rejected == 1
 
 
 def test_unknown_joint_names_are_rejected():
     filt = SafetyFilter(LIMITS, 10.0, 0.1)
     with pytest.warns(UserWarning, match="unknown joint 'tail'"):
-        out = filt({'tail': 0.3, 'a': 0.2})
-    assert out == {'a': 0.2, 'b': 0.0}
+        assert filt.want({'tail': 0.3, 'a': 0.2}) == {'a': 0.2}
+    assert filt.goal == {'a': 0.2, 'b': 0.0}
 
 
 def test_urdf_limits_are_intersected():
     assert merge_limits(LIMITS, {'a': (-0.5, 2.0)}) == {'a': (-0.5, 1.0), 'b': (0.0, 2.0)}
     filt = SafetyFilter(LIMITS, 100.0, 1.0, urdf_limits={'b': (0.5, 1.5)})
-    assert filt({'b': 10.0})['b'] == 1.5
+    assert filt.want({'b': 10.0})['b'] == 1.5
     with pytest.raises(ParameterError, match='do not overlap'):
         merge_limits(LIMITS, {'a': (2.0, 3.0)})
     with pytest.raises(ParameterError, match='period_s'):
@@ -334,11 +359,13 @@ def test_torque_off_after_sigint(tmp_path):
 def test_a_servo_that_comes_back_is_followed_from_where_it_is():
     sup, arm, clock = _supervisor()
     sup.start()
+    sup.command({'left_elbow': 2.0})
     for _ in range(3):
-        sup.command({'left_elbow': 2.0})
+        clock.sleep(sup.config.command_period_s)
         sup.step()
     target_before = sup.filter.target['left_elbow']
     arm.missing.add('left_elbow')
+    clock.sleep(sup.config.command_period_s)
     sup.step()
     arm.position['left_elbow'] = 0.2     # it fell while it was unpowered
     read = arm.read_state
@@ -347,8 +374,226 @@ def test_a_servo_that_comes_back_is_followed_from_where_it_is():
         arm.missing.clear()
         return read()
     arm.read_state = back_on_reping
+    clock.sleep(sup.config.command_period_s)
     sup.step()
     assert target_before > 1.0
     assert sup.filter.target['left_elbow'] == pytest.approx(0.2)
-    out = sup.command({'left_elbow': 2.0})
-    assert out['left_elbow'] == pytest.approx(0.2 + 3.0 * sup.config.command_period_s)
+    clock.sleep(sup.config.command_period_s)
+    sup.step()
+    assert arm.goals[-1]['left_elbow'] == pytest.approx(0.2 + 3.0 * sup.config.command_period_s)
+
+
+# -- the contract: per control period, whatever arrives ------------------------------------
+def _goal_steps(arm):
+    return {n: np.abs(np.diff([g[n] for g in arm.goals])) for n in arm.joints}
+
+
+def test_a_flood_from_two_publishers_moves_one_step_a_period(rng):
+    sup, arm, clock = _supervisor(watchdog_s=600.0)
+    sup.start()
+    period = sup.config.command_period_s
+    for _ in range(100):
+        for k in range(20):                # 1 kHz from two publishers that disagree
+            sign = 1.0 if k % 2 else -1.0
+            sup.command({n: sign * float(rng.uniform(0.5, 3.0)) for n in sup.config.names})
+        clock.sleep(period)
+        sup.step()
+    for name, steps in _goal_steps(arm).items():
+        assert steps.max() <= sup.filter.max_step[name] + 1e-12
+
+
+def test_timer_jitter_never_moves_a_goal_faster(rng):
+    sup, arm, clock = _supervisor(watchdog_s=600.0)
+    sup.start()
+    period = sup.config.command_period_s
+    sup.command({'left_elbow': 2.2, 'right_shoulder_pitch': -0.9})
+    times = [clock.t]
+    for _ in range(200):
+        clock.sleep(float(rng.choice([0.001, 0.5 * period, period, 2.5 * period])))
+        sup.step()
+        times.append(clock.t)
+    dts = np.diff(times)
+    for name, steps in _goal_steps(arm).items():
+        vmax = sup.filter.max_velocity[name]
+        assert np.all(steps <= vmax * np.minimum(dts, period) + 1e-12)
+
+
+@pytest.mark.parametrize('junk', [{'tail': 0.3}, {'left_elbow': float('nan')},
+                                  {n: float('nan') for n in load_config(YAML).names}])
+def test_rejected_commands_never_touch_torque_or_the_watchdog(junk):
+    sup, arm, clock = _supervisor()
+    sup.start()
+    sup.mode = 'relaxed'
+    arm.torque = False
+    with pytest.warns(UserWarning, match='rejected joint command'):
+        assert sup.command(junk) == {}
+    assert sup.mode == 'relaxed' and arm.torque is False      # a relaxed arm stays relaxed
+    sup, arm, clock = _supervisor()
+    sup.start()
+    with pytest.warns(UserWarning, match='rejected joint command'):
+        for _ in range(40):                # junk keeps coming: the watchdog fires anyway
+            clock.sleep(sup.config.command_period_s)
+            sup.command(junk)
+            sup.step()
+    assert sup.mode == 'returning'
+
+
+def test_a_valid_part_of_a_command_is_followed():
+    sup, arm, clock = _supervisor()
+    sup.start()
+    with pytest.warns(UserWarning, match='rejected joint command'):
+        assert sup.command({'left_elbow': 1.5, 'tail': 0.0}) == {'left_elbow': 1.5}
+    assert sup.filter.goal['left_elbow'] == 1.5
+
+
+def test_goals_on_the_bus_under_a_threaded_flood_and_jitter(bus_rig, rng):
+    """Two publisher threads flood commands while the control loop runs with jitter."""
+    import threading
+    emu, arm, config = bus_rig
+    sup = ArmSupervisor(arm, config.replace(watchdog_s=600.0))
+    sup.start()
+    stop = threading.Event()
+
+    def publisher(sign):
+        local = np.random.default_rng(int(sign > 0))
+        while not stop.is_set():
+            sup.command({n: sign * float(local.uniform(0.5, 3.0)) for n in config.names})
+
+    threads = [threading.Thread(target=publisher, args=(s,), daemon=True) for s in (1, -1)]
+    for t in threads:
+        t.start()
+    try:
+        for _ in range(60):
+            time.sleep(float(rng.choice([0.0, 0.005, config.command_period_s])))
+            sup.step()
+    finally:
+        stop.set()
+        for t in threads:
+            t.join()
+    for j in config.joints:
+        log = np.array(emu.servos[j.dxl_id].goal_log)
+        assert len(log) >= 60
+        steps = np.abs(np.diff(log)) / j.info.ticks_per_rad
+        assert steps.max() <= j.max_velocity * config.command_period_s + 1.5 / 651
+
+
+# -- torque off reaches every servo ----------------------------------------------------------
+def test_torque_off_reaches_servos_marked_missing(bus_rig):
+    emu, arm, config = bus_rig
+    sup = ArmSupervisor(arm, config.replace(watchdog_s=600.0))
+    sup.start()
+    for dxl_id in range(1, 7):
+        emu.mute(dxl_id)                   # the bus times out: they are marked missing
+    assert len(sup.step().missing) == 6
+    for dxl_id in range(1, 7):
+        emu.mute(dxl_id, False)            # it recovers; the driver still has them missing
+    assert all(emu.torque(j.dxl_id) for j in config.joints)
+    sup.shutdown()
+    assert sup.mode == 'relaxed'
+    assert not any(emu.torque(j.dxl_id) for j in config.joints)
+
+
+def test_torque_off_names_the_servos_it_could_not_confirm(bus_rig, caplog):
+    emu, arm, config = bus_rig
+    sup = ArmSupervisor(arm, config.replace(watchdog_s=600.0))
+    sup.start()
+    emu.mute(2)                            # hears (the torque goes off) but never confirms
+    emu.vanish(7)                          # hears nothing: its torque stays on
+    with pytest.raises(DynamixelError, match=r'torque off not confirmed for '
+                       r'left_shoulder_roll \(ID 2\), right_shoulder_yaw \(ID 7\)'):
+        sup.shutdown()
+    assert 'torque off: torque off not confirmed' in caplog.text
+    assert [emu.torque(j.dxl_id) for j in config.joints] == [False] * 6 + [True, False]
+
+
+def test_torque_off_is_retried_until_confirmed(bus_rig):
+    emu, arm, config = bus_rig
+    arm.set_torque(True)
+    emu.corrupt_next_reply(3)              # the first confirmation of ID 3 is lost
+    emu.corrupt_next_reply(5)
+    arm.set_torque(False)
+    assert not any(emu.torque(j.dxl_id) for j in config.joints)
+
+
+# -- the servos' own bus watchdog ------------------------------------------------------------
+def test_a_fired_bus_watchdog_is_cleared_and_followed_from_where_it_stopped():
+    config = load_config(YAML, latency_timer_ms=100.0, reping_period_s=1e9, watchdog_s=600.0)
+    clock = FakeClock()
+    with Emulator(servos_from_config(config), time_scale=None) as emu:
+        with DynamixelArm(config.replace(port=emu.device)) as arm:
+            sup = ArmSupervisor(arm, config, clock=clock, sleep=clock.sleep)
+            sup.start()
+            sup.command({'left_elbow': 2.2})
+            period = config.command_period_s
+            for _ in range(10):
+                clock.sleep(period)
+                emu.advance(period)
+                sup.step()
+            emu.advance(1.0)               # the controller stalls: every servo stops
+            assert all(emu.watchdog_tripped(j.dxl_id) for j in config.joints)
+            stopped = emu.read_field(4, 'present_position')
+            n_goals = len(emu.servos[4].goal_log)
+            clock.sleep(period)
+            state = sup.step()             # sees it, clears it, resumes from the measured pose
+            assert state.watchdog_tripped == config.names
+            assert not any(emu.watchdog_tripped(j.dxl_id) for j in config.joints)
+            for _ in range(10):
+                clock.sleep(period)
+                emu.advance(period)
+                sup.step()
+    elbow = config.joint('left_elbow')
+    after = [stopped] + emu.servos[4].goal_log[n_goals:]
+    steps = np.abs(np.diff(after)) / elbow.info.ticks_per_rad
+    assert len(after) > 5
+    assert steps.max() <= elbow.max_velocity * period + 1.5 / 651
+
+
+SIGKILL_SCRIPT = SIGINT_SCRIPT.replace("sup.command({'left_elbow': 0.9, "
+                                       "'right_shoulder_pitch': -0.5})",
+                                       "sup.command({'left_elbow': 2.2, "
+                                       "'right_shoulder_pitch': -0.9})")
+
+
+def test_a_killed_process_stops_the_arm(tmp_path, monkeypatch):
+    import dynamixel_sdk as sdk
+    config = load_config(YAML, latency_timer_ms=100.0)
+    with Emulator(servos_from_config(config), time_scale=1.0) as emu:
+        script = tmp_path / 'run_arm.py'
+        script.write_text(SIGKILL_SCRIPT)
+        proc = subprocess.Popen([sys.executable, str(script), str(YAML), emu.device],
+                                stdout=subprocess.PIPE, text=True, cwd=str(REPO),
+                                env=dict(os.environ, PYTHONPATH=str(REPO)))
+        try:
+            assert proc.stdout.readline().strip() == 'running'
+            deadline = time.monotonic() + 10.0
+            while len(emu.servos[4].goal_log) < 5 and time.monotonic() < deadline:
+                time.sleep(0.01)
+            assert len(emu.servos[4].goal_log) >= 5           # it is on its way
+        finally:
+            proc.kill()
+            proc.communicate()
+        deadline = time.monotonic() + 10.0
+        while not all(emu.watchdog_tripped(j.dxl_id) for j in config.joints):
+            assert time.monotonic() < deadline, 'the bus watchdogs did not fire'
+            time.sleep(0.02)
+        stopped = emu.read_field(4, 'present_position')
+        assert emu.read_field(4, 'goal_position') == stopped  # stopped where it was
+        assert emu.torque(4)                                   # (holding: torque stays on)
+        monkeypatch.setattr(sdk.port_handler, 'LATENCY_TIMER', 100)
+        port = sdk.PortHandler(emu.device)                     # a stray writer is refused
+        assert port.openPort()
+        ph = sdk.PacketHandler(2.0)
+        try:
+            assert ph.write4ByteTxRx(port, 4, 116, stopped + 200) == (sdk.COMM_SUCCESS,
+                                                                      0x04)  # Data Range
+        finally:
+            port.closePort()
+        time.sleep(0.1)
+        assert emu.read_field(4, 'present_position') == stopped
+        elbow = config.joint('left_elbow')
+        with DynamixelArm(config.replace(port=emu.device)) as arm:   # a restart clears it
+            assert not any(emu.watchdog_tripped(j.dxl_id) for j in config.joints)
+            arm.set_torque(True)
+            arm.write_positions({'left_elbow': 1.0})
+            arm.ping('left_elbow')
+            assert emu.read_field(4, 'goal_position') == rad_to_tick(elbow, 1.0)

@@ -118,3 +118,36 @@ def test_parameters_mirror_the_yaml():
             node.destroy_node()
     assert got.joints == config.joints
     assert got.port == '/dev/null' and got.latency_timer_ms == 100.0
+
+
+def test_a_flood_from_two_publishers_and_junk_stay_within_the_step():
+    import numpy as np
+    from rclpy.lifecycle import TransitionCallbackReturn as R
+    from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS
+    import rclpy
+    config = load_config(YAML)
+    with Emulator(servos_from_config(config), time_scale=20.0) as emu, ros_context() as ctx:
+        node = _node(ctx, emu.device)
+        probe = rclpy.create_node('dxl_flood', context=ctx)
+        pubs = [probe.create_publisher(JointState, 'joint_states', JOINT_STATE_QOS)
+                for _ in range(2)]
+        with Spinner(ctx, node, probe) as spin:
+            assert node.trigger_configure() == R.SUCCESS
+            assert node.trigger_activate() == R.SUCCESS
+            assert spin.wait_for(lambda: all(p.get_subscription_count() > 0 for p in pubs))
+            names = list(config.names)
+            for k in range(600):
+                sign = 1.0 if k % 2 else -1.0
+                msg = JointState(name=names, position=[sign * 3.0] * len(names))
+                if k % 7 == 0:                             # junk in between
+                    msg = JointState(name=names + ['tail'],
+                                     position=[float('nan')] * len(names) + [0.0])
+                pubs[k % 2].publish(msg)
+            spin.wait_for(lambda: False, 0.3)
+            assert node.trigger_deactivate() == R.SUCCESS
+            assert node.trigger_cleanup() == R.SUCCESS
+    for j in config.joints:
+        log = np.array(emu.servos[j.dxl_id].goal_log)
+        assert len(log) > 10
+        steps = np.abs(np.diff(log)) / j.info.ticks_per_rad
+        assert steps.max() <= j.max_velocity * config.command_period_s + 1.5 / 651

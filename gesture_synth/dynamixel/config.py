@@ -82,6 +82,7 @@ class ArmConfig:
     profile_acceleration: float = 20.0
     reping_period_s: float = 1.0
     latency_timer_ms: float = 16.0
+    bus_watchdog_s: float = 0.2
 
     @property
     def names(self) -> tuple:
@@ -215,6 +216,9 @@ def _check_config(c: ArmConfig) -> None:
     for key in ('profile_velocity', 'profile_acceleration'):
         if not getattr(c, key) >= 0:
             raise ParameterError(f'{key}={getattr(c, key)} must be >= 0')
+    if not (c.bus_watchdog_s == 0 or 0.02 <= c.bus_watchdog_s <= 2.54):
+        raise ParameterError(f'bus_watchdog_s={c.bus_watchdog_s}: use 0 (off) or 0.02..2.54 s '
+                             '(the servos count it in 20 ms units up to 127)')
 
 
 def load_config(path: Union[str, pathlib.Path], node_name: Optional[str] = NODE_NAME,

@@ -52,6 +52,8 @@ FIELDS = {
     'shutdown': {'X': (63, 1), 'MX2': (63, 1), 'XL320': (18, 1)},
     'torque_enable': {'X': (64, 1), 'MX2': (64, 1), 'XL320': (24, 1)},
     'led': {'X': (65, 1), 'MX2': (65, 1), 'XL320': (25, 1)},
+    # 0 off (and clears its error), 1..127 on (20 ms units), 0xFF (-1) tripped; no XL-320
+    'bus_watchdog': {'X': (98, 1), 'MX2': (98, 1)},
     'registered_instruction': {'X': (69, 1), 'MX2': (69, 1), 'XL320': (47, 1)},
     'hardware_error_status': {'X': (70, 1), 'MX2': (70, 1), 'XL320': (50, 1)},
     'profile_acceleration': {'X': (108, 4), 'MX2': (108, 4)},
@@ -93,7 +95,12 @@ HARDWARE_ERROR_BITS = {
 # (field, size) in order; X and MX-2.0 only
 STATE_BLOCK = (('present_position', 4), ('present_velocity', 4), ('present_current', 2),
                ('present_input_voltage', 2), ('present_temperature', 1),
-               ('hardware_error_status', 1))
+               ('hardware_error_status', 1), ('bus_watchdog', 1))
+
+# Bus Watchdog (98): its unit, its largest setting and the value that says it has fired
+BUS_WATCHDOG_UNIT_S = 0.020
+BUS_WATCHDOG_MAX = 127
+BUS_WATCHDOG_TRIPPED = 0xFF
 
 
 @dataclasses.dataclass(frozen=True)

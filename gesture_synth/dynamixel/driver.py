@@ -21,11 +21,16 @@ turned into :class:`~gesture_synth.errors.DynamixelError` carrying the SDK's own
 conversion to ticks applies each joint's offset, direction and gear ratio (:mod:`.config`).
 
 Goals go out in one GroupSyncWrite per address layout; the state comes back in one
-GroupSyncRead of a 14-byte indirect-address block for X/MX servos (position, velocity,
-current, voltage, temperature, hardware error) and in one READ per XL-320 (which has no
-SYNC_READ). A servo that stops answering is marked missing and reported in
+GroupSyncRead of a 15-byte indirect-address block for X/MX servos (position, velocity,
+current, voltage, temperature, hardware error, bus watchdog) and in one READ per XL-320
+(which has no SYNC_READ). A servo that stops answering is marked missing and reported in
 :class:`ArmState`, the others keep going, and :meth:`DynamixelArm.reping` (called by
 :meth:`~DynamixelArm.read_state` every ``reping_period_s``) picks it up again.
+
+Two guarantees do not depend on a servo being marked present: torque off goes to every
+servo (one broadcast WRITE, then each one written and read back, retried) and raises an
+error naming those it could not confirm; and every X/MX servo runs its own Bus Watchdog
+(``bus_watchdog_s``), so that a process that dies stops the arm within that time.
 """
 
 from __future__ import annotations
@@ -64,8 +69,13 @@ class ArmState:
         Joint name -> volts, degrees Celsius.
     hardware_error : dict
         Joint name -> Hardware Error Status byte (0: none).
+    bus_watchdog : dict
+        Joint name -> Bus Watchdog register (X/MX: 0 off, 1..127 on, 0xFF fired).
     missing : tuple
         Joints whose servo does not answer.
+    watchdog_tripped : tuple
+        Joints whose servo's Bus Watchdog has fired: stopped, refusing goals until cleared
+        (:meth:`DynamixelArm.clear_bus_watchdog`).
     stamp : float
         ``time.monotonic()`` of the read.
     """
@@ -76,7 +86,9 @@ class ArmState:
     voltage: dict = dataclasses.field(default_factory=dict)
     temperature: dict = dataclasses.field(default_factory=dict)
     hardware_error: dict = dataclasses.field(default_factory=dict)
+    bus_watchdog: dict = dataclasses.field(default_factory=dict)
     missing: tuple = ()
+    watchdog_tripped: tuple = ()
     stamp: float = 0.0
 
 
@@ -301,8 +313,38 @@ class DynamixelArm:
             with self._bus():
                 comm, error = self.packet.writeTxRx(self.port, dxl_id, base, len(block), block)
             self._check(comm, error, 'write indirect addresses', dxl_id)
+        self._arm_bus_watchdog(name)
         if self.torque_wanted:
             self._write(dxl_id, fam, 'torque_enable', 1)
+
+    def bus_watchdog_units(self) -> int:
+        """Return the Bus Watchdog (98) setting of ``bus_watchdog_s`` (20 ms units, 0 = off)."""
+        seconds = self.config.bus_watchdog_s
+        if seconds <= 0:
+            return 0
+        return min(max(int(round(seconds / ct.BUS_WATCHDOG_UNIT_S)), 1), ct.BUS_WATCHDOG_MAX)
+
+    def _arm_bus_watchdog(self, name: str) -> None:
+        """Clear the servo's Bus Watchdog (and an error it holds), then set it."""
+        joint, fam = self.joints[name], self.family(name)
+        if not ct.has_field(fam, 'bus_watchdog'):
+            return
+        self._write(joint.dxl_id, fam, 'bus_watchdog', 0)
+        units = self.bus_watchdog_units()
+        if units:
+            self._write(joint.dxl_id, fam, 'bus_watchdog', units)
+
+    def clear_bus_watchdog(self, names: Iterable[str]) -> None:
+        """Clear the fired Bus Watchdog of joints ``names`` and set it again.
+
+        The servo stopped where it was when the watchdog fired; the caller follows on from
+        the measured pose. A servo that does not answer is marked missing.
+        """
+        for name in names:
+            try:
+                self._arm_bus_watchdog(name)
+            except DynamixelError as exc:
+                self._lost(name, exc)
 
     def _build_sync_read(self) -> None:
         size = sum(s for _, s in ct.STATE_BLOCK)
@@ -314,11 +356,26 @@ class DynamixelArm:
         self._sync_read = group
 
     # -- commands --------------------------------------------------------------------------
-    def set_torque(self, on: bool, names: Optional[Iterable[str]] = None) -> None:
-        """Switch the torque of the joints ``names`` (default: all present) on or off."""
+    def set_torque(self, on: bool, names: Optional[Iterable[str]] = None, *,
+                   attempts: int = 3) -> None:
+        """Switch the torque of the joints ``names`` (default: all) on or off.
+
+        Torque on skips the servos marked missing. Torque off goes to every servo, missing
+        or not: one broadcast WRITE (X/MX layout), then a WRITE and a read-back per servo,
+        retried up to ``attempts`` rounds for those not yet confirmed.
+
+        Raises
+        ------
+        DynamixelError
+            Torque off only: naming every joint whose torque off could not be confirmed.
+        """
         if names is None:
             self.torque_wanted = bool(on)
-        for name in (self.joints if names is None else names):
+        names = list(self.joints if names is None else names)
+        if not on:
+            self._torque_off(names, max(1, int(attempts)))
+            return
+        for name in names:
             if name in self.missing:
                 continue
             try:
@@ -326,6 +383,32 @@ class DynamixelArm:
                             int(bool(on)))
             except DynamixelError as exc:
                 self._lost(name, exc)
+
+    def _torque_off(self, names: list, attempts: int) -> None:
+        if self.is_open and any(self.family(n) != 'XL320' for n in names):
+            addr, _ = ct.field('X', 'torque_enable')
+            with self._bus():   # every servo that hears it, also one never identified
+                self.packet.write1ByteTxOnly(self.port, sdk.BROADCAST_ID, addr, 0)
+        pending, why = list(names), {}
+        for _ in range(attempts):
+            for name in list(pending):
+                dxl_id, fam = self.joints[name].dxl_id, self.family(name)
+                try:
+                    self._write(dxl_id, fam, 'torque_enable', 0)
+                    if self._read(dxl_id, fam, 'torque_enable') == 0:
+                        pending.remove(name)
+                    else:
+                        why[name] = 'torque still on after the write'
+                except DynamixelError as exc:
+                    why[name] = str(exc)
+            if not pending:
+                return
+        for name in pending:
+            if name not in self.missing:
+                self._lost(name, DynamixelError(why[name]))
+        who = ', '.join(f'{n} (ID {self.joints[n].dxl_id})' for n in pending)
+        raise DynamixelError(f'torque off not confirmed for {who} after {attempts} tries '
+                             f'(last: {why[pending[-1]]}); those servos may still hold')
 
     def torque(self, name: str) -> bool:
         """Read back whether joint ``name`` has its torque on."""
@@ -390,6 +473,8 @@ class DynamixelArm:
             except DynamixelError as exc:
                 self._lost(name, exc)
         state.missing = tuple(n for n in self.joints if n in self.missing)
+        state.watchdog_tripped = tuple(n for n, v in state.bus_watchdog.items()
+                                       if v == ct.BUS_WATCHDOG_TRIPPED)
         return state
 
     def _read_sync(self, state: ArmState) -> set:
@@ -460,6 +545,8 @@ class DynamixelArm:
         state.voltage[name] = volts
         state.temperature[name] = float(values['present_temperature'])
         state.hardware_error[name] = int(values['hardware_error_status'])
+        if 'bus_watchdog' in values:
+            state.bus_watchdog[name] = int(values['bus_watchdog'])
 
     # -- faults ----------------------------------------------------------------------------
     def _lost(self, name: str, exc: Exception) -> None:

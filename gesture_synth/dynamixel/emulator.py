@@ -22,8 +22,16 @@ hardware error is set). Each servo keeps its control table as bytes (:mod:`contr
 layout), refuses EEPROM writes while its torque is on, refuses goals outside its position
 limits (data limit error) and moves its present position toward the goal at the profile
 velocity on a simulated clock (``time_scale`` times faster than real time, or advanced by
-hand). Faults for tests: a servo that vanishes and comes back, a corrupted CRC on the next
-reply, a reply delay, injected hardware-error bits.
+hand). Faults for tests: a servo that vanishes and comes back, one that hears but never
+answers (muted), a corrupted CRC on the next reply, a reply delay, injected hardware-error
+bits.
+
+The Bus Watchdog (98) of X and MX(2.0) servos works as the ROBOTIS e-manual describes: set
+to 1..127 (units of 20 ms) while the torque is on, a servo that hears no instruction packet
+(its own ID or broadcast, with a good CRC) for that long stops where it is, reads -1 (0xFF),
+and answers every Goal Position write with a Data Range Error until 0 is written to it. Its
+time is the simulated clock with a manual clock, else real time (``time_scale`` speeds up
+motion, not the bus).
 """
 
 from __future__ import annotations
@@ -67,6 +75,20 @@ class SimClock:
         """Move the simulated time on by ``dt`` seconds (both modes)."""
         with self._lock:
             self._manual += float(dt)
+
+    def wall(self) -> float:
+        """Return the bus time (s): the manual time, or real time plus what was advanced."""
+        with self._lock:
+            if self.scale is None:
+                return self._manual
+            return time.monotonic() - self._t0 + self._manual
+
+    def sim_at(self, wall: float) -> float:
+        """Return the simulated time (s) at bus time ``wall`` (see :meth:`wall`)."""
+        with self._lock:
+            if self.scale is None:
+                return wall
+            return (wall - self._manual) * self.scale + self._manual
 
 
 class Servo:
@@ -131,8 +153,11 @@ class Servo:
         self.set('present_position', int(round(self.position)))
         self.set('present_input_voltage', 120 if self.family != 'XL320' else 74)
         self.set('present_temperature', 35)
+        if ct.has_field(self.family, 'bus_watchdog'):
+            self.set('bus_watchdog', 0)
         self.velocity = 0.0
         self.last_t = self.clock.now()
+        self.last_heard = self.clock.wall()
 
     def reboot(self) -> None:
         """Clear hardware errors and RAM, torque off (as REBOOT does)."""
@@ -149,6 +174,29 @@ class Servo:
         """The Hardware Error Status byte."""
         addr, _ = ct.field(self.family, 'hardware_error_status')
         return self.table[addr]
+
+    @property
+    def watchdog_tripped(self) -> bool:
+        """Whether the Bus Watchdog has fired (reads -1) and goal writes are refused."""
+        if not ct.has_field(self.family, 'bus_watchdog'):
+            return False
+        addr, _ = ct.field(self.family, 'bus_watchdog')
+        return self.table[addr] == ct.BUS_WATCHDOG_TRIPPED
+
+    def heard(self) -> None:
+        """Note an instruction packet for this servo (restarts the Bus Watchdog's interval)."""
+        self.update()
+        self.last_heard = self.clock.wall()
+
+    def _watchdog_expiry(self) -> Optional[float]:
+        """Bus time at which the Bus Watchdog fires, or None while it is off or torque off."""
+        if not ct.has_field(self.family, 'bus_watchdog') or not self.torque:
+            return None
+        addr, _ = ct.field(self.family, 'bus_watchdog')
+        units = self.table[addr]
+        if not 1 <= units <= ct.BUS_WATCHDOG_MAX:
+            return None
+        return self.last_heard + units * ct.BUS_WATCHDOG_UNIT_S
 
     def inject_hardware_error(self, bits: int) -> None:
         """Set Hardware Error Status bits; a bit in Shutdown turns the torque off."""
@@ -178,12 +226,21 @@ class Servo:
         """Apply a WRITE at ``addr``; return the error byte (0 if it was applied)."""
         if not data or addr + len(data) > len(self.table):
             return p.ERR_ACCESS
+        self.update()
         targets = [self._map(a) for a in range(addr, addr + len(data))]
         if any(lo <= a < hi for a in targets for lo, hi in ct.READ_ONLY[self.family]):
             return p.ERR_ACCESS | self._alert()
         if self.torque and min(targets) < ct.EEPROM_END[self.family]:
             return p.ERR_ACCESS | self._alert()
         goal, gsize = ct.field(self.family, 'goal_position')
+        if ct.has_field(self.family, 'bus_watchdog'):
+            dog, _ = ct.field(self.family, 'bus_watchdog')
+            if dog in targets:
+                value = data[targets.index(dog)]
+                if value > ct.BUS_WATCHDOG_MAX or (self.watchdog_tripped and value != 0):
+                    return p.ERR_DATA_RANGE | self._alert()
+            if goal in targets and self.watchdog_tripped:
+                return p.ERR_DATA_RANGE | self._alert()
         if goal in targets:
             value = int.from_bytes(bytes(data[targets.index(goal):][:gsize]), 'little',
                                    signed=True)
@@ -221,9 +278,21 @@ class Servo:
         return units * self.model.velocity_unit * self.model.ticks_per_rad
 
     def update(self) -> None:
-        """Move the present position toward the goal for the simulated time since last call."""
-        now = self.clock.now()
-        dt, self.last_t = max(0.0, now - self.last_t), now
+        """Move the present position toward the goal for the simulated time since last call.
+
+        If the Bus Watchdog fired meanwhile, the motion stops at the moment it fired.
+        """
+        expiry = self._watchdog_expiry()
+        if expiry is not None and self.clock.wall() > expiry:
+            self._move_until(self.clock.sim_at(expiry))
+            self.set('goal_position', int(round(self.position)))
+            self.set('bus_watchdog', ct.BUS_WATCHDOG_TRIPPED)
+            logger.info('servo %d: bus watchdog fired: stopped, goals refused until cleared',
+                        self.dxl_id)
+        self._move_until(self.clock.now())
+
+    def _move_until(self, now: float) -> None:
+        dt, self.last_t = max(0.0, now - self.last_t), max(now, self.last_t)
         addr, size = ct.field(self.family, 'goal_position')
         goal = int.from_bytes(self.table[addr:addr + size], 'little', signed=True)
         error = goal - self.position
@@ -233,8 +302,8 @@ class Servo:
             self.position += step if error > 0 else -step
             arrived = step == abs(error)
             self.velocity = 0.0 if arrived else speed * (1 if error > 0 else -1)
-        else:
-            self.velocity = 0.0
+        elif not self.torque or error == 0.0:
+            self.velocity = 0.0             # (no time passed: the velocity is what it was)
         moving = self.torque and abs(goal - self.position) > 0.5
         vel_units = int(round(self.velocity / (self.model.ticks_per_rad
                                                * self.model.velocity_unit)))
@@ -282,6 +351,7 @@ class Emulator:
         self.reply_delay_s = float(reply_delay_s)
         self.packets_seen = 0
         self._corrupt = set()
+        self._muted = set()
         self._lock = threading.RLock()
         self._thread = None
         self._stop = threading.Event()
@@ -339,6 +409,11 @@ class Emulator:
                 servo.reboot()
             servo.present = True
 
+    def mute(self, dxl_id: int, muted: bool = True) -> None:
+        """Make servo ``dxl_id`` hear and obey every packet but never answer (or answer again)."""
+        with self._lock:
+            (self._muted.add if muted else self._muted.discard)(dxl_id)
+
     def corrupt_next_reply(self, dxl_id: Optional[int] = None) -> None:
         """Send the next status packet (of ``dxl_id``, or of any servo) with a wrong CRC."""
         with self._lock:
@@ -357,6 +432,13 @@ class Emulator:
         """Whether servo ``dxl_id`` has its torque on."""
         with self._lock:
             return self.servos[dxl_id].torque
+
+    def watchdog_tripped(self, dxl_id: int) -> bool:
+        """Whether servo ``dxl_id``'s Bus Watchdog has fired (goal writes refused)."""
+        with self._lock:
+            servo = self.servos[dxl_id]
+            servo.update()
+            return servo.watchdog_tripped
 
     def read_field(self, dxl_id: int, name: str) -> int:
         """Return a control-table field of a servo (unsigned)."""
@@ -411,12 +493,16 @@ class Emulator:
     def handle(self, packet: p.Packet) -> list:
         """Return the status packets (wire bytes) that the bus sends in answer to ``packet``."""
         inst, prm = packet.instruction, packet.params
+        if packet.crc_ok:
+            for servo in self.servos.values():
+                if servo.present and packet.dxl_id in (servo.dxl_id, p.BROADCAST_ID):
+                    servo.heard()
         if packet.dxl_id == p.BROADCAST_ID:
             if not packet.crc_ok:
                 return []
             return self._broadcast(inst, prm)
         servo = self._live(packet.dxl_id)
-        if servo is None:
+        if servo is None or servo.dxl_id in self._muted:
             return []
         if not packet.crc_ok:
             return [self._status(servo, p.ERR_CRC)]
@@ -469,13 +555,17 @@ class Emulator:
         if inst == p.INST_PING:
             for dxl_id in sorted(self.servos):
                 servo = self._live(dxl_id)
-                if servo is not None:
+                if servo is not None and dxl_id not in self._muted:
                     error, params = self._unicast(servo, inst, prm)
                     replies.append(self._status(servo, error, params))
         elif inst == p.INST_ACTION:
             for servo in self.servos.values():
                 if servo.present:
                     self._action(servo)
+        elif inst == p.INST_WRITE and len(prm) >= 3:
+            for servo in self.servos.values():
+                if servo.present:
+                    servo.write(int.from_bytes(prm[:2], 'little'), prm[2:])
         elif inst in (p.INST_SYNC_WRITE, p.INST_SYNC_READ) and len(prm) >= 4:
             addr, length = int.from_bytes(prm[:2], 'little'), int.from_bytes(prm[2:4], 'little')
             if inst == p.INST_SYNC_WRITE:
@@ -503,8 +593,9 @@ class Emulator:
         replies = []
         for dxl_id, addr, length in items:
             servo = self._live(dxl_id)
-            if servo is None or (inst == p.INST_SYNC_READ
-                                 and not ct.supports_sync_read(servo.family)):
+            no_sync = servo is not None and not ct.supports_sync_read(servo.family)
+            if servo is None or dxl_id in self._muted or (inst == p.INST_SYNC_READ
+                                                          and no_sync):
                 break
             error, data = servo.read(addr, length)
             replies.append(self._status(servo, error, data))

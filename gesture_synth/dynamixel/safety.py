@@ -16,11 +16,13 @@
 
 Pure pieces, testable without a bus:
 
-- :class:`SafetyFilter` turns any command (a mapping joint name -> rad) into a safe target
-  for every joint: NaN, inf, huge or non-numeric values and unknown names are rejected with a
-  warning (the joint keeps its last safe target); the rest is clamped to the joint limits
-  (the YAML's, intersected with the URDF's when given) and to ``max_velocity * period`` per
-  step.
+- :class:`SafetyFilter` keeps two poses: the *goal* that commands ask for and the *target*
+  last commanded to the servos. A command (a mapping joint name -> rad) only changes the
+  goal: NaN, inf, huge or non-numeric values and unknown names are rejected with a warning
+  (the joint keeps its goal), the rest is clamped to the joint limits (the YAML's,
+  intersected with the URDF's when given). Once a control period the target steps toward
+  the goal by at most ``max_velocity * min(dt, period)``, ``dt`` the time since the last
+  write, so no flood, second publisher or timer jitter moves a goal faster.
 - :class:`Watchdog` says when commands have stopped for ``watchdog_s``.
 - :func:`step_toward` is one step of a slow move (to the rest pose).
 - :func:`decode_hardware_error` names the bits of Hardware Error Status.
@@ -28,7 +30,9 @@ Pure pieces, testable without a bus:
 :class:`ArmSupervisor` puts them around anything with the driver's interface
 (``joints``, ``read_state()``, ``write_positions()``, ``set_torque()``): it follows commands
 each period, goes slowly to rest when the watchdog fires and then relaxes (torque off) or
-holds, and on shutdown moves slowly to rest before torque off (or holds).
+holds, and on shutdown moves slowly to rest before torque off (or holds). A command that is
+rejected as a whole never feeds the watchdog nor switches the torque on; a servo whose own
+Bus Watchdog fired is cleared and followed on from where it stopped.
 """
 
 from __future__ import annotations
@@ -43,7 +47,7 @@ import warnings
 from typing import Callable, Mapping, Optional
 
 from gesture_synth.dynamixel.control_table import HARDWARE_ERROR_BITS
-from gesture_synth.errors import ParameterError
+from gesture_synth.errors import DynamixelError, ParameterError
 
 logger = logging.getLogger(__name__)
 
@@ -113,7 +117,7 @@ def step_toward(current: Mapping[str, float], goal: Mapping[str, float],
 
 
 class SafetyFilter:
-    """Clamp, rate-limit and sanitise joint commands.
+    """Sanitise joint commands into a goal; step the commanded target toward it.
 
     Parameters
     ----------
@@ -122,9 +126,16 @@ class SafetyFilter:
     max_velocity : dict or float
         Joint name -> rad/s (or one value for all).
     period_s : float
-        The command period: a step moves at most ``max_velocity * period_s``.
+        The control period: a step moves at most ``max_velocity * period_s``.
     urdf_limits : dict, optional
         Joint name -> ``(lower, upper)`` from the URDF; intersected with ``limits``.
+
+    Attributes
+    ----------
+    goal : dict
+        Joint name -> rad that the commands ask for (within the limits).
+    target : dict
+        Joint name -> rad last commanded to the servos (:meth:`commit`).
     """
 
     def __init__(self, limits: Mapping[str, tuple], max_velocity, period_s: float, *,
@@ -134,37 +145,74 @@ class SafetyFilter:
         self.limits = merge_limits(limits, urdf_limits)
         if isinstance(max_velocity, numbers.Real):
             max_velocity = {n: float(max_velocity) for n in self.limits}
-        self.max_step = {n: float(max_velocity[n]) * period_s for n in self.limits}
+        self.max_velocity = {n: float(max_velocity[n]) for n in self.limits}
+        self.max_step = {n: v * period_s for n, v in self.max_velocity.items()}
         self.period_s = float(period_s)
         self.target = {n: min(max(0.0, lo), hi) for n, (lo, hi) in self.limits.items()}
+        self.goal = dict(self.target)
         self.rejected = 0
 
-    def reset(self, positions: Mapping[str, float]) -> None:
-        """Start from ``positions`` (e.g. the measured ones); they are clamped to the limits."""
+    def clamp(self, name: str, q: float) -> float:
+        """Return ``q`` (rad) clamped to joint ``name``'s limits."""
+        lo, hi = self.limits[name]
+        return min(max(float(q), lo), hi)
+
+    def reset(self, positions: Mapping[str, float], *, goal: bool = False) -> None:
+        """Take ``positions`` (e.g. the measured ones, clamped) as the commanded target.
+
+        With ``goal``, they become the goal too (stand still until commanded).
+        """
         for name, q in positions.items():
             if name in self.limits and _finite(q):
-                lo, hi = self.limits[name]
-                self.target[name] = min(max(float(q), lo), hi)
+                self.target[name] = self.clamp(name, q)
+                if goal:
+                    self.goal[name] = self.target[name]
 
     def _reject(self, what: str) -> None:
         self.rejected += 1
-        warnings.warn(f'rejected joint command {what}; keeping the last safe target',
+        warnings.warn(f'rejected joint command {what}; keeping the last safe goal',
                       stacklevel=3)
 
-    def __call__(self, command: Mapping[str, float]) -> dict:
-        """Return the safe target of every joint (rad) after applying ``command``."""
+    def sanitise(self, command: Mapping[str, float]) -> dict:
+        """Return the valid part of ``command``, clamped to the limits (rejects warn)."""
+        valid = {}
         for name, q in command.items():
             if name not in self.limits:
                 self._reject(f'for unknown joint {name!r} (known: {sorted(self.limits)})')
-                continue
-            if not _finite(q) or abs(float(q)) > HUGE_RAD:
+            elif not _finite(q) or abs(float(q)) > HUGE_RAD:
                 self._reject(f'{name}={q!r} (need a finite angle in rad)')
-                continue
-            lo, hi = self.limits[name]
-            goal = min(max(float(q), lo), hi)
-            last, step = self.target[name], self.max_step[name]
-            self.target[name] = min(max(goal, last - step), last + step)
-        return dict(self.target)
+            else:
+                valid[name] = self.clamp(name, q)
+        return valid
+
+    def want(self, command: Mapping[str, float]) -> dict:
+        """Sanitise ``command`` and make its valid part the goal; return that part."""
+        valid = self.sanitise(command)
+        self.goal.update(valid)
+        return valid
+
+    def next_target(self, dt: float, goal: Optional[Mapping[str, float]] = None,
+                    max_velocity: Optional[float] = None) -> dict:
+        """Return the target one step toward ``goal`` (default :attr:`goal`), not committed.
+
+        A step moves a joint at most ``v * min(dt, period_s)``, ``v`` its velocity limit
+        (or ``max_velocity`` where that is lower), ``dt`` the time since the last write: a
+        late period does not catch up, an early one moves less.
+        """
+        goal = self.goal if goal is None else goal
+        dt = min(max(float(dt), 0.0), self.period_s) if math.isfinite(dt) else 0.0
+        out = {}
+        for name, last in self.target.items():
+            v = self.max_velocity[name]
+            if max_velocity is not None:
+                v = min(v, float(max_velocity))
+            step = v * dt
+            out[name] = min(max(goal.get(name, last), last - step), last + step)
+        return out
+
+    def commit(self, target: Mapping[str, float]) -> None:
+        """Note that ``target`` was written to the servos: the next step starts from it."""
+        self.target.update(target)
 
 
 def _finite(q) -> bool:
@@ -230,6 +278,7 @@ class ArmSupervisor:
         self.faults = {}
         self.state = None
         self._returning_since = 0.0
+        self._last_write = clock()
         self._missing = set()
         self._lock = threading.Lock()
 
@@ -245,29 +294,40 @@ class ArmSupervisor:
     def start(self) -> None:
         """Begin from the measured pose, torque on, and follow commands."""
         self.state = self.arm.read_state()
-        self.filter.reset(self.rest)
-        self.filter.reset(self.state.position)
+        self.filter.reset(self.rest, goal=True)
+        self.filter.reset(self.state.position, goal=True)
         self._missing = set(getattr(self.state, 'missing', ()))
         self.arm.write_positions(self.filter.target)
+        self._last_write = self.clock()
         self.arm.set_torque(True)
         self.watchdog.feed()
         self.mode = 'following'
 
     def command(self, positions: Mapping[str, float]) -> dict:
-        """Filter a command of joint name -> rad, and return the safe target it becomes."""
+        """Set the goal from the valid part of ``positions`` (joint -> rad); return that part.
+
+        Nothing moves here: :meth:`step` moves the target toward the goal once a period. A
+        command with nothing valid in it (unknown names, NaN) changes nothing: it neither
+        feeds the watchdog nor switches the torque on.
+        """
         with self._lock:
+            valid = self.filter.sanitise(positions)
+            if not valid:
+                return {}
             if self.mode == 'relaxed':
                 self.start()
             self.mode = 'following'
             self.watchdog.feed()
-            return self.filter(positions)
+            self.filter.goal.update(valid)
+            return valid
 
     def step(self):
         """Do one control period: watchdog, write the target, read the state; return it.
 
-        When the watchdog has fired, the target moves toward rest by ``rest_step`` a period;
-        once the measured pose is within ``rest_tolerance`` of rest (or after
-        ``shutdown_timeout_s``), the arm relaxes or holds as ``on_watchdog`` says.
+        The target moves toward the goal by at most one period's step. When the watchdog
+        has fired, the goal is the rest pose and the speed ``rest_velocity``; once the
+        measured pose is within ``rest_tolerance`` of rest (or after ``shutdown_timeout_s``),
+        the arm relaxes or holds as ``on_watchdog`` says.
         """
         with self._lock:
             reached = False
@@ -277,17 +337,39 @@ class ArmSupervisor:
                                    self.config.watchdog_s)
                     self._returning_since = self.clock()
                 self.mode = 'returning'
-                target, reached = step_toward(self.filter.target, self.rest, self.rest_step)
-                self.filter.target.update(target)
+                self.filter.goal.update(self.rest)
             if self.mode in ('following', 'returning', 'holding'):
-                self.arm.write_positions(self.filter.target)
+                speed = self.config.rest_velocity if self.mode == 'returning' else None
+                reached = self._write_step(speed)
             self.state = self.arm.read_state()
             self._resync_returned(self.state)
+            self._recover_bus_watchdog(self.state)
             self._check_faults(self.state)
-            if reached and (self._near_rest(self.state) or self.clock() - self._returning_since
-                            > self.config.shutdown_timeout_s):
+            if reached and self.mode == 'returning' and (
+                    self._near_rest(self.state)
+                    or self.clock() - self._returning_since > self.config.shutdown_timeout_s):
                 self._at_rest(self.config.on_watchdog)
             return self.state
+
+    def _write_step(self, max_velocity: Optional[float] = None) -> bool:
+        """Write one step toward the goal; return whether the target is now the goal."""
+        now = self.clock()
+        target = self.filter.next_target(now - self._last_write, max_velocity=max_velocity)
+        self.arm.write_positions(target)
+        self.filter.commit(target)
+        self._last_write = now
+        return all(abs(self.filter.goal[n] - q) <= 1e-12 for n, q in target.items())
+
+    def _recover_bus_watchdog(self, state) -> None:
+        """Clear servos whose Bus Watchdog fired; follow on from where they stopped."""
+        tripped = [n for n in getattr(state, 'watchdog_tripped', ()) if n in state.position]
+        if not tripped:
+            return
+        logger.warning('joints %s: their bus watchdog stopped them (no packet for %.2f s); '
+                       'clearing it and following on from the measured pose', tripped,
+                       self.config.bus_watchdog_s)
+        self.arm.clear_bus_watchdog(tripped)
+        self.filter.reset({n: state.position[n] for n in tripped})
 
     def _resync_returned(self, state) -> None:
         """Restart the rate limit of a servo that answers again from where it really is."""
@@ -305,7 +387,11 @@ class ArmSupervisor:
 
     def _at_rest(self, how: str) -> None:
         if how == 'relax':
-            self.arm.set_torque(False)
+            try:
+                self.arm.set_torque(False)
+            except DynamixelError as exc:
+                logger.error('torque off: %s', exc)
+                raise
             self.mode = 'relaxed'
             logger.info('at rest: torque off')
         else:
@@ -323,23 +409,28 @@ class ArmSupervisor:
         self.faults = faults
 
     def shutdown(self) -> None:
-        """Move slowly to rest (bounded by ``shutdown_timeout_s``), then relax or hold."""
+        """Move slowly to rest (bounded by ``shutdown_timeout_s``), then relax or hold.
+
+        Raises
+        ------
+        DynamixelError
+            When relaxing, naming the servos whose torque off could not be confirmed.
+        """
         with self._lock:
             if self.mode in ('idle', 'relaxed'):
                 if self.config.on_shutdown == 'relax':
-                    self.arm.set_torque(False)
-                    self.mode = 'relaxed'
+                    self._at_rest('relax')
                 return
             deadline = self.clock() + self.config.shutdown_timeout_s
             period = self.config.command_period_s
+            self.filter.goal.update(self.rest)
             reached = False
             while self.clock() < deadline:
-                target, reached_target = step_toward(self.filter.target, self.rest,
-                                                     self.rest_step)
-                self.filter.target.update(target)
                 try:
-                    self.arm.write_positions(target)
+                    reached_target = self._write_step(self.config.rest_velocity)
                     state = self.arm.read_state()
+                    self._resync_returned(state)
+                    self._recover_bus_watchdog(state)
                 except Exception as exc:  # the bus is failing: relax below anyway
                     logger.error('slow move to rest failed: %s', exc)
                     break

@@ -19,7 +19,8 @@ the torque on and starts the control loop; *deactivate* moves slowly to the rest
 switches the torque off (or holds: ``on_shutdown``); *cleanup* closes the port.
 
 Subscribes ``joint_states`` (``sensor_msgs/JointState``: the commanded positions, URDF joint
-names) and, while active, publishes the measured ``dynamixel/joint_states`` every
+names; however fast they come, the goals move at most ``max_velocity * command_period_s`` a
+control period) and, while active, publishes the measured ``dynamixel/joint_states`` every
 ``command_period_s`` and ``diagnostics`` (``diagnostic_msgs/DiagnosticArray``, one status
 per joint) every ``diagnostics_period_s``. Everything that decides (limits, rate limits,
 watchdog, slow moves) is in :mod:`gesture_synth.dynamixel.safety`.
@@ -70,6 +71,9 @@ TOP_LEVEL = {
     'reping_period_s': ('How often a missing servo is pinged again [s].', (0.01, 1e9)),
     'latency_timer_ms': ('USB adapter latency; the reply timeout is 2x this + 2 ms [ms].',
                          (0.0, 1000.0)),
+    'bus_watchdog_s': ('Servo-side Bus Watchdog: a servo that hears no packet for this long '
+                       'stops and refuses goals until cleared (0: off; X/MX only) [s].',
+                       (0.0, 2.54)),
 }
 
 
@@ -239,14 +243,17 @@ class DynamixelArmNode(LifecycleNode):
             return
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter('always')
-            self.supervisor.command(dict(zip(msg.name, msg.position)))
+            try:
+                self.supervisor.command(dict(zip(msg.name, msg.position)))
+            except (GestureSynthError, OSError) as exc:   # resuming from relaxed failed
+                self.get_logger().error(f'command failed: {exc}', throttle_duration_sec=2.0)
         for w in caught:
             self.get_logger().warning(str(w.message), throttle_duration_sec=2.0)
 
     def _on_timer(self) -> None:
         try:
             state = self.supervisor.step()
-        except GestureSynthError as exc:
+        except (GestureSynthError, OSError) as exc:
             self.get_logger().error(f'control step failed: {exc}', throttle_duration_sec=2.0)
             return
         stamp = self.get_clock().now().nanoseconds * 1e-9
