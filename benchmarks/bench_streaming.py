@@ -20,7 +20,9 @@ synthetic speaker (made on the fly, seed 99) in 25 ms chunks. Reported per lag:
 - frame-wise agreement of the streamed prosody labels and of the streamed gesture labels
   with offline Viterbi on the same (running-normalised) features;
 - duration KL and kinetic-energy RMSE (eq. 29) of the streamed motion against the real one,
-  beside the offline plan (the peer: unbounded lag, exact decoding);
+  and whether it follows the speech (intensity–log KE r and KE in pauses ÷ in speech, from
+  :mod:`gesture_synth.metrics_follow`), beside the offline plan (the peer: unbounded lag,
+  exact decoding);
 - per-frame processing time (median, p99) of prosody (features + labeller), of decoding
   (HSMM + unit selection + smoothing) and of the whole chain, beside the offline
   per-frame cost;
@@ -42,6 +44,7 @@ from gesture_synth.bvh import read_bvh
 from gesture_synth.corpus import make_corpus
 from gesture_synth.evaluation import load_held_out
 from gesture_synth.live import LiveSynthesizer, offline_twin
+from gesture_synth.metrics_follow import evaluate_follow
 from gesture_synth.motion import arm_motion
 from gesture_synth.synthesizer import Synthesizer
 from gesture_synth.timing import HOP_LENGTH, HOP_S, WORKING_SR
@@ -84,13 +87,15 @@ def stream_take(synth, y, lag_s):
     return live, traj, np.array(t_pros), np.array(t_dec), np.array(t_all), latency
 
 
-def score(real, traj, ref_segments, segments, fps):
-    """Duration KL and KE RMSE of one synthesized take against the real motion."""
+def score(y, real, traj, ref_segments, segments, fps):
+    """Duration KL, KE RMSE, r and pause ratio of one synthesized take (real motion, speech)."""
     n = min(len(real), len(traj))
     e_o = metrics.kinetic_energy(real[:n].reshape(n, -1))
     e_s = metrics.kinetic_energy(traj.positions[:n])
+    follow = evaluate_follow(y, WORKING_SR, traj.positions, fps)
     return (metrics.duration_kl([k for _, _, k in ref_segments], [k for _, _, k in segments]),
-            metrics.kinetic_energy_rmse(e_o, e_s))
+            metrics.kinetic_energy_rmse(e_o, e_s), follow['intensity_logke_r'],
+            follow['pause_ke_ratio'])
 
 
 def run(quick: bool = False) -> str:
@@ -110,19 +115,24 @@ def run(quick: bool = False) -> str:
         offline.append(offline_twin(synth, y))
         t_off += time.perf_counter() - t0
     n_frames = sum(len(o[0]) for o in offline)
-    off_scores = [score(t.real, o[2], t.ref_segments, o[1], t.fps) for t, o in zip(takes, offline)]
+    off_scores = [score(y, t.real, o[2], t.ref_segments, o[1], t.fps)
+                  for y, t, o in zip(audio, takes, offline)]
     rows = []
     for lag in lags:
         agree_p, agree_g, kl, rmse, tp, td, ta, lat = [], [], [], [], [], [], [], 0.0
+        follow_r, pause = [], []
         for y, take, (labels, segs, _) in zip(audio, takes, offline):
             live, traj, p, d, a, latency = stream_take(synth, y, lag)
             lab = np.asarray(live.labels)
             agree_p.append(np.mean(lab == labels[:len(lab)]))
             est = frame_labels(live.segments, len(labels))
             agree_g.append(np.mean(est == frame_labels(segs, len(labels))))
-            k, r = score(take.real, traj, take.ref_segments, list(live.segments), take.fps)
+            k, r, fr, pr = score(y, take.real, traj, take.ref_segments, list(live.segments),
+                                 take.fps)
             kl.append(k)
             rmse.append(r)
+            follow_r.append(fr)
+            pause.append(pr)
             tp.append(p)
             td.append(d)
             ta.append(a)
@@ -130,19 +140,25 @@ def run(quick: bool = False) -> str:
         tp, td, ta = (np.concatenate(x) * 1e3 for x in (tp, td, ta))
         rows.append((lag, np.mean(agree_p), np.mean(agree_g), np.mean(kl), np.mean(rmse),
                      np.median(tp), np.percentile(tp, 99), np.median(td), np.percentile(td, 99),
-                     np.median(ta), np.percentile(ta, 99), lat))
+                     np.median(ta), np.percentile(ta, 99), lat, np.nanmean(follow_r),
+                     np.nanmean(pause)))
     off_kl = np.mean([s[0] for s in off_scores])
     off_rmse = np.mean([s[1] for s in off_scores])
+    off_r = np.nanmean([s[2] for s in off_scores])
+    off_pause = np.nanmean([s[3] for s in off_scores])
     per_frame_off = t_off / n_frames * 1e3
     lines = [f'{n_frames} frames ({n_frames * HOP_S:.0f} s of speech) in {len(audio)} takes; '
              f'offline (peer, unbounded lag): duration KL {off_kl:.3f}, KE RMSE {off_rmse:.3f}, '
+             f'intensity–log KE r {off_r:.2f}, KE pauses ÷ speech {off_pause:.2f}, '
              f'{per_frame_off:.3f} ms per frame.', '',
              '| lag [s] | prosody labels = offline | gesture labels = offline | duration KL | '
-             'KE RMSE | prosody ms (median / p99) | decode ms (median / p99) | '
-             'chain ms (median / p99) | chain p99 / offline per frame | latency [s] |',
-             '|---|---|---|---|---|---|---|---|---|---|']
+             'KE RMSE | intensity–log KE r | KE pauses ÷ speech | prosody ms (median / p99) | '
+             'decode ms (median / p99) | chain ms (median / p99) | '
+             'chain p99 / offline per frame | latency [s] |',
+             '|---|---|---|---|---|---|---|---|---|---|---|---|']
     for r in rows:
         lines.append(f'| {r[0]:g} | {r[1]:.1%} | {r[2]:.1%} | {r[3]:.3f} | {r[4]:.3f} | '
+                     f'{r[12]:.2f} | {r[13]:.2f} | '
                      f'{r[5]:.3f} / {r[6]:.3f} | {r[7]:.3f} / {r[8]:.3f} | '
                      f'{r[9]:.3f} / {r[10]:.3f} | {r[10] / per_frame_off:.1f} | {r[11]:.2f} |')
     return '\n'.join(lines)

@@ -34,10 +34,12 @@ synthesis that keeps gesturing through a pause looks detached from the speech.
   speech (the ratio of mean joint speeds, :func:`pause_speed_ratio`, measured at training
   time and kept in the model): a speaker who holds still gets g₀ ≈ 0, one who keeps drifting
   keeps drifting. The speed gain is g = g₀ + (1 − g₀)·r.
-* **Hold filter**: ``y_k = p_k + r_k·c·(x_k − p_k)`` with ``p_k = y_{k−1} + g_k·(x_k −
-  x_{k−1})``: the output follows the planned motion's velocity scaled by g and is pulled back
-  to the planned pose with time constant :data:`PULL_S` while r > 0. At r = 1 the output is
-  the plan exactly (once caught up); in a pause it moves g₀ times as fast as the plan.
+* **Hold filter**: ``y_k = p_k + [r_k = 1]·c·(x_k − p_k)`` with ``p_k = y_{k−1} + g_k·(x_k −
+  x_{k−1})``: the output follows the planned motion's velocity scaled by g, and once the
+  speech has resumed (r = 1) it is pulled back to the planned pose with time constant
+  :data:`PULL_S`, so the catching up happens while the speaker talks, not in the pause. At
+  r = 1 the output is the plan exactly (once caught up); in a pause it moves g₀ times as fast
+  as the plan.
 
 Everything is causal given the gate, and the gate at time t needs the speech only up to
 t + MIN_PAUSE_S + RAMP_S (:data:`LOOKAHEAD_S`). Both timings run :class:`RestStage`: the
@@ -191,7 +193,7 @@ class RestFilter:
                 y = x[k].copy()
             else:
                 pred = self.prev_out + speed[k] * (x[k] - self.prev_plan)
-                y = pred + gate[k] * self.c * (x[k] - pred)
+                y = pred + (gate[k] >= 1.0) * self.c * (x[k] - pred)
             out[k] = y
             self.prev_plan, self.prev_out = x[k], y
         return out
@@ -210,20 +212,21 @@ class RestStage:
         g₀ of the module docstring.
     """
 
-    def __init__(self, fps: float, envelope_rate: float, *, pause_gain: float = 0.0):
+    def __init__(self, fps: float, envelope_rate: float, *, pause_gain: float = 0.0,
+                 keep_s: float = LEVEL_WINDOW_S + 2 * LOOKAHEAD_S):
         self.fps, self.rate = float(fps), float(envelope_rate)
         self.filter = RestFilter(fps, pause_gain=pause_gain)
+        self.keep = None if keep_s is None else int(np.ceil(keep_s * self.rate))
         self.envelope = np.zeros(0)
         self.env_start = 0                      # absolute index of envelope[0]
         self.n_env = 0                          # envelope samples pushed in all
 
     def push_envelope(self, samples: np.ndarray) -> None:
-        """Add rhythm-envelope samples; keep the last LEVEL_WINDOW_S + LOOKAHEAD_S."""
+        """Add rhythm-envelope samples; keep the last ``keep_s`` of them (all if None)."""
         self.envelope = np.concatenate([self.envelope, np.asarray(samples, dtype=float)])
         self.n_env += len(samples)
-        keep = int(np.ceil((LEVEL_WINDOW_S + 2 * LOOKAHEAD_S) * self.rate))
-        if len(self.envelope) > keep:
-            drop = len(self.envelope) - keep
+        if self.keep is not None and len(self.envelope) > self.keep:
+            drop = len(self.envelope) - self.keep
             self.envelope = self.envelope[drop:]
             self.env_start += drop
 
@@ -234,10 +237,11 @@ class RestStage:
         first = int(round(traj.times[0] * self.fps))
         known = int(np.floor(self.n_env / self.rate * self.fps))     # samples with speech
         last = max(first + len(traj), known)
-        base = int(np.floor(self.env_start / self.rate * self.fps))
-        base = min(base, first)
-        offset = base / self.fps * self.rate - self.env_start        # envelope index of base
-        env = self.envelope[max(0, int(np.floor(offset))):]
+        base = int(np.ceil(self.env_start / self.rate * self.fps - 1e-9))
+        if first < base:
+            raise ParameterError(f'Samples from {traj.times[0]:.2f} s are older than the '
+                                 'speech the rest stage keeps; feed them in time order.')
+        env = self.envelope[int(round(base / self.fps * self.rate)) - self.env_start:]
         levels = envelope_levels(env, self.rate, self.fps, 0, last - base)
         history = levels[:max(1, min(known, last) - base)]
         active = levels > activity_threshold(history)

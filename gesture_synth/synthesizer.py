@@ -199,16 +199,16 @@ class Synthesizer:
     def rest_in_pauses_of(self, traj: Trajectory, y: np.ndarray) -> Trajectory:
         """Hold the motion in the pauses of speech ``y`` (the whole utterance at once)."""
         env, rate = rhythm.rhythm_envelope(y, sr=WORKING_SR)
-        stage = self.rest_stage(rate)
+        stage = self.rest_stage(rate, keep_s=None)
         stage.push_envelope(env)
         traj = stage.apply(traj)
         return Trajectory(traj.joint_names, traj.times, self.model.pool.bound(traj.positions),
                           traj.labels)
 
-    def rest_stage(self, envelope_rate: float) -> RestStage:
+    def rest_stage(self, envelope_rate: float, **kwargs) -> RestStage:
         """Return a fresh rest stage (:mod:`gesture_synth.pauses`) with the model's g₀."""
         return RestStage(self.fps, envelope_rate,
-                         pause_gain=float(self.model.settings.get('pause_gain', 0.0)))
+                         pause_gain=float(self.model.settings.get('pause_gain', 0.0)), **kwargs)
 
     def phrase_requests(self, segments, y: np.ndarray, duration_s: float) -> list:
         """Turn decoded segments into unit-selection requests with their speech rhythm.

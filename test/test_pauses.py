@@ -139,3 +139,16 @@ def test_levels_average_the_envelope_over_each_sample():
     lv = envelope_levels(env, RATE, FPS, 0, 60)
     np.testing.assert_allclose(lv[:29], 0.0, atol=1e-12)
     np.testing.assert_allclose(lv[31:], 1.0, atol=1e-12)
+
+
+def test_a_long_utterance_rests_in_its_late_pauses(rng):
+    env = speech_envelope(rng, [(0.0, 35.0), (36.0, 40.0)], 40.0)
+    traj = moving(1200, rng)
+    stage = RestStage(FPS, RATE, keep_s=None)            # the utterance timing keeps it all
+    stage.push_envelope(env)
+    speed = np.linalg.norm(np.diff(stage.apply(traj).positions, axis=0), axis=1)
+    assert speed[1056:1074].max() < 1e-9 and speed[:1040].min() > 0
+    bounded = RestStage(FPS, RATE)                       # the live one forgets old speech
+    bounded.push_envelope(env)
+    with pytest.raises(ParameterError, match='older'):
+        bounded.apply(traj)
