@@ -21,7 +21,9 @@ before timing and each row is the best of a few repeats.
 A second table scores the voicing of our tracker and of librosa.pyin against Praat
 (parselmouth ``to_pitch``, 60-500 Hz, 25 ms step) on ~10 s clips, each cut to whole frames
 so that Praat's frame centres fall on ours: the voicing-decision error (frames where
-voiced/unvoiced differ) and the gross pitch error (jointly voiced frames off by > 20 %).
+voiced/unvoiced differ) and the gross pitch error (jointly voiced frames off by > 20 %),
+and our voicing error with the clip scaled to 0.25× and 0.1× (Praat at the same gain):
+the silence level follows the input's running peak, so it should not change.
 
     .venv/bin/python benchmarks/bench_features.py [--quick]
 """
@@ -163,8 +165,10 @@ def voicing(y: np.ndarray, clip_s: float = 10.0) -> str:
         return 'voicing: needs librosa and praat-parselmouth'
     n_clips = max(1, round(len(y) / (clip_s * WORKING_SR)))
     edges = np.linspace(0, len(y), n_clips + 1).astype(int)
+    gains = (0.25, 0.1)
     lines = ['| clip | Praat voiced | ours: voicing error | ours: GPE | pyin: voicing error '
-             '| pyin: GPE |', '| --- | ---: | ---: | ---: | ---: | ---: |']
+             '| pyin: GPE | ' + ' | '.join(f'ours at {g}×: error / GPE' for g in gains)
+             + ' |', '| --- | ---: | ---: | ---: | ---: | ---: |' + ' ---: |' * len(gains)]
     for a, b in zip(edges[:-1], edges[1:]):
         clip, praat_f0 = on_praat_grid(y[a:b])
         track = yin(clip)
@@ -173,9 +177,15 @@ def voicing(y: np.ndarray, clip_s: float = 10.0) -> str:
                                          center=False)
         ours = voicing_scores(track.f0_hz, track.voiced, praat_f0)
         peer = voicing_scores(np.nan_to_num(p_f0), p_voiced, praat_f0)
+        scaled = []
+        for gain in gains:
+            quiet, quiet_f0 = on_praat_grid(gain * y[a:b])
+            track = yin(quiet)
+            scaled.append(voicing_scores(track.f0_hz, track.voiced, quiet_f0))
         lines.append(f'| {a / WORKING_SR:.0f}-{b / WORKING_SR:.0f} s | '
                      f'{np.mean(praat_f0 > 0):.0%} | {ours[0]:.1%} | {ours[1]:.1%} | '
-                     f'{peer[0]:.1%} | {peer[1]:.1%} |')
+                     f'{peer[0]:.1%} | {peer[1]:.1%} | '
+                     + ' | '.join(f'{e:.1%} / {g:.1%}' for e, g in scaled) + ' |')
     return '\n'.join(lines)
 
 

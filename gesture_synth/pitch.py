@@ -41,17 +41,28 @@ method behind Praat's ``To Pitch (ac)``, evaluated on the same frame:
 * τ* is YIN's dip where d' reaches the threshold; elsewhere the peak of s with the best
   ``s + octave_cost · log2(f)`` among the peaks nearest the lowest dips of d' (a short
   search instead of the whole autocorrelation, which would double the cost);
-* a frame is voiced when ``s(τ*) > θ_v + max(0, 2 − A / (θ_s / (1 + θ_v)))``, with θ_v the
-  voicing threshold, θ_s the silence threshold and A the frame's local peak amplitude
-  (mean-removed, windowed, within half a longest period of the centre): Praat's strength of
-  the unvoiced candidate. Praat divides A by the peak of the whole recording; a decision
-  that must not look ahead (streaming = batch) divides by full scale instead, so quiet
-  recordings come out less voiced than in Praat: normalise a quiet input's level first.
+* a frame is voiced when ``s(τ*) > θ_v + max(0, 2 − A / (θ_s P_k / (1 + θ_v)))``, with
+  θ_v the voicing threshold, θ_s the silence threshold and A the frame's local peak
+  amplitude (mean-removed, windowed, within half a longest period of the centre): Praat's
+  strength of the unvoiced candidate.
+
+**Level.** Praat takes θ_s of the peak of the whole recording, which a stream cannot know in
+advance. Here P_k is the *running peak*: the largest |y| from the first sample to the end of
+frame k's window, and at least ``PEAK_FLOOR`` (0.01, −40 dBFS). It needs no lookahead, so a
+stream that carries this one number across chunks reproduces the batch exactly, and the
+decisions do not depend on the input's gain wherever the running peak is above the floor
+(espeak-ng speech at 1×, 0.25× and 0.1× gives the same voicing). The floor keeps digital
+silence, dither and hum unvoiced while a stream has not yet carried speech: a frame whose
+local peak stays below θ_s · PEAK_FLOOR (−70 dBFS) is never voiced. Until the input reaches
+its loudest, P_k is below Praat's peak and quiet frames (breath, room noise with a period)
+can come out voiced where Praat calls them unvoiced; a single click louder than the speech
+lowers the voicing of everything after it, as it does in Praat.
 
 Praat then smooths the decisions with a Viterbi path over the candidates, but scales its
 transition costs by 10 ms / time step, so at the 25 ms step they are small (a voicing
-switch costs 0.056). Every decision here stays local to its frame, so a stream that keeps
-less than one window of audio reproduces it exactly.
+switch costs 0.056). Every decision here depends on its own frame and the running peak
+only, so a stream that keeps less than one window of audio and that peak reproduces it
+exactly.
 """
 
 import dataclasses
@@ -74,8 +85,13 @@ FMAX_HZ = 500.0
 THRESHOLD = 0.1
 #: Least autocorrelation strength of a voiced frame, θ_v (Praat's default, Boersma 1993).
 VOICING_THRESHOLD = 0.45
-#: Peak amplitude, relative to full scale, below which frames turn unvoiced, θ_s (Praat's).
+#: Peak amplitude, relative to the running peak of the input, below which frames turn
+#: unvoiced, θ_s (Praat's, relative to the recording's peak).
 SILENCE_THRESHOLD = 0.03
+#: Least running peak [fraction of full scale] that θ_s is taken of (−40 dBFS): frames whose
+#: local peak stays below θ_s × PEAK_FLOOR (−70 dBFS) are never voiced, so that digital
+#: silence, dither or hum of a stream that has not yet carried speech stay unvoiced.
+PEAK_FLOOR = 0.01
 #: Strength bonus per octave of frequency when choosing among periods (Praat's default).
 OCTAVE_COST = 0.01
 #: How many of the lowest dips of d' seed the search for τ* where none reaches the threshold.
@@ -137,7 +153,7 @@ def validate_pitch_args(sr: int, fmin: float, fmax: float, threshold: float,
                              'Praat uses 0.45')
     if not 0 <= silence_threshold < 1:
         raise ParameterError(f'silence_threshold={silence_threshold} must be in [0, 1) of '
-                             'full scale; Praat uses 0.03')
+                             'the running peak; Praat uses 0.03')
     if not 0 < win_length < frame_length:
         raise ParameterError(f'win_length={win_length} must be in (0, frame_length='
                              f'{frame_length}); use frame_length // 2')
@@ -333,10 +349,13 @@ def _lowest_dips(cmnd, tau_min, out):
 
 @numba.njit(cache=True)
 def _yin_decide(diff, y, hop, tau_min, threshold, voicing, silence, octave_cost, sr,
-                window, window_ac, half_peak, n_candidates, period_min, period_max):
+                window, window_ac, half_peak, n_candidates, period_min, period_max,
+                peak_before, peak_floor):
     """Per frame: d'(τ), τ*, f0, eq. 3's confidence, the strength s(τ*) and the voicing.
 
-    The refined period is clipped to [period_min, period_max] = [sr/fmax, sr/fmin].
+    The refined period is clipped to [period_min, period_max] = [sr/fmax, sr/fmin]. The
+    silence level of frame k is ``silence · max(P_k, peak_floor)``, P_k the largest of
+    peak_before and |y| up to the end of frame k's window.
     """
     n, m = diff.shape
     tau_max = m - 1
@@ -349,8 +368,12 @@ def _yin_decide(diff, y, hop, tau_min, threshold, voicing, silence, octave_cost,
     xw = np.empty(len(window))
     cache = np.empty(m + 1)
     dips = np.empty(n_candidates, dtype=np.int64)
-    level = silence / (1.0 + voicing)
+    running, scanned = peak_before, 0
     for k in range(n):
+        for j in range(scanned, k * hop + len(window)):
+            running = max(running, abs(y[j]))
+        scanned = k * hop + len(window)
+        level = silence * max(running, peak_floor) / (1.0 + voicing)
         _cmnd(diff[k], cmnd)
         best = -1
         for tau in range(tau_min, m):
@@ -400,7 +423,7 @@ def _yin_decide(diff, y, hop, tau_min, threshold, voicing, silence, octave_cost,
 def yin(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ,
         fmax: float = FMAX_HZ, threshold: float = THRESHOLD,
         voicing_threshold: float = VOICING_THRESHOLD,
-        silence_threshold: float = SILENCE_THRESHOLD,
+        silence_threshold: float = SILENCE_THRESHOLD, running_peak: float = 0.0,
         frame_length: int = FRAME_LENGTH, hop_length: int = HOP_LENGTH,
         win_length: int | None = None) -> PitchTrack:
     """Track the fundamental frequency of y with YIN, one value per prosody frame.
@@ -419,8 +442,13 @@ def yin(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ,
     voicing_threshold : float
         θ_v, the least strength s(τ*) of a voiced frame (Praat: 0.45).
     silence_threshold : float
-        θ_s, peak amplitude [fraction of full scale] around which frames turn unvoiced
-        (Praat: 0.03 of the recording's peak); 0 switches the level gate off.
+        θ_s, local peak amplitude around which frames turn unvoiced, as a fraction of the
+        running peak: the largest |y| up to the end of the frame's window, at least
+        ``PEAK_FLOOR`` (Praat: 0.03 of the whole recording's peak); 0 switches the level
+        gate off.
+    running_peak : float
+        Largest |sample| of the audio before y, for a stream that analyses it in pieces
+        (:class:`prosody_stream.StreamingProsody`); 0 for a whole recording.
     frame_length, hop_length : int
         Analysis window and hop [samples]; frame k = ``y[k·hop : k·hop + frame_length]``.
     win_length : int, optional
@@ -439,6 +467,9 @@ def yin(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ,
     y = np.asarray(y)
     if y.ndim != 1:
         raise ParameterError(f'y must be mono [shape=(n_samples,)], got shape {y.shape}')
+    if not (np.isfinite(running_peak) and running_peak >= 0):
+        raise ParameterError(f'running_peak={running_peak} must be a finite |sample| >= 0; '
+                             'use 0 for a whole recording')
     tau_min, tau_max = lag_range(sr, fmin, fmax)
     n_frames = n_prosody_frames(len(y), frame_length=frame_length, hop_length=hop_length)
     diff = difference_function(y, n_frames, tau_max=tau_max, frame_length=frame_length,
@@ -447,5 +478,6 @@ def yin(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ,
     f0, lag, conf, strength, voiced = _yin_decide(
         diff, np.asarray(y, dtype=np.float64), hop_length, tau_min, float(threshold),
         float(voicing_threshold), float(silence_threshold), OCTAVE_COST, float(sr), window,
-        window_ac, tau_max // 2 + 1, N_CANDIDATES, sr / fmax, sr / fmin)
+        window_ac, tau_max // 2 + 1, N_CANDIDATES, sr / fmax, sr / fmin,
+        float(running_peak), PEAK_FLOOR)
     return PitchTrack(f0_hz=f0, lag=lag, confidence=conf, strength=strength, voiced=voiced)

@@ -145,7 +145,7 @@ def extract_frames(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ
                    fmax: float = FMAX_HZ, threshold: float = THRESHOLD,
                    voicing_threshold: float = VOICING_THRESHOLD,
                    silence_threshold: float = SILENCE_THRESHOLD,
-                   first_frame: int = 0) -> ProsodyFrames:
+                   running_peak: float = 0.0, first_frame: int = 0) -> ProsodyFrames:
     """Compute the raw prosody frames of mono audio y.
 
     Parameters
@@ -160,9 +160,12 @@ def extract_frames(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ
         YIN's absolute threshold on d'(τ) (choice of the period τ*).
     voicing_threshold, silence_threshold : float
         The voicing decision (:func:`pitch.yin`): least autocorrelation strength (0.45)
-        and the peak amplitude [fraction of full scale] around which frames turn
-        unvoiced (0.03). The level gate is absolute, so that a stream needs no lookahead:
-        pass ``0.03 * peak`` to reproduce Praat on a quiet recording offline.
+        and the local peak amplitude around which frames turn unvoiced (0.03), as a
+        fraction of the running peak (the largest |y| so far, at least
+        ``pitch.PEAK_FLOOR``): causal, so that a stream needs no lookahead, and
+        independent of the input's level.
+    running_peak : float
+        Largest |sample| before y on the stream (0 for a whole recording).
     first_frame : int
         Index of y's first frame on the stream's grid (only shifts ``time_s``).
 
@@ -178,7 +181,8 @@ def extract_frames(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ
     frame_length, hop_length = frame_grid(sr)
     track = yin(y, sr=sr, fmin=fmin, fmax=fmax, threshold=threshold,
                 voicing_threshold=voicing_threshold, silence_threshold=silence_threshold,
-                frame_length=frame_length, hop_length=hop_length)
+                running_peak=running_peak, frame_length=frame_length,
+                hop_length=hop_length)
     n = len(track.f0_hz)
     times = ((first_frame + np.arange(n)) * hop_length + frame_length / 2.0) / sr
     return ProsodyFrames(time_s=times,

@@ -18,7 +18,9 @@
 chunk completes, identical (to rounding) to :func:`prosody.extract_frames` on the whole
 concatenated audio: frame k needs samples ``[k·hop, k·hop + window)`` and no padding, and
 the same kernels run on the same samples. Only the samples not yet consumed by a frame are
-kept (fewer than one window, in a fixed buffer), so memory does not grow with the stream.
+kept (fewer than one window, in a fixed buffer), so memory does not grow with the stream;
+the voicing's silence level is taken of the running peak (:mod:`gesture_synth.pitch`), one
+number carried from chunk to chunk.
 Input must already be mono at ``WORKING_SR``: the prosody node resamples before pushing.
 
 The eq. 4 features need a normalisation that cannot see the future. :class:`RunningNorm`
@@ -36,7 +38,8 @@ import numba
 import numpy as np
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.pitch import FMAX_HZ, FMIN_HZ, THRESHOLD
+from gesture_synth.pitch import (FMAX_HZ, FMIN_HZ, SILENCE_THRESHOLD, THRESHOLD,
+                                 VOICING_THRESHOLD)
 from gesture_synth.prosody import (DELTA_WIDTH, STD_FLOOR, NormStats, ProsodyFrames,
                                    delta_valid, extract_frames, frame_grid)
 from gesture_synth.rhythm import RhythmEnvelope
@@ -145,18 +148,28 @@ class StreamingProsody:
     ----------
     sr : int
         Input rate; must be ``WORKING_SR`` (resample before pushing).
-    fmin, fmax, threshold
-        As :func:`prosody.extract_frames`.
+    fmin, fmax, threshold, voicing_threshold, silence_threshold
+        As :func:`prosody.extract_frames`; the silence threshold is taken of the peak of
+        everything pushed so far, which the stream carries across chunks.
     prior, prior_weight_s, halflife_s
         Running normalisation, as :class:`RunningNorm`.
     delta_width : int
         Regression-delta half-width N: feature rows lag the frames by N frames.
     rhythm : bool
         Also stream the rhythm envelope (:meth:`take_envelope`).
+
+    Attributes
+    ----------
+    running_peak : float
+        Largest |sample| pushed so far, of which the voicing's silence level is taken. It
+        never decays, as Praat's peak of a whole recording: a click louder than the speech
+        keeps later quiet speech unvoiced until a new stream starts.
     """
 
     def __init__(self, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ,
                  fmax: float = FMAX_HZ, threshold: float = THRESHOLD,
+                 voicing_threshold: float = VOICING_THRESHOLD,
+                 silence_threshold: float = SILENCE_THRESHOLD,
                  prior: NormStats | None = None, prior_weight_s: float = PRIOR_WEIGHT_S,
                  halflife_s: float | None = HALFLIFE_S, delta_width: int = DELTA_WIDTH,
                  rhythm: bool = True):
@@ -166,12 +179,18 @@ class StreamingProsody:
         if not (isinstance(delta_width, (int, np.integer)) and delta_width >= 1):
             raise ParameterError(f'delta_width={delta_width!r} must be an int >= 1, e.g. 2')
         self.sr, self.fmin, self.fmax, self.threshold = sr, fmin, fmax, threshold
+        self.voicing_threshold, self.silence_threshold = voicing_threshold, silence_threshold
         self.delta_width = int(delta_width)
         self.frame_length, self.hop_length = frame_grid(sr)
-        extract_frames(np.zeros(self.frame_length), sr=sr, fmin=fmin, fmax=fmax,
-                       threshold=threshold)  # validates the arguments once
+        self._pitch_args = dict(sr=sr, fmin=fmin, fmax=fmax, threshold=threshold,
+                                voicing_threshold=voicing_threshold,
+                                silence_threshold=silence_threshold)
+        extract_frames(np.zeros(self.frame_length), **self._pitch_args)  # validates once
         self._buf = np.zeros(self.frame_length)
         self._fill = 0
+        # Largest |sample| pushed so far: a buffered sample lies inside the window of the
+        # next frame, whose running peak in the batch includes it anyway.
+        self.running_peak = 0.0
         self.n_frames = 0
         self._norm = RunningNorm(prior=prior, prior_weight_s=prior_weight_s,
                                  halflife_s=halflife_s)
@@ -188,10 +207,12 @@ class StreamingProsody:
         if self._fill + len(x) < self.frame_length:
             self._buf[self._fill:self._fill + len(x)] = x
             self._fill += len(x)
+            self.running_peak = max(self.running_peak, float(np.abs(x).max(initial=0.0)))
             return _EMPTY
         work = np.concatenate([self._buf[:self._fill], x])
-        frames = extract_frames(work, sr=self.sr, fmin=self.fmin, fmax=self.fmax,
-                                threshold=self.threshold, first_frame=self.n_frames)
+        frames = extract_frames(work, running_peak=self.running_peak,
+                                first_frame=self.n_frames, **self._pitch_args)
+        self.running_peak = max(self.running_peak, float(np.abs(x).max()))
         rest = work[len(frames) * self.hop_length:]
         self._fill = len(rest)
         self._buf[:self._fill] = rest

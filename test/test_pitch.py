@@ -16,12 +16,13 @@
 
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 
 from conftest import espeak
 from gesture_synth.audio_io import load_audio
 from gesture_synth.errors import ParameterError
-from gesture_synth.pitch import difference_function, hann_window, lag_range, yin
+from gesture_synth.pitch import (PEAK_FLOOR, SILENCE_THRESHOLD, difference_function,
+                                 hann_window, lag_range, yin)
 from gesture_synth.timing import FRAME_LENGTH, HOP_LENGTH, prosody_frame_times
 
 SR = 16000
@@ -191,10 +192,40 @@ def test_voicing_needs_periodicity_and_level(rng):
     assert yin(tone).voiced.all() and (yin(tone).strength > 0.95).all()
     noisy = tone + 0.15 * rng.standard_normal(SR)   # about 6 dB SNR: voiced to Praat
     assert yin(noisy).voiced.mean() > 0.9
-    quiet = 0.01 * tone / np.abs(tone).max()         # peak below the 0.03 silence level
-    assert not yin(quiet).voiced.any()
-    assert yin(quiet, silence_threshold=0.0).voiced.all()
-    assert_allclose(yin(quiet, silence_threshold=0.0).f0_hz, 150.0, rtol=0.01)
+    after_loud = np.concatenate([tone, 0.01 * tone])   # 1 % of the running peak, < 3 %
+    track = yin(after_loud)
+    assert track.voiced[:38].all() and not track.voiced[42:].any()
+    assert yin(after_loud, silence_threshold=0.0).voiced.all()
+    assert_allclose(yin(after_loud, silence_threshold=0.0).f0_hz, 150.0, rtol=0.01)
+
+
+def test_silence_level_is_relative_to_the_running_peak():
+    tone = harmonic(150.0)
+    loud = yin(tone)
+    for gain in (0.25, 0.1, 0.02, 0.003):   # peak down to −50 dBFS, below PEAK_FLOOR
+        quiet = yin(gain * tone)
+        assert_array_equal(quiet.voiced, loud.voiced)
+        assert_allclose(quiet.f0_hz, loud.f0_hz, rtol=1e-9)
+    # causal: quiet before loud is judged by the peak so far (Praat would gate it)
+    before_loud = yin(np.concatenate([0.01 * tone, tone]))
+    assert before_loud.voiced.all()
+    # a stream's earlier peak counts as if its samples were in y
+    assert not yin(0.01 * tone, running_peak=1.0).voiced.any()
+    with pytest.raises(ParameterError, match='running_peak'):
+        yin(tone, running_peak=-1.0)
+
+
+@pytest.mark.parametrize('what', ['noise', 'tone', 'hum', 'dither'])
+def test_minus_90_dbfs_stays_unvoiced(rng, what):
+    """The running peak is floored at PEAK_FLOOR: a quiet stream is not all voice."""
+    level = 10 ** (-90 / 20)
+    t = np.arange(10 * SR) / SR
+    y = {'noise': level * rng.standard_normal(len(t)),
+         'tone': level * harmonic(150.0, 10.0) / np.abs(harmonic(150.0, 0.1)).max(),
+         'hum': level * np.sin(2 * np.pi * 60.0 * t),
+         'dither': rng.integers(-1, 2, len(t)) / 32768.0}[what]
+    assert not yin(y).voiced.any()
+    assert 20 * np.log10(PEAK_FLOOR * SILENCE_THRESHOLD) > -71   # the gate: −70 dBFS
 
 
 @pytest.mark.parametrize('kwargs,match', [
@@ -232,12 +263,27 @@ ESPEAK_TEXT = {
 }
 
 
+@pytest.fixture(scope='module')
+def espeak_voice(tmp_path_factory):
+    """Return a function: (voice, pitch) -> the espeak-ng sentence at 16 kHz, made once."""
+    made = {}
+
+    def speech(voice, pitch):
+        if (voice, pitch) not in made:
+            path = tmp_path_factory.mktemp('espeak') / 'speech.wav'
+            espeak(path, ESPEAK_TEXT[voice.split('+')[0]], voice=voice, speed=150,
+                   pitch=pitch)
+            made[voice, pitch] = load_audio(path)[0]
+        return made[voice, pitch]
+    return speech
+
+
+@pytest.mark.parametrize('gain', [1.0, 0.25, 0.1])
 @pytest.mark.parametrize('voice,pitch', [('en-us', 50), ('en-gb', 20), ('de', 70),
                                          ('fr', 35), ('es', 85), ('en-us+f3', 60)])
-def test_voicing_agrees_with_praat_on_espeak(tmp_path, voice, pitch):
-    path = espeak(tmp_path / 'speech.wav', ESPEAK_TEXT[voice.split('+')[0]], voice=voice,
-                  speed=150, pitch=pitch)
-    clip, praat_f0 = praat_on_our_grid(load_audio(path)[0])
+def test_voicing_agrees_with_praat_on_espeak(espeak_voice, voice, pitch, gain):
+    """Praat's silence level is relative to the recording's peak; ours to the running peak."""
+    clip, praat_f0 = praat_on_our_grid(gain * espeak_voice(voice, pitch))
     error, gross = voicing_scores(yin(clip), praat_f0)
     assert error <= MAX_VOICING_ERROR
     assert gross < MAX_GROSS_ERROR

@@ -131,13 +131,18 @@ def test_concatenate_empty():
 
 def test_voicing_thresholds_reach_the_tracker(rng):
     t = np.arange(16000) / 16000
-    quiet = 0.01 * np.sin(2 * np.pi * 150 * t)    # peak below the 0.03 silence threshold
-    assert not extract_frames(quiet).voiced.any()
-    frames = extract_frames(quiet, silence_threshold=0.0)
+    quiet = 0.01 * np.sin(2 * np.pi * 150 * t)    # 1 % of the peak before it: below 3 %
+    assert extract_frames(quiet).voiced.all()     # alone, it is its own peak
+    assert not extract_frames(quiet, running_peak=1.0).voiced.any()
+    frames = extract_frames(quiet, running_peak=1.0, silence_threshold=0.0)
     assert frames.voiced.all()
     assert_allclose(frames.f0_hz, 150.0, rtol=0.01)
+    assert extract_frames(quiet, running_peak=0.2).voiced.all()             # 5 % > 3 %
+    assert not extract_frames(quiet, running_peak=0.2, silence_threshold=0.1).voiced.any()
     noisy = 10 * quiet + 0.05 * rng.standard_normal(len(t))   # strength 0.6-0.75
     assert extract_frames(noisy).voiced.all()
     assert not extract_frames(noisy, voicing_threshold=0.95).voiced.any()
     with pytest.raises(ParameterError, match='voicing_threshold'):
         extract_frames(quiet, voicing_threshold=0.0)
+    with pytest.raises(ParameterError, match='running_peak'):
+        extract_frames(quiet, running_peak=np.nan)

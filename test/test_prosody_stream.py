@@ -18,7 +18,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 
 from gesture_synth.audio_io import load_speech
 from gesture_synth.errors import ParameterError
@@ -35,11 +35,17 @@ def speech(sentence_wav):
 
 
 def stream(y, chunk, **kwargs):
-    """Push y in chunks; return (frames, feature rows, envelope, the streamer)."""
+    """Push y in chunks; return (frames, feature rows, envelope, the streamer).
+
+    chunk is a size, or an array of sizes for chunks of varying length.
+    """
     s = StreamingProsody(**kwargs)
     frames, rows = [], []
-    for i in range(0, len(y), chunk):
-        new = s.push(y[i:i + chunk])
+    edges = (range(0, len(y), chunk) if np.isscalar(chunk)
+             else np.r_[0, np.cumsum(chunk)[np.cumsum(chunk) < len(y)]])
+    ends = list(edges[1:]) + [len(y)]
+    for i, j in zip(edges, ends):
+        new = s.push(y[i:j])
         frames.append(new)
         rows.append(s.features(new))
         assert s._fill < s.frame_length and s._buf.shape == (s.frame_length,)
@@ -59,6 +65,48 @@ def test_stream_equals_batch(speech, chunk):
     assert rows.shape == (len(batch), 6) and s.n_features == len(batch)
     assert_allclose(rows, running_features(batch), rtol=0, atol=1e-9)
     assert_allclose(env, rhythm_envelope(y)[0], rtol=0, atol=1e-12)
+
+
+def assert_frames_equal(got, want):
+    """Assert that two ProsodyFrames agree, the voicing exactly."""
+    assert len(got) == len(want)
+    assert_array_equal(got.voiced, want.voiced)
+    for field in dataclasses.fields(ProsodyFrames):
+        assert_allclose(getattr(got, field.name), getattr(want, field.name),
+                        rtol=0, atol=1e-6)
+
+
+@pytest.fixture
+def changing_level(speech):
+    """Return the sentence at 0.05×, then 1×, then 0.02×: the running peak steps up mid-way."""
+    gain = np.repeat([0.05, 1.0, 0.02], [16000, 16000, 16000])
+    return speech * gain
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_random_chunks_carry_the_running_peak(changing_level, seed):
+    y = changing_level
+    batch = extract_frames(y)
+    sizes = np.random.default_rng(seed).integers(1, 3000, size=len(y))
+    frames, _, _, s = stream(y, sizes, rhythm=False)
+    assert_frames_equal(frames, batch)
+    assert s.running_peak == np.abs(y).max()
+    # the carried peak matters: the 0.02× part alone would be its own peak
+    tail = extract_frames(y[32000:])
+    assert batch.voiced[-len(tail):].sum() < 0.5 * tail.voiced.sum()
+    # and the 0.05× start is judged by itself, as the sentence at full level
+    start = extract_frames(y[:16000] / 0.05)
+    assert np.mean(batch.voiced[:len(start)] != start.voiced) < 0.01
+
+
+def test_voicing_thresholds_pass_through(changing_level, rng):
+    kwargs = {'voicing_threshold': 0.7, 'silence_threshold': 0.1}
+    batch = extract_frames(changing_level, **kwargs)
+    frames, _, _, s = stream(changing_level, rng.integers(1, 2000, size=len(changing_level)),
+                             rhythm=False, **kwargs)
+    assert_frames_equal(frames, batch)
+    assert (s.voicing_threshold, s.silence_threshold) == (0.7, 0.1)
+    assert batch.voiced.sum() < extract_frames(changing_level).voiced.sum()
 
 
 def test_feature_rows_lag_by_the_delta_width(speech):
@@ -101,6 +149,8 @@ def test_halflife_forgets(rng):
     ({'delta_width': 0}, 'delta_width'),
     ({'fmin': 10.0}, 'fmin'),
     ({'halflife_s': -1.0}, 'halflife_s'),
+    ({'voicing_threshold': 1.5}, 'voicing_threshold'),
+    ({'silence_threshold': -0.1}, 'silence_threshold'),
 ])
 def test_bad_arguments(kwargs, match):
     with pytest.raises(ParameterError, match=match):
