@@ -48,6 +48,8 @@ COMMANDS = {
                    'write a performance as a rosbag2 (MCAP) that ros2 bag play and Foxglove read'),
     'dxl-emulator': ('gesture_synth.commands', 'cmd_dxl_emulator',
                      'emulate the Dynamixel servos of a configuration on a pseudo-terminal'),
+    'say': ('gesture_synth.commands', 'cmd_say',
+            'say a text (espeak-ng or any TTS) with arm gestures: MP4 with sound, BVH, CSV'),
 }
 
 

@@ -264,3 +264,16 @@ def cmd_dxl_emulator(args) -> int:
     """Serve emulated servos on a pseudo-terminal until Ctrl-C."""
     from .dynamixel.emulator import main_emulator
     return main_emulator(args)
+
+
+# -- say --------------------------------------------------------------------------------
+def args_say(p) -> None:
+    """Options of ``gesture-synth say``."""
+    from .say import add_arguments
+    add_arguments(p)
+
+
+def cmd_say(args) -> int:
+    """Speak texts (or take another TTS's WAVs) and write them with gestures."""
+    from .say import main
+    return main(args)

@@ -59,11 +59,14 @@ class Utterance:
         the end of the speech; uniform steps.
     segments : list of (state, start_frame, n_frames)
         The decoded gesture phrases (25 ms frames), for display.
+    planned : Trajectory, optional
+        The plan in the model's own channels (BVH Euler angles), before retargeting.
     """
 
     speech: object
     motion: Trajectory
     segments: list = field(default_factory=list)
+    planned: Trajectory = None
 
     @property
     def duration_s(self) -> float:
@@ -109,7 +112,7 @@ class UtterancePlanner:
         if self.retarget is not None:
             traj = self.retarget.apply(traj)
         return Utterance(speech, on_grid(traj, speech.duration_s, self.synth.fps),
-                         list(plan.segments))
+                         list(plan.segments), plan.trajectory)
 
 
 def on_grid(traj: Trajectory, duration_s: float, fps: float) -> Trajectory:

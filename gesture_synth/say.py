@@ -1,0 +1,151 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``gesture-synth say``: text (or another TTS's WAV) in, speech with arm gestures out.
+
+Each text is spoken by the TTS front end (:mod:`gesture_synth.tts`, espeak-ng by default),
+planned whole (:class:`gesture_synth.utterances.UtterancePlanner`) and put on an
+:class:`~gesture_synth.utterances.UtteranceQueue` one after the other, with rest between;
+the timeline is then written as a video with the sound (:func:`gesture_synth.render.
+render_video`), as BVH on the model's skeleton, as CSV of the robot's joint angles, and as
+the WAV of the speech. Audio and motion of each utterance start at the same instant.
+"""
+
+import logging
+import pathlib
+
+import numpy as np
+
+from .errors import ParameterError
+from .timing import HOP_S
+from .trajectory import Trajectory
+
+log = logging.getLogger(__name__)
+
+
+def add_arguments(p) -> None:
+    """Options of ``gesture-synth say``."""
+    p.add_argument('text', nargs='*',
+                   help='what to say; several texts are said one after another')
+    p.add_argument('--wav', action='append', default=[], metavar='UTTERANCE.wav',
+                   help='an utterance another TTS wrote, instead of (or after) the texts '
+                        '(repeatable)')
+    p.add_argument('--voice', default='en-us',
+                   help='espeak-ng voice (`espeak-ng --voices`), default en-us')
+    p.add_argument('--rate', type=int, default=160, help='speaking rate [words/min]')
+    p.add_argument('--tts', default='espeak-ng',
+                   help='the TTS engine: espeak-ng, or "command:<command line>" with {text}, '
+                        '{wav}, {voice} fields (e.g. "command:pico2wave -w {wav} {text}")')
+    p.add_argument('-m', '--model', default=None, help='model file (default: the shipped one)')
+    p.add_argument('-o', '--output', default=None, help='MP4 video with the speech')
+    p.add_argument('--bvh', default=None, help='BVH on the model\'s skeleton')
+    p.add_argument('--csv', default=None, help='robot joint angles over time [rad]')
+    p.add_argument('--audio-out', default=None, metavar='SPEECH.wav',
+                   help='the speech track as WAV')
+    p.add_argument('--urdf', default=None, help='robot/avatar URDF (default: urdf/avatar.urdf)')
+    p.add_argument('--retarget', default=None,
+                   help='retargeting YAML (default: config/retarget.yaml)')
+    p.add_argument('--gap', type=float, default=0.3, help='rest between utterances [s]')
+    p.add_argument('--blend', type=float, default=0.4,
+                   help='time to rise from and return to rest [s]')
+    p.add_argument('--fps', type=float, default=30.0, help='video frame rate')
+    p.add_argument('--size', type=int, nargs=2, default=None, metavar=('W', 'H'),
+                   help='video frame size in pixels')
+    p.add_argument('--quiet', action='store_true', help='no progress bar')
+
+
+def speak_all(args) -> list:
+    """Return the Speech of every text (TTS) and every --wav, in order."""
+    from .tts import load_wav, make_engine
+    if not args.text and not args.wav:
+        raise ParameterError('Nothing to say: give a text ("Hello, I am your robot.") or '
+                             '--wav utterance.wav.')
+    speeches = []
+    if args.text:
+        engine = make_engine(args.tts, voice=args.voice, rate_wpm=args.rate)
+        speeches += [engine.synthesize(text) for text in args.text]
+    speeches += [load_wav(path) for path in args.wav]
+    return speeches
+
+
+def plan_timeline(speeches, planner, *, gap_s: float = 0.3, blend_s: float = 0.4):
+    """Plan every utterance and queue them from time 0; return the queue."""
+    from .utterances import UtteranceQueue
+    queue = UtteranceQueue(planner.joint_names, blend_s=blend_s, gap_s=gap_s, lead_s=0.0)
+    for speech in speeches:
+        queue.say(planner.plan(speech), now_s=0.0)
+    return queue
+
+
+def planned_timeline(queue, fps: float) -> Trajectory:
+    """Return the model-channel plans of the queue's items on one grid from 0 (for BVH).
+
+    Between utterances the pose moves linearly from one plan's last pose to the next's first.
+    """
+    parts = [(item.start_s, item.utterance.planned) for item in queue.items]
+    names = list(parts[0][1].joint_names)
+    times = np.concatenate([start + traj.times for start, traj in parts])
+    pos = np.concatenate([traj.positions for _, traj in parts])
+    keep = np.concatenate([[True], np.diff(times) > 1e-9])
+    grid = np.arange(int(np.floor(queue.end_s() * fps + 1e-9)) + 1) / fps
+    out = np.stack([np.interp(grid, times[keep], pos[keep, j]) for j in range(pos.shape[1])],
+                   axis=1)
+    return Trajectory(names, grid, out)
+
+
+def class_track(queue) -> list:
+    """Return every item's gesture segments on the timeline's 25 ms grid."""
+    out = []
+    for item in queue.items:
+        offset = int(round(item.start_s / HOP_S))
+        out += [(s, offset + a, n) for s, a, n in item.utterance.segments]
+    return out
+
+
+def main(args) -> int:
+    """Run ``gesture-synth say``."""
+    if not (args.output or args.bvh or args.csv or args.audio_out):
+        raise ParameterError('Say where to write it: -o out.mp4, --bvh, --csv or --audio-out.')
+    from .utterances import UtterancePlanner
+    speeches = speak_all(args)
+    planner = UtterancePlanner.load(args.model, urdf=args.urdf, retarget_config=args.retarget)
+    queue = plan_timeline(speeches, planner, gap_s=args.gap, blend_s=args.blend)
+    end = queue.end_s()
+    rate = speeches[0].sample_rate
+    audio = queue.mix(0.0, end, rate)
+    written = []
+    if args.audio_out:
+        import soundfile
+        soundfile.write(args.audio_out, audio, rate, subtype='PCM_16')
+        written.append(args.audio_out)
+    if args.csv:
+        from .outputs import write_csv_file
+        written.append(write_csv_file(queue.render(0.0, end, planner.synth.fps), args.csv))
+    if args.bvh:
+        from .outputs import SynthesisResult, write_bvh_file
+        synth = planner.synth
+        result = SynthesisResult(planned_timeline(queue, synth.fps), class_track(queue),
+                                 synth.fps, end, synth)
+        written.append(write_bvh_file(result, args.bvh))
+    if args.output:
+        from .render import render_video
+        motion = queue.render(0.0, end, max(args.fps, planner.synth.fps))
+        written.append(render_video(
+            [('speech + gestures', motion)], (audio, rate), args.output,
+            urdf=str(planner.retarget.urdf), fps=args.fps, size=args.size,
+            class_track=class_track(queue), class_names=list(planner.synth.model.class_names),
+            progress=not args.quiet))
+    print(f'{len(queue.items)} utterance(s), {end:.2f} s; audio and motion of each start '
+          'together -> ' + ', '.join(str(pathlib.Path(w)) for w in written))
+    return 0
