@@ -211,8 +211,13 @@ class StreamResampler:
     Output sample n is the one ``scipy.signal.resample_poly`` gives for the whole stream
     (Kaiser-windowed FIR of half length 10·max(up, down), beta 5, zero-phase): the filter's
     history is carried from chunk to chunk. The outputs that need samples not yet seen wait
-    for the next chunk (about 10 input samples: under a millisecond of delay).
+    for the next chunk (about 10 input samples: under a millisecond of delay). A chunk of
+    any length is filtered in blocks of about :attr:`BLOCK_ELEMENTS` products, so memory
+    beyond input and output stays a few MB.
     """
+
+    #: Filter products (outputs x taps) computed at once.
+    BLOCK_ELEMENTS = 1 << 18
 
     def __init__(self, native: int, sr: int = WORKING_SR):
         g = math.gcd(int(native), int(sr))
@@ -253,15 +258,20 @@ class StreamResampler:
         last = ((available - 1) * self.up - self.half) // self.down
         if limit is not None:
             last = min(last, limit - 1)
-        n = np.arange(self.n_out, last + 1)
-        if not len(n):
+        if last < self.n_out:
             return np.zeros(0, dtype=np.float32)
-        p = n * self.down + self.half
-        q, phase = p // self.up, p % self.up
-        idx = q[:, None] - np.arange(self.taps)[None, :] - self.first
-        y = np.einsum('nk,nk->n', self.poly[phase], self.buffer[idx])
+        y = np.empty(last + 1 - self.n_out, dtype=np.float32)
+        block = max(1, self.BLOCK_ELEMENTS // self.taps)     # outputs per block
+        k = np.arange(self.taps)[None, :]
+        for lo in range(self.n_out, last + 1, block):        # memory bounded by the block
+            n = np.arange(lo, min(lo + block, last + 1))
+            p = n * self.down + self.half
+            q, phase = p // self.up, p % self.up
+            idx = q[:, None] - k - self.first
+            y[lo - self.n_out:lo - self.n_out + len(n)] = np.einsum(
+                'nk,nk->n', self.poly[phase], self.buffer[idx])
         self.n_out = int(last) + 1
         drop = max(int(q[-1]) - self.taps + 1 - self.first, 0)   # no later output needs it
         self.buffer = self.buffer[drop:]
         self.first += drop
-        return y.astype(np.float32)
+        return y

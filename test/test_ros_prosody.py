@@ -53,6 +53,27 @@ def test_stream_resampler_equals_resample_poly(native, rng):
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)
 
 
+def test_stream_resampler_filters_a_huge_chunk_in_bounded_blocks(rng, monkeypatch):
+    import tracemalloc
+    from gesture_synth.audio_io import StreamResampler
+    x = rng.standard_normal(192_000)             # 384 KB of S16 after an audio_info of 1 kHz
+    want = scipy.signal.resample_poly(x[:3000], 16, 1)
+    monkeypatch.setattr(StreamResampler, 'BLOCK_ELEMENTS', 100)   # many small blocks
+    r = StreamResampler(1000)
+    got = np.concatenate([r.push(x[:3000]), r.flush()])
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)
+    monkeypatch.undo()
+    r = StreamResampler(1000)
+    tracemalloc.start()
+    try:
+        out = r.push(x)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert len(out) > 3_000_000
+    assert peak < 64e6                           # the 12 MB output and a few MB of blocks
+
+
 def _prime(spin, pub, empty, node) -> None:
     """Send empty chunks until the node has matched the publisher (it counts them as bad).
 

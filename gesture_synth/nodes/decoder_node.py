@@ -29,6 +29,10 @@ Resynchronisation: a frame gap (lost label messages) of up to ``max_gap_frames``
 with the last label (the envelope with zeros), so the decoder's clock stays right; a longer
 gap commits what the decoder holds and restarts it at the new frame. A new stream start stamp
 commits the old stream and starts afresh; the end-of-stream marker commits everything.
+Header fields are checked before anything is sized from them
+(:mod:`gesture_synth.nodes.messages`), labels against the model's; a message that fails is
+dropped with a throttled warning naming the field, and an unexpected error drops the stream,
+never the node.
 alpha, beta and amplitude may be changed while it runs; model, lag_s, urdf are read-only.
 """
 
@@ -220,10 +224,20 @@ class DecoderNode(Node):
             self._emit(self.live.flush(end_s=(self.next_frame - self.origin) * HOP_S))
         self.live, self.start_s = None, None
 
+    def _abandon(self) -> None:
+        """Drop the segment after an unexpected error: the next stream starts afresh."""
+        self.live, self.start_s = None, None
+        self.feed = EnvelopeFeed()
+
     def _on_labels(self, msg: Int32MultiArray) -> None:
-        with guarded(self.out.warn, 'prosody_labels'):
+        with guarded(self.out.warn, 'prosody_labels', self._abandon):
             try:
                 chunk = msg_to_labels(msg)
+                n_labels = int(self.synth.model.hsmm.n_labels)
+                if len(chunk.labels) and chunk.labels.max() >= n_labels:
+                    raise ParameterError(f'prosody_labels data[3:] has the label '
+                                         f'{chunk.labels.max()}; the model has labels '
+                                         f'0..{n_labels - 1}')
             except GestureSynthError:
                 self.stats['bad_messages'] += 1
                 raise
@@ -262,7 +276,7 @@ class DecoderNode(Node):
         self._emit(self.live.push(labels, self.feed.take()))
 
     def _on_envelope(self, msg: Float64MultiArray) -> None:
-        with guarded(self.out.warn, 'rhythm_envelope'):
+        with guarded(self.out.warn, 'rhythm_envelope', self._abandon):
             try:
                 chunk = msg_to_envelope(msg)
             except GestureSynthError:

@@ -27,6 +27,11 @@
 A message with n = 0 labels marks the end of the stream: the decoder commits what it holds.
 Consecutive messages of a stream continue each other's frame indices; a jump is a gap.
 
+Every header field is checked against what a real stream can hold before anything is sized
+from it: indices within :data:`MAX_STREAM_S` of stream, stamps from 0 to :data:`MAX_STAMP_S`
+(seconds that fit the messages' int32 with a day of stream after them), the envelope at
+:data:`ENVELOPE_RATE`. A field out of range is a :class:`ParameterError` naming it.
+
 ``rhythm_envelope`` (``std_msgs/Float64MultiArray``; float64 so that indices and stamps are
 exact)::
 
@@ -50,6 +55,26 @@ from ..errors import ParameterError
 HEADER = 3
 #: Two stream starts closer than this [s] are the same stream.
 SAME_START_S = 1e-6
+#: The longest stream [s] whose indices a message may carry (a day).
+MAX_STREAM_S = 24 * 3600.0
+#: Frames of 25 ms in the longest stream.
+MAX_FRAME = int(MAX_STREAM_S / 0.025)
+#: Rate of the rhythm envelope [Hz] (the layout carries nothing else).
+ENVELOPE_RATE = 80.0
+#: Envelope samples in the longest stream.
+MAX_ENVELOPE_INDEX = int(MAX_STREAM_S * ENVELOPE_RATE)
+#: Latest stream start stamp [s]: int32 seconds, with a day of stream and a minute of lag.
+MAX_STAMP_S = float(2 ** 31 - 1) - MAX_STREAM_S - 60.0
+#: Longest gap of the envelope [samples] filled with zeros (10 s, D_max); longer ones resync.
+MAX_FILL = int(10.0 * ENVELOPE_RATE)
+
+
+def check_stamp(stamp_s: float, what: str) -> float:
+    """Return ``stamp_s`` if it is a stream stamp (0..MAX_STAMP_S); else ParameterError."""
+    if not (np.isfinite(stamp_s) and 0.0 <= stamp_s <= MAX_STAMP_S):
+        raise ParameterError(f'{what} = {float(stamp_s):.9f} s is not a stream stamp '
+                             f'(0..{MAX_STAMP_S:.0f} s)')
+    return float(stamp_s)
 
 
 @dataclass
@@ -84,21 +109,36 @@ def _layout(label: str, n: int) -> MultiArrayLayout:
 def labels_to_msg(first: int, start_s: float, labels) -> Int32MultiArray:
     """Pack frame labels (first frame index ``first``) of the stream started at start_s."""
     labels = [int(v) for v in labels]
-    ns = int(round(start_s * 1e9))
+    check_stamp(start_s, 'stream start')
+    sec = int(np.floor(start_s))
+    nanosec = min(int(round((start_s - sec) * 1e9)), 999_999_999)
     msg = Int32MultiArray(layout=_layout('frame', len(labels)))
-    msg.data = [int(first), ns // 1_000_000_000, ns % 1_000_000_000] + labels
+    msg.data = [int(first), sec, nanosec] + labels
     return msg
 
 
 def msg_to_labels(msg: Int32MultiArray) -> LabelChunk:
     """Unpack a ``prosody_labels`` message; ParameterError if it is not in the layout."""
     data = np.asarray(msg.data, dtype=np.int64)
-    if msg.layout.data_offset != HEADER or len(data) < HEADER or data[0] < 0:
+    if msg.layout.data_offset != HEADER or len(data) < HEADER:
         raise ParameterError(f'prosody_labels message has data_offset '
                              f'{msg.layout.data_offset} and {len(data)} elements; expected '
                              f'data_offset {HEADER} and [first_frame >= 0, sec, nanosec, '
                              'labels...] (see gesture_synth.nodes.messages).')
-    return LabelChunk(int(data[0]), float(data[1]) + 1e-9 * float(data[2]), data[HEADER:])
+    n = len(data) - HEADER
+    if not 0 <= data[0] <= MAX_FRAME - n:
+        raise ParameterError(f'prosody_labels data[0] (first frame) = {data[0]} is beyond a '
+                             f'{MAX_STREAM_S / 3600:g} h stream (0..{MAX_FRAME - n})')
+    if not 0 <= data[2] < 1_000_000_000:
+        raise ParameterError(f'prosody_labels data[2] (nanosec) = {data[2]} is not in '
+                             '0..999999999')
+    start_s = check_stamp(float(data[1]) + 1e-9 * float(data[2]),
+                          'prosody_labels data[1:3] (stream start)')
+    labels = data[HEADER:]
+    if n and labels.min() < 0:
+        raise ParameterError(f'prosody_labels data[3:] has the label {labels.min()}; labels '
+                             'are >= 0')
+    return LabelChunk(int(data[0]), start_s, labels)
 
 
 def envelope_to_msg(first: int, rate: float, start_s: float, samples) -> Float64MultiArray:
@@ -112,20 +152,30 @@ def envelope_to_msg(first: int, rate: float, start_s: float, samples) -> Float64
 def msg_to_envelope(msg: Float64MultiArray) -> EnvelopeChunk:
     """Unpack a ``rhythm_envelope`` message; ParameterError if it is not in the layout."""
     data = np.asarray(msg.data, dtype=np.float64)
-    if (msg.layout.data_offset != HEADER or len(data) < HEADER or data[0] < 0
-            or not data[1] > 0 or not np.all(np.isfinite(data))):
+    if (msg.layout.data_offset != HEADER or len(data) < HEADER
+            or not np.all(np.isfinite(data))):
         raise ParameterError(f'rhythm_envelope message has data_offset '
                              f'{msg.layout.data_offset} and {len(data)} elements; expected '
                              f'data_offset {HEADER} and [first_sample >= 0, rate > 0, '
                              'start_s, samples...], all finite.')
-    return EnvelopeChunk(int(round(data[0])), float(data[1]), float(data[2]), data[HEADER:])
+    n = len(data) - HEADER
+    if not 0 <= data[0] <= MAX_ENVELOPE_INDEX - n:
+        raise ParameterError(f'rhythm_envelope data[0] (first sample) = {data[0]:g} is beyond '
+                             f'a {MAX_STREAM_S / 3600:g} h stream (0..{MAX_ENVELOPE_INDEX - n})')
+    if data[1] != ENVELOPE_RATE:
+        raise ParameterError(f'rhythm_envelope data[1] (rate) = {data[1]:g} Hz; the envelope '
+                             f'runs at {ENVELOPE_RATE:g} Hz')
+    start_s = check_stamp(data[2], 'rhythm_envelope data[2] (stream start)')
+    return EnvelopeChunk(int(round(data[0])), float(data[1]), start_s, data[HEADER:])
 
 
 class EnvelopeFeed:
     """Envelope samples of one stream, realigned by index: gaps zero-filled, repeats dropped.
 
     ``take()`` returns the samples since the last call, contiguous from ``origin`` (the
-    envelope index where the current decoder segment starts).
+    envelope index where the current decoder segment starts). Zero fills are at most
+    :data:`MAX_FILL` samples: a longer jump starts the feed again at the new index, so that
+    no index a message carries sizes an allocation.
     """
 
     def __init__(self, start_s: float = None, origin: int = 0):
@@ -136,6 +186,8 @@ class EnvelopeFeed:
     def add(self, chunk: EnvelopeChunk) -> int:
         """Add a chunk of the same stream; return the number of zero-filled samples."""
         samples, gap = np.asarray(chunk.samples, dtype=float), 0
+        if chunk.first - self.next > MAX_FILL:
+            self._pending, self.next = [], int(chunk.first)      # a jump: resync
         if chunk.first > self.next:
             gap = chunk.first - self.next
             self._pending.append(np.zeros(gap))
@@ -159,5 +211,7 @@ class EnvelopeFeed:
             self.next = int(origin)
         elif origin >= first:
             self._pending = [data[origin - first:]]
-        else:
+        elif first - origin <= MAX_FILL:
             self._pending = [np.zeros(first - origin), data]
+        else:                                       # nothing near origin: start afresh there
+            self.next = int(origin)

@@ -70,7 +70,7 @@ class PipelineNode(Node):
             warm_up(self.synth, label_lag, decode_lag, self.out.retarget)
         self.live, self.buffer = None, []
         self.stats = {'utterances': 0}
-        self.audio = AudioInput(self, self._on_samples, self._on_end)
+        self.audio = AudioInput(self, self._on_samples, self._on_end, self._abandon)
         self.get_logger().info(f'gesture_pipeline: {self.timing} timing, lag_s {self.lag_s:g} s')
 
     def _on_samples(self, start_s: float, samples: np.ndarray) -> None:
@@ -85,6 +85,9 @@ class PipelineNode(Node):
             self.out.selectors = [self.live.decoder.selector]
             self.out.next_phrase = 0
         self._emit(self.live.push(samples), start_s + self.lag_s)
+
+    def _abandon(self) -> None:
+        self.live, self.buffer = None, []
 
     def _emit(self, traj: Trajectory, stamp_s: float) -> None:
         self.out.publish(traj, stamp_s)

@@ -15,10 +15,12 @@
 """player_node: planned gesture trajectories in, a steady joint-state stream out.
 
 Subscribes ``gesture_trajectory`` (``trajectory_msgs/JointTrajectory`` with URDF joint names;
-header stamp = wall time of its first point) and publishes ``sensor_msgs/JointState`` on
-``joint_states`` at ``publish_rate_hz``: the queued motion sampled at the wall clock, the rest
-pose when idle, blended over ``blend_s`` and clamped to the URDF limits
-(:class:`gesture_synth.playback.TrajectoryPlayer` does all of that).
+header stamp = wall time of its first point, at most ``MAX_AHEAD_S`` ahead; the message is
+checked by :func:`~gesture_synth.nodes.ros_bridge.msg_to_trajectory` before it is queued)
+and publishes ``sensor_msgs/JointState`` on ``joint_states`` at ``publish_rate_hz``: the
+queued motion sampled at the wall clock, the rest pose when idle, blended over ``blend_s``
+and clamped to the URDF limits (:class:`gesture_synth.playback.TrajectoryPlayer` does all
+of that).
 """
 
 import sys
@@ -29,7 +31,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from ..errors import GestureSynthError
+from ..errors import GestureSynthError, ParameterError
 from ..kinematics import load_urdf
 from ..playback import TrajectoryPlayer
 from .ros_bridge import (JOINT_STATE_QOS, TRAJECTORY_QOS, bridge_logging, describe,
@@ -37,6 +39,8 @@ from .ros_bridge import (JOINT_STATE_QOS, TRAJECTORY_QOS, bridge_logging, descri
 
 RATE_RANGE = (1.0, 1000.0)
 BLEND_RANGE = (0.0, 10.0)
+#: A trajectory may start at most this long after now [s] (lag_s is at most 10 s).
+MAX_AHEAD_S = 60.0
 
 
 class PlayerNode(Node):
@@ -112,16 +116,24 @@ class PlayerNode(Node):
         self._pub.publish(joint_state_msg(self.player.joint_names, self.player.sample(t), t,
                                           self.get_parameter('frame_id').value))
 
+    def _warn(self, text: str) -> None:
+        self.get_logger().warning(
+            text, throttle_duration_sec=float(self.get_parameter('warn_period_s').value))
+
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         try:
             traj, start = msg_to_trajectory(msg)
+            now = self._now_s()
             if start == 0.0:
-                start = self._now_s()   # an unstamped trajectory plays at once
+                start = now             # an unstamped trajectory plays at once
+            if start - now > MAX_AHEAD_S:
+                raise ParameterError(f'JointTrajectory header.stamp is {start - now:.0f} s '
+                                     f'ahead of now; at most {MAX_AHEAD_S:g} s.')
             self.player.enqueue(traj, start)
         except GestureSynthError as exc:
-            self.get_logger().warning(
-                f'ignored a gesture_trajectory: {exc}',
-                throttle_duration_sec=float(self.get_parameter('warn_period_s').value))
+            self._warn(f'ignored a gesture_trajectory: {exc}')
+        except Exception as exc:  # no exception type may kill a callback
+            self._warn(f'ignored a gesture_trajectory: unexpected {type(exc).__name__}: {exc}')
 
     def _on_parameters(self, params) -> SetParametersResult:
         for p in params:

@@ -52,7 +52,7 @@ from ..errors import AudioError, GestureSynthError, ParameterError
 from ..live import LiveProsody, split_lag
 from ..synthesizer import Synthesizer
 from ..timing import WORKING_SR
-from .messages import envelope_to_msg, labels_to_msg
+from .messages import check_stamp, ENVELOPE_RATE, envelope_to_msg, labels_to_msg
 from .ros_bridge import (bridge_logging, describe, from_time_msg, LATCHED_QOS, run,
                          unbridge_logging)
 
@@ -62,8 +62,6 @@ AUDIO_SUB_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
 #: Labels and envelope: every frame matters; reliable, 10 s of 20 ms chunks in flight.
 PROSODY_QOS = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST)
-#: Envelope rate of the live prosody [Hz].
-ENVELOPE_RATE = 80.0
 #: coding_format values of AudioInfo that mean raw PCM.
 RAW_CODINGS = ('', 'wave', 'wav', 'raw', 'pcm')
 LAG_RANGE = (0.2, 10.0)
@@ -74,11 +72,12 @@ class AudioInput:
 
     Declares the audio parameters on ``node``, subscribes ``audio`` and ``audio_info``, and
     calls ``on_samples(start_s, samples at 16 kHz)`` per chunk and ``on_end(start_s)`` at
-    the end of each stream.
+    the end of each stream; ``on_abandon()`` when an unexpected error drops the stream.
     """
 
-    def __init__(self, node: Node, on_samples, on_end):
+    def __init__(self, node: Node, on_samples, on_end, on_abandon=None):
         self.node, self.on_samples, self.on_end = node, on_samples, on_end
+        self.on_abandon = on_abandon
         d = node.declare_parameter
         d('stamped', True, describe('audio is AudioDataStamped (true) or AudioData (false); '
                                     'read-only.', read_only=True))
@@ -97,7 +96,8 @@ class AudioInput:
         if not node.has_parameter('warn_period_s'):
             d('warn_period_s', 2.0, describe('Shortest time between two warnings of a kind [s].',
                                              lo=0.0, hi=60.0))
-        self.stats = {'chunks': 0, 'bad_messages': 0, 'gaps': 0, 'streams': 0, 'ended': 0}
+        self.stats = {'chunks': 0, 'bad_messages': 0, 'gaps': 0, 'streams': 0, 'ended': 0,
+                      'dropouts': 0}
         self.format = None                  # (rate, channels, sample_format) from audio_info
         self.start_s = None                 # stream start stamp [s]; None: no stream
         self.resampler = None
@@ -156,7 +156,7 @@ class AudioInput:
     def _on_audio(self, msg) -> None:
         bad = self.stats['bad_messages']
         self.stats['bad_messages'] += 1        # undone below unless the chunk failed
-        with guarded(self.warn, 'dropped an audio chunk'):
+        with guarded(self.warn, 'dropped an audio chunk', self.abandon_stream):
             self._take(msg)
             self.stats['bad_messages'] = bad
 
@@ -165,8 +165,13 @@ class AudioInput:
         if len(data) == 0:
             raise AudioError('the chunk is empty')
         rate, channels, sample_format = self.current_format()
-        x = pcm_to_float(bytes(data), sample_format, channels)
-        stamp = from_time_msg(msg.header.stamp) if hasattr(msg, 'header') else 0.0
+        stamp = 0.0
+        if hasattr(msg, 'header'):
+            if not 0 <= msg.header.stamp.nanosec < 1_000_000_000:
+                raise AudioError(f'header.stamp.nanosec = {msg.header.stamp.nanosec} is not '
+                                 'in 0..999999999')
+            stamp = check_stamp(from_time_msg(msg.header.stamp), 'header.stamp')
+        x = self._dropouts(pcm_to_float(bytes(data), sample_format, channels))
         now = time.monotonic()
         if self.start_s is not None and self.stream_format != (rate, channels, sample_format):
             self.end_stream()
@@ -190,6 +195,23 @@ class AudioInput:
         self.stats['chunks'] += 1
         self.on_samples(self.start_s, self.resampler.push(x))
 
+    def _dropouts(self, x: np.ndarray) -> np.ndarray:
+        """Zero non-finite samples (a dropout) and clip beyond full scale, with a warning.
+
+        NaN or inf would poison the running normalisation and the decoder for the rest of
+        the stream; a float sample beyond +-1 is clipped as a converter would.
+        """
+        bad = ~np.isfinite(x)
+        if bad.any():
+            x = np.where(bad, 0.0, x).astype(np.float32)
+            self.stats['dropouts'] += 1
+            self.warn(f'audio chunk with {int(bad.sum())} non-finite samples: treated as a '
+                      'dropout (zeroed)')
+        if np.abs(x).max(initial=0.0) > 1.0:
+            x = np.clip(x, -1.0, 1.0).astype(np.float32)
+            self.warn('audio chunk with samples beyond full scale (+-1): clipped')
+        return x
+
     def _start(self, stamp: float, fmt: tuple) -> None:
         if stamp <= 0.0:
             stamp = self.node.get_clock().now().nanoseconds * 1e-9
@@ -211,6 +233,12 @@ class AudioInput:
         finally:
             self.stats['ended'] += 1
 
+    def abandon_stream(self) -> None:
+        """Drop the current stream after an unexpected error (a new one starts afresh)."""
+        self.start_s, self.resampler = None, None
+        if self.on_abandon is not None:
+            self.on_abandon()
+
     def _on_timer(self) -> None:
         if (self.start_s is not None
                 and time.monotonic() - self.last_rx > float(self._param('new_stream_gap_s'))):
@@ -219,10 +247,12 @@ class AudioInput:
 
 
 @contextlib.contextmanager
-def guarded(warn, what: str):
+def guarded(warn, what: str, on_error=None):
     """Run a callback body: package errors and core warnings become throttled ROS warnings.
 
-    A node never dies on one bad message: the message is dropped, ``warn`` says why.
+    A node never dies on one bad message: the message is dropped, ``warn`` says why. Any
+    other exception (one that no check foresaw) is warned about too, and ``on_error()``
+    then resets the stream state it may have left half-changed.
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter('always')
@@ -230,6 +260,10 @@ def guarded(warn, what: str):
             yield
         except GestureSynthError as exc:
             warn(f'{what}: {exc}')
+        except Exception as exc:  # no exception type may kill a callback
+            warn(f'{what}: unexpected {type(exc).__name__}: {exc}; the stream is reset')
+            if on_error is not None:
+                on_error()
     for w in caught:
         warn(f'{what}: {w.message}')
 
@@ -296,7 +330,7 @@ class ProsodyNode(Node):
         self._env_pub = self.create_publisher(Float64MultiArray, 'rhythm_envelope',
                                               PROSODY_QOS)
         self._reset()
-        self.audio = AudioInput(self, self._on_samples, self._on_end)
+        self.audio = AudioInput(self, self._on_samples, self._on_end, self._reset)
         self.get_logger().info(f'prosody: label lag {self.label_lag} frames (lag_s '
                                f'{self.lag_s:g} s); audio format until audio_info: '
                                f'{self.audio.current_format()}')

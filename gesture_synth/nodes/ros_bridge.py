@@ -154,21 +154,45 @@ def trajectory_to_msg(traj: Trajectory, start_s: float, frame_id: str = '') -> J
     return msg
 
 
+#: Most points in one JointTrajectory (8 min of 25 ms frames); longer ones are split.
+MAX_POINTS = 20000
+#: Closest two points of a JointTrajectory [s] (10 kHz).
+MIN_POINT_SPACING_S = 1e-4
+
+
 def msg_to_trajectory(msg: JointTrajectory) -> tuple:
-    """Return (Trajectory, start time [s]) of a JointTrajectory; ParameterError if malformed."""
+    """Return (Trajectory, start time [s]) of a JointTrajectory; ParameterError if malformed.
+
+    Checked before anything is built: at most :data:`MAX_POINTS` points, times from 0 on
+    at least :data:`MIN_POINT_SPACING_S` apart, finite positions, a stream stamp.
+    """
+    from .messages import check_stamp
     names = list(msg.joint_names)
     if len(set(names)) != len(names):
         raise ParameterError(f'JointTrajectory names a joint twice: {names}.')
+    if len(msg.points) > MAX_POINTS:
+        raise ParameterError(f'JointTrajectory has {len(msg.points)} points; at most '
+                             f'{MAX_POINTS} (send a longer motion in pieces).')
+    if not 0 <= msg.header.stamp.nanosec < 1_000_000_000:
+        raise ParameterError(f'JointTrajectory header.stamp.nanosec = '
+                             f'{msg.header.stamp.nanosec} is not in 0..999999999.')
+    start = check_stamp(from_time_msg(msg.header.stamp), 'JointTrajectory header.stamp')
+    times = np.array([from_time_msg(p.time_from_start) for p in msg.points], dtype=float)
+    if len(times) and (times[0] < 0 or np.any(np.diff(times) < MIN_POINT_SPACING_S)):
+        k = 0 if times[0] < 0 else int(np.argmax(np.diff(times) < MIN_POINT_SPACING_S)) + 1
+        raise ParameterError(f'JointTrajectory point {k} has time_from_start {times[k]:g} s; '
+                             f'times start at >= 0 and grow by >= {MIN_POINT_SPACING_S:g} s.')
     rows = []
     for k, p in enumerate(msg.points):
         if len(p.positions) != len(names):
             raise ParameterError(f'JointTrajectory point {k} has {len(p.positions)} positions '
                                  f'for {len(names)} joints.')
         rows.append(list(p.positions))
-    times = [from_time_msg(p.time_from_start) for p in msg.points]
-    traj = Trajectory(names, np.asarray(times, dtype=float),
-                      np.asarray(rows, dtype=float).reshape(len(times), len(names)))
-    return traj, from_time_msg(msg.header.stamp)
+    positions = np.asarray(rows, dtype=float).reshape(len(times), len(names))
+    if not np.all(np.isfinite(positions)):
+        k = int(np.argmax(~np.all(np.isfinite(positions), axis=1)))
+        raise ParameterError(f'JointTrajectory point {k} has a NaN or infinite position.')
+    return Trajectory(names, times, positions), start
 
 
 def joint_state_msg(names, positions, stamp_s: float, frame_id: str = '') -> JointState:
