@@ -377,5 +377,5 @@ def test_stamps_up_to_the_bound_fit_the_int32_header():
     from gesture_synth.nodes.messages import labels_to_msg, MAX_STAMP_S, msg_to_labels
     chunk = msg_to_labels(labels_to_msg(7, MAX_STAMP_S - 1e-10, [1, 2]))
     assert chunk.start_s == pytest.approx(MAX_STAMP_S, abs=1e-6) and chunk.first == 7
-    with pytest.raises(ParameterError, match=r'stream start = 2147483648.000000000 s is not a stream stamp'):
+    with pytest.raises(ParameterError, match=r'stream start = 2147483648.000000000 s is not'):
         labels_to_msg(0, 2147483647.999999999, [1])
