@@ -16,21 +16,32 @@
 
 The project ships a model trained on data it makes itself (the real takes may not be
 redistributed). :func:`make_corpus` writes utterances of espeak-ng speech with an upper-body
-BVH whose arm motion follows a known gesture process, in the shape of the paper's data:
+BVH whose arm motion follows a known gesture process, in the shape of the paper's data and
+calibrated to the measured statistics of a real speaker (:mod:`speaker_stats`; by default
+the ZEGGS numbers that ship in ``data/speaker_stats_zeggs.yaml``, read when the corpus is
+made):
 
-- Gesture classes like Table 1 (rest, symmetric, left, right, asymmetric), each a posture
-  region of the four arm joints (tens of degrees apart, so that eq. 6–7 features separate
-  them) plus beats: short down-up strokes placed on the energy peaks (prosodic peaks) of the
-  speech inside the phrase.
+- Gesture classes like Table 1 (rest, symmetric, left, right, asymmetric), told apart by
+  which arms gesture and how: *left* / *right* raise one arm into the gesture space while
+  the other hangs, *symmetric* moves both mirrored and together, *asymmetric* both with
+  different postures and amplitudes, the right arm a little behind; *rest* lets both hang.
+  Each phrase draws its own posture around its class's (``POSTURE_SPREAD_DEG``) and every
+  beat moves the hands somewhere else, so postures vary within a class.
 - The class sequence is a semi-Markov chain with a known transition matrix (zero
   diagonal), initial distribution and per-class duration pmfs on the 25 ms grid (discretised
   gamma, truncated to [min, D_max]); ``truth.json`` holds them (the HSMM's Λ = A, D, Π).
 - The chain is sampled first and the speech is made to fit it, so the chain's statistics are
-  the truth exactly: rest phrases are pauses; every other phrase is one espeak-ng sentence
-  started shortly after the phrase onset and ending before its end (re-spoken faster if it
-  would not fit), with a class-dependent loudness, pitch and rate, so that prosody is
-  informative about the gesture class.
-- Transitions blend the postures over 0.3 s (minimum-jerk), so the motion is continuous.
+  the truth exactly: rest phrases are pauses (≥ 0.5 s); a run of gesture phrases between two
+  rests is one sentence, spoken phrase by phrase (one clause each, with the class's loudness,
+  pitch and rate, so that prosody is informative about the gesture class), the clauses
+  joined by gaps under 0.1 s, so a sentence carries several gestures.
+- Beats: preparation (the arm rises into the phrase's posture before the speech starts),
+  strokes that end on prominent energy peaks (prosodic peaks) of the clause, each followed by
+  a recovery that glides to the next beat's varied start (no holds), and retraction to the
+  hanging rest in the pause after the sentence (partial when the pause is short).
+- Calibration: the stroke amplitudes of each joint are scaled, per utterance, so that its
+  mean speed while speaking is the real speaker's; beats are spaced so that the stroke rate
+  is the real speaker's.
 
 Same seed → byte-identical files (every espeak-ng option is set explicitly, no clock).
 """
@@ -46,6 +57,8 @@ from typing import NamedTuple
 
 import numpy as np
 from scipy import signal, stats
+from scipy.interpolate import PchipInterpolator
+from scipy.ndimage import gaussian_filter1d
 from scipy.io import wavfile
 
 from .bvh import Bvh, BvhJoint, write_bvh
@@ -57,42 +70,65 @@ logger = logging.getLogger(__name__)
 
 CORPUS_FORMAT = 1
 CLASS_NAMES = ('rest', 'symmetric', 'left', 'right', 'asymmetric')
-#: True gesture transition matrix A (row = from, column = to; zero diagonal, eq. 13).
-TRANSMAT = np.array([[0.00, 0.35, 0.20, 0.20, 0.25],
-                     [0.50, 0.00, 0.15, 0.15, 0.20],
-                     [0.50, 0.20, 0.00, 0.15, 0.15],
-                     [0.50, 0.20, 0.15, 0.00, 0.15],
-                     [0.50, 0.20, 0.15, 0.15, 0.00]])
+#: True gesture transition matrix A (row = from, column = to; zero diagonal, eq. 13). With
+#: DURATION_MEAN_S it gives the gesturing time two arms / left / right ≈ 0.66 / 0.11 / 0.23,
+#: the shares of the real speaker's strokes (speaker_stats 'strokes: hands').
+TRANSMAT = np.array([[0.00, 0.40, 0.12, 0.20, 0.28],
+                     [0.40, 0.00, 0.12, 0.23, 0.25],
+                     [0.40, 0.25, 0.00, 0.15, 0.20],
+                     [0.40, 0.25, 0.10, 0.00, 0.25],
+                     [0.40, 0.25, 0.12, 0.23, 0.00]])
 #: True initial class distribution Π.
 STARTPROB = np.array([0.6, 0.1, 0.1, 0.1, 0.1])
 #: Gamma duration laws per class: mean [s], shape, shortest phrase [s].
-DURATION_MEAN_S = (2.5, 2.0, 1.5, 1.5, 2.0)
-DURATION_SHAPE = (6.0, 5.0, 5.0, 5.0, 5.0)
+DURATION_MEAN_S = (1.2, 2.0, 1.4, 1.8, 2.0)
+DURATION_SHAPE = (4.0, 5.0, 5.0, 5.0, 5.0)
 DURATION_MIN_S = (0.5, 0.75, 0.75, 0.75, 0.75)
-#: Posture of each class in degrees, per joint (LeftArm, LeftForeArm, RightArm,
+#: Mean posture of each class in degrees, per joint (LeftArm, LeftForeArm, RightArm,
 #: RightForeArm) as (Z, Y, X) rotations; arms lie along ±X at zero (T-pose), Y is up, +Z
-#: is forward. Left arm: Z < 0 lowers it, Y < 0 swings it forward; the right arm mirrors.
+#: is forward. Left arm: Z < 0 lowers it (-90 hangs), Y < 0 swings it forward; the right arm
+#: mirrors (Z, Y, X) -> (-Z, -Y, X). Each phrase draws its posture around its class's.
 POSTURES_DEG = {
-    'rest': [(-80, -10, 0), (0, -15, 0), (80, 10, 0), (0, 15, 0)],
-    'symmetric': [(-50, -35, 0), (0, -55, 0), (50, 35, 0), (0, 55, 0)],
-    'left': [(-40, -50, 0), (0, -75, 0), (80, 10, 0), (0, 15, 0)],
-    'right': [(-80, -10, 0), (0, -15, 0), (40, 50, 0), (0, 75, 0)],
-    'asymmetric': [(-30, -60, 20), (0, -90, 0), (55, 20, -10), (0, 35, 0)],
+    'rest': [(-85, -8, 0), (0, -12, 0), (85, 8, 0), (0, 12, 0)],
+    'symmetric': [(-50, -35, 0), (0, -60, 0), (50, 35, 0), (0, 60, 0)],
+    'left': [(-50, -34, 0), (0, -56, 0), (85, 8, 0), (0, 12, 0)],
+    'right': [(-85, -8, 0), (0, -12, 0), (50, 34, 0), (0, 56, 0)],
+    'asymmetric': [(-30, -60, 20), (0, -90, 0), (70, 12, -10), (0, 30, 0)],
 }
-#: Per class: beat amplitude of the left and right arm [deg], espeak-ng amplitude, pitch
-#: offset and rate factor of the speech.
+#: Per class: stroke amplitude of the left and right arm (relative, before calibration),
+#: the right arm's lag [s], and the espeak-ng amplitude, pitch offset and rate factor.
 CLASS_STYLE = {
-    'rest': dict(beat=(0.0, 0.0), amplitude=0, pitch=0, rate=1.0),
-    'symmetric': dict(beat=(12.0, 12.0), amplitude=90, pitch=12, rate=0.95),
-    'left': dict(beat=(10.0, 0.0), amplitude=60, pitch=0, rate=1.0),
-    'right': dict(beat=(0.0, 10.0), amplitude=60, pitch=-4, rate=1.05),
-    'asymmetric': dict(beat=(12.0, 6.0), amplitude=75, pitch=6, rate=1.1),
+    'rest': dict(beat=(0.0, 0.0), lag=0.0, amplitude=0, pitch=0, rate=1.0),
+    'symmetric': dict(beat=(1.0, 1.0), lag=0.0, amplitude=90, pitch=12, rate=0.95),
+    'left': dict(beat=(1.0, 0.0), lag=0.0, amplitude=60, pitch=0, rate=1.0),
+    'right': dict(beat=(0.0, 1.0), lag=0.0, amplitude=60, pitch=-4, rate=1.05),
+    'asymmetric': dict(beat=(1.0, 0.5), lag=0.12, amplitude=75, pitch=6, rate=1.1),
 }
+#: Stroke direction of the left arm's joints per unit amplitude [deg] (Z, Y, X): the upper
+#: arm lifts and swings forward, the forearm flexes, before the stroke comes down through
+#: them; the right arm mirrors. Each beat varies it (STROKE_VARIATION).
+STROKE_DIRECTION = np.array([[14.0, -8.0, 4.0], [0.0, -22.0, 6.0]])
+STROKE_VARIATION = 0.35
+#: Stroke: from its start (arm up) to its end (on the prosodic peak) [s]; the end falls
+#: STROKE_END_S after the peak.
+STROKE_S, STROKE_END_S = 0.28, 0.03
+#: Preparation into a sentence's first phrase, retraction after its last, shift between two
+#: gesture phrases [s].
+PREPARATION_S, RETRACTION_S, SHIFT_S = 0.8, 1.0, 0.4
+#: A sentence starts ONSET_S after its first phrase starts and ends TAIL_S before its last
+#: phrase ends [s] (uniform ranges): a rest of 0.5 s is a pause of 0.55 s at least.
+ONSET_S, TAIL_S = (0.02, 0.12), (0.05, 0.2)
+#: Preparation and shifts are centred on their phrase boundary; retraction this much
+#: before it, so that less of it falls in the pause [s].
+RETRACTION_LEAN_S = 0.0
+POSTURE_SPREAD_DEG = 10.0
+GLIDE_DEG = 6.0
+WOBBLE_DEG = 4.0
 VOICES = ('en-us', 'en-gb', 'en-gb-x-rp', 'en-gb-scotland', 'en-029')
-BLEND_S = 0.3
-POSTURE_JITTER_DEG = 3.0
-DRIFT_DEG = 1.0
-BEAT_WIDTH_S = 0.06
+POSTURE_JITTER_DEG = 2.0
+DRIFT_DEG = 2.0
+#: Velocity peaks per beat (the stroke, and the recovery to the next beat's start).
+PEAKS_PER_BEAT = 2.0
 N_SEEDS_PER_CLASS = 3
 UTTERANCE_S = (30.0, 80.0)
 ESPEAK_SR = 22050
@@ -176,8 +212,8 @@ def sample_phrases(rng: np.random.Generator, total_s: float) -> list:
     return out
 
 
-def make_corpus(out_dir, *, minutes: float = 10.0, seed: int = 0,
-                progress: bool = True) -> CorpusInfo:
+def make_corpus(out_dir, *, minutes: float = 10.0, seed: int = 0, progress: bool = True,
+                stats=None) -> CorpusInfo:
     """Write a synthetic corpus of at least ``minutes`` minutes to out_dir.
 
     Parameters
@@ -190,6 +226,9 @@ def make_corpus(out_dir, *, minutes: float = 10.0, seed: int = 0,
         Seed of every random choice: the same seed writes byte-identical files.
     progress : bool
         Show a tqdm progress bar over the utterances.
+    stats : str, os.PathLike or dict, optional
+        The real speaker's statistics to calibrate the motion to (a ``measure-speaker``
+        YAML or its dict); default the shipped ZEGGS statistics.
 
     Returns
     -------
@@ -209,6 +248,7 @@ def make_corpus(out_dir, *, minutes: float = 10.0, seed: int = 0,
     if not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ParameterError(f'seed={seed!r} must be a non-negative integer.')
     exe = _espeak_exe()
+    targets = calibration_targets(stats)
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     plans = _plan_utterances(int(seed), float(minutes))
@@ -219,11 +259,11 @@ def make_corpus(out_dir, *, minutes: float = 10.0, seed: int = 0,
         rng = np.random.default_rng([int(seed), i, 1])
         files = UtteranceFiles(*(out / f'utt_{i:03d}.{ext}'
                                  for ext in ('wav', 'bvh', 'labels.csv', 'seeds.csv')))
-        _write_utterance(exe, rng, phrases, seeds.get(i, []), files)
+        _write_utterance(exe, rng, phrases, seeds.get(i, []), files, targets)
         utts.append(files)
     truth = out / 'truth.json'
     total_s = float(sum(d for p in plans for _, d in p) * HOP_S)
-    _write_truth(truth, int(seed), float(minutes), len(plans), total_s)
+    _write_truth(truth, int(seed), float(minutes), len(plans), total_s, targets)
     logger.info('wrote %d utterances (%.1f s) to %s', len(plans), total_s, out)
     return CorpusInfo(out, utts, total_s, CLASS_NAMES, truth)
 
@@ -268,11 +308,14 @@ def add_arguments(parser) -> None:
     parser.add_argument('-o', '--output', required=True, help='output directory')
     parser.add_argument('--minutes', type=float, default=10.0, help='least total minutes')
     parser.add_argument('--seed', type=int, default=0, help='random seed')
+    parser.add_argument('--stats', default=None,
+                        help='speaker statistics YAML to calibrate to (default: the shipped '
+                             'ZEGGS statistics)')
 
 
 def main(args) -> int:
     """Run ``gesture-synth make-corpus`` with parsed argparse arguments."""
-    info = make_corpus(args.output, minutes=args.minutes, seed=args.seed)
+    info = make_corpus(args.output, minutes=args.minutes, seed=args.seed, stats=args.stats)
     print(f'{info.n_utterances} utterances, {info.duration_s / 60:.1f} min in {info.out_dir}')
     return 0
 
@@ -292,13 +335,20 @@ def _plan_utterances(seed: int, minutes: float) -> list:
 
 
 def _seed_spans(plans: list) -> dict:
-    """Pick the first N_SEEDS_PER_CLASS phrases of each class, grouped by utterance."""
+    """Pick the first N_SEEDS_PER_CLASS phrases of each class, grouped by utterance.
+
+    Neither a phrase that opens its utterance nor one that follows a picked phrase is
+    picked: the semi-supervised clustering pins seed frames to their class, and two pinned
+    classes meeting at one exact frame (or a pinned class at frame 0) leave the scaled
+    forward-backward almost no path, whose tiny scale factors overflow its backward pass.
+    """
     count = np.zeros(len(CLASS_NAMES), dtype=int)
     out = {}
     for i, phrases in enumerate(plans):
-        t = 0
+        t, picked = 0, True
         for c, d in phrases:
-            if count[c] < N_SEEDS_PER_CLASS:
+            picked = not picked and count[c] < N_SEEDS_PER_CLASS
+            if picked:
                 count[c] += 1
                 out.setdefault(i, []).append(Span(CLASS_NAMES[c], t * HOP_S, (t + d) * HOP_S))
             t += d
@@ -315,8 +365,35 @@ def _progress(items, enabled: bool):
 # --- one utterance --------------------------------------------------------------------
 
 
-def _write_utterance(exe: str, rng, phrases: list, seeds: list,
-                     files: UtteranceFiles) -> None:
+class Targets(NamedTuple):
+    """What the motion is calibrated to (from a speaker-statistics YAML)."""
+
+    speed_deg_s: tuple
+    strokes_per_s: float
+    source: str
+
+
+def calibration_targets(stats=None) -> Targets:
+    """Return the Targets of a speaker-statistics file or dict (default: the ZEGGS file)."""
+    from .speaker_stats import load_stats, ZEGGS_STATS
+    source = os.fspath(ZEGGS_STATS if stats is None else stats)
+    st = stats if isinstance(stats, dict) else load_stats(stats)
+    if isinstance(stats, dict):
+        source = 'dict'
+    try:
+        speed = tuple(float(v) for v in st['speed']['mean_per_joint_deg_s'])
+        rate = float(st['strokes']['per_second_speaking'])
+    except (KeyError, TypeError, ValueError) as err:
+        raise ParameterError(f'Speaker statistics {source!r} lack speed or strokes: '
+                             f'{err}.') from err
+    if len(speed) != 4 or min(speed) <= 0 or not rate > 0:
+        raise ParameterError(f'Speaker statistics {source!r} need four positive joint speeds '
+                             f'and a positive stroke rate; got {speed}, {rate}.')
+    return Targets(speed, rate, os.path.basename(source))
+
+
+def _write_utterance(exe: str, rng, phrases: list, seeds: list, files: UtteranceFiles,
+                     targets: Targets) -> None:
     bounds = np.concatenate([[0], np.cumsum([d for _, d in phrases])]) * HOP_S
     spans = [Span(CLASS_NAMES[c], bounds[k], bounds[k + 1])
              for k, (c, _) in enumerate(phrases)]
@@ -325,28 +402,73 @@ def _write_utterance(exe: str, rng, phrases: list, seeds: list,
     voice = VOICES[int(rng.integers(len(VOICES)))]
     base_rate = float(rng.uniform(140, 185))
     base_pitch = float(rng.uniform(35, 65))
-    beats = []
-    for span in spans:
-        if span.label == 'rest':
-            continue
-        style = CLASS_STYLE[span.label]
-        onset = float(rng.uniform(0.05, 0.2))
-        avail = (span.end_s - span.start_s) - onset - float(rng.uniform(0.15, 0.35))
-        if avail < 0.25:
-            continue
-        rate = base_rate * style['rate'] * float(rng.uniform(0.95, 1.05))
-        pitch = int(np.clip(round(base_pitch + style['pitch'] + rng.uniform(-4, 4)), 0, 99))
-        n_words = max(1, int(round(avail * rate / 60.0 * 0.9)))
-        speech = _speak_fit(exe, _sentence(rng, n_words), avail, voice=voice, rate=rate,
-                            pitch=pitch, amplitude=style['amplitude'])
-        i0 = int(round((span.start_s + onset) * WORKING_SR))
-        audio[i0:i0 + len(speech)] += speech
-        beats += [(span.label, t) for t in span.start_s + onset + _prosodic_peaks(speech)]
+    clauses, candidates = [], []
+    for run in _sentences(spans):
+        for j, k in enumerate(run):
+            span, style = spans[k], CLASS_STYLE[spans[k].label]
+            first, last = j == 0, j == len(run) - 1
+            onset = float(rng.uniform(*ONSET_S) if first else rng.uniform(0.0, 0.03))
+            tail = float(rng.uniform(*TAIL_S) if last else rng.uniform(0.02, 0.05))
+            avail = (span.end_s - span.start_s) - onset - tail
+            if avail < 0.25:
+                continue
+            rate = base_rate * style['rate'] * float(rng.uniform(0.95, 1.05))
+            pitch = int(np.clip(round(base_pitch + style['pitch'] + rng.uniform(-4, 4)), 0, 99))
+            n_words = max(1, int(round(avail * rate / 60.0 * 0.9)))
+            speech = _speak_fit(exe, _clause(rng, n_words, first=first, last=last), avail,
+                                voice=voice, rate=rate, pitch=pitch,
+                                amplitude=style['amplitude'])
+            t0 = span.start_s + onset
+            i0 = int(round(t0 * WORKING_SR))
+            audio[i0:i0 + len(speech)] += speech
+            clauses.append((t0, t0 + len(speech) / WORKING_SR))
+            candidates += [(k, t0 + p) for p in _prosodic_peaks(speech)]
+    beats = _pick_beats(rng, spans, candidates, PEAKS_PER_BEAT / targets.strokes_per_s)
     pcm = np.clip(np.round(audio), -32768, 32767).astype(np.int16)
     wavfile.write(files.wav, WORKING_SR, pcm)
-    write_bvh(_motion_bvh(rng, spans, beats, n_samples / WORKING_SR), files.bvh, precision=4)
+    bvh = _motion_bvh(rng, spans, beats, clauses, n_samples / WORKING_SR, targets)
+    write_bvh(bvh, files.bvh, precision=4)
     write_labels_csv(files.labels, spans)
     write_labels_csv(files.seeds, seeds)
+
+
+def _sentences(spans: list) -> list:
+    """Return the runs of consecutive gesture (non-rest) span indices: one sentence each."""
+    runs, cur = [], []
+    for k, s in enumerate(spans):
+        if s.label == 'rest':
+            if cur:
+                runs.append(cur)
+            cur = []
+        else:
+            cur.append(k)
+    return runs + ([cur] if cur else [])
+
+
+def _pick_beats(rng, spans: list, candidates: list, mean_gap_s: float) -> list:
+    """Choose beats among the prosodic peaks: (span index, time) at least a gap apart.
+
+    A beat's stroke must start inside its phrase, after PREPARATION_S when the phrase
+    follows a rest; gaps are drawn uniformly in [0.6, 1.4] × mean_gap_s.
+    """
+    out, last = [], -np.inf
+    gap = mean_gap_s * float(rng.uniform(0.6, 1.4))
+    for k, t in candidates:
+        span = spans[k]
+        lead = PREPARATION_S if k == 0 or spans[k - 1].label == 'rest' else STROKE_S
+        if t - lead < span.start_s or t + STROKE_END_S + 0.1 > span.end_s or t < last + gap:
+            continue
+        out.append((k, float(t)))
+        last = t
+        gap = mean_gap_s * float(rng.uniform(0.6, 1.4))
+    return out
+
+
+def _clause(rng, n_words: int, *, first: bool, last: bool) -> str:
+    text = _sentence(rng, n_words)[:-1]
+    if not first:
+        text = text[0].lower() + text[1:]
+    return text + ('.' if last else ',')
 
 
 def _sentence(rng, n_words: int) -> str:
@@ -426,6 +548,9 @@ def _prosodic_peaks(x: np.ndarray) -> np.ndarray:
 # --- motion ---------------------------------------------------------------------------
 
 _HEAD_NOD_DEG = 3.0
+_NOD_WIDTH_S = 0.08
+_MIRROR = np.array([-1.0, -1.0, 1.0])  # left-arm (Z, Y, X) -> right arm
+_SOFT_GAP_S = 0.35
 
 
 def skeleton() -> list:
@@ -448,10 +573,11 @@ def skeleton() -> list:
     return joints
 
 
-def _motion_bvh(rng, spans: list, beats: list, duration_s: float) -> Bvh:
+def _motion_bvh(rng, spans: list, beats: list, clauses: list, duration_s: float,
+                targets: Targets) -> Bvh:
     n = int(round(duration_s * MOTION_FPS))
     t = np.arange(n) / MOTION_FPS
-    arms = _arm_angles(rng, spans, beats, t)  # (n, 12) degrees
+    arms = _arm_angles(rng, spans, beats, clauses, t, targets)  # (n, 12) degrees
     joints = skeleton()
     frames = np.zeros((n, 6 + 3 * (len(joints) - 1)))
     frames[:, 1] = 95.0
@@ -460,30 +586,134 @@ def _motion_bvh(rng, spans: list, beats: list, duration_s: float) -> Bvh:
     for k, name in enumerate(('LeftArm', 'LeftForeArm', 'RightArm', 'RightForeArm')):
         frames[:, col[name]:col[name] + 3] = arms[:, 3 * k:3 * k + 3]
     for _, tb in beats:  # a small head nod with every beat
-        frames[:, col['Head'] + 2] += _HEAD_NOD_DEG * np.exp(-((t - tb) / BEAT_WIDTH_S) ** 2)
+        frames[:, col['Head'] + 2] += _HEAD_NOD_DEG * np.exp(-((t - tb) / _NOD_WIDTH_S) ** 2)
     return Bvh(joints, 1.0 / MOTION_FPS, frames)
 
 
-def _arm_angles(rng, spans: list, beats: list, t: np.ndarray) -> np.ndarray:
-    """Return arm angles [shape=(n, 12), deg]: blended postures + beats + slow drift."""
-    targets = np.array([np.ravel(POSTURES_DEG[s.label]) for s in spans], dtype=float)
-    targets += rng.normal(0.0, POSTURE_JITTER_DEG, targets.shape)
+def _arm_angles(rng, spans: list, beats: list, clauses: list, t: np.ndarray,
+                targets: Targets) -> np.ndarray:
+    """Return arm angles [shape=(n, 12), deg]: postures + calibrated strokes + drift."""
+    speaking, inside = np.zeros(len(t), dtype=bool), np.zeros(len(t), dtype=bool)
+    for t0, t1 in clauses:
+        speaking[(t >= t0 - 0.15) & (t < t1 + 0.15)] = True  # joined across short gaps
+    for a, b in _true_runs(speaking):  # the sentences, 0.25 s in from either end
+        inside[a + int(0.25 * MOTION_FPS):b - int(0.25 * MOTION_FPS)] = True
+    wobble = _wobble(rng, spans, t, inside, np.asarray(targets.speed_deg_s))
+    base = _posture_track(rng, spans, t) + _drift(rng, t, 12, DRIFT_DEG) + wobble
+    strokes = np.concatenate([_stroke_track(rng, spans, beats, t, arm) for arm in (0, 1)],
+                             axis=1)
+    gain = np.ones(4)
+    if speaking.sum() > 2 and np.any(strokes):
+        target = np.asarray(targets.speed_deg_s)
+        for _ in range(4):  # fixed point: the mean speed grows about linearly with gain
+            pose = base + strokes * np.repeat(gain, 3)
+            speed = np.linalg.norm(np.gradient(pose.reshape(len(t), 4, 3), 1 / MOTION_FPS,
+                                               axis=0), axis=2)[speaking].mean(axis=0)
+            gain = np.clip(gain * target / np.maximum(speed, 1e-6), 0.2, 5.0)
+    return base + strokes * np.repeat(gain, 3)
+
+
+def _true_runs(mask: np.ndarray) -> list:
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
+
+
+def _phrase_posture(rng, label: str) -> np.ndarray:
+    """Draw one phrase's posture [shape=(12,), deg] around its class's."""
+    pose = np.array(POSTURES_DEG[label], dtype=float)
+    jitter = rng.normal(0.0, POSTURE_JITTER_DEG, pose.shape)
+    spread = rng.uniform(-POSTURE_SPREAD_DEG, POSTURE_SPREAD_DEG, (2, 3))
+    spread[:, 2] *= 0.5
+    spread[1, 0] = 0.0
+    amp_l, amp_r = CLASS_STYLE[label]['beat']
+    if amp_l:
+        pose[:2] += spread
+    if amp_r:
+        other = (spread if label == 'symmetric' else
+                 rng.uniform(-POSTURE_SPREAD_DEG, POSTURE_SPREAD_DEG, (2, 3)))
+        pose[2:] += other * _MIRROR
+    return np.ravel(pose + jitter)
+
+
+def _posture_track(rng, spans: list, t: np.ndarray) -> np.ndarray:
+    """Postures blended at the phrase changes: preparation, shift, retraction (min-jerk)."""
+    targets = np.array([_phrase_posture(rng, s.label) for s in spans])
     pose = np.tile(targets[0], (len(t), 1))
     for k in range(1, len(spans)):
-        u = np.clip((t - spans[k].start_s) / BLEND_S + 0.5, 0.0, 1.0)
-        s = u ** 3 * (10 - 15 * u + 6 * u ** 2)  # minimum-jerk blend
-        pose += s[:, None] * (targets[k] - targets[k - 1])
-    for label, tb in beats:
-        amp_l, amp_r = CLASS_STYLE[label]['beat']
-        scale = float(rng.uniform(0.7, 1.3))
-        lag_r = 0.1 if label == 'asymmetric' else 0.0
-        for amp, lag, arm, fore, sgn in ((amp_l, 0.0, 2, 4, 1.0), (amp_r, lag_r, 8, 10, -1.0)):
-            if amp == 0.0:
-                continue
-            g = amp * scale * np.exp(-((t - tb - lag) / BEAT_WIDTH_S) ** 2)
-            pose[:, arm] -= sgn * 0.5 * g  # the upper arm drops a little ...
-            pose[:, fore] += sgn * g  # ... and the forearm opens: the hand strikes down
-    return pose + _drift(rng, t, pose.shape[1], DRIFT_DEG)
+        b = spans[k].start_s
+        if spans[k].label == 'rest':  # starts while the last words are spoken
+            dur, mid = RETRACTION_S * float(rng.uniform(0.85, 1.15)), b - RETRACTION_LEAN_S
+        elif spans[k - 1].label == 'rest':
+            dur, mid = PREPARATION_S, b
+        else:
+            dur, mid = SHIFT_S, b
+        start = mid - dur / 2
+        u = np.clip((t - start) / dur, 0.0, 1.0)
+        pose += (u ** 3 * (10 - 15 * u + 6 * u ** 2))[:, None] * (targets[k] - targets[k - 1])
+    return pose
+
+
+def _stroke_track(rng, spans: list, beats: list, t: np.ndarray, arm: int) -> np.ndarray:
+    """Return one arm's strokes [shape=(n, 6), deg] relative to the posture (PCHIP keys).
+
+    Per beat: the arm is up (+direction) STROKE_S before the beat and comes down through
+    the posture to -direction just after it; it then glides to the next beat's start, so
+    it never holds. Zero at the phrase boundaries (those at least _SOFT_GAP_S from a stroke
+    key, so that no stroke is cut short) and so all through rests.
+    """
+    keys, soft = {}, {}
+    by_span = {}
+    for k, tb in beats:
+        by_span.setdefault(k, []).append(tb)
+    for k, span in enumerate(spans):
+        soft[round(span.start_s, 6)] = soft[round(span.end_s, 6)] = np.zeros(6)
+        style = CLASS_STYLE[span.label]
+        amp = style['beat'][arm]
+        if not amp:
+            continue
+        lag = style['lag'] if arm == 1 else 0.0
+        sign = np.ones(3) if arm == 0 else _MIRROR
+        if not by_span.get(k):  # no beat: one slow glide through the phrase
+            mid = 0.5 * (span.start_s + span.end_s)
+            keys[round(mid, 6)] = np.ravel(rng.normal(0.0, GLIDE_DEG, (2, 3)) * sign)
+        for tb in by_span.get(k, []):
+            a = amp * float(rng.uniform(0.6, 1.3))
+            d = STROKE_DIRECTION * (1.0 + rng.normal(0.0, STROKE_VARIATION, (2, 3)))
+            glide = rng.normal(0.0, GLIDE_DEG, (2, 3))
+            down = float(rng.uniform(0.5, 0.9))
+            keys[round(tb + lag - STROKE_S, 6)] = np.ravel((a * d + glide) * sign)
+            keys[round(tb + lag + STROKE_END_S, 6)] = np.ravel((glide - down * a * d) * sign)
+    hard = np.array(sorted(keys))
+    for ts, v in soft.items():  # phrase boundaries are zero unless a stroke is near
+        if not len(hard) or np.min(np.abs(hard - ts)) >= _SOFT_GAP_S:
+            keys[ts] = v
+    times = np.array(sorted(keys))
+    values = np.array([keys[k] for k in times])
+    keep = np.concatenate([[True], np.diff(times) > 0.5 / MOTION_FPS])
+    curve = PchipInterpolator(times[keep], values[keep], axis=0, extrapolate=False)(t)
+    return np.nan_to_num(curve)
+
+
+def _wobble(rng, spans: list, t: np.ndarray, speaking: np.ndarray,
+            speed_deg_s: np.ndarray) -> np.ndarray:
+    """Return the small quick motion of a gesturing arm while it speaks [shape=(n, 12), deg].
+
+    Four random sinusoids of 1.5–3.5 Hz per channel, WOBBLE_DEG in all for a joint whose
+    target speed is 100°/s (in proportion otherwise), faded in and out (σ = 0.1 s) inside
+    the sentences (``speaking``), in the phrases in which the arm gestures: the fine
+    movement that gives a real arm its speed and acceleration between strokes without
+    widening its range, and none of it in the pauses.
+    """
+    active = np.zeros((len(t), 2))
+    for span in spans:
+        on = (t >= span.start_s) & (t < span.end_s) & speaking
+        for arm in (0, 1):
+            active[on, arm] = float(CLASS_STYLE[span.label]['beat'][arm] > 0)
+    active = gaussian_filter1d(active, 0.1 * MOTION_FPS, axis=0, mode='nearest')
+    f = rng.uniform(1.5, 3.5, (4, 12))
+    ph = rng.uniform(0, 2 * np.pi, (4, 12))
+    w = 0.5 * WOBBLE_DEG * np.sin(2 * np.pi * f[None] * t[:, None, None] + ph[None]).sum(axis=1)
+    return w * np.repeat(active, 6, axis=1) * np.repeat(speed_deg_s / 100.0, 3)
 
 
 def _drift(rng, t: np.ndarray, m: int, amp_deg: float) -> np.ndarray:
@@ -494,7 +724,7 @@ def _drift(rng, t: np.ndarray, m: int, amp_deg: float) -> np.ndarray:
 
 
 def _write_truth(path: pathlib.Path, seed: int, minutes: float, n_utt: int,
-                 total_s: float) -> None:
+                 total_s: float, targets: Targets) -> None:
     truth = {
         'format': CORPUS_FORMAT,
         'class_names': list(CLASS_NAMES),
@@ -514,10 +744,18 @@ def _write_truth(path: pathlib.Path, seed: int, minutes: float, n_utt: int,
             'postures_deg': {k: [list(j) for j in v] for k, v in POSTURES_DEG.items()},
             'posture_joints': ['LeftArm', 'LeftForeArm', 'RightArm', 'RightForeArm'],
             'posture_axes': 'ZYX', 'class_style': CLASS_STYLE, 'voices': list(VOICES),
-            'blend_s': BLEND_S, 'posture_jitter_deg': POSTURE_JITTER_DEG,
-            'drift_deg': DRIFT_DEG, 'beat_width_s': BEAT_WIDTH_S,
+            'posture_spread_deg': POSTURE_SPREAD_DEG, 'posture_jitter_deg': POSTURE_JITTER_DEG,
+            'stroke_direction_deg': STROKE_DIRECTION.tolist(),
+            'stroke_variation': STROKE_VARIATION, 'stroke_s': STROKE_S,
+            'stroke_end_s': STROKE_END_S, 'preparation_s': PREPARATION_S,
+            'retraction_s': RETRACTION_S, 'shift_s': SHIFT_S,
+            'retraction_lean_s': RETRACTION_LEAN_S,
+            'onset_s': list(ONSET_S), 'tail_s': list(TAIL_S), 'glide_deg': GLIDE_DEG,
+            'wobble_deg': WOBBLE_DEG,
+            'drift_deg': DRIFT_DEG, 'peaks_per_beat': PEAKS_PER_BEAT,
             'n_seeds_per_class': N_SEEDS_PER_CLASS, 'utterance_s': list(UTTERANCE_S),
             'motion_fps': MOTION_FPS, 'sample_rate': WORKING_SR,
+            'calibration': targets._asdict(),
         },
     }
     path.write_text(json.dumps(truth, indent=1) + '\n', encoding='utf-8')

@@ -20,7 +20,7 @@ import pytest
 from scipy import stats
 from scipy.io import wavfile
 
-from gesture_synth import corpus
+from gesture_synth import corpus, speaker_stats
 from gesture_synth.bvh import read_bvh
 from gesture_synth.errors import AudioError, ParameterError
 from gesture_synth.labels_io import read_labels_csv, read_textgrid, spans_to_frames, \
@@ -141,14 +141,83 @@ def test_three_minute_corpus_matches_truth(tmp_path):
     for c in names:
         true_mean = truth['duration_pmfs'][names.index(c)] @ d
         assert np.mean(durs[c]) == pytest.approx(true_mean, rel=0.3), c
-    # the postures are what truth.json says: nearest posture labels almost every frame
+    # the class postures of truth.json are the centres the phrases vary around: each
+    # phrase draws its own posture (±POSTURE_SPREAD_DEG) and strokes and transitions move
+    # the arms away from it, so the nearest class centre is the true class for most frames
+    # only (it was > 0.95 when every phrase held its class's posture); chance is ~0.3
     mu = np.array([np.ravel(truth['generator']['postures_deg'][c]) for c in names])
     x, y = np.concatenate(poses), np.concatenate(labels)
     pred = np.argmin(((x[:, None, :] - mu[None]) ** 2).sum(-1), axis=1)
-    assert np.mean(pred == y) > 0.95
+    assert np.mean(pred == y) > 0.6
     seeds = [s for u in corpus.load_corpus(tmp_path) for s in read_labels_csv(u.seeds)]
     assert sorted(set(s.label for s in seeds)) == sorted(names)
     assert len(seeds) == corpus.N_SEEDS_PER_CLASS * len(names)
+
+
+@pytest.fixture(scope='module')
+def calibrated(tmp_path_factory):
+    """Return (the speaker statistics of a 1.5-minute corpus, the shipped real ones)."""
+    out = tmp_path_factory.mktemp('calibrated')
+    corpus.make_corpus(out, minutes=1.5, seed=3, progress=False)
+    takes = [speaker_stats.Take.from_files(u.wav, u.bvh) for u in corpus.load_corpus(out)]
+    return speaker_stats.measure(takes), speaker_stats.load_stats(), out
+
+
+def test_motion_statistics_match_the_real_speaker(calibrated):
+    """The tolerances of issue 11's 'done when', on the synthetic speaker itself."""
+    synth, real, _ = calibrated
+    assert synth['speed']['still_fraction_speaking'] <= 0.15
+    assert synth['energy']['pause_to_speech_ke'] <= 0.35
+    ratio = synth['speed']['mean_deg_s'] / real['speed']['mean_deg_s']
+    assert 0.5 <= ratio <= 1.5
+    for s, r in zip(synth['ranges']['median_deg'], real['ranges']['median_deg']):
+        assert s >= 0.5 * r
+    assert synth['energy']['r_intensity_log_ke'] >= 0.25  # motion energy follows the speech
+    # strokes: about the real rate (±50 %), near the prosodic peaks, both arms mostly
+    rate = synth['strokes']['per_second_speaking'] / real['strokes']['per_second_speaking']
+    assert 0.5 <= rate <= 1.5
+    assert abs(synth['strokes']['offset_to_prosodic_peak_median_s']) <= 0.1
+    assert synth['strokes']['hands']['both'] >= 0.4
+    assert min(synth['strokes']['hands'].values()) > 0.0
+
+
+def test_sentences_have_pauses_where_the_arms_rest(calibrated):
+    _, _, out = calibrated
+    n_rest = 0
+    for u in corpus.load_corpus(out):
+        _, y = wavfile.read(u.wav)
+        times, speech = speaker_stats.speech_activity(y / 32768.0, 16000)
+        rest = speaker_stats.hand_rest_distance(read_bvh(u.bvh))
+        spans = read_labels_csv(u.labels)
+        for s in spans[1:-1]:
+            if s.label != 'rest':
+                continue
+            quiet = ~speech[(times > s.start_s - 0.1) & (times < s.end_s + 0.03)]
+            assert quiet.all(), s  # a pause of at least 0.5 s between two sentences
+            if s.end_s - s.start_s < 0.8:
+                continue  # too short to come all the way down: partial retraction
+            n_rest += 1
+            a, mid = int(round(s.start_s * 30)), int(round((s.start_s + s.end_s) / 2 * 30))
+            assert rest[mid].max() < min(0.65, rest[a].max()), s  # the arms come down
+    assert n_rest >= 3
+
+
+def test_sentences_carry_several_strokes(calibrated):
+    _, _, out = calibrated
+    per_sentence = []
+    for u in corpus.load_corpus(out):
+        spans = read_labels_csv(u.labels)
+        m = arm_motion(read_bvh(u.bvh))
+        peaks = speaker_stats.stroke_peaks(np.rad2deg(m.angles), m.fps) / m.fps
+        start = None
+        for s in spans + [corpus.Span('rest', spans[-1].end_s, spans[-1].end_s)]:
+            if s.label != 'rest' and start is None:
+                start = s.start_s
+            elif s.label == 'rest' and start is not None:
+                if s.start_s - start >= 3.0:
+                    per_sentence.append(np.sum((peaks >= start) & (peaks < s.start_s)))
+                start = None
+    assert len(per_sentence) >= 3 and np.median(per_sentence) >= 3
 
 
 def test_missing_espeak(monkeypatch, tmp_path):
