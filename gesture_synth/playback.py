@@ -21,6 +21,12 @@ for the pose at time t. Inside a trajectory the pose is its linear interpolation
 pose and the trajectory's first/last point; elsewhere the arms rest. A trajectory that
 starts while an earlier one is still playing replaces it from its start on. Every pose is
 clamped to the joint limits.
+
+:meth:`TrajectoryPlayer.step` is what a joint-state stream publishes: the sampled pose, then
+moved from the last published pose by at most the joint's velocity limit times the time
+since it (and at most one tick). Whatever the queue holds (a blend shorter than the move, a
+late trajectory, one that replaces another mid-motion), no published step is faster than
+the URDF allows: the arm joins a late trajectory from where it is.
 """
 
 from dataclasses import dataclass
@@ -45,6 +51,18 @@ class _Segment:
         return float(self.times[-1])
 
 
+def _interp_row(seg: _Segment, t_s: float) -> np.ndarray:
+    """Return the linear interpolation of every joint of ``seg`` at t_s (ends held)."""
+    k = int(np.searchsorted(seg.times, t_s, side='right'))
+    if k == 0:
+        return seg.positions[0]
+    if k >= len(seg.times):
+        return seg.positions[-1]
+    t0, t1 = seg.times[k - 1], seg.times[k]
+    w = (t_s - t0) / (t1 - t0)
+    return (1.0 - w) * seg.positions[k - 1] + w * seg.positions[k]
+
+
 def smoothstep(x: np.ndarray) -> np.ndarray:
     """Return 3x² − 2x³ of x clipped to [0, 1]: 0 → 1 with zero slope at both ends."""
     x = np.clip(x, 0.0, 1.0)
@@ -64,9 +82,12 @@ class TrajectoryPlayer:
         Joint limits; every pose is clamped to them (rest too).
     blend_s : float
         Time [s] to move between rest and a trajectory's first/last point (0 = jump).
+    velocity : array_like [shape=(n_joints,), rad/s], optional
+        Velocity limits of :meth:`step` (inf: none; default none).
     """
 
-    def __init__(self, joint_names, rest, lower, upper, *, blend_s: float = 0.4):
+    def __init__(self, joint_names, rest, lower, upper, *, blend_s: float = 0.4,
+                 velocity=None):
         self.joint_names = list(joint_names)
         n = len(self.joint_names)
         self.rest = np.asarray(rest, dtype=float).reshape(n)
@@ -74,8 +95,14 @@ class TrajectoryPlayer:
         self.upper = np.asarray(upper, dtype=float).reshape(n)
         if np.any(self.lower > self.upper):
             raise ParameterError('TrajectoryPlayer lower limits exceed the upper ones.')
+        self.velocity = (np.full(n, np.inf) if velocity is None
+                         else np.asarray(velocity, dtype=float).reshape(n))
+        if np.any(np.isnan(self.velocity)) or np.any(self.velocity <= 0):
+            raise ParameterError(f'TrajectoryPlayer velocity limits {self.velocity} must be '
+                                 '> 0 rad/s (inf for none).')
         self.blend_s = blend_s
         self._segments = []
+        self.last = None            # (time [s], pose) last returned by step()
 
     @property
     def blend_s(self) -> float:
@@ -138,12 +165,27 @@ class TrajectoryPlayer:
         for seg in self._segments:
             w = self._weight(seg, t_s)
             if w > 0.0:
-                target = np.array([np.interp(t_s, seg.times, seg.positions[:, j])
-                                   for j in range(len(self.rest))])
-                total += w * (target - self.rest)
+                total += w * (_interp_row(seg, t_s) - self.rest)
                 weight += w
         pose = self.rest + total / max(1.0, weight)
         return np.clip(pose, self.lower, self.upper)
+
+    def step(self, t_s: float, max_dt_s: float = np.inf) -> np.ndarray:
+        """Return the pose to publish at t_s: :meth:`sample`, velocity-limited.
+
+        Each joint moves from the pose of the previous call by at most ``velocity *
+        min(t_s - t_previous, max_dt_s)`` (``max_dt_s``: one tick of the stream). The first
+        call returns the sample.
+        """
+        pose = self.sample(t_s)
+        if self.last is not None:
+            t_last, q_last = self.last
+            dt = min(max(t_s - t_last, 0.0), max_dt_s)
+            limit = self.velocity * dt
+            pose = q_last + np.clip(pose - q_last, -limit, limit)
+            pose = np.clip(pose, self.lower, self.upper)
+        self.last = (float(t_s), pose.copy())
+        return pose
 
     def _weight(self, seg: _Segment, t_s: float) -> float:
         if seg.start <= t_s <= seg.end:

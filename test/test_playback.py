@@ -98,3 +98,51 @@ def test_bad_input_is_refused():
 def test_smoothstep():
     assert_allclose(smoothstep(np.array([-1.0, 0.0, 0.5, 1.0, 2.0])), [0, 0, 0.5, 1, 1],
                     atol=0)
+
+
+# -- step(): what a joint-state stream publishes ---------------------------------------------
+def _run(p, times, max_dt=0.02):
+    return np.array([p.step(t, max_dt) for t in times])
+
+
+def test_step_limits_jumps_blends_replacements_and_late_trajectories(rng):
+    vmax = np.array([2.0, 4.0])
+    p = TrajectoryPlayer(NAMES, REST, [-1.0, -1.0], [1.0, 1.0], blend_s=0.05, velocity=vmax)
+    p.enqueue(Trajectory(NAMES, np.array([0.0, 1.0]), np.array([[1.0, -1.0]] * 2)), 0.1)
+    p.enqueue(Trajectory(NAMES, np.array([0.0, 1.0]), np.array([[-1.0, 1.0]] * 2)), 0.5)
+    p.enqueue(Trajectory(NAMES, np.array([0.0, 5.0]), np.array([[0.9, 0.9]] * 2)), 0.2)
+    times = np.cumsum(rng.choice([0.02, 0.02, 0.005, 0.06], size=300))   # jitter, a stall
+    poses = _run(p, times)
+    dt = np.minimum(np.diff(times), 0.02)[:, None]
+    assert np.all(np.abs(np.diff(poses, axis=0)) <= vmax * dt + 1e-12)
+    assert np.all(poses >= -1.0) and np.all(poses <= 1.0)
+    late = np.nonzero((times > 3.0) & (times < 5.1))[0]
+    assert_allclose(poses[late], 0.9, atol=1e-12)             # and it gets there
+    assert_allclose(poses[-1], REST, atol=1e-12)              # then rests
+
+
+def test_step_starts_from_the_sample_and_follows_a_slow_trajectory_exactly():
+    p = TrajectoryPlayer(NAMES, REST, [-1.0, -1.0], [1.0, 1.0], blend_s=0.0,
+                         velocity=[10.0, 10.0])
+    p.enqueue(_ramp(), 0.0)
+    times = np.linspace(0.0, 1.0, 51)
+    assert_allclose(_run(p, times), [p.sample(t) for t in times])
+
+
+def test_step_without_limits_is_the_sample_and_bad_limits_are_refused():
+    p = _player()
+    p.enqueue(_ramp(), 0.0)
+    assert_allclose(p.step(0.5), p.sample(0.5))
+    for bad in ([0.0, 1.0], [float('nan'), 1.0], [-1.0, 1.0]):
+        with pytest.raises(ParameterError, match='velocity limits'):
+            TrajectoryPlayer(NAMES, REST, [-1.0, -1.0], [1.0, 1.0], velocity=bad)
+
+
+def test_sampling_a_long_trajectory_interpolates_rows():
+    p = _player(blend_s=0.0)
+    t = np.arange(20000) * 0.025
+    pos = np.stack([np.sin(t), np.cos(t)], axis=1) * 0.5
+    p.enqueue(Trajectory(NAMES, t, pos), 10.0)
+    for s in (10.0, 10.0125, 123.4567, 10.0 + t[-1]):
+        want = [np.interp(s - 10.0, t, pos[:, j]) for j in range(2)]
+        assert_allclose(p.sample(s), want, atol=1e-12)

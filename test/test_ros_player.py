@@ -67,13 +67,13 @@ def test_steady_rate_rest_pose_and_limits():
         with Spinner(ctx, player, probe) as spin:
             assert spin.wait_for(lambda: len(states) >= 20 and pub.get_subscription_count())
             idle = list(states)
-            # a trajectory far outside the limits, starting now, 0.6 s long
+            # a trajectory far outside the limits, starting now, 3 s long
             now = player.get_clock().now().nanoseconds * 1e-9
-            pub.publish(_trajectory(names, np.full((31, len(names)), 9.0), now + 0.05))
+            pub.publish(_trajectory(names, np.full((151, len(names)), 9.0), now + 0.05))
             n0 = len(states)
-            assert spin.wait_for(lambda: len(states) >= n0 + 60)
+            hi = np.array([limits[n][1] for n in names])
+            assert spin.wait_for(lambda: np.allclose(states[-1].position, hi), 20.0)
             moving = list(states)[n0:]
-            assert spin.wait_for(lambda: len(states) >= n0 + 120)
     assert all(list(m.name) == names for m in idle)
     for m in idle:
         np.testing.assert_allclose(m.position, 0.0, atol=0)        # rest pose when idle
@@ -83,8 +83,70 @@ def test_steady_rate_rest_pose_and_limits():
     assert np.all(pos >= lo - 1e-12) and np.all(pos <= hi + 1e-12)
     assert np.any(np.isclose(pos, hi).all(axis=1))                 # it did play, clamped
     stamps = np.array([_stamp(m) for m in idle + moving])
-    period = np.median(np.diff(stamps))
-    assert period == pytest.approx(0.01, rel=0.2)
+    ticks = np.diff(stamps) / 0.01                                 # on the schedule t0 + k/rate
+    assert np.all(ticks > 0.5) and np.allclose(ticks, np.round(ticks), atol=1e-3)
+
+
+def _steps_within_velocity(states, names, limits, period):
+    pos = np.array([m.position for m in states])
+    ns = np.array([m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec for m in states])
+    assert np.all(np.diff(ns) > 0)                                 # strictly increasing
+    vmax = np.array([limits[n][2] for n in names])
+    dt = np.minimum(np.diff(ns) * 1e-9, period)[:, None]           # (exact: integer ns)
+    return np.abs(np.diff(pos, axis=0)) <= vmax * (dt + 2e-9) + 1e-12
+
+
+def test_joint_states_stay_within_the_velocity_limit():
+    """Jumps, replaced, late and unblended trajectories: no step faster than the URDF."""
+    with ros_context() as ctx:
+        player, probe, states, pub = _graph(ctx, publish_rate_hz=50.0, blend_s=0.0)
+        limits = joint_limits(URDF)
+        names = list(limits)
+        hi = np.array([limits[n][1] for n in names])
+        lo = np.array([limits[n][0] for n in names])
+        with Spinner(ctx, player, probe) as spin:
+            assert spin.wait_for(lambda: len(states) >= 3 and pub.get_subscription_count())
+
+            def now():
+                return player.get_clock().now().nanoseconds * 1e-9
+            n0 = len(states)
+            pub.publish(_trajectory(names, np.tile(hi, (100, 1)), now() + 0.02))   # a jump
+            spin.wait_for(lambda: len(states) >= n0 + 15)
+            pub.publish(_trajectory(names, np.tile(lo, (100, 1)), now()))          # replaced
+            spin.wait_for(lambda: len(states) >= n0 + 30)
+            pub.publish(_trajectory(names, np.tile(hi, (300, 1)), now() - 1.0))    # late
+            assert spin.wait_for(lambda: np.allclose(states[-1].position, hi), 20.0)
+            got = list(states)[n0 - 1:]
+    ok = _steps_within_velocity(got, names, limits, 0.02)
+    assert ok.all(), f'{(~ok).sum()} joint steps over the velocity limit'
+    pos = np.array([m.position for m in got])
+    assert np.all(pos >= lo - 1e-12) and np.all(pos <= hi + 1e-12)
+
+
+class _Capture:
+    def __init__(self):
+        self.msgs = []
+
+    def publish(self, msg):
+        self.msgs.append(msg)
+
+
+def test_an_early_timer_never_repeats_a_stamp_nor_skips_a_tick():
+    with ros_context() as ctx:
+        player, probe, _, _ = _graph(ctx, publish_rate_hz=50.0)
+        try:
+            player._pub, clock = _Capture(), [1000.0]
+            player._now_s = lambda: clock[0]
+            for now in (1000.0, 1000.0199, 1000.0401, 1000.0599, 1000.0600, 1000.08,
+                        1000.1305, 1000.14):      # early, late, twice in a tick, a stall
+                clock[0] = now
+                player._tick()
+            stamps = [_stamp(m) for m in player._pub.msgs]
+        finally:
+            player.destroy_node()
+            probe.destroy_node()
+    assert stamps == pytest.approx([1000.0, 1000.02, 1000.04, 1000.06, 1000.08, 1000.12,
+                                    1000.14], abs=1e-6)
 
 
 def test_bad_trajectories_do_not_kill_it():

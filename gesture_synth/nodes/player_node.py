@@ -19,8 +19,9 @@ header stamp = wall time of its first point, at most ``MAX_AHEAD_S`` ahead; the 
 checked by :func:`~gesture_synth.nodes.ros_bridge.msg_to_trajectory` before it is queued)
 and publishes ``sensor_msgs/JointState`` on ``joint_states`` at ``publish_rate_hz``: the
 queued motion sampled at the wall clock, the rest pose when idle, blended over ``blend_s``
-and clamped to the URDF limits (:class:`gesture_synth.playback.TrajectoryPlayer` does all
-of that).
+clamped to the URDF limits, and every published step within the URDF velocity limit times
+one tick (:class:`gesture_synth.playback.TrajectoryPlayer` does all of that). Stamps follow
+the schedule t0 + k / rate and strictly increase.
 """
 
 import sys
@@ -69,11 +70,13 @@ class PlayerNode(Node):
         rest = self._rest(self.get_parameter('rest').value, len(names))
         self.player = TrajectoryPlayer(names, rest, [j.lower for j in moving],
                                        [j.upper for j in moving],
-                                       blend_s=self.get_parameter('blend_s').value)
+                                       blend_s=self.get_parameter('blend_s').value,
+                                       velocity=[j.velocity for j in moving])
         self._pub = self.create_publisher(JointState, 'joint_states', JOINT_STATE_QOS)
         self.create_subscription(JointTrajectory, 'gesture_trajectory', self._on_trajectory,
                                  TRAJECTORY_QOS)
         self._timer = None
+        self._last_s = None                 # stamp of the last joint_states [s]
         self._start_timer(self.get_parameter('publish_rate_hz').value)
         self.add_on_set_parameters_callback(self._on_parameters)
         self._log_handler = bridge_logging(self)
@@ -100,21 +103,31 @@ class PlayerNode(Node):
         self._timer = self.create_timer(self._period, self._tick)
 
     def _tick(self) -> None:
-        """Publish the pose of the latest tick of the schedule t0 + k / rate.
+        """Publish the pose of the latest due tick of the schedule t0 + k / rate.
 
         The stamp is the scheduled time the pose was sampled at, so a late callback does not
         make the stamps irregular; ticks that a stall made obsolete are skipped, not replayed.
+        A callback up to half a period early publishes the next tick (never the previous
+        one again): stamps strictly increase. Every step is velocity-limited
+        (:meth:`TrajectoryPlayer.step`).
         """
-        now = self._now_s()
-        if self._next_s is None or now - self._next_s > 1.0:
-            self._next_s = now                        # start, or resync after a long stall
-        if now + 1e-4 < self._next_s:
-            return
-        t = self._next_s + self._period * np.floor((now - self._next_s) / self._period)
-        self._next_s = t + self._period
-        self.player.prune(t)
-        self._pub.publish(joint_state_msg(self.player.joint_names, self.player.sample(t), t,
-                                          self.get_parameter('frame_id').value))
+        try:
+            now = self._now_s()
+            if self._next_s is None or now - self._next_s > 1.0:
+                self._next_s = now                    # start, or resync after a long stall
+            if now < self._next_s - 0.5 * self._period:
+                return                                # a second call within one tick
+            k = max(0.0, np.floor((now - self._next_s) / self._period))
+            t = self._next_s + self._period * k
+            if self._last_s is not None and t <= self._last_s:
+                t = self._last_s + self._period       # (after a rate change)
+            self._next_s, self._last_s = t + self._period, t
+            self.player.prune(t)
+            pose = self.player.step(t, self._period)
+            self._pub.publish(joint_state_msg(self.player.joint_names, pose, t,
+                                              self.get_parameter('frame_id').value))
+        except Exception as exc:  # no exception type may stop the stream
+            self._warn(f'joint_states tick failed: {type(exc).__name__}: {exc}')
 
     def _warn(self, text: str) -> None:
         self.get_logger().warning(

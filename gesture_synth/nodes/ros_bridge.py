@@ -19,6 +19,7 @@ node's ROS logger so that they reach ``/rosout``. Only rclpy API that Humble als
 """
 
 import logging
+import math
 import os
 import pathlib
 import sys
@@ -125,9 +126,14 @@ def describe(description: str, *, lo=None, hi=None, step=0.0, read_only=False,
 
 
 def to_time_msg(t_s: float) -> Time:
-    """Convert seconds to builtin_interfaces/Time."""
-    ns = int(round(t_s * 1e9))
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    """Convert seconds to builtin_interfaces/Time, to the nanosecond of the float.
+
+    (``t_s * 1e9`` would round a present-day stamp to 256 ns: the seconds go apart first.)
+    """
+    sec = math.floor(t_s)
+    ns = int(round((t_s - sec) * 1e9))
+    sec, ns = sec + ns // 1_000_000_000, ns % 1_000_000_000
+    return Time(sec=int(sec), nanosec=int(ns))
 
 
 def from_time_msg(stamp) -> float:
