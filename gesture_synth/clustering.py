@@ -67,16 +67,15 @@ _FORMAT = 1
 # ---------------------------------------------------------------------------------------------
 
 @njit(cache=True)
-def _forward_backward(startprob, p_self, p_adv, p_exit, n_states, loglik):
-    """Scaled forward-backward over the parallel-branch structure.
+def _forward(startprob, p_self, p_adv, p_exit, n_states, loglik):
+    """Scaled forward pass over the parallel-branch structure.
 
-    Returns the log-likelihood, the state posteriors [shape=(T, S)] and the expected
-    transition counts split as self-loops (S,), advances (S,) and exits (M, M).
+    Returns the log-likelihood (-inf if no state path explains the frames), the filtered
+    state probabilities [shape=(T, S)] and each frame's shift (best reachable log-likelihood).
     """
     n_frames, n_total = loglik.shape
     n_br = n_total // n_states
     gamma = np.zeros((n_frames, n_total))
-    scale = np.zeros(n_frames)
     shift = np.zeros(n_frames)
     pred = np.empty(n_total)
     inflow = np.empty(n_br)
@@ -101,7 +100,7 @@ def _forward_backward(startprob, p_self, p_adv, p_exit, n_states, loglik):
             if pred[s] > 0.0 and loglik[t, s] > best:
                 best = loglik[t, s]
         if best == -np.inf:
-            return -np.inf, gamma, np.zeros(n_total), np.zeros(n_total), np.zeros((n_br, n_br))
+            return -np.inf, gamma, shift
         c = 0.0
         for s in range(n_total):
             v = pred[s] * np.exp(min(loglik[t, s] - best, 0.0))
@@ -109,38 +108,144 @@ def _forward_backward(startprob, p_self, p_adv, p_exit, n_states, loglik):
             c += v
         for s in range(n_total):
             gamma[t, s] /= c
-        scale[t] = c
         shift[t] = best
         log_prob += np.log(c) + best
+    return log_prob, gamma, shift
+
+
+@njit(cache=True)
+def _backward(gamma, shift, p_self, p_adv, p_exit, n_states, loglik):
+    """Backward pass with β rescaled to max 1 per frame; turns ``gamma`` into posteriors.
+
+    β is not divided by the forward scale: when the reachable states explain a frame far
+    worse than an unreachable one, 1 / scale overflowed and the posteriors became NaN. The
+    posteriors and expected transitions of frame t are normalised by Σ_s γ_t(s) β_t(s),
+    whatever β's scale. Returns False where even that underflows (see _backward_log).
+    """
+    n_frames, n_total = loglik.shape
+    n_br = n_total // n_states
     n_self = np.zeros(n_total)
     n_adv = np.zeros(n_total)
     n_exit = np.zeros((n_br, n_br))
     beta = np.ones(n_total)
+    new = np.empty(n_total)
     g = np.empty(n_total)
     for t in range(n_frames - 2, -1, -1):
         for s in range(n_total):
-            g[s] = np.exp(min(loglik[t + 1, s] - shift[t + 1], 0.0)) * beta[s] / scale[t + 1]
+            g[s] = np.exp(min(loglik[t + 1, s] - shift[t + 1], 0.0)) * beta[s]
         for m in range(n_br):
             for n in range(n_states):
                 s = m * n_states + n
-                a = gamma[t, s]
                 v = p_self[s] * g[s]
-                n_self[s] += a * p_self[s] * g[s]
                 if n < n_states - 1:
                     v += p_adv[s] * g[s + 1]
+                else:
+                    for m2 in range(n_br):
+                        v += p_exit[m, m2] * g[m2 * n_states]
+                new[s] = v
+        norm = 0.0
+        for s in range(n_total):
+            norm += gamma[t, s] * new[s]
+        if not norm > 1e-250:                  # underflow: leave it to _backward_log
+            return False, n_self, n_adv, n_exit
+        for m in range(n_br):
+            for n in range(n_states):
+                s = m * n_states + n
+                a = gamma[t, s] / norm
+                n_self[s] += a * p_self[s] * g[s]
+                if n < n_states - 1:
                     n_adv[s] += a * p_adv[s] * g[s + 1]
                 else:
                     for m2 in range(n_br):
-                        w = p_exit[m, m2] * g[m2 * n_states]
-                        v += w
-                        n_exit[m, m2] += a * w
-                beta[s] = v
-        norm = 0.0
+                        n_exit[m, m2] += a * p_exit[m, m2] * g[m2 * n_states]
+        top = 0.0
         for s in range(n_total):
-            gamma[t, s] *= beta[s]
-            norm += gamma[t, s]
+            gamma[t, s] *= new[s] / norm
+            top = max(top, new[s])
         for s in range(n_total):
-            gamma[t, s] /= norm
+            beta[s] = new[s] / top
+    return True, n_self, n_adv, n_exit
+
+
+@njit(cache=True)
+def _logaddexp(a, b):
+    m = max(a, b)
+    if m == -np.inf:
+        return -np.inf
+    return m + np.log(np.exp(a - m) + np.exp(b - m))
+
+
+@njit(cache=True)
+def _backward_log(gamma, p_self, p_adv, p_exit, n_states, loglik):
+    """Run the backward pass in log space: the fallback where :func:`_backward` underflows.
+
+    About six times slower, so it only runs on the sequences that need it.
+    """
+    n_frames, n_total = loglik.shape
+    n_br = n_total // n_states
+    ls, la, le = np.log(p_self), np.log(p_adv), np.log(p_exit)
+    n_self = np.zeros(n_total)
+    n_adv = np.zeros(n_total)
+    n_exit = np.zeros((n_br, n_br))
+    lbeta = np.zeros(n_total)
+    new = np.empty(n_total)
+    lg = np.empty(n_total)
+    for t in range(n_frames - 2, -1, -1):
+        for s in range(n_total):
+            lg[s] = loglik[t + 1, s] + lbeta[s]
+        for m in range(n_br):
+            for n in range(n_states):
+                s = m * n_states + n
+                v = ls[s] + lg[s]
+                if n < n_states - 1:
+                    v = _logaddexp(v, la[s] + lg[s + 1])
+                else:
+                    for m2 in range(n_br):
+                        v = _logaddexp(v, le[m, m2] + lg[m2 * n_states])
+                new[s] = v
+        lnorm = -np.inf
+        for s in range(n_total):
+            if gamma[t, s] > 0.0:
+                lnorm = _logaddexp(lnorm, np.log(gamma[t, s]) + new[s])
+        for m in range(n_br):
+            for n in range(n_states):
+                s = m * n_states + n
+                if gamma[t, s] <= 0.0:
+                    continue
+                lw = np.log(gamma[t, s]) - lnorm
+                n_self[s] += np.exp(lw + ls[s] + lg[s])
+                if n < n_states - 1:
+                    n_adv[s] += np.exp(lw + la[s] + lg[s + 1])
+                else:
+                    for m2 in range(n_br):
+                        n_exit[m, m2] += np.exp(lw + le[m, m2] + lg[m2 * n_states])
+        top = -np.inf
+        for s in range(n_total):
+            if gamma[t, s] > 0.0:
+                gamma[t, s] = np.exp(np.log(gamma[t, s]) + new[s] - lnorm)
+            top = max(top, new[s])
+        for s in range(n_total):
+            lbeta[s] = new[s] - top
+    return n_self, n_adv, n_exit
+
+
+def _forward_backward(startprob, p_self, p_adv, p_exit, n_states, loglik):
+    """Forward-backward over the parallel-branch structure.
+
+    Returns the log-likelihood, the state posteriors [shape=(T, S)] and the expected
+    transition counts split as self-loops (S,), advances (S,) and exits (M, M); a
+    log-likelihood of -inf when no state path explains the frames.
+    """
+    log_prob, gamma, shift = _forward(startprob, p_self, p_adv, p_exit, n_states, loglik)
+    n_br = loglik.shape[1] // n_states
+    if not np.isfinite(log_prob):
+        return (-np.inf, gamma, np.zeros(loglik.shape[1]), np.zeros(loglik.shape[1]),
+                np.zeros((n_br, n_br)))
+    filtered = gamma.copy()
+    ok, n_self, n_adv, n_exit = _backward(gamma, shift, p_self, p_adv, p_exit, n_states, loglik)
+    if not ok:
+        gamma = filtered
+        n_self, n_adv, n_exit = _backward_log(gamma, p_self, p_adv, p_exit, n_states, loglik)
     return log_prob, gamma, n_self, n_adv, n_exit
 
 

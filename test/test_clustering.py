@@ -15,6 +15,7 @@
 """Tests of the parallel-branch HMM: hmmlearn as reference, data with a known truth."""
 
 import io
+import itertools
 
 from hmmlearn import hmm
 import numpy as np
@@ -22,9 +23,10 @@ from numpy.testing import assert_allclose, assert_array_equal
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from gesture_synth.clustering import (GESTURE_BRANCHES, GESTURE_STATES, ParallelBranchHMM,
+from gesture_synth.clustering import (_backward_log, _forward, _forward_backward,
+                                      GESTURE_BRANCHES, GESTURE_STATES, ParallelBranchHMM,
                                       PROSODY_BRANCHES, PROSODY_STATES, initial_transmat,
-                                      topology_mask)
+                                      split_transmat, topology_mask)
 from gesture_synth.errors import ModelFileError, ParameterError
 
 
@@ -281,3 +283,49 @@ def test_unfitted_and_mismatched_inputs_are_refused(rng):
         model.predict(x[:, :2])
     with pytest.raises(ParameterError, match='lengths'):
         model.predict(x, lengths=[5, 5])
+
+
+def brute_force_posteriors(start, transmat, loglik):
+    """Exact log P(x) and state posteriors by enumerating every state path (tiny inputs)."""
+    n_frames, n_total = loglik.shape
+    log_a = np.log(np.where(transmat > 0, transmat, np.finfo(float).tiny))
+    log_a[transmat == 0] = -np.inf
+    with np.errstate(divide='ignore'):
+        log_start = np.log(start)
+    paths = np.array(list(itertools.product(range(n_total), repeat=n_frames)))
+    lp = (log_start[paths[:, 0]] + log_a[paths[:, :-1], paths[:, 1:]].sum(axis=1)
+          + loglik[np.arange(n_frames)[None, :], paths].sum(axis=1))
+    top = lp[np.isfinite(lp)].max()
+    w = np.exp(lp - top)
+    post = np.zeros((n_frames, n_total))
+    for t in range(n_frames):
+        np.add.at(post[t], paths[:, t], w)
+    return top + np.log(w.sum()), post / w.sum()
+
+
+@pytest.mark.parametrize('spread', [1.0, 300.0, 3000.0])
+def test_forward_backward_equals_brute_force_even_when_badly_scaled(rng, spread):
+    # spread 300 / 3000: the frames' log-likelihoods differ by hundreds to thousands of nats
+    # between states, where 1 / scale used to overflow and the posteriors turned NaN; the
+    # rescaled backward pass (and its log-space fallback) must still be exact
+    n_br, n_st = 2, 2
+    transmat = initial_transmat(n_br, n_st, 2.0)
+    start = np.zeros(n_br * n_st)
+    start[::n_st] = 1.0 / n_br
+    loglik = rng.normal(-5.0, spread, (6, n_br * n_st))
+    lp, post, *_ = _forward_backward(start, *split_transmat(transmat, n_br, n_st), n_st, loglik)
+    ref_lp, ref_post = brute_force_posteriors(start, transmat, loglik)
+    assert lp == pytest.approx(ref_lp, rel=1e-9)
+    assert_allclose(post, ref_post, atol=1e-9)
+
+
+def test_log_space_backward_equals_brute_force(rng):
+    n_br, n_st = 2, 2
+    transmat = initial_transmat(n_br, n_st, 2.0)
+    start = np.zeros(n_br * n_st)
+    start[::n_st] = 1.0 / n_br
+    loglik = rng.normal(-5.0, 2.0, (6, n_br * n_st))
+    parts = split_transmat(transmat, n_br, n_st)
+    _, gamma, _ = _forward(start, *parts, n_st, loglik)
+    _backward_log(gamma, *parts, n_st, loglik)
+    assert_allclose(gamma, brute_force_posteriors(start, transmat, loglik)[1], atol=1e-9)
