@@ -30,6 +30,7 @@ NODES = {
     'player_node': 'gesture_synth.nodes.player_node:main',
     'gesture_pipeline': 'gesture_synth.nodes.pipeline_node:main',
     'dynamixel_arms': 'gesture_synth.nodes.dynamixel_node:main',
+    'speech_gestures': 'gesture_synth.nodes.say_node:main',
 }
 
 

@@ -67,3 +67,19 @@ gesture_pipeline:
     gap_tolerance_s: 0.1     # a chunk this much later than the last one's end is a gap [s]
     new_stream_gap_s: 2.0    # a longer gap, or this long without audio, ends the stream [s]
     warn_period_s: 2.0       # shortest time between two warnings of a kind [s]
+
+speech_gestures:
+  ros__parameters:
+    model: ''                # model file ('' = the shipped model); read-only
+    urdf: ''                 # URDF the motion is retargeted to ('' = urdf/avatar.urdf)
+    retarget_config: ''      # retargeting YAML ('' = config/retarget.yaml); read-only
+    tts: espeak-ng           # espeak-ng, or "command:<command line with {wav} {text} {voice}>"
+    voice: en-us             # TTS voice of goals that name none (live)
+    rate_wpm: 160            # espeak-ng speaking rate [words/min], 80..450 (live)
+    sample_rate: 22050       # rate of the published audio [Hz]
+    chunk_ms: 20.0           # length of one AudioDataStamped chunk [ms]
+    blend_s: 0.4             # rise from / return to rest, blend to rest on cancel [s]
+    gap_s: 0.3               # rest between queued utterances [s]
+    lead_s: 0.2              # an utterance that can start at once starts this long after [s]
+    rest: [0.0]              # rest pose, one angle per retargeted joint; must match player_node
+    frame_id: ''             # header.frame_id of audio and gesture_trajectory

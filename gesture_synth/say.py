@@ -82,7 +82,8 @@ def speak_all(args) -> list:
 def plan_timeline(speeches, planner, *, gap_s: float = 0.3, blend_s: float = 0.4):
     """Plan every utterance and queue them from time 0; return the queue."""
     from .utterances import UtteranceQueue
-    queue = UtteranceQueue(planner.joint_names, blend_s=blend_s, gap_s=gap_s, lead_s=0.0)
+    queue = UtteranceQueue(planner.joint_names, blend_s=blend_s, gap_s=gap_s, lead_s=0.0,
+                           velocity=planner.velocity_limits())
     for speech in speeches:
         queue.say(planner.plan(speech), now_s=0.0)
     return queue

@@ -105,6 +105,15 @@ class UtterancePlanner:
             return self.retarget.joint_names
         return list(self.synth.model.channel_names)
 
+    def velocity_limits(self) -> np.ndarray:
+        """Return the URDF velocity limit of every joint [rad/s] (inf where there is none)."""
+        if self.retarget is None:
+            return np.full(len(self.joint_names), np.inf)
+        from .kinematics import joint_limits
+        limits = joint_limits(self.retarget.urdf)
+        v = np.array([limits[n][2] for n in self.joint_names], dtype=float)
+        return np.where(np.isfinite(v) & (v > 0), v, np.inf)
+
     def plan(self, speech) -> Utterance:
         """Plan the motion of a whole utterance (exact decoding, no lag)."""
         plan = self.synth.plan(speech.samples, speech.sample_rate)
@@ -174,6 +183,11 @@ class Item:
         return self.cancelled and self.audio_end_s <= self.start_s
 
 
+#: Ramps keep every joint under this fraction of its velocity limit.
+SPEED_MARGIN = 0.8
+#: Steepest slope of :func:`~gesture_synth.playback.smoothstep` (at its middle).
+_SMOOTHSTEP_SLOPE = 1.5
+
 #: States of an item, see :meth:`UtteranceQueue.state`.
 STATES = ('queued', 'playing', 'done', 'cancelled')
 
@@ -195,13 +209,22 @@ class UtteranceQueue:
     lead_s : float
         How far after "now" an utterance that can start at once is scheduled [s]: time for
         its audio and motion to reach the robot before they play.
+    velocity : array_like [shape=(n_joints,), rad/s], optional
+        Joint velocity limits (the URDF's). A rise, return or blend that would move a joint
+        faster than :data:`SPEED_MARGIN` times its limit lasts longer than ``blend_s``, so
+        that a velocity-limited player follows it without falling behind the audio.
     """
 
     def __init__(self, joint_names, rest=None, *, blend_s: float = 0.4, gap_s: float = 0.3,
-                 lead_s: float = 0.2):
+                 lead_s: float = 0.2, velocity=None):
         self.joint_names = list(joint_names)
         n = len(self.joint_names)
         self.rest = np.zeros(n) if rest is None else np.asarray(rest, dtype=float).reshape(n)
+        self.velocity = np.full(n, np.inf) if velocity is None else np.asarray(
+            velocity, dtype=float).reshape(n)
+        if np.any(np.isnan(self.velocity)) or np.any(self.velocity <= 0):
+            raise ParameterError(f'velocity={self.velocity} must be > 0 rad/s per joint '
+                                 '(inf for no limit).')
         for name, v, hi in (('blend_s', blend_s, 10.0), ('gap_s', gap_s, 60.0),
                             ('lead_s', lead_s, 10.0)):
             if not (np.isfinite(v) and 0.0 <= v <= hi):
@@ -278,8 +301,9 @@ class UtteranceQueue:
         """Cancel one item (or every pending one) at now_s.
 
         Returns the motion that replaces the rest of the playing item, from its pose at now_s
-        to rest over ``blend_s`` (a Trajectory with times from now_s), or None when nothing
-        that cancel touched was playing. Waiting items move up behind it.
+        to rest over :meth:`ramp_s` (at least ``blend_s``; a Trajectory with times from
+        now_s), or None when nothing that cancel touched was playing. Waiting items move up
+        behind it.
         """
         targets = self.pending(now_s) if item_id is None else [self.get(item_id)]
         blend = None
@@ -332,13 +356,32 @@ class UtteranceQueue:
         return max([i.end_s for i in self.items if not i.dropped], default=0.0)
 
     # -- internals ---------------------------------------------------------------------------
+    def ramp_s(self, distance) -> float:
+        """Return how long a smoothstep over ``distance`` [rad per joint] must last [s].
+
+        At least ``blend_s``; longer where a joint would exceed :data:`SPEED_MARGIN` times
+        its velocity limit.
+        """
+        need = _SMOOTHSTEP_SLOPE * np.max(np.abs(distance) / (SPEED_MARGIN * self.velocity))
+        return float(max(self.blend_s, need))
+
     def _shape(self, motion: Trajectory, from_pose=None) -> Trajectory:
-        """Rise from rest (or from_pose) and return to rest over blend_s inside the motion."""
+        """Rise from rest (or from_pose) and return to rest inside the motion.
+
+        Each ramp lasts :meth:`ramp_s` of the distance it covers (at least blend_s); both
+        fit inside the utterance.
+        """
         tau = motion.times - motion.times[0]
         dur = tau[-1] if len(tau) else 0.0
-        b = max(self.blend_s, 1e-9)
-        w_in = smoothstep(tau / b)[:, None]
-        w_out = smoothstep((dur - tau) / b)[:, None]
+        dev = np.abs(motion.positions - self.rest)
+        start = from_pose if from_pose is not None else self.rest
+        window = max(2.0 * self.blend_s, 1.0)
+        b_in = self.ramp_s(dev[tau <= window].max(axis=0) + np.abs(np.asarray(start) - self.rest))
+        b_out = self.ramp_s(dev[tau >= dur - window].max(axis=0))
+        if b_in + b_out > dur > 0:
+            b_in, b_out = b_in * dur / (b_in + b_out), b_out * dur / (b_in + b_out)
+        w_in = smoothstep(tau / max(b_in, 1e-9))[:, None]
+        w_out = smoothstep((dur - tau) / max(b_out, 1e-9))[:, None]
         pos = self.rest + w_in * w_out * (motion.positions - self.rest)
         if from_pose is not None:
             pos = pos + (1.0 - w_in) * (np.asarray(from_pose) - self.rest)
@@ -362,10 +405,10 @@ class UtteranceQueue:
         if to_rest:
             step = float(np.median(np.diff(item.motion.times))) if len(item.motion) > 1 \
                 else 1.0 / 30.0
-            n = max(1, int(np.ceil(self.blend_s / step)))
-            bt = np.linspace(0.0, self.blend_s, n + 1) if self.blend_s > 0 else np.zeros(1)
-            bp = self.rest + (1.0 - smoothstep(bt / max(self.blend_s, 1e-9)))[:, None] \
-                * (pose - self.rest)
+            b = self.ramp_s(pose - self.rest)
+            n = max(1, int(np.ceil(b / step)))
+            bt = np.linspace(0.0, b, n + 1) if b > 0 else np.zeros(1)
+            bp = self.rest + (1.0 - smoothstep(bt / max(b, 1e-9)))[:, None] * (pose - self.rest)
             blend = Trajectory(self.joint_names, bt, bp)
             times = np.concatenate([times, rel + bt])
             pos = np.concatenate([pos, bp])
@@ -378,7 +421,7 @@ class UtteranceQueue:
         return blend
 
     def _close_up(self, now_s: float) -> None:
-        """Move waiting (not interrupting) items up behind what still plays."""
+        """Chain waiting (not interrupting) items again behind what still plays."""
         started = [i for i in self.items
                    if not i.dropped and i.start_s <= now_s and i.end_s > now_s]
         prev_end = max([i.end_s for i in started], default=None)
@@ -388,7 +431,7 @@ class UtteranceQueue:
             start = now_s + self.lead_s
             if prev_end is not None:
                 start = max(start, prev_end + self.gap_s)
-            if not item.interrupts and start < item.start_s:
+            if not item.interrupts:            # earlier, or later when it would overlap
                 shift = start - item.start_s
                 item.start_s += shift
                 item.audio_end_s += shift

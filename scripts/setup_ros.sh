@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
-# Install the real ROS 2 Jazzy rclpy from PyPI into the project's venv, build the
-# audio_common_msgs interface package into build/ros_ws/install, and hook that install into
-# the venv so that `.venv/bin/python -m pytest` runs the ROS tests without sourcing anything.
+# Install the real ROS 2 Jazzy rclpy from PyPI into the project's venv, build the interface
+# packages of ros_interfaces/ (audio_common_msgs; gesture_synth_interfaces, the Say action) into
+# build/ros_ws/install, and hook that install into the venv so that
+# `.venv/bin/python -m pytest` runs the ROS tests without sourcing anything.
 #
 # The wheels are unofficial builds (github.com/ycheng517/ros-python-wheels); see
 # shared/ROS_ON_PIP.md. Every version is pinned because newer releases may not match each other.
 #
-# Usage: scripts/setup_ros.sh [--force]     (--force rebuilds audio_common_msgs)
+# Usage: scripts/setup_ros.sh [--force]     (--force rebuilds the interface packages)
 # Env:   GESTURE_SYNTH_VENV   the venv to install into (default: .venv of the repo)
 # Needs: cmake, a C/C++ compiler, root for the /opt/python links (step 2).
 set -euo pipefail
@@ -92,39 +93,41 @@ link() {  # link TARGET NAME: make NAME point at TARGET unless it already exists
 link "$PY_INC" /opt/python/cp311-cp311/include/python3.11
 link "$NP_INC" /opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include
 
-# --- 3. audio_common_msgs (.msg -> rclpy types) -----------------------------------------------
-PKG_INSTALL=$WS/install/audio_common_msgs
-if [ "$force" = 1 ] || [ ! -f "$PKG_INSTALL/share/audio_common_msgs/package.xml" ]; then
-  echo "Building audio_common_msgs into $WS/install ..."
-  mkdir -p "$WS"
-  (
-    cd "$WS"
-    export AMENT_PREFIX_PATH=$VENV CMAKE_PREFIX_PATH=$VENV PATH=$VENV/bin:$PATH
-    "$VENV/bin/colcon" --log-base "$WS/log" build \
-      --paths "$REPO/ros_interfaces/audio_common_msgs" \
-      --build-base "$WS/build" --install-base "$WS/install" \
-      --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$PY" \
-      '-DCMAKE_INSTALL_RPATH=$ORIGIN:$ORIGIN/../../..' \
-      --event-handlers console_cohesion- summary- status- >"$WS/build.log" 2>&1 \
-      || { tail -40 "$WS/build.log" >&2; exit 1; }
-  )
-else
-  echo "audio_common_msgs already built in $WS/install (--force rebuilds)."
-fi
+# --- 3. the interface packages (.msg/.action -> rclpy types) --------------------------------
+INTERFACES=(audio_common_msgs gesture_synth_interfaces)
+for pkg in "${INTERFACES[@]}"; do
+  PKG_INSTALL=$WS/install/$pkg
+  if [ "$force" = 1 ] || [ ! -f "$PKG_INSTALL/share/$pkg/package.xml" ]; then
+    echo "Building $pkg into $WS/install ..."
+    mkdir -p "$WS"
+    (
+      cd "$WS"
+      export AMENT_PREFIX_PATH=$VENV CMAKE_PREFIX_PATH=$VENV PATH=$VENV/bin:$PATH
+      "$VENV/bin/colcon" --log-base "$WS/log" build \
+        --paths "$REPO/ros_interfaces/$pkg" \
+        --build-base "$WS/build" --install-base "$WS/install" \
+        --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$PY" \
+        '-DCMAKE_INSTALL_RPATH=$ORIGIN:$ORIGIN/../../..' \
+        --event-handlers console_cohesion- summary- status- >"$WS/build_$pkg.log" 2>&1 \
+        || { tail -40 "$WS/build_$pkg.log" >&2; exit 1; }
+    )
+  else
+    echo "$pkg already built in $WS/install (--force rebuilds)."
+  fi
+done
 
 # --- 4. hook the install into the venv ---------------------------------------------------------
 # A .pth file runs at interpreter start, before ros_wheels_bootstrapper.pth (alphabetical
-# order): it puts the install on sys.path and AMENT_PREFIX_PATH, and its lib on
+# order): it puts each install on sys.path and AMENT_PREFIX_PATH, and its lib on
 # LD_LIBRARY_PATH, which the bootstrapper then hands to the process it re-executes.
 SITE=$("$PY" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
-PKG_SITE=$PKG_INSTALL/lib/python3.11/site-packages
 cat >"$SITE/_gesture_synth_ros_env.py" <<EOF
-"""Written by gesture_synth's scripts/setup_ros.sh: make the audio_common_msgs build usable."""
+"""Written by gesture_synth's scripts/setup_ros.sh: make the interface builds usable."""
 import os
 import sys
 
-PREFIX = '$PKG_INSTALL'
-SITE = '$PKG_SITE'
+INSTALL = '$WS/install'
+PACKAGES = [$(printf "'%s', " "${INTERFACES[@]}")]
 
 
 def _prepend(name, value):
@@ -132,14 +135,17 @@ def _prepend(name, value):
     os.environ[name] = os.pathsep.join([value] + parts)
 
 
-if os.path.isdir(SITE):
-    if SITE not in sys.path:
-        sys.path.append(SITE)
-    _prepend('AMENT_PREFIX_PATH', PREFIX)
-    _prepend('LD_LIBRARY_PATH', PREFIX + '/lib')
+for _pkg in PACKAGES:
+    _prefix = os.path.join(INSTALL, _pkg)
+    _site = os.path.join(_prefix, 'lib', 'python3.11', 'site-packages')
+    if os.path.isdir(_site):
+        if _site not in sys.path:
+            sys.path.append(_site)
+        _prepend('AMENT_PREFIX_PATH', _prefix)
+        _prepend('LD_LIBRARY_PATH', _prefix + '/lib')
 EOF
 echo "import _gesture_synth_ros_env" >"$SITE/gesture_synth_ros.pth"
 
 # --- 5. check -------------------------------------------------------------------------------
 env -u _ROS_WHEELS_BOOTSTRAP_COMPLETE "$PY" -c \
-  'import rclpy; from audio_common_msgs.msg import AudioDataStamped, AudioInfo; print("rclpy and audio_common_msgs import.")'
+  'import rclpy; from audio_common_msgs.msg import AudioDataStamped, AudioInfo; from gesture_synth_interfaces.action import Say; print("rclpy, audio_common_msgs and gesture_synth_interfaces import.")'

@@ -26,7 +26,7 @@ from conftest import unavailable
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 EXECUTABLES = ['audio_source', 'prosody_node', 'decoder_node', 'player_node',
-               'gesture_pipeline', 'dynamixel_arms']
+               'gesture_pipeline', 'dynamixel_arms', 'speech_gestures']
 
 
 @pytest.mark.ros

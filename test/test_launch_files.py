@@ -67,7 +67,7 @@ def _param_keys(path: str) -> set:
 def test_there_are_the_three_launch_files():
     assert {p.name for p in LAUNCH} >= {'file_to_rviz.launch.py',
                                         'audio_capture_to_rviz.launch.py',
-                                        'dynamixel_arms.launch.py'}
+                                        'dynamixel_arms.launch.py', 'say_to_rviz.launch.py'}
 
 
 @pytest.mark.parametrize('path', LAUNCH, ids=[p.name for p in LAUNCH])
@@ -103,7 +103,7 @@ def test_launch_file_is_consistent(path):
 def test_parameter_file_names_every_gesture_synth_node():
     keys = _param_keys('config/gesture_synth.yaml')
     assert keys == {'audio_source', 'prosody_node', 'decoder_node', 'player_node',
-                    'gesture_pipeline'}
+                    'gesture_pipeline', 'speech_gestures'}
     cfg = yaml.safe_load((REPO / 'config' / 'gesture_synth.yaml').read_text())
     for name, body in cfg.items():
         assert set(body) == {'ros__parameters'}, name

@@ -128,3 +128,29 @@ def test_planner_motion_spans_the_speech(sentence_wav):
     q = UtteranceQueue(utt.motion.joint_names)
     item = q.say(utt, 0.0)
     assert item.audio_end_s - item.start_s == pytest.approx(speech.duration_s)
+
+
+def test_cancel_near_the_end_moves_the_next_one_behind_the_blend():
+    q = UtteranceQueue(JOINTS, blend_s=0.4, gap_s=0.1, lead_s=0.1)
+    a = q.say(_utterance(2.0), 0.0)
+    b = q.say(_utterance(1.0), 0.0)
+    assert b.start_s == pytest.approx(2.2)
+    q.cancel(2.0, a.id)                       # the blend to rest lasts until 2.4 s
+    assert b.start_s == pytest.approx(2.5)
+    assert _max_step(q, 0.0, b.end_s) < 0.05
+
+
+def test_ramps_respect_the_velocity_limits():
+    limit = 2.0                                            # rad/s
+    q = UtteranceQueue(JOINTS, blend_s=0.2, lead_s=0.0, velocity=[limit, limit])
+    a = q.say(_utterance(3.0, level=1.0), 0.0)
+    dt = 0.002
+    poses = np.array([q.pose(t) for t in np.arange(0.0, a.end_s, dt)])
+    speed = np.abs(np.diff(poses, axis=0)).max() / dt
+    assert speed <= 0.8 * limit * 1.01
+    assert q.ramp_s([1.0, 0.0]) == pytest.approx(1.5 / (0.8 * limit))
+    blend = q.cancel(2.0, a.id)                            # from 1.0 rad: as slow as needed
+    assert blend.duration_s == pytest.approx(1.5 / (0.8 * limit))
+    np.testing.assert_allclose(q.pose(2.0 + blend.duration_s), 0.0, atol=1e-12)
+    with pytest.raises(ParameterError, match='velocity'):
+        UtteranceQueue(JOINTS, velocity=[0.0, 1.0])

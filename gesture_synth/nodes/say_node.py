@@ -1,0 +1,339 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""speech_gestures: say a text (or another TTS's audio) with arm gestures (utterance timing).
+
+Interfaces:
+
+- action ``say`` (``gesture_synth_interfaces/action/Say``): goal = a text for the TTS or the
+  PCM audio of an utterance, and whether it interrupts; feedback = state and progress; result
+  = done or cancelled, with the start stamp. Goals queue behind each other; cancelling one
+  stops its audio and blends the arms to rest.
+- topics: ``say_text`` (``std_msgs/String``: queue a text), ``say_cancel`` (``std_msgs/Empty``:
+  cancel everything).
+- out: ``audio`` (``audio_common_msgs/AudioDataStamped``, S16LE mono chunks of ``chunk_ms``
+  published at their stamps' wall time, so any audio player node plays them),
+  ``audio_info`` (latched), and ``gesture_trajectory`` (``trajectory_msgs/JointTrajectory`` in
+  URDF joints, for player_node), whose header stamp is the stamp of the utterance's first
+  audio chunk.
+
+Everything that decides is the core's (:mod:`gesture_synth.tts`,
+:mod:`gesture_synth.utterances`); this node converts goals and messages, keeps the clock and
+publishes. Planning runs on one worker thread (in arrival order); run it with a
+multi-threaded executor (``main`` does) so that playing goes on while the next utterance is
+planned.
+"""
+
+from concurrent.futures import ThreadPoolExecutor
+import sys
+import threading
+import warnings
+
+from audio_common_msgs.msg import AudioDataStamped, AudioInfo
+from gesture_synth_interfaces.action import Say
+import numpy as np
+from rcl_interfaces.msg import ParameterType, SetParametersResult
+import rclpy
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from std_msgs.msg import Empty, String
+from trajectory_msgs.msg import JointTrajectory
+
+from ..audio_io import pcm_to_float, resample
+from ..errors import GestureSynthError, ParameterError
+from ..retarget import Retargeter
+from ..synthesizer import Synthesizer
+from ..tts import make_engine, Speech
+from ..utterances import UtterancePlanner, UtteranceQueue
+from .ros_bridge import (AUDIO_QOS, bridge_logging, describe, LATCHED_QOS, share_path,
+                         to_time_msg, TRAJECTORY_QOS, trajectory_to_msg, unbridge_logging)
+
+#: How often a goal's feedback is sent [s].
+FEEDBACK_PERIOD_S = 0.1
+
+
+class SpeechGestures(Node):
+    """The ``say`` action and topics in; audio and gesture_trajectory out, one start stamp."""
+
+    def __init__(self, **kwargs):
+        super().__init__('speech_gestures', **kwargs)
+        self._log_handler = bridge_logging(self)
+        d = self.declare_parameter
+        d('model', '', describe("Model file ('' = the shipped model); read-only.",
+                                read_only=True))
+        d('urdf', '', describe("URDF to retarget to ('' = urdf/avatar.urdf); read-only.",
+                               read_only=True))
+        d('retarget_config', '', describe(
+            "Retargeting YAML ('' = config/retarget.yaml); read-only.", read_only=True))
+        d('tts', 'espeak-ng', describe(
+            "TTS engine: 'espeak-ng' or 'command:<command line with {wav} {text} {voice}>'; "
+            'read-only.', read_only=True))
+        d('voice', 'en-us', describe('Voice of the TTS when a goal names none.'))
+        d('rate_wpm', 160, describe('Speaking rate of espeak-ng [words/min].', lo=80, hi=450))
+        d('sample_rate', 22050, describe('Rate of the published audio [Hz]; read-only.',
+                                         lo=8000, hi=96000, read_only=True))
+        d('chunk_ms', 20.0, describe('Length of one audio chunk [ms]; read-only.', lo=5.0,
+                                     hi=200.0, read_only=True))
+        d('blend_s', 0.4, describe('Rise from / return to rest, blend after cancel [s]; '
+                                   'read-only.', lo=0.0, hi=5.0, read_only=True))
+        d('gap_s', 0.3, describe('Rest between queued utterances [s]; read-only.', lo=0.0,
+                                 hi=10.0, read_only=True))
+        d('lead_s', 0.2, describe('An utterance that can start at once starts this long after '
+                                  'it is planned [s]; read-only.', lo=0.02, hi=5.0,
+                                  read_only=True))
+        d('rest', [0.0], describe('Rest pose [rad], one per retargeted joint; [0.0] = all '
+                                  'zero (as player_node); read-only.', read_only=True,
+                                  kind=ParameterType.PARAMETER_DOUBLE_ARRAY))
+        d('frame_id', '', describe('header.frame_id of audio and gesture_trajectory.'))
+        get = self.get_parameter
+        urdf = get('urdf').value or share_path('urdf/avatar.urdf')
+        config = get('retarget_config').value or share_path('config/retarget.yaml')
+        self.planner = UtterancePlanner(Synthesizer.load(get('model').value or None),
+                                        Retargeter.from_yaml(config, urdf))
+        names = self.planner.joint_names
+        rest = list(get('rest').value)
+        if rest not in ([], [0.0]) and len(rest) != len(names):
+            raise ParameterError(f'rest has {len(rest)} values; the retargeting has '
+                                 f'{len(names)} joints {names}.')
+        self.queue = UtteranceQueue(names, None if rest in ([], [0.0]) else rest,
+                                    blend_s=get('blend_s').value, gap_s=get('gap_s').value,
+                                    lead_s=get('lead_s').value,
+                                    velocity=self.planner.velocity_limits())
+        self.engine = make_engine(get('tts').value, voice=get('voice').value,
+                                  rate_wpm=int(get('rate_wpm').value))
+        self.rate = int(get('sample_rate').value)
+        self.chunk = max(1, int(round(get('chunk_ms').value * 1e-3 * self.rate)))
+        self._lock = threading.RLock()
+        self._pcm = {}           # item id -> int16 samples at self.rate
+        self._sent = {}          # item id -> samples published
+        self._published = set()  # (item id, start_s) whose trajectory is out
+        self._closing = False
+        self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='say_plan')
+        self._warm_up()
+        self._audio_pub = self.create_publisher(AudioDataStamped, 'audio', AUDIO_QOS)
+        self._info_pub = self.create_publisher(AudioInfo, 'audio_info', LATCHED_QOS)
+        self._info_pub.publish(AudioInfo(channels=1, sample_rate=self.rate, sample_format='S16LE',
+                                         bitrate=0, coding_format='wave'))
+        self._traj_pub = self.create_publisher(JointTrajectory, 'gesture_trajectory',
+                                               TRAJECTORY_QOS)
+        calls = ReentrantCallbackGroup()
+        self.create_subscription(String, 'say_text', self._on_text, TRAJECTORY_QOS,
+                                 callback_group=calls)
+        self.create_subscription(Empty, 'say_cancel', self._on_cancel_all, TRAJECTORY_QOS,
+                                 callback_group=calls)
+        self._action = ActionServer(self, Say, 'say', execute_callback=self._execute,
+                                    goal_callback=lambda goal: GoalResponse.ACCEPT,
+                                    cancel_callback=lambda handle: CancelResponse.ACCEPT,
+                                    callback_group=calls)
+        self._timer = self.create_timer(self.chunk / self.rate / 2, self._tick,
+                                        callback_group=MutuallyExclusiveCallbackGroup())
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self.get_logger().info(f'speech_gestures: action say, topics say_text/say_cancel; '
+                               f'{len(names)} joints, audio {self.rate} Hz')
+
+    # -- the core, called ------------------------------------------------------------------
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _warm_up(self) -> None:
+        """Plan 1.5 s of a syllable-like tone once (loads the compiled code)."""
+        t = np.arange(int(1.5 * 16000)) / 16000
+        y = 0.3 * np.sin(2 * np.pi * 140 * t) * (0.6 + 0.4 * np.sin(2 * np.pi * 4 * t)) ** 2
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore')
+            try:
+                self.planner.plan(Speech(y, 16000))
+            except GestureSynthError:
+                pass
+
+    def _speech_of(self, text: str, voice: str = '', audio=b'', sample_rate: int = 0,
+                   channels: int = 0, sample_format: str = '') -> Speech:
+        """Return the speech of a goal: its text through the TTS, else its audio."""
+        if text.strip():
+            return self.engine.synthesize(text, voice=voice or self.get_parameter(
+                'voice').value)
+        if not len(audio):
+            raise ParameterError('The goal has neither text nor audio; give one.')
+        if int(sample_rate) <= 0:
+            raise ParameterError(f'The goal audio has sample_rate={sample_rate}; give its '
+                                 'rate [Hz], e.g. 22050.')
+        y = pcm_to_float(bytes(audio), sample_format or 'S16LE', int(channels) or 1)
+        return Speech(y, int(sample_rate))
+
+    def _plan_and_queue(self, speech: Speech, interrupt: bool):
+        """Plan an utterance (worker thread) and put it on the queue; return its item."""
+        utterance = self.planner.plan(speech)
+        pcm = np.round(resample(speech.samples, speech.sample_rate, self.rate) * 32767)
+        with self._lock:
+            item = self.queue.say(utterance, self._now_s(), interrupt=interrupt)
+            self._pcm[item.id] = np.clip(pcm, -32768, 32767).astype('<i2')
+            self._sent[item.id] = 0
+            self._publish_due(self._now_s())
+        return item
+
+    def _cancel(self, item_id=None) -> None:
+        """Cancel one item (None: all) now: its audio stops, the arms blend to rest.
+
+        The cancel time is now, or the end of the audio chunk already out if that is later:
+        the sound stops where the blend to rest begins.
+        """
+        with self._lock:
+            now = self._now_s()
+            out = [i.start_s + self._sent.get(i.id, 0) / self.rate for i in self.queue.items
+                   if (item_id is None or i.id == item_id) and i.start_s <= now]
+            now = max([now] + out)
+            blend = self.queue.cancel(now, item_id)
+            if blend is not None:
+                self._publish_motion(blend, now)
+                self._published = {k for k in self._published if k[1] < now}
+            self._publish_due(now)
+
+    # -- publishing -------------------------------------------------------------------------
+    def _publish_motion(self, traj, start_s: float) -> None:
+        self._traj_pub.publish(trajectory_to_msg(traj, start_s,
+                                                 self.get_parameter('frame_id').value))
+
+    def _publish_due(self, now: float) -> None:
+        """Publish what is due: trajectories lead_s ahead, audio chunks at their stamps."""
+        frame_id = self.get_parameter('frame_id').value
+        for item in self.queue.items:
+            if item.dropped:
+                continue
+            key = (item.id, item.start_s)
+            if key not in self._published and not item.cancelled \
+                    and now >= item.start_s - self.queue.lead_s:
+                self._publish_motion(item.motion, item.start_s)
+                self._published.add(key)
+            pcm = self._pcm.get(item.id)
+            if pcm is None:
+                continue
+            end = min(len(pcm), int(round((item.audio_end_s - item.start_s) * self.rate)))
+            while self._sent[item.id] < end:
+                pos = self._sent[item.id]
+                stamp = item.start_s + pos / self.rate
+                if stamp > now + 1e-4:
+                    break
+                msg = AudioDataStamped()
+                msg.header.stamp = to_time_msg(stamp)
+                msg.header.frame_id = frame_id
+                msg.audio.data = pcm[pos:min(pos + self.chunk, end)].tobytes()
+                self._audio_pub.publish(msg)
+                self._sent[item.id] = min(pos + self.chunk, end)
+
+    def _tick(self) -> None:
+        with self._lock:
+            now = self._now_s()
+            self._publish_due(now)
+            before = {i.id for i in self.queue.items}
+            self.queue.prune(now)
+            for gone in before - {i.id for i in self.queue.items}:
+                self._pcm.pop(gone, None)
+                self._sent.pop(gone, None)
+
+    # -- callbacks --------------------------------------------------------------------------
+    def _on_text(self, msg: String) -> None:
+        try:
+            speech = self._speech_of(msg.data)
+            self._worker.submit(self._plan_and_queue, speech, False).result()
+        except GestureSynthError as exc:
+            self.get_logger().warning(f'say_text ignored: {exc}')
+
+    def _on_cancel_all(self, _msg: Empty) -> None:
+        self._cancel(None)
+
+    def _execute(self, goal_handle):
+        goal = goal_handle.request
+        try:
+            item = self._worker.submit(
+                lambda: self._plan_and_queue(self._speech_of(
+                    goal.text, goal.voice, goal.audio, goal.sample_rate, goal.channels,
+                    goal.sample_format), goal.interrupt)).result()
+        except GestureSynthError as exc:
+            goal_handle.abort()
+            return Say.Result(message=str(exc))
+        start = to_time_msg(item.start_s)
+        wake = threading.Event()
+        while True:
+            with self._lock:
+                now = self._now_s()
+                state = self.queue.state(item.id, now)
+                progress = self.queue.progress(item.id, now)
+            if state == 'done':
+                goal_handle.succeed()
+                return Say.Result(done=True, start=start, duration_s=item.duration_s,
+                                  message='said')
+            if goal_handle.is_cancel_requested and state != 'cancelled':
+                self._cancel(item.id)
+                continue
+            if state == 'cancelled' or self._closing:
+                result = Say.Result(cancelled=True, start=start, duration_s=item.duration_s,
+                                    message=f'cancelled at {progress:.0%}')
+                if goal_handle.is_cancel_requested:
+                    goal_handle.canceled()
+                else:
+                    result.message = f'interrupted at {progress:.0%}'
+                    goal_handle.abort()
+                return result
+            goal_handle.publish_feedback(Say.Feedback(state=state, progress=float(progress),
+                                                      start=start))
+            wake.wait(FEEDBACK_PERIOD_S)
+
+    def _on_parameters(self, params) -> SetParametersResult:
+        for p in params:
+            if p.name == 'voice' and not str(p.value).strip():
+                return SetParametersResult(successful=False, reason='voice must not be empty; '
+                                           'e.g. en-us (espeak-ng --voices).')
+        for p in params:
+            if p.name == 'voice':
+                self.engine.voice = str(p.value)
+            elif p.name == 'rate_wpm' and hasattr(self.engine, 'rate_wpm'):
+                self.engine.rate_wpm = int(p.value)
+        return SetParametersResult(successful=True)
+
+    def destroy_node(self):
+        """Stop the planning worker and the logging bridge, then destroy the node."""
+        self._closing = True
+        self._worker.shutdown(wait=False, cancel_futures=True)
+        self._action.destroy()
+        unbridge_logging(self._log_handler)
+        return super().destroy_node()
+
+
+def main(args=None) -> int:
+    """Run speech_gestures with a multi-threaded executor until shut down."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SpeechGestures()
+        executor = MultiThreadedExecutor(num_threads=4)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, RuntimeError, ParameterException) as exc:
+        print(f'speech_gestures: {exc}', file=sys.stderr)
+        return 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
