@@ -48,7 +48,7 @@ class MultiSpinner(Spinner):
 
     def __init__(self, ctx, *nodes):
         super().__init__(ctx, *nodes)
-        self.executor = MultiThreadedExecutor(num_threads=6, context=ctx)
+        self.executor = MultiThreadedExecutor(num_threads=12, context=ctx)
         for node in self.nodes:
             self.executor.add_node(node)
 

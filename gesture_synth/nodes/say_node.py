@@ -30,9 +30,10 @@ Interfaces:
 
 Everything that decides is the core's (:mod:`gesture_synth.tts`,
 :mod:`gesture_synth.utterances`); this node converts goals and messages, keeps the clock and
-publishes. Planning runs on one worker thread (in arrival order); run it with a
-multi-threaded executor (``main`` does) so that playing goes on while the next utterance is
-planned.
+publishes. Planning runs on one worker thread (in arrival order) and the audio is paced by a
+thread of its own, so that neither waits for the executor; each goal waits for its utterance
+in an executor thread, so run the node with a multi-threaded executor of more than
+:data:`MAX_GOALS` threads (``main`` does); more goals at once are rejected.
 """
 
 from concurrent.futures import ThreadPoolExecutor
@@ -46,7 +47,7 @@ import numpy as np
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
@@ -64,6 +65,9 @@ from .ros_bridge import (AUDIO_QOS, bridge_logging, describe, LATCHED_QOS, share
 
 #: How often a goal's feedback is sent [s].
 FEEDBACK_PERIOD_S = 0.1
+#: Goals accepted at once (each waits in an executor thread until its utterance ends);
+#: ``main`` runs this many threads plus a few for everything else.
+MAX_GOALS = 16
 
 
 class SpeechGestures(Node):
@@ -122,6 +126,7 @@ class SpeechGestures(Node):
         self._sent = {}          # item id -> samples published
         self._published = set()  # (item id, start_s) whose trajectory is out
         self._closing = False
+        self._goals = 0          # accepted goals not finished
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='say_plan')
         self._warm_up()
         self._audio_pub = self.create_publisher(AudioDataStamped, 'audio', AUDIO_QOS)
@@ -136,11 +141,12 @@ class SpeechGestures(Node):
         self.create_subscription(Empty, 'say_cancel', self._on_cancel_all, TRAJECTORY_QOS,
                                  callback_group=calls)
         self._action = ActionServer(self, Say, 'say', execute_callback=self._execute,
-                                    goal_callback=lambda goal: GoalResponse.ACCEPT,
+                                    goal_callback=self._on_goal,
                                     cancel_callback=lambda handle: CancelResponse.ACCEPT,
                                     callback_group=calls)
-        self._timer = self.create_timer(self.chunk / self.rate / 2, self._tick,
-                                        callback_group=MutuallyExclusiveCallbackGroup())
+        self._stop = threading.Event()
+        self._pacer = threading.Thread(target=self._pace, name='say_audio', daemon=True)
+        self._pacer.start()
         self.add_on_set_parameters_callback(self._on_parameters)
         self.get_logger().info(f'speech_gestures: action say, topics say_text/say_cancel; '
                                f'{len(names)} joints, audio {self.rate} Hz')
@@ -234,6 +240,16 @@ class SpeechGestures(Node):
                 self._audio_pub.publish(msg)
                 self._sent[item.id] = min(pos + self.chunk, end)
 
+    def _pace(self) -> None:
+        """Publish what is due every half chunk until the node is destroyed (own thread)."""
+        period = self.chunk / self.rate / 2
+        while not self._stop.wait(period):
+            try:
+                self._tick()
+            except Exception as exc:  # the pacer must not die
+                self.get_logger().error(f'audio pacing: {type(exc).__name__}: {exc}',
+                                        throttle_duration_sec=2.0)
+
     def _tick(self) -> None:
         with self._lock:
             now = self._now_s()
@@ -255,7 +271,23 @@ class SpeechGestures(Node):
     def _on_cancel_all(self, _msg: Empty) -> None:
         self._cancel(None)
 
+    def _on_goal(self, _goal) -> GoalResponse:
+        with self._lock:
+            if self._goals >= MAX_GOALS:
+                self.get_logger().warning(f'say: {MAX_GOALS} goals are pending; goal rejected')
+                return GoalResponse.REJECT
+            self._goals += 1
+        return GoalResponse.ACCEPT
+
     def _execute(self, goal_handle):
+        try:
+            return self._follow(goal_handle)
+        finally:
+            with self._lock:
+                self._goals -= 1
+
+    def _follow(self, goal_handle):
+        """Plan and queue a goal's utterance, send feedback until it ends, return its result."""
         goal = goal_handle.request
         try:
             item = self._worker.submit(
@@ -307,6 +339,8 @@ class SpeechGestures(Node):
     def destroy_node(self):
         """Stop the planning worker and the logging bridge, then destroy the node."""
         self._closing = True
+        self._stop.set()
+        self._pacer.join(timeout=2.0)
         self._worker.shutdown(wait=False, cancel_futures=True)
         self._action.destroy()
         unbridge_logging(self._log_handler)
@@ -319,7 +353,7 @@ def main(args=None) -> int:
     node = None
     try:
         node = SpeechGestures()
-        executor = MultiThreadedExecutor(num_threads=4)
+        executor = MultiThreadedExecutor(num_threads=MAX_GOALS + 4)
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
