@@ -25,6 +25,8 @@ Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdow
   take, paper-faithful settings vs the defaults vs the shipped model, with baseline and real
   motion (``--quick``: the shipped model only, no training);
 - ``ros_chain``: end-to-end latency of the live ROS graph;
+- ``say``: sync of the say action's audio and motion (start stamps, first joint_states
+  tick; target <= 20 ms), queueing (``--quick``: 2 utterances, full: 6);
 - ``streaming``: the live timing, quality against lag.
 """
 
