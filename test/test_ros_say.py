@@ -233,7 +233,23 @@ def test_topics_audio_goals_and_bad_goals(tmp_path):
             _, res = g.send(spin, audio=y.astype('<i2').tobytes(), sample_rate=int(sr),
                             channels=1, sample_format='S16LE')
             assert spin.wait_for(res.done, 30.0)
+            # interrupt: a new goal cuts the playing one and blends from where the arms are
+            _, long = g.send(spin, 'This sentence is interrupted before it is over, by another.')
+            assert spin.wait_for(lambda: any(f.feedback.progress > 0.3 for f in g.feedback
+                                             if f.feedback.state == 'playing'), 30.0)
+            n = len(g.trajectories)
+            _, new = g.send(spin, 'Sorry, one moment.', interrupt=True)
+            assert spin.wait_for(lambda: long.done() and new.done(), 30.0)
+            spin.wait_for(lambda: g.samples(new.result().result) >= round(
+                new.result().result.duration_s * g.say.rate), 5.0)
     assert not bad.result().result.done and 'neither text nor audio' in \
         bad.result().result.message
     out = res.result().result
     assert out.done and out.duration_s == pytest.approx(len(y) / sr)
+    cut, took_over = long.result().result, new.result().result
+    assert cut.cancelled and 'interrupted' in cut.message and took_over.done
+    assert _t(took_over.start) < _t(cut.start) + cut.duration_s     # it did not wait
+    blend = [m for m in g.trajectories[n:] if _key(m.header.stamp) == _key(took_over.start)]
+    assert np.abs(blend[0].points[0].positions).max() > 1e-3       # from the current pose
+    # from the new start on only the new utterance sounds: the cut one's audio stopped
+    assert g.samples(took_over) == round(took_over.duration_s * g.say.rate)
