@@ -25,6 +25,8 @@ import shutil
 import numpy as np
 import pytest
 
+from gesture_synth.kinematics import joint_limits
+
 from rosutil import (require_audio_msgs, ros_context, Spinner,  # skips without rclpy
                      yaml_parameters)
 
@@ -150,17 +152,22 @@ def test_goal_to_audio_and_joint_states_same_stamp_then_a_queued_goal():
     before = stamps < _t(a.start)
     assert not moved[before].any()
     # ... and from its start on, the player follows the trajectory by its stamps: the pose at
-    # the first ticks is the trajectory sampled at (tick stamp - start stamp)
+    # the first ticks is the trajectory sampled at (tick stamp - start stamp), each step
+    # limited to the URDF velocity (the player's contract) from the previous tick's pose
     traj = [m for m in g.trajectories if _key(m.header.stamp) == _key(a.start)][0]
     t_pts = np.array([_t(p.time_from_start) for p in traj.points])
     q_pts = np.array([p.positions for p in traj.points])
     names = list(g.states[0].name)
     cols = [names.index(n) for n in traj.joint_names]
-    early = (stamps >= _t(a.start)) & (stamps < _t(a.start) + 0.3)
-    assert early.sum() >= 2
-    for s_, p_ in zip(stamps[early], pos[early]):
-        want = [np.interp(s_ - _t(a.start), t_pts, q_pts[:, j]) for j in range(len(cols))]
-        np.testing.assert_allclose(p_[cols], want, atol=1e-6)
+    velocity = np.array([joint_limits(str(URDF))[n][2] for n in traj.joint_names])
+    early = np.flatnonzero((stamps >= _t(a.start)) & (stamps < _t(a.start) + 0.3))
+    assert len(early) >= 2
+    for k in early:
+        want = np.array([np.interp(stamps[k] - _t(a.start), t_pts, q_pts[:, j])
+                         for j in range(len(cols))])
+        step = velocity * (stamps[k] - stamps[k - 1])
+        want = pos[k - 1][cols] + np.clip(want - pos[k - 1][cols], -step, step)
+        np.testing.assert_allclose(pos[k][cols], want, atol=1e-6)
     assert moved[early].any()
     between = (stamps > _t(a.start) + a.duration_s + 1e-3) & (stamps < _t(b.start) - 1e-3)
     assert between.any() and not moved[between].any()             # rest between the two
@@ -205,8 +212,10 @@ def test_cancel_stops_the_audio_and_blends_to_rest():
     stamps = np.array([_t(m.header.stamp) for m in g.states])
     pos = np.array([m.position for m in g.states])
     assert np.abs(np.diff(pos[stamps > t_cancel - 0.1], axis=0)).max() < 0.15   # a blend
-    rested = stamps > t_cancel + _t(blend.points[-1].time_from_start) + 0.45
-    assert rested.any()
+    # the player's velocity limit may stretch the blend beyond its 0.3 s: judge the rest by
+    # the last 0.1 s of the stream, which runs at least 1 s past the end of the speech
+    rested = stamps >= stamps[-1] - 0.1
+    assert stamps[-1] > t_cancel + 1.0 and rested.any()
     assert np.abs(pos[rested] - idle).max() < 1e-9, np.abs(pos - idle).max(axis=1)[
         stamps > t_cancel]                                                     # at rest
 
