@@ -61,6 +61,33 @@ def espeak(path: pathlib.Path, text: str, *, voice: str = 'en-us', speed: int = 
     return path
 
 
+#: Three sentences per espeak-ng voice, for speech with pauses the models never heard.
+PAUSED_SENTENCES = {
+    'en-us': ['The weather was fine this morning.',
+              'We walked down to the harbour and watched the boats.',
+              'Then it started to rain, so we went home.'],
+    'en-gb': ['I would like a cup of tea, please.', 'The train to London leaves at nine.',
+              'Do not forget your umbrella.'],
+    'de': ['Das Wetter war heute morgen schön.', 'Wir gingen zum Hafen und sahen die Boote.',
+           'Dann fing es an zu regnen.'],
+    'fr': ['Il faisait beau ce matin.', 'Nous sommes allés au port pour voir les bateaux.',
+           'Puis il a commencé à pleuvoir.'],
+    'es': ['Hacía buen tiempo esta mañana.', 'Fuimos al puerto a ver los barcos.',
+           'Luego empezó a llover.'],
+}
+
+
+def speech_with_pauses(folder: pathlib.Path, voice: str) -> tuple:
+    """Return (samples, rate) of PAUSED_SENTENCES[voice], each followed by 1 s of silence."""
+    import numpy as np
+    import soundfile
+    parts = []
+    for i, text in enumerate(PAUSED_SENTENCES[voice]):
+        y, sr = soundfile.read(str(espeak(folder / f'{voice}_{i}.wav', text, voice=voice)))
+        parts += [y, np.zeros(sr)]
+    return np.concatenate(parts), sr
+
+
 @pytest.fixture(scope='session')
 def sentence_wav(tmp_path_factory):
     """Return a WAV of an espeak-ng sentence the model has never heard (another voice)."""

@@ -31,20 +31,7 @@ from gesture_synth.synthesizer import Synthesizer
 from gesture_synth.timing import HOP_S
 from gesture_synth.training import Recording, train, TrainingSettings
 
-from conftest import espeak
-
-SENTENCES = {
-    'en-us': ['The weather was fine this morning.',
-              'We walked down to the harbour and watched the boats.',
-              'Then it started to rain, so we went home.'],
-    'de': ['Das Wetter war heute morgen schön.', 'Wir gingen zum Hafen und sahen die Boote.',
-           'Dann fing es an zu regnen.'],
-    'fr': ['Il faisait beau ce matin.', 'Nous sommes allés au port pour voir les bateaux.',
-           'Puis il a commencé à pleuvoir.'],
-    'es': ['Hacía buen tiempo esta mañana.', 'Fuimos al puerto a ver los barcos.',
-           'Luego empezó a llover.'],
-}
-
+from conftest import speech_with_pauses
 
 @pytest.fixture(scope='module')
 def zeggs_model(zeggs):
@@ -67,15 +54,11 @@ def test_decoding_the_training_speech_gives_the_speakers_phrases(zeggs, zeggs_mo
     assert ks_2samp(decoded, trained).pvalue > 0.05      # same duration distribution
 
 
-@pytest.mark.parametrize('voice', sorted(SENTENCES))
+@pytest.mark.parametrize('voice', ['de', 'en-us', 'es', 'fr'])
 def test_unseen_speech_rests_in_pauses_and_follows_the_speech(zeggs_model, voice, tmp_path):
     model, _ = zeggs_model
     synth = Synthesizer(model)
-    parts = []
-    for i, text in enumerate(SENTENCES[voice]):
-        y, sr = soundfile.read(str(espeak(tmp_path / f'{i}.wav', text, voice=voice)))
-        parts += [y, np.zeros(sr)]                          # a 1 s pause after each sentence
-    y = np.concatenate(parts)
+    y, sr = speech_with_pauses(tmp_path, voice)
     matched = evaluate_follow(y, sr, synth.plan(y, sr).trajectory.positions, synth.fps)
     reversed_ = evaluate_follow(y, sr, synth.plan(y[::-1].copy(), sr).trajectory.positions,
                                 synth.fps)

@@ -28,20 +28,7 @@ from gesture_synth.metrics_follow import evaluate_follow
 from gesture_synth.speaker_stats import load_stats
 from gesture_synth.synthesizer import Synthesizer
 
-from conftest import espeak
-
-SPEECH = {
-    'en-us': ['The weather was fine this morning.',
-              'We walked down to the harbour and watched the boats.',
-              'Then it started to rain, so we went home.'],
-    'en-gb': ['I would like a cup of tea, please.', 'The train to London leaves at nine.',
-              'Do not forget your umbrella.'],
-    'de': ['Das Wetter war heute morgen schön.', 'Wir gingen zum Hafen und sahen die Boote.',
-           'Dann fing es an zu regnen.'],
-    'fr': ['Il faisait beau ce matin.', 'Nous sommes allés au port pour voir les bateaux.',
-           'Puis il a commencé à pleuvoir.'],
-}
-
+from conftest import espeak, speech_with_pauses
 
 @pytest.fixture(scope='module')
 def shipped():
@@ -49,14 +36,10 @@ def shipped():
     return Synthesizer.load(None)
 
 
-@pytest.mark.parametrize('voice', sorted(SPEECH))
+@pytest.mark.parametrize('voice', ['de', 'en-gb', 'en-us', 'fr'])
 def test_shipped_model_moves_like_the_real_speaker(shipped, voice, tmp_path):
     real = load_stats()
-    parts = []
-    for i, text in enumerate(SPEECH[voice]):
-        y, sr = soundfile.read(str(espeak(tmp_path / f'{i}.wav', text, voice=voice)))
-        parts += [y, np.zeros(sr)]                          # a 1 s pause after each sentence
-    y = np.concatenate(parts)
+    y, sr = speech_with_pauses(tmp_path, voice)
     got = evaluate_follow(y, sr, shipped.plan(y, sr).trajectory.positions, shipped.fps)
     ranges = [got[f'joint_range_4s_deg_{j}'] for j in range(4)]
     print(voice, {k: round(v, 3) for k, v in got.items()
