@@ -33,6 +33,7 @@ from gesture_synth.training import Recording, train, TrainingSettings
 
 from conftest import speech_with_pauses
 
+
 @pytest.fixture(scope='module')
 def zeggs_model(zeggs):
     """Train on the whole take with the CLI's defaults (no seeds: unsupervised)."""

@@ -30,6 +30,7 @@ from gesture_synth.synthesizer import Synthesizer
 
 from conftest import espeak, speech_with_pauses
 
+
 @pytest.fixture(scope='module')
 def shipped():
     """Return the synthesizer of the shipped model."""
