@@ -30,6 +30,7 @@ file of the same form overrides them), plus ``config_file``, ``urdf`` and
 ``diagnostics_period_s``. They are read at *configure*.
 """
 
+import signal
 import sys
 import warnings
 
@@ -45,8 +46,9 @@ from ..dynamixel.config import ArmConfig, config_from_params, load_config
 from ..dynamixel.driver import DynamixelArm
 from ..dynamixel.safety import ArmSupervisor
 from ..errors import GestureSynthError
-from .ros_bridge import (JOINT_STATE_QOS, TRAJECTORY_QOS, bridge_logging, describe,
-                         share_path, to_time_msg, unbridge_logging)
+from .ros_bridge import (bridge_logging, describe, flush_and_exit, init_with_python_signals,
+                         JOINT_STATE_QOS, share_path, spin_until_stopped, to_time_msg,
+                         TRAJECTORY_QOS, unbridge_logging)
 
 NODE_NAME = 'dynamixel_arms'
 JOINT_KEYS = ('id', 'model', 'offset', 'direction', 'gear_ratio', 'lower', 'upper', 'rest',
@@ -290,18 +292,28 @@ class DynamixelArmNode(LifecycleNode):
 
 
 def main(args=None) -> None:
-    """Run the node; it starts unconfigured (drive it with lifecycle transitions)."""
-    rclpy.init(args=args)
+    """Run the node; it starts unconfigured (drive it with lifecycle transitions).
+
+    Ctrl-C or SIGTERM: the slow move to rest and the torque off of an active arm run to
+    their end (bounded by ``shutdown_timeout_s``; further signals are ignored meanwhile, and
+    SIGKILL leaves the servos' bus watchdog to stop them), then the process exits at once.
+    """
+    init_with_python_signals(args)
     node = DynamixelArmNode()
+    node.get_logger().info('dynamixel_arms: unconfigured; drive it with lifecycle '
+                           'transitions (configure, activate)')
     try:
-        rclpy.spin(node)
+        spin_until_stopped(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)       # nothing interrupts the safe stop
         node.release()
         node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+    flush_and_exit(0)
 
 
 if __name__ == '__main__':

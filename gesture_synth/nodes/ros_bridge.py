@@ -22,7 +22,9 @@ import logging
 import math
 import os
 import pathlib
+import signal
 import sys
+import threading
 
 from builtin_interfaces.msg import Duration, Time
 import numpy as np
@@ -30,7 +32,9 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 ParameterType)
 import rclpy
 from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -211,21 +215,102 @@ def joint_state_msg(names, positions, stamp_s: float, frame_id: str = '') -> Joi
     return msg
 
 
-def run(node_class, name: str, args=None) -> int:
-    """Spin one node until shut down (the body of each node's ``main``)."""
-    rclpy.init(args=args)
-    node = None
+#: After Ctrl-C or SIGTERM a node's process ends within this [s], whatever its cleanup does.
+STOP_DEADLINE_S = 1.0
+
+
+def run(node_class, name: str, args=None, *, exit_process: bool = True) -> int:
+    """Spin one node until shut down (the body of each node's ``main``).
+
+    Ctrl-C (SIGINT) and SIGTERM end it with 0 (:func:`spin_until_stopped`). Then the node
+    is destroyed and the context shut down, and the process exits at once (``os._exit``
+    after flushing: the interpreter's own teardown of DDS and numba took about 2 s). Should
+    the cleanup itself hang, the process exits anyway after :data:`STOP_DEADLINE_S`. With
+    ``exit_process=False`` the exit code is returned.
+    """
+    init_with_python_signals(args)
+    node, code = None, 0
     try:
         node = node_class()
-        rclpy.spin(node)
-    except KeyboardInterrupt:
+        spin_until_stopped(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, RuntimeError, ParameterException) as exc:
-        print(f'{name}: {exc}', file=sys.stderr)
-        return 1
+        if rclpy.ok():                  # (not: the wait set of a context a signal shut down)
+            print(f'{name}: {exc}', file=sys.stderr)
+            code = 1
     finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+        _exit_by_deadline(code)
+        try:
+            if node is not None:
+                node.destroy_node()
+            if rclpy.ok():
+                rclpy.shutdown()
+        except KeyboardInterrupt:                   # a second Ctrl-C during the cleanup
+            pass
+    if exit_process:
+        flush_and_exit(code)
+    return code
+
+
+def flush_and_exit(code: int) -> None:
+    """Flush Python's and C's output streams (rcutils logs through C stdio); exit now."""
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    try:
+        import ctypes
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass
+    os._exit(code)
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def init_with_python_signals(args=None) -> None:
+    """``rclpy.init`` without rclpy's signal handlers: SIGINT and SIGTERM raise KeyboardInterrupt.
+
+    rclpy's own handlers shut the context down from a thread of their own; under load a
+    SIGTERM so handled was sometimes never seen by the spinning thread (decoder_node hung
+    for good, 1 stop in about 20; SIGTERM also ended in an ExternalShutdownException
+    traceback and exit code 1). Python's handlers run in the main thread, which
+    :func:`spin_until_stopped` returns to at least every :data:`SPIN_POLL_S`.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _interrupt)
+
+
+#: Longest wait of the spinning loop [s]: how soon a signal is seen.
+SPIN_POLL_S = 0.1
+
+
+def spin_until_stopped(node) -> None:
+    """Spin ``node`` on its own executor until its context shuts down or a signal arrives.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        On SIGINT or SIGTERM (see :func:`init_with_python_signals`).
+    """
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok():
+            executor.spin_once(timeout_sec=SPIN_POLL_S)
+    finally:
+        executor.remove_node(node)
+        executor.shutdown(timeout_sec=0.0)
+
+
+def _exit_by_deadline(code: int) -> None:
+    """Make the process exit with ``code`` after STOP_DEADLINE_S, even if teardown hangs."""
+    timer = threading.Timer(STOP_DEADLINE_S, flush_and_exit, (code,))
+    timer.daemon = True
+    timer.start()
