@@ -16,8 +16,9 @@
 
 Each node gets a few hundred adversarial messages (the crash cases of issue 12 among them:
 indices of 1e12, 1e15, 1e300 and 2**31 - 6, a stamp of 2147483647.999999999, NaN samples,
-a long chunk after an audio_info of 1 kHz, 25,000-point trajectories), then one valid
-stream: the node must still be spinning and must answer that stream correctly.
+a long chunk after an audio_info of 1 kHz, 25,000-point trajectories, servo commands with
+unknown names, NaN and mismatched lengths), then one valid stream: the node must still be
+spinning and must answer that stream correctly.
 """
 
 import os
@@ -379,3 +380,57 @@ def test_stamps_up_to_the_bound_fit_the_int32_header():
     assert chunk.start_s == pytest.approx(MAX_STAMP_S, abs=1e-6) and chunk.first == 7
     with pytest.raises(ParameterError, match=r'stream start = 2147483648.000000000 s is not'):
         labels_to_msg(0, 2147483647.999999999, [1])
+
+
+# -- dynamixel_arms --------------------------------------------------------------------------
+def test_dynamixel_node_survives_a_fuzz_and_follows_the_next_command(rng):
+    import rclpy
+    from rclpy.lifecycle import TransitionCallbackReturn as R
+    from gesture_synth.dynamixel.config import load_config
+    from gesture_synth.dynamixel.driver import rad_to_tick
+    from gesture_synth.dynamixel.emulator import Emulator, servos_from_config
+    from gesture_synth.nodes.dynamixel_node import DynamixelArmNode
+    from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS
+    import pathlib
+    yaml = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'dynamixel.yaml'
+    config = load_config(yaml)
+    names = list(config.names)
+    with Emulator(servos_from_config(config), time_scale=20.0) as emu, ros_context() as ctx:
+        node = DynamixelArmNode(context=ctx, namespace=NS, parameter_overrides=[
+            Parameter('port', value=emu.device), Parameter('latency_timer_ms', value=100.0),
+            Parameter('watchdog_s', value=30.0)])
+        probe = rclpy.create_node('fuzz_probe', context=ctx, namespace=NS)
+        pub = probe.create_publisher(JointState, 'joint_states', JOINT_STATE_QOS)
+        with Spinner(ctx, node, probe) as spin:
+            assert node.trigger_configure() == R.SUCCESS
+            assert node.trigger_activate() == R.SUCCESS
+            assert spin.wait_for(lambda: pub.get_subscription_count())
+            for k in range(N_MESSAGES):
+                chosen = list(rng.choice(names + ['tail', ''], size=int(rng.integers(0, 6))))
+                pos = [float(v) for v in rng.normal(0.0, 3.0, size=len(chosen))]
+                for i in range(len(pos)):
+                    if rng.random() < 0.2:
+                        pos[i] = _pick(rng, [np.nan, np.inf, -np.inf, 1e300, -1e9])
+                if rng.random() < 0.1:
+                    pos = pos[:-1]                               # names and positions differ
+                pub.publish(JointState(name=chosen, position=pos,
+                                       velocity=[float('nan')] * int(rng.integers(0, 3))))
+            time.sleep(0.3)
+            assert _alive(spin) and node.supervisor.mode == 'following'
+            goal = {'left_elbow': 1.2, 'right_shoulder_roll': 0.8}
+            elbow = config.joint('left_elbow')
+
+            def reached():
+                pub.publish(JointState(name=list(goal), position=list(goal.values())))
+                return emu.read_field(4, 'goal_position') == rad_to_tick(elbow, 1.2)
+            assert spin.wait_for(reached, 20.0, poll_s=0.02)
+            assert node.trigger_deactivate() == R.SUCCESS
+            assert not any(emu.torque(j.dxl_id) for j in config.joints)
+            assert node.trigger_cleanup() == R.SUCCESS
+            assert _alive(spin)
+    for j in config.joints:
+        lo, hi = sorted((rad_to_tick(j, j.lower), rad_to_tick(j, j.upper)))
+        log = np.array(emu.servos[j.dxl_id].goal_log)
+        assert lo <= log.min() and log.max() <= hi
+        steps = np.abs(np.diff(log)) / j.info.ticks_per_rad
+        assert steps.max() <= j.max_velocity * config.command_period_s + 1.5 / 651
