@@ -216,7 +216,7 @@ class DynamixelArmNode(LifecycleNode):
             try:
                 self.supervisor.shutdown()
             except GestureSynthError as exc:
-                self.get_logger().error(f'slow move to rest failed: {exc}')
+                self.get_logger().error(f'stopping the arm: {exc}')
 
     def _close(self) -> None:
         if self._sub is not None:
