@@ -72,6 +72,8 @@ class GesturePool:
         if self.rhythm.shape[0] != n:
             raise ParameterError(f'Gesture pool has {n} phrases but {len(self.rhythm)} '
                                  'rhythm vectors.')
+        self._steps = {}                 # quantile -> max_step (the live path asks per frame)
+        self._range = None
 
     @classmethod
     def from_phrases(cls, channel_names, fps: float, labels, phrases, rhythm) -> 'GesturePool':
@@ -124,12 +126,13 @@ class GesturePool:
         that fast anywhere put a stretched phrase's glitch or a boundary blend at glitch
         speed.
         """
-        steps = np.abs(np.diff(self.frames, axis=0))
-        inside = np.ones(len(steps), dtype=bool)
-        inside[self.offsets[1:-1] - 1] = False      # a step across two phrases is not one
-        if not inside.any():
-            return np.zeros(self.n_channels)
-        return np.quantile(steps[inside], quantile, axis=0)
+        if quantile not in self._steps:
+            steps = np.abs(np.diff(self.frames, axis=0))
+            inside = np.ones(len(steps), dtype=bool)
+            inside[self.offsets[1:-1] - 1] = False      # a step across two phrases is not one
+            self._steps[quantile] = (np.quantile(steps[inside], quantile, axis=0)
+                                     if inside.any() else np.zeros(self.n_channels))
+        return self._steps[quantile].copy()
 
     def bound(self, positions: np.ndarray, prev: np.ndarray = None) -> np.ndarray:
         """Slew-limit (from ``prev`` if given) and clamp samples into the pool's ranges."""
@@ -138,7 +141,9 @@ class GesturePool:
 
     def joint_range(self) -> tuple:
         """Per-channel (low, high) of all pool angles [rad]."""
-        return self.frames.min(axis=0), self.frames.max(axis=0)
+        if self._range is None:
+            self._range = (self.frames.min(axis=0), self.frames.max(axis=0))
+        return self._range[0].copy(), self._range[1].copy()
 
     def to_dict(self) -> dict:
         """Return the pool as plain arrays (for the model file)."""
