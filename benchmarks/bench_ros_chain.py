@@ -30,7 +30,6 @@ ZEGGS take if present, else a longer sentence).
 """
 
 import argparse
-import contextlib
 import os
 import pathlib
 import shutil
@@ -38,11 +37,12 @@ import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 
 import numpy as np
 import soundfile
+
+from ros_graph import spawn, spinning, wait
 
 LAG_S = 1.0
 RATE_HZ = 50.0
@@ -66,40 +66,6 @@ def speech(folder: pathlib.Path, quick: bool) -> pathlib.Path:
     subprocess.run([shutil.which('espeak-ng') or 'espeak-ng', '-w', str(out), text],
                    check=True, capture_output=True)
     return out
-
-
-def _spawn(module: str, params: dict, domain: int, log) -> subprocess.Popen:
-    args = [sys.executable, '-m', f'gesture_synth.nodes.{module}', '--ros-args', '-r',
-            f'__ns:={NAMESPACE}']
-    for k, v in params.items():
-        args += ['-p', f'{k}:={v}']
-    return subprocess.Popen(args, env=dict(os.environ, ROS_DOMAIN_ID=str(domain)),
-                            stdout=log, stderr=subprocess.STDOUT)
-
-
-@contextlib.contextmanager
-def _spinning(ctx, node):
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-
-    def spin():
-        with contextlib.suppress(ExternalShutdownException):
-            ex.spin()
-    thread = threading.Thread(target=spin, daemon=True)
-    thread.start()
-    try:
-        yield
-    finally:
-        ex.shutdown(timeout_sec=2.0)
-        thread.join(timeout=5.0)
-
-
-def _wait(predicate, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline and not predicate():
-        time.sleep(0.01)
-    return bool(predicate())
 
 
 def _heard(chunks) -> list:
@@ -131,9 +97,9 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
                                                 msg_to_trajectory, TRAJECTORY_QOS)
     domain = 201 + os.getpid() % 30
     with open(logdir / 'nodes.log', 'w') as log:
-        procs = [_spawn('prosody_node', {'lag_s': LAG_S}, domain, log),
-                 _spawn('decoder_node', {'lag_s': LAG_S}, domain, log),
-                 _spawn('player_node', {'publish_rate_hz': RATE_HZ}, domain, log)]
+        procs = [spawn('prosody_node', {'lag_s': LAG_S}, NAMESPACE, domain, log),
+                 spawn('decoder_node', {'lag_s': LAG_S}, NAMESPACE, domain, log),
+                 spawn('player_node', {'publish_rate_hz': RATE_HZ}, NAMESPACE, domain, log)]
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     got = {'trajs': [], 'ticks': [], 'labels': []}
@@ -147,17 +113,17 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
             from_time_msg(m.header.stamp)), JOINT_STATE_QOS)
         probe.create_subscription(Int32MultiArray, 'prosody_labels', lambda m: got[
             'labels'].append(msg_to_labels(m)), PROSODY_QOS)
-        with _spinning(ctx, probe):
-            if not _wait(lambda: got['ticks'] and probe.count_subscribers('audio') >= 1
-                         and probe.count_subscribers('prosody_labels') >= 2, 60.0):
+        with spinning(ctx, probe):
+            if not wait(lambda: got['ticks'] and probe.count_subscribers('audio') >= 1
+                        and probe.count_subscribers('prosody_labels') >= 2, 60.0):
                 raise RuntimeError(f'the nodes did not come up; see {logdir / "nodes.log"}')
             source = AudioSource(context=ctx, namespace=NAMESPACE, parameter_overrides=[
                 Parameter('file', value=str(wav))])
-            _wait(lambda: source._pub.get_subscription_count() >= 1, 10.0)
+            wait(lambda: source._pub.get_subscription_count() >= 1, 10.0)
             time.sleep(0.5)                  # its latched audio_info reaches prosody_node
             got['ticks'].clear()
-            with _spinning(ctx, source):
-                _wait(lambda: _heard(got['labels']), soundfile.info(wav).duration + 30.0)
+            with spinning(ctx, source):
+                wait(lambda: _heard(got['labels']), soundfile.info(wav).duration + 30.0)
             time.sleep(0.5)
             source.destroy_node()
     finally:

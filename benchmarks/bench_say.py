@@ -31,17 +31,16 @@ interfaces of ROS_ON_PIP.md / scripts/setup_ros.sh; quick: 2 utterances, full: 6
 """
 
 import argparse
-import contextlib
 import os
 import pathlib
 import signal
-import subprocess
 import sys
 import tempfile
-import threading
 import time
 
 import numpy as np
+
+from ros_graph import spawn, spinning, wait
 
 RATE_HZ = 50.0
 TARGET_MS = 20.0
@@ -50,40 +49,6 @@ TEXTS = ['Hello, I am your robot.', 'Nice to meet you, and welcome to the lab.',
          'Robots that move their arms while they talk are easier to follow.',
          'A beat on every stressed word makes the rhythm visible.',
          'Ask me anything you like.', 'Thank you, and goodbye.']
-
-
-def _spawn(module: str, params: dict, domain: int, log) -> subprocess.Popen:
-    args = [sys.executable, '-m', f'gesture_synth.nodes.{module}', '--ros-args', '-r',
-            f'__ns:={NAMESPACE}']
-    for k, v in params.items():
-        args += ['-p', f'{k}:={v}']
-    return subprocess.Popen(args, env=dict(os.environ, ROS_DOMAIN_ID=str(domain)),
-                            stdout=log, stderr=subprocess.STDOUT)
-
-
-@contextlib.contextmanager
-def _spinning(ctx, node):
-    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-    ex = MultiThreadedExecutor(num_threads=3, context=ctx)
-    ex.add_node(node)
-
-    def spin():
-        with contextlib.suppress(ExternalShutdownException):
-            ex.spin()
-    thread = threading.Thread(target=spin, daemon=True)
-    thread.start()
-    try:
-        yield
-    finally:
-        ex.shutdown(timeout_sec=2.0)
-        thread.join(timeout=5.0)
-
-
-def _wait(predicate, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline and not predicate():
-        time.sleep(0.01)
-    return bool(predicate())
 
 
 def measure(texts: list, logdir: pathlib.Path) -> list:
@@ -99,8 +64,8 @@ def measure(texts: list, logdir: pathlib.Path) -> list:
                                                 TRAJECTORY_QOS)
     domain = 201 + (os.getpid() + 13) % 30
     with open(logdir / 'nodes.log', 'w') as log:
-        procs = [_spawn('say_node', {}, domain, log),
-                 _spawn('player_node', {'publish_rate_hz': RATE_HZ}, domain, log)]
+        procs = [spawn('say_node', {}, NAMESPACE, domain, log),
+                 spawn('player_node', {'publish_rate_hz': RATE_HZ}, NAMESPACE, domain, log)]
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     audio, trajs, states, results = [], [], [], []
@@ -115,23 +80,23 @@ def measure(texts: list, logdir: pathlib.Path) -> list:
         probe.create_subscription(JointState, 'joint_states', lambda m: states.append(
             (from_time_msg(m.header.stamp), np.array(m.position))), JOINT_STATE_QOS)
         client = ActionClient(probe, Say, 'say')
-        with _spinning(ctx, probe):
-            if not _wait(lambda: client.server_is_ready() and len(states) > 5
-                         and probe.count_subscribers('gesture_trajectory') >= 2
-                         and probe.count_publishers('audio') >= 1, 90.0):
+        with spinning(ctx, probe, threads=3):
+            if not wait(lambda: client.server_is_ready() and len(states) > 5
+                        and probe.count_subscribers('gesture_trajectory') >= 2
+                        and probe.count_publishers('audio') >= 1, 90.0):
                 raise RuntimeError(f'the nodes did not come up; see {logdir / "nodes.log"}')
             time.sleep(1.0)                   # discovery: the player matches the publisher
             futures = []
             for text in texts:
                 sent = client.send_goal_async(Say.Goal(text=text))
-                if not _wait(sent.done, 30.0) or not sent.result().accepted:
+                if not wait(sent.done, 30.0) or not sent.result().accepted:
                     raise RuntimeError(f'goal {text!r} was not accepted')
                 futures.append(sent.result().get_result_async())
-            if not _wait(lambda: all(f.done() for f in futures), 30.0 + 10.0 * len(texts)):
+            if not wait(lambda: all(f.done() for f in futures), 30.0 + 10.0 * len(texts)):
                 raise RuntimeError(f'the goals did not finish; see {logdir / "nodes.log"}')
             results = [f.result().result for f in futures]
             last = from_time_msg(results[-1].start) + results[-1].duration_s
-            _wait(lambda: states[-1][0] > last + 0.5, 10.0)
+            wait(lambda: states[-1][0] > last + 0.5, 10.0)
     finally:
         rclpy.shutdown(context=ctx)
         for p in procs:
