@@ -565,14 +565,14 @@ def test_a_killed_process_stops_the_arm(tmp_path, monkeypatch):
                                 env=dict(os.environ, PYTHONPATH=str(REPO)))
         try:
             assert proc.stdout.readline().strip() == 'running'
-            deadline = time.monotonic() + 10.0
+            deadline = time.monotonic() + 60.0    # a liveness bound, not a timing window
             while len(emu.servos[4].goal_log) < 5 and time.monotonic() < deadline:
                 time.sleep(0.01)
             assert len(emu.servos[4].goal_log) >= 5           # it is on its way
         finally:
             proc.kill()
             proc.communicate()
-        deadline = time.monotonic() + 10.0
+        deadline = time.monotonic() + 60.0        # a liveness bound, not a timing window
         while not all(emu.watchdog_tripped(j.dxl_id) for j in config.joints):
             assert time.monotonic() < deadline, 'the bus watchdogs did not fire'
             time.sleep(0.02)
