@@ -87,7 +87,7 @@ def score_methods(synth: Synthesizer, take: HeldOut, *, rng: np.random.Generator
                   n_shifts: int = 10) -> dict:
     """Score the HSMM synthesis, the baseline and the real motion of one take."""
     decoded = synth.decode(take.audio, WORKING_SR)
-    hsmm_traj, _ = synth.realise(decoded.requests)
+    hsmm_traj, _ = synth.realise(decoded)
     base_traj, phrases = baseline_trajectory(synth.model.pool, len(take.audio) / WORKING_SR,
                                              fps=synth.fps, rng=rng,
                                              builder=synth.new_builder())
@@ -179,7 +179,7 @@ def tune_grid(synth: Synthesizer, takes: list, alphas, betas, *, seed: int = 0,
     for i, j in tqdm(cells, desc='tune', disable=not progress):
         w, k = [], []
         for take, dec in zip(takes, decoded):
-            traj, _ = synth.realise(dec.requests, alpha=alphas[j], beta=betas[i])
+            traj, _ = synth.realise(dec, alpha=alphas[j], beta=betas[i])
             n = min(len(take.real), len(traj))
             e_o = metrics.kinetic_energy(take.real[:n].reshape(n, -1))
             e_s = metrics.kinetic_energy(traj.positions[:n])

@@ -39,7 +39,7 @@ from .clustering_online import OnlineLabeller
 from .hsmm import IncrementalDecoder
 from .prosody import NormStats
 from .prosody_stream import running_features, StreamingProsody
-from .rhythm import rhythm_vectors
+from .rhythm import rhythm_envelope, rhythm_vectors
 from .timing import FRAME_LENGTH_S, HOP_S, WORKING_SR
 from .trajectory import join_trajectories, Trajectory
 from .unit_selection import CausalSelector, PhraseRequest
@@ -372,11 +372,14 @@ def offline_twin(synth, audio: np.ndarray) -> tuple:
     x = running_features(frames, prior=model_prior(synth.model))
     labels = np.asarray(synth.model.prosody_hmm.predict(x))
     segments, _ = synth.model.hsmm.decode(labels)
-    requests = synth.phrase_requests(segments, y, len(y) / WORKING_SR)
+    envelope = rhythm_envelope(y, sr=WORKING_SR)
+    requests = synth.phrase_requests(segments, envelope, len(y) / WORKING_SR)
     selector = CausalSelector(synth.model.pool, synth.candidates, alpha=synth.alpha,
                               beta=synth.beta)
     builder = synth.new_builder()
     parts = [builder.append(synth.scaled(synth.model.pool.phrase(selector.select(r))),
                             r.start_s, r.duration_s, r.label) for r in requests]
     traj = join_trajectories(parts, synth.model.channel_names)
-    return labels, segments, synth.rest_in_pauses_of(traj, y) if synth.rest_in_pauses else traj
+    if synth.rest_in_pauses:
+        traj = synth.rest_in_pauses_of(traj, envelope)
+    return labels, segments, traj

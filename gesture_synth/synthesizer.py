@@ -89,7 +89,7 @@ class Decoded:
     log_likelihood: float
     frames: object
     requests: list
-    audio: np.ndarray = None
+    envelope: tuple = None       # (rhythm envelope, its rate): eq. 8 and the pauses
 
 
 class Synthesizer:
@@ -156,8 +156,7 @@ class Synthesizer:
             Its sample rate [Hz]; any rate, resampled to the working rate.
         """
         decoded = self.decode(audio, sample_rate)
-        traj, units = self.realise(decoded.requests)
-        traj = self.follow_speech(traj, decoded.frames, decoded.audio)
+        traj, units = self.realise(decoded)
         return Plan(traj, decoded.segments, units, decoded.prosody_labels,
                     decoded.log_likelihood, decoded.frames)
 
@@ -168,22 +167,28 @@ class Synthesizer:
         frames = prosody.extract_frames(y, sr=WORKING_SR)
         labels = np.asarray(self.model.prosody_hmm.predict(prosody.prosody_features(frames)))
         segments, loglik = self.model.hsmm.decode(labels)
-        requests = self.phrase_requests(segments, y, len(y) / WORKING_SR)
+        envelope = rhythm.rhythm_envelope(y, sr=WORKING_SR)
+        requests = self.phrase_requests(segments, envelope, len(y) / WORKING_SR)
         log.info('decoded %d phrases over %.1f s', len(segments), len(y) / WORKING_SR)
-        return Decoded(segments, labels, float(loglik), frames, requests, y)
+        return Decoded(segments, labels, float(loglik), frames, requests, envelope)
 
-    def realise(self, requests: list, *, alpha: float = None, beta: float = None) -> tuple:
-        """Select units (eq. 18–21) and smooth them: return (trajectory, chosen units)."""
+    def realise(self, decoded: Decoded, *, alpha: float = None, beta: float = None) -> tuple:
+        """Select units (eq. 18–21), smooth them and follow the speech (rest, strokes).
+
+        Returns (trajectory, chosen units): what :meth:`plan` gives, for any (α, β).
+        """
         alpha = self.alpha if alpha is None else alpha
         beta = self.beta if beta is None else beta
+        requests = decoded.requests
         units = select_units(self.model.pool, requests, alpha=alpha, beta=beta,
                              candidates=self.candidates)
         builder = self.new_builder()
         parts = [builder.append(self.scaled(self.model.pool.phrase(u)), r.start_s,
                                 r.duration_s, r.label) for r, u in zip(requests, units)]
-        return join_trajectories(parts, self.model.channel_names), units
+        traj = join_trajectories(parts, self.model.channel_names)
+        return self.follow_speech(traj, decoded.frames, decoded.envelope), units
 
-    def follow_speech(self, traj: Trajectory, frames, y: np.ndarray) -> Trajectory:
+    def follow_speech(self, traj: Trajectory, frames, envelope: tuple) -> Trajectory:
         """Put the strokes on the prosodic peaks and rest in the pauses of the speech."""
         if len(traj) < 2:
             return traj
@@ -192,13 +197,13 @@ class Synthesizer:
             pos = align_strokes(pos, self.fps, frames.intensity)
         traj = Trajectory(traj.joint_names, traj.times, pos, traj.labels)
         if self.rest_in_pauses:
-            return self.rest_in_pauses_of(traj, y)
+            return self.rest_in_pauses_of(traj, envelope)
         return Trajectory(traj.joint_names, traj.times, self.model.pool.bound(traj.positions),
                           traj.labels)
 
-    def rest_in_pauses_of(self, traj: Trajectory, y: np.ndarray) -> Trajectory:
-        """Hold the motion in the pauses of speech ``y`` (the whole utterance at once)."""
-        env, rate = rhythm.rhythm_envelope(y, sr=WORKING_SR)
+    def rest_in_pauses_of(self, traj: Trajectory, envelope: tuple) -> Trajectory:
+        """Hold the motion in the pauses of the speech (its whole rhythm envelope at once)."""
+        env, rate = envelope
         stage = self.rest_stage(rate, keep_s=None)
         stage.push_envelope(env)
         traj = stage.apply(traj)
@@ -210,15 +215,15 @@ class Synthesizer:
         return RestStage(self.fps, envelope_rate,
                          pause_gain=float(self.model.settings.get('pause_gain', 0.0)), **kwargs)
 
-    def phrase_requests(self, segments, y: np.ndarray, duration_s: float) -> list:
+    def phrase_requests(self, segments, envelope: tuple, duration_s: float) -> list:
         """Turn decoded segments into unit-selection requests with their speech rhythm.
 
-        The last phrase is stretched to the end of the audio, so that the motion is exactly
-        as long as the speech.
+        ``envelope`` is (rhythm envelope, rate) of the speech. The last phrase is stretched
+        to the end of the audio, so that the motion is exactly as long as the speech.
         """
         if not segments:
             return []
-        env, rate = rhythm.rhythm_envelope(y, sr=WORKING_SR)
+        env, rate = envelope
         starts = np.array([start * HOP_S for _, start, _ in segments])
         ends = np.array([(start + n) * HOP_S for _, start, n in segments])
         ends[-1] = duration_s
