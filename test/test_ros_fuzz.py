@@ -29,60 +29,22 @@ import pytest
 
 from rosutil import require_audio_msgs, ros_context, Spinner  # skips without rclpy
 
+import fuzz_messages as fz  # noqa: E402, I100 (the generator the benchmark shares)
 from rclpy.parameter import Parameter  # noqa: E402, I100
 from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import (Float64MultiArray, Int32MultiArray, MultiArrayDimension,  # noqa: E402
-                          MultiArrayLayout)
+from std_msgs.msg import Float64MultiArray, Int32MultiArray, MultiArrayLayout  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
 
 pytestmark = pytest.mark.ros
 NS = f'/fuzz_{os.getpid()}'
 N_MESSAGES = 300
-INT32 = (-2 ** 31, 2 ** 31 - 1)
-
-
-def _pick(rng, values):
-    return values[int(rng.integers(len(values)))]
 
 
 def _alive(spin) -> bool:
     return spin._thread.is_alive()
 
 
-def _int32_array(values, offset=3):
-    values = [int(min(max(v, INT32[0]), INT32[1])) for v in values]
-    return Int32MultiArray(layout=MultiArrayLayout(
-        dim=[MultiArrayDimension(label='frame', size=len(values), stride=len(values))],
-        data_offset=offset), data=values)
-
-
 # -- decoder_node ----------------------------------------------------------------------------
-def _bad_labels(rng, n_labels):
-    first = _pick(rng, [0, 5, 400, 2 ** 31 - 6, 2 ** 31 - 1, -1, 3_456_000,
-                        int(rng.integers(0, 10_000))])
-    sec = _pick(rng, [2000, 2000, 0, 2 ** 31 - 1, -5])
-    nsec = _pick(rng, [0, 999_999_999, -1, 2 ** 31 - 1])
-    labels = rng.integers(-2, n_labels + 3, size=_pick(rng, [0, 1, 5, 50]))
-    data = [first, sec, nsec] + [int(v) for v in labels]
-    if rng.random() < 0.1:
-        data = data[:2]
-    return _int32_array(data, _pick(rng, [3, 3, 3, 0, 5]))
-
-
-def _bad_envelope(rng):
-    first = _pick(rng, [0.0, 1e12, 1e15, 1e300, -1.0, float('nan'), float('inf'), 6.9e6,
-                        float(rng.integers(0, 20_000))])
-    rate = _pick(rng, [80.0, 80.0, 0.0, -80.0, 81.0, float('nan')])
-    start = _pick(rng, [2000.0, 2000.0, 1e300, -1.0, float('nan'), 2147483647.999999999])
-    samples = rng.normal(0.0, 1.0, size=_pick(rng, [0, 1, 10, 200]))
-    if rng.random() < 0.1 and len(samples):
-        samples[0] = float('nan')
-    n = len(samples)
-    return Float64MultiArray(layout=MultiArrayLayout(
-        dim=[MultiArrayDimension(label='sample', size=n, stride=n)], data_offset=3),
-        data=[float(first), float(rate), float(start)] + [float(v) for v in samples])
-
-
 def test_decoder_node_survives_a_fuzz_and_decodes_the_next_stream(rng):
     import rclpy
     from gesture_synth.nodes.decoder_node import DecoderNode
@@ -102,17 +64,12 @@ def test_decoder_node_survives_a_fuzz_and_decodes_the_next_stream(rng):
         with Spinner(ctx, node, probe) as spin:
             assert spin.wait_for(lambda: lab.get_subscription_count()
                                  and env.get_subscription_count())
-            for first in (1e12, 1e15, 1e300):                 # the crash cases of the issue
-                env.publish(envelope_to_msg(0, 80.0, 2000.0, [0.5]))
-                env.publish(Float64MultiArray(layout=MultiArrayLayout(data_offset=3),
-                                              data=[first, 80.0, 2000.0, 0.5]))
-            lab.publish(_int32_array([2 ** 31 - 6, 2000, 0, 1, 2, 3]))
-            lab.publish(_int32_array([0, 2000, 0, 1, 2, 3]))
+            pubs = {'prosody_labels': lab, 'rhythm_envelope': env}
+            for topic, m in fz.decoder_crash_cases():         # the crash cases of the issue
+                pubs[topic].publish(m)
             for k in range(N_MESSAGES):
-                if rng.random() < 0.5:
-                    lab.publish(_bad_labels(rng, n_labels))
-                else:
-                    env.publish(_bad_envelope(rng))
+                topic, m = fz.decoder_fuzz(rng, n_labels)
+                pubs[topic].publish(m)
                 if k % 50 == 0:
                     time.sleep(0.05)
             assert spin.wait_for(lambda: node.stats['bad_messages'] > N_MESSAGES / 3, 10.0)
@@ -139,29 +96,6 @@ def test_decoder_node_survives_a_fuzz_and_decodes_the_next_stream(rng):
 
 
 # -- prosody_node ----------------------------------------------------------------------------
-def _bad_audio(rng, msgs):
-    m = msgs.AudioDataStamped()
-    m.header.stamp.sec = _pick(rng, [0, 1, 3000, 3000, 2 ** 31 - 1, -1])
-    m.header.stamp.nanosec = _pick(rng, [0, 0, 999_999_999, 1_000_000_000, 2 ** 32 - 1])
-    n = _pick(rng, [0, 1, 3, 320, 640, 1023, 1024])
-    data = rng.integers(0, 256, size=n, dtype=np.uint8).tobytes()
-    if rng.random() < 0.3:                                   # F32 with NaN, inf, huge
-        x = rng.normal(0.0, 0.1, size=n // 4).astype('<f4')
-        if len(x):
-            x[int(rng.integers(len(x)))] = _pick(rng, [np.nan, np.inf, -np.inf, 1e30])
-        data = x.tobytes()
-    m.audio.data = data
-    return m
-
-
-def _bad_info(rng, msgs):
-    return msgs.AudioInfo(
-        sample_rate=_pick(rng, [0, 1, 999, 1000, 8000, 16000, 384000, 384001, 2 ** 32 - 1]),
-        channels=_pick(rng, [0, 1, 1, 2, 64, 65]),
-        sample_format=_pick(rng, ['S16LE', 'F32LE', 'F32LE', 'U8', 'S24LE', 'bogus', '']),
-        coding_format=_pick(rng, ['wave', 'wave', '', 'mp3']))
-
-
 def test_prosody_node_survives_a_fuzz_and_labels_the_next_stream(rng, sentence_wav):
     import rclpy
     import soundfile
@@ -190,30 +124,19 @@ def test_prosody_node_survives_a_fuzz_and_labels_the_next_stream(rng, sentence_w
                 audio.publish(m)
                 spin.wait_for(lambda: stats['chunks'] + stats['bad_messages'] > handled, 2.0)
 
-            m = msgs.AudioDataStamped()                         # the crash cases of the issue
-            m.header.stamp.sec, m.header.stamp.nanosec = 2 ** 31 - 1, 999_999_999
-            m.audio.data = bytes(640)
-            send(m)
-            info.publish(msgs.AudioInfo(sample_rate=1000, channels=1, sample_format='S16LE',
-                                        coding_format='wave'))
-            assert spin.wait_for(lambda: node.audio.format == (1000, 1, 'S16LE'))
-            m = msgs.AudioDataStamped()
-            m.audio.data = rng.integers(-3000, 3000, 32_000).astype('<i2').tobytes()
-            send(m)                                             # 64 KB: 32 s at 1 kHz
-            info.publish(msgs.AudioInfo(sample_rate=16000, channels=1, sample_format='F32LE',
-                                        coding_format='wave'))
-            assert spin.wait_for(lambda: node.audio.format == (16000, 1, 'F32LE'))
-            x = (0.1 * rng.standard_normal(3200)).astype('<f4')
-            x[100] = np.nan
-            m = msgs.AudioDataStamped()
-            m.header.stamp = to_time_msg(100.0)
-            m.audio.data = x.tobytes()
-            send(m)
-            for k in range(N_MESSAGES):
-                if rng.random() < 0.1:
-                    info.publish(_bad_info(rng, msgs))
+            for topic, m in fz.prosody_crash_cases(rng, msgs):    # the cases of the issue
+                if topic == 'audio':
+                    send(m)
                 else:
-                    send(_bad_audio(rng, msgs))
+                    info.publish(m)
+                    want = (m.sample_rate, m.channels, m.sample_format)
+                    assert spin.wait_for(lambda: node.audio.format == want)
+            for k in range(N_MESSAGES):
+                topic, m = fz.prosody_fuzz(rng, msgs)
+                if topic == 'audio':
+                    send(m)
+                else:
+                    info.publish(m)
             assert _alive(spin)
             f32 = (y / 32768.0).astype('<f4')
             f32[len(f32) // 5] = np.nan                         # one NaN early in the stream
@@ -252,40 +175,6 @@ def test_prosody_node_survives_a_fuzz_and_labels_the_next_stream(rng, sentence_w
 
 
 # -- player_node -----------------------------------------------------------------------------
-def _bad_trajectory(rng, names, now):
-    from gesture_synth.nodes.ros_bridge import to_time_msg
-    msg = JointTrajectory()
-    r = rng.random()
-    stamp = _pick(rng, [now + 0.1, now + 1.0, now - 5.0, now + 100.0, now + 1e6, 0.0])
-    msg.header.stamp = to_time_msg(stamp)
-    if r < 0.05:
-        msg.header.stamp.sec = _pick(rng, [2 ** 31 - 1, -1])
-    elif r < 0.1:
-        msg.header.stamp.nanosec = 1_000_000_000
-    chosen = list(rng.choice(names, size=int(rng.integers(1, len(names) + 1)), replace=False))
-    if rng.random() < 0.1:
-        chosen.append('tail')
-    if rng.random() < 0.05:
-        chosen.append(chosen[0])
-    msg.joint_names = chosen
-    n = _pick(rng, [0, 1, 2, 10, 100])
-    if rng.random() < 0.01:
-        n = 25_000
-    dt = _pick(rng, [0.025, 0.025, 0.0, -0.025, 1e-6])
-    pos = rng.normal(0.0, 3.0, size=(n, len(chosen)))
-    if n and rng.random() < 0.2:
-        pos[int(rng.integers(n)), 0] = _pick(rng, [np.nan, np.inf, 1e300])
-    for k in range(n):
-        p = JointTrajectoryPoint(positions=[float(v) for v in pos[k]])
-        t = max(k * dt, 0.0) if dt >= 0 else k * dt
-        p.time_from_start.sec = int(np.floor(t))
-        p.time_from_start.nanosec = int((t - np.floor(t)) * 1e9)
-        if rng.random() < 0.01:
-            p.positions = p.positions[:-1]
-        msg.points.append(p)
-    return msg
-
-
 def test_player_node_survives_a_fuzz_and_plays_the_next_trajectory(rng):
     import rclpy
     from gesture_synth.nodes.player_node import PlayerNode
@@ -305,7 +194,7 @@ def test_player_node_survives_a_fuzz_and_plays_the_next_trajectory(rng):
         with Spinner(ctx, player, probe) as spin:
             assert spin.wait_for(lambda: pub.get_subscription_count() and states)
             for k in range(N_MESSAGES):
-                pub.publish(_bad_trajectory(rng, names, player._now_s()))
+                pub.publish(fz.bad_trajectory(rng, names, player._now_s()))
                 if k % 20 == 0:
                     time.sleep(0.02)
             time.sleep(0.3)
@@ -343,7 +232,7 @@ def test_bad_label_headers_are_named(data, match):
     from gesture_synth.errors import ParameterError
     from gesture_synth.nodes.messages import msg_to_labels
     with pytest.raises(ParameterError, match=match):
-        msg_to_labels(_int32_array(data))
+        msg_to_labels(fz.int32_array(data))
 
 
 @pytest.mark.parametrize('data, match', [
@@ -406,15 +295,7 @@ def test_dynamixel_node_survives_a_fuzz_and_follows_the_next_command(rng):
             assert node.trigger_activate() == R.SUCCESS
             assert spin.wait_for(lambda: pub.get_subscription_count())
             for k in range(N_MESSAGES):
-                chosen = list(rng.choice(names + ['tail', ''], size=int(rng.integers(0, 6))))
-                pos = [float(v) for v in rng.normal(0.0, 3.0, size=len(chosen))]
-                for i in range(len(pos)):
-                    if rng.random() < 0.2:
-                        pos[i] = _pick(rng, [np.nan, np.inf, -np.inf, 1e300, -1e9])
-                if rng.random() < 0.1:
-                    pos = pos[:-1]                               # names and positions differ
-                pub.publish(JointState(name=chosen, position=pos,
-                                       velocity=[float('nan')] * int(rng.integers(0, 3))))
+                pub.publish(fz.bad_command(rng, names))
             time.sleep(0.3)
             assert _alive(spin) and node.supervisor.mode == 'following'
             goal = {'left_elbow': 1.2, 'right_shoulder_roll': 0.8}
