@@ -148,52 +148,28 @@ def _whiteners(cov: np.ndarray, floor: float, reg: float):
 
 
 @njit(cache=True)
-def _jacobi_top(a: np.ndarray) -> float:
-    """Largest eigenvalue of a small symmetric matrix (cyclic Jacobi; a is overwritten)."""
-    p = a.shape[0]
-    for _ in range(60):
-        off = 0.0
-        diag = 0.0
-        for i in range(p):
-            diag += a[i, i] * a[i, i]
-            for j in range(i + 1, p):
-                off += a[i, j] * a[i, j]
-        if off <= 1e-30 * diag or diag == 0.0:
-            break
-        for i in range(p - 1):
-            for j in range(i + 1, p):
-                if abs(a[i, j]) < 1e-300:
-                    continue
-                theta = (a[j, j] - a[i, i]) / (2.0 * a[i, j])
-                t = 1.0 / (abs(theta) + np.sqrt(theta * theta + 1.0))
-                if theta < 0.0:
-                    t = -t
-                c = 1.0 / np.sqrt(t * t + 1.0)
-                s = t * c
-                for k in range(p):
-                    aki = a[k, i]
-                    akj = a[k, j]
-                    a[k, i] = c * aki - s * akj
-                    a[k, j] = s * aki + c * akj
-                for k in range(p):
-                    aik = a[i, k]
-                    ajk = a[j, k]
-                    a[i, k] = c * aik - s * ajk
-                    a[j, k] = s * aik + c * ajk
-    top = a[0, 0]
-    for i in range(1, p):
-        top = max(top, a[i, i])
-    return top
+def _lapack_top(a: np.ndarray) -> float:
+    """Largest eigenvalue of a symmetric matrix by LAPACK (numba's ``np.linalg.eigvalsh``)."""
+    return np.linalg.eigvalsh(a)[-1]
 
 
 @njit(cache=True)
 def _top_eigenvalue(a: np.ndarray) -> float:
-    """Largest eigenvalue of a small symmetric PSD matrix (a is overwritten).
+    """Largest eigenvalue of a small symmetric PSD matrix (the Gram of eq. 22).
 
     Newton's method on the characteristic polynomial (Faddeev–LeVerrier coefficients),
     started above the largest root at the Frobenius norm: on a polynomial with real roots
-    it descends monotonically onto the largest one. Cyclic Jacobi takes over where that root
-    is (nearly) multiple, where the polynomial loses precision, and for p > 6.
+    it descends monotonically onto the largest one. LAPACK (``syevd`` through numba's
+    ``np.linalg.eigvalsh``) takes over where that root is (nearly) multiple, where the
+    polynomial loses precision, and for p > 6.
+
+    Why a hand-written solver at all: it runs once per window and lag (5·10⁵ times for
+    5 min of motion at 30 fps with τ_max = 1 s). Measured on that case (8791 windows × 61
+    lags): ``lagged_cca`` takes 0.26 s with this solver and 0.74 s with a LAPACK call per
+    Gram (p = q = 4; 0.14 s against 0.24 s for q = 2); ``scipy.linalg.eigh`` batched over
+    a lag's windows is slower still (~20 µs per 4×4 matrix). The results agree to 5e-15;
+    test_metrics checks this solver against ``scipy.linalg.eigh`` and the CCA against the
+    generalized eigenproblem it solves.
     """
     p = a.shape[0]
     if p == 1:
@@ -202,7 +178,7 @@ def _top_eigenvalue(a: np.ndarray) -> float:
     if norm == 0.0:
         return 0.0
     if p > 6:
-        return _jacobi_top(a)
+        return _lapack_top(a)
     coef = np.zeros(p + 1)
     coef[p] = 1.0
     mk = np.zeros((p, p))
@@ -236,7 +212,7 @@ def _top_eigenvalue(a: np.ndarray) -> float:
             if der > 1e-4 * norm ** (p - 1):
                 return lam
             break
-    return _jacobi_top(a)
+    return _lapack_top(a)
 
 
 @njit(cache=True)

@@ -15,6 +15,7 @@
 """Tests of the evaluation metrics against known answers and independent computations."""
 
 import numpy as np
+import scipy.linalg
 from numpy.testing import assert_allclose, assert_array_equal
 import pytest
 
@@ -162,6 +163,51 @@ def test_cca_matches_qr_svd_reference(rng):
     a, b = x[:, 0], y[:, 0]
     assert_allclose(metrics.cca_correlation(a, b, reg=0.0), abs(np.corrcoef(a, b)[0, 1]),
                     rtol=1e-9)
+
+
+def _generalized_cca(x, y):
+    """ρ of eq. 22 as scipy.linalg.eigh solves it: C_xy C_yy⁻¹ C_yx u = ρ² C_xx u."""
+    x = x.reshape(len(x), -1) - x.reshape(len(x), -1).mean(axis=0)
+    y = y.reshape(len(y), -1) - y.reshape(len(y), -1).mean(axis=0)
+    cxx, cyy, cxy = x.T @ x, y.T @ y, x.T @ y
+    top = scipy.linalg.eigh(cxy @ np.linalg.solve(cyy, cxy.T), cxx, eigvals_only=True)[-1]
+    return np.sqrt(top)
+
+
+def test_cca_matches_the_generalized_eigenproblem(rng):
+    for p, q in [(1, 1), (1, 3), (2, 2), (4, 4), (4, 2), (3, 7), (8, 5)]:
+        x = rng.normal(size=(300, p))
+        y = 0.5 * x[:, :1] @ rng.normal(size=(1, q)) + rng.normal(size=(300, q))
+        assert_allclose(metrics.cca_correlation(x, y, reg=0.0), _generalized_cca(x, y),
+                        rtol=1e-9, err_msg=f'p={p}, q={q}')
+
+
+def test_top_eigenvalue_matches_scipy_eigh(rng):
+    from gesture_synth.metrics_correlation import _top_eigenvalue
+    cases = []
+    for p in range(1, 9):
+        a = rng.normal(size=(p, p + 2))
+        cases.append(a @ a.T)                                # generic PSD
+        cases.append(np.outer(a[:, 0], a[:, 0]))             # rank one
+        cases.append(np.eye(p) * 0.7)                        # one root of multiplicity p
+        v, _ = np.linalg.qr(rng.normal(size=(p, p)))
+        cases.append(v @ np.diag(np.r_[[0.9, 0.9], np.linspace(0.1, 0.5, p)][:p]) @ v.T)
+    for gram in cases:
+        expected = scipy.linalg.eigh(gram, eigvals_only=True)[-1]
+        assert_allclose(_top_eigenvalue(gram.copy()), expected, rtol=1e-9, atol=1e-12,
+                        err_msg=str(gram))
+
+
+def test_lagged_cca_windows_match_the_generalized_eigenproblem(rng):
+    x = rng.normal(size=(90, 4))
+    y = np.roll(x[:, :2], 2, axis=0) @ rng.normal(size=(2, 4)) + rng.normal(size=(90, 4))
+    anchors, lags, rho = metrics.lagged_cca(x, y, fps=10, window_s=3.0, max_lag_s=0.3,
+                                            hop_s=0.7, reg=0.0)
+    for i, k in enumerate(anchors):
+        for j, tau in enumerate(lags):
+            xs, ys = (k, k + tau) if tau <= 0 else (k - tau, k)    # eq. 24
+            assert_allclose(rho[i, j], _generalized_cca(x[xs:xs + 30], y[ys:ys + 30]),
+                            rtol=1e-8)
 
 
 def test_cca_of_constant_stream_is_zero(rng):
