@@ -14,6 +14,7 @@
 
 """Shared fixtures: a seeded generator, the real ZEGGS take, and espeak-ng speech."""
 
+import importlib
 import os
 import pathlib
 import shutil
@@ -33,7 +34,20 @@ def unavailable(reason: str):
     """Skip a test whose tool or data is missing here; in CI (CI=true) fail it instead."""
     if os.environ.get('CI', '').lower() == 'true':
         pytest.fail(f'CI must provide this: {reason}')
-    pytest.skip(reason)
+    pytest.skip(reason, allow_module_level=True)
+
+
+def require(module: str, why: str):
+    """Import and return ``module``, or skip (fail in CI) through :func:`unavailable`.
+
+    The one CI-strict replacement for ``pytest.importorskip``: an optional tool that is
+    missing skips a test on a developer's machine but fails it in CI (CI=true), so that a
+    missing install step cannot turn a check into a silent skip. ``why`` says how to get it.
+    """
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        unavailable(f'{module} is not importable ({exc}): {why}')
 
 
 @pytest.fixture

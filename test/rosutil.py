@@ -23,13 +23,9 @@ import os
 import threading
 import time
 
-import pytest
+from conftest import require
 
-if os.environ.get('CI', '').lower() == 'true':
-    import rclpy                         # CI installs the real rclpy: a failure must show
-else:
-    rclpy = pytest.importorskip('rclpy', reason='the real rclpy is not installed: '
-                                                'run scripts/setup_ros.sh')
+rclpy = require('rclpy', 'the real rclpy: run scripts/setup_ros.sh')
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 
@@ -39,8 +35,7 @@ DOMAIN_ID = 1 + os.getpid() % 200
 
 def require_audio_msgs():
     """Skip the test unless the audio_common_msgs build of setup_ros.sh is importable."""
-    return pytest.importorskip('audio_common_msgs.msg',
-                               reason='audio_common_msgs is not built: run scripts/setup_ros.sh')
+    return require('audio_common_msgs.msg', 'build it with scripts/setup_ros.sh')
 
 
 @contextlib.contextmanager

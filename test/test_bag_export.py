@@ -21,13 +21,14 @@ from numpy.testing import assert_allclose
 import pytest
 from scipy.spatial.transform import Rotation
 
+from conftest import require
 from gesture_synth import bag_export
 from gesture_synth.audio_io import pcm_to_float
 from gesture_synth.errors import ParameterError
 from gesture_synth.kinematics import forward_kinematics, load_urdf
 from gesture_synth.trajectory import Trajectory
 
-rosbags = pytest.importorskip('rosbags')
+rosbags = require('rosbags', 'pip install -e ".[bag]"')
 from rosbags.interfaces import QosDurability  # noqa: E402
 from rosbags.rosbag2 import Reader  # noqa: E402
 

@@ -22,7 +22,7 @@ import sys
 
 import pytest
 
-from conftest import unavailable
+from conftest import require, unavailable
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 EXECUTABLES = ['audio_source', 'prosody_node', 'decoder_node', 'player_node',
@@ -35,7 +35,7 @@ def test_colcon_build_installs_the_package(tmp_path):
     colcon = shutil.which('colcon', path=os.path.dirname(sys.executable))
     if colcon is None:
         unavailable('colcon is not installed: run scripts/setup_ros.sh')
-    pytest.importorskip('ament_package', reason='ament_package is not installed')
+    require('ament_package', 'run scripts/setup_ros.sh')
     venv = str(pathlib.Path(sys.executable).parents[1])
     env = dict(os.environ)
     env['AMENT_PREFIX_PATH'] = os.pathsep.join(

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from conftest import espeak
+from conftest import espeak, require
 from gesture_synth.audio_io import load_audio
 from gesture_synth.errors import ParameterError
 from gesture_synth.pitch import (PEAK_FLOOR, SILENCE_THRESHOLD, difference_function,
@@ -107,8 +107,8 @@ def test_bad_parameters(kwargs, match):
 
 @pytest.mark.slow
 def test_against_librosa_and_praat_on_real_speech(zeggs):
-    librosa = pytest.importorskip('librosa')
-    parselmouth = pytest.importorskip('parselmouth')
+    librosa = require('librosa', 'pip install -e ".[dev]"')
+    parselmouth = require('parselmouth', 'pip install -e ".[eval]"')
     y, sr = load_audio(zeggs['wav'])
     ours = yin(y, sr=sr, fmin=60.0, fmax=500.0)
     times = prosody_frame_times(len(ours.f0_hz))
@@ -134,7 +134,7 @@ def praat_on_our_grid(y, sr=SR, fmin=60.0, fmax=500.0):
     Praat centres its frames in the sound; cutting y to ``window + (n − 1)·hop + 1``
     samples puts Praat's frame centres on ours (the samples cut belong to no frame).
     """
-    parselmouth = pytest.importorskip('parselmouth')
+    parselmouth = require('parselmouth', 'pip install -e ".[eval]"')
     n = 1 + (len(y) - 1 - FRAME_LENGTH) // HOP_LENGTH
     y = np.asarray(y[:FRAME_LENGTH + (n - 1) * HOP_LENGTH + 1], dtype=np.float64)
     pitch = parselmouth.Sound(y, sr).to_pitch(time_step=HOP_LENGTH / sr, pitch_floor=fmin,

@@ -24,6 +24,7 @@ from numpy.testing import assert_allclose
 from PIL import Image
 import pytest
 
+from conftest import require
 from gesture_synth import avatar_frames, render
 from gesture_synth.errors import ParameterError
 from gesture_synth.kinematics import forward_kinematics, load_urdf
@@ -148,7 +149,7 @@ def test_mp4_has_video_and_speech_as_long_as_the_audio_and_moves_on_time(model, 
 
 
 def test_ffmpeg_falls_back_to_the_imageio_wheel(monkeypatch):
-    pytest.importorskip('imageio_ffmpeg')
+    require('imageio_ffmpeg', 'pip install -e ".[render]"')
     monkeypatch.setattr(render.shutil, 'which', lambda name: None)
     exe = render.ffmpeg_exe()
     assert pathlib.Path(exe).is_file()

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 
+from conftest import require
 from gesture_synth.errors import ParameterError
 from gesture_synth.kinematics import forward_kinematics, joint_limits, load_urdf
 
@@ -54,7 +55,7 @@ TOY = """<?xml version="1.0"?>
 
 
 def _yourdfpy_poses(path_or_text, names, q, links):
-    yourdfpy = pytest.importorskip('yourdfpy')
+    yourdfpy = require('yourdfpy', 'pip install -e ".[urdf]"')
     import io
     if str(path_or_text).lstrip().startswith('<'):
         robot = yourdfpy.URDF.load(io.StringIO(path_or_text), load_meshes=False)

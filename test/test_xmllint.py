@@ -15,8 +15,9 @@
 """Linter: the package manifests and URDFs are well-formed XML; package.xml files parse.
 
 xmllint (Debian libxml2-utils) checks well-formedness (the package.xml schema lives on a
-server this machine cannot reach); catkin_pkg, when installed, validates the manifests the
-way colcon will. Without xmllint, lxml (or the standard library) does the XML part.
+server this machine cannot reach); catkin_pkg validates the manifests the way colcon will
+(a missing catkin_pkg skips here and fails in CI). Without xmllint, lxml (or the standard
+library) does the XML part.
 """
 
 import pathlib
@@ -25,6 +26,8 @@ import subprocess
 import xml.etree.ElementTree as ET
 
 import pytest
+
+from conftest import require
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 SKIP = {'.venv', 'build', 'install', 'log', '.git'}
@@ -54,7 +57,7 @@ def test_xml_is_well_formed(path):
 @pytest.mark.parametrize('path', [p for p in XML if p.name == 'package.xml'],
                          ids=lambda p: str(p.relative_to(REPO)))
 def test_package_manifest_is_valid(path):
-    catkin_pkg = pytest.importorskip('catkin_pkg.package')
+    catkin_pkg = require('catkin_pkg.package', 'pip install -e ".[dev]"')
     pkg = catkin_pkg.parse_package(str(path))
     pkg.validate()
     assert pkg.name == path.parent.name or path.parent == REPO
