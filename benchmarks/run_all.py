@@ -21,6 +21,9 @@ Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdow
 - ``decode``: HSMM decoding of an hour of frames, offline and live, against peers;
 - ``dynamixel``: one servo control cycle over a pty;
 - ``features``: the prosody features against pitch trackers;
+- ``fuzz``: seeded adversarial messages to the subscriber node processes (crashes, hangs,
+  peak RSS, joint_states and servo goal steps over the velocity limit) and the stop latency
+  of every node (``--quick``: 100 messages a node, 2 stops; full: 100,000 and 20);
 - ``quality``: does the motion follow the speech? 3-fold cross-validation on the real ZEGGS
   take, paper-faithful settings vs the defaults vs the shipped model, with baseline and real
   motion (``--quick``: the shipped model only, no training);
