@@ -27,7 +27,8 @@ import logging
 from numba import njit
 import numpy as np
 
-from .clustering import ParallelBranchHMM, viterbi_step
+from ._branch_kernels import viterbi_step
+from .clustering import ParallelBranchHMM
 from .errors import ParameterError
 
 _log = logging.getLogger(__name__)
