@@ -14,7 +14,7 @@
 
 """Plumbing the ROS benchmarks share: node processes, a spinning probe, waiting.
 
-Imported by ``bench_ros_chain.py``, ``bench_say.py`` and ``bench_fuzz.py`` (both run alone or from
+Imported by ``bench_ros_chain.py``, ``bench_say.py`` and ``bench_fuzz.py`` (all run alone or from
 ``run_all.py``, with this folder on ``sys.path``); rclpy is imported only when used.
 """
 
