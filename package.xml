@@ -7,26 +7,38 @@
   <maintainer email="maintainers@gesture-synth.org">gesture_synth maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- ROS packages imported by gesture_synth/nodes -->
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>rclpy_lifecycle</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>audio_common_msgs</exec_depend>
   <exec_depend>gesture_synth_interfaces</exec_depend>
-  <exec_depend>robot_state_publisher</exec_depend>
-  <exec_depend>rviz2</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
-  <exec_depend>audio_capture</exec_depend>
+  <exec_depend>dynamixel_sdk</exec_depend>
+  <!-- started by launch/*.launch.py -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>rviz2</exec_depend>
+  <exec_depend>audio_capture</exec_depend>
+  <!-- Python packages of setup.py install_requires (and the mic extra of mic_source);
+       the -pip keys without a rosdep python.yaml entry are in rosdep/gesture_synth.yaml -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-sklearn</exec_depend>
+  <exec_depend>python3-hmmlearn-pip</exec_depend>
+  <exec_depend>python3-numba-pip</exec_depend>
+  <exec_depend>python3-soundfile-pip</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-serial</exec_depend>
-  <exec_depend>dynamixel_sdk</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
+  <exec_depend>python3-sounddevice-pip</exec_depend>
+  <!-- the say action's text-to-speech -->
   <exec_depend>espeak-ng</exec_depend>
 
   <test_depend>ament_copyright</test_depend>

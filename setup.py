@@ -54,10 +54,12 @@ setup(
         share('examples', '*.wav'),
     ],
     python_requires='>=3.10',
+    # What gesture_synth imports (test/test_dependencies.py checks both ways); package.xml
+    # names the same packages by their rosdep keys.
     install_requires=[
         'numpy>=1.24',
         'scipy>=1.10',
-        'librosa>=0.10',
+        'scikit-learn>=1.1',
         'hmmlearn>=0.3,<0.4',
         'numba>=0.58',
         'soundfile>=0.12',
@@ -67,16 +69,15 @@ setup(
         'Pillow>=9',
     ],
     extras_require={
-        'dynamixel': ['dynamixel-sdk>=3.7.31', 'pyserial>=3.5'],
+        'dynamixel': ['dynamixel-sdk>=3.7.31'],
         'mic': ['sounddevice>=0.4'],
         'render': ['imageio-ffmpeg>=0.4'],
         'bag': ['rosbags>=0.10'],
-        'urdf': ['yourdfpy>=0.0.56'],
-        'eval': ['praat-parselmouth>=0.4'],
+        # librosa is only an oracle of the tests and benchmarks (YIN), not a runtime need
         'dev': [
             'pytest>=7', 'flake8>=6', 'flake8-docstrings', 'pep257', 'praat-parselmouth>=0.4',
-            'dynamixel-sdk>=3.7.31', 'pyserial>=3.5', 'rosbags>=0.10', 'yourdfpy>=0.0.56',
-            'imageio-ffmpeg>=0.4', 'gaussian-hsmm==0.1.0', 'sounddevice>=0.4',
+            'dynamixel-sdk>=3.7.31', 'rosbags>=0.10', 'yourdfpy>=0.0.56', 'librosa>=0.10',
+            'imageio-ffmpeg>=0.4', 'gaussian-hsmm==0.1.0', 'sounddevice>=0.4', 'catkin_pkg>=1',
         ],
     },
     zip_safe=True,

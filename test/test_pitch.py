@@ -108,7 +108,7 @@ def test_bad_parameters(kwargs, match):
 @pytest.mark.slow
 def test_against_librosa_and_praat_on_real_speech(zeggs):
     librosa = require('librosa', 'pip install -e ".[dev]"')
-    parselmouth = require('parselmouth', 'pip install -e ".[eval]"')
+    parselmouth = require('parselmouth', 'pip install -e ".[dev]"')
     y, sr = load_audio(zeggs['wav'])
     ours = yin(y, sr=sr, fmin=60.0, fmax=500.0)
     times = prosody_frame_times(len(ours.f0_hz))
@@ -134,7 +134,7 @@ def praat_on_our_grid(y, sr=SR, fmin=60.0, fmax=500.0):
     Praat centres its frames in the sound; cutting y to ``window + (n − 1)·hop + 1``
     samples puts Praat's frame centres on ours (the samples cut belong to no frame).
     """
-    parselmouth = require('parselmouth', 'pip install -e ".[eval]"')
+    parselmouth = require('parselmouth', 'pip install -e ".[dev]"')
     n = 1 + (len(y) - 1 - FRAME_LENGTH) // HOP_LENGTH
     y = np.asarray(y[:FRAME_LENGTH + (n - 1) * HOP_LENGTH + 1], dtype=np.float64)
     pitch = parselmouth.Sound(y, sr).to_pitch(time_step=HOP_LENGTH / sr, pitch_floor=fmin,

@@ -55,7 +55,7 @@ TOY = """<?xml version="1.0"?>
 
 
 def _yourdfpy_poses(path_or_text, names, q, links):
-    yourdfpy = require('yourdfpy', 'pip install -e ".[urdf]"')
+    yourdfpy = require('yourdfpy', 'pip install -e ".[dev]"')
     import io
     if str(path_or_text).lstrip().startswith('<'):
         robot = yourdfpy.URDF.load(io.StringIO(path_or_text), load_meshes=False)
