@@ -14,14 +14,15 @@ audio_source:
 prosody_node:
   ros__parameters:
     model: ''                # model file ('' = the shipped model); read-only
-    lag_s: 1.0               # live lag budget [s], 0.2..10; must equal decoder_node's; read-only
+    lag_s: 1.0               # live lag budget [s], 0.2..10; decoder_node warns unless equal
     latency_reserve_s: 0.15  # part of lag_s kept for chunking, transport, processing [s]
     stamped: true            # audio is AudioDataStamped (false: plain AudioData); read-only
     sample_rate: 16000       # audio rate [Hz] until audio_info arrives (any rate is resampled)
     channels: 1              # interleaved channels until audio_info arrives
     sample_format: S16LE     # PCM format until audio_info arrives
     gap_tolerance_s: 0.1     # a chunk this much later than the last one's end is a gap [s]
-    new_stream_gap_s: 2.0    # a longer gap, or this long without audio, ends the stream [s]
+    new_stream_gap_s: 2.0    # a longer stamp jump starts a new stream [s]
+    end_idle_s: 0.25         # this long without audio ends the stream, tail out (< lag_s) [s]
     warn_period_s: 2.0       # shortest time between two warnings of a kind [s]
 
 decoder_node:
@@ -35,6 +36,7 @@ decoder_node:
     retarget_config: ''      # retargeting YAML ('' = config/retarget.yaml); read-only
     urdf: ''                 # URDF the trajectory is retargeted to ('' = urdf/avatar.urdf)
     max_gap_frames: 400      # frame gaps up to this are filled with the last label
+    end_idle_s: 0.5          # this long without labels commits the stream (< lag_s) [s]
     frame_id: ''             # header.frame_id of gesture_trajectory
     warn_period_s: 2.0       # shortest time between two warnings of a kind [s]
 
@@ -65,7 +67,8 @@ gesture_pipeline:
     channels: 1              # interleaved channels until audio_info arrives
     sample_format: S16LE     # PCM format until audio_info arrives
     gap_tolerance_s: 0.1     # a chunk this much later than the last one's end is a gap [s]
-    new_stream_gap_s: 2.0    # a longer gap, or this long without audio, ends the stream [s]
+    new_stream_gap_s: 2.0    # a longer stamp jump starts a new stream [s]
+    end_idle_s: 0.25         # this long without audio ends the stream, tail out (< lag_s) [s]
     warn_period_s: 2.0       # shortest time between two warnings of a kind [s]
 
 speech_gestures:

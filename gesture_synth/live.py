@@ -39,7 +39,7 @@ from .clustering_online import OnlineLabeller
 from .hsmm import IncrementalDecoder
 from .prosody import NormStats
 from .prosody_stream import running_features, StreamingProsody
-from .rhythm import rhythm_envelope, rhythm_vectors
+from .rhythm import ENVELOPE_RATE, rhythm_envelope, rhythm_vectors
 from .timing import FRAME_LENGTH_S, HOP_S, WORKING_SR
 from .trajectory import join_trajectories, Trajectory
 from .unit_selection import CausalSelector, PhraseRequest
@@ -189,8 +189,8 @@ class LiveDecoder:
                                        beta=synth.beta)
         self.builder = synth.new_builder()
         keep = max(keep_s, self.decoder.lag_frames * HOP_S) + hsmm.d_max * HOP_S + 2.0
-        self.rhythm = RhythmBuffer(80.0, keep)
-        self.rest = synth.rest_stage(80.0) if synth.rest_in_pauses else None
+        self.rhythm = RhythmBuffer(ENVELOPE_RATE, keep)
+        self.rest = synth.rest_stage(ENVELOPE_RATE) if synth.rest_in_pauses else None
         self._last = None                          # last returned sample (slew limit)
         self.segments = deque(maxlen=HISTORY)      # recent committed gesture phrases
         self._expected = expected_durations(hsmm.D)

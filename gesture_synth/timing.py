@@ -57,3 +57,9 @@ def seconds_to_frames(t_s, *, hop_s: float = HOP_S):
     """Convert seconds to the nearest prosody-frame index (works on scalars and arrays)."""
     out = np.rint(np.asarray(t_s, dtype=float) / hop_s).astype(int)
     return int(out) if out.ndim == 0 else out
+
+
+def frames_to_seconds(frames, *, hop_s: float = HOP_S):
+    """Convert prosody-frame indices (or counts) to seconds from the stream start."""
+    out = np.asarray(frames, dtype=float) * hop_s
+    return float(out) if out.ndim == 0 else out

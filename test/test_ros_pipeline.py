@@ -47,6 +47,7 @@ def _run(wav, **params):
     from gesture_synth.nodes.ros_bridge import LATCHED_QOS, to_time_msg, TRAJECTORY_QOS
     y, rate = soundfile.read(wav, dtype='int16')
     params.setdefault('new_stream_gap_s', 0.5)
+    params.setdefault('end_idle_s', 0.5)
     with ros_context() as ctx:
         node = PipelineNode(context=ctx, namespace=NS, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()])

@@ -107,7 +107,8 @@ def _graph(ctx, msgs, rate):
     from gesture_synth.nodes.prosody_node import AUDIO_SUB_QOS, ProsodyNode, PROSODY_QOS
     from gesture_synth.nodes.ros_bridge import LATCHED_QOS
     node = ProsodyNode(context=ctx, namespace=NS, parameter_overrides=[
-        Parameter('new_stream_gap_s', value=0.5), Parameter('warn_period_s', value=0.0)])
+        Parameter('new_stream_gap_s', value=0.5), Parameter('end_idle_s', value=0.5),
+        Parameter('warn_period_s', value=0.0)])
     probe = rclpy.create_node('test_probe', context=ctx, namespace=NS)
     labels, envelope = [], []
     probe.create_subscription(Int32MultiArray, 'prosody_labels',
@@ -247,7 +248,8 @@ def test_unstamped_audio_is_timed_by_its_samples(sentence_wav):
     with ros_context() as ctx:
         node = ProsodyNode(context=ctx, namespace=NS, parameter_overrides=[
             Parameter('stamped', value=False), Parameter('sample_rate', value=rate),
-            Parameter('new_stream_gap_s', value=0.5)])            # no audio_info: parameters
+            Parameter('new_stream_gap_s', value=0.5),            # no audio_info: parameters
+            Parameter('end_idle_s', value=0.5)])
         probe = rclpy.create_node('test_probe', context=ctx, namespace=NS)
         labels = []
         probe.create_subscription(Int32MultiArray, 'prosody_labels',

@@ -17,7 +17,8 @@
 ``prosody_labels`` (``std_msgs/Int32MultiArray``), one message per processed audio chunk::
 
     layout.data_offset = 3        # the first 3 elements are a header, not labels
-    layout.dim = [MultiArrayDimension(label='frame', size=n, stride=n)]
+    layout.dim = [MultiArrayDimension(label='frame', size=n, stride=n),
+                  MultiArrayDimension(label='lag_ms', size=lag, stride=0)]   # optional
     data[0]    = index of the first frame in this message (frame k covers the speech
                  from k * 25 ms after the stream start)
     data[1:3]  = stream start stamp (sec, nanosec): header stamp of the stream's first
@@ -26,11 +27,15 @@
 
 A message with n = 0 labels marks the end of the stream: the decoder commits what it holds.
 Consecutive messages of a stream continue each other's frame indices; a jump is a gap.
+The second dimension (``lag_ms``, no data of its own) carries the ``lag_s`` the labels were
+made for, so that a decoder with another lag warns instead of mistiming the motion;
+messages without it are accepted unchecked.
 
 Every header field is checked against what a real stream can hold before anything is sized
 from it: indices within :data:`MAX_STREAM_S` of stream, stamps from 0 to :data:`MAX_STAMP_S`
 (seconds that fit the messages' int32 with a day of stream after them), the envelope at
-:data:`ENVELOPE_RATE`. A field out of range is a :class:`ParameterError` naming it.
+:data:`ENVELOPE_RATE` (:data:`gesture_synth.rhythm.ENVELOPE_RATE`, read from the wire and
+checked). A field out of range is a :class:`ParameterError` naming it.
 
 ``rhythm_envelope`` (``std_msgs/Float64MultiArray``; float64 so that indices and stamps are
 exact)::
@@ -38,7 +43,7 @@ exact)::
     layout.data_offset = 3
     layout.dim = [MultiArrayDimension(label='sample', size=n, stride=n)]
     data[0]    = index of the first envelope sample (sample j is at j / rate after the start)
-    data[1]    = rate [Hz] of the envelope (80)
+    data[1]    = rate [Hz] of the envelope (rhythm.ENVELOPE_RATE, 80)
     data[2]    = stream start stamp [s]
     data[3:]   = n samples of the 700-1300 Hz rhythm envelope (eq. 8's input)
 """
@@ -50,6 +55,9 @@ from std_msgs.msg import (Float64MultiArray, Int32MultiArray, MultiArrayDimensio
                           MultiArrayLayout)
 
 from ..errors import ParameterError
+from ..rhythm import ENVELOPE_RATE as _CORE_ENVELOPE_RATE
+from ..stream_policy import EnvelopeFeed, MAX_FILL  # noqa: F401 (their home is the core)
+from ..timing import HOP_S
 
 #: Header elements in front of the payload of both messages.
 HEADER = 3
@@ -58,15 +66,13 @@ SAME_START_S = 1e-6
 #: The longest stream [s] whose indices a message may carry (a day).
 MAX_STREAM_S = 24 * 3600.0
 #: Frames of 25 ms in the longest stream.
-MAX_FRAME = int(MAX_STREAM_S / 0.025)
-#: Rate of the rhythm envelope [Hz] (the layout carries nothing else).
-ENVELOPE_RATE = 80.0
+MAX_FRAME = int(MAX_STREAM_S / HOP_S)
+#: Rate of the rhythm envelope [Hz] that the decoder reads (the core's).
+ENVELOPE_RATE = float(_CORE_ENVELOPE_RATE)
 #: Envelope samples in the longest stream.
 MAX_ENVELOPE_INDEX = int(MAX_STREAM_S * ENVELOPE_RATE)
 #: Latest stream start stamp [s]: int32 seconds, with a day of stream and a minute of lag.
 MAX_STAMP_S = float(2 ** 31 - 1) - MAX_STREAM_S - 60.0
-#: Longest gap of the envelope [samples] filled with zeros (10 s, D_max); longer ones resync.
-MAX_FILL = int(10.0 * ENVELOPE_RATE)
 
 
 def check_stamp(stamp_s: float, what: str) -> float:
@@ -84,6 +90,7 @@ class LabelChunk:
     first: int               # index of the first frame
     start_s: float           # stream start stamp [s]
     labels: np.ndarray       # [shape=(n,), int]
+    lag_s: float = None      # lag_s the labels were made for (None: not carried)
 
     @property
     def end(self) -> bool:
@@ -106,13 +113,19 @@ def _layout(label: str, n: int) -> MultiArrayLayout:
                             data_offset=HEADER)
 
 
-def labels_to_msg(first: int, start_s: float, labels) -> Int32MultiArray:
-    """Pack frame labels (first frame index ``first``) of the stream started at start_s."""
+def labels_to_msg(first: int, start_s: float, labels, lag_s: float = None) -> Int32MultiArray:
+    """Pack frame labels (first frame index ``first``) of the stream started at start_s.
+
+    ``lag_s`` (if given) is carried in the layout as ``lag_ms``.
+    """
     labels = [int(v) for v in labels]
     check_stamp(start_s, 'stream start')
     sec = int(np.floor(start_s))
     nanosec = min(int(round((start_s - sec) * 1e9)), 999_999_999)
     msg = Int32MultiArray(layout=_layout('frame', len(labels)))
+    if lag_s is not None:
+        msg.layout.dim.append(MultiArrayDimension(label=LAG_DIM, size=int(round(lag_s * 1e3)),
+                                                  stride=0))
     msg.data = [int(first), sec, nanosec] + labels
     return msg
 
@@ -138,7 +151,19 @@ def msg_to_labels(msg: Int32MultiArray) -> LabelChunk:
     if n and labels.min() < 0:
         raise ParameterError(f'prosody_labels data[3:] has the label {labels.min()}; labels '
                              'are >= 0')
-    return LabelChunk(int(data[0]), start_s, labels)
+    return LabelChunk(int(data[0]), start_s, labels, _lag_of(msg.layout))
+
+
+#: Label of the layout dimension that carries lag_s [ms].
+LAG_DIM = 'lag_ms'
+
+
+def _lag_of(layout: MultiArrayLayout) -> float:
+    """Return the lag_s a layout carries [s], or None."""
+    for dim in layout.dim[1:]:
+        if dim.label == LAG_DIM:
+            return dim.size * 1e-3
+    return None
 
 
 def envelope_to_msg(first: int, rate: float, start_s: float, samples) -> Float64MultiArray:
@@ -164,54 +189,6 @@ def msg_to_envelope(msg: Float64MultiArray) -> EnvelopeChunk:
                              f'a {MAX_STREAM_S / 3600:g} h stream (0..{MAX_ENVELOPE_INDEX - n})')
     if data[1] != ENVELOPE_RATE:
         raise ParameterError(f'rhythm_envelope data[1] (rate) = {data[1]:g} Hz; the envelope '
-                             f'runs at {ENVELOPE_RATE:g} Hz')
+                             f'runs at {ENVELOPE_RATE:g} Hz (gesture_synth.rhythm); dropped')
     start_s = check_stamp(data[2], 'rhythm_envelope data[2] (stream start)')
     return EnvelopeChunk(int(round(data[0])), float(data[1]), start_s, data[HEADER:])
-
-
-class EnvelopeFeed:
-    """Envelope samples of one stream, realigned by index: gaps zero-filled, repeats dropped.
-
-    ``take()`` returns the samples since the last call, contiguous from ``origin`` (the
-    envelope index where the current decoder segment starts). Zero fills are at most
-    :data:`MAX_FILL` samples: a longer jump starts the feed again at the new index, so that
-    no index a message carries sizes an allocation.
-    """
-
-    def __init__(self, start_s: float = None, origin: int = 0):
-        self.start_s = start_s
-        self.next = int(origin)          # index of the next sample to hand out
-        self._pending = []
-
-    def add(self, chunk: EnvelopeChunk) -> int:
-        """Add a chunk of the same stream; return the number of zero-filled samples."""
-        samples, gap = np.asarray(chunk.samples, dtype=float), 0
-        if chunk.first - self.next > MAX_FILL:
-            self._pending, self.next = [], int(chunk.first)      # a jump: resync
-        if chunk.first > self.next:
-            gap = chunk.first - self.next
-            self._pending.append(np.zeros(gap))
-        elif chunk.first < self.next:
-            samples = samples[self.next - chunk.first:]
-        self._pending.append(samples)
-        self.next += gap + len(samples)
-        return gap
-
-    def take(self) -> np.ndarray:
-        """Return and forget the samples added since the last call."""
-        out = np.concatenate(self._pending) if self._pending else np.zeros(0)
-        self._pending = []
-        return out
-
-    def restart(self, origin: int) -> None:
-        """Start a new segment at envelope index ``origin`` (keep what is at or after it)."""
-        data = self.take()
-        first = self.next - len(data)
-        if origin >= self.next:
-            self.next = int(origin)
-        elif origin >= first:
-            self._pending = [data[origin - first:]]
-        elif first - origin <= MAX_FILL:
-            self._pending = [np.zeros(first - origin), data]
-        else:                                       # nothing near origin: start afresh there
-            self.next = int(origin)

@@ -14,16 +14,16 @@
 
 """gesture_pipeline: the whole chain in one process; audio in, gesture_trajectory out.
 
-The audio handling of prosody_node (:class:`gesture_synth.nodes.prosody_node.AudioInput`:
+The audio handling of prosody_node (:class:`gesture_synth.nodes.ros_bridge.AudioInput`:
 ``audio``, ``audio_info``, format parameters, resampling, gaps, streams) and the output of
-decoder_node (:class:`gesture_synth.nodes.decoder_node.GestureOutput`: retargeting,
+decoder_node (:class:`gesture_synth.nodes.ros_bridge.GestureOutput`: retargeting,
 ``gesture_trajectory``, ``gesture_phrases``, live alpha/beta/amplitude) around one of the two
 timings of DESIGN.md, chosen by the read-only parameter ``timing``:
 
 - ``live``: :class:`gesture_synth.live.LiveSynthesizer`; trajectory stamps = stream start +
   point time + lag_s, as decoder_node's.
 - ``utterance``: the audio of a stream is buffered; when the stream ends (no audio for
-  ``new_stream_gap_s`` of wall time, a stamp jump of as much, or ``max_utterance_s`` of
+  ``end_idle_s`` of wall time, a stamp jump of ``new_stream_gap_s``, or ``max_utterance_s`` of
   audio) the utterance is planned whole (:meth:`gesture_synth.synthesizer.Synthesizer.plan`,
   exact Viterbi, no lag) and published with header stamp = the time the plan is done: a
   speaker that publishes its utterance before playing it starts the sound when the
@@ -37,12 +37,11 @@ import numpy as np
 from rclpy.node import Node
 
 from ..live import LiveSynthesizer, split_lag
+from ..stream_policy import warm_up
 from ..timing import WORKING_SR
 from ..trajectory import Trajectory
-from .decoder_node import GestureOutput
-from .prosody_node import AudioInput, declare_model_parameters, warm_up
-from .ros_bridge import run
-from .ros_bridge import bridge_logging, describe, unbridge_logging
+from .ros_bridge import (AudioInput, bridge_logging, declare_model_parameters, describe,
+                         GestureOutput, run, unbridge_logging)
 
 TIMINGS = ('live', 'utterance')
 
@@ -70,7 +69,7 @@ class PipelineNode(Node):
             warm_up(self.synth, label_lag, decode_lag, self.out.retarget)
         self.live, self.buffer = None, []
         self.stats = {'utterances': 0}
-        self.audio = AudioInput(self, self._on_samples, self._on_end, self._abandon)
+        self.audio = AudioInput(self, self.lag_s, self._on_samples, self._on_end, self._abandon)
         self.get_logger().info(f'gesture_pipeline: {self.timing} timing, lag_s {self.lag_s:g} s')
 
     def _on_samples(self, start_s: float, samples: np.ndarray) -> None:

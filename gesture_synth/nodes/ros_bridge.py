@@ -15,9 +15,15 @@
 """What every node shares: QoS profiles, the logging bridge, message <-> core conversions.
 
 The core logs with :mod:`logging`; :func:`bridge_logging` forwards those records to the
-node's ROS logger so that they reach ``/rosout``. Only rclpy API that Humble also has.
+node's ROS logger so that they reach ``/rosout``. Also the halves that several nodes are
+made of: the model parameters, :func:`guarded` callbacks, :class:`AudioInput` (the audio
+subscriber of prosody_node and gesture_pipeline) and :class:`GestureOutput` (the trajectory
+publisher of decoder_node and gesture_pipeline); their stream policies live in the core
+(:mod:`gesture_synth.stream_policy`). No node imports another. Only rclpy API that Humble
+also has.
 """
 
+import contextlib
 import logging
 import math
 import os
@@ -25,11 +31,13 @@ import pathlib
 import signal
 import sys
 import threading
+import time
+import warnings
 
 from builtin_interfaces.msg import Duration, Time
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                ParameterType)
+                                ParameterType, SetParametersResult)
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -38,7 +46,7 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ..errors import ParameterError
+from ..errors import GestureSynthError, ParameterError
 from ..trajectory import Trajectory
 
 PACKAGE = 'gesture_synth'
@@ -314,3 +322,377 @@ def _exit_by_deadline(code: int) -> None:
     timer = threading.Timer(STOP_DEADLINE_S, flush_and_exit, (code,))
     timer.daemon = True
     timer.start()
+
+
+# -- shared halves of the prosody, decoder and pipeline nodes --------------------------------
+
+#: Audio subscription: best effort matches every publisher; 100 chunks = 2 s of 20 ms.
+AUDIO_SUB_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
+                           history=HistoryPolicy.KEEP_LAST)
+#: Labels and envelope: every frame matters; reliable, 10 s of 20 ms chunks in flight.
+PROSODY_QOS = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST)
+#: coding_format values of AudioInfo that mean raw PCM.
+RAW_CODINGS = ('', 'wave', 'wav', 'raw', 'pcm')
+LAG_RANGE = (0.2, 10.0)
+
+
+def throttled_warn(node):
+    """Return ``warn(text)``: a warning at most once per ``warn_period_s`` per call site."""
+    if not node.has_parameter('warn_period_s'):
+        node.declare_parameter('warn_period_s', 2.0, describe(
+            'Shortest time between two warnings of a kind [s].', lo=0.0, hi=60.0))
+
+    def warn(text: str) -> None:
+        node.get_logger().warning(text, throttle_duration_sec=float(
+            node.get_parameter('warn_period_s').value))
+    return warn
+
+
+@contextlib.contextmanager
+def guarded(warn, what: str, on_error=None):
+    """Run a callback body: package errors and core warnings become throttled ROS warnings.
+
+    A node never dies on one bad message: the message is dropped, ``warn`` says why. Any
+    other exception (one that no check foresaw) is warned about too, and ``on_error()``
+    then resets the stream state it may have left half-changed.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        try:
+            yield
+        except GestureSynthError as exc:
+            warn(f'{what}: {exc}')
+        except Exception as exc:  # no exception type may kill a callback
+            warn(f'{what}: unexpected {type(exc).__name__}: {exc}; the stream is reset')
+            if on_error is not None:
+                on_error()
+    for w in caught:
+        warn(f'{what}: {w.message}')
+
+
+def declare_model_parameters(node) -> tuple:
+    """Declare ``model``, ``lag_s``, ``latency_reserve_s`` (read-only) on node.
+
+    Returns (Synthesizer, lag_s, budget_s): the core gets the budget ``lag_s -
+    latency_reserve_s`` (:func:`gesture_synth.live.split_lag`), the rest covers chunking,
+    transport and processing, so that a trajectory stamped speech time + lag_s arrives
+    before it is due.
+    """
+    from ..synthesizer import Synthesizer
+    node.declare_parameter('model', '', describe(
+        "Model file ('' = the shipped model); read-only.", read_only=True))
+    node.declare_parameter('lag_s', 1.0, describe(
+        'Live lag [s]: motion plays this long after its speech (prosody_node and '
+        'decoder_node must agree: the labels carry it); read-only.', lo=LAG_RANGE[0],
+        hi=LAG_RANGE[1], read_only=True))
+    node.declare_parameter('latency_reserve_s', 0.15, describe(
+        'Part of lag_s kept for chunking, transport and processing [s]; read-only.',
+        lo=0.0, hi=5.0, read_only=True))
+    lag_s = float(node.get_parameter('lag_s').value)
+    reserve = float(node.get_parameter('latency_reserve_s').value)
+    if lag_s - reserve < 0.1:
+        raise ParameterError(f'latency_reserve_s={reserve:g} leaves less than 0.1 s of '
+                             f'lag_s={lag_s:g} to the decoder; lower it or raise lag_s.')
+    synth = Synthesizer.load(node.get_parameter('model').value or None, lag_s=lag_s)
+    return synth, lag_s, lag_s - reserve
+
+
+def declare_end_idle(node, default_s: float, lag_s: float, what: str) -> float:
+    """Declare ``end_idle_s`` (read-only): silence of the input that ends the stream [s].
+
+    It must stay under ``lag_s``: the held-back tail is flushed when it elapses and its
+    motion is due ``lag_s`` after its speech.
+    """
+    node.declare_parameter('end_idle_s', default_s, describe(
+        f'No {what} for this long [s] of wall time ends the stream (its held-back tail is '
+        'published); under lag_s; read-only.', lo=0.02, hi=LAG_RANGE[1], read_only=True))
+    idle = float(node.get_parameter('end_idle_s').value)
+    if idle >= lag_s:
+        raise ParameterError(f'end_idle_s={idle:g} must be under lag_s={lag_s:g}: the tail of '
+                             'an utterance would be flushed after its motion was due.')
+    return idle
+
+
+class AudioInput:
+    """The audio half of prosody_node and gesture_pipeline: parameters, subscriptions, format.
+
+    Declares the audio parameters on ``node``, subscribes ``audio`` and ``audio_info``,
+    decodes each chunk, places it by :class:`gesture_synth.stream_policy.AudioStreamPolicy`
+    and calls ``on_samples(start_s, samples at 16 kHz)`` per chunk and ``on_end(start_s)``
+    at the end of each stream; ``on_abandon()`` when an unexpected error drops the stream.
+    """
+
+    def __init__(self, node, lag_s: float, on_samples, on_end, on_abandon=None):
+        from audio_common_msgs.msg import AudioData, AudioDataStamped, AudioInfo
+        from ..audio_io import PCM_FORMATS
+        from ..stream_policy import AudioStreamPolicy
+        self.node, self.on_samples, self.on_end = node, on_samples, on_end
+        self.on_abandon = on_abandon
+        self.warn = throttled_warn(node)
+        d = node.declare_parameter
+        d('stamped', True, describe('audio is AudioDataStamped (true) or AudioData (false); '
+                                    'read-only.', read_only=True))
+        d('sample_rate', 16000, describe('Audio rate [Hz] until audio_info arrives.',
+                                         lo=1000, hi=384000))
+        d('channels', 1, describe('Interleaved channels until audio_info arrives.',
+                                  lo=1, hi=64))
+        d('sample_format', 'S16LE', describe(
+            f'PCM format until audio_info arrives: one of {", ".join(PCM_FORMATS)}.'))
+        d('gap_tolerance_s', 0.1, describe(
+            'A chunk this much later than the previous one ends is a gap [s].',
+            lo=0.001, hi=10.0))
+        d('new_stream_gap_s', 2.0, describe(
+            'A stamp gap longer than this starts a new stream [s].', lo=0.01, hi=60.0))
+        idle = declare_end_idle(node, 0.25, lag_s, 'audio')
+        self.policy = AudioStreamPolicy(self._param('gap_tolerance_s'),
+                                        self._param('new_stream_gap_s'), idle)
+        self.stats = {'chunks': 0, 'bad_messages': 0, 'gaps': 0, 'streams': 0, 'ended': 0,
+                      'dropouts': 0}
+        self.format = None                  # (rate, channels, sample_format) from audio_info
+        self.resampler = None
+        stamped = node.get_parameter('stamped').value
+        node.create_subscription(AudioDataStamped if stamped else AudioData, 'audio',
+                                 self._on_audio, AUDIO_SUB_QOS)
+        node.create_subscription(AudioInfo, 'audio_info', self._on_info, LATCHED_QOS)
+        self._timer = node.create_timer(0.05, self._on_timer)
+        node.add_on_set_parameters_callback(self._on_parameters)
+
+    @property
+    def start_s(self) -> float:
+        """Start stamp of the open stream [s]; None between streams."""
+        return self.policy.start_s
+
+    def _on_parameters(self, params) -> SetParametersResult:
+        from ..audio_io import PCM_FORMATS
+        for p in params:
+            if p.name == 'sample_format' and str(p.value).upper() not in PCM_FORMATS:
+                return SetParametersResult(successful=False, reason=(
+                    f'sample_format={p.value!r} must be one of {", ".join(PCM_FORMATS)}.'))
+        for p in params:
+            if p.name in ('gap_tolerance_s', 'new_stream_gap_s'):
+                setattr(self.policy, p.name, float(p.value))
+        return SetParametersResult(successful=True)
+
+    def _param(self, name):
+        return self.node.get_parameter(name).value
+
+    def current_format(self) -> tuple:
+        """Return (rate, channels, sample_format) from audio_info, else the parameters."""
+        if self.format is not None:
+            return self.format
+        return (int(self._param('sample_rate')), int(self._param('channels')),
+                str(self._param('sample_format')))
+
+    def _on_info(self, msg) -> None:
+        from ..audio_io import PCM_FORMATS
+        fmt = (int(msg.sample_rate), int(msg.channels), str(msg.sample_format).upper())
+        problem = None
+        if not 1000 <= fmt[0] <= 384000:
+            problem = f'sample_rate={fmt[0]} Hz (need 1000..384000)'
+        elif not 1 <= fmt[1] <= 64:
+            problem = f'channels={fmt[1]} (need 1..64)'
+        elif fmt[2] not in PCM_FORMATS:
+            problem = f'sample_format={msg.sample_format!r} (need one of {PCM_FORMATS})'
+        elif str(msg.coding_format).lower() not in RAW_CODINGS:
+            problem = (f'coding_format={msg.coding_format!r} (need raw PCM: set the capture '
+                       "node's format to 'wave')")
+        if problem:
+            self.stats['bad_messages'] += 1
+            self.warn(f'ignored audio_info with {problem}; keeping {self.current_format()}')
+            return
+        self.format = fmt
+
+    def _on_audio(self, msg) -> None:
+        bad = self.stats['bad_messages']
+        self.stats['bad_messages'] += 1        # undone below unless the chunk failed
+        with guarded(self.warn, 'dropped an audio chunk', self.abandon_stream):
+            self._take(msg)
+            self.stats['bad_messages'] = bad
+
+    def _stamp(self, msg) -> float:
+        from ..errors import AudioError
+        from .messages import check_stamp
+        if not hasattr(msg, 'header'):
+            return 0.0
+        if not 0 <= msg.header.stamp.nanosec < 1_000_000_000:
+            raise AudioError(f'header.stamp.nanosec = {msg.header.stamp.nanosec} is not '
+                             'in 0..999999999')
+        return check_stamp(from_time_msg(msg.header.stamp), 'header.stamp')
+
+    def _take(self, msg) -> None:
+        from ..audio_io import pcm_to_float
+        from ..errors import AudioError
+        from ..stream_policy import clean_samples
+        data = msg.audio.data if hasattr(msg, 'audio') else msg.data
+        if len(data) == 0:
+            raise AudioError('the chunk is empty')
+        fmt = self.current_format()
+        stamp = self._stamp(msg)
+        x, n_bad, clipped = clean_samples(pcm_to_float(bytes(data), fmt[2], fmt[1]))
+        if n_bad:
+            self.stats['dropouts'] += 1
+            self.warn(f'audio chunk with {n_bad} non-finite samples: treated as a dropout '
+                      '(zeroed)')
+        if clipped:
+            self.warn('audio chunk with samples beyond full scale (+-1): clipped')
+        place = self.policy.place(stamp, fmt)
+        if place.gap_s:
+            self.stats['gaps'] += 1
+        if place.new_stream:
+            if place.gap_s:
+                self.warn(f'{place.reason}: starting a new stream')
+            self.end_stream()
+        elif place.fill:
+            self.warn(f'gap of {place.gap_s:.3f} s in the audio stamps (lost chunks?): filled '
+                      'with silence')
+            x = np.concatenate([np.zeros(place.fill, np.float32), x])
+            stamp -= place.gap_s
+        if not self.policy.open:
+            self._start(stamp, fmt)
+        self.policy.advance(stamp, len(x), time.monotonic())
+        self.stats['chunks'] += 1
+        self.on_samples(self.start_s, self.resampler.push(x))
+
+    def _start(self, stamp: float, fmt: tuple) -> None:
+        from ..audio_io import StreamResampler
+        from ..timing import WORKING_SR
+        if stamp <= 0.0:
+            stamp = self.node.get_clock().now().nanoseconds * 1e-9
+        self.policy.begin(stamp, fmt)
+        self.resampler = StreamResampler(fmt[0], WORKING_SR)
+        self.stats['streams'] += 1
+
+    def end_stream(self) -> None:
+        """Finish the current stream (if any): last samples out, then ``on_end()``."""
+        if not self.policy.open:
+            return
+        start_s = self.policy.end()
+        tail = self.resampler.flush()
+        try:
+            if len(tail):
+                self.on_samples(start_s, tail)
+            self.on_end(start_s)
+        finally:
+            self.stats['ended'] += 1
+
+    def abandon_stream(self) -> None:
+        """Drop the current stream after an unexpected error (a new one starts afresh)."""
+        self.policy.end()
+        self.resampler = None
+        if self.on_abandon is not None:
+            self.on_abandon()
+
+    def _on_timer(self) -> None:
+        if self.policy.idle(time.monotonic()):
+            with guarded(self.warn, 'could not finish the stream'):
+                self.end_stream()
+
+
+#: A trajectory chunk starting within this of the previous one's end is joined to it [s].
+JOIN_S = 0.2
+
+
+class GestureOutput:
+    """The output half of decoder_node and gesture_pipeline.
+
+    Declares alpha, beta, amplitude (live), urdf, retarget_config, frame_id (read-only) and
+    warn_period_s on ``node``; retargets trajectories and publishes them with their phrases.
+    """
+
+    def __init__(self, node, synth):
+        from std_msgs.msg import String
+        from ..retarget import Retargeter
+        self.node, self.synth = node, synth
+        self.warn = throttled_warn(node)
+        d = node.declare_parameter
+        d('alpha', float(synth.alpha), describe(
+            'Unit-selection weight of eq. 21 (rhythm vs. duration).', lo=0.0, hi=1.0))
+        d('beta', float(synth.beta), describe(
+            'Unit-selection weight of eq. 21 (join cost).', lo=0.0, hi=1.0))
+        d('amplitude', float(synth.amplitude), describe(
+            'Gain on the motion around the pool mean pose.', lo=0.0, hi=2.0))
+        d('urdf', '', describe("URDF to retarget to ('' = urdf/avatar.urdf); read-only.",
+                               read_only=True))
+        d('retarget_config', '', describe(
+            "Retargeting YAML ('' = config/retarget.yaml); read-only.", read_only=True))
+        d('frame_id', '', describe('header.frame_id of gesture_trajectory.'))
+        self._set_weights(float(node.get_parameter('alpha').value),
+                          float(node.get_parameter('beta').value),
+                          float(node.get_parameter('amplitude').value))
+        urdf = node.get_parameter('urdf').value or share_path('urdf/avatar.urdf')
+        config = node.get_parameter('retarget_config').value or share_path(
+            'config/retarget.yaml')
+        self.retarget = Retargeter.from_yaml(config, urdf)
+        self.selectors = []                 # live selectors whose weights follow alpha/beta
+        self._traj_pub = node.create_publisher(JointTrajectory, 'gesture_trajectory',
+                                               TRAJECTORY_QOS)
+        self._phrase_pub = node.create_publisher(String, 'gesture_phrases', TRAJECTORY_QOS)
+        self._last = None                   # (absolute time [s], URDF pose) last published
+        self.next_phrase = 0                # frames before this are published
+        self.n_phrases = 0
+        self.n_published = 0
+        node.add_on_set_parameters_callback(self._on_parameters)
+
+    def _set_weights(self, alpha: float, beta: float, amplitude: float) -> None:
+        """Check alpha, beta, amplitude and give them to the synthesizer and the selectors."""
+        from ..unit_selection import check_weights
+        check_weights(alpha, beta)
+        if not 0.0 <= amplitude <= 2.0:
+            raise ParameterError(f'amplitude={amplitude:g} must be in [0, 2], e.g. 1.0.')
+        self.synth.alpha, self.synth.beta, self.synth.amplitude = alpha, beta, amplitude
+        for sel in getattr(self, 'selectors', []):
+            sel.alpha, sel.beta = alpha, beta
+
+    def _on_parameters(self, params) -> SetParametersResult:
+        values = {p.name: p.value for p in params}
+        if 'lag_s' in values and values['lag_s'] != self.synth.lag_s:
+            return SetParametersResult(successful=False, reason='lag_s is fixed at start '
+                                       '(restart the node with the new lag_s).')
+        try:
+            self._set_weights(float(values.get('alpha', self.synth.alpha)),
+                              float(values.get('beta', self.synth.beta)),
+                              float(values.get('amplitude', self.synth.amplitude)))
+        except GestureSynthError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def publish(self, traj: Trajectory, stamp_s: float) -> None:
+        """Retarget traj (BVH channels, times from the stream start) and publish it.
+
+        ``stamp_s`` [s] is the wall time at which ``traj`` time 0 plays.
+        """
+        if not len(traj):
+            return
+        out = self.retarget.apply(traj)
+        times, pos = out.times + stamp_s, out.positions
+        if self._last is not None and 0.0 < times[0] - self._last[0] <= JOIN_S:
+            times = np.concatenate([[self._last[0]], times])      # seamless with the last
+            pos = np.concatenate([self._last[1][None, :], pos])
+        self._last = (float(times[-1]), pos[-1].copy())
+        joined = Trajectory(out.joint_names, times - times[0], pos)
+        self._traj_pub.publish(trajectory_to_msg(
+            joined, float(times[0]), self.node.get_parameter('frame_id').value))
+        self.n_published += 1
+
+    def publish_phrases(self, segments, offset_frames: int = 0) -> None:
+        """Publish committed phrases ``(state, start_frame, n_frames)`` as JSON strings.
+
+        ``segments`` may repeat phrases already published (a window of the recent ones):
+        only those starting after the last published one go out.
+        """
+        import json
+        from std_msgs.msg import String
+        from ..timing import frames_to_seconds
+        names = list(self.synth.model.class_names)
+        for state, start, n in segments:
+            start = offset_frames + int(start)
+            if start < self.next_phrase:
+                continue
+            self.next_phrase = start + 1
+            self.n_phrases += 1
+            state = int(state)
+            name = names[state] if state < len(names) else str(state)
+            self._phrase_pub.publish(String(data=json.dumps({
+                'class': name, 'state': state, 'start_s': frames_to_seconds(start),
+                'duration_s': frames_to_seconds(n)})))
