@@ -11,45 +11,35 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
+"""A WAV file -> prosody -> decoder -> player -> the Dynamixel servo arms (lifecycle node).
 
-"""A WAV file -> prosody -> decoder -> player -> the Dynamixel servo arms (lifecycle node)."""
+Headless by default (``rviz:=true robot_state_publisher:=true`` to watch the avatar too).
 
-import os
+The graph is launch/gesture_chain.launch.py's; every argument of it passes through
+(``ros2 launch gesture_synth dynamixel_arms.launch.py --show-args``).
+"""
 
-from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
-from launch.substitutions import LaunchConfiguration
-from launch_ros.actions import LifecycleNode, Node
+from launch.actions import DeclareLaunchArgument, IncludeLaunchDescription
+from launch.launch_description_sources import PythonLaunchDescriptionSource
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.substitutions import FindPackageShare
 
 
 def generate_launch_description():
     """Return the graph that drives the servo arms from speech (configure/activate by hand)."""
-    share = get_package_share_directory('gesture_synth')
-    config = LaunchConfiguration('config')
-    dxl_config = LaunchConfiguration('dynamixel_config')
-    urdf = LaunchConfiguration('urdf')
-    model = LaunchConfiguration('model')
-    wav = LaunchConfiguration('wav')
+    chain = PathJoinSubstitution([FindPackageShare('gesture_synth'), 'launch',
+                                  'gesture_chain.launch.py'])
     return LaunchDescription([
-        DeclareLaunchArgument('model', default_value='',
-                              description="Model file ('' = the shipped model)."),
-        DeclareLaunchArgument('config', default_value=os.path.join(
-            share, 'config', 'gesture_synth.yaml'), description='Parameter file of the nodes.'),
-        DeclareLaunchArgument('dynamixel_config', default_value=os.path.join(
-            share, 'config', 'dynamixel.yaml'), description='Parameter file of the servo arms.'),
-        DeclareLaunchArgument('urdf', default_value=os.path.join(share, 'urdf', 'avatar.urdf'),
-                              description='URDF whose limits the player enforces.'),
-        DeclareLaunchArgument('wav', default_value=os.path.join(share, 'examples', 'hello.wav'),
-                              description='Speech to play (WAV or FLAC).'),
-        Node(package='gesture_synth', executable='audio_source', name='audio_source',
-             parameters=[config, {'file': wav}]),
-        Node(package='gesture_synth', executable='prosody_node', name='prosody_node',
-             parameters=[config, {'model': model}]),
-        Node(package='gesture_synth', executable='decoder_node', name='decoder_node',
-             parameters=[config, {'model': model, 'urdf': urdf}]),
-        Node(package='gesture_synth', executable='player_node', name='player_node',
-             parameters=[config, {'urdf': urdf}]),
-        LifecycleNode(package='gesture_synth', executable='dynamixel_arms',
-                      name='dynamixel_arms', namespace='', parameters=[dxl_config]),
+        DeclareLaunchArgument('rviz', default_value='false', choices=['true', 'false'],
+                              description='Show the avatar in RViz.'),
+        DeclareLaunchArgument('robot_state_publisher', default_value='false',
+                              choices=['true', 'false'],
+                              description='Publish /tf and /robot_description.'),
+        IncludeLaunchDescription(PythonLaunchDescriptionSource(chain), launch_arguments={
+            'source': 'file',
+            'dynamixel': 'true',
+            'rviz': LaunchConfiguration('rviz'),
+            'robot_state_publisher': LaunchConfiguration('robot_state_publisher'),
+        }.items()),
     ])

@@ -11,47 +11,24 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
+"""A WAV file -> prosody -> gesture decoder -> player -> robot_state_publisher + RViz.
 
-"""A WAV file -> prosody -> gesture decoder -> player -> robot_state_publisher + RViz."""
+The graph is launch/gesture_chain.launch.py's; every argument of it passes through
+(``ros2 launch gesture_synth file_to_rviz.launch.py --show-args``).
+"""
 
-import os
-
-from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
-from launch.substitutions import Command, LaunchConfiguration
-from launch_ros.actions import Node
-from launch_ros.parameter_descriptions import ParameterValue
+from launch.actions import IncludeLaunchDescription
+from launch.launch_description_sources import PythonLaunchDescriptionSource
+from launch.substitutions import PathJoinSubstitution
+from launch_ros.substitutions import FindPackageShare
 
 
 def generate_launch_description():
     """Return the graph that plays a sound file and shows the avatar gesturing in RViz."""
-    share = get_package_share_directory('gesture_synth')
-    config = LaunchConfiguration('config')
-    urdf = LaunchConfiguration('urdf')
-    model = LaunchConfiguration('model')
-    wav = LaunchConfiguration('wav')
+    chain = PathJoinSubstitution([FindPackageShare('gesture_synth'), 'launch',
+                                  'gesture_chain.launch.py'])
     return LaunchDescription([
-        DeclareLaunchArgument('model', default_value='',
-                              description="Model file ('' = the shipped model)."),
-        DeclareLaunchArgument('config', default_value=os.path.join(
-            share, 'config', 'gesture_synth.yaml'), description='Parameter file of the nodes.'),
-        DeclareLaunchArgument('urdf', default_value=os.path.join(share, 'urdf', 'avatar.urdf'),
-                              description='URDF of the avatar.'),
-        DeclareLaunchArgument('wav', default_value=os.path.join(share, 'examples', 'hello.wav'),
-                              description='Speech to play (WAV or FLAC).'),
-        Node(package='gesture_synth', executable='audio_source', name='audio_source',
-             parameters=[config, {'file': wav}]),
-        Node(package='gesture_synth', executable='prosody_node', name='prosody_node',
-             parameters=[config, {'model': model}]),
-        Node(package='gesture_synth', executable='decoder_node', name='decoder_node',
-             parameters=[config, {'model': model, 'urdf': urdf}]),
-        Node(package='gesture_synth', executable='player_node', name='player_node',
-             parameters=[config, {'urdf': urdf}]),
-        Node(package='robot_state_publisher', executable='robot_state_publisher',
-             name='robot_state_publisher',
-             parameters=[{'robot_description': ParameterValue(Command(['cat ', urdf]),
-                                                              value_type=str)}]),
-        Node(package='rviz2', executable='rviz2', name='rviz2',
-             arguments=['-d', os.path.join(share, 'urdf', 'avatar.rviz')]),
+        IncludeLaunchDescription(PythonLaunchDescriptionSource(chain),
+                                 launch_arguments={'source': 'file'}.items()),
     ])

@@ -12,10 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Static checks of launch/*.launch.py (launch itself is not installable here): read with ast."""
+"""Checks of launch/*.launch.py without launch (not installable here): ast, and a stub."""
 
 import ast
 import pathlib
+import sys
 
 import pytest
 import yaml
@@ -53,31 +54,54 @@ def _kw(call, name):
 
 
 def _share_files(tree):
-    """Yield the files named as os.path.join(share, 'folder', 'file')."""
-    for call in _calls(tree, 'join'):
-        args = call.args
-        if args and isinstance(args[0], ast.Name) and args[0].id == 'share':
-            yield pathlib.Path(*[ast.literal_eval(a) for a in args[1:]])
+    """Yield the files named as PathJoinSubstitution([share, 'folder', 'file'])."""
+    for call in _calls(tree, 'PathJoinSubstitution'):
+        parts = call.args[0].elts
+        if isinstance(parts[0], ast.Name) and parts[0].id == 'share':
+            yield pathlib.Path(*[ast.literal_eval(a) for a in parts[1:]])
 
 
 def _param_keys(path: str) -> set:
     return set(yaml.safe_load((REPO / path).read_text()))
 
 
-def test_there_are_the_three_launch_files():
-    assert {p.name for p in LAUNCH} >= {'file_to_rviz.launch.py',
-                                        'audio_capture_to_rviz.launch.py',
-                                        'dynamixel_arms.launch.py', 'say_to_rviz.launch.py'}
+def _declared(tree) -> dict:
+    """Return {argument name: DeclareLaunchArgument call}."""
+    return {ast.literal_eval(c.args[0]): c for c in _calls(tree, 'DeclareLaunchArgument')}
+
+
+CHAIN = REPO / 'launch' / 'gesture_chain.launch.py'
+WRAPPERS = [p for p in LAUNCH if p != CHAIN]
+#: The node that each on/off argument of the chain starts.
+FLAGS = {'rviz': 'rviz2', 'robot_state_publisher': 'robot_state_publisher',
+         'dynamixel': 'dynamixel_arms'}
+
+
+def test_there_are_the_launch_files():
+    assert {p.name for p in WRAPPERS} >= {'file_to_rviz.launch.py',
+                                          'audio_capture_to_rviz.launch.py',
+                                          'dynamixel_arms.launch.py', 'say_to_rviz.launch.py'}
+    assert CHAIN.is_file()
 
 
 @pytest.mark.parametrize('path', LAUNCH, ids=[p.name for p in LAUNCH])
 def test_launch_file_is_consistent(path):
     tree = ast.parse(path.read_text())
+    # every LaunchConfiguration is declared, and every declared argument has a default
+    used = {ast.literal_eval(c.args[0]) for c in _calls(tree, 'LaunchConfiguration')}
+    declared = _declared(tree)
+    assert used <= set(declared), f'undeclared: {used - set(declared)}'
+    for name, c in declared.items():
+        assert _kw(c, 'default_value') is not None, name
+    compile(path.read_text(), str(path), 'exec')  # valid Python
+
+
+def test_chain_starts_existing_nodes_with_existing_files():
+    tree = ast.parse(CHAIN.read_text())
     nodes = _setup_nodes()
     param_nodes = _param_keys('config/gesture_synth.yaml') | _param_keys('config/dynamixel.yaml')
-    # every executable exists
     started = list(_calls(tree, 'Node')) + list(_calls(tree, 'LifecycleNode'))
-    assert started
+    assert len(started) == 9
     for call in started:
         pkg, exe, name = _kw(call, 'package'), _kw(call, 'executable'), _kw(call, 'name')
         if pkg == 'gesture_synth':
@@ -86,18 +110,178 @@ def test_launch_file_is_consistent(path):
         else:
             assert (pkg, exe) in FOREIGN, (pkg, exe)
     # every file it names exists in the source tree (installed under share/gesture_synth)
-    files = list(_share_files(tree))
-    assert files
+    files = set(_share_files(tree))
+    assert files == {pathlib.Path('config/gesture_synth.yaml'),
+                     pathlib.Path('config/dynamixel.yaml'), pathlib.Path('urdf/avatar.urdf'),
+                     pathlib.Path('urdf/avatar.rviz'), pathlib.Path('examples/hello.wav')}
     for rel in files:
         assert (REPO / rel).is_file(), f'{rel} does not exist'
-    # every LaunchConfiguration is declared, and every declared argument has a default
-    used = {ast.literal_eval(c.args[0]) for c in _calls(tree, 'LaunchConfiguration')}
-    declared = {ast.literal_eval(c.args[0]) for c in _calls(tree, 'DeclareLaunchArgument')}
-    assert used <= declared, f'undeclared: {used - declared}'
-    assert {'model', 'config', 'urdf'} <= declared
-    for c in _calls(tree, 'DeclareLaunchArgument'):
-        assert _kw(c, 'default_value') is not None, ast.literal_eval(c.args[0])
-    compile(path.read_text(), str(path), 'exec')  # valid Python
+    declared = _declared(tree)
+    assert {'model', 'config', 'urdf', 'wav', 'voice', 'source', 'rviz',
+            'robot_state_publisher', 'dynamixel', 'dynamixel_config'} == set(declared)
+    for flag, exe in FLAGS.items():
+        # the node's condition is exactly IfCondition(LaunchConfiguration(flag))
+        (node,) = [c for c in started if _kw(c, 'executable') == exe]
+        cond = _kw(node, 'condition')
+        assert isinstance(cond, ast.Call) and cond.func.id == 'IfCondition'
+        assert cond.args[0].func.id == 'LaunchConfiguration'
+        assert ast.literal_eval(cond.args[0].args[0]) == flag
+
+
+@pytest.mark.parametrize('path', WRAPPERS, ids=[p.name for p in WRAPPERS])
+def test_wrapper_includes_the_chain_and_repeats_no_node(path):
+    tree = ast.parse(path.read_text())
+    assert not list(_calls(tree, 'Node')) and not list(_calls(tree, 'LifecycleNode'))
+    (include,) = _calls(tree, 'IncludeLaunchDescription')
+    assert include.args[0].func.id == 'PythonLaunchDescriptionSource'
+    (join,) = _calls(tree, 'PathJoinSubstitution')
+    share, *rel = join.args[0].elts
+    assert share.func.id == 'FindPackageShare'
+    assert ast.literal_eval(share.args[0]) == 'gesture_synth'
+    assert REPO.joinpath(*[ast.literal_eval(r) for r in rel]) == CHAIN
+    chain_args = _declared(ast.parse(CHAIN.read_text()))
+    args = _kw(include, 'launch_arguments').func.value           # {...}.items()
+    passed = dict(zip([ast.literal_eval(k) for k in args.keys], args.values))
+    assert set(passed) <= set(chain_args)
+    assert ast.literal_eval(passed['source']) in ('file', 'audio_capture', 'say')
+
+
+# ------------------------------------------------- the launch files, evaluated on a stub
+# launch and launch_ros are not installable here: a stub of the few classes the files use
+# records what they are given, and a small evaluator resolves the substitutions and
+# conditions as launch does (LaunchConfiguration from the arguments, a declared default
+# unless the argument is given, launch_arguments of an include over the parent's,
+# PythonExpression as eval of its joined text, IfCondition true for 'true').
+
+class _Recorder:
+
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+def _stub_modules() -> dict:
+    import types
+    names = {'launch': ['LaunchDescription'],
+             'launch.actions': ['DeclareLaunchArgument', 'IncludeLaunchDescription'],
+             'launch.conditions': ['IfCondition'],
+             'launch.substitutions': ['Command', 'LaunchConfiguration',
+                                      'PathJoinSubstitution', 'PythonExpression'],
+             'launch.launch_description_sources': ['PythonLaunchDescriptionSource'],
+             'launch_ros.actions': ['LifecycleNode', 'Node'],
+             'launch_ros.parameter_descriptions': ['ParameterValue'],
+             'launch_ros.substitutions': ['FindPackageShare']}
+    modules = {'launch_ros': types.ModuleType('launch_ros')}
+    for mod, classes in names.items():
+        m = types.ModuleType(mod)
+        for cls in classes:
+            setattr(m, cls, type(cls, (_Recorder,), {}))
+        modules[mod] = m
+    return modules
+
+
+def _resolve(value, config: dict) -> str:
+    """Return the text a substitution (or a list of them) stands for."""
+    kind = type(value).__name__
+    if isinstance(value, str):
+        return value
+    if isinstance(value, (list, tuple)):
+        return ''.join(_resolve(v, config) for v in value)
+    if kind == 'LaunchConfiguration':
+        return config[value.args[0]]
+    if kind == 'FindPackageShare':
+        assert value.args == ('gesture_synth',)
+        return str(REPO)                     # the source tree mirrors share/gesture_synth
+    if kind == 'PathJoinSubstitution':
+        return str(pathlib.Path(*[_resolve(v, config) for v in value.args[0]]))
+    if kind == 'PythonExpression':
+        return str(eval(_resolve(value.args[0], config)))
+    raise AssertionError(f'no rule for {kind}')
+
+
+def _launch(path: pathlib.Path, config: dict, monkeypatch) -> list:
+    """Return the [(executable, node)] that ``ros2 launch path`` with config would start."""
+    import runpy
+    for name, module in _stub_modules().items():
+        monkeypatch.setitem(sys.modules, name, module)
+    description = runpy.run_path(str(path))['generate_launch_description']()
+    started = []
+    for action in description.args[0]:
+        kind = type(action).__name__
+        if kind == 'DeclareLaunchArgument':
+            name = action.args[0]
+            if name not in config:
+                config[name] = _resolve(action.kwargs['default_value'], config)
+            choices = action.kwargs.get('choices')
+            assert choices is None or config[name] in choices, (name, config[name])
+        elif kind == 'IncludeLaunchDescription':
+            inner = dict(config)
+            for key, value in action.kwargs['launch_arguments']:
+                inner[key] = _resolve(value, config)
+            started += _launch(pathlib.Path(_resolve(action.args[0].args[0], config)), inner,
+                               monkeypatch)
+            config.update(inner)
+        else:
+            assert kind in ('Node', 'LifecycleNode'), kind
+            cond = action.kwargs.get('condition')
+            if cond is None or _resolve(cond.args[0], config).lower() == 'true':
+                started.append((action.kwargs['executable'], action))
+    return started
+
+
+VIEW = {'robot_state_publisher', 'rviz2'}
+CHAIN_NODES = {'prosody_node', 'decoder_node', 'player_node'}
+
+
+@pytest.mark.parametrize('name, args, expected', [
+    ('file_to_rviz', {}, {'audio_source'} | CHAIN_NODES | VIEW),
+    ('file_to_rviz', {'rviz': 'false'}, {'audio_source', 'robot_state_publisher'} | CHAIN_NODES),
+    ('file_to_rviz', {'rviz': 'false', 'robot_state_publisher': 'false'},
+     {'audio_source'} | CHAIN_NODES),
+    ('audio_capture_to_rviz', {}, {'audio_capture_node'} | CHAIN_NODES | VIEW),
+    ('say_to_rviz', {}, {'speech_gestures', 'player_node'} | VIEW),
+    ('say_to_rviz', {'rviz': 'false'}, {'speech_gestures', 'player_node',
+                                        'robot_state_publisher'}),
+    ('dynamixel_arms', {}, {'audio_source', 'dynamixel_arms'} | CHAIN_NODES),
+    ('dynamixel_arms', {'rviz': 'true', 'robot_state_publisher': 'true'},
+     {'audio_source', 'dynamixel_arms'} | CHAIN_NODES | VIEW),
+    ('gesture_chain', {'source': 'say', 'dynamixel': 'true', 'rviz': 'false'},
+     {'speech_gestures', 'player_node', 'dynamixel_arms', 'robot_state_publisher'}),
+])
+def test_arguments_select_the_nodes(name, args, expected, monkeypatch):
+    started = _launch(REPO / 'launch' / f'{name}.launch.py', dict(args), monkeypatch)
+    assert sorted(exe for exe, _ in started) == sorted(expected)
+
+
+@pytest.mark.parametrize('name, args', [('file_to_rviz', {'rviz': 'yes'}),
+                                        ('dynamixel_arms', {'robot_state_publisher': '1'}),
+                                        ('gesture_chain', {'source': 'microphone'})])
+def test_arguments_outside_their_choices_are_refused(name, args, monkeypatch):
+    with pytest.raises(AssertionError, match=next(iter(args))):
+        _launch(REPO / 'launch' / f'{name}.launch.py', dict(args), monkeypatch)
+
+
+def test_arguments_reach_the_nodes(monkeypatch):
+    config = {'wav': '/tmp/speech.wav', 'model': '/tmp/m.npz'}
+    started = dict(_launch(REPO / 'launch' / 'file_to_rviz.launch.py', config, monkeypatch))
+    source = started['audio_source'].kwargs['parameters']
+    assert _resolve(source[0], config) == str(REPO / 'config' / 'gesture_synth.yaml')
+    assert _resolve(source[1]['file'], config) == '/tmp/speech.wav'
+    assert _resolve(started['decoder_node'].kwargs['parameters'][1]['model'], config) == \
+        '/tmp/m.npz'
+    assert _resolve(started['player_node'].kwargs['parameters'][1]['urdf'], config) == \
+        str(REPO / 'urdf' / 'avatar.urdf')
+    assert _resolve(started['rviz2'].kwargs['arguments'][1], config) == \
+        str(REPO / 'urdf' / 'avatar.rviz')
+    remap = started['prosody_node'].kwargs['remappings'][0]
+    assert (remap[0], _resolve(remap[1], config)) == ('audio', 'audio')
+    config = {}
+    mic = dict(_launch(REPO / 'launch' / 'audio_capture_to_rviz.launch.py', config, monkeypatch))
+    remap = mic['prosody_node'].kwargs['remappings'][0]
+    assert (remap[0], _resolve(remap[1], config)) == ('audio', 'audio_stamped')
+    config = {}
+    arms = dict(_launch(REPO / 'launch' / 'dynamixel_arms.launch.py', config, monkeypatch))
+    assert _resolve(arms['dynamixel_arms'].kwargs['parameters'][0], config) == \
+        str(REPO / 'config' / 'dynamixel.yaml')
 
 
 def test_parameter_file_names_every_gesture_synth_node():

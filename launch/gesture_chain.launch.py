@@ -1,0 +1,111 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""The speech -> gesture graph that every launch file of the package includes, with arguments.
+
+``source`` picks the speech: ``file`` (audio_source plays ``wav``), ``audio_capture``
+(ros-drivers/audio_common's microphone node) or ``say`` (speech_gestures: the say action,
+text or TTS audio). The first two feed prosody_node -> decoder_node; all three feed
+player_node, which publishes ``joint_states``. ``robot_state_publisher:=false`` and
+``rviz:=false`` leave those out (a headless robot, a machine without RViz);
+``dynamixel:=true`` adds the servo arms (a lifecycle node: configure and activate it).
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
+from launch.substitutions import Command, LaunchConfiguration, PathJoinSubstitution
+from launch.substitutions import PythonExpression
+from launch_ros.actions import LifecycleNode, Node
+from launch_ros.parameter_descriptions import ParameterValue
+from launch_ros.substitutions import FindPackageShare
+
+#: The speech sources that ``source:=`` accepts.
+SOURCES = ['file', 'audio_capture', 'say']
+
+
+def _source_is(source, *names):
+    """Return a condition that holds when the source argument is one of names."""
+    return IfCondition(PythonExpression(["'", source, "' in ", repr(list(names))]))
+
+
+def generate_launch_description():
+    """Return the gesture chain; its arguments select the speech source and the outputs."""
+    share = FindPackageShare('gesture_synth')
+    config = LaunchConfiguration('config')
+    urdf = LaunchConfiguration('urdf')
+    model = LaunchConfiguration('model')
+    source = LaunchConfiguration('source')
+    # audio_common's capture node publishes AudioDataStamped on `audio_stamped`
+    audio_topic = PythonExpression(["'audio_stamped' if '", source,
+                                    "' == 'audio_capture' else 'audio'"])
+    flag = {'choices': ['true', 'false']}
+    return LaunchDescription([
+        DeclareLaunchArgument('source', default_value='file', choices=SOURCES,
+                              description='Speech: a sound file, a microphone, or the say '
+                                          'action.'),
+        DeclareLaunchArgument('model', default_value='',
+                              description="Model file ('' = the shipped model)."),
+        DeclareLaunchArgument('config', default_value=PathJoinSubstitution(
+            [share, 'config', 'gesture_synth.yaml']), description='Parameter file of the nodes.'),
+        DeclareLaunchArgument('urdf', default_value=PathJoinSubstitution(
+            [share, 'urdf', 'avatar.urdf']), description='URDF of the avatar (its limits bind '
+                                                         'the player).'),
+        DeclareLaunchArgument('wav', default_value=PathJoinSubstitution(
+            [share, 'examples', 'hello.wav']), description='Speech to play (source:=file; WAV '
+                                                           'or FLAC).'),
+        DeclareLaunchArgument('voice', default_value='en-us',
+                              description='espeak-ng voice of say goals that name none.'),
+        DeclareLaunchArgument('rviz', default_value='true', **flag,
+                              description='Show the avatar in RViz.'),
+        DeclareLaunchArgument('robot_state_publisher', default_value='true', **flag,
+                              description='Publish /tf and /robot_description from joint_states.'),
+        DeclareLaunchArgument('dynamixel', default_value='false', **flag,
+                              description='Drive the Dynamixel servo arms from joint_states.'),
+        DeclareLaunchArgument('dynamixel_config', default_value=PathJoinSubstitution(
+            [share, 'config', 'dynamixel.yaml']), description='Parameter file of the servo '
+                                                              'arms.'),
+        Node(package='gesture_synth', executable='audio_source', name='audio_source',
+             parameters=[config, {'file': LaunchConfiguration('wav')}],
+             condition=_source_is(source, 'file')),
+        # ros-drivers/audio_common: raw S16LE mono 16 kHz; AudioData on `audio`,
+        # AudioDataStamped on `audio_stamped`, AudioInfo on `audio_info` (every 5 s)
+        Node(package='audio_capture', executable='audio_capture_node', name='audio_capture',
+             parameters=[{'format': 'wave', 'channels': 1, 'depth': 16,
+                          'sample_rate': 16000, 'sample_format': 'S16LE'}],
+             condition=_source_is(source, 'audio_capture')),
+        Node(package='gesture_synth', executable='prosody_node', name='prosody_node',
+             parameters=[config, {'model': model}], remappings=[('audio', audio_topic)],
+             condition=_source_is(source, 'file', 'audio_capture')),
+        Node(package='gesture_synth', executable='decoder_node', name='decoder_node',
+             parameters=[config, {'model': model, 'urdf': urdf}],
+             condition=_source_is(source, 'file', 'audio_capture')),
+        Node(package='gesture_synth', executable='speech_gestures', name='speech_gestures',
+             parameters=[config, {'model': model, 'urdf': urdf,
+                                  'voice': LaunchConfiguration('voice')}],
+             condition=_source_is(source, 'say')),
+        Node(package='gesture_synth', executable='player_node', name='player_node',
+             parameters=[config, {'urdf': urdf}]),
+        Node(package='robot_state_publisher', executable='robot_state_publisher',
+             name='robot_state_publisher',
+             parameters=[{'robot_description': ParameterValue(Command(['cat ', urdf]),
+                                                              value_type=str)}],
+             condition=IfCondition(LaunchConfiguration('robot_state_publisher'))),
+        Node(package='rviz2', executable='rviz2', name='rviz2',
+             arguments=['-d', PathJoinSubstitution([share, 'urdf', 'avatar.rviz'])],
+             condition=IfCondition(LaunchConfiguration('rviz'))),
+        LifecycleNode(package='gesture_synth', executable='dynamixel_arms',
+                      name='dynamixel_arms', namespace='',
+                      parameters=[LaunchConfiguration('dynamixel_config')],
+                      condition=IfCondition(LaunchConfiguration('dynamixel'))),
+    ])
