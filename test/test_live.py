@@ -174,13 +174,13 @@ def test_rewarp_goes_on_from_where_the_unit_is():
         builder.rewarp(1.0)
 
 
-@pytest.mark.slow
 def resident_bytes() -> int:
     """Resident set size of this process (Linux /proc), without tracing overhead."""
     with open('/proc/self/statm') as fh:
         return int(fh.read().split()[1]) * os.sysconf('SC_PAGE_SIZE')
 
 
+@pytest.mark.slow
 def test_one_hour_stream_has_flat_memory(synth, speech):
     live = LiveSynthesizer(synth, 1.0)
     chunk = speech[:WORKING_SR]
