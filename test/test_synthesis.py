@@ -57,10 +57,23 @@ def test_plan_is_deterministic_and_covers_the_speech(sentence_wav):
         synth.model.hsmm.log_likelihood(a.prosody_labels, a.segments), abs=1e-6)
 
 
-def test_integer_pcm_at_another_rate_is_accepted(sentence_wav):
+def test_stereo_int16_at_another_rate_plans_as_the_float_mono_speech(sentence_wav):
+    """Two equal int16 channels at 22.05 kHz give the plan of the mono float speech.
+
+    The float oracle is libsndfile's own conversion (int16 / 32768), not the package's.
+    """
     y, sr = soundfile.read(str(sentence_wav), dtype='int16')
-    plan = Synthesizer.load(None).plan(np.stack([y, y], axis=1), sr)
-    assert len(plan.trajectory) > 0
+    mono, sr_float = soundfile.read(str(sentence_wav), dtype='float64')
+    assert sr == sr_float != 16000 and y.ndim == 1
+    synth = Synthesizer.load(None)
+    stereo = synth.plan(np.stack([y, y], axis=1), sr)
+    reference = synth.plan(mono, sr)
+    assert len(reference.trajectory) > 0
+    np.testing.assert_array_equal(stereo.prosody_labels, reference.prosody_labels)
+    assert stereo.segments == reference.segments
+    np.testing.assert_allclose(stereo.trajectory.positions, reference.trajectory.positions,
+                               atol=1e-9)
+    assert stereo.log_likelihood == pytest.approx(reference.log_likelihood, abs=1e-9)
 
 
 def test_silence_is_refused_with_a_clear_message():
