@@ -25,7 +25,7 @@ from gesture_synth.errors import DecodingError, ParameterError
 from gesture_synth.hsmm import HSMM
 
 
-def random_model(rng, m, k, d, sparsity=0.0):
+def random_model(rng, m, k, d, sparsity=0.0, emission_weight=1.0):
     """Return a random HSMM; with sparsity > 0 about that fraction of entries is zeroed."""
     def pmf(shape):
         x = rng.random(shape)
@@ -36,7 +36,8 @@ def random_model(rng, m, k, d, sparsity=0.0):
                 if row.sum() == 0:
                     row[rng.integers(shape[-1])] = 1.0
         return x / x.sum(axis=-1, keepdims=True)
-    return HSMM(pmf((m,)), pmf((m, m)), pmf((m, k)), pmf((m, d)))
+    return HSMM(pmf((m,)), pmf((m, m)), pmf((m, k)), pmf((m, d)),
+                emission_weight=emission_weight)
 
 
 def compositions(T, d):
@@ -50,7 +51,11 @@ def compositions(T, d):
 
 
 def brute_force(h, labels, right_censored=False):
-    """Score every segmentation by direct products of probabilities (no logs of cumsums)."""
+    """Score every segmentation by direct products of probabilities (no logs of cumsums).
+
+    The emission term of each frame is B[s, x] ** w, w = h.emission_weight (eq. 17 with the
+    weight that every trained model carries; w = 1 is the plain HSMM).
+    """
     scores = {}
     for parts in compositions(len(labels), h.d_max):
         for states in itertools.product(range(h.n_states), repeat=len(parts)):
@@ -61,7 +66,7 @@ def brute_force(h, labels, right_censored=False):
                 last = i == len(parts) - 1
                 p *= h.D[s, n - 1:].sum() if (last and right_censored) else h.D[s, n - 1]
                 for x in labels[start:start + n]:
-                    p *= h.B[s, x]
+                    p *= h.B[s, x] ** h.emission_weight
                 start += n
             segs, start = [], 0
             for s, n in zip(states, parts):
@@ -73,11 +78,12 @@ def brute_force(h, labels, right_censored=False):
 
 @pytest.mark.parametrize('right_censored', [False, True])
 @pytest.mark.parametrize('sparsity', [0.0, 0.4])
-def test_decode_equals_brute_force(rng, right_censored, sparsity):
+@pytest.mark.parametrize('weight', [1.0, 0.35, 2.5])
+def test_decode_equals_brute_force(rng, right_censored, sparsity, weight):
     n_checked = n_unique = 0
     for _ in range(25):
         m, k, d = int(rng.integers(1, 4)), int(rng.integers(2, 4)), int(rng.integers(1, 5))
-        h = random_model(rng, m, k, d, sparsity)
+        h = random_model(rng, m, k, d, sparsity, emission_weight=weight)
         T = int(rng.integers(1, 8))
         labels = rng.integers(0, k, size=T)
         scores = brute_force(h, labels, right_censored)

@@ -21,7 +21,7 @@ import pytest
 
 from gesture_synth.errors import DecodingError, ParameterError
 from gesture_synth.hsmm import HSMM, IncrementalDecoder
-from test_hsmm import random_model
+from test_hsmm import brute_force, random_model
 
 
 def run(dec, labels, lag=None):
@@ -43,6 +43,29 @@ def run(dec, labels, lag=None):
         assert out[:len(snap)] == snap
     assert sum(s[2] for s in out) == len(labels)
     return out
+
+
+@pytest.mark.parametrize('right_censored', [False, True])
+@pytest.mark.parametrize('weight', [0.35, 2.5])
+def test_emission_weighted_stream_finds_the_brute_force_best_path(rng, right_censored, weight):
+    """With w ≠ 1 (every trained model's case) and an unbounded lag: a brute-force best path."""
+    n_cases = 0
+    for trial in range(25):
+        m, k, d = int(rng.integers(1, 4)), int(rng.integers(2, 4)), int(rng.integers(1, 5))
+        h = random_model(rng, m, k, d, sparsity=0.3 if trial % 2 else 0.0,
+                         emission_weight=weight)
+        labels = rng.integers(0, k, size=int(rng.integers(1, 8)))
+        scores = brute_force(h, labels, right_censored)
+        best = max(scores.values())
+        if best == -np.inf:
+            with pytest.raises(DecodingError):
+                run(IncrementalDecoder(h, len(labels), right_censored=right_censored), labels)
+            continue
+        dec = IncrementalDecoder(h, len(labels), right_censored=right_censored)
+        path = tuple(tuple(int(v) for v in s) for s in run(dec, labels))
+        assert scores[path] == pytest.approx(best, abs=1e-9)
+        n_cases += 1
+    assert n_cases >= 10
 
 
 @pytest.mark.parametrize('right_censored', [False, True])
