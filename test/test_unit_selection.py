@@ -106,3 +106,52 @@ def test_bad_weights_are_refused(rng):
 def test_minmax_of_constant_is_zero():
     np.testing.assert_array_equal(minmax(np.full(4, 3.0)), np.zeros(4))
     np.testing.assert_allclose(minmax(np.array([1.0, 3.0, 2.0])), [0.0, 1.0, 0.5], atol=0)
+
+
+def _hand_lattice():
+    """Two decoded phrases, two pool phrases per class, one channel, fps 10 (durations n/10).
+
+    class 0: A = 10 frames (1.0 s), pose 0.0 -> 0.4, rhythm [1, 0]
+             B = 20 frames (2.0 s), pose 0.0 -> 1.0, rhythm [0, 1]
+    class 1: C =  5 frames (0.5 s), pose 1.0 -> 1.0, rhythm [0, 1]
+             D =  8 frames (0.8 s), pose 0.5 -> 0.5, rhythm [1, 0]
+    request 1: class 0, 1.2 s, rhythm [1, 0];  request 2: class 1, 0.5 s, rhythm [0, 1]
+    """
+    phrases = [np.linspace(0.0, 0.4, 10)[:, None], np.linspace(0.0, 1.0, 20)[:, None],
+               np.full((5, 1), 1.0), np.full((8, 1), 0.5)]
+    rhythms = [[1.0, 0.0], [0.0, 1.0], [0.0, 1.0], [1.0, 0.0]]
+    pool = GesturePool.from_phrases(['j0'], 10.0, [0, 0, 1, 1], phrases, rhythms)
+    reqs = [PhraseRequest(0, 0.0, 1.2, np.array([1.0, 0.0])),
+            PhraseRequest(1, 1.2, 0.5, np.array([0.0, 1.0]))]
+    return pool, reqs
+
+
+A, B, C, D = 0, 1, 2, 3
+
+
+@pytest.mark.parametrize('alpha, beta, costs, best', [
+    # Eq. 19-20, min-max normalised over each request's candidates:
+    #   request 1: D_kappa A |1.0-1.2| = 0.2, B 0.8 -> A 0, B 1;
+    #              D_r     A 0, B sqrt(2)          -> A 0, B 1
+    #   request 2: D_kappa C 0, D 0.3 -> C 0, D 1;  D_r C 0, D sqrt(2) -> C 0, D 1
+    # Eq. 18 (end pose of the first -> start pose of the second), normalised over all four
+    # pairs: A->C 0.6, A->D 0.1, B->C 0.0, B->D 0.5 -> 1, 1/6, 0, 5/6.
+    # Eq. 21: D = ba D_w + b(1-a) D_kappa + (1-b) D_r.
+    # (a, b) = (0.8, 0.9): weights 0.72, 0.18, 0.10; unary A 0, B 0.28, C 0, D 0.28
+    #   A,C = 0.72   A,D = 0.12 + 0.28 = 0.40   B,C = 0.28   B,D = 0.28 + 0.60 + 0.28 = 1.16
+    #   -> B, C, although A is the cheaper first phrase (a greedy choice gives A, D).
+    (0.8, 0.9, {(A, C): 0.72, (A, D): 0.40, (B, C): 0.28, (B, D): 1.16}, (B, C)),
+    # (a, b) = (0.2, 0.5), the paper's: weights 0.1, 0.4, 0.5; unary A 0, B 0.9, C 0, D 0.9
+    #   A,C = 0.1   A,D = 1/60 + 0.9   B,C = 0.9   B,D = 0.9 + 0.5/6 + 0.9
+    (0.2, 0.5, {(A, C): 0.1, (A, D): 0.9 + 1 / 60, (B, C): 0.9, (B, D): 1.8 + 0.5 / 6},
+     (A, C)),
+    # (a, b) = (1, 1): continuity alone: A,C 1, A,D 1/6, B,C 0, B,D 5/6
+    (1.0, 1.0, {(A, C): 1.0, (A, D): 1 / 6, (B, C): 0.0, (B, D): 5 / 6}, (B, C)),
+])
+def test_two_phrase_lattice_worked_by_hand(alpha, beta, costs, best):
+    pool, reqs = _hand_lattice()
+    chosen = select_units(pool, reqs, alpha=alpha, beta=beta)
+    assert tuple(int(u) for u in chosen) == best
+    for path, cost in costs.items():
+        assert path_cost(pool, reqs, path, alpha=alpha, beta=beta) == pytest.approx(
+            cost, abs=1e-12), path
