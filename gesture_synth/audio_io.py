@@ -46,6 +46,18 @@ CLIP_LEVEL = 0.999
 #: Fraction of clipped samples above which check_speech warns.
 CLIP_FRACTION = 1e-3
 
+#: Native sample rates accepted from a file [Hz]: below 4 kHz the 75-500 Hz pitch range and
+#: the intensity of speech are not there to measure; above 384 kHz no recorder writes.
+MIN_FILE_RATE_HZ = 4000
+MAX_FILE_RATE_HZ = 384000
+
+#: What soundfile raises on a file it cannot decode.
+_DECODE_ERRORS = (soundfile.LibsndfileError, RuntimeError, TypeError, ValueError)
+
+#: Data-chunk sizes from this up are placeholders of a WAV written to a pipe (espeak-ng
+#: --stdout writes 0x7ffff000, others 0xffffffff): the length is unknown, not truncated.
+_STREAMED_SIZE = 0x7FFF0000
+
 _CONVERT = 'convert it with: ffmpeg -i INPUT -ac 1 -ar 16000 speech.wav'
 #: Leading bytes of the containers libsndfile reads, to tell "corrupt" from "not audio".
 _MAGIC = (b'RIFF', b'RIFX', b'RF64', b'fLaC', b'OggS', b'FORM', b'.snd', b'caff', b'wvpk')
@@ -109,16 +121,74 @@ def _read(path: str) -> tuple[np.ndarray, int]:
     if not os.path.isfile(path):
         raise AudioError(f'no such audio file: {path!r}; give the path of a WAV or FLAC file')
     try:
+        _check_rate(path, _sample_rate(path))
         data, native = soundfile.read(path, dtype='float32', always_2d=True)
-    except (soundfile.LibsndfileError, RuntimeError, TypeError, ValueError) as exc:
-        with open(path, 'rb') as fh:
-            head = fh.read(4)
-        if head in _MAGIC:
-            raise AudioError(f'{path!r} looks like audio but cannot be decoded (corrupt or '
-                             f'truncated: {exc}); re-export it, or {_CONVERT}') from None
-        raise AudioError(f'{path!r} is not an audio file that can be read (need WAV or '
-                         f'FLAC): {exc}; {_CONVERT}') from None
+    except AudioError:
+        raise
+    except _DECODE_ERRORS as exc:
+        raise _undecodable(path, exc) from None
+    _warn_if_truncated(path, len(data), native)
     return data, native
+
+
+def _undecodable(path: str, exc: Exception) -> AudioError:
+    """Return the error for a file libsndfile cannot decode: corrupt audio, or not audio."""
+    with open(path, 'rb') as fh:
+        head = fh.read(4)
+    if head in _MAGIC:
+        return AudioError(f'{path!r} looks like audio but cannot be decoded (corrupt or '
+                          f'truncated: {exc}); re-export it, or {_CONVERT}')
+    return AudioError(f'{path!r} is not an audio file that can be read (need WAV or '
+                      f'FLAC): {exc}; {_CONVERT}')
+
+
+def _sample_rate(path: str) -> int:
+    """Return the rate a sound file's header states [Hz] (header only, no samples read)."""
+    return soundfile.info(path).samplerate
+
+
+def _check_rate(path: str, rate: int) -> None:
+    """Refuse a file whose sample rate cannot be that of recorded speech."""
+    if not MIN_FILE_RATE_HZ <= rate <= MAX_FILE_RATE_HZ:
+        raise AudioError(f'{path!r} says its sample rate is {rate} Hz, outside the '
+                         f'{MIN_FILE_RATE_HZ}-{MAX_FILE_RATE_HZ} Hz of recorded speech: its '
+                         f'header is wrong or it is not speech; {_CONVERT}')
+
+
+def wav_claimed_frames(path: str) -> int | None:
+    """Return the frame count a RIFF/WAVE header claims for its data chunk, if it says one.
+
+    libsndfile reads the frames that are there and says nothing when a file is shorter
+    than its header: this walks the chunk headers (no sample data is read) to compare.
+    None for other formats, and for the 0 or 0xFFFFFFFF sizes of streamed WAVs.
+    """
+    with open(path, 'rb') as fh:
+        if fh.read(4) != b'RIFF' or (fh.read(4), fh.read(4))[1] != b'WAVE':
+            return None
+        block_align = None
+        while len(chunk := fh.read(8)) == 8:
+            size = int.from_bytes(chunk[4:], 'little')
+            if chunk[:4] == b'fmt ':
+                block_align = int.from_bytes(fh.read(16)[12:14], 'little')
+                size -= 16
+            elif chunk[:4] == b'data':
+                streamed = size == 0 or size >= _STREAMED_SIZE    # written before the end
+                return None if streamed or not block_align else size // block_align
+            fh.seek(size + (size & 1), os.SEEK_CUR)
+    return None
+
+
+def _warn_if_truncated(path: str, frames: int, rate: int) -> None:
+    """Warn in one line when a WAV holds fewer frames than its header claims."""
+    try:
+        claimed = wav_claimed_frames(path)
+    except OSError:
+        return
+    if claimed is not None and claimed > frames:
+        warnings.warn(f'{path} is truncated: its header claims {claimed / rate:.2f} s of audio '
+                      f'but the file holds {frames / rate:.2f} s; using the '
+                      f'{frames / rate:.2f} s there (re-export it if the rest matters)',
+                      stacklevel=4)
 
 
 def check_speech(y: np.ndarray, sr: int, *, min_duration_s: float = MIN_SPEECH_S) -> None:

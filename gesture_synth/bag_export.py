@@ -257,16 +257,19 @@ def main_export_bag(args) -> int:
     from .render import baseline_motion
     from .retarget import Retargeter
     from .synthesizer import Synthesizer
+    from .output_files import atomic_outputs
     urdf = pathlib.Path(args.urdf) if args.urdf else resource_path('urdf/avatar.urdf')
     config = args.retarget or resource_path('config/retarget.yaml')
-    retarget = Retargeter.from_yaml(config, str(urdf))
-    y, sr = load_speech(args.audio)
-    synth = Synthesizer.load(args.model)
-    if args.baseline:
-        traj = baseline_motion(synth, len(y) / sr, args.seed)
-    else:
-        traj = synth.plan(y, sr).trajectory
-    out = export_bag(args.output, retarget.apply(traj), (y, sr), urdf_path=str(urdf),
-                     rate_hz=args.rate)
+    with atomic_outputs(directories=[args.output]) as (folder,):
+        retarget = Retargeter.from_yaml(config, str(urdf))
+        y, sr = load_speech(args.audio)
+        synth = Synthesizer.load(args.model)
+        if args.baseline:
+            traj = baseline_motion(synth, len(y) / sr, args.seed)
+        else:
+            traj = synth.plan(y, sr).trajectory
+        export_bag(folder, retarget.apply(traj), (y, sr), urdf_path=str(urdf),
+                   rate_hz=args.rate)
+    out = args.output
     print(f'bag: {out} ({len(y) / sr:.2f} s; play with `ros2 bag play {out}`)')
     return 0

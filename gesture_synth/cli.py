@@ -20,9 +20,11 @@ and turns the package's errors into one-line messages (exit status 2, no traceba
 """
 
 import argparse
+import functools
 import importlib
 import logging
 import sys
+import warnings
 
 from .errors import GestureSynthError
 
@@ -72,13 +74,26 @@ def main(argv=None) -> int:
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format='%(levelname)s %(name)s: %(message)s')
     module, func, _ = args._target
+    prefix = f'gesture-synth {args.command}'
+    warnings.showwarning = functools.partial(_one_line_warning, prefix)
     try:
         return int(getattr(importlib.import_module(module), func)(args) or 0)
     except GestureSynthError as exc:
-        print(f'gesture-synth {args.command}: error: {exc}', file=sys.stderr)
+        print(f'{prefix}: error: {exc}', file=sys.stderr)
+        return 2
+    except OSError as exc:   # a file the checks did not foresee: still one line
+        where = f'{exc.filename}: ' if exc.filename else ''
+        print(f'{prefix}: error: {where}{exc.strerror or exc}; check the path and its '
+              'permissions', file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
+
+
+def _one_line_warning(prefix, message, category, filename, lineno, file=None,
+                      line=None) -> None:
+    """Print a warning as one line, ``gesture-synth CMD: warning: ...``, without source."""
+    print(f'{prefix}: warning: {message}', file=file or sys.stderr)
 
 
 if __name__ == '__main__':

@@ -38,11 +38,13 @@ def args_features(p) -> None:
 def cmd_features(args) -> int:
     """Write one CSV row per 25 ms frame: time_s, intensity, f0_hz, confidence, ..."""
     from .audio_io import load_speech
+    from .output_files import atomic_outputs
     from .prosody import extract_frames, prosody_features, write_features_csv
-    y, sr = load_speech(args.audio)
-    frames = extract_frames(y, sr=sr, fmin=args.fmin, fmax=args.fmax)
-    features = prosody_features(frames) if args.eq4 else None
-    write_features_csv(sys.stdout if args.output == '-' else args.output, frames, features)
+    with atomic_outputs(args.output) as (out,):
+        y, sr = load_speech(args.audio)
+        frames = extract_frames(y, sr=sr, fmin=args.fmin, fmax=args.fmax)
+        features = prosody_features(frames) if args.eq4 else None
+        write_features_csv(sys.stdout if out == '-' else out, frames, features)
     return 0
 
 
@@ -68,7 +70,9 @@ def args_measure_speaker(p) -> None:
 
 def cmd_measure_speaker(args) -> int:
     """Measure the gesture statistics of speech + motion pairs into a YAML file."""
+    from .output_files import check_target
     from .speaker_stats import main
+    check_target(args.output)
     return main(args)
 
 
@@ -102,6 +106,7 @@ def args_train(p) -> None:
 def cmd_train(args) -> int:
     """Train a model, print its summary and write the Fig. 5-like duration plot."""
     from .errors import ParameterError
+    from .output_files import atomic_outputs
     from .plots import duration_histograms
     from .training import default_settings, find_recordings, Recording, train
     if args.folder:
@@ -116,11 +121,13 @@ def cmd_train(args) -> int:
         recordings = [Recording(pathlib.Path(a), pathlib.Path(b), s and pathlib.Path(s))
                       for a, b, s in zip(args.audio, args.bvh, seeds)]
     settings = default_settings(recordings, **training_options(args))
-    model, report = train(recordings, settings, progress=not args.quiet)
     out = pathlib.Path(args.output)
-    model.save(out)
     plot = pathlib.Path(args.plot) if args.plot else out.with_suffix('.durations.png')
-    duration_histograms(report.prosodic_unit_durations_s, report.gesture_durations_s, plot)
+    with atomic_outputs(out, plot) as (tmp_model, tmp_plot):
+        model, report = train(recordings, settings, progress=not args.quiet)
+        model.save(tmp_model)
+        duration_histograms(report.prosodic_unit_durations_s, report.gesture_durations_s,
+                            tmp_plot)
     print(report.summary())
     print(f'model: {out}\nduration histograms: {plot}')
     return 0
@@ -152,12 +159,16 @@ def args_synthesize(p) -> None:
 def cmd_synthesize(args) -> int:
     """Synthesize arm motion for a speech file and write it."""
     from .errors import ParameterError
+    from .output_files import atomic_outputs
     from . import outputs
     if not (args.output or args.csv or args.npz):
         raise ParameterError('Say where to write the motion: -o out.bvh, --csv, or --npz.')
-    result = outputs.synthesize_file(args.audio, model_path=args.model, alpha=args.alpha,
-                                     beta=args.beta, baseline=args.baseline, seed=args.seed)
-    written = outputs.write_all(result, bvh=args.output, csv=args.csv, npz=args.npz)
+    with atomic_outputs(args.output, args.csv, args.npz) as (bvh, csv, npz):
+        result = outputs.synthesize_file(args.audio, model_path=args.model, alpha=args.alpha,
+                                         beta=args.beta, baseline=args.baseline,
+                                         seed=args.seed)
+        outputs.write_to(result, bvh=bvh, csv=csv, npz=npz)
+    written = [p for p in (args.output, args.csv, args.npz) if p]
     traj = result.trajectory
     print(f'{len(traj)} frames ({len(traj) / result.fps:.2f} s, speech '
           f'{result.audio_s:.2f} s), {len(result.segments)} gesture phrases -> '
@@ -275,5 +286,9 @@ def args_say(p) -> None:
 
 def cmd_say(args) -> int:
     """Speak texts (or take another TTS's WAVs) and write them with gestures."""
+    from .output_files import check_target
     from .say import main
+    for path in (args.output, args.bvh, args.csv, args.audio_out):
+        if path:
+            check_target(path)     # refused before the speech is made, not after
     return main(args)

@@ -45,3 +45,7 @@ class DecodingError(GestureSynthError):
 
 class DynamixelError(GestureSynthError):
     """A servo bus failure: no answer, a bad reply, or a hardware-error status."""
+
+
+class OutputError(GestureSynthError):
+    """An output path that cannot be written: missing folder, not a regular file, no access."""

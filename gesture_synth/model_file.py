@@ -23,7 +23,7 @@ version wrote it; a truncated or corrupt file is refused as such.
 
 from dataclasses import dataclass, field
 import json
-import os
+import math
 import pathlib
 import zipfile
 
@@ -31,6 +31,7 @@ import numpy as np
 
 from . import __version__
 from .errors import ModelFileError
+from .output_files import atomic_outputs
 
 FORMAT_NAME = 'gesture_synth.model'
 #: Version written by this code; files of a higher version are refused.
@@ -39,6 +40,10 @@ FORMAT_VERSION = 1
 MIN_FORMAT_VERSION = 1
 #: Where the shipped default model lives inside the package.
 SHIPPED_MODEL = pathlib.Path(__file__).resolve().parent / 'data' / 'default_model.npz'
+
+#: Largest total uncompressed size of a model file's arrays [bytes]. The shipped model
+#: holds about 2 MB; a model trained on hours of motion capture stays far below this.
+MAX_MODEL_BYTES = 256 * 2**20
 
 _COMPONENTS = ('prosody', 'gesture', 'hsmm', 'pool', 'prior')
 
@@ -68,7 +73,10 @@ class ModelFile:
 
 
 def save_model_file(path, model: ModelFile) -> pathlib.Path:
-    """Write ``model`` to ``path`` (compressed ``.npz``) atomically and return the path."""
+    """Write ``model`` to ``path`` (compressed ``.npz``), complete or not at all; return it.
+
+    ``path`` must be a regular file or not exist, in an existing folder (OutputError).
+    """
     path = pathlib.Path(path)
     header = {'format': FORMAT_NAME, 'version': FORMAT_VERSION,
               'written_by': f'gesture_synth {__version__}', 'settings': model.settings}
@@ -82,11 +90,8 @@ def save_model_file(path, model: ModelFile) -> pathlib.Path:
                 raise ModelFileError(f'{comp}/{key} is not a plain array (dtype object); '
                                      'model files hold numbers and strings only.')
             arrays[f'{comp}/{key}'] = arr
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + '.part')
-    with open(tmp, 'wb') as fh:
+    with atomic_outputs(path) as (tmp,), open(tmp, 'wb') as fh:
         np.savez_compressed(fh, **arrays)
-    os.replace(tmp, path)
     return path
 
 
@@ -100,8 +105,11 @@ def load_model_file(path=None) -> ModelFile:
                 'model.')
         raise ModelFileError(f'No model file at {path}.{hint}')
     try:
+        check_sizes(path)
         with open(path, 'rb') as fh, np.load(fh, allow_pickle=False) as data:
             contents = {key: data[key] for key in data.files}
+    except ModelFileError:
+        raise
     except (zipfile.BadZipFile, EOFError, OSError, ValueError) as exc:
         raise ModelFileError(f'{path} is not a readable gesture_synth model: it is corrupt, '
                              f'truncated or of another kind ({exc}). Retrain it with '
@@ -118,6 +126,45 @@ def load_model_file(path=None) -> ModelFile:
                                  'Retrain it with `gesture-synth train`.')
     skeleton = str(contents['skeleton_bvh']) if 'skeleton_bvh' in contents else ''
     return ModelFile(header.get('settings', {}), components, skeleton, header['version'])
+
+
+def check_sizes(path) -> int:
+    """Return the uncompressed size of a model file's arrays, checked before any is read.
+
+    The sizes a file claims are checked, not trusted: the zip directory's total must stay
+    within ``MAX_MODEL_BYTES`` (a zip bomb is refused before it is inflated), and each
+    array's ``.npy`` header (shape x item size) must fit in its zip member (numpy allocates
+    the whole array from the header before reading: a 300-byte file claiming 80 GB would
+    otherwise end in MemoryError).
+    """
+    with zipfile.ZipFile(path) as zf:
+        members = zf.infolist()
+        total = sum(m.file_size for m in members)
+        if total > MAX_MODEL_BYTES:
+            raise ModelFileError(
+                f'{path} claims {total / 2**20:.0f} MiB of arrays, over the '
+                f'{MAX_MODEL_BYTES / 2**20:.0f} MiB a model may hold (MAX_MODEL_BYTES): it is '
+                'not a gesture_synth model (a zip bomb?); retrain it with `gesture-synth train`.')
+        for member in members:
+            with zf.open(member) as fh:
+                claimed = _array_bytes(fh)
+            if claimed > member.file_size:
+                raise ModelFileError(
+                    f'{path}: {member.filename} claims an array of {claimed} bytes in '
+                    f'{member.file_size} bytes: the file is corrupt; retrain it with '
+                    '`gesture-synth train`.')
+    return total
+
+
+def _array_bytes(fh) -> int:
+    """Return the size the ``.npy`` header at fh claims for its array [bytes]."""
+    version = np.lib.format.read_magic(fh)
+    read = {(1, 0): np.lib.format.read_array_header_1_0,
+            (2, 0): np.lib.format.read_array_header_2_0}.get(version)
+    if read is None:
+        raise ValueError(f'unsupported .npy format version {version}')
+    shape, _, dtype = read(fh)
+    return math.prod(int(n) for n in shape) * dtype.itemsize
 
 
 def _read_header(path: pathlib.Path, contents: dict) -> dict:

@@ -30,6 +30,7 @@ from .baseline import baseline_trajectory
 from .bvh import parse_bvh, write_bvh
 from .errors import ModelFileError
 from .motion import apply_arm_motion, ArmMotion
+from .output_files import atomic_outputs
 from .synthesizer import Synthesizer
 from .timing import HOP_S
 from .trajectory import Trajectory
@@ -95,19 +96,25 @@ def write_csv_file(traj: Trajectory, path) -> pathlib.Path:
 def write_npz_file(result: SynthesisResult, path) -> pathlib.Path:
     """Write times, angles, labels, joint names and the decoded segments (plain arrays)."""
     traj = result.trajectory
-    np.savez(path, times=traj.times, positions=traj.positions, labels=traj.labels,
-             joint_names=np.array(traj.joint_names),
-             segments=np.array(result.segments, dtype=np.int64).reshape(-1, 3))
+    with open(path, 'wb') as fh:   # a file object: np.savez would append .npz to a name
+        np.savez(fh, times=traj.times, positions=traj.positions, labels=traj.labels,
+                 joint_names=np.array(traj.joint_names),
+                 segments=np.array(result.segments, dtype=np.int64).reshape(-1, 3))
     return pathlib.Path(path)
 
 
 def write_all(result: SynthesisResult, *, bvh=None, csv=None, npz=None) -> list:
-    """Write every requested output and return their paths."""
-    written = []
+    """Write every requested output, all or none (see :mod:`.output_files`), return them."""
+    with atomic_outputs(bvh, csv, npz) as (tmp_bvh, tmp_csv, tmp_npz):
+        write_to(result, bvh=tmp_bvh, csv=tmp_csv, npz=tmp_npz)
+    return [pathlib.Path(p) for p in (bvh, csv, npz) if p]
+
+
+def write_to(result: SynthesisResult, *, bvh=None, csv=None, npz=None) -> None:
+    """Write the requested outputs straight to these paths (temporaries of write_all)."""
     if bvh:
-        written.append(write_bvh_file(result, bvh))
+        write_bvh_file(result, bvh)
     if csv:
-        written.append(write_csv_file(result.trajectory, csv))
+        write_csv_file(result.trajectory, csv)
     if npz:
-        written.append(write_npz_file(result, npz))
-    return written
+        write_npz_file(result, npz)

@@ -275,12 +275,15 @@ def performance_tracks(args):
 
 def main_render(args) -> int:
     """Run ``gesture-synth render``: synthesize, then write the MP4 (and a PNG)."""
-    tracks, audio, plan, names, urdf = performance_tracks(args)
-    common = dict(urdf=str(urdf), size=args.size, class_track=plan.segments,
-                  prosody=plan.frames, class_names=names)
-    out = render_video(tracks, audio, args.output, fps=args.fps, progress=not args.quiet,
-                       **common)
-    print(f'video: {out}')
+    from .output_files import atomic_outputs
+    with atomic_outputs(args.output, args.still) as (video, still):
+        tracks, audio, plan, names, urdf = performance_tracks(args)
+        common = dict(urdf=str(urdf), size=args.size, class_track=plan.segments,
+                      prosody=plan.frames, class_names=names)
+        render_video(tracks, audio, video, fps=args.fps, progress=not args.quiet, **common)
+        if still:
+            render_still(tracks, audio, still, t_s=args.still_time, **common)
+    print(f'video: {args.output}')
     if args.still:
-        print(f'still: {render_still(tracks, audio, args.still, t_s=args.still_time, **common)}')
+        print(f'still: {args.still}')
     return 0

@@ -14,6 +14,8 @@
 
 """Loading, checking and decoding speech audio: rates, channels and a bad-input table."""
 
+import os
+
 import numpy as np
 import pytest
 import soundfile
@@ -166,3 +168,48 @@ def test_pcm_errors():
     with pytest.raises(AudioError, match='channels'):
         pcm_to_float(b'\0\0', 'S16LE', 0)
     assert 'F32LE' in PCM_FORMATS
+
+
+def test_truncated_wav_warns(tmp_path):
+    """A WAV cut to half its header's length is read, with one warning naming both lengths."""
+    full, half = tmp_path / 'full.wav', tmp_path / 'half.wav'
+    soundfile.write(full, tone(200, 10.0, 16000), 16000, subtype='PCM_16')
+    raw = full.read_bytes()
+    half.write_bytes(raw[:len(raw) - 5 * 16000 * 2])
+    with pytest.warns(UserWarning, match=r'half\.wav.*10\.00 s.*5\.00 s'):
+        y, sr = load_audio(half)
+    assert len(y) == 5 * sr
+
+
+def test_truncated_wav_warns_in_one_line_on_the_command_line(tmp_path):
+    import subprocess
+    import sys
+    full, half = tmp_path / 'full.wav', tmp_path / 'half.wav'
+    soundfile.write(full, tone(200, 2.0, 16000), 16000, subtype='PCM_16')
+    half.write_bytes(full.read_bytes()[:-16000 * 2])
+    exe = os.path.join(os.path.dirname(sys.executable), 'gesture-synth')
+    proc = subprocess.run([exe, 'features', str(half), '-o', str(tmp_path / 'f.csv')],
+                          capture_output=True, text=True, timeout=300)
+    err = proc.stderr.strip().splitlines()
+    assert proc.returncode == 0 and len(err) == 1, proc.stderr
+    assert 'warning' in err[0] and 'half.wav' in err[0] and '2.00 s' in err[0]
+
+
+def test_streamed_wav_does_not_warn(tmp_path):
+    """espeak-ng --stdout writes a placeholder length: not a truncation."""
+    import subprocess
+    import warnings
+    path = tmp_path / 'streamed.wav'
+    path.write_bytes(subprocess.run(['espeak-ng', '--stdout', 'hello there'],
+                                    capture_output=True, check=True).stdout)
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        load_audio(path)
+
+
+@pytest.mark.parametrize('rate', [1, 100])
+def test_absurd_sample_rate_is_refused(tmp_path, rate):
+    path = tmp_path / 'slow.wav'
+    soundfile.write(path, tone(0.1, 20 / rate, rate), rate, subtype='PCM_16')
+    with pytest.raises(AudioError, match=f'sample rate is {rate} Hz'):
+        load_audio(path)

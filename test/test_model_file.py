@@ -106,3 +106,37 @@ def test_object_arrays_are_refused(tmp_path):
     bad = ModelFile({}, {'prosody': {'x': np.array([{}, 1], dtype=object)}})
     with pytest.raises(ModelFileError, match='plain array'):
         save_model_file(tmp_path / 'm.npz', bad)
+
+
+def test_header_claiming_a_huge_array_is_refused(tmp_path):
+    """A 300-byte file whose .npy header claims 80 GB: refused before numpy allocates it."""
+    import io
+    head = io.BytesIO()
+    np.lib.format.write_array_header_1_0(head, {'descr': '<f8', 'fortran_order': False,
+                                                'shape': (10 ** 10,)})
+    path = tmp_path / 'claim.npz'
+    with zipfile.ZipFile(path, 'w') as zf:
+        zf.writestr('header.npy', head.getvalue() + bytes(64))
+    assert path.stat().st_size < 400
+    with pytest.raises(ModelFileError, match='claims an array of 80000000000 bytes'):
+        load_model_file(path)
+
+
+def test_zip_bomb_is_refused(tmp_path):
+    """A small file inflating past MAX_MODEL_BYTES is refused before it is inflated."""
+    from gesture_synth.model_file import MAX_MODEL_BYTES
+    path = tmp_path / 'bomb.npz'
+    zeros = bytes(1 << 22)
+    with zipfile.ZipFile(path, 'w', compression=zipfile.ZIP_DEFLATED) as zf:
+        with zf.open('pool/x.npy', 'w', force_zip64=True) as fh:
+            for _ in range(MAX_MODEL_BYTES // len(zeros) + 1):
+                fh.write(zeros)
+    assert path.stat().st_size < MAX_MODEL_BYTES // 100
+    with pytest.raises(ModelFileError, match='MAX_MODEL_BYTES'):
+        load_model_file(path)
+
+
+def test_save_refuses_a_missing_folder(tmp_path):
+    from gesture_synth.errors import OutputError
+    with pytest.raises(OutputError, match='does not exist'):
+        save_model_file(tmp_path / 'no' / 'm.npz', tiny_model())

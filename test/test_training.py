@@ -132,10 +132,10 @@ def test_mismatched_lengths_are_refused(synthetic_corpus, tmp_path, sentence_wav
         load_take(rec, TrainingSettings())
 
 
-def test_no_seeds_in_semi_mode_is_refused(synthetic_corpus, capsys):
+def test_no_seeds_in_semi_mode_is_refused(synthetic_corpus, capsys, tmp_path):
     rec = find_recordings(synthetic_corpus)[0]
     code = cli.main(['train', '--audio', str(rec.wav), '--bvh', str(rec.bvh), '--mode', 'semi',
-                     '-o', '/nonexistent/x.npz', '--quiet'])
+                     '-o', str(tmp_path / 'x.npz'), '--quiet'])
     assert code == 2
     assert 'seed spans' in capsys.readouterr().err
 
