@@ -26,7 +26,12 @@ clamped to the joint limits.
 moved from the last published pose by at most the joint's velocity limit times the time
 since it (and at most one tick). Whatever the queue holds (a blend shorter than the move, a
 late trajectory, one that replaces another mid-motion), no published step is faster than
-the URDF allows: the arm joins a late trajectory from where it is.
+the URDF allows. A trajectory that starts (late, or within ``blend_s``) away from where the
+arm is gets a join (``enqueue(..., now_s=...)``): from the arm's pose the motion blends onto
+the trajectory with a smoothstep long enough that the blend itself stays under
+:data:`JOIN_SPEED_SHARE` of each joint's velocity limit, so the arm joins it from where it
+is instead of being clipped along by the limiter. A chunk that continues the queue where it
+ends needs no join (its length is zero).
 """
 
 from dataclasses import dataclass
@@ -38,6 +43,18 @@ from .errors import ParameterError
 from .trajectory import Trajectory
 
 logger = logging.getLogger(__name__)
+
+#: A join onto a trajectory moves the arm at most this share of the velocity limit.
+JOIN_SPEED_SHARE = 0.8
+#: Peak slope of the smoothstep 3x² − 2x³ (at x = 1/2).
+SMOOTHSTEP_PEAK = 1.5
+
+
+@dataclass
+class _Join:
+    start: float            # when the join begins [s]
+    pose: np.ndarray        # where the arm is then [shape=(n_joints,), rad]
+    duration: float         # [s]
 
 
 @dataclass
@@ -102,6 +119,7 @@ class TrajectoryPlayer:
                                  '> 0 rad/s (inf for none).')
         self.blend_s = blend_s
         self._segments = []
+        self._join = None           # the blend from the arm's pose onto a late start
         self.last = None            # (time [s], pose) last returned by step()
 
     @property
@@ -118,11 +136,13 @@ class TrajectoryPlayer:
     def __len__(self) -> int:
         return len(self._segments)
 
-    def enqueue(self, traj: Trajectory, start_s: float) -> None:
+    def enqueue(self, traj: Trajectory, start_s: float, now_s: float = None) -> None:
         """Queue traj so that its first point plays at absolute time start_s [s].
 
         Joints of the player that traj does not name hold their rest pose. A trajectory
-        naming a joint the player does not have is refused (``ParameterError``).
+        naming a joint the player does not have is refused (``ParameterError``). With
+        ``now_s`` (the wall time) a start that is late or within ``blend_s`` is joined from
+        where the arm is (see the module doc).
         """
         unknown = sorted(set(traj.joint_names) - set(self.joint_names))
         if unknown:
@@ -136,6 +156,7 @@ class TrajectoryPlayer:
         idx = [self.joint_names.index(n) for n in traj.joint_names]
         pos[:, idx] = traj.positions
         times = start_s + traj.times - traj.times[0]
+        join_from = self._join_origin(start_s, now_s)
         kept = []
         for seg in self._segments:   # the newcomer replaces what plays from its start on
             if seg.start >= start_s:
@@ -145,10 +166,30 @@ class TrajectoryPlayer:
                 kept.append(_Segment(seg.start, seg.times[keep], seg.positions[keep]))
         kept.append(_Segment(float(start_s), times, pos))
         self._segments = sorted(kept, key=lambda s: s.start)
+        if join_from is not None:
+            self._plan_join(*join_from)
+
+    def _join_origin(self, start_s: float, now_s: float):
+        """Return (time, pose) a start at start_s is joined from, or None if it needs none."""
+        if now_s is None or start_s - now_s >= self.blend_s:
+            return None                           # early enough for the blend from rest
+        if start_s <= now_s and self.last is not None:
+            return max(float(now_s), self.last[0]), self.last[1].copy()
+        t0 = max(float(start_s), float(now_s))
+        return t0, self.sample(t0)
+
+    def _plan_join(self, t0: float, pose: np.ndarray) -> None:
+        """Blend from ``pose`` at t0 onto the queue, under JOIN_SPEED_SHARE of the limits."""
+        distance = np.abs(self._queued(t0) - pose)
+        need = SMOOTHSTEP_PEAK * distance / (JOIN_SPEED_SHARE * self.velocity)
+        duration = float(np.max(need, initial=0.0))
+        if duration > 1e-6:                       # (a continuation keeps a running join)
+            self._join = _Join(t0, pose, duration)
 
     def clear(self) -> None:
         """Forget every queued trajectory (the arms go back to rest, blended)."""
         self._segments = []
+        self._join = None
 
     def prune(self, t_s: float) -> None:
         """Drop trajectories that ended more than blend_s before t_s."""
@@ -159,7 +200,19 @@ class TrajectoryPlayer:
         return all(self._weight(s, t_s) == 0.0 for s in self._segments)
 
     def sample(self, t_s: float) -> np.ndarray:
-        """Return the pose at absolute time t_s [shape=(n_joints,), rad], clamped."""
+        """Return the pose at absolute time t_s [shape=(n_joints,), rad], clamped.
+
+        The queue's pose, or during a join the blend from the arm's pose onto it.
+        """
+        pose = self._queued(t_s)
+        j = self._join
+        if j is not None and j.start <= t_s < j.start + j.duration:
+            w = float(smoothstep((t_s - j.start) / j.duration))
+            pose = np.clip(j.pose + w * (pose - j.pose), self.lower, self.upper)
+        return pose
+
+    def _queued(self, t_s: float) -> np.ndarray:
+        """Return the pose of the queue alone at t_s (rest blends included), clamped."""
         total = np.zeros_like(self.rest)
         weight = 0.0
         for seg in self._segments:

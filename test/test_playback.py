@@ -146,3 +146,36 @@ def test_sampling_a_long_trajectory_interpolates_rows():
     for s in (10.0, 10.0125, 123.4567, 10.0 + t[-1]):
         want = [np.interp(s - 10.0, t, pos[:, j]) for j in range(2)]
         assert_allclose(p.sample(s), want, atol=1e-12)
+
+
+def _limited(velocity=1.0, blend_s=0.4):
+    return TrajectoryPlayer(['a'], [0.0], [-3.0], [3.0], blend_s=blend_s, velocity=[velocity])
+
+
+def _play(player, t0, t1, dt=0.02):
+    ts = np.arange(t0, t1, dt)
+    return ts, np.array([player.step(t, dt)[0] for t in ts])
+
+
+def test_a_late_start_is_joined_from_where_the_arm_is_under_the_limit():
+    from gesture_synth.playback import JOIN_SPEED_SHARE
+    player = _limited(velocity=2.0)
+    _play(player, 0.0, 1.0)                                  # at rest
+    hold = Trajectory(['a'], np.array([0.0, 3.0]), np.array([[1.5], [1.5]]))
+    player.enqueue(hold, start_s=0.7, now_s=1.0)              # 0.3 s late, 1.5 rad away
+    ts, q = _play(player, 1.0, 3.7)                         # (before the blend to rest)
+    steps = np.abs(np.diff(q)) / 0.02
+    assert steps.max() <= JOIN_SPEED_SHARE * 2.0 + 1e-9      # never clipped by the limiter
+    assert q[0] < 0.1 and abs(q[ts.searchsorted(3.5)] - 1.5) < 1e-9   # then on the trajectory
+
+
+def test_a_continuation_needs_no_join():
+    player = _limited(velocity=10.0)
+    first = Trajectory(['a'], np.array([0.0, 0.5]), np.array([[0.0], [0.5]]))
+    player.enqueue(first, start_s=1.0, now_s=0.0)
+    _play(player, 0.0, 1.3)
+    nxt = Trajectory(['a'], np.array([0.0, 0.5]), np.array([[0.5], [1.0]]))
+    player.enqueue(nxt, start_s=1.5, now_s=1.3)               # starts where the queue ends
+    assert player._join is None
+    ts, q = _play(player, 1.3, 2.0)
+    assert_allclose(q[ts.searchsorted(1.7)], 0.5 + (1.7 - 1.5), atol=1e-9)

@@ -142,7 +142,7 @@ class PlayerNode(Node):
             if start - now > MAX_AHEAD_S:
                 raise ParameterError(f'JointTrajectory header.stamp is {start - now:.0f} s '
                                      f'ahead of now; at most {MAX_AHEAD_S:g} s.')
-            self.player.enqueue(traj, start)
+            self.player.enqueue(traj, start, now_s=now)
         except GestureSynthError as exc:
             self._warn(f'ignored a gesture_trajectory: {exc}')
         except Exception as exc:  # no exception type may kill a callback
