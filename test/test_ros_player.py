@@ -67,9 +67,10 @@ def test_steady_rate_rest_pose_and_limits():
         with Spinner(ctx, player, probe) as spin:
             assert spin.wait_for(lambda: len(states) >= 20 and pub.get_subscription_count())
             idle = list(states)
-            # a trajectory far outside the limits, starting now, 3 s long
+            # a trajectory far outside the limits, starting now, 30 s long: the velocity limit
+            # brings the arm to the joint limits while it still plays, however loaded the host
             now = player.get_clock().now().nanoseconds * 1e-9
-            pub.publish(_trajectory(names, np.full((151, len(names)), 9.0), now + 0.05))
+            pub.publish(_trajectory(names, np.full((1501, len(names)), 9.0), now + 0.05))
             n0 = len(states)
             hi = np.array([limits[n][1] for n in names])
             assert spin.wait_for(lambda: np.allclose(states[-1].position, hi), 20.0)
@@ -84,7 +85,8 @@ def test_steady_rate_rest_pose_and_limits():
     assert np.any(np.isclose(pos, hi).all(axis=1))                 # it did play, clamped
     stamps = np.array([_stamp(m) for m in idle + moving])
     ticks = np.diff(stamps) / 0.01                                 # on the schedule t0 + k/rate
-    assert np.all(ticks > 0.5) and np.allclose(ticks, np.round(ticks), atol=1e-3)
+    bad = ticks[~np.isclose(ticks, np.round(ticks), atol=1e-3)]
+    assert np.all(ticks > 0.5) and len(bad) == 0, (bad, len(ticks))
 
 
 def _steps_within_velocity(states, names, limits, period):

@@ -113,8 +113,9 @@ class PlayerNode(Node):
         """
         try:
             now = self._now_s()
-            if self._next_s is None or now - self._next_s > 1.0:
-                self._next_s = now                    # start, or resync after a long stall
+            if self._next_s is None or now < self._next_s - 1.0:
+                self._next_s = now                    # start, or the clock went back
+            # after a stall the schedule keeps its phase: the obsolete ticks are skipped
             if now < self._next_s - 0.5 * self._period:
                 return                                # a second call within one tick
             k = max(0.0, np.floor((now - self._next_s) / self._period))
