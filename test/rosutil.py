@@ -20,6 +20,10 @@ one machine, and a running ROS graph, do not hear each other.
 
 import contextlib
 import os
+import pathlib
+import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -31,6 +35,9 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  #
 
 #: Domain of this test run: 1..200 (valid DDS domains on Linux go to 232).
 DOMAIN_ID = 1 + os.getpid() % 200
+REPO = pathlib.Path(__file__).resolve().parents[1]
+#: Liveness bound for a node process to stop [s]: a hang, not a timing window.
+STOP_BOUND_S = 60.0
 
 
 def require_audio_msgs():
@@ -98,3 +105,40 @@ def yaml_parameters(node_name: str, file: str = 'gesture_synth.yaml') -> tuple:
     path = pathlib.Path(__file__).resolve().parents[1] / 'config' / file
     params = yaml.safe_load(path.read_text())[node_name]['ros__parameters']
     return params, [Parameter(k, value=v) for k, v in params.items()]
+
+
+def spawn_node(module: str, params: dict, log: pathlib.Path, namespace: str
+               ) -> subprocess.Popen:
+    """Start ``gesture_synth.nodes.<module>`` as its own process (its ``main``).
+
+    It runs on this run's ROS domain under ``namespace``, with ``params`` as ``-p k:=v``;
+    stdout and stderr go to the file ``log``.
+    """
+    args = [sys.executable, '-m', f'gesture_synth.nodes.{module}', '--ros-args', '-r',
+            f'__ns:={namespace}']
+    for k, v in params.items():
+        args += ['-p', f'{k}:={v}']
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID))
+    with open(log, 'w') as out:
+        return subprocess.Popen(args, env=env, stdout=out, stderr=subprocess.STDOUT,
+                                cwd=str(REPO))
+
+
+def stop_nodes(procs, sig: signal.Signals = signal.SIGINT) -> list:
+    """Signal every node process still running, then return their exit codes.
+
+    A process that has not exited STOP_BOUND_S after its signal is killed: its code is
+    'killed' (a hang; how fast they stop is measured in benchmarks/bench_fuzz.py).
+    """
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(sig)
+    codes = []
+    for p in procs:
+        try:
+            codes.append(p.wait(timeout=STOP_BOUND_S))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+            codes.append('killed')
+    return codes

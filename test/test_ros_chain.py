@@ -15,22 +15,22 @@
 """The live graph end to end with the real rclpy, at real-time pace.
 
 audio_source (a WAV) -> prosody_node -> decoder_node -> player_node -> joint_states: every
-value within the URDF limits, a steady rate, gestures that move, motion that starts about
-lag_s after the speech, and trajectories that arrive before they are due.
+value within the URDF position and velocity limits, stamps that increase, the speech heard
+whole and in order, trajectories in order that cover it, and arms that move. Correctness
+only: how late the motion starts, the tick rate and the trajectories' slack are timing, and
+are printed by benchmarks/bench_ros_chain.py instead (a loaded machine must not fail this).
 """
 
 import os
 import pathlib
-import signal
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 import soundfile
 
 from gesture_synth.kinematics import joint_limits
-from rosutil import DOMAIN_ID, require_audio_msgs, ros_context, Spinner  # skips without rclpy
+from rosutil import (require_audio_msgs, ros_context, spawn_node, Spinner,  # skips w/o rclpy
+                     stop_nodes)
 
 from sensor_msgs.msg import JointState  # noqa: E402, I100
 from std_msgs.msg import Int32MultiArray  # noqa: E402
@@ -49,32 +49,6 @@ DISCOVERY_LOSS_S = 1.0
 
 def _stamp(msg) -> float:
     return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-
-
-def _spawn(module: str, params: dict, log: pathlib.Path) -> subprocess.Popen:
-    """Start one node as its own process (its ``main``), on this run's ROS domain."""
-    args = [sys.executable, '-m', f'gesture_synth.nodes.{module}', '--ros-args', '-r',
-            f'__ns:={NS}']
-    for k, v in params.items():
-        args += ['-p', f'{k}:={v}']
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID))
-    with open(log, 'w') as out:
-        return subprocess.Popen(args, env=env, stdout=out, stderr=subprocess.STDOUT)
-
-
-def _stop(procs) -> list:
-    """Interrupt the node processes (Ctrl-C); return their exit codes."""
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    codes = []
-    for p in procs:
-        try:
-            codes.append(p.wait(timeout=10.0))
-        except subprocess.TimeoutExpired:
-            p.kill()
-            codes.append('killed')
-    return codes
 
 
 def _heard(chunks) -> list:
@@ -109,10 +83,10 @@ class Graph:
         from gesture_synth.nodes.prosody_node import PROSODY_QOS
         from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS, TRAJECTORY_QOS
         self.logs = logs
-        self.procs = [_spawn('prosody_node', {'lag_s': LAG_S}, logs / 'prosody.log'),
-                      _spawn('decoder_node', {'lag_s': LAG_S}, logs / 'decoder.log'),
-                      _spawn('player_node', {'urdf': URDF, 'publish_rate_hz': RATE_HZ,
-                                             'blend_s': BLEND_S}, logs / 'player.log')]
+        self.procs = [spawn_node('prosody_node', {'lag_s': LAG_S}, logs / 'prosody.log', NS),
+                      spawn_node('decoder_node', {'lag_s': LAG_S}, logs / 'decoder.log', NS),
+                      spawn_node('player_node', {'urdf': URDF, 'publish_rate_hz': RATE_HZ,
+                                                 'blend_s': BLEND_S}, logs / 'player.log', NS)]
         self.seen = {'states': [], 'labels': [], 'trajs': []}
         self.source_codes = []
         self._ctx = ros_context()
@@ -143,12 +117,13 @@ class Graph:
         padded = self.logs / f'padded_{wav.stem}.wav'            # run-time copy
         soundfile.write(padded, np.concatenate([np.zeros(int(LEAD_S * sr), y.dtype), y]), sr,
                         subtype='PCM_16')
-        source = _spawn('audio_source', {'file': padded}, self.logs / f'source_{wav.stem}.log')
+        source = spawn_node('audio_source', {'file': padded},
+                            self.logs / f'source_{wav.stem}.log', NS)
         try:
             assert self.spin.wait_for(lambda: _heard(seen['labels']),
                                       timeout_s=LEAD_S + len(y) / sr + 30.0)
         finally:
-            self.source_codes += _stop([source])
+            self.source_codes += stop_nodes([source])
         labels = _heard(seen['labels'])
         start = labels[0].start_s
         duration = labels[-1].first * 0.025            # of the stream heard
@@ -165,7 +140,7 @@ class Graph:
             self.spin.__exit__(None, None, None)
             self._ctx.__exit__(None, None, None)
         finally:
-            codes = _stop(self.procs)
+            codes = stop_nodes(self.procs)
         return codes
 
 
@@ -185,39 +160,56 @@ def _check(seen: dict) -> None:
     states = [m for m in seen['states'] if _stamp(m) >= seen['start']]
     names = list(states[0].name)
     pos = np.array([m.position for m in states])
-    stamps = np.array([_stamp(m) for m in states]) - seen['start']
-    lo = np.array([limits[n][0] for n in names])
-    hi = np.array([limits[n][1] for n in names])
+    lo, hi, vmax = (np.array([limits[n][i] for n in names]) for i in range(3))
     assert np.all(pos >= lo - 1e-9) and np.all(pos <= hi + 1e-9)
-    # a steady rate: median period and (nearly) every tick there
-    periods = np.diff(stamps)
-    assert np.median(periods) == pytest.approx(1.0 / RATE_HZ, rel=0.2)
-    assert len(states) >= 0.8 * stamps[-1] * RATE_HZ
-    # the speech was heard (nearly) whole and decoded (a stalled source makes a gap, filled);
-    # DDS discovery of a new publisher process can drop its first chunks on a loaded machine,
-    # which the leading silence mostly covers: allow up to DISCOVERY_LOSS_S more
+    _check_steps(states, pos, vmax)
+    _check_labels(seen)
+    assert 'Traceback' not in ''.join(seen['logs'].values()), seen['logs']
+    _check_trajectories(seen)
+    # the arms move during the speech, not only rest (when they start is timing)
+    assert np.max(np.ptp(pos, axis=0)) > 0.2                      # radians of motion
+
+
+def _check_steps(states, pos, vmax) -> None:
+    """Check that stamps strictly increase and no tick steps over the URDF velocity limit.
+
+    A tick's allowance is vmax x min(stamp gap, one period): a late tick may not catch up.
+    """
+    ns = np.array([m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec for m in states])
+    assert np.all(np.diff(ns) > 0)
+    dt = np.minimum(np.diff(ns) * 1e-9, 1.0 / RATE_HZ)[:, None]
+    over = np.abs(np.diff(pos, axis=0)) > vmax * (dt + 2e-9) + 1e-12
+    assert not over.any(), f'{over.any(axis=1).sum()} of {len(states)} ticks too fast'
+
+
+def _check_labels(seen: dict) -> None:
+    """Check that the speech was heard whole and in order: no frames lost between chunks.
+
+    DDS discovery of a new publisher process can drop its first chunks, which the leading
+    silence mostly covers: up to DISCOVERY_LOSS_S more may be missing.
+    """
+    body = [c for c in seen['labels'] if not c.end]
+    firsts = np.array([c.first for c in body])
+    assert np.array_equal(firsts, np.cumsum([0] + [len(c.labels) for c in body])[:-1])
     n = sum(len(c.labels) for c in seen['labels'])
     assert seen['labels'][-1].first == n, seen['logs']
     assert ((seen['speech_s'] - DISCOVERY_LOSS_S) / 0.025 - 3 <= n
             <= (seen['speech_s'] + LEAD_S) / 0.025 + 3), n
-    assert 'Traceback' not in ''.join(seen['logs'].values()), seen['logs']
-    # the arms move during the speech (delayed by the lag), not only rest
-    moving = np.any(np.abs(pos) > 1e-3, axis=1)
-    first = stamps[np.argmax(moving)]
-    due = np.array([_stamp(m) - t for m, t in seen['trajs']])
-    print(f'first motion {first:.3f} s; slack of the trajectories [s]: '
-          f'{np.round(np.sort(due)[:5], 3)}; periods: median {np.median(periods):.4f}, max '
-          f'{periods.max():.3f}; frames {n}')
-    assert LAG_S - BLEND_S - 0.05 <= first <= LAG_S + 1.0
-    # (the last lag_s of speech commits when the stream ends, new_stream_gap_s after the
-    # audio stops: its motion comes late and is partly skipped, so it is not checked)
-    speech = (stamps > LAG_S) & (stamps < seen['duration'])
-    assert np.mean(moving[speech]) > 0.8
-    assert np.max(np.ptp(pos[speech], axis=0)) > 0.2                 # radians of motion
-    assert len(np.unique(np.round(pos[speech], 4), axis=0)) > 0.5 * speech.sum()
-    # trajectories come before they are due (the lag covers the decoding); on this shared
-    # 2-core machine a loaded moment makes some a little late, hence the tolerance
-    assert len(due) > 5 and np.mean(due > -0.3) >= 0.8, os.getloadavg()
+
+
+def _check_trajectories(seen: dict) -> None:
+    """Check that the stream's trajectories come in order and cover the speech.
+
+    (Up to the last 2 lag_s: the end of the stream commits its tail, rest included.)
+    """
+    from gesture_synth.nodes.ros_bridge import msg_to_trajectory
+    ours = [msg_to_trajectory(m) for m, _ in seen['trajs']]
+    ours = [(traj, stamp) for traj, stamp in ours if stamp >= seen['start']]
+    stamps = [stamp for _, stamp in ours]
+    assert len(ours) > 5 and stamps == sorted(stamps)
+    ends = max(stamp + traj.times[-1] for traj, stamp in ours)
+    want = seen['start'] + seen['duration'] - 2 * LAG_S
+    assert ends >= want, (ends - seen['start'], seen['duration'])
 
 
 def test_zeggs_take_through_the_graph(graph, zeggs, tmp_path):
