@@ -19,7 +19,9 @@ DDS); audio_source plays a WAV at real-time pace in this process. For every
 ``gesture_trajectory`` message: *ready latency* = wall time it arrived - wall time of the
 speech sample its first point belongs to (stream start + point time). The player plays it at
 speech + lag_s, so ready latency must stay below lag_s (*slack* = lag_s - ready latency).
-``joint_states`` ticks are timed too (the player's steady rate).
+``joint_states`` ticks are timed too (the player's steady rate, the share of ticks heard),
+and when the arms first move after the speech starts: the timing windows the tests do not
+assert (a loaded machine makes them late; test_ros_chain checks correctness only).
 
 Peer, in the same run: the core alone (:class:`gesture_synth.live.LiveSynthesizer`, same 20 ms
 chunks, same lag budget), whose ready latency is the chunk's end plus its compute time.
@@ -46,6 +48,8 @@ from ros_graph import spawn, spinning, wait
 
 LAG_S = 1.0
 RATE_HZ = 50.0
+#: The player's default blend into a new trajectory [s].
+BLEND_S = 0.4
 ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS', pathlib.Path(__file__).resolve()
                                     .parents[2] / 'shared' / 'data' / 'zeggs'))
 #: Topics of this run under their own namespace (another run may share the domain).
@@ -99,7 +103,8 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
     with open(logdir / 'nodes.log', 'w') as log:
         procs = [spawn('prosody_node', {'lag_s': LAG_S}, NAMESPACE, domain, log),
                  spawn('decoder_node', {'lag_s': LAG_S}, NAMESPACE, domain, log),
-                 spawn('player_node', {'publish_rate_hz': RATE_HZ}, NAMESPACE, domain, log)]
+                 spawn('player_node', {'publish_rate_hz': RATE_HZ, 'blend_s': BLEND_S},
+                       NAMESPACE, domain, log)]
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     got = {'trajs': [], 'ticks': [], 'labels': []}
@@ -110,7 +115,8 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
         probe.create_subscription(JointTrajectory, 'gesture_trajectory', lambda m: got[
             'trajs'].append((msg_to_trajectory(m)[1], now())), TRAJECTORY_QOS)
         probe.create_subscription(JointState, 'joint_states', lambda m: got['ticks'].append(
-            from_time_msg(m.header.stamp)), JOINT_STATE_QOS)
+            (from_time_msg(m.header.stamp), bool(np.any(np.abs(m.position) > 1e-3)))),
+            JOINT_STATE_QOS)
         probe.create_subscription(Int32MultiArray, 'prosody_labels', lambda m: got[
             'labels'].append(msg_to_labels(m)), PROSODY_QOS)
         with spinning(ctx, probe):
@@ -137,7 +143,27 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
     start, end = labels[0].start_s, labels[-1].first * 0.025
     ready = np.array([t - (stamp - LAG_S) for stamp, t in got['trajs']
                       if start <= stamp - LAG_S and t < start + end + LAG_S + 0.5])
-    return {'ready': ready, 'periods': np.diff(np.array(got['ticks']))}
+    out = {'ready': ready, 'periods': np.diff(np.array([t for t, _ in got['ticks']]))}
+    out.update(motion_timing(got['ticks'], start, end))
+    return out
+
+
+def motion_timing(ticks: list, start: float, duration: float) -> dict:
+    """Return the timing of one stream's joint_states (windows test_ros_chain once asserted).
+
+    first_motion: first moving tick after the speech start [s] (the player plays at
+    speech + lag_s, blending in over blend_s: expected about lag_s - blend_s .. lag_s);
+    tick_share: ticks heard / ticks due at publish_rate_hz over the stream;
+    moving_share: moving ticks between lag_s and the end of the speech.
+    """
+    t = np.array([s for s, _ in ticks]) - start
+    moving = np.array([m for _, m in ticks])
+    after = t >= 0
+    first = t[after][np.argmax(moving[after])] if moving[after].any() else float('nan')
+    speech = (t > LAG_S) & (t < duration)
+    span = t[after][-1] if after.any() else 0.0
+    return {'first_motion': float(first), 'tick_share': after.sum() / max(span * RATE_HZ, 1),
+            'moving_share': float(np.mean(moving[speech])) if speech.any() else float('nan')}
 
 
 def measure_core(wav: pathlib.Path) -> np.ndarray:
@@ -182,7 +208,13 @@ def run(quick: bool) -> str:
              _row('ROS graph (3 node processes + DDS)', graph['ready'],
                   np.percentile(core, 95)), '',
              f'joint_states: {len(per) + 1} ticks, period median {1e3 * np.median(per):.1f} ms '
-             f'(configured {1e3 / RATE_HZ:.0f} ms), max {1e3 * per.max():.0f} ms.']
+             f'(configured {1e3 / RATE_HZ:.0f} ms), max {1e3 * per.max():.0f} ms; '
+             f'{100 * graph["tick_share"]:.0f} % of the ticks due heard.',
+             f'First motion {graph["first_motion"]:.3f} s after the speech start (lag_s '
+             f'{LAG_S} s, blend_s {BLEND_S} s: expected {LAG_S - BLEND_S:.2f}..{LAG_S:.2f} s); '
+             f'arms moving in {100 * graph["moving_share"]:.0f} % of the ticks from lag_s to '
+             f'the end of the speech; {100 * np.mean(graph["ready"] > LAG_S + 0.3):.0f} % of '
+             'the trajectory chunks more than 0.3 s late.']
     return '\n'.join(lines)
 
 
