@@ -58,6 +58,9 @@ _DECODE_ERRORS = (soundfile.LibsndfileError, RuntimeError, TypeError, ValueError
 #: --stdout writes 0x7ffff000, others 0xffffffff): the length is unknown, not truncated.
 _STREAMED_SIZE = 0x7FFF0000
 
+#: Frames read from a sound file at once (load_audio): 1 s at 1 MHz, a few MB.
+READ_BLOCK_FRAMES = 1 << 20
+
 _CONVERT = 'convert it with: ffmpeg -i INPUT -ac 1 -ar 16000 speech.wav'
 #: Leading bytes of the containers libsndfile reads, to tell "corrupt" from "not audio".
 _MAGIC = (b'RIFF', b'RIFX', b'RF64', b'fLaC', b'OggS', b'FORM', b'.snd', b'caff', b'wvpk')
@@ -102,9 +105,7 @@ def load_audio(path, *, sr: int = WORKING_SR) -> tuple[np.ndarray, int]:
     """
     if not (isinstance(sr, (int, np.integer)) and sr > 0):
         raise ParameterError(f'sr={sr!r} must be a positive integer rate, e.g. {WORKING_SR}')
-    data, native = _read(os.fspath(path))
-    y = data.mean(axis=1) if data.shape[1] > 1 else data[:, 0]
-    return resample(y, native, sr), int(sr)
+    return _read(os.fspath(path), int(sr)), int(sr)
 
 
 def resample(y: np.ndarray, native: int, sr: int) -> np.ndarray:
@@ -116,19 +117,40 @@ def resample(y: np.ndarray, native: int, sr: int) -> np.ndarray:
     return np.asarray(y, dtype=np.float32)
 
 
-def _read(path: str) -> tuple[np.ndarray, int]:
-    """Read all frames [shape=(n, channels)] and the native rate, or raise AudioError."""
+def _read(path: str, sr: int) -> np.ndarray:
+    """Read a file as mono float32 at sr, or raise AudioError."""
     if not os.path.isfile(path):
         raise AudioError(f'no such audio file: {path!r}; give the path of a WAV or FLAC file')
     try:
         _check_rate(path, _sample_rate(path))
-        data, native = soundfile.read(path, dtype='float32', always_2d=True)
+        with soundfile.SoundFile(path) as sf:
+            y = _read_resampled(sf, sr)
+            frames, native = sf.frames, sf.samplerate
     except AudioError:
         raise
     except _DECODE_ERRORS as exc:
         raise _undecodable(path, exc) from None
-    _warn_if_truncated(path, len(data), native)
-    return data, native
+    _warn_if_truncated(path, frames, native)
+    return y
+
+
+def _read_resampled(sf: soundfile.SoundFile, sr: int) -> np.ndarray:
+    """Read, mix down and resample an open file block by block into one float32 array.
+
+    The same samples as resampling the whole file at once (StreamResampler is exact across
+    blocks), but memory stays the output plus a block: reading a 2 h file whole in float64
+    for ``resample_poly`` took about 6x the output.
+    """
+    stream = StreamResampler(sf.samplerate, sr)
+    out = np.empty(-(-sf.frames * stream.up // stream.down), dtype=np.float32)
+    filled = 0
+    for block in sf.blocks(blocksize=READ_BLOCK_FRAMES, dtype='float32', always_2d=True):
+        part = stream.push(block.mean(axis=1) if block.shape[1] > 1 else block[:, 0])
+        out[filled:filled + len(part)] = part
+        filled += len(part)
+    tail = stream.flush()
+    out[filled:filled + len(tail)] = tail
+    return out[:filled + len(tail)]
 
 
 def _undecodable(path: str, exc: Exception) -> AudioError:
@@ -204,7 +226,7 @@ def check_speech(y: np.ndarray, sr: int, *, min_duration_s: float = MIN_SPEECH_S
     if y.ndim != 1:
         raise AudioError(f'audio must be mono [shape=(n_samples,)], got shape {y.shape}; '
                          'load it with load_audio, which mixes channels down')
-    bad = int(np.count_nonzero(~np.isfinite(y)))
+    bad = len(y) - int(np.count_nonzero(np.isfinite(y)))
     if bad:
         raise AudioError(f'audio has {bad} NaN or infinite samples (first at sample '
                          f'{int(np.argmax(~np.isfinite(y)))}); re-export the file, or '
@@ -216,16 +238,33 @@ def check_speech(y: np.ndarray, sr: int, *, min_duration_s: float = MIN_SPEECH_S
         why = ' (one prosody analysis window)' if min_duration_s == MIN_SPEECH_S else ''
         raise AudioError(f'audio is {what}; give at least {min_duration_s:g} s of '
                          f'speech{why}')
-    rms = float(np.sqrt(np.mean(np.square(y, dtype=np.float64))))
+    rms = _rms(y)
     level = 20 * np.log10(rms) if rms > 0 else -np.inf
     if level < SILENCE_DBFS:
         raise AudioError(f'audio is silent: RMS {level:.1f} dBFS is below {SILENCE_DBFS} '
                          'dBFS; check the microphone or the file (is it the right one?)')
-    clipped = float(np.mean(np.abs(y) >= CLIP_LEVEL))
+    clipped = _clipped_fraction(y)
     if clipped > CLIP_FRACTION:
         warnings.warn(f'{100 * clipped:.2f}% of the samples are at full scale: the '
                       'recording is clipped, pitch and intensity will be distorted; '
                       'record with a lower input gain', stacklevel=2)
+
+
+def _blocks(y: np.ndarray):
+    """Yield consecutive slices of y of READ_BLOCK_FRAMES samples (bounded temporaries)."""
+    for lo in range(0, len(y), READ_BLOCK_FRAMES):
+        yield y[lo:lo + READ_BLOCK_FRAMES]
+
+
+def _rms(y: np.ndarray) -> float:
+    """Root mean square of y, summed in float64 block by block (no full-length copy)."""
+    total = sum(float(np.dot(b, b)) for b in (np.asarray(c, np.float64) for c in _blocks(y)))
+    return math.sqrt(total / len(y))
+
+
+def _clipped_fraction(y: np.ndarray) -> float:
+    """Fraction of samples at full scale (abs(y) >= CLIP_LEVEL), block by block."""
+    return sum(int(np.count_nonzero(np.abs(b) >= CLIP_LEVEL)) for b in _blocks(y)) / len(y)
 
 
 def load_speech(path, *, sr: int = WORKING_SR,

@@ -60,6 +60,8 @@ TOPICS = {'/joint_states': 'sensor_msgs/msg/JointState', '/tf': 'tf2_msgs/msg/TF
           '/audio_info': 'audio_common_msgs/msg/AudioInfo'}
 #: Topics published once and latched (transient-local durability).
 LATCHED = frozenset({'/tf_static', '/robot_description', '/audio_info'})
+#: Joint-state samples whose messages are built and written together (bounded memory).
+WINDOW_SAMPLES = 500
 #: Raw PCM format of the /audio chunks (a name of audio_io.PCM_FORMATS).
 SAMPLE_FORMAT = 'S16LE'
 
@@ -205,35 +207,65 @@ def export_bag(out_dir, trajectory: Trajectory, audio, *, urdf_path, rate_hz: fl
     store = typestore()
     make = _Messages(store)
     ns = start + np.rint(times * 1e9).astype(np.int64)
-    msgs = []  # (timestamp, topic, message)
     moving = set(model.joint_names)
-    tfs = joint_transforms(model, q)
-    fixed = [(j.parent, j.child, m[0]) for j, m in tfs if j.name not in moving]
-    msgs += [(start, '/robot_description', make.t['std_msgs/msg/String'](data=urdf_text)),
-             (start, '/audio_info', make.audio_info(sr))]
-    if fixed:
-        msgs.append((start, '/tf_static', make.tf(start, fixed)))
-    dyn = [(j, m) for j, m in tfs if j.name in moving]
-    for i in range(n):
-        msgs.append((int(ns[i]), '/joint_states',
-                     make.joint_state(int(ns[i]), model.joint_names, q[i], vel[i])))
-        if dyn:
-            msgs.append((int(ns[i]), '/tf',
-                         make.tf(int(ns[i]), [(j.parent, j.child, m[i]) for j, m in dyn])))
-    pcm = np.rint(np.clip(y, -1.0, 1.0) * 32767).astype(np.int16)
-    step = max(1, int(round(chunk_s * sr)))
-    for k in range(math.ceil(len(pcm) / step)):
-        t_ns = start + int(round(k * step / sr * 1e9))
-        msgs.append((t_ns, '/audio', make.audio(t_ns, pcm[k * step:(k + 1) * step])))
-    msgs.sort(key=lambda m: m[0])
+    fixed = [(j.parent, j.child, m[0]) for j, m in joint_transforms(model, q[:1])
+             if j.name not in moving]
+    audio_ns, pcm_chunks = _audio_chunks(y, sr, chunk_s, start)
+    count = 0
     with Writer(out_dir, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         conns = {topic: writer.add_connection(topic, msgtype, typestore=store,
                                               offered_qos_profiles=[_qos(topic in LATCHED)])
                  for topic, msgtype in TOPICS.items() if topic != '/tf_static' or fixed}
-        for t_ns, topic, msg in msgs:
-            writer.write(conns[topic], t_ns, store.serialize_cdr(msg, TOPICS[topic]))
-    logger.info('wrote %d messages over %.2f s to %s', len(msgs), duration_s, out_dir)
+        latched = [(start, '/robot_description', make.t['std_msgs/msg/String'](data=urdf_text)),
+                   (start, '/audio_info', make.audio_info(sr))]
+        if fixed:
+            latched.append((start, '/tf_static', make.tf(start, fixed)))
+        for msgs in _windows(latched, ns, audio_ns, WINDOW_SAMPLES, make, model, q, vel,
+                             pcm_chunks, moving):
+            for t_ns, topic, msg in msgs:
+                writer.write(conns[topic], t_ns, store.serialize_cdr(msg, TOPICS[topic]))
+            count += len(msgs)
+    logger.info('wrote %d messages over %.2f s to %s', count, duration_s, out_dir)
     return out_dir
+
+
+def _audio_chunks(y: np.ndarray, sr: int, chunk_s: float, start: int):
+    """Return the /audio chunks' stamps [ns] and a function giving chunk k as int16 PCM."""
+    step = max(1, int(round(chunk_s * sr)))
+    stamps = np.array([start + int(round(k * step / sr * 1e9))
+                       for k in range(math.ceil(len(y) / step))], dtype=np.int64)
+
+    def chunk(k: int) -> np.ndarray:
+        return np.rint(np.clip(y[k * step:(k + 1) * step], -1.0, 1.0) * 32767).astype(np.int16)
+    return stamps, chunk
+
+
+def _windows(first: list, ns: np.ndarray, audio_ns: np.ndarray, size: int, make, model, q,
+             vel, pcm_chunk, moving):
+    """Yield the time-ordered messages of consecutive windows of ``size`` joint samples.
+
+    Each window holds every message stamped before its last joint sample's successor, so
+    windows follow each other in time and only one window's messages, transforms and
+    forward kinematics are in memory at once (a 2 h bag built whole took over 7 GB).
+    """
+    a = 0
+    for lo in range(0, len(ns), size):
+        hi = min(lo + size, len(ns))
+        msgs = list(first) if lo == 0 else []
+        dyn = [(j, m) for j, m in joint_transforms(model, q[lo:hi]) if j.name in moving]
+        for i in range(lo, hi):
+            t = int(ns[i])
+            state = make.joint_state(t, model.joint_names, q[i], vel[i])
+            msgs.append((t, '/joint_states', state))
+            if dyn:
+                msgs.append((t, '/tf', make.tf(t, [(j.parent, j.child, m[i - lo])
+                                                   for j, m in dyn])))
+        b = len(audio_ns) if hi == len(ns) else int(np.searchsorted(audio_ns, ns[hi]))
+        msgs += [(int(audio_ns[k]), '/audio', make.audio(int(audio_ns[k]), pcm_chunk(k)))
+                 for k in range(a, b)]
+        a = b
+        msgs.sort(key=lambda m: m[0])
+        yield msgs
 
 
 # -- command line ---------------------------------------------------------------------------

@@ -175,13 +175,13 @@ def difference_function(y: np.ndarray, n_frames: int, *, tau_max: int,
 
     ``e_k(τ) = Σ_{j<W} (x[j] − x[j+τ])²`` with x the samples of frame k and W = win_length.
     """
-    y = np.asarray(y, dtype=np.float64)
+    y = np.asarray(y)      # each batch in float64, not a float64 copy of the whole utterance
     out = np.empty((n_frames, tau_max + 1))
     n_fft = _fft_length(frame_length, win_length, tau_max)
     blocks = frame_length == 2 * hop_length and win_length == hop_length
     for k0 in range(0, n_frames, _BATCH):
         k1 = min(n_frames, k0 + _BATCH)
-        seg = y[k0 * hop_length:(k1 - 1) * hop_length + frame_length]
+        seg = np.asarray(y[k0 * hop_length:(k1 - 1) * hop_length + frame_length], np.float64)
         out[k0:k1] = _difference_batch(seg, k1 - k0, tau_max, frame_length, hop_length,
                                        win_length, n_fft, blocks)
     return out
@@ -475,8 +475,9 @@ def yin(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ,
     diff = difference_function(y, n_frames, tau_max=tau_max, frame_length=frame_length,
                                hop_length=hop_length, win_length=win_length)
     window, window_ac = hann_window(frame_length)
+    y = y if y.dtype == np.float32 else np.asarray(y, np.float64)   # float32: no 8 B/sample copy
     f0, lag, conf, strength, voiced = _yin_decide(
-        diff, np.asarray(y, dtype=np.float64), hop_length, tau_min, float(threshold),
+        diff, y, hop_length, tau_min, float(threshold),
         float(voicing_threshold), float(silence_threshold), OCTAVE_COST, float(sr), window,
         window_ac, tau_max // 2 + 1, N_CANDIDATES, sr / fmax, sr / fmin,
         float(running_peak), PEAK_FLOOR)

@@ -105,7 +105,10 @@ def rhythm_envelope(y: np.ndarray, *, sr: int = WORKING_SR) -> tuple[np.ndarray,
     if y.ndim != 1:
         raise ParameterError(f'y must be mono [shape=(n_samples,)], got shape {y.shape}')
     stream = RhythmEnvelope(sr=sr)
-    return stream.push(y), stream.rate
+    # pushed in blocks (the stream is exact across pushes) so float64 temporaries stay a
+    # few MB; a last block shorter than one envelope step joins the one before it
+    edges = list(range(1 << 20, len(y) - stream._step, 1 << 20))
+    return np.concatenate([stream.push(b) for b in np.split(y, edges)]), stream.rate
 
 
 def rhythm_vector(envelope: np.ndarray, rate: float, start_s: float, end_s: float, *,

@@ -209,3 +209,24 @@ def test_export_bag_command(zeggs, tmp_path, model):
         msgs, _ = read_all(tmp_path / name)
         assert len(msgs['/joint_states']) == 40
         assert list(msgs['/joint_states'][0][1].name) == model.joint_names
+
+
+def test_long_bag_is_written_in_windows_in_time_order(model, tmp_path):
+    """A performance over several write windows: every message once, in time order."""
+    duration = 2.5 * bag_export.WINDOW_SAMPLES / 50
+    rng = np.random.default_rng(7)
+    y = (0.5 * rng.uniform(-1, 1, int(duration * SR))).astype(np.float32)
+    traj = wave_trajectory(model, duration)
+    path = bag_export.export_bag(tmp_path / 'long', traj, (y, SR), urdf_path=URDF,
+                                 rate_hz=50, start_ns=START)
+    with Reader(path) as reader:
+        stamps = [stamp for _, stamp, _ in reader.messages()]
+    assert stamps == sorted(stamps)
+    msgs, _ = read_all(path)
+    js = msgs['/joint_states']
+    assert len(js) == len(msgs['/tf']) == round(duration * 50)
+    pos = np.stack([m.position for _, m in js])
+    assert_allclose(pos, traj.sample((np.array([s for s, _ in js]) - START) / 1e9),
+                    atol=1e-12)
+    pcm = np.concatenate([m.audio.data for _, m in msgs['/audio']])
+    assert_allclose(pcm_to_float(pcm.tobytes(), 'S16LE', 1), y, atol=1 / 32767)
