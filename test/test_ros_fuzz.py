@@ -105,8 +105,11 @@ def test_prosody_node_survives_a_fuzz_and_labels_the_next_stream(rng, sentence_w
     from gesture_synth.nodes.ros_bridge import LATCHED_QOS, to_time_msg
     y, rate = soundfile.read(sentence_wav, dtype='int16')
     with ros_context() as ctx:
+        # the valid stream must not end on wall time when a loaded machine stalls this
+        # sender: end_idle_s (under lag_s, at most 10 s) far beyond any stall
         node = ProsodyNode(context=ctx, namespace=NS, parameter_overrides=[
-            Parameter('new_stream_gap_s', value=3.0), Parameter('warn_period_s', value=0.0)])
+            Parameter('new_stream_gap_s', value=3.0), Parameter('warn_period_s', value=0.0),
+            Parameter('lag_s', value=10.0), Parameter('end_idle_s', value=9.0)])
         probe = rclpy.create_node('fuzz_probe', context=ctx, namespace=NS)
         labels = []
         probe.create_subscription(Int32MultiArray, 'prosody_labels',
