@@ -17,7 +17,6 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>audio_common_msgs</exec_depend>
   <exec_depend>gesture_synth_interfaces</exec_depend>
-  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>dynamixel_sdk</exec_depend>
   <!-- started by launch/*.launch.py -->
   <exec_depend>launch</exec_depend>

@@ -32,7 +32,7 @@ import time
 
 import numpy as np
 
-from gesture_synth.hsmm import HSMM, IncrementalDecoder
+from gesture_synth.model.hsmm import HSMM, IncrementalDecoder
 
 HOUR = 144000
 D_MAX = 400

@@ -36,8 +36,8 @@ import numpy as np
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from gesture_synth.dynamixel.config import load_config  # noqa: E402
-from gesture_synth.dynamixel.driver import DynamixelArm  # noqa: E402
+from gesture_synth.robot.dynamixel.config import load_config  # noqa: E402
+from gesture_synth.robot.dynamixel.driver import DynamixelArm  # noqa: E402
 from gesture_synth.errors import DynamixelError  # noqa: E402
 
 YAML = REPO / 'config' / 'dynamixel.yaml'
@@ -83,7 +83,7 @@ def run(quick: bool) -> str:
     """Return the Markdown table of the cycle times (median, p99) and control rates."""
     n_cycles = 100 if quick else 1000
     config = load_config(YAML, latency_timer_ms=200.0, reping_period_s=1e9)
-    proc = subprocess.Popen([sys.executable, '-m', 'gesture_synth.dynamixel.emulator',
+    proc = subprocess.Popen([sys.executable, '-m', 'gesture_synth.robot.dynamixel.emulator',
                              '--config', str(YAML), '--time-scale', '1'],
                             stdout=subprocess.PIPE, text=True, cwd=str(REPO))
     try:

@@ -39,10 +39,10 @@ import time
 
 import numpy as np
 
-from gesture_synth.audio_io import load_audio
-from gesture_synth.pitch import yin
-from gesture_synth.prosody import extract_frames, prosody_features
-from gesture_synth.rhythm import rhythm_envelope
+from gesture_synth.audio.io import load_audio
+from gesture_synth.audio.pitch import yin
+from gesture_synth.audio.prosody import extract_frames, prosody_features
+from gesture_synth.audio.rhythm import rhythm_envelope
 from gesture_synth.timing import FRAME_LENGTH, HOP_LENGTH, WORKING_SR
 
 REPO = pathlib.Path(__file__).resolve().parents[1]

@@ -129,9 +129,9 @@ class Rig:
     def __init__(self, ctx, emu, logdir: pathlib.Path, domain: int):
         import rclpy
         import fuzz_messages as fz
-        from gesture_synth.dynamixel.config import load_config
-        from gesture_synth.kinematics import joint_limits
-        from gesture_synth.synthesizer import Synthesizer
+        from gesture_synth.robot.dynamixel.config import load_config
+        from gesture_synth.robot.kinematics import joint_limits
+        from gesture_synth.synthesis.synthesizer import Synthesizer
         self.ctx, self.emu, self.domain = ctx, emu, domain
         self.probe = rclpy.create_node('fuzz_probe', context=ctx)
         self.clock = self.probe.get_clock()
@@ -289,7 +289,7 @@ def answers_player(rig: Rig, rng: np.random.Generator) -> bool:
 def answers_dynamixel(rig: Rig, rng: np.random.Generator) -> bool:
     """Send a valid command: the emulator's elbow goal must get there."""
     from sensor_msgs.msg import JointState
-    from gesture_synth.dynamixel.driver import rad_to_tick
+    from gesture_synth.robot.dynamixel.driver import rad_to_tick
     elbow = rig.dxl.joint('left_elbow')
     goal = {'left_elbow': 1.2, 'right_shoulder_roll': 0.8}
     pub = rig.targets['dynamixel_node'].pubs['joint_states']
@@ -360,7 +360,7 @@ def joint_state_steps(rig: Rig) -> dict:
 
 def servo_goal_steps(rig: Rig) -> dict:
     """Count servo goals stepping over max_velocity x command period (or out of limits)."""
-    from gesture_synth.dynamixel.driver import rad_to_tick
+    from gesture_synth.robot.dynamixel.driver import rad_to_tick
     goals = over = out = 0
     worst = 0.0
     for j in rig.dxl.joints:
@@ -458,8 +458,8 @@ def run_fuzz(per_node: int, domain: int, logdir: pathlib.Path) -> List[str]:
     """Bring up the rig, fuzz it, check the answers, stop it; return the fuzz table."""
     import rclpy
     from rclpy.context import Context
-    from gesture_synth.dynamixel.emulator import Emulator, servos_from_config
-    from gesture_synth.dynamixel.config import load_config
+    from gesture_synth.robot.dynamixel.emulator import Emulator, servos_from_config
+    from gesture_synth.robot.dynamixel.config import load_config
     rng = np.random.default_rng(SEED)
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)

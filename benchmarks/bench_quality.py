@@ -14,7 +14,8 @@
 
 """Benchmark: does the motion follow the speech? 3-fold cross-validation on the ZEGGS take.
 
-Configurations, each trained per fold on the other two blocks (``gesture_synth.crossval``)
+Configurations, each trained per fold on the other two blocks
+(``gesture_synth.evaluation.crossval``)
 and scored on the held-out speech (mean ± sd over folds):
 
 - paper-faithful: ``TrainingSettings(emission_weight=1.0)`` and
@@ -39,9 +40,9 @@ import time
 
 import numpy as np
 
-from gesture_synth.crossval import cross_validate, synthesizer_options
-from gesture_synth.gesture_model import GestureModel
-from gesture_synth.training import Recording
+from gesture_synth.evaluation.crossval import cross_validate, synthesizer_options
+from gesture_synth.model.gesture_model import GestureModel
+from gesture_synth.model.training import Recording
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS',

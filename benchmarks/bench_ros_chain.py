@@ -23,7 +23,8 @@ speech + lag_s, so ready latency must stay below lag_s (*slack* = lag_s - ready 
 and when the arms first move after the speech starts: the timing windows the tests do not
 assert (a loaded machine makes them late; test_ros_chain checks correctness only).
 
-Peer, in the same run: the core alone (:class:`gesture_synth.live.LiveSynthesizer`, same 20 ms
+Peer, in the same run: the core alone (:class:`gesture_synth.synthesis.live.LiveSynthesizer`, same
+20 ms
 chunks, same lag budget), whose ready latency is the chunk's end plus its compute time.
 
 Usage: ``python benchmarks/bench_ros_chain.py [--quick]`` (needs the rclpy wheels and
@@ -168,9 +169,9 @@ def motion_timing(ticks: list, start: float, duration: float) -> dict:
 
 def measure_core(wav: pathlib.Path) -> np.ndarray:
     """Ready latency [s] of the core alone: chunk end (audio time) + compute time - t_first."""
-    from gesture_synth.audio_io import load_audio
-    from gesture_synth.live import LiveSynthesizer
-    from gesture_synth.synthesizer import Synthesizer
+    from gesture_synth.audio.io import load_audio
+    from gesture_synth.synthesis.live import LiveSynthesizer
+    from gesture_synth.synthesis.synthesizer import Synthesizer
     synth = Synthesizer.load(None, lag_s=LAG_S)
     y, _ = load_audio(wav)
     live, out = LiveSynthesizer(synth, LAG_S - 0.15), []

@@ -21,7 +21,7 @@ synthetic speaker (made on the fly, seed 99) in 25 ms chunks. Reported per lag:
   with offline Viterbi on the same (running-normalised) features;
 - duration KL and kinetic-energy RMSE (eq. 29) of the streamed motion against the real one,
   and whether it follows the speech (intensity–log KE r and KE in pauses ÷ in speech, from
-  :mod:`gesture_synth.metrics_follow`), beside the offline plan (the peer: unbounded lag,
+  :mod:`gesture_synth.evaluation.follow`), beside the offline plan (the peer: unbounded lag,
   exact decoding);
 - per-frame processing time (median, p99) of prosody (features + labeller), of decoding
   (HSMM + unit selection + smoothing) and of the whole chain, beside the offline
@@ -38,18 +38,18 @@ import time
 
 import numpy as np
 
-from gesture_synth import metrics
-from gesture_synth.audio_io import load_speech
-from gesture_synth.bvh import read_bvh
-from gesture_synth.corpus import make_corpus
-from gesture_synth.evaluation import load_held_out
-from gesture_synth.live import LiveSynthesizer, offline_twin
-from gesture_synth.metrics_follow import evaluate_follow
-from gesture_synth.motion import arm_motion
-from gesture_synth.synthesizer import Synthesizer
+from gesture_synth.evaluation import metrics
+from gesture_synth.audio.io import load_speech
+from gesture_synth.motion.bvh import read_bvh
+from gesture_synth.model.corpus import make_corpus
+from gesture_synth.evaluation.paper import load_held_out
+from gesture_synth.synthesis.live import LiveSynthesizer, offline_twin
+from gesture_synth.evaluation.follow import evaluate_follow
+from gesture_synth.motion.arm import arm_motion
+from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.timing import HOP_LENGTH, HOP_S, WORKING_SR
-from gesture_synth.trajectory import join_trajectories
-from gesture_synth.training import find_recordings
+from gesture_synth.motion.trajectory import join_trajectories
+from gesture_synth.model.training import find_recordings
 
 LAGS = (0.25, 0.5, 1.0, 2.0, 4.0)
 

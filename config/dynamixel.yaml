@@ -1,6 +1,6 @@
 # Dynamixel servo arms of the avatar: two 4-servo arms on one Protocol 2.0 bus.
 # ROS 2 parameter file of the `dynamixel_arms` lifecycle node; the ROS-free core
-# (gesture_synth.dynamixel.config.load_config) reads the same file.
+# (gesture_synth.robot.dynamixel.config.load_config) reads the same file.
 # Angles in radians (URDF joint angles), velocities in rad/s, times in seconds.
 # Per joint: id (bus ID), model (ROBOTIS name), offset (servo horn angle from its centre
 # at joint angle 0, rad), direction (+1/-1), gear_ratio (servo turns per joint turn),

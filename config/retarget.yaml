@@ -1,5 +1,5 @@
 # Retargeting of the model's arm channels (BVH Euler angles, radians) to the avatar's URDF
-# joints; read by gesture_synth.retarget.Retargeter.from_yaml. See that module for the maths.
+# joints; read by gesture_synth.robot.retarget.Retargeter.from_yaml (see it for the maths).
 
 # URDF whose joint limits clamp the result (relative to this file's package share, or
 # absolute). The nodes pass their own `urdf` parameter instead.

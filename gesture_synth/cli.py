@@ -26,7 +26,7 @@ import logging
 import sys
 import warnings
 
-from .errors import GestureSynthError
+from gesture_synth.errors import GestureSynthError
 
 #: subcommand -> (module, function, one-line help). The function takes the parsed args.
 COMMANDS = {
@@ -57,7 +57,7 @@ COMMANDS = {
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser with every subcommand's options."""
-    from . import commands
+    from gesture_synth import commands
     parser = argparse.ArgumentParser(prog='gesture-synth', description=__doc__.splitlines()[0])
     parser.add_argument('-v', '--verbose', action='store_true', help='log progress details')
     sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')

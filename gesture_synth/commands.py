@@ -26,7 +26,7 @@ import sys
 # -- features ---------------------------------------------------------------------------
 def args_features(p) -> None:
     """Options of ``gesture-synth features``."""
-    from .pitch import FMAX_HZ, FMIN_HZ
+    from gesture_synth.audio.pitch import FMAX_HZ, FMIN_HZ
     p.add_argument('audio', help='speech file (WAV or FLAC, any rate, mono or stereo)')
     p.add_argument('-o', '--output', default='-', help='CSV file (default: standard output)')
     p.add_argument('--fmin', type=float, default=FMIN_HZ, help='lowest pitch [Hz]')
@@ -37,9 +37,9 @@ def args_features(p) -> None:
 
 def cmd_features(args) -> int:
     """Write one CSV row per 25 ms frame: time_s, intensity, f0_hz, confidence, ..."""
-    from .audio_io import load_speech
-    from .output_files import atomic_outputs
-    from .prosody import extract_frames, prosody_features, write_features_csv
+    from gesture_synth.audio.io import load_speech
+    from gesture_synth.outputs.atomic import atomic_outputs
+    from gesture_synth.audio.prosody import extract_frames, prosody_features, write_features_csv
     with atomic_outputs(args.output) as (out,):
         y, sr = load_speech(args.audio)
         frames = extract_frames(y, sr=sr, fmin=args.fmin, fmax=args.fmax)
@@ -51,27 +51,27 @@ def cmd_features(args) -> int:
 # -- make-corpus ------------------------------------------------------------------------
 def args_make_corpus(p) -> None:
     """Options of ``gesture-synth make-corpus``."""
-    from .corpus import add_arguments
+    from gesture_synth.model.corpus import add_arguments
     add_arguments(p)
 
 
 def cmd_make_corpus(args) -> int:
     """Make the synthetic speaker's recordings."""
-    from .corpus import main
+    from gesture_synth.model.corpus import main
     return main(args)
 
 
 # -- measure-speaker --------------------------------------------------------------------
 def args_measure_speaker(p) -> None:
     """Options of ``gesture-synth measure-speaker``."""
-    from .speaker_stats import add_arguments
+    from gesture_synth.model.speaker_stats import add_arguments
     add_arguments(p)
 
 
 def cmd_measure_speaker(args) -> int:
     """Measure the gesture statistics of speech + motion pairs into a YAML file."""
-    from .output_files import check_target
-    from .speaker_stats import main
+    from gesture_synth.outputs.atomic import check_target
+    from gesture_synth.model.speaker_stats import main
     check_target(args.output)
     return main(args)
 
@@ -105,10 +105,10 @@ def args_train(p) -> None:
 
 def cmd_train(args) -> int:
     """Train a model, print its summary and write the Fig. 5-like duration plot."""
-    from .errors import ParameterError
-    from .output_files import atomic_outputs
-    from .plots import duration_histograms
-    from .training import default_settings, find_recordings, Recording, train
+    from gesture_synth.errors import ParameterError
+    from gesture_synth.outputs.atomic import atomic_outputs
+    from gesture_synth.outputs.plots import duration_histograms
+    from gesture_synth.model.training import default_settings, find_recordings, Recording, train
     if args.folder:
         recordings = find_recordings(args.folder)
     else:
@@ -158,9 +158,9 @@ def args_synthesize(p) -> None:
 
 def cmd_synthesize(args) -> int:
     """Synthesize arm motion for a speech file and write it."""
-    from .errors import ParameterError
-    from .output_files import atomic_outputs
-    from . import outputs
+    from gesture_synth.errors import ParameterError
+    from gesture_synth.outputs.atomic import atomic_outputs
+    from gesture_synth.outputs import files as outputs
     if not (args.output or args.csv or args.npz):
         raise ParameterError('Say where to write the motion: -o out.bvh, --csv, or --npz.')
     with atomic_outputs(args.output, args.csv, args.npz) as (bvh, csv, npz):
@@ -207,14 +207,14 @@ def args_evaluate(p) -> None:
 
 def cmd_evaluate(args) -> int:
     """HSMM synthesis vs baseline vs real motion on held-out pairs (table + PNG)."""
-    from .errors import ParameterError
+    from gesture_synth.errors import ParameterError
     if args.folds is not None:
-        from .crossval import main_crossval
+        from gesture_synth.evaluation.crossval import main_crossval
         return main_crossval(args)
     if args.training or args.synth:
         raise ParameterError('--training and --synth only apply with --folds K '
                              '(evaluate --folds K DIR --synth NAME=VALUE).')
-    from .evaluation import main_evaluate
+    from gesture_synth.evaluation.paper import main_evaluate
     return main_evaluate(args)
 
 
@@ -233,32 +233,32 @@ def args_tune(p) -> None:
 
 def cmd_tune(args) -> int:
     """Sweep (α, β) on held-out pairs and draw Fig. 6-like maps."""
-    from .evaluation import main_tune
+    from gesture_synth.evaluation.paper import main_tune
     return main_tune(args)
 
 
 # -- render / export-bag -----------------------------------------------------------------
 def args_render(p) -> None:
     """Options of ``gesture-synth render``."""
-    from .render import add_render_arguments
+    from gesture_synth.outputs.video import add_render_arguments
     add_render_arguments(p)
 
 
 def cmd_render(args) -> int:
     """Render the avatar with the synthesized (and optionally real and baseline) motion."""
-    from .render import main_render
+    from gesture_synth.outputs.video import main_render
     return main_render(args)
 
 
 def args_export_bag(p) -> None:
     """Options of ``gesture-synth export-bag``."""
-    from .bag_export import add_export_bag_arguments
+    from gesture_synth.outputs.bag import add_export_bag_arguments
     add_export_bag_arguments(p)
 
 
 def cmd_export_bag(args) -> int:
     """Write joint states, TF, robot description and audio as a rosbag2."""
-    from .bag_export import main_export_bag
+    from gesture_synth.outputs.bag import main_export_bag
     return main_export_bag(args)
 
 
@@ -273,21 +273,21 @@ def args_dxl_emulator(p) -> None:
 
 def cmd_dxl_emulator(args) -> int:
     """Serve emulated servos on a pseudo-terminal until Ctrl-C."""
-    from .dynamixel.emulator import main_emulator
+    from gesture_synth.robot.dynamixel.emulator import main_emulator
     return main_emulator(args)
 
 
 # -- say --------------------------------------------------------------------------------
 def args_say(p) -> None:
     """Options of ``gesture-synth say``."""
-    from .say import add_arguments
+    from gesture_synth.say import add_arguments
     add_arguments(p)
 
 
 def cmd_say(args) -> int:
     """Speak texts (or take another TTS's WAVs) and write them with gestures."""
-    from .output_files import check_target
-    from .say import main
+    from gesture_synth.outputs.atomic import check_target
+    from gesture_synth.say import main
     for path in (args.output, args.bvh, args.csv, args.audio_out):
         if path:
             check_target(path)     # refused before the speech is made, not after

@@ -14,10 +14,10 @@
 
 """``gesture-synth say``: text (or another TTS's WAV) in, speech with arm gestures out.
 
-Each text is spoken by the TTS front end (:mod:`gesture_synth.tts`, espeak-ng by default),
-planned whole (:class:`gesture_synth.utterances.UtterancePlanner`) and put on an
-:class:`~gesture_synth.utterances.UtteranceQueue` one after the other, with rest between;
-the timeline is then written as a video with the sound (:func:`gesture_synth.render.
+Each text is spoken by the TTS front end (:mod:`gesture_synth.audio.tts`, espeak-ng by default),
+planned whole (:class:`gesture_synth.synthesis.utterances.UtterancePlanner`) and put on an
+:class:`~gesture_synth.synthesis.utterances.UtteranceQueue` one after the other, with rest between;
+the timeline is then written as a video with the sound (:func:`gesture_synth.outputs.video.
 render_video`), as BVH on the model's skeleton, as CSV of the robot's joint angles, and as
 the WAV of the speech. Audio and motion of each utterance start at the same instant.
 """
@@ -27,9 +27,9 @@ import pathlib
 
 import numpy as np
 
-from .errors import ParameterError
-from .timing import HOP_S
-from .trajectory import Trajectory
+from gesture_synth.errors import ParameterError
+from gesture_synth.timing import HOP_S
+from gesture_synth.motion.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 
@@ -67,7 +67,7 @@ def add_arguments(p) -> None:
 
 def speak_all(args) -> list:
     """Return the Speech of every text (TTS) and every --wav, in order."""
-    from .tts import load_wav, make_engine
+    from gesture_synth.audio.tts import load_wav, make_engine
     if not args.text and not args.wav:
         raise ParameterError('Nothing to say: give a text ("Hello, I am your robot.") or '
                              '--wav utterance.wav.')
@@ -81,7 +81,7 @@ def speak_all(args) -> list:
 
 def plan_timeline(speeches, planner, *, gap_s: float = 0.3, blend_s: float = 0.4):
     """Plan every utterance and queue them from time 0; return the queue."""
-    from .utterances import UtteranceQueue
+    from gesture_synth.synthesis.utterances import UtteranceQueue
     queue = UtteranceQueue(planner.joint_names, blend_s=blend_s, gap_s=gap_s, lead_s=0.0,
                            velocity=planner.velocity_limits())
     for speech in speeches:
@@ -118,7 +118,7 @@ def main(args) -> int:
     """Run ``gesture-synth say``."""
     if not (args.output or args.bvh or args.csv or args.audio_out):
         raise ParameterError('Say where to write it: -o out.mp4, --bvh, --csv or --audio-out.')
-    from .utterances import UtterancePlanner
+    from gesture_synth.synthesis.utterances import UtterancePlanner
     speeches = speak_all(args)
     planner = UtterancePlanner.load(args.model, urdf=args.urdf, retarget_config=args.retarget)
     queue = plan_timeline(speeches, planner, gap_s=args.gap, blend_s=args.blend)
@@ -131,16 +131,16 @@ def main(args) -> int:
         soundfile.write(args.audio_out, audio, rate, subtype='PCM_16')
         written.append(args.audio_out)
     if args.csv:
-        from .outputs import write_csv_file
+        from gesture_synth.outputs.files import write_csv_file
         written.append(write_csv_file(queue.render(0.0, end, planner.synth.fps), args.csv))
     if args.bvh:
-        from .outputs import SynthesisResult, write_bvh_file
+        from gesture_synth.outputs.files import SynthesisResult, write_bvh_file
         synth = planner.synth
         result = SynthesisResult(planned_timeline(queue, synth.fps), class_track(queue),
                                  synth.fps, end, synth)
         written.append(write_bvh_file(result, args.bvh))
     if args.output:
-        from .render import render_video
+        from gesture_synth.outputs.video import render_video
         motion = queue.render(0.0, end, max(args.fps, planner.synth.fps))
         written.append(render_video(
             [('speech + gestures', motion)], (audio, rate), args.output,

@@ -114,7 +114,7 @@ def sentence_wav(tmp_path_factory):
 @pytest.fixture(scope='session')
 def synthetic_corpus(tmp_path_factory):
     """Return the folder of an 8-minute synthetic speaker (seed 7) with its truth."""
-    from gesture_synth.corpus import make_corpus
+    from gesture_synth.model.corpus import make_corpus
     out = tmp_path_factory.mktemp('corpus')
     make_corpus(out, minutes=8, seed=7, progress=False)
     return out
@@ -123,7 +123,7 @@ def synthetic_corpus(tmp_path_factory):
 @pytest.fixture(scope='session')
 def synthetic_model(synthetic_corpus, tmp_path_factory):
     """Return (model path, report, held-out recording) trained on all but the last take."""
-    from gesture_synth.training import find_recordings, train, TrainingSettings
+    from gesture_synth.model.training import find_recordings, train, TrainingSettings
     recordings = find_recordings(synthetic_corpus)
     model, report = train(recordings[:-1], TrainingSettings(seed=0), progress=False)
     path = model.save(tmp_path_factory.mktemp('model') / 'synthetic.npz')

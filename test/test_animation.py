@@ -18,11 +18,11 @@
 import numpy as np
 import pytest
 
-from gesture_synth.animation import blend_weights, TrajectoryBuilder, warp_phrase
-from gesture_synth.baseline import baseline_trajectory
-from gesture_synth.pool import GesturePool
-from gesture_synth.trajectory import join_trajectories
-from gesture_synth.unit_selection import PhraseRequest, select_units
+from gesture_synth.synthesis.animation import blend_weights, TrajectoryBuilder, warp_phrase
+from gesture_synth.synthesis.baseline import baseline_trajectory
+from gesture_synth.model.pool import GesturePool
+from gesture_synth.motion.trajectory import join_trajectories
+from gesture_synth.synthesis.unit_selection import PhraseRequest, select_units
 
 
 def smooth_pool(rng, n_phrases=12, n_channels=4):

@@ -23,7 +23,7 @@ from numpy.testing import assert_allclose
 
 from conftest import espeak
 from gesture_synth import cli
-from gesture_synth.audio_io import (PCM_FORMATS, check_speech, load_audio, load_speech,
+from gesture_synth.audio.io import (PCM_FORMATS, check_speech, load_audio, load_speech,
                                     pcm_to_float)
 from gesture_synth.errors import AudioError
 

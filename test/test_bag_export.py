@@ -22,11 +22,11 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from conftest import require
-from gesture_synth import bag_export
-from gesture_synth.audio_io import pcm_to_float
+from gesture_synth.outputs import bag as bag_export
+from gesture_synth.audio.io import pcm_to_float
 from gesture_synth.errors import ParameterError
-from gesture_synth.kinematics import forward_kinematics, load_urdf
-from gesture_synth.trajectory import Trajectory
+from gesture_synth.robot.kinematics import forward_kinematics, load_urdf
+from gesture_synth.motion.trajectory import Trajectory
 
 rosbags = require('rosbags', 'pip install -e ".[bag]"')
 from rosbags.interfaces import QosDurability  # noqa: E402
@@ -161,10 +161,10 @@ def test_audio_chunks_cover_the_samples(bag):
 
 
 def test_zeggs_motion_exports(model, zeggs, tmp_path):
-    from gesture_synth.audio_io import load_speech
-    from gesture_synth.bvh import read_bvh
-    from gesture_synth.motion import arm_motion
-    from gesture_synth.retarget import Retargeter
+    from gesture_synth.audio.io import load_speech
+    from gesture_synth.motion.bvh import read_bvh
+    from gesture_synth.motion.arm import arm_motion
+    from gesture_synth.robot.retarget import Retargeter
     retarget = Retargeter.from_yaml(REPO / 'config' / 'retarget.yaml', URDF)
     traj = retarget.apply(arm_motion(read_bvh(zeggs['bvh'])).to_trajectory())
     y, sr = load_speech(zeggs['wav'])

@@ -16,8 +16,8 @@
 
 import numpy as np
 
-from gesture_synth.beat_alignment import (align_strokes, beat_anchors, MAX_RATE,
-                                          motion_beats, prosodic_peaks)
+from gesture_synth.synthesis.beat_alignment import (align_strokes, beat_anchors, MAX_RATE,
+                                                    motion_beats, prosodic_peaks)
 
 FPS, HOP = 30.0, 0.025
 

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
 import pytest
 
-from gesture_synth.bvh import Bvh, BvhJoint, format_bvh, parse_bvh, read_bvh, write_bvh
+from gesture_synth.motion.bvh import Bvh, BvhJoint, format_bvh, parse_bvh, read_bvh, write_bvh
 from gesture_synth.errors import MotionError
 
 

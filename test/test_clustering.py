@@ -23,10 +23,10 @@ from numpy.testing import assert_allclose, assert_array_equal
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from gesture_synth._branch_kernels import _backward_log, _forward, _forward_backward
-from gesture_synth.branch_hmm import initial_transmat, split_transmat, topology_mask
-from gesture_synth.clustering import (GESTURE_BRANCHES, GESTURE_STATES, ParallelBranchHMM,
-                                      PROSODY_BRANCHES, PROSODY_STATES)
+from gesture_synth.model._branch_kernels import _backward_log, _forward, _forward_backward
+from gesture_synth.model.branch_hmm import initial_transmat, split_transmat, topology_mask
+from gesture_synth.model.clustering import (GESTURE_BRANCHES, GESTURE_STATES, ParallelBranchHMM,
+                                            PROSODY_BRANCHES, PROSODY_STATES)
 from gesture_synth.errors import ModelFileError, ParameterError
 
 

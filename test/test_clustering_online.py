@@ -18,8 +18,8 @@ import numpy as np
 from numpy.testing import assert_array_equal
 import pytest
 
-from gesture_synth.clustering import ParallelBranchHMM
-from gesture_synth.clustering_online import OnlineLabeller
+from gesture_synth.model.clustering import ParallelBranchHMM
+from gesture_synth.model.clustering_online import OnlineLabeller
 from gesture_synth.errors import ParameterError
 
 

@@ -20,12 +20,13 @@ import pytest
 from scipy import stats
 from scipy.io import wavfile
 
-from gesture_synth import corpus, speaker_stats
-from gesture_synth.bvh import read_bvh
+from gesture_synth.model import corpus
+from gesture_synth.model import speaker_stats
+from gesture_synth.motion.bvh import read_bvh
 from gesture_synth.errors import AudioError, ParameterError
-from gesture_synth.labels_io import read_labels_csv, read_textgrid, spans_to_frames, \
+from gesture_synth.motion.labels_io import read_labels_csv, read_textgrid, spans_to_frames, \
     write_textgrid
-from gesture_synth.motion import arm_motion
+from gesture_synth.motion.arm import arm_motion
 from gesture_synth.timing import D_MAX_FRAMES, HOP_S
 
 

@@ -20,11 +20,11 @@ import numpy as np
 import pytest
 
 from gesture_synth import cli
-from gesture_synth.crossval import (cross_validate, METHOD_NAMES, METHODS, parse_assignments,
-                                    plan_folds)
+from gesture_synth.evaluation.crossval import (cross_validate, METHOD_NAMES, METHODS,
+                                               parse_assignments, plan_folds)
 from gesture_synth.errors import ParameterError
-from gesture_synth.model_file import SHIPPED_MODEL
-from gesture_synth.training import default_settings, find_recordings, Recording
+from gesture_synth.model.model_file import SHIPPED_MODEL
+from gesture_synth.model.training import default_settings, find_recordings, Recording
 
 #: Quick training for the synthetic-corpus run (the defaults are checked elsewhere).
 QUICK = {'mode': 'unsupervised', 'gesture_branches': 6, 'n_iter': 3}

@@ -22,10 +22,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from gesture_synth.dynamixel import control_table as ct
-from gesture_synth.dynamixel.config import config_from_params, load_config
-from gesture_synth.dynamixel.driver import DynamixelArm, rad_to_tick, tick_to_rad
-from gesture_synth.dynamixel.emulator import Emulator, servos_from_config
+from gesture_synth.robot.dynamixel import control_table as ct
+from gesture_synth.robot.dynamixel.config import config_from_params, load_config
+from gesture_synth.robot.dynamixel.driver import DynamixelArm, rad_to_tick, tick_to_rad
+from gesture_synth.robot.dynamixel.emulator import Emulator, servos_from_config
 from gesture_synth.errors import DynamixelError, ParameterError
 
 YAML = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'dynamixel.yaml'
@@ -221,7 +221,7 @@ def test_model_mismatch_is_logged_and_the_real_model_used(config, caplog):
 
 # -- configuration ---------------------------------------------------------------------------
 def test_yaml_names_the_avatar_joints(config):
-    from gesture_synth.dynamixel.config import JOINT_NAMES
+    from gesture_synth.robot.dynamixel.config import JOINT_NAMES
     assert config.names == JOINT_NAMES
     assert [j.dxl_id for j in config.joints] == list(range(1, 9))
 

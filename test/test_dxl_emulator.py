@@ -23,9 +23,9 @@ import time
 import dynamixel_sdk as sdk
 import pytest
 
-from gesture_synth.dynamixel import control_table as ct
-from gesture_synth.dynamixel import protocol as p
-from gesture_synth.dynamixel.emulator import Emulator
+from gesture_synth.robot.dynamixel import control_table as ct
+from gesture_synth.robot.dynamixel import protocol as p
+from gesture_synth.robot.dynamixel.emulator import Emulator
 from gesture_synth.errors import ParameterError
 
 SERVOS = {1: 'XM430-W350', 2: 'MX-64', 3: 'XL-320', 4: 'XL430-W250'}
@@ -216,7 +216,7 @@ def test_bad_construction():
 
 
 def test_cli_prints_the_device_and_stops_on_sigint():
-    proc = subprocess.Popen([sys.executable, '-m', 'gesture_synth.dynamixel.emulator',
+    proc = subprocess.Popen([sys.executable, '-m', 'gesture_synth.robot.dynamixel.emulator',
                              '--config', 'config/dynamixel.yaml'], stdout=subprocess.PIPE,
                             text=True, cwd=os.path.dirname(os.path.dirname(__file__)))
     try:

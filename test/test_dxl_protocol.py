@@ -17,7 +17,7 @@
 import pytest
 from dynamixel_sdk import Protocol2PacketHandler
 
-from gesture_synth.dynamixel import protocol as p
+from gesture_synth.robot.dynamixel import protocol as p
 
 # (id, instruction, params, wire bytes) from the Protocol 2.0 e-manual's examples
 EMANUAL = [

@@ -26,11 +26,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from gesture_synth.dynamixel.config import load_config
-from gesture_synth.dynamixel.driver import ArmState, DynamixelArm, rad_to_tick
-from gesture_synth.dynamixel.emulator import Emulator, servos_from_config
-from gesture_synth.dynamixel.safety import (ArmSupervisor, SafetyFilter, Watchdog,
-                                            decode_hardware_error, merge_limits, step_toward)
+from gesture_synth.robot.dynamixel.config import load_config
+from gesture_synth.robot.dynamixel.driver import ArmState, DynamixelArm, rad_to_tick
+from gesture_synth.robot.dynamixel.emulator import Emulator, servos_from_config
+from gesture_synth.robot.dynamixel.safety import (ArmSupervisor, SafetyFilter, Watchdog,
+                                                  decode_hardware_error, merge_limits,
+                                                  step_toward)
 from gesture_synth.errors import DynamixelError, ParameterError
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -310,9 +311,9 @@ def test_torque_off_on_shutdown(bus_rig):
 
 SIGINT_SCRIPT = '''
 import sys
-from gesture_synth.dynamixel.config import load_config
-from gesture_synth.dynamixel.driver import DynamixelArm
-from gesture_synth.dynamixel.safety import ArmSupervisor
+from gesture_synth.robot.dynamixel.config import load_config
+from gesture_synth.robot.dynamixel.driver import DynamixelArm
+from gesture_synth.robot.dynamixel.safety import ArmSupervisor
 cfg = load_config(sys.argv[1], port=sys.argv[2], latency_timer_ms=100.0, rest_velocity=4.0,
                   watchdog_s=600.0)
 arm = DynamixelArm(cfg).open()

@@ -20,9 +20,9 @@ import pytest
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from gesture_synth.dynamixel.config import load_config
-from gesture_synth.dynamixel.driver import rad_to_tick
-from gesture_synth.dynamixel.emulator import Emulator, servos_from_config
+from gesture_synth.robot.dynamixel.config import load_config
+from gesture_synth.robot.dynamixel.driver import rad_to_tick
+from gesture_synth.robot.dynamixel.emulator import Emulator, servos_from_config
 from rosutil import ros_context, Spinner
 
 pytestmark = pytest.mark.ros

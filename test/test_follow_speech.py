@@ -14,7 +14,7 @@
 
 """A model of the real ZEGGS speaker, trained with the CLI's defaults, follows speech.
 
-Scored with :mod:`gesture_synth.metrics_follow` (written apart from the synthesis code):
+Scored with :mod:`gesture_synth.evaluation.follow` (written apart from the synthesis code):
 decoding the training speech gives the speaker's own phrases, and on speech the model never
 heard (espeak-ng voices in four languages, with pauses between the sentences) the arms rest
 in the pauses and the motion energy follows the speech, above the time-reversed-audio
@@ -26,10 +26,10 @@ import pytest
 import soundfile
 from scipy.stats import ks_2samp
 
-from gesture_synth.metrics_follow import evaluate_follow
-from gesture_synth.synthesizer import Synthesizer
+from gesture_synth.evaluation.follow import evaluate_follow
+from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.timing import HOP_S
-from gesture_synth.training import Recording, train, TrainingSettings
+from gesture_synth.model.training import Recording, train, TrainingSettings
 
 from conftest import speech_with_pauses
 

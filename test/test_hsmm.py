@@ -22,7 +22,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from gesture_synth.errors import DecodingError, ParameterError
-from gesture_synth.hsmm import HSMM
+from gesture_synth.model.hsmm import HSMM
 
 
 def random_model(rng, m, k, d, sparsity=0.0, emission_weight=1.0):

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from gesture_synth.errors import DecodingError, ParameterError
-from gesture_synth.hsmm import HSMM, IncrementalDecoder
+from gesture_synth.model.hsmm import HSMM, IncrementalDecoder
 from test_hsmm import brute_force, random_model
 
 

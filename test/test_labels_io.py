@@ -19,8 +19,8 @@ from numpy.testing import assert_array_equal
 import pytest
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.labels_io import (Span, read_labels, read_labels_csv, read_textgrid,
-                                     spans_to_frames, write_labels_csv, write_textgrid)
+from gesture_synth.motion.labels_io import (Span, read_labels, read_labels_csv, read_textgrid,
+                                            spans_to_frames, write_labels_csv, write_textgrid)
 
 SPANS = [Span('rest', 0.0, 1.5), Span('left', 1.5, 3.275), Span('say "hi", ok', 3.275, 4.0)]
 

@@ -301,7 +301,7 @@ def test_parameter_file_names_every_gesture_synth_node():
 def test_rviz_config_shows_the_avatar():
     rviz = yaml.safe_load((REPO / 'urdf' / 'avatar.rviz').read_text())
     manager = rviz['Visualization Manager']
-    from gesture_synth.kinematics import load_urdf
+    from gesture_synth.robot.kinematics import load_urdf
     assert manager['Global Options']['Fixed Frame'] == load_urdf(
         str(REPO / 'urdf' / 'avatar.urdf')).root
     displays = {d['Class']: d for d in manager['Displays']}

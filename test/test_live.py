@@ -19,13 +19,14 @@ import os
 import numpy as np
 import pytest
 
-from gesture_synth.animation import TrajectoryBuilder
-from gesture_synth.audio_io import load_speech
+from gesture_synth.synthesis.animation import TrajectoryBuilder
+from gesture_synth.audio.io import load_speech
 from gesture_synth.errors import ParameterError
-from gesture_synth.live import expected_durations, LiveSynthesizer, offline_twin, split_lag
-from gesture_synth.synthesizer import Synthesizer
+from gesture_synth.synthesis.live import (expected_durations, LiveSynthesizer, offline_twin,
+                                          split_lag)
+from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.timing import WORKING_SR
-from gesture_synth.trajectory import join_trajectories
+from gesture_synth.motion.trajectory import join_trajectories
 
 
 @pytest.fixture(scope='module')

@@ -19,7 +19,7 @@ import scipy.linalg
 from numpy.testing import assert_allclose, assert_array_equal
 import pytest
 
-from gesture_synth import metrics
+from gesture_synth.evaluation import metrics
 from gesture_synth.errors import ParameterError
 
 FPS = 30.0
@@ -183,7 +183,7 @@ def test_cca_matches_the_generalized_eigenproblem(rng):
 
 
 def test_top_eigenvalue_matches_scipy_eigh(rng):
-    from gesture_synth.metrics_correlation import _top_eigenvalue
+    from gesture_synth.evaluation.correlation import _top_eigenvalue
     cases = []
     for p in range(1, 9):
         a = rng.normal(size=(p, p + 2))

@@ -18,8 +18,8 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 
-from gesture_synth import metrics
-from gesture_synth import metrics_follow as mf
+from gesture_synth.evaluation import metrics
+from gesture_synth.evaluation import follow as mf
 from gesture_synth.errors import ParameterError
 
 SR = 16000

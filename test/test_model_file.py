@@ -22,8 +22,8 @@ import numpy as np
 import pytest
 
 from gesture_synth.errors import ModelFileError
-from gesture_synth.model_file import (FORMAT_VERSION, load_model_file, ModelFile,
-                                      save_model_file)
+from gesture_synth.model.model_file import (FORMAT_VERSION, load_model_file, ModelFile,
+                                            save_model_file)
 
 
 def tiny_model():
@@ -124,7 +124,7 @@ def test_header_claiming_a_huge_array_is_refused(tmp_path):
 
 def test_zip_bomb_is_refused(tmp_path):
     """A small file inflating past MAX_MODEL_BYTES is refused before it is inflated."""
-    from gesture_synth.model_file import MAX_MODEL_BYTES
+    from gesture_synth.model.model_file import MAX_MODEL_BYTES
     path = tmp_path / 'bomb.npz'
     zeros = bytes(1 << 22)
     with zipfile.ZipFile(path, 'w', compression=zipfile.ZIP_DEFLATED) as zf:

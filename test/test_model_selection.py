@@ -17,12 +17,12 @@
 import numpy as np
 import pytest
 
-from gesture_synth.clustering import ParallelBranchHMM
+from gesture_synth.model.clustering import ParallelBranchHMM
 from gesture_synth.errors import ParameterError
-from gesture_synth.hsmm import HSMM
-from gesture_synth.model_selection import (choose_emission_weight, choose_gesture_classes,
-                                           decoded_phrase_count, split_takes, WEIGHT_GRID,
-                                           with_weight)
+from gesture_synth.model.hsmm import HSMM
+from gesture_synth.model.model_selection import (choose_emission_weight, choose_gesture_classes,
+                                                 decoded_phrase_count, split_takes, WEIGHT_GRID,
+                                                 with_weight)
 
 
 def sampled(rng, n_utt=6, n_seg=12):

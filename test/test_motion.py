@@ -18,10 +18,10 @@ import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
 import pytest
 
-from gesture_synth.bvh import Bvh, BvhJoint, read_bvh
+from gesture_synth.motion.bvh import Bvh, BvhJoint, read_bvh
 from gesture_synth.errors import MotionError, ParameterError
-from gesture_synth.motion import (DEFAULT_ARM_JOINTS, ArmMotion, apply_arm_motion, arm_motion,
-                                  gesture_features)
+from gesture_synth.motion.arm import (DEFAULT_ARM_JOINTS, ArmMotion, apply_arm_motion, arm_motion,
+                                      gesture_features)
 
 POS = ('Xposition', 'Yposition', 'Zposition')
 

@@ -19,10 +19,10 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from conftest import espeak, require
-from gesture_synth.audio_io import load_audio
+from gesture_synth.audio.io import load_audio
 from gesture_synth.errors import ParameterError
-from gesture_synth.pitch import (PEAK_FLOOR, SILENCE_THRESHOLD, difference_function,
-                                 hann_window, lag_range, yin)
+from gesture_synth.audio.pitch import (PEAK_FLOOR, SILENCE_THRESHOLD, difference_function,
+                                       hann_window, lag_range, yin)
 from gesture_synth.timing import FRAME_LENGTH, HOP_LENGTH, prosody_frame_times
 
 SR = 16000

@@ -19,8 +19,8 @@ from numpy.testing import assert_allclose
 import pytest
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.playback import TrajectoryPlayer, smoothstep
-from gesture_synth.trajectory import Trajectory
+from gesture_synth.robot.playback import TrajectoryPlayer, smoothstep
+from gesture_synth.motion.trajectory import Trajectory
 
 NAMES = ['a', 'b']
 REST = [0.1, -0.2]
@@ -158,7 +158,7 @@ def _play(player, t0, t1, dt=0.02):
 
 
 def test_a_late_start_is_joined_from_where_the_arm_is_under_the_limit():
-    from gesture_synth.playback import JOIN_SPEED_SHARE
+    from gesture_synth.robot.playback import JOIN_SPEED_SHARE
     player = _limited(velocity=2.0)
     _play(player, 0.0, 1.0)                                  # at rest
     hold = Trajectory(['a'], np.array([0.0, 3.0]), np.array([[1.5], [1.5]]))
@@ -179,3 +179,16 @@ def test_a_continuation_needs_no_join():
     assert player._join is None
     ts, q = _play(player, 1.3, 2.0)
     assert_allclose(q[ts.searchsorted(1.7)], 0.5 + (1.7 - 1.5), atol=1e-9)
+
+
+def test_a_late_chunk_of_a_playing_stream_is_chased_at_full_speed():
+    """A join per late chunk (at under the limit) made the arm lag further at every chunk."""
+    player = _limited(velocity=2.0)
+    first = Trajectory(['a'], np.array([0.0, 1.0]), np.array([[0.0], [0.0]]))
+    player.enqueue(first, start_s=0.0, now_s=0.0)
+    _play(player, 0.0, 0.5)
+    jump = Trajectory(['a'], np.array([0.0, 1.0]), np.array([[1.0], [1.0]]))
+    player.enqueue(jump, start_s=0.4, now_s=0.5)              # late, while the stream plays
+    assert player._join is None
+    ts, q = _play(player, 0.5, 1.2)
+    assert_allclose(np.abs(np.diff(q)).max(), 2.0 * 0.02, rtol=1e-9)   # at the limit itself

@@ -20,11 +20,11 @@ import pytest
 from gesture_synth import cli
 from numpy.testing import assert_allclose
 
-from gesture_synth.audio_io import load_speech
+from gesture_synth.audio.io import load_speech
 from gesture_synth.errors import ParameterError
-from gesture_synth.prosody import (ENERGY_FLOOR, NormStats, ProsodyFrames, extract_frames,
-                                   prosody_features, raw_matrix,
-                                   regression_delta, write_features_csv)
+from gesture_synth.audio.prosody import (ENERGY_FLOOR, NormStats, ProsodyFrames, extract_frames,
+                                         prosody_features, raw_matrix, regression_delta,
+                                         write_features_csv)
 from gesture_synth.timing import prosody_frame_times
 
 

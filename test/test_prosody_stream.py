@@ -20,11 +20,11 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from gesture_synth.audio_io import load_speech
+from gesture_synth.audio.io import load_speech
 from gesture_synth.errors import ParameterError
-from gesture_synth.prosody import NormStats, ProsodyFrames, extract_frames, prosody_features
-from gesture_synth.prosody_stream import RunningNorm, StreamingProsody, running_features
-from gesture_synth.rhythm import rhythm_envelope
+from gesture_synth.audio.prosody import NormStats, ProsodyFrames, extract_frames, prosody_features
+from gesture_synth.audio.streaming import RunningNorm, StreamingProsody, running_features
+from gesture_synth.audio.rhythm import rhythm_envelope
 
 
 @pytest.fixture(scope='module')

@@ -25,10 +25,11 @@ from PIL import Image
 import pytest
 
 from conftest import require
-from gesture_synth import avatar_frames, render
+from gesture_synth.outputs import drawing as avatar_frames
+from gesture_synth.outputs import video as render
 from gesture_synth.errors import ParameterError
-from gesture_synth.kinematics import forward_kinematics, load_urdf
-from gesture_synth.trajectory import Trajectory
+from gesture_synth.robot.kinematics import forward_kinematics, load_urdf
+from gesture_synth.motion.trajectory import Trajectory
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 URDF = str(REPO / 'urdf' / 'avatar.urdf')
@@ -158,7 +159,7 @@ def test_ffmpeg_falls_back_to_the_imageio_wheel(monkeypatch):
 
 
 def test_still_png_and_strip(model, tmp_path):
-    from gesture_synth.prosody import extract_frames
+    from gesture_synth.audio.prosody import extract_frames
     y, sr = speech(3.0)
     tracks = [('a', pose(model, left_elbow=1.0)), ('b', pose(model, right_shoulder_roll=1.0))]
     out = render.render_still(tracks, (y, sr), tmp_path / 's.png', urdf=URDF, t_s=1.5,
@@ -177,10 +178,10 @@ def test_still_png_and_strip(model, tmp_path):
 
 
 def test_zeggs_motion_renders_every_frame(model, zeggs):
-    from gesture_synth.audio_io import load_speech
-    from gesture_synth.bvh import read_bvh
-    from gesture_synth.motion import arm_motion
-    from gesture_synth.retarget import Retargeter
+    from gesture_synth.audio.io import load_speech
+    from gesture_synth.motion.bvh import read_bvh
+    from gesture_synth.motion.arm import arm_motion
+    from gesture_synth.robot.retarget import Retargeter
     retarget = Retargeter.from_yaml(REPO / 'config' / 'retarget.yaml', URDF)
     traj = retarget.apply(arm_motion(read_bvh(zeggs['bvh'])).to_trajectory())
     y, sr = load_speech(zeggs['wav'])
@@ -213,7 +214,7 @@ def test_ffmpeg_failure_is_reported(model, tmp_path):
 
 def tiny_model(zeggs, folder: pathlib.Path) -> pathlib.Path:
     """Train a small model on the ZEGGS take (a few seconds) and return its path."""
-    from gesture_synth.training import Recording, train, TrainingSettings
+    from gesture_synth.model.training import Recording, train, TrainingSettings
     settings = TrainingSettings(mode='unsupervised', prosody_branches=4, prosody_states=2,
                                 gesture_branches=4, gesture_states=3, n_iter=3)
     model, _ = train([Recording(zeggs['wav'], zeggs['bvh'])], settings, progress=False)
@@ -224,7 +225,7 @@ def tiny_model(zeggs, folder: pathlib.Path) -> pathlib.Path:
 def speech_clip(zeggs, path: pathlib.Path, start_s: float, end_s: float) -> pathlib.Path:
     """Write a piece of the ZEGGS speech to path (at run time only) and return path."""
     import soundfile
-    from gesture_synth.audio_io import load_speech
+    from gesture_synth.audio.io import load_speech
     y, sr = load_speech(zeggs['wav'])
     soundfile.write(path, y[int(start_s * sr):int(end_s * sr)], sr)
     return path

@@ -22,9 +22,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.kinematics import collision_boxes, forward_kinematics, joint_limits
-from gesture_synth.retarget import BVH_TO_URDF, Retargeter
-from gesture_synth.trajectory import Trajectory
+from gesture_synth.robot.kinematics import collision_boxes, forward_kinematics, joint_limits
+from gesture_synth.robot.retarget import BVH_TO_URDF, Retargeter
+from gesture_synth.motion.trajectory import Trajectory
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 URDF = REPO / 'urdf' / 'avatar.urdf'
@@ -51,8 +51,8 @@ def _q(out: Trajectory, row: int = 0) -> dict:
 
 @pytest.fixture(scope='module')
 def zeggs_traj(zeggs):
-    from gesture_synth.bvh import read_bvh
-    from gesture_synth.motion import arm_motion
+    from gesture_synth.motion.bvh import read_bvh
+    from gesture_synth.motion.arm import arm_motion
     return arm_motion(read_bvh(zeggs['bvh'])).to_trajectory()
 
 

@@ -19,8 +19,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.rhythm import (BAND_RANGE_HZ, RhythmEnvelope, rhythm_envelope,
-                                  rhythm_vector, rhythm_vectors)
+from gesture_synth.audio.rhythm import (BAND_RANGE_HZ, RhythmEnvelope, rhythm_envelope,
+                                        rhythm_vector, rhythm_vectors)
 
 SR = 16000
 

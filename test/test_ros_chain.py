@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 import soundfile
 
-from gesture_synth.kinematics import joint_limits
+from gesture_synth.robot.kinematics import joint_limits
 from rosutil import (require_audio_msgs, ros_context, spawn_node, Spinner,  # skips w/o rclpy
                      stop_nodes)
 

@@ -40,9 +40,9 @@ START = 2000.0
 @pytest.fixture(scope='module')
 def prosody(sentence_wav):
     """Labels and envelope of the espeak sentence from the core's LiveProsody."""
-    from gesture_synth.audio_io import load_audio
-    from gesture_synth.live import LiveProsody, split_lag
-    from gesture_synth.synthesizer import Synthesizer
+    from gesture_synth.audio.io import load_audio
+    from gesture_synth.synthesis.live import LiveProsody, split_lag
+    from gesture_synth.synthesis.synthesizer import Synthesizer
     y, _ = load_audio(sentence_wav)
     live = LiveProsody(Synthesizer.load(None).model, split_lag(0.85)[0])
     labels, envelope = live.push(y)
@@ -86,7 +86,7 @@ def _wait_subscribed(spin, *pubs):
 
 
 def test_same_motion_as_the_core_with_a_gap_filled(prosody):
-    from gesture_synth.live import LiveDecoder
+    from gesture_synth.synthesis.live import LiveDecoder
     from gesture_synth.nodes.messages import envelope_to_msg, labels_to_msg
     labels, envelope = prosody
     gap = (100, 110)                                     # frames 100..109 are lost

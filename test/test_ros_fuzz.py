@@ -167,8 +167,8 @@ def test_prosody_node_survives_a_fuzz_and_labels_the_next_stream(rng, sentence_w
     assert firsts[0] == 0
     assert np.array_equal(firsts[1:], np.cumsum([len(c.labels) for c in body])[:-1])
     # the labels of the whole stream, as the core gives them for the audio with a zero there
-    from gesture_synth.audio_io import resample
-    from gesture_synth.live import LiveProsody
+    from gesture_synth.audio.io import resample
+    from gesture_synth.synthesis.live import LiveProsody
     x = np.nan_to_num(f32.astype(np.float64))
     ref = LiveProsody(node.synth.model, node.label_lag)
     want = ref.push(resample(x, rate, 16000))[0] + ref.flush()
@@ -278,9 +278,9 @@ def test_stamps_up_to_the_bound_fit_the_int32_header():
 def test_dynamixel_node_survives_a_fuzz_and_follows_the_next_command(rng):
     import rclpy
     from rclpy.lifecycle import TransitionCallbackReturn as R
-    from gesture_synth.dynamixel.config import load_config
-    from gesture_synth.dynamixel.driver import rad_to_tick
-    from gesture_synth.dynamixel.emulator import Emulator, servos_from_config
+    from gesture_synth.robot.dynamixel.config import load_config
+    from gesture_synth.robot.dynamixel.driver import rad_to_tick
+    from gesture_synth.robot.dynamixel.emulator import Emulator, servos_from_config
     from gesture_synth.nodes.dynamixel_node import DynamixelArmNode
     from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS
     import pathlib

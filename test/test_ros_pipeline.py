@@ -100,8 +100,8 @@ def _absolute(trajs, zero_s):
 
 
 def test_live_timing_equals_the_core(sentence_wav):
-    from gesture_synth.audio_io import resample
-    from gesture_synth.live import LiveSynthesizer
+    from gesture_synth.audio.io import resample
+    from gesture_synth.synthesis.live import LiveSynthesizer
     node, trajs, phrases, x, rate = _run(sentence_wav)
     live = LiveSynthesizer(node.synth, node.budget_s)
     y = resample(x, rate, 16000)
@@ -118,7 +118,7 @@ def test_live_timing_equals_the_core(sentence_wav):
 
 
 def test_utterance_timing_plans_the_whole_utterance(sentence_wav):
-    from gesture_synth.audio_io import resample
+    from gesture_synth.audio.io import resample
     node, trajs, phrases, x, rate = _run(sentence_wav, timing='utterance')
     assert len(trajs) == 1 and node.stats['utterances'] == 1
     plan = node.synth.plan(resample(x, rate, 16000), 16000)

@@ -19,7 +19,7 @@ import pathlib
 import numpy as np
 import pytest
 
-from gesture_synth.kinematics import joint_limits
+from gesture_synth.robot.kinematics import joint_limits
 from rosutil import ros_context, Spinner  # skips this module without rclpy
 
 from rclpy.parameter import Parameter  # noqa: E402, I100

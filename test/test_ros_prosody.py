@@ -38,7 +38,7 @@ NS = f'/test_{os.getpid()}'
 
 @pytest.mark.parametrize('native', [22050, 44100, 48000, 8000, 16000])
 def test_stream_resampler_equals_resample_poly(native, rng):
-    from gesture_synth.audio_io import StreamResampler
+    from gesture_synth.audio.io import StreamResampler
     x = rng.standard_normal(native // 2)
     g = np.gcd(native, 16000)
     want = scipy.signal.resample_poly(x, 16000 // g, native // g)
@@ -55,7 +55,7 @@ def test_stream_resampler_equals_resample_poly(native, rng):
 
 def test_stream_resampler_filters_a_huge_chunk_in_bounded_blocks(rng, monkeypatch):
     import tracemalloc
-    from gesture_synth.audio_io import StreamResampler
+    from gesture_synth.audio.io import StreamResampler
     x = rng.standard_normal(192_000)             # 384 KB of S16 after an audio_info of 1 kHz
     want = scipy.signal.resample_poly(x[:3000], 16, 1)
     monkeypatch.setattr(StreamResampler, 'BLOCK_ELEMENTS', 100)   # many small blocks
@@ -154,8 +154,8 @@ def test_labels_cover_the_audio_with_consecutive_frames(sentence_wav):
     assert end.first == n
     assert all(c.start_s == pytest.approx(1000.0, abs=1e-6) for c in labels)
     # the same labels as the core's LiveProsody on the whole file resampled at once
-    from gesture_synth.audio_io import pcm_to_float, resample
-    from gesture_synth.live import LiveProsody
+    from gesture_synth.audio.io import pcm_to_float, resample
+    from gesture_synth.synthesis.live import LiveProsody
     x = resample(pcm_to_float(y.astype('<i2').tobytes(), 'S16LE', 1), rate, 16000)
     ref = LiveProsody(node.synth.model, node.label_lag)
     want = ref.push(x)[0] + ref.flush()

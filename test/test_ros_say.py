@@ -25,7 +25,7 @@ import shutil
 import numpy as np
 import pytest
 
-from gesture_synth.kinematics import joint_limits
+from gesture_synth.robot.kinematics import joint_limits
 
 from rosutil import (require_audio_msgs, ros_context, Spinner,  # skips without rclpy
                      yaml_parameters)

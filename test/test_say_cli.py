@@ -37,7 +37,7 @@ def _csv(path):
 
 
 def test_say_text_to_video_with_sound(tmp_path, capsys):
-    from gesture_synth.render import ffmpeg_exe
+    from gesture_synth.outputs.video import ffmpeg_exe
     out = tmp_path / 'hello.mp4'
     assert main(['say', 'Hello, I am your robot.', '--voice', 'en-us', '-o', str(out),
                  '--audio-out', str(tmp_path / 'hello.wav'), '--quiet']) == 0
@@ -71,7 +71,7 @@ def test_say_csv_bvh_motion_starts_with_the_speech(tmp_path):
     silent = (rows[:, 0] > 0.5) & (rows[:, 0] < rows[-1, 0] - 0.5)
     assert np.any(np.abs(rows[silent, 2:]).max(axis=1) < 1e-9)
     assert rows[-1, 0] == pytest.approx(len(y) / sr, abs=0.04)
-    from gesture_synth.bvh import read_bvh
+    from gesture_synth.motion.bvh import read_bvh
     bvh = read_bvh(tmp_path / 'm.bvh')
     assert bvh.n_frames * bvh.frame_time == pytest.approx(len(y) / sr, abs=0.1)
 
@@ -99,7 +99,7 @@ def test_bad_input_is_one_line(argv, message, capsys, tmp_path, monkeypatch):
 
 
 def test_missing_espeak_is_one_line(capsys, tmp_path, monkeypatch):
-    import gesture_synth.tts as tts
+    import gesture_synth.audio.tts as tts
     monkeypatch.setattr(tts.shutil, 'which', lambda name: None)
     assert main(['say', 'Hello.', '--csv', str(tmp_path / 'x.csv')]) == 2
     err = capsys.readouterr().err.strip()

@@ -16,7 +16,7 @@
 
 The model is trained on the synthetic speaker only; here it speaks espeak-ng voices it never
 heard, with pauses between the sentences, and its motion is scored by
-:mod:`gesture_synth.metrics_follow` against the committed real-speaker statistics
+:mod:`gesture_synth.evaluation.follow` against the committed real-speaker statistics
 (``gesture_synth/data/speaker_stats_zeggs.yaml``, measured with ``measure-speaker``).
 """
 
@@ -24,9 +24,9 @@ import numpy as np
 import pytest
 import soundfile
 
-from gesture_synth.metrics_follow import evaluate_follow
-from gesture_synth.speaker_stats import load_stats
-from gesture_synth.synthesizer import Synthesizer
+from gesture_synth.evaluation.follow import evaluate_follow
+from gesture_synth.model.speaker_stats import load_stats
+from gesture_synth.synthesis.synthesizer import Synthesizer
 
 from conftest import espeak, speech_with_pauses
 

@@ -19,9 +19,10 @@ import pytest
 from scipy.io import wavfile
 from scipy.special import erf
 
-from gesture_synth import cli, speaker_stats as ss
-from gesture_synth.bvh import Bvh, write_bvh
-from gesture_synth.corpus import skeleton
+from gesture_synth import cli
+from gesture_synth.model import speaker_stats as ss
+from gesture_synth.motion.bvh import Bvh, write_bvh
+from gesture_synth.model.corpus import skeleton
 from gesture_synth.errors import ParameterError
 
 SR, FPS = 16000, 30.0

@@ -16,8 +16,8 @@
 
 import numpy as np
 
-from gesture_synth.stream_policy import (AudioStreamPolicy, clean_samples, EnvelopeFeed,
-                                         LabelStreamPolicy)
+from gesture_synth.synthesis.stream_policy import (AudioStreamPolicy, clean_samples, EnvelopeFeed,
+                                                   LabelStreamPolicy)
 
 FMT = (16000, 1, 'S16LE')
 

@@ -22,12 +22,12 @@ import pytest
 import soundfile
 
 from gesture_synth import cli
-from gesture_synth.bvh import read_bvh, write_bvh
+from gesture_synth.motion.bvh import read_bvh, write_bvh
 from gesture_synth.errors import AudioError
-from gesture_synth.evaluation import evaluate_recordings, format_table
-from gesture_synth.motion import arm_motion
-from gesture_synth.synthesizer import Synthesizer
-from gesture_synth.training import find_recordings, Recording, train, TrainingSettings
+from gesture_synth.evaluation.paper import evaluate_recordings, format_table
+from gesture_synth.motion.arm import arm_motion
+from gesture_synth.synthesis.synthesizer import Synthesizer
+from gesture_synth.model.training import find_recordings, Recording, train, TrainingSettings
 
 
 def test_synthesize_unseen_speech_with_the_shipped_model(sentence_wav, tmp_path, capsys):

@@ -20,12 +20,12 @@ import pytest
 from scipy.optimize import linear_sum_assignment
 
 from gesture_synth import cli
-from gesture_synth.corpus import load_truth
+from gesture_synth.model.corpus import load_truth
 from gesture_synth.errors import MotionError, ParameterError
-from gesture_synth.gesture_model import GestureModel
-from gesture_synth.labels_io import read_labels, spans_to_frames
-from gesture_synth.training import (find_recordings, load_take, merge_repeats,
-                                    motion_to_prosody_segments, TrainingSettings)
+from gesture_synth.model.gesture_model import GestureModel
+from gesture_synth.motion.labels_io import read_labels, spans_to_frames
+from gesture_synth.model.training import (find_recordings, load_take, merge_repeats,
+                                          motion_to_prosody_segments, TrainingSettings)
 
 
 def binned_symmetric_kl(p, q, *, width=4, floor=1e-4):

@@ -22,7 +22,7 @@ import pytest
 import soundfile
 
 from gesture_synth.errors import AudioError, ParameterError
-from gesture_synth.tts import CommandTTS, EspeakNG, load_wav, make_engine, Speech
+from gesture_synth.audio.tts import CommandTTS, EspeakNG, load_wav, make_engine, Speech
 
 needs_espeak = pytest.mark.skipif(shutil.which('espeak-ng') is None,
                                   reason='espeak-ng is not installed')
@@ -43,7 +43,7 @@ def test_errors_are_one_clear_line(monkeypatch):
         EspeakNG().synthesize('   ')
     with pytest.raises(ParameterError, match="no voice 'xx-nope'"):
         EspeakNG('xx-nope').synthesize('Hello.')
-    import gesture_synth.tts as tts
+    import gesture_synth.audio.tts as tts
     monkeypatch.setattr(tts.shutil, 'which', lambda name: None)
     with pytest.raises(AudioError, match='espeak-ng is not installed'):
         EspeakNG().synthesize('Hello.')

@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.pool import GesturePool
-from gesture_synth.unit_selection import (CandidateSets, CausalSelector, minmax, path_cost,
-                                          PhraseRequest, select_units)
+from gesture_synth.model.pool import GesturePool
+from gesture_synth.synthesis.unit_selection import (CandidateSets, CausalSelector, minmax,
+                                                    path_cost, PhraseRequest, select_units)
 
 
 def random_pool(rng, n_classes=3, per_class=4, n_channels=4, missing=()):

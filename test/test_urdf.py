@@ -22,7 +22,7 @@ import pytest
 
 from conftest import require
 from gesture_synth.errors import ParameterError
-from gesture_synth.kinematics import forward_kinematics, joint_limits, load_urdf
+from gesture_synth.robot.kinematics import forward_kinematics, joint_limits, load_urdf
 
 AVATAR = pathlib.Path(__file__).resolve().parents[1] / 'urdf' / 'avatar.urdf'
 ARM = ('shoulder_pitch', 'shoulder_roll', 'shoulder_yaw', 'elbow', 'forearm_roll')

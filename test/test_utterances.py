@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.trajectory import Trajectory
-from gesture_synth.tts import Speech
-from gesture_synth.utterances import on_grid, Utterance, UtteranceQueue
+from gesture_synth.motion.trajectory import Trajectory
+from gesture_synth.audio.tts import Speech
+from gesture_synth.synthesis.utterances import on_grid, Utterance, UtteranceQueue
 
 JOINTS = ['a', 'b']
 FPS = 50.0
@@ -116,8 +116,8 @@ def test_bad_arguments_say_what_would_work():
 
 
 def test_planner_motion_spans_the_speech(sentence_wav):
-    from gesture_synth.tts import load_wav
-    from gesture_synth.utterances import UtterancePlanner
+    from gesture_synth.audio.tts import load_wav
+    from gesture_synth.synthesis.utterances import UtterancePlanner
     planner = UtterancePlanner.load()
     speech = load_wav(sentence_wav)
     utt = planner.plan(speech)

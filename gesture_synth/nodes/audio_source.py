@@ -28,8 +28,8 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 import soundfile
 
-from .ros_bridge import (AUDIO_QOS, LATCHED_QOS, bridge_logging, describe, to_time_msg,
-                         unbridge_logging, run)
+from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, LATCHED_QOS, bridge_logging, describe,
+                                            to_time_msg, unbridge_logging, run)
 
 
 class AudioSource(Node):

@@ -15,9 +15,10 @@
 """decoder_node: prosodic-unit labels in, retargeted gesture trajectories out (live timing).
 
 Subscribes ``prosody_labels`` and ``rhythm_envelope`` (layout:
-:mod:`gesture_synth.nodes.messages`), pushes them into :class:`gesture_synth.live.LiveDecoder`
+:mod:`gesture_synth.nodes.messages`), pushes them into
+:class:`gesture_synth.synthesis.live.LiveDecoder`
 (incremental HSMM, eq. 17; causal unit selection, eq. 18-21), retargets each new stretch of
-samples to the URDF joints (:class:`gesture_synth.retarget.Retargeter`) and publishes it on
+samples to the URDF joints (:class:`gesture_synth.robot.retarget.Retargeter`) and publishes it on
 ``gesture_trajectory`` with header stamp = stream start + time of its first point + lag_s, so
 that the player plays it in step with the speech delayed by lag_s. Each committed phrase is
 also published on ``gesture_phrases`` (``std_msgs/String``, JSON ``{"class", "state",
@@ -25,7 +26,8 @@ also published on ``gesture_phrases`` (``std_msgs/String``, JSON ``{"class", "st
 than the motion (up to D_max = 10 s after their speech, see :class:`LiveDecoder`), so this
 debugging topic trails the motion.
 
-Resynchronisation (policy: :class:`gesture_synth.stream_policy.LabelStreamPolicy`): a frame
+Resynchronisation (policy: :class:`gesture_synth.synthesis.stream_policy.LabelStreamPolicy`): a
+frame
 gap (lost label messages) of up to ``max_gap_frames`` is filled with the last label (the
 envelope with zeros), so the decoder's clock stays right; a longer gap commits what the
 decoder holds and restarts it at the new frame. A new stream start stamp commits the old
@@ -47,14 +49,16 @@ import warnings
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, Int32MultiArray
 
-from ..errors import GestureSynthError, ParameterError
-from ..live import LiveDecoder, split_lag
-from ..stream_policy import envelope_index, EnvelopeFeed, LabelStreamPolicy, warm_up
-from ..timing import D_MAX_FRAMES, frames_to_seconds
-from ..trajectory import Trajectory
-from .messages import msg_to_envelope, msg_to_labels
-from .ros_bridge import (bridge_logging, declare_end_idle, declare_model_parameters, describe,
-                         GestureOutput, guarded, PROSODY_QOS, run, unbridge_logging)
+from gesture_synth.errors import GestureSynthError, ParameterError
+from gesture_synth.synthesis.live import LiveDecoder, split_lag
+from gesture_synth.synthesis.stream_policy import (envelope_index, EnvelopeFeed,
+                                                   LabelStreamPolicy, warm_up)
+from gesture_synth.timing import D_MAX_FRAMES, frames_to_seconds
+from gesture_synth.motion.trajectory import Trajectory
+from gesture_synth.nodes.messages import msg_to_envelope, msg_to_labels
+from gesture_synth.nodes.ros_bridge import (bridge_logging, declare_end_idle,
+                                            declare_model_parameters, describe, GestureOutput,
+                                            guarded, PROSODY_QOS, run, unbridge_logging)
 
 
 class DecoderNode(Node):

@@ -23,7 +23,7 @@ names; however fast they come, the goals move at most ``max_velocity * command_p
 control period) and, while active, publishes the measured ``dynamixel/joint_states`` every
 ``command_period_s`` and ``diagnostics`` (``diagnostic_msgs/DiagnosticArray``, one status
 per joint) every ``diagnostics_period_s``. Everything that decides (limits, rate limits,
-watchdog, slow moves) is in :mod:`gesture_synth.dynamixel.safety`.
+watchdog, slow moves) is in :mod:`gesture_synth.robot.dynamixel.safety`.
 
 Parameters: those of ``config/dynamixel.yaml`` (its values are the defaults; a ROS parameter
 file of the same form overrides them), plus ``config_file``, ``urdf`` and
@@ -42,13 +42,15 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
-from ..dynamixel.config import ArmConfig, config_from_params, load_config
-from ..dynamixel.driver import DynamixelArm
-from ..dynamixel.safety import ArmSupervisor
-from ..errors import GestureSynthError
-from .ros_bridge import (bridge_logging, describe, flush_and_exit, init_with_python_signals,
-                         JOINT_STATE_QOS, share_path, spin_until_stopped, to_time_msg,
-                         TRAJECTORY_QOS, unbridge_logging)
+from gesture_synth.robot.dynamixel.config import ArmConfig, config_from_params, load_config
+from gesture_synth.robot.dynamixel.driver import DynamixelArm
+from gesture_synth.robot.dynamixel.safety import ArmSupervisor
+from gesture_synth.errors import GestureSynthError
+from gesture_synth.resources import share_path
+from gesture_synth.nodes.ros_bridge import (bridge_logging, describe, flush_and_exit,
+                                            init_with_python_signals, JOINT_STATE_QOS,
+                                            spin_until_stopped, to_time_msg, TRAJECTORY_QOS,
+                                            unbridge_logging)
 
 NODE_NAME = 'dynamixel_arms'
 JOINT_KEYS = ('id', 'model', 'offset', 'direction', 'gear_ratio', 'lower', 'upper', 'rest',
@@ -142,7 +144,7 @@ class DynamixelArmNode(LifecycleNode):
         path = self.get_parameter('urdf').value
         if not path:
             return None
-        from ..kinematics import joint_limits
+        from gesture_synth.robot.kinematics import joint_limits
         return {name: (lo, hi) for name, (lo, hi, _) in joint_limits(path).items()}
 
     # -- transitions -----------------------------------------------------------------------

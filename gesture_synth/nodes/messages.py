@@ -34,7 +34,7 @@ messages without it are accepted unchecked.
 Every header field is checked against what a real stream can hold before anything is sized
 from it: indices within :data:`MAX_STREAM_S` of stream, stamps from 0 to :data:`MAX_STAMP_S`
 (seconds that fit the messages' int32 with a day of stream after them), the envelope at
-:data:`ENVELOPE_RATE` (:data:`gesture_synth.rhythm.ENVELOPE_RATE`, read from the wire and
+:data:`ENVELOPE_RATE` (:data:`gesture_synth.audio.rhythm.ENVELOPE_RATE`, read from the wire and
 checked). A field out of range is a :class:`ParameterError` naming it.
 
 ``rhythm_envelope`` (``std_msgs/Float64MultiArray``; float64 so that indices and stamps are
@@ -54,10 +54,11 @@ import numpy as np
 from std_msgs.msg import (Float64MultiArray, Int32MultiArray, MultiArrayDimension,
                           MultiArrayLayout)
 
-from ..errors import ParameterError
-from ..rhythm import ENVELOPE_RATE as _CORE_ENVELOPE_RATE
-from ..stream_policy import EnvelopeFeed, MAX_FILL  # noqa: F401 (their home is the core)
-from ..timing import HOP_S
+from gesture_synth.errors import ParameterError
+from gesture_synth.audio.rhythm import ENVELOPE_RATE as _CORE_ENVELOPE_RATE
+# EnvelopeFeed and MAX_FILL live in the core; re-exported for the nodes and their tests
+from gesture_synth.synthesis.stream_policy import EnvelopeFeed, MAX_FILL  # noqa: F401
+from gesture_synth.timing import HOP_S
 
 #: Header elements in front of the payload of both messages.
 HEADER = 3
@@ -189,6 +190,6 @@ def msg_to_envelope(msg: Float64MultiArray) -> EnvelopeChunk:
                              f'a {MAX_STREAM_S / 3600:g} h stream (0..{MAX_ENVELOPE_INDEX - n})')
     if data[1] != ENVELOPE_RATE:
         raise ParameterError(f'rhythm_envelope data[1] (rate) = {data[1]:g} Hz; the envelope '
-                             f'runs at {ENVELOPE_RATE:g} Hz (gesture_synth.rhythm); dropped')
+                             f'runs at {ENVELOPE_RATE:g} Hz (gesture_synth.audio.rhythm); dropped')
     start_s = check_stamp(data[2], 'rhythm_envelope data[2] (stream start)')
     return EnvelopeChunk(int(round(data[0])), float(data[1]), start_s, data[HEADER:])

@@ -29,8 +29,8 @@ from audio_common_msgs.msg import AudioDataStamped, AudioInfo
 import numpy as np
 from rclpy.node import Node
 
-from .ros_bridge import (AUDIO_QOS, bridge_logging, describe, LATCHED_QOS, run, to_time_msg,
-                         unbridge_logging)
+from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, describe, LATCHED_QOS, run,
+                                            to_time_msg, unbridge_logging)
 
 
 def open_input(device, sample_rate: int, channels: int, blocksize: int, sink):

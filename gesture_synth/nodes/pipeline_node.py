@@ -20,11 +20,13 @@ decoder_node (:class:`gesture_synth.nodes.ros_bridge.GestureOutput`: retargeting
 ``gesture_trajectory``, ``gesture_phrases``, live alpha/beta/amplitude) around one of the two
 timings of DESIGN.md, chosen by the read-only parameter ``timing``:
 
-- ``live``: :class:`gesture_synth.live.LiveSynthesizer`; trajectory stamps = stream start +
+- ``live``: :class:`gesture_synth.synthesis.live.LiveSynthesizer`; trajectory stamps = stream
+start +
   point time + lag_s, as decoder_node's.
 - ``utterance``: the audio of a stream is buffered; when the stream ends (no audio for
   ``end_idle_s`` of wall time, a stamp jump of ``new_stream_gap_s``, or ``max_utterance_s`` of
-  audio) the utterance is planned whole (:meth:`gesture_synth.synthesizer.Synthesizer.plan`,
+  audio) the utterance is planned whole
+  (:meth:`gesture_synth.synthesis.synthesizer.Synthesizer.plan`,
   exact Viterbi, no lag) and published with header stamp = the time the plan is done: a
   speaker that publishes its utterance before playing it starts the sound when the
   trajectory arrives. Meant for text-to-speech; a microphone never ends a stream.
@@ -36,12 +38,12 @@ import warnings
 import numpy as np
 from rclpy.node import Node
 
-from ..live import LiveSynthesizer, split_lag
-from ..stream_policy import warm_up
-from ..timing import WORKING_SR
-from ..trajectory import Trajectory
-from .ros_bridge import (AudioInput, bridge_logging, declare_model_parameters, describe,
-                         GestureOutput, run, unbridge_logging)
+from gesture_synth.synthesis.live import LiveSynthesizer, split_lag
+from gesture_synth.synthesis.stream_policy import warm_up
+from gesture_synth.timing import WORKING_SR
+from gesture_synth.motion.trajectory import Trajectory
+from gesture_synth.nodes.ros_bridge import (AudioInput, bridge_logging, declare_model_parameters,
+                                            describe, GestureOutput, run, unbridge_logging)
 
 TIMINGS = ('live', 'utterance')
 

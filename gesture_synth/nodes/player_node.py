@@ -20,7 +20,7 @@ checked by :func:`~gesture_synth.nodes.ros_bridge.msg_to_trajectory` before it i
 and publishes ``sensor_msgs/JointState`` on ``joint_states`` at ``publish_rate_hz``: the
 queued motion sampled at the wall clock, the rest pose when idle, blended over ``blend_s``
 clamped to the URDF limits, and every published step within the URDF velocity limit times
-one tick (:class:`gesture_synth.playback.TrajectoryPlayer` does all of that). Stamps follow
+one tick (:class:`gesture_synth.robot.playback.TrajectoryPlayer` does all of that). Stamps follow
 the schedule t0 + k / rate and strictly increase.
 """
 
@@ -32,11 +32,13 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from ..errors import GestureSynthError, ParameterError
-from ..kinematics import load_urdf
-from ..playback import TrajectoryPlayer
-from .ros_bridge import (JOINT_STATE_QOS, TRAJECTORY_QOS, bridge_logging, describe,
-                         joint_state_msg, msg_to_trajectory, share_path, unbridge_logging, run)
+from gesture_synth.errors import GestureSynthError, ParameterError
+from gesture_synth.robot.kinematics import load_urdf
+from gesture_synth.robot.playback import TrajectoryPlayer
+from gesture_synth.resources import share_path
+from gesture_synth.nodes.ros_bridge import (JOINT_STATE_QOS, TRAJECTORY_QOS, bridge_logging,
+                                            describe, joint_state_msg, msg_to_trajectory,
+                                            unbridge_logging, run)
 
 RATE_RANGE = (1.0, 1000.0)
 BLEND_RANGE = (0.0, 10.0)

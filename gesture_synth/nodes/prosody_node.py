@@ -18,13 +18,13 @@ Subscribes ``audio`` (``audio_common_msgs/AudioDataStamped``, or ``AudioData`` w
 ``stamped:=false``) with a best-effort QoS of depth 100 (it matches reliable and best-effort
 publishers alike) and the latched ``audio_info``. The PCM format comes from ``audio_info``
 once it has arrived, from the parameters ``sample_rate``, ``channels``, ``sample_format``
-until then. Chunks are decoded (:func:`gesture_synth.audio_io.pcm_to_float`), resampled to
+until then. Chunks are decoded (:func:`gesture_synth.audio.io.pcm_to_float`), resampled to
 16 kHz by a streaming polyphase filter that carries its state across chunks (the same filter
 as ``scipy.signal.resample_poly``, so chunk borders do not click) and pushed into
-:class:`gesture_synth.live.LiveProsody`. Publishes ``prosody_labels`` and
+:class:`gesture_synth.synthesis.live.LiveProsody`. Publishes ``prosody_labels`` and
 ``rhythm_envelope`` in the layout of :mod:`gesture_synth.nodes.messages`.
 
-Streams (policy: :class:`gesture_synth.stream_policy.AudioStreamPolicy`): a stream starts
+Streams (policy: :class:`gesture_synth.synthesis.stream_policy.AudioStreamPolicy`): a stream starts
 with the first chunk (its header stamp is the stream start). A gap in the stamps (a chunk
 later than the previous one's end by more than ``gap_tolerance_s``) is warned about and
 filled with silence, so that frame indices keep matching the audio clock; a gap of more than
@@ -43,11 +43,12 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, Int32MultiArray
 
-from ..live import LiveProsody, split_lag
-from ..stream_policy import warm_up
-from .messages import ENVELOPE_RATE, envelope_to_msg, labels_to_msg
-from .ros_bridge import (AUDIO_SUB_QOS, AudioInput, bridge_logging,  # noqa: F401 (tests)
-                         declare_model_parameters, PROSODY_QOS, run, unbridge_logging)
+from gesture_synth.synthesis.live import LiveProsody, split_lag
+from gesture_synth.synthesis.stream_policy import warm_up
+from gesture_synth.nodes.messages import ENVELOPE_RATE, envelope_to_msg, labels_to_msg
+from gesture_synth.nodes.ros_bridge import (AUDIO_SUB_QOS, AudioInput,  # noqa: F401 (tests)
+                                            bridge_logging, declare_model_parameters,
+                                            PROSODY_QOS, run, unbridge_logging)
 
 
 class ProsodyNode(Node):

@@ -19,7 +19,7 @@ node's ROS logger so that they reach ``/rosout``. Also the halves that several n
 made of: the model parameters, :func:`guarded` callbacks, :class:`AudioInput` (the audio
 subscriber of prosody_node and gesture_pipeline) and :class:`GestureOutput` (the trajectory
 publisher of decoder_node and gesture_pipeline); their stream policies live in the core
-(:mod:`gesture_synth.stream_policy`). No node imports another. Only rclpy API that Humble
+(:mod:`gesture_synth.synthesis.stream_policy`). No node imports another. Only rclpy API that Humble
 also has.
 """
 
@@ -27,7 +27,6 @@ import contextlib
 import logging
 import math
 import os
-import pathlib
 import signal
 import sys
 import threading
@@ -40,14 +39,16 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 ParameterType, SetParametersResult)
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
+                             SingleThreadedExecutor)
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ..errors import GestureSynthError, ParameterError
-from ..trajectory import Trajectory
+from gesture_synth.errors import GestureSynthError, ParameterError
+from gesture_synth.resources import share_path
+from gesture_synth.motion.trajectory import Trajectory
 
 PACKAGE = 'gesture_synth'
 
@@ -101,24 +102,6 @@ def bridge_logging(node, name: str = PACKAGE, level: int = logging.INFO) -> RosL
 def unbridge_logging(handler: RosLogHandler, name: str = PACKAGE) -> None:
     """Undo :func:`bridge_logging` (call before destroying the node)."""
     logging.getLogger(name).removeHandler(handler)
-
-
-def share_path(relative: str) -> str:
-    """Return the path of ``relative`` (e.g. ``'urdf/avatar.urdf'``) in the package share.
-
-    The installed share directory when the package is in the ament index (colcon install),
-    else the source tree (pip / editable install).
-    """
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        base = get_package_share_directory(PACKAGE)
-    except (ImportError, LookupError, ValueError):
-        base = str(pathlib.Path(__file__).resolve().parents[2])
-    path = os.path.join(base, relative)
-    if not os.path.exists(path):
-        raise ParameterError(f'{relative!r} is not in the package share ({base}); give an '
-                             'absolute path instead.')
-    return path
 
 
 def describe(description: str, *, lo=None, hi=None, step=0.0, read_only=False,
@@ -184,7 +167,7 @@ def msg_to_trajectory(msg: JointTrajectory) -> tuple:
     Checked before anything is built: at most :data:`MAX_POINTS` points, times from 0 on
     at least :data:`MIN_POINT_SPACING_S` apart, finite positions, a stream stamp.
     """
-    from .messages import check_stamp
+    from gesture_synth.nodes.messages import check_stamp
     names = list(msg.joint_names)
     if len(set(names)) != len(names):
         raise ParameterError(f'JointTrajectory names a joint twice: {names}.')
@@ -227,20 +210,21 @@ def joint_state_msg(names, positions, stamp_s: float, frame_id: str = '') -> Joi
 STOP_DEADLINE_S = 1.0
 
 
-def run(node_class, name: str, args=None, *, exit_process: bool = True) -> int:
+def run(node_class, name: str, args=None, *, exit_process: bool = True,
+        threads: int = 1) -> int:
     """Spin one node until shut down (the body of each node's ``main``).
 
     Ctrl-C (SIGINT) and SIGTERM end it with 0 (:func:`spin_until_stopped`). Then the node
     is destroyed and the context shut down, and the process exits at once (``os._exit``
     after flushing: the interpreter's own teardown of DDS and numba took about 2 s). Should
     the cleanup itself hang, the process exits anyway after :data:`STOP_DEADLINE_S`. With
-    ``exit_process=False`` the exit code is returned.
+    ``exit_process=False`` the exit code is returned; ``threads`` as :func:`spin_until_stopped`.
     """
     init_with_python_signals(args)
     node, code = None, 0
     try:
         node = node_class()
-        spin_until_stopped(node)
+        spin_until_stopped(node, threads)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, RuntimeError, ParameterException) as exc:
@@ -254,7 +238,7 @@ def run(node_class, name: str, args=None, *, exit_process: bool = True) -> int:
                 node.destroy_node()
             if rclpy.ok():
                 rclpy.shutdown()
-        except KeyboardInterrupt:                   # a second Ctrl-C during the cleanup
+        except KeyboardInterrupt:                   # (Ctrl-C in a terminal without the handler)
             pass
     if exit_process:
         flush_and_exit(code)
@@ -277,12 +261,24 @@ def flush_and_exit(code: int) -> None:
     os._exit(code)
 
 
-def _interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt(signal.Signals(signum).name)
+#: Set by SIGINT/SIGTERM; :func:`spin_until_stopped` returns when it is.
+STOP_REQUESTED = threading.Event()
+
+
+def _request_stop(signum, frame) -> None:
+    """Signal handler: ask the spinning loop to stop; never raise inside a callback.
+
+    Raising KeyboardInterrupt from the handler (as Python's default does) interrupts
+    whatever the main thread runs at that instant: inside rclpy's C++ conversion of a
+    callback argument it became "Unable to convert call argument" and exit code 1, inside
+    numba's compiler it left a broken cache and a player that hung. A flag is seen by the
+    loop within :data:`SPIN_POLL_S` of the callback that is running.
+    """
+    STOP_REQUESTED.set()
 
 
 def init_with_python_signals(args=None) -> None:
-    """``rclpy.init`` without rclpy's signal handlers: SIGINT and SIGTERM raise KeyboardInterrupt.
+    """``rclpy.init`` without rclpy's signal handlers: SIGINT and SIGTERM request a stop.
 
     rclpy's own handlers shut the context down from a thread of their own; under load a
     SIGTERM so handled was sometimes never seen by the spinning thread (decoder_node hung
@@ -290,27 +286,26 @@ def init_with_python_signals(args=None) -> None:
     traceback and exit code 1). Python's handlers run in the main thread, which
     :func:`spin_until_stopped` returns to at least every :data:`SPIN_POLL_S`.
     """
+    STOP_REQUESTED.clear()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, _interrupt)
+        signal.signal(sig, _request_stop)
 
 
 #: Longest wait of the spinning loop [s]: how soon a signal is seen.
 SPIN_POLL_S = 0.1
 
 
-def spin_until_stopped(node) -> None:
+def spin_until_stopped(node, threads: int = 1) -> None:
     """Spin ``node`` on its own executor until its context shuts down or a signal arrives.
 
-    Raises
-    ------
-    KeyboardInterrupt
-        On SIGINT or SIGTERM (see :func:`init_with_python_signals`).
+    ``threads`` > 1: a multi-threaded executor (callbacks of reentrant groups in parallel).
     """
-    executor = SingleThreadedExecutor(context=node.context)
+    executor = (SingleThreadedExecutor(context=node.context) if threads <= 1 else
+                MultiThreadedExecutor(num_threads=threads, context=node.context))
     executor.add_node(node)
     try:
-        while node.context.ok():
+        while node.context.ok() and not STOP_REQUESTED.is_set():
             executor.spin_once(timeout_sec=SPIN_POLL_S)
     finally:
         executor.remove_node(node)
@@ -375,11 +370,11 @@ def declare_model_parameters(node) -> tuple:
     """Declare ``model``, ``lag_s``, ``latency_reserve_s`` (read-only) on node.
 
     Returns (Synthesizer, lag_s, budget_s): the core gets the budget ``lag_s -
-    latency_reserve_s`` (:func:`gesture_synth.live.split_lag`), the rest covers chunking,
+    latency_reserve_s`` (:func:`gesture_synth.synthesis.live.split_lag`), the rest covers chunking,
     transport and processing, so that a trajectory stamped speech time + lag_s arrives
     before it is due.
     """
-    from ..synthesizer import Synthesizer
+    from gesture_synth.synthesis.synthesizer import Synthesizer
     node.declare_parameter('model', '', describe(
         "Model file ('' = the shipped model); read-only.", read_only=True))
     node.declare_parameter('lag_s', 1.0, describe(
@@ -418,15 +413,16 @@ class AudioInput:
     """The audio half of prosody_node and gesture_pipeline: parameters, subscriptions, format.
 
     Declares the audio parameters on ``node``, subscribes ``audio`` and ``audio_info``,
-    decodes each chunk, places it by :class:`gesture_synth.stream_policy.AudioStreamPolicy`
+    decodes each chunk, places it by
+    :class:`gesture_synth.synthesis.stream_policy.AudioStreamPolicy`
     and calls ``on_samples(start_s, samples at 16 kHz)`` per chunk and ``on_end(start_s)``
     at the end of each stream; ``on_abandon()`` when an unexpected error drops the stream.
     """
 
     def __init__(self, node, lag_s: float, on_samples, on_end, on_abandon=None):
         from audio_common_msgs.msg import AudioData, AudioDataStamped, AudioInfo
-        from ..audio_io import PCM_FORMATS
-        from ..stream_policy import AudioStreamPolicy
+        from gesture_synth.audio.io import PCM_FORMATS
+        from gesture_synth.synthesis.stream_policy import AudioStreamPolicy
         self.node, self.on_samples, self.on_end = node, on_samples, on_end
         self.on_abandon = on_abandon
         self.warn = throttled_warn(node)
@@ -464,7 +460,7 @@ class AudioInput:
         return self.policy.start_s
 
     def _on_parameters(self, params) -> SetParametersResult:
-        from ..audio_io import PCM_FORMATS
+        from gesture_synth.audio.io import PCM_FORMATS
         for p in params:
             if p.name == 'sample_format' and str(p.value).upper() not in PCM_FORMATS:
                 return SetParametersResult(successful=False, reason=(
@@ -485,7 +481,7 @@ class AudioInput:
                 str(self._param('sample_format')))
 
     def _on_info(self, msg) -> None:
-        from ..audio_io import PCM_FORMATS
+        from gesture_synth.audio.io import PCM_FORMATS
         fmt = (int(msg.sample_rate), int(msg.channels), str(msg.sample_format).upper())
         problem = None
         if not 1000 <= fmt[0] <= 384000:
@@ -511,8 +507,8 @@ class AudioInput:
             self.stats['bad_messages'] = bad
 
     def _stamp(self, msg) -> float:
-        from ..errors import AudioError
-        from .messages import check_stamp
+        from gesture_synth.errors import AudioError
+        from gesture_synth.nodes.messages import check_stamp
         if not hasattr(msg, 'header'):
             return 0.0
         if not 0 <= msg.header.stamp.nanosec < 1_000_000_000:
@@ -521,9 +517,9 @@ class AudioInput:
         return check_stamp(from_time_msg(msg.header.stamp), 'header.stamp')
 
     def _take(self, msg) -> None:
-        from ..audio_io import pcm_to_float
-        from ..errors import AudioError
-        from ..stream_policy import clean_samples
+        from gesture_synth.audio.io import pcm_to_float
+        from gesture_synth.errors import AudioError
+        from gesture_synth.synthesis.stream_policy import clean_samples
         data = msg.audio.data if hasattr(msg, 'audio') else msg.data
         if len(data) == 0:
             raise AudioError('the chunk is empty')
@@ -555,8 +551,8 @@ class AudioInput:
         self.on_samples(self.start_s, self.resampler.push(x))
 
     def _start(self, stamp: float, fmt: tuple) -> None:
-        from ..audio_io import StreamResampler
-        from ..timing import WORKING_SR
+        from gesture_synth.audio.io import StreamResampler
+        from gesture_synth.timing import WORKING_SR
         if stamp <= 0.0:
             stamp = self.node.get_clock().now().nanoseconds * 1e-9
         self.policy.begin(stamp, fmt)
@@ -602,7 +598,7 @@ class GestureOutput:
 
     def __init__(self, node, synth):
         from std_msgs.msg import String
-        from ..retarget import Retargeter
+        from gesture_synth.robot.retarget import Retargeter
         self.node, self.synth = node, synth
         self.warn = throttled_warn(node)
         d = node.declare_parameter
@@ -636,7 +632,7 @@ class GestureOutput:
 
     def _set_weights(self, alpha: float, beta: float, amplitude: float) -> None:
         """Check alpha, beta, amplitude and give them to the synthesizer and the selectors."""
-        from ..unit_selection import check_weights
+        from gesture_synth.synthesis.unit_selection import check_weights
         check_weights(alpha, beta)
         if not 0.0 <= amplitude <= 2.0:
             raise ParameterError(f'amplitude={amplitude:g} must be in [0, 2], e.g. 1.0.')
@@ -683,7 +679,7 @@ class GestureOutput:
         """
         import json
         from std_msgs.msg import String
-        from ..timing import frames_to_seconds
+        from gesture_synth.timing import frames_to_seconds
         names = list(self.synth.model.class_names)
         for state, start, n in segments:
             start = offset_frames + int(start)

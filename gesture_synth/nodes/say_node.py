@@ -28,8 +28,9 @@ Interfaces:
   URDF joints, for player_node), whose header stamp is the stamp of the utterance's first
   audio chunk.
 
-Everything that decides is the core's (:mod:`gesture_synth.tts`,
-:mod:`gesture_synth.utterances`); this node converts goals and messages, keeps the clock and
+Everything that decides is the core's (:mod:`gesture_synth.audio.tts`,
+:mod:`gesture_synth.synthesis.utterances`); this node converts goals and messages, keeps the clock
+and
 publishes. Planning runs on one worker thread (in arrival order) and the audio is paced by a
 thread of its own, so that neither waits for the executor; each goal waits for its utterance
 in an executor thread, so run the node with a multi-threaded executor of more than
@@ -45,23 +46,22 @@ from audio_common_msgs.msg import AudioDataStamped, AudioInfo
 from gesture_synth_interfaces.action import Say
 import numpy as np
 from rcl_interfaces.msg import ParameterType, SetParametersResult
-import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import Empty, String
 from trajectory_msgs.msg import JointTrajectory
 
-from ..audio_io import pcm_to_float, resample
-from ..errors import GestureSynthError, ParameterError
-from ..retarget import Retargeter
-from ..synthesizer import Synthesizer
-from ..tts import make_engine, Speech
-from ..utterances import UtterancePlanner, UtteranceQueue
-from .ros_bridge import (AUDIO_QOS, bridge_logging, describe, LATCHED_QOS, share_path,
-                         to_time_msg, TRAJECTORY_QOS, trajectory_to_msg, unbridge_logging)
+from gesture_synth.audio.io import pcm_to_float, resample
+from gesture_synth.errors import GestureSynthError, ParameterError
+from gesture_synth.robot.retarget import Retargeter
+from gesture_synth.synthesis.synthesizer import Synthesizer
+from gesture_synth.audio.tts import make_engine, Speech
+from gesture_synth.synthesis.utterances import UtterancePlanner, UtteranceQueue
+from gesture_synth.resources import share_path
+from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, describe, LATCHED_QOS,
+                                            run, to_time_msg, TRAJECTORY_QOS,
+                                            trajectory_to_msg, unbridge_logging)
 
 #: How often a goal's feedback is sent [s].
 FEEDBACK_PERIOD_S = 0.1
@@ -348,25 +348,8 @@ class SpeechGestures(Node):
 
 
 def main(args=None) -> int:
-    """Run speech_gestures with a multi-threaded executor until shut down."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SpeechGestures()
-        executor = MultiThreadedExecutor(num_threads=MAX_GOALS + 4)
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, RuntimeError, ParameterException) as exc:
-        print(f'speech_gestures: {exc}', file=sys.stderr)
-        return 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    """Run speech_gestures with a multi-threaded executor until Ctrl-C or SIGTERM."""
+    return run(SpeechGestures, 'speech_gestures', args, threads=MAX_GOALS + 4)
 
 
 if __name__ == '__main__':

@@ -1,0 +1,563 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""K-fold cross-validation: does the synthesized motion follow its speech above chance.
+
+The recordings are laid end to end and cut into K contiguous blocks of equal duration (one
+69 s take with K = 3 gives three 23 s blocks). For each fold the model is trained on the
+other blocks (written as temporary WAV + BVH pieces, never joined across a cut) with the
+command line's training defaults (:func:`gesture_synth.model.training.default_settings`) plus any
+overrides, and the held-out block's speech is synthesized. Every score is computed for the
+synthesis *and its controls*, all against the held-out speech (DESIGN.md, "What the motion
+follows the speech means"):
+
+- ``real``: the real motion of the held-out block;
+- ``baseline``: the random-phrase baseline of §6.1;
+- ``shifted``: the real motion circularly shifted by 25–75 % of its length;
+- ``reversed``: motion synthesized from the held-out speech played backwards;
+- ``other_fold``: motion synthesized from the other folds' speech (as long as the held-out
+  block), averaged over those folds.
+
+Scores: :func:`gesture_synth.evaluation.follow.evaluate_follow`, the median decoded phrase
+against the median training phrase, and the paper's own (:func:`gesture_synth.evaluation.metrics.
+evaluate`). The rank of the matched synthesis's intensity–log KE correlation among the
+mismatched-audio syntheses (reversed and every other fold) says how often the speech itself
+is what the motion follows.
+"""
+
+import copy
+from dataclasses import dataclass, field
+import inspect
+import json
+import logging
+import pathlib
+import tempfile
+
+import numpy as np
+import soundfile
+from tqdm.auto import tqdm
+
+from gesture_synth.motion import labels_io
+from gesture_synth.evaluation import metrics
+from gesture_synth.audio.io import load_speech
+from gesture_synth.synthesis.baseline import baseline_trajectory
+from gesture_synth.motion.bvh import read_bvh, write_bvh
+from gesture_synth.errors import MotionError, ParameterError
+from gesture_synth.evaluation.paper import load_held_out, prosody_on_motion_grid
+from gesture_synth.evaluation.follow import evaluate_follow
+from gesture_synth.outputs.plots import bar_table
+from gesture_synth.synthesis.synthesizer import Synthesizer
+from gesture_synth.timing import HOP_S, WORKING_SR
+from gesture_synth.model.training import default_settings, MAX_LENGTH_MISMATCH_S, Recording, train
+
+log = logging.getLogger(__name__)
+
+#: Shortest held-out block [s]: a few of the paper's 6 s correlation windows.
+MIN_BLOCK_S = 10.0
+#: Held-out pieces shorter than this (a block's overhang into the next recording) are skipped.
+MIN_HELD_OUT_S = 4.0
+#: Training pieces shorter than this are skipped [s].
+MIN_TRAIN_S = 2.0
+#: Methods of the table, in order: the synthesis and its controls.
+METHODS = ('synthesis', 'real', 'baseline', 'shifted', 'reversed', 'other_fold')
+#: Column headings of the methods.
+METHOD_NAMES = {'synthesis': 'synthesis', 'real': 'real motion', 'baseline': 'baseline',
+                'shifted': 'real, shifted', 'reversed': 'reversed audio',
+                'other_fold': 'other-fold audio'}
+#: Scores of the table: (key, label).
+TABLE_ROWS = (
+    ('intensity_logke_r', 'intensity–log KE r'),
+    ('pause_ke_ratio', 'KE in pauses ÷ KE in speech'),
+    ('mean_ke', 'mean KE [rad²/s²]'),
+    ('still_fraction', 'still frames (< 10°/s)'),
+    ('still_fraction_speaking', 'still frames while speaking'),
+    ('mean_joint_speed_deg_s', 'mean joint speed [°/s]'),
+    ('joint_range_4s_deg', 'joint range in 4 s [°]'),
+    ('median_phrase_s', 'median phrase [s]'),
+    ('median_phrase_ratio', 'median phrase ÷ training median'),
+    ('duration_kl', 'duration KL (§6.3)'),
+    ('kinetic_energy_rmse', 'KE RMSE (eq. 29)'),
+    ('kinetic_energy_rmse_shape', 'KE RMSE, shape only'),
+    ('jerkiness_estimated', 'jerkiness (eq. 28)'),
+    ('rho_star_motion', 'ρ*(E^s, E^o) (eq. 25)'),
+    ('rho_star_prosody', 'ρ*(E^s, F^p)'),
+    ('gamma_ps_mean', 'γ mean (eq. 30)'),
+    ('beat_align_estimated', 'beat alignment'),
+)
+#: The score that decides whether the motion follows the speech.
+KEY_SCORE = 'intensity_logke_r'
+#: Scores shown fold by fold under the table.
+PER_FOLD_SCORES = (KEY_SCORE, 'pause_ke_ratio', 'median_phrase_ratio', 'duration_kl')
+
+
+@dataclass
+class Piece:
+    """A stretch [start_s, end_s) of one recording."""
+
+    source: int
+    start_s: float
+    end_s: float
+
+    @property
+    def duration_s(self) -> float:
+        """Length [s]."""
+        return self.end_s - self.start_s
+
+
+@dataclass
+class FoldResult:
+    """The scores of one fold: ``scores[method][score]``, plus the rank of the synthesis."""
+
+    index: int
+    span_s: tuple
+    scores: dict
+    rank: int
+    n_mismatched: int
+    training_median_phrase_s: float
+
+
+@dataclass
+class CrossValResult:
+    """Every fold's scores, with means, spreads and the verdict."""
+
+    k: int
+    folds: list
+    notes: list = field(default_factory=list)
+
+    def values(self, method: str, score: str) -> np.ndarray:
+        """Return one score of one method, fold by fold [shape=(k,)]."""
+        return np.array([f.scores[method].get(score, np.nan) for f in self.folds])
+
+    def mean_sd(self, method: str, score: str) -> tuple:
+        """Return the mean and the sample standard deviation over folds (NaN-aware)."""
+        v = self.values(method, score)
+        v = v[np.isfinite(v)]
+        if not v.size:
+            return float('nan'), float('nan')
+        return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
+
+    def beats_mismatched(self) -> np.ndarray:
+        """Return, per fold, whether the synthesis's key score beats both mismatched controls."""
+        ours = self.values('synthesis', KEY_SCORE)
+        others = np.maximum(self.values('reversed', KEY_SCORE),
+                            self.values('other_fold', KEY_SCORE))
+        return np.isfinite(ours) & (ours > np.where(np.isfinite(others), others, np.inf))
+
+    def follows(self) -> bool:
+        """Return True when the synthesis beats both mismatched-audio controls in every fold."""
+        return bool(np.all(self.beats_mismatched()))
+
+    def verdict(self) -> str:
+        """Return the one-line answer in words, with the numbers that decide it."""
+        def fmt(method):
+            m, s = self.mean_sd(method, KEY_SCORE)
+            return f'{m:.2f} ± {s:.2f}'
+        n = int(np.sum(self.beats_mismatched()))
+        return (f'follows the speech: {"yes" if self.follows() else "no"} — intensity–log KE '
+                f'r {fmt("synthesis")} vs reversed-audio {fmt("reversed")} and other-fold '
+                f'audio {fmt("other_fold")}, above both in {n}/{self.k} folds '
+                f'(real motion {fmt("real")}, baseline {fmt("baseline")})')
+
+    def table(self) -> str:
+        """Return the verdict line, then a Markdown table of mean ± sd per method."""
+        head = '| score | ' + ' | '.join(METHOD_NAMES[m] for m in METHODS) + ' |'
+        lines = [self.verdict(), '', head, '|' + '---|' * (len(METHODS) + 1)]
+        for key, label in TABLE_ROWS:
+            cells = [_cell(*self.mean_sd(m, key)) for m in METHODS]
+            if all(c == '—' for c in cells):
+                continue
+            lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
+        ranks = ', '.join(f'{f.rank}/{f.n_mismatched + 1}' for f in self.folds)
+        lines += ['', f'Rank of the synthesis\'s intensity–log KE r among the mismatched-audio '
+                  f'syntheses (1 = best), per fold: {ranks}.']
+        labels = dict(TABLE_ROWS)
+        lines += ['', '| fold | held out [s] | score | '
+                  + ' | '.join(METHOD_NAMES[m] for m in METHODS) + ' |',
+                  '|' + '---|' * (len(METHODS) + 3)]
+        for f in self.folds:
+            for key in PER_FOLD_SCORES:
+                cells = ' | '.join(_cell(f.scores[m].get(key, np.nan)) for m in METHODS)
+                lines.append(f'| {f.index + 1} | {f.span_s[0]:.1f}–{f.span_s[1]:.1f} | '
+                             f'{labels[key]} | {cells} |')
+        lines += [f'\nNote: {n}' for n in self.notes]
+        return '\n'.join(lines)
+
+    def to_dict(self) -> dict:
+        """Return every fold's scores, JSON-ready (NaN as None)."""
+        def clean(d):
+            return {k: (float(v) if np.isfinite(v) else None) for k, v in d.items()}
+        return {'k': self.k, 'follows_the_speech': self.follows(), 'verdict': self.verdict(),
+                'notes': list(self.notes),
+                'folds': [{'fold': f.index + 1, 'held_out_s': list(map(float, f.span_s)),
+                           'rank': f.rank, 'n_mismatched': f.n_mismatched,
+                           'training_median_phrase_s': f.training_median_phrase_s,
+                           'scores': {m: clean(f.scores[m]) for m in METHODS}}
+                          for f in self.folds]}
+
+
+def _cell(mean: float, sd: float = None) -> str:
+    if not np.isfinite(mean):
+        return '—'
+    return f'{mean:.3g}' if sd is None else f'{mean:.3g} ± {sd:.2g}'
+
+
+# ----------------------------------------------------------------- folds
+
+def plan_folds(durations_s, k: int) -> list:
+    """Cut recordings laid end to end into k contiguous blocks of equal duration.
+
+    Parameters
+    ----------
+    durations_s : sequence of float
+        Length of each recording [s].
+    k : int
+        Number of folds (≥ 2).
+
+    Returns
+    -------
+    list of (held_out, training) pairs, each a list of :class:`Piece`.
+    """
+    durations = np.asarray(durations_s, dtype=float)
+    k = check_folds(k)
+    total = float(durations.sum())
+    if total / k < MIN_BLOCK_S:
+        k_max = int(total // MIN_BLOCK_S)
+        raise ParameterError(f'--folds {k}: {total:.1f} s of recordings give {total / k:.1f} s '
+                             f'blocks, but each held-out block needs at least '
+                             f'{MIN_BLOCK_S:g} s; use K ≤ {k_max}' +
+                             (' (or more recordings).' if k_max < 2 else '.'))
+    starts = np.concatenate([[0.0], np.cumsum(durations)])
+    bounds = np.linspace(0.0, total, k + 1)
+    folds = []
+    for i in range(k):
+        held = _pieces(starts, bounds[i], bounds[i + 1])
+        rest = _pieces(starts, 0.0, bounds[i]) + _pieces(starts, bounds[i + 1], total)
+        folds.append(([p for p in held if p.duration_s >= MIN_HELD_OUT_S],
+                      [p for p in rest if p.duration_s >= MIN_TRAIN_S]))
+        if not folds[-1][0]:
+            raise ParameterError(f'fold {i + 1} has no held-out piece of at least '
+                                 f'{MIN_HELD_OUT_S:g} s (its block spans short recordings); '
+                                 'use fewer folds.')
+    return folds
+
+
+def _pieces(starts: np.ndarray, a: float, b: float) -> list:
+    out = []
+    for i in range(len(starts) - 1):
+        lo, hi = max(a, starts[i]), min(b, starts[i + 1])
+        if hi - lo > 1e-9:
+            out.append(Piece(i, lo - starts[i], hi - starts[i]))
+    return out
+
+
+@dataclass
+class _Source:
+    """One recording in memory: speech at the working rate, its BVH, its seed spans."""
+
+    audio: np.ndarray
+    bvh: object
+    seeds: list
+    duration_s: float
+
+
+def _load_source(rec: Recording) -> _Source:
+    y, _ = load_speech(rec.wav, sr=WORKING_SR)
+    bvh = read_bvh(rec.bvh)
+    fps = 1.0 / bvh.frame_time
+    audio_s, motion_s = len(y) / WORKING_SR, bvh.n_frames / fps
+    if abs(audio_s - motion_s) > MAX_LENGTH_MISMATCH_S:
+        raise MotionError(f'{rec.wav.name} lasts {audio_s:.2f} s but {rec.bvh.name} '
+                          f'{motion_s:.2f} s: speech and motion must be the same take.')
+    seeds = [tuple(s) for s in labels_io.read_labels(rec.seeds)] if rec.seeds else []
+    return _Source(y, bvh, seeds, min(audio_s, motion_s))
+
+
+def _piece_audio(src: _Source, piece: Piece) -> np.ndarray:
+    fps = 1.0 / src.bvh.frame_time
+    a, b = int(round(piece.start_s * fps)), int(round(piece.end_s * fps))
+    return src.audio[int(round(a / fps * WORKING_SR)):int(round(b / fps * WORKING_SR))]
+
+
+def _write_piece(src: _Source, piece: Piece, stem: pathlib.Path) -> Recording:
+    """Write one piece as stem.wav + stem.bvh (+ stem.seeds.csv) and return it."""
+    fps = 1.0 / src.bvh.frame_time
+    a, b = int(round(piece.start_s * fps)), int(round(piece.end_s * fps))
+    wav, bvh_path = stem.with_suffix('.wav'), stem.with_suffix('.bvh')
+    soundfile.write(str(wav), _piece_audio(src, piece), WORKING_SR, subtype='FLOAT')
+    bvh = copy.copy(src.bvh)
+    bvh.frames = src.bvh.frames[a:b]
+    write_bvh(bvh, bvh_path)
+    t0, t1 = a / fps, b / fps
+    seeds = [(lab, s - t0, e - t0) for lab, s, e in src.seeds if s >= t0 and e <= t1]
+    seed_path = None
+    if seeds:
+        seed_path = stem.with_name(stem.name + '.seeds.csv')
+        labels_io.write_labels_csv(seed_path, seeds)
+    return Recording(wav, bvh_path, seed_path)
+
+
+# ----------------------------------------------------------------- scoring
+
+def _median_phrase_s(segments) -> float:
+    if not segments:
+        return float('nan')
+    return float(np.median([n for _, _, n in segments]) * HOP_S)
+
+
+def _score(take, motion: np.ndarray, segments, f_p: np.ndarray, train_median: float,
+           rng: np.random.Generator, n_shifts: int) -> dict:
+    """Every score of one motion against the held-out speech and real motion."""
+    n = min(len(motion), len(take.real), len(f_p))
+    real = take.real[:n].reshape(n, -1)
+    motion = np.asarray(motion)[:n].reshape(n, -1)
+    out = evaluate_follow(take.audio, WORKING_SR, motion, take.fps)
+    try:
+        out.update(metrics.evaluate(real, motion, fps=take.fps, prosody=f_p[:n],
+                                    ref_segments=take.ref_segments if segments else None,
+                                    est_segments=segments or None, rng=rng,
+                                    n_shifts=n_shifts))
+    except np.linalg.LinAlgError as exc:    # e.g. long stretches of a motion that never moves
+        log.warning('the paper\'s metrics failed on %s: %s', take.name, exc)
+        out['paper_metrics_failed'] = 1.0
+    out['median_phrase_s'] = _median_phrase_s(segments)
+    out['median_phrase_ratio'] = out['median_phrase_s'] / train_median
+    return out
+
+
+def _mean_dicts(dicts: list, weights=None) -> dict:
+    keys = list(dict.fromkeys(k for d in dicts for k in d))
+    w = np.ones(len(dicts)) if weights is None else np.asarray(weights, dtype=float)
+    out = {}
+    for k in keys:
+        v = np.array([d.get(k, np.nan) for d in dicts], dtype=float)
+        ok = np.isfinite(v)
+        out[k] = float(np.sum(v[ok] * w[ok]) / np.sum(w[ok])) if ok.any() else float('nan')
+    return out
+
+
+def _tile(y: np.ndarray, n: int) -> np.ndarray:
+    return np.resize(y, n) if len(y) < n else y[:n]
+
+
+def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float, *,
+                rng: np.random.Generator, n_shifts: int = 3) -> dict:
+    """Score the synthesis of one held-out piece and all its controls: {method: scores}."""
+    plan = synth.plan(take.audio, WORKING_SR)
+    n = min(len(take.real), len(plan.trajectory))
+    f_p = prosody_on_motion_grid(plan.frames, n, take.fps)
+    score = (lambda motion, segs: _score(take, motion, segs, f_p, train_median, rng, n_shifts))
+    duration = len(take.audio) / WORKING_SR
+    base, phrases = baseline_trajectory(synth.model.pool, duration, fps=synth.fps, rng=rng,
+                                        builder=synth.new_builder())
+    base_segs = [(c, int(round(a / HOP_S)), max(1, int(round(d / HOP_S))))
+                 for c, a, d in phrases]
+    shift = int(rng.integers(n // 4, max(n // 4 + 1, 3 * n // 4)))
+    rev = synth.plan(take.audio[::-1].copy(), WORKING_SR)
+    others = [synth.plan(_tile(y, len(take.audio)), WORKING_SR) for y in other_audio]
+    scores = {
+        'synthesis': score(plan.trajectory.positions, plan.segments),
+        'real': score(take.real, take.ref_segments),
+        'baseline': score(base.positions, base_segs),
+        'shifted': score(np.roll(take.real[:n], shift, axis=0), None),
+        'reversed': score(rev.trajectory.positions, rev.segments),
+    }
+    other_scores = [score(p.trajectory.positions, p.segments) for p in others]
+    scores['other_fold'] = _mean_dicts(other_scores)
+    mismatched = [scores['reversed'][KEY_SCORE]] + [s[KEY_SCORE] for s in other_scores]
+    scores['_mismatched'] = mismatched
+    return scores
+
+
+# ----------------------------------------------------------------- the run
+
+def cross_validate(recordings: list, k: int, *, training_overrides: dict = None,
+                   synth_kwargs: dict = None, model=None, seed: int = 0, n_shifts: int = 3,
+                   workdir=None, progress: bool = True) -> CrossValResult:
+    """Run K-fold cross-validation of the synthesis with its controls.
+
+    Parameters
+    ----------
+    recordings : list of Recording
+        Speech + motion pairs, laid end to end in this order.
+    k : int
+        Number of contiguous folds (≥ 2).
+    training_overrides : dict, optional
+        TrainingSettings fields that replace the command line's defaults, e.g.
+        ``{'emission_weight': 1.0}``.
+    synth_kwargs : dict, optional
+        Keyword arguments of :class:`Synthesizer` (e.g. ``alpha``), passed through as given.
+    model : GestureModel, optional
+        Synthesize every fold with this model instead of training one per fold (the
+        held-out blocks are then not held out from it unless it was trained elsewhere).
+    seed : int
+        Seed of the baseline, the shifts and the paper's chance controls.
+    n_shifts : int
+        Random shifts per chance control inside the paper's metrics.
+    workdir : path, optional
+        Where the temporary WAV + BVH pieces go (default: the system's temporary folder).
+    progress : bool
+        Show a progress bar over the folds.
+    """
+    if not recordings:
+        raise ParameterError('No recordings to cross-validate on.')
+    k = check_folds(k)
+    synth_kwargs = check_synth_kwargs(synth_kwargs or {})
+    overrides = dict(training_overrides or {})
+    default_settings(recordings, **overrides).validate()      # fail before any work
+    sources = [_load_source(r) for r in recordings]
+    folds = plan_folds([s.duration_s for s in sources], k)
+    notes = []
+    if model is None and 'mode' not in overrides and any(s.seeds for s in sources):
+        blind = [i + 1 for i, (_, rest) in enumerate(folds)
+                 if not any(_seeds_in(sources[p.source], p) for p in rest)]
+        if blind:
+            overrides['mode'] = 'unsupervised'
+            notes.append(f'unsupervised gesture clustering: fold(s) {blind} hold out every '
+                         'labelled seed span.')
+    offsets = np.concatenate([[0.0], np.cumsum([s.duration_s for s in sources])])
+    held_audio = [np.concatenate([_piece_audio(sources[p.source], p) for p in held])
+                  for held, _ in folds]
+    results = []
+    with tempfile.TemporaryDirectory(prefix='gesture_synth_cv_', dir=workdir) as tmp:
+        tmp = pathlib.Path(tmp)
+        for i, (held, rest) in enumerate(tqdm(folds, desc='cross-validation', unit='fold',
+                                              disable=not progress)):
+            rng = np.random.default_rng([seed, i])
+            fold_dir = tmp / f'fold{i + 1}'
+            fold_dir.mkdir()
+            train_recs = [_write_piece(sources[p.source], p, fold_dir / f'train{j}')
+                          for j, p in enumerate(rest)]
+            held_recs = [_write_piece(sources[p.source], p, fold_dir / f'test{j}')
+                         for j, p in enumerate(held)]
+            if model is None:
+                settings = default_settings(train_recs, **overrides)
+                fold_model, report = train(train_recs, settings, progress=False)
+                train_median = float(np.median(report.gesture_durations_s))
+            else:
+                fold_model = model
+                train_median = float(np.median(model.pool.durations_s))
+            synth = make_synthesizer(fold_model, synth_kwargs)
+            other_audio = [a for j, a in enumerate(held_audio) if j != i]
+            per_piece = [score_piece(synth, load_held_out(rec, synth), other_audio,
+                                     train_median, rng=rng, n_shifts=n_shifts)
+                         for rec in held_recs]
+            weights = [p.duration_s for p in held]
+            scores = {m: _mean_dicts([pp[m] for pp in per_piece], weights) for m in METHODS}
+            mismatched = list(_mean_dicts([dict(enumerate(pp['_mismatched']))
+                                           for pp in per_piece], weights).values())
+            ours = scores['synthesis'][KEY_SCORE]
+            rank = 1 + int(sum(1 for v in mismatched if np.isfinite(v) and not v < ours))
+            span = (offsets[held[0].source] + held[0].start_s,
+                    offsets[held[-1].source] + held[-1].end_s)
+            results.append(FoldResult(i, span, scores, rank, len(mismatched), train_median))
+            failed = [METHOD_NAMES[m] for m in METHODS if 'paper_metrics_failed' in scores[m]]
+            if failed:
+                notes.append(f'fold {i + 1}: the paper\'s metrics failed (LinAlgError in '
+                             f'metrics_correlation) for {", ".join(failed)}; left blank.')
+    return CrossValResult(int(k), results, notes)
+
+
+def _seeds_in(src: _Source, piece: Piece) -> bool:
+    return any(s >= piece.start_s and e <= piece.end_s for _, s, e in src.seeds)
+
+
+def synthesizer_options() -> tuple:
+    """Return the keyword arguments that this version's Synthesizer accepts (None: any)."""
+    params = inspect.signature(Synthesizer).parameters
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return None
+    return tuple(n for n, p in params.items() if p.kind is inspect.Parameter.KEYWORD_ONLY)
+
+
+def check_synth_kwargs(synth_kwargs: dict) -> dict:
+    """Return the Synthesizer keyword arguments, or refuse names it does not take."""
+    known = synthesizer_options()
+    unknown = sorted(set(synth_kwargs) - set(known)) if known is not None else []
+    if unknown:
+        raise ParameterError(f'the Synthesizer refuses {", ".join(unknown)}; it takes '
+                             f'{", ".join(known)}.')
+    return dict(synth_kwargs)
+
+
+def make_synthesizer(model, synth_kwargs: dict) -> Synthesizer:
+    """Wrap a model in a Synthesizer with these keyword arguments, refusing unknown ones."""
+    try:
+        return Synthesizer(model, **synth_kwargs)
+    except TypeError as exc:
+        raise ParameterError(f'the Synthesizer refuses these options: {exc}') from None
+
+
+# ----------------------------------------------------------------- command line
+
+#: Scores drawn in the PNG.
+PLOT_SCORES = ('intensity_logke_r', 'pause_ke_ratio', 'still_fraction', 'median_phrase_ratio')
+
+
+def check_folds(k) -> int:
+    """Return K as an int, or raise a one-line error when no cross-validation has K folds."""
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 2:
+        raise ParameterError(f'--folds {k!r}: cross-validation needs an integer K of at '
+                             'least 2.')
+    return int(k)
+
+
+def parse_assignments(items, option: str) -> dict:
+    """Turn ``NAME=VALUE`` strings into a dict; values are read as JSON where they can be."""
+    out = {}
+    for item in items or []:
+        key, sep, value = str(item).partition('=')
+        if not sep or not key.strip():
+            raise ParameterError(f'{option} {item!r}: write NAME=VALUE, e.g. '
+                                 f'{option} emission_weight=1.0.')
+        try:
+            parsed = json.loads(value)
+        except ValueError:
+            parsed = {'None': None, 'True': True, 'False': False}.get(value, value)
+        out[key.strip().replace('-', '_')] = parsed
+    return out
+
+
+def write_outputs(result: CrossValResult, out) -> tuple:
+    """Write OUT/crossval.md, .png and .json (every fold's scores); return their paths."""
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    md = out / 'crossval.md'
+    md.write_text(f'# Cross-validation ({result.k} folds)\n\n' + result.table() + '\n')
+    (out / 'crossval.json').write_text(json.dumps(result.to_dict(), indent=1) + '\n')
+    labels = dict(TABLE_ROWS)
+    rows = {labels[key]: {METHOD_NAMES[m]: result.mean_sd(m, key)[0] for m in METHODS}
+            for key in PLOT_SCORES}
+    png = bar_table(rows, out / 'crossval.png',
+                    title=f'{result.k}-fold cross-validation, mean over folds')
+    return md, png
+
+
+def main_crossval(args) -> int:
+    """Run ``gesture-synth evaluate --folds K``: print the table, write it, a PNG, report.md."""
+    from gesture_synth.evaluation.paper import held_out_recordings, write_report
+    from gesture_synth.model.gesture_model import GestureModel
+    k = check_folds(args.folds)
+    synth_kwargs = {n: v for n, v in (('alpha', args.alpha), ('beta', args.beta))
+                    if v is not None}
+    synth_kwargs.update(parse_assignments(args.synth, '--synth'))
+    model = GestureModel.load(args.model) if args.model else None
+    result = cross_validate(held_out_recordings(args), k,
+                            training_overrides=parse_assignments(args.training, '--training'),
+                            synth_kwargs=synth_kwargs, model=model, seed=args.seed,
+                            n_shifts=args.shifts)
+    md, png = write_outputs(result, args.output)
+    print(result.table())
+    print(f'\nwritten: {md}, {png}, {md.with_suffix(".json")}, '
+          f'{write_report(pathlib.Path(args.output))}')
+    return 0

@@ -1,0 +1,106 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""A trained gesture model: the pieces that synthesis needs, loaded from a model file.
+
+Training (§2–3) produces the prosody clusterer Λ^p, the gesture clusterer Λ^g, the HSMM
+Λ^gp = (A, B, D, Π) and the gesture pool; this class holds them with the settings that made
+them, and reads and writes them through :mod:`gesture_synth.model.model_file`.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gesture_synth.model.clustering import ParallelBranchHMM
+from gesture_synth.errors import ModelFileError
+from gesture_synth.model.hsmm import HSMM
+from gesture_synth.model.model_file import load_model_file, ModelFile, save_model_file
+from gesture_synth.model.pool import GesturePool
+
+
+@dataclass
+class GestureModel:
+    """Everything synthesis needs.
+
+    Attributes
+    ----------
+    prosody_hmm : ParallelBranchHMM
+        Λ^p: turns prosody features (eq. 4) into frame-level prosody labels (eq. 5).
+    hsmm : HSMM
+        Λ^gp: gesture classes with durations, observed through prosody labels (eq. 9–16).
+    pool : GesturePool
+        The recorded gesture phrases with their rhythm vectors (§2.2, §2.3).
+    class_names : list of str
+        Name of each gesture class (HSMM state).
+    settings : dict
+        Training settings and metadata (joint names, channel orders, α, β, ...).
+    gesture_hmm : ParallelBranchHMM, optional
+        Λ^g, the gesture clusterer (kept for re-segmenting new recordings).
+    skeleton_bvh : str
+        BVH text of the training skeleton, to write synthesized motion on.
+    prior : dict
+        Mean and standard deviation of the raw prosody features over the training speech
+        (``mean``, ``std``): the warm-up of live normalisation.
+    """
+
+    prosody_hmm: ParallelBranchHMM
+    hsmm: HSMM
+    pool: GesturePool
+    class_names: list
+    settings: dict = field(default_factory=dict)
+    gesture_hmm: ParallelBranchHMM = None
+    skeleton_bvh: str = ''
+    prior: dict = field(default_factory=dict)
+
+    @property
+    def channel_names(self) -> list:
+        """Angle channels of the synthesized motion."""
+        return list(self.pool.channel_names)
+
+    def save(self, path):
+        """Write the model to ``path`` (see :mod:`gesture_synth.model.model_file`)."""
+        components = {'prosody': self.prosody_hmm.to_dict(), 'hsmm': self.hsmm.to_dict(),
+                      'pool': self.pool.to_dict(),
+                      'prior': {k: np.asarray(v) for k, v in self.prior.items()}}
+        if self.gesture_hmm is not None:
+            components['gesture'] = self.gesture_hmm.to_dict()
+        settings = dict(self.settings, class_names=list(self.class_names))
+        return save_model_file(path, ModelFile(settings, components, self.skeleton_bvh))
+
+    @classmethod
+    def load(cls, path=None) -> 'GestureModel':
+        """Read a model file; ``None`` loads the model shipped with the package."""
+        raw = load_model_file(path)
+        comp = raw.components
+        try:
+            model = cls(prosody_hmm=ParallelBranchHMM.from_dict(comp['prosody']),
+                        hsmm=HSMM.from_dict(comp['hsmm']),
+                        pool=GesturePool.from_dict(comp['pool']),
+                        class_names=list(raw.settings.get('class_names', [])),
+                        settings=raw.settings,
+                        gesture_hmm=(ParallelBranchHMM.from_dict(comp['gesture'])
+                                     if comp.get('gesture') else None),
+                        skeleton_bvh=raw.skeleton_bvh,
+                        prior=dict(comp.get('prior', {})))
+        except (KeyError, ValueError, TypeError, IndexError) as exc:
+            raise ModelFileError(f'The model file {path or "(shipped)"} is incomplete or '
+                                 f'inconsistent ({exc!r}). Retrain it with '
+                                 '`gesture-synth train`.') from exc
+        if model.hsmm.n_labels != model.prosody_hmm.n_branches:
+            raise ModelFileError('The model file is inconsistent: the HSMM observes '
+                                 f'{model.hsmm.n_labels} prosody labels but the prosody '
+                                 f'clusterer has {model.prosody_hmm.n_branches} branches.')
+        return model

@@ -1,0 +1,120 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""Synthesize a speech file and write the motion as BVH, CSV or NPZ.
+
+BVH goes on the model's own skeleton (stored in the model file) with the other joints
+held at its reference pose; CSV and NPZ carry the raw joint angles in radians.
+"""
+
+from dataclasses import dataclass
+import csv
+import pathlib
+
+import numpy as np
+
+from gesture_synth.audio.io import load_speech
+from gesture_synth.synthesis.baseline import baseline_trajectory
+from gesture_synth.motion.bvh import parse_bvh, write_bvh
+from gesture_synth.errors import ModelFileError
+from gesture_synth.motion.arm import apply_arm_motion, ArmMotion
+from gesture_synth.outputs.atomic import atomic_outputs
+from gesture_synth.synthesis.synthesizer import Synthesizer
+from gesture_synth.timing import HOP_S
+from gesture_synth.motion.trajectory import Trajectory
+
+
+@dataclass
+class SynthesisResult:
+    """A synthesized performance and what it needs to be written out."""
+
+    trajectory: Trajectory
+    segments: list
+    fps: float
+    audio_s: float
+    synthesizer: Synthesizer
+
+
+def synthesize_file(audio_path, *, model_path=None, alpha=None, beta=None,
+                    baseline: bool = False, seed: int = 0) -> SynthesisResult:
+    """Load speech and a model, and synthesize the arm motion of the whole utterance."""
+    y, sr = load_speech(audio_path)
+    kwargs = {k: v for k, v in (('alpha', alpha), ('beta', beta)) if v is not None}
+    synth = Synthesizer.load(model_path, **kwargs)
+    if baseline:
+        traj, phrases = baseline_trajectory(synth.model.pool, len(y) / sr, fps=synth.fps,
+                                            rng=np.random.default_rng(seed),
+                                            builder=synth.new_builder())
+        segments = [(c, int(round(a / HOP_S)), int(round(d / HOP_S))) for c, a, d in phrases]
+    else:
+        plan = synth.plan(y, sr)
+        traj, segments = plan.trajectory, plan.segments
+    return SynthesisResult(traj, segments, synth.fps, len(y) / sr, synth)
+
+
+def to_arm_motion(result: SynthesisResult) -> ArmMotion:
+    """Return the trajectory as an ArmMotion in the model's joints and channel orders."""
+    orders = result.synthesizer.model.settings.get('channel_orders')
+    if not orders:
+        raise ModelFileError('The model does not record its joints\' channel orders; '
+                             'retrain it with this version of gesture-synth.')
+    return ArmMotion.from_trajectory(result.trajectory, orders, fps=result.fps)
+
+
+def write_bvh_file(result: SynthesisResult, path) -> pathlib.Path:
+    """Write the motion as BVH on the model's skeleton."""
+    text = result.synthesizer.model.skeleton_bvh
+    if not text:
+        raise ModelFileError('The model has no skeleton to write BVH on; use --csv or --npz.')
+    bvh = apply_arm_motion(parse_bvh(text, source='model skeleton'), to_arm_motion(result))
+    write_bvh(bvh, path)
+    return pathlib.Path(path)
+
+
+def write_csv_file(traj: Trajectory, path) -> pathlib.Path:
+    """Write ``time_s, label, <joint angles in rad>`` rows."""
+    with open(path, 'w', newline='') as fh:
+        w = csv.writer(fh)
+        w.writerow(['time_s', 'label'] + list(traj.joint_names))
+        for t, lab, row in zip(traj.times, traj.labels, traj.positions):
+            w.writerow([f'{t:.4f}', int(lab)] + [f'{v:.6f}' for v in row])
+    return pathlib.Path(path)
+
+
+def write_npz_file(result: SynthesisResult, path) -> pathlib.Path:
+    """Write times, angles, labels, joint names and the decoded segments (plain arrays)."""
+    traj = result.trajectory
+    with open(path, 'wb') as fh:   # a file object: np.savez would append .npz to a name
+        np.savez(fh, times=traj.times, positions=traj.positions, labels=traj.labels,
+                 joint_names=np.array(traj.joint_names),
+                 segments=np.array(result.segments, dtype=np.int64).reshape(-1, 3))
+    return pathlib.Path(path)
+
+
+def write_all(result: SynthesisResult, *, bvh=None, csv=None, npz=None) -> list:
+    """Write every requested output, all or none (see :mod:`.output_files`), return them."""
+    with atomic_outputs(bvh, csv, npz) as (tmp_bvh, tmp_csv, tmp_npz):
+        write_to(result, bvh=tmp_bvh, csv=tmp_csv, npz=tmp_npz)
+    return [pathlib.Path(p) for p in (bvh, csv, npz) if p]
+
+
+def write_to(result: SynthesisResult, *, bvh=None, csv=None, npz=None) -> None:
+    """Write the requested outputs straight to these paths (temporaries of write_all)."""
+    if bvh:
+        write_bvh_file(result, bvh)
+    if csv:
+        write_csv_file(result.trajectory, csv)
+    if npz:
+        write_npz_file(result, npz)

@@ -1,0 +1,385 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""The live timing of DESIGN.md: gestures while the speech is still arriving.
+
+Audio chunks of any size go through the streaming prosody extractor (running
+normalisation), a fixed-lag Viterbi over the prosody clusterer (one label per frame), the
+incremental HSMM decoder (eq. 17 over a sliding window) and causal unit selection. The
+motion is streamed within the lag from the decoder's best current knowledge (committed
+phrases, then the best path's uncommitted ones), while the phrase decisions themselves keep
+a lag of at least D_max frames, so that a short lag does not cut long phrases into pieces
+(see :class:`LiveDecoder`). Nothing already returned is ever revised. Every stage keeps a
+bounded window, so memory and per-frame cost do not grow with the length of the stream.
+
+The lag budget ``lag_s`` bounds the delay from a speech sample to the joint samples at its
+time being returned: the analysis window and the delta lookahead, the prosody labeller's
+lag, and the motion's lag behind the labels. A player that also plays the speech delays it
+by ``lag_s``. The committed phrases (``segments``) come later, at most D_max frames
+after their speech.
+"""
+
+from collections import deque
+
+import numpy as np
+
+from gesture_synth.model.clustering_online import OnlineLabeller
+from gesture_synth.model.hsmm import IncrementalDecoder
+from gesture_synth.audio.prosody import NormStats
+from gesture_synth.audio.streaming import running_features, StreamingProsody
+from gesture_synth.audio.rhythm import ENVELOPE_RATE, rhythm_envelope, rhythm_vectors
+from gesture_synth.timing import FRAME_LENGTH_S, HOP_S, WORKING_SR
+from gesture_synth.motion.trajectory import join_trajectories, Trajectory
+from gesture_synth.synthesis.unit_selection import CausalSelector, PhraseRequest
+
+#: Share of the lag budget given to the prosody labeller (the rest goes to the decoder).
+LABELLER_SHARE = 0.25
+#: How many labels and phrases the live objects remember for inspection (bounded memory).
+HISTORY = 100_000
+#: Frames of look-ahead of the regression delta of eq. 4.
+DELTA_FRAMES = 2
+
+
+def split_lag(lag_s: float) -> tuple:
+    """Split a lag budget [s] into (labeller, motion) lags in 25 ms frames.
+
+    The second one is :class:`LiveDecoder`'s ``decode_lag``: how far the motion trails the
+    prosody labels (the phrase decisions have a longer lag of their own).
+    """
+    total = int(np.floor((lag_s - FRAME_LENGTH_S) / HOP_S)) - DELTA_FRAMES
+    total = max(total, 1)
+    labeller = max(1, int(round(LABELLER_SHARE * total)))
+    return labeller, max(0, total - labeller)
+
+
+def model_prior(model) -> NormStats:
+    """Return the training speech's raw prosody statistics (live normalisation warm-up)."""
+    if model.prior and 'mean' in model.prior:
+        return NormStats(mean=np.asarray(model.prior['mean'], dtype=float),
+                         std=np.asarray(model.prior['std'], dtype=float))
+    return None
+
+
+class RhythmBuffer:
+    """The most recent stretch of the rhythm envelope, indexed by absolute time."""
+
+    def __init__(self, rate: float, keep_s: float):
+        self.rate = float(rate)
+        self.keep = int(np.ceil(keep_s * rate))
+        self.data = np.zeros(0)
+        self.start = 0                    # absolute index of data[0]
+
+    def append(self, samples: np.ndarray) -> None:
+        """Add new envelope samples, dropping what is older than the window."""
+        self.data = np.concatenate([self.data, samples])
+        drop = len(self.data) - self.keep
+        if drop > 0:
+            self.data = self.data[drop:]
+            self.start += drop
+
+    def vectors(self, starts_s, ends_s) -> np.ndarray:
+        """Eq. 8 rhythm vectors of spans given in absolute seconds."""
+        offset = self.start / self.rate
+        return rhythm_vectors(self.data, self.rate, np.asarray(starts_s) - offset,
+                              np.asarray(ends_s) - offset)
+
+
+class LiveProsody:
+    """First half of the live chain: speech chunks in, prosody labels and rhythm out.
+
+    This is what the prosody node runs: streaming features (eq. 1–4, running
+    normalisation) and the fixed-lag Viterbi labeller over Λ^p (eq. 5).
+    """
+
+    def __init__(self, model, label_lag: int):
+        self.stream = StreamingProsody(prior=model_prior(model))
+        self.labeller = OnlineLabeller(model.prosody_hmm, label_lag)
+        self.n_samples = 0
+
+    def push(self, samples: np.ndarray) -> tuple:
+        """Feed speech at the working rate; return (new labels, new rhythm envelope samples).
+
+        Labels come in frame order without gaps, the first one being frame
+        ``labels_emitted`` before the call.
+        """
+        x = np.asarray(samples, dtype=np.float64).reshape(-1)
+        self.n_samples += len(x)
+        frames = self.stream.push(x)
+        envelope = self.stream.take_envelope()
+        labels = [lab for row in self.stream.features(frames)
+                  for _, lab in self.labeller.push(row)]
+        return labels, envelope
+
+    def flush(self) -> list:
+        """End the stream: return the labels that were still held back."""
+        labels = [lab for row in self.stream.flush_features()
+                  for _, lab in self.labeller.push(row)]
+        return labels + [lab for _, lab in self.labeller.flush()]
+
+
+def expected_durations(D: np.ndarray) -> np.ndarray:
+    """E[d | d >= n] of every class, for n = 1..d_max [frames] (eq. 11's pmf D).
+
+    Parameters
+    ----------
+    D : np.ndarray [shape=(M, d_max)]
+        Duration pmfs, ``D[j, n-1]`` = P(n frames).
+
+    Returns
+    -------
+    np.ndarray [shape=(M, d_max)]
+        Entry ``[j, n-1]``: the expected length of a class-j phrase already ``n`` frames
+        long (``n`` itself where the pmf has no mass left).
+    """
+    n = np.arange(1, D.shape[1] + 1, dtype=float)
+    mass = np.cumsum(D[:, ::-1], axis=1)[:, ::-1]
+    moment = np.cumsum((D * n)[:, ::-1], axis=1)[:, ::-1]
+    out = np.divide(moment, mass, out=np.zeros_like(moment), where=mass > 1e-300)
+    return np.maximum(out, n[None, :])
+
+
+class LiveDecoder:
+    """Second half of the live chain: prosody labels in, trajectory samples out.
+
+    This is what the decoder node runs: the incremental HSMM decoder (eq. 17 over a
+    sliding window), causal unit selection (eq. 18–21) and smoothing. ``push`` takes the
+    labels of consecutive frames and the rhythm envelope that goes with them.
+
+    The motion and the phrase decisions have separate lags. The HSMM decoder commits with a
+    lag of at least D_max frames, so a long phrase is never cut to meet a short lag (every
+    survivor path inside one open phrase). The motion is streamed from the best current
+    knowledge up to ``decode_lag`` frames behind the newest label: committed phrases are
+    played as the motion reaches them; beyond them the best path's uncommitted
+    phrases are played, the open one warped to its expected length E[d | d >= elapsed]
+    (from D). A unit is chosen (causally) when its phrase first covers the playback cursor.
+    When the decoder later gives the phrase another end, the unit's rest is re-warped from
+    where it is (:meth:`TrajectoryBuilder.rewarp`); when the phrase under the cursor turns
+    out to be another one, its unit starts from the cursor, time-aligned with the phrase,
+    and the boundary blend joins it. Samples already returned are never revised;
+    ``segments`` holds the committed (final) phrases.
+
+    Parameters
+    ----------
+    synth : Synthesizer
+    decode_lag : int
+        Lag of the motion behind the newest label [25 ms frames]: every sample before
+        frame ``n_pushed - decode_lag`` has been returned by the time that label is pushed.
+    keep_s : float
+        Extra rhythm-envelope history to keep [s] (at least the lag budget).
+    """
+
+    def __init__(self, synth, decode_lag: int, *, keep_s: float):
+        self.synth = synth
+        self.motion_lag = int(decode_lag)
+        hsmm = synth.model.hsmm
+        self.decoder = IncrementalDecoder(hsmm, max(self.motion_lag, hsmm.d_max))
+        self.selector = CausalSelector(synth.model.pool, synth.candidates, alpha=synth.alpha,
+                                       beta=synth.beta)
+        self.builder = synth.new_builder()
+        keep = max(keep_s, self.decoder.lag_frames * HOP_S) + hsmm.d_max * HOP_S + 2.0
+        self.rhythm = RhythmBuffer(ENVELOPE_RATE, keep)
+        self.rest = synth.rest_stage(ENVELOPE_RATE) if synth.rest_in_pauses else None
+        self._last = None                          # last returned sample (slew limit)
+        self.segments = deque(maxlen=HISTORY)      # recent committed gesture phrases
+        self._expected = expected_durations(hsmm.D)
+        self._reset_play()
+
+    def _reset_play(self) -> None:
+        self._piece = None       # (state, start_frame) of the phrase being played
+        self._piece_end = None   # its end the warp aims at [s]
+        self._units = {}         # (state, start_frame) -> unit, of phrases not yet done
+        self._final = deque()    # committed phrases not yet played to their end
+
+    @property
+    def channel_names(self) -> list:
+        """Angle channels of the returned samples."""
+        return self.synth.model.channel_names
+
+    def push(self, labels, envelope=()) -> Trajectory:
+        """Take the next frames' prosody labels (and rhythm); return the new samples."""
+        self.rhythm.append(np.asarray(envelope, dtype=float))
+        if self.rest is not None:
+            self.rest.push_envelope(np.asarray(envelope, dtype=float))
+        parts = []
+        for lab in labels:
+            self.realise(self.decoder.push(int(lab)))
+            parts += self._stream()
+        return self._follow_speech(join_trajectories(parts, self.channel_names))
+
+    def flush(self, end_s: float = None) -> Trajectory:
+        """End the stream: commit the rest; the last phrase reaches ``end_s`` if given."""
+        parts = self.realise(self.decoder.flush(), end_s=end_s)
+        self._reset_play()
+        return self._follow_speech(join_trajectories(parts, self.channel_names))
+
+    def _follow_speech(self, traj: Trajectory) -> Trajectory:
+        """Rest in the pauses (as the utterance timing does), then bound the new samples."""
+        if self.rest is None or len(traj) == 0:
+            return traj
+        traj = self.rest.apply(traj)
+        pos = self.synth.model.pool.bound(traj.positions, self._last)
+        self._last = pos[-1].copy()
+        return Trajectory(traj.joint_names, traj.times, pos, traj.labels)
+
+    def realise(self, phrases: list, *, end_s: float = None) -> list:
+        """Queue newly committed phrases; at the end (``end_s`` given) play them all.
+
+        Committed phrases are played when the motion reaches them (not all at once when a
+        burst of them commits), so the per-frame cost stays flat.
+        """
+        self.segments.extend(tuple(int(v) for v in p) for p in phrases)
+        for k, (state, start, n) in enumerate(phrases):
+            stop = (int(start) + int(n)) * HOP_S
+            if end_s is not None and k == len(phrases) - 1:
+                stop = max(stop, end_s)
+            self._final.append((int(state), int(start), int(n), stop))
+        return self._drain(np.inf) if end_s is not None else []
+
+    def _drain(self, until: float) -> list:
+        """Play the queued committed phrases to their final ends, up to ``until`` [s]."""
+        parts = []
+        while self._final and self._reaches(until):
+            state, start, n, stop = self._final[0]
+            key, a = (state, start), start * HOP_S
+            end = a + (stop - a)                  # what append(frames, a, stop - a) reaches
+            if self._reaches(end):
+                self._play(state, start, stop, stop)
+                parts.append(self.builder.extend(min(end, until)))
+                if self._reaches(end):
+                    break
+            elif key != self._piece and key not in self._units:
+                self._units[key] = self._select(state, start, stop, stop)  # nothing to play
+            self._final.popleft()
+            self._units = {k: u for k, u in self._units.items() if k[1] >= start + n}
+        return parts
+
+    def _stream(self) -> list:
+        """Play up to the motion's lag behind the labels: committed, then best-path phrases."""
+        t = self.decoder.n_pushed
+        until = (t - self.motion_lag) * HOP_S
+        parts = self._drain(until)
+        if self._final or not self._reaches(until):
+            return parts
+        cursor = self.builder.next_index / self.synth.fps
+        path = self.decoder.tentative_since(int(cursor / HOP_S) - 1)
+        for k, (state, start, n) in enumerate(path):
+            if k == len(path) - 1:                 # the open phrase: its expected end
+                stop = (start + self._expected[state, n - 1]) * HOP_S
+            else:
+                stop = (start + n) * HOP_S
+            if not self._reaches(stop):
+                continue
+            self._play(int(state), int(start), stop, min(stop, t * HOP_S))
+            parts.append(self.builder.extend(min(stop, until)))
+            if not self._reaches(until):
+                break
+        return parts
+
+    def _reaches(self, until_s: float) -> bool:
+        """Whether the builder still has samples to emit before ``until_s`` [s]."""
+        return until_s == np.inf or int(np.ceil(until_s * self.synth.fps - 1e-9)) > \
+            self.builder.next_index
+
+    def _select(self, state: int, start: int, stop_s: float, rhythm_stop_s: float) -> int:
+        """Choose the unit of a phrase (eq. 18–21) from the rhythm known so far."""
+        a = start * HOP_S
+        vec = self.rhythm.vectors(np.array([a]), np.array([max(rhythm_stop_s, a)]))[0]
+        return self.selector.select(PhraseRequest(state, a, stop_s - a, vec))
+
+    def _play(self, state: int, start: int, stop_s: float, rhythm_stop_s: float) -> None:
+        """Make (state, start) the phrase being played, aiming its warp at ``stop_s``."""
+        key = (state, start)
+        if key == self._piece:
+            if stop_s != self._piece_end:
+                self.builder.rewarp(stop_s)
+                self._piece_end = stop_s
+            return
+        unit = self._units.get(key)
+        if unit is None:
+            unit = self._units[key] = self._select(state, start, stop_s, rhythm_stop_s)
+        pool = self.synth.model.pool
+        a = start * HOP_S
+        self.builder.begin(self.synth.scaled(pool.phrase(unit)), a, stop_s - a, state)
+        self._piece, self._piece_end = key, stop_s
+
+
+class LiveSynthesizer:
+    """Streaming synthesis with a bounded lag: ``push`` audio, get new trajectory samples.
+
+    Parameters
+    ----------
+    synth : Synthesizer
+        Model, weights and bounds to use.
+    lag_s : float
+        Lag budget [s] (see the module docstring).
+    """
+
+    def __init__(self, synth, lag_s: float = None):
+        self.synth = synth
+        self.lag_s = synth.lag_s if lag_s is None else float(lag_s)
+        self.label_lag, self.decode_lag = split_lag(self.lag_s)
+        self.prosody = LiveProsody(synth.model, self.label_lag)
+        self.decoder = LiveDecoder(synth, self.decode_lag, keep_s=self.lag_s)
+        self.labels = deque(maxlen=HISTORY)        # recent prosody labels (for inspection)
+
+    @property
+    def channel_names(self) -> list:
+        """Angle channels of the returned samples."""
+        return self.synth.model.channel_names
+
+    @property
+    def segments(self) -> list:
+        """Gesture phrases committed so far."""
+        return self.decoder.segments
+
+    def push(self, samples: np.ndarray) -> Trajectory:
+        """Feed speech at the working rate [shape=(n,)]; return the newly committed samples."""
+        labels, envelope = self.prosody.push(samples)
+        self.labels.extend(labels)
+        return self.decoder.push(labels, envelope)
+
+    def flush(self) -> Trajectory:
+        """End the stream: commit and realise everything that is left."""
+        labels = self.prosody.flush()
+        self.labels.extend(labels)
+        head = self.decoder.push(labels)
+        tail = self.decoder.flush(end_s=self.prosody.n_samples / WORKING_SR)
+        return join_trajectories([head, tail], self.channel_names)
+
+
+def offline_twin(synth, audio: np.ndarray) -> tuple:
+    """Compute offline what the live chain computes with an unbounded lag (for checking).
+
+    Returns the prosody labels and the trajectory of exact decoding on the running-normalised
+    features with causal unit selection.
+    """
+    from gesture_synth.audio.prosody import extract_frames
+    from gesture_synth.synthesis.synthesizer import to_working_rate
+    y = to_working_rate(audio, WORKING_SR)
+    frames = extract_frames(y, sr=WORKING_SR)
+    x = running_features(frames, prior=model_prior(synth.model))
+    labels = np.asarray(synth.model.prosody_hmm.predict(x))
+    segments, _ = synth.model.hsmm.decode(labels)
+    envelope = rhythm_envelope(y, sr=WORKING_SR)
+    requests = synth.phrase_requests(segments, envelope, len(y) / WORKING_SR)
+    selector = CausalSelector(synth.model.pool, synth.candidates, alpha=synth.alpha,
+                              beta=synth.beta)
+    builder = synth.new_builder()
+    parts = [builder.append(synth.scaled(synth.model.pool.phrase(selector.select(r))),
+                            r.start_s, r.duration_s, r.label) for r in requests]
+    traj = join_trajectories(parts, synth.model.channel_names)
+    if synth.rest_in_pauses:
+        traj = synth.rest_in_pauses_of(traj, envelope)
+    return labels, segments, traj

@@ -1,0 +1,252 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Rest when the speaker rests: pauses of the speech and the hold they put on the motion.
+
+Goes beyond the paper (whose HSMM sees pauses only through the prosody labels, and whose
+unit selection may place any phrase over a pause): real speakers' arms slow down in pauses
+(ZEGGS: kinetic energy in pauses ≥ 0.5 s is 0.05–0.3 of that during speech), and a
+synthesis that keeps gesturing through a pause looks detached from the speech.
+
+* **Speech activity** per output sample: the level of the rhythm envelope (eq. 8's
+  700–1300 Hz vocalic band, which every timing and the ROS decoder node already have)
+  within :data:`SPEECH_RANGE_DB` of the speech's level (its 95th percentile; Praat's
+  silence detection uses the same kind of rule, 25 dB below the maximum) and above the
+  midpoint, in the log domain, between that level and the noise floor (5th percentile), so
+  that a noisy recording's floor is not taken for speech.
+* **Pauses**: inactive runs of at least :data:`MIN_PAUSE_S` (shorter gaps are the silences
+  inside and between words, which gestures run through).
+* **Rest gate** r ∈ [0, 1] per output sample: 0 inside a pause, ramping down over
+  :data:`RAMP_S` after the pause starts (the stroke's follow-through) and back up over
+  :data:`RAMP_S` *before* the speech resumes (preparation precedes the speech).
+* **Pause gain** g₀: how fast the training speaker's arms move in pauses, relative to
+  speech (the ratio of mean joint speeds, :func:`pause_speed_ratio`, measured at training
+  time and kept in the model): a speaker who holds still gets g₀ ≈ 0, one who keeps drifting
+  keeps drifting. The speed gain is g = g₀ + (1 − g₀)·r.
+* **Hold filter**: ``y_k = p_k + [r_k = 1]·c·(x_k − p_k)`` with ``p_k = y_{k−1} + g_k·(x_k −
+  x_{k−1})``: the output follows the planned motion's velocity scaled by g, and once the
+  speech has resumed (r = 1) it is pulled back to the planned pose with time constant
+  :data:`PULL_S`, so the catching up happens while the speaker talks, not in the pause. At
+  r = 1 the output is the plan exactly (once caught up); in a pause it moves g₀ times as fast
+  as the plan.
+
+Everything is causal given the gate, and the gate at time t needs the speech only up to
+t + MIN_PAUSE_S + RAMP_S (:data:`LOOKAHEAD_S`). Both timings run :class:`RestStage`: the
+utterance timing feeds it the whole envelope at once, the live timing chunk by chunk. They
+agree exactly where the live motion lag covers the lookahead, except that the live speech
+level is estimated from the speech heard so far (the last :data:`LEVEL_WINDOW_S`).
+"""
+
+import numpy as np
+
+from gesture_synth.errors import ParameterError
+from gesture_synth.motion.trajectory import Trajectory
+
+#: Frames more than this below the speech level are not speech [dB].
+SPEECH_RANGE_DB = 30.0
+#: Shortest silence treated as a pause [s].
+MIN_PAUSE_S = 0.4
+#: Length of the gate's ramps into and out of a pause [s].
+RAMP_S = 0.2
+#: Time constant of the pull back to the planned pose after a pause [s].
+PULL_S = 0.25
+#: Lookahead the gate needs beyond a sample's time [s].
+LOOKAHEAD_S = MIN_PAUSE_S + RAMP_S
+#: Speech the live speech level is estimated from [s].
+LEVEL_WINDOW_S = 30.0
+#: Floor of the envelope before its logarithm (silence, and filter undershoot).
+ENVELOPE_FLOOR = 1e-7
+
+
+def envelope_levels(envelope: np.ndarray, rate: float, fps: float, first: int,
+                    n: int) -> np.ndarray:
+    """Return the log mean rhythm envelope over output samples first..first+n-1.
+
+    Sample k covers [k / fps, (k + 1) / fps); ``envelope[j]`` is at time j / rate. Samples
+    past the end of the envelope get the last level.
+    """
+    env = np.log(np.maximum(np.asarray(envelope, dtype=float), ENVELOPE_FLOOR))
+    if env.size == 0:
+        return np.full(n, np.log(ENVELOPE_FLOOR))
+    k = np.arange(first, first + n + 1)
+    edges = np.minimum(np.ceil(k * rate / fps - 1e-9).astype(int), len(env))
+    csum = np.concatenate([[0.0], np.cumsum(env)])
+    lo, hi = edges[:-1], np.maximum(edges[1:], edges[:-1] + 1)
+    lo, hi = np.minimum(lo, len(env) - 1), np.minimum(hi, len(env))
+    return (csum[hi] - csum[lo]) / (hi - lo)
+
+
+def activity_threshold(levels: np.ndarray) -> float:
+    """Return the speech-activity threshold of the docstring on log-amplitude levels."""
+    x = np.asarray(levels, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        raise ParameterError('No finite level to find the speech level from.')
+    lo, hi = np.percentile(x, [5.0, 95.0])
+    if hi - lo < 1e-6:                  # a flat level: nothing to tell a pause by
+        return -np.inf
+    return float(max(0.5 * (lo + hi), hi - SPEECH_RANGE_DB * np.log(10.0) / 20.0))
+
+
+def pause_mask(active: np.ndarray, *, hop_s: float,
+               min_pause_s: float = MIN_PAUSE_S) -> np.ndarray:
+    """Return the frames inside inactive runs of at least ``min_pause_s`` [bool]."""
+    active = np.asarray(active, dtype=bool)
+    edges = np.diff(np.concatenate([[1], active.astype(np.int8), [1]]))
+    starts, ends = np.flatnonzero(edges == -1), np.flatnonzero(edges == 1)
+    out = np.zeros(len(active), dtype=bool)
+    min_frames = int(np.ceil(min_pause_s / hop_s - 1e-9))
+    for a, b in zip(starts, ends):
+        if b - a >= min_frames:
+            out[a:b] = True
+    return out
+
+
+def rest_gate(pause: np.ndarray, times_s: np.ndarray, *, hop_s: float,
+              ramp_s: float = RAMP_S) -> np.ndarray:
+    """Return the gate g(t) at ``times_s`` from a per-frame pause mask.
+
+    g is 0 inside a pause except for its first ``ramp_s`` (a ramp down from 1) and its
+    last ``ramp_s`` (a ramp up to 1), and 1 elsewhere. Frame k covers [k·hop, (k+1)·hop).
+    """
+    pause = np.asarray(pause, dtype=bool)
+    t = np.asarray(times_s, dtype=float)
+    g = np.ones(len(t))
+    edges = np.diff(np.concatenate([[0], pause.astype(np.int8), [0]]))
+    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+        t0, t1 = a * hop_s, b * hop_s
+        inside = (t >= t0) & (t < t1)
+        down = np.clip(1.0 - (t - t0) / ramp_s, 0.0, 1.0)
+        up = np.clip(1.0 - (t1 - t) / ramp_s, 0.0, 1.0)
+        g[inside] = np.minimum(g[inside], np.maximum(down, up)[inside])
+    return g
+
+
+def pause_speed_ratio(envelope: np.ndarray, rate: float, angles: np.ndarray,
+                      fps: float) -> tuple:
+    """Measure how fast a speaker's arms move in pauses relative to speech.
+
+    Parameters
+    ----------
+    envelope : np.ndarray [shape=(m,)]
+        The take's rhythm envelope at ``rate``
+        (:func:`gesture_synth.audio.rhythm.rhythm_envelope`).
+    angles : np.ndarray [shape=(n, ...), rad]
+        The same take's arm angles at ``fps``.
+
+    Returns
+    -------
+    (ratio, pause_s) : (float, float)
+        Mean joint speed in pauses ÷ mean joint speed in speech (nan without a pause or
+        without speech), and the total length of the pauses [s].
+    """
+    x = np.asarray(angles, dtype=float).reshape(len(angles), -1)
+    if len(x) < 2:
+        return float('nan'), 0.0
+    levels = envelope_levels(envelope, rate, fps, 0, len(x))
+    pause = pause_mask(levels > activity_threshold(levels), hop_s=1.0 / fps)[1:]
+    speed = np.linalg.norm(np.diff(x, axis=0), axis=1)
+    if not pause.any() or pause.all():
+        return float('nan'), float(pause.sum() / fps)
+    return float(speed[pause].mean() / speed[~pause].mean()), float(pause.sum() / fps)
+
+
+class RestFilter:
+    """The hold filter of the module docstring, fed sample by sample (both timings).
+
+    Parameters
+    ----------
+    fps : float
+        Sample rate of the trajectory [samples/s].
+    pause_gain : float
+        g₀, the speed of the motion in a pause relative to the plan's, in [0, 1].
+    pull_s : float
+        Time constant of the pull back to the planned pose [s].
+    """
+
+    def __init__(self, fps: float, *, pause_gain: float = 0.0, pull_s: float = PULL_S):
+        if not (fps > 0 and pull_s > 0 and 0.0 <= pause_gain <= 1.0):
+            raise ParameterError(f'Need fps > 0, pull_s > 0 and pause_gain in [0, 1], got '
+                                 f'{fps!r}, {pull_s!r}, {pause_gain!r}.')
+        self.pause_gain = float(pause_gain)
+        self.c = 1.0 - np.exp(-1.0 / (pull_s * fps))
+        self.prev_plan = None       # last planned sample x_{k-1}
+        self.prev_out = None        # last output sample y_{k-1}
+
+    def apply(self, planned: np.ndarray, gate: np.ndarray) -> np.ndarray:
+        """Filter the next planned samples [shape=(n, n_channels)] with their gate values r."""
+        x = np.asarray(planned, dtype=float)
+        out = np.empty_like(x)
+        speed = self.pause_gain + (1.0 - self.pause_gain) * np.asarray(gate, dtype=float)
+        for k in range(len(x)):
+            if self.prev_out is None:
+                y = x[k].copy()
+            else:
+                pred = self.prev_out + speed[k] * (x[k] - self.prev_plan)
+                y = pred + (gate[k] >= 1.0) * self.c * (x[k] - pred)
+            out[k] = y
+            self.prev_plan, self.prev_out = x[k], y
+        return out
+
+
+class RestStage:
+    """Speech activity, pauses, gate and hold filter over a stream of trajectory samples.
+
+    Parameters
+    ----------
+    fps : float
+        Sample rate of the trajectory [samples/s]; sample k is at k / fps.
+    envelope_rate : float
+        Rate of the rhythm envelope [Hz].
+    pause_gain : float
+        g₀ of the module docstring.
+    """
+
+    def __init__(self, fps: float, envelope_rate: float, *, pause_gain: float = 0.0,
+                 keep_s: float = LEVEL_WINDOW_S + 2 * LOOKAHEAD_S):
+        self.fps, self.rate = float(fps), float(envelope_rate)
+        self.filter = RestFilter(fps, pause_gain=pause_gain)
+        self.keep = None if keep_s is None else int(np.ceil(keep_s * self.rate))
+        self.envelope = np.zeros(0)
+        self.env_start = 0                      # absolute index of envelope[0]
+        self.n_env = 0                          # envelope samples pushed in all
+
+    def push_envelope(self, samples: np.ndarray) -> None:
+        """Add rhythm-envelope samples; keep the last ``keep_s`` of them (all if None)."""
+        self.envelope = np.concatenate([self.envelope, np.asarray(samples, dtype=float)])
+        self.n_env += len(samples)
+        if self.keep is not None and len(self.envelope) > self.keep:
+            drop = len(self.envelope) - self.keep
+            self.envelope = self.envelope[drop:]
+            self.env_start += drop
+
+    def apply(self, traj: Trajectory) -> Trajectory:
+        """Filter the next samples of the stream (in order, on the k / fps grid)."""
+        if len(traj) == 0:
+            return traj
+        first = int(round(traj.times[0] * self.fps))
+        known = int(np.floor(self.n_env / self.rate * self.fps))     # samples with speech
+        last = max(first + len(traj), known)
+        base = int(np.ceil(self.env_start / self.rate * self.fps - 1e-9))
+        if first < base:
+            raise ParameterError(f'Samples from {traj.times[0]:.2f} s are older than the '
+                                 'speech the rest stage keeps; feed them in time order.')
+        env = self.envelope[int(round(base / self.fps * self.rate)) - self.env_start:]
+        levels = envelope_levels(env, self.rate, self.fps, 0, last - base)
+        history = levels[:max(1, min(known, last) - base)]
+        active = levels > activity_threshold(history)
+        gate = rest_gate(pause_mask(active, hop_s=1.0 / self.fps),
+                         traj.times - base / self.fps, hop_s=1.0 / self.fps)
+        return Trajectory(traj.joint_names, traj.times, self.filter.apply(traj.positions, gate),
+                          traj.labels)

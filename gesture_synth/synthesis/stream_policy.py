@@ -1,0 +1,279 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""How the live timing turns messages that arrive into streams: gaps, restarts, idle ends.
+
+The nodes only convert messages and call these (no ROS here, so the policies are unit-tested
+without rclpy):
+
+- :class:`AudioStreamPolicy`: audio chunks by their stamps. A chunk later than the last
+  one's end by more than ``gap_tolerance_s`` is a gap, filled with silence so that frame
+  indices keep matching the audio clock; a jump of more than ``new_stream_gap_s`` (either
+  way) or a change of format starts a new stream; no audio for ``end_idle_s`` of wall time
+  ends the stream, so that the labels held back for the lag come out while their motion is
+  still due (an utterance's tail is not kept until the next one).
+- :func:`clean_samples`: non-finite samples are a dropout (zeroed), beyond full scale clipped.
+- :class:`LabelStreamPolicy`: prosody labels by frame index. Frame gaps up to
+  ``max_gap_frames`` are filled with the last label, longer ones commit the decoder and
+  restart it at the new frame; repeated frames are dropped; a new stream start commits the
+  old stream; labels after an idle end (or an end marker) start a new decoder segment.
+- :class:`EnvelopeFeed`: rhythm envelope samples realigned by index (gaps zero-filled,
+  repeats dropped, bounded fills).
+- :func:`warm_up`: the core run once, so the first chunk of the first stream is not slowed
+  by loading compiled code.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gesture_synth.synthesis.live import LiveDecoder, LiveProsody
+from gesture_synth.audio.rhythm import ENVELOPE_RATE
+from gesture_synth.timing import D_MAX_S, frames_to_seconds, WORKING_SR
+
+#: Longest gap of the envelope [samples] filled with zeros (D_max); longer ones resync.
+MAX_FILL = int(D_MAX_S * ENVELOPE_RATE)
+
+
+@dataclass
+class ChunkPlacement:
+    """Where an audio chunk goes.
+
+    ``new_stream`` ends the open stream before it (why: ``reason``); ``fill`` zero samples
+    (native rate) go in front of it; ``gap_s`` is the stamp gap seen (0 if none).
+    """
+
+    new_stream: bool = False
+    fill: int = 0
+    gap_s: float = 0.0
+    reason: str = ''
+
+
+class AudioStreamPolicy:
+    """The audio stamp-gap and stream policy (see the module doc); times in seconds.
+
+    Stamps of 0 mean unstamped audio: it is timed by its sample count, its gaps unseen.
+    """
+
+    def __init__(self, gap_tolerance_s: float, new_stream_gap_s: float, end_idle_s: float):
+        self.gap_tolerance_s = float(gap_tolerance_s)
+        self.new_stream_gap_s = float(new_stream_gap_s)
+        self.end_idle_s = float(end_idle_s)
+        self.start_s = None           # stream start stamp; None: no stream
+        self.format = None            # (rate, channels, sample_format) of the stream
+        self.prev_end_s = 0.0         # stamp where the last chunk ended
+        self.last_rx_s = 0.0          # wall time of the last chunk
+
+    @property
+    def open(self) -> bool:
+        """Whether a stream is open."""
+        return self.start_s is not None
+
+    def place(self, stamp_s: float, fmt: tuple) -> ChunkPlacement:
+        """Decide where a chunk stamped ``stamp_s`` of format (rate, channels, fmt) goes."""
+        if not self.open:
+            return ChunkPlacement()
+        if fmt != self.format:
+            return ChunkPlacement(new_stream=True, reason=f'the format changed to {fmt}')
+        if stamp_s <= 0.0:
+            return ChunkPlacement()
+        gap = stamp_s - self.prev_end_s
+        if abs(gap) > self.new_stream_gap_s:
+            return ChunkPlacement(new_stream=True, gap_s=gap,
+                                  reason=f'audio stamps jump by {gap:+.3f} s')
+        if gap > self.gap_tolerance_s:
+            return ChunkPlacement(fill=int(round(gap * fmt[0])), gap_s=gap)
+        return ChunkPlacement()
+
+    def begin(self, stamp_s: float, fmt: tuple) -> None:
+        """Open a stream whose first sample is at ``stamp_s`` (the wall time if unstamped)."""
+        self.start_s, self.prev_end_s, self.format = float(stamp_s), float(stamp_s), fmt
+
+    def advance(self, stamp_s: float, n_native: int, now_s: float) -> None:
+        """Record a chunk of ``n_native`` samples (fill included) starting at ``stamp_s``."""
+        base = stamp_s if stamp_s > 0.0 else self.prev_end_s
+        self.prev_end_s = base + n_native / self.format[0]
+        self.last_rx_s = float(now_s)
+
+    def idle(self, now_s: float) -> bool:
+        """Return True if a stream is open and no chunk came for ``end_idle_s`` of wall time."""
+        return self.open and now_s - self.last_rx_s > self.end_idle_s
+
+    def end(self) -> float:
+        """Close the stream; return its start stamp."""
+        start, self.start_s = self.start_s, None
+        return start
+
+
+def clean_samples(x: np.ndarray) -> tuple:
+    """Return (samples, number of non-finite ones, clipped?): NaN/inf zeroed, beyond ±1 clipped.
+
+    NaN or inf would poison the running normalisation and the decoder for the rest of the
+    stream; a float sample beyond ±1 is clipped as a converter would.
+    """
+    bad = ~np.isfinite(x)
+    n_bad = int(bad.sum())
+    if n_bad:
+        x = np.where(bad, 0.0, x).astype(np.float32)
+    clipped = bool(np.abs(x).max(initial=0.0) > 1.0)
+    if clipped:
+        x = np.clip(x, -1.0, 1.0).astype(np.float32)
+    return x, n_bad, clipped
+
+
+@dataclass
+class LabelStep:
+    """What the decoder does with one label message.
+
+    In this order: commit its segment (``finish``), start one at frame ``begin`` (None: no),
+    push ``labels``. ``filled`` frames of them repeat the last label over a gap;
+    ``restart_gap`` > 0 is a gap too long to fill.
+    """
+
+    finish: bool
+    begin: int
+    labels: np.ndarray
+    filled: int = 0
+    restart_gap: int = 0
+
+
+class LabelStreamPolicy:
+    """The label-gap fill/restart policy of the decoder (see the module doc)."""
+
+    SAME_START_S = 1e-6           # two stream starts closer than this are one stream
+
+    def __init__(self, max_gap_frames: int):
+        self.max_gap_frames = int(max_gap_frames)
+        self.start_s = None           # stream of the open segment; None: no segment
+        self.next_frame = 0           # next frame index the segment expects
+        self.last_label = 0
+
+    @property
+    def open(self) -> bool:
+        """Whether a decoder segment is open."""
+        return self.start_s is not None
+
+    def same_stream(self, start_s: float, other_s: float) -> bool:
+        """Return True if two stream start stamps name one stream."""
+        return other_s is not None and abs(start_s - other_s) < self.SAME_START_S
+
+    def take(self, first: int, start_s: float, labels) -> LabelStep:
+        """Plan one message: labels of frames first.. of the stream start_s (none = end)."""
+        labels = np.asarray(labels, dtype=int)
+        finish = self.open and not self.same_stream(start_s, self.start_s)
+        if not len(labels):
+            return self._close(LabelStep(self.open, None, labels))
+        begin = None
+        if finish or not self.open:
+            begin = self._open(start_s, first)
+        gap, step = first - self.next_frame, LabelStep(finish, begin, labels)
+        if gap < 0:
+            step.labels = labels[-gap:]                       # repeated frames
+        elif gap > self.max_gap_frames:
+            step.finish, step.begin, step.restart_gap = True, self._open(start_s, first), gap
+        elif gap > 0:
+            step.labels, step.filled = np.concatenate([np.full(gap, self.last_label),
+                                                       labels]), gap
+        if len(step.labels):
+            self.next_frame += len(step.labels)
+            self.last_label = int(step.labels[-1])
+        return step
+
+    def close(self) -> bool:
+        """End the open segment (idle, error); return True if one was open."""
+        was = self.open
+        self.start_s = None
+        return was
+
+    def _close(self, step: LabelStep) -> LabelStep:
+        self.start_s = None
+        return step
+
+    def _open(self, start_s: float, frame: int) -> int:
+        self.start_s, self.next_frame, self.last_label = float(start_s), int(frame), 0
+        return int(frame)
+
+
+class EnvelopeFeed:
+    """Envelope samples of one stream, realigned by index: gaps zero-filled, repeats dropped.
+
+    ``take()`` returns the samples since the last call, contiguous from ``origin`` (the
+    envelope index where the current decoder segment starts). Zero fills are at most
+    :data:`MAX_FILL` samples: a longer jump starts the feed again at the new index, so that
+    no index a message carries sizes an allocation.
+    """
+
+    def __init__(self, start_s: float = None, origin: int = 0):
+        self.start_s = start_s
+        self.next = int(origin)          # index of the next sample to hand out
+        self._pending = []
+
+    def add(self, chunk) -> int:
+        """Add a chunk (``.first``, ``.samples``) of the stream; return the zero-filled count."""
+        samples, gap = np.asarray(chunk.samples, dtype=float), 0
+        if chunk.first - self.next > MAX_FILL:
+            self._pending, self.next = [], int(chunk.first)      # a jump: resync
+        if chunk.first > self.next:
+            gap = chunk.first - self.next
+            self._pending.append(np.zeros(gap))
+        elif chunk.first < self.next:
+            samples = samples[self.next - chunk.first:]
+        self._pending.append(samples)
+        self.next += gap + len(samples)
+        return gap
+
+    def take(self) -> np.ndarray:
+        """Return and forget the samples added since the last call."""
+        out = np.concatenate(self._pending) if self._pending else np.zeros(0)
+        self._pending = []
+        return out
+
+    def restart(self, origin: int) -> None:
+        """Start a new segment at envelope index ``origin`` (keep what is at or after it)."""
+        data = self.take()
+        first = self.next - len(data)
+        if origin >= self.next:
+            self.next = int(origin)
+        elif origin >= first:
+            self._pending = [data[origin - first:]]
+        elif first - origin <= MAX_FILL:
+            self._pending = [np.zeros(first - origin), data]
+        else:                                       # nothing near origin: start afresh there
+            self.next = int(origin)
+
+
+def envelope_index(frame: int, rate: float = ENVELOPE_RATE) -> int:
+    """Return the envelope sample index at the start of prosody frame ``frame``."""
+    return int(round(frames_to_seconds(frame) * rate))
+
+
+def warm_up(synth, label_lag: int, decode_lag: int = None, retarget=None) -> None:
+    """Run the core once on 2 s of quiet noise (loads the compiled numba code).
+
+    Without it the first chunk of the first stream is slowed by loading, and the first
+    gestures miss their lag.
+    """
+    x = 0.01 * np.random.default_rng(0).standard_normal(2 * WORKING_SR)
+    prosody = LiveProsody(synth.model, label_lag)
+    labels, envelope = prosody.push(x)
+    labels += prosody.flush()
+    if decode_lag is None:
+        return
+    decoder = LiveDecoder(synth, decode_lag, keep_s=synth.lag_s)
+    traj = decoder.push(labels, envelope)
+    tail = decoder.flush(end_s=frames_to_seconds(len(labels)))
+    if retarget is not None:
+        for part in (traj, tail):
+            if len(part):
+                retarget.apply(part)

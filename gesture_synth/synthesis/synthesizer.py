@@ -1,0 +1,261 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""The synthesizer facade: speech in, arm trajectory out, in both timings of DESIGN.md.
+
+*Utterance* (``plan``): the whole speech is known; exact Viterbi over prosody labels and the
+HSMM (eq. 17), lattice unit selection (§5), then one smoothed trajectory. *Live* (``push``):
+audio arrives in chunks; streaming features, fixed-lag prosody labels, the incremental HSMM
+decoder and causal unit selection append trajectory samples as phrases commit, never
+revising what was already returned.
+"""
+
+from dataclasses import dataclass
+import logging
+
+import numpy as np
+
+from gesture_synth.audio import io as audio_io
+from gesture_synth.audio import prosody
+from gesture_synth.audio import rhythm
+from gesture_synth.synthesis.animation import TrajectoryBuilder
+from gesture_synth.synthesis.beat_alignment import align_strokes
+from gesture_synth.errors import ParameterError
+from gesture_synth.model.gesture_model import GestureModel
+from gesture_synth.synthesis.pauses import RestStage
+from gesture_synth.timing import HOP_S, WORKING_SR
+from gesture_synth.motion.trajectory import join_trajectories, Trajectory
+from gesture_synth.synthesis.unit_selection import (CandidateSets, check_weights, DEFAULT_ALPHA,
+                                                    DEFAULT_BETA, PhraseRequest, select_units)
+
+log = logging.getLogger(__name__)
+
+
+def to_working_rate(audio: np.ndarray, sample_rate: int) -> np.ndarray:
+    """Return speech as mono float32 at the working rate (integer PCM scaled to [-1, 1])."""
+    y = np.asarray(audio)
+    if np.issubdtype(y.dtype, np.integer):
+        y = y / float(np.iinfo(y.dtype).max)
+    y = y.astype(np.float64)
+    if y.ndim == 2:
+        y = y.mean(axis=1)
+    return audio_io.resample(y, int(sample_rate), WORKING_SR)
+
+
+@dataclass
+class Plan:
+    """What the utterance timing decided, for playback, evaluation and debugging.
+
+    Attributes
+    ----------
+    trajectory : Trajectory
+        Joint angles at the pool's frame rate over the whole speech [rad].
+    segments : list of (state, start_frame, n_frames)
+        Decoded gesture phrases on the 25 ms prosody grid.
+    units : np.ndarray [shape=(n_phrases,), int]
+        Pool phrase chosen for each segment.
+    prosody_labels : np.ndarray [shape=(n_frames,), int]
+        Frame-level prosody labels ξ (eq. 5).
+    log_likelihood : float
+        HSMM log-likelihood of the decoded segmentation.
+    frames : prosody.ProsodyFrames
+        The raw prosody frames of the speech.
+    """
+
+    trajectory: Trajectory
+    segments: list
+    units: np.ndarray
+    prosody_labels: np.ndarray
+    log_likelihood: float
+    frames: object
+
+
+@dataclass
+class Decoded:
+    """The decoding half of a plan: what the HSMM decided, before unit selection."""
+
+    segments: list
+    prosody_labels: np.ndarray
+    log_likelihood: float
+    frames: object
+    requests: list
+    envelope: tuple = None       # (rhythm envelope, its rate): eq. 8 and the pauses
+
+
+class Synthesizer:
+    """Turns speech into arm motion with a trained :class:`GestureModel`.
+
+    Parameters
+    ----------
+    model : GestureModel
+    lag_s : float
+        Live timing: the most a committed gesture may lag its speech [s].
+    alpha, beta : float
+        Unit-selection weights of eq. 21.
+    amplitude : float
+        Scale of the motion around the pool's mean pose (1 = as recorded).
+    rest_in_pauses : bool
+        Hold the arms still in the speech's pauses (:mod:`gesture_synth.synthesis.pauses`; not in
+        the
+        paper).
+    align_beats : bool
+        Retime the strokes onto the prosodic peaks (:mod:`gesture_synth.synthesis.beat_alignment`;
+        not in the paper).
+    """
+
+    def __init__(self, model: GestureModel, *, lag_s: float = 1.0,
+                 alpha: float = DEFAULT_ALPHA, beta: float = DEFAULT_BETA,
+                 amplitude: float = 1.0, rest_in_pauses: bool = True,
+                 align_beats: bool = True):
+        check_weights(alpha, beta)
+        if not (np.isfinite(lag_s) and lag_s > 0):
+            raise ParameterError(f'lag_s = {lag_s!r} must be a positive number of seconds, '
+                                 'e.g. 1.0.')
+        if not (np.isfinite(amplitude) and 0 <= amplitude <= 2):
+            raise ParameterError(f'amplitude = {amplitude!r} must lie in [0, 2].')
+        self.model, self.lag_s = model, float(lag_s)
+        self.alpha, self.beta, self.amplitude = float(alpha), float(beta), float(amplitude)
+        self.rest_in_pauses, self.align_beats = bool(rest_in_pauses), bool(align_beats)
+        self.candidates = CandidateSets(model.pool, model.hsmm.n_states, model.hsmm.D)
+        self._live = None
+
+    @classmethod
+    def load(cls, model_path=None, **kwargs) -> 'Synthesizer':
+        """Load a model file (``None``: the shipped model) and wrap it."""
+        return cls(GestureModel.load(model_path), **kwargs)
+
+    @property
+    def fps(self) -> float:
+        """Sample rate of the output trajectory [samples/s]."""
+        return self.model.pool.fps
+
+    def new_builder(self) -> TrajectoryBuilder:
+        """Return a trajectory builder bounded by the pool's own steps and joint ranges."""
+        pool = self.model.pool
+        return TrajectoryBuilder(pool.channel_names, pool.fps, max_step=pool.max_step(),
+                                 limits=pool.joint_range())
+
+    # -- utterance timing ---------------------------------------------------------------
+    def plan(self, audio: np.ndarray, sample_rate: int) -> Plan:
+        """Plan the gestures of a whole utterance (exact decoding; no lag).
+
+        Parameters
+        ----------
+        audio : np.ndarray [shape=(n,) or (n, channels)]
+            Speech samples, float in [-1, 1] or integer PCM.
+        sample_rate : int
+            Its sample rate [Hz]; any rate, resampled to the working rate.
+        """
+        decoded = self.decode(audio, sample_rate)
+        traj, units = self.realise(decoded)
+        return Plan(traj, decoded.segments, units, decoded.prosody_labels,
+                    decoded.log_likelihood, decoded.frames)
+
+    def decode(self, audio: np.ndarray, sample_rate: int) -> 'Decoded':
+        """Prosody labels (eq. 5) and the HSMM's gesture phrases (eq. 17) of an utterance."""
+        y = to_working_rate(audio, sample_rate)
+        audio_io.check_speech(y, WORKING_SR)
+        frames = prosody.extract_frames(y, sr=WORKING_SR)
+        labels = np.asarray(self.model.prosody_hmm.predict(prosody.prosody_features(frames)))
+        segments, loglik = self.model.hsmm.decode(labels)
+        envelope = rhythm.rhythm_envelope(y, sr=WORKING_SR)
+        requests = self.phrase_requests(segments, envelope, len(y) / WORKING_SR)
+        log.info('decoded %d phrases over %.1f s', len(segments), len(y) / WORKING_SR)
+        return Decoded(segments, labels, float(loglik), frames, requests, envelope)
+
+    def realise(self, decoded: Decoded, *, alpha: float = None, beta: float = None) -> tuple:
+        """Select units (eq. 18–21), smooth them and follow the speech (rest, strokes).
+
+        Returns (trajectory, chosen units): what :meth:`plan` gives, for any (α, β).
+        """
+        alpha = self.alpha if alpha is None else alpha
+        beta = self.beta if beta is None else beta
+        requests = decoded.requests
+        units = select_units(self.model.pool, requests, alpha=alpha, beta=beta,
+                             candidates=self.candidates)
+        builder = self.new_builder()
+        parts = [builder.append(self.scaled(self.model.pool.phrase(u)), r.start_s,
+                                r.duration_s, r.label) for r, u in zip(requests, units)]
+        traj = join_trajectories(parts, self.model.channel_names)
+        return self.follow_speech(traj, decoded.frames, decoded.envelope), units
+
+    def follow_speech(self, traj: Trajectory, frames, envelope: tuple) -> Trajectory:
+        """Put the strokes on the prosodic peaks and rest in the pauses of the speech."""
+        if len(traj) < 2:
+            return traj
+        pos = traj.positions
+        if self.align_beats:
+            pos = align_strokes(pos, self.fps, frames.intensity)
+        traj = Trajectory(traj.joint_names, traj.times, pos, traj.labels)
+        if self.rest_in_pauses:
+            return self.rest_in_pauses_of(traj, envelope)
+        return Trajectory(traj.joint_names, traj.times, self.model.pool.bound(traj.positions),
+                          traj.labels)
+
+    def rest_in_pauses_of(self, traj: Trajectory, envelope: tuple) -> Trajectory:
+        """Hold the motion in the pauses of the speech (its whole rhythm envelope at once)."""
+        env, rate = envelope
+        stage = self.rest_stage(rate, keep_s=None)
+        stage.push_envelope(env)
+        traj = stage.apply(traj)
+        return Trajectory(traj.joint_names, traj.times, self.model.pool.bound(traj.positions),
+                          traj.labels)
+
+    def rest_stage(self, envelope_rate: float, **kwargs) -> RestStage:
+        """Return a fresh rest stage (:mod:`~gesture_synth.synthesis.pauses`) with g₀."""
+        return RestStage(self.fps, envelope_rate,
+                         pause_gain=float(self.model.settings.get('pause_gain', 0.0)), **kwargs)
+
+    def phrase_requests(self, segments, envelope: tuple, duration_s: float) -> list:
+        """Turn decoded segments into unit-selection requests with their speech rhythm.
+
+        ``envelope`` is (rhythm envelope, rate) of the speech. The last phrase is stretched
+        to the end of the audio, so that the motion is exactly as long as the speech.
+        """
+        if not segments:
+            return []
+        env, rate = envelope
+        starts = np.array([start * HOP_S for _, start, _ in segments])
+        ends = np.array([(start + n) * HOP_S for _, start, n in segments])
+        ends[-1] = duration_s
+        vectors = rhythm.rhythm_vectors(env, rate, starts, ends)
+        return [PhraseRequest(int(seg[0]), float(a), float(b - a), vec)
+                for seg, a, b, vec in zip(segments, starts, ends, vectors)]
+
+    # -- live timing ----------------------------------------------------------------------
+    def push(self, samples: np.ndarray) -> Trajectory:
+        """Live timing: feed speech at the working rate; return the newly committed samples.
+
+        Nothing returned is revised later; the samples trail the speech by at most
+        ``lag_s`` (see :mod:`gesture_synth.synthesis.live`).
+        """
+        if self._live is None:
+            from gesture_synth.synthesis.live import LiveSynthesizer
+            self._live = LiveSynthesizer(self)
+        return self._live.push(samples)
+
+    def flush(self) -> Trajectory:
+        """Live timing: end the utterance, return the rest, and get ready for a new one."""
+        if self._live is None:
+            return join_trajectories([], self.model.channel_names)
+        out, self._live = self._live.flush(), None
+        return out
+
+    def scaled(self, frames: np.ndarray) -> np.ndarray:
+        """Scale a phrase around the pool's mean pose by the amplitude parameter."""
+        if self.amplitude == 1.0:
+            return frames
+        centre = self.model.pool.frames.mean(axis=0)
+        return centre + self.amplitude * (frames - centre)

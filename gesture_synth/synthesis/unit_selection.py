@@ -1,0 +1,243 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""Unit selection (§5, eq. 18–21): which recorded phrase realises each decoded phrase.
+
+For every decoded gesture phrase (class, duration κ_l, rhythm r_l of its speech) the
+candidates are the pool's phrases of that class. Three penalties score a candidate: joint
+continuity with the phrase chosen before it (eq. 18), duration mismatch (eq. 19) and
+speech-rhythm mismatch (eq. 20); each is min-max normalised over the candidates and they are
+mixed by α and β (eq. 21). Because continuity depends on the previous choice, the best
+sequence is a Viterbi search over the candidate lattice. :class:`CausalSelector` is the same
+search with the past fixed, for streaming, where a phrase once played cannot be revised.
+"""
+
+from dataclasses import dataclass
+import warnings
+
+import numpy as np
+
+from gesture_synth.errors import ParameterError
+from gesture_synth.model.pool import GesturePool
+
+#: Paper defaults for (α, β) (§6.4): speaker-dependent, rhythm emphasised.
+DEFAULT_ALPHA = 0.2
+DEFAULT_BETA = 0.5
+
+
+@dataclass
+class PhraseRequest:
+    """A decoded gesture phrase that unit selection has to realise.
+
+    Attributes
+    ----------
+    label : int
+        Gesture class (HSMM state).
+    start_s, duration_s : float
+        Where the phrase lies in the speech [s].
+    rhythm : np.ndarray [shape=(n_bands,)]
+        Speech-rhythm vector of the speech under the phrase (eq. 8).
+    """
+
+    label: int
+    start_s: float
+    duration_s: float
+    rhythm: np.ndarray
+
+
+def check_weights(alpha: float, beta: float) -> None:
+    """Raise ParameterError unless both mixture weights of eq. 21 lie in [0, 1]."""
+    for name, value in (('alpha', alpha), ('beta', beta)):
+        if not (np.isfinite(value) and 0.0 <= value <= 1.0):
+            raise ParameterError(f'{name} = {value!r} is outside [0, 1]; the paper uses '
+                                 f'(alpha, beta) = ({DEFAULT_ALPHA}, {DEFAULT_BETA}).')
+
+
+def minmax(x: np.ndarray) -> np.ndarray:
+    """Min-max normalise ``x`` to [0, 1] (all zeros where it is constant), as eq. 21 asks."""
+    x = np.asarray(x, dtype=float)
+    span = x.max() - x.min() if x.size else 0.0
+    return (x - x.min()) / span if span > 0 else np.zeros_like(x)
+
+
+def angle_gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Return ``b - a`` wrapped into [-π, π), so that 2π apart counts as no gap [rad]."""
+    return np.mod(np.asarray(b) - np.asarray(a) + np.pi, 2 * np.pi) - np.pi
+
+
+def continuity_cost(prev_end: np.ndarray, first_pose: np.ndarray) -> np.ndarray:
+    """Eq. 18: distance from each previous closing pose to each candidate's opening pose.
+
+    Parameters
+    ----------
+    prev_end : np.ndarray [shape=(m, n_channels), rad]
+    first_pose : np.ndarray [shape=(n, n_channels), rad]
+
+    Returns
+    -------
+    np.ndarray [shape=(m, n)]
+    """
+    gap = angle_gap(prev_end[:, None, :], first_pose[None, :, :])
+    return np.sqrt(np.sum(gap ** 2, axis=-1))
+
+
+def unary_cost(pool: GesturePool, request: PhraseRequest, candidates: np.ndarray,
+               alpha: float, beta: float) -> np.ndarray:
+    """Return the part of eq. 21 that does not depend on the previous choice (eq. 19, 20)."""
+    d_kappa = np.abs(pool.durations_s[candidates] - request.duration_s)
+    d_rhythm = np.linalg.norm(pool.rhythm[candidates] - np.asarray(request.rhythm)[None, :],
+                              axis=1)
+    return beta * (1 - alpha) * minmax(d_kappa) + (1 - beta) * minmax(d_rhythm)
+
+
+def fallback_order(pool: GesturePool, n_classes: int, durations_pmf: np.ndarray = None):
+    """Rank, for each class, every class from most to least similar.
+
+    Similarity is the symmetric KL divergence of the classes' duration pmfs where they are
+    given (HSMM ``D``), else the difference of the pools' mean durations.
+    """
+    if durations_pmf is not None:
+        p = np.asarray(durations_pmf, dtype=float) + 1e-12
+        p /= p.sum(axis=1, keepdims=True)
+        logp = np.log(p)
+        dist = ((p[:, None, :] - p[None, :, :]) * (logp[:, None, :] - logp[None, :, :])).sum(-1)
+    else:
+        present = np.array([np.any(pool.labels == c) for c in range(n_classes)])
+        mean = np.array([pool.durations_s[pool.labels == c].mean() if present[c] else 0.0
+                         for c in range(n_classes)])
+        dist = np.where(present[None, :], np.abs(mean[:, None] - mean[None, :]), np.inf)
+    return [list(np.argsort(dist[c], kind='stable')) for c in range(n_classes)]
+
+
+class CandidateSets:
+    """The pool's phrases of each class, with the fallback to the nearest non-empty class."""
+
+    def __init__(self, pool: GesturePool, n_classes: int, durations_pmf: np.ndarray = None):
+        if len(pool) == 0:
+            raise ParameterError('The gesture pool is empty: train on recordings that contain '
+                                 'at least one gesture phrase.')
+        self.pool = pool
+        self._order = fallback_order(pool, n_classes, durations_pmf)
+        self._warned = set()
+
+    def __call__(self, label: int) -> np.ndarray:
+        """Return the candidate pool indices for class ``label``."""
+        members = self.pool.members(label)
+        if len(members):
+            return members
+        order = self._order[label] if label < len(self._order) else range(len(self._order))
+        for other in order:
+            members = self.pool.members(other)
+            if len(members):
+                if label not in self._warned:
+                    self._warned.add(label)
+                    warnings.warn(f'Gesture class {label} has no phrase in the pool; using the '
+                                  f'nearest class {other} instead.', stacklevel=3)
+                return members
+        return np.arange(len(self.pool))
+
+
+def select_units(pool: GesturePool, requests: list, *, alpha: float = DEFAULT_ALPHA,
+                 beta: float = DEFAULT_BETA, start_pose: np.ndarray = None,
+                 candidates: CandidateSets = None) -> np.ndarray:
+    """Choose one pool phrase per request by the lattice Viterbi of §5.
+
+    Parameters
+    ----------
+    pool : GesturePool
+    requests : list of PhraseRequest
+        The decoded phrases, in order.
+    alpha, beta : float
+        Mixture weights of eq. 21, in [0, 1].
+    start_pose : np.ndarray [shape=(n_channels,), rad], optional
+        Pose before the first phrase; continuity to it is then scored too.
+    candidates : CandidateSets, optional
+        Candidate lookup with class fallback (built from the pool if omitted).
+
+    Returns
+    -------
+    np.ndarray [shape=(len(requests),), int]
+        Index into the pool of the phrase chosen for each request.
+    """
+    check_weights(alpha, beta)
+    if not requests:
+        return np.zeros(0, dtype=np.int64)
+    cands = candidates or CandidateSets(pool, 1 + max(r.label for r in requests))
+    sets = [cands(r.label) for r in requests]
+    cost = unary_cost(pool, requests[0], sets[0], alpha, beta)
+    if start_pose is not None:
+        cost = cost + beta * alpha * minmax(
+            continuity_cost(np.asarray(start_pose)[None, :], pool.first_pose[sets[0]])[0])
+    back = []
+    for k in range(1, len(requests)):
+        step = beta * alpha * minmax(continuity_cost(pool.last_pose[sets[k - 1]],
+                                                     pool.first_pose[sets[k]]))
+        total = cost[:, None] + step
+        back.append(np.argmin(total, axis=0))
+        cost = total[back[-1], np.arange(len(sets[k]))] + unary_cost(
+            pool, requests[k], sets[k], alpha, beta)
+    path = [int(np.argmin(cost))]
+    for ptr in reversed(back):
+        path.append(int(ptr[path[-1]]))
+    path.reverse()
+    return np.array([sets[k][j] for k, j in enumerate(path)], dtype=np.int64)
+
+
+def path_cost(pool: GesturePool, requests: list, chosen, *, alpha: float = DEFAULT_ALPHA,
+              beta: float = DEFAULT_BETA, start_pose: np.ndarray = None,
+              candidates: CandidateSets = None) -> float:
+    """Total eq. 21 penalty of a given choice of phrases (to check the search against)."""
+    cands = candidates or CandidateSets(pool, 1 + max(r.label for r in requests))
+    total, prev_set = 0.0, None
+    for k, (req, idx) in enumerate(zip(requests, chosen)):
+        cset = cands(req.label)
+        j = int(np.flatnonzero(cset == idx)[0])
+        total += unary_cost(pool, req, cset, alpha, beta)[j]
+        if k > 0:
+            total += beta * alpha * minmax(continuity_cost(pool.last_pose[prev_set],
+                                                           pool.first_pose[cset]))[
+                int(np.flatnonzero(prev_set == chosen[k - 1])[0]), j]
+        elif start_pose is not None:
+            total += beta * alpha * minmax(continuity_cost(
+                np.asarray(start_pose)[None, :], pool.first_pose[cset])[0])[j]
+        prev_set = cset
+    return float(total)
+
+
+class CausalSelector:
+    """Unit selection for streaming: each phrase is chosen given what was already played.
+
+    This is the lattice search of :func:`select_units` with every earlier choice fixed, so a
+    choice never changes once made (the trajectory it produced may already be on the robot).
+    """
+
+    def __init__(self, pool: GesturePool, candidates: CandidateSets, *,
+                 alpha: float = DEFAULT_ALPHA, beta: float = DEFAULT_BETA,
+                 start_pose: np.ndarray = None):
+        check_weights(alpha, beta)
+        self.pool, self.candidates = pool, candidates
+        self.alpha, self.beta = alpha, beta
+        self.prev_end = None if start_pose is None else np.asarray(start_pose, dtype=float)
+
+    def select(self, request: PhraseRequest) -> int:
+        """Return the pool index chosen for ``request`` and remember its closing pose."""
+        cset = self.candidates(request.label)
+        cost = unary_cost(self.pool, request, cset, self.alpha, self.beta)
+        if self.prev_end is not None:
+            cost = cost + self.beta * self.alpha * minmax(
+                continuity_cost(self.prev_end[None, :], self.pool.first_pose[cset])[0])
+        idx = int(cset[int(np.argmin(cost))])
+        self.prev_end = self.pool.last_pose[idx]
+        return idx
