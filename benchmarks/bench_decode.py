@@ -32,7 +32,8 @@ import time
 
 import numpy as np
 
-from gesture_synth.model.hsmm import HSMM, IncrementalDecoder
+from gesture_synth.model.hsmm import HSMM
+from gesture_synth.model.hsmm_incremental import IncrementalDecoder
 
 HOUR = 144000
 D_MAX = 400

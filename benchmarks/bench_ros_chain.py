@@ -98,8 +98,8 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
     from gesture_synth.nodes.audio_source import AudioSource
     from gesture_synth.nodes.messages import msg_to_labels
     from gesture_synth.nodes.prosody_node import PROSODY_QOS
-    from gesture_synth.nodes.ros_bridge import (from_time_msg, JOINT_STATE_QOS,
-                                                msg_to_trajectory, TRAJECTORY_QOS)
+    from gesture_synth.nodes.ros_bridge import (from_time_msg, JOINT_STATE_QOS, msg_to_trajectory,
+                                                TRAJECTORY_QOS)
     domain = 201 + os.getpid() % 30
     with open(logdir / 'nodes.log', 'w') as log:
         procs = [spawn('prosody_node', {'lag_s': LAG_S}, NAMESPACE, domain, log),

@@ -41,7 +41,7 @@ import numpy as np
 from gesture_synth.evaluation import metrics
 from gesture_synth.audio.io import load_speech
 from gesture_synth.motion.bvh import read_bvh
-from gesture_synth.model.corpus import make_corpus
+from gesture_synth.corpus.synthetic import make_corpus
 from gesture_synth.evaluation.paper import load_held_out
 from gesture_synth.synthesis.live import LiveSynthesizer, offline_twin
 from gesture_synth.evaluation.follow import evaluate_follow

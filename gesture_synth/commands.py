@@ -38,7 +38,7 @@ def args_features(p) -> None:
 def cmd_features(args) -> int:
     """Write one CSV row per 25 ms frame: time_s, intensity, f0_hz, confidence, ..."""
     from gesture_synth.audio.io import load_speech
-    from gesture_synth.outputs.atomic import atomic_outputs
+    from gesture_synth.atomic import atomic_outputs
     from gesture_synth.audio.prosody import extract_frames, prosody_features, write_features_csv
     with atomic_outputs(args.output) as (out,):
         y, sr = load_speech(args.audio)
@@ -51,27 +51,27 @@ def cmd_features(args) -> int:
 # -- make-corpus ------------------------------------------------------------------------
 def args_make_corpus(p) -> None:
     """Options of ``gesture-synth make-corpus``."""
-    from gesture_synth.model.corpus import add_arguments
+    from gesture_synth.corpus.synthetic import add_arguments
     add_arguments(p)
 
 
 def cmd_make_corpus(args) -> int:
     """Make the synthetic speaker's recordings."""
-    from gesture_synth.model.corpus import main
+    from gesture_synth.corpus.synthetic import main
     return main(args)
 
 
 # -- measure-speaker --------------------------------------------------------------------
 def args_measure_speaker(p) -> None:
     """Options of ``gesture-synth measure-speaker``."""
-    from gesture_synth.model.speaker_stats import add_arguments
+    from gesture_synth.corpus.speaker_stats import add_arguments
     add_arguments(p)
 
 
 def cmd_measure_speaker(args) -> int:
     """Measure the gesture statistics of speech + motion pairs into a YAML file."""
-    from gesture_synth.outputs.atomic import check_target
-    from gesture_synth.model.speaker_stats import main
+    from gesture_synth.atomic import check_target
+    from gesture_synth.corpus.speaker_stats import main
     check_target(args.output)
     return main(args)
 
@@ -106,8 +106,8 @@ def args_train(p) -> None:
 def cmd_train(args) -> int:
     """Train a model, print its summary and write the Fig. 5-like duration plot."""
     from gesture_synth.errors import ParameterError
-    from gesture_synth.outputs.atomic import atomic_outputs
-    from gesture_synth.outputs.plots import duration_histograms
+    from gesture_synth.atomic import atomic_outputs
+    from gesture_synth.evaluation.plots import duration_histograms
     from gesture_synth.model.training import default_settings, find_recordings, Recording, train
     if args.folder:
         recordings = find_recordings(args.folder)
@@ -159,7 +159,7 @@ def args_synthesize(p) -> None:
 def cmd_synthesize(args) -> int:
     """Synthesize arm motion for a speech file and write it."""
     from gesture_synth.errors import ParameterError
-    from gesture_synth.outputs.atomic import atomic_outputs
+    from gesture_synth.atomic import atomic_outputs
     from gesture_synth.outputs import files as outputs
     if not (args.output or args.csv or args.npz):
         raise ParameterError('Say where to write the motion: -o out.bvh, --csv, or --npz.')
@@ -286,7 +286,7 @@ def args_say(p) -> None:
 
 def cmd_say(args) -> int:
     """Speak texts (or take another TTS's WAVs) and write them with gestures."""
-    from gesture_synth.outputs.atomic import check_target
+    from gesture_synth.atomic import check_target
     from gesture_synth.say import main
     for path in (args.output, args.bvh, args.csv, args.audio_out):
         if path:

@@ -14,6 +14,7 @@
 
 """Public path of :mod:`gesture_synth.model.hsmm` (the README imports from here)."""
 
-from gesture_synth.model.hsmm import HSMM, IncrementalDecoder  # noqa: F401
+from gesture_synth.model.hsmm import HSMM  # noqa: F401
+from gesture_synth.model.hsmm_incremental import IncrementalDecoder  # noqa: F401
 
 __all__ = ['HSMM', 'IncrementalDecoder']

@@ -114,7 +114,7 @@ def sentence_wav(tmp_path_factory):
 @pytest.fixture(scope='session')
 def synthetic_corpus(tmp_path_factory):
     """Return the folder of an 8-minute synthetic speaker (seed 7) with its truth."""
-    from gesture_synth.model.corpus import make_corpus
+    from gesture_synth.corpus.synthetic import make_corpus
     out = tmp_path_factory.mktemp('corpus')
     make_corpus(out, minutes=8, seed=7, progress=False)
     return out

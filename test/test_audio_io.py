@@ -23,8 +23,7 @@ from numpy.testing import assert_allclose
 
 from conftest import espeak
 from gesture_synth import cli
-from gesture_synth.audio.io import (PCM_FORMATS, check_speech, load_audio, load_speech,
-                                    pcm_to_float)
+from gesture_synth.audio.io import PCM_FORMATS, check_speech, load_audio, load_speech, pcm_to_float
 from gesture_synth.errors import AudioError
 
 
@@ -213,3 +212,25 @@ def test_absurd_sample_rate_is_refused(tmp_path, rate):
     soundfile.write(path, tone(0.1, 20 / rate, rate), rate, subtype='PCM_16')
     with pytest.raises(AudioError, match=f'sample rate is {rate} Hz'):
         load_audio(path)
+
+
+def test_integer_arrays_scale_as_libsndfile_reads_their_file(tmp_path, rng):
+    """to_working_rate of int16 / uint8 arrays = libsndfile's float read of the same WAV."""
+    from gesture_synth.audio.io import to_working_rate
+    from gesture_synth.timing import WORKING_SR
+    pcm16 = rng.integers(-32768, 32768, size=4000).astype(np.int16)
+    pcm8 = rng.integers(0, 256, size=4000).astype(np.uint8)
+    # (int16 written to PCM_16 / PCM_U8 lands as exactly these integers / bytes)
+    for pcm, as16, subtype in ((pcm16, pcm16, 'PCM_16'),
+                               (pcm8, ((pcm8.astype(np.int16) - 128) * 256), 'PCM_U8')):
+        path = tmp_path / f'{subtype}.wav'
+        soundfile.write(str(path), as16.astype(np.int16), WORKING_SR, subtype=subtype)
+        expected, _ = soundfile.read(str(path), dtype='float64')
+        assert_allclose(to_working_rate(pcm, WORKING_SR), expected, atol=1e-12)
+
+
+def test_float_to_pcm16_inverts_pcm_to_float(rng):
+    from gesture_synth.audio.io import float_to_pcm16
+    pcm = rng.integers(-32768, 32768, size=5000).astype('<i2')
+    assert np.array_equal(float_to_pcm16(pcm_to_float(pcm.tobytes(), 'S16LE', 1)), pcm)
+    assert list(float_to_pcm16(np.array([-2.0, -1.0, 1.0, 2.0]))) == [-32768, -32768, 32767, 32767]

@@ -20,8 +20,8 @@ import pytest
 from scipy import stats
 from scipy.io import wavfile
 
-from gesture_synth.model import corpus
-from gesture_synth.model import speaker_stats
+from gesture_synth.corpus import synthetic as corpus
+from gesture_synth.corpus import speaker_stats
 from gesture_synth.motion.bvh import read_bvh
 from gesture_synth.errors import AudioError, ParameterError
 from gesture_synth.motion.labels_io import read_labels_csv, read_textgrid, spans_to_frames, \

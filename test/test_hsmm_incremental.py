@@ -20,7 +20,8 @@ import numpy as np
 import pytest
 
 from gesture_synth.errors import DecodingError, ParameterError
-from gesture_synth.model.hsmm import HSMM, IncrementalDecoder
+from gesture_synth.model.hsmm import HSMM
+from gesture_synth.model.hsmm_incremental import IncrementalDecoder
 from test_hsmm import brute_force, random_model
 
 

@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 from gesture_synth.errors import OutputError
-from gesture_synth.outputs.atomic import atomic_outputs, check_target
+from gesture_synth.atomic import atomic_outputs, check_target
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 HELLO = REPO / 'examples' / 'hello.wav'

@@ -18,8 +18,9 @@ import numpy as np
 import pytest
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.synthesis.pauses import (activity_threshold, envelope_levels, pause_mask,
-                                            pause_speed_ratio, rest_gate, RestFilter, RestStage)
+from gesture_synth.audio.speech_activity import activity_threshold, envelope_levels, pause_mask
+from gesture_synth.model.training import pause_speed_ratio
+from gesture_synth.synthesis.pauses import rest_gate, RestFilter, RestStage
 from gesture_synth.motion.trajectory import Trajectory
 
 RATE, FPS = 80.0, 30.0

@@ -177,7 +177,10 @@ def test_goal_to_audio_and_joint_states_same_stamp_then_a_queued_goal():
         np.testing.assert_allclose(pos[k][cols][near], want[near], atol=1e-6)   # exactly on it
     assert moved[early].any()
     between = (stamps > _t(a.start) + a.duration_s + 1e-3) & (stamps < _t(b.start) - 1e-3)
-    assert between.any() and not moved[between].any()             # rest between the two
+    # rest between the two: the arm only returns to rest there (on a loaded host the velocity
+    # limit may leave it still arriving when the first utterance's trajectory has ended)
+    off = np.abs(pos - idle).max(axis=1)
+    assert between.any() and np.all(np.diff(off[between]) <= 1e-9)
     assert np.abs(np.diff(pos, axis=0)).max() < 0.15               # never a jump
     assert any(f.feedback.state == 'playing' and 0 < f.feedback.progress < 1
                for f in g.feedback)

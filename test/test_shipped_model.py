@@ -25,7 +25,7 @@ import pytest
 import soundfile
 
 from gesture_synth.evaluation.follow import evaluate_follow
-from gesture_synth.model.speaker_stats import load_stats
+from gesture_synth.corpus.speaker_stats import load_stats
 from gesture_synth.synthesis.synthesizer import Synthesizer
 
 from conftest import espeak, speech_with_pauses

@@ -20,7 +20,7 @@ import pytest
 from scipy.optimize import linear_sum_assignment
 
 from gesture_synth import cli
-from gesture_synth.model.corpus import load_truth
+from gesture_synth.corpus.synthetic import load_truth
 from gesture_synth.errors import MotionError, ParameterError
 from gesture_synth.model.gesture_model import GestureModel
 from gesture_synth.motion.labels_io import read_labels, spans_to_frames

@@ -275,6 +275,34 @@ def load_speech(path, *, sr: int = WORKING_SR,
     return y, sr
 
 
+def float_to_pcm16(y: np.ndarray) -> np.ndarray:
+    """Return float samples in [-1, 1] as int16 PCM: the inverse of :func:`pcm_to_float`.
+
+    Scaled by 32768 like the decoding side (and libsndfile), rounded, clipped to int16, so
+    float -> int16 -> float gives back every sample within half a step.
+    """
+    x = np.asarray(y, dtype=np.float64) * 32768.0
+    return np.clip(np.rint(x), -32768, 32767).astype('<i2')
+
+
+def to_working_rate(audio: np.ndarray, sample_rate: int) -> np.ndarray:
+    """Return speech as mono float at the working rate.
+
+    Integer PCM is scaled by 2^(bits − 1) (int16 by 32768), as :func:`pcm_to_float` and
+    libsndfile scale it, so an array and the file it came from give the same samples.
+    """
+    y = np.asarray(audio)
+    if np.issubdtype(y.dtype, np.unsignedinteger):          # (offset binary, as WAV's 8 bit)
+        half = float(np.iinfo(y.dtype).max // 2 + 1)
+        y = (y.astype(np.float64) - half) / half
+    elif np.issubdtype(y.dtype, np.integer):
+        y = y / -float(np.iinfo(y.dtype).min)
+    y = y.astype(np.float64)
+    if y.ndim == 2:
+        y = y.mean(axis=1)
+    return resample(y, int(sample_rate), WORKING_SR)
+
+
 def pcm_to_float(data: bytes, sample_format: str, channels: int) -> np.ndarray:
     """Decode interleaved raw PCM into mono float32 samples in [-1, 1].
 

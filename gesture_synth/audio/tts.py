@@ -39,6 +39,7 @@ import tempfile
 
 import numpy as np
 
+from gesture_synth.audio.io import float_to_pcm16
 from gesture_synth.errors import AudioError, ParameterError
 
 log = logging.getLogger(__name__)
@@ -90,7 +91,7 @@ class Speech:
 
     def pcm16(self) -> bytes:
         """Return the samples as S16LE bytes (what audio_common_msgs carries)."""
-        return (np.round(self.samples * 32767.0).astype('<i2')).tobytes()
+        return float_to_pcm16(self.samples).tobytes()
 
 
 def check_text(text) -> str:

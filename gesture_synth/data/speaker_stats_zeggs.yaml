@@ -1,4 +1,4 @@
-# Statistics of a speaker's arm motion with speech (gesture_synth.model.speaker_stats).
+# Statistics of a speaker's arm motion with speech (gesture_synth.corpus.speaker_stats).
 # Summary numbers only: no motion, no audio, nothing that reconstructs either.
 # Takes: 067_Speech_2_x_1_0
 # Made with: gesture-synth measure-speaker --audio ../shared/data/zeggs/067_Speech_2_x_1_0.wav --bvh ../shared/data/zeggs/067_Speech_2_x_1_0_30fps.bvh -o gesture_synth/data/speaker_stats_zeggs.yaml

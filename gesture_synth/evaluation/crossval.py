@@ -56,7 +56,7 @@ from gesture_synth.motion.bvh import read_bvh, write_bvh
 from gesture_synth.errors import MotionError, ParameterError
 from gesture_synth.evaluation.paper import load_held_out, prosody_on_motion_grid
 from gesture_synth.evaluation.follow import evaluate_follow
-from gesture_synth.outputs.plots import bar_table
+from gesture_synth.evaluation.plots import bar_table
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.timing import HOP_S, WORKING_SR
 from gesture_synth.model.training import default_settings, MAX_LENGTH_MISMATCH_S, Recording, train

@@ -34,7 +34,7 @@ from gesture_synth.synthesis.baseline import baseline_trajectory
 from gesture_synth.motion.bvh import read_bvh
 from gesture_synth.errors import ParameterError
 from gesture_synth.motion.arm import arm_motion, DEFAULT_ARM_JOINTS, gesture_features
-from gesture_synth.outputs.plots import bar_table, score_map
+from gesture_synth.evaluation.plots import bar_table, score_map
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.timing import HOP_S, WORKING_SR
 from gesture_synth.model.training import (find_recordings, motion_to_prosody_segments, Recording,

@@ -449,6 +449,3 @@ def _smooth_durations(h: np.ndarray, alpha: float, bandwidth: float) -> np.ndarr
             kern = kern * (h[j].sum() / kern.sum())
         out[j] = kern + alpha * prior
     return out
-
-
-from gesture_synth.model.hsmm_incremental import IncrementalDecoder  # noqa: E402,F401  (re-export)

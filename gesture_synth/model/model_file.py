@@ -31,7 +31,7 @@ import numpy as np
 
 from gesture_synth import __version__
 from gesture_synth.errors import ModelFileError
-from gesture_synth.outputs.atomic import atomic_outputs
+from gesture_synth.atomic import atomic_outputs
 from gesture_synth.resources import data_path
 
 FORMAT_NAME = 'gesture_synth.model'

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gesture_synth.synthesis.animation import slew_limit
+from gesture_synth.motion.trajectory import slew_limit
 from gesture_synth.errors import ParameterError
 
 

@@ -32,9 +32,9 @@ from tqdm.auto import tqdm
 
 from gesture_synth.audio import io as audio_io
 from gesture_synth.motion import labels_io
-from gesture_synth.synthesis import pauses
 from gesture_synth.audio import prosody
 from gesture_synth.audio import rhythm
+from gesture_synth.audio.speech_activity import activity_threshold, envelope_levels, pause_mask
 from gesture_synth.motion.bvh import format_bvh, read_bvh
 from gesture_synth.model.clustering import (GESTURE_STATES, ParallelBranchHMM, PROSODY_BRANCHES,
                                             PROSODY_STATES)
@@ -316,6 +316,35 @@ def build_pool(takes: list, segments: list) -> GesturePool:
     return GesturePool.from_phrases(names, takes[0].motion.fps, labels, phrases, rhythms)
 
 
+def pause_speed_ratio(envelope: np.ndarray, rate: float, angles: np.ndarray,
+                      fps: float) -> tuple:
+    """Measure how fast a speaker's arms move in pauses relative to speech.
+
+    Parameters
+    ----------
+    envelope : np.ndarray [shape=(m,)]
+        The take's rhythm envelope at ``rate``
+        (:func:`gesture_synth.audio.rhythm.rhythm_envelope`).
+    angles : np.ndarray [shape=(n, ...), rad]
+        The same take's arm angles at ``fps``.
+
+    Returns
+    -------
+    (ratio, pause_s) : (float, float)
+        Mean joint speed in pauses ÷ mean joint speed in speech (nan without a pause or
+        without speech), and the total length of the pauses [s].
+    """
+    x = np.asarray(angles, dtype=float).reshape(len(angles), -1)
+    if len(x) < 2:
+        return float('nan'), 0.0
+    levels = envelope_levels(envelope, rate, fps, 0, len(x))
+    pause = pause_mask(levels > activity_threshold(levels), hop_s=1.0 / fps)[1:]
+    speed = np.linalg.norm(np.diff(x, axis=0), axis=1)
+    if not pause.any() or pause.all():
+        return float('nan'), float(pause.sum() / fps)
+    return float(speed[pause].mean() / speed[~pause].mean()), float(pause.sum() / fps)
+
+
 def pause_gain(takes: list) -> float:
     """Return g₀ (:mod:`~gesture_synth.synthesis.pauses`): the pause ÷ speech joint speed.
 
@@ -325,7 +354,7 @@ def pause_gain(takes: list) -> float:
     ratios, weights = [], []
     for t in takes:
         env, rate = rhythm.rhythm_envelope(t.audio, sr=WORKING_SR)
-        ratio, pause_s = pauses.pause_speed_ratio(env, rate, t.motion.angles, t.motion.fps)
+        ratio, pause_s = pause_speed_ratio(env, rate, t.motion.angles, t.motion.fps)
         if np.isfinite(ratio):
             ratios.append(min(ratio, 1.0))
             weights.append(pause_s)

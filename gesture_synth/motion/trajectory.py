@@ -79,3 +79,15 @@ def join_trajectories(parts: list, joint_names) -> Trajectory:
     return Trajectory(list(joint_names), np.concatenate([p.times for p in parts]),
                       np.concatenate([p.positions for p in parts]),
                       np.concatenate([p.labels for p in parts]))
+
+
+def slew_limit(frames: np.ndarray, max_step: np.ndarray, prev: np.ndarray = None) -> np.ndarray:
+    """Return ``frames`` with no step larger than ``max_step`` [rad], from ``prev`` if given."""
+    out = np.empty_like(np.asarray(frames, dtype=float))
+    if len(out) == 0:
+        return out
+    prev = frames[0] if prev is None else prev
+    for k in range(len(out)):
+        prev = prev + np.clip(frames[k] - prev, -max_step, max_step)
+        out[k] = prev
+    return out

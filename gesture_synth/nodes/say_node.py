@@ -29,10 +29,9 @@ Interfaces:
   audio chunk.
 
 Everything that decides is the core's (:mod:`gesture_synth.audio.tts`,
-:mod:`gesture_synth.synthesis.utterances`); this node converts goals and messages, keeps the clock
-and
-publishes. Planning runs on one worker thread (in arrival order) and the audio is paced by a
-thread of its own, so that neither waits for the executor; each goal waits for its utterance
+:mod:`gesture_synth.synthesis.utterances`); this node converts goals and messages, keeps the
+clock and publishes. Planning runs on one worker thread (in arrival order) and the audio is
+paced by a thread of its own, so that neither waits for the executor; each goal waits for its utterance
 in an executor thread, so run the node with a multi-threaded executor of more than
 :data:`MAX_GOALS` threads (``main`` does); more goals at once are rejected.
 """
@@ -52,16 +51,16 @@ from rclpy.node import Node
 from std_msgs.msg import Empty, String
 from trajectory_msgs.msg import JointTrajectory
 
-from gesture_synth.audio.io import pcm_to_float, resample
+from gesture_synth.audio.io import float_to_pcm16, pcm_to_float, resample
 from gesture_synth.errors import GestureSynthError, ParameterError
 from gesture_synth.robot.retarget import Retargeter
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.audio.tts import make_engine, Speech
 from gesture_synth.synthesis.utterances import UtterancePlanner, UtteranceQueue
 from gesture_synth.resources import share_path
-from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, describe, LATCHED_QOS,
-                                            run, to_time_msg, TRAJECTORY_QOS,
-                                            trajectory_to_msg, unbridge_logging)
+from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, describe, LATCHED_QOS, run,
+                                            to_time_msg, TRAJECTORY_QOS, trajectory_to_msg,
+                                            unbridge_logging)
 
 #: How often a goal's feedback is sent [s].
 FEEDBACK_PERIOD_S = 0.1
@@ -183,10 +182,10 @@ class SpeechGestures(Node):
     def _plan_and_queue(self, speech: Speech, interrupt: bool):
         """Plan an utterance (worker thread) and put it on the queue; return its item."""
         utterance = self.planner.plan(speech)
-        pcm = np.round(resample(speech.samples, speech.sample_rate, self.rate) * 32767)
+        pcm = float_to_pcm16(resample(speech.samples, speech.sample_rate, self.rate))
         with self._lock:
             item = self.queue.say(utterance, self._now_s(), interrupt=interrupt)
-            self._pcm[item.id] = np.clip(pcm, -32768, 32767).astype('<i2')
+            self._pcm[item.id] = pcm
             self._sent[item.id] = 0
             self._publish_due(self._now_s())
         return item

@@ -37,6 +37,7 @@ import time
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from gesture_synth.audio.io import float_to_pcm16
 from gesture_synth.errors import ParameterError
 from gesture_synth.robot.kinematics import forward_kinematics, load_urdf
 from gesture_synth.outputs.video import joint_matrix
@@ -237,7 +238,7 @@ def _audio_chunks(y: np.ndarray, sr: int, chunk_s: float, start: int):
                        for k in range(math.ceil(len(y) / step))], dtype=np.int64)
 
     def chunk(k: int) -> np.ndarray:
-        return np.rint(np.clip(y[k * step:(k + 1) * step], -1.0, 1.0) * 32767).astype(np.int16)
+        return float_to_pcm16(y[k * step:(k + 1) * step])
     return stamps, chunk
 
 
@@ -290,7 +291,7 @@ def main_export_bag(args) -> int:
     from gesture_synth.outputs.video import baseline_motion
     from gesture_synth.robot.retarget import Retargeter
     from gesture_synth.synthesis.synthesizer import Synthesizer
-    from gesture_synth.outputs.atomic import atomic_outputs
+    from gesture_synth.atomic import atomic_outputs
     urdf = pathlib.Path(args.urdf) if args.urdf else share_path('urdf/avatar.urdf')
     config = args.retarget or share_path('config/retarget.yaml')
     with atomic_outputs(directories=[args.output]) as (folder,):

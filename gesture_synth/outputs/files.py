@@ -30,7 +30,7 @@ from gesture_synth.synthesis.baseline import baseline_trajectory
 from gesture_synth.motion.bvh import parse_bvh, write_bvh
 from gesture_synth.errors import ModelFileError
 from gesture_synth.motion.arm import apply_arm_motion, ArmMotion
-from gesture_synth.outputs.atomic import atomic_outputs
+from gesture_synth.atomic import atomic_outputs
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.timing import HOP_S
 from gesture_synth.motion.trajectory import Trajectory

@@ -275,7 +275,7 @@ def performance_tracks(args):
 
 def main_render(args) -> int:
     """Run ``gesture-synth render``: synthesize, then write the MP4 (and a PNG)."""
-    from gesture_synth.outputs.atomic import atomic_outputs
+    from gesture_synth.atomic import atomic_outputs
     with atomic_outputs(args.output, args.still) as (video, still):
         tracks, audio, plan, names, urdf = performance_tracks(args)
         common = dict(urdf=str(urdf), size=args.size, class_track=plan.segments,

@@ -26,7 +26,7 @@ the largest step in the pool's own motion) and the pool's joint ranges bound the
 import numpy as np
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.motion.trajectory import Trajectory
+from gesture_synth.motion.trajectory import slew_limit, Trajectory
 
 
 def warp_phrase(frames: np.ndarray, times_rel: np.ndarray, duration_s: float) -> np.ndarray:
@@ -62,18 +62,6 @@ def blend_weights(n: int, window: int, tau: float) -> np.ndarray:
     w = (np.exp(-k / tau) - floor) / (1.0 - floor)
     w[k >= window] = 0.0
     return w
-
-
-def slew_limit(frames: np.ndarray, max_step: np.ndarray, prev: np.ndarray = None) -> np.ndarray:
-    """Return ``frames`` with no step larger than ``max_step`` [rad], from ``prev`` if given."""
-    out = np.empty_like(np.asarray(frames, dtype=float))
-    if len(out) == 0:
-        return out
-    prev = frames[0] if prev is None else prev
-    for k in range(len(out)):
-        prev = prev + np.clip(frames[k] - prev, -max_step, max_step)
-        out[k] = prev
-    return out
 
 
 class TrajectoryBuilder:

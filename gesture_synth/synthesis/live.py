@@ -36,7 +36,8 @@ from collections import deque
 import numpy as np
 
 from gesture_synth.model.clustering_online import OnlineLabeller
-from gesture_synth.model.hsmm import IncrementalDecoder
+from gesture_synth.model.hsmm_incremental import IncrementalDecoder
+from gesture_synth.audio.io import to_working_rate
 from gesture_synth.audio.prosody import NormStats
 from gesture_synth.audio.streaming import running_features, StreamingProsody
 from gesture_synth.audio.rhythm import ENVELOPE_RATE, rhythm_envelope, rhythm_vectors
@@ -366,7 +367,6 @@ def offline_twin(synth, audio: np.ndarray) -> tuple:
     features with causal unit selection.
     """
     from gesture_synth.audio.prosody import extract_frames
-    from gesture_synth.synthesis.synthesizer import to_working_rate
     y = to_working_rate(audio, WORKING_SR)
     frames = extract_frames(y, sr=WORKING_SR)
     x = running_features(frames, prior=model_prior(synth.model))

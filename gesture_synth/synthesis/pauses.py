@@ -19,19 +19,15 @@ unit selection may place any phrase over a pause): real speakers' arms slow down
 (ZEGGS: kinetic energy in pauses ≥ 0.5 s is 0.05–0.3 of that during speech), and a
 synthesis that keeps gesturing through a pause looks detached from the speech.
 
-* **Speech activity** per output sample: the level of the rhythm envelope (eq. 8's
-  700–1300 Hz vocalic band, which every timing and the ROS decoder node already have)
-  within :data:`SPEECH_RANGE_DB` of the speech's level (its 95th percentile; Praat's
-  silence detection uses the same kind of rule, 25 dB below the maximum) and above the
-  midpoint, in the log domain, between that level and the noise floor (5th percentile), so
-  that a noisy recording's floor is not taken for speech.
-* **Pauses**: inactive runs of at least :data:`MIN_PAUSE_S` (shorter gaps are the silences
-  inside and between words, which gestures run through).
+* **Speech activity and pauses** (:mod:`gesture_synth.audio.speech_activity`): the rhythm
+  envelope's level against the speech's own level; pauses are inactive runs of at least
+  ``MIN_PAUSE_S``.
 * **Rest gate** r ∈ [0, 1] per output sample: 0 inside a pause, ramping down over
   :data:`RAMP_S` after the pause starts (the stroke's follow-through) and back up over
   :data:`RAMP_S` *before* the speech resumes (preparation precedes the speech).
 * **Pause gain** g₀: how fast the training speaker's arms move in pauses, relative to
-  speech (the ratio of mean joint speeds, :func:`pause_speed_ratio`, measured at training
+  speech (the ratio of mean joint speeds,
+  :func:`gesture_synth.model.training.pause_speed_ratio`, measured at training
   time and kept in the model): a speaker who holds still gets g₀ ≈ 0, one who keeps drifting
   keeps drifting. The speed gain is g = g₀ + (1 − g₀)·r.
 * **Hold filter**: ``y_k = p_k + [r_k = 1]·c·(x_k − p_k)`` with ``p_k = y_{k−1} + g_k·(x_k −
@@ -50,13 +46,11 @@ level is estimated from the speech heard so far (the last :data:`LEVEL_WINDOW_S`
 
 import numpy as np
 
+from gesture_synth.audio.speech_activity import (activity_threshold, envelope_levels,
+                                                 MIN_PAUSE_S, pause_mask)
 from gesture_synth.errors import ParameterError
 from gesture_synth.motion.trajectory import Trajectory
 
-#: Frames more than this below the speech level are not speech [dB].
-SPEECH_RANGE_DB = 30.0
-#: Shortest silence treated as a pause [s].
-MIN_PAUSE_S = 0.4
 #: Length of the gate's ramps into and out of a pause [s].
 RAMP_S = 0.2
 #: Time constant of the pull back to the planned pose after a pause [s].
@@ -65,52 +59,6 @@ PULL_S = 0.25
 LOOKAHEAD_S = MIN_PAUSE_S + RAMP_S
 #: Speech the live speech level is estimated from [s].
 LEVEL_WINDOW_S = 30.0
-#: Floor of the envelope before its logarithm (silence, and filter undershoot).
-ENVELOPE_FLOOR = 1e-7
-
-
-def envelope_levels(envelope: np.ndarray, rate: float, fps: float, first: int,
-                    n: int) -> np.ndarray:
-    """Return the log mean rhythm envelope over output samples first..first+n-1.
-
-    Sample k covers [k / fps, (k + 1) / fps); ``envelope[j]`` is at time j / rate. Samples
-    past the end of the envelope get the last level.
-    """
-    env = np.log(np.maximum(np.asarray(envelope, dtype=float), ENVELOPE_FLOOR))
-    if env.size == 0:
-        return np.full(n, np.log(ENVELOPE_FLOOR))
-    k = np.arange(first, first + n + 1)
-    edges = np.minimum(np.ceil(k * rate / fps - 1e-9).astype(int), len(env))
-    csum = np.concatenate([[0.0], np.cumsum(env)])
-    lo, hi = edges[:-1], np.maximum(edges[1:], edges[:-1] + 1)
-    lo, hi = np.minimum(lo, len(env) - 1), np.minimum(hi, len(env))
-    return (csum[hi] - csum[lo]) / (hi - lo)
-
-
-def activity_threshold(levels: np.ndarray) -> float:
-    """Return the speech-activity threshold of the docstring on log-amplitude levels."""
-    x = np.asarray(levels, dtype=float)
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        raise ParameterError('No finite level to find the speech level from.')
-    lo, hi = np.percentile(x, [5.0, 95.0])
-    if hi - lo < 1e-6:                  # a flat level: nothing to tell a pause by
-        return -np.inf
-    return float(max(0.5 * (lo + hi), hi - SPEECH_RANGE_DB * np.log(10.0) / 20.0))
-
-
-def pause_mask(active: np.ndarray, *, hop_s: float,
-               min_pause_s: float = MIN_PAUSE_S) -> np.ndarray:
-    """Return the frames inside inactive runs of at least ``min_pause_s`` [bool]."""
-    active = np.asarray(active, dtype=bool)
-    edges = np.diff(np.concatenate([[1], active.astype(np.int8), [1]]))
-    starts, ends = np.flatnonzero(edges == -1), np.flatnonzero(edges == 1)
-    out = np.zeros(len(active), dtype=bool)
-    min_frames = int(np.ceil(min_pause_s / hop_s - 1e-9))
-    for a, b in zip(starts, ends):
-        if b - a >= min_frames:
-            out[a:b] = True
-    return out
 
 
 def rest_gate(pause: np.ndarray, times_s: np.ndarray, *, hop_s: float,
@@ -131,35 +79,6 @@ def rest_gate(pause: np.ndarray, times_s: np.ndarray, *, hop_s: float,
         up = np.clip(1.0 - (t1 - t) / ramp_s, 0.0, 1.0)
         g[inside] = np.minimum(g[inside], np.maximum(down, up)[inside])
     return g
-
-
-def pause_speed_ratio(envelope: np.ndarray, rate: float, angles: np.ndarray,
-                      fps: float) -> tuple:
-    """Measure how fast a speaker's arms move in pauses relative to speech.
-
-    Parameters
-    ----------
-    envelope : np.ndarray [shape=(m,)]
-        The take's rhythm envelope at ``rate``
-        (:func:`gesture_synth.audio.rhythm.rhythm_envelope`).
-    angles : np.ndarray [shape=(n, ...), rad]
-        The same take's arm angles at ``fps``.
-
-    Returns
-    -------
-    (ratio, pause_s) : (float, float)
-        Mean joint speed in pauses ÷ mean joint speed in speech (nan without a pause or
-        without speech), and the total length of the pauses [s].
-    """
-    x = np.asarray(angles, dtype=float).reshape(len(angles), -1)
-    if len(x) < 2:
-        return float('nan'), 0.0
-    levels = envelope_levels(envelope, rate, fps, 0, len(x))
-    pause = pause_mask(levels > activity_threshold(levels), hop_s=1.0 / fps)[1:]
-    speed = np.linalg.norm(np.diff(x, axis=0), axis=1)
-    if not pause.any() or pause.all():
-        return float('nan'), float(pause.sum() / fps)
-    return float(speed[pause].mean() / speed[~pause].mean()), float(pause.sum() / fps)
 
 
 class RestFilter:

@@ -43,17 +43,6 @@ from gesture_synth.synthesis.unit_selection import (CandidateSets, check_weights
 log = logging.getLogger(__name__)
 
 
-def to_working_rate(audio: np.ndarray, sample_rate: int) -> np.ndarray:
-    """Return speech as mono float32 at the working rate (integer PCM scaled to [-1, 1])."""
-    y = np.asarray(audio)
-    if np.issubdtype(y.dtype, np.integer):
-        y = y / float(np.iinfo(y.dtype).max)
-    y = y.astype(np.float64)
-    if y.ndim == 2:
-        y = y.mean(axis=1)
-    return audio_io.resample(y, int(sample_rate), WORKING_SR)
-
-
 @dataclass
 class Plan:
     """What the utterance timing decided, for playback, evaluation and debugging.
@@ -165,7 +154,7 @@ class Synthesizer:
 
     def decode(self, audio: np.ndarray, sample_rate: int) -> 'Decoded':
         """Prosody labels (eq. 5) and the HSMM's gesture phrases (eq. 17) of an utterance."""
-        y = to_working_rate(audio, sample_rate)
+        y = audio_io.to_working_rate(audio, sample_rate)
         audio_io.check_speech(y, WORKING_SR)
         frames = prosody.extract_frames(y, sr=WORKING_SR)
         labels = np.asarray(self.model.prosody_hmm.predict(prosody.prosody_features(frames)))

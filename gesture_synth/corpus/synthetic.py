@@ -375,7 +375,7 @@ class Targets(NamedTuple):
 
 def calibration_targets(stats=None) -> Targets:
     """Return the Targets of a speaker-statistics file or dict (default: the ZEGGS file)."""
-    from gesture_synth.model.speaker_stats import load_stats, ZEGGS_STATS
+    from gesture_synth.corpus.speaker_stats import load_stats, ZEGGS_STATS
     source = os.fspath(ZEGGS_STATS if stats is None else stats)
     st = stats if isinstance(stats, dict) else load_stats(stats)
     if isinstance(stats, dict):

@@ -414,7 +414,7 @@ def write_stats(path, stats: dict, *, command: str = None, sources=()) -> pathli
     import yaml
     path = pathlib.Path(path)
     head = ['# Statistics of a speaker\'s arm motion with speech '
-            '(gesture_synth.model.speaker_stats).',
+            '(gesture_synth.corpus.speaker_stats).',
             '# Summary numbers only: no motion, no audio, nothing that reconstructs either.']
     if sources:
         head.append('# Takes: ' + ', '.join(pathlib.Path(p).stem for p in sources))

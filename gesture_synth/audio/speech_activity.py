@@ -1,0 +1,83 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Speech activity and pauses from the rhythm envelope (the input side of resting in pauses).
+
+* **Speech activity** per output sample: the level of the rhythm envelope (eq. 8's
+  700–1300 Hz vocalic band, which every timing and the ROS decoder node already have)
+  within :data:`SPEECH_RANGE_DB` of the speech's level (its 95th percentile; Praat's
+  silence detection uses the same kind of rule, 25 dB below the maximum) and above the
+  midpoint, in the log domain, between that level and the noise floor (5th percentile), so
+  that a noisy recording's floor is not taken for speech.
+* **Pauses**: inactive runs of at least :data:`MIN_PAUSE_S` (shorter gaps are the silences
+  inside and between words, which gestures run through).
+
+Used at training time (the speaker's pause gain, :func:`gesture_synth.model.training.
+pause_speed_ratio`) and at synthesis time (:mod:`gesture_synth.synthesis.pauses`).
+"""
+
+import numpy as np
+
+from gesture_synth.errors import ParameterError
+
+#: Frames more than this below the speech level are not speech [dB].
+SPEECH_RANGE_DB = 30.0
+#: Shortest silence treated as a pause [s].
+MIN_PAUSE_S = 0.4
+#: Floor of the envelope before its logarithm (silence, and filter undershoot).
+ENVELOPE_FLOOR = 1e-7
+
+
+def envelope_levels(envelope: np.ndarray, rate: float, fps: float, first: int,
+                    n: int) -> np.ndarray:
+    """Return the log mean rhythm envelope over output samples first..first+n-1.
+
+    Sample k covers [k / fps, (k + 1) / fps); ``envelope[j]`` is at time j / rate. Samples
+    past the end of the envelope get the last level.
+    """
+    env = np.log(np.maximum(np.asarray(envelope, dtype=float), ENVELOPE_FLOOR))
+    if env.size == 0:
+        return np.full(n, np.log(ENVELOPE_FLOOR))
+    k = np.arange(first, first + n + 1)
+    edges = np.minimum(np.ceil(k * rate / fps - 1e-9).astype(int), len(env))
+    csum = np.concatenate([[0.0], np.cumsum(env)])
+    lo, hi = edges[:-1], np.maximum(edges[1:], edges[:-1] + 1)
+    lo, hi = np.minimum(lo, len(env) - 1), np.minimum(hi, len(env))
+    return (csum[hi] - csum[lo]) / (hi - lo)
+
+
+def activity_threshold(levels: np.ndarray) -> float:
+    """Return the speech-activity threshold of the docstring on log-amplitude levels."""
+    x = np.asarray(levels, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        raise ParameterError('No finite level to find the speech level from.')
+    lo, hi = np.percentile(x, [5.0, 95.0])
+    if hi - lo < 1e-6:                  # a flat level: nothing to tell a pause by
+        return -np.inf
+    return float(max(0.5 * (lo + hi), hi - SPEECH_RANGE_DB * np.log(10.0) / 20.0))
+
+
+def pause_mask(active: np.ndarray, *, hop_s: float,
+               min_pause_s: float = MIN_PAUSE_S) -> np.ndarray:
+    """Return the frames inside inactive runs of at least ``min_pause_s`` [bool]."""
+    active = np.asarray(active, dtype=bool)
+    edges = np.diff(np.concatenate([[1], active.astype(np.int8), [1]]))
+    starts, ends = np.flatnonzero(edges == -1), np.flatnonzero(edges == 1)
+    out = np.zeros(len(active), dtype=bool)
+    min_frames = int(np.ceil(min_pause_s / hop_s - 1e-9))
+    for a, b in zip(starts, ends):
+        if b - a >= min_frames:
+            out[a:b] = True
+    return out

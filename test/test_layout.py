@@ -1,0 +1,122 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The package layout keeps its promises: imports run one way between stages, nodes are apart.
+
+Read from the source with ``ast`` (every import statement, function-level ones included),
+so a lazy import inside a function cannot hide a cycle.
+"""
+
+import ast
+import pathlib
+
+import pytest
+
+PACKAGE = pathlib.Path(__file__).resolve().parents[1] / 'gesture_synth'
+#: Each stage may import only stages of a lower rank (or itself).
+RANK = {
+    '__init__': 0, 'errors': 0,
+    'timing': 1, 'resources': 1, 'atomic': 1,
+    'audio': 2, 'motion': 2,
+    'model': 3, 'robot': 3,
+    'synthesis': 4,
+    'evaluation': 5, 'outputs': 5,
+    'corpus': 6,
+    'nodes': 7, 'say': 7, 'synthesizer': 7, 'hsmm': 7, 'hsmm_incremental': 7,  # (public paths)
+    'commands': 8,
+    'cli': 9,
+}
+ROS = ('rclpy', 'std_msgs', 'sensor_msgs', 'trajectory_msgs', 'audio_common_msgs',
+       'diagnostic_msgs', 'rcl_interfaces', 'builtin_interfaces', 'lifecycle_msgs',
+       'gesture_synth_interfaces', 'ament_index_python')
+
+
+def _modules():
+    for path in sorted(PACKAGE.rglob('*.py')):
+        parts = path.relative_to(PACKAGE.parent).with_suffix('').parts
+        yield path, '.'.join(parts[:-1] if parts[-1] == '__init__' else parts)
+
+
+def _imports(path: pathlib.Path) -> list:
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out.append(node.module)
+            out += [f'{node.module}.{a.name}' for a in node.names]
+        elif isinstance(node, ast.Import):
+            out += [a.name for a in node.names]
+    return out
+
+
+def _stage(module: str) -> str:
+    parts = module.split('.')
+    return parts[1] if len(parts) > 1 else '__init__'
+
+
+def _is_module(name: str) -> bool:
+    rel = pathlib.Path(*name.split('.')[1:])
+    return (PACKAGE / rel).with_suffix('.py').is_file() or (PACKAGE / rel).is_dir()
+
+
+@pytest.mark.parametrize('path,module', list(_modules()), ids=lambda v: str(v))
+def test_imports_run_one_way_between_stages(path, module):
+    stage = _stage(module)
+    assert stage in RANK, f'{module}: stage {stage!r} is not in the layout (add it to RANK)'
+    for name in _imports(path):
+        if not name.startswith('gesture_synth.') or not _is_module(name):
+            continue
+        other = _stage(name)
+        assert other == stage or RANK[other] < RANK[stage], \
+            f'{module} imports {name}: {stage} (rank {RANK[stage]}) may not import {other}'
+
+
+def test_no_relative_imports_and_no_ros_outside_nodes():
+    for path, module in _modules():
+        tree = ast.parse(path.read_text())
+        assert not any(isinstance(n, ast.ImportFrom) and n.level for n in ast.walk(tree)), \
+            f'{module}: relative import (the package uses absolute imports)'
+        if _stage(module) != 'nodes':
+            ros = [n for n in _imports(path) if n.split('.')[0] in ROS]
+            assert not ros, f'{module} (core) imports ROS: {ros}'
+
+
+def test_no_node_imports_another_node():
+    shared = {'gesture_synth.nodes.ros_bridge', 'gesture_synth.nodes.messages'}
+    for path, module in _modules():
+        if _stage(module) != 'nodes' or module in shared | {'gesture_synth.nodes'}:
+            continue
+        nodes = {n for n in _imports(path) if n.startswith('gesture_synth.nodes.')
+                 and _is_module(n) and n not in shared}
+        assert not nodes, f'{module} imports other nodes: {sorted(nodes)}'
+
+
+def test_no_import_cycle_between_modules():
+    graph = {}
+    for path, module in _modules():
+        graph[module] = {n for n in _imports(path)
+                         if n.startswith('gesture_synth.') and _is_module(n) and n != module
+                         and not module.startswith(n + '.')}
+    state = {}
+
+    def visit(m, trail):
+        state[m] = 'open'
+        for n in sorted(graph.get(m, ())):
+            if state.get(n) == 'open':
+                raise AssertionError('import cycle: ' + ' -> '.join(trail + [m, n]))
+            if n not in state:
+                visit(n, trail + [m])
+        state[m] = 'done'
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [])
