@@ -31,8 +31,8 @@ Interfaces:
 Everything that decides is the core's (:mod:`gesture_synth.audio.tts`,
 :mod:`gesture_synth.synthesis.utterances`); this node converts goals and messages, keeps the
 clock and publishes. Planning runs on one worker thread (in arrival order) and the audio is
-paced by a thread of its own, so that neither waits for the executor; each goal waits for its utterance
-in an executor thread, so run the node with a multi-threaded executor of more than
+paced by a thread of its own, so that neither waits for the executor; each goal waits for
+its utterance in an executor thread, so run the node with a multi-threaded executor of more than
 :data:`MAX_GOALS` threads (``main`` does); more goals at once are rejected.
 """
 
