@@ -23,7 +23,8 @@ import pytest
 from gesture_synth.errors import ParameterError
 from gesture_synth.model.pool import GesturePool
 from gesture_synth.synthesis.unit_selection import (CandidateSets, CausalSelector, minmax,
-                                                    path_cost, PhraseRequest, select_units)
+                                                    path_cost, PhraseRequest, select_units,
+                                                    UnitWeights)
 
 
 def random_pool(rng, n_classes=3, per_class=4, n_channels=4, missing=()):
@@ -87,6 +88,21 @@ def test_causal_selector_matches_viterbi_on_one_phrase(rng):
     cands = CandidateSets(pool, 3)
     assert CausalSelector(pool, cands).select(req[0]) == select_units(
         pool, req, candidates=cands)[0]
+
+
+def test_causal_selector_reads_the_weights_of_the_object_it_follows(rng):
+    """α, β have one home: a change of the followed object reaches the next selection."""
+    pool = random_pool(rng)
+    cands = CandidateSets(pool, 3)
+    req = random_requests(rng, 2)
+    owner = UnitWeights(0.2, 0.5)
+    sel = CausalSelector(pool, cands, alpha=0.9, beta=0.9)
+    sel.follow(owner)
+    assert (sel.alpha, sel.beta) == (0.2, 0.5)
+    owner.alpha, owner.beta = 1.0, 0.0
+    assert (sel.alpha, sel.beta) == (1.0, 0.0)
+    assert sel.select(req[0]) == select_units(pool, req[:1], alpha=1.0, beta=0.0,
+                                              candidates=cands)[0]
 
 
 def test_empty_class_falls_back_with_a_warning(rng):

@@ -49,6 +49,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from gesture_synth.errors import GestureSynthError, ParameterError
 from gesture_synth.resources import share_path
 from gesture_synth.motion.trajectory import Trajectory
+from gesture_synth.synthesis.amplitude import check_amplitude, MAX_AMPLITUDE
 
 PACKAGE = 'gesture_synth'
 
@@ -607,7 +608,7 @@ class GestureOutput:
         d('beta', float(synth.beta), describe(
             'Unit-selection weight of eq. 21 (join cost).', lo=0.0, hi=1.0))
         d('amplitude', float(synth.amplitude), describe(
-            'Gain on the motion around the pool mean pose.', lo=0.0, hi=2.0))
+            'Gain on the motion around the pool mean pose.', lo=0.0, hi=MAX_AMPLITUDE))
         d('urdf', '', describe("URDF to retarget to ('' = urdf/avatar.urdf); read-only.",
                                read_only=True))
         d('retarget_config', '', describe(
@@ -620,7 +621,7 @@ class GestureOutput:
         config = node.get_parameter('retarget_config').value or share_path(
             'config/retarget.yaml')
         self.retarget = Retargeter.from_yaml(config, urdf)
-        self.selectors = []                 # live selectors whose weights follow alpha/beta
+        self.selectors = []                 # live selectors (see the property)
         self._traj_pub = node.create_publisher(JointTrajectory, 'gesture_trajectory',
                                                TRAJECTORY_QOS)
         self._phrase_pub = node.create_publisher(String, 'gesture_phrases', TRAJECTORY_QOS)
@@ -630,15 +631,23 @@ class GestureOutput:
         self.n_published = 0
         node.add_on_set_parameters_callback(self._on_parameters)
 
+    @property
+    def selectors(self) -> list:
+        """The live selectors; each reads alpha/beta from the synthesizer (their one home)."""
+        return self._selectors
+
+    @selectors.setter
+    def selectors(self, selectors: list) -> None:
+        self._selectors = list(selectors)
+        for sel in self._selectors:
+            sel.follow(self.synth)
+
     def _set_weights(self, alpha: float, beta: float, amplitude: float) -> None:
-        """Check alpha, beta, amplitude and give them to the synthesizer and the selectors."""
+        """Check alpha, beta, amplitude and give them to the synthesizer (selectors follow)."""
         from gesture_synth.synthesis.unit_selection import check_weights
         check_weights(alpha, beta)
-        if not 0.0 <= amplitude <= 2.0:
-            raise ParameterError(f'amplitude={amplitude:g} must be in [0, 2], e.g. 1.0.')
+        amplitude = check_amplitude(amplitude)
         self.synth.alpha, self.synth.beta, self.synth.amplitude = alpha, beta, amplitude
-        for sel in getattr(self, 'selectors', []):
-            sel.alpha, sel.beta = alpha, beta
 
     def _on_parameters(self, params) -> SetParametersResult:
         values = {p.name: p.value for p in params}

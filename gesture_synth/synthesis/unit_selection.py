@@ -216,20 +216,48 @@ def path_cost(pool: GesturePool, requests: list, chosen, *, alpha: float = DEFAU
     return float(total)
 
 
+@dataclass
+class UnitWeights:
+    """The mixture weights (α, β) of eq. 21, for a selector that has no owner of them."""
+
+    alpha: float = DEFAULT_ALPHA
+    beta: float = DEFAULT_BETA
+
+
 class CausalSelector:
     """Unit selection for streaming: each phrase is chosen given what was already played.
 
     This is the lattice search of :func:`select_units` with every earlier choice fixed, so a
     choice never changes once made (the trajectory it produced may already be on the robot).
+    α and β are read from ``weights`` (any object with ``alpha``, ``beta``: the Synthesizer
+    whose selector this is), so they have one home; without it, from its own UnitWeights.
     """
 
     def __init__(self, pool: GesturePool, candidates: CandidateSets, *,
                  alpha: float = DEFAULT_ALPHA, beta: float = DEFAULT_BETA,
-                 start_pose: np.ndarray = None):
+                 start_pose: np.ndarray = None, weights=None):
         check_weights(alpha, beta)
         self.pool, self.candidates = pool, candidates
-        self.alpha, self.beta = alpha, beta
+        self.weights = UnitWeights(alpha, beta) if weights is None else weights
         self.prev_end = None if start_pose is None else np.asarray(start_pose, dtype=float)
+
+    @property
+    def alpha(self) -> float:
+        """α of eq. 21, read from :attr:`weights` at every selection."""
+        return self.weights.alpha
+
+    @property
+    def beta(self) -> float:
+        """β of eq. 21, read from :attr:`weights` at every selection."""
+        return self.weights.beta
+
+    def follow(self, weights) -> None:
+        """Take α, β from ``weights`` (e.g. the Synthesizer) from now on, not a copy.
+
+        ``weights`` is any object with ``alpha`` and ``beta`` attributes, checked by its
+        owner; the one home of the weights, so that a change of it reaches this selector.
+        """
+        self.weights = weights
 
     def select(self, request: PhraseRequest) -> int:
         """Return the pool index chosen for ``request`` and remember its closing pose."""
