@@ -598,3 +598,41 @@ def test_a_killed_process_stops_the_arm(tmp_path, monkeypatch):
             arm.write_positions({'left_elbow': 1.0})
             arm.ping('left_elbow')
             assert emu.read_field(4, 'goal_position') == rad_to_tick(elbow, 1.0)
+
+
+def test_a_servo_lost_between_two_reads_resumes_from_its_last_goal():
+    """A servo lost outside the state read (here: clearing its bus watchdog) skips writes.
+
+    The goals it did not receive must not count as commanded: back on the next re-ping, it
+    steps from the last goal it heard (a target that ran on while it was away was a jump of
+    two or more steps; the long fuzz run saw 1.92x under load).
+    """
+    config = load_config(YAML, latency_timer_ms=4.0, reping_period_s=0.01, watchdog_s=600.0)
+    clock = FakeClock()
+    period = config.command_period_s
+    with Emulator(servos_from_config(config), time_scale=None) as emu:
+        with DynamixelArm(config.replace(port=emu.device)) as arm:
+            sup = ArmSupervisor(arm, config, clock=clock, sleep=clock.sleep)
+            sup.start()
+            sup.command({'left_elbow': 2.2})
+
+            def period_step():
+                clock.sleep(period)
+                emu.advance(period)
+                return sup.step()
+            for _ in range(5):
+                period_step()
+            emu.mute(4)                    # hears and obeys, never answers
+            arm.clear_bus_watchdog(['left_elbow'])
+            emu.mute(4, False)
+            assert 'left_elbow' in arm.missing
+            heard = len(emu.servos[4].goal_log)
+            period_step()                  # skipped by the write; back on the re-ping
+            assert 'left_elbow' not in arm.missing
+            assert len(emu.servos[4].goal_log) == heard
+            for _ in range(5):
+                period_step()
+    elbow = config.joint('left_elbow')
+    steps = np.abs(np.diff(emu.servos[4].goal_log)) / elbow.info.ticks_per_rad
+    assert len(emu.servos[4].goal_log) > heard + 3
+    assert steps.max() <= elbow.max_velocity * period + 1.5 / elbow.info.ticks_per_rad

@@ -352,11 +352,19 @@ class ArmSupervisor:
             return self.state
 
     def _write_step(self, max_velocity: Optional[float] = None) -> bool:
-        """Write one step toward the goal; return whether the target is now the goal."""
+        """Write one step toward the goal; return whether the target is now the goal.
+
+        Only what the servos were sent is committed: a joint the driver skips (marked
+        missing, also when that happened after the last state read) keeps the last goal it
+        heard, so its next step starts there; a target run on unsent was a jump of two or
+        more steps when the servo came back.
+        """
         now = self.clock()
         target = self.filter.next_target(now - self._last_write, max_velocity=max_velocity)
+        skipped = set(getattr(self.arm, 'missing', ()))
+        self._missing |= skipped & set(target)      # resynced from its measured pose later
         self.arm.write_positions(target)
-        self.filter.commit(target)
+        self.filter.commit({n: q for n, q in target.items() if n not in skipped})
         self._last_write = now
         return all(abs(self.filter.goal[n] - q) <= 1e-12 for n, q in target.items())
 
