@@ -51,29 +51,51 @@ def cmd_features(args) -> int:
 # -- make-corpus ------------------------------------------------------------------------
 def args_make_corpus(p) -> None:
     """Options of ``gesture-synth make-corpus``."""
-    from gesture_synth.corpus.synthetic import add_arguments
-    add_arguments(p)
+    p.add_argument('-o', '--output', required=True, help='output directory')
+    p.add_argument('--minutes', type=float, default=10.0, help='least total minutes')
+    p.add_argument('--seed', type=int, default=0, help='random seed')
+    p.add_argument('--stats', default=None,
+                   help='speaker statistics YAML to calibrate to (default: the shipped '
+                        'ZEGGS statistics)')
 
 
 def cmd_make_corpus(args) -> int:
     """Make the synthetic speaker's recordings."""
-    from gesture_synth.corpus.synthetic import main
-    return main(args)
+    from gesture_synth.corpus.synthetic import make_corpus
+    info = make_corpus(args.output, minutes=args.minutes, seed=args.seed, stats=args.stats)
+    print(f'{info.n_utterances} utterances, {info.duration_s / 60:.1f} min in {info.out_dir}')
+    return 0
 
 
 # -- measure-speaker --------------------------------------------------------------------
 def args_measure_speaker(p) -> None:
     """Options of ``gesture-synth measure-speaker``."""
-    from gesture_synth.corpus.speaker_stats import add_arguments
-    add_arguments(p)
+    p.add_argument('--audio', nargs='+', required=True, help='speech files')
+    p.add_argument('--bvh', nargs='+', required=True, help='their motion, one per file')
+    p.add_argument('-o', '--output', required=True, help='statistics YAML to write')
+    p.add_argument('--joints', nargs=4, default=None, metavar='JOINT',
+                   help='the four arm joints (default LeftArm LeftForeArm RightArm '
+                        'RightForeArm)')
+    p.add_argument('--quiet', action='store_true', help='no progress bar')
 
 
 def cmd_measure_speaker(args) -> int:
     """Measure the gesture statistics of speech + motion pairs into a YAML file."""
     from gesture_synth.atomic import check_target
-    from gesture_synth.corpus.speaker_stats import main
+    from gesture_synth.corpus.speaker_stats import measure_files, write_stats
+    from gesture_synth.motion.arm import DEFAULT_ARM_JOINTS
     check_target(args.output)
-    return main(args)
+    stats = measure_files(args.audio, args.bvh, args.joints or DEFAULT_ARM_JOINTS,
+                          progress=not args.quiet)
+    command = ' '.join(['gesture-synth measure-speaker --audio', *args.audio, '--bvh',
+                        *args.bvh, '-o', args.output]
+                       + (['--joints', *args.joints] if args.joints else []))
+    out = write_stats(args.output, stats, command=command, sources=args.audio)
+    s = stats['speed']
+    print(f'{len(args.audio)} take(s), {stats["duration_s"]:.1f} s: mean joint speed '
+          f'{s["mean_deg_s"]:.0f} deg/s, still {100 * s["still_fraction_speaking"]:.0f} % '
+          f'while speaking, {stats["strokes"]["per_second_speaking"]:.2f} strokes/s -> {out}')
+    return 0
 
 
 # -- train ------------------------------------------------------------------------------
@@ -205,17 +227,78 @@ def args_evaluate(p) -> None:
                         '(repeatable)')
 
 
+def held_out_recordings(args) -> list:
+    """Return the held-out pairs named on the command line (folder or --audio/--bvh)."""
+    from gesture_synth.errors import ParameterError
+    from gesture_synth.model.training import find_recordings, Recording
+    if args.folder:
+        return find_recordings(args.folder)
+    if not args.audio or len(args.audio) != len(args.bvh):
+        raise ParameterError('Give a folder, or as many --bvh files as --audio files.')
+    return [Recording(pathlib.Path(a), pathlib.Path(b)) for a, b in zip(args.audio, args.bvh)]
+
+
+def weights_given(args) -> dict:
+    """Return the unit-selection weights named on the command line (``--alpha``, ``--beta``)."""
+    return {k: v for k, v in (('alpha', args.alpha), ('beta', args.beta)) if v is not None}
+
+
+def parse_assignments(items, option: str) -> dict:
+    """Turn ``NAME=VALUE`` strings into a dict; values are read as JSON where they can be."""
+    import json
+    from gesture_synth.errors import ParameterError
+    out = {}
+    for item in items or []:
+        key, sep, value = str(item).partition('=')
+        if not sep or not key.strip():
+            raise ParameterError(f'{option} {item!r}: write NAME=VALUE, e.g. '
+                                 f'{option} emission_weight=1.0.')
+        try:
+            parsed = json.loads(value)
+        except ValueError:
+            parsed = {'None': None, 'True': True, 'False': False}.get(value, value)
+        out[key.strip().replace('-', '_')] = parsed
+    return out
+
+
 def cmd_evaluate(args) -> int:
     """HSMM synthesis vs baseline vs real motion on held-out pairs (table + PNG)."""
     from gesture_synth.errors import ParameterError
+    from gesture_synth.evaluation.paper import evaluate_held_out, write_report
+    from gesture_synth.synthesis.synthesizer import Synthesizer
     if args.folds is not None:
-        from gesture_synth.evaluation.crossval import main_crossval
-        return main_crossval(args)
+        return crossval(args)
     if args.training or args.synth:
         raise ParameterError('--training and --synth only apply with --folds K '
                              '(evaluate --folds K DIR --synth NAME=VALUE).')
-    from gesture_synth.evaluation.paper import main_evaluate
-    return main_evaluate(args)
+    out = pathlib.Path(args.output)
+    synth = Synthesizer.load(args.model, **weights_given(args))
+    table = evaluate_held_out(synth, held_out_recordings(args), out, seed=args.seed,
+                              n_shifts=args.shifts)
+    print(table)
+    print(f'\nwritten: {out / "evaluation.md"}, {out / "evaluation.png"}, '
+          f'{write_report(out)}')
+    return 0
+
+
+def crossval(args) -> int:
+    """Run ``evaluate --folds K``: print the table, write it, a PNG, JSON and report.md."""
+    from gesture_synth.evaluation.crossval import check_folds, cross_validate, write_outputs
+    from gesture_synth.evaluation.paper import write_report
+    from gesture_synth.model.gesture_model import GestureModel
+    k = check_folds(args.folds)
+    synth_kwargs = weights_given(args)
+    synth_kwargs.update(parse_assignments(args.synth, '--synth'))
+    model = GestureModel.load(args.model) if args.model else None
+    result = cross_validate(held_out_recordings(args), k,
+                            training_overrides=parse_assignments(args.training, '--training'),
+                            synth_kwargs=synth_kwargs, model=model, seed=args.seed,
+                            n_shifts=args.shifts)
+    md, png = write_outputs(result, args.output)
+    print(result.table())
+    print(f'\nwritten: {md}, {png}, {md.with_suffix(".json")}, '
+          f'{write_report(pathlib.Path(args.output))}')
+    return 0
 
 
 def args_tune(p) -> None:
@@ -233,33 +316,89 @@ def args_tune(p) -> None:
 
 def cmd_tune(args) -> int:
     """Sweep (α, β) on held-out pairs and draw Fig. 6-like maps."""
-    from gesture_synth.evaluation.paper import main_tune
-    return main_tune(args)
+    from gesture_synth.evaluation.paper import tune_weights, write_report
+    from gesture_synth.synthesis.synthesizer import Synthesizer
+    out = pathlib.Path(args.output)
+    synth = Synthesizer.load(args.model)
+    print(tune_weights(synth, held_out_recordings(args), out, steps=args.steps,
+                       seed=args.seed))
+    if args.train:
+        from gesture_synth.evaluation.paper import prosody_sweep
+        from gesture_synth.model.training import find_recordings
+        print(prosody_sweep(find_recordings(args.train), held_out_recordings(args), out,
+                            branches=args.prosody_branches, states=args.prosody_states,
+                            n_iter=args.n_iter, seed=args.seed))
+    print(f'report: {write_report(out)}')
+    return 0
 
 
 # -- render / export-bag -----------------------------------------------------------------
+def _performance_arguments(p) -> None:
+    """Add the speech and model options of render and export-bag."""
+    p.add_argument('audio', help='speech file (WAV or FLAC)')
+    p.add_argument('-m', '--model', default=None, help='model file (default: the shipped one)')
+
+
+def _robot_arguments(p, robot: str) -> None:
+    """Add the URDF and retargeting options of render and export-bag."""
+    p.add_argument('--urdf', default=None, help=f'{robot} URDF (default: urdf/avatar.urdf)')
+    p.add_argument('--retarget', default=None,
+                   help='retargeting YAML (default: config/retarget.yaml)')
+
+
 def args_render(p) -> None:
     """Options of ``gesture-synth render``."""
-    from gesture_synth.outputs.video import add_render_arguments
-    add_render_arguments(p)
+    _performance_arguments(p)
+    p.add_argument('-o', '--output', required=True, help='MP4 file to write')
+    p.add_argument('--compare', metavar='REAL.bvh', default=None,
+                   help='also show this real motion and the baseline, side by side (§6.5)')
+    _robot_arguments(p, 'avatar')
+    p.add_argument('--fps', type=float, default=30.0, help='video frame rate')
+    p.add_argument('--size', type=int, nargs=2, default=None, metavar=('W', 'H'),
+                   help='frame size in pixels')
+    p.add_argument('--seed', type=int, default=0, help='random seed of the baseline')
+    p.add_argument('--still', default=None, help='also write one frame as PNG')
+    p.add_argument('--still-time', type=float, default=None, help='time of that frame [s]')
+    p.add_argument('--quiet', action='store_true', help='no progress bar')
 
 
 def cmd_render(args) -> int:
     """Render the avatar with the synthesized (and optionally real and baseline) motion."""
-    from gesture_synth.outputs.video import main_render
-    return main_render(args)
+    from gesture_synth.atomic import atomic_outputs
+    from gesture_synth.outputs.video import render_performance
+    with atomic_outputs(args.output, args.still) as (video, still):
+        render_performance(args.audio, video, still_path=still, still_time=args.still_time,
+                           fps=args.fps, size=args.size, progress=not args.quiet,
+                           model=args.model, urdf=args.urdf, retarget=args.retarget,
+                           compare=args.compare, seed=args.seed)
+    print(f'video: {args.output}')
+    if args.still:
+        print(f'still: {args.still}')
+    return 0
 
 
 def args_export_bag(p) -> None:
     """Options of ``gesture-synth export-bag``."""
-    from gesture_synth.outputs.bag import add_export_bag_arguments
-    add_export_bag_arguments(p)
+    _performance_arguments(p)
+    p.add_argument('-o', '--output', required=True, help='bag folder to create')
+    _robot_arguments(p, 'robot')
+    p.add_argument('--rate', type=float, default=50.0, help='joint state rate [Hz]')
+    p.add_argument('--baseline', action='store_true',
+                   help='the paper\'s baseline instead of the HSMM synthesis')
+    p.add_argument('--seed', type=int, default=0, help='random seed of the baseline')
 
 
 def cmd_export_bag(args) -> int:
     """Write joint states, TF, robot description and audio as a rosbag2."""
-    from gesture_synth.outputs.bag import main_export_bag
-    return main_export_bag(args)
+    from gesture_synth.atomic import atomic_outputs
+    from gesture_synth.outputs.bag import export_performance
+    with atomic_outputs(directories=[args.output]) as (folder,):
+        duration_s = export_performance(folder, args.audio, model=args.model, urdf=args.urdf,
+                                        retarget=args.retarget, rate_hz=args.rate,
+                                        baseline=args.baseline, seed=args.seed)
+    out = args.output
+    print(f'bag: {out} ({duration_s:.2f} s; play with `ros2 bag play {out}`)')
+    return 0
 
 
 # -- dxl-emulator -----------------------------------------------------------------------

@@ -196,16 +196,13 @@ def test_bad_inputs_are_refused(model, tmp_path):
 
 @pytest.mark.slow
 def test_export_bag_command(zeggs, tmp_path, model):
-    import argparse
+    from gesture_synth import cli
     from test_render import speech_clip, tiny_model
     model_path = tiny_model(zeggs, tmp_path)
     wav = speech_clip(zeggs, tmp_path / 'clip.wav', 5.0, 7.0)
-    parser = argparse.ArgumentParser()
-    bag_export.add_export_bag_arguments(parser)
     for extra, name in (([], 'hsmm'), (['--baseline'], 'base')):
-        args = parser.parse_args([str(wav), '-m', str(model_path), '-o', str(tmp_path / name),
-                                  '--rate', '20'] + extra)
-        assert bag_export.main_export_bag(args) == 0
+        assert cli.main(['export-bag', str(wav), '-m', str(model_path), '-o',
+                         str(tmp_path / name), '--rate', '20'] + extra) == 0
         msgs, _ = read_all(tmp_path / name)
         assert len(msgs['/joint_states']) == 40
         assert list(msgs['/joint_states'][0][1].name) == model.joint_names

@@ -20,12 +20,14 @@ import pytest
 from scipy import stats
 from scipy.io import wavfile
 
+from gesture_synth.corpus import gesture_process, synthetic_speech
 from gesture_synth.corpus import synthetic as corpus
 from gesture_synth.corpus import speaker_stats
+from gesture_synth.corpus.truth import load_truth
 from gesture_synth.motion.bvh import read_bvh
 from gesture_synth.errors import AudioError, ParameterError
-from gesture_synth.motion.labels_io import read_labels_csv, read_textgrid, spans_to_frames, \
-    write_textgrid
+from gesture_synth.motion.labels_io import read_labels_csv, read_textgrid, Span, \
+    spans_to_frames, write_textgrid
 from gesture_synth.motion.arm import arm_motion
 from gesture_synth.timing import D_MAX_FRAMES, HOP_S
 
@@ -65,7 +67,7 @@ def test_lengths_and_tiling(small):
         assert spans[-1].end_s == pytest.approx(dur, abs=1e-6)
         for s0, s1 in zip(spans, spans[1:]):
             assert s0.end_s == s1.start_s and s0.label != s1.label
-        assert set(s.label for s in spans) <= set(corpus.CLASS_NAMES)
+        assert set(s.label for s in spans) <= set(gesture_process.CLASS_NAMES)
         assert set(read_labels_csv(u.seeds)) <= set(spans)
         assert np.abs(x).max() < 32767  # speech is not clipped
         assert np.abs(x).max() > 3000  # ... and is there
@@ -80,10 +82,10 @@ def test_labels_textgrid_round_trip(small, tmp_path):
 
 
 def test_truth_file(small):
-    truth = corpus.load_truth(small[0].out_dir)
-    assert truth['class_names'] == corpus.CLASS_NAMES
+    truth = load_truth(small[0].out_dir)
+    assert truth['class_names'] == gesture_process.CLASS_NAMES
     assert truth['seed'] == 7
-    assert_allclose(truth['transmat'], corpus.TRANSMAT)
+    assert_allclose(truth['transmat'], gesture_process.TRANSMAT)
     assert_allclose(np.diag(truth['transmat']), 0.0)
     assert_allclose(truth['transmat'].sum(axis=1), 1.0)
     assert truth['duration_pmfs'].shape == (5, D_MAX_FRAMES)
@@ -91,29 +93,31 @@ def test_truth_file(small):
 
 
 def test_duration_pmfs_match_gamma():
-    pmf = corpus.duration_pmfs()
+    pmf = gesture_process.duration_pmfs()
     d = np.arange(1, D_MAX_FRAMES + 1) * HOP_S
     mean = pmf @ d
-    for i, (m, k, dmin) in enumerate(zip(corpus.DURATION_MEAN_S, corpus.DURATION_SHAPE,
-                                         corpus.DURATION_MIN_S)):
+    for i, (m, k, dmin) in enumerate(zip(gesture_process.DURATION_MEAN_S,
+                                         gesture_process.DURATION_SHAPE,
+                                         gesture_process.DURATION_MIN_S)):
         law = stats.gamma(k, scale=m / k)  # the continuous law, truncated to the bins kept
         lo, hi = dmin - HOP_S / 2, (D_MAX_FRAMES + 0.5) * HOP_S
         ref = law.expect(lambda x: x, lb=lo, ub=hi, conditional=True)
         assert mean[i] == pytest.approx(ref, rel=2e-3)
-    for i, dmin in enumerate(corpus.DURATION_MIN_S):
+    for i, dmin in enumerate(gesture_process.DURATION_MIN_S):
         assert pmf[i, :int(round(dmin / HOP_S)) - 1].sum() == 0.0
 
 
 def test_chain_statistics_match_truth():
     rng = np.random.default_rng(3)
-    phrases = corpus.sample_phrases(rng, 40000.0)
+    phrases = gesture_process.sample_phrases(rng, 40000.0)
     states = np.array([c for c, _ in phrases])
     durs = np.array([d for _, d in phrases])
     counts = np.zeros((5, 5))
     np.add.at(counts, (states[:-1], states[1:]), 1)
     assert np.all(np.diag(counts) == 0)
-    assert_allclose(counts / counts.sum(axis=1, keepdims=True), corpus.TRANSMAT, atol=0.02)
-    pmf = corpus.duration_pmfs()
+    assert_allclose(counts / counts.sum(axis=1, keepdims=True), gesture_process.TRANSMAT,
+                    atol=0.02)
+    pmf = gesture_process.duration_pmfs()
     for c in range(5):
         emp = np.bincount(durs[states == c] - 1, minlength=D_MAX_FRAMES) / np.sum(states == c)
         assert 0.5 * np.abs(emp - pmf[c]).sum() < 0.1  # total variation
@@ -123,7 +127,7 @@ def test_chain_statistics_match_truth():
 def test_three_minute_corpus_matches_truth(tmp_path):
     info = corpus.make_corpus(tmp_path, minutes=3, seed=11, progress=False)
     assert info.duration_s >= 180.0
-    truth = corpus.load_truth(tmp_path)
+    truth = load_truth(tmp_path)
     names = list(truth['class_names'])
     counts, durs = np.zeros((5, 5)), {c: [] for c in names}
     poses, labels = [], []
@@ -211,7 +215,7 @@ def test_sentences_carry_several_strokes(calibrated):
         m = arm_motion(read_bvh(u.bvh))
         peaks = speaker_stats.stroke_peaks(np.rad2deg(m.angles), m.fps) / m.fps
         start = None
-        for s in spans + [corpus.Span('rest', spans[-1].end_s, spans[-1].end_s)]:
+        for s in spans + [Span('rest', spans[-1].end_s, spans[-1].end_s)]:
             if s.label != 'rest' and start is None:
                 start = s.start_s
             elif s.label == 'rest' and start is not None:
@@ -222,7 +226,7 @@ def test_sentences_carry_several_strokes(calibrated):
 
 
 def test_missing_espeak(monkeypatch, tmp_path):
-    monkeypatch.setattr(corpus.shutil, 'which', lambda name: None)
+    monkeypatch.setattr(synthetic_speech.shutil, 'which', lambda name: None)
     with pytest.raises(AudioError, match='espeak-ng is not installed.*apt-get install'):
         corpus.make_corpus(tmp_path, minutes=0.5, seed=0, progress=False)
 

@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 from gesture_synth import cli
-from gesture_synth.evaluation.crossval import (cross_validate, METHOD_NAMES, METHODS,
-                                               parse_assignments, plan_folds)
+from gesture_synth.commands import parse_assignments
+from gesture_synth.evaluation.crossval import cross_validate, METHOD_NAMES, METHODS, plan_folds
 from gesture_synth.errors import ParameterError
 from gesture_synth.model.model_file import SHIPPED_MODEL
 from gesture_synth.model.training import default_settings, find_recordings, Recording

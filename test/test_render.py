@@ -233,15 +233,12 @@ def speech_clip(zeggs, path: pathlib.Path, start_s: float, end_s: float) -> path
 
 @pytest.mark.slow
 def test_render_command_compares_real_hsmm_and_baseline(zeggs, tmp_path):
-    import argparse
+    from gesture_synth import cli
     model_path = tiny_model(zeggs, tmp_path)
     wav = speech_clip(zeggs, tmp_path / 'clip.wav', 5.0, 7.0)
-    parser = argparse.ArgumentParser()
-    render.add_render_arguments(parser)
-    args = parser.parse_args([str(wav), '-m', str(model_path), '-o', str(tmp_path / 'c.mp4'),
-                              '--compare', str(zeggs['bvh']), '--size', '960', '240',
-                              '--still', str(tmp_path / 'c.png'), '--quiet'])
-    assert render.main_render(args) == 0
+    assert cli.main(['render', str(wav), '-m', str(model_path), '-o', str(tmp_path / 'c.mp4'),
+                     '--compare', str(zeggs['bvh']), '--size', '960', '240',
+                     '--still', str(tmp_path / 'c.png'), '--quiet']) == 0
     streams = ffprobe_streams(tmp_path / 'c.mp4')
     assert abs(streams['video'] - 2.0) <= 1 / 30 + 1e-6
     assert abs(streams['audio'] - 2.0) <= 0.05

@@ -22,7 +22,7 @@ from scipy.special import erf
 from gesture_synth import cli
 from gesture_synth.corpus import speaker_stats as ss
 from gesture_synth.motion.bvh import Bvh, write_bvh
-from gesture_synth.corpus.synthetic import skeleton
+from gesture_synth.corpus.synthetic_motion import skeleton
 from gesture_synth.errors import ParameterError
 
 SR, FPS = 16000, 30.0

@@ -440,35 +440,15 @@ def load_stats(path=None) -> dict:
     return stats
 
 
-def add_arguments(parser) -> None:
-    """Add the ``measure-speaker`` options to an argparse parser."""
-    parser.add_argument('--audio', nargs='+', required=True, help='speech files')
-    parser.add_argument('--bvh', nargs='+', required=True, help='their motion, one per file')
-    parser.add_argument('-o', '--output', required=True, help='statistics YAML to write')
-    parser.add_argument('--joints', nargs=4, default=None, metavar='JOINT',
-                        help='the four arm joints (default LeftArm LeftForeArm RightArm '
-                             'RightForeArm)')
-    parser.add_argument('--quiet', action='store_true', help='no progress bar')
-
-
-def main(args) -> int:
-    """Run ``gesture-synth measure-speaker`` with parsed argparse arguments."""
-    if len(args.audio) != len(args.bvh):
-        raise ParameterError(f'Give one --bvh file per --audio file (got {len(args.audio)} '
-                             f'audio, {len(args.bvh)} bvh).')
-    joints = tuple(args.joints) if args.joints else DEFAULT_ARM_JOINTS
-    pairs = list(zip(args.audio, args.bvh))
-    if not args.quiet:
+def measure_files(audio: list, bvh: list, joints=DEFAULT_ARM_JOINTS, *,
+                  progress: bool = True) -> dict:
+    """Measure the statistics of speech files and their motion files, paired in order."""
+    if len(audio) != len(bvh):
+        raise ParameterError(f'Give one --bvh file per --audio file (got {len(audio)} '
+                             f'audio, {len(bvh)} bvh).')
+    pairs = list(zip(audio, bvh))
+    if progress:
         from tqdm import tqdm
         pairs = tqdm(pairs, desc='takes', unit='take')
-    takes = [Take.from_files(a, b, joints) for a, b in pairs]
-    stats = measure(takes, joint_names=joints)
-    command = ' '.join(['gesture-synth measure-speaker --audio', *args.audio, '--bvh',
-                        *args.bvh, '-o', args.output]
-                       + (['--joints', *args.joints] if args.joints else []))
-    out = write_stats(args.output, stats, command=command, sources=args.audio)
-    s = stats['speed']
-    print(f'{len(takes)} take(s), {stats["duration_s"]:.1f} s: mean joint speed '
-          f'{s["mean_deg_s"]:.0f} deg/s, still {100 * s["still_fraction_speaking"]:.0f} % '
-          f'while speaking, {stats["strokes"]["per_second_speaking"]:.2f} strokes/s -> {out}')
-    return 0
+    takes = [Take.from_files(a, b, tuple(joints)) for a, b in pairs]
+    return measure(takes, joint_names=tuple(joints))

@@ -498,7 +498,7 @@ def make_synthesizer(model, synth_kwargs: dict) -> Synthesizer:
         raise ParameterError(f'the Synthesizer refuses these options: {exc}') from None
 
 
-# ----------------------------------------------------------------- command line
+# ----------------------------------------------------------------- outputs
 
 #: Scores drawn in the PNG.
 PLOT_SCORES = ('intensity_logke_r', 'pause_ke_ratio', 'still_fraction', 'median_phrase_ratio')
@@ -510,22 +510,6 @@ def check_folds(k) -> int:
         raise ParameterError(f'--folds {k!r}: cross-validation needs an integer K of at '
                              'least 2.')
     return int(k)
-
-
-def parse_assignments(items, option: str) -> dict:
-    """Turn ``NAME=VALUE`` strings into a dict; values are read as JSON where they can be."""
-    out = {}
-    for item in items or []:
-        key, sep, value = str(item).partition('=')
-        if not sep or not key.strip():
-            raise ParameterError(f'{option} {item!r}: write NAME=VALUE, e.g. '
-                                 f'{option} emission_weight=1.0.')
-        try:
-            parsed = json.loads(value)
-        except ValueError:
-            parsed = {'None': None, 'True': True, 'False': False}.get(value, value)
-        out[key.strip().replace('-', '_')] = parsed
-    return out
 
 
 def write_outputs(result: CrossValResult, out) -> tuple:
@@ -541,23 +525,3 @@ def write_outputs(result: CrossValResult, out) -> tuple:
     png = bar_table(rows, out / 'crossval.png',
                     title=f'{result.k}-fold cross-validation, mean over folds')
     return md, png
-
-
-def main_crossval(args) -> int:
-    """Run ``gesture-synth evaluate --folds K``: print the table, write it, a PNG, report.md."""
-    from gesture_synth.evaluation.paper import held_out_recordings, write_report
-    from gesture_synth.model.gesture_model import GestureModel
-    k = check_folds(args.folds)
-    synth_kwargs = {n: v for n, v in (('alpha', args.alpha), ('beta', args.beta))
-                    if v is not None}
-    synth_kwargs.update(parse_assignments(args.synth, '--synth'))
-    model = GestureModel.load(args.model) if args.model else None
-    result = cross_validate(held_out_recordings(args), k,
-                            training_overrides=parse_assignments(args.training, '--training'),
-                            synth_kwargs=synth_kwargs, model=model, seed=args.seed,
-                            n_shifts=args.shifts)
-    md, png = write_outputs(result, args.output)
-    print(result.table())
-    print(f'\nwritten: {md}, {png}, {md.with_suffix(".json")}, '
-          f'{write_report(pathlib.Path(args.output))}')
-    return 0

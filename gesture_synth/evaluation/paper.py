@@ -37,7 +37,7 @@ from gesture_synth.motion.arm import arm_motion, DEFAULT_ARM_JOINTS, gesture_fea
 from gesture_synth.evaluation.plots import bar_table, score_map
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.timing import HOP_S, WORKING_SR
-from gesture_synth.model.training import (find_recordings, motion_to_prosody_segments, Recording,
+from gesture_synth.model.training import (motion_to_prosody_segments, Recording,
                                           train, TrainingSettings)
 
 #: The paper's speaker-dependent figures (Table 6 and §6.3) to print beside ours.
@@ -142,32 +142,20 @@ def format_table(scores: dict) -> str:
     return '\n'.join(lines)
 
 
-def held_out_recordings(args) -> list:
-    """Return the held-out pairs named on the command line (folder or --audio/--bvh)."""
-    if args.folder:
-        return find_recordings(args.folder)
-    if not args.audio or len(args.audio) != len(args.bvh):
-        raise ParameterError('Give a folder, or as many --bvh files as --audio files.')
-    return [Recording(pathlib.Path(a), pathlib.Path(b)) for a, b in zip(args.audio, args.bvh)]
+def evaluate_held_out(synth: Synthesizer, recordings: list, out: pathlib.Path, *,
+                      seed: int = 0, n_shifts: int = 10) -> str:
+    """Score HSMM vs baseline vs real motion; write OUT/evaluation.md and .png.
 
-
-def main_evaluate(args) -> int:
-    """Run ``gesture-synth evaluate``: print the table, write it and a PNG."""
-    kwargs = {k: v for k, v in (('alpha', args.alpha), ('beta', args.beta)) if v is not None}
-    synth = Synthesizer.load(args.model, **kwargs)
-    scores = evaluate_recordings(synth, held_out_recordings(args), seed=args.seed,
-                                 n_shifts=args.shifts)
-    out = pathlib.Path(args.output)
+    Returns the comparison table (markdown), which the command prints.
+    """
+    scores = evaluate_recordings(synth, recordings, seed=seed, n_shifts=n_shifts)
     out.mkdir(parents=True, exist_ok=True)
     table = format_table(scores)
     (out / 'evaluation.md').write_text('# Objective evaluation\n\n' + table + '\n')
     chosen = ('duration_kl', 'kinetic_energy_rmse', 'rho_star_prosody', 'beat_align_estimated')
     bar_table({k: {m: scores[m].get(k, np.nan) for m in scores} for k in chosen},
               out / 'evaluation.png', title='HSMM vs baseline vs real motion')
-    print(table)
-    print(f'\nwritten: {out / "evaluation.md"}, {out / "evaluation.png"}, '
-          f'{write_report(out)}')
-    return 0
+    return table
 
 
 def tune_grid(synth: Synthesizer, takes: list, alphas, betas, *, seed: int = 0,
@@ -191,13 +179,15 @@ def tune_grid(synth: Synthesizer, takes: list, alphas, betas, *, seed: int = 0,
     return wclc, jerk
 
 
-def main_tune(args) -> int:
-    """Run ``gesture-synth tune``: the (α, β) maps of Fig. 6 and the best cell."""
-    synth = Synthesizer.load(args.model)
-    takes = [load_held_out(r, synth) for r in held_out_recordings(args)]
-    grid = np.linspace(0.0, 1.0, max(2, args.steps))
-    wclc, jerk = tune_grid(synth, takes, grid, grid, seed=args.seed)
-    out = pathlib.Path(args.output)
+def tune_weights(synth: Synthesizer, recordings: list, out: pathlib.Path, *, steps: int = 6,
+                 seed: int = 0) -> str:
+    """Sweep (α, β) on a grid of ``steps`` per weight: Fig. 6's maps and the best cell.
+
+    Writes OUT/tune_wclc.png, tune_jerk.png and tune.md; returns the table (markdown).
+    """
+    takes = [load_held_out(r, synth) for r in recordings]
+    grid = np.linspace(0.0, 1.0, max(2, steps))
+    wclc, jerk = tune_grid(synth, takes, grid, grid, seed=seed)
     out.mkdir(parents=True, exist_ok=True)
     score_map(wclc, grid, grid, out / 'tune_wclc.png', title='S_WCLC (higher is better)')
     score_map(jerk, grid, grid, out / 'tune_jerk.png', title='jerkiness (lower is better)',
@@ -212,25 +202,23 @@ def main_tune(args) -> int:
     text = ('# Unit-selection weights (S_WCLC / jerkiness)\n\n' + '\n'.join(lines)
             + f'\n\nBest compromise: α = {grid[j]:.1f}, β = {grid[i]:.1f}\n')
     (out / 'tune.md').write_text(text)
-    print(text)
-    if args.train:
-        text = prosody_sweep(args, out)
-        print(text)
-    print(f'report: {write_report(out)}')
-    return 0
+    return text
 
 
-def prosody_sweep(args, out: pathlib.Path) -> str:
-    """Table 3 of §6.3: duration KL of held-out synthesis over (M_p, N_p), table + map."""
-    train_recs = find_recordings(args.train)
-    held = held_out_recordings(args)
-    mps, nps = list(args.prosody_branches), list(args.prosody_states)
+def prosody_sweep(train_recs: list, held: list, out: pathlib.Path, *, branches,
+                  states, n_iter: int = 15, seed: int = 0) -> str:
+    """Table 3 of §6.3: duration KL of held-out synthesis over (M_p, N_p), table + map.
+
+    Trains one model per (M_p in ``branches``, N_p in ``states``) on ``train_recs``; writes
+    OUT/prosody_sweep.png and .md and returns the table (markdown).
+    """
+    mps, nps = list(branches), list(states)
     kl = np.full((len(nps), len(mps)), np.nan)
     cells = [(i, j) for i in range(len(nps)) for j in range(len(mps))]
     for i, j in tqdm(cells, desc='prosody sweep'):
         mode = 'semi' if any(r.seeds for r in train_recs) else 'unsupervised'
         settings = TrainingSettings(mode=mode, prosody_branches=mps[j], prosody_states=nps[i],
-                                    n_iter=args.n_iter, seed=args.seed)
+                                    n_iter=n_iter, seed=seed)
         model, _ = train(train_recs, settings, progress=False)
         synth = Synthesizer(model)
         ref, est = [], []

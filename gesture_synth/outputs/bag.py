@@ -41,7 +41,6 @@ from gesture_synth.audio.io import float_to_pcm16
 from gesture_synth.errors import ParameterError
 from gesture_synth.robot.kinematics import forward_kinematics, load_urdf
 from gesture_synth.outputs.video import joint_matrix
-from gesture_synth.resources import share_path
 from gesture_synth.motion.trajectory import Trajectory
 
 logger = logging.getLogger(__name__)
@@ -270,40 +269,24 @@ def _windows(first: list, ns: np.ndarray, audio_ns: np.ndarray, size: int, make,
         yield msgs
 
 
-# -- command line ---------------------------------------------------------------------------
-def add_export_bag_arguments(p) -> None:
-    """Options of ``gesture-synth export-bag``."""
-    p.add_argument('audio', help='speech file (WAV or FLAC)')
-    p.add_argument('-m', '--model', default=None, help='model file (default: the shipped one)')
-    p.add_argument('-o', '--output', required=True, help='bag folder to create')
-    p.add_argument('--urdf', default=None, help='robot URDF (default: urdf/avatar.urdf)')
-    p.add_argument('--retarget', default=None,
-                   help='retargeting YAML (default: config/retarget.yaml)')
-    p.add_argument('--rate', type=float, default=50.0, help='joint state rate [Hz]')
-    p.add_argument('--baseline', action='store_true',
-                   help='the paper\'s baseline instead of the HSMM synthesis')
-    p.add_argument('--seed', type=int, default=0, help='random seed of the baseline')
+# -- a performance ----------------------------------------------------------------------
+def export_performance(folder, audio, *, model=None, urdf=None, retarget=None,
+                       rate_hz: float = 50.0, baseline: bool = False, seed: int = 0) -> float:
+    """Synthesize a speech file's motion (or the baseline's), retarget it, write the bag.
 
-
-def main_export_bag(args) -> int:
-    """Run ``gesture-synth export-bag``: synthesize, retarget, write the bag."""
+    ``model``, ``urdf``, ``retarget`` default to the shipped files; ``seed`` seeds the
+    baseline. Returns the speech's duration [s].
+    """
     from gesture_synth.audio.io import load_speech
     from gesture_synth.outputs.video import baseline_motion
-    from gesture_synth.robot.retarget import Retargeter
+    from gesture_synth.robot.retarget import avatar_retargeter
     from gesture_synth.synthesis.synthesizer import Synthesizer
-    from gesture_synth.atomic import atomic_outputs
-    urdf = pathlib.Path(args.urdf) if args.urdf else share_path('urdf/avatar.urdf')
-    config = args.retarget or share_path('config/retarget.yaml')
-    with atomic_outputs(directories=[args.output]) as (folder,):
-        retarget = Retargeter.from_yaml(config, str(urdf))
-        y, sr = load_speech(args.audio)
-        synth = Synthesizer.load(args.model)
-        if args.baseline:
-            traj = baseline_motion(synth, len(y) / sr, args.seed)
-        else:
-            traj = synth.plan(y, sr).trajectory
-        export_bag(folder, retarget.apply(traj), (y, sr), urdf_path=str(urdf),
-                   rate_hz=args.rate)
-    out = args.output
-    print(f'bag: {out} ({len(y) / sr:.2f} s; play with `ros2 bag play {out}`)')
-    return 0
+    retargeter, urdf = avatar_retargeter(urdf, retarget)
+    y, sr = load_speech(audio)
+    synth = Synthesizer.load(model)
+    if baseline:
+        traj = baseline_motion(synth, len(y) / sr, seed)
+    else:
+        traj = synth.plan(y, sr).trajectory
+    export_bag(folder, retargeter.apply(traj), (y, sr), urdf_path=str(urdf), rate_hz=rate_hz)
+    return len(y) / sr

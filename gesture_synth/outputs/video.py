@@ -39,7 +39,6 @@ from PIL import Image
 
 from gesture_synth.errors import GestureSynthError, ParameterError
 from gesture_synth.outputs.drawing import arm_points, FrameRasterizer, joint_matrix
-from gesture_synth.resources import share_path
 from gesture_synth.robot.kinematics import load_urdf
 from gesture_synth.motion.trajectory import Trajectory
 
@@ -213,26 +212,7 @@ def _write_wav(path: str, y: np.ndarray, sr: int) -> None:
     soundfile.write(path, np.clip(y, -1.0, 1.0), sr, subtype='PCM_16')
 
 
-# -- command line ---------------------------------------------------------------------------
-def add_render_arguments(p) -> None:
-    """Options of ``gesture-synth render``."""
-    p.add_argument('audio', help='speech file (WAV or FLAC)')
-    p.add_argument('-m', '--model', default=None, help='model file (default: the shipped one)')
-    p.add_argument('-o', '--output', required=True, help='MP4 file to write')
-    p.add_argument('--compare', metavar='REAL.bvh', default=None,
-                   help='also show this real motion and the baseline, side by side (§6.5)')
-    p.add_argument('--urdf', default=None, help='avatar URDF (default: urdf/avatar.urdf)')
-    p.add_argument('--retarget', default=None,
-                   help='retargeting YAML (default: config/retarget.yaml)')
-    p.add_argument('--fps', type=float, default=30.0, help='video frame rate')
-    p.add_argument('--size', type=int, nargs=2, default=None, metavar=('W', 'H'),
-                   help='frame size in pixels')
-    p.add_argument('--seed', type=int, default=0, help='random seed of the baseline')
-    p.add_argument('--still', default=None, help='also write one frame as PNG')
-    p.add_argument('--still-time', type=float, default=None, help='time of that frame [s]')
-    p.add_argument('--quiet', action='store_true', help='no progress bar')
-
-
+# -- a performance ----------------------------------------------------------------------
 def baseline_motion(synth, duration_s: float, seed: int) -> Trajectory:
     """Return the paper's baseline (§6.1) for a Synthesizer's pool, as a Trajectory."""
     from gesture_synth.synthesis.baseline import baseline_trajectory
@@ -241,49 +221,58 @@ def baseline_motion(synth, duration_s: float, seed: int) -> Trajectory:
     return out[0] if isinstance(out, tuple) else out  # (trajectory, phrases) or trajectory
 
 
-def performance_tracks(args):
-    """Synthesize the tracks to show for parsed ``render`` arguments.
+def performance_tracks(audio, *, model=None, urdf=None, retarget=None, compare=None,
+                       seed: int = 0) -> tuple:
+    """Synthesize the tracks to show for a speech file.
+
+    Parameters
+    ----------
+    audio : path
+        The speech file.
+    model, urdf, retarget : path, optional
+        Model file, avatar URDF, retargeting YAML (default: the shipped ones).
+    compare : path, optional
+        A real motion BVH: also show it and the baseline (seeded with ``seed``), §6.5.
 
     Returns
     -------
     tracks : list of (str, Trajectory)
-        In URDF joints: the HSMM synthesis, or real / HSMM / baseline with ``--compare``.
+        In URDF joints: the HSMM synthesis, or real / HSMM / baseline with ``compare``.
     audio : (np.ndarray, int)
     plan : synthesizer.Plan
     class_names : list of str
     urdf : pathlib.Path
     """
     from gesture_synth.audio.io import load_speech
-    from gesture_synth.robot.retarget import Retargeter
+    from gesture_synth.robot.retarget import avatar_retargeter
     from gesture_synth.synthesis.synthesizer import Synthesizer
-    urdf = pathlib.Path(args.urdf) if args.urdf else share_path('urdf/avatar.urdf')
-    config = args.retarget or share_path('config/retarget.yaml')
-    retarget = Retargeter.from_yaml(config, str(urdf))
-    y, sr = load_speech(args.audio)
-    synth = Synthesizer.load(args.model)
+    retargeter, urdf = avatar_retargeter(urdf, retarget)
+    y, sr = load_speech(audio)
+    synth = Synthesizer.load(model)
     plan = synth.plan(y, sr)
-    tracks = [('HSMM synthesis', retarget.apply(plan.trajectory))]
-    if args.compare:
+    tracks = [('HSMM synthesis', retargeter.apply(plan.trajectory))]
+    if compare:
         from gesture_synth.motion.bvh import read_bvh
         from gesture_synth.motion.arm import arm_motion
-        real = arm_motion(read_bvh(args.compare)).to_trajectory()
-        base = baseline_motion(synth, len(y) / sr, args.seed)
-        tracks = [('real motion', retarget.apply(real)), tracks[0],
-                  ('baseline', retarget.apply(base))]
+        real = arm_motion(read_bvh(compare)).to_trajectory()
+        base = baseline_motion(synth, len(y) / sr, seed)
+        tracks = [('real motion', retargeter.apply(real)), tracks[0],
+                  ('baseline', retargeter.apply(base))]
     return tracks, (y, sr), plan, list(synth.model.class_names), urdf
 
 
-def main_render(args) -> int:
-    """Run ``gesture-synth render``: synthesize, then write the MP4 (and a PNG)."""
-    from gesture_synth.atomic import atomic_outputs
-    with atomic_outputs(args.output, args.still) as (video, still):
-        tracks, audio, plan, names, urdf = performance_tracks(args)
-        common = dict(urdf=str(urdf), size=args.size, class_track=plan.segments,
-                      prosody=plan.frames, class_names=names)
-        render_video(tracks, audio, video, fps=args.fps, progress=not args.quiet, **common)
-        if still:
-            render_still(tracks, audio, still, t_s=args.still_time, **common)
-    print(f'video: {args.output}')
-    if args.still:
-        print(f'still: {args.still}')
-    return 0
+def render_performance(audio, video_path, *, still_path=None, still_time: float = None,
+                       fps: float = 30.0, size=None, progress: bool = True,
+                       **tracks) -> None:
+    """Synthesize a speech file's motion and write it as an MP4 (and one frame as PNG).
+
+    ``tracks`` are the keyword arguments of :func:`performance_tracks` (model, urdf,
+    retarget, compare, seed); the rest are those of :func:`render_video` and
+    :func:`render_still` (``still_time`` None: the middle).
+    """
+    shown, sound, plan, names, urdf = performance_tracks(audio, **tracks)
+    common = dict(urdf=str(urdf), size=size, class_track=plan.segments,
+                  prosody=plan.frames, class_names=names)
+    render_video(shown, sound, video_path, fps=fps, progress=progress, **common)
+    if still_path:
+        render_still(shown, sound, still_path, t_s=still_time, **common)

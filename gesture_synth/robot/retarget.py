@@ -39,6 +39,7 @@ to an upright torso.
 
 from dataclasses import dataclass, field
 import logging
+import pathlib
 import warnings
 
 import numpy as np
@@ -47,6 +48,7 @@ from scipy.spatial.transform import Rotation
 from gesture_synth.errors import ParameterError
 from gesture_synth.robot.kinematics import collision_boxes, forward_kinematics, load_urdf
 from gesture_synth.motion.trajectory import Trajectory
+from gesture_synth.resources import share_path
 
 logger = logging.getLogger(__name__)
 
@@ -55,6 +57,12 @@ BVH_TO_URDF = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 #: Direction of an arm bone in the URDF zero pose (hanging down).
 URDF_BONE = np.array([0.0, 0.0, -1.0])
 _AXES = 'XYZ'
+#: Largest robot-side gain on the motion around the URDF neutral pose. Not the synthesis's
+#: ``amplitude`` (phrase scaling around the pool mean pose, :mod:`gesture_synth.synthesis.
+#: amplitude`): the two are different facts, and multiply.
+MAX_AMPLITUDE = 3.0
+#: The shipped avatar and its retargeting file (share files).
+AVATAR_URDF, RETARGET_CONFIG = 'urdf/avatar.urdf', 'config/retarget.yaml'
 
 
 @dataclass
@@ -115,8 +123,9 @@ class Retargeter:
 
     def __post_init__(self):
         self.model_ = load_urdf(self.urdf)
-        if not (np.isfinite(self.amplitude) and 0.0 <= self.amplitude <= 3.0):
-            raise ParameterError(f'amplitude={self.amplitude!r} must be in [0, 3], e.g. 1.0.')
+        if not (np.isfinite(self.amplitude) and 0.0 <= self.amplitude <= MAX_AMPLITUDE):
+            raise ParameterError(f'amplitude={self.amplitude!r} must be in '
+                                 f'[0, {MAX_AMPLITUDE:g}], e.g. 1.0.')
         self.joints = {k: v if isinstance(v, JointMap) else JointMap(**v)
                        for k, v in self.joints.items()}
         self.plans_ = [self._plan(c) for c in self.chains]
@@ -315,3 +324,13 @@ def _bvh_rotation(joint: str, pos: np.ndarray, cols: dict) -> Rotation:
                              f'it has {sorted(cols)}.')
     order = ''.join(a for _, a in found)  # BVH channel order: R = R_order[0] R_.. R_..
     return Rotation.from_euler(order, pos[:, [i for i, _ in found]])
+
+
+def avatar_retargeter(urdf=None, config=None) -> tuple:
+    """Return ``(Retargeter, URDF path)`` for a URDF and retargeting YAML.
+
+    Either may be None for the shipped one (AVATAR_URDF, RETARGET_CONFIG): the one home of
+    these defaults for the commands that render or export a performance.
+    """
+    urdf = pathlib.Path(urdf) if urdf else share_path(AVATAR_URDF)
+    return Retargeter.from_yaml(config or share_path(RETARGET_CONFIG), str(urdf)), urdf
