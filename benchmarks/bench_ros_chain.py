@@ -113,8 +113,11 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
         probe = rclpy.create_node('bench_probe', context=ctx, namespace=NAMESPACE)
         clock = probe.get_clock()
         now = (lambda: clock.now().nanoseconds * 1e-9)
-        probe.create_subscription(JointTrajectory, 'gesture_trajectory', lambda m: got[
-            'trajs'].append((msg_to_trajectory(m)[1], now())), TRAJECTORY_QOS)
+
+        def traj(m):
+            t, stamp = msg_to_trajectory(m)
+            got['trajs'].append((stamp, now(), stamp + float(t.times[0])))
+        probe.create_subscription(JointTrajectory, 'gesture_trajectory', traj, TRAJECTORY_QOS)
         probe.create_subscription(JointState, 'joint_states', lambda m: got['ticks'].append(
             (from_time_msg(m.header.stamp), bool(np.any(np.abs(m.position) > 1e-3)))),
             JOINT_STATE_QOS)
@@ -142,9 +145,12 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
     # the end-of-stream flush (new_stream_gap_s after the audio stops) is not live: drop it
     labels = _heard(got['labels'])
     start, end = labels[0].start_s, labels[-1].first * 0.025
-    ready = np.array([t - (stamp - LAG_S) for stamp, t in got['trajs']
+    ready = np.array([t - (stamp - LAG_S) for stamp, t, _ in got['trajs']
                       if start <= stamp - LAG_S and t < start + end + LAG_S + 0.5])
-    out = {'ready': ready, 'periods': np.diff(np.array([t for t, _ in got['ticks']]))}
+    # the tail: the last chunk (the end of the stream) arrived vs its first point's due time
+    tail = got['trajs'][-1][1] - got['trajs'][-1][2] if got['trajs'] else float('nan')
+    out = {'ready': ready, 'tail_late': tail,
+           'periods': np.diff(np.array([t for t, _ in got['ticks']]))}
     out.update(motion_timing(got['ticks'], start, end))
     return out
 
@@ -215,7 +221,9 @@ def run(quick: bool) -> str:
              f'{LAG_S} s, blend_s {BLEND_S} s: expected {LAG_S - BLEND_S:.2f}..{LAG_S:.2f} s); '
              f'arms moving in {100 * graph["moving_share"]:.0f} % of the ticks from lag_s to '
              f'the end of the speech; {100 * np.mean(graph["ready"] > LAG_S + 0.3):.0f} % of '
-             'the trajectory chunks more than 0.3 s late.']
+             'the trajectory chunks more than 0.3 s late.',
+             f'Tail: the last trajectory chunk arrived {graph["tail_late"]:+.3f} s after its '
+             'first point was due (> 0: late, the player joins it; the audio simply stops).']
     return '\n'.join(lines)
 
 

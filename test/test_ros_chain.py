@@ -222,3 +222,19 @@ def test_zeggs_take_through_the_graph(graph, zeggs, tmp_path):
 def test_espeak_sentence_through_the_graph(graph, sentence_wav):
     assert soundfile.info(sentence_wav).samplerate != 16000    # resampled on the way
     _check(graph.play(sentence_wav))
+
+
+def test_the_tail_is_played_when_the_audio_simply_stops(graph, sentence_wav):
+    """The audio stops with no end marker: the stream ends after end_idle_s, and its tail.
+
+    prosody_node ends the stream after end_idle_s without audio and the decoder commits
+    the rest, so the trajectories reach the end of the speech (within one 25 ms frame)
+    instead of stopping up to 2 lag_s short, and the player joins it within the limits.
+    """
+    from gesture_synth.nodes.ros_bridge import msg_to_trajectory
+    seen = graph.play(sentence_wav)
+    _check(seen)
+    ours = [msg_to_trajectory(m) for m, _ in seen['trajs']]
+    ends = max(stamp + traj.times[-1] for traj, stamp in ours if stamp >= seen['start'])
+    assert ends >= seen['start'] + seen['duration'] - 0.025, (
+        ends - seen['start'], seen['duration'])
