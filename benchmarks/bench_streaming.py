@@ -71,7 +71,7 @@ def stream_take(synth, y, lag_s):
         t0 = time.perf_counter()
         labels, env = live.prosody.push(y[i:i + HOP_LENGTH])
         t1 = time.perf_counter()
-        piece = live.decoder.push(labels, env)
+        piece = live.decoder.push(labels, env, live.prosody.last_intensity)
         t2 = time.perf_counter()
         live.labels.extend(labels)
         t_pros.append(t1 - t0)

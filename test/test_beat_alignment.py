@@ -16,8 +16,12 @@
 
 import numpy as np
 
-from gesture_synth.synthesis.beat_alignment import (align_strokes, beat_anchors, MAX_RATE,
-                                                    motion_beats, prosodic_peaks)
+import pytest
+
+from gesture_synth.motion.trajectory import Trajectory
+from gesture_synth.synthesis.beat_alignment import (align_strokes, beat_anchors, local_peaks,
+                                                    MAX_RATE, motion_beats, prosodic_peaks,
+                                                    reach_s, StrokeAligner)
 
 FPS, HOP = 30.0, 0.025
 
@@ -58,17 +62,74 @@ def test_far_strokes_stay_and_the_warp_keeps_its_rate_bounds(rng):
     beats = np.sort(rng.uniform(0.2, 9.8, 25))
     peaks = np.sort(rng.uniform(0.2, 9.8, 30))
     out, src = beat_anchors(beats, peaks, 10.0)
-    assert out[0] == src[0] == 0 and out[-1] == src[-1] == 10.0
+    assert out[0] == src[0] == 0 and out[-1] == src[-1]      # back on real time at the end
+    assert np.all(np.diff(out) > 0) and len(out) > 3
     rate = np.diff(src) / np.diff(out)
     assert np.all(rate >= 1 / MAX_RATE - 1e-12) and np.all(rate <= MAX_RATE + 1e-12)
-    assert set(src[1:-1]) <= set(beats) and set(out[1:-1]) <= set(peaks)
+    anchors = [(o, u) for o, u in zip(out, src) if o in set(peaks)]
+    assert anchors and all(u in set(beats) for _, u in anchors)
     assert np.all(np.abs(out - src) <= 0.25 + 1e-12)
     # a stroke with no syllable within reach is not moved
     out, src = beat_anchors([1.0], [2.0], 3.0)
-    np.testing.assert_array_equal(out, [0.0, 3.0])
+    np.testing.assert_array_equal(out, [0.0])
 
 
 def test_no_peaks_leaves_the_motion_as_planned():
     planned = strokes_at([0.5, 1.5], 2.0)
     flat = np.full(80, -8.0)
     np.testing.assert_allclose(align_strokes(planned, FPS, flat), planned)
+
+
+def test_local_peaks_by_brute_force(rng):
+    x = rng.standard_normal(200).cumsum()
+    got = local_peaks(x, 5, 1.0)
+    want = [p for p in range(1, 199)
+            if x[p] > x[max(0, p - 5):p].max() and x[p] >= x[p + 1:p + 6].max()
+            and x[p] - max(x[max(0, p - 5):p].min(), x[p + 1:p + 6].min()) >= 1.0]
+    np.testing.assert_array_equal(got, want)
+
+
+def test_a_shift_is_taken_up_within_the_reach():
+    # one stroke 0.2 s late: outside its reach before and after, the motion is as planned
+    planned = strokes_at([2.2], 5.0)
+    aligned = align_strokes(planned, FPS, intensity_peaks_at([2.0], 5.0))
+    np.testing.assert_allclose(motion_beats(aligned, FPS), [2.0], atol=1.5 / FPS)
+    t = np.arange(len(planned)) / FPS
+    far = np.abs(t - 2.0) > reach_s() + 1 / FPS
+    np.testing.assert_array_equal(aligned[far], planned[far])
+
+
+def random_take(rng, duration_s):
+    """Noisy strokes and syllables, each stroke up to 0.3 s from a syllable."""
+    t = np.arange(int(duration_s * FPS)) / FPS
+    strokes = np.sort(rng.uniform(0.3, duration_s - 0.3, int(1.3 * duration_s)))
+    x = sum(np.tanh((t - c) / 0.06) * rng.uniform(0.5, 1.5) for c in strokes)
+    x = 0.2 * x[:, None] + 0.01 * rng.standard_normal((len(t), 4)).cumsum(axis=0)
+    syl = strokes + rng.uniform(-0.3, 0.3, len(strokes))
+    ti = (np.arange(int(duration_s / HOP)) + 0.5) * HOP
+    intensity = -8.0 + sum(2.3 * np.exp(-0.5 * ((ti - c) / 0.04) ** 2) for c in syl)
+    return t, x, intensity + 0.05 * rng.standard_normal(len(ti))
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_streamed_alignment_equals_the_whole_signal_for_any_chunking(seed):
+    # oracle: align_strokes on the whole signal; the stream (20 s, past the aligner's
+    # memory) is cut at random, motion and intensity independently
+    rng = np.random.default_rng(seed)
+    t, x, intensity = random_take(rng, 20.0)
+    want = align_strokes(x, FPS, intensity)
+    assert np.abs(want - x).max() > 0.1                  # something was moved
+    for _ in range(3):
+        aligner, parts, i, j = StrokeAligner(FPS), [], 0, 0
+        while i < len(x):
+            b = int(rng.integers(0, 40))
+            aligner.push_intensity(intensity[j:j + b])
+            j += b
+            a = int(rng.integers(0, 25))
+            parts.append(aligner.push(Trajectory(list('abcd'), t[i:i + a], x[i:i + a])))
+            i += a
+        aligner.push_intensity(intensity[j:])
+        parts.append(aligner.flush())
+        got = np.concatenate([p.positions for p in parts])
+        np.testing.assert_array_equal(np.concatenate([p.times for p in parts]), t)
+        np.testing.assert_array_equal(got, want)

@@ -23,7 +23,7 @@ from gesture_synth.synthesis.animation import TrajectoryBuilder
 from gesture_synth.audio.io import load_speech
 from gesture_synth.errors import ParameterError
 from gesture_synth.synthesis.live import (expected_durations, LiveSynthesizer, offline_twin,
-                                          split_lag)
+                                          split_lag, split_lag_aligned)
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.timing import WORKING_SR
 from gesture_synth.motion.trajectory import join_trajectories
@@ -75,7 +75,7 @@ def test_unbounded_lag_equals_offline(synth, speech):
     np.testing.assert_allclose(traj.positions, offline.positions, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize('lag_s', [0.25, 0.5, 1.0, 2.0])
+@pytest.mark.parametrize('lag_s', [0.25, 0.5, 1.0, 2.0, 4.0])
 def test_output_is_append_only_and_within_the_lag(synth, speech, lag_s):
     live, pieces, pushed = stream(synth, speech, 320, lag_s)
     fps = synth.fps
@@ -109,6 +109,27 @@ def test_lag_budget_is_split_and_bounded():
         assert (label + decode + 2) * 0.025 + 0.05 <= max(lag, 0.15) + 1e-9
     with pytest.raises(ParameterError, match='lag_s'):
         Synthesizer.load(None, lag_s=0)
+
+
+def test_random_chunkings_with_stroke_retiming_give_one_trajectory(synth, speech, rng):
+    y = speech[:4 * WORKING_SR]
+    assert LiveSynthesizer(synth, 2.0).align_shift_s > 0.1        # the retiming is on
+    want = None
+    for _ in range(3):
+        cuts = np.sort(rng.integers(0, len(y), 40))
+        live = LiveSynthesizer(synth, 2.0)
+        parts = [live.push(c) for c in np.split(y, cuts)] + [live.flush()]
+        traj = join_trajectories(parts, synth.model.channel_names)
+        if want is None:
+            want = traj
+        np.testing.assert_array_equal(traj.positions, want.positions)
+
+
+def test_the_retiming_hold_comes_out_of_the_motion_lag():
+    for lag in (0.25, 0.5, 1.0, 2.0, 4.0):
+        label, motion, hold, shift = split_lag_aligned(lag, 30.0)
+        assert (label, motion + hold) == split_lag(lag) and 0 <= shift <= 0.25
+    assert split_lag_aligned(4.0, 30.0)[3] == 0.25 and split_lag_aligned(0.25, 30.0)[3] == 0
 
 
 @pytest.mark.parametrize('lag_s', [0.25, 1.0])

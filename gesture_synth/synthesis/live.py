@@ -43,6 +43,8 @@ from gesture_synth.audio.streaming import running_features, StreamingProsody
 from gesture_synth.audio.rhythm import ENVELOPE_RATE, rhythm_envelope, rhythm_vectors
 from gesture_synth.timing import FRAME_LENGTH_S, HOP_S, WORKING_SR
 from gesture_synth.motion.trajectory import join_trajectories, Trajectory
+from gesture_synth.synthesis.beat_alignment import (align_strokes, hold_s, MAX_SHIFT_S,
+                                                    StrokeAligner)
 from gesture_synth.synthesis.unit_selection import CausalSelector, PhraseRequest
 
 #: Share of the lag budget given to the prosody labeller (the rest goes to the decoder).
@@ -63,6 +65,29 @@ def split_lag(lag_s: float) -> tuple:
     total = max(total, 1)
     labeller = max(1, int(round(LABELLER_SHARE * total)))
     return labeller, max(0, total - labeller)
+
+
+def split_lag_aligned(lag_s: float, fps: float) -> tuple:
+    """Split a lag budget [s] into (labeller, motion, stroke-alignment hold) and a radius.
+
+    The live stroke retiming (:class:`~gesture_synth.synthesis.beat_alignment.StrokeAligner`)
+    holds samples back until the anchors that can bend them are final; that hold is taken
+    out of :func:`split_lag`'s motion lag, so a returned sample still trails its speech by
+    at most ``lag_s``. The search radius is the largest up to ``MAX_SHIFT_S`` whose hold
+    fits (in 5 ms steps); under one trajectory sample the retiming is off (radius 0).
+
+    Returns
+    -------
+    (labeller, motion, hold, max_shift_s) : tuple
+        Lags in 25 ms frames (motion + hold = split_lag's motion lag) and the radius [s].
+    """
+    labeller, motion = split_lag(lag_s)
+    for shift in np.arange(MAX_SHIFT_S, 1.0 / fps - 1e-9, -0.005):
+        h_m, h_p = hold_s(float(shift), fps)
+        hold = int(np.ceil(max(h_m, h_p - (DELTA_FRAMES + labeller) * HOP_S) / HOP_S - 1e-9))
+        if hold <= motion:
+            return labeller, motion - hold, hold, float(shift)
+    return labeller, motion, 0, 0.0
 
 
 def model_prior(model) -> NormStats:
@@ -108,6 +133,7 @@ class LiveProsody:
         self.stream = StreamingProsody(prior=model_prior(model))
         self.labeller = OnlineLabeller(model.prosody_hmm, label_lag)
         self.n_samples = 0
+        self.last_intensity = np.zeros(0)   # eq. 1 of the frames the last push completed
 
     def push(self, samples: np.ndarray) -> tuple:
         """Feed speech at the working rate; return (new labels, new rhythm envelope samples).
@@ -118,6 +144,7 @@ class LiveProsody:
         x = np.asarray(samples, dtype=np.float64).reshape(-1)
         self.n_samples += len(x)
         frames = self.stream.push(x)
+        self.last_intensity = np.asarray(frames.intensity, dtype=float)
         envelope = self.stream.take_envelope()
         labels = [lab for row in self.stream.features(frames)
                   for _, lab in self.labeller.push(row)]
@@ -179,9 +206,13 @@ class LiveDecoder:
         frame ``n_pushed - decode_lag`` has been returned by the time that label is pushed.
     keep_s : float
         Extra rhythm-envelope history to keep [s] (at least the lag budget).
+    align_shift_s : float
+        Search radius of the live stroke retiming [s]; 0 (the default) leaves the strokes
+        where the units put them. Its hold (:func:`split_lag_aligned`) comes on top of
+        ``decode_lag``, and :meth:`push` then needs the intensity of the frames.
     """
 
-    def __init__(self, synth, decode_lag: int, *, keep_s: float):
+    def __init__(self, synth, decode_lag: int, *, keep_s: float, align_shift_s: float = 0.0):
         self.synth = synth
         self.motion_lag = int(decode_lag)
         hsmm = synth.model.hsmm
@@ -192,6 +223,8 @@ class LiveDecoder:
         keep = max(keep_s, self.decoder.lag_frames * HOP_S) + hsmm.d_max * HOP_S + 2.0
         self.rhythm = RhythmBuffer(ENVELOPE_RATE, keep)
         self.rest = synth.rest_stage(ENVELOPE_RATE) if synth.rest_in_pauses else None
+        self.aligner = (StrokeAligner(synth.fps, max_shift_s=align_shift_s)
+                        if align_shift_s > 0 else None)
         self._last = None                          # last returned sample (slew limit)
         self.segments = deque(maxlen=HISTORY)      # recent committed gesture phrases
         self._expected = expected_durations(hsmm.D)
@@ -208,8 +241,14 @@ class LiveDecoder:
         """Angle channels of the returned samples."""
         return self.synth.model.channel_names
 
-    def push(self, labels, envelope=()) -> Trajectory:
-        """Take the next frames' prosody labels (and rhythm); return the new samples."""
+    def push(self, labels, envelope=(), intensity=()) -> Trajectory:
+        """Take the next frames' prosody labels (rhythm, intensity); return the new samples.
+
+        ``intensity`` is eq. 1 of the newly completed analysis frames (any chunking), which
+        the stroke retiming needs; it runs ahead of the labels by the labeller's lag.
+        """
+        if self.aligner is not None:
+            self.aligner.push_intensity(intensity)
         self.rhythm.append(np.asarray(envelope, dtype=float))
         if self.rest is not None:
             self.rest.push_envelope(np.asarray(envelope, dtype=float))
@@ -223,10 +262,18 @@ class LiveDecoder:
         """End the stream: commit the rest; the last phrase reaches ``end_s`` if given."""
         parts = self.realise(self.decoder.flush(), end_s=end_s)
         self._reset_play()
-        return self._follow_speech(join_trajectories(parts, self.channel_names))
+        return self._follow_speech(join_trajectories(parts, self.channel_names), final=True)
 
-    def _follow_speech(self, traj: Trajectory) -> Trajectory:
-        """Rest in the pauses (as the utterance timing does), then bound the new samples."""
+    def _follow_speech(self, traj: Trajectory, final: bool = False) -> Trajectory:
+        """Strokes onto the peaks, rest in the pauses (as the utterance timing), then bound.
+
+        The stroke retiming holds samples back until they are final (see
+        :class:`~gesture_synth.synthesis.beat_alignment.StrokeAligner`).
+        """
+        if self.aligner is not None:
+            traj = self.aligner.push(traj)
+            if final:
+                traj = join_trajectories([traj, self.aligner.flush()], self.channel_names)
         if self.rest is None or len(traj) == 0:
             return traj
         traj = self.rest.apply(traj)
@@ -330,9 +377,15 @@ class LiveSynthesizer:
     def __init__(self, synth, lag_s: float = None):
         self.synth = synth
         self.lag_s = synth.lag_s if lag_s is None else float(lag_s)
-        self.label_lag, self.decode_lag = split_lag(self.lag_s)
+        if synth.align_beats:
+            self.label_lag, self.decode_lag, self.align_hold, self.align_shift_s = \
+                split_lag_aligned(self.lag_s, synth.fps)
+        else:
+            (self.label_lag, self.decode_lag), self.align_hold, self.align_shift_s = \
+                split_lag(self.lag_s), 0, 0.0
         self.prosody = LiveProsody(synth.model, self.label_lag)
-        self.decoder = LiveDecoder(synth, self.decode_lag, keep_s=self.lag_s)
+        self.decoder = LiveDecoder(synth, self.decode_lag, keep_s=self.lag_s,
+                                   align_shift_s=self.align_shift_s)
         self.labels = deque(maxlen=HISTORY)        # recent prosody labels (for inspection)
 
     @property
@@ -349,7 +402,7 @@ class LiveSynthesizer:
         """Feed speech at the working rate [shape=(n,)]; return the newly committed samples."""
         labels, envelope = self.prosody.push(samples)
         self.labels.extend(labels)
-        return self.decoder.push(labels, envelope)
+        return self.decoder.push(labels, envelope, self.prosody.last_intensity)
 
     def flush(self) -> Trajectory:
         """End the stream: commit and realise everything that is left."""
@@ -364,7 +417,8 @@ def offline_twin(synth, audio: np.ndarray) -> tuple:
     """Compute offline what the live chain computes with an unbounded lag (for checking).
 
     Returns the prosody labels and the trajectory of exact decoding on the running-normalised
-    features with causal unit selection.
+    features with causal unit selection, strokes retimed as the utterance timing does
+    (:func:`~gesture_synth.synthesis.beat_alignment.align_strokes`, if ``align_beats``).
     """
     from gesture_synth.audio.prosody import extract_frames
     y = to_working_rate(audio, WORKING_SR)
@@ -380,6 +434,10 @@ def offline_twin(synth, audio: np.ndarray) -> tuple:
     parts = [builder.append(synth.scaled(synth.model.pool.phrase(selector.select(r))),
                             r.start_s, r.duration_s, r.label) for r in requests]
     traj = join_trajectories(parts, synth.model.channel_names)
+    if synth.align_beats and len(traj) > 1:
+        traj = Trajectory(traj.joint_names, traj.times,
+                          align_strokes(traj.positions, synth.fps, frames.intensity),
+                          traj.labels)
     if synth.rest_in_pauses:
         traj = synth.rest_in_pauses_of(traj, envelope)
     return labels, segments, traj
