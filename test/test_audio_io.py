@@ -15,6 +15,7 @@
 """Loading, checking and decoding speech audio: rates, channels and a bad-input table."""
 
 import os
+import warnings
 
 import numpy as np
 import pytest
@@ -23,7 +24,8 @@ from numpy.testing import assert_allclose
 
 from conftest import espeak
 from gesture_synth import cli
-from gesture_synth.audio.io import PCM_FORMATS, check_speech, load_audio, load_speech, pcm_to_float
+from gesture_synth.audio.io import (audio_blocks, check_speech, load_audio, load_speech,
+                                    PCM_FORMATS, pcm_to_float, reblock, SpeechCheck)
 from gesture_synth.errors import AudioError
 
 
@@ -234,3 +236,52 @@ def test_float_to_pcm16_inverts_pcm_to_float(rng):
     pcm = rng.integers(-32768, 32768, size=5000).astype('<i2')
     assert np.array_equal(float_to_pcm16(pcm_to_float(pcm.tobytes(), 'S16LE', 1)), pcm)
     assert list(float_to_pcm16(np.array([-2.0, -1.0, 1.0, 2.0]))) == [-32768, -32768, 32767, 32767]
+
+
+def test_audio_blocks_are_load_audio_cut_in_blocks(tmp_path, rng):
+    # the long-input path (issue 12) reads a file block by block: the same samples as
+    # load_audio's whole read, for a rate that needs resampling and two channels
+    path = tmp_path / 'st.wav'
+    n = 3 * 22050
+    x = 0.3 * np.sin(np.linspace(0, 2000, n))[:, None] + 0.01 * rng.normal(size=(n, 2))
+    soundfile.write(path, x, 22050, subtype='PCM_16')
+    whole, _ = load_audio(path)
+    parts = list(audio_blocks(path, block_frames=10000))
+    assert all(len(p) == 10000 for p in parts[:-1]) and 0 < len(parts[-1]) <= 10000
+    assert np.array_equal(np.concatenate(parts), whole)
+    with pytest.raises(AudioError, match='no such audio file'):
+        audio_blocks(tmp_path / 'missing.wav')      # refused before the first block
+
+
+def test_reblock_keeps_every_sample_in_order(rng):
+    parts = [rng.normal(size=n).astype(np.float32) for n in (0, 5, 17, 3, 40, 1)]
+    out = list(reblock(parts, 8))
+    assert [len(b) for b in out] == [8] * 8 + [2]
+    assert np.array_equal(np.concatenate(out), np.concatenate(parts))
+
+
+@pytest.mark.parametrize('kind', ['nan', 'empty', 'short', 'silent', 'clipped', 'speech'])
+def test_speech_check_in_blocks_is_check_speech(rng, kind):
+    y = (0.1 * rng.normal(size=40000)).astype(np.float32)
+    y = {'nan': np.where(np.arange(len(y)) % 9999 == 7000, np.nan, y), 'empty': y[:0],
+         'short': y[:100], 'silent': y * 1e-5, 'clipped': np.clip(20 * y, -1, 1),
+         'speech': y}[kind]
+
+    def outcome(run):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter('always')
+            try:
+                run()
+            except AudioError as exc:
+                return 'error', str(exc)
+        return 'ok', [str(w.message) for w in caught]
+
+    def in_blocks():
+        check = SpeechCheck(16000)
+        for lo in range(0, len(y), 3001):
+            check.push(y[lo:lo + 3001])
+        check.finish()
+
+    want = outcome(lambda: check_speech(y, 16000))
+    assert outcome(in_blocks) == want
+    assert want[0] == ('ok' if kind in ('clipped', 'speech') else 'error')

@@ -152,3 +152,28 @@ def test_unreadable_model_is_refused_without_traceback(sentence_wav, tmp_path, c
                      str(tmp_path / 'x.bvh')]) == 2
     err = capsys.readouterr().err
     assert 'corrupt, truncated' in err and 'Traceback' not in err
+
+
+def test_block_wise_plan_is_the_whole_utterance_computation(zeggs):
+    # issue 12: synthesize reads and analyses long files block by block; the prosody
+    # frames, rhythm envelope, labels, phrases and trajectory must equal the computation on
+    # the whole utterance at once (extract_frames and rhythm_envelope of all the samples)
+    from gesture_synth.audio import prosody, rhythm
+    from gesture_synth.audio.io import load_speech
+    synth = Synthesizer.load()
+    y, sr = load_speech(zeggs['wav'])
+    frames = prosody.extract_frames(y, sr=sr)
+    env, rate = rhythm.rhythm_envelope(y, sr=sr)
+    labels = np.asarray(synth.model.prosody_hmm.predict(prosody.prosody_features(frames)))
+    segments, _ = synth.model.hsmm.decode(labels)
+    whole = synth.plan(y, sr)
+    decoded = synth.decode_stream(y[i:i + 12345] for i in range(0, len(y), 12345))
+    for got in (whole.frames, decoded.frames):
+        for name in ('time_s', 'intensity', 'f0_hz', 'confidence', 'voiced'):
+            assert np.array_equal(getattr(got, name), getattr(frames, name)), name
+    assert np.array_equal(decoded.envelope[0], env) and decoded.envelope[1] == rate
+    assert np.array_equal(decoded.prosody_labels, labels) and decoded.segments == segments
+    from_file = synth.plan_file(zeggs['wav'])
+    assert from_file.segments == whole.segments == segments
+    assert np.array_equal(from_file.trajectory.positions, whole.trajectory.positions)
+    assert from_file.audio_s == whole.audio_s == len(y) / sr

@@ -21,6 +21,7 @@ no state), :func:`check_speech` refuses audio that would give meaningless prosod
 :func:`pcm_to_float` turns the raw bytes of an ``audio_common_msgs`` message into samples.
 """
 
+from collections.abc import Iterator
 import logging
 import math
 import os
@@ -117,12 +118,76 @@ def resample(y: np.ndarray, native: int, sr: int) -> np.ndarray:
     return np.asarray(y, dtype=np.float32)
 
 
-def _read(path: str, sr: int) -> np.ndarray:
-    """Read a file as mono float32 at sr, or raise AudioError."""
+def audio_blocks(path, *, sr: int = WORKING_SR,
+                 block_frames: int = READ_BLOCK_FRAMES) -> Iterator[np.ndarray]:
+    """Read a sound file as consecutive mono float32 blocks at sr, for inputs of any length.
+
+    The blocks, laid end to end, are exactly :func:`load_audio`'s samples; each holds
+    ``block_frames`` samples (the last one fewer), so an analysis that runs block by block
+    (:meth:`Synthesizer.plan_stream <gesture_synth.synthesis.synthesizer.Synthesizer>`)
+    never holds the whole recording (2 h at 16 kHz is 460 MB in float32). The file is
+    checked here (missing, not audio, impossible rate: AudioError), before the first
+    block; decoding errors and the truncation warning come while iterating.
+    """
+    if not (isinstance(sr, (int, np.integer)) and sr > 0):
+        raise ParameterError(f'sr={sr!r} must be a positive integer rate, e.g. {WORKING_SR}')
+    if not (isinstance(block_frames, (int, np.integer)) and block_frames > 0):
+        raise ParameterError(f'block_frames={block_frames!r} must be a positive integer')
+    path = os.fspath(path)
+    _check_file(path)
+    return _file_blocks(path, int(sr), int(block_frames))
+
+
+def _check_file(path: str) -> None:
+    """Raise AudioError unless path is a readable sound file at a speech sample rate."""
     if not os.path.isfile(path):
         raise AudioError(f'no such audio file: {path!r}; give the path of a WAV or FLAC file')
     try:
         _check_rate(path, _sample_rate(path))
+    except AudioError:
+        raise
+    except _DECODE_ERRORS as exc:
+        raise _undecodable(path, exc) from None
+
+
+def _file_blocks(path: str, sr: int, block_frames: int) -> Iterator[np.ndarray]:
+    """Yield the resampled samples of a checked file in blocks of block_frames."""
+    try:
+        with soundfile.SoundFile(path) as sf:
+            frames, native = sf.frames, sf.samplerate
+            yield from reblock(_resampled_parts(sf, sr), block_frames)
+    except AudioError:
+        raise
+    except _DECODE_ERRORS as exc:
+        raise _undecodable(path, exc) from None
+    _warn_if_truncated(path, frames, native)
+
+
+def reblock(parts, block_frames: int) -> Iterator[np.ndarray]:
+    """Yield the samples of consecutive arrays again in blocks of block_frames (float32).
+
+    Each block is a new array (the last one may be shorter); the same samples in the same
+    order, so sums taken block by block do not depend on how the input was cut.
+    """
+    buf, fill = np.empty(block_frames, dtype=np.float32), 0
+    for part in parts:
+        part = np.asarray(part).reshape(-1)
+        while len(part):
+            take = min(block_frames - fill, len(part))
+            buf[fill:fill + take] = part[:take]
+            fill += take
+            part = part[take:]
+            if fill == block_frames:
+                yield buf.copy()
+                fill = 0
+    if fill:
+        yield buf[:fill].copy()
+
+
+def _read(path: str, sr: int) -> np.ndarray:
+    """Read a file as mono float32 at sr, or raise AudioError."""
+    _check_file(path)
+    try:
         with soundfile.SoundFile(path) as sf:
             y = _read_resampled(sf, sr)
             frames, native = sf.frames, sf.samplerate
@@ -134,23 +199,28 @@ def _read(path: str, sr: int) -> np.ndarray:
     return y
 
 
-def _read_resampled(sf: soundfile.SoundFile, sr: int) -> np.ndarray:
-    """Read, mix down and resample an open file block by block into one float32 array.
+def _resampled_parts(sf: soundfile.SoundFile, sr: int) -> Iterator[np.ndarray]:
+    """Yield an open file's samples mixed down and resampled to sr, block by block.
 
     The same samples as resampling the whole file at once (StreamResampler is exact across
-    blocks), but memory stays the output plus a block: reading a 2 h file whole in float64
-    for ``resample_poly`` took about 6x the output.
+    blocks), with memory of a block: reading a 2 h file whole in float64 for
+    ``resample_poly`` took about 6x the output.
     """
     stream = StreamResampler(sf.samplerate, sr)
-    out = np.empty(-(-sf.frames * stream.up // stream.down), dtype=np.float32)
-    filled = 0
     for block in sf.blocks(blocksize=READ_BLOCK_FRAMES, dtype='float32', always_2d=True):
-        part = stream.push(block.mean(axis=1) if block.shape[1] > 1 else block[:, 0])
+        yield stream.push(block.mean(axis=1) if block.shape[1] > 1 else block[:, 0])
+    yield stream.flush()
+
+
+def _read_resampled(sf: soundfile.SoundFile, sr: int) -> np.ndarray:
+    """Read, mix down and resample an open file into one float32 array (output + a block)."""
+    up_down = StreamResampler(sf.samplerate, sr)
+    out = np.empty(-(-sf.frames * up_down.up // up_down.down), dtype=np.float32)
+    filled = 0
+    for part in _resampled_parts(sf, sr):
         out[filled:filled + len(part)] = part
         filled += len(part)
-    tail = stream.flush()
-    out[filled:filled + len(tail)] = tail
-    return out[:filled + len(tail)]
+    return out[:filled]
 
 
 def _undecodable(path: str, exc: Exception) -> AudioError:
@@ -220,51 +290,83 @@ def check_speech(y: np.ndarray, sr: int, *, min_duration_s: float = MIN_SPEECH_S
     50 ms analysis window, so "Yes." of 0.3 s is accepted; only empty input is refused),
     RMS above ``SILENCE_DBFS``. Warns (UserWarning) when more than ``CLIP_FRACTION`` of the
     samples are at full scale (|y| >= ``CLIP_LEVEL``): the pitch and intensity of clipped
-    speech are distorted but still usable.
+    speech are distorted but still usable. :class:`SpeechCheck` is the same check taken
+    block by block.
     """
     y = np.asarray(y)
     if y.ndim != 1:
         raise AudioError(f'audio must be mono [shape=(n_samples,)], got shape {y.shape}; '
                          'load it with load_audio, which mixes channels down')
-    bad = len(y) - int(np.count_nonzero(np.isfinite(y)))
-    if bad:
-        raise AudioError(f'audio has {bad} NaN or infinite samples (first at sample '
-                         f'{int(np.argmax(~np.isfinite(y)))}); re-export the file, or '
-                         f'{_CONVERT}')
-    duration = len(y) / sr
-    if len(y) == 0 or duration < min_duration_s:
-        what = ('empty' if len(y) == 0 else f'{duration:.3f} s long, shorter than the '
-                f'{min_duration_s:g} s needed')
-        why = ' (one prosody analysis window)' if min_duration_s == MIN_SPEECH_S else ''
-        raise AudioError(f'audio is {what}; give at least {min_duration_s:g} s of '
-                         f'speech{why}')
-    rms = _rms(y)
-    level = 20 * np.log10(rms) if rms > 0 else -np.inf
-    if level < SILENCE_DBFS:
-        raise AudioError(f'audio is silent: RMS {level:.1f} dBFS is below {SILENCE_DBFS} '
-                         'dBFS; check the microphone or the file (is it the right one?)')
-    clipped = _clipped_fraction(y)
-    if clipped > CLIP_FRACTION:
-        warnings.warn(f'{100 * clipped:.2f}% of the samples are at full scale: the '
-                      'recording is clipped, pitch and intensity will be distorted; '
-                      'record with a lower input gain', stacklevel=2)
+    check = SpeechCheck(sr, min_duration_s=min_duration_s)
+    for b in blocks(y):
+        check.push(b)
+    check.finish(stacklevel=3)
 
 
-def _blocks(y: np.ndarray):
-    """Yield consecutive slices of y of READ_BLOCK_FRAMES samples (bounded temporaries)."""
-    for lo in range(0, len(y), READ_BLOCK_FRAMES):
-        yield y[lo:lo + READ_BLOCK_FRAMES]
+class SpeechCheck:
+    """:func:`check_speech` of audio that arrives in consecutive blocks (any length).
+
+    Push the blocks, then :meth:`finish` raises or warns exactly as :func:`check_speech` on
+    their concatenation (same order of checks, same messages). The RMS is summed in
+    float64 per pushed block, so blocks of ``READ_BLOCK_FRAMES`` samples (as
+    :func:`blocks` and :func:`audio_blocks` cut them) give check_speech's very sum.
+    """
+
+    def __init__(self, sr: int, *, min_duration_s: float = MIN_SPEECH_S):
+        self.sr, self.min_duration_s = sr, min_duration_s
+        self.n_samples = 0
+        self.n_bad = 0
+        self.first_bad = -1
+        self._energy = 0.0
+        self._clipped = 0
+
+    @property
+    def finite(self) -> bool:
+        """Whether no sample so far is NaN or infinite; finish refuses the audio otherwise."""
+        return self.n_bad == 0
+
+    def push(self, block: np.ndarray) -> None:
+        """Account for the next samples [shape=(n,)]."""
+        b = np.asarray(block).reshape(-1)
+        ok = np.isfinite(b)
+        bad = len(b) - int(np.count_nonzero(ok))
+        if bad and self.n_bad == 0:
+            self.first_bad = self.n_samples + int(np.argmax(~ok))
+        self.n_bad += bad
+        b64 = np.asarray(b, np.float64)
+        self._energy += float(np.dot(b64, b64))
+        self._clipped += int(np.count_nonzero(np.abs(b) >= CLIP_LEVEL))
+        self.n_samples += len(b)
+
+    def finish(self, *, stacklevel: int = 2) -> None:
+        """Raise AudioError unless the audio pushed is usable speech; warn if clipped."""
+        if self.n_bad:
+            raise AudioError(f'audio has {self.n_bad} NaN or infinite samples (first at '
+                             f'sample {self.first_bad}); re-export the file, or {_CONVERT}')
+        n, sr, min_duration_s = self.n_samples, self.sr, self.min_duration_s
+        duration = n / sr
+        if n == 0 or duration < min_duration_s:
+            what = ('empty' if n == 0 else f'{duration:.3f} s long, shorter than the '
+                    f'{min_duration_s:g} s needed')
+            why = ' (one prosody analysis window)' if min_duration_s == MIN_SPEECH_S else ''
+            raise AudioError(f'audio is {what}; give at least {min_duration_s:g} s of '
+                             f'speech{why}')
+        rms = math.sqrt(self._energy / n)
+        level = 20 * np.log10(rms) if rms > 0 else -np.inf
+        if level < SILENCE_DBFS:
+            raise AudioError(f'audio is silent: RMS {level:.1f} dBFS is below {SILENCE_DBFS} '
+                             'dBFS; check the microphone or the file (is it the right one?)')
+        clipped = self._clipped / n
+        if clipped > CLIP_FRACTION:
+            warnings.warn(f'{100 * clipped:.2f}% of the samples are at full scale: the '
+                          'recording is clipped, pitch and intensity will be distorted; '
+                          'record with a lower input gain', stacklevel=stacklevel)
 
 
-def _rms(y: np.ndarray) -> float:
-    """Root mean square of y, summed in float64 block by block (no full-length copy)."""
-    total = sum(float(np.dot(b, b)) for b in (np.asarray(c, np.float64) for c in _blocks(y)))
-    return math.sqrt(total / len(y))
-
-
-def _clipped_fraction(y: np.ndarray) -> float:
-    """Fraction of samples at full scale (abs(y) >= CLIP_LEVEL), block by block."""
-    return sum(int(np.count_nonzero(np.abs(b) >= CLIP_LEVEL)) for b in _blocks(y)) / len(y)
+def blocks(y: np.ndarray, block_frames: int = READ_BLOCK_FRAMES) -> Iterator[np.ndarray]:
+    """Yield consecutive slices (views) of y of block_frames samples (bounded temporaries)."""
+    for lo in range(0, len(y), block_frames):
+        yield y[lo:lo + block_frames]
 
 
 def load_speech(path, *, sr: int = WORKING_SR,

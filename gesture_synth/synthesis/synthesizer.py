@@ -30,6 +30,7 @@ import numpy as np
 from gesture_synth.audio import io as audio_io
 from gesture_synth.audio import prosody
 from gesture_synth.audio import rhythm
+from gesture_synth.audio.streaming import StreamingProsody
 from gesture_synth.synthesis.animation import TrajectoryBuilder
 from gesture_synth.synthesis.beat_alignment import align_strokes
 from gesture_synth.errors import ParameterError
@@ -69,6 +70,7 @@ class Plan:
     prosody_labels: np.ndarray
     log_likelihood: float
     frames: object
+    audio_s: float = None        # length of the speech [s]
 
 
 @dataclass
@@ -81,6 +83,7 @@ class Decoded:
     frames: object
     requests: list
     envelope: tuple = None       # (rhythm envelope, its rate): eq. 8 and the pauses
+    audio_s: float = None        # length of the speech [s]
 
 
 class Synthesizer:
@@ -147,22 +150,55 @@ class Synthesizer:
         sample_rate : int
             Its sample rate [Hz]; any rate, resampled to the working rate.
         """
-        decoded = self.decode(audio, sample_rate)
+        return self.plan_stream(audio_io.blocks(audio_io.to_working_rate(audio, sample_rate)))
+
+    def plan_file(self, path) -> Plan:
+        """Plan the gestures of a speech file (WAV, FLAC), read block by block.
+
+        The same plan as :meth:`plan` of :func:`audio_io.load_audio`'s samples, without
+        holding the recording: what a 2 h input needs.
+        """
+        return self.plan_stream(audio_io.audio_blocks(path, sr=WORKING_SR))
+
+    def plan_stream(self, blocks) -> Plan:
+        """Plan the gestures of speech given as consecutive mono blocks at ``WORKING_SR``."""
+        decoded = self.decode_stream(blocks)
         traj, units = self.realise(decoded)
         return Plan(traj, decoded.segments, units, decoded.prosody_labels,
-                    decoded.log_likelihood, decoded.frames)
+                    decoded.log_likelihood, decoded.frames, decoded.audio_s)
 
     def decode(self, audio: np.ndarray, sample_rate: int) -> 'Decoded':
         """Prosody labels (eq. 5) and the HSMM's gesture phrases (eq. 17) of an utterance."""
-        y = audio_io.to_working_rate(audio, sample_rate)
-        audio_io.check_speech(y, WORKING_SR)
-        frames = prosody.extract_frames(y, sr=WORKING_SR)
+        return self.decode_stream(audio_io.blocks(audio_io.to_working_rate(audio, sample_rate)))
+
+    def decode_stream(self, blocks) -> 'Decoded':
+        """:meth:`decode` of speech given as consecutive mono blocks at ``WORKING_SR``.
+
+        The prosody frames and the rhythm envelope are computed block by block with the
+        chunk-invariant stream (:class:`~gesture_synth.audio.streaming.StreamingProsody`:
+        each frame from its own window and the running peak, the envelope's IIR filters
+        with carried state), so they equal the whole-utterance
+        :func:`prosody.extract_frames` and :func:`rhythm.rhythm_envelope` sample for
+        sample while memory stays a block (YIN's difference table of a whole 2 h utterance
+        alone took 0.5 GB). The speech is checked as :func:`audio_io.check_speech` would
+        (its errors are raised once all blocks are in: a refused input costs its analysis).
+        """
+        check = audio_io.SpeechCheck(WORKING_SR)
+        stream = StreamingProsody(sr=WORKING_SR, rhythm=True)
+        parts = []
+        for block in blocks:
+            check.push(block)
+            if check.finite:    # a NaN is refused by check.finish: analyse no further
+                parts.append(stream.push(block))
+        check.finish(stacklevel=3)
+        frames = prosody.ProsodyFrames.concatenate(parts)
+        envelope = (stream.take_envelope(), rhythm.ENVELOPE_RATE)
+        duration_s = check.n_samples / WORKING_SR
         labels = np.asarray(self.model.prosody_hmm.predict(prosody.prosody_features(frames)))
         segments, loglik = self.model.hsmm.decode(labels)
-        envelope = rhythm.rhythm_envelope(y, sr=WORKING_SR)
-        requests = self.phrase_requests(segments, envelope, len(y) / WORKING_SR)
-        log.info('decoded %d phrases over %.1f s', len(segments), len(y) / WORKING_SR)
-        return Decoded(segments, labels, float(loglik), frames, requests, envelope)
+        requests = self.phrase_requests(segments, envelope, duration_s)
+        log.info('decoded %d phrases over %.1f s', len(segments), duration_s)
+        return Decoded(segments, labels, float(loglik), frames, requests, envelope, duration_s)
 
     def realise(self, decoded: Decoded, *, alpha: float = None, beta: float = None) -> tuple:
         """Select units (eq. 18–21), smooth them and follow the speech (rest, strokes).
