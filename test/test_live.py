@@ -113,11 +113,11 @@ def test_lag_budget_is_split_and_bounded():
 
 def test_random_chunkings_with_stroke_retiming_give_one_trajectory(synth, speech, rng):
     y = speech[:4 * WORKING_SR]
-    assert LiveSynthesizer(synth, 2.0).align_shift_s > 0.1        # the retiming is on
+    assert LiveSynthesizer(synth, 4.0).align_shift_s > 0.1        # the retiming is on
     want = None
     for _ in range(3):
         cuts = np.sort(rng.integers(0, len(y), 40))
-        live = LiveSynthesizer(synth, 2.0)
+        live = LiveSynthesizer(synth, 4.0)
         parts = [live.push(c) for c in np.split(y, cuts)] + [live.flush()]
         traj = join_trajectories(parts, synth.model.channel_names)
         if want is None:
@@ -129,7 +129,8 @@ def test_the_retiming_hold_comes_out_of_the_motion_lag():
     for lag in (0.25, 0.5, 1.0, 2.0, 4.0):
         label, motion, hold, shift = split_lag_aligned(lag, 30.0)
         assert (label, motion + hold) == split_lag(lag) and 0 <= shift <= 0.25
-    assert split_lag_aligned(4.0, 30.0)[3] == 0.25 and split_lag_aligned(0.25, 30.0)[3] == 0
+        assert hold <= motion                    # the decoder keeps half its lookahead or more
+    assert split_lag_aligned(4.0, 30.0)[3] == 0.25 and split_lag_aligned(1.0, 30.0)[3] == 0
 
 
 @pytest.mark.parametrize('lag_s', [0.25, 1.0])

@@ -74,7 +74,10 @@ def split_lag_aligned(lag_s: float, fps: float) -> tuple:
     holds samples back until the anchors that can bend them are final; that hold is taken
     out of :func:`split_lag`'s motion lag, so a returned sample still trails its speech by
     at most ``lag_s``. The search radius is the largest up to ``MAX_SHIFT_S`` whose hold
-    fits (in 5 ms steps); under one trajectory sample the retiming is off (radius 0).
+    takes at most half of the motion lag (in 5 ms steps): the HSMM decoder keeps at least
+    half its lookahead (with the whole of it, at lag 1 s, the decoder was left no lag and r
+    fell from 0.51 to 0.47 in bench_streaming). Under one trajectory sample the retiming is
+    off (radius 0).
 
     Returns
     -------
@@ -85,7 +88,7 @@ def split_lag_aligned(lag_s: float, fps: float) -> tuple:
     for shift in np.arange(MAX_SHIFT_S, 1.0 / fps - 1e-9, -0.005):
         h_m, h_p = hold_s(float(shift), fps)
         hold = int(np.ceil(max(h_m, h_p - (DELTA_FRAMES + labeller) * HOP_S) / HOP_S - 1e-9))
-        if hold <= motion:
+        if hold <= motion // 2:
             return labeller, motion - hold, hold, float(shift)
     return labeller, motion, 0, 0.0
 
