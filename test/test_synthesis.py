@@ -177,3 +177,15 @@ def test_block_wise_plan_is_the_whole_utterance_computation(zeggs):
     assert from_file.segments == whole.segments == segments
     assert np.array_equal(from_file.trajectory.positions, whole.trajectory.positions)
     assert from_file.audio_s == whole.audio_s == len(y) / sr
+
+
+@pytest.mark.parametrize('window', [1, 7, 100000])
+def test_bvh_written_in_windows_is_write_bvh(zeggs, tmp_path, window):
+    # issue 12: synthesize writes its BVH a window of frames at a time; the file must be
+    # write_bvh's byte for byte (real take: 75 joints, end sites, position channels)
+    from gesture_synth.outputs.files import write_bvh_in_windows
+    take = read_bvh(zeggs['bvh'])
+    take.frames = take.frames[:50]
+    write_bvh(take, tmp_path / 'whole.bvh')
+    write_bvh_in_windows(take, tmp_path / 'windows.bvh', window=window)
+    assert (tmp_path / 'windows.bvh').read_bytes() == (tmp_path / 'whole.bvh').read_bytes()

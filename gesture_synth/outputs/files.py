@@ -27,7 +27,7 @@ import numpy as np
 
 from gesture_synth.audio.io import audio_blocks, SpeechCheck
 from gesture_synth.synthesis.baseline import baseline_trajectory
-from gesture_synth.motion.bvh import parse_bvh, write_bvh
+from gesture_synth.motion.bvh import Bvh, format_bvh, parse_bvh
 from gesture_synth.errors import ModelFileError
 from gesture_synth.motion.arm import apply_arm_motion, ArmMotion
 from gesture_synth.atomic import atomic_outputs
@@ -84,8 +84,33 @@ def write_bvh_file(result: SynthesisResult, path) -> pathlib.Path:
     if not text:
         raise ModelFileError('The model has no skeleton to write BVH on; use --csv or --npz.')
     bvh = apply_arm_motion(parse_bvh(text, source='model skeleton'), to_arm_motion(result))
-    write_bvh(bvh, path)
+    write_bvh_in_windows(bvh, path)
     return pathlib.Path(path)
+
+
+#: Frames formatted at once by write_bvh_in_windows (about 2 MB of text with 42 channels).
+BVH_WINDOW_FRAMES = 4096
+
+
+def write_bvh_in_windows(bvh: Bvh, path, *, window: int = BVH_WINDOW_FRAMES) -> None:
+    """Write exactly :func:`~gesture_synth.motion.bvh.write_bvh`'s text, window by window.
+
+    ``format_bvh`` builds the whole text at once: the frames as Python floats (32 B a
+    value), their strings and the joined text, about 9x the frames' own float64 size
+    (0.65 GB for 2 h at 30 fps on the 42-channel skeleton). Here the hierarchy is printed
+    by format_bvh itself and the frame lines with its format (``repr`` of each value,
+    shortest exact), ``window`` frames at a time.
+    """
+    head = format_bvh(Bvh(bvh.joints, bvh.frame_time, bvh.frames[:0]))
+    tail = f'Frames: 0\nFrame Time: {bvh.frame_time!r}\n'
+    if not head.endswith(tail):
+        raise ModelFileError('The BVH hierarchy does not print as expected; cannot write it.')
+    head = head[:-len(tail)] + f'Frames: {bvh.n_frames}\nFrame Time: {bvh.frame_time!r}\n'
+    with open(path, 'w', encoding='utf-8', newline='\n') as f:
+        f.write(head)
+        for lo in range(0, bvh.n_frames, window):
+            rows = bvh.frames[lo:lo + window].tolist()
+            f.write('\n'.join(' '.join(map(repr, r)) for r in rows) + '\n')
 
 
 def write_csv_file(traj: Trajectory, path) -> pathlib.Path:
