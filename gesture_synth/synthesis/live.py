@@ -220,8 +220,7 @@ class LiveDecoder:
         self.motion_lag = int(decode_lag)
         hsmm = synth.model.hsmm
         self.decoder = IncrementalDecoder(hsmm, max(self.motion_lag, hsmm.d_max))
-        self.selector = CausalSelector(synth.model.pool, synth.candidates, alpha=synth.alpha,
-                                       beta=synth.beta)
+        self.selector = CausalSelector(synth.model.pool, synth.candidates, weights=synth)
         self.builder = synth.new_builder()
         keep = max(keep_s, self.decoder.lag_frames * HOP_S) + hsmm.d_max * HOP_S + 2.0
         self.rhythm = RhythmBuffer(ENVELOPE_RATE, keep)
@@ -431,8 +430,7 @@ def offline_twin(synth, audio: np.ndarray) -> tuple:
     segments, _ = synth.model.hsmm.decode(labels)
     envelope = rhythm_envelope(y, sr=WORKING_SR)
     requests = synth.phrase_requests(segments, envelope, len(y) / WORKING_SR)
-    selector = CausalSelector(synth.model.pool, synth.candidates, alpha=synth.alpha,
-                              beta=synth.beta)
+    selector = CausalSelector(synth.model.pool, synth.candidates, weights=synth)
     builder = synth.new_builder()
     parts = [builder.append(synth.scaled(synth.model.pool.phrase(selector.select(r))),
                             r.start_s, r.duration_s, r.label) for r in requests]
