@@ -31,6 +31,7 @@ from gesture_synth.audio import io as audio_io
 from gesture_synth.audio import prosody
 from gesture_synth.audio import rhythm
 from gesture_synth.audio.streaming import StreamingProsody
+from gesture_synth.synthesis.amplitude import check_amplitude
 from gesture_synth.synthesis.animation import TrajectoryBuilder
 from gesture_synth.synthesis.beat_alignment import align_strokes
 from gesture_synth.errors import ParameterError
@@ -115,10 +116,9 @@ class Synthesizer:
         if not (np.isfinite(lag_s) and lag_s > 0):
             raise ParameterError(f'lag_s = {lag_s!r} must be a positive number of seconds, '
                                  'e.g. 1.0.')
-        if not (np.isfinite(amplitude) and 0 <= amplitude <= 2):
-            raise ParameterError(f'amplitude = {amplitude!r} must lie in [0, 2].')
         self.model, self.lag_s = model, float(lag_s)
-        self.alpha, self.beta, self.amplitude = float(alpha), float(beta), float(amplitude)
+        self.alpha, self.beta = float(alpha), float(beta)
+        self.amplitude = check_amplitude(amplitude)
         self.rest_in_pauses, self.align_beats = bool(rest_in_pauses), bool(align_beats)
         self.candidates = CandidateSets(model.pool, model.hsmm.n_states, model.hsmm.D)
         self._live = None
