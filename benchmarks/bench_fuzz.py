@@ -181,6 +181,7 @@ class Rig:
                 t.pubs[topic] = self.probe.create_publisher(msg_type, f'{t.ns}/{topic}', qos)
 
     def _subscriptions(self) -> None:
+        from rclpy.qos import QoSProfile
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Int32MultiArray
         from trajectory_msgs.msg import JointTrajectory
@@ -191,8 +192,10 @@ class Rig:
         def state(m):
             seen['states'].append((m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec,
                                    tuple(m.name), np.array(m.position)))
+        heard_all = QoSProfile(depth=1000, reliability=JOINT_STATE_QOS.reliability,
+                               history=JOINT_STATE_QOS.history)   # a slow probe drops less
         self.probe.create_subscription(JointState, f'{ns["player_node"]}/joint_states', state,
-                                       JOINT_STATE_QOS)
+                                       heard_all)
         self.probe.create_subscription(
             JointTrajectory, f'{ns["decoder_node"]}/gesture_trajectory', lambda m: seen[
                 'trajs'].append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec),
@@ -342,18 +345,27 @@ def joint_state_steps(rig: Rig) -> dict:
     """Count joint_states ticks stepping over the URDF velocity x tick, or out of limits.
 
     A tick's allowance is vmax x min(stamp gap, 1 / rate) (a late tick may not catch up),
-    as in test/test_ros_player.py; stamps that do not increase are counted apart.
+    as in test/test_ros_player.py, for two ticks heard one period apart. Under load the probe
+    does not hear every tick (a reliable KEEP_LAST queue overwrites): between two heard
+    ticks k periods apart the arm may have moved k allowances, which is counted apart
+    ('across unheard ticks', the bound vmax x stamp gap) since from outside it cannot be
+    told from a late tick that caught up. Stamps that do not increase are counted apart.
     """
     names = tuple(rig.limits)
     states = [s for s in rig.seen['states'] if s[1] == names]
     ns = np.array([s[0] for s in states], dtype=np.int64)
     pos = np.array([s[2] for s in states]).reshape(len(states), len(names))
     lo, hi, vmax = (np.array([rig.limits[n][i] for n in names]) for i in range(3))
-    dt = np.minimum(np.diff(ns) * 1e-9, 1.0 / RATE_HZ)[:, None]
-    ratio = np.abs(np.diff(pos, axis=0)) / (vmax * np.maximum(dt, 1e-9) + 1e-12)
-    over = np.abs(np.diff(pos, axis=0)) > vmax * (dt + 2e-9) + 1e-12
-    return {'ticks': len(states), 'over': int(over.any(axis=1).sum()),
-            'max_ratio': float(ratio.max()) if len(ratio) else 0.0,
+    gap = np.diff(ns)[:, None] * 1e-9
+    step = np.abs(np.diff(pos, axis=0))
+    consecutive = gap[:, 0] <= 1.5 / RATE_HZ
+    dt = np.minimum(gap, 1.0 / RATE_HZ)
+    ratio = step / (vmax * np.maximum(dt, 1e-9) + 1e-12)
+    over = (step > vmax * (dt + 2e-9) + 1e-12).any(axis=1)
+    across = (step > vmax * (gap + 2e-9) + 1e-12).any(axis=1)
+    return {'ticks': len(states), 'over': int(np.sum(over & consecutive)),
+            'max_ratio': float(ratio[consecutive].max()) if consecutive.any() else 0.0,
+            'gaps': int(np.sum(~consecutive)), 'over_gaps': int(np.sum(across & ~consecutive)),
             'repeated': int(np.sum(np.diff(ns) <= 0)),
             'out': int(np.sum((pos < lo - 1e-9) | (pos > hi + 1e-9)))}
 
@@ -439,7 +451,9 @@ def fuzz_table(rig: Rig, seconds: float) -> List[str]:
     """Return the Markdown table of the fuzz: per node, what was sent and what broke."""
     js, servo = joint_state_steps(rig), servo_goal_steps(rig)
     limit = {'player_node': f'{js["over"]} of {js["ticks"]} ticks (max {js["max_ratio"]:.2f}'
-                            f'x; {js["out"]} out of range, {js["repeated"]} stamps repeated)',
+                            f'x; {js["out"]} out of range, {js["repeated"]} stamps repeated; '
+                            f'{js["over_gaps"]} of {js["gaps"]} steps across unheard ticks '
+                            'over vmax x gap)',
              'dynamixel_node': f'{servo["over"]} of {servo["goals"]} goals (max '
                                f'{servo["max_ratio"]:.2f}x; {servo["out"]} out of range)'}
     total = sum(t.sent for t in rig.targets.values())

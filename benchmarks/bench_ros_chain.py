@@ -134,7 +134,7 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
             got['ticks'].clear()
             with spinning(ctx, source):
                 wait(lambda: _heard(got['labels']), soundfile.info(wav).duration + 30.0)
-            time.sleep(0.5)
+            time.sleep(3.0)                  # the tail's last chunk follows the stream's end
             source.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)
