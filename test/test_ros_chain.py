@@ -83,8 +83,11 @@ class Graph:
         from gesture_synth.nodes.prosody_node import PROSODY_QOS
         from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS, TRAJECTORY_QOS
         self.logs = logs
-        self.procs = [spawn_node('prosody_node', {'lag_s': LAG_S}, logs / 'prosody.log', NS),
-                      spawn_node('decoder_node', {'lag_s': LAG_S}, logs / 'decoder.log', NS),
+        # end_idle_s near lag_s: a loaded host's stalls must not split the stream in two
+        self.procs = [spawn_node('prosody_node', {'lag_s': LAG_S, 'end_idle_s': 0.8},
+                                 logs / 'prosody.log', NS),
+                      spawn_node('decoder_node', {'lag_s': LAG_S, 'end_idle_s': 0.9},
+                                 logs / 'decoder.log', NS),
                       spawn_node('player_node', {'urdf': URDF, 'publish_rate_hz': RATE_HZ,
                                                  'blend_s': BLEND_S}, logs / 'player.log', NS)]
         self.seen = {'states': [], 'labels': [], 'trajs': []}
@@ -173,11 +176,14 @@ def _check(seen: dict) -> None:
 def _check_steps(states, pos, vmax) -> None:
     """Check that stamps strictly increase and no tick steps over the URDF velocity limit.
 
-    A tick's allowance is vmax x min(stamp gap, one period): a late tick may not catch up.
+    Between two received ticks the allowance is vmax x their stamp gap: the probe of a
+    loaded host misses ticks, and across k missed ticks the player may move k allowed steps.
+    That a late tick does not catch up (one tick's step at most) is test_playback's, on a
+    simulated clock where every tick is seen.
     """
     ns = np.array([m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec for m in states])
     assert np.all(np.diff(ns) > 0)
-    dt = np.minimum(np.diff(ns) * 1e-9, 1.0 / RATE_HZ)[:, None]
+    dt = (np.diff(ns) * 1e-9)[:, None]
     over = np.abs(np.diff(pos, axis=0)) > vmax * (dt + 2e-9) + 1e-12
     assert not over.any(), f'{over.any(axis=1).sum()} of {len(states)} ticks too fast'
 

@@ -94,7 +94,9 @@ def _steps_within_velocity(states, names, limits, period):
     ns = np.array([m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec for m in states])
     assert np.all(np.diff(ns) > 0)                                 # strictly increasing
     vmax = np.array([limits[n][2] for n in names])
-    dt = np.minimum(np.diff(ns) * 1e-9, period)[:, None]           # (exact: integer ns)
+    # vmax x the stamp gap: ticks the probe missed each allowed one step (the one-tick cap
+    # of a late tick is test_playback's, on a simulated clock)
+    dt = np.maximum(np.diff(ns) * 1e-9, 0.0)[:, None]              # (exact: integer ns)
     return np.abs(np.diff(pos, axis=0)) <= vmax * (dt + 2e-9) + 1e-12
 
 
