@@ -18,14 +18,14 @@ Speech (espeak-ng, or the ZEGGS take if espeak-ng is missing) is repeated to eac
 and written as a 22.05 kHz int16 WAV (espeak-ng's own format, so synthesize resamples as
 for a real file); each command runs in a fresh process, whose peak RSS is read from
 ``wait4`` (what ``/usr/bin/time -v`` prints as "Maximum resident set size"). Target: 2 h of
-speech synthesized under 1 GB.
+speech synthesized, and exported as a bag, under 1 GB each.
 
 Usage::
 
     .venv/bin/python benchmarks/bench_long_input.py [--quick]
 
 ``--quick`` (CI smoke run, under a minute): 1 and 5 min for synthesize, 1 min for
-export-bag; full: 5, 30 and 120 min for synthesize, 5 and 30 min for export-bag.
+export-bag; full: 5, 30 and 120 min for synthesize and for export-bag.
 """
 
 import argparse
@@ -47,7 +47,7 @@ TEXT = ('The quick brown fox jumps over the lazy dog. Yesterday I went to the ma
         'with me tomorrow? We could take the train and see the old castle by the river.')
 #: Rate of the long WAV files [Hz].
 RATE = 22050
-#: Peak RSS that 2 h of synthesize must stay under [MB] (issue 12).
+#: Peak RSS that 2 h of synthesize or export-bag must stay under [MB] (issue 12).
 TARGET_MB = 1000
 
 
@@ -99,7 +99,7 @@ def run(quick: bool) -> str:
     """Return the Markdown table of peak RSS and time against input length."""
     plan = ([('synthesize', 1), ('synthesize', 5), ('export-bag', 1)] if quick else
             [('synthesize', 5), ('synthesize', 30), ('synthesize', 120),
-             ('export-bag', 5), ('export-bag', 30)])
+             ('export-bag', 5), ('export-bag', 30), ('export-bag', 120)])
     rows = ['| command | speech [min] | peak RSS [MB] | time [s] | growth [MB per h of speech] |',
             '|---|---|---|---|---|']
     with tempfile.TemporaryDirectory() as tmp:
@@ -119,7 +119,8 @@ def run(quick: bool) -> str:
                 shutil.rmtree(out)
             else:
                 out.unlink()
-    rows.append(f'\nTarget: 120 min of synthesize under {TARGET_MB} MB peak RSS.')
+    rows.append(f'\nTarget: 120 min of synthesize and of export-bag under {TARGET_MB} MB '
+                'peak RSS.')
     return '\n'.join(rows)
 
 

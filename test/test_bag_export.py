@@ -227,3 +227,53 @@ def test_long_bag_is_written_in_windows_in_time_order(model, tmp_path):
                     atol=1e-12)
     pcm = np.concatenate([m.audio.data for _, m in msgs['/audio']])
     assert_allclose(pcm_to_float(pcm.tobytes(), 'S16LE', 1), y, atol=1 / 32767)
+
+
+def raw_messages(path) -> list:
+    """Return every (topic, stamp, serialized bytes) of a bag, in the order written."""
+    with Reader(path) as reader:
+        return [(conn.topic, stamp, bytes(raw)) for conn, stamp, raw in reader.messages()]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('baseline', [False, True], ids=['hsmm', 'baseline'])
+def test_performance_read_in_blocks_writes_the_whole_array_bag(zeggs, tmp_path, baseline):
+    """export_performance plans with plan_file and takes /audio from the file block by block.
+
+    The bag equals the one of the whole-recording path (load_speech, Synthesizer.plan, the
+    samples as an array) message for message: same topics, stamps and bytes. The ZEGGS
+    take (69 s) spans two read blocks of audio_blocks.
+    """
+    from gesture_synth.audio.io import load_speech
+    from gesture_synth.outputs.video import baseline_motion
+    from gesture_synth.robot.retarget import avatar_retargeter
+    from gesture_synth.synthesis.synthesizer import Synthesizer
+    retargeter, urdf = avatar_retargeter(None, None)
+    y, sr = load_speech(zeggs['wav'])
+    synth = Synthesizer.load(None)
+    traj = (baseline_motion(synth, len(y) / sr, 3) if baseline else
+            synth.plan(y, sr).trajectory)
+    bag_export.export_bag(tmp_path / 'whole', retargeter.apply(traj), (y, sr),
+                          urdf_path=str(urdf), start_ns=START)
+    duration = bag_export.export_performance(tmp_path / 'blocks', zeggs['wav'],
+                                             baseline=baseline, seed=3, start_ns=START)
+    assert duration == len(y) / sr
+    whole, blocks = raw_messages(tmp_path / 'whole'), raw_messages(tmp_path / 'blocks')
+    assert len(blocks) == len(whole)
+    assert blocks == whole
+
+
+def test_speech_file_audio_equals_its_samples(model, zeggs, tmp_path):
+    """A speech file as export_bag's audio: the /audio of load_audio's samples, counted."""
+    from gesture_synth.audio.io import load_audio
+    from test_render import speech_clip
+    wav = speech_clip(zeggs, tmp_path / 'clip.wav', 5.0, 7.5)
+    y, sr = load_audio(wav)
+    traj = wave_trajectory(model, 2.0)
+    bag_export.export_bag(tmp_path / 'a', traj, (y, sr), urdf_path=URDF, start_ns=START)
+    bag_export.export_bag(tmp_path / 'f', traj, wav, urdf_path=URDF, start_ns=START)
+    assert raw_messages(tmp_path / 'f') == raw_messages(tmp_path / 'a')
+    for wrong in (len(y) + 1, len(y) - 1):
+        with pytest.raises(ParameterError, match='changed while|more than'):
+            bag_export.export_bag(tmp_path / f'g{wrong}', traj, wav, urdf_path=URDF,
+                                  start_ns=START, n_samples=wrong)

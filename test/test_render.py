@@ -247,3 +247,37 @@ def test_render_command_compares_real_hsmm_and_baseline(zeggs, tmp_path):
     for k in range(3):  # every column shows a left arm
         column = img[:, k * 320:(k + 1) * 320]
         assert (column == avatar_frames.COLOURS['left']).all(axis=2).sum() > 20
+
+
+def test_performance_read_in_blocks_renders_as_the_whole_array(zeggs, tmp_path):
+    """A speech file rendered block by block: the tracks, sound and frames of the array.
+
+    performance_tracks plans with plan_file and hands the file on (not its samples): the
+    same trajectories and plan as load_speech + Synthesizer.plan, the same 16-bit sound
+    track, and the same frames, with the prosody plotted given or computed in blocks.
+    """
+    import soundfile
+    from gesture_synth.audio.io import load_speech
+    from gesture_synth.outputs.speech_source import FileSpeech
+    from gesture_synth.robot.retarget import avatar_retargeter
+    from gesture_synth.synthesis.synthesizer import Synthesizer
+    wav = speech_clip(zeggs, tmp_path / 'clip.wav', 5.0, 8.0)
+    y, sr = load_speech(wav)
+    retargeter, urdf = avatar_retargeter(None, None)
+    old_plan = Synthesizer.load(None).plan(y, sr)
+    tracks, sound, plan, _, _ = render.performance_tracks(wav)
+    assert isinstance(sound, FileSpeech) and sound.n_samples == len(y)
+    assert_allclose(plan.trajectory.positions, old_plan.trajectory.positions, rtol=0, atol=0)
+    old = retargeter.apply(old_plan.trajectory)
+    assert_allclose(tracks[0][1].positions, old.positions, rtol=0, atol=0)
+    render._write_wav(str(tmp_path / 'a.wav'), render.speech_source((y, sr), dtype=np.float32))
+    render._write_wav(str(tmp_path / 'f.wav'), sound)
+    assert (tmp_path / 'a.wav').read_bytes() == (tmp_path / 'f.wav').read_bytes()
+    assert_allclose(soundfile.read(str(tmp_path / 'f.wav'))[0], y, atol=1 / 32767)
+    for prosody in (plan.frames, None):
+        kw = dict(urdf=URDF, size=(320, 240), fps=10, prosody=prosody)
+        new = render.render_frames(tracks, sound, **kw)
+        for i, frame in enumerate(render.render_frames([('HSMM synthesis', old)], (y, sr), **kw)):
+            assert np.array_equal(next(new), frame), i
+            if i == 5:
+                break

@@ -37,11 +37,14 @@ import time
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from gesture_synth.audio import io as audio_io
 from gesture_synth.audio.io import float_to_pcm16
 from gesture_synth.errors import ParameterError
 from gesture_synth.robot.kinematics import forward_kinematics, load_urdf
 from gesture_synth.outputs.video import joint_matrix
 from gesture_synth.motion.trajectory import Trajectory
+from gesture_synth.outputs.speech_source import speech_source
+from gesture_synth.timing import WORKING_SR
 
 logger = logging.getLogger(__name__)
 
@@ -147,7 +150,7 @@ class _Messages:
             bitrate=int(sr) * 16, coding_format='wave')
 
 
-def _check(out_dir, trajectory, audio, rate_hz, chunk_s):
+def _check(out_dir, trajectory, audio, rate_hz, chunk_s, n_samples):
     out_dir = pathlib.Path(out_dir)
     if out_dir.exists():
         raise ParameterError(f'{out_dir} exists already; rosbag2 writes a new folder: remove '
@@ -158,16 +161,12 @@ def _check(out_dir, trajectory, audio, rate_hz, chunk_s):
         raise ParameterError(f'chunk_s={chunk_s!r} must be in [0.005, 1] s, e.g. 0.1.')
     if not isinstance(trajectory, Trajectory):
         raise ParameterError(f'trajectory must be a Trajectory, got {type(trajectory)}.')
-    y, sr = audio
-    y = np.asarray(y, dtype=np.float64)
-    if y.ndim != 1 or not len(y) or not int(sr) > 0:
-        raise ParameterError(f'audio must be (mono samples, rate); got shape {y.shape} at '
-                             f'{sr!r} Hz.')
-    return out_dir, y, int(sr)
+    return out_dir, speech_source(audio, n_samples)
 
 
 def export_bag(out_dir, trajectory: Trajectory, audio, *, urdf_path, rate_hz: float = 50.0,
-               chunk_s: float = 0.1, start_ns: int = None) -> pathlib.Path:
+               chunk_s: float = 0.1, start_ns: int = None,
+               n_samples: int = None) -> pathlib.Path:
     """Write a performance as a rosbag2 folder in MCAP storage.
 
     Parameters
@@ -177,8 +176,10 @@ def export_bag(out_dir, trajectory: Trajectory, audio, *, urdf_path, rate_hz: fl
     trajectory : Trajectory
         Joint angles in URDF joint names [rad] (``Retargeter.apply``); joints it lacks are
         held at 0, a trajectory shorter than the audio holds its last pose.
-    audio : (np.ndarray, int)
-        Mono speech samples [shape=(n,)] in [-1, 1] and their rate [Hz].
+    audio : (np.ndarray, int) or path
+        Mono speech samples [shape=(n,)] in [-1, 1] and their rate [Hz]; or a speech file,
+        read block by block at ``WORKING_SR`` as :func:`audio_io.audio_blocks` reads it
+        (the samples of ``load_audio``, never held whole: for inputs of any length).
     urdf_path : str
         The robot's URDF (its text goes to /robot_description, its FK to /tf).
     rate_hz : float
@@ -187,6 +188,9 @@ def export_bag(out_dir, trajectory: Trajectory, audio, *, urdf_path, rate_hz: fl
         Length of one /audio message [s].
     start_ns : int, optional
         Bag time of the speech's first sample [ns since the epoch]; default now.
+    n_samples : int, optional
+        For a speech file: its length at ``WORKING_SR`` if known (``Plan.audio_s`` times
+        ``WORKING_SR``); default: counted by a first read of the file.
 
     Returns
     -------
@@ -194,13 +198,14 @@ def export_bag(out_dir, trajectory: Trajectory, audio, *, urdf_path, rate_hz: fl
         The bag folder.
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
-    out_dir, y, sr = _check(out_dir, trajectory, audio, rate_hz, chunk_s)
+    out_dir, speech = _check(out_dir, trajectory, audio, rate_hz, chunk_s, n_samples)
+    sr = speech.sr
     model = load_urdf(urdf_path)
     text = str(urdf_path)
     urdf_text = text if text.lstrip().startswith('<') else pathlib.Path(text).read_text(
         encoding='utf-8')
     start = time.time_ns() if start_ns is None else int(start_ns)
-    duration_s = len(y) / sr
+    duration_s = speech.n_samples / sr
     n = max(1, int(round(duration_s * rate_hz)))
     times = np.arange(n) / float(rate_hz)
     q = joint_matrix(model, trajectory, times)
@@ -211,7 +216,7 @@ def export_bag(out_dir, trajectory: Trajectory, audio, *, urdf_path, rate_hz: fl
     moving = set(model.joint_names)
     fixed = [(j.parent, j.child, m[0]) for j, m in joint_transforms(model, q[:1])
              if j.name not in moving]
-    audio_ns, pcm_chunks = _audio_chunks(y, sr, chunk_s, start)
+    audio_ns, pcm_chunks = _audio_chunks(speech, chunk_s, start)
     count = 0
     with Writer(out_dir, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         conns = {topic: writer.add_connection(topic, msgtype, typestore=store,
@@ -226,28 +231,29 @@ def export_bag(out_dir, trajectory: Trajectory, audio, *, urdf_path, rate_hz: fl
             for t_ns, topic, msg in msgs:
                 writer.write(conns[topic], t_ns, store.serialize_cdr(msg, TOPICS[topic]))
             count += len(msgs)
+        if next(pcm_chunks, None) is not None:    # (a file's reader checks its count here)
+            raise ParameterError(f'the audio holds more than {speech.n_samples} samples.')
     logger.info('wrote %d messages over %.2f s to %s', count, duration_s, out_dir)
     return out_dir
 
 
-def _audio_chunks(y: np.ndarray, sr: int, chunk_s: float, start: int):
-    """Return the /audio chunks' stamps [ns] and a function giving chunk k as int16 PCM."""
+def _audio_chunks(speech, chunk_s: float, start: int):
+    """Return the /audio chunks' stamps [ns] and an iterator over them as int16 PCM."""
+    sr = speech.sr
     step = max(1, int(round(chunk_s * sr)))
     stamps = np.array([start + int(round(k * step / sr * 1e9))
-                       for k in range(math.ceil(len(y) / step))], dtype=np.int64)
-
-    def chunk(k: int) -> np.ndarray:
-        return float_to_pcm16(y[k * step:(k + 1) * step])
-    return stamps, chunk
+                       for k in range(math.ceil(speech.n_samples / step))], dtype=np.int64)
+    return stamps, (float_to_pcm16(c) for c in speech.chunks(step))
 
 
 def _windows(first: list, ns: np.ndarray, audio_ns: np.ndarray, size: int, make, model, q,
-             vel, pcm_chunk, moving):
+             vel, pcm_chunks, moving):
     """Yield the time-ordered messages of consecutive windows of ``size`` joint samples.
 
     Each window holds every message stamped before its last joint sample's successor, so
     windows follow each other in time and only one window's messages, transforms and
     forward kinematics are in memory at once (a 2 h bag built whole took over 7 GB).
+    ``pcm_chunks`` yields the /audio chunks in order, one per stamp of ``audio_ns``.
     """
     a = 0
     for lo in range(0, len(ns), size):
@@ -262,7 +268,7 @@ def _windows(first: list, ns: np.ndarray, audio_ns: np.ndarray, size: int, make,
                 msgs.append((t, '/tf', make.tf(t, [(j.parent, j.child, m[i - lo])
                                                    for j, m in dyn])))
         b = len(audio_ns) if hi == len(ns) else int(np.searchsorted(audio_ns, ns[hi]))
-        msgs += [(int(audio_ns[k]), '/audio', make.audio(int(audio_ns[k]), pcm_chunk(k)))
+        msgs += [(int(audio_ns[k]), '/audio', make.audio(int(audio_ns[k]), next(pcm_chunks)))
                  for k in range(a, b)]
         a = b
         msgs.sort(key=lambda m: m[0])
@@ -271,22 +277,31 @@ def _windows(first: list, ns: np.ndarray, audio_ns: np.ndarray, size: int, make,
 
 # -- a performance ----------------------------------------------------------------------
 def export_performance(folder, audio, *, model=None, urdf=None, retarget=None,
-                       rate_hz: float = 50.0, baseline: bool = False, seed: int = 0) -> float:
+                       rate_hz: float = 50.0, baseline: bool = False, seed: int = 0,
+                       start_ns: int = None) -> float:
     """Synthesize a speech file's motion (or the baseline's), retarget it, write the bag.
 
     ``model``, ``urdf``, ``retarget`` default to the shipped files; ``seed`` seeds the
-    baseline. Returns the speech's duration [s].
+    baseline; ``start_ns`` is the bag time of the first sample (default now). The speech
+    is read block by block, for the plan (:meth:`Synthesizer.plan_file`) and again for the
+    /audio messages, so a 2 h input is never held whole. Returns its duration [s].
     """
-    from gesture_synth.audio.io import load_speech
     from gesture_synth.outputs.video import baseline_motion
     from gesture_synth.robot.retarget import avatar_retargeter
     from gesture_synth.synthesis.synthesizer import Synthesizer
     retargeter, urdf = avatar_retargeter(urdf, retarget)
-    y, sr = load_speech(audio)
     synth = Synthesizer.load(model)
     if baseline:
-        traj = baseline_motion(synth, len(y) / sr, seed)
+        check = audio_io.SpeechCheck(WORKING_SR)    # load_speech's checks, block by block
+        for block in audio_io.audio_blocks(audio, sr=WORKING_SR):
+            check.push(block)
+        check.finish()
+        n_samples = check.n_samples
+        traj = baseline_motion(synth, n_samples / WORKING_SR, seed)
     else:
-        traj = synth.plan(y, sr).trajectory
-    export_bag(folder, retargeter.apply(traj), (y, sr), urdf_path=str(urdf), rate_hz=rate_hz)
-    return len(y) / sr
+        plan = synth.plan_file(audio)
+        n_samples, traj = int(round(plan.audio_s * WORKING_SR)), plan.trajectory
+        del plan                                    # its prosody frames and labels
+    export_bag(folder, retargeter.apply(traj), audio, urdf_path=str(urdf), rate_hz=rate_hz,
+               start_ns=start_ns, n_samples=n_samples)
+    return n_samples / WORKING_SR

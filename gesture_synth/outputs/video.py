@@ -41,6 +41,7 @@ from gesture_synth.errors import GestureSynthError, ParameterError
 from gesture_synth.outputs.drawing import arm_points, FrameRasterizer, joint_matrix
 from gesture_synth.robot.kinematics import load_urdf
 from gesture_synth.motion.trajectory import Trajectory
+from gesture_synth.outputs.speech_source import ArraySpeech, speech_source
 
 logger = logging.getLogger(__name__)
 
@@ -51,12 +52,9 @@ def _prepare(tracks, audio, urdf, fps, size, prosody, class_track, class_names):
         raise ParameterError('tracks is empty; give at least one (title, Trajectory).')
     if not (np.isfinite(fps) and 1 <= fps <= 120):
         raise ParameterError(f'fps={fps!r} must be in [1, 120], e.g. 30.')
-    y, sr = audio
-    y = np.asarray(y, dtype=np.float32)
-    if y.ndim != 1 or not len(y) or int(sr) <= 0:
-        raise ParameterError(f'audio must be (mono samples, rate); got shape {y.shape} at '
-                             f'{sr!r} Hz.')
-    duration_s = len(y) / float(sr)
+    speech = speech_source(audio, dtype=np.float32)
+    sr = speech.sr
+    duration_s = speech.n_samples / float(sr)
     if size is None:
         size = (min(1920, 640 * len(tracks)), 480)
     size = tuple(int(s) - int(s) % 2 for s in size)
@@ -65,8 +63,7 @@ def _prepare(tracks, audio, urdf, fps, size, prosody, class_track, class_names):
                              f'least ({64 * len(tracks)}, 120) pixels.')
     model = load_urdf(urdf)
     if prosody is None:
-        from gesture_synth.audio.prosody import extract_frames
-        prosody = extract_frames(y, sr=int(sr))
+        prosody = _prosody(speech)
     raster = FrameRasterizer(model, [t for t, _ in tracks], size, duration_s,
                              prosody=prosody, class_track=class_track,
                              class_names=class_names)
@@ -81,7 +78,18 @@ def _prepare(tracks, audio, urdf, fps, size, prosody, class_track, class_names):
         idx = np.clip(np.searchsorted(traj.times, times, side='right') - 1, 0,
                       max(len(traj) - 1, 0))
         labels.append(traj.labels[idx] if len(traj) else np.full(n_frames, -1))
-    return raster, times, points, np.stack(labels, axis=1), (y, int(sr))
+    return raster, times, points, np.stack(labels, axis=1), speech
+
+
+def _prosody(speech):
+    """Return the pitch and intensity frames of the speech (a file's block by block)."""
+    if isinstance(speech, ArraySpeech):
+        from gesture_synth.audio.prosody import extract_frames
+        return extract_frames(speech.y, sr=speech.sr)
+    from gesture_synth.audio.prosody import ProsodyFrames
+    from gesture_synth.audio.streaming import StreamingProsody
+    stream = StreamingProsody(sr=speech.sr)     # == extract_frames (decode_stream's use)
+    return ProsodyFrames.concatenate([stream.push(b) for b in speech.chunks(1 << 20)])
 
 
 def render_frames(tracks, audio, *, urdf, fps: float = 30.0, size=None, class_track=None,
@@ -104,9 +112,9 @@ def render_frames(tracks, audio, *, urdf, fps: float = 30.0, size=None, class_tr
 def render_still(tracks, audio, out_path, *, urdf, t_s: float = None, size=None,
                  class_track=None, prosody=None, class_names=None) -> pathlib.Path:
     """Write the frame at t_s (default: the middle of the speech) as a PNG and return its path."""
-    raster, times, points, labels, (y, sr) = _prepare(tracks, audio, urdf, 30.0, size, prosody,
-                                                      class_track, class_names)
-    t = 0.5 * len(y) / sr if t_s is None else float(t_s)
+    raster, times, points, labels, speech = _prepare(tracks, audio, urdf, 30.0, size, prosody,
+                                                     class_track, class_names)
+    t = 0.5 * speech.n_samples / speech.sr if t_s is None else float(t_s)
     model = raster.model
     arms = [{side: p[side][0] for side in p}
             for p in (arm_points(model, joint_matrix(model, traj, np.array([t])))
@@ -148,8 +156,10 @@ def render_video(tracks, audio, out_path, *, urdf, fps: float = 30.0, size=None,
         Title and joint angles in URDF joint names [rad] of each column (e.g. real motion,
         HSMM synthesis, baseline: the A/B setup of §6.5). Missing joints are held at 0;
         a track shorter than the audio holds its last pose.
-    audio : (np.ndarray, int)
-        Mono speech samples [shape=(n,)] in [-1, 1] and their rate [Hz].
+    audio : (np.ndarray, int), path or FileSpeech
+        Mono speech samples [shape=(n,)] in [-1, 1] and their rate [Hz]; or a speech file
+        (a path, or ``performance_tracks``' FileSpeech), read block by block at the
+        working rate for the sound track: any length.
     out_path : str or os.PathLike
         MP4 file to write.
     urdf : str or KinematicModel
@@ -173,20 +183,21 @@ def render_video(tracks, audio, out_path, *, urdf, fps: float = 30.0, size=None,
         out_path.
     """
     from tqdm import tqdm
-    raster, times, points, labels, (y, sr) = _prepare(tracks, audio, urdf, fps, size,
-                                                      prosody, class_track, class_names)
+    raster, times, points, labels, speech = _prepare(tracks, audio, urdf, fps, size,
+                                                     prosody, class_track, class_names)
+    sr = speech.sr
     exe = ffmpeg_exe()
     w, h = raster.layout.size
     out_path = pathlib.Path(out_path)
     with tempfile.TemporaryDirectory() as tmp:
         wav = os.path.join(tmp, 'speech.wav')
-        _write_wav(wav, y, sr)
+        _write_wav(wav, speech)
         cmd = [exe, '-y', '-hide_banner', '-loglevel', 'error',
                '-f', 'rawvideo', '-pix_fmt', 'rgb24', '-s', f'{w}x{h}', '-r', f'{fps:g}',
                '-i', 'pipe:0', '-i', wav, '-map', '0:v:0', '-map', '1:a:0',
                *_video_codec(exe), '-pix_fmt', 'yuv420p',
                '-c:a', 'aac', '-b:a', '128k', '-ar', str(sr if sr >= 32000 else 48000),
-               '-t', f'{len(y) / sr:.6f}', '-movflags', '+faststart', str(out_path)]
+               '-t', f'{speech.n_samples / sr:.6f}', '-movflags', '+faststart', str(out_path)]
         logger.info('rendering %d frames of %dx%d to %s', len(times), w, h, out_path)
         log_path = os.path.join(tmp, 'ffmpeg.log')
         with open(log_path, 'wb') as log, subprocess.Popen(
@@ -207,9 +218,12 @@ def render_video(tracks, audio, out_path, *, urdf, fps: float = 30.0, size=None,
     return out_path
 
 
-def _write_wav(path: str, y: np.ndarray, sr: int) -> None:
+def _write_wav(path: str, speech) -> None:
+    """Write the speech as 16-bit PCM, a block at a time (the samples of one write)."""
     import soundfile
-    soundfile.write(path, np.clip(y, -1.0, 1.0), sr, subtype='PCM_16')
+    with soundfile.SoundFile(path, 'w', speech.sr, 1, 'PCM_16') as f:
+        for block in speech.chunks(1 << 20):
+            f.write(np.clip(np.asarray(block, np.float32), -1.0, 1.0))
 
 
 # -- a performance ----------------------------------------------------------------------
@@ -238,27 +252,30 @@ def performance_tracks(audio, *, model=None, urdf=None, retarget=None, compare=N
     -------
     tracks : list of (str, Trajectory)
         In URDF joints: the HSMM synthesis, or real / HSMM / baseline with ``compare``.
-    audio : (np.ndarray, int)
+    audio : FileSpeech
+        The speech file, read block by block (``render_video`` and ``render_still`` take
+        it as their audio): never held whole.
     plan : synthesizer.Plan
     class_names : list of str
     urdf : pathlib.Path
     """
-    from gesture_synth.audio.io import load_speech
     from gesture_synth.robot.retarget import avatar_retargeter
     from gesture_synth.synthesis.synthesizer import Synthesizer
+    from gesture_synth.timing import WORKING_SR
     retargeter, urdf = avatar_retargeter(urdf, retarget)
-    y, sr = load_speech(audio)
     synth = Synthesizer.load(model)
-    plan = synth.plan(y, sr)
+    plan = synth.plan_file(audio)                  # read and analysed block by block
+    n_samples = int(round(plan.audio_s * WORKING_SR))
     tracks = [('HSMM synthesis', retargeter.apply(plan.trajectory))]
     if compare:
         from gesture_synth.motion.bvh import read_bvh
         from gesture_synth.motion.arm import arm_motion
         real = arm_motion(read_bvh(compare)).to_trajectory()
-        base = baseline_motion(synth, len(y) / sr, seed)
+        base = baseline_motion(synth, n_samples / WORKING_SR, seed)
         tracks = [('real motion', retargeter.apply(real)), tracks[0],
                   ('baseline', retargeter.apply(base))]
-    return tracks, (y, sr), plan, list(synth.model.class_names), urdf
+    sound = speech_source(audio, n_samples, dtype=np.float32)
+    return tracks, sound, plan, list(synth.model.class_names), urdf
 
 
 def render_performance(audio, video_path, *, still_path=None, still_time: float = None,
