@@ -300,7 +300,7 @@ def main(args=None) -> None:
     their end (bounded by ``shutdown_timeout_s``; further signals are ignored meanwhile, and
     SIGKILL leaves the servos' bus watchdog to stop them), then the process exits at once.
     """
-    init_with_python_signals(args)
+    init_with_python_signals(args, deadline=False)       # the safe stop runs to its end
     node = DynamixelArmNode()
     node.get_logger().info('dynamixel_arms: unconfigured; drive it with lifecycle '
                            'transitions (configure, activate)')

@@ -273,12 +273,21 @@ def _request_stop(signum, frame) -> None:
     whatever the main thread runs at that instant: inside rclpy's C++ conversion of a
     callback argument it became "Unable to convert call argument" and exit code 1, inside
     numba's compiler it left a broken cache and a player that hung. A flag is seen by the
-    loop within :data:`SPIN_POLL_S` of the callback that is running.
+    loop within :data:`SPIN_POLL_S` of the callback that is running; a callback that runs
+    longer (a loaded host) cannot hold the process: the signal also starts the exit
+    deadline, so the process ends within STOP_DEADLINE_S + SPIN_POLL_S of the first signal.
     """
+    if _DEADLINE_ON_SIGNAL and not STOP_REQUESTED.is_set():
+        _exit_by_deadline(0, STOP_DEADLINE_S + SPIN_POLL_S)   # whatever a callback is doing
     STOP_REQUESTED.set()
 
 
-def init_with_python_signals(args=None) -> None:
+#: Whether a signal also starts the exit deadline (False: dynamixel_arms, whose safe stop
+#: must run to its end).
+_DEADLINE_ON_SIGNAL = True
+
+
+def init_with_python_signals(args=None, *, deadline: bool = True) -> None:
     """``rclpy.init`` without rclpy's signal handlers: SIGINT and SIGTERM request a stop.
 
     rclpy's own handlers shut the context down from a thread of their own; under load a
@@ -287,6 +296,8 @@ def init_with_python_signals(args=None) -> None:
     traceback and exit code 1). Python's handlers run in the main thread, which
     :func:`spin_until_stopped` returns to at least every :data:`SPIN_POLL_S`.
     """
+    global _DEADLINE_ON_SIGNAL
+    _DEADLINE_ON_SIGNAL = bool(deadline)
     STOP_REQUESTED.clear()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -313,9 +324,9 @@ def spin_until_stopped(node, threads: int = 1) -> None:
         executor.shutdown(timeout_sec=0.0)
 
 
-def _exit_by_deadline(code: int) -> None:
-    """Make the process exit with ``code`` after STOP_DEADLINE_S, even if teardown hangs."""
-    timer = threading.Timer(STOP_DEADLINE_S, flush_and_exit, (code,))
+def _exit_by_deadline(code: int, after_s: float = STOP_DEADLINE_S) -> None:
+    """Make the process exit with ``code`` after ``after_s``, even if teardown hangs."""
+    timer = threading.Timer(after_s, flush_and_exit, (code,))
     timer.daemon = True
     timer.start()
 
