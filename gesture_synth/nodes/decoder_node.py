@@ -103,7 +103,6 @@ class DecoderNode(Node):
         else:
             self.feed = EnvelopeFeed(start_s, origin)
         self.live = LiveDecoder(self.synth, self.decode_lag, keep_s=self.lag_s)
-        self.out.selectors = [self.live.selector]
         self.out.next_phrase = frame
         self.stats['streams'] += 1
 

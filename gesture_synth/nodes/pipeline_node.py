@@ -83,7 +83,6 @@ class PipelineNode(Node):
             return
         if self.live is None:
             self.live = LiveSynthesizer(self.synth, self.budget_s)
-            self.out.selectors = [self.live.decoder.selector]
             self.out.next_phrase = 0
         self._emit(self.live.push(samples), start_s + self.lag_s)
 

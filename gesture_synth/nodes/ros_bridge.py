@@ -632,7 +632,6 @@ class GestureOutput:
         config = node.get_parameter('retarget_config').value or share_path(
             'config/retarget.yaml')
         self.retarget = Retargeter.from_yaml(config, urdf)
-        self.selectors = []                 # live selectors (see the property)
         self._traj_pub = node.create_publisher(JointTrajectory, 'gesture_trajectory',
                                                TRAJECTORY_QOS)
         self._phrase_pub = node.create_publisher(String, 'gesture_phrases', TRAJECTORY_QOS)
@@ -642,19 +641,8 @@ class GestureOutput:
         self.n_published = 0
         node.add_on_set_parameters_callback(self._on_parameters)
 
-    @property
-    def selectors(self) -> list:
-        """The live selectors; each reads alpha/beta from the synthesizer (their one home)."""
-        return self._selectors
-
-    @selectors.setter
-    def selectors(self, selectors: list) -> None:
-        self._selectors = list(selectors)
-        for sel in self._selectors:
-            sel.follow(self.synth)
-
     def _set_weights(self, alpha: float, beta: float, amplitude: float) -> None:
-        """Check alpha, beta, amplitude and give them to the synthesizer (selectors follow)."""
+        """Check alpha, beta, amplitude and give them to the synthesizer (their one home)."""
         from gesture_synth.synthesis.unit_selection import check_weights
         check_weights(alpha, beta)
         amplitude = check_amplitude(amplitude)
