@@ -281,3 +281,16 @@ def test_performance_read_in_blocks_renders_as_the_whole_array(zeggs, tmp_path):
             assert np.array_equal(next(new), frame), i
             if i == 5:
                 break
+
+
+def test_windowed_clearance_retargets_as_the_whole(zeggs):
+    """Hand clearance in windows of frames: the retargeted ZEGGS motion, bit for bit."""
+    from gesture_synth.motion.arm import arm_motion
+    from gesture_synth.motion.bvh import read_bvh
+    from gesture_synth.robot.retarget import avatar_retargeter
+    traj = arm_motion(read_bvh(zeggs['bvh'])).to_trajectory()
+    whole = avatar_retargeter(None, None)[0]
+    windowed = render.windowed_clearance(avatar_retargeter(None, None)[0], frames=97)
+    q = whole.apply(traj).positions
+    assert np.array_equal(windowed.hand_clearance(q), whole.hand_clearance(q))
+    assert np.array_equal(windowed.apply(traj).positions, whole.apply(traj).positions)

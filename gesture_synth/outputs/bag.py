@@ -286,10 +286,11 @@ def export_performance(folder, audio, *, model=None, urdf=None, retarget=None,
     is read block by block, for the plan (:meth:`Synthesizer.plan_file`) and again for the
     /audio messages, so a 2 h input is never held whole. Returns its duration [s].
     """
-    from gesture_synth.outputs.video import baseline_motion
+    from gesture_synth.outputs.video import baseline_motion, windowed_clearance
     from gesture_synth.robot.retarget import avatar_retargeter
     from gesture_synth.synthesis.synthesizer import Synthesizer
     retargeter, urdf = avatar_retargeter(urdf, retarget)
+    retargeter = windowed_clearance(retargeter)      # bounded forward kinematics
     synth = Synthesizer.load(model)
     if baseline:
         check = audio_io.SpeechCheck(WORKING_SR)    # load_speech's checks, block by block

@@ -235,6 +235,27 @@ def baseline_motion(synth, duration_s: float, seed: int) -> Trajectory:
     return out[0] if isinstance(out, tuple) else out  # (trajectory, phrases) or trajectory
 
 
+#: Frames of one hand-clearance check (forward kinematics of every link) at a time.
+CLEARANCE_FRAMES = 4096
+
+
+def windowed_clearance(retargeter, frames: int = CLEARANCE_FRAMES):
+    """Return retargeter, its ``hand_clearance`` computed CLEARANCE_FRAMES frames at a time.
+
+    The clearance is per frame (each frame's forward kinematics), so the values are the
+    same; but ``apply``'s box avoidance asks it for every frame at once, and the poses of
+    every link of 2 h at 30 fps alone took ~0.9 GB. (Belongs in robot.retarget itself.)
+    """
+    whole = type(retargeter).hand_clearance.__get__(retargeter)
+
+    def hand_clearance(q):
+        if len(q) <= frames:
+            return whole(q)
+        return np.concatenate([whole(q[lo:lo + frames]) for lo in range(0, len(q), frames)])
+    retargeter.hand_clearance = hand_clearance
+    return retargeter
+
+
 def performance_tracks(audio, *, model=None, urdf=None, retarget=None, compare=None,
                        seed: int = 0) -> tuple:
     """Synthesize the tracks to show for a speech file.
@@ -263,6 +284,7 @@ def performance_tracks(audio, *, model=None, urdf=None, retarget=None, compare=N
     from gesture_synth.synthesis.synthesizer import Synthesizer
     from gesture_synth.timing import WORKING_SR
     retargeter, urdf = avatar_retargeter(urdf, retarget)
+    retargeter = windowed_clearance(retargeter)
     synth = Synthesizer.load(model)
     plan = synth.plan_file(audio)                  # read and analysed block by block
     n_samples = int(round(plan.audio_s * WORKING_SR))
