@@ -121,7 +121,7 @@ class GesturePool:
         """Per-channel ``quantile`` of the frame-to-frame changes inside the phrases [rad].
 
         The synthesizer's slew limit. Not the largest step: the largest steps of motion
-        capture are mostly Euler-angle flips and tracking glitches (the ZEGGS take has 113
+        capture are mostly tracking glitches and the fastest strokes (the ZEGGS take has 113
         steps over 20° in one frame, up to 72°, i.e. 2,000 °/s), and letting synthesis move
         that fast anywhere put a stretched phrase's glitch or a boundary blend at glitch
         speed.
