@@ -19,6 +19,7 @@ one machine, and a running ROS graph, do not hear each other.
 """
 
 import contextlib
+import gc
 import os
 import pathlib
 import signal
@@ -53,7 +54,8 @@ def ros_context():
     try:
         yield ctx
     finally:
-        if ctx.ok():
+        gc.collect()        # entities nobody destroyed go while DDS still runs: collected
+        if ctx.ok():        # after the shutdown, an action client blocked in Fast DDS for good
             rclpy.shutdown(context=ctx)
 
 

@@ -63,11 +63,36 @@ def _key(stamp) -> tuple:
     return (stamp.sec, stamp.nanosec)
 
 
+def _probe_class():
+    from rclpy.node import Node
+
+    class Probe(Node):
+        """A node that destroys its action clients with itself.
+
+        rclpy's destroy_node leaves action clients (waitables) to the garbage collector; one
+        collected after its context's shutdown blocked for good inside Fast DDS (a later
+        test's import hung the whole run in CI).
+        """
+
+        def own(self, client):
+            self.__dict__.setdefault('_owned', []).append(client)
+            return client
+
+        def destroy_node(self):
+            for client in self.__dict__.pop('_owned', []):
+                client.destroy()
+            return super().destroy_node()
+    return Probe
+
+
+def _probe(name, *, context):
+    return _probe_class()(name, context=context)
+
+
 class Graph:
     """speech_gestures + player_node + a probe with an action client and recorders."""
 
     def __init__(self, ctx, **params):
-        import rclpy
         from rclpy.action import ActionClient
         from audio_common_msgs.msg import AudioDataStamped
         from sensor_msgs.msg import JointState
@@ -84,7 +109,7 @@ class Graph:
             Parameter(k, value=v) for k, v in defaults.items()])
         self.player = PlayerNode(context=ctx, parameter_overrides=[
             Parameter('urdf', value=str(URDF)), Parameter('publish_rate_hz', value=50.0)])
-        self.probe = rclpy.create_node('say_probe', context=ctx)
+        self.probe = _probe('say_probe', context=ctx)
         self.audio, self.trajectories, self.states, self.feedback = [], [], [], []
         self.probe.create_subscription(AudioDataStamped, 'audio', self.audio.append, AUDIO_QOS)
         self.probe.create_subscription(JointTrajectory, 'gesture_trajectory',
@@ -93,7 +118,7 @@ class Graph:
                                        JOINT_STATE_QOS)
         self.text_pub = self.probe.create_publisher(String, 'say_text', TRAJECTORY_QOS)
         self.cancel_pub = self.probe.create_publisher(Empty, 'say_cancel', TRAJECTORY_QOS)
-        self.client = ActionClient(self.probe, Say, 'say')
+        self.client = self.probe.own(ActionClient(self.probe, Say, 'say'))
         self.nodes = (self.say, self.player, self.probe)
 
     def send(self, spin, text='', **fields):
