@@ -325,8 +325,13 @@ def spin_until_stopped(node, threads: int = 1) -> None:
 
 
 def _exit_by_deadline(code: int, after_s: float = STOP_DEADLINE_S) -> None:
-    """Make the process exit with ``code`` after ``after_s``, even if teardown hangs."""
-    timer = threading.Timer(after_s, flush_and_exit, (code,))
+    """Make the process exit with ``code`` after ``after_s``, even if teardown hangs.
+
+    The timer thread exits without flushing: flushing takes the stdio locks that the main
+    thread may hold at that instant (rcutils printing a log line), and a deadline that can
+    deadlock is none (1 stop in 100 hung so in test_ros_stop).
+    """
+    timer = threading.Timer(after_s, os._exit, (code,))
     timer.daemon = True
     timer.start()
 
