@@ -21,10 +21,8 @@ from gesture_synth.model.clustering import ParallelBranchHMM
 from gesture_synth.errors import ParameterError
 from gesture_synth.model.hsmm import HSMM
 from gesture_synth.model.model_selection import (choose_emission_weight, choose_gesture_classes,
-                                                 decoded_phrase_count, first_populated,
-                                                 MIN_CLASS_PHRASES, smallest_class, split_takes,
-                                                 WEIGHT_GRID, with_weight)
-from gesture_synth.model.training import cluster, fit_unsupervised, TrainingSettings
+                                                 decoded_phrase_count, split_takes, WEIGHT_GRID,
+                                                 with_weight)
 
 
 def sampled(rng, n_utt=6, n_seg=12):
@@ -70,17 +68,14 @@ def test_split_holds_out_the_end_of_every_take():
     np.testing.assert_array_equal(score[:4, 0], [8, 9, 10, 11])
 
 
-MEANS = np.array([[0, 0], [3, 3], [-3, 3], [3, -3], [-3, -3], [6, 0]], dtype=float)
-
-
-def phrases(rng, kinds) -> np.ndarray:
-    """Features of phrases of well separated kinds, each a 2-state left-to-right pattern."""
-    return np.concatenate([MEANS[2 * kind + state] + 0.3 * rng.standard_normal((10, 2))
-                           for kind in kinds for state in range(2)])
-
-
 def test_class_count_of_data_with_three_kinds_of_motion(rng):
-    x = phrases(rng, rng.integers(0, 3, 60))
+    # three well separated kinds of phrase, each a 2-state left-to-right pattern
+    means = np.array([[0, 0], [3, 3], [-3, 3], [3, -3], [-3, -3], [6, 0]], dtype=float)
+    parts = []
+    for kind in rng.integers(0, 3, 60):
+        for state in range(2):
+            parts.append(means[2 * kind + state] + 0.3 * rng.standard_normal((10, 2)))
+    x = np.concatenate(parts)
     scores = {}
     got = choose_gesture_classes(x, [len(x)], n_states=2, n_iter=8, seed=0, grid=(1, 3),
                                  progress=scores.__setitem__)
@@ -91,39 +86,3 @@ def test_class_count_of_data_with_three_kinds_of_motion(rng):
     assert scores[3] == pytest.approx(ll / len(score))
     with pytest.raises(ParameterError, match='too few'):
         choose_gesture_classes(x[:10], [10], n_states=2, n_iter=2, seed=0, grid=(40,))
-
-
-def test_smallest_class_counts_phrases_over_all_takes():
-    takes = [[(0, 0, 5), (1, 5, 3), (0, 8, 2)], [(2, 0, 4), (0, 4, 4)]]
-    assert smallest_class(takes, 3) == 1          # class 1 and class 2 have one phrase each
-    assert smallest_class(takes, 4) == 0          # class 3 has none
-    assert smallest_class([[(0, 0, 5), (1, 5, 5)], [(1, 0, 3), (0, 3, 1)]], 2) == 2
-
-
-def test_classes_with_too_few_phrases_are_not_kept():
-    # 9 phrases of 3 kinds: 12 classes leave some class with too few phrases, 5 do not
-    x = phrases(np.random.default_rng(0), np.tile(np.arange(3), 3))
-    settings = TrainingSettings(mode='unsupervised', gesture_states=2, n_iter=8)
-    sizes = {m: smallest_class(cluster(x, [len(x)], settings, m)[1], m) for m in (12, 5, 3)}
-    assert sizes[12] < MIN_CLASS_PHRASES <= sizes[5]         # what the data was built for
-    fitted = []
-
-    def fit(m):
-        fitted.append(m)
-        return cluster(x, [len(x)], settings, m)
-
-    hmm, segments = first_populated([12, 5, 3], fit)
-    assert fitted == [12, 5] and hmm.n_branches_ == 5      # 3 is never fitted
-    assert smallest_class(segments, 5) == sizes[5]
-    # none good enough: the candidate whose smallest class is largest
-    hmm, _ = first_populated([12], fit)
-    assert hmm.n_branches_ == 12
-    with pytest.raises(ParameterError, match='candidate'):
-        first_populated([], fit)
-
-
-def test_unsupervised_training_keeps_classes_populated(rng):
-    x = phrases(rng, rng.integers(0, 3, 30))
-    settings = TrainingSettings(mode='unsupervised', gesture_states=2, n_iter=8)
-    hmm, segments = fit_unsupervised(x, [len(x)], settings, grid=(3, 12))
-    assert smallest_class(segments, hmm.n_branches_) >= MIN_CLASS_PHRASES

@@ -43,8 +43,6 @@ from gesture_synth.errors import DecodingError, ParameterError
 logger = logging.getLogger(__name__)
 
 _TOL = 1e-6
-#: Fewest phrases a class's own durations fit its gamma prior from (fewer: all classes').
-MIN_OWN_DURATIONS = 2
 
 
 def _as_pmf(x, name: str, ndim: int, allow_zero_rows: bool = False) -> np.ndarray:
@@ -439,7 +437,7 @@ def _smooth_durations(h: np.ndarray, alpha: float, bandwidth: float) -> np.ndarr
     pooled = h.sum(axis=0)
     out = np.empty_like(h)
     for j in range(m):
-        src = h[j] if h[j].sum() >= MIN_OWN_DURATIONS else pooled
+        src = h[j] if h[j].sum() >= 2 else pooled
         if src.sum() > 0:
             mean = float((src * n).sum() / src.sum())
             var = float((src * (n - mean) ** 2).sum() / src.sum())

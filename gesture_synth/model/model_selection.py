@@ -19,14 +19,7 @@ suits hours of motion; on a minute of it the clustering leaves one or two phrase
 so the HSMM counts a duration pmf from one phrase and unit selection has one candidate to
 stretch (on a 46 s ZEGGS fold: 57 phrases over 40 classes, stretched 0.26–3.9×). M_g is the
 candidate with the highest held-out log-likelihood per frame of the gesture clusterer,
-fitted on the first two thirds of every take and scored on the last third, among the
-candidates whose clustering of all the motion gives every class at least
-:data:`MIN_CLASS_PHRASES` (2) phrases: a class of one phrase has no duration pmf (eq. 16) of
-its own (``HSMM.estimate`` gives it the gamma of all classes' durations) and gives unit
-selection (§5) no choice: every phrase decoded in it replays that one recording. On a 46 s
-ZEGGS fold the likeliest M_g = 5 left a class of one phrase, a burst of tracking glitches
-(mean kinetic energy 235 rad²/s² against the pool's median 10), chosen for 3 of 14
-held-out phrases: it alone made the fold's motion 4.4× as energetic as the speaker's.
+fitted on the first two thirds of every take and scored on the last third.
 
 **Emission weight w** (eq. 17). Eq. 17 multiplies one emission probability per 25 ms frame,
 but consecutive prosody labels are strongly correlated, so the frames' evidence is counted
@@ -45,21 +38,14 @@ phrases as often as the speaker made them. N_decoded grows with w (more weight o
 means more label-driven boundaries), so the search is a bisection over a log-spaced grid.
 """
 
-import logging
-
 import numpy as np
 
 from gesture_synth.model.clustering import ParallelBranchHMM
 from gesture_synth.errors import ParameterError
-from gesture_synth.model.hsmm import HSMM, MIN_OWN_DURATIONS
-
-log = logging.getLogger(__name__)
+from gesture_synth.model.hsmm import HSMM
 
 #: Candidate numbers of gesture classes, up to the paper's 40.
 CLASS_GRID = (3, 5, 8, 12, 20, 40)
-#: Fewest phrases a gesture class may have for a candidate M_g to be kept: as many as its
-#: duration pmf needs to be its own (fewer, and ``HSMM.estimate`` fits all classes' gamma).
-MIN_CLASS_PHRASES = MIN_OWN_DURATIONS
 #: Fraction of every take the class-count fit is scored on (its last part).
 HELD_OUT_FRACTION = 1.0 / 3.0
 
@@ -144,9 +130,9 @@ def split_takes(x: np.ndarray, lengths, held_out: float = HELD_OUT_FRACTION) -> 
             [len(b) for b in score])
 
 
-def rank_gesture_classes(x: np.ndarray, lengths, *, n_states: int, n_iter: int, seed: int,
-                         grid=CLASS_GRID, progress=None) -> list:
-    """Return the candidate class counts, best held-out likelihood per frame first.
+def choose_gesture_classes(x: np.ndarray, lengths, *, n_states: int, n_iter: int, seed: int,
+                           grid=CLASS_GRID, progress=None) -> int:
+    """Return the number of gesture classes with the best held-out likelihood per frame.
 
     Parameters
     ----------
@@ -163,7 +149,7 @@ def rank_gesture_classes(x: np.ndarray, lengths, *, n_states: int, n_iter: int, 
         Called with each (M_g, held-out log-likelihood per frame) as it is scored.
     """
     x_fit, len_fit, x_score, len_score = split_takes(x, lengths)
-    scored = []
+    best, best_ll = None, -np.inf
     for m in grid:
         if m * n_states > len(x_fit):
             continue
@@ -172,58 +158,9 @@ def rank_gesture_classes(x: np.ndarray, lengths, *, n_states: int, n_iter: int, 
         ll = hmm.score(x_score, lengths=len_score) / len(x_score)
         if progress is not None:
             progress(m, ll)
-        scored.append((ll, int(m)))
-    if not scored:
+        if ll > best_ll:
+            best, best_ll = int(m), ll
+    if best is None:
         raise ParameterError(f'{len(x_fit)} frames of motion are too few for any of '
                              f'{list(grid)} gesture classes; record more motion.')
-    return [m for _, m in sorted(scored, key=lambda s: -s[0])]
-
-
-def choose_gesture_classes(x: np.ndarray, lengths, **kwargs) -> int:
-    """Return the number of gesture classes with the best held-out likelihood per frame.
-
-    Takes the arguments of :func:`rank_gesture_classes`.
-    """
-    return rank_gesture_classes(x, lengths, **kwargs)[0]
-
-
-def smallest_class(segments: list, n_classes: int) -> int:
-    """Return how many phrases the least populated of ``n_classes`` classes has.
-
-    ``segments`` holds one list of (class, start, length) phrases per take.
-    """
-    labels = np.array([seg[0] for take in segments for seg in take], dtype=int)
-    return int(np.bincount(labels, minlength=n_classes)[:n_classes].min())
-
-
-def first_populated(candidates, fit, *, n_min: int = MIN_CLASS_PHRASES) -> tuple:
-    """Fit class counts in order until every class gets ``n_min`` phrases.
-
-    Parameters
-    ----------
-    candidates : sequence of int
-        Class counts, best first (:func:`rank_gesture_classes`).
-    fit : callable
-        ``fit(m)`` returns (model, phrases per take) for M_g = m.
-    n_min : int
-        Fewest phrases a class may have.
-
-    Returns
-    -------
-    (model, phrases per take)
-        Of the first candidate whose every class has ``n_min`` phrases; when none has, of
-        the candidate whose smallest class is largest (the earlier on a tie).
-    """
-    best = None
-    for m in candidates:
-        model, segments = fit(m)
-        smallest = smallest_class(segments, m)
-        if best is None or smallest > best[0]:
-            best = (smallest, model, segments)
-        if smallest >= n_min:
-            break
-        log.info('M_g = %d leaves a class with %d phrase(s); trying the next candidate',
-                 m, smallest)
-    if best is None:
-        raise ParameterError('No candidate number of gesture classes to fit.')
-    return best[1], best[2]
+    return best

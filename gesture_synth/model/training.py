@@ -41,8 +41,7 @@ from gesture_synth.model.clustering import (GESTURE_STATES, ParallelBranchHMM, P
 from gesture_synth.errors import MotionError, ParameterError
 from gesture_synth.model.gesture_model import GestureModel
 from gesture_synth.model.hsmm import HSMM
-from gesture_synth.model.model_selection import (choose_emission_weight, CLASS_GRID,
-                                                 first_populated, rank_gesture_classes,
+from gesture_synth.model.model_selection import (choose_emission_weight, choose_gesture_classes,
                                                  with_weight)
 from gesture_synth.motion.arm import arm_motion, ArmMotion, DEFAULT_ARM_JOINTS, gesture_features
 from gesture_synth.model.pool import GesturePool
@@ -256,62 +255,33 @@ def fit_gestures(takes: list, settings: TrainingSettings) -> tuple:
     x = np.concatenate([t.gesture_x for t in takes])
     lengths = [len(t.gesture_x) for t in takes]
     if settings.mode == 'semi':
-        hmm = fit_seeded(takes, x, lengths, settings)
-        return hmm, list(hmm.branch_names_), phrases_of(hmm, x, lengths, settings)
-    hmm, segments = fit_unsupervised(x, lengths, settings)
-    return hmm, [f'g{k}' for k in range(hmm.n_branches_)], segments
-
-
-def fit_seeded(takes: list, x: np.ndarray, lengths: list,
-               settings: TrainingSettings) -> ParallelBranchHMM:
-    """Cluster from the takes' labelled seed spans (§2.2.1)."""
-    seeds, offset = [], 0
-    for t in takes:
-        fps = t.motion.fps
-        seeds += [(label, offset + int(round(a * fps)), offset + int(round(b * fps)))
-                  for label, a, b in t.seeds]
-        offset += len(t.gesture_x)
-    if not seeds:
-        raise ParameterError('Semi-supervised training needs labelled seed spans '
-                             '(X.seeds.csv or X.TextGrid beside X.wav); pass --seeds or '
-                             'use --mode unsupervised.')
-    hmm = ParallelBranchHMM(2, settings.gesture_states, n_iter=settings.n_iter,
-                            random_state=settings.seed)
-    return hmm.fit_semi_supervised(x, seeds, lengths=lengths, drop_other=True)
-
-
-def phrases_of(hmm: ParallelBranchHMM, x: np.ndarray, lengths: list,
-               settings: TrainingSettings) -> list:
-    """Return the gesture phrases the clusterer finds in every take."""
+        seeds, offset = [], 0
+        for t in takes:
+            fps = t.motion.fps
+            seeds += [(label, offset + int(round(a * fps)), offset + int(round(b * fps)))
+                      for label, a, b in t.seeds]
+            offset += len(t.gesture_x)
+        if not seeds:
+            raise ParameterError('Semi-supervised training needs labelled seed spans '
+                                 '(X.seeds.csv or X.TextGrid beside X.wav); pass --seeds or '
+                                 'use --mode unsupervised.')
+        hmm = ParallelBranchHMM(2, settings.gesture_states, n_iter=settings.n_iter,
+                                random_state=settings.seed)
+        hmm.fit_semi_supervised(x, seeds, lengths=lengths, drop_other=True)
+        names = list(hmm.branch_names_)
+    else:
+        m = settings.gesture_branches or choose_gesture_classes(
+            x, lengths, n_states=settings.gesture_states, n_iter=settings.n_iter,
+            seed=settings.seed, progress=lambda m, ll: log.info(
+                'M_g = %d: held-out log-likelihood %.3f per frame', m, ll))
+        hmm = ParallelBranchHMM(m, settings.gesture_states, n_iter=settings.n_iter,
+                                random_state=settings.seed)
+        hmm.fit(x, lengths=lengths)
+        names = [f'g{k}' for k in range(m)]
     segments = hmm.predict_segments(x, lengths=lengths)
     if settings.merge_repeats:
         segments = [merge_repeats(s) for s in segments]
-    return segments
-
-
-def fit_unsupervised(x: np.ndarray, lengths: list, settings: TrainingSettings, *,
-                     grid=CLASS_GRID) -> tuple:
-    """Cluster without seeds (§2.2.2); return (model, phrases per take).
-
-    With ``gesture_branches`` unset, M_g is the likeliest candidate of ``grid`` on held-out
-    motion whose clustering gives every class at least ``MIN_CLASS_PHRASES`` phrases
-    (:func:`~gesture_synth.model.model_selection.first_populated`).
-    """
-    if settings.gesture_branches:
-        return cluster(x, lengths, settings, int(settings.gesture_branches))
-    ranked = rank_gesture_classes(
-        x, lengths, n_states=settings.gesture_states, n_iter=settings.n_iter,
-        seed=settings.seed, grid=grid, progress=lambda m, ll: log.info(
-            'M_g = %d: held-out log-likelihood %.3f per frame', m, ll))
-    return first_populated(ranked, lambda m: cluster(x, lengths, settings, m))
-
-
-def cluster(x: np.ndarray, lengths: list, settings: TrainingSettings, m: int) -> tuple:
-    """Fit M_g = ``m`` gesture classes to all the motion; return (model, phrases per take)."""
-    hmm = ParallelBranchHMM(m, settings.gesture_states, n_iter=settings.n_iter,
-                            random_state=settings.seed)
-    hmm.fit(x, lengths=lengths)
-    return hmm, phrases_of(hmm, x, lengths, settings)
+    return hmm, names, segments
 
 
 def merge_repeats(segments: list) -> list:
