@@ -25,6 +25,10 @@ and scored on the held-out speech (mean ± sd over folds):
   speaker, not retrained), synthesizing each held-out block;
 - baseline (§6.1) and real motion: the controls of the new-defaults run.
 
+Every trained configuration is trained :data:`TRAINING_SEEDS` times per fold (training seeds
+0, 1, …): on a minute of motion the seed alone moves a fold's scores as much as a model
+change does, so every cell is mean ± sd over folds × seeds, and a per-fold table of the
+new defaults (mean ± sd over the seeds) follows, with the issue's targets.
 A keyword that this version's Synthesizer does not take yet is skipped with a printed note.
 ``--quick`` (CI smoke run) synthesizes with the shipped model only: no training.
 The real take is read at run time (``GESTURE_SYNTH_ZEGGS``, default ``../shared/data/zeggs``);
@@ -49,6 +53,15 @@ ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS',
                                     REPO.parent / 'shared' / 'data' / 'zeggs'))
 TAKE = Recording(ZEGGS / '067_Speech_2_x_1_0.wav', ZEGGS / '067_Speech_2_x_1_0_30fps.bvh')
 K = 3
+#: Models trained per fold and configuration (training seeds 0..TRAINING_SEEDS-1).
+TRAINING_SEEDS = 5
+#: Per-fold scores of the new defaults: (score, heading, format, target in words).
+PER_FOLD = (('intensity_logke_r', 'r', '.2f', '≥ 0.25'),
+            ('r_minus_mismatched', 'r − best mismatched', '.2f', '≥ 0.1'),
+            ('pause_ke_ratio', 'KE pauses ÷ speech', '.2f', '≤ 0.35'),
+            ('ke_ratio', 'mean KE ÷ real', '.2f', '0.6–1.6'),
+            ('still_fraction', 'still', '.2f', '≤ max(0.15, 2 × real)'),
+            ('median_phrase_ratio', 'median phrase ÷ training', '.2f', '0.6–1.6'))
 
 #: name -> (training overrides, Synthesizer keyword arguments, use the shipped model)
 CONFIGURATIONS = {
@@ -102,7 +115,8 @@ def run(quick: bool) -> str:
         result = cross_validate([TAKE], K, training_overrides=overrides,
                                 synth_kwargs=accepted(synth_kwargs, name, notes),
                                 model=GestureModel.load(None) if shipped else None,
-                                n_shifts=1 if quick else 3, progress=False)
+                                n_shifts=1 if quick else 3, progress=False,
+                                training_seeds=1 if quick or shipped else TRAINING_SEEDS)
         timings[name] = time.perf_counter() - start
         rows.append((name, result, 'synthesis'))
         if controls is None or name == 'new defaults':
@@ -120,15 +134,18 @@ def run(quick: bool) -> str:
             cells += [cell(result, 'reversed', 'intensity_logke_r', '.2f'),
                       cell(result, 'other_fold', 'intensity_logke_r', '.2f')]
             n = int(np.sum(result.beats_mismatched()))
-            verdict = f'{"yes" if result.follows() else "no"} ({n}/{result.k} folds)'
+            verdict = (f'{"yes" if result.follows() else "no"} ({n}/{len(result.folds)} '
+                       f'{"folds" if result.n_seeds == 1 else "fold trainings"})')
         else:
             cells += ['', '']
             verdict = ''
         cells += [f'{result.mean_sd(method, s)[0] / real[s]:.2f}' if real[s] else '—'
                   for s in RATIO_SCORES]
         out.append(f'| {name} | ' + ' | '.join(cells + [verdict]) + ' |')
+    out += [''] + per_fold_table(controls[1])
     out.append('')
-    out.append(f'ZEGGS take {TAKE.wav.name}, {K}-fold contiguous cross-validation; baseline '
+    out.append(f'ZEGGS take {TAKE.wav.name}, {K}-fold contiguous cross-validation, '
+               f'{controls[1].n_seeds} training seed(s) per fold; baseline '
                f'and real motion from the {controls[0]} run. Seconds per configuration: '
                + ', '.join(f'{n} {t:.0f}' for n, t in timings.items()) + '.')
     if quick:
@@ -138,6 +155,38 @@ def run(quick: bool) -> str:
         if method == 'synthesis':
             out += [f'Note ({name}): {n}' for n in result.notes]
     return '\n'.join(out)
+
+
+def per_fold_values(result, score: str) -> np.ndarray:
+    """Return one per-fold score of the synthesis by fold and seed [shape=(k, seeds)]."""
+    if score == 'ke_ratio':
+        return result.fold_values('synthesis', 'mean_ke') / result.fold_values('real', 'mean_ke')
+    if score == 'r_minus_mismatched':
+        return result.fold_values('synthesis', 'intensity_logke_r') - np.fmax(
+            result.fold_values('reversed', 'intensity_logke_r'),
+            result.fold_values('other_fold', 'intensity_logke_r'))
+    return result.fold_values('synthesis', score)
+
+
+def per_fold_table(result) -> list:
+    """Markdown lines: the synthesis's per-fold scores (mean ± sd over seeds) and targets."""
+    head = ['fold'] + [label for _, label, _, _ in PER_FOLD]
+    lines = [f'Per fold, new defaults (mean ± sd over {result.n_seeds} training seeds; '
+             'real motion in brackets):', '',
+             '| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
+    values = {key: per_fold_values(result, key) for key, *_ in PER_FOLD}
+    for i in range(result.k):
+        cells = []
+        for key, _, fmt, _ in PER_FOLD:
+            v = values[key][i][np.isfinite(values[key][i])]
+            cell = (f'{v.mean():{fmt}} ± {v.std(ddof=1) if v.size > 1 else 0.0:{fmt}}'
+                    if v.size else '—')
+            if key in ('intensity_logke_r', 'pause_ke_ratio', 'still_fraction'):
+                cell += f' ({np.nanmean(result.fold_values("real", key)[i]):{fmt}})'
+            cells.append(cell)
+        lines.append(f'| {i + 1} | ' + ' | '.join(cells) + ' |')
+    lines.append('| target | ' + ' | '.join(t for *_, t in PER_FOLD) + ' |')
+    return lines
 
 
 if __name__ == '__main__':

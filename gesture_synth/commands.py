@@ -219,6 +219,9 @@ def args_evaluate(p) -> None:
                    help='K-fold cross-validation over the pairs laid end to end: train on '
                         'K-1 contiguous blocks (train\'s defaults), score the held-out one '
                         'beside its controls; with -m, synthesize with that model instead')
+    p.add_argument('--training-seeds', type=int, default=1, metavar='N',
+                   help='with --folds: train every fold N times (training seeds 0..N-1) and '
+                        'report each fold as mean ± sd over them')
     p.add_argument('--training', action='append', default=[], metavar='NAME=VALUE',
                    help='with --folds: a training setting to override, e.g. '
                         'emission_weight=1.0 (repeatable)')
@@ -268,9 +271,9 @@ def cmd_evaluate(args) -> int:
     from gesture_synth.synthesis.synthesizer import Synthesizer
     if args.folds is not None:
         return crossval(args)
-    if args.training or args.synth:
-        raise ParameterError('--training and --synth only apply with --folds K '
-                             '(evaluate --folds K DIR --synth NAME=VALUE).')
+    if args.training or args.synth or args.training_seeds != 1:
+        raise ParameterError('--training, --training-seeds and --synth only apply with '
+                             '--folds K (evaluate --folds K DIR --synth NAME=VALUE).')
     out = pathlib.Path(args.output)
     synth = Synthesizer.load(args.model, **weights_given(args))
     table = evaluate_held_out(synth, held_out_recordings(args), out, seed=args.seed,
@@ -293,7 +296,7 @@ def crossval(args) -> int:
     result = cross_validate(held_out_recordings(args), k,
                             training_overrides=parse_assignments(args.training, '--training'),
                             synth_kwargs=synth_kwargs, model=model, seed=args.seed,
-                            n_shifts=args.shifts)
+                            n_shifts=args.shifts, training_seeds=args.training_seeds)
     md, png = write_outputs(result, args.output)
     print(result.table())
     print(f'\nwritten: {md}, {png}, {md.with_suffix(".json")}, '

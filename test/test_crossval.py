@@ -111,6 +111,30 @@ def test_synthetic_crossval_has_every_control_and_says_yes_or_no(synthetic_cv):
     print(table)
 
 
+def test_training_seeds_train_every_fold_again_and_report_the_spread(small_corpus):
+    recs = find_recordings(small_corpus)
+    two = cross_validate(recs, 2, training_overrides=QUICK, n_shifts=1, progress=False,
+                         training_seeds=2)
+    one = cross_validate(recs, 2, training_overrides=QUICK, n_shifts=1, progress=False)
+    assert two.n_seeds == 2 and sorted((f.index, f.training_seed) for f in two.folds) == [
+        (0, 0), (0, 1), (1, 0), (1, 1)]
+    # seed 0 is the single-seed run, score for score; the real motion does not depend on it
+    for f in one.folds:
+        twin = next(g for g in two.folds if (g.index, g.training_seed) == (f.index, 0))
+        assert twin.scores['synthesis'] == f.scores['synthesis']
+    real = two.fold_values('real', 'mean_ke')
+    np.testing.assert_array_equal(real[:, 0], real[:, 1])
+    synth = two.fold_values('synthesis', 'mean_ke')
+    assert synth.shape == (2, 2) and not np.array_equal(synth[:, 0], synth[:, 1])
+    for i, (m, sd) in enumerate(two.fold_mean_sd('synthesis', 'mean_ke')):     # by hand
+        assert m == pytest.approx(np.mean(synth[i])) and sd == pytest.approx(np.std(synth[i],
+                                                                                    ddof=1))
+    table = two.table()
+    assert '/4 fold trainings (2 folds × 2 training seeds)' in table.splitlines()[0]
+    assert 'mean ± sd over 2 training seeds' in table
+    assert all('±' in line for line in table.splitlines() if line.startswith('| 1 | '))
+
+
 def test_evaluate_folds_command_writes_table_png_and_report(small_corpus, tmp_path, capsys):
     out = tmp_path / 'out'
     # -m: synthesize every fold with the shipped model (fast: no training)
@@ -130,6 +154,9 @@ def test_evaluate_folds_command_writes_table_png_and_report(small_corpus, tmp_pa
     (['--folds', '1'], 'at least 2'),
     (['--folds', '20'], 'K ≤ 13'),
     (['--training', 'n_iter=3'], 'only apply with --folds'),
+    (['--training-seeds', '2'], 'only apply with --folds'),
+    (['--folds', '2', '--training-seeds', '0'], 'whole number of models'),
+    (['--folds', '2', '--training-seeds', '2', '-m', str(SHIPPED_MODEL)], 'drop one'),
     (['--folds', '2', '--training', 'n_iters=3'], 'unknown training setting'),
     (['--folds', '2', '--synth', 'no_such_option=1', '-m', str(SHIPPED_MODEL)],
      'Synthesizer refuses'),

@@ -34,6 +34,13 @@ against the median training phrase, and the paper's own (:func:`gesture_synth.ev
 evaluate`). The rank of the matched synthesis's intensity–log KE correlation among the
 mismatched-audio syntheses (reversed and every other fold) says how often the speech itself
 is what the motion follows.
+
+Training is not deterministic in its outcome: the clusterings start from seeded random
+initialisations, and on one minute of motion the seed alone moves a fold's scores by as much
+as a model change does (ZEGGS, 5 seeds: fold 1's r 0.25–0.62, its mean KE 1.6–4.4 × the
+real motion's). ``training_seeds`` trains every fold that many times (TrainingSettings.seed
+0, 1, …) and reports each fold's scores as mean ± sd over them, so that a change is judged
+against the spread of training itself.
 """
 
 import copy
@@ -125,6 +132,7 @@ class FoldResult:
     rank: int
     n_mismatched: int
     training_median_phrase_s: float
+    training_seed: int = 0
 
 
 @dataclass
@@ -134,28 +142,36 @@ class CrossValResult:
     k: int
     folds: list
     notes: list = field(default_factory=list)
+    n_seeds: int = 1
 
     def values(self, method: str, score: str) -> np.ndarray:
-        """Return one score of one method, fold by fold [shape=(k,)]."""
+        """Return one score of one method for every trained fold [shape=(k × n_seeds,)]."""
         return np.array([f.scores[method].get(score, np.nan) for f in self.folds])
 
+    def fold_values(self, method: str, score: str) -> np.ndarray:
+        """Return one score of one method by fold and training seed [shape=(k, n_seeds)]."""
+        out = np.full((self.k, self.n_seeds), np.nan)
+        for f in self.folds:
+            out[f.index, f.training_seed] = f.scores[method].get(score, np.nan)
+        return out
+
+    def fold_mean_sd(self, method: str, score: str) -> list:
+        """Return (mean, sd) over the training seeds of one score, fold by fold."""
+        return [_mean_sd(v) for v in self.fold_values(method, score)]
+
     def mean_sd(self, method: str, score: str) -> tuple:
-        """Return the mean and the sample standard deviation over folds (NaN-aware)."""
-        v = self.values(method, score)
-        v = v[np.isfinite(v)]
-        if not v.size:
-            return float('nan'), float('nan')
-        return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
+        """Return the mean and the sample standard deviation over all trained folds."""
+        return _mean_sd(self.values(method, score))
 
     def beats_mismatched(self) -> np.ndarray:
-        """Return, per fold, whether the synthesis's key score beats both mismatched controls."""
+        """Return, per trained fold, whether the synthesis's key score beats both controls."""
         ours = self.values('synthesis', KEY_SCORE)
         others = np.maximum(self.values('reversed', KEY_SCORE),
                             self.values('other_fold', KEY_SCORE))
         return np.isfinite(ours) & (ours > np.where(np.isfinite(others), others, np.inf))
 
     def follows(self) -> bool:
-        """Return True when the synthesis beats both mismatched-audio controls in every fold."""
+        """Return True when the synthesis beats both mismatched controls in every training."""
         return bool(np.all(self.beats_mismatched()))
 
     def verdict(self) -> str:
@@ -166,8 +182,15 @@ class CrossValResult:
         n = int(np.sum(self.beats_mismatched()))
         return (f'follows the speech: {"yes" if self.follows() else "no"} — intensity–log KE '
                 f'r {fmt("synthesis")} vs reversed-audio {fmt("reversed")} and other-fold '
-                f'audio {fmt("other_fold")}, above both in {n}/{self.k} folds '
-                f'(real motion {fmt("real")}, baseline {fmt("baseline")})')
+                f'audio {fmt("other_fold")}, above both in {n}/{len(self.folds)} '
+                f'{self.trained_folds()} (real motion {fmt("real")}, baseline '
+                f'{fmt("baseline")})')
+
+    def trained_folds(self) -> str:
+        """Return what the trained folds are, in words ('folds' or 'fold trainings (…)')."""
+        if self.n_seeds == 1:
+            return 'folds'
+        return f'fold trainings ({self.k} folds × {self.n_seeds} training seeds)'
 
     def table(self) -> str:
         """Return the verdict line, then a Markdown table of mean ± sd per method."""
@@ -179,16 +202,20 @@ class CrossValResult:
                 continue
             lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
         ranks = ', '.join(f'{f.rank}/{f.n_mismatched + 1}' for f in self.folds)
+        each = 'fold' if self.n_seeds == 1 else 'training (fold by fold, seed by seed)'
         lines += ['', f'Rank of the synthesis\'s intensity–log KE r among the mismatched-audio '
-                  f'syntheses (1 = best), per fold: {ranks}.']
+                  f'syntheses (1 = best), per {each}: {ranks}.']
         labels = dict(TABLE_ROWS)
-        lines += ['', '| fold | held out [s] | score | '
+        spread = '' if self.n_seeds == 1 else f' (mean ± sd over {self.n_seeds} training seeds)'
+        lines += ['', f'Fold by fold{spread}:', '', '| fold | held out [s] | score | '
                   + ' | '.join(METHOD_NAMES[m] for m in METHODS) + ' |',
                   '|' + '---|' * (len(METHODS) + 3)]
-        for f in self.folds:
+        spans = {f.index: f.span_s for f in self.folds}
+        for i in range(self.k):
             for key in PER_FOLD_SCORES:
-                cells = ' | '.join(_cell(f.scores[m].get(key, np.nan)) for m in METHODS)
-                lines.append(f'| {f.index + 1} | {f.span_s[0]:.1f}–{f.span_s[1]:.1f} | '
+                stats = [self.fold_mean_sd(m, key)[i] for m in METHODS]
+                cells = ' | '.join(_cell(m, s if self.n_seeds > 1 else None) for m, s in stats)
+                lines.append(f'| {i + 1} | {spans[i][0]:.1f}–{spans[i][1]:.1f} | '
                              f'{labels[key]} | {cells} |')
         lines += [f'\nNote: {n}' for n in self.notes]
         return '\n'.join(lines)
@@ -197,13 +224,24 @@ class CrossValResult:
         """Return every fold's scores, JSON-ready (NaN as None)."""
         def clean(d):
             return {k: (float(v) if np.isfinite(v) else None) for k, v in d.items()}
-        return {'k': self.k, 'follows_the_speech': self.follows(), 'verdict': self.verdict(),
+        return {'k': self.k, 'training_seeds': self.n_seeds,
+                'follows_the_speech': self.follows(), 'verdict': self.verdict(),
                 'notes': list(self.notes),
-                'folds': [{'fold': f.index + 1, 'held_out_s': list(map(float, f.span_s)),
+                'folds': [{'fold': f.index + 1, 'training_seed': f.training_seed,
+                           'held_out_s': list(map(float, f.span_s)),
                            'rank': f.rank, 'n_mismatched': f.n_mismatched,
                            'training_median_phrase_s': f.training_median_phrase_s,
                            'scores': {m: clean(f.scores[m]) for m in METHODS}}
                           for f in self.folds]}
+
+
+def _mean_sd(v: np.ndarray) -> tuple:
+    """Return the mean and the sample standard deviation of the finite values."""
+    v = np.asarray(v, dtype=float)
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return float('nan'), float('nan')
+    return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
 
 
 def _cell(mean: float, sd: float = None) -> str:
@@ -383,7 +421,8 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
 
 def cross_validate(recordings: list, k: int, *, training_overrides: dict = None,
                    synth_kwargs: dict = None, model=None, seed: int = 0, n_shifts: int = 3,
-                   workdir=None, progress: bool = True) -> CrossValResult:
+                   training_seeds: int = 1, workdir=None,
+                   progress: bool = True) -> CrossValResult:
     """Run K-fold cross-validation of the synthesis with its controls.
 
     Parameters
@@ -404,6 +443,9 @@ def cross_validate(recordings: list, k: int, *, training_overrides: dict = None,
         Seed of the baseline, the shifts and the paper's chance controls.
     n_shifts : int
         Random shifts per chance control inside the paper's metrics.
+    training_seeds : int
+        Models trained per fold, with TrainingSettings.seed = s₀, s₀ + 1, … (s₀: the
+        overrides' ``seed``, else 0); 1 without training (``model`` given).
     workdir : path, optional
         Where the temporary WAV + BVH pieces go (default: the system's temporary folder).
     progress : bool
@@ -412,6 +454,7 @@ def cross_validate(recordings: list, k: int, *, training_overrides: dict = None,
     if not recordings:
         raise ParameterError('No recordings to cross-validate on.')
     k = check_folds(k)
+    n_seeds = check_training_seeds(training_seeds, model)
     synth_kwargs = check_synth_kwargs(synth_kwargs or {})
     overrides = dict(training_overrides or {})
     default_settings(recordings, **overrides).validate()      # fail before any work
@@ -428,20 +471,22 @@ def cross_validate(recordings: list, k: int, *, training_overrides: dict = None,
     offsets = np.concatenate([[0.0], np.cumsum([s.duration_s for s in sources])])
     held_audio = [np.concatenate([_piece_audio(sources[p.source], p) for p in held])
                   for held, _ in folds]
+    first_seed = int(overrides.get('seed', 0))
     results = []
     with tempfile.TemporaryDirectory(prefix='gesture_synth_cv_', dir=workdir) as tmp:
         tmp = pathlib.Path(tmp)
-        for i, (held, rest) in enumerate(tqdm(folds, desc='cross-validation', unit='fold',
-                                              disable=not progress)):
-            rng = np.random.default_rng([seed, i])
-            fold_dir = tmp / f'fold{i + 1}'
+        runs = [(i, s) for i in range(len(folds)) for s in range(n_seeds)]
+        for i, s in tqdm(runs, desc='cross-validation', unit='fold', disable=not progress):
+            held, rest = folds[i]
+            rng = np.random.default_rng([seed, i] if s == 0 else [seed, i, s])
+            fold_dir = tmp / f'fold{i + 1}_{s}'
             fold_dir.mkdir()
             train_recs = [_write_piece(sources[p.source], p, fold_dir / f'train{j}')
                           for j, p in enumerate(rest)]
             held_recs = [_write_piece(sources[p.source], p, fold_dir / f'test{j}')
                          for j, p in enumerate(held)]
             if model is None:
-                settings = default_settings(train_recs, **overrides)
+                settings = default_settings(train_recs, **dict(overrides, seed=first_seed + s))
                 fold_model, report = train(train_recs, settings, progress=False)
                 train_median = float(np.median(report.gesture_durations_s))
             else:
@@ -460,12 +505,12 @@ def cross_validate(recordings: list, k: int, *, training_overrides: dict = None,
             rank = 1 + int(sum(1 for v in mismatched if np.isfinite(v) and not v < ours))
             span = (offsets[held[0].source] + held[0].start_s,
                     offsets[held[-1].source] + held[-1].end_s)
-            results.append(FoldResult(i, span, scores, rank, len(mismatched), train_median))
+            results.append(FoldResult(i, span, scores, rank, len(mismatched), train_median, s))
             failed = [METHOD_NAMES[m] for m in METHODS if 'paper_metrics_failed' in scores[m]]
             if failed:
                 notes.append(f'fold {i + 1}: the paper\'s metrics failed (LinAlgError in '
                              f'metrics_correlation) for {", ".join(failed)}; left blank.')
-    return CrossValResult(int(k), results, notes)
+    return CrossValResult(int(k), results, notes, n_seeds)
 
 
 def _seeds_in(src: _Source, piece: Piece) -> bool:
@@ -504,6 +549,17 @@ def make_synthesizer(model, synth_kwargs: dict) -> Synthesizer:
 PLOT_SCORES = ('intensity_logke_r', 'pause_ke_ratio', 'still_fraction', 'median_phrase_ratio')
 
 
+def check_training_seeds(n, model=None) -> int:
+    """Return the number of training seeds per fold, or raise a one-line ParameterError."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ParameterError(f'--training-seeds {n!r}: give a whole number of models to train '
+                             'per fold, 1 or more (e.g. --training-seeds 5).')
+    if model is not None and n > 1:
+        raise ParameterError(f'--training-seeds {n} trains each fold {n} times, but -m gives '
+                             'a model to synthesize with instead of training; drop one.')
+    return int(n)
+
+
 def check_folds(k) -> int:
     """Return K as an int, or raise a one-line error when no cross-validation has K folds."""
     if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 2:
@@ -517,11 +573,12 @@ def write_outputs(result: CrossValResult, out) -> tuple:
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     md = out / 'crossval.md'
-    md.write_text(f'# Cross-validation ({result.k} folds)\n\n' + result.table() + '\n')
+    seeds = '' if result.n_seeds == 1 else f', {result.n_seeds} training seeds per fold'
+    md.write_text(f'# Cross-validation ({result.k} folds{seeds})\n\n' + result.table() + '\n')
     (out / 'crossval.json').write_text(json.dumps(result.to_dict(), indent=1) + '\n')
     labels = dict(TABLE_ROWS)
     rows = {labels[key]: {METHOD_NAMES[m]: result.mean_sd(m, key)[0] for m in METHODS}
             for key in PLOT_SCORES}
     png = bar_table(rows, out / 'crossval.png',
-                    title=f'{result.k}-fold cross-validation, mean over folds')
+                    title=f'{result.k}-fold cross-validation, mean over {result.trained_folds()}')
     return md, png
