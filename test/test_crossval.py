@@ -124,6 +124,7 @@ def test_training_seeds_train_every_fold_again_and_report_the_spread(small_corpu
         assert twin.scores['synthesis'] == f.scores['synthesis']
     real = two.fold_values('real', 'mean_ke')
     np.testing.assert_array_equal(real[:, 0], real[:, 1])
+    assert two.mean_sd('real', 'mean_ke') == pytest.approx(one.mean_sd('real', 'mean_ke'))
     synth = two.fold_values('synthesis', 'mean_ke')
     assert synth.shape == (2, 2) and not np.array_equal(synth[:, 0], synth[:, 1])
     for i, (m, sd) in enumerate(two.fold_mean_sd('synthesis', 'mean_ke')):     # by hand

@@ -160,8 +160,13 @@ class CrossValResult:
         return [_mean_sd(v) for v in self.fold_values(method, score)]
 
     def mean_sd(self, method: str, score: str) -> tuple:
-        """Return the mean and the sample standard deviation over all trained folds."""
-        return _mean_sd(self.values(method, score))
+        """Return the mean and the sample standard deviation over folds.
+
+        Each fold counts once, by its mean over the training seeds (their spread is in
+        :meth:`fold_mean_sd`), so that a score that does not depend on training (the real
+        motion's) has the same spread whatever the number of seeds.
+        """
+        return _mean_sd([m for m, _ in self.fold_mean_sd(method, score)])
 
     def beats_mismatched(self) -> np.ndarray:
         """Return, per trained fold, whether the synthesis's key score beats both controls."""
