@@ -21,6 +21,8 @@ and scored on the held-out speech (mean ± sd over folds):
 - paper-faithful: ``TrainingSettings(emission_weight=1.0)`` and
   ``Synthesizer(rest_in_pauses=False, align_beats=False)``: eq. 17 and §5 as written;
 - new defaults: the training and synthesis defaults of this version;
+- new defaults, live: the same models, the speech streamed in 25 ms chunks through the live
+  timing at the default lag (1 s), mismatched-audio controls streamed too;
 - shipped model: ``gesture_synth/data/default_model.npz`` as it is (trained on the synthetic
   speaker, not retrained), synthesizing each held-out block;
 - baseline (§6.1) and real motion: the controls of the new-defaults run.
@@ -63,12 +65,13 @@ PER_FOLD = (('intensity_logke_r', 'r', '.2f', '≥ 0.25'),
             ('still_fraction', 'still', '.2f', '≤ max(0.15, 2 × real)'),
             ('median_phrase_ratio', 'median phrase ÷ training', '.2f', '0.6–1.6'))
 
-#: name -> (training overrides, Synthesizer keyword arguments, use the shipped model)
+#: name -> (training overrides, Synthesizer keyword arguments, use the shipped model, timing)
 CONFIGURATIONS = {
     'paper-faithful': ({'emission_weight': 1.0},
-                       {'rest_in_pauses': False, 'align_beats': False}, False),
-    'new defaults': ({}, {}, False),
-    'shipped model': ({}, {}, True),
+                       {'rest_in_pauses': False, 'align_beats': False}, False, 'utterance'),
+    'new defaults': ({}, {}, False, 'utterance'),
+    'new defaults, live (lag 1 s)': ({}, {}, False, 'live'),
+    'shipped model': ({}, {}, True, 'utterance'),
 }
 #: (score, column heading, format)
 COLUMNS = (('intensity_logke_r', 'intensity–log KE r', '.2f'),
@@ -110,13 +113,14 @@ def run(quick: bool) -> str:
     notes, rows, timings = [], [], {}
     configs = {'shipped model': CONFIGURATIONS['shipped model']} if quick else CONFIGURATIONS
     controls = None
-    for name, (overrides, synth_kwargs, shipped) in configs.items():
+    for name, (overrides, synth_kwargs, shipped, timing) in configs.items():
         start = time.perf_counter()
         result = cross_validate([TAKE], K, training_overrides=overrides,
                                 synth_kwargs=accepted(synth_kwargs, name, notes),
                                 model=GestureModel.load(None) if shipped else None,
                                 n_shifts=1 if quick else 3, progress=False,
-                                training_seeds=1 if quick or shipped else TRAINING_SEEDS)
+                                training_seeds=1 if quick or shipped else TRAINING_SEEDS,
+                                timing=timing)
         timings[name] = time.perf_counter() - start
         rows.append((name, result, 'synthesis'))
         if controls is None or name == 'new defaults':

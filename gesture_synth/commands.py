@@ -222,6 +222,9 @@ def args_evaluate(p) -> None:
     p.add_argument('--training-seeds', type=int, default=1, metavar='N',
                    help='with --folds: train every fold N times (training seeds 0..N-1) and '
                         'report each fold as mean ± sd over them')
+    p.add_argument('--timing', choices=('utterance', 'live'), default='utterance',
+                   help='with --folds: synthesize each held-out piece whole (utterance) or '
+                        'stream it through the live timing with its lag (--synth lag_s=1.0)')
     p.add_argument('--training', action='append', default=[], metavar='NAME=VALUE',
                    help='with --folds: a training setting to override, e.g. '
                         'emission_weight=1.0 (repeatable)')
@@ -271,9 +274,9 @@ def cmd_evaluate(args) -> int:
     from gesture_synth.synthesis.synthesizer import Synthesizer
     if args.folds is not None:
         return crossval(args)
-    if args.training or args.synth or args.training_seeds != 1:
-        raise ParameterError('--training, --training-seeds and --synth only apply with '
-                             '--folds K (evaluate --folds K DIR --synth NAME=VALUE).')
+    if args.training or args.synth or args.training_seeds != 1 or args.timing != 'utterance':
+        raise ParameterError('--training, --training-seeds, --timing and --synth only apply '
+                             'with --folds K (evaluate --folds K DIR --synth NAME=VALUE).')
     out = pathlib.Path(args.output)
     synth = Synthesizer.load(args.model, **weights_given(args))
     table = evaluate_held_out(synth, held_out_recordings(args), out, seed=args.seed,
@@ -296,7 +299,8 @@ def crossval(args) -> int:
     result = cross_validate(held_out_recordings(args), k,
                             training_overrides=parse_assignments(args.training, '--training'),
                             synth_kwargs=synth_kwargs, model=model, seed=args.seed,
-                            n_shifts=args.shifts, training_seeds=args.training_seeds)
+                            n_shifts=args.shifts, training_seeds=args.training_seeds,
+                            timing=args.timing)
     md, png = write_outputs(result, args.output)
     print(result.table())
     print(f'\nwritten: {md}, {png}, {md.with_suffix(".json")}, '

@@ -23,6 +23,7 @@ from gesture_synth import cli
 from gesture_synth.commands import parse_assignments
 from gesture_synth.evaluation.crossval import cross_validate, METHOD_NAMES, METHODS, plan_folds
 from gesture_synth.errors import ParameterError
+from gesture_synth.model.gesture_model import GestureModel
 from gesture_synth.model.model_file import SHIPPED_MODEL
 from gesture_synth.model.training import default_settings, find_recordings, Recording
 
@@ -134,6 +135,19 @@ def test_training_seeds_train_every_fold_again_and_report_the_spread(small_corpu
     assert '/4 fold trainings (2 folds × 2 training seeds)' in table.splitlines()[0]
     assert 'mean ± sd over 2 training seeds' in table
     assert all('±' in line for line in table.splitlines() if line.startswith('| 1 | '))
+
+
+def test_live_timing_is_scored_beside_the_same_controls(small_corpus):
+    recs, model = find_recordings(small_corpus), GestureModel.load(SHIPPED_MODEL)
+    live = cross_validate(recs, 2, model=model, n_shifts=1, progress=False, timing='live')
+    whole = cross_validate(recs, 2, model=model, n_shifts=1, progress=False)
+    for f, g in zip(live.folds, whole.folds):
+        assert f.n_mismatched == g.n_mismatched == 2
+        assert np.isfinite(f.scores['synthesis']['intensity_logke_r'])
+        assert f.scores['real'] == g.scores['real']                  # the same controls
+        assert f.scores['synthesis'] != g.scores['synthesis']        # another timing
+    with pytest.raises(ParameterError, match='timing'):
+        cross_validate(recs, 2, model=model, timing='offline')
 
 
 def test_evaluate_folds_command_writes_table_png_and_report(small_corpus, tmp_path, capsys):

@@ -57,6 +57,7 @@ from tqdm.auto import tqdm
 
 from gesture_synth.motion import labels_io
 from gesture_synth.evaluation import metrics
+from gesture_synth.audio import prosody
 from gesture_synth.audio.io import load_speech
 from gesture_synth.synthesis.baseline import baseline_trajectory
 from gesture_synth.motion.bvh import read_bvh, write_bvh
@@ -64,6 +65,7 @@ from gesture_synth.errors import MotionError, ParameterError
 from gesture_synth.evaluation.paper import load_held_out, prosody_on_motion_grid
 from gesture_synth.evaluation.follow import evaluate_follow
 from gesture_synth.evaluation.plots import bar_table
+from gesture_synth.synthesis.live import stream_utterance
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.timing import HOP_S, WORKING_SR
 from gesture_synth.model.training import default_settings, MAX_LENGTH_MISMATCH_S, Recording, train
@@ -102,6 +104,8 @@ TABLE_ROWS = (
     ('gamma_ps_mean', 'γ mean (eq. 30)'),
     ('beat_align_estimated', 'beat alignment'),
 )
+#: How the synthesis is timed: exact decoding of each utterance, or the live stream.
+TIMINGS = ('utterance', 'live')
 #: The score that decides whether the motion follows the speech.
 KEY_SCORE = 'intensity_logke_r'
 #: Scores shown fold by fold under the table.
@@ -393,12 +397,27 @@ def _tile(y: np.ndarray, n: int) -> np.ndarray:
     return np.resize(y, n) if len(y) < n else y[:n]
 
 
+def synthesize(synth: Synthesizer, audio: np.ndarray, timing: str) -> tuple:
+    """Return (positions, gesture phrases) of ``audio`` in one of :data:`TIMINGS`."""
+    if timing == 'live':
+        traj, segments = stream_utterance(synth, audio)
+        return traj.positions, segments
+    plan = synth.plan(audio, WORKING_SR)
+    return plan.trajectory.positions, plan.segments
+
+
 def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float, *,
-                rng: np.random.Generator, n_shifts: int = 3) -> dict:
-    """Score the synthesis of one held-out piece and all its controls: {method: scores}."""
-    plan = synth.plan(take.audio, WORKING_SR)
-    n = min(len(take.real), len(plan.trajectory))
-    f_p = prosody_on_motion_grid(plan.frames, n, take.fps)
+                rng: np.random.Generator, n_shifts: int = 3, timing: str = 'utterance') -> dict:
+    """Score the synthesis of one held-out piece and all its controls: {method: scores}.
+
+    ``timing`` is how the synthesis and the mismatched-audio controls are made:
+    ``'utterance'`` (:meth:`Synthesizer.plan`) or ``'live'`` (streamed in 25 ms chunks with
+    the synthesizer's lag, :func:`~gesture_synth.synthesis.live.stream_utterance`).
+    """
+    frames = prosody.extract_frames(take.audio, sr=WORKING_SR)
+    ours, segments = synthesize(synth, take.audio, timing)
+    n = min(len(take.real), len(ours))
+    f_p = prosody_on_motion_grid(frames, n, take.fps)
     score = (lambda motion, segs: _score(take, motion, segs, f_p, train_median, rng, n_shifts))
     duration = len(take.audio) / WORKING_SR
     base, phrases = baseline_trajectory(synth.model.pool, duration, fps=synth.fps, rng=rng,
@@ -406,16 +425,16 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
     base_segs = [(c, int(round(a / HOP_S)), max(1, int(round(d / HOP_S))))
                  for c, a, d in phrases]
     shift = int(rng.integers(n // 4, max(n // 4 + 1, 3 * n // 4)))
-    rev = synth.plan(take.audio[::-1].copy(), WORKING_SR)
-    others = [synth.plan(_tile(y, len(take.audio)), WORKING_SR) for y in other_audio]
+    rev = synthesize(synth, take.audio[::-1].copy(), timing)
+    others = [synthesize(synth, _tile(y, len(take.audio)), timing) for y in other_audio]
     scores = {
-        'synthesis': score(plan.trajectory.positions, plan.segments),
+        'synthesis': score(ours, segments),
         'real': score(take.real, take.ref_segments),
         'baseline': score(base.positions, base_segs),
         'shifted': score(np.roll(take.real[:n], shift, axis=0), None),
-        'reversed': score(rev.trajectory.positions, rev.segments),
+        'reversed': score(*rev),
     }
-    other_scores = [score(p.trajectory.positions, p.segments) for p in others]
+    other_scores = [score(*p) for p in others]
     scores['other_fold'] = _mean_dicts(other_scores)
     mismatched = [scores['reversed'][KEY_SCORE]] + [s[KEY_SCORE] for s in other_scores]
     scores['_mismatched'] = mismatched
@@ -426,7 +445,7 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
 
 def cross_validate(recordings: list, k: int, *, training_overrides: dict = None,
                    synth_kwargs: dict = None, model=None, seed: int = 0, n_shifts: int = 3,
-                   training_seeds: int = 1, workdir=None,
+                   training_seeds: int = 1, timing: str = 'utterance', workdir=None,
                    progress: bool = True) -> CrossValResult:
     """Run K-fold cross-validation of the synthesis with its controls.
 
@@ -451,6 +470,9 @@ def cross_validate(recordings: list, k: int, *, training_overrides: dict = None,
     training_seeds : int
         Models trained per fold, with TrainingSettings.seed = s₀, s₀ + 1, … (s₀: the
         overrides' ``seed``, else 0); 1 without training (``model`` given).
+    timing : str
+        ``'utterance'`` (exact decoding of each whole piece) or ``'live'`` (streamed with
+        the Synthesizer's bounded lag, ``synth_kwargs`` ``lag_s``): see :func:`score_piece`.
     workdir : path, optional
         Where the temporary WAV + BVH pieces go (default: the system's temporary folder).
     progress : bool
@@ -460,6 +482,8 @@ def cross_validate(recordings: list, k: int, *, training_overrides: dict = None,
         raise ParameterError('No recordings to cross-validate on.')
     k = check_folds(k)
     n_seeds = check_training_seeds(training_seeds, model)
+    if timing not in TIMINGS:
+        raise ParameterError(f'timing {timing!r}: use one of {", ".join(TIMINGS)}.')
     synth_kwargs = check_synth_kwargs(synth_kwargs or {})
     overrides = dict(training_overrides or {})
     default_settings(recordings, **overrides).validate()      # fail before any work
@@ -500,7 +524,7 @@ def cross_validate(recordings: list, k: int, *, training_overrides: dict = None,
             synth = make_synthesizer(fold_model, synth_kwargs)
             other_audio = [a for j, a in enumerate(held_audio) if j != i]
             per_piece = [score_piece(synth, load_held_out(rec, synth), other_audio,
-                                     train_median, rng=rng, n_shifts=n_shifts)
+                                     train_median, rng=rng, n_shifts=n_shifts, timing=timing)
                          for rec in held_recs]
             weights = [p.duration_s for p in held]
             scores = {m: _mean_dicts([pp[m] for pp in per_piece], weights) for m in METHODS}

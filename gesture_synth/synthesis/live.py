@@ -415,6 +415,20 @@ class LiveSynthesizer:
         return join_trajectories([head, tail], self.channel_names)
 
 
+def stream_utterance(synth, audio: np.ndarray, *, chunk_s: float = HOP_S,
+                     lag_s: float = None) -> tuple:
+    """Synthesize an utterance with the live timing, fed ``chunk_s`` of speech at a time.
+
+    ``audio`` is mono at the working rate. Returns (trajectory, committed gesture phrases):
+    what a robot streaming this speech would play, for scoring beside :meth:`Synthesizer.plan`.
+    """
+    live = LiveSynthesizer(synth, lag_s)
+    step = max(1, int(round(chunk_s * WORKING_SR)))
+    parts = [live.push(audio[i:i + step]) for i in range(0, len(audio), step)]
+    parts.append(live.flush())
+    return join_trajectories(parts, live.channel_names), list(live.segments)
+
+
 def offline_twin(synth, audio: np.ndarray) -> tuple:
     """Compute offline what the live chain computes with an unbounded lag (for checking).
 
