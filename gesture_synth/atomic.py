@@ -173,3 +173,10 @@ def atomic_outputs(*paths, directories=()):
         for o in done:
             o.undo()
         raise
+
+
+def write_text(path, text: str) -> pathlib.Path:
+    """Write a text file complete or not at all (through :func:`atomic_outputs`)."""
+    with atomic_outputs(path) as (tmp,):
+        pathlib.Path(tmp).write_text(text)
+    return pathlib.Path(path)

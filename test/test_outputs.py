@@ -138,3 +138,17 @@ def test_same_path_twice_is_refused(tmp_path):
     with pytest.raises(OutputError, match='same file'):
         with atomic_outputs(tmp_path / 'a', tmp_path / 'a'):
             pass
+
+
+def test_text_and_figure_outputs_are_complete_or_absent(tmp_path):
+    from gesture_synth.atomic import write_text
+    from gesture_synth.evaluation.plots import bar_table
+    path = write_text(tmp_path / 'table.md', 'a table\n')
+    assert path.read_text() == 'a table\n' and sorted(os.listdir(tmp_path)) == ['table.md']
+    with pytest.raises(TypeError):
+        write_text(tmp_path / 'half.md', None)                  # fails while writing
+    png = bar_table({'score': {'a': 1.0, 'b': 2.0}}, tmp_path / 'bars.png', title='t')
+    assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    with pytest.raises(Exception):
+        bar_table({'score': {'a': 1.0}}, tmp_path / 'bars.nosuchformat', title='t')
+    assert sorted(os.listdir(tmp_path)) == ['bars.png', 'table.md']      # nothing half-written

@@ -57,6 +57,7 @@ from tqdm.auto import tqdm
 
 from gesture_synth.motion import labels_io
 from gesture_synth.evaluation import metrics
+from gesture_synth.atomic import write_text
 from gesture_synth.audio import prosody
 from gesture_synth.audio.io import load_speech
 from gesture_synth.synthesis.baseline import baseline_trajectory
@@ -603,8 +604,8 @@ def write_outputs(result: CrossValResult, out) -> tuple:
     out.mkdir(parents=True, exist_ok=True)
     md = out / 'crossval.md'
     seeds = '' if result.n_seeds == 1 else f', {result.n_seeds} training seeds per fold'
-    md.write_text(f'# Cross-validation ({result.k} folds{seeds})\n\n' + result.table() + '\n')
-    (out / 'crossval.json').write_text(json.dumps(result.to_dict(), indent=1) + '\n')
+    write_text(md, f'# Cross-validation ({result.k} folds{seeds})\n\n' + result.table() + '\n')
+    write_text(out / 'crossval.json', json.dumps(result.to_dict(), indent=1) + '\n')
     labels = dict(TABLE_ROWS)
     rows = {labels[key]: {METHOD_NAMES[m]: result.mean_sd(m, key)[0] for m in METHODS}
             for key in PLOT_SCORES}

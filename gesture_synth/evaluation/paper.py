@@ -28,6 +28,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from gesture_synth.evaluation import metrics
+from gesture_synth.atomic import write_text
 from gesture_synth.audio import prosody
 from gesture_synth.audio.io import load_speech
 from gesture_synth.synthesis.baseline import baseline_trajectory
@@ -151,7 +152,7 @@ def evaluate_held_out(synth: Synthesizer, recordings: list, out: pathlib.Path, *
     scores = evaluate_recordings(synth, recordings, seed=seed, n_shifts=n_shifts)
     out.mkdir(parents=True, exist_ok=True)
     table = format_table(scores)
-    (out / 'evaluation.md').write_text('# Objective evaluation\n\n' + table + '\n')
+    write_text(out / 'evaluation.md', '# Objective evaluation\n\n' + table + '\n')
     chosen = ('duration_kl', 'kinetic_energy_rmse', 'rho_star_prosody', 'beat_align_estimated')
     bar_table({k: {m: scores[m].get(k, np.nan) for m in scores} for k in chosen},
               out / 'evaluation.png', title='HSMM vs baseline vs real motion')
@@ -201,7 +202,7 @@ def tune_weights(synth: Synthesizer, recordings: list, out: pathlib.Path, *, ste
               for r, b in enumerate(grid)]
     text = ('# Unit-selection weights (S_WCLC / jerkiness)\n\n' + '\n'.join(lines)
             + f'\n\nBest compromise: α = {grid[j]:.1f}, β = {grid[i]:.1f}\n')
-    (out / 'tune.md').write_text(text)
+    write_text(out / 'tune.md', text)
     return text
 
 
@@ -237,7 +238,7 @@ def prosody_sweep(train_recs: list, held: list, out: pathlib.Path, *, branches,
     text = ('# Prosody clustering settings (symmetric KL of durations, Table 3)\n\n'
             + '\n'.join(lines) + f'\n\nBest: M_p = {mps[j]}, N_p = {nps[i]} '
             f'(paper: M_p = 16, N_p = 3, KL 1.0498)\n')
-    (out / 'prosody_sweep.md').write_text(text)
+    write_text(out / 'prosody_sweep.md', text)
     return text
 
 
@@ -254,5 +255,5 @@ def write_report(out: pathlib.Path) -> pathlib.Path:
     for png in sorted(out.glob('*.durations.png')):
         parts.append(f'## Duration histograms (Fig. 5)\n\n![{png.name}]({png.name})\n')
     path = out / 'report.md'
-    path.write_text('\n'.join(parts))
+    write_text(path, '\n'.join(parts))
     return path

@@ -23,6 +23,8 @@ import pathlib
 import matplotlib
 import numpy as np
 
+from gesture_synth.atomic import atomic_outputs
+
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 
@@ -80,9 +82,12 @@ def bar_table(rows: dict, path, *, title: str):
 
 
 def _save(fig, path) -> pathlib.Path:
-    """Lay out, write and close a figure; return the path."""
-    fig.tight_layout()
+    """Lay out, write (complete or not at all) and close a figure; return the path."""
     path = pathlib.Path(path)
-    fig.savefig(path)
-    plt.close(fig)
+    try:
+        fig.tight_layout()
+        with atomic_outputs(path) as (tmp,):
+            fig.savefig(tmp, format=path.suffix.lstrip('.') or 'png')
+    finally:
+        plt.close(fig)
     return path
