@@ -63,6 +63,9 @@ class Spinner:
     """Spin nodes in a background thread; stop and destroy them on exit.
 
     Use as ``with Spinner(ctx, node_a, node_b) as spin: spin.wait_for(lambda: ..., 5.0)``.
+    The thread spins in short turns and is joined before the executor is shut down: shutting
+    an executor down while another thread spins it leaves that thread a destroyed guard
+    condition (rclpy: "'NoneType' object has no attribute 'handle'", seen under load).
     """
 
     def __init__(self, ctx, *nodes):
@@ -71,19 +74,22 @@ class Spinner:
         self.executor = SingleThreadedExecutor(context=ctx)
         for node in self.nodes:
             self.executor.add_node(node)
+        self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
     def _run(self):
         with contextlib.suppress(ExternalShutdownException):
-            self.executor.spin()
+            while not self._stop.is_set() and self.ctx.ok():
+                self.executor.spin_once(timeout_sec=0.05)
 
     def __enter__(self):
         self._thread.start()
         return self
 
     def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join(timeout=STOP_BOUND_S)        # a liveness bound: a hung callback
         self.executor.shutdown(timeout_sec=2.0)
-        self._thread.join(timeout=5.0)
         for node in self.nodes:
             node.destroy_node()
         return False

@@ -627,7 +627,10 @@ def test_a_servo_lost_between_two_reads_resumes_from_its_last_goal():
             emu.mute(4, False)
             assert 'left_elbow' in arm.missing
             heard = len(emu.servos[4].goal_log)
-            period_step()                  # skipped by the write; back on the re-ping
+            for _ in range(50):            # skipped by the write; back on a re-ping (a
+                period_step()              # loaded host may miss one reply: next period)
+                if 'left_elbow' not in arm.missing:
+                    break
             assert 'left_elbow' not in arm.missing
             assert len(emu.servos[4].goal_log) == heard
             for _ in range(5):

@@ -302,6 +302,31 @@ def init_with_python_signals(args=None, *, deadline: bool = True) -> None:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _request_stop)
+    if deadline:
+        _watch_signals()
+
+
+def _watch_signals() -> None:
+    """Start the exit deadline on SIGINT/SIGTERM even if the main thread never sees them.
+
+    A Python handler runs only when the main thread returns to the interpreter; one blocked
+    for good inside a C call never does, and then nothing started the deadline (a decoder
+    node outlived test_ros_chain's 60 s bound once, under load). The interpreter also writes
+    each signal's number to a wakeup file descriptor from its C-level handler; a thread
+    blocked on reading it starts the deadline at once.
+    """
+    read_fd, write_fd = os.pipe()
+    os.set_blocking(write_fd, False)
+    signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
+    stops = {int(signal.SIGINT), int(signal.SIGTERM)}
+
+    def watch() -> None:
+        while not stops.intersection(os.read(read_fd, 64)):
+            pass
+        if not STOP_REQUESTED.is_set():
+            _exit_by_deadline(0, STOP_DEADLINE_S + SPIN_POLL_S)
+
+    threading.Thread(target=watch, name='signal-watch', daemon=True).start()
 
 
 #: Longest wait of the spinning loop [s]: how soon a signal is seen.
