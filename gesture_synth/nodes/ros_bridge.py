@@ -215,11 +215,12 @@ def run(node_class, name: str, args=None, *, exit_process: bool = True,
         threads: int = 1) -> int:
     """Spin one node until shut down (the body of each node's ``main``).
 
-    Ctrl-C (SIGINT) and SIGTERM end it with 0 (:func:`spin_until_stopped`). Then the node
-    is destroyed and the context shut down, and the process exits at once (``os._exit``
-    after flushing: the interpreter's own teardown of DDS and numba took about 2 s). Should
-    the cleanup itself hang, the process exits anyway after :data:`STOP_DEADLINE_S`. With
-    ``exit_process=False`` the exit code is returned; ``threads`` as :func:`spin_until_stopped`.
+    Ctrl-C (SIGINT) and SIGTERM end it with 0 (:func:`spin_until_stopped`). Then the node's
+    endpoints are destroyed (:func:`release_endpoints`) and the process exits at once
+    (``os._exit`` after flushing: the interpreter's own teardown of DDS and numba took about
+    2 s). Should the cleanup itself hang, the process exits anyway after
+    :data:`STOP_DEADLINE_S`. With ``exit_process=False`` the node is destroyed, the context
+    shut down and the exit code returned; ``threads`` as :func:`spin_until_stopped`.
     """
     init_with_python_signals(args)
     node, code = None, 0
@@ -235,15 +236,39 @@ def run(node_class, name: str, args=None, *, exit_process: bool = True,
     finally:
         _exit_by_deadline(code)
         try:
-            if node is not None:
-                node.destroy_node()
-            if rclpy.ok():
-                rclpy.shutdown()
+            if exit_process:
+                release_endpoints(node)
+            else:
+                if node is not None:
+                    node.destroy_node()
+                if rclpy.ok():
+                    rclpy.shutdown()
         except KeyboardInterrupt:                   # (Ctrl-C in a terminal without the handler)
             pass
     if exit_process:
         flush_and_exit(code)
     return code
+
+
+def release_endpoints(node) -> None:
+    """Destroy a node's publishers, subscriptions, services, clients and timers, not the node.
+
+    For a process about to ``os._exit``: peers drop the endpoints at once, and the OS
+    releases everything else. The node handle itself and the context are left alone:
+    destroying them hung for good about once in 250 stops (py-spy: the main thread inside
+    ``Node.destroy_node``'s ``rcl`` node fini, busy-waiting with the GIL held, so no Python
+    thread, the exit deadline's included, could run). The participant without endpoints
+    then leaves the peers' graph when its DDS lease runs out.
+    """
+    if node is None:
+        return
+    for entities, destroy in ((node.publishers, node.destroy_publisher),
+                              (node.subscriptions, node.destroy_subscription),
+                              (node.clients, node.destroy_client),
+                              (node.services, node.destroy_service),
+                              (node.timers, node.destroy_timer)):
+        for entity in list(entities):
+            destroy(entity)
 
 
 def flush_and_exit(code: int) -> None:
