@@ -335,10 +335,11 @@ def _watch_signals() -> None:
     """Start the exit deadline on SIGINT/SIGTERM even if the main thread never sees them.
 
     A Python handler runs only when the main thread returns to the interpreter; one blocked
-    for good inside a C call never does, and then nothing started the deadline (a decoder
-    node outlived test_ros_chain's 60 s bound once, under load). The interpreter also writes
-    each signal's number to a wakeup file descriptor from its C-level handler; a thread
-    blocked on reading it starts the deadline at once.
+    for good inside a C call that released the GIL never does, and then nothing would start
+    the deadline. The interpreter also writes each signal's number to a wakeup file
+    descriptor from its C-level handler; a thread blocked on reading it starts the deadline
+    at once. (A C call that keeps the GIL blocks this thread too: that is why the stop does
+    not destroy the node handle, see :func:`release_endpoints`.)
     """
     read_fd, write_fd = os.pipe()
     os.set_blocking(write_fd, False)
