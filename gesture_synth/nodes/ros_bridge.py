@@ -255,7 +255,8 @@ def release_endpoints(node) -> None:
 
     For a process about to ``os._exit``: peers drop the endpoints at once, and the OS
     releases everything else. The node handle itself and the context are left alone:
-    destroying them hung for good about once in 250 stops (py-spy: the main thread inside
+    destroying them hung for good about once in a few hundred stops (1 in 720 stops of six
+    nodes here, 1 in 120 in a CI run; py-spy: the main thread inside
     ``Node.destroy_node``'s ``rcl`` node fini, busy-waiting with the GIL held, so no Python
     thread, the exit deadline's included, could run). The participant without endpoints
     then leaves the peers' graph when its DDS lease runs out.
