@@ -29,8 +29,9 @@ and scored on the held-out speech (mean ± sd over folds):
 
 Every trained configuration is trained :data:`TRAINING_SEEDS` times per fold (training seeds
 0, 1, …): on a minute of motion the seed alone moves a fold's scores as much as a model
-change does, so every cell is mean ± sd over folds × seeds, and a per-fold table of the
-new defaults (mean ± sd over the seeds) follows, with the issue's targets.
+change does, so every cell is mean ± sd over the folds of each fold's mean over its seeds,
+and a per-fold table of the new defaults (mean ± sd over the seeds) follows, with the
+issue's targets.
 A keyword that this version's Synthesizer does not take yet is skipped with a printed note.
 ``--quick`` (CI smoke run) synthesizes with the shipped model only: no training.
 The real take is read at run time (``GESTURE_SYNTH_ZEGGS``, default ``../shared/data/zeggs``);

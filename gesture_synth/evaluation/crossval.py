@@ -399,12 +399,15 @@ def _tile(y: np.ndarray, n: int) -> np.ndarray:
 
 
 def synthesize(synth: Synthesizer, audio: np.ndarray, timing: str) -> tuple:
-    """Return (positions, gesture phrases) of ``audio`` in one of :data:`TIMINGS`."""
+    """Return (positions, gesture phrases, prosody frames) of ``audio`` in one of TIMINGS.
+
+    The frames are those the timing computed (the utterance plan's), else None.
+    """
     if timing == 'live':
         traj, segments = stream_utterance(synth, audio)
-        return traj.positions, segments
+        return traj.positions, segments, None
     plan = synth.plan(audio, WORKING_SR)
-    return plan.trajectory.positions, plan.segments
+    return plan.trajectory.positions, plan.segments, plan.frames
 
 
 def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float, *,
@@ -415,8 +418,9 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
     ``'utterance'`` (:meth:`Synthesizer.plan`) or ``'live'`` (streamed in 25 ms chunks with
     the synthesizer's lag, :func:`~gesture_synth.synthesis.live.stream_utterance`).
     """
-    frames = prosody.extract_frames(take.audio, sr=WORKING_SR)
-    ours, segments = synthesize(synth, take.audio, timing)
+    ours, segments, frames = synthesize(synth, take.audio, timing)
+    if frames is None:
+        frames = prosody.extract_frames(take.audio, sr=WORKING_SR)
     n = min(len(take.real), len(ours))
     f_p = prosody_on_motion_grid(frames, n, take.fps)
     score = (lambda motion, segs: _score(take, motion, segs, f_p, train_median, rng, n_shifts))
@@ -426,8 +430,8 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
     base_segs = [(c, int(round(a / HOP_S)), max(1, int(round(d / HOP_S))))
                  for c, a, d in phrases]
     shift = int(rng.integers(n // 4, max(n // 4 + 1, 3 * n // 4)))
-    rev = synthesize(synth, take.audio[::-1].copy(), timing)
-    others = [synthesize(synth, _tile(y, len(take.audio)), timing) for y in other_audio]
+    rev = synthesize(synth, take.audio[::-1].copy(), timing)[:2]
+    others = [synthesize(synth, _tile(y, len(take.audio)), timing)[:2] for y in other_audio]
     scores = {
         'synthesis': score(ours, segments),
         'real': score(take.real, take.ref_segments),
