@@ -48,10 +48,11 @@ def test_publishes_the_whole_file_in_chunks(tone_wav):
         from gesture_synth.nodes.ros_bridge import AUDIO_QOS, LATCHED_QOS
         sink.create_subscription(msgs.AudioDataStamped, 'audio', chunks.append, AUDIO_QOS)
         with Spinner(ctx, src, sink) as spin:
-            # the latched info reaches a subscriber that comes late
+            # the latched info reaches a subscriber that comes late, and comes again (a
+            # late-joining DDS reader may get the latched sample only a heartbeat later)
             sink.create_subscription(msgs.AudioInfo, 'audio_info', infos.append, LATCHED_QOS)
             assert spin.wait_for(lambda: sum(len(c.audio.data) for c in chunks) >= 2 * len(y)
-                                 and infos, timeout_s=20.0)
+                                 and len(infos) >= 2, timeout_s=20.0)
     info = infos[0]
     assert (info.sample_rate, info.channels, info.sample_format) == (sr, 1, 'S16LE')
     sizes = [len(c.audio.data) // 2 for c in chunks]

@@ -55,8 +55,8 @@ def _heard(chunks) -> list:
     """Return the label chunks of the first stream that ended with 2 s of frames, or [].
 
     Chunks of a new source that arrive before its audio_info are decoded with the previous
-    format; when the info comes, prosody_node restarts the stream: that short stream is
-    skipped here.
+    format; when the info comes (audio_source repeats it every 0.5 s), prosody_node restarts
+    the stream: that short stream is skipped here.
     """
     stream = []
     for c in chunks:
@@ -81,7 +81,8 @@ class Graph:
         import rclpy
         from gesture_synth.nodes.messages import msg_to_labels
         from gesture_synth.nodes.prosody_node import PROSODY_QOS
-        from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS, TRAJECTORY_QOS
+        from audio_common_msgs.msg import AudioDataStamped
+        from gesture_synth.nodes.ros_bridge import AUDIO_QOS, JOINT_STATE_QOS, TRAJECTORY_QOS
         self.logs = logs
         # end_idle_s near lag_s: a loaded host's stalls must not split the stream in two
         self.procs = [spawn_node('prosody_node', {'lag_s': LAG_S, 'end_idle_s': 0.8},
@@ -90,7 +91,7 @@ class Graph:
                                  logs / 'decoder.log', NS),
                       spawn_node('player_node', {'urdf': URDF, 'publish_rate_hz': RATE_HZ,
                                                  'blend_s': BLEND_S}, logs / 'player.log', NS)]
-        self.seen = {'states': [], 'labels': [], 'trajs': []}
+        self.seen = {'states': [], 'labels': [], 'trajs': [], 'audio': []}
         self.source_codes = []
         self._ctx = ros_context()
         self.ctx = self._ctx.__enter__()
@@ -103,6 +104,8 @@ class Graph:
                                   PROSODY_QOS)
         probe.create_subscription(JointTrajectory, 'gesture_trajectory', lambda m: seen[
             'trajs'].append((m, clock.now().nanoseconds * 1e-9)), TRAJECTORY_QOS)
+        probe.create_subscription(AudioDataStamped, 'audio', lambda m: seen['audio'].append(
+            (_stamp(m), len(m.audio.data) // 2)), AUDIO_QOS)     # (stamp, mono S16 samples)
         self.spin = Spinner(self.ctx, probe).__enter__()
 
     def play(self, wav: pathlib.Path) -> dict:
@@ -133,7 +136,9 @@ class Graph:
         end = start + duration + LAG_S + BLEND_S + 0.3
         assert self.spin.wait_for(lambda: _stamp(seen['states'][-1]) > end, timeout_s=10.0)
         out = {k: list(v) for k, v in seen.items()}
+        audio_end = max(stamp + n / sr for stamp, n in seen['audio'])
         out.update(labels=labels, speech_s=len(y) / sr, start=start, duration=duration,
+                   audio_s=audio_end - start,
                    logs={p.stem: p.read_text() for p in self.logs.glob('*.log')})
         return out
 
@@ -192,15 +197,18 @@ def _check_labels(seen: dict) -> None:
     """Check that the speech was heard whole and in order: no frames lost between chunks.
 
     DDS discovery of a new publisher process can drop its first chunks, which the leading
-    silence mostly covers: up to DISCOVERY_LOSS_S more may be missing.
+    silence mostly covers: up to DISCOVERY_LOSS_S more may be missing. No frames are made up
+    either: the stream spans at most the audio clock from its start to the last chunk's end.
+    That can exceed LEAD_S + the speech: audio_source restamps at the wall clock after a
+    stall, and prosody_node fills the gap in the stamps with silence.
     """
     body = [c for c in seen['labels'] if not c.end]
     firsts = np.array([c.first for c in body])
     assert np.array_equal(firsts, np.cumsum([0] + [len(c.labels) for c in body])[:-1])
     n = sum(len(c.labels) for c in seen['labels'])
     assert seen['labels'][-1].first == n, seen['logs']
-    assert ((seen['speech_s'] - DISCOVERY_LOSS_S) / 0.025 - 3 <= n
-            <= (seen['speech_s'] + LEAD_S) / 0.025 + 3), n
+    assert (seen['speech_s'] - DISCOVERY_LOSS_S) / 0.025 - 3 <= n <= seen['audio_s'] / 0.025 + 3, (
+        n, seen['audio_s'])
 
 
 def _check_trajectories(seen: dict) -> None:
