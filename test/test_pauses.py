@@ -81,10 +81,28 @@ def test_filter_holds_in_a_pause_and_returns_to_the_plan(rng):
     np.testing.assert_allclose(out[:50], traj.positions[:50])
     assert np.all(np.abs(np.diff(out[50:80], axis=0)) < 1e-12)          # held still
     np.testing.assert_allclose(out[-1], traj.positions[-1], atol=1e-3)  # caught up again
-    half = RestFilter(FPS, pause_gain=0.5).apply(traj.positions, gate)
-    speed = np.linalg.norm(np.diff(half, axis=0), axis=1)
-    plan = np.linalg.norm(np.diff(traj.positions, axis=0), axis=1)
-    np.testing.assert_allclose(speed[50:79], 0.5 * plan[50:79], rtol=1e-9)
+
+
+def test_a_pause_caps_the_speed_at_g0_times_the_speech_speed(rng):
+    """In a pause the output moves at min(plan speed, g₀ × the plan's mean speech speed so far).
+
+    A plan that already slows down in a pause is played as planned (the hold must not slow
+    it a second time); one that keeps swinging is capped; before any speech it holds still.
+    """
+    steps = np.diff(moving(200, rng).positions, axis=0)
+    steps[49:79] *= 0.1                       # the plan slows down in the first pause itself
+    plan = np.concatenate([np.zeros((1, 12)), np.cumsum(steps, axis=0)])
+    gate = np.ones(200)
+    gate[:20] = gate[50:80] = gate[120:150] = 0.0
+    out = RestFilter(FPS, pause_gain=0.5).apply(plan, gate)
+    speed = np.linalg.norm(np.diff(out, axis=0), axis=1)
+    planned = np.linalg.norm(steps, axis=1)
+    speaking = gate[1:] >= 1.0
+    cap = 0.5 * np.cumsum(planned * speaking) / np.maximum(np.cumsum(speaking), 1)
+    assert speed[:19].max() < 1e-12                                   # no speech yet: held
+    np.testing.assert_allclose(speed[49:79], planned[49:79], rtol=1e-9)   # already slow
+    np.testing.assert_allclose(speed[119:149], np.minimum(planned, cap)[119:149], rtol=1e-9)
+    assert np.all(planned[119:149] > cap[119:149])                    # the cap did bind
 
 
 def test_stage_rests_in_the_pause_of_an_envelope(rng):

@@ -25,17 +25,26 @@ synthesis that keeps gesturing through a pause looks detached from the speech.
 * **Rest gate** r ∈ [0, 1] per output sample: 0 inside a pause, ramping down over
   :data:`RAMP_S` after the pause starts (the stroke's follow-through) and back up over
   :data:`RAMP_S` *before* the speech resumes (preparation precedes the speech).
-* **Pause gain** g₀: how fast the training speaker's arms move in pauses, relative to
-  speech (the ratio of mean joint speeds,
-  :func:`gesture_synth.model.training.pause_speed_ratio`, measured at training
-  time and kept in the model): a speaker who holds still gets g₀ ≈ 0, one who keeps drifting
-  keeps drifting. The speed gain is g = g₀ + (1 − g₀)·r.
+* **Pause speed bound**: g₀ is how fast the training speaker's arms move in pauses, relative
+  to speech (the ratio of mean joint speeds,
+  :func:`gesture_synth.model.training.pause_speed_ratio`, measured at training time and
+  kept in the model). In a pause the output may move at most ``v_max = g₀·v̄``, where v̄ is
+  the plan's mean speed |x_k − x_{k−1}| over the samples of speech (r = 1) so far: the step
+  is scaled by ``f_k = min(1, v_max / |x_k − x_{k−1}|)``, and the speed gain is
+  ``g_k = f_k + (1 − f_k)·r_k``. Before any speech v̄ is unknown and v_max = 0: the arms
+  wait for the speaker.
 * **Hold filter**: ``y_k = p_k + [r_k = 1]·c·(x_k − p_k)`` with ``p_k = y_{k−1} + g_k·(x_k −
   x_{k−1})``: the output follows the planned motion's velocity scaled by g, and once the
   speech has resumed (r = 1) it is pulled back to the planned pose with time constant
   :data:`PULL_S`, so the catching up happens while the speaker talks, not in the pause. At
-  r = 1 the output is the plan exactly (once caught up); in a pause it moves g₀ times as fast
-  as the plan.
+  r = 1 the output is the plan exactly (once caught up).
+
+g₀ is a bound, not a factor, because the plan often slows down in a pause by itself: the
+gesture classes decoded from a pause's prosody labels are calm ones. Scaling that motion by
+g₀ again froze it (ZEGGS 3-fold CV, 5 training seeds: 21 % of the last fold's frames under
+10°/s against the speaker's 6 %); bounded, already slow motion plays as planned (12 %), and
+a plan that keeps swinging through a pause, as on speech in other voices, is held to the
+speaker's pause speed.
 
 Everything is causal given the gate, and the gate at time t needs the speech only up to
 t + MIN_PAUSE_S + RAMP_S (:data:`LOOKAHEAD_S`). Both timings run :class:`RestStage`: the
@@ -89,7 +98,7 @@ class RestFilter:
     fps : float
         Sample rate of the trajectory [samples/s].
     pause_gain : float
-        g₀, the speed of the motion in a pause relative to the plan's, in [0, 1].
+        g₀, the bound on the pause speed relative to the mean speech speed, in [0, 1].
     pull_s : float
         Time constant of the pull back to the planned pose [s].
     """
@@ -102,17 +111,25 @@ class RestFilter:
         self.c = 1.0 - np.exp(-1.0 / (pull_s * fps))
         self.prev_plan = None       # last planned sample x_{k-1}
         self.prev_out = None        # last output sample y_{k-1}
+        self.speech_sum, self.speech_n = 0.0, 0     # planned speed over the speech so far
 
     def apply(self, planned: np.ndarray, gate: np.ndarray) -> np.ndarray:
         """Filter the next planned samples [shape=(n, n_channels)] with their gate values r."""
         x = np.asarray(planned, dtype=float)
+        gate = np.asarray(gate, dtype=float)
         out = np.empty_like(x)
-        speed = self.pause_gain + (1.0 - self.pause_gain) * np.asarray(gate, dtype=float)
         for k in range(len(x)):
             if self.prev_out is None:
                 y = x[k].copy()
             else:
-                pred = self.prev_out + speed[k] * (x[k] - self.prev_plan)
+                step = x[k] - self.prev_plan
+                speed = float(np.sqrt(step @ step))
+                if gate[k] >= 1.0:
+                    self.speech_sum += speed
+                    self.speech_n += 1
+                cap = self.pause_gain * self.speech_sum / max(self.speech_n, 1)
+                f = 1.0 if speed <= cap else cap / speed
+                pred = self.prev_out + (f + (1.0 - f) * gate[k]) * step
                 y = pred + (gate[k] >= 1.0) * self.c * (x[k] - pred)
             out[k] = y
             self.prev_plan, self.prev_out = x[k], y
