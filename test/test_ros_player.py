@@ -192,3 +192,28 @@ def test_bad_parameters_are_refused_with_a_reason():
         finally:
             player.destroy_node()
             probe.destroy_node()
+
+
+@pytest.mark.parametrize('node', ['player_node', 'dynamixel_node'])
+def test_the_first_trajectory_imports_nothing(node):
+    """A node that plays trajectories has loaded all it needs before the first one comes.
+
+    An import on the first message held player_node's ticks (its joint_states) for 2.5-3 s
+    on a loaded host: the arms froze at the first gesture. Checked in a fresh interpreter:
+    reading a trajectory message after importing the node adds no module.
+    """
+    import subprocess
+    import sys
+    code = (f'import sys, numpy as np\n'
+            f'import gesture_synth.nodes.{node}\n'
+            'from gesture_synth.motion.trajectory import Trajectory\n'
+            'from gesture_synth.nodes.ros_bridge import msg_to_trajectory, trajectory_to_msg\n'
+            "msg = trajectory_to_msg(Trajectory(['a'], np.arange(3) / 30, np.zeros((3, 1))),"
+            ' 1.0)\n'
+            'before = set(sys.modules)\n'
+            'msg_to_trajectory(msg)\n'
+            'print(sorted(set(sys.modules) - before))\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=120, cwd=pathlib.Path(__file__).resolve().parents[1])
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == '[]', out.stdout

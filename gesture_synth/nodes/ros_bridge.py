@@ -49,6 +49,9 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from gesture_synth.errors import GestureSynthError, ParameterError
 from gesture_synth.resources import share_path
 from gesture_synth.motion.trajectory import Trajectory
+# at import, not on the first message: messages loads the audio core (numba, scipy.signal),
+# which held player_node's first trajectory, and its joint_states, for 2.5-3 s
+from gesture_synth.nodes.messages import check_stamp
 from gesture_synth.synthesis.amplitude import check_amplitude, MAX_AMPLITUDE
 
 PACKAGE = 'gesture_synth'
@@ -168,7 +171,6 @@ def msg_to_trajectory(msg: JointTrajectory) -> tuple:
     Checked before anything is built: at most :data:`MAX_POINTS` points, times from 0 on
     at least :data:`MIN_POINT_SPACING_S` apart, finite positions, a stream stamp.
     """
-    from gesture_synth.nodes.messages import check_stamp
     names = list(msg.joint_names)
     if len(set(names)) != len(names):
         raise ParameterError(f'JointTrajectory names a joint twice: {names}.')
@@ -577,7 +579,6 @@ class AudioInput:
 
     def _stamp(self, msg) -> float:
         from gesture_synth.errors import AudioError
-        from gesture_synth.nodes.messages import check_stamp
         if not hasattr(msg, 'header'):
             return 0.0
         if not 0 <= msg.header.stamp.nanosec < 1_000_000_000:
