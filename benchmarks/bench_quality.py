@@ -58,13 +58,17 @@ TAKE = Recording(ZEGGS / '067_Speech_2_x_1_0.wav', ZEGGS / '067_Speech_2_x_1_0_3
 K = 3
 #: Models trained per fold and configuration (training seeds 0..TRAINING_SEEDS-1).
 TRAINING_SEEDS = 5
-#: Per-fold scores of the new defaults: (score, heading, format, target in words).
-PER_FOLD = (('intensity_logke_r', 'r', '.2f', '≥ 0.25'),
-            ('r_minus_mismatched', 'r − best mismatched', '.2f', '≥ 0.1'),
-            ('pause_ke_ratio', 'KE pauses ÷ speech', '.2f', '≤ 0.35'),
-            ('ke_ratio', 'mean KE ÷ real', '.2f', '0.6–1.6'),
-            ('still_fraction', 'still', '.2f', '≤ max(0.15, 2 × real)'),
-            ('median_phrase_ratio', 'median phrase ÷ training', '.2f', '0.6–1.6'))
+#: Per-fold scores of the new defaults: (score, heading, format, target in words, met?).
+#: ``met(value, real still fraction)`` checks one fold training against the issue's target.
+PER_FOLD = (('intensity_logke_r', 'r', '.2f', '≥ 0.25', lambda v, _: v >= 0.25),
+            ('r_minus_mismatched', 'r − best mismatched', '.2f', '≥ 0.1',
+             lambda v, _: v >= 0.1),
+            ('pause_ke_ratio', 'KE pauses ÷ speech', '.2f', '≤ 0.35', lambda v, _: v <= 0.35),
+            ('ke_ratio', 'mean KE ÷ real', '.2f', '0.6–1.6', lambda v, _: 0.6 <= v <= 1.6),
+            ('still_fraction', 'still', '.2f', '≤ max(0.15, 2 × real)',
+             lambda v, real: v <= max(0.15, 2 * real)),
+            ('median_phrase_ratio', 'median phrase ÷ training', '.2f', '0.6–1.6',
+             lambda v, _: 0.6 <= v <= 1.6))
 
 #: name -> (training overrides, Synthesizer keyword arguments, use the shipped model, timing)
 CONFIGURATIONS = {
@@ -174,15 +178,19 @@ def per_fold_values(result, score: str) -> np.ndarray:
 
 
 def per_fold_table(result) -> list:
-    """Markdown lines: the synthesis's per-fold scores (mean ± sd over seeds) and targets."""
-    head = ['fold'] + [label for _, label, _, _ in PER_FOLD]
+    """Markdown lines: the synthesis's per-fold scores (mean ± sd over seeds) and targets.
+
+    The last row counts, per fold, the fold trainings (seeds) that meet each target.
+    """
+    head = ['fold'] + [label for _, label, *_ in PER_FOLD]
     lines = [f'Per fold, new defaults (mean ± sd over {result.n_seeds} training seeds; '
              'real motion in brackets):', '',
              '| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
     values = {key: per_fold_values(result, key) for key, *_ in PER_FOLD}
+    real_still = result.fold_values('real', 'still_fraction')
     for i in range(result.k):
         cells = []
-        for key, _, fmt, _ in PER_FOLD:
+        for key, _, fmt, *_ in PER_FOLD:
             v = values[key][i][np.isfinite(values[key][i])]
             cell = (f'{v.mean():{fmt}} ± {v.std(ddof=1) if v.size > 1 else 0.0:{fmt}}'
                     if v.size else '—')
@@ -190,7 +198,13 @@ def per_fold_table(result) -> list:
                 cell += f' ({np.nanmean(result.fold_values("real", key)[i]):{fmt}})'
             cells.append(cell)
         lines.append(f'| {i + 1} | ' + ' | '.join(cells) + ' |')
-    lines.append('| target | ' + ' | '.join(t for *_, t in PER_FOLD) + ' |')
+    lines.append('| target | ' + ' | '.join(t for _, _, _, t, _ in PER_FOLD) + ' |')
+    counts = []
+    for key, _, _, _, met in PER_FOLD:
+        per = [sum(bool(met(v, r)) for v, r in zip(values[key][i], real_still[i]))
+               for i in range(result.k)]
+        counts.append(' / '.join(f'{n}/{values[key].shape[1]}' for n in per))
+    lines.append('| trainings meeting it, per fold | ' + ' | '.join(counts) + ' |')
     return lines
 
 
