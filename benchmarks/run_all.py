@@ -31,7 +31,9 @@ Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdow
 - ``ros_chain``: end-to-end latency of the live ROS graph;
 - ``say``: sync of the say action's audio and motion (start stamps, first joint_states
   tick; target <= 20 ms), queueing (``--quick``: 2 utterances, full: 6);
-- ``streaming``: the live timing, quality against lag.
+- ``streaming``: the live timing, quality against lag;
+- ``unseen_speech``: models trained on the ZEGGS take on espeak-ng speech in eight voices
+  (r, its reversed-audio control, KE in pauses; ``--quick``: the shipped model, two voices).
 """
 
 import argparse

@@ -88,6 +88,15 @@ PAUSED_SENTENCES = {
            'Puis il a commencé à pleuvoir.'],
     'es': ['Hacía buen tiempo esta mañana.', 'Fuimos al puerto a ver los barcos.',
            'Luego empezó a llover.'],
+    'it': ['Domani mattina andiamo al mercato a comprare frutta fresca e pane caldo.',
+           'La biblioteca resta chiusa fino a lunedi per i lavori di restauro.',
+           'Ho dimenticato le chiavi sul tavolo della cucina, puoi aprirmi la porta?'],
+    'pt': ['O autocarro parte cedo, por isso temos de sair de casa antes das sete.',
+           'A minha avó plantou laranjeiras no quintal quando era muito nova.',
+           'Se chover amanhã, o concerto no parque será adiado para domingo.'],
+    'nl': ['Gisteren fietsten we langs de kust tot de zon onderging achter de duinen.',
+           'De bakker op de hoek verkoopt het lekkerste brood van de hele stad.',
+           'Vergeet niet je paraplu mee te nemen, want het gaat vanmiddag regenen.'],
 }
 
 

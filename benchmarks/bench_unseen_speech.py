@@ -1,0 +1,145 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Benchmark: does the motion follow speech the model never heard? Issue 10's second half.
+
+Models trained on the whole ZEGGS take with the CLI's defaults, training seeds
+0..TRAINING_SEEDS-1, synthesize espeak-ng speech in every voice of the tests'
+``PAUSED_SENTENCES`` (three sentences, each followed by 1 s of silence). Scored by
+``gesture_synth.evaluation.follow``, apart from the synthesis code:
+
+- r: intensity–log KE correlation (target ≥ 0.25), beside the same model's motion for the
+  time-reversed audio scored against the original (the control: r must beat it by > 0.1);
+- KE in pauses ÷ speech (target ≤ 0.35).
+
+Configurations: the new defaults, and the paper-faithful settings (eq. 17 with w = 1 and no
+rest, no stroke retiming) as the peer. Each row is one voice: mean ± sd over the seeds and
+how many (voice, seed) pairs meet each target; the last row counts all of them.
+``--quick`` (CI smoke run): the shipped model (no training) on two voices.
+
+Usage: ``python benchmarks/bench_unseen_speech.py [--quick]``.
+"""
+
+import argparse
+import os
+import pathlib
+import sys
+import tempfile
+import time
+
+import numpy as np
+import soundfile
+
+from gesture_synth.evaluation.follow import evaluate_follow
+from gesture_synth.model.gesture_model import GestureModel
+from gesture_synth.model.training import default_settings, Recording, train
+from gesture_synth.synthesis.synthesizer import Synthesizer
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / 'test'))          # the tests' sentences and espeak-ng call
+from conftest import espeak, PAUSED_SENTENCES  # noqa: E402
+
+ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS',
+                                    REPO.parent / 'shared' / 'data' / 'zeggs'))
+TAKE = Recording(ZEGGS / '067_Speech_2_x_1_0.wav', ZEGGS / '067_Speech_2_x_1_0_30fps.bvh')
+TRAINING_SEEDS = 5
+#: name -> (training overrides, Synthesizer keyword arguments)
+CONFIGURATIONS = {
+    'new defaults': ({}, {}),
+    'paper-faithful': ({'emission_weight': 1.0}, {'rest_in_pauses': False,
+                                                  'align_beats': False}),
+}
+QUICK_VOICES = ('en-us', 'de')
+
+
+def speech(folder: pathlib.Path, voice: str) -> tuple:
+    """Return (samples, rate): the voice's sentences, each followed by 1 s of silence."""
+    parts, sr = [], None
+    for i, text in enumerate(PAUSED_SENTENCES[voice]):
+        y, sr = soundfile.read(str(espeak(folder / f'{voice}_{i}.wav', text, voice=voice)))
+        parts += [y, np.zeros(sr)]
+    return np.concatenate(parts), sr
+
+
+def scores(synth: Synthesizer, y: np.ndarray, sr: int) -> tuple:
+    """Return (r, r of the reversed audio's motion, KE pauses ÷ speech) of one utterance."""
+    matched = evaluate_follow(y, sr, synth.plan(y, sr).trajectory.positions, synth.fps)
+    reversed_ = evaluate_follow(y, sr, synth.plan(y[::-1].copy(), sr).trajectory.positions,
+                                synth.fps)
+    return (matched['intensity_logke_r'], reversed_['intensity_logke_r'],
+            matched['pause_ke_ratio'])
+
+
+def models(name: str, quick: bool) -> list:
+    """Return the configuration's models: one per training seed (quick: the shipped one)."""
+    if quick:
+        return [GestureModel.load(None)]
+    overrides = CONFIGURATIONS[name][0]
+    return [train([TAKE], default_settings([TAKE], **dict(overrides, seed=s)),
+                  progress=False)[0] for s in range(TRAINING_SEEDS)]
+
+
+def table(name: str, results: dict) -> list:
+    """Markdown rows of one configuration: per voice, then all (voice, seed) pairs."""
+    rows, everything = [], []
+    for voice, per_seed in results.items():
+        v = np.array(per_seed, dtype=float)            # [seeds, (r, r reversed, pause)]
+        everything.append(v)
+        rows.append(_row(f'{name}: {voice}', v))
+    rows.append(_row(f'{name}: all voices', np.concatenate(everything)))
+    return rows
+
+
+def _row(label: str, v: np.ndarray) -> str:
+    r, rev, pause = v[:, 0], v[:, 1], v[:, 2]
+    n = len(v)
+
+    def ms(x):
+        return f'{np.nanmean(x):.2f} ± {np.nanstd(x, ddof=1) if n > 1 else 0.0:.2f}'
+    return (f'| {label} | {ms(r)} | {np.nanmin(r):.2f} | {ms(rev)} | {ms(pause)} | '
+            f'{np.nanmax(pause):.2f} | {int(np.sum(r >= 0.25))}/{n} | '
+            f'{int(np.sum(r - rev > 0.1))}/{n} | {int(np.sum(pause <= 0.35))}/{n} |')
+
+
+def run(quick: bool) -> str:
+    """Train, synthesize every voice, score; return the Markdown table."""
+    if not quick and not (TAKE.wav.exists() and TAKE.bvh.exists()):
+        return f'The ZEGGS take is not at {ZEGGS} (set GESTURE_SYNTH_ZEGGS): nothing measured.'
+    voices = QUICK_VOICES if quick else tuple(PAUSED_SENTENCES)
+    configs = ('new defaults',) if quick else tuple(CONFIGURATIONS)
+    out = ['| configuration: voice | r | r, lowest | r, reversed audio | KE pauses ÷ speech | '
+           'KE pauses ÷ speech, highest | r ≥ 0.25 | r − reversed > 0.1 | pauses ≤ 0.35 |',
+           '|' + '---|' * 9]
+    timings = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        audio = {v: speech(pathlib.Path(tmp), v) for v in voices}
+        for name in configs:
+            start = time.perf_counter()
+            synths = [Synthesizer(m, **CONFIGURATIONS[name][1]) for m in models(name, quick)]
+            results = {v: [scores(s, *audio[v]) for s in synths] for v in voices}
+            timings[name] = time.perf_counter() - start
+            out += table(name, results)
+    source = ('the shipped model (synthetic speaker, no training)' if quick else
+              f'models trained on the whole ZEGGS take {TAKE.wav.name}, training seeds '
+              f'0–{TRAINING_SEEDS - 1}')
+    out += ['', f'espeak-ng voices {", ".join(voices)}, three sentences each followed by 1 s '
+            f'of silence; {source}. Seconds per configuration: '
+            + ', '.join(f'{n} {t:.0f}' for n, t in timings.items()) + '.']
+    return '\n'.join(out)
+
+
+if __name__ == '__main__':
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--quick', action='store_true', help='CI smoke run (shipped model)')
+    print(run(parser.parse_args().quick))
