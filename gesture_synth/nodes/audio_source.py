@@ -18,27 +18,21 @@ Publishes ``audio_common_msgs/AudioDataStamped`` chunks of interleaved S16LE sam
 ``audio`` (header stamp = wall time of the chunk's first sample) and a latched
 ``audio_common_msgs/AudioInfo`` on ``audio_info``, as audio_common's capture node does, so
 that the rest of the graph cannot tell a file from a microphone.
-
-The info is published again every ``INFO_PERIOD_S``. Fast DDS often hands the latched sample
-to a subscriber that matched after it was written only at the writer's next heartbeat: it
-came 3 s after the first audio chunk in 7 of 12 starts measured here, and until it comes
-prosody_node decodes the chunks with the previous source's format.
+The info is repeated every ``INFO_PERIOD_S``
+(:func:`gesture_synth.nodes.ros_bridge.latched_audio_info`, which says why).
 """
 
 import sys
 
-from audio_common_msgs.msg import AudioDataStamped, AudioInfo
+from audio_common_msgs.msg import AudioDataStamped
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 import soundfile
 
-from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, LATCHED_QOS, bridge_logging, describe,
-                                            to_time_msg, unbridge_logging, run)
-
-
-#: Period of the audio_info re-publication [s]; bounds how long a new subscriber lacks it.
-INFO_PERIOD_S = 0.5
+from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, describe,
+                                            latched_audio_info, to_time_msg, unbridge_logging,
+                                            run)
 
 
 class AudioSource(Node):
@@ -64,20 +58,13 @@ class AudioSource(Node):
         self._pos = 0
         self._t_next = None
         self._pub = self.create_publisher(AudioDataStamped, 'audio', AUDIO_QOS)
-        self._info_pub = self.create_publisher(AudioInfo, 'audio_info', LATCHED_QOS)
-        self._info = AudioInfo(channels=self._channels, sample_rate=int(self._rate),
-                               sample_format='S16LE', bitrate=0, coding_format='wave')
-        self._publish_info()
-        self.create_timer(INFO_PERIOD_S, self._publish_info)
+        self._info_pub = latched_audio_info(self, self._rate, self._channels)
         self._timer = None
         self._restart_timer()
         self.add_on_set_parameters_callback(self._on_parameters)
         self._log_handler = bridge_logging(self)
         self.get_logger().info(f'playing {path}: {len(self._samples) / self._rate:.2f} s, '
                                f'{self._rate} Hz, {self._channels} channel(s)')
-
-    def _publish_info(self) -> None:
-        self._info_pub.publish(self._info)
 
     @property
     def chunk_frames(self) -> int:

@@ -17,7 +17,7 @@
 Publishes what the default (or the named) input device records on ``audio``
 (audio_common_msgs/AudioDataStamped, S16LE, one chunk per ``chunk_ms``; the stamp is the
 time of the chunk's first sample on the stream's clock) and its format on ``audio_info``
-(transient-local), exactly like :mod:`audio_source` does for a file, so that prosody_node
+(transient-local, repeated), exactly like :mod:`audio_source` does for a file, so that prosody_node
 and gesture_pipeline take either. ros-drivers' ``audio_capture_node`` does the same job in C++
 (see launch/audio_capture_to_rviz.launch.py).
 """
@@ -25,12 +25,13 @@ and gesture_pipeline take either. ros-drivers' ``audio_capture_node`` does the s
 import queue
 import sys
 
-from audio_common_msgs.msg import AudioDataStamped, AudioInfo
+from audio_common_msgs.msg import AudioDataStamped
 import numpy as np
 from rclpy.node import Node
 
-from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, describe, LATCHED_QOS, run,
-                                            to_time_msg, unbridge_logging)
+from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, describe,
+                                            latched_audio_info, run, to_time_msg,
+                                            unbridge_logging)
 
 
 def open_input(device, sample_rate: int, channels: int, blocksize: int, sink):
@@ -76,12 +77,9 @@ class MicSource(Node):
         block = max(1, int(round(self.get_parameter('chunk_ms').value * 1e-3 * self._rate)))
         self._blocks = queue.Queue()
         self._pub = self.create_publisher(AudioDataStamped, 'audio', AUDIO_QOS)
-        info = self.create_publisher(AudioInfo, 'audio_info', LATCHED_QOS)
         self._stream = open_input(self.get_parameter('device').value, self._rate,
                                   self._channels, block, self._blocks.put)
-        info.publish(AudioInfo(channels=self._channels, sample_rate=self._rate,
-                               sample_format='S16LE', bitrate=0, coding_format='wave'))
-        self._info_pub = info
+        self._info_pub = latched_audio_info(self, self._rate, self._channels)
         self._start_s = self.get_clock().now().nanoseconds * 1e-9
         self._n = 0
         self._timer = self.create_timer(block / self._rate / 2, self._drain)

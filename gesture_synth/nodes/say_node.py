@@ -24,9 +24,9 @@ Interfaces:
   cancel everything).
 - out: ``audio`` (``audio_common_msgs/AudioDataStamped``, S16LE mono chunks of ``chunk_ms``
   published at their stamps' wall time, so any audio player node plays them),
-  ``audio_info`` (latched), and ``gesture_trajectory`` (``trajectory_msgs/JointTrajectory`` in
-  URDF joints, for player_node), whose header stamp is the stamp of the utterance's first
-  audio chunk.
+  ``audio_info`` (latched, repeated), and ``gesture_trajectory``
+  (``trajectory_msgs/JointTrajectory`` in URDF joints, for player_node), whose header stamp
+  is the stamp of the utterance's first audio chunk.
 
 Everything that decides is the core's (:mod:`gesture_synth.audio.tts`,
 :mod:`gesture_synth.synthesis.utterances`); this node converts goals and messages, keeps the
@@ -41,7 +41,7 @@ import sys
 import threading
 import warnings
 
-from audio_common_msgs.msg import AudioDataStamped, AudioInfo
+from audio_common_msgs.msg import AudioDataStamped
 from gesture_synth_interfaces.action import Say
 import numpy as np
 from rcl_interfaces.msg import ParameterType, SetParametersResult
@@ -58,9 +58,9 @@ from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.audio.tts import make_engine, Speech
 from gesture_synth.synthesis.utterances import UtterancePlanner, UtteranceQueue
 from gesture_synth.resources import share_path
-from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, describe, LATCHED_QOS, run,
-                                            to_time_msg, TRAJECTORY_QOS, trajectory_to_msg,
-                                            unbridge_logging)
+from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, describe,
+                                            latched_audio_info, run, to_time_msg, TRAJECTORY_QOS,
+                                            trajectory_to_msg, unbridge_logging)
 
 #: How often a goal's feedback is sent [s].
 FEEDBACK_PERIOD_S = 0.1
@@ -129,9 +129,7 @@ class SpeechGestures(Node):
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='say_plan')
         self._warm_up()
         self._audio_pub = self.create_publisher(AudioDataStamped, 'audio', AUDIO_QOS)
-        self._info_pub = self.create_publisher(AudioInfo, 'audio_info', LATCHED_QOS)
-        self._info_pub.publish(AudioInfo(channels=1, sample_rate=self.rate, sample_format='S16LE',
-                                         bitrate=0, coding_format='wave'))
+        self._info_pub = latched_audio_info(self, self.rate, 1)
         self._traj_pub = self.create_publisher(JointTrajectory, 'gesture_trajectory',
                                                TRAJECTORY_QOS)
         calls = ReentrantCallbackGroup()
