@@ -39,7 +39,6 @@ import tempfile
 import time
 
 import numpy as np
-import soundfile
 
 from gesture_synth.evaluation.follow import evaluate_follow
 from gesture_synth.model.gesture_model import GestureModel
@@ -47,8 +46,8 @@ from gesture_synth.model.training import default_settings, Recording, train
 from gesture_synth.synthesis.synthesizer import Synthesizer
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / 'test'))          # the tests' sentences and espeak-ng call
-from conftest import espeak, PAUSED_SENTENCES  # noqa: E402
+sys.path.insert(0, str(REPO / 'test'))          # the tests' sentences and their speech
+from conftest import PAUSED_SENTENCES, speech_with_pauses  # noqa: E402
 
 ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS',
                                     REPO.parent / 'shared' / 'data' / 'zeggs'))
@@ -61,15 +60,6 @@ CONFIGURATIONS = {
                                                   'align_beats': False}),
 }
 QUICK_VOICES = ('en-us', 'de')
-
-
-def speech(folder: pathlib.Path, voice: str) -> tuple:
-    """Return (samples, rate): the voice's sentences, each followed by 1 s of silence."""
-    parts, sr = [], None
-    for i, text in enumerate(PAUSED_SENTENCES[voice]):
-        y, sr = soundfile.read(str(espeak(folder / f'{voice}_{i}.wav', text, voice=voice)))
-        parts += [y, np.zeros(sr)]
-    return np.concatenate(parts), sr
 
 
 def scores(synth: Synthesizer, y: np.ndarray, sr: int) -> tuple:
@@ -123,7 +113,7 @@ def run(quick: bool) -> str:
            '|' + '---|' * 9]
     timings = {}
     with tempfile.TemporaryDirectory() as tmp:
-        audio = {v: speech(pathlib.Path(tmp), v) for v in voices}
+        audio = {v: speech_with_pauses(pathlib.Path(tmp), v) for v in voices}
         for name in configs:
             start = time.perf_counter()
             synths = [Synthesizer(m, **CONFIGURATIONS[name][1]) for m in models(name, quick)]

@@ -58,7 +58,7 @@ class AudioSource(Node):
         self._pos = 0
         self._t_next = None
         self._pub = self.create_publisher(AudioDataStamped, 'audio', AUDIO_QOS)
-        self._info_pub = latched_audio_info(self, self._rate, self._channels)
+        latched_audio_info(self, self._rate, self._channels)
         self._timer = None
         self._restart_timer()
         self.add_on_set_parameters_callback(self._on_parameters)

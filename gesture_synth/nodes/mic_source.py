@@ -79,7 +79,7 @@ class MicSource(Node):
         self._pub = self.create_publisher(AudioDataStamped, 'audio', AUDIO_QOS)
         self._stream = open_input(self.get_parameter('device').value, self._rate,
                                   self._channels, block, self._blocks.put)
-        self._info_pub = latched_audio_info(self, self._rate, self._channels)
+        latched_audio_info(self, self._rate, self._channels)
         self._start_s = self.get_clock().now().nanoseconds * 1e-9
         self._n = 0
         self._timer = self.create_timer(block / self._rate / 2, self._drain)

@@ -129,7 +129,7 @@ class SpeechGestures(Node):
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='say_plan')
         self._warm_up()
         self._audio_pub = self.create_publisher(AudioDataStamped, 'audio', AUDIO_QOS)
-        self._info_pub = latched_audio_info(self, self.rate, 1)
+        latched_audio_info(self, self.rate, 1)
         self._traj_pub = self.create_publisher(JointTrajectory, 'gesture_trajectory',
                                                TRAJECTORY_QOS)
         calls = ReentrantCallbackGroup()
