@@ -19,7 +19,8 @@ Configurations, each trained per fold on the other two blocks
 and scored on the held-out speech (mean ± sd over folds):
 
 - paper-faithful: ``TrainingSettings(emission_weight=1.0)`` and
-  ``Synthesizer(rest_in_pauses=False, align_beats=False)``: eq. 17 and §5 as written;
+  ``Synthesizer(**PAPER_SYNTHESIS)`` (no rest, no stroke retiming, one unit per phrase):
+  eq. 17 and §5 as written;
 - new defaults: the training and synthesis defaults of this version;
 - new defaults, live: the same models, the speech streamed in 25 ms chunks through the live
   timing at the default lag (1 s), mismatched-audio controls streamed too;
@@ -50,6 +51,7 @@ import numpy as np
 from gesture_synth.evaluation.crossval import cross_validate, synthesizer_options
 from gesture_synth.model.gesture_model import GestureModel
 from gesture_synth.model.training import Recording
+from gesture_synth.synthesis.synthesizer import PAPER_SYNTHESIS
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS',
@@ -72,8 +74,7 @@ PER_FOLD = (('intensity_logke_r', 'r', '.2f', '≥ 0.25', lambda v, _: v >= 0.25
 
 #: name -> (training overrides, Synthesizer keyword arguments, use the shipped model, timing)
 CONFIGURATIONS = {
-    'paper-faithful': ({'emission_weight': 1.0},
-                       {'rest_in_pauses': False, 'align_beats': False}, False, 'utterance'),
+    'paper-faithful': ({'emission_weight': 1.0}, PAPER_SYNTHESIS, False, 'utterance'),
     'new defaults': ({}, {}, False, 'utterance'),
     'new defaults, live (lag 1 s)': ({}, {}, False, 'live'),
     'shipped model': ({}, {}, True, 'utterance'),

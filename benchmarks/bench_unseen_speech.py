@@ -23,9 +23,10 @@ Models trained on the whole ZEGGS take with the CLI's defaults, training seeds
   time-reversed audio scored against the original (the control: r must beat it by > 0.1);
 - KE in pauses ÷ speech (target ≤ 0.35).
 
-Configurations: the new defaults, and the paper-faithful settings (eq. 17 with w = 1 and no
-rest, no stroke retiming) as the peer. Each row is one voice: mean ± sd over the seeds and
-how many (voice, seed) pairs meet each target; the last row counts all of them.
+Configurations: the new defaults, and the paper-faithful settings (eq. 17 with w = 1, no
+rest, no stroke retiming, one unit per phrase) as the peer. Each row is one voice: mean ± sd
+over the seeds and how many (voice, seed) pairs meet each target; the last row counts all
+of them.
 ``--quick`` (CI smoke run): the shipped model (no training) on two voices.
 
 Usage: ``python benchmarks/bench_unseen_speech.py [--quick]``.
@@ -43,7 +44,7 @@ import numpy as np
 from gesture_synth.evaluation.follow import evaluate_follow
 from gesture_synth.model.gesture_model import GestureModel
 from gesture_synth.model.training import default_settings, Recording, train
-from gesture_synth.synthesis.synthesizer import Synthesizer
+from gesture_synth.synthesis.synthesizer import PAPER_SYNTHESIS, Synthesizer
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / 'test'))          # the tests' sentences and their speech
@@ -56,8 +57,7 @@ TRAINING_SEEDS = 5
 #: name -> (training overrides, Synthesizer keyword arguments)
 CONFIGURATIONS = {
     'new defaults': ({}, {}),
-    'paper-faithful': ({'emission_weight': 1.0}, {'rest_in_pauses': False,
-                                                  'align_beats': False}),
+    'paper-faithful': ({'emission_weight': 1.0}, PAPER_SYNTHESIS),
 }
 QUICK_VOICES = ('en-us', 'de')
 

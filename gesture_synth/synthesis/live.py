@@ -233,9 +233,9 @@ class LiveDecoder:
         self._reset_play()
 
     def _reset_play(self) -> None:
-        self._piece = None       # (state, start_frame) of the phrase being played
+        self._piece = None       # (state, start_frame, unit j) of the unit being played
         self._piece_end = None   # its end the warp aims at [s]
-        self._units = {}         # (state, start_frame) -> unit, of phrases not yet done
+        self._units = {}         # (state, start_frame, j) -> unit, of phrases not yet done
         self._final = deque()    # committed phrases not yet played to their end
 
     @property
@@ -302,15 +302,9 @@ class LiveDecoder:
         parts = []
         while self._final and self._reaches(until):
             state, start, n, stop = self._final[0]
-            key, a = (state, start), start * HOP_S
-            end = a + (stop - a)                  # what append(frames, a, stop - a) reaches
-            if self._reaches(end):
-                self._play(state, start, stop, stop)
-                parts.append(self.builder.extend(min(end, until)))
-                if self._reaches(end):
-                    break
-            elif key != self._piece and key not in self._units:
-                self._units[key] = self._select(state, start, stop, stop)  # nothing to play
+            parts += self._advance(state, start, stop, stop, until, committed=True)
+            if self._reaches(stop):               # ``until`` came first: not done yet
+                break
             self._final.popleft()
             self._units = {k: u for k, u in self._units.items() if k[1] >= start + n}
         return parts
@@ -331,8 +325,7 @@ class LiveDecoder:
                 stop = (start + n) * HOP_S
             if not self._reaches(stop):
                 continue
-            self._play(int(state), int(start), stop, min(stop, t * HOP_S))
-            parts.append(self.builder.extend(min(stop, until)))
+            parts += self._advance(int(state), int(start), stop, t * HOP_S, until)
             if not self._reaches(until):
                 break
         return parts
@@ -342,15 +335,37 @@ class LiveDecoder:
         return until_s == np.inf or int(np.ceil(until_s * self.synth.fps - 1e-9)) > \
             self.builder.next_index
 
-    def _select(self, state: int, start: int, stop_s: float, rhythm_stop_s: float) -> int:
-        """Choose the unit of a phrase (eq. 18–21) from the rhythm known so far."""
-        a = start * HOP_S
+    def _advance(self, state: int, start: int, stop_s: float, known_s: float, until: float,
+                 *, committed: bool = False) -> list:
+        """Play phrase (state, start) towards ``stop_s``, unit by unit, up to ``until`` [s].
+
+        The phrase is cut into units as the utterance timing cuts it
+        (:meth:`Synthesizer.unit_spans` of its current end), so
+        a phrase whose expected end grows gains units instead of slowing its one unit
+        down. The rhythm of a unit's request is the speech's up to ``known_s``. A committed
+        phrase's units that lie wholly behind the cursor are still chosen (nothing of them
+        is played), so that causal selection sees every unit the utterance timing sees.
+        """
+        parts = []
+        for j, (_, a, b) in enumerate(self.synth.unit_spans(state, start * HOP_S, stop_s)):
+            key = (state, start, j)
+            if not self._reaches(b):
+                if committed and key != self._piece and key not in self._units:
+                    self._units[key] = self._select(state, a, b, b)
+                continue
+            self._play(key, a, b, min(b, known_s))
+            parts.append(self.builder.extend(min(b, until)))
+            if not self._reaches(until):
+                break
+        return parts
+
+    def _select(self, state: int, a: float, stop_s: float, rhythm_stop_s: float) -> int:
+        """Choose the unit of a span from ``a`` [s] (eq. 18–21) from the rhythm known so far."""
         vec = self.rhythm.vectors(np.array([a]), np.array([max(rhythm_stop_s, a)]))[0]
         return self.selector.select(PhraseRequest(state, a, stop_s - a, vec))
 
-    def _play(self, state: int, start: int, stop_s: float, rhythm_stop_s: float) -> None:
-        """Make (state, start) the phrase being played, aiming its warp at ``stop_s``."""
-        key = (state, start)
+    def _play(self, key: tuple, a: float, stop_s: float, rhythm_stop_s: float) -> None:
+        """Make unit ``key`` = (state, start, j) the piece being played, over [a, stop_s)."""
         if key == self._piece:
             if stop_s != self._piece_end:
                 self.builder.rewarp(stop_s)
@@ -358,10 +373,9 @@ class LiveDecoder:
             return
         unit = self._units.get(key)
         if unit is None:
-            unit = self._units[key] = self._select(state, start, stop_s, rhythm_stop_s)
+            unit = self._units[key] = self._select(key[0], a, stop_s, rhythm_stop_s)
         pool = self.synth.model.pool
-        a = start * HOP_S
-        self.builder.begin(self.synth.scaled(pool.phrase(unit)), a, stop_s - a, state)
+        self.builder.begin(self.synth.scaled(pool.phrase(unit)), a, stop_s - a, key[0])
         self._piece, self._piece_end = key, stop_s
 
 

@@ -40,9 +40,13 @@ from gesture_synth.synthesis.pauses import RestStage
 from gesture_synth.timing import HOP_S, WORKING_SR
 from gesture_synth.motion.trajectory import join_trajectories, Trajectory
 from gesture_synth.synthesis.unit_selection import (CandidateSets, check_weights, DEFAULT_ALPHA,
-                                                    DEFAULT_BETA, PhraseRequest, select_units)
+                                                    DEFAULT_BETA, PhraseRequest, select_units,
+                                                    split_span)
 
 log = logging.getLogger(__name__)
+
+#: Synthesizer keywords that turn every departure from §5 off (the benchmarks' paper peer).
+PAPER_SYNTHESIS = {'rest_in_pauses': False, 'align_beats': False, 'split_phrases': False}
 
 
 @dataclass
@@ -106,12 +110,16 @@ class Synthesizer:
     align_beats : bool
         Retime the strokes onto the prosodic peaks (:mod:`gesture_synth.synthesis.beat_alignment`;
         not in the paper).
+    split_phrases : bool
+        Realise a phrase much longer than its class's typical one by several units of the
+        class instead of one slowed-down unit
+        (:func:`~gesture_synth.synthesis.unit_selection.unit_count`; not in the paper).
     """
 
     def __init__(self, model: GestureModel, *, lag_s: float = 1.0,
                  alpha: float = DEFAULT_ALPHA, beta: float = DEFAULT_BETA,
                  amplitude: float = 1.0, rest_in_pauses: bool = True,
-                 align_beats: bool = True):
+                 align_beats: bool = True, split_phrases: bool = True):
         check_weights(alpha, beta)
         if not (np.isfinite(lag_s) and lag_s > 0):
             raise ParameterError(f'lag_s = {lag_s!r} must be a positive number of seconds, '
@@ -120,6 +128,7 @@ class Synthesizer:
         self.alpha, self.beta = float(alpha), float(beta)
         self.amplitude = check_amplitude(amplitude)
         self.rest_in_pauses, self.align_beats = bool(rest_in_pauses), bool(align_beats)
+        self.split_phrases = bool(split_phrases)
         self.candidates = CandidateSets(model.pool, model.hsmm.n_states, model.hsmm.D)
         self._live = None
 
@@ -247,17 +256,32 @@ class Synthesizer:
         """Turn decoded segments into unit-selection requests with their speech rhythm.
 
         ``envelope`` is (rhythm envelope, rate) of the speech. The last phrase is stretched
-        to the end of the audio, so that the motion is exactly as long as the speech.
+        to the end of the audio, so that the motion is exactly as long as the speech. A
+        phrase much longer than its class's typical one becomes several requests of its
+        class (:meth:`unit_spans`).
         """
         if not segments:
             return []
         env, rate = envelope
-        starts = np.array([start * HOP_S for _, start, _ in segments])
-        ends = np.array([(start + n) * HOP_S for _, start, n in segments])
+        ends = [(start + n) * HOP_S for _, start, n in segments]
         ends[-1] = duration_s
-        vectors = rhythm.rhythm_vectors(env, rate, starts, ends)
-        return [PhraseRequest(int(seg[0]), float(a), float(b - a), vec)
-                for seg, a, b, vec in zip(segments, starts, ends, vectors)]
+        spans = [piece for (state, start, _), end in zip(segments, ends)
+                 for piece in self.unit_spans(int(state), start * HOP_S, end)]
+        starts = np.array([a for _, a, _ in spans])
+        stops = np.array([b for _, _, b in spans])
+        vectors = rhythm.rhythm_vectors(env, rate, starts, stops)
+        return [PhraseRequest(label, a, b - a, vec)
+                for (label, a, b), vec in zip(spans, vectors)]
+
+    def unit_spans(self, state: int, start_s: float, end_s: float) -> list:
+        """Return the (state, a, b) spans whose units realise a phrase [start_s, end_s).
+
+        One span, unless ``split_phrases``: then :func:`split_span` at the class's typical
+        phrase length. Both timings cut phrases here, so they realise the same units.
+        """
+        if not self.split_phrases:
+            return [(int(state), float(start_s), float(end_s))]
+        return split_span(state, start_s, end_s, self.candidates.typical_s(int(state)))
 
     # -- live timing ----------------------------------------------------------------------
     def push(self, samples: np.ndarray) -> Trajectory:

@@ -22,6 +22,14 @@ speech-rhythm mismatch (eq. 20); each is min-max normalised over the candidates 
 mixed by α and β (eq. 21). Because continuity depends on the previous choice, the best
 sequence is a Viterbi search over the candidate lattice. :class:`CausalSelector` is the same
 search with the past fixed, for streaming, where a phrase once played cannot be revised.
+
+A decoded phrase much longer than its class's typical phrase is realised by several units
+of the class, not by one unit slowed down (:func:`unit_count`; not in the paper). The paper
+warps one unit to every decoded duration; with its hours of motion the class pools hold
+phrases of every length, so the warp stays near 1. A minute of motion leaves a few phrases
+per class, and on held-out ZEGGS speech the one-unit warp slowed the last fold's units by
+1.5–3.8× (time-weighted): the kinetic energy fell to 0.34 × the speaker's and unit
+selection's duration term favoured the class's longest, calmest phrases.
 """
 
 from dataclasses import dataclass
@@ -121,6 +129,28 @@ def fallback_order(pool: GesturePool, n_classes: int, durations_pmf: np.ndarray 
     return [list(np.argsort(dist[c], kind='stable')) for c in range(n_classes)]
 
 
+def unit_count(duration_s: float, typical_s: float) -> int:
+    """Return how many units realise a phrase of ``duration_s``: each as long as ``typical_s``.
+
+    The count k ≥ 1 minimises |log(duration_s / (k · typical_s))|, the warp of a
+    typical-length unit stretched to a k-th of the phrase, so that the motion keeps the
+    speed the speaker made it with. A phrase up to √2 × the typical length keeps one unit.
+    """
+    if not (np.isfinite(duration_s) and duration_s > 0 and np.isfinite(typical_s)
+            and typical_s > 0):
+        return 1
+    x = duration_s / typical_s
+    k = max(1, int(np.floor(x)))
+    return k + 1 if x > np.sqrt(k * (k + 1)) else k
+
+
+def split_span(label: int, start_s: float, end_s: float, typical_s: float) -> list:
+    """Cut a decoded phrase [start_s, end_s) into :func:`unit_count` equal (label, a, b)."""
+    k = unit_count(end_s - start_s, typical_s)
+    edges = np.linspace(start_s, end_s, k + 1)
+    return [(int(label), float(a), float(b)) for a, b in zip(edges[:-1], edges[1:])]
+
+
 class CandidateSets:
     """The pool's phrases of each class, with the fallback to the nearest non-empty class."""
 
@@ -147,6 +177,10 @@ class CandidateSets:
                                   f'nearest class {other} instead.', stacklevel=3)
                 return members
         return np.arange(len(self.pool))
+
+    def typical_s(self, label: int) -> float:
+        """Return the median duration of class ``label``'s candidates [s] (see unit_count)."""
+        return float(np.median(self.pool.durations_s[self(label)]))
 
 
 def select_units(pool: GesturePool, requests: list, *, alpha: float = DEFAULT_ALPHA,
