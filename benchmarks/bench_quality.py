@@ -88,6 +88,7 @@ COLUMNS = (('intensity_logke_r', 'intensity–log KE r', '.2f'),
            ('mean_joint_speed_deg_s', 'speed [°/s]', '.3g'),
            ('joint_range_4s_deg', 'range in 4 s [°]', '.3g'),
            ('median_phrase_ratio', 'median phrase ÷ training', '.2f'),
+           ('unit_log_warp', 'unit warp, mean abs log', '.2f'),
            ('duration_kl', 'duration KL', '.3f'),
            ('kinetic_energy_rmse', 'KE RMSE', '.2f'),
            ('beat_align_estimated', 'beat align', '.2f'))

@@ -96,6 +96,7 @@ TABLE_ROWS = (
     ('joint_range_4s_deg', 'joint range in 4 s [°]'),
     ('median_phrase_s', 'median phrase [s]'),
     ('median_phrase_ratio', 'median phrase ÷ training median'),
+    ('unit_log_warp', 'unit warp: mean abs log(span ÷ recorded)'),
     ('duration_kl', 'duration KL (§6.3)'),
     ('kinetic_energy_rmse', 'KE RMSE (eq. 29)'),
     ('kinetic_energy_rmse_shape', 'KE RMSE, shape only'),
@@ -399,15 +400,16 @@ def _tile(y: np.ndarray, n: int) -> np.ndarray:
 
 
 def synthesize(synth: Synthesizer, audio: np.ndarray, timing: str) -> tuple:
-    """Return (positions, gesture phrases, prosody frames) of ``audio`` in one of TIMINGS.
+    """Return (positions, gesture phrases, prosody frames, unit warp) of ``audio``.
 
-    The frames are those the timing computed (the utterance plan's), else None.
+    The frames are those the timing computed (the utterance plan's), else None; the unit
+    warp is :meth:`Plan.unit_log_warp` (NaN for the live timing, which keeps no plan).
     """
     if timing == 'live':
         traj, segments = stream_utterance(synth, audio)
-        return traj.positions, segments, None
+        return traj.positions, segments, None, float('nan')
     plan = synth.plan(audio, WORKING_SR)
-    return plan.trajectory.positions, plan.segments, plan.frames
+    return plan.trajectory.positions, plan.segments, plan.frames, plan.unit_log_warp()
 
 
 def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float, *,
@@ -418,7 +420,7 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
     ``'utterance'`` (:meth:`Synthesizer.plan`) or ``'live'`` (streamed in 25 ms chunks with
     the synthesizer's lag, :func:`~gesture_synth.synthesis.live.stream_utterance`).
     """
-    ours, segments, frames = synthesize(synth, take.audio, timing)
+    ours, segments, frames, warp = synthesize(synth, take.audio, timing)
     if frames is None:
         frames = prosody.extract_frames(take.audio, sr=WORKING_SR)
     n = min(len(take.real), len(ours))
@@ -430,16 +432,16 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
     base_segs = [(c, int(round(a / HOP_S)), max(1, int(round(d / HOP_S))))
                  for c, a, d in phrases]
     shift = int(rng.integers(n // 4, max(n // 4 + 1, 3 * n // 4)))
-    rev = synthesize(synth, take.audio[::-1].copy(), timing)[:2]
-    others = [synthesize(synth, _tile(y, len(take.audio)), timing)[:2] for y in other_audio]
+    rev = synthesize(synth, take.audio[::-1].copy(), timing)
+    others = [synthesize(synth, _tile(y, len(take.audio)), timing) for y in other_audio]
     scores = {
-        'synthesis': score(ours, segments),
+        'synthesis': dict(score(ours, segments), unit_log_warp=warp),
         'real': score(take.real, take.ref_segments),
         'baseline': score(base.positions, base_segs),
         'shifted': score(np.roll(take.real[:n], shift, axis=0), None),
-        'reversed': score(*rev),
+        'reversed': dict(score(*rev[:2]), unit_log_warp=rev[3]),
     }
-    other_scores = [score(*p) for p in others]
+    other_scores = [dict(score(*p[:2]), unit_log_warp=p[3]) for p in others]
     scores['other_fold'] = _mean_dicts(other_scores)
     mismatched = [scores['reversed'][KEY_SCORE]] + [s[KEY_SCORE] for s in other_scores]
     scores['_mismatched'] = mismatched

@@ -59,14 +59,18 @@ class Plan:
         Joint angles at the pool's frame rate over the whole speech [rad].
     segments : list of (state, start_frame, n_frames)
         Decoded gesture phrases on the 25 ms prosody grid.
-    units : np.ndarray [shape=(n_phrases,), int]
-        Pool phrase chosen for each segment.
+    units : np.ndarray [shape=(n_requests,), int]
+        Pool phrase chosen for each request (a long segment has several: ``split_phrases``).
     prosody_labels : np.ndarray [shape=(n_frames,), int]
         Frame-level prosody labels ξ (eq. 5).
     log_likelihood : float
         HSMM log-likelihood of the decoded segmentation.
     frames : prosody.ProsodyFrames
         The raw prosody frames of the speech.
+    requests : list of PhraseRequest
+        The spans the units realise, in order.
+    unit_durations_s : np.ndarray [shape=(n_requests,), s]
+        Recorded length of each unit.
     """
 
     trajectory: Trajectory
@@ -76,6 +80,20 @@ class Plan:
     log_likelihood: float
     frames: object
     audio_s: float = None        # length of the speech [s]
+    requests: list = None
+    unit_durations_s: np.ndarray = None     # recorded length of each unit [s]
+
+    def unit_log_warp(self) -> float:
+        """Return the time-weighted mean |log(span ÷ recorded unit length)| of the units.
+
+        0 plays every unit at the speed it was recorded with; log 2 is a unit played at half
+        or double its speed. What ``split_phrases`` keeps small
+        (:func:`~gesture_synth.synthesis.unit_selection.unit_count`).
+        """
+        if not self.requests:
+            return float('nan')
+        span = np.array([r.duration_s for r in self.requests])
+        return float(np.average(np.abs(np.log(span / self.unit_durations_s)), weights=span))
 
 
 @dataclass
@@ -174,7 +192,8 @@ class Synthesizer:
         decoded = self.decode_stream(blocks)
         traj, units = self.realise(decoded)
         return Plan(traj, decoded.segments, units, decoded.prosody_labels,
-                    decoded.log_likelihood, decoded.frames, decoded.audio_s)
+                    decoded.log_likelihood, decoded.frames, decoded.audio_s, decoded.requests,
+                    self.model.pool.durations_s[units])
 
     def decode(self, audio: np.ndarray, sample_rate: int) -> 'Decoded':
         """Prosody labels (eq. 5) and the HSMM's gesture phrases (eq. 17) of an utterance."""
