@@ -161,6 +161,7 @@ class CandidateSets:
         self.pool = pool
         self._order = fallback_order(pool, n_classes, durations_pmf)
         self._warned = set()
+        self._typical = {}
 
     def __call__(self, label: int) -> np.ndarray:
         """Return the candidate pool indices for class ``label``."""
@@ -179,8 +180,13 @@ class CandidateSets:
         return np.arange(len(self.pool))
 
     def typical_s(self, label: int) -> float:
-        """Return the median duration of class ``label``'s candidates [s] (see unit_count)."""
-        return float(np.median(self.pool.durations_s[self(label)]))
+        """Return the median duration of class ``label``'s candidates [s] (see unit_count).
+
+        Kept per class: the live timing asks for it at every frame.
+        """
+        if label not in self._typical:
+            self._typical[label] = float(np.median(self.pool.durations_s[self(label)]))
+        return self._typical[label]
 
 
 def select_units(pool: GesturePool, requests: list, *, alpha: float = DEFAULT_ALPHA,
