@@ -193,12 +193,14 @@ class LiveDecoder:
     survivor path inside one open phrase). The motion is streamed from the best current
     knowledge up to ``decode_lag`` frames behind the newest label: committed phrases are
     played as the motion reaches them; beyond them the best path's uncommitted
-    phrases are played, the open one warped to its expected length E[d | d >= elapsed]
-    (from D). A unit is chosen (causally) when its phrase first covers the playback cursor.
-    When the decoder later gives the phrase another end, the unit's rest is re-warped from
-    where it is (:meth:`TrajectoryBuilder.rewarp`); when the phrase under the cursor turns
-    out to be another one, its unit starts from the cursor, time-aligned with the phrase,
-    and the boundary blend joins it. Samples already returned are never revised;
+    phrases are played, the open one aimed at its expected length E[d | d >= elapsed]
+    (from D). Each phrase is cut into units of its class as the utterance timing cuts it
+    (:meth:`Synthesizer.unit_spans`), and a unit is chosen (causally) when its span first
+    covers the playback cursor. When the decoder later gives the phrase another end, the
+    span under the cursor gets another end too and the unit's rest is re-warped from where
+    it is (:meth:`TrajectoryBuilder.rewarp`); when the span under the cursor turns out to
+    be another one, its unit starts from the cursor, time-aligned with the span, and the
+    boundary blend joins it. Samples already returned are never revised;
     ``segments`` holds the committed (final) phrases.
 
     Parameters
@@ -340,11 +342,11 @@ class LiveDecoder:
         """Play phrase (state, start) towards ``stop_s``, unit by unit, up to ``until`` [s].
 
         The phrase is cut into units as the utterance timing cuts it
-        (:meth:`Synthesizer.unit_spans` of its current end), so
-        a phrase whose expected end grows gains units instead of slowing its one unit
-        down. The rhythm of a unit's request is the speech's up to ``known_s``. A committed
-        phrase's units that lie wholly behind the cursor are still chosen (nothing of them
-        is played), so that causal selection sees every unit the utterance timing sees.
+        (:meth:`Synthesizer.unit_spans` of its current end), so a phrase whose expected end
+        grows gains units instead of slowing its one unit down. The rhythm of a unit's
+        request is the speech's up to ``known_s``. A committed phrase's units that lie
+        wholly behind the cursor are still chosen (nothing of them is played), so that
+        causal selection sees every unit the utterance timing sees.
         """
         parts = []
         for j, (_, a, b) in enumerate(self.synth.unit_spans(state, start * HOP_S, stop_s)):
