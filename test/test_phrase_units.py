@@ -113,3 +113,13 @@ def test_live_with_cut_phrases_is_chunk_invariant_and_complete(speech, lag_s):
     np.testing.assert_array_equal(first.positions, second.positions)
     assert len(first) == int(np.ceil(len(speech) / WORKING_SR * synth.fps - 1e-9))
     assert np.all(np.isfinite(first.positions))
+
+
+def test_cutting_plays_the_units_nearer_their_recorded_speed(speech):
+    cut = short_unit_synth().plan(speech, WORKING_SR)
+    whole = short_unit_synth(split_phrases=False).plan(speech, WORKING_SR)
+    assert len(cut.units) > len(whole.units)
+    assert cut.unit_log_warp() < 0.5 * whole.unit_log_warp()
+    span = np.array([r.duration_s for r in whole.requests])      # the metric, by hand
+    expected = np.sum(span * np.abs(np.log(span / whole.unit_durations_s))) / span.sum()
+    assert whole.unit_log_warp() == pytest.approx(expected)
