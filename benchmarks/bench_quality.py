@@ -31,8 +31,8 @@ and scored on the held-out speech (mean ± sd over folds):
 Every trained configuration is trained :data:`TRAINING_SEEDS` times per fold (training seeds
 0, 1, …): on a minute of motion the seed alone moves a fold's scores as much as a model
 change does, so every cell is mean ± sd over the folds of each fold's mean over its seeds,
-and a per-fold table of the new defaults (mean ± sd over the seeds) follows, with the
-issue's targets.
+and per-fold tables of the new defaults and of their live timing (mean ± sd over the
+seeds) follow, with the issue's targets.
 A keyword that this version's Synthesizer does not take yet is skipped with a printed note.
 ``--quick`` (CI smoke run) synthesizes with the shipped model only: no training.
 The real take is read at run time (``GESTURE_SYNTH_ZEGGS``, default ``../shared/data/zeggs``);
@@ -117,7 +117,7 @@ def run(quick: bool) -> str:
     """Cross-validate every configuration on the ZEGGS take; return the Markdown table."""
     if not (TAKE.wav.exists() and TAKE.bvh.exists()):
         return f'The ZEGGS take is not at {ZEGGS} (set GESTURE_SYNTH_ZEGGS): nothing measured.'
-    notes, rows, timings = [], [], {}
+    notes, rows, timings, per_fold = [], [], {}, []
     configs = {'shipped model': CONFIGURATIONS['shipped model']} if quick else CONFIGURATIONS
     controls = None
     for name, (overrides, synth_kwargs, shipped, timing) in configs.items():
@@ -130,6 +130,8 @@ def run(quick: bool) -> str:
                                 timing=timing)
         timings[name] = time.perf_counter() - start
         rows.append((name, result, 'synthesis'))
+        if name.startswith('new defaults') or quick:
+            per_fold += [''] + per_fold_table(result, name)
         if controls is None or name == 'new defaults':
             controls = (name, result)
     rows += [('baseline', controls[1], 'baseline'), ('real motion', controls[1], 'real')]
@@ -153,7 +155,7 @@ def run(quick: bool) -> str:
         cells += [f'{result.mean_sd(method, s)[0] / real[s]:.2f}' if real[s] else '—'
                   for s in RATIO_SCORES]
         out.append(f'| {name} | ' + ' | '.join(cells + [verdict]) + ' |')
-    out += [''] + per_fold_table(controls[1])
+    out += per_fold
     out.append('')
     out.append(f'ZEGGS take {TAKE.wav.name}, {K}-fold contiguous cross-validation, '
                f'{controls[1].n_seeds} training seed(s) per fold; baseline '
@@ -179,13 +181,13 @@ def per_fold_values(result, score: str) -> np.ndarray:
     return result.fold_values('synthesis', score)
 
 
-def per_fold_table(result) -> list:
+def per_fold_table(result, name: str = 'new defaults') -> list:
     """Markdown lines: the synthesis's per-fold scores (mean ± sd over seeds) and targets.
 
     The last row counts, per fold, the fold trainings (seeds) that meet each target.
     """
     head = ['fold'] + [label for _, label, *_ in PER_FOLD]
-    lines = [f'Per fold, new defaults (mean ± sd over {result.n_seeds} training seeds; '
+    lines = [f'Per fold, {name} (mean ± sd over {result.n_seeds} training seeds; '
              'real motion in brackets):', '',
              '| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
     values = {key: per_fold_values(result, key) for key, *_ in PER_FOLD}
