@@ -28,8 +28,9 @@ of the class, not by one unit slowed down (:func:`unit_count`; not in the paper)
 warps one unit to every decoded duration; with its hours of motion the class pools hold
 phrases of every length, so the warp stays near 1. A minute of motion leaves a few phrases
 per class, and on held-out ZEGGS speech the one-unit warp slowed the last fold's units by
-1.1–3.8× (time-weighted, training seeds 0–4): the kinetic energy fell to 0.34 × the speaker's and unit
-selection's duration term favoured the class's longest, calmest phrases.
+1.1–3.8× (time-weighted, training seeds 0–4): the kinetic energy fell to 0.34 × the
+speaker's, and unit selection's duration term favoured the class's longest, calmest
+phrases.
 """
 
 from dataclasses import dataclass
