@@ -171,3 +171,20 @@ def test_a_long_utterance_rests_in_its_late_pauses(rng):
     bounded.push_envelope(env)
     with pytest.raises(ParameterError, match='older'):
         bounded.apply(traj)
+
+
+def test_a_stream_that_opens_with_digital_silence_holds_still_through_it(rng):
+    env = speech_envelope(rng, [(2.0, 4.0), (5.0, 6.0)], 6.0)
+    env[:int(2.0 * RATE)] = 0.0                             # a TTS lead-in, a muted capture
+    assert activity_threshold(envelope_levels(env[:80], RATE, FPS, 0, 30)) > -np.inf
+    traj = moving(180, rng)
+    live = RestStage(FPS, RATE)
+    parts, lead = [], int(RATE * 1.0)                       # the envelope runs 1 s ahead
+    live.push_envelope(env[:lead])
+    for k in range(0, len(traj), 3):
+        live.push_envelope(env[lead + int(k * RATE / FPS):lead + int((k + 3) * RATE / FPS)])
+        parts.append(live.apply(Trajectory(traj.joint_names, traj.times[k:k + 3],
+                                           traj.positions[k:k + 3])).positions)
+    speed = np.linalg.norm(np.diff(np.concatenate(parts), axis=0), axis=1)
+    assert speed[:int(1.8 * FPS)].max() < 1e-12             # silence: the arms wait
+    assert speed[int(2.5 * FPS):int(3.8 * FPS)].min() > 0   # speech: they gesture

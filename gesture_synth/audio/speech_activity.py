@@ -19,7 +19,8 @@
   within :data:`SPEECH_RANGE_DB` of the speech's level (its 95th percentile; Praat's
   silence detection uses the same kind of rule, 25 dB below the maximum) and above the
   midpoint, in the log domain, between that level and the noise floor (5th percentile), so
-  that a noisy recording's floor is not taken for speech.
+  that a noisy recording's floor is not taken for speech. Digital silence (the envelope at
+  its floor) is never speech, even when it is all that has been heard.
 * **Pauses**: inactive runs of at least :data:`MIN_PAUSE_S` (shorter gaps are the silences
   inside and between words, which gestures run through).
 
@@ -37,6 +38,10 @@ SPEECH_RANGE_DB = 30.0
 MIN_PAUSE_S = 0.4
 #: Floor of the envelope before its logarithm (silence, and filter undershoot).
 ENVELOPE_FLOOR = 1e-7
+#: Log level of digital silence: never speech. A live stream that opens with zeros (a TTS
+#: file's lead-in, a muted capture) has a flat level; before this rule a flat level counted
+#: as speech, and the arms gestured through the silence (ZEGGS, first held-out third: 2 s).
+SILENCE_LEVEL = float(np.log(ENVELOPE_FLOOR))
 
 
 def envelope_levels(envelope: np.ndarray, rate: float, fps: float, first: int,
@@ -64,8 +69,8 @@ def activity_threshold(levels: np.ndarray) -> float:
     if x.size == 0:
         raise ParameterError('No finite level to find the speech level from.')
     lo, hi = np.percentile(x, [5.0, 95.0])
-    if hi - lo < 1e-6:                  # a flat level: nothing to tell a pause by
-        return -np.inf
+    if hi - lo < 1e-6:      # a flat level: nothing to tell a pause by, but digital silence
+        return SILENCE_LEVEL + 1e-6     # (above the rounding of the levels' average)
     return float(max(0.5 * (lo + hi), hi - SPEECH_RANGE_DB * np.log(10.0) / 20.0))
 
 

@@ -23,8 +23,9 @@ synthesis that keeps gesturing through a pause looks detached from the speech.
   envelope's level against the speech's own level; pauses are inactive runs of at least
   ``MIN_PAUSE_S``.
 * **Rest gate** r ∈ [0, 1] per output sample: 0 inside a pause, ramping down over
-  :data:`RAMP_S` after the pause starts (the stroke's follow-through) and back up over
-  :data:`RAMP_S` *before* the speech resumes (preparation precedes the speech).
+  :data:`RAMP_S` after the pause starts (the stroke's follow-through; none for a pause
+  that opens the speech) and back up over :data:`RAMP_S` *before* the speech resumes
+  (preparation precedes the speech).
 * **Pause speed bound**: g₀ is how fast the training speaker's arms move in pauses, relative
   to speech (the ratio of mean joint speeds,
   :func:`gesture_synth.model.training.pause_speed_ratio`, measured at training time and
@@ -71,11 +72,13 @@ LEVEL_WINDOW_S = 30.0
 
 
 def rest_gate(pause: np.ndarray, times_s: np.ndarray, *, hop_s: float,
-              ramp_s: float = RAMP_S) -> np.ndarray:
+              ramp_s: float = RAMP_S, speech_starts: bool = True) -> np.ndarray:
     """Return the gate g(t) at ``times_s`` from a per-frame pause mask.
 
     g is 0 inside a pause except for its first ``ramp_s`` (a ramp down from 1) and its
     last ``ramp_s`` (a ramp up to 1), and 1 elsewhere. Frame k covers [k·hop, (k+1)·hop).
+    ``speech_starts``: frame 0 is the start of the speech, so a pause there has no ramp down
+    (there is no stroke before it to follow through).
     """
     pause = np.asarray(pause, dtype=bool)
     t = np.asarray(times_s, dtype=float)
@@ -84,7 +87,8 @@ def rest_gate(pause: np.ndarray, times_s: np.ndarray, *, hop_s: float,
     for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
         t0, t1 = a * hop_s, b * hop_s
         inside = (t >= t0) & (t < t1)
-        down = np.clip(1.0 - (t - t0) / ramp_s, 0.0, 1.0)
+        down = (np.zeros(len(t)) if a == 0 and speech_starts
+                else np.clip(1.0 - (t - t0) / ramp_s, 0.0, 1.0))
         up = np.clip(1.0 - (t1 - t) / ramp_s, 0.0, 1.0)
         g[inside] = np.minimum(g[inside], np.maximum(down, up)[inside])
     return g
@@ -183,6 +187,7 @@ class RestStage:
         history = levels[:max(1, min(known, last) - base)]
         active = levels > activity_threshold(history)
         gate = rest_gate(pause_mask(active, hop_s=1.0 / self.fps),
-                         traj.times - base / self.fps, hop_s=1.0 / self.fps)
+                         traj.times - base / self.fps, hop_s=1.0 / self.fps,
+                         speech_starts=base == 0)
         return Trajectory(traj.joint_names, traj.times, self.filter.apply(traj.positions, gate),
                           traj.labels)
