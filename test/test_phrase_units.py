@@ -123,3 +123,18 @@ def test_cutting_plays_the_units_nearer_their_recorded_speed(speech):
     span = np.array([r.duration_s for r in whole.requests])      # the metric, by hand
     expected = np.sum(span * np.abs(np.log(span / whole.unit_durations_s))) / span.sum()
     assert whole.unit_log_warp() == pytest.approx(expected)
+
+
+@pytest.mark.parametrize('lag_s', [0.25, 1.0, 4.0])
+def test_live_with_cut_phrases_is_append_only_and_within_the_lag(speech, lag_s):
+    synth = short_unit_synth()
+    live, chunk, expected, sent = LiveSynthesizer(synth, lag_s), 320, 0, 0
+    for i in range(0, len(speech), chunk):
+        piece = live.push(speech[i:i + chunk])
+        if len(piece):
+            idx = np.rint(piece.times * synth.fps).astype(int)
+            assert idx[0] == expected and np.all(np.diff(idx) == 1)    # never revised
+            expected = idx[-1] + 1
+        sent += len(piece)
+        heard_s = min(i + chunk, len(speech)) / WORKING_SR
+        assert sent / synth.fps >= heard_s - lag_s - 2 / synth.fps - 0.025
