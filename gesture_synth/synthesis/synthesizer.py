@@ -90,10 +90,12 @@ class Plan:
         or double its speed. What ``split_phrases`` keeps small
         (:func:`~gesture_synth.synthesis.unit_selection.unit_count`).
         """
-        if not self.requests:
+        span = np.array([r.duration_s for r in self.requests or []])
+        ok = span > 0                      # (a last span the audio ends before plays nothing)
+        if not ok.any():
             return float('nan')
-        span = np.array([r.duration_s for r in self.requests])
-        return float(np.average(np.abs(np.log(span / self.unit_durations_s)), weights=span))
+        warp = np.abs(np.log(span[ok] / np.asarray(self.unit_durations_s)[ok]))
+        return float(np.average(warp, weights=span[ok]))
 
 
 @dataclass
