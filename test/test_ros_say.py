@@ -94,6 +94,7 @@ class Graph:
 
     def __init__(self, ctx, **params):
         from rclpy.action import ActionClient
+        from rclpy.qos import QoSProfile
         from audio_common_msgs.msg import AudioDataStamped
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Empty, String
@@ -114,8 +115,11 @@ class Graph:
         self.probe.create_subscription(AudioDataStamped, 'audio', self.audio.append, AUDIO_QOS)
         self.probe.create_subscription(JointTrajectory, 'gesture_trajectory',
                                        self.trajectories.append, TRAJECTORY_QOS)
-        self.probe.create_subscription(JointState, 'joint_states', self.states.append,
-                                       JOINT_STATE_QOS)
+        # the probe analyses every tick, so it keeps a deep queue: the nodes and the probe
+        # share this process, and a stall of its executor must not drop ticks it has heard
+        deep = QoSProfile(depth=1000, reliability=JOINT_STATE_QOS.reliability,
+                          history=JOINT_STATE_QOS.history)
+        self.probe.create_subscription(JointState, 'joint_states', self.states.append, deep)
         self.text_pub = self.probe.create_publisher(String, 'say_text', TRAJECTORY_QOS)
         self.cancel_pub = self.probe.create_publisher(Empty, 'say_cancel', TRAJECTORY_QOS)
         self.client = self.probe.own(ActionClient(self.probe, Say, 'say'))
@@ -145,8 +149,9 @@ def _ready(spin, g):
 
 
 def test_goal_to_audio_and_joint_states_same_stamp_then_a_queued_goal():
+    gap_s = 0.6         # long enough for a rest between the goals that a loaded host ticks in
     with ros_context() as ctx:
-        g = Graph(ctx)
+        g = Graph(ctx, gap_s=gap_s)
         with MultiSpinner(ctx, *g.nodes) as spin:
             _ready(spin, g)
             idle = np.array(g.states[-1].position)
@@ -169,7 +174,7 @@ def test_goal_to_audio_and_joint_states_same_stamp_then_a_queued_goal():
         samples = sum(len(c.audio.data) for c in chunks) // 2
         assert samples == pytest.approx(r.duration_s * rate, abs=1)   # all of it, once
     # the second goal starts after the first one ends (plus the rest gap)
-    assert _t(b.start) >= _t(a.start) + a.duration_s + 0.2 - 1e-6
+    assert _t(b.start) >= _t(a.start) + a.duration_s + gap_s - 1e-6
     # joint_states: rest before the start stamp, moving from the first tick after it
     stamps = np.array([_t(m.header.stamp) for m in g.states])
     pos = np.array([m.position for m in g.states])
