@@ -79,6 +79,8 @@ CONFIGURATIONS = {
     'new defaults, live (lag 1 s)': ({}, {}, False, 'live'),
     'shipped model': ({}, {}, True, 'utterance'),
 }
+#: Configurations that get a per-fold table with the targets (--quick: the shipped model).
+PER_FOLD_CONFIGURATIONS = ('new defaults', 'new defaults, live (lag 1 s)')
 #: (score, column heading, format)
 COLUMNS = (('intensity_logke_r', 'intensity–log KE r', '.2f'),
            ('pause_ke_ratio', 'KE pauses ÷ speech', '.2f'),
@@ -130,7 +132,7 @@ def run(quick: bool) -> str:
                                 timing=timing)
         timings[name] = time.perf_counter() - start
         rows.append((name, result, 'synthesis'))
-        if name.startswith('new defaults') or quick:
+        if name in PER_FOLD_CONFIGURATIONS or quick:
             per_fold += [''] + per_fold_table(result, name)
         if controls is None or name == 'new defaults':
             controls = (name, result)

@@ -420,12 +420,18 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
     ``'utterance'`` (:meth:`Synthesizer.plan`) or ``'live'`` (streamed in 25 ms chunks with
     the synthesizer's lag, :func:`~gesture_synth.synthesis.live.stream_utterance`).
     """
-    ours, segments, frames, warp = synthesize(synth, take.audio, timing)
+    ours = synthesize(synth, take.audio, timing)
+    frames = ours[2]
     if frames is None:
         frames = prosody.extract_frames(take.audio, sr=WORKING_SR)
-    n = min(len(take.real), len(ours))
+    n = min(len(take.real), len(ours[0]))
     f_p = prosody_on_motion_grid(frames, n, take.fps)
     score = (lambda motion, segs: _score(take, motion, segs, f_p, train_median, rng, n_shifts))
+
+    def score_synthesis(result: tuple) -> dict:
+        """Score a :func:`synthesize` result, with its unit warp."""
+        return dict(score(result[0], result[1]), unit_log_warp=result[3])
+
     duration = len(take.audio) / WORKING_SR
     base, phrases = baseline_trajectory(synth.model.pool, duration, fps=synth.fps, rng=rng,
                                         builder=synth.new_builder())
@@ -435,13 +441,13 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
     rev = synthesize(synth, take.audio[::-1].copy(), timing)
     others = [synthesize(synth, _tile(y, len(take.audio)), timing) for y in other_audio]
     scores = {
-        'synthesis': dict(score(ours, segments), unit_log_warp=warp),
+        'synthesis': score_synthesis(ours),
         'real': score(take.real, take.ref_segments),
         'baseline': score(base.positions, base_segs),
         'shifted': score(np.roll(take.real[:n], shift, axis=0), None),
-        'reversed': dict(score(*rev[:2]), unit_log_warp=rev[3]),
+        'reversed': score_synthesis(rev),
     }
-    other_scores = [dict(score(*p[:2]), unit_log_warp=p[3]) for p in others]
+    other_scores = [score_synthesis(p) for p in others]
     scores['other_fold'] = _mean_dicts(other_scores)
     mismatched = [scores['reversed'][KEY_SCORE]] + [s[KEY_SCORE] for s in other_scores]
     scores['_mismatched'] = mismatched

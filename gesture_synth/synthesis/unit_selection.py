@@ -34,6 +34,7 @@ phrases.
 """
 
 from dataclasses import dataclass
+import math
 import warnings
 
 import numpy as np
@@ -137,18 +138,23 @@ def unit_count(duration_s: float, typical_s: float) -> int:
     typical-length unit stretched to a k-th of the phrase, so that the motion keeps the
     speed the speaker made it with. A phrase up to √2 × the typical length keeps one unit.
     """
-    if not (np.isfinite(duration_s) and duration_s > 0 and np.isfinite(typical_s)
+    if not (math.isfinite(duration_s) and duration_s > 0 and math.isfinite(typical_s)
             and typical_s > 0):
         return 1
     x = duration_s / typical_s
-    k = max(1, int(np.floor(x)))
-    return k + 1 if x > np.sqrt(k * (k + 1)) else k
+    k = max(1, math.floor(x))
+    return k + 1 if x > math.sqrt(k * (k + 1)) else k
 
 
 def split_span(label: int, start_s: float, end_s: float, typical_s: float) -> list:
-    """Cut a decoded phrase [start_s, end_s) into :func:`unit_count` equal (label, a, b)."""
+    """Cut a decoded phrase [start_s, end_s) into :func:`unit_count` equal (label, a, b).
+
+    Plain floats (the edges of ``np.linspace``): the live timing cuts its phrases at
+    every frame.
+    """
     k = unit_count(end_s - start_s, typical_s)
-    edges = np.linspace(start_s, end_s, k + 1)
+    step = (end_s - start_s) / k
+    edges = [i * step + start_s for i in range(k)] + [end_s]
     return [(int(label), float(a), float(b)) for a, b in zip(edges[:-1], edges[1:])]
 
 
