@@ -92,6 +92,8 @@ def test_model_file_round_trip_keeps_every_part(synthetic_model, tmp_path):
     again = GestureModel.load(model.save(tmp_path / 'again.npz'))
     np.testing.assert_allclose(again.hsmm.A, model.hsmm.A, rtol=1e-12, atol=1e-15)
     np.testing.assert_array_equal(again.pool.frames, model.pool.frames)
+    np.testing.assert_array_equal(again.pool.speech_level, model.pool.speech_level)
+    assert np.all(model.pool.speech_level >= -30.0 - 1e-9)      # floored, known for all
     assert again.class_names == model.class_names
     assert again.settings['channel_orders'] == model.settings['channel_orders']
 

@@ -34,6 +34,8 @@ from gesture_synth.errors import ParameterError
 
 #: Frames more than this below the speech level are not speech [dB].
 SPEECH_RANGE_DB = 30.0
+#: Percentile of the log envelope that is the speech's level (the noise floor: 5th).
+SPEECH_PERCENTILE = 95.0
 #: Shortest silence treated as a pause [s].
 MIN_PAUSE_S = 0.4
 #: Floor of the envelope before its logarithm (silence, and filter undershoot).
@@ -68,7 +70,7 @@ def activity_threshold(levels: np.ndarray) -> float:
     x = x[np.isfinite(x)]
     if x.size == 0:
         raise ParameterError('No finite level to find the speech level from.')
-    lo, hi = np.percentile(x, [5.0, 95.0])
+    lo, hi = np.percentile(x, [100.0 - SPEECH_PERCENTILE, SPEECH_PERCENTILE])
     if hi - lo < 1e-6:      # a flat level: nothing to tell a pause by, but digital silence
         return SILENCE_LEVEL + 1e-6     # (above the rounding of the levels' average)
     return float(max(0.5 * (lo + hi), hi - SPEECH_RANGE_DB * np.log(10.0) / 20.0))

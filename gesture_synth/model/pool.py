@@ -15,7 +15,8 @@
 """The gesture pool (§2.2): every recorded gesture phrase with what unit selection needs.
 
 Each phrase keeps its class, its joint-angle trajectory (first and last pose follow from
-it) and the speech-rhythm vector of the speech it was made with (§2.3, eq. 8). The phrases
+it), the speech-rhythm vector of the speech it was made with (§2.3, eq. 8) and that
+speech's level (:mod:`gesture_synth.audio.speech_level`; not in the paper). The phrases
 are stored end to end in one array with offsets, so that the pool is a handful of plain
 arrays in the model file.
 """
@@ -50,6 +51,10 @@ class GesturePool:
         Joint angles of all phrases, unwrapped within each phrase.
     rhythm : np.ndarray [shape=(n_phrases, n_bands)]
         Speech-rhythm vector of each phrase (eq. 8), rows summing to 1.
+    speech_level : np.ndarray [shape=(n_phrases,), dB], optional
+        Level of the speech each phrase was made with, relative to its take's speech level
+        (:func:`gesture_synth.audio.speech_level.span_levels`); NaN where unknown (a model
+        file written before it was kept).
     """
 
     channel_names: list
@@ -58,6 +63,7 @@ class GesturePool:
     offsets: np.ndarray
     frames: np.ndarray
     rhythm: np.ndarray
+    speech_level: np.ndarray = None
 
     def __post_init__(self):
         self.labels = np.asarray(self.labels, dtype=np.int64)
@@ -65,6 +71,8 @@ class GesturePool:
         self.frames = np.asarray(self.frames, dtype=float)
         self.rhythm = np.asarray(self.rhythm, dtype=float)
         n = len(self.labels)
+        self.speech_level = (np.full(n, np.nan) if self.speech_level is None
+                             else np.asarray(self.speech_level, dtype=float).reshape(-1))
         if (len(self.offsets) != n + 1 or self.offsets[0] != 0
                 or self.offsets[-1] != len(self.frames) or np.any(np.diff(self.offsets) < 1)):
             raise ParameterError('Gesture pool offsets do not index its frames: '
@@ -72,11 +80,15 @@ class GesturePool:
         if self.rhythm.shape[0] != n:
             raise ParameterError(f'Gesture pool has {n} phrases but {len(self.rhythm)} '
                                  'rhythm vectors.')
+        if len(self.speech_level) != n:
+            raise ParameterError(f'Gesture pool has {n} phrases but {len(self.speech_level)} '
+                                 'speech levels.')
         self._steps = {}                 # quantile -> max_step (the live path asks per frame)
         self._range = None
 
     @classmethod
-    def from_phrases(cls, channel_names, fps: float, labels, phrases, rhythm) -> 'GesturePool':
+    def from_phrases(cls, channel_names, fps: float, labels, phrases, rhythm,
+                     speech_level=None) -> 'GesturePool':
         """Build a pool from a list of per-phrase angle arrays [shape=(n_i, n_channels)]."""
         phrases = [np.unwrap(np.asarray(p, dtype=float), axis=0) for p in phrases]
         lengths = [len(p) for p in phrases]
@@ -84,7 +96,8 @@ class GesturePool:
         frames = (np.concatenate(phrases) if phrases
                   else np.zeros((0, len(channel_names))))
         rhythm = np.asarray(rhythm, dtype=float).reshape(len(phrases), -1)
-        return cls(list(channel_names), float(fps), np.asarray(labels), offsets, frames, rhythm)
+        return cls(list(channel_names), float(fps), np.asarray(labels), offsets, frames, rhythm,
+                   speech_level)
 
     def __len__(self) -> int:
         return len(self.labels)
@@ -149,10 +162,10 @@ class GesturePool:
         """Return the pool as plain arrays (for the model file)."""
         return {'channel_names': np.array(self.channel_names), 'fps': np.array(self.fps),
                 'labels': self.labels, 'offsets': self.offsets, 'frames': self.frames,
-                'rhythm': self.rhythm}
+                'rhythm': self.rhythm, 'speech_level': self.speech_level}
 
     @classmethod
     def from_dict(cls, d: dict) -> 'GesturePool':
-        """Rebuild a pool written by :meth:`to_dict`."""
+        """Rebuild a pool written by :meth:`to_dict` (without speech levels: NaN)."""
         return cls([str(c) for c in d['channel_names']], float(d['fps']), d['labels'],
-                   d['offsets'], d['frames'], d['rhythm'])
+                   d['offsets'], d['frames'], d['rhythm'], d.get('speech_level'))

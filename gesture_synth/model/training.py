@@ -35,6 +35,7 @@ from gesture_synth.motion import labels_io
 from gesture_synth.audio import prosody
 from gesture_synth.audio import rhythm
 from gesture_synth.audio.speech_activity import activity_threshold, envelope_levels, pause_mask
+from gesture_synth.audio.speech_level import span_levels
 from gesture_synth.motion.bvh import format_bvh, read_bvh
 from gesture_synth.model.clustering import (GESTURE_STATES, ParallelBranchHMM, PROSODY_BRANCHES,
                                             PROSODY_STATES)
@@ -301,8 +302,8 @@ def merge_repeats(segments: list) -> list:
 
 
 def build_pool(takes: list, segments: list) -> GesturePool:
-    """Keep every gesture phrase with its class, angles and speech rhythm (§2.2, §2.3)."""
-    labels, phrases, rhythms, names = [], [], [], None
+    """Keep every gesture phrase with its class, angles, speech rhythm and level (§2.2, §2.3)."""
+    labels, phrases, rhythms, levels, names = [], [], [], [], None
     for take, segs in zip(takes, segments):
         env, rate = rhythm.rhythm_envelope(take.audio, sr=WORKING_SR)
         flat = take.motion.angles.reshape(len(take.motion), -1)
@@ -310,10 +311,11 @@ def build_pool(takes: list, segments: list) -> GesturePool:
         fps = take.motion.fps
         labels += [int(label) for label, _, _ in segs]
         phrases += [flat[start:start + n] for _, start, n in segs]
-        rhythms.append(rhythm.rhythm_vectors(env, rate, [s / fps for _, s, _ in segs],
-                                             [(s + n) / fps for _, s, n in segs]))
-    rhythms = np.concatenate(rhythms)
-    return GesturePool.from_phrases(names, takes[0].motion.fps, labels, phrases, rhythms)
+        starts, ends = [s / fps for _, s, _ in segs], [(s + n) / fps for _, s, n in segs]
+        rhythms.append(rhythm.rhythm_vectors(env, rate, starts, ends))
+        levels.append(span_levels(env, rate, starts, ends))
+    return GesturePool.from_phrases(names, takes[0].motion.fps, labels, phrases,
+                                    np.concatenate(rhythms), np.concatenate(levels))
 
 
 def pause_speed_ratio(envelope: np.ndarray, rate: float, angles: np.ndarray,
