@@ -22,6 +22,7 @@ import pytest
 from gesture_synth.synthesis.animation import TrajectoryBuilder
 from gesture_synth.audio.io import load_speech
 from gesture_synth.errors import ParameterError
+from gesture_synth.model.gesture_model import GestureModel
 from gesture_synth.synthesis.live import (expected_durations, LiveSynthesizer, offline_twin,
                                           split_lag, split_lag_aligned)
 from gesture_synth.synthesis.synthesizer import Synthesizer
@@ -32,6 +33,14 @@ from gesture_synth.motion.trajectory import join_trajectories
 @pytest.fixture(scope='module')
 def synth():
     return Synthesizer.load(None)
+
+
+@pytest.fixture(scope='module')
+def level_synth():
+    """Return the shipped model with recorded speech levels, matched by level alone (λ = 1)."""
+    model = GestureModel.load(None)
+    model.pool.speech_level = np.random.default_rng(5).uniform(-30.0, 0.0, len(model.pool))
+    return Synthesizer(model, level_share=1.0)
 
 
 @pytest.fixture(scope='module')
@@ -73,6 +82,20 @@ def test_unbounded_lag_equals_offline(synth, speech):
     assert list(live.segments) == [tuple(s) for s in segments]
     traj = join_trajectories(pieces, synth.model.channel_names)
     np.testing.assert_allclose(traj.positions, offline.positions, rtol=0, atol=1e-12)
+
+
+def test_the_level_match_is_the_same_in_both_timings(synth, level_synth, speech):
+    """At an unbounded lag the live units see the utterance's levels; chunking is moot."""
+    live, pieces, _ = stream(level_synth, speech, 800, 1e4)
+    _, _, offline = offline_twin(level_synth, speech)
+    traj = join_trajectories(pieces, synth.model.channel_names)
+    np.testing.assert_allclose(traj.positions, offline.positions, rtol=0, atol=1e-12)
+    _, _, plain = offline_twin(synth, speech)
+    assert not np.allclose(offline.positions, plain.positions)      # the term chose otherwise
+    y = speech[:4 * WORKING_SR]
+    first = join_trajectories(stream(level_synth, y, 37, 1.0)[1], synth.model.channel_names)
+    other = join_trajectories(stream(level_synth, y, 16000, 1.0)[1], synth.model.channel_names)
+    np.testing.assert_array_equal(first.positions, other.positions)
 
 
 @pytest.mark.parametrize('lag_s', [0.25, 0.5, 1.0, 2.0, 4.0])

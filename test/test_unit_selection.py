@@ -171,3 +171,71 @@ def test_two_phrase_lattice_worked_by_hand(alpha, beta, costs, best):
     for path, cost in costs.items():
         assert path_cost(pool, reqs, path, alpha=alpha, beta=beta) == pytest.approx(
             cost, abs=1e-12), path
+
+
+def _with_levels(pool, levels):
+    """Return the same pool with these recorded speech levels [dB]."""
+    return GesturePool(pool.channel_names, pool.fps, pool.labels, pool.offsets, pool.frames,
+                       pool.rhythm, levels)
+
+
+@pytest.mark.parametrize('share', [0.0, 0.5, 1.0])
+def test_level_share_lattice_equals_exhaustive_search(rng, share):
+    for trial in range(6):
+        base = random_pool(rng, per_class=3)
+        pool = _with_levels(base, rng.uniform(-30, 0, len(base)))
+        reqs = [PhraseRequest(r.label, r.start_s, r.duration_s, r.rhythm,
+                              float(rng.uniform(-30, 0))) for r in
+                random_requests(rng, int(rng.integers(1, 5)))]
+        cands = CandidateSets(pool, 3)
+        chosen = select_units(pool, reqs, candidates=cands, level_share=share)
+        best = min(path_cost(pool, reqs, combo, candidates=cands, level_share=share)
+                   for combo in itertools.product(*[cands(r.label) for r in reqs]))
+        assert path_cost(pool, reqs, chosen, candidates=cands,
+                         level_share=share) == pytest.approx(best, abs=1e-12)
+
+
+def test_level_match_worked_by_hand():
+    """β = 0 and λ = 1: the candidate recorded with the nearest speech level wins.
+
+    The hand lattice's request 1 (rhythm [1, 0]) prefers A by rhythm; B was recorded with
+    speech at −3 dB, A at −20 dB, the request's speech is at −5 dB: the level gaps are
+    A 15, B 2 dB, so λ = 1 picks B, λ = 0 A, and λ = 0.5 scores A 0.5 (rhythm 0, level 1)
+    against B 0.5 (rhythm 1, level 0): a tie, which the first candidate wins.
+    """
+    pool, reqs = _hand_lattice()
+    pool = _with_levels(pool, [-20.0, -3.0, -10.0, -10.0])
+    req = [PhraseRequest(0, 0.0, 1.2, np.array([1.0, 0.0]), -5.0)]
+    for share, unit in ((0.0, A), (1.0, B), (0.5, A)):
+        assert int(select_units(pool, req, alpha=0.0, beta=0.0, level_share=share)[0]) == unit
+        assert path_cost(pool, req, [B], alpha=0.0, beta=0.0, level_share=share) == \
+            pytest.approx(1.0 - share, abs=1e-12)
+
+
+def test_unknown_levels_leave_the_choice_to_eq_21(rng):
+    """A pool without recorded levels (an old model file) or a request without a level."""
+    for _ in range(5):
+        pool = random_pool(rng, per_class=5)
+        reqs = random_requests(rng, 6)
+        plain = select_units(pool, reqs)
+        unknown = _with_levels(pool, np.full(len(pool), np.nan))
+        np.testing.assert_array_equal(select_units(unknown, reqs, level_share=0.5), plain)
+        known = _with_levels(pool, rng.uniform(-30, 0, len(pool)))
+        np.testing.assert_array_equal(select_units(known, reqs, level_share=0.5), plain)
+
+
+def test_causal_selector_reads_the_level_share(rng):
+    pool = _with_levels(random_pool(rng), rng.uniform(-30, 0, 12))
+    cands = CandidateSets(pool, 3)
+    req = PhraseRequest(1, 0.0, 1.0, np.full(8, 1 / 8), -4.0)
+    owner = UnitWeights(0.2, 0.0, 1.0)
+    sel = CausalSelector(pool, cands, weights=owner)
+    assert sel.select(req) == select_units(pool, [req], beta=0.0, level_share=1.0,
+                                           candidates=cands)[0]
+    members = pool.members(1)
+    assert sel.select(req) == members[np.argmin(np.abs(pool.speech_level[members] + 4.0))]
+
+
+def test_bad_level_share_is_refused(rng):
+    with pytest.raises(ParameterError, match='level_share'):
+        select_units(random_pool(rng), random_requests(rng, 2), level_share=1.5)

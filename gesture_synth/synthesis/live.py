@@ -41,6 +41,7 @@ from gesture_synth.audio.io import to_working_rate
 from gesture_synth.audio.prosody import NormStats
 from gesture_synth.audio.streaming import running_features, StreamingProsody
 from gesture_synth.audio.rhythm import ENVELOPE_RATE, rhythm_envelope, rhythm_vectors
+from gesture_synth.audio.speech_level import reference_level, span_levels
 from gesture_synth.timing import FRAME_LENGTH_S, HOP_S, WORKING_SR
 from gesture_synth.motion.trajectory import join_trajectories, Trajectory
 from gesture_synth.synthesis.beat_alignment import (align_strokes, hold_s, MAX_SHIFT_S,
@@ -123,6 +124,12 @@ class RhythmBuffer:
         offset = self.start / self.rate
         return rhythm_vectors(self.data, self.rate, np.asarray(starts_s) - offset,
                               np.asarray(ends_s) - offset)
+
+    def levels(self, starts_s, ends_s) -> np.ndarray:
+        """Levels of spans in absolute seconds [dB] against the speech kept so far."""
+        offset = self.start / self.rate
+        return span_levels(self.data, self.rate, np.asarray(starts_s) - offset,
+                           np.asarray(ends_s) - offset, reference=reference_level(self.data))
 
 
 class LiveProsody:
@@ -363,8 +370,9 @@ class LiveDecoder:
 
     def _select(self, state: int, a: float, stop_s: float, rhythm_stop_s: float) -> int:
         """Choose the unit of a span from ``a`` [s] (eq. 18–21) from the rhythm known so far."""
-        vec = self.rhythm.vectors(np.array([a]), np.array([max(rhythm_stop_s, a)]))[0]
-        return self.selector.select(PhraseRequest(state, a, stop_s - a, vec))
+        span = (np.array([a]), np.array([max(rhythm_stop_s, a)]))
+        vec, level = self.rhythm.vectors(*span)[0], self.rhythm.levels(*span)[0]
+        return self.selector.select(PhraseRequest(state, a, stop_s - a, vec, float(level)))
 
     def _play(self, key: tuple, a: float, stop_s: float, rhythm_stop_s: float) -> None:
         """Make unit ``key`` = (state, start, j) the piece being played, over [a, stop_s)."""

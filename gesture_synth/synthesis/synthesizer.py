@@ -30,23 +30,27 @@ import numpy as np
 from gesture_synth.audio import io as audio_io
 from gesture_synth.audio import prosody
 from gesture_synth.audio import rhythm
+from gesture_synth.audio.speech_level import span_levels
 from gesture_synth.audio.streaming import StreamingProsody
 from gesture_synth.synthesis.amplitude import check_amplitude
 from gesture_synth.synthesis.animation import TrajectoryBuilder
 from gesture_synth.synthesis.beat_alignment import align_strokes
 from gesture_synth.errors import ParameterError
 from gesture_synth.model.gesture_model import GestureModel
+from gesture_synth.synthesis.level_share import fit_level_share
 from gesture_synth.synthesis.pauses import RestStage
 from gesture_synth.timing import HOP_S, WORKING_SR
 from gesture_synth.motion.trajectory import join_trajectories, Trajectory
-from gesture_synth.synthesis.unit_selection import (CandidateSets, check_weights, DEFAULT_ALPHA,
-                                                    DEFAULT_BETA, PhraseRequest, select_units,
-                                                    split_span)
+from gesture_synth.synthesis.unit_selection import (CandidateSets, check_level_share,
+                                                    check_weights, DEFAULT_ALPHA, DEFAULT_BETA,
+                                                    DEFAULT_LEVEL_SHARE, PhraseRequest,
+                                                    select_units, split_span)
 
 log = logging.getLogger(__name__)
 
 #: Synthesizer keywords that turn every departure from §5 off (the benchmarks' paper peer).
-PAPER_SYNTHESIS = {'rest_in_pauses': False, 'align_beats': False, 'split_phrases': False}
+PAPER_SYNTHESIS = {'rest_in_pauses': False, 'align_beats': False, 'split_phrases': False,
+                   'level_share': 0.0}
 
 
 @dataclass
@@ -134,13 +138,23 @@ class Synthesizer:
         Realise a phrase much longer than its class's typical one by several units of the
         class instead of one slowed-down unit
         (:func:`~gesture_synth.synthesis.unit_selection.unit_count`; not in the paper).
+    level_share : float or None
+        λ in [0, 1]: the share of eq. 21's speech term that matches the speech's level
+        against the level each candidate was recorded with
+        (:mod:`~gesture_synth.synthesis.unit_selection`; not in the paper). 0 (the
+        default): eq. 21 as printed. None: chosen from the model's pool
+        (:func:`~gesture_synth.synthesis.level_share.fit_level_share`); off by default
+        because it lifts the ablations as much as the system (README, decisions).
     """
 
     def __init__(self, model: GestureModel, *, lag_s: float = 1.0,
                  alpha: float = DEFAULT_ALPHA, beta: float = DEFAULT_BETA,
                  amplitude: float = 1.0, rest_in_pauses: bool = True,
-                 align_beats: bool = True, split_phrases: bool = True):
+                 align_beats: bool = True, split_phrases: bool = True,
+                 level_share: float = DEFAULT_LEVEL_SHARE):
         check_weights(alpha, beta)
+        self.level_share = check_level_share(fit_level_share(model.pool) if level_share is None
+                                             else level_share)
         if not (np.isfinite(lag_s) and lag_s > 0):
             raise ParameterError(f'lag_s = {lag_s!r} must be a positive number of seconds, '
                                  'e.g. 1.0.')
@@ -239,7 +253,7 @@ class Synthesizer:
         beta = self.beta if beta is None else beta
         requests = decoded.requests
         units = select_units(self.model.pool, requests, alpha=alpha, beta=beta,
-                             candidates=self.candidates)
+                             candidates=self.candidates, level_share=self.level_share)
         builder = self.new_builder()
         parts = [builder.append(self.scaled(self.model.pool.phrase(u)), r.start_s,
                                 r.duration_s, r.label) for r, u in zip(requests, units)]
@@ -276,7 +290,8 @@ class Synthesizer:
     def phrase_requests(self, segments, envelope: tuple, duration_s: float) -> list:
         """Turn decoded segments into unit-selection requests with their speech rhythm.
 
-        ``envelope`` is (rhythm envelope, rate) of the speech. The last phrase is stretched
+        ``envelope`` is (rhythm envelope, rate) of the speech; each request carries the
+        rhythm (eq. 8) and the level of its speech. The last phrase is stretched
         to the end of the audio, so that the motion is exactly as long as the speech. A
         phrase much longer than its class's typical one becomes several requests of its
         class (:meth:`unit_spans`).
@@ -291,8 +306,9 @@ class Synthesizer:
         starts = np.array([a for _, a, _ in spans])
         stops = np.array([b for _, _, b in spans])
         vectors = rhythm.rhythm_vectors(env, rate, starts, stops)
-        return [PhraseRequest(label, a, b - a, vec)
-                for (label, a, b), vec in zip(spans, vectors)]
+        levels = span_levels(env, rate, starts, stops)
+        return [PhraseRequest(label, a, b - a, vec, float(level))
+                for (label, a, b), vec, level in zip(spans, vectors, levels)]
 
     def unit_spans(self, state: int, start_s: float, end_s: float) -> list:
         """Return the (state, a, b) spans whose units realise a phrase [start_s, end_s).

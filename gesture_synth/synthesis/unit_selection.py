@@ -23,6 +23,12 @@ mixed by α and β (eq. 21). Because continuity depends on the previous choice, 
 sequence is a Viterbi search over the candidate lattice. :class:`CausalSelector` is the same
 search with the past fixed, for streaming, where a phrase once played cannot be revised.
 
+The speech term of eq. 21 may also match the speech's *level* (vocal effort): the level of
+the speech under the request against the level of the speech each candidate was recorded
+with (:mod:`gesture_synth.audio.speech_level`; not in the paper), as eq. 20 matches their
+rhythm. ``level_share`` λ splits eq. 21's (1 − β) between the two: (1 − β)((1 − λ) D̄_r +
+λ D̄_e); λ = 0 is eq. 21 as printed.
+
 A decoded phrase much longer than its class's typical phrase is realised by several units
 of the class, not by one unit slowed down (:func:`unit_count`; not in the paper). The paper
 warps one unit to every decoded duration; with its hours of motion the class pools hold
@@ -45,6 +51,8 @@ from gesture_synth.model.pool import GesturePool
 #: Paper defaults for (α, β) (§6.4): speaker-dependent, rhythm emphasised.
 DEFAULT_ALPHA = 0.2
 DEFAULT_BETA = 0.5
+#: Share λ of eq. 21's speech term given to the level match (0: eq. 20 alone, as printed).
+DEFAULT_LEVEL_SHARE = 0.0
 
 
 @dataclass
@@ -59,12 +67,16 @@ class PhraseRequest:
         Where the phrase lies in the speech [s].
     rhythm : np.ndarray [shape=(n_bands,)]
         Speech-rhythm vector of the speech under the phrase (eq. 8).
+    level_db : float
+        Level of the speech under the phrase relative to the speech's level [dB]
+        (:func:`gesture_synth.audio.speech_level.span_levels`); NaN when not known.
     """
 
     label: int
     start_s: float
     duration_s: float
     rhythm: np.ndarray
+    level_db: float = float('nan')
 
 
 def check_weights(alpha: float, beta: float) -> None:
@@ -73,6 +85,14 @@ def check_weights(alpha: float, beta: float) -> None:
         if not (np.isfinite(value) and 0.0 <= value <= 1.0):
             raise ParameterError(f'{name} = {value!r} is outside [0, 1]; the paper uses '
                                  f'(alpha, beta) = ({DEFAULT_ALPHA}, {DEFAULT_BETA}).')
+
+
+def check_level_share(level_share: float) -> float:
+    """Return λ as a float, or raise ParameterError unless it lies in [0, 1]."""
+    if not (np.isfinite(level_share) and 0.0 <= level_share <= 1.0):
+        raise ParameterError(f'level_share = {level_share!r} is outside [0, 1]; 0 matches the '
+                             'rhythm alone (eq. 20), as the paper does.')
+    return float(level_share)
 
 
 def minmax(x: np.ndarray) -> np.ndarray:
@@ -103,13 +123,34 @@ def continuity_cost(prev_end: np.ndarray, first_pose: np.ndarray) -> np.ndarray:
     return np.sqrt(np.sum(gap ** 2, axis=-1))
 
 
+def level_cost(pool: GesturePool, request: PhraseRequest, candidates: np.ndarray) -> np.ndarray:
+    """Return |request level − each candidate's recorded speech level| [dB].
+
+    A candidate without a recorded level gets the largest gap of the others (never the
+    best match); without any level to compare, every gap is 0.
+    """
+    gap = np.abs(pool.speech_level[candidates] - request.level_db)
+    known = np.isfinite(gap)
+    return np.where(known, gap, gap[known].max() if known.any() else 0.0)
+
+
 def unary_cost(pool: GesturePool, request: PhraseRequest, candidates: np.ndarray,
-               alpha: float, beta: float) -> np.ndarray:
-    """Return the part of eq. 21 that does not depend on the previous choice (eq. 19, 20)."""
+               alpha: float, beta: float, level_share: float = 0.0) -> np.ndarray:
+    """Return the part of eq. 21 that does not depend on the previous choice (eq. 19, 20).
+
+    With ``level_share`` λ > 0 the speech term is (1 − λ) D̄_r + λ D̄_e (module docstring),
+    where the level is known (the request's, and some candidate's recorded one); elsewhere
+    it is D̄_r alone, as printed.
+    """
     d_kappa = np.abs(pool.durations_s[candidates] - request.duration_s)
     d_rhythm = np.linalg.norm(pool.rhythm[candidates] - np.asarray(request.rhythm)[None, :],
                               axis=1)
-    return beta * (1 - alpha) * minmax(d_kappa) + (1 - beta) * minmax(d_rhythm)
+    speech = minmax(d_rhythm)
+    if level_share > 0 and np.isfinite(request.level_db) and np.isfinite(
+            pool.speech_level[candidates]).any():
+        speech = (1 - level_share) * speech + level_share * minmax(
+            level_cost(pool, request, candidates))
+    return beta * (1 - alpha) * minmax(d_kappa) + (1 - beta) * speech
 
 
 def fallback_order(pool: GesturePool, n_classes: int, durations_pmf: np.ndarray = None):
@@ -198,7 +239,8 @@ class CandidateSets:
 
 def select_units(pool: GesturePool, requests: list, *, alpha: float = DEFAULT_ALPHA,
                  beta: float = DEFAULT_BETA, start_pose: np.ndarray = None,
-                 candidates: CandidateSets = None) -> np.ndarray:
+                 candidates: CandidateSets = None,
+                 level_share: float = DEFAULT_LEVEL_SHARE) -> np.ndarray:
     """Choose one pool phrase per request by the lattice Viterbi of §5.
 
     Parameters
@@ -212,6 +254,8 @@ def select_units(pool: GesturePool, requests: list, *, alpha: float = DEFAULT_AL
         Pose before the first phrase; continuity to it is then scored too.
     candidates : CandidateSets, optional
         Candidate lookup with class fallback (built from the pool if omitted).
+    level_share : float
+        λ in [0, 1]: the speech term's share given to the level match (module docstring).
 
     Returns
     -------
@@ -219,11 +263,12 @@ def select_units(pool: GesturePool, requests: list, *, alpha: float = DEFAULT_AL
         Index into the pool of the phrase chosen for each request.
     """
     check_weights(alpha, beta)
+    level_share = check_level_share(level_share)
     if not requests:
         return np.zeros(0, dtype=np.int64)
     cands = candidates or CandidateSets(pool, 1 + max(r.label for r in requests))
     sets = [cands(r.label) for r in requests]
-    cost = unary_cost(pool, requests[0], sets[0], alpha, beta)
+    cost = unary_cost(pool, requests[0], sets[0], alpha, beta, level_share)
     if start_pose is not None:
         cost = cost + beta * alpha * minmax(
             continuity_cost(np.asarray(start_pose)[None, :], pool.first_pose[sets[0]])[0])
@@ -234,7 +279,7 @@ def select_units(pool: GesturePool, requests: list, *, alpha: float = DEFAULT_AL
         total = cost[:, None] + step
         back.append(np.argmin(total, axis=0))
         cost = total[back[-1], np.arange(len(sets[k]))] + unary_cost(
-            pool, requests[k], sets[k], alpha, beta)
+            pool, requests[k], sets[k], alpha, beta, level_share)
     path = [int(np.argmin(cost))]
     for ptr in reversed(back):
         path.append(int(ptr[path[-1]]))
@@ -244,14 +289,14 @@ def select_units(pool: GesturePool, requests: list, *, alpha: float = DEFAULT_AL
 
 def path_cost(pool: GesturePool, requests: list, chosen, *, alpha: float = DEFAULT_ALPHA,
               beta: float = DEFAULT_BETA, start_pose: np.ndarray = None,
-              candidates: CandidateSets = None) -> float:
+              candidates: CandidateSets = None, level_share: float = 0.0) -> float:
     """Total eq. 21 penalty of a given choice of phrases (to check the search against)."""
     cands = candidates or CandidateSets(pool, 1 + max(r.label for r in requests))
     total, prev_set = 0.0, None
     for k, (req, idx) in enumerate(zip(requests, chosen)):
         cset = cands(req.label)
         j = int(np.flatnonzero(cset == idx)[0])
-        total += unary_cost(pool, req, cset, alpha, beta)[j]
+        total += unary_cost(pool, req, cset, alpha, beta, level_share)[j]
         if k > 0:
             total += beta * alpha * minmax(continuity_cost(pool.last_pose[prev_set],
                                                            pool.first_pose[cset]))[
@@ -265,10 +310,11 @@ def path_cost(pool: GesturePool, requests: list, chosen, *, alpha: float = DEFAU
 
 @dataclass
 class UnitWeights:
-    """The mixture weights (α, β) of eq. 21, for a selector that has no owner of them."""
+    """The weights (α, β, λ) of eq. 21, for a selector that has no owner of them."""
 
     alpha: float = DEFAULT_ALPHA
     beta: float = DEFAULT_BETA
+    level_share: float = DEFAULT_LEVEL_SHARE
 
 
 class CausalSelector:
@@ -298,6 +344,11 @@ class CausalSelector:
         """β of eq. 21, read from :attr:`weights` at every selection."""
         return self.weights.beta
 
+    @property
+    def level_share(self) -> float:
+        """λ of the speech term (module docstring), read from :attr:`weights`; 0 if absent."""
+        return getattr(self.weights, 'level_share', 0.0)
+
     def follow(self, weights) -> None:
         """Take α, β from ``weights`` (e.g. the Synthesizer) from now on, not a copy.
 
@@ -309,7 +360,7 @@ class CausalSelector:
     def select(self, request: PhraseRequest) -> int:
         """Return the pool index chosen for ``request`` and remember its closing pose."""
         cset = self.candidates(request.label)
-        cost = unary_cost(self.pool, request, cset, self.alpha, self.beta)
+        cost = unary_cost(self.pool, request, cset, self.alpha, self.beta, self.level_share)
         if self.prev_end is not None:
             cost = cost + self.beta * self.alpha * minmax(
                 continuity_cost(self.prev_end[None, :], self.pool.first_pose[cset])[0])
