@@ -1,0 +1,299 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Benchmark: does the learned model carry the following inside speech? Issue 20, part 2.
+
+3-fold contiguous cross-validation on the ZEGGS take, every fold trained with the CLI's
+defaults for training seeds 0..TRAINING_SEEDS-1. Scored inside *interior speech* (speech
+frames at least :data:`INTERIOR_S` from any pause of
+:func:`gesture_synth.evaluation.follow.pause_mask`): Pearson's r between the intensity
+envelope and log kinetic energy (:mod:`gesture_synth.evaluation.follow`), per fold (mean
+over seeds) and pooled (each fold's interior intensity and log KE z-scored, the three folds
+joined, r per seed, mean over seeds).
+
+Each synthesis configuration is scored beside ablations that keep every post-decoding stage
+(unit selection, rest in pauses, stroke retiming, unit splitting) and destroy the HSMM's
+mapping: random classes on the decoded boundaries; the decoded (class, duration) segments
+permuted; decoding from the prosody labels shifted by half the clip; the §6.1 baseline
+through the same stages. "levels shuffled" destroys only the level match of unit selection
+(the pool's recorded speech levels permuted), its own control; it is not one of the
+ablations. ``--live`` streams the system (and the levels-shuffled control) through the live
+timing at lag 1 s; the ablations stay utterance-timed.
+
+These ablations are this benchmark's own, for judging the level match; the evaluation's
+official ones live in :mod:`gesture_synth.evaluation.crossval`.
+
+``--level-emission`` adds an experiment that is not in the package: the speech level as a
+second emission stream of the HSMM, b_j(ξ, q) = B[j, ξ] · E[j, q], where q is the quartile
+bin (edges: the training frames' quartiles) of each 25 ms frame's level
+(:func:`~gesture_synth.audio.speech_level.span_levels`, against the whole take's or
+utterance's level), E is counted from the training takes like eq. 14, and the emission
+weight is refitted to the phrase count as training does. Unit selection is the default's;
+the ablations are built on its decoding (the shifted labels shift the joint labels);
+utterance timing only.
+
+Usage: ``python benchmarks/bench_within_speech.py [--live] [--seeds N] [--models DIR]
+[--shares λ ...] [--level-emission]``.
+The real take is read at run time (``GESTURE_SYNTH_ZEGGS``); ``--models`` keeps the trained
+models in DIR (``f{fold}_s{seed}.npz``, fold from 0) and reuses them on the next run, so
+that ``--live`` scores the same models; nothing else is written but temporary files.
+"""
+
+import argparse
+import os
+import pathlib
+import tempfile
+
+import numpy as np
+
+from gesture_synth.evaluation import crossval as cv
+from gesture_synth.evaluation import follow
+from gesture_synth.evaluation.paper import load_held_out
+from gesture_synth.audio import rhythm
+from gesture_synth.audio.speech_level import span_levels
+from gesture_synth.model.gesture_model import GestureModel
+from gesture_synth.model.hsmm import HSMM
+from gesture_synth.model.model_selection import choose_emission_weight, with_weight
+from gesture_synth.model.training import (default_settings, load_take, merge_repeats,
+                                          motion_to_prosody_segments, Recording, train,
+                                          TrainingSettings)
+from gesture_synth.synthesis.baseline import baseline_trajectory
+from gesture_synth.synthesis.live import stream_utterance
+from gesture_synth.synthesis.synthesizer import Decoded, Synthesizer
+from gesture_synth.timing import HOP_S, WORKING_SR
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS',
+                                    REPO.parent / 'shared' / 'data' / 'zeggs'))
+TAKE = Recording(ZEGGS / '067_Speech_2_x_1_0.wav', ZEGGS / '067_Speech_2_x_1_0_30fps.bvh')
+K = 3
+TRAINING_SEEDS = 5
+#: Interior speech: at least this far from any pause [s].
+INTERIOR_S = 0.5
+#: name -> Synthesizer keyword arguments.
+CONFIGURATIONS = {'level share fitted': {'level_share': None},
+                  'level share 0 (the default)': {}}
+#: Level bins of the level-emission experiment (quartiles).
+LEVEL_BINS = 4
+#: Name of the level-emission experiment's configuration.
+EXPERIMENT = 'experiment: level as an HSMM emission stream (utterance timing)'
+ABLATIONS = ('random classes', 'permuted segments', 'shifted labels', 'baseline + stages')
+
+
+def interior(audio: np.ndarray, n: int, fps: float) -> np.ndarray:
+    """Return the interior-speech frames of the module docstring [shape=(n,), bool]."""
+    pause = follow.pause_mask(follow.intensity_db(audio, WORKING_SR, n, fps=fps), fps=fps)
+    idx = np.flatnonzero(pause)
+    if not idx.size:
+        return ~pause
+    k = np.arange(n)
+    pos = np.searchsorted(idx, k)
+    near = np.minimum(np.abs(k - idx[np.clip(pos - 1, 0, len(idx) - 1)]),
+                      np.abs(idx[np.clip(pos, 0, len(idx) - 1)] - k))
+    return ~pause & (near >= INTERIOR_S * fps)
+
+
+def series(audio: np.ndarray, motion: np.ndarray, fps: float) -> dict:
+    """Return interior intensity and log KE, and the whole KE, of one motion."""
+    n = min(len(motion), int(len(audio) / WORKING_SR * fps))
+    motion = np.asarray(motion)[:n].reshape(n, -1)
+    env = follow.intensity_envelope(audio, WORKING_SR, n, fps=fps)
+    ke = follow.kinetic_energy(motion, fps=fps)
+    inside = interior(audio, n, fps)
+    return {'env': env[inside], 'log_ke': np.log(ke + follow.LOG_KE_FLOOR)[inside],
+            'ke': ke}
+
+
+def frame_levels(audio: np.ndarray, n_frames: int) -> np.ndarray:
+    """Return each 25 ms frame's level [dB] against the speech's (−30 dB where empty)."""
+    env, rate = rhythm.rhythm_envelope(audio, sr=WORKING_SR)
+    k = np.arange(n_frames)
+    level = span_levels(env, rate, k * HOP_S, (k + 1) * HOP_S)
+    return np.where(np.isfinite(level), level, -30.0)
+
+
+class LevelEmission:
+    """The experiment's joint HSMM over (prosody label, level bin), from one fold's model."""
+
+    def __init__(self, model: GestureModel, recs: list):
+        grids, labels, levels = [], [], []
+        for rec in recs:
+            take = load_take(rec, TrainingSettings())
+            lab = np.asarray(model.prosody_hmm.predict(take.prosody_x))
+            segs = merge_repeats(model.gesture_hmm.predict_segments(take.gesture_x)[0])
+            grids.append(motion_to_prosody_segments(segs, take.motion.fps, len(lab)))
+            labels.append(lab)
+            levels.append(frame_levels(take.audio, len(lab)))
+        self.edges = np.quantile(np.concatenate(levels), np.arange(1, LEVEL_BINS) / LEVEL_BINS)
+        h = model.hsmm
+        e = HSMM.estimate(list(zip(grids, [self.bins(v) for v in levels])),
+                          n_states=h.n_states, n_labels=LEVEL_BINS, d_max=h.d_max)
+        joint_b = (h.B[:, :, None] * e.B[:, None, :]).reshape(h.n_states, -1)
+        joint = HSMM(h.pi, h.A, joint_b, h.D)
+        seqs = [lab * LEVEL_BINS + self.bins(v) for lab, v in zip(labels, levels)]
+        self.hsmm = with_weight(joint, choose_emission_weight(joint, seqs, sum(map(len, grids))))
+
+    def bins(self, levels: np.ndarray) -> np.ndarray:
+        """Return the level bin of each frame."""
+        return np.searchsorted(self.edges, levels)
+
+    def labels(self, prosody_labels: np.ndarray, audio: np.ndarray) -> np.ndarray:
+        """Return the joint labels of an utterance's frames."""
+        levels = frame_levels(audio, len(prosody_labels))
+        return prosody_labels * LEVEL_BINS + self.bins(levels)
+
+
+def redecoded(synth: Synthesizer, dec: Decoded, segments: list) -> Decoded:
+    """Return ``dec`` with other gesture segments (and their requests)."""
+    return Decoded(segments, dec.prosody_labels, dec.log_likelihood, dec.frames,
+                   synth.phrase_requests(segments, dec.envelope, dec.audio_s), dec.envelope,
+                   dec.audio_s)
+
+
+def ablated(synth: Synthesizer, dec: Decoded, rng: np.random.Generator,
+            decode_shifted=None) -> dict:
+    """Return the ablations' motions: the same stages, the HSMM's mapping destroyed."""
+    segs = dec.segments
+    rand = [(int(rng.choice(synth.model.hsmm.n_states)), a, n) for _, a, n in segs]
+    order, t, perm = rng.permutation(len(segs)), 0, []
+    for j in order:
+        perm.append((segs[j][0], t, segs[j][2]))
+        t += segs[j][2]
+    shifted = (decode_shifted or (lambda: synth.model.hsmm.decode(np.roll(
+        dec.prosody_labels, len(dec.prosody_labels) // 2))[0]))()
+    base, _ = baseline_trajectory(synth.model.pool, dec.audio_s, fps=synth.fps, rng=rng,
+                                  builder=synth.new_builder())
+    out = {name: synth.realise(redecoded(synth, dec, s))[0].positions for name, s in
+           zip(ABLATIONS[:3], (rand, perm, shifted))}
+    out[ABLATIONS[3]] = synth.follow_speech(base, dec.frames, dec.envelope).positions
+    return out
+
+
+def motions(synth: Synthesizer, audio: np.ndarray, rng: np.random.Generator,
+            live: bool, emission: LevelEmission = None) -> dict:
+    """Return the system's motion, the ablations' and the levels-shuffled control's."""
+    dec = synth.decode(audio, WORKING_SR)
+    decode_shifted = None
+    if emission is not None:                  # the experiment: decode the joint labels
+        joint = emission.labels(dec.prosody_labels, audio)
+        dec = redecoded(synth, dec, emission.hsmm.decode(joint)[0])
+        decode_shifted = (lambda: emission.hsmm.decode(np.roll(joint, len(joint) // 2))[0])
+
+    def system():
+        return (stream_utterance(synth, audio)[0].positions if live
+                else synth.realise(dec)[0].positions)
+    out = {'system': system()}
+    out.update(ablated(synth, dec, rng, decode_shifted))
+    pool = synth.model.pool
+    kept = pool.speech_level
+    pool.speech_level = rng.permutation(kept)
+    out['levels shuffled'] = system() if synth.level_share > 0 else out['system']
+    pool.speech_level = kept
+    return out
+
+
+def pooled_r(per_fold: list) -> float:
+    """Return r of the folds' z-scored interior intensity and log KE, joined."""
+    def z(x):
+        return (x - x.mean()) / x.std()
+    return follow.pearson(np.concatenate([z(s['env']) for s in per_fold]),
+                          np.concatenate([z(s['log_ke']) for s in per_fold]))
+
+
+def fold_model(recs: list, seed: int, path: pathlib.Path = None) -> GestureModel:
+    """Train one fold's model with the CLI's defaults, or load it from ``path``."""
+    if path is not None and path.exists():
+        return GestureModel.load(path)
+    model, _ = train(recs, default_settings(recs, seed=seed), progress=False)
+    if path is not None:
+        model.save(path)
+    return model
+
+
+def run(n_seeds: int, live: bool, models: pathlib.Path = None,
+        level_emission: bool = False, shares=()) -> str:
+    """Train every fold and seed once, score every configuration; return the tables."""
+    src = cv._load_source(TAKE)
+    folds = cv.plan_folds([src.duration_s], K)
+    configs = dict(CONFIGURATIONS)
+    configs.update({f'level share {v:g} for every model': {'level_share': v} for v in shares})
+    if level_emission:
+        configs[EXPERIMENT] = {}
+    scores = {c: {} for c in configs}       # config -> method -> (fold, seed) -> series
+    with tempfile.TemporaryDirectory(prefix='bench_within_') as tmp:
+        tmp = pathlib.Path(tmp)
+        for i, (held, rest) in enumerate(folds):
+            recs = [cv._write_piece(src, p, tmp / f'f{i}_train{j}') for j, p in enumerate(rest)]
+            held_rec = cv._write_piece(src, held[0], tmp / f'f{i}_test')
+            for s in range(n_seeds):
+                model = fold_model(recs, s, models / f'f{i}_s{s}.npz' if models else None)
+                for name, kwargs in configs.items():
+                    synth = Synthesizer(model, **kwargs)
+                    take = load_held_out(held_rec, synth)
+                    emission = LevelEmission(model, recs) if name == EXPERIMENT else None
+                    got = motions(synth, take.audio, np.random.default_rng([7, i, s]),
+                                  live and emission is None, emission)
+                    got['real'] = take.real
+                    for method, pos in got.items():
+                        scores[name].setdefault(method, {})[(i, s)] = series(
+                            take.audio, pos, take.fps)
+    return '\n\n'.join(table(name, scores[name], n_seeds) for name in configs)
+
+
+def table(name: str, rows: dict, n_seeds: int) -> str:
+    """Return one configuration's Markdown table and the margins over the best ablation."""
+    lines = [f'### {name}', '', '| method | r fold 1 | r fold 2 | r fold 3 | r pooled | '
+             'mean KE ÷ real (all folds) | mean KE per fold [rad²/s²] |', '|---' * 7 + '|']
+    real_ke = np.concatenate([rows['real'][(i, 0)]['ke'] for i in range(K)]).mean()
+    summary, per_seed = {}, {}
+    for method, d in rows.items():
+        fold_r = [np.mean([follow.pearson(d[(i, s)]['env'], d[(i, s)]['log_ke'])
+                           for s in range(n_seeds)]) for i in range(K)]
+        pooled = [pooled_r([d[(i, s)] for i in range(K)]) for s in range(n_seeds)]
+        ke = [np.concatenate([d[(i, s)]['ke'] for i in range(K)]).mean() / real_ke
+              for s in range(n_seeds)]
+        ke_fold = [np.mean([d[(i, s)]['ke'].mean() for s in range(n_seeds)]) for i in range(K)]
+        summary[method] = fold_r + [float(np.mean(pooled))]
+        per_seed[method] = pooled
+        sd = f' ± {np.std(pooled, ddof=1):.3f}' if n_seeds > 1 else ''
+        lines.append(f'| {method} | ' + ' | '.join(f'{v:.3f}' for v in fold_r)
+                     + f' | {np.mean(pooled):.3f}{sd} | {np.mean(ke):.2f} | '
+                     + ' / '.join(f'{v:.1f}' for v in ke_fold) + ' |')
+    best = np.max([summary[a] for a in ABLATIONS], axis=0)
+    margin = np.array(summary['system']) - best
+    same = np.array(per_seed['system']) - np.max([per_seed[a] for a in ABLATIONS], axis=0)
+    lines += ['', 'system − best ablation: folds ' + ' / '.join(f'{v:.3f}' for v in margin[:3])
+              + f', pooled {margin[3]:.3f}; within each training (pooled, the best ablation '
+              f'of the same seed), mean over seeds {same.mean():.3f}']
+    return '\n'.join(lines)
+
+
+def main() -> None:
+    """Parse the command line and print the tables."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--live', action='store_true', help='stream the system (lag 1 s)')
+    parser.add_argument('--seeds', type=int, default=TRAINING_SEEDS, help='training seeds')
+    parser.add_argument('--models', type=pathlib.Path, help='keep and reuse the models here')
+    parser.add_argument('--shares', type=float, nargs='*', default=(),
+                        help='add configurations with these fixed level shares λ')
+    parser.add_argument('--level-emission', action='store_true',
+                        help='add the level-emission experiment (module docstring)')
+    args = parser.parse_args()
+    if args.models:
+        args.models.mkdir(parents=True, exist_ok=True)
+    print(run(args.seeds, args.live, args.models, args.level_emission, args.shares))
+
+
+if __name__ == '__main__':
+    main()
