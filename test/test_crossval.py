@@ -18,10 +18,13 @@ import json
 
 import numpy as np
 import pytest
+from scipy import stats
 
 from gesture_synth import cli
 from gesture_synth.commands import parse_assignments
-from gesture_synth.evaluation.crossval import cross_validate, METHOD_NAMES, METHODS, plan_folds
+from gesture_synth.evaluation.ablations import ABLATIONS
+from gesture_synth.evaluation.crossval import (ALL_METHODS, cross_validate, METHOD_NAMES, METHODS,
+                                               plan_folds, ROW_NAMES)
 from gesture_synth.errors import ParameterError
 from gesture_synth.model.gesture_model import GestureModel
 from gesture_synth.model.model_file import SHIPPED_MODEL
@@ -92,12 +95,12 @@ def test_synthetic_crossval_has_every_control_and_says_yes_or_no(synthetic_cv):
     result = synthetic_cv
     assert result.k == 3 and len(result.folds) == 3
     for fold in result.folds:
-        assert set(fold.scores) == set(METHODS)
+        assert set(fold.scores) == set(ALL_METHODS)
         assert fold.n_mismatched == 3 and 1 <= fold.rank <= 4   # reversed + 2 other folds
-        for method in METHODS:
+        for method in ALL_METHODS:
             assert np.isfinite(fold.scores[method]['mean_ke'])
     table = result.table()
-    first = table.splitlines()[0]
+    first = table.splitlines()[1]
     assert first.startswith('follows the speech: ') and ('yes' in first or 'no' in first)
     assert f'in {int(np.sum(result.beats_mismatched()))}/3 folds' in first
     head = next(line for line in table.splitlines() if line.startswith('| score |'))
@@ -110,6 +113,26 @@ def test_synthetic_crossval_has_every_control_and_says_yes_or_no(synthetic_cv):
     assert result.mean_sd('real', 'duration_kl') == (0.0, 0.0)
     assert result.mean_sd('real', 'kinetic_energy_rmse')[0] == 0.0
     print(table)
+
+
+def test_the_first_line_says_whether_every_ablation_is_beaten_within_speech(synthetic_cv):
+    result = synthetic_cv
+    ours = {f.index: f.scores['synthesis']['interior_logke_r'] for f in result.folds}
+    best = {f.index: max(f.scores[a]['interior_logke_r'] for a in ABLATIONS)
+            for f in result.folds}
+    yes = all(ours[i] > best[i] for i in ours)              # one seed: the fold is its mean
+    first = result.table().splitlines()[0]
+    assert first.startswith('beats every ablation within speech, in every fold: '
+                            + ('yes' if yes else 'no') + ' — ')
+    assert f'in {sum(ours[i] > best[i] for i in ours)}/3 folds' in first
+    lines = result.table().splitlines()
+    for method in ('synthesis', 'real', 'reversed', 'other_fold') + ABLATIONS:   # one row each
+        assert sum(line.startswith(f'| {ROW_NAMES[method]} |') for line in lines) == 1
+    # pooled: each fold's interior series z-scored by scipy, joined, correlated
+    for method in ('synthesis', 'real', 'gated_clips'):
+        x = np.concatenate([stats.zscore(f.interior[method][0]) for f in result.folds])
+        y = np.concatenate([stats.zscore(f.interior[method][1]) for f in result.folds])
+        assert result.pooled_interior(method)[0] == pytest.approx(stats.pearsonr(x, y)[0])
 
 
 def test_training_seeds_train_every_fold_again_and_report_the_spread(small_corpus):
@@ -132,7 +155,7 @@ def test_training_seeds_train_every_fold_again_and_report_the_spread(small_corpu
         assert m == pytest.approx(np.mean(synth[i])) and sd == pytest.approx(np.std(synth[i],
                                                                                     ddof=1))
     table = two.table()
-    assert '/4 fold trainings (2 folds × 2 training seeds)' in table.splitlines()[0]
+    assert '/4 fold trainings (2 folds × 2 training seeds)' in table.splitlines()[1]
     assert 'mean ± sd over 2 training seeds' in table
     assert all('±' in line for line in table.splitlines() if line.startswith('| 1 | '))
 
@@ -157,11 +180,13 @@ def test_evaluate_folds_command_writes_table_png_and_report(small_corpus, tmp_pa
                      '-o', str(out), '--shifts', '1', '--synth', 'amplitude=0.9']) == 0
     assert 'follows the speech: ' in capsys.readouterr().out
     text = (out / 'crossval.md').read_text()
-    assert text.splitlines()[2].startswith('follows the speech: ')
+    assert text.splitlines()[2].startswith('beats every ablation within speech')
+    assert text.splitlines()[3].startswith('follows the speech: ')
     assert (out / 'crossval.png').exists()
     saved = json.loads((out / 'crossval.json').read_text())
     assert saved['k'] == 2 and len(saved['folds']) == 2
-    assert set(saved['folds'][0]['scores']) == set(METHODS)
+    assert set(saved['folds'][0]['scores']) == set(ALL_METHODS)
+    assert saved['beats_every_ablation'] in (True, False)
     assert 'crossval.png' in (out / 'report.md').read_text()
 
 

@@ -27,7 +27,18 @@ follows the speech means"):
 - ``shifted``: the real motion circularly shifted by 25–75 % of its length;
 - ``reversed``: motion synthesized from the held-out speech played backwards;
 - ``other_fold``: motion synthesized from the other folds' speech (as long as the held-out
-  block), averaged over those folds.
+  block), averaged over those folds;
+- the ablations of :mod:`gesture_synth.evaluation.ablations` (every post-decoding rule of
+  the synthesizer kept, the learned mapping destroyed), in the utterance timing whatever
+  the synthesis's timing.
+
+The first line of the table asks whether the synthesis beats every ablation *within
+speech*: its intensity–log KE r on interior speech
+(:func:`~gesture_synth.evaluation.follow.interior_correlation`), fold by fold (each fold's
+mean over its training seeds) and pooled over the folds (each fold's interior series
+z-scored, then joined: :func:`~gesture_synth.evaluation.follow.pooled_correlation`). A rule
+such as rest in pauses lifts the whole-clip r of any motion it is applied to; inside speech
+it has nothing to do, so only there does a margin over the ablations speak for the model.
 
 Scores: :func:`gesture_synth.evaluation.follow.evaluate_follow`, the median decoded phrase
 against the median training phrase, and the paper's own (:func:`gesture_synth.evaluation.metrics.
@@ -63,8 +74,9 @@ from gesture_synth.audio.io import load_speech
 from gesture_synth.synthesis.baseline import baseline_trajectory
 from gesture_synth.motion.bvh import read_bvh, write_bvh
 from gesture_synth.errors import MotionError, ParameterError
+from gesture_synth.evaluation.ablations import ABLATION_NAMES, ABLATIONS, ablation_motion
 from gesture_synth.evaluation.paper import load_held_out, prosody_on_motion_grid
-from gesture_synth.evaluation.follow import evaluate_follow
+from gesture_synth.evaluation.follow import evaluate_follow, interior_series, pooled_correlation
 from gesture_synth.evaluation.plots import bar_table
 from gesture_synth.synthesis.live import stream_utterance
 from gesture_synth.synthesis.synthesizer import Synthesizer
@@ -85,6 +97,16 @@ METHODS = ('synthesis', 'real', 'baseline', 'shifted', 'reversed', 'other_fold')
 METHOD_NAMES = {'synthesis': 'synthesis', 'real': 'real motion', 'baseline': 'baseline',
                 'shifted': 'real, shifted', 'reversed': 'reversed audio',
                 'other_fold': 'other-fold audio'}
+#: Everything scored: the synthesis, its controls and its ablations.
+ALL_METHODS = METHODS + ABLATIONS
+#: Rows of the ablation table: the synthesis, the ablations, then the controls.
+ABLATION_ROWS = ('synthesis',) + ABLATIONS + ('real', 'reversed', 'other_fold', 'baseline',
+                                              'shifted')
+#: Every method's name in the ablation table.
+ROW_NAMES = dict(METHOD_NAMES, synthesis='full system', baseline='baseline (§6.1, no rules)',
+                 **ABLATION_NAMES)
+#: The score the ablations are judged by: intensity–log KE r in interior speech.
+INTERIOR_SCORE = 'interior_logke_r'
 #: Scores of the table: (key, label).
 TABLE_ROWS = (
     ('intensity_logke_r', 'intensity–log KE r'),
@@ -139,6 +161,7 @@ class FoldResult:
     n_mismatched: int
     training_median_phrase_s: float
     training_seed: int = 0
+    interior: dict = field(default_factory=dict)     # method -> (envelope, log KE) inside
 
 
 @dataclass
@@ -185,6 +208,83 @@ class CrossValResult:
         """Return True when the synthesis beats both mismatched controls in every training."""
         return bool(np.all(self.beats_mismatched()))
 
+    def pooled_interior(self, method: str) -> np.ndarray:
+        """Return the pooled interior-speech r of one method per training seed [shape=(n_seeds,)].
+
+        For each seed, every fold's interior series z-scored and joined
+        (:func:`~gesture_synth.evaluation.follow.pooled_correlation`); NaN for a method
+        without series (``other_fold``, an average of several syntheses).
+        """
+        out = np.full(self.n_seeds, np.nan)
+        for s in range(self.n_seeds):
+            pairs = [f.interior[method] for f in self.folds
+                     if f.training_seed == s and method in f.interior]
+            if pairs:
+                out[s] = pooled_correlation(pairs)
+        return out
+
+    def pooled_mean_sd(self, method: str) -> tuple:
+        """Return the pooled interior r's mean and sd over seeds (sd None for one seed)."""
+        mean, sd = _mean_sd(self.pooled_interior(method))
+        return mean, (sd if self.n_seeds > 1 else None)
+
+    def ablation_means(self) -> np.ndarray:
+        """Return each fold's mean interior r over its seeds, per ablation [shape=(n_abl, k)]."""
+        return np.array([[m for m, _ in self.fold_mean_sd(a, INTERIOR_SCORE)]
+                         for a in ABLATIONS])
+
+    def beats_ablations(self) -> np.ndarray:
+        """Return, per fold, whether the synthesis's mean interior r beats every ablation's."""
+        ours = np.array([m for m, _ in self.fold_mean_sd('synthesis', INTERIOR_SCORE)])
+        best = np.max(np.where(np.isfinite(self.ablation_means()), self.ablation_means(),
+                               np.inf), axis=0)
+        return np.isfinite(ours) & (ours > best)
+
+    def trainings_beating_ablations(self) -> int:
+        """Return in how many fold trainings the interior r beats every ablation's."""
+        ours = self.values('synthesis', INTERIOR_SCORE)
+        abl = np.array([self.values(a, INTERIOR_SCORE) for a in ABLATIONS])
+        best = np.max(np.where(np.isfinite(abl), abl, np.inf), axis=0)
+        return int(np.sum(np.isfinite(ours) & (ours > best)))
+
+    def ablation_verdict(self) -> str:
+        """Return the first line: whether the synthesis beats every ablation within speech."""
+        ours = [m for m, _ in self.fold_mean_sd('synthesis', INTERIOR_SCORE)]
+        means = self.ablation_means()
+        best = [f'{np.nanmax(means[:, i]):.2f} ({ABLATIONS[int(np.nanargmax(means[:, i]))]})'
+                if np.any(np.isfinite(means[:, i])) else '—' for i in range(self.k)]
+        pooled = {m: self.pooled_mean_sd(m)[0] for m in ('synthesis',) + ABLATIONS}
+        top = max(ABLATIONS, key=lambda a: pooled[a] if np.isfinite(pooled[a]) else -np.inf)
+        yes = bool(np.all(self.beats_ablations()))
+        return (f'beats every ablation within speech, in every fold: {"yes" if yes else "no"}'
+                f' — interior-speech r per fold, full system '
+                f'{" / ".join(f"{v:.2f}" for v in ours)} vs best ablation {" / ".join(best)}; '
+                f'pooled {pooled["synthesis"]:.2f} vs {pooled[top]:.2f} ({top}); above every '
+                f'ablation in {self.trainings_beating_ablations()}/{len(self.folds)} '
+                f'{self.trained_folds()}')
+
+    def ablation_table(self) -> list:
+        """Return Markdown lines: whole-clip and within-speech scores of every row method."""
+        spread = self.n_seeds > 1
+        head = (['method', 'whole-clip r', 'KE pauses ÷ speech']
+                + [f'interior r, fold {i + 1}' for i in range(self.k)]
+                + ['interior r, pooled', 'strokes on a peak (chance)',
+                   'stroke offset, median [s]', 'stroke offset, IQR [s]'])
+        lines = ['| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
+        for m in ABLATION_ROWS:
+            folds = [_cell(mean, sd if spread else None)
+                     for mean, sd in self.fold_mean_sd(m, INTERIOR_SCORE)]
+            on, chance = (self.mean_sd(m, 'strokes_on_peak')[0],
+                          self.mean_sd(m, 'strokes_on_peak_chance')[0])
+            cells = ([_cell(*self.mean_sd(m, KEY_SCORE)),
+                      _cell(*self.mean_sd(m, 'pause_ke_ratio'))] + folds
+                     + [_cell(*self.pooled_mean_sd(m)),
+                        f'{_cell(on)} ({_cell(chance)})',
+                        _cell(*self.mean_sd(m, 'stroke_offset_median_s')),
+                        _cell(*self.mean_sd(m, 'stroke_offset_iqr_s'))])
+            lines.append(f'| {ROW_NAMES[m]} | ' + ' | '.join(cells) + ' |')
+        return lines
+
     def verdict(self) -> str:
         """Return the one-line answer in words, with the numbers that decide it."""
         def fmt(method):
@@ -206,7 +306,13 @@ class CrossValResult:
     def table(self) -> str:
         """Return the verdict line, then a Markdown table of mean ± sd per method."""
         head = '| score | ' + ' | '.join(METHOD_NAMES[m] for m in METHODS) + ' |'
-        lines = [self.verdict(), '', head, '|' + '---|' * (len(METHODS) + 1)]
+        seeds = ('' if self.n_seeds == 1 else
+                 f'; per fold and pooled: mean ± sd over {self.n_seeds} training seeds')
+        lines = [self.ablation_verdict(), self.verdict(), '',
+                 'Within speech (interior: ≥ 0.5 s from any pause), beside the whole clip; '
+                 'every ablation keeps the synthesis\'s post-decoding rules. Whole-clip and '
+                 f'stroke columns: mean ± sd over folds{seeds}:', '']
+        lines += self.ablation_table() + ['', head, '|' + '---|' * (len(METHODS) + 1)]
         for key, label in TABLE_ROWS:
             cells = [_cell(*self.mean_sd(m, key)) for m in METHODS]
             if all(c == '—' for c in cells):
@@ -237,12 +343,17 @@ class CrossValResult:
             return {k: (float(v) if np.isfinite(v) else None) for k, v in d.items()}
         return {'k': self.k, 'training_seeds': self.n_seeds,
                 'follows_the_speech': self.follows(), 'verdict': self.verdict(),
+                'beats_every_ablation': bool(np.all(self.beats_ablations())),
+                'ablation_verdict': self.ablation_verdict(),
+                'pooled_interior_r': {m: [None if not np.isfinite(v) else float(v)
+                                          for v in self.pooled_interior(m)]
+                                      for m in ALL_METHODS},
                 'notes': list(self.notes),
                 'folds': [{'fold': f.index + 1, 'training_seed': f.training_seed,
                            'held_out_s': list(map(float, f.span_s)),
                            'rank': f.rank, 'n_mismatched': f.n_mismatched,
                            'training_median_phrase_s': f.training_median_phrase_s,
-                           'scores': {m: clean(f.scores[m]) for m in METHODS}}
+                           'scores': {m: clean(f.scores[m]) for m in ALL_METHODS}}
                           for f in self.folds]}
 
 
@@ -426,11 +537,19 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
         frames = prosody.extract_frames(take.audio, sr=WORKING_SR)
     n = min(len(take.real), len(ours[0]))
     f_p = prosody_on_motion_grid(frames, n, take.fps)
-    score = (lambda motion, segs: _score(take, motion, segs, f_p, train_median, rng, n_shifts))
+    interior = {}
 
-    def score_synthesis(result: tuple) -> dict:
+    def score(motion, segs, method: str = None) -> dict:
+        """Score one motion; keep its interior-speech series under ``method``."""
+        if method is not None:
+            head = np.asarray(motion)[:n]
+            interior[method] = interior_series(take.audio, WORKING_SR,
+                                               head.reshape(len(head), -1), take.fps)
+        return _score(take, motion, segs, f_p, train_median, rng, n_shifts)
+
+    def score_synthesis(result: tuple, method: str = None) -> dict:
         """Score a :func:`synthesize` result, with its unit warp."""
-        return dict(score(result[0], result[1]), unit_log_warp=result[3])
+        return dict(score(result[0], result[1], method), unit_log_warp=result[3])
 
     duration = len(take.audio) / WORKING_SR
     base, phrases = baseline_trajectory(synth.model.pool, duration, fps=synth.fps, rng=rng,
@@ -441,16 +560,22 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
     rev = synthesize(synth, take.audio[::-1].copy(), timing)
     others = [synthesize(synth, _tile(y, len(take.audio)), timing) for y in other_audio]
     scores = {
-        'synthesis': score_synthesis(ours),
-        'real': score(take.real, take.ref_segments),
-        'baseline': score(base.positions, base_segs),
-        'shifted': score(np.roll(take.real[:n], shift, axis=0), None),
-        'reversed': score_synthesis(rev),
+        'synthesis': score_synthesis(ours, 'synthesis'),
+        'real': score(take.real, take.ref_segments, 'real'),
+        'baseline': score(base.positions, base_segs, 'baseline'),
+        'shifted': score(np.roll(take.real[:n], shift, axis=0), None, 'shifted'),
+        'reversed': score_synthesis(rev, 'reversed'),
     }
     other_scores = [score_synthesis(p) for p in others]
     scores['other_fold'] = _mean_dicts(other_scores)
     mismatched = [scores['reversed'][KEY_SCORE]] + [s[KEY_SCORE] for s in other_scores]
     scores['_mismatched'] = mismatched
+    decoded = synth.decode(take.audio, WORKING_SR)
+    ablation_rng = np.random.default_rng(rng.integers(2 ** 63))    # after every other draw
+    for name in ABLATIONS:
+        scores[name] = score(ablation_motion(synth, name, take.audio, decoded, ablation_rng),
+                             None, name)
+    scores['_interior'] = interior
     return scores
 
 
@@ -540,15 +665,20 @@ def cross_validate(recordings: list, k: int, *, training_overrides: dict = None,
                                      train_median, rng=rng, n_shifts=n_shifts, timing=timing)
                          for rec in held_recs]
             weights = [p.duration_s for p in held]
-            scores = {m: _mean_dicts([pp[m] for pp in per_piece], weights) for m in METHODS}
+            scores = {m: _mean_dicts([pp[m] for pp in per_piece], weights)
+                      for m in ALL_METHODS}
+            interior = {m: tuple(np.concatenate([pp['_interior'][m][j] for pp in per_piece])
+                                 for j in (0, 1))
+                        for m in per_piece[0]['_interior']}
             mismatched = list(_mean_dicts([dict(enumerate(pp['_mismatched']))
                                            for pp in per_piece], weights).values())
             ours = scores['synthesis'][KEY_SCORE]
             rank = 1 + int(sum(1 for v in mismatched if np.isfinite(v) and not v < ours))
             span = (offsets[held[0].source] + held[0].start_s,
                     offsets[held[-1].source] + held[-1].end_s)
-            results.append(FoldResult(i, span, scores, rank, len(mismatched), train_median, s))
-            failed = [METHOD_NAMES[m] for m in METHODS if 'paper_metrics_failed' in scores[m]]
+            results.append(FoldResult(i, span, scores, rank, len(mismatched), train_median, s,
+                                      interior))
+            failed = [ROW_NAMES[m] for m in ALL_METHODS if 'paper_metrics_failed' in scores[m]]
             if failed:
                 notes.append(f'fold {i + 1}: the paper\'s metrics failed (LinAlgError in '
                              f'metrics_correlation) for {", ".join(failed)}; left blank.')

@@ -38,6 +38,24 @@ Definitions (each function's docstring has the details)
   on for :data:`HANGOVER_S` (0.2 s) after each active frame. A pause is a run of inactive
   frames lasting at least :data:`MIN_PAUSE_S` (0.5 s); every other frame is speech.
 - Still frame: every joint turns slower than :data:`STILL_DEG_S` (10°/s).
+- Interior speech: the speech frames at least :data:`INTERIOR_MARGIN_S` (0.5 s) from every
+  pause frame (all speech when there is no pause). There the rest-in-pauses rule has
+  nothing to do, so a correlation inside it measures what the motion does *while* the
+  speaker talks, not that it stops when they stop (issue 20: a speech gate with no model
+  reaches the whole-clip r of the full system).
+- Strokes: peaks of the arm-speed envelope (the sum over joints of ‖v‖ of eq. 23's
+  derivative [°/s], Gaussian-smoothed with σ = 50 ms), at least :data:`BEAT_SEPARATION_S`
+  apart, rising :data:`STROKE_PROMINENCE` of the envelope's 5–95 % range above their
+  surroundings and faster than :data:`STILL_DEG_S`; only strokes in speech count.
+- Intensity peaks: peaks of the intensity envelope inside speech, at least
+  :data:`BEAT_SEPARATION_S` apart, with a prominence of :data:`PEAK_PROMINENCE_DB`. A
+  stroke's offset is its time minus the nearest peak's (negative: the stroke leads); it is
+  on a peak within :data:`ON_PEAK_S`, and the chance of that is the share of speech frames
+  within :data:`ON_PEAK_S` of a peak (where a stroke placed anywhere in speech would land).
+
+These rules are this module's own: the synthesis's stroke retiming
+(``synthesis.beat_alignment``) finds its strokes and peaks by other rules and is not
+imported, so that it is judged, not copied.
 
 Validation comes first (:func:`validate`), raising
 :class:`~gesture_synth.errors.ParameterError`; scores are plain floats, NaN where a score is
@@ -47,6 +65,7 @@ ratio); :func:`evaluate_follow` returns them all by name.
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
+from scipy.signal import find_peaks
 
 from gesture_synth.errors import ParameterError
 
@@ -72,6 +91,18 @@ STILL_DEG_S = 10.0
 RANGE_WINDOW_S = 4.0
 #: Kinetic energy added before the logarithm, (1°/s)² in rad²/s², so a still arm is finite.
 LOG_KE_FLOOR = np.deg2rad(1.0) ** 2
+#: Interior speech lies at least this far from every pause frame [s].
+INTERIOR_MARGIN_S = 0.5
+#: Shortest gap between two strokes, or between two intensity peaks [s].
+BEAT_SEPARATION_S = 0.2
+#: Standard deviation of the Gaussian that smooths the arm-speed envelope [s].
+SPEED_SMOOTH_S = 0.050
+#: A stroke rises this share of the arm-speed envelope's 5–95 % range above its surroundings.
+STROKE_PROMINENCE = 0.1
+#: Smallest prominence of an intensity peak [dB].
+PEAK_PROMINENCE_DB = 3.0
+#: A stroke within this of an intensity peak is on it [s].
+ON_PEAK_S = 0.1
 
 
 # ----------------------------------------------------------------- validation
@@ -314,6 +345,143 @@ def pause_energy_ratio(audio, sr: float, angles, fps: float) -> float:
     return float(np.mean(ke[pauses]) / np.mean(ke[~pauses]))
 
 
+# ----------------------------------------------------------------- within speech
+
+def interior_speech(pauses, *, fps: float, margin_s: float = INTERIOR_MARGIN_S) -> np.ndarray:
+    """Return which frames are interior speech: at least ``margin_s`` from any pause [bool].
+
+    ``pauses`` is :func:`pause_mask` [shape=(T,)]; frame k is interior when every pause
+    frame p has |k − p| / fps ≥ margin_s. Without pauses every frame is interior.
+    """
+    pauses = np.asarray(pauses, dtype=bool)
+    k = np.arange(len(pauses))
+    idx = np.flatnonzero(pauses)
+    if not idx.size:
+        return np.ones(len(pauses), dtype=bool)
+    j = np.clip(np.searchsorted(idx, k), 1, idx.size) - 1
+    nearest = np.minimum(np.abs(k - idx[j]), np.abs(k - idx[np.minimum(j + 1, idx.size - 1)]))
+    return nearest >= margin_s * fps - 1e-9
+
+
+def interior_series(audio, sr: float, angles, fps: float) -> tuple:
+    """Return (intensity envelope [dB], log kinetic energy) on the interior-speech frames.
+
+    The two series that :func:`interior_correlation` correlates, [shape=(m,)] each, for
+    pooling over folds (:func:`pooled_correlation`).
+    """
+    y, theta, n = validate(audio, sr, angles, fps)
+    inside = interior_speech(pause_mask(intensity_db(y, sr, n, fps=fps), fps=fps), fps=fps)
+    env = intensity_envelope(y, sr, n, fps=fps)
+    log_ke = np.log(kinetic_energy(theta, fps=fps) + LOG_KE_FLOOR)
+    return env[inside], log_ke[inside]
+
+
+def interior_correlation(audio, sr: float, angles, fps: float) -> float:
+    """Return the intensity–log KE r inside interior speech (NaN under 3 frames of it).
+
+    Whether the arms move more when the voice is louder *while* the speaker talks: a rule
+    that only rests the arms in pauses does not raise it.
+    """
+    env, log_ke = interior_series(audio, sr, angles, fps)
+    return pearson(env, log_ke) if len(env) >= 3 else float('nan')
+
+
+def _zscore(x: np.ndarray) -> np.ndarray:
+    sd = np.std(x)
+    return (x - np.mean(x)) / sd if sd > 0 else np.full(len(x), np.nan)
+
+
+def pooled_correlation(pairs) -> float:
+    """Return Pearson's r of series pairs z-scored one by one, then joined.
+
+    ``pairs`` is a list of (x, y), e.g. each fold's :func:`interior_series`: z-scoring each
+    pair first keeps a difference in level between folds (the middle third of a take is
+    12 dB louder) from counting as correlation. Pairs under 3 frames or with a constant
+    series are left out; NaN when none is left.
+    """
+    xs, ys = [], []
+    for x, y in pairs:
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        if len(x) < 3:
+            continue
+        zx, zy = _zscore(x), _zscore(y)
+        if np.all(np.isfinite(zx)) and np.all(np.isfinite(zy)):
+            xs.append(zx)
+            ys.append(zy)
+    if not xs:
+        return float('nan')
+    return pearson(np.concatenate(xs), np.concatenate(ys))
+
+
+# ----------------------------------------------------------------- strokes
+
+def arm_speed_envelope(angles, *, fps: float) -> np.ndarray:
+    """Return the arm-speed envelope: Σ_joints ‖v‖, smoothed (σ = 50 ms) [shape=(T,), °/s]."""
+    speed = joint_speeds(angles, fps=fps).sum(axis=1)
+    return gaussian_filter1d(speed, SPEED_SMOOTH_S * fps, mode='nearest')
+
+
+def stroke_frames(angles, *, fps: float) -> np.ndarray:
+    """Return the frame indices of the strokes (module docstring) [shape=(n,), int]."""
+    env = arm_speed_envelope(angles, fps=fps)
+    lo, hi = np.percentile(env, [5, 95])
+    idx, _ = find_peaks(env, distance=max(1, int(round(BEAT_SEPARATION_S * fps))),
+                        prominence=max(STROKE_PROMINENCE * (hi - lo), 1e-9),
+                        height=STILL_DEG_S)
+    return idx
+
+
+def intensity_peak_frames(envelope_db, speech, *, fps: float) -> np.ndarray:
+    """Return the frame indices of the intensity peaks inside speech [shape=(n,), int]."""
+    idx, _ = find_peaks(np.asarray(envelope_db, dtype=float),
+                        distance=max(1, int(round(BEAT_SEPARATION_S * fps))),
+                        prominence=PEAK_PROMINENCE_DB)
+    return idx[np.asarray(speech, dtype=bool)[idx]]
+
+
+def _nearest_offset(times: np.ndarray, peaks: np.ndarray) -> np.ndarray:
+    """Return each time minus its nearest peak (peaks sorted, not empty) [s]."""
+    j = np.clip(np.searchsorted(peaks, times), 1, peaks.size) - 1
+    before, after = peaks[j], peaks[np.minimum(j + 1, peaks.size - 1)]
+    return np.where(np.abs(times - before) <= np.abs(times - after), times - before,
+                    times - after)
+
+
+def stroke_alignment(audio, sr: float, angles, fps: float) -> dict:
+    """Return where the strokes in speech fall against the intensity peaks, by name.
+
+    Returns
+    -------
+    dict of str to float
+        ``stroke_offset_median_s`` (stroke minus nearest peak; negative: the stroke leads),
+        ``stroke_offset_iqr_s`` (its interquartile range), ``strokes_on_peak`` (share within
+        :data:`ON_PEAK_S`), ``strokes_on_peak_chance`` (share of speech frames within
+        ON_PEAK_S of a peak) and ``n_strokes``; NaN without strokes or peaks.
+    """
+    y, theta, n = validate(audio, sr, angles, fps)
+    level = intensity_db(y, sr, n, fps=fps)
+    speech = ~pause_mask(level, fps=fps)
+    peaks = intensity_peak_frames(intensity_envelope(y, sr, n, fps=fps), speech,
+                                  fps=fps) / fps
+    strokes = stroke_frames(theta, fps=fps)
+    strokes = strokes[speech[strokes]] / fps
+    nan = float('nan')
+    out = {'stroke_offset_median_s': nan, 'stroke_offset_iqr_s': nan,
+           'strokes_on_peak': nan, 'strokes_on_peak_chance': nan,
+           'n_strokes': float(len(strokes))}
+    if not peaks.size:
+        return out
+    grid = np.flatnonzero(speech) / fps
+    out['strokes_on_peak_chance'] = float(np.mean(np.abs(_nearest_offset(grid, peaks))
+                                                  <= ON_PEAK_S + 1e-9))
+    if strokes.size:
+        off = _nearest_offset(strokes, peaks)
+        q1, med, q3 = np.percentile(off, [25, 50, 75])
+        out.update(stroke_offset_median_s=float(med), stroke_offset_iqr_s=float(q3 - q1),
+                   strokes_on_peak=float(np.mean(np.abs(off) <= ON_PEAK_S + 1e-9)))
+    return out
+
+
 def evaluate_follow(audio, sr: float, angles, fps: float) -> dict:
     """Return every speech-following score of one (speech, motion) pair, by name.
 
@@ -324,7 +492,9 @@ def evaluate_follow(audio, sr: float, angles, fps: float) -> dict:
         (:func:`pause_energy_ratio`), ``pause_fraction`` (share of frames in pauses),
         ``mean_ke`` [rad²/s²], ``still_fraction``, ``still_fraction_speaking`` (outside
         pauses), ``mean_joint_speed_deg_s`` [°/s], ``joint_range_4s_deg`` (mean over joints,
-        [°]) and ``joint_range_4s_deg_<j>`` per joint j.
+        [°]) and ``joint_range_4s_deg_<j>`` per joint j; ``interior_logke_r``
+        (:func:`interior_correlation`), ``interior_fraction`` (share of frames in interior
+        speech) and the scores of :func:`stroke_alignment`.
     """
     y, theta, n = validate(audio, sr, angles, fps)
     level = intensity_db(y, sr, n, fps=fps)
@@ -341,6 +511,9 @@ def evaluate_follow(audio, sr: float, angles, fps: float) -> dict:
         'still_fraction_speaking': still_fraction(theta, fps=fps, mask=speaking),
         'mean_joint_speed_deg_s': mean_joint_speed(theta, fps=fps),
         'joint_range_4s_deg': float(np.mean(ranges)),
+        'interior_logke_r': interior_correlation(y, sr, theta, fps),
+        'interior_fraction': float(np.mean(interior_speech(pauses, fps=fps))),
     }
+    out.update(stroke_alignment(y, sr, theta, fps))
     out.update({f'joint_range_4s_deg_{j}': float(r) for j, r in enumerate(ranges)})
     return out

@@ -1,0 +1,108 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The ablations destroy the learned mapping and keep every post-decoding rule (issue 20)."""
+
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from gesture_synth.audio.io import load_speech
+from gesture_synth.errors import ParameterError
+from gesture_synth.evaluation import ablations as ab
+from gesture_synth.synthesis.synthesizer import Synthesizer
+from gesture_synth.timing import WORKING_SR
+
+SEGMENTS = [(2, 0, 30), (0, 30, 12), (2, 42, 50), (1, 92, 7), (3, 99, 21)]
+
+
+@pytest.fixture(scope='module')
+def speech(sentence_wav):
+    """Return an espeak-ng sentence at the working rate."""
+    return load_speech(sentence_wav, sr=WORKING_SR)[0]
+
+
+def test_permuted_segments_keep_the_multiset_and_tile_the_same_span(rng):
+    out = ab.permuted_segments(SEGMENTS, rng)
+    assert Counter((s, n) for s, _, n in out) == Counter((s, n) for s, _, n in SEGMENTS)
+    starts = [a for _, a, _ in out]
+    ends = [a + n for _, a, n in out]
+    assert starts[0] == 0 and starts[1:] == ends[:-1] and ends[-1] == 120
+    orders = {tuple(s for s, _, _ in ab.permuted_segments(SEGMENTS, np.random.default_rng(k)))
+              for k in range(20)}
+    assert len(orders) > 1                            # it does permute
+
+
+def test_random_classes_keep_the_boundaries_and_draw_from_the_classes(rng):
+    out = ab.random_classes(SEGMENTS * 20, [4, 7], rng)
+    assert [(a, n) for _, a, n in out] == [(a, n) for _, a, n in SEGMENTS * 20]
+    drawn = Counter(s for s, _, _ in out)
+    assert set(drawn) == {4, 7} and min(drawn.values()) > 30     # both, about evenly
+    with pytest.raises(ParameterError, match='at least one class'):
+        ab.random_classes(SEGMENTS, [], rng)
+
+
+@pytest.mark.parametrize('n', [1, 2, 7, 10])
+def test_shifted_labels_are_a_circular_shift_by_half(n):
+    labels = list(range(100, 100 + n))
+    half = n // 2
+    assert list(ab.shifted_labels(labels)) == labels[n - half:] + labels[:n - half]
+
+
+def test_every_ablation_goes_through_the_synthesizers_rules(speech, monkeypatch, rng):
+    synth = Synthesizer.load()
+    decoded = synth.decode(speech, WORKING_SR)
+    calls = Counter()
+    for name in ('follow_speech', 'rest_in_pauses_of', 'phrase_requests'):
+        original = getattr(synth, name)
+
+        def spy(*args, _name=name, _original=original, **kwargs):
+            calls[_name] += 1
+            return _original(*args, **kwargs)
+        monkeypatch.setattr(synth, name, spy)
+    n = int(np.floor(len(speech) / WORKING_SR * synth.fps))
+    for name in ab.ABLATIONS:
+        calls.clear()
+        motion = ab.ablation_motion(synth, name, speech, decoded, rng)
+        assert abs(len(motion) - n) <= 1 and np.all(np.isfinite(motion)), name
+        assert calls['rest_in_pauses_of'] == 1, name          # rest in the pauses, once
+        if name in ('random_classes', 'permuted_segments', 'shifted_labels'):
+            assert calls['phrase_requests'] == 1, name        # unit splitting, rhythm
+    with pytest.raises(ParameterError, match='use one of'):
+        ab.ablation_motion(synth, 'no_such', speech, decoded, rng)
+
+
+def test_the_no_model_system_decodes_nothing(speech, monkeypatch, rng):
+    synth = Synthesizer.load()
+    decoded = synth.decode(speech, WORKING_SR)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError('the no-model system decoded with the model')
+    monkeypatch.setattr(synth.model.hsmm, 'decode', refuse)
+    monkeypatch.setattr(synth.model.prosody_hmm, 'predict', refuse)
+    motion = ab.ablation_motion(synth, 'gated_clips', speech, decoded, rng)
+    assert len(motion) > 0
+    # every pose comes from the training motion's range (clips of it, smoothed and bounded)
+    lo, hi = synth.model.pool.joint_range()
+    assert np.all(motion >= lo - 1e-9) and np.all(motion <= hi + 1e-9)
+
+
+def test_ablations_are_seeded(speech):
+    synth = Synthesizer.load()
+    decoded = synth.decode(speech, WORKING_SR)
+    for name in ab.ABLATIONS:
+        a = ab.ablation_motion(synth, name, speech, decoded, np.random.default_rng(3))
+        b = ab.ablation_motion(synth, name, speech, decoded, np.random.default_rng(3))
+        np.testing.assert_array_equal(a, b)
