@@ -28,6 +28,13 @@ and scored on the held-out speech (mean ± sd over folds):
   speaker, not retrained), synthesizing each held-out block;
 - baseline (§6.1) and real motion: the controls of the new-defaults run.
 
+Each trained configuration is also judged against the ablations of
+``gesture_synth.evaluation.ablations`` (every post-decoding rule of that configuration
+kept, the learned mapping destroyed; utterance timing, seeded by the fold): the first line
+of its block says whether its interior-speech r beats every ablation's in every fold, and
+its table puts the whole-clip scores beside the within-speech ones (per fold and pooled),
+with the real motion and the mismatched audio as controls.
+
 Every trained configuration is trained :data:`TRAINING_SEEDS` times per fold (training seeds
 0, 1, …): on a minute of motion the seed alone moves a fold's scores as much as a model
 change does, so every cell is mean ± sd over the folds of each fold's mean over its seeds,
@@ -119,7 +126,7 @@ def run(quick: bool) -> str:
     """Cross-validate every configuration on the ZEGGS take; return the Markdown table."""
     if not (TAKE.wav.exists() and TAKE.bvh.exists()):
         return f'The ZEGGS take is not at {ZEGGS} (set GESTURE_SYNTH_ZEGGS): nothing measured.'
-    notes, rows, timings, per_fold = [], [], {}, []
+    notes, rows, timings, per_fold, ablations, beaten = [], [], {}, [], [], {}
     configs = {'shipped model': CONFIGURATIONS['shipped model']} if quick else CONFIGURATIONS
     controls = None
     for name, (overrides, synth_kwargs, shipped, timing) in configs.items():
@@ -134,6 +141,9 @@ def run(quick: bool) -> str:
         rows.append((name, result, 'synthesis'))
         if name in PER_FOLD_CONFIGURATIONS or quick:
             per_fold += [''] + per_fold_table(result, name)
+        beaten[name] = 'yes' if np.all(result.beats_ablations()) else 'no'
+        ablations += ['', f'Ablations, {name}: {result.ablation_verdict()}', '']
+        ablations += result.ablation_table()
         if controls is None or name == 'new defaults':
             controls = (name, result)
     rows += [('baseline', controls[1], 'baseline'), ('real motion', controls[1], 'real')]
@@ -142,7 +152,9 @@ def run(quick: bool) -> str:
     head = (['configuration'] + list(labels.values())
             + ['r reversed audio', 'r other-fold audio']
             + [f'{labels[s]} ÷ real' for s in RATIO_SCORES] + ['follows the speech'])
-    out = ['| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
+    out = ['beats every ablation within speech (interior r), in every fold: '
+           + '; '.join(f'{n}: {v}' for n, v in beaten.items()), '',
+           '| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
     for name, result, method in rows:
         cells = [cell(result, method, key, fmt) for key, _, fmt in COLUMNS]
         if method == 'synthesis':
@@ -158,6 +170,7 @@ def run(quick: bool) -> str:
                   for s in RATIO_SCORES]
         out.append(f'| {name} | ' + ' | '.join(cells + [verdict]) + ' |')
     out += per_fold
+    out += ablations
     out.append('')
     out.append(f'ZEGGS take {TAKE.wav.name}, {K}-fold contiguous cross-validation, '
                f'{controls[1].n_seeds} training seed(s) per fold; baseline '

@@ -21,7 +21,12 @@ Models trained on the whole ZEGGS take with the CLI's defaults, training seeds
 
 - r: intensity–log KE correlation (target ≥ 0.25), beside the same model's motion for the
   time-reversed audio scored against the original (the control: r must beat it by > 0.1);
-- KE in pauses ÷ speech (target ≤ 0.35).
+- KE in pauses ÷ speech (target ≤ 0.35);
+- within speech: the intensity–log KE r on interior speech (≥ 0.5 s from any pause) of the
+  synthesis, of its live timing (lag 1 s) and of every ablation of
+  ``gesture_synth.evaluation.ablations`` (the configuration's post-decoding rules kept,
+  the learned mapping destroyed; utterance timing, seeded per pair); the count of pairs
+  whose synthesis beats every ablation there (issue 20's target: ≥ 80 %).
 
 Configurations: the new defaults, and the paper-faithful settings (eq. 17 with w = 1, no
 rest, no stroke retiming, one unit per phrase) as the peer. Each row is one voice: mean ± sd
@@ -41,7 +46,11 @@ import time
 
 import numpy as np
 
-from gesture_synth.evaluation.follow import evaluate_follow
+from gesture_synth.audio.io import to_working_rate
+from gesture_synth.evaluation.ablations import ablation_motion, ABLATIONS
+from gesture_synth.evaluation.follow import evaluate_follow, interior_correlation
+from gesture_synth.synthesis.live import stream_utterance
+from gesture_synth.timing import WORKING_SR
 from gesture_synth.model.gesture_model import GestureModel
 from gesture_synth.model.training import default_settings, Recording, train
 from gesture_synth.synthesis.synthesizer import PAPER_SYNTHESIS, Synthesizer
@@ -62,13 +71,26 @@ CONFIGURATIONS = {
 QUICK_VOICES = ('en-us', 'de')
 
 
-def scores(synth: Synthesizer, y: np.ndarray, sr: int) -> tuple:
-    """Return (r, r of the reversed audio's motion, KE pauses ÷ speech) of one utterance."""
+#: Columns of one (voice, seed) pair, in the order :func:`scores` returns them.
+SCORES = ('r', 'r reversed', 'pause', 'interior r', 'interior r live') + ABLATIONS
+
+
+def scores(synth: Synthesizer, y: np.ndarray, sr: int, rng: np.random.Generator) -> tuple:
+    """Return one utterance's scores, in the order of :data:`SCORES`.
+
+    (r, r of the reversed audio's motion, KE pauses ÷ speech, interior r, interior r of the
+    live timing, then the interior r of every ablation.)
+    """
     matched = evaluate_follow(y, sr, synth.plan(y, sr).trajectory.positions, synth.fps)
     reversed_ = evaluate_follow(y, sr, synth.plan(y[::-1].copy(), sr).trajectory.positions,
                                 synth.fps)
+    speech = to_working_rate(y, sr)
+    decoded = synth.decode(speech, WORKING_SR)
+    live = stream_utterance(synth, speech)[0].positions
+    within = [interior_correlation(y, sr, m, synth.fps) for m in
+              [live] + [ablation_motion(synth, a, speech, decoded, rng) for a in ABLATIONS]]
     return (matched['intensity_logke_r'], reversed_['intensity_logke_r'],
-            matched['pause_ke_ratio'])
+            matched['pause_ke_ratio'], matched['interior_logke_r'], *within)
 
 
 def models(name: str, quick: bool) -> list:
@@ -84,7 +106,7 @@ def table(name: str, results: dict) -> list:
     """Markdown rows of one configuration: per voice, then all (voice, seed) pairs."""
     rows, everything = [], []
     for voice, per_seed in results.items():
-        v = np.array(per_seed, dtype=float)            # [seeds, (r, r reversed, pause)]
+        v = np.array(per_seed, dtype=float)            # [seeds, SCORES]
         everything.append(v)
         rows.append(_row(f'{name}: {voice}', v))
     rows.append(_row(f'{name}: all voices', np.concatenate(everything)))
@@ -92,14 +114,18 @@ def table(name: str, results: dict) -> list:
 
 
 def _row(label: str, v: np.ndarray) -> str:
-    r, rev, pause = v[:, 0], v[:, 1], v[:, 2]
+    r, rev, pause, inner, live = (v[:, k] for k in range(5))
+    best = np.nanmax(v[:, 5:], axis=1)
+    utt_beats, live_beats = beats_ablations(v)
     n = len(v)
 
     def ms(x):
         return f'{np.nanmean(x):.2f} ± {np.nanstd(x, ddof=1) if n > 1 else 0.0:.2f}'
     return (f'| {label} | {ms(r)} | {np.nanmin(r):.2f} | {ms(rev)} | {ms(pause)} | '
             f'{np.nanmax(pause):.2f} | {int(np.sum(r >= 0.25))}/{n} | '
-            f'{int(np.sum(r - rev > 0.1))}/{n} | {int(np.sum(pause <= 0.35))}/{n} |')
+            f'{int(np.sum(r - rev > 0.1))}/{n} | {int(np.sum(pause <= 0.35))}/{n} | '
+            f'{ms(inner)} | {ms(live)} | {ms(best)} | '
+            f'{int(utt_beats.sum())}/{n} | {int(live_beats.sum())}/{n} |')
 
 
 def run(quick: bool) -> str:
@@ -109,24 +135,48 @@ def run(quick: bool) -> str:
     voices = QUICK_VOICES if quick else tuple(PAUSED_SENTENCES)
     configs = ('new defaults',) if quick else tuple(CONFIGURATIONS)
     out = ['| configuration: voice | r | r, lowest | r, reversed audio | KE pauses ÷ speech | '
-           'KE pauses ÷ speech, highest | r ≥ 0.25 | r − reversed > 0.1 | pauses ≤ 0.35 |',
-           '|' + '---|' * 9]
-    timings = {}
+           'KE pauses ÷ speech, highest | r ≥ 0.25 | r − reversed > 0.1 | pauses ≤ 0.35 | '
+           'interior r | interior r, live | interior r, best ablation | interior r > every '
+           'ablation | live interior r > every ablation |',
+           '|' + '---|' * 14]
+    timings, pairs = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         audio = {v: speech_with_pauses(pathlib.Path(tmp), v) for v in voices}
         for name in configs:
             start = time.perf_counter()
             synths = [Synthesizer(m, **CONFIGURATIONS[name][1]) for m in models(name, quick)]
-            results = {v: [scores(s, *audio[v]) for s in synths] for v in voices}
+            results = {v: [scores(s, *audio[v], np.random.default_rng([i, j]))
+                           for j, s in enumerate(synths)] for i, v in enumerate(voices)}
             timings[name] = time.perf_counter() - start
             out += table(name, results)
+            pairs[name] = np.concatenate([np.array(v, dtype=float) for v in results.values()])
     source = ('the shipped model (synthetic speaker, no training)' if quick else
               f'models trained on the whole ZEGGS take {TAKE.wav.name}, training seeds '
               f'0–{TRAINING_SEEDS - 1}')
+    out = first_line(pairs) + out
     out += ['', f'espeak-ng voices {", ".join(voices)}, three sentences each followed by 1 s '
             f'of silence; {source}. Seconds per configuration: '
             + ', '.join(f'{n} {t:.0f}' for n, t in timings.items()) + '.']
     return '\n'.join(out)
+
+
+def beats_ablations(v: np.ndarray) -> tuple:
+    """Return, for pairs [shape=(n, len(SCORES))], (utterance, live) beating every ablation."""
+    abl = v[:, 5:]
+    best = np.max(np.where(np.isfinite(abl), abl, np.inf), axis=1)
+    return (np.isfinite(v[:, 3]) & (v[:, 3] > best), np.isfinite(v[:, 4]) & (v[:, 4] > best))
+
+
+def first_line(pairs: dict) -> list:
+    """Return the yes/no line: does the full system beat every ablation in >= 80 % of pairs."""
+    said = []
+    for name, v in pairs.items():
+        utt, live = beats_ablations(v)
+        said.append(f'{name} {int(utt.sum())}/{len(v)} (live {int(live.sum())}/{len(v)})')
+    utt, _ = beats_ablations(next(iter(pairs.values())))
+    return [f'interior-speech r above every ablation in >= 80 % of (voice, seed) pairs, '
+            f'{next(iter(pairs))}: {"yes" if utt.mean() >= 0.8 else "no"} — '
+            + '; '.join(said), '']
 
 
 if __name__ == '__main__':
