@@ -19,6 +19,7 @@ Each ``args_<name>(parser)`` declares the options of one subcommand and each
 ``cmd_<name>(args)`` runs it by calling the core; neither holds an algorithm.
 """
 
+import argparse
 import pathlib
 import sys
 
@@ -163,6 +164,28 @@ def training_options(args) -> dict:
             'joints': args.joints}
 
 
+# -- the rules beyond the paper ----------------------------------------------------------
+def add_rule_arguments(p) -> None:
+    """Options that switch the rules beyond the paper on or off (synthesize, say)."""
+    on_off = argparse.BooleanOptionalAction
+    p.add_argument('--rest-in-pauses', action=on_off, default=None,
+                   help='hold the arms still in the speech\'s pauses (default: on)')
+    p.add_argument('--stroke-retiming', dest='align_beats', action=on_off, default=None,
+                   help='move the strokes onto the prosodic peaks (default: on)')
+    p.add_argument('--unit-split', dest='split_phrases', action=on_off, default=None,
+                   help='realise a long phrase by several units of its class (default: on)')
+    p.add_argument('--paper', action='store_true',
+                   help='the system as printed in the paper: eq. 17 with w = 1, one unit per '
+                        'phrase, none of the rules (a rule named too is turned back on)')
+
+
+def rule_options(args) -> dict:
+    """Return the Synthesizer keywords of the rule switches on the command line."""
+    from gesture_synth.synthesis.synthesizer import rule_switches
+    return rule_switches(paper=args.paper, rest_in_pauses=args.rest_in_pauses,
+                         align_beats=args.align_beats, split_phrases=args.split_phrases)
+
+
 # -- synthesize -------------------------------------------------------------------------
 def args_synthesize(p) -> None:
     """Options of ``gesture-synth synthesize``."""
@@ -176,6 +199,7 @@ def args_synthesize(p) -> None:
     p.add_argument('--baseline', action='store_true',
                    help='the paper\'s baseline instead (random phrases, continuity only)')
     p.add_argument('--seed', type=int, default=0, help='random seed of the baseline')
+    add_rule_arguments(p)
 
 
 def cmd_synthesize(args) -> int:
@@ -188,7 +212,7 @@ def cmd_synthesize(args) -> int:
     with atomic_outputs(args.output, args.csv, args.npz) as (bvh, csv, npz):
         result = outputs.synthesize_file(args.audio, model_path=args.model, alpha=args.alpha,
                                          beta=args.beta, baseline=args.baseline,
-                                         seed=args.seed)
+                                         seed=args.seed, synth_kwargs=rule_options(args))
         outputs.write_to(result, bvh=bvh, csv=csv, npz=npz)
     written = [p for p in (args.output, args.csv, args.npz) if p]
     traj = result.trajectory
@@ -428,6 +452,7 @@ def args_say(p) -> None:
     """Options of ``gesture-synth say``."""
     from gesture_synth.say import add_arguments
     add_arguments(p)
+    add_rule_arguments(p)
 
 
 def cmd_say(args) -> int:
@@ -437,4 +462,4 @@ def cmd_say(args) -> int:
     for path in (args.output, args.bvh, args.csv, args.audio_out):
         if path:
             check_target(path)     # refused before the speech is made, not after
-    return main(args)
+    return main(args, rule_options(args))

@@ -114,13 +114,14 @@ def class_track(queue) -> list:
     return out
 
 
-def main(args) -> int:
-    """Run ``gesture-synth say``."""
+def main(args, synth_kwargs: dict = None) -> int:
+    """Run ``gesture-synth say``; ``synth_kwargs`` are Synthesizer keywords (the rules)."""
     if not (args.output or args.bvh or args.csv or args.audio_out):
         raise ParameterError('Say where to write it: -o out.mp4, --bvh, --csv or --audio-out.')
     from gesture_synth.synthesis.utterances import UtterancePlanner
     speeches = speak_all(args)
-    planner = UtterancePlanner.load(args.model, urdf=args.urdf, retarget_config=args.retarget)
+    planner = UtterancePlanner.load(args.model, urdf=args.urdf, retarget_config=args.retarget,
+                                    **(synth_kwargs or {}))
     queue = plan_timeline(speeches, planner, gap_s=args.gap, blend_s=args.blend)
     end = queue.end_s()
     rate = speeches[0].sample_rate

@@ -175,3 +175,29 @@ def test_parameters_from_the_yaml_and_live_changes():
         with pytest.raises(ParameterException, match='alpha'):
             DecoderNode(context=ctx, namespace=NS,
                         parameter_overrides=[Parameter('alpha', value=1.5)])
+
+
+@pytest.mark.parametrize('params, expected', [
+    ({}, (True, True, True, None)),
+    ({'paper': True}, (False, False, False, 1.0)),
+    ({'paper': True, 'rest_in_pauses': True}, (True, False, False, 1.0)),
+    ({'align_beats': 'false', 'split_phrases': False}, (True, False, False, None)),
+])
+def test_the_rules_are_switched_by_parameters(params, expected):
+    from gesture_synth.model.gesture_model import GestureModel
+    fitted = GestureModel.load(None).hsmm.emission_weight
+    with ros_context() as ctx:
+        from gesture_synth.nodes.decoder_node import DecoderNode
+        node = DecoderNode(context=ctx, namespace=NS, parameter_overrides=[
+            Parameter(k, value=v) for k, v in params.items()])
+        try:
+            s = node.synth
+            weight = expected[3] if expected[3] is not None else fitted
+            assert (s.rest_in_pauses, s.align_beats, s.split_phrases,
+                    s.model.hsmm.emission_weight) == expected[:3] + (weight,)
+        finally:
+            node.destroy_node()
+        from rclpy.exceptions import ParameterException
+        with pytest.raises((ParameterException, ValueError), match='rest_in_pauses'):
+            DecoderNode(context=ctx, namespace=NS,
+                        parameter_overrides=[Parameter('rest_in_pauses', value='maybe')])

@@ -302,3 +302,18 @@ def test_topics_audio_goals_and_bad_goals(tmp_path):
     assert np.abs(blend[0].points[0].positions).max() > 1e-3       # from the current pose
     # from the new start on only the new utterance sounds: the cut one's audio stopped
     assert g.samples(took_over) == round(took_over.duration_s * g.say.rate)
+
+
+def test_the_rules_are_switched_by_parameters():
+    _interfaces()                              # the Say action is built (else: skip/fail)
+    with ros_context() as ctx:
+        from gesture_synth.nodes.say_node import SpeechGestures
+        node = SpeechGestures(context=ctx, parameter_overrides=[
+            Parameter('urdf', value=str(URDF)), Parameter('paper', value=True),
+            Parameter('align_beats', value=True)])
+        try:
+            s = node.planner.synth
+            assert (s.rest_in_pauses, s.align_beats, s.split_phrases,
+                    s.model.hsmm.emission_weight) == (False, True, False, 1.0)
+        finally:
+            node.destroy_node()

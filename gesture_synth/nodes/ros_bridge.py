@@ -459,8 +459,49 @@ def guarded(warn, what: str, on_error=None):
         warn(f'{what}: {w.message}')
 
 
+def declare_rule_parameters(node) -> dict:
+    """Declare the rule switches (read-only) on node; return their Synthesizer keywords.
+
+    ``paper`` (the system as printed: w = 1, one unit per phrase, no rules),
+    ``rest_in_pauses``, ``align_beats`` (stroke retiming) and ``split_phrases`` (unit
+    splitting): a rule's parameter left at '' keeps the default (on, or off with
+    ``paper``), true / false (a bool or its string) sets it
+    (:func:`~gesture_synth.synthesis.synthesizer.rule_switches`).
+    """
+    from gesture_synth.synthesis.synthesizer import rule_switches
+    node.declare_parameter('paper', False, describe(
+        'Run the system as printed in the paper (w = 1, one unit per phrase, no rules); '
+        'read-only.', read_only=True))
+    rules = {}
+    for name, what in RULE_PARAMETERS.items():
+        d = describe(f"{what}: true, false or '' (the default: on, off with paper); "
+                     'read-only.', read_only=True)
+        d.dynamic_typing = True            # -p rest_in_pauses:=false arrives as a bool
+        node.declare_parameter(name, '', d)
+        rules[name] = _tristate(name, node.get_parameter(name).value)
+    return rule_switches(paper=bool(node.get_parameter('paper').value), **rules)
+
+
+#: The rule switches of :func:`declare_rule_parameters`: parameter -> what it switches.
+RULE_PARAMETERS = {'rest_in_pauses': 'Hold the arms still in the pauses of the speech',
+                   'align_beats': 'Move the strokes onto the prosodic peaks',
+                   'split_phrases': 'Realise a long phrase by several units of its class'}
+
+
+def _tristate(name: str, value):
+    """Return True, False or None (default) for a rule parameter's value (bool or string)."""
+    if isinstance(value, bool):
+        return value
+    text = str(value).strip().lower()
+    if text in ('', 'default'):
+        return None
+    if text in ('true', 'false'):
+        return text == 'true'
+    raise ParameterError(f"{name}={value!r}: give 'true', 'false' or '' (the default).")
+
+
 def declare_model_parameters(node) -> tuple:
-    """Declare ``model``, ``lag_s``, ``latency_reserve_s`` (read-only) on node.
+    """Declare ``model``, ``lag_s``, ``latency_reserve_s`` and the rules (read-only).
 
     Returns (Synthesizer, lag_s, budget_s): the core gets the budget ``lag_s -
     latency_reserve_s`` (:func:`gesture_synth.synthesis.live.split_lag`), the rest covers chunking,
@@ -482,7 +523,8 @@ def declare_model_parameters(node) -> tuple:
     if lag_s - reserve < 0.1:
         raise ParameterError(f'latency_reserve_s={reserve:g} leaves less than 0.1 s of '
                              f'lag_s={lag_s:g} to the decoder; lower it or raise lag_s.')
-    synth = Synthesizer.load(node.get_parameter('model').value or None, lag_s=lag_s)
+    synth = Synthesizer.load(node.get_parameter('model').value or None, lag_s=lag_s,
+                             **declare_rule_parameters(node))
     return synth, lag_s, lag_s - reserve
 
 

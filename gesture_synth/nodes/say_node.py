@@ -58,9 +58,9 @@ from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.audio.tts import make_engine, Speech
 from gesture_synth.synthesis.utterances import UtterancePlanner, UtteranceQueue
 from gesture_synth.resources import share_path
-from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, describe,
-                                            latched_audio_info, run, to_time_msg, TRAJECTORY_QOS,
-                                            trajectory_to_msg, unbridge_logging)
+from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, declare_rule_parameters,
+                                            describe, latched_audio_info, run, to_time_msg,
+                                            TRAJECTORY_QOS, trajectory_to_msg, unbridge_logging)
 
 #: How often a goal's feedback is sent [s].
 FEEDBACK_PERIOD_S = 0.1
@@ -105,7 +105,8 @@ class SpeechGestures(Node):
         get = self.get_parameter
         urdf = get('urdf').value or share_path('urdf/avatar.urdf')
         config = get('retarget_config').value or share_path('config/retarget.yaml')
-        self.planner = UtterancePlanner(Synthesizer.load(get('model').value or None),
+        self.planner = UtterancePlanner(Synthesizer.load(get('model').value or None,
+                                                         **declare_rule_parameters(self)),
                                         Retargeter.from_yaml(config, urdf))
         names = self.planner.joint_names
         rest = list(get('rest').value)

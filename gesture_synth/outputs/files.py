@@ -48,10 +48,15 @@ class SynthesisResult:
 
 
 def synthesize_file(audio_path, *, model_path=None, alpha=None, beta=None,
-                    baseline: bool = False, seed: int = 0) -> SynthesisResult:
-    """Load speech and a model, and synthesize the arm motion of the whole utterance."""
+                    baseline: bool = False, seed: int = 0,
+                    synth_kwargs: dict = None) -> SynthesisResult:
+    """Load speech and a model, and synthesize the arm motion of the whole utterance.
+
+    ``synth_kwargs``: further :class:`Synthesizer` keywords (the rule switches).
+    """
     blocks = audio_blocks(audio_path)      # the file is checked before the model is read
-    kwargs = {k: v for k, v in (('alpha', alpha), ('beta', beta)) if v is not None}
+    kwargs = dict(synth_kwargs or {})
+    kwargs.update({k: v for k, v in (('alpha', alpha), ('beta', beta)) if v is not None})
     synth = Synthesizer.load(model_path, **kwargs)
     if baseline:
         check = SpeechCheck(WORKING_SR)

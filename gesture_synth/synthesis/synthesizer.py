@@ -22,6 +22,7 @@ decoder and causal unit selection append trajectory samples as phrases commit, n
 revising what was already returned.
 """
 
+import copy
 from dataclasses import dataclass
 import logging
 
@@ -36,6 +37,7 @@ from gesture_synth.synthesis.animation import TrajectoryBuilder
 from gesture_synth.synthesis.beat_alignment import align_strokes
 from gesture_synth.errors import ParameterError
 from gesture_synth.model.gesture_model import GestureModel
+from gesture_synth.model.hsmm import HSMM
 from gesture_synth.synthesis.pauses import RestStage
 from gesture_synth.timing import HOP_S, WORKING_SR
 from gesture_synth.motion.trajectory import join_trajectories, Trajectory
@@ -47,6 +49,25 @@ log = logging.getLogger(__name__)
 
 #: Synthesizer keywords that turn every departure from §5 off (the benchmarks' paper peer).
 PAPER_SYNTHESIS = {'rest_in_pauses': False, 'align_beats': False, 'split_phrases': False}
+#: Synthesizer keywords of the system as printed in the paper: §5 without the rules, and
+#: eq. 17 with w = 1 whatever weight training fitted (``--paper``).
+PAPER_SYSTEM = dict(PAPER_SYNTHESIS, emission_weight=1.0)
+
+
+def rule_switches(*, paper: bool = False, rest_in_pauses: bool = None,
+                  align_beats: bool = None, split_phrases: bool = None) -> dict:
+    """Return the Synthesizer keywords of the switches that people run the system with.
+
+    ``paper`` starts from :data:`PAPER_SYSTEM` (else from the Synthesizer's defaults); each
+    rule given (not None) is then set as given, so that ``paper=True, rest_in_pauses=True``
+    is the paper's system plus one rule: what that rule adds.
+    """
+    out = dict(PAPER_SYSTEM) if paper else {}
+    for name, value in (('rest_in_pauses', rest_in_pauses), ('align_beats', align_beats),
+                        ('split_phrases', split_phrases)):
+        if value is not None:
+            out[name] = bool(value)
+    return out
 
 
 @dataclass
@@ -134,16 +155,24 @@ class Synthesizer:
         Realise a phrase much longer than its class's typical one by several units of the
         class instead of one slowed-down unit
         (:func:`~gesture_synth.synthesis.unit_selection.unit_count`; not in the paper).
+    emission_weight : float, optional
+        Decode eq. 17 with this emission weight w instead of the one training fitted
+        (1 is the paper's HSMM); the model given is not changed.
     """
 
     def __init__(self, model: GestureModel, *, lag_s: float = 1.0,
                  alpha: float = DEFAULT_ALPHA, beta: float = DEFAULT_BETA,
                  amplitude: float = 1.0, rest_in_pauses: bool = True,
-                 align_beats: bool = True, split_phrases: bool = True):
+                 align_beats: bool = True, split_phrases: bool = True,
+                 emission_weight: float = None):
         check_weights(alpha, beta)
         if not (np.isfinite(lag_s) and lag_s > 0):
             raise ParameterError(f'lag_s = {lag_s!r} must be a positive number of seconds, '
                                  'e.g. 1.0.')
+        if emission_weight is not None:
+            model = copy.copy(model)
+            h = model.hsmm
+            model.hsmm = HSMM(h.pi, h.A, h.B, h.D, emission_weight=emission_weight)
         self.model, self.lag_s = model, float(lag_s)
         self.alpha, self.beta = float(alpha), float(beta)
         self.amplitude = check_amplitude(amplitude)
