@@ -256,12 +256,15 @@ class CrossValResult:
         pooled = {m: self.pooled_mean_sd(m)[0] for m in ('synthesis',) + ABLATIONS}
         top = max(ABLATIONS, key=lambda a: pooled[a] if np.isfinite(pooled[a]) else -np.inf)
         yes = bool(np.all(self.beats_ablations()))
+        per_seed = self.pooled_interior('synthesis') > np.max(
+            [self.pooled_interior(a) for a in ABLATIONS], axis=0)
         return (f'beats every ablation within speech, in every fold: {"yes" if yes else "no"}'
                 f' — interior-speech r per fold, full system '
                 f'{" / ".join(f"{v:.2f}" for v in ours)} vs best ablation {" / ".join(best)}; '
-                f'pooled {pooled["synthesis"]:.2f} vs {pooled[top]:.2f} ({top}); above every '
-                f'ablation in {self.trainings_beating_ablations()}/{len(self.folds)} '
-                f'{self.trained_folds()}')
+                f'pooled {pooled["synthesis"]:.2f} vs {pooled[top]:.2f} ({top}), above every '
+                f'ablation pooled in {int(per_seed.sum())}/{self.n_seeds} training seeds; '
+                f'above every ablation in {self.trainings_beating_ablations()}/'
+                f'{len(self.folds)} {self.trained_folds()}')
 
     def ablation_table(self) -> list:
         """Return Markdown lines: whole-clip and within-speech scores of every row method."""
