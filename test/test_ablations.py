@@ -22,6 +22,7 @@ import pytest
 from gesture_synth.audio.io import load_speech
 from gesture_synth.errors import ParameterError
 from gesture_synth.evaluation import ablations as ab
+from gesture_synth.synthesis import synthesizer as synthesizer_module
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.timing import WORKING_SR
 
@@ -65,19 +66,24 @@ def test_every_ablation_goes_through_the_synthesizers_rules(speech, monkeypatch,
     synth = Synthesizer.load()
     decoded = synth.decode(speech, WORKING_SR)
     calls = Counter()
-    for name in ('follow_speech', 'rest_in_pauses_of', 'phrase_requests'):
-        original = getattr(synth, name)
 
-        def spy(*args, _name=name, _original=original, **kwargs):
-            calls[_name] += 1
-            return _original(*args, **kwargs)
-        monkeypatch.setattr(synth, name, spy)
+    def spying(name, original):
+        def spy(*args, **kwargs):
+            calls[name] += 1
+            return original(*args, **kwargs)
+        return spy
+    for name in ('follow_speech', 'rest_in_pauses_of', 'phrase_requests'):
+        monkeypatch.setattr(synth, name, spying(name, getattr(synth, name)))
+    for module in (synthesizer_module, ab):        # the stroke retiming, wherever it is called
+        monkeypatch.setattr(module, 'align_strokes',
+                            spying('align_strokes', module.align_strokes))
     n = int(np.floor(len(speech) / WORKING_SR * synth.fps))
     for name in ab.ABLATIONS:
         calls.clear()
         motion = ab.ablation_motion(synth, name, speech, decoded, rng)
         assert abs(len(motion) - n) <= 1 and np.all(np.isfinite(motion)), name
         assert calls['rest_in_pauses_of'] == 1, name          # rest in the pauses, once
+        assert calls['align_strokes'] == 1, name              # strokes retimed, once
         if name in ('random_classes', 'permuted_segments', 'shifted_labels'):
             assert calls['phrase_requests'] == 1, name        # unit splitting, rhythm
     with pytest.raises(ParameterError, match='use one of'):

@@ -39,7 +39,11 @@ Header fields are checked before anything is sized from them
 (:mod:`gesture_synth.nodes.messages`), labels against the model's; a message that fails is
 dropped with a throttled warning naming the field, and an unexpected error drops the stream,
 never the node.
-alpha, beta and amplitude may be changed while it runs; model, lag_s, urdf are read-only.
+alpha, beta and amplitude may be changed while it runs; model, lag_s, urdf and the rule
+switches (``paper``, ``rest_in_pauses``, ``align_beats``, ``split_phrases``:
+:func:`gesture_synth.nodes.ros_bridge.declare_rule_parameters`) are read-only. The stroke
+retiming needs the speech's intensity frames, which ``prosody_labels`` does not carry, so
+this node never retimes strokes whatever ``align_beats`` says (gesture_pipeline does).
 """
 
 import sys
