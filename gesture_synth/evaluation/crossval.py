@@ -37,8 +37,9 @@ speech*: its intensity–log KE r on interior speech
 (:func:`~gesture_synth.evaluation.follow.interior_correlation`), fold by fold (each fold's
 mean over its training seeds) and pooled over the folds (each fold's interior series
 z-scored, then joined: :func:`~gesture_synth.evaluation.follow.pooled_correlation`). A rule
-such as rest in pauses lifts the whole-clip r of any motion it is applied to; inside speech
-it has nothing to do, so only there does a margin over the ablations speak for the model.
+such as rest in pauses lifts the whole-clip r of any motion it is applied to, and reaches
+into interior speech where its own pauses differ from the evaluation's; the ablations pass
+through the same rules, so a margin over them speaks for the model.
 
 Scores: :func:`gesture_synth.evaluation.follow.evaluate_follow`, the median decoded phrase
 against the median training phrase, and the paper's own (:func:`gesture_synth.evaluation.metrics.

@@ -39,10 +39,12 @@ Definitions (each function's docstring has the details)
   frames lasting at least :data:`MIN_PAUSE_S` (0.5 s); every other frame is speech.
 - Still frame: every joint turns slower than :data:`STILL_DEG_S` (10°/s).
 - Interior speech: the speech frames at least :data:`INTERIOR_MARGIN_S` (0.5 s) from every
-  pause frame (all speech when there is no pause). There the rest-in-pauses rule has
-  nothing to do, so a correlation inside it measures what the motion does *while* the
-  speaker talks, not that it stops when they stop (issue 20: a speech gate with no model
-  reaches the whole-clip r of the full system).
+  pause frame (all speech when there is no pause). A correlation inside it measures what
+  the motion does *while* the speaker talks more than that it stops when they stop (on
+  ZEGGS, speech-gated random clips with no model reach the speaker's whole-clip r: 0.51
+  against 0.50, README). Not wholly: a synthesis that finds pauses by its own rule may
+  rest inside interior speech too (the rest stage holds 15–30 % of ZEGGS's interior
+  frames), so judge it beside ablations that share its rules.
 - Strokes: peaks of the arm-speed envelope (the sum over joints of ‖v‖ of eq. 23's
   derivative [°/s], Gaussian-smoothed with σ = 50 ms), at least :data:`BEAT_SEPARATION_S`
   apart, rising :data:`STROKE_PROMINENCE` of the envelope's 5–95 % range above their
