@@ -148,6 +148,21 @@ def test_unknown_joint_names_are_rejected():
     assert filt.goal == {'a': 0.2, 'b': 0.0}
 
 
+def test_a_joint_no_servo_drives_is_named_once_then_ignored():
+    import warnings
+    filt = SafetyFilter(LIMITS, 10.0, 0.1, ignored=['forearm_roll'])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        for k in range(5):                  # joint_states names them at every tick
+            assert filt.want({'tail': 0.3, 'forearm_roll': 1.0, 'a': 0.1 * k}) == {
+                'a': pytest.approx(0.1 * k)}
+    (warning,) = caught
+    assert "unknown joint 'tail'" in str(warning.message)
+    assert 'ignored from now on' in str(warning.message)
+    assert filt.ignored == {'tail', 'forearm_roll'}
+    assert 'forearm_roll' not in filt.goal
+
+
 def test_urdf_limits_are_intersected():
     assert merge_limits(LIMITS, {'a': (-0.5, 2.0)}) == {'a': (-0.5, 1.0), 'b': (0.0, 2.0)}
     filt = SafetyFilter(LIMITS, 100.0, 1.0, urdf_limits={'b': (0.5, 1.5)})

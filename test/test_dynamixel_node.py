@@ -15,6 +15,7 @@
 """dynamixel_arms with the real rclpy over the emulator: the lifecycle, step by step."""
 
 import pathlib
+import time
 
 import pytest
 from rclpy.parameter import Parameter
@@ -151,3 +152,48 @@ def test_a_flood_from_two_publishers_and_junk_stay_within_the_step():
         assert len(log) > 10
         steps = np.abs(np.diff(log)) / j.info.ticks_per_rad
         assert steps.max() <= j.max_velocity * config.command_period_s + 1.5 / 651
+
+
+def test_urdf_joints_without_a_servo_are_named_once_then_ignored():
+    """The player publishes all 10 URDF joints at every tick; the servos drive 8 of them."""
+    import rclpy
+    from rcl_interfaces.msg import Log
+    from rclpy.lifecycle import TransitionCallbackReturn as R
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS
+    from gesture_synth.robot.kinematics import joint_limits
+    config = load_config(YAML)
+    urdf_names = sorted(joint_limits(str(URDF)))
+    undriven = sorted(set(urdf_names) - set(config.names))
+    assert undriven == ['left_forearm_roll', 'right_forearm_roll']
+    t0 = time.time()
+    with Emulator(servos_from_config(config), time_scale=20.0) as emu, ros_context() as ctx:
+        node = _node(ctx, emu.device)
+        probe = rclpy.create_node('dxl_undriven', context=ctx)
+        logs = []
+        probe.create_subscription(Log, '/rosout', logs.append, QoSProfile(
+            depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        cmd_pub = probe.create_publisher(JointState, 'joint_states', JOINT_STATE_QOS)
+        msg = JointState(name=urdf_names, position=[0.2] * len(urdf_names))
+        with Spinner(ctx, node, probe) as spin:
+            assert node.trigger_configure() == R.SUCCESS
+            assert node.trigger_activate() == R.SUCCESS
+            assert spin.wait_for(lambda: cmd_pub.get_subscription_count() > 0)
+
+            def followed():
+                cmd_pub.publish(msg)
+                return node.supervisor.filter.goal['left_elbow'] == 0.2
+
+            assert spin.wait_for(followed, poll_s=0.02)
+            for _ in range(100):
+                cmd_pub.publish(msg)
+            cmd_pub.publish(JointState(name=['tail'], position=[0.0]))
+            assert spin.wait_for(lambda: any("'tail'" in m.msg for m in logs))
+            assert node.trigger_deactivate() == R.SUCCESS
+    # (the latched /rosout of an earlier test's node may come too: the stamps tell)
+    texts = [m.msg for m in logs if m.name == 'dynamixel_arms'
+             and m.stamp.sec + m.stamp.nanosec * 1e-9 >= t0]
+    naming = [t for t in texts if 'forearm_roll' in t]
+    assert len(naming) == 1 and all(n in naming[0] for n in undriven), texts
+    assert len([t for t in texts if "'tail'" in t]) == 1

@@ -20,9 +20,11 @@ switches the torque off (or holds: ``on_shutdown``); *cleanup* closes the port.
 
 Subscribes ``joint_states`` (``sensor_msgs/JointState``: the commanded positions, URDF joint
 names; however fast they come, the goals move at most ``max_velocity * command_period_s`` a
-control period) and, while active, publishes the measured ``dynamixel/joint_states`` every
-``command_period_s`` and ``diagnostics`` (``diagnostic_msgs/DiagnosticArray``, one status
-per joint) every ``diagnostics_period_s``. Everything that decides (limits, rate limits,
+control period; the URDF's joints that no servo drives are named once at *configure*, any
+other unknown name once when it first comes, and then ignored) and, while active,
+publishes the measured ``dynamixel/joint_states`` every ``command_period_s`` and
+``diagnostics`` (``diagnostic_msgs/DiagnosticArray``, one status per joint) every
+``diagnostics_period_s``. Everything that decides (limits, rate limits,
 watchdog, slow moves) is in :mod:`gesture_synth.robot.dynamixel.safety`.
 
 Parameters: those of ``config/dynamixel.yaml`` (its values are the defaults; a ROS parameter
@@ -153,7 +155,10 @@ class DynamixelArmNode(LifecycleNode):
         try:
             config = self.arm_config()
             self.arm = DynamixelArm(config).open()
-            self.supervisor = ArmSupervisor(self.arm, config, urdf_limits=self._urdf_limits())
+            urdf = self._urdf_limits()
+            undriven = sorted(set(urdf or ()) - set(config.names))
+            self.supervisor = ArmSupervisor(self.arm, config, urdf_limits=urdf,
+                                            ignored=undriven)
         except (GestureSynthError, OSError) as exc:
             self.get_logger().error(f'configure failed: {exc}')
             if self.arm is not None:
@@ -163,6 +168,9 @@ class DynamixelArmNode(LifecycleNode):
         missing = sorted(self.arm.missing)
         self.get_logger().info(f'{len(self.arm.models)} servo(s) on {config.port}'
                                + (f'; missing: {missing}' if missing else ''))
+        if undriven:
+            self.get_logger().info(f'URDF joints that no servo drives (ignored in '
+                                   f'joint_states): {undriven}')
         self._pub_state = self.create_lifecycle_publisher(JointState, 'dynamixel/joint_states',
                                                           JOINT_STATE_QOS)
         self._pub_diag = self.create_lifecycle_publisher(DiagnosticArray, 'diagnostics',

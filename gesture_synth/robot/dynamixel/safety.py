@@ -18,8 +18,10 @@ Pure pieces, testable without a bus:
 
 - :class:`SafetyFilter` keeps two poses: the *goal* that commands ask for and the *target*
   last commanded to the servos. A command (a mapping joint name -> rad) only changes the
-  goal: NaN, inf, huge or non-numeric values and unknown names are rejected with a warning
-  (the joint keeps its goal), the rest is clamped to the joint limits (the YAML's,
+  goal: NaN, inf, huge or non-numeric values are rejected with a warning (the joint keeps
+  its goal); a name that no servo drives is named once, then ignored (a URDF has joints
+  without servos, and joint_states names them at every tick); the rest is clamped to the
+  joint limits (the YAML's,
   intersected with the URDF's when given). Once a control period the target steps toward
   the goal by at most ``max_velocity * min(dt, period)``, ``dt`` the time since the last
   write, so no flood, second publisher or timer jitter moves a goal faster.
@@ -44,7 +46,7 @@ import signal
 import threading
 import time
 import warnings
-from typing import Callable, Mapping, Optional
+from typing import Callable, Iterable, Mapping, Optional
 
 from gesture_synth.robot.dynamixel.control_table import HARDWARE_ERROR_BITS
 from gesture_synth.errors import DynamixelError, ParameterError
@@ -129,6 +131,9 @@ class SafetyFilter:
         The control period: a step moves at most ``max_velocity * period_s``.
     urdf_limits : dict, optional
         Joint name -> ``(lower, upper)`` from the URDF; intersected with ``limits``.
+    ignored : iterable of str, optional
+        Joint names that no servo drives, known at start (the URDF's others): ignored in
+        commands without a warning.
 
     Attributes
     ----------
@@ -136,10 +141,13 @@ class SafetyFilter:
         Joint name -> rad that the commands ask for (within the limits).
     target : dict
         Joint name -> rad last commanded to the servos (:meth:`commit`).
+    ignored : set
+        Names that commands may carry and no servo drives: the ``ignored`` given, and each
+        unknown name after the one warning that names it.
     """
 
     def __init__(self, limits: Mapping[str, tuple], max_velocity, period_s: float, *,
-                 urdf_limits: Optional[Mapping] = None):
+                 urdf_limits: Optional[Mapping] = None, ignored: Iterable[str] = ()):
         if not period_s > 0:
             raise ParameterError(f'period_s={period_s} must be > 0 (the command period, s)')
         self.limits = merge_limits(limits, urdf_limits)
@@ -150,6 +158,7 @@ class SafetyFilter:
         self.period_s = float(period_s)
         self.target = {n: min(max(0.0, lo), hi) for n, (lo, hi) in self.limits.items()}
         self.goal = dict(self.target)
+        self.ignored = set(ignored) - set(self.limits)
         self.rejected = 0
 
     def clamp(self, name: str, q: float) -> float:
@@ -168,17 +177,23 @@ class SafetyFilter:
                 if goal:
                     self.goal[name] = self.target[name]
 
-    def _reject(self, what: str) -> None:
+    def _reject(self, what: str, then: str = 'keeping the last safe goal') -> None:
         self.rejected += 1
-        warnings.warn(f'rejected joint command {what}; keeping the last safe goal',
-                      stacklevel=3)
+        warnings.warn(f'rejected joint command {what}; {then}', stacklevel=3)
 
     def sanitise(self, command: Mapping[str, float]) -> dict:
-        """Return the valid part of ``command``, clamped to the limits (rejects warn)."""
+        """Return the valid part of ``command``, clamped to the limits (rejects warn).
+
+        A name no servo drives warns the first time only, then joins :attr:`ignored`.
+        """
         valid = {}
         for name, q in command.items():
+            if name in self.ignored:
+                continue
             if name not in self.limits:
-                self._reject(f'for unknown joint {name!r} (known: {sorted(self.limits)})')
+                self.ignored.add(name)
+                self._reject(f'for unknown joint {name!r} (driven: {sorted(self.limits)})',
+                             'it is ignored from now on')
             elif not _finite(q) or abs(float(q)) > HUGE_RAD:
                 self._reject(f'{name}={q!r} (need a finite angle in rad)')
             else:
@@ -249,6 +264,8 @@ class ArmSupervisor:
         Limits, velocities, rest pose, watchdog and shutdown settings.
     urdf_limits : dict, optional
         Joint name -> ``(lower, upper)`` rad, intersected with the YAML limits.
+    ignored : iterable of str, optional
+        Joint names no servo drives (:class:`SafetyFilter`'s ``ignored``).
     clock, sleep : callables
         Time source and sleep (replaceable in tests).
 
@@ -262,7 +279,7 @@ class ArmSupervisor:
     """
 
     def __init__(self, arm, config, *, urdf_limits: Optional[Mapping] = None,
-                 clock: Callable[[], float] = time.monotonic,
+                 ignored: Iterable[str] = (), clock: Callable[[], float] = time.monotonic,
                  sleep: Callable[[float], None] = time.sleep):
         self.arm = arm
         self.config = config
@@ -270,7 +287,7 @@ class ArmSupervisor:
         limits = {j.name: (j.lower, j.upper) for j in config.joints}
         vmax = {j.name: j.max_velocity for j in config.joints}
         self.filter = SafetyFilter(limits, vmax, config.command_period_s,
-                                   urdf_limits=urdf_limits)
+                                   urdf_limits=urdf_limits, ignored=ignored)
         self.rest = {n: min(max(q, self.filter.limits[n][0]), self.filter.limits[n][1])
                      for n, q in config.rest_pose().items()}
         self.watchdog = Watchdog(config.watchdog_s, clock)
