@@ -18,11 +18,13 @@
 text or TTS audio). The first two feed prosody_node -> decoder_node; all three feed
 player_node, which publishes ``joint_states``. ``robot_state_publisher:=false`` and
 ``rviz:=false`` leave those out (a headless robot, a machine without RViz);
-``dynamixel:=true`` adds the servo arms (a lifecycle node: configure and activate it).
+``dynamixel:=true`` adds the servo arms (a lifecycle node that configures and activates itself
+unless ``dynamixel_autostart:=false``; ``dynamixel_port:=`` and ``dynamixel_baud:=`` override
+those of ``dynamixel_config``).
 """
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.conditions import IfCondition
 from launch.substitutions import Command, LaunchConfiguration, PathJoinSubstitution
 from launch.substitutions import PythonExpression
@@ -37,6 +39,28 @@ SOURCES = ['file', 'audio_capture', 'say']
 def _source_is(source, *names):
     """Return a condition that holds when the source argument is one of names."""
     return IfCondition(PythonExpression(["'", source, "' in ", repr(list(names))]))
+
+
+def _dynamixel_arms(context):
+    """Return the servo arms' node; port and baud override dynamixel_config's only if given.
+
+    (A launch argument cannot leave a parameter unset: an empty default passed on would
+    replace the file's port with ''.)
+    """
+    given = context.launch_configurations
+    overrides = {'autostart': given['dynamixel_autostart'] == 'true', 'urdf': given['urdf']}
+    if given['dynamixel_port']:
+        overrides['port'] = given['dynamixel_port']
+    if given['dynamixel_baud']:
+        if not given['dynamixel_baud'].isdigit():
+            raise ValueError(f"the servo bus baud rate {given['dynamixel_baud']!r} "
+                             '(baud:=, dynamixel_baud:=) is not a whole number of bit/s; '
+                             'e.g. baud:=1000000')
+        overrides['baud'] = int(given['dynamixel_baud'])
+    return [LifecycleNode(package='gesture_synth', executable='dynamixel_arms',
+                          name='dynamixel_arms', namespace='',
+                          parameters=[LaunchConfiguration('dynamixel_config'), overrides],
+                          condition=IfCondition(LaunchConfiguration('dynamixel')))]
 
 
 def generate_launch_description():
@@ -75,6 +99,15 @@ def generate_launch_description():
         DeclareLaunchArgument('dynamixel_config', default_value=PathJoinSubstitution(
             [share, 'config', 'dynamixel.yaml']), description='Parameter file of the servo '
                                                               'arms.'),
+        DeclareLaunchArgument('dynamixel_port', default_value='',
+                              description="Serial device of the servo bus ('' = "
+                                          "dynamixel_config's)."),
+        DeclareLaunchArgument('dynamixel_baud', default_value='',
+                              description="Baud rate of the servo bus ('' = "
+                                          "dynamixel_config's)."),
+        DeclareLaunchArgument('dynamixel_autostart', default_value='true', **flag,
+                              description='Configure and activate the servo arms at start '
+                                          '(false: by lifecycle transitions).'),
         Node(package='gesture_synth', executable='audio_source', name='audio_source',
              parameters=[config, {'file': LaunchConfiguration('wav')}],
              condition=_source_is(source, 'file')),
@@ -104,8 +137,5 @@ def generate_launch_description():
         Node(package='rviz2', executable='rviz2', name='rviz2',
              arguments=['-d', PathJoinSubstitution([share, 'urdf', 'avatar.rviz'])],
              condition=IfCondition(LaunchConfiguration('rviz'))),
-        LifecycleNode(package='gesture_synth', executable='dynamixel_arms',
-                      name='dynamixel_arms', namespace='',
-                      parameters=[LaunchConfiguration('dynamixel_config')],
-                      condition=IfCondition(LaunchConfiguration('dynamixel'))),
+        OpaqueFunction(function=_dynamixel_arms),
     ])

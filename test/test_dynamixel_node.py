@@ -36,13 +36,23 @@ def _torques(emu, config):
     return [emu.torque(j.dxl_id) for j in config.joints]
 
 
-def _node(ctx, device):
+def _node(ctx, device, **more):
     from gesture_synth.nodes.dynamixel_node import DynamixelArmNode
     overrides = [Parameter('port', value=device), Parameter('latency_timer_ms', value=100.0),
                  Parameter('rest_velocity', value=4.0), Parameter('watchdog_s', value=30.0),
                  Parameter('diagnostics_period_s', value=0.1),
                  Parameter('urdf', value=str(URDF))]
+    overrides += [Parameter(k, value=v) for k, v in more.items()]
     return DynamixelArmNode(context=ctx, parameter_overrides=overrides)
+
+
+def _lifecycle_state(spin, client) -> str:
+    """Ask the node's lifecycle get_state service (as ``ros2 lifecycle get`` does)."""
+    from lifecycle_msgs.srv import GetState
+    assert client.wait_for_service(timeout_sec=10.0)
+    future = client.call_async(GetState.Request())
+    assert spin.wait_for(future.done)
+    return future.result().current_state.label
 
 
 def test_lifecycle_configure_activate_command_deactivate_cleanup():
@@ -197,3 +207,41 @@ def test_urdf_joints_without_a_servo_are_named_once_then_ignored():
     naming = [t for t in texts if 'forearm_roll' in t]
     assert len(naming) == 1 and all(n in naming[0] for n in undriven), texts
     assert len([t for t in texts if "'tail'" in t]) == 1
+
+
+def test_autostart_configures_and_activates_through_the_lifecycle():
+    import rclpy
+    from lifecycle_msgs.srv import GetState
+    config = load_config(YAML)
+    with Emulator(servos_from_config(config), time_scale=20.0) as emu, ros_context() as ctx:
+        node = _node(ctx, emu.device, autostart=True)
+        probe = rclpy.create_node('dxl_autostart', context=ctx)
+        client = probe.create_client(GetState, '/dynamixel_arms/get_state')
+        with Spinner(ctx, node, probe) as spin:
+            assert spin.wait_for(lambda: all(_torques(emu, config)))
+            assert _lifecycle_state(spin, client) == 'active'
+            node.release()                                  # what Ctrl-C does
+        assert not any(_torques(emu, config))
+
+
+def test_autostart_without_a_bus_stays_unconfigured_and_says_how_to_go_on():
+    import rclpy
+    from lifecycle_msgs.srv import GetState
+    from rcl_interfaces.msg import Log
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    t0 = time.time()
+    with ros_context() as ctx:
+        probe = rclpy.create_node('dxl_autostart_fail', context=ctx)
+        logs = []
+        probe.create_subscription(Log, '/rosout', logs.append, QoSProfile(
+            depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        client = probe.create_client(GetState, '/dynamixel_arms/get_state')
+        node = _node(ctx, '/nonexistent/tty', autostart=True)
+        with Spinner(ctx, node, probe) as spin:
+            assert spin.wait_for(lambda: any('autostart' in m.msg for m in logs))
+            assert _lifecycle_state(spin, client) == 'unconfigured'
+    (line,) = [m.msg for m in logs if 'autostart' in m.msg
+               and m.stamp.sec + m.stamp.nanosec * 1e-9 >= t0]
+    assert 'configure failed' in line and 'ros2 lifecycle set /dynamixel_arms configure' in line
+    assert '\n' not in line

@@ -118,7 +118,8 @@ def test_chain_starts_existing_nodes_with_existing_files():
         assert (REPO / rel).is_file(), f'{rel} does not exist'
     declared = _declared(tree)
     assert {'model', 'config', 'urdf', 'wav', 'voice', 'source', 'rviz',
-            'robot_state_publisher', 'dynamixel', 'dynamixel_config'} == set(declared)
+            'robot_state_publisher', 'dynamixel', 'dynamixel_config', 'dynamixel_port',
+            'dynamixel_baud', 'dynamixel_autostart'} == set(declared)
     for flag, exe in FLAGS.items():
         # the node's condition is exactly IfCondition(LaunchConfiguration(flag))
         (node,) = [c for c in started if _kw(c, 'executable') == exe]
@@ -151,7 +152,8 @@ def test_wrapper_includes_the_chain_and_repeats_no_node(path):
 # records what they are given, and a small evaluator resolves the substitutions and
 # conditions as launch does (LaunchConfiguration from the arguments, a declared default
 # unless the argument is given, launch_arguments of an include over the parent's,
-# PythonExpression as eval of its joined text, IfCondition true for 'true').
+# PythonExpression as eval of its joined text, IfCondition true for 'true', an
+# OpaqueFunction called with a context whose launch_configurations are the arguments).
 
 class _Recorder:
 
@@ -162,7 +164,8 @@ class _Recorder:
 def _stub_modules() -> dict:
     import types
     names = {'launch': ['LaunchDescription'],
-             'launch.actions': ['DeclareLaunchArgument', 'IncludeLaunchDescription'],
+             'launch.actions': ['DeclareLaunchArgument', 'IncludeLaunchDescription',
+                                'OpaqueFunction'],
              'launch.conditions': ['IfCondition'],
              'launch.substitutions': ['Command', 'LaunchConfiguration',
                                       'PathJoinSubstitution', 'PythonExpression'],
@@ -204,8 +207,13 @@ def _launch(path: pathlib.Path, config: dict, monkeypatch) -> list:
     for name, module in _stub_modules().items():
         monkeypatch.setitem(sys.modules, name, module)
     description = runpy.run_path(str(path))['generate_launch_description']()
+    return _perform(description.args[0], config, monkeypatch)
+
+
+def _perform(actions, config: dict, monkeypatch) -> list:
+    import types
     started = []
-    for action in description.args[0]:
+    for action in actions:
         kind = type(action).__name__
         if kind == 'DeclareLaunchArgument':
             name = action.args[0]
@@ -220,6 +228,9 @@ def _launch(path: pathlib.Path, config: dict, monkeypatch) -> list:
             started += _launch(pathlib.Path(_resolve(action.args[0].args[0], config)), inner,
                                monkeypatch)
             config.update(inner)
+        elif kind == 'OpaqueFunction':
+            context = types.SimpleNamespace(launch_configurations=dict(config))
+            started += _perform(action.kwargs['function'](context), config, monkeypatch)
         else:
             assert kind in ('Node', 'LifecycleNode'), kind
             cond = action.kwargs.get('condition')
@@ -282,6 +293,37 @@ def test_arguments_reach_the_nodes(monkeypatch):
     arms = dict(_launch(REPO / 'launch' / 'dynamixel_arms.launch.py', config, monkeypatch))
     assert _resolve(arms['dynamixel_arms'].kwargs['parameters'][0], config) == \
         str(REPO / 'config' / 'dynamixel.yaml')
+
+
+@pytest.mark.parametrize('args, overrides', [
+    ({}, {'autostart': True}),
+    ({'port': '/dev/pts/7', 'baud': '57600'},
+     {'autostart': True, 'port': '/dev/pts/7', 'baud': 57600}),
+    ({'autostart': 'false', 'port': '/dev/ttyACM0'}, {'autostart': False, 'port': '/dev/ttyACM0'}),
+])
+def test_dynamixel_arguments_reach_the_arms(args, overrides, monkeypatch):
+    """port:= and baud:= override the parameter file's only when given; autostart always."""
+    config = dict(args)
+    arms = dict(_launch(REPO / 'launch' / 'dynamixel_arms.launch.py', config, monkeypatch))
+    params = arms['dynamixel_arms'].kwargs['parameters']
+    assert _resolve(params[0], config) == str(REPO / 'config' / 'dynamixel.yaml')
+    assert params[1] == {**overrides, 'urdf': str(REPO / 'urdf' / 'avatar.urdf')}
+
+
+def test_a_bad_baud_is_refused_in_one_line(monkeypatch):
+    with pytest.raises(ValueError, match=r"'fast' \(baud:=, dynamixel_baud:=\) is not a whole "
+                                         r'number of bit/s; e.g. baud:=1000000'):
+        _launch(REPO / 'launch' / 'dynamixel_arms.launch.py', {'baud': 'fast'}, monkeypatch)
+
+
+def test_dynamixel_launch_arguments_are_node_parameters():
+    """What the launch files set on dynamixel_arms, the node declares (a typo is no-op)."""
+    tree = ast.parse((REPO / 'gesture_synth' / 'nodes' / 'dynamixel_node.py').read_text())
+    declared = {ast.literal_eval(c.args[0]) for c in _calls(tree, 'declare_parameter')
+                if isinstance(c.args[0], ast.Constant)}
+    top = next(ast.literal_eval(n.value) for n in ast.walk(tree) if isinstance(n, ast.Assign)
+               and any(getattr(t, 'id', '') == 'TOP_LEVEL' for t in n.targets))
+    assert {'autostart', 'urdf'} <= declared and {'port', 'baud'} <= set(top)
 
 
 def test_parameter_file_names_every_gesture_synth_node():

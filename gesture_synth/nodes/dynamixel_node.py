@@ -29,7 +29,10 @@ watchdog, slow moves) is in :mod:`gesture_synth.robot.dynamixel.safety`.
 
 Parameters: those of ``config/dynamixel.yaml`` (its values are the defaults; a ROS parameter
 file of the same form overrides them), plus ``config_file``, ``urdf`` and
-``diagnostics_period_s``. They are read at *configure*.
+``diagnostics_period_s``. They are read at *configure*. ``autostart`` (read-only, default
+false) configures and activates the node as soon as it spins, as a lifecycle manager would
+(the launch files set it: launch_ros's own ``LifecycleNode(autostart=True)`` came with Jazzy's
+0.26.7, ros2/launch_ros#430 and #449, and Humble has none).
 """
 
 import signal
@@ -97,6 +100,9 @@ class DynamixelArmNode(LifecycleNode):
             read_only=True))
         self.declare_parameter('diagnostics_period_s', 1.0, describe(
             'Period of the diagnostics [s].', lo=0.05, hi=60.0))
+        self.declare_parameter('autostart', False, describe(
+            'Configure and activate at start, without a lifecycle manager (the launch files '
+            'set it).', read_only=True))
         base = load_config(self.get_parameter('config_file').value
                            or share_path('config/dynamixel.yaml'))
         self._declare_config(base)
@@ -104,6 +110,27 @@ class DynamixelArmNode(LifecycleNode):
         self.supervisor = None
         self._pub_state = self._pub_diag = self._sub = self._timer = None
         self._last_diag = 0.0
+        self._autostart_timer = None
+        if self.get_parameter('autostart').value:
+            self._autostart_timer = self.create_timer(0.0, self._autostart)
+
+    def _autostart(self) -> None:
+        """Configure, then activate, once the node spins (lifecycle services up).
+
+        A transition that fails leaves the node where the lifecycle puts it (unconfigured,
+        or inactive); one line says which and how to go on by hand.
+        """
+        self.destroy_timer(self._autostart_timer)
+        self._autostart_timer = None
+        ok = TransitionCallbackReturn.SUCCESS
+        for name, trigger in (('configure', self.trigger_configure),
+                              ('activate', self.trigger_activate)):
+            if trigger() != ok:
+                self.get_logger().error(
+                    f'autostart: {name} failed (above); fix it (port:=, baud:=, the servos) '
+                    f'and run `ros2 lifecycle set {self.get_fully_qualified_name()} {name}`')
+                return
+        self.get_logger().info('autostart: active, following joint_states')
 
     # -- parameters ------------------------------------------------------------------------
     def _declare_config(self, base: ArmConfig) -> None:
@@ -302,7 +329,7 @@ class DynamixelArmNode(LifecycleNode):
 
 
 def main(args=None) -> None:
-    """Run the node; it starts unconfigured (drive it with lifecycle transitions).
+    """Run the node; it starts unconfigured (lifecycle transitions) unless ``autostart``.
 
     Ctrl-C or SIGTERM: the slow move to rest and the torque off of an active arm run to
     their end (bounded by ``shutdown_timeout_s``; further signals are ignored meanwhile, and
@@ -310,8 +337,10 @@ def main(args=None) -> None:
     """
     init_with_python_signals(args, deadline=False)       # the safe stop runs to its end
     node = DynamixelArmNode()
-    node.get_logger().info('dynamixel_arms: unconfigured; drive it with lifecycle '
-                           'transitions (configure, activate)')
+    if not node.get_parameter('autostart').value:
+        node.get_logger().info('dynamixel_arms: unconfigured; drive it with lifecycle '
+                               'transitions (configure, activate), or start it with '
+                               '-p autostart:=true')
     try:
         spin_until_stopped(node)
     except (KeyboardInterrupt, ExternalShutdownException):
