@@ -100,6 +100,7 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
     from gesture_synth.nodes.prosody_node import PROSODY_QOS
     from gesture_synth.nodes.ros_bridge import (from_time_msg, JOINT_STATE_QOS, msg_to_trajectory,
                                                 TRAJECTORY_QOS)
+    from gesture_synth.robot.rest_pose import load_rest_pose
     domain = 201 + os.getpid() % 30
     with open(logdir / 'nodes.log', 'w') as log:
         procs = [spawn('prosody_node', {'lag_s': LAG_S}, NAMESPACE, domain, log),
@@ -118,8 +119,10 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
             t, stamp = msg_to_trajectory(m)
             got['trajs'].append((stamp, now(), stamp + float(t.times[0])))
         probe.create_subscription(JointTrajectory, 'gesture_trajectory', traj, TRAJECTORY_QOS)
+        rest = load_rest_pose()                 # moving = away from the arms' rest pose
         probe.create_subscription(JointState, 'joint_states', lambda m: got['ticks'].append(
-            (from_time_msg(m.header.stamp), bool(np.any(np.abs(m.position) > 1e-3)))),
+            (from_time_msg(m.header.stamp), bool(np.any(np.abs(
+                np.array(m.position) - [rest.get(n, 0.0) for n in m.name]) > 1e-3)))),
             JOINT_STATE_QOS)
         probe.create_subscription(Int32MultiArray, 'prosody_labels', lambda m: got[
             'labels'].append(msg_to_labels(m)), PROSODY_QOS)

@@ -4,7 +4,9 @@
 # Angles in radians (URDF joint angles), velocities in rad/s, times in seconds.
 # Per joint: id (bus ID), model (ROBOTIS name), offset (servo horn angle from its centre
 # at joint angle 0, rad), direction (+1/-1), gear_ratio (servo turns per joint turn),
-# lower/upper (joint limits), rest (rest pose), max_velocity (rad/s, optional).
+# lower/upper (joint limits), max_velocity (rad/s, optional). The rest pose is not here:
+# the arms have one, config/rest_pose.yaml, shared with player_node (node parameter
+# rest_pose, '' = that file).
 # Joint angles follow the avatar URDF (urdf/avatar.urdf), whose left and right joints share
 # one sign convention: a mirrored servo mounting is `direction: -1`, not mirrored limits.
 # The limits here lie inside the URDF's; the node can also intersect them (`urdf:`).
@@ -31,25 +33,25 @@ dynamixel_arms:
     joints:
       left_shoulder_pitch:
         {id: 1, model: XM430-W350, offset: 0.0, direction: 1, gear_ratio: 1.0,
-         lower: -0.9, upper: 1.57, rest: 0.0}
+         lower: -0.9, upper: 1.57}
       left_shoulder_roll:
         {id: 2, model: XM430-W350, offset: 0.0, direction: 1, gear_ratio: 1.0,
-         lower: -0.2, upper: 1.57, rest: 0.1}
+         lower: -0.2, upper: 1.57}
       left_shoulder_yaw:
         {id: 3, model: XL430-W250, offset: 0.0, direction: 1, gear_ratio: 1.0,
-         lower: -1.2, upper: 1.2, rest: 0.0}
+         lower: -1.2, upper: 1.2}
       left_elbow:
         {id: 4, model: XL430-W250, offset: 0.0, direction: 1, gear_ratio: 1.0,
-         lower: 0.0, upper: 2.2, rest: 0.3}
+         lower: 0.0, upper: 2.2}
       right_shoulder_pitch:
         {id: 5, model: XM430-W350, offset: 0.0, direction: -1, gear_ratio: 1.0,
-         lower: -0.9, upper: 1.57, rest: 0.0}
+         lower: -0.9, upper: 1.57}
       right_shoulder_roll:
         {id: 6, model: XM430-W350, offset: 0.0, direction: -1, gear_ratio: 1.0,
-         lower: -0.2, upper: 1.57, rest: 0.1}
+         lower: -0.2, upper: 1.57}
       right_shoulder_yaw:
         {id: 7, model: XL430-W250, offset: 0.0, direction: -1, gear_ratio: 1.0,
-         lower: -1.2, upper: 1.2, rest: 0.0}
+         lower: -1.2, upper: 1.2}
       right_elbow:
         {id: 8, model: XL430-W250, offset: 0.0, direction: -1, gear_ratio: 1.0,
-         lower: 0.0, upper: 2.2, rest: 0.3}
+         lower: 0.0, upper: 2.2}

@@ -45,7 +45,7 @@ player_node:
     urdf: ''                 # URDF whose joints are published and limits enforced
     publish_rate_hz: 50.0    # joint_states rate [Hz], 1..1000
     blend_s: 0.4             # blend between rest and a trajectory [s], 0..10
-    rest: [0.0]              # rest pose, one angle per URDF joint; [0.0] = all zero
+    rest_pose: ''            # the arms' one rest pose file ('' = config/rest_pose.yaml); read-only
     frame_id: ''             # header.frame_id of joint_states
     warn_period_s: 2.0       # shortest time between two warnings about bad trajectories [s]
 
@@ -84,5 +84,5 @@ speech_gestures:
     blend_s: 0.4             # rise from / return to rest, blend to rest on cancel [s]
     gap_s: 0.3               # rest between queued utterances [s]
     lead_s: 0.2              # an utterance that can start at once starts this long after [s]
-    rest: [0.0]              # rest pose, one angle per retargeted joint; must match player_node
+    rest_pose: ''            # the arms' one rest pose file ('' = config/rest_pose.yaml); read-only
     frame_id: ''             # header.frame_id of audio and gesture_trajectory

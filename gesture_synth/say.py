@@ -80,9 +80,15 @@ def speak_all(args) -> list:
 
 
 def plan_timeline(speeches, planner, *, gap_s: float = 0.3, blend_s: float = 0.4):
-    """Plan every utterance and queue them from time 0; return the queue."""
+    """Plan every utterance and queue them from time 0; return the queue.
+
+    The arms rest at the robot's one rest pose (:mod:`gesture_synth.robot.rest_pose`), as
+    the nodes' do.
+    """
+    from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
     from gesture_synth.synthesis.utterances import UtteranceQueue
-    queue = UtteranceQueue(planner.joint_names, blend_s=blend_s, gap_s=gap_s, lead_s=0.0,
+    rest = rest_vector(planner.joint_names, load_rest_pose())
+    queue = UtteranceQueue(planner.joint_names, rest, blend_s=blend_s, gap_s=gap_s, lead_s=0.0,
                            velocity=planner.velocity_limits())
     for speech in speeches:
         queue.say(planner.plan(speech), now_s=0.0)

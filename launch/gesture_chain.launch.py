@@ -48,7 +48,8 @@ def _dynamixel_arms(context):
     replace the file's port with ''.)
     """
     given = context.launch_configurations
-    overrides = {'autostart': given['dynamixel_autostart'] == 'true', 'urdf': given['urdf']}
+    overrides = {'autostart': given['dynamixel_autostart'] == 'true', 'urdf': given['urdf'],
+                 'rest_pose': given['rest_pose']}
     if given['dynamixel_port']:
         overrides['port'] = given['dynamixel_port']
     if given['dynamixel_baud']:
@@ -70,6 +71,7 @@ def generate_launch_description():
     urdf = LaunchConfiguration('urdf')
     model = LaunchConfiguration('model')
     source = LaunchConfiguration('source')
+    rest_pose = LaunchConfiguration('rest_pose')
     # audio_common's capture node publishes AudioDataStamped on `audio_stamped`
     audio_topic = PythonExpression(["'audio_stamped' if '", source,
                                     "' == 'audio_capture' else 'audio'"])
@@ -85,6 +87,9 @@ def generate_launch_description():
         DeclareLaunchArgument('urdf', default_value=PathJoinSubstitution(
             [share, 'urdf', 'avatar.urdf']), description='URDF of the avatar (its limits bind '
                                                          'the player).'),
+        DeclareLaunchArgument('rest_pose', default_value=PathJoinSubstitution(
+            [share, 'config', 'rest_pose.yaml']), description="The arms' one rest pose (player, "
+                                                              'say, servo arms).'),
         DeclareLaunchArgument('wav', default_value=PathJoinSubstitution(
             [share, 'examples', 'hello.wav']), description='Speech to play (source:=file; WAV '
                                                            'or FLAC).'),
@@ -124,11 +129,11 @@ def generate_launch_description():
              parameters=[config, {'model': model, 'urdf': urdf}],
              condition=_source_is(source, 'file', 'audio_capture')),
         Node(package='gesture_synth', executable='speech_gestures', name='speech_gestures',
-             parameters=[config, {'model': model, 'urdf': urdf,
+             parameters=[config, {'model': model, 'urdf': urdf, 'rest_pose': rest_pose,
                                   'voice': LaunchConfiguration('voice')}],
              condition=_source_is(source, 'say')),
         Node(package='gesture_synth', executable='player_node', name='player_node',
-             parameters=[config, {'urdf': urdf}]),
+             parameters=[config, {'urdf': urdf, 'rest_pose': rest_pose}]),
         Node(package='robot_state_publisher', executable='robot_state_publisher',
              name='robot_state_publisher',
              parameters=[{'robot_description': ParameterValue(Command(['cat ', urdf]),

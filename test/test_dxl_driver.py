@@ -232,7 +232,7 @@ def test_dotted_node_parameters_give_the_same_config(config):
     for j in config.joints:
         for key, value in (('id', j.dxl_id), ('model', j.model), ('offset', j.offset),
                            ('direction', j.direction), ('gear_ratio', j.gear_ratio),
-                           ('lower', j.lower), ('upper', j.upper), ('rest', j.rest),
+                           ('lower', j.lower), ('upper', j.upper),
                            ('max_velocity', j.max_velocity)):
             flat[f'joints.{j.name}.{key}'] = value
     assert config_from_params(flat) == config
@@ -246,7 +246,7 @@ BASE = {'id': 1, 'model': 'XM430-W350', 'lower': -1.0, 'upper': 1.0}
     ({**BASE, 'id': 400}, 'out of 0..252'),
     ({**BASE, 'direction': 2}, 'direction 2'),
     ({**BASE, 'lower': 1.0}, 'lower < upper'),
-    ({**BASE, 'rest': 3.0}, 'rest within'),
+    ({**BASE, 'rest': 0.0}, 'rest_pose.yaml'),          # one rest pose, not one per servo
     ({**BASE, 'upper': 4.0}, 'outside the XM430-W350 range'),
     ({**BASE, 'gear_ratio': 0.0}, 'gear_ratio'),
     ({**BASE, 'colour': 'red'}, 'unknown keys'),
@@ -255,6 +255,12 @@ BASE = {'id': 1, 'model': 'XM430-W350', 'lower': -1.0, 'upper': 1.0}
 def test_bad_joint_configs(joint, match):
     with pytest.raises(ParameterError, match=match):
         config_from_params({'joints': {'j': joint}})
+
+
+def test_the_rest_pose_must_fit_the_servo_limits():
+    with pytest.raises(ParameterError, match=r"'j': its rest angle 3.0 \(the rest pose file\) "
+                                             r'is outside the servo limits \[-1.0, 1.0\]'):
+        config_from_params({'joints': {'j': BASE}}, rest_pose={'j': 3.0})
 
 
 @pytest.mark.parametrize('params, match', [

@@ -245,3 +245,35 @@ def test_autostart_without_a_bus_stays_unconfigured_and_says_how_to_go_on():
                and m.stamp.sec + m.stamp.nanosec * 1e-9 >= t0]
     assert 'configure failed' in line and 'ros2 lifecycle set /dynamixel_arms configure' in line
     assert '\n' not in line
+
+
+def test_idle_arms_hold_the_pose_they_stop_at():
+    """player_node idles at the pose dynamixel_arms moves to when stopped: nothing moves.
+
+    With two rest poses (the player at zeros, the servos at roll 0.1, elbow 0.3) the servos
+    held the player's idle pose, then moved to their own at Ctrl-C.
+    """
+    from gesture_synth.nodes.player_node import PlayerNode
+    from gesture_synth.robot.rest_pose import load_rest_pose
+    config = load_config(YAML)
+    rest = load_rest_pose()
+    assert any(rest[n] != 0.0 for n in config.names)       # a drift to zeros would show
+    with Emulator(servos_from_config(config), time_scale=20.0) as emu, ros_context() as ctx:
+        player = PlayerNode(context=ctx)
+        arms = _node(ctx, emu.device, autostart=True)
+
+        held = {j.dxl_id: rad_to_tick(j, rest[j.name]) for j in config.joints}
+
+        def holding_the_idle_pose():            # (a sync write has no reply: read it back)
+            sup = arms.supervisor
+            return sup is not None and sup.mode == 'following' and all(
+                emu.read_field(i, 'goal_position') == tick for i, tick in held.items())
+
+        with Spinner(ctx, player, arms) as spin:
+            assert spin.wait_for(holding_the_idle_pose, 20.0)
+            n_held = {i: len(emu.servos[i].goal_log) for i in held}
+            arms.release()                                  # what Ctrl-C does
+    assert not any(_torques(emu, config))                  # stopped: at rest, relaxed
+    for j in config.joints:
+        after = emu.servos[j.dxl_id].goal_log[n_held[j.dxl_id]:]
+        assert set(after) <= {held[j.dxl_id]}, (j.name, after[:5])

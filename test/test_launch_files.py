@@ -113,13 +113,14 @@ def test_chain_starts_existing_nodes_with_existing_files():
     files = set(_share_files(tree))
     assert files == {pathlib.Path('config/gesture_synth.yaml'),
                      pathlib.Path('config/dynamixel.yaml'), pathlib.Path('urdf/avatar.urdf'),
+                     pathlib.Path('config/rest_pose.yaml'),
                      pathlib.Path('urdf/avatar.rviz'), pathlib.Path('examples/hello.wav')}
     for rel in files:
         assert (REPO / rel).is_file(), f'{rel} does not exist'
     declared = _declared(tree)
     assert {'model', 'config', 'urdf', 'wav', 'voice', 'source', 'rviz',
             'robot_state_publisher', 'dynamixel', 'dynamixel_config', 'dynamixel_port',
-            'dynamixel_baud', 'dynamixel_autostart'} == set(declared)
+            'dynamixel_baud', 'dynamixel_autostart', 'rest_pose'} == set(declared)
     for flag, exe in FLAGS.items():
         # the node's condition is exactly IfCondition(LaunchConfiguration(flag))
         (node,) = [c for c in started if _kw(c, 'executable') == exe]
@@ -307,7 +308,8 @@ def test_dynamixel_arguments_reach_the_arms(args, overrides, monkeypatch):
     arms = dict(_launch(REPO / 'launch' / 'dynamixel_arms.launch.py', config, monkeypatch))
     params = arms['dynamixel_arms'].kwargs['parameters']
     assert _resolve(params[0], config) == str(REPO / 'config' / 'dynamixel.yaml')
-    assert params[1] == {**overrides, 'urdf': str(REPO / 'urdf' / 'avatar.urdf')}
+    assert params[1] == {**overrides, 'urdf': str(REPO / 'urdf' / 'avatar.urdf'),
+                         'rest_pose': str(REPO / 'config' / 'rest_pose.yaml')}
 
 
 def test_a_bad_baud_is_refused_in_one_line(monkeypatch):
@@ -324,6 +326,15 @@ def test_dynamixel_launch_arguments_are_node_parameters():
     top = next(ast.literal_eval(n.value) for n in ast.walk(tree) if isinstance(n, ast.Assign)
                and any(getattr(t, 'id', '') == 'TOP_LEVEL' for t in n.targets))
     assert {'autostart', 'urdf'} <= declared and {'port', 'baud'} <= set(top)
+
+
+def test_every_node_that_rests_the_arms_gets_the_one_rest_pose(monkeypatch):
+    """player_node, speech_gestures and dynamixel_arms get the same rest_pose:= file."""
+    config = {'source': 'say', 'dynamixel': 'true', 'rest_pose': '/tmp/rest.yaml'}
+    started = dict(_launch(REPO / 'launch' / 'gesture_chain.launch.py', config, monkeypatch))
+    for name in ('player_node', 'speech_gestures', 'dynamixel_arms'):
+        (given,) = [p for p in started[name].kwargs['parameters'] if isinstance(p, dict)]
+        assert _resolve(given['rest_pose'], config) == '/tmp/rest.yaml', name
 
 
 def test_parameter_file_names_every_gesture_synth_node():

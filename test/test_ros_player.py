@@ -76,8 +76,10 @@ def test_steady_rate_rest_pose_and_limits():
             assert spin.wait_for(lambda: np.allclose(states[-1].position, hi), 20.0)
             moving = list(states)[n0:]
     assert all(list(m.name) == names for m in idle)
+    from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
+    rest = rest_vector(names, load_rest_pose())                    # the arms' one rest pose
     for m in idle:
-        np.testing.assert_allclose(m.position, 0.0, atol=0)        # rest pose when idle
+        np.testing.assert_allclose(m.position, rest, atol=0)       # rest pose when idle
     lo = np.array([limits[n][0] for n in names])
     hi = np.array([limits[n][1] for n in names])
     pos = np.array([m.position for m in moving])
@@ -182,7 +184,7 @@ def test_bad_parameters_are_refused_with_a_reason():
         player, probe, _, _ = _graph(ctx)
         try:
             for name, value in (('publish_rate_hz', 0.0), ('publish_rate_hz', 5000.0),
-                                ('blend_s', -1.0), ('rest', [0.1, 0.2])):
+                                ('blend_s', -1.0)):
                 result, = player.set_parameters([Parameter(name, value=value)])
                 assert not result.successful, name
                 assert result.reason, name

@@ -241,8 +241,9 @@ def test_cancel_stops_the_audio_and_blends_to_rest():
     t_cancel = _t(blend.header.stamp)
     assert start < t_cancel < end
     first, last = (np.array(p.positions) for p in (blend.points[0], blend.points[-1]))
-    assert np.abs(first).max() > 1e-3                              # from where the arms were
-    np.testing.assert_allclose(last, 0.0, atol=1e-12)              # to rest
+    rest = g.say.queue.rest                                        # the arms' rest pose
+    assert np.abs(first - rest).max() > 1e-3                       # from where the arms were
+    np.testing.assert_allclose(last, rest, atol=1e-12)             # to rest
     assert _t(blend.points[-1].time_from_start) >= 0.3 - 1e-9                # blend_s or more
     chunks = g.chunks_between(start, end + 1.0)
     rate = g.say.rate
@@ -299,6 +300,7 @@ def test_topics_audio_goals_and_bad_goals(tmp_path):
     assert cut.cancelled and 'interrupted' in cut.message and took_over.done
     assert _t(took_over.start) < _t(cut.start) + cut.duration_s     # it did not wait
     blend = [m for m in g.trajectories[n:] if _key(m.header.stamp) == _key(took_over.start)]
-    assert np.abs(blend[0].points[0].positions).max() > 1e-3       # from the current pose
+    assert np.abs(np.array(blend[0].points[0].positions) - g.say.queue.rest).max() > 1e-3
+    # (from the current pose, not from rest)
     # from the new start on only the new utterance sounds: the cut one's audio stopped
     assert g.samples(took_over) == round(took_over.duration_s * g.say.rate)

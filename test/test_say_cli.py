@@ -63,13 +63,17 @@ def test_say_csv_bvh_motion_starts_with_the_speech(tmp_path):
     assert header[:2] == ['time_s', 'label'] and 'left_elbow' in header
     y, sr = soundfile.read(tmp_path / 's.wav')
     loud = np.flatnonzero(np.abs(y) > 0.01) / sr
-    moving = rows[np.abs(rows[:, 2:]).max(axis=1) > 1e-6, 0]
+    from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
+    rest = rest_vector(header[2:], load_rest_pose())    # the nodes' rest pose
+    assert np.abs(rest).max() > 0
+    away = np.abs(rows[:, 2:] - rest).max(axis=1)
+    moving = rows[away > 1e-6, 0]
     # motion leaves rest at the first frame after time 0, where the speech starts
     assert moving[0] <= 1 / 30 + 1e-6 and loud[0] < 0.1
-    np.testing.assert_allclose(rows[0, 2:], 0.0, atol=1e-12)
+    np.testing.assert_allclose(rows[0, 2:], rest, atol=1e-12)
     # rest between the two utterances (the 0.5 s gap): somewhere all joints at rest
     silent = (rows[:, 0] > 0.5) & (rows[:, 0] < rows[-1, 0] - 0.5)
-    assert np.any(np.abs(rows[silent, 2:]).max(axis=1) < 1e-9)
+    assert np.any(away[silent] < 1e-9)
     assert rows[-1, 0] == pytest.approx(len(y) / sr, abs=0.04)
     from gesture_synth.motion.bvh import read_bvh
     bvh = read_bvh(tmp_path / 'm.bvh')

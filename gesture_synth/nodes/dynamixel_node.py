@@ -28,11 +28,12 @@ publishes the measured ``dynamixel/joint_states`` every ``command_period_s`` and
 watchdog, slow moves) is in :mod:`gesture_synth.robot.dynamixel.safety`.
 
 Parameters: those of ``config/dynamixel.yaml`` (its values are the defaults; a ROS parameter
-file of the same form overrides them), plus ``config_file``, ``urdf`` and
-``diagnostics_period_s``. They are read at *configure*. ``autostart`` (read-only, default
-false) configures and activates the node as soon as it spins, as a lifecycle manager would
-(the launch files set it: launch_ros's own ``LifecycleNode(autostart=True)`` came with Jazzy's
-0.26.7, ros2/launch_ros#430 and #449, and Humble has none).
+file of the same form overrides them), plus ``config_file``, ``urdf``, ``rest_pose`` (the
+arms' one rest pose, :mod:`gesture_synth.robot.rest_pose`) and ``diagnostics_period_s``.
+They are read at *configure*. ``autostart`` (read-only, default false) configures and
+activates the node as soon as it spins, as a lifecycle manager would (the launch files set
+it: launch_ros's own ``LifecycleNode(autostart=True)`` came with Jazzy's 0.26.7,
+ros2/launch_ros#430 and #449, and Humble has none).
 """
 
 import signal
@@ -50,6 +51,7 @@ from sensor_msgs.msg import JointState
 from gesture_synth.robot.dynamixel.config import ArmConfig, config_from_params, load_config
 from gesture_synth.robot.dynamixel.driver import DynamixelArm
 from gesture_synth.robot.dynamixel.safety import ArmSupervisor
+from gesture_synth.robot.rest_pose import load_rest_pose
 from gesture_synth.errors import GestureSynthError
 from gesture_synth.resources import share_path
 from gesture_synth.nodes.ros_bridge import (bridge_logging, describe, flush_and_exit,
@@ -58,7 +60,7 @@ from gesture_synth.nodes.ros_bridge import (bridge_logging, describe, flush_and_
                                             unbridge_logging)
 
 NODE_NAME = 'dynamixel_arms'
-JOINT_KEYS = ('id', 'model', 'offset', 'direction', 'gear_ratio', 'lower', 'upper', 'rest',
+JOINT_KEYS = ('id', 'model', 'offset', 'direction', 'gear_ratio', 'lower', 'upper',
               'max_velocity')
 
 # name: (description, range or None, read-only at run time)
@@ -98,13 +100,17 @@ class DynamixelArmNode(LifecycleNode):
         self.declare_parameter('urdf', '', describe(
             "URDF whose joint limits are intersected with the YAML's ('' = YAML only).",
             read_only=True))
+        self.declare_parameter('rest_pose', '', describe(
+            "The arms' rest pose file, shared with player_node ('' = config/rest_pose.yaml).",
+            read_only=True))
         self.declare_parameter('diagnostics_period_s', 1.0, describe(
             'Period of the diagnostics [s].', lo=0.05, hi=60.0))
         self.declare_parameter('autostart', False, describe(
             'Configure and activate at start, without a lifecycle manager (the launch files '
             'set it).', read_only=True))
         base = load_config(self.get_parameter('config_file').value
-                           or share_path('config/dynamixel.yaml'))
+                           or share_path('config/dynamixel.yaml'),
+                           rest_pose_file=self.get_parameter('rest_pose').value)
         self._declare_config(base)
         self.arm = None
         self.supervisor = None
@@ -148,11 +154,11 @@ class DynamixelArmNode(LifecycleNode):
             try:
                 j = base.joint(name)
                 defaults = dict(zip(JOINT_KEYS, (j.dxl_id, j.model, j.offset, j.direction,
-                                                 j.gear_ratio, j.lower, j.upper, j.rest,
+                                                 j.gear_ratio, j.lower, j.upper,
                                                  j.max_velocity)))
             except GestureSynthError:
                 defaults = {'id': -1, 'model': '', 'offset': 0.0, 'direction': 1,
-                            'gear_ratio': 1.0, 'lower': -1.0, 'upper': 1.0, 'rest': 0.0,
+                            'gear_ratio': 1.0, 'lower': -1.0, 'upper': 1.0,
                             'max_velocity': self.get_parameter('max_velocity').value}
             for key in JOINT_KEYS:
                 self.declare_parameter(f'joints.{name}.{key}', defaults[key], describe(
@@ -167,7 +173,7 @@ class DynamixelArmNode(LifecycleNode):
         for name in names:
             for key in JOINT_KEYS:
                 params[f'joints.{name}.{key}'] = self.get_parameter(f'joints.{name}.{key}').value
-        return config_from_params(params)
+        return config_from_params(params, load_rest_pose(self.get_parameter('rest_pose').value))
 
     def _urdf_limits(self):
         path = self.get_parameter('urdf').value

@@ -18,7 +18,9 @@ Subscribes ``gesture_trajectory`` (``trajectory_msgs/JointTrajectory`` with URDF
 header stamp = wall time of its first point, at most ``MAX_AHEAD_S`` ahead; the message is
 checked by :func:`~gesture_synth.nodes.ros_bridge.msg_to_trajectory` before it is queued)
 and publishes ``sensor_msgs/JointState`` on ``joint_states`` at ``publish_rate_hz``: the
-queued motion sampled at the wall clock, the rest pose when idle, blended over ``blend_s``
+queued motion sampled at the wall clock, the rest pose when idle (the arms' one rest pose,
+``rest_pose``, which dynamixel_arms shares: :mod:`gesture_synth.robot.rest_pose`), blended
+over ``blend_s``
 clamped to the URDF limits, and every published step within the URDF velocity limit times
 one tick (:class:`gesture_synth.robot.playback.TrajectoryPlayer` does all of that). Stamps follow
 the schedule t0 + k / rate and strictly increase.
@@ -27,7 +29,7 @@ the schedule t0 + k / rate and strictly increase.
 import sys
 
 import numpy as np
-from rcl_interfaces.msg import ParameterType, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -35,6 +37,7 @@ from trajectory_msgs.msg import JointTrajectory
 from gesture_synth.errors import GestureSynthError, ParameterError
 from gesture_synth.robot.kinematics import load_urdf
 from gesture_synth.robot.playback import TrajectoryPlayer
+from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
 from gesture_synth.resources import share_path
 from gesture_synth.nodes.ros_bridge import (JOINT_STATE_QOS, TRAJECTORY_QOS, bridge_logging,
                                             describe, joint_state_msg, msg_to_trajectory,
@@ -59,9 +62,9 @@ class PlayerNode(Node):
         self.declare_parameter('blend_s', 0.4, describe(
             'Time to blend between rest and a trajectory [s].', lo=BLEND_RANGE[0],
             hi=BLEND_RANGE[1]))
-        self.declare_parameter('rest', [0.0], describe(
-            'Rest pose [rad], one per URDF joint in URDF order; [0.0] = all zero.',
-            kind=ParameterType.PARAMETER_DOUBLE_ARRAY))
+        self.declare_parameter('rest_pose', '', describe(
+            "The arms' rest pose file, shared with dynamixel_arms and speech_gestures ('' = "
+            'config/rest_pose.yaml); read-only.', read_only=True))
         self.declare_parameter('frame_id', '', describe('header.frame_id of joint_states.'))
         self.declare_parameter('warn_period_s', 2.0, describe(
             'Shortest time between two warnings about bad trajectories [s].', lo=0.0, hi=60.0))
@@ -69,7 +72,7 @@ class PlayerNode(Node):
         model = load_urdf(urdf)
         moving = [j for j in model.joints if j.type != 'fixed' and j.type != 'prismatic']
         names = [j.name for j in moving]
-        rest = self._rest(self.get_parameter('rest').value, len(names))
+        rest = rest_vector(names, load_rest_pose(self.get_parameter('rest_pose').value))
         self.player = TrajectoryPlayer(names, rest, [j.lower for j in moving],
                                        [j.upper for j in moving],
                                        blend_s=self.get_parameter('blend_s').value,
@@ -84,15 +87,6 @@ class PlayerNode(Node):
         self._log_handler = bridge_logging(self)
         self.get_logger().info(f'publishing {len(names)} joints of {urdf} at '
                                f'{self.get_parameter("publish_rate_hz").value:g} Hz')
-
-    @staticmethod
-    def _rest(values, n: int) -> np.ndarray:
-        values = list(values)
-        if values in ([], [0.0]):
-            return np.zeros(n)
-        if len(values) != n:
-            raise ValueError(f'rest has {len(values)} values; the URDF has {n} joints.')
-        return np.asarray(values, dtype=float)
 
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -165,19 +159,11 @@ class PlayerNode(Node):
                     return SetParametersResult(
                         successful=False, reason=f'blend_s={v:g} must be in '
                                                  f'[{BLEND_RANGE[0]:g}, {BLEND_RANGE[1]:g}] s.')
-            elif p.name == 'rest':
-                try:
-                    self._rest(p.value, len(self.player.joint_names))
-                except ValueError as exc:
-                    return SetParametersResult(successful=False, reason=str(exc))
         for p in params:
             if p.name == 'publish_rate_hz':
                 self._start_timer(float(p.value))
             elif p.name == 'blend_s':
                 self.player.blend_s = float(p.value)
-            elif p.name == 'rest':
-                self.player.rest = np.clip(self._rest(p.value, len(self.player.joint_names)),
-                                           self.player.lower, self.player.upper)
         return SetParametersResult(successful=True)
 
     def destroy_node(self):

@@ -44,7 +44,7 @@ import warnings
 from audio_common_msgs.msg import AudioDataStamped
 from gesture_synth_interfaces.action import Say
 import numpy as np
-from rcl_interfaces.msg import ParameterType, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
@@ -53,6 +53,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from gesture_synth.audio.io import float_to_pcm16, pcm_to_float, resample
 from gesture_synth.errors import GestureSynthError, ParameterError
+from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
 from gesture_synth.robot.retarget import Retargeter
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.audio.tts import make_engine, Speech
@@ -98,9 +99,9 @@ class SpeechGestures(Node):
         d('lead_s', 0.2, describe('An utterance that can start at once starts this long after '
                                   'it is planned [s]; read-only.', lo=0.02, hi=5.0,
                                   read_only=True))
-        d('rest', [0.0], describe('Rest pose [rad], one per retargeted joint; [0.0] = all '
-                                  'zero (as player_node); read-only.', read_only=True,
-                                  kind=ParameterType.PARAMETER_DOUBLE_ARRAY))
+        d('rest_pose', '', describe("The arms' rest pose file, shared with player_node and "
+                                    "dynamixel_arms ('' = config/rest_pose.yaml); read-only.",
+                                    read_only=True))
         d('frame_id', '', describe('header.frame_id of audio and gesture_trajectory.'))
         get = self.get_parameter
         urdf = get('urdf').value or share_path('urdf/avatar.urdf')
@@ -108,11 +109,8 @@ class SpeechGestures(Node):
         self.planner = UtterancePlanner(Synthesizer.load(get('model').value or None),
                                         Retargeter.from_yaml(config, urdf))
         names = self.planner.joint_names
-        rest = list(get('rest').value)
-        if rest not in ([], [0.0]) and len(rest) != len(names):
-            raise ParameterError(f'rest has {len(rest)} values; the retargeting has '
-                                 f'{len(names)} joints {names}.')
-        self.queue = UtteranceQueue(names, None if rest in ([], [0.0]) else rest,
+        self.queue = UtteranceQueue(names, rest_vector(names, load_rest_pose(
+                                        get('rest_pose').value)),
                                     blend_s=get('blend_s').value, gap_s=get('gap_s').value,
                                     lead_s=get('lead_s').value,
                                     velocity=self.planner.velocity_limits())

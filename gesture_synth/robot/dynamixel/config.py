@@ -17,7 +17,9 @@
 The file is a ROS 2 parameter file (``dynamixel_arms: ros__parameters: ...``) so that the
 lifecycle node and the ROS-free core read the same thing; :func:`config_from_params` takes
 the ``ros__parameters`` mapping (or the node's parameters, flattened or nested) and returns
-a frozen :class:`ArmConfig`. All angles are URDF joint angles in radians.
+a frozen :class:`ArmConfig`. All angles are URDF joint angles in radians. The joints' rest
+angles are not in it: they come from the one rest pose of the arms
+(:mod:`gesture_synth.robot.rest_pose`), which the player shares.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from typing import Mapping, Optional, Union
 import yaml
 
 from gesture_synth.robot.dynamixel import control_table as ct
+from gesture_synth.robot.rest_pose import load_rest_pose, REST_POSE_FILE
 from gesture_synth.errors import DynamixelError, ParameterError
 
 NODE_NAME = 'dynamixel_arms'
@@ -55,7 +58,7 @@ class JointConfig:
     gear_ratio: float = 1.0
     lower: float = -math.pi / 2
     upper: float = math.pi / 2
-    rest: float = 0.0
+    rest: float = 0.0                   # from the rest pose file, not the servo YAML
     max_velocity: float = 3.0
 
     @property
@@ -107,7 +110,7 @@ class ArmConfig:
 
 _SCALARS = {f.name: f for f in dataclasses.fields(ArmConfig) if f.name != 'joints'}
 _JOINT_KEYS = {'id': 'dxl_id', 'model': 'model', 'offset': 'offset', 'direction': 'direction',
-               'gear_ratio': 'gear_ratio', 'lower': 'lower', 'upper': 'upper', 'rest': 'rest',
+               'gear_ratio': 'gear_ratio', 'lower': 'lower', 'upper': 'upper',
                'max_velocity': 'max_velocity'}
 
 
@@ -123,7 +126,11 @@ def _unflatten(params: Mapping) -> dict:
     return out
 
 
-def _joint(name: str, raw: Mapping, default_vmax: float) -> JointConfig:
+def _joint(name: str, raw: Mapping, default_vmax: float, rest: float) -> JointConfig:
+    if 'rest' in raw:
+        raise ParameterError(f'joint {name!r}: `rest` is not set per servo; the arms have one '
+                             f'rest pose, {REST_POSE_FILE} (node parameter rest_pose), '
+                             'shared with the player: remove it here')
     unknown = set(raw) - set(_JOINT_KEYS)
     if unknown:
         raise ParameterError(f'joint {name!r} has unknown keys {sorted(unknown)}; '
@@ -132,6 +139,7 @@ def _joint(name: str, raw: Mapping, default_vmax: float) -> JointConfig:
         raise ParameterError(f'joint {name!r} needs an id and a model, got {dict(raw)}')
     kwargs = {_JOINT_KEYS[k]: v for k, v in raw.items()}
     kwargs.setdefault('max_velocity', default_vmax)
+    kwargs['rest'] = rest
     try:
         joint = JointConfig(name=name, dxl_id=int(kwargs.pop('dxl_id')),
                             model=str(kwargs.pop('model')),
@@ -156,9 +164,13 @@ def _check_joint(j: JointConfig) -> None:
     if not all(math.isfinite(v) for v in values) or j.gear_ratio <= 0 or j.max_velocity <= 0:
         raise ParameterError(f'joint {j.name!r}: gear_ratio and max_velocity must be positive '
                              f'and every value finite, got {j}')
-    if not j.lower < j.upper or not j.lower <= j.rest <= j.upper:
-        raise ParameterError(f'joint {j.name!r}: need lower < upper and rest within them, got '
-                             f'lower={j.lower}, upper={j.upper}, rest={j.rest}')
+    if not j.lower < j.upper:
+        raise ParameterError(f'joint {j.name!r}: need lower < upper, got lower={j.lower}, '
+                             f'upper={j.upper}')
+    if not j.lower <= j.rest <= j.upper:
+        raise ParameterError(f'joint {j.name!r}: its rest angle {j.rest} (the rest pose file) '
+                             f'is outside the servo limits [{j.lower}, {j.upper}]; move one '
+                             'of them')
     for q in (j.lower, j.upper):
         tick = info.center_tick + info.ticks_per_rad * (j.offset + j.direction * j.gear_ratio * q)
         if not 0 <= tick <= info.max_tick:
@@ -167,8 +179,11 @@ def _check_joint(j: JointConfig) -> None:
                 f'{info.name} range 0..{info.max_tick}; narrow the limits or change offset')
 
 
-def config_from_params(params: Mapping) -> ArmConfig:
+def config_from_params(params: Mapping, rest_pose: Optional[Mapping] = None) -> ArmConfig:
     """Return the :class:`ArmConfig` of a ``ros__parameters`` mapping (nested or dotted).
+
+    ``rest_pose`` is ``{joint: rad}`` (:func:`~gesture_synth.robot.rest_pose.load_rest_pose`;
+    None: the shipped one); a joint it does not name rests at 0.
 
     Raises
     ------
@@ -187,11 +202,13 @@ def config_from_params(params: Mapping) -> ArmConfig:
     if missing:
         raise ParameterError(f'joint_names lists {missing}, which `joints:` does not define')
     default_vmax = float(params.pop('max_velocity', 3.0))
+    rest_pose = load_rest_pose() if rest_pose is None else rest_pose
     unknown = set(params) - set(_SCALARS)
     if unknown:
         raise ParameterError(f'unknown Dynamixel config keys {sorted(unknown)}; '
                              f'known: {sorted(_SCALARS)}')
-    joints = tuple(_joint(n, joints_raw[n], default_vmax) for n in names)
+    joints = tuple(_joint(n, joints_raw[n], default_vmax, float(rest_pose.get(n, 0.0)))
+                   for n in names)
     ids = [j.dxl_id for j in joints]
     if len(set(ids)) != len(ids):
         raise ParameterError(f'duplicate servo IDs in {dict(zip(names, ids))}')
@@ -222,6 +239,7 @@ def _check_config(c: ArmConfig) -> None:
 
 
 def load_config(path: Union[str, pathlib.Path], node_name: Optional[str] = NODE_NAME,
+                rest_pose_file: Optional[Union[str, pathlib.Path]] = None,
                 **overrides) -> ArmConfig:
     """Read and validate the Dynamixel YAML file.
 
@@ -232,6 +250,9 @@ def load_config(path: Union[str, pathlib.Path], node_name: Optional[str] = NODE_
         with the parameters at top level also works).
     node_name : str
         The top-level key, ``dynamixel_arms`` by default.
+    rest_pose_file : str or Path, optional
+        The arms' rest pose; default the file's own ``rest_pose`` parameter, else the
+        shipped :data:`~gesture_synth.robot.rest_pose.REST_POSE_FILE`.
     **overrides
         Top-level fields to replace, e.g. ``port='/dev/pts/3'``.
     """
@@ -246,5 +267,7 @@ def load_config(path: Union[str, pathlib.Path], node_name: Optional[str] = NODE_
         data = data['ros__parameters']
     if not isinstance(data, Mapping):
         raise ParameterError(f'{path} has no `{node_name}: ros__parameters:` mapping')
-    config = config_from_params(data)
+    data = dict(data)
+    rest_pose_file = rest_pose_file or data.pop('rest_pose', None)
+    config = config_from_params(data, load_rest_pose(rest_pose_file))
     return config.replace(**overrides) if overrides else config
