@@ -24,19 +24,21 @@
   <exec_depend>robot_state_publisher</exec_depend>
   <exec_depend>rviz2</exec_depend>
   <exec_depend>audio_capture</exec_depend>
-  <!-- Python packages of setup.py install_requires (and the mic extra of mic_source);
-       the -pip keys without a rosdep python.yaml entry are in rosdep/gesture_synth.yaml -->
+  <!-- Python packages of setup.py install_requires (and the extras: mic for mic_source,
+       bag for export-bag); the -pip keys without a rosdep python.yaml entry are in
+       rosdep/gesture_synth.yaml -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-sklearn</exec_depend>
   <exec_depend>python3-hmmlearn-pip</exec_depend>
   <exec_depend>python3-numba-pip</exec_depend>
-  <exec_depend>python3-soundfile-pip</exec_depend>
+  <exec_depend>python3-soundfile</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-sounddevice-pip</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
   <!-- the say action's text-to-speech -->
   <exec_depend>espeak-ng</exec_depend>
 

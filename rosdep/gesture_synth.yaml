@@ -1,6 +1,7 @@
 # rosdep keys for the Python packages that gesture_synth imports and that rosdep's own
 # rosdistro/rosdep/python.yaml does not resolve on Ubuntu noble (Jazzy): hmmlearn and
-# soundfile have no key there, python3-numba resolves only on bionic and focal.
+# rosbags (export-bag) have no key there, python3-numba resolves only on bionic and focal.
+# (soundfile has one: python3-soundfile, the Debian/Ubuntu package, ros/rosdistro#45168.)
 # Add this file to rosdep's sources once (README, "ROS 2"):
 #   echo "yaml file://$PWD/src/gesture_synth/rosdep/gesture_synth.yaml" |
 #     sudo tee /etc/ros/rosdep/sources.list.d/50-gesture-synth.list && rosdep update
@@ -18,13 +19,13 @@ python3-numba-pip:
   ubuntu:
     pip:
       packages: [numba]
-python3-soundfile-pip:
+python3-rosbags-pip:
   debian:
     pip:
-      packages: [soundfile]
+      packages: [rosbags]
   ubuntu:
     pip:
-      packages: [soundfile]
+      packages: [rosbags]
 espeak-ng:
   debian: [espeak-ng]
   ubuntu: [espeak-ng]

@@ -35,7 +35,7 @@ PYTHON = {
     'sklearn': ('scikit-learn', 'python3-sklearn'),
     'hmmlearn': ('hmmlearn', 'python3-hmmlearn-pip'),
     'numba': ('numba', 'python3-numba-pip'),
-    'soundfile': ('soundfile', 'python3-soundfile-pip'),
+    'soundfile': ('soundfile', 'python3-soundfile'),
     'yaml': ('PyYAML', 'python3-yaml'),
     'tqdm': ('tqdm', 'python3-tqdm'),
     'matplotlib': ('matplotlib', 'python3-matplotlib'),
@@ -43,7 +43,7 @@ PYTHON = {
     'sounddevice': ('sounddevice', 'python3-sounddevice-pip'),
     'dynamixel_sdk': ('dynamixel-sdk', 'dynamixel_sdk'),
     'imageio_ffmpeg': ('imageio-ffmpeg', None),
-    'rosbags': ('rosbags', None),
+    'rosbags': ('rosbags', 'python3-rosbags-pip'),
     'yourdfpy': ('yourdfpy', None),
     'parselmouth': ('praat-parselmouth', None),
     'librosa': ('librosa', None),
@@ -56,7 +56,7 @@ PYTHON = {
 ROS_TEST_ONLY = {'action_msgs', 'ament_flake8', 'ament_pep257', 'ament_package',
                  'lifecycle_msgs'}
 #: Keys of rosdep/gesture_synth.yaml: the ones rosdep's python.yaml lacks on noble.
-LOCAL_KEYS = {'python3-hmmlearn-pip', 'python3-numba-pip', 'python3-soundfile-pip',
+LOCAL_KEYS = {'python3-hmmlearn-pip', 'python3-numba-pip', 'python3-rosbags-pip',
               'espeak-ng'}
 
 
@@ -118,13 +118,13 @@ def test_package_xml_names_every_runtime_dependency_by_its_rosdep_key():
     deps = _exec_depends()
     used = _imports(['gesture_synth'])
     by_dist = {d: key for d, key in PYTHON.values()}
-    for dist in runtime | extras['dynamixel'] | extras['mic']:
+    for dist in runtime | extras['dynamixel'] | extras['mic'] | extras['bag']:
         assert by_dist[dist] in deps, f'{dist}: package.xml lacks {by_dist[dist]}'
     ros = {n for n in used if n not in PYTHON}
     assert ros <= deps, f'ROS packages imported but not exec_depend: {ros - deps}'
     launch = {'launch', 'launch_ros', 'robot_state_publisher', 'rviz2', 'audio_capture'}
     python_keys = {key for key in deps if key.startswith('python3-')}
-    assert python_keys <= {by_dist[d] for d in runtime | extras['mic']}
+    assert python_keys <= {by_dist[d] for d in runtime | extras['mic'] | extras['bag']}
     assert deps - python_keys <= ros | launch | {'dynamixel_sdk', 'espeak-ng'}
 
 
@@ -137,3 +137,15 @@ def test_local_rosdep_file_defines_the_keys_rosdep_lacks():
             for distro in ('debian', 'ubuntu'):
                 assert rule[distro]['pip']['packages'] == [dist], key
     assert LOCAL_KEYS <= _exec_depends()
+
+
+def test_export_bag_without_rosbags_says_which_extra_in_one_line(monkeypatch, tmp_path, capsys):
+    """The bag extra is optional: without it, export-bag names it before doing any work."""
+    from gesture_synth.cli import main
+    monkeypatch.setitem(sys.modules, 'rosbags', None)        # as if not installed
+    out = tmp_path / 'bag'
+    assert main(['export-bag', str(REPO / 'examples' / 'hello.wav'), '-o', str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert '\n' not in err and not out.exists()
+    assert "needs the rosbags package, which is not installed: pip install " \
+        "'gesture_synth[bag]' (the `bag` extra)" in err

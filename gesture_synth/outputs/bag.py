@@ -39,7 +39,7 @@ from scipy.spatial.transform import Rotation
 
 from gesture_synth.audio import io as audio_io
 from gesture_synth.audio.io import float_to_pcm16
-from gesture_synth.errors import ParameterError
+from gesture_synth.errors import OutputError, ParameterError
 from gesture_synth.robot.kinematics import forward_kinematics, load_urdf
 from gesture_synth.outputs.video import joint_matrix
 from gesture_synth.motion.trajectory import Trajectory
@@ -70,8 +70,27 @@ WINDOW_SAMPLES = 500
 SAMPLE_FORMAT = 'S16LE'
 
 
+#: How to get rosbags, the one package the bag needs beyond the runtime dependencies.
+ROSBAGS_HINT = ("pip install 'gesture_synth[bag]' (the `bag` extra), or rosdep key "
+                'python3-rosbags-pip')
+
+
+def require_rosbags() -> None:
+    """Raise OutputError in one line, naming the ``bag`` extra, if rosbags is missing.
+
+    Called before any work, so that a missing optional package does not surface as a
+    traceback after the synthesis.
+    """
+    try:
+        import rosbags  # noqa: F401
+    except ImportError:
+        raise OutputError(f'writing a bag needs the rosbags package, which is not installed: '
+                          f'{ROSBAGS_HINT}') from None
+
+
 def typestore():
     """Return the ROS 2 Jazzy typestore with the audio_common_msgs types registered."""
+    require_rosbags()
     from rosbags.typesys import get_types_from_msg, get_typestore, Stores
     store = get_typestore(Stores.ROS2_JAZZY)
     types = {}
@@ -197,6 +216,7 @@ def export_bag(out_dir, trajectory: Trajectory, audio, *, urdf_path, rate_hz: fl
     pathlib.Path
         The bag folder.
     """
+    require_rosbags()
     from rosbags.rosbag2 import StoragePlugin, Writer
     out_dir, speech = _check(out_dir, trajectory, audio, rate_hz, chunk_s, n_samples)
     sr = speech.sr
@@ -289,6 +309,7 @@ def export_performance(folder, audio, *, model=None, urdf=None, retarget=None,
     from gesture_synth.outputs.video import baseline_motion, windowed_clearance
     from gesture_synth.robot.retarget import avatar_retargeter
     from gesture_synth.synthesis.synthesizer import Synthesizer
+    require_rosbags()                               # before the synthesis, not after it
     retargeter, urdf = avatar_retargeter(urdf, retarget)
     retargeter = windowed_clearance(retargeter)      # bounded forward kinematics
     synth = Synthesizer.load(model)
