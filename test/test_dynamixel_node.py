@@ -30,6 +30,8 @@ pytestmark = pytest.mark.ros
 REPO = pathlib.Path(__file__).resolve().parents[1]
 YAML = REPO / 'config' / 'dynamixel.yaml'
 URDF = REPO / 'urdf' / 'avatar.urdf'
+#: Liveness bound of a wait [s]: a hang, not a timing window (a loaded host is slow).
+LIVENESS_S = 60.0
 
 
 def _torques(emu, config):
@@ -49,9 +51,9 @@ def _node(ctx, device, **more):
 def _lifecycle_state(spin, client) -> str:
     """Ask the node's lifecycle get_state service (as ``ros2 lifecycle get`` does)."""
     from lifecycle_msgs.srv import GetState
-    assert client.wait_for_service(timeout_sec=10.0)
+    assert client.wait_for_service(timeout_sec=LIVENESS_S)
     future = client.call_async(GetState.Request())
-    assert spin.wait_for(future.done)
+    assert spin.wait_for(future.done, LIVENESS_S)
     return future.result().current_state.label
 
 
@@ -189,17 +191,17 @@ def test_urdf_joints_without_a_servo_are_named_once_then_ignored():
         with Spinner(ctx, node, probe) as spin:
             assert node.trigger_configure() == R.SUCCESS
             assert node.trigger_activate() == R.SUCCESS
-            assert spin.wait_for(lambda: cmd_pub.get_subscription_count() > 0)
+            assert spin.wait_for(lambda: cmd_pub.get_subscription_count() > 0, LIVENESS_S)
 
             def followed():
                 cmd_pub.publish(msg)
                 return node.supervisor.filter.goal['left_elbow'] == 0.2
 
-            assert spin.wait_for(followed, poll_s=0.02)
+            assert spin.wait_for(followed, LIVENESS_S, poll_s=0.02)
             for _ in range(100):
                 cmd_pub.publish(msg)
             cmd_pub.publish(JointState(name=['tail'], position=[0.0]))
-            assert spin.wait_for(lambda: any("'tail'" in m.msg for m in logs))
+            assert spin.wait_for(lambda: any("'tail'" in m.msg for m in logs), LIVENESS_S)
             assert node.trigger_deactivate() == R.SUCCESS
     # (the latched /rosout of an earlier test's node may come too: the stamps tell)
     texts = [m.msg for m in logs if m.name == 'dynamixel_arms'
@@ -218,7 +220,7 @@ def test_autostart_configures_and_activates_through_the_lifecycle():
         probe = rclpy.create_node('dxl_autostart', context=ctx)
         client = probe.create_client(GetState, '/dynamixel_arms/get_state')
         with Spinner(ctx, node, probe) as spin:
-            assert spin.wait_for(lambda: all(_torques(emu, config)))
+            assert spin.wait_for(lambda: all(_torques(emu, config)), LIVENESS_S)
             assert _lifecycle_state(spin, client) == 'active'
             node.release()                                  # what Ctrl-C does
         assert not any(_torques(emu, config))
@@ -239,7 +241,7 @@ def test_autostart_without_a_bus_stays_unconfigured_and_says_how_to_go_on():
         client = probe.create_client(GetState, '/dynamixel_arms/get_state')
         node = _node(ctx, '/nonexistent/tty', autostart=True)
         with Spinner(ctx, node, probe) as spin:
-            assert spin.wait_for(lambda: any('autostart' in m.msg for m in logs))
+            assert spin.wait_for(lambda: any('autostart' in m.msg for m in logs), LIVENESS_S)
             assert _lifecycle_state(spin, client) == 'unconfigured'
     (line,) = [m.msg for m in logs if 'autostart' in m.msg
                and m.stamp.sec + m.stamp.nanosec * 1e-9 >= t0]
@@ -270,7 +272,7 @@ def test_idle_arms_hold_the_pose_they_stop_at():
                 emu.read_field(i, 'goal_position') == tick for i, tick in held.items())
 
         with Spinner(ctx, player, arms) as spin:
-            assert spin.wait_for(holding_the_idle_pose, 20.0)
+            assert spin.wait_for(holding_the_idle_pose, LIVENESS_S)
             n_held = {i: len(emu.servos[i].goal_log) for i in held}
             arms.release()                                  # what Ctrl-C does
     assert not any(_torques(emu, config))                  # stopped: at rest, relaxed

@@ -117,6 +117,14 @@ def _record_endpoints(monkeypatch) -> dict:
     return seen
 
 
+def _on_graph(node, topic: str, kind: str) -> list:
+    """Return [(reliability, durability)] of the node's endpoints of a topic on the graph."""
+    info = (node.get_publishers_info_by_topic if kind == 'pub' else
+            node.get_subscriptions_info_by_topic)(node.resolve_topic_name(topic))
+    return [(RELIABILITY[i.qos_profile.reliability], DURABILITY[i.qos_profile.durability])
+            for i in info if i.node_name == node.get_name()]
+
+
 def _node_class(name: str):
     import importlib
     from rclpy.node import Node
@@ -163,15 +171,8 @@ def test_the_readme_qos_table_is_the_qos_of_the_node(name, monkeypatch):
                 assert used == documented[name]
                 # what `ros2 topic info -v` shows (discovery: no depth) agrees
                 for (topic, kind), (reliability, durability, _) in used.items():
-                    def on_graph():
-                        info = (node.get_publishers_info_by_topic if kind == 'pub' else
-                                node.get_subscriptions_info_by_topic)(node.resolve_topic_name(
-                                    topic))
-                        return [(RELIABILITY[i.qos_profile.reliability],
-                                 DURABILITY[i.qos_profile.durability]) for i in info
-                                if i.node_name == node.get_name()]
-                    assert spin.wait_for(lambda: on_graph() == [(reliability, durability)]), \
-                        (topic, kind, on_graph())
+                    assert spin.wait_for(lambda: _on_graph(node, topic, kind) == [
+                        (reliability, durability)], 60.0), (topic, kind)
     finally:
         if emu:
             emu.__exit__(None, None, None)

@@ -56,8 +56,8 @@ from gesture_synth.errors import GestureSynthError
 from gesture_synth.resources import share_path
 from gesture_synth.nodes.ros_bridge import (bridge_logging, describe, flush_and_exit,
                                             init_with_python_signals, JOINT_STATE_QOS,
-                                            spin_until_stopped, to_time_msg, TRAJECTORY_QOS,
-                                            unbridge_logging)
+                                            spin_until_stopped, STOP_REQUESTED, to_time_msg,
+                                            TRAJECTORY_QOS, unbridge_logging)
 
 NODE_NAME = 'dynamixel_arms'
 JOINT_KEYS = ('id', 'model', 'offset', 'direction', 'gear_ratio', 'lower', 'upper',
@@ -124,13 +124,16 @@ class DynamixelArmNode(LifecycleNode):
         """Configure, then activate, once the node spins (lifecycle services up).
 
         A transition that fails leaves the node where the lifecycle puts it (unconfigured,
-        or inactive); one line says which and how to go on by hand.
+        or inactive); one line says which and how to go on by hand. A stop asked for while
+        configuring (Ctrl-C) leaves the torque off.
         """
         self.destroy_timer(self._autostart_timer)
         self._autostart_timer = None
         ok = TransitionCallbackReturn.SUCCESS
         for name, trigger in (('configure', self.trigger_configure),
                               ('activate', self.trigger_activate)):
+            if STOP_REQUESTED.is_set():
+                return
             if trigger() != ok:
                 self.get_logger().error(
                     f'autostart: {name} failed (above); fix it (port:=, baud:=, the servos) '
