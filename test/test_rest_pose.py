@@ -40,6 +40,9 @@ def test_rest_vector_orders_fills_and_refuses_unknown_names():
     np.testing.assert_array_equal(rest_vector(['b', 'a'], {'a': 0.3}), [0.0, 0.3])
     with pytest.raises(ParameterError, match=r"names \['elbw'\], which are not joints here"):
         rest_vector(['elbow'], {'elbw': 0.3})
+    with pytest.raises(ParameterError, match=r'puts elbow at 3 rad, outside its limits '
+                                             r'\[0, 2.5\]; move it inside'):
+        rest_vector(['elbow'], {'elbow': 3.0}, [(0.0, 2.5)])
 
 
 @pytest.mark.parametrize('text, match', [

@@ -72,7 +72,8 @@ class PlayerNode(Node):
         model = load_urdf(urdf)
         moving = [j for j in model.joints if j.type != 'fixed' and j.type != 'prismatic']
         names = [j.name for j in moving]
-        rest = rest_vector(names, load_rest_pose(self.get_parameter('rest_pose').value))
+        rest = rest_vector(names, load_rest_pose(self.get_parameter('rest_pose').value),
+                           [(j.lower, j.upper) for j in moving])
         self.player = TrajectoryPlayer(names, rest, [j.lower for j in moving],
                                        [j.upper for j in moving],
                                        blend_s=self.get_parameter('blend_s').value,

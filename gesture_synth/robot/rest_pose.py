@@ -62,15 +62,22 @@ def load_rest_pose(path: Optional[Union[str, pathlib.Path]] = None) -> dict:
     return out
 
 
-def rest_vector(joint_names: Sequence[str], pose: Mapping[str, float]) -> np.ndarray:
+def rest_vector(joint_names: Sequence[str], pose: Mapping[str, float],
+                limits: Optional[Sequence[tuple]] = None) -> np.ndarray:
     """Return the rest angles of ``joint_names`` in order [shape=(n_joints,), rad].
 
     For the consumers that know every joint of the URDF (the player, the say node): a pose
     entry for a joint they lack is a typo or another robot's file, and raises
-    ParameterError naming it.
+    ParameterError naming it; so does a rest angle outside ``limits`` (one ``(lower,
+    upper)`` [rad] per joint), which the arms could not hold.
     """
     unknown = sorted(set(pose) - set(joint_names))
     if unknown:
         raise ParameterError(f'the rest pose names {unknown}, which are not joints here '
                              f'({list(joint_names)}); fix the names in its file')
-    return np.array([pose.get(name, 0.0) for name in joint_names], dtype=float)
+    rest = np.array([pose.get(name, 0.0) for name in joint_names], dtype=float)
+    for name, q, (lo, hi) in zip(joint_names, rest, limits or ()):
+        if not lo <= q <= hi:
+            raise ParameterError(f'the rest pose puts {name} at {q:g} rad, outside its '
+                                 f'limits [{lo:g}, {hi:g}]; move it inside')
+    return rest
