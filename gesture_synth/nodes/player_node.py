@@ -20,10 +20,9 @@ checked by :func:`~gesture_synth.nodes.ros_bridge.msg_to_trajectory` before it i
 and publishes ``sensor_msgs/JointState`` on ``joint_states`` at ``publish_rate_hz``: the
 queued motion sampled at the wall clock, the rest pose when idle (the arms' one rest pose,
 ``rest_pose``, which dynamixel_arms shares: :mod:`gesture_synth.robot.rest_pose`), blended
-over ``blend_s``
-clamped to the URDF limits, and every published step within the URDF velocity limit times
-one tick (:class:`gesture_synth.robot.playback.TrajectoryPlayer` does all of that). Stamps follow
-the schedule t0 + k / rate and strictly increase.
+over ``blend_s`` clamped to the URDF limits, and every published step within the URDF
+velocity limit times one tick (:class:`gesture_synth.robot.playback.TrajectoryPlayer` does
+all of that). Stamps follow the schedule t0 + k / rate and strictly increase.
 """
 
 import sys
