@@ -15,6 +15,7 @@
 """dynamixel_arms with the real rclpy over the emulator: the lifecycle, step by step."""
 
 import pathlib
+import time
 
 import pytest
 from rclpy.parameter import Parameter
@@ -29,19 +30,31 @@ pytestmark = pytest.mark.ros
 REPO = pathlib.Path(__file__).resolve().parents[1]
 YAML = REPO / 'config' / 'dynamixel.yaml'
 URDF = REPO / 'urdf' / 'avatar.urdf'
+#: Liveness bound of a wait [s]: a hang, not a timing window (a loaded host is slow).
+LIVENESS_S = 60.0
 
 
 def _torques(emu, config):
     return [emu.torque(j.dxl_id) for j in config.joints]
 
 
-def _node(ctx, device):
+def _node(ctx, device, **more):
     from gesture_synth.nodes.dynamixel_node import DynamixelArmNode
     overrides = [Parameter('port', value=device), Parameter('latency_timer_ms', value=100.0),
                  Parameter('rest_velocity', value=4.0), Parameter('watchdog_s', value=30.0),
                  Parameter('diagnostics_period_s', value=0.1),
                  Parameter('urdf', value=str(URDF))]
+    overrides += [Parameter(k, value=v) for k, v in more.items()]
     return DynamixelArmNode(context=ctx, parameter_overrides=overrides)
+
+
+def _lifecycle_state(spin, client) -> str:
+    """Ask the node's lifecycle get_state service (as ``ros2 lifecycle get`` does)."""
+    from lifecycle_msgs.srv import GetState
+    assert client.wait_for_service(timeout_sec=LIVENESS_S)
+    future = client.call_async(GetState.Request())
+    assert spin.wait_for(future.done, LIVENESS_S)
+    return future.result().current_state.label
 
 
 def test_lifecycle_configure_activate_command_deactivate_cleanup():
@@ -151,3 +164,118 @@ def test_a_flood_from_two_publishers_and_junk_stay_within_the_step():
         assert len(log) > 10
         steps = np.abs(np.diff(log)) / j.info.ticks_per_rad
         assert steps.max() <= j.max_velocity * config.command_period_s + 1.5 / 651
+
+
+def test_urdf_joints_without_a_servo_are_named_once_then_ignored():
+    """The player publishes all 10 URDF joints at every tick; the servos drive 8 of them."""
+    import rclpy
+    from rcl_interfaces.msg import Log
+    from rclpy.lifecycle import TransitionCallbackReturn as R
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS
+    from gesture_synth.robot.kinematics import joint_limits
+    config = load_config(YAML)
+    urdf_names = sorted(joint_limits(str(URDF)))
+    undriven = sorted(set(urdf_names) - set(config.names))
+    assert undriven == ['left_forearm_roll', 'right_forearm_roll']
+    t0 = time.time()
+    with Emulator(servos_from_config(config), time_scale=20.0) as emu, ros_context() as ctx:
+        node = _node(ctx, emu.device)
+        probe = rclpy.create_node('dxl_undriven', context=ctx)
+        logs = []
+        probe.create_subscription(Log, '/rosout', logs.append, QoSProfile(
+            depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        cmd_pub = probe.create_publisher(JointState, 'joint_states', JOINT_STATE_QOS)
+        msg = JointState(name=urdf_names, position=[0.2] * len(urdf_names))
+        with Spinner(ctx, node, probe) as spin:
+            assert node.trigger_configure() == R.SUCCESS
+            assert node.trigger_activate() == R.SUCCESS
+            assert spin.wait_for(lambda: cmd_pub.get_subscription_count() > 0, LIVENESS_S)
+
+            def followed():
+                cmd_pub.publish(msg)
+                return node.supervisor.filter.goal['left_elbow'] == 0.2
+
+            assert spin.wait_for(followed, LIVENESS_S, poll_s=0.02)
+            for _ in range(100):
+                cmd_pub.publish(msg)
+            cmd_pub.publish(JointState(name=['tail'], position=[0.0]))
+            assert spin.wait_for(lambda: any("'tail'" in m.msg for m in logs), LIVENESS_S)
+            assert node.trigger_deactivate() == R.SUCCESS
+    # (the latched /rosout of an earlier test's node may come too: the stamps tell)
+    texts = [m.msg for m in logs if m.name == 'dynamixel_arms'
+             and m.stamp.sec + m.stamp.nanosec * 1e-9 >= t0]
+    naming = [t for t in texts if 'forearm_roll' in t]
+    assert len(naming) == 1 and all(n in naming[0] for n in undriven), texts
+    assert len([t for t in texts if "'tail'" in t]) == 1
+
+
+def test_autostart_configures_and_activates_through_the_lifecycle():
+    import rclpy
+    from lifecycle_msgs.srv import GetState
+    config = load_config(YAML)
+    with Emulator(servos_from_config(config), time_scale=20.0) as emu, ros_context() as ctx:
+        node = _node(ctx, emu.device, autostart=True)
+        probe = rclpy.create_node('dxl_autostart', context=ctx)
+        client = probe.create_client(GetState, '/dynamixel_arms/get_state')
+        with Spinner(ctx, node, probe) as spin:
+            assert spin.wait_for(lambda: all(_torques(emu, config)), LIVENESS_S)
+            assert _lifecycle_state(spin, client) == 'active'
+            node.release()                                  # what Ctrl-C does
+        assert not any(_torques(emu, config))
+
+
+def test_autostart_without_a_bus_stays_unconfigured_and_says_how_to_go_on():
+    import rclpy
+    from lifecycle_msgs.srv import GetState
+    from rcl_interfaces.msg import Log
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    t0 = time.time()
+    with ros_context() as ctx:
+        probe = rclpy.create_node('dxl_autostart_fail', context=ctx)
+        logs = []
+        probe.create_subscription(Log, '/rosout', logs.append, QoSProfile(
+            depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        client = probe.create_client(GetState, '/dynamixel_arms/get_state')
+        node = _node(ctx, '/nonexistent/tty', autostart=True)
+        with Spinner(ctx, node, probe) as spin:
+            assert spin.wait_for(lambda: any('autostart' in m.msg for m in logs), LIVENESS_S)
+            assert _lifecycle_state(spin, client) == 'unconfigured'
+    (line,) = [m.msg for m in logs if 'autostart' in m.msg
+               and m.stamp.sec + m.stamp.nanosec * 1e-9 >= t0]
+    assert 'configure failed' in line and 'ros2 lifecycle set /dynamixel_arms configure' in line
+    assert '\n' not in line
+
+
+def test_idle_arms_hold_the_pose_they_stop_at():
+    """player_node idles at the pose dynamixel_arms moves to when stopped: nothing moves.
+
+    With two rest poses (the player at zeros, the servos at roll 0.1, elbow 0.3) the servos
+    held the player's idle pose, then moved to their own at Ctrl-C.
+    """
+    from gesture_synth.nodes.player_node import PlayerNode
+    from gesture_synth.robot.rest_pose import load_rest_pose
+    config = load_config(YAML)
+    rest = load_rest_pose()
+    assert any(rest[n] != 0.0 for n in config.names)       # a drift to zeros would show
+    with Emulator(servos_from_config(config), time_scale=20.0) as emu, ros_context() as ctx:
+        player = PlayerNode(context=ctx)
+        arms = _node(ctx, emu.device, autostart=True)
+
+        held = {j.dxl_id: rad_to_tick(j, rest[j.name]) for j in config.joints}
+
+        def holding_the_idle_pose():            # (a sync write has no reply: read it back)
+            sup = arms.supervisor
+            return sup is not None and sup.mode == 'following' and all(
+                emu.read_field(i, 'goal_position') == tick for i, tick in held.items())
+
+        with Spinner(ctx, player, arms) as spin:
+            assert spin.wait_for(holding_the_idle_pose, LIVENESS_S)
+            n_held = {i: len(emu.servos[i].goal_log) for i in held}
+            arms.release()                                  # what Ctrl-C does
+    assert not any(_torques(emu, config))                  # stopped: at rest, relaxed
+    for j in config.joints:
+        after = emu.servos[j.dxl_id].goal_log[n_held[j.dxl_id]:]
+        assert set(after) <= {held[j.dxl_id]}, (j.name, after[:5])

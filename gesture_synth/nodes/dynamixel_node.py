@@ -20,14 +20,20 @@ switches the torque off (or holds: ``on_shutdown``); *cleanup* closes the port.
 
 Subscribes ``joint_states`` (``sensor_msgs/JointState``: the commanded positions, URDF joint
 names; however fast they come, the goals move at most ``max_velocity * command_period_s`` a
-control period) and, while active, publishes the measured ``dynamixel/joint_states`` every
-``command_period_s`` and ``diagnostics`` (``diagnostic_msgs/DiagnosticArray``, one status
-per joint) every ``diagnostics_period_s``. Everything that decides (limits, rate limits,
+control period; the URDF's joints that no servo drives are named once at *configure*, any
+other unknown name once when it first comes, and then ignored) and, while active,
+publishes the measured ``dynamixel/joint_states`` every ``command_period_s`` and
+``diagnostics`` (``diagnostic_msgs/DiagnosticArray``, one status per joint) every
+``diagnostics_period_s``. Everything that decides (limits, rate limits,
 watchdog, slow moves) is in :mod:`gesture_synth.robot.dynamixel.safety`.
 
 Parameters: those of ``config/dynamixel.yaml`` (its values are the defaults; a ROS parameter
-file of the same form overrides them), plus ``config_file``, ``urdf`` and
-``diagnostics_period_s``. They are read at *configure*.
+file of the same form overrides them), plus ``config_file``, ``urdf``, ``rest_pose`` (the
+arms' one rest pose, :mod:`gesture_synth.robot.rest_pose`) and ``diagnostics_period_s``.
+They are read at *configure*. ``autostart`` (read-only, default false) configures and
+activates the node as soon as it spins, as a lifecycle manager would (the launch files set
+it: launch_ros's own ``LifecycleNode(autostart=True)`` came with Jazzy's 0.26.7,
+ros2/launch_ros#430 and #449, and Humble has none).
 """
 
 import signal
@@ -45,15 +51,16 @@ from sensor_msgs.msg import JointState
 from gesture_synth.robot.dynamixel.config import ArmConfig, config_from_params, load_config
 from gesture_synth.robot.dynamixel.driver import DynamixelArm
 from gesture_synth.robot.dynamixel.safety import ArmSupervisor
+from gesture_synth.robot.rest_pose import load_rest_pose
 from gesture_synth.errors import GestureSynthError
 from gesture_synth.resources import share_path
 from gesture_synth.nodes.ros_bridge import (bridge_logging, describe, flush_and_exit,
                                             init_with_python_signals, JOINT_STATE_QOS,
-                                            spin_until_stopped, to_time_msg, TRAJECTORY_QOS,
-                                            unbridge_logging)
+                                            spin_until_stopped, STOP_REQUESTED, to_time_msg,
+                                            TRAJECTORY_QOS, unbridge_logging)
 
 NODE_NAME = 'dynamixel_arms'
-JOINT_KEYS = ('id', 'model', 'offset', 'direction', 'gear_ratio', 'lower', 'upper', 'rest',
+JOINT_KEYS = ('id', 'model', 'offset', 'direction', 'gear_ratio', 'lower', 'upper',
               'max_velocity')
 
 # name: (description, range or None, read-only at run time)
@@ -93,15 +100,46 @@ class DynamixelArmNode(LifecycleNode):
         self.declare_parameter('urdf', '', describe(
             "URDF whose joint limits are intersected with the YAML's ('' = YAML only).",
             read_only=True))
+        self.declare_parameter('rest_pose', '', describe(
+            "The arms' rest pose file, shared with player_node ('' = config/rest_pose.yaml).",
+            read_only=True))
         self.declare_parameter('diagnostics_period_s', 1.0, describe(
             'Period of the diagnostics [s].', lo=0.05, hi=60.0))
+        self.declare_parameter('autostart', False, describe(
+            'Configure and activate at start, without a lifecycle manager (the launch files '
+            'set it).', read_only=True))
         base = load_config(self.get_parameter('config_file').value
-                           or share_path('config/dynamixel.yaml'))
+                           or share_path('config/dynamixel.yaml'),
+                           rest_pose_file=self.get_parameter('rest_pose').value)
         self._declare_config(base)
         self.arm = None
         self.supervisor = None
         self._pub_state = self._pub_diag = self._sub = self._timer = None
         self._last_diag = 0.0
+        self._autostart_timer = None
+        if self.get_parameter('autostart').value:
+            self._autostart_timer = self.create_timer(0.0, self._autostart)
+
+    def _autostart(self) -> None:
+        """Configure, then activate, once the node spins (lifecycle services up).
+
+        A transition that fails leaves the node where the lifecycle puts it (unconfigured,
+        or inactive); one line says which and how to go on by hand. A stop asked for while
+        configuring (Ctrl-C) leaves the torque off.
+        """
+        self.destroy_timer(self._autostart_timer)
+        self._autostart_timer = None
+        ok = TransitionCallbackReturn.SUCCESS
+        for name, trigger in (('configure', self.trigger_configure),
+                              ('activate', self.trigger_activate)):
+            if STOP_REQUESTED.is_set():
+                return
+            if trigger() != ok:
+                self.get_logger().error(
+                    f'autostart: {name} failed (above); fix it (port:=, baud:=, the servos) '
+                    f'and run `ros2 lifecycle set {self.get_fully_qualified_name()} {name}`')
+                return
+        self.get_logger().info('autostart: active, following joint_states')
 
     # -- parameters ------------------------------------------------------------------------
     def _declare_config(self, base: ArmConfig) -> None:
@@ -119,11 +157,11 @@ class DynamixelArmNode(LifecycleNode):
             try:
                 j = base.joint(name)
                 defaults = dict(zip(JOINT_KEYS, (j.dxl_id, j.model, j.offset, j.direction,
-                                                 j.gear_ratio, j.lower, j.upper, j.rest,
+                                                 j.gear_ratio, j.lower, j.upper,
                                                  j.max_velocity)))
             except GestureSynthError:
                 defaults = {'id': -1, 'model': '', 'offset': 0.0, 'direction': 1,
-                            'gear_ratio': 1.0, 'lower': -1.0, 'upper': 1.0, 'rest': 0.0,
+                            'gear_ratio': 1.0, 'lower': -1.0, 'upper': 1.0,
                             'max_velocity': self.get_parameter('max_velocity').value}
             for key in JOINT_KEYS:
                 self.declare_parameter(f'joints.{name}.{key}', defaults[key], describe(
@@ -138,7 +176,7 @@ class DynamixelArmNode(LifecycleNode):
         for name in names:
             for key in JOINT_KEYS:
                 params[f'joints.{name}.{key}'] = self.get_parameter(f'joints.{name}.{key}').value
-        return config_from_params(params)
+        return config_from_params(params, load_rest_pose(self.get_parameter('rest_pose').value))
 
     def _urdf_limits(self):
         path = self.get_parameter('urdf').value
@@ -153,7 +191,10 @@ class DynamixelArmNode(LifecycleNode):
         try:
             config = self.arm_config()
             self.arm = DynamixelArm(config).open()
-            self.supervisor = ArmSupervisor(self.arm, config, urdf_limits=self._urdf_limits())
+            urdf = self._urdf_limits()
+            undriven = sorted(set(urdf or ()) - set(config.names))
+            self.supervisor = ArmSupervisor(self.arm, config, urdf_limits=urdf,
+                                            ignored=undriven)
         except (GestureSynthError, OSError) as exc:
             self.get_logger().error(f'configure failed: {exc}')
             if self.arm is not None:
@@ -163,6 +204,9 @@ class DynamixelArmNode(LifecycleNode):
         missing = sorted(self.arm.missing)
         self.get_logger().info(f'{len(self.arm.models)} servo(s) on {config.port}'
                                + (f'; missing: {missing}' if missing else ''))
+        if undriven:
+            self.get_logger().info(f'URDF joints that no servo drives (ignored in '
+                                   f'joint_states): {undriven}')
         self._pub_state = self.create_lifecycle_publisher(JointState, 'dynamixel/joint_states',
                                                           JOINT_STATE_QOS)
         self._pub_diag = self.create_lifecycle_publisher(DiagnosticArray, 'diagnostics',
@@ -294,7 +338,7 @@ class DynamixelArmNode(LifecycleNode):
 
 
 def main(args=None) -> None:
-    """Run the node; it starts unconfigured (drive it with lifecycle transitions).
+    """Run the node; it starts unconfigured (lifecycle transitions) unless ``autostart``.
 
     Ctrl-C or SIGTERM: the slow move to rest and the torque off of an active arm run to
     their end (bounded by ``shutdown_timeout_s``; further signals are ignored meanwhile, and
@@ -302,8 +346,10 @@ def main(args=None) -> None:
     """
     init_with_python_signals(args, deadline=False)       # the safe stop runs to its end
     node = DynamixelArmNode()
-    node.get_logger().info('dynamixel_arms: unconfigured; drive it with lifecycle '
-                           'transitions (configure, activate)')
+    if not node.get_parameter('autostart').value:
+        node.get_logger().info('dynamixel_arms: unconfigured; drive it with lifecycle '
+                               'transitions (configure, activate), or start it with '
+                               '-p autostart:=true')
     try:
         spin_until_stopped(node)
     except (KeyboardInterrupt, ExternalShutdownException):
