@@ -177,6 +177,22 @@ def test_unstamped_trajectory_plays_at_once():
             assert spin.wait_for(lambda: states and states[-1].position[i] == 1.0)
 
 
+def test_delay_s_plays_a_trajectory_that_long_after_its_stamp():
+    """The first moving tick comes at the stamp + delay_s, compared as stamps (one tick)."""
+    with ros_context() as ctx:
+        player, probe, states, pub = _graph(ctx, publish_rate_hz=50.0, blend_s=0.0,
+                                            delay_s=0.5)
+        with Spinner(ctx, player, probe) as spin:
+            assert spin.wait_for(lambda: len(states) >= 3 and pub.get_subscription_count())
+            start = _stamp(states[-1]) + 0.3
+            pub.publish(_trajectory(['left_elbow'], np.full((50, 1), 1.0), start))
+            i = player.player.joint_names.index('left_elbow')
+            assert spin.wait_for(lambda: states and states[-1].position[i] == 1.0, 10.0)
+    moved = [_stamp(m) for m in states if m.position[i] != 0.0]
+    assert start + 0.5 - 0.02 <= moved[0] <= start + 0.5 + 0.02
+    assert player.get_parameter('delay_s').value == 0.5
+
+
 def test_bad_parameters_are_refused_with_a_reason():
     with ros_context() as ctx:
         player, probe, _, _ = _graph(ctx)

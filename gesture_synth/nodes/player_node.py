@@ -21,7 +21,9 @@ and publishes ``sensor_msgs/JointState`` on ``joint_states`` at ``publish_rate_h
 queued motion sampled at the wall clock, the rest pose when idle, blended over ``blend_s``
 clamped to the URDF limits, and every published step within the URDF velocity limit times
 one tick (:class:`gesture_synth.robot.playback.TrajectoryPlayer` does all of that). Stamps follow
-the schedule t0 + k / rate and strictly increase.
+the schedule t0 + k / rate and strictly increase. ``delay_s`` plays every trajectory that
+much after its stamp: set it to audio_player's ``playout_delay_s``, so that the arms move
+with the sound as it is heard.
 """
 
 import sys
@@ -44,6 +46,8 @@ RATE_RANGE = (1.0, 1000.0)
 BLEND_RANGE = (0.0, 10.0)
 #: A trajectory may start at most this long after now [s] (lag_s is at most 10 s).
 MAX_AHEAD_S = 60.0
+#: Range of delay_s [s].
+DELAY_RANGE = (0.0, 10.0)
 
 
 class PlayerNode(Node):
@@ -63,6 +67,11 @@ class PlayerNode(Node):
             'Rest pose [rad], one per URDF joint in URDF order; [0.0] = all zero.',
             kind=ParameterType.PARAMETER_DOUBLE_ARRAY))
         self.declare_parameter('frame_id', '', describe('header.frame_id of joint_states.'))
+        self.declare_parameter('delay_s', 0.0, describe(
+            "A trajectory plays this long after its stamp [s]: audio_player's playout_delay_s, "
+            'so that the motion stays with the sound as heard; read-only.', lo=DELAY_RANGE[0],
+            hi=DELAY_RANGE[1], read_only=True))
+        self._delay_s = float(self.get_parameter('delay_s').value)
         self.declare_parameter('warn_period_s', 2.0, describe(
             'Shortest time between two warnings about bad trajectories [s].', lo=0.0, hi=60.0))
         urdf = self.get_parameter('urdf').value or share_path('urdf/avatar.urdf')
@@ -83,7 +92,8 @@ class PlayerNode(Node):
         self.add_on_set_parameters_callback(self._on_parameters)
         self._log_handler = bridge_logging(self)
         self.get_logger().info(f'publishing {len(names)} joints of {urdf} at '
-                               f'{self.get_parameter("publish_rate_hz").value:g} Hz')
+                               f'{self.get_parameter("publish_rate_hz").value:g} Hz, '
+                               f'{self._delay_s:g} s after their stamps')
 
     @staticmethod
     def _rest(values, n: int) -> np.ndarray:
@@ -142,6 +152,8 @@ class PlayerNode(Node):
             now = self._now_s()
             if start == 0.0:
                 start = now             # an unstamped trajectory plays at once
+            else:
+                start += self._delay_s
             if start - now > MAX_AHEAD_S:
                 raise ParameterError(f'JointTrajectory header.stamp is {start - now:.0f} s '
                                      f'ahead of now; at most {MAX_AHEAD_S:g} s.')
