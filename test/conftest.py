@@ -137,3 +137,25 @@ def synthetic_model(synthetic_corpus, tmp_path_factory):
     model, report = train(recordings[:-1], TrainingSettings(seed=0), progress=False)
     path = model.save(tmp_path_factory.mktemp('model') / 'synthetic.npz')
     return path, report, recordings[-1]
+
+
+@pytest.fixture(scope='session')
+def pulse_server():
+    """Return a private PulseAudio server with a null sink (test/soundserver.py), stopped after.
+
+    Skipped (failed in CI) only where the server's tools are not installed. PortAudio lists
+    the devices once, when it starts: if sounddevice was imported before the server ran, it
+    is restarted so that it sees the server's sink.
+    """
+    import sys
+    from soundserver import missing_tools, PulseServer
+    missing = missing_tools()
+    if missing:
+        unavailable(f'no sound server here ({", ".join(missing)} not installed): apt-get '
+                    'install pulseaudio pulseaudio-utils libasound2-plugins (scripts/setup.sh)')
+    with PulseServer() as server:
+        sd = sys.modules.get('sounddevice')
+        if sd is not None:
+            sd._terminate()          # (sounddevice's own restart of PortAudio)
+            sd._initialize()
+        yield server

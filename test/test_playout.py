@@ -187,6 +187,18 @@ def test_clock_restarts_after_a_run_of_disagreeing_estimates():
     assert clock.anchor == pytest.approx(11.4 - 20 / RATE)
 
 
+def test_clock_is_stable_only_once_callbacks_agree_over_time():
+    clock = DacClock(RATE)
+    for k in range(5):                                            # the buffer filled at once
+        clock.observe(10 * k, 1.0, 1.0, 1.0 + 0.01 * k, 0.0)
+    assert clock.stable_s == 0.0
+    for k in range(20):                                           # then it runs, 1.4 s later
+        clock.observe(50 + 10 * k, 2.4 + 0.01 * k, 2.4 + 0.01 * k, 2.44 + 0.01 * k, 0.0)
+    assert clock.stable_s == pytest.approx(0.19)              # from the first of the new run
+    clock.reset()
+    assert clock.stable_s == 0.0 and clock.anchor is None
+
+
 def test_clock_without_device_times_uses_the_reported_latency():
     clock = DacClock(RATE)
     clock.observe(0, 5.0, 0.0, 0.0, 0.05)

@@ -53,12 +53,15 @@ class DacClock:
         self._latencies = deque(maxlen=int(window))
         self._offset = None          # smallest wall - stream time seen [s]
         self._disagree = []          # the current run of disagreeing estimates [s]
+        self._since = None           # wall time of the first callback the anchor holds for
+        self._last = None            # wall time of the last callback
         self.anchor = None           # wall time of frame 0 [s]
 
     def reset(self) -> None:
         """Forget the estimates: the frames no longer map to the time they did."""
         self._anchors.clear()
         self._disagree = []
+        self._since = None
         self.anchor = None
 
     def observe(self, frame_index: int, wall_s: float, current_s: float, dac_s: float,
@@ -79,19 +82,34 @@ class DacClock:
             latency = reported_latency_s
             dac_wall = wall_s + reported_latency_s
         self._latencies.append(latency)
-        self._take(dac_wall - frame_index / self.rate)
+        self._last = wall_s
+        self._take(dac_wall - frame_index / self.rate, wall_s)
 
-    def _take(self, anchor_s: float) -> None:
+    def _take(self, anchor_s: float, wall_s: float) -> None:
         if self.anchor is not None and abs(anchor_s - self.anchor) > JUMP_S:
-            self._disagree.append(anchor_s)
+            self._disagree.append((anchor_s, wall_s))
             if len(self._disagree) < JUMP_RUN:
                 return
             self._anchors.clear()
-            self._anchors.extend(self._disagree)
+            self._anchors.extend(a for a, _ in self._disagree)
+            self._since = self._disagree[0][1]
         else:
             self._anchors.append(anchor_s)
+            if self._since is None:
+                self._since = wall_s
         self._disagree = []
         self.anchor = median(self._anchors)
+
+    @property
+    def stable_s(self) -> float:
+        """How long [s] the callbacks have agreed with the anchor (0 before any).
+
+        Callbacks that fill the buffer before a stream really runs come all at once, so
+        their agreement lasts no time: a stream whose clock is stable for a few blocks plays.
+        """
+        if self._since is None or self._last is None:
+            return 0.0
+        return self._last - self._since
 
     @property
     def latency_s(self) -> float:
