@@ -24,7 +24,8 @@
   <exec_depend>robot_state_publisher</exec_depend>
   <exec_depend>rviz2</exec_depend>
   <exec_depend>audio_capture</exec_depend>
-  <!-- Python packages of setup.py install_requires (and the mic extra of mic_source);
+  <!-- Python packages of setup.py install_requires (and the mic and speaker extras of
+       mic_source and audio_player: sounddevice);
        the -pip keys without a rosdep python.yaml entry are in rosdep/gesture_synth.yaml -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

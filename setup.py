@@ -31,6 +31,7 @@ NODES = {
     'gesture_pipeline': 'gesture_synth.nodes.pipeline_node:main',
     'dynamixel_arms': 'gesture_synth.nodes.dynamixel_node:main',
     'speech_gestures': 'gesture_synth.nodes.say_node:main',
+    'audio_player': 'gesture_synth.nodes.audio_player:main',
 }
 
 
@@ -71,6 +72,7 @@ setup(
     extras_require={
         'dynamixel': ['dynamixel-sdk>=3.7.31'],
         'mic': ['sounddevice>=0.4'],
+        'speaker': ['sounddevice>=0.4'],
         'render': ['imageio-ffmpeg>=0.4'],
         'bag': ['rosbags>=0.10'],
         # librosa is only an oracle of the tests and benchmarks (YIN), not a runtime need

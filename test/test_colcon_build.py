@@ -26,7 +26,7 @@ from conftest import require, unavailable
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 EXECUTABLES = ['audio_source', 'prosody_node', 'decoder_node', 'player_node',
-               'gesture_pipeline', 'dynamixel_arms', 'speech_gestures']
+               'gesture_pipeline', 'dynamixel_arms', 'speech_gestures', 'audio_player']
 
 
 @pytest.mark.ros

@@ -118,13 +118,13 @@ def test_package_xml_names_every_runtime_dependency_by_its_rosdep_key():
     deps = _exec_depends()
     used = _imports(['gesture_synth'])
     by_dist = {d: key for d, key in PYTHON.values()}
-    for dist in runtime | extras['dynamixel'] | extras['mic']:
+    for dist in runtime | extras['dynamixel'] | extras['mic'] | extras['speaker']:
         assert by_dist[dist] in deps, f'{dist}: package.xml lacks {by_dist[dist]}'
     ros = {n for n in used if n not in PYTHON}
     assert ros <= deps, f'ROS packages imported but not exec_depend: {ros - deps}'
     launch = {'launch', 'launch_ros', 'robot_state_publisher', 'rviz2', 'audio_capture'}
     python_keys = {key for key in deps if key.startswith('python3-')}
-    assert python_keys <= {by_dist[d] for d in runtime | extras['mic']}
+    assert python_keys <= {by_dist[d] for d in runtime | extras['mic'] | extras['speaker']}
     assert deps - python_keys <= ros | launch | {'dynamixel_sdk', 'espeak-ng'}
 
 

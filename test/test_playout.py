@@ -205,3 +205,12 @@ def test_clock_without_device_times_uses_the_reported_latency():
     assert clock.anchor == pytest.approx(5.05) and clock.latency_s == pytest.approx(0.05)
     with pytest.raises(ValueError, match='sample_rate'):
         DacClock(0)
+
+
+def test_unstamped_chunks_arriving_in_a_burst_play_back_to_back():
+    from gesture_synth.audio.playout import ArrivalStamper
+    stamper = ArrivalStamper(RATE)
+    starts = [stamper.stamp(10.0 + 0.001 * k, 20) for k in range(12)]  # a burst of 20 ms
+    np.testing.assert_allclose(starts, 10.0 + 0.02 * np.arange(12))
+    assert stamper.stamp(10.24 + 0.09, 20) == pytest.approx(10.24)       # within join_s
+    assert stamper.stamp(11.0, 20) == 11.0                               # later: a new stream

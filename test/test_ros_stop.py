@@ -41,6 +41,7 @@ NODES = {
     'pipeline_node': ('gesture_pipeline:', {}),
     'dynamixel_node': ('unconfigured', {'port': '/dev/null'}),
     'audio_source': ('playing', {'loop': 'true'}),
+    'audio_player': ('playing', {}),         # audio on a device, or nothing (none here)
 }
 
 

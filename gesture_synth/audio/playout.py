@@ -197,3 +197,30 @@ class PlayoutQueue:
         """Audio waiting to be heard [s]."""
         with self._lock:
             return self._queued / self.rate
+
+
+#: An unstamped chunk arriving within this of where the one before ends continues it [s].
+ARRIVAL_JOIN_S = 0.1
+
+
+class ArrivalStamper:
+    """Times for chunks without a stamp (plain AudioData): on arrival, but back to back.
+
+    Chunks of a stream arrive in bursts (a capture node's buffer, the transport): stamped
+    each on its own arrival they would overlap one another and be dropped. A chunk that
+    arrives before, or within ``join_s`` after, the end of the one before is placed right
+    after it; one that comes later starts a new stream at its arrival.
+    """
+
+    def __init__(self, rate: int, join_s: float = ARRIVAL_JOIN_S):
+        self.rate = int(rate)
+        self.join_s = float(join_s)
+        self._next_s = None
+
+    def stamp(self, now_s: float, n_samples: int) -> float:
+        """Return the start time [s] of a chunk of ``n_samples`` that arrived at ``now_s``."""
+        start = now_s
+        if self._next_s is not None and now_s - self._next_s <= self.join_s:
+            start = self._next_s
+        self._next_s = start + n_samples / self.rate
+        return start

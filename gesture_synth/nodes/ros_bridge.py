@@ -422,6 +422,33 @@ def latched_audio_info(node, sample_rate: int, channels: int):
 
 #: coding_format values of AudioInfo that mean raw PCM.
 RAW_CODINGS = ('', 'wave', 'wav', 'raw', 'pcm')
+#: audio_info for a subscriber that takes every publisher: volatile matches volatile and
+#: transient-local publishers alike (audio_common's capture node offers volatile); the
+#: publishers repeat the format, so a late subscriber still gets it.
+AUDIO_INFO_SUB_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.VOLATILE,
+                                history=HistoryPolicy.KEEP_LAST)
+
+
+def audio_info_format(msg) -> tuple:
+    """Return (sample_rate, channels, sample_format) of an AudioInfo; ParameterError if bad."""
+    from gesture_synth.audio.io import PCM_FORMATS
+    fmt = (int(msg.sample_rate), int(msg.channels), str(msg.sample_format).upper())
+    problem = None
+    if not 1000 <= fmt[0] <= 384000:
+        problem = f'sample_rate={fmt[0]} Hz (need 1000..384000)'
+    elif not 1 <= fmt[1] <= 64:
+        problem = f'channels={fmt[1]} (need 1..64)'
+    elif fmt[2] not in PCM_FORMATS:
+        problem = f'sample_format={msg.sample_format!r} (need one of {PCM_FORMATS})'
+    elif str(msg.coding_format).lower() not in RAW_CODINGS:
+        problem = (f'coding_format={msg.coding_format!r} (need raw PCM: set the capture '
+                   "node's format to 'wave')")
+    if problem:
+        raise ParameterError(f'ignored audio_info with {problem}')
+    return fmt
+
+
 LAG_RANGE = (0.2, 10.0)
 
 
@@ -574,23 +601,11 @@ class AudioInput:
                 str(self._param('sample_format')))
 
     def _on_info(self, msg) -> None:
-        from gesture_synth.audio.io import PCM_FORMATS
-        fmt = (int(msg.sample_rate), int(msg.channels), str(msg.sample_format).upper())
-        problem = None
-        if not 1000 <= fmt[0] <= 384000:
-            problem = f'sample_rate={fmt[0]} Hz (need 1000..384000)'
-        elif not 1 <= fmt[1] <= 64:
-            problem = f'channels={fmt[1]} (need 1..64)'
-        elif fmt[2] not in PCM_FORMATS:
-            problem = f'sample_format={msg.sample_format!r} (need one of {PCM_FORMATS})'
-        elif str(msg.coding_format).lower() not in RAW_CODINGS:
-            problem = (f'coding_format={msg.coding_format!r} (need raw PCM: set the capture '
-                       "node's format to 'wave')")
-        if problem:
+        try:
+            self.format = audio_info_format(msg)
+        except ParameterError as exc:
             self.stats['bad_messages'] += 1
-            self.warn(f'ignored audio_info with {problem}; keeping {self.current_format()}')
-            return
-        self.format = fmt
+            self.warn(f'{exc}; keeping {self.current_format()}')
 
     def _on_audio(self, msg) -> None:
         bad = self.stats['bad_messages']
