@@ -47,6 +47,8 @@ player_node:
     blend_s: 0.4             # blend between rest and a trajectory [s], 0..10
     rest: [0.0]              # rest pose, one angle per URDF joint; [0.0] = all zero
     frame_id: ''             # header.frame_id of joint_states
+    delay_s: 0.0             # play trajectories this long after their stamps [s]: the launch
+                             # files set it to audio_player's playout_delay_s when it plays
     warn_period_s: 2.0       # shortest time between two warnings about bad trajectories [s]
 
 gesture_pipeline:
@@ -86,3 +88,17 @@ speech_gestures:
     lead_s: 0.2              # an utterance that can start at once starts this long after [s]
     rest: [0.0]              # rest pose, one angle per retargeted joint; must match player_node
     frame_id: ''             # header.frame_id of audio and gesture_trajectory
+
+audio_player:
+  ros__parameters:
+    device: ''               # output device ('' = the default; python -m sounddevice lists them)
+    playout_delay_s: 0.25    # a chunk is heard this long after its stamp (+ lag_s) [s]; the
+                             # launch files pass their playout_delay (player_node's delay_s)
+    lag_s: 1.0               # the live chain's motion follows its speech by decoder_node's
+                             # lag_s: the same value (say_to_rviz sets 0: no lag there)
+    stamped: true            # audio is AudioDataStamped (false: AudioData, timed on arrival)
+    sample_rate: 16000       # audio rate [Hz] until audio_info arrives
+    channels: 1              # interleaved channels until audio_info arrives (mixed to mono)
+    sample_format: S16LE     # PCM format until audio_info arrives
+    diagnostics_period_s: 1.0  # period of diagnostics (latency, played, dropped) [s]
+    warn_period_s: 2.0       # shortest time between two warnings of a kind [s]

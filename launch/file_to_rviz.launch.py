@@ -13,6 +13,9 @@
 # limitations under the License.
 """A WAV file -> prosody -> gesture decoder -> player -> robot_state_publisher + RViz.
 
+audio_player plays the speech on the loudspeaker and player_node delays the motion by the
+same ``playout_delay`` (``play_audio:=false``: no sound, no delay).
+
 The graph is launch/gesture_chain.launch.py's; every argument of it passes through
 (``ros2 launch gesture_synth file_to_rviz.launch.py --show-args``).
 """

@@ -19,6 +19,13 @@ text or TTS audio). The first two feed prosody_node -> decoder_node; all three f
 player_node, which publishes ``joint_states``. ``robot_state_publisher:=false`` and
 ``rviz:=false`` leave those out (a headless robot, a machine without RViz);
 ``dynamixel:=true`` adds the servo arms (a lifecycle node: configure and activate it).
+
+``play_audio:=true`` (the default) adds audio_player, the loudspeaker: it plays the speech
+``playout_delay`` seconds after its stamps, and player_node plays the motion as much later,
+so that the arms move with the sound as it is heard. The live chain's motion follows its
+speech by ``lag_s`` too: there audio_player adds the ``lag_s`` of its parameter file (the
+decoder's); the say action's motion has no lag. ``play_audio:=false`` plays no sound and
+does not delay the motion.
 """
 
 from launch import LaunchDescription
@@ -39,6 +46,12 @@ def _source_is(source, *names):
     return IfCondition(PythonExpression(["'", source, "' in ", repr(list(names))]))
 
 
+def _playing(play_audio, source, *names):
+    """Return a condition: audio is played and the source is one of names."""
+    return IfCondition(PythonExpression(["'", play_audio, "' == 'true' and '", source,
+                                         "' in ", repr(list(names))]))
+
+
 def generate_launch_description():
     """Return the gesture chain; its arguments select the speech source and the outputs."""
     share = FindPackageShare('gesture_synth')
@@ -50,6 +63,10 @@ def generate_launch_description():
     audio_topic = PythonExpression(["'audio_stamped' if '", source,
                                     "' == 'audio_capture' else 'audio'"])
     flag = {'choices': ['true', 'false']}
+    play_audio = LaunchConfiguration('play_audio')
+    delay = PythonExpression(['float(', LaunchConfiguration('playout_delay'), ')'])
+    motion_delay = PythonExpression(['float(', LaunchConfiguration('playout_delay'),
+                                     ") if '", play_audio, "' == 'true' else 0.0"])
     return LaunchDescription([
         DeclareLaunchArgument('source', default_value='file', choices=SOURCES,
                               description='Speech: a sound file, a microphone, or the say '
@@ -72,6 +89,12 @@ def generate_launch_description():
                               description='Publish /tf and /robot_description from joint_states.'),
         DeclareLaunchArgument('dynamixel', default_value='false', **flag,
                               description='Drive the Dynamixel servo arms from joint_states.'),
+        DeclareLaunchArgument('play_audio', default_value='true', **flag,
+                              description='Play the speech on the loudspeaker (audio_player).'),
+        DeclareLaunchArgument('playout_delay', default_value='0.25',
+                              description='Sound and motion come this long after the stamps '
+                                          '[s] (play_audio:=true): more than the audio '
+                                          "arrival delay plus the device's output latency."),
         DeclareLaunchArgument('dynamixel_config', default_value=PathJoinSubstitution(
             [share, 'config', 'dynamixel.yaml']), description='Parameter file of the servo '
                                                               'arms.'),
@@ -95,7 +118,15 @@ def generate_launch_description():
                                   'voice': LaunchConfiguration('voice')}],
              condition=_source_is(source, 'say')),
         Node(package='gesture_synth', executable='player_node', name='player_node',
-             parameters=[config, {'urdf': urdf}]),
+             parameters=[config, {'urdf': urdf, 'delay_s': motion_delay}]),
+        # the loudspeaker: the say action's motion has no lag, the live chain's has lag_s
+        Node(package='gesture_synth', executable='audio_player', name='audio_player',
+             parameters=[config, {'playout_delay_s': delay, 'lag_s': 0.0}],
+             condition=_playing(play_audio, source, 'say')),
+        Node(package='gesture_synth', executable='audio_player', name='audio_player',
+             parameters=[config, {'playout_delay_s': delay}],
+             remappings=[('audio', audio_topic)],
+             condition=_playing(play_audio, source, 'file', 'audio_capture')),
         Node(package='robot_state_publisher', executable='robot_state_publisher',
              name='robot_state_publisher',
              parameters=[{'robot_description': ParameterValue(Command(['cat ', urdf]),

@@ -13,9 +13,11 @@
 # limitations under the License.
 """The say action (text or TTS audio) -> speech_gestures -> player -> robot_state_publisher + RViz.
 
-speech_gestures publishes the speech on ``audio`` (any audio_common player node plays it) and
-the planned motion on ``gesture_trajectory`` with the same start stamp; player_node turns it
-into ``joint_states``.
+speech_gestures publishes the speech on ``audio`` and the planned motion on
+``gesture_trajectory`` with the same start stamp; player_node turns it into ``joint_states``.
+
+audio_player plays the speech on the loudspeaker and player_node delays the motion by the
+same ``playout_delay`` (``play_audio:=false``: no sound, no delay).
 
 The graph is launch/gesture_chain.launch.py's; every argument of it passes through
 (``ros2 launch gesture_synth say_to_rviz.launch.py --show-args``).

@@ -101,7 +101,7 @@ def test_chain_starts_existing_nodes_with_existing_files():
     nodes = _setup_nodes()
     param_nodes = _param_keys('config/gesture_synth.yaml') | _param_keys('config/dynamixel.yaml')
     started = list(_calls(tree, 'Node')) + list(_calls(tree, 'LifecycleNode'))
-    assert len(started) == 9
+    assert len(started) == 11
     for call in started:
         pkg, exe, name = _kw(call, 'package'), _kw(call, 'executable'), _kw(call, 'name')
         if pkg == 'gesture_synth':
@@ -118,7 +118,8 @@ def test_chain_starts_existing_nodes_with_existing_files():
         assert (REPO / rel).is_file(), f'{rel} does not exist'
     declared = _declared(tree)
     assert {'model', 'config', 'urdf', 'wav', 'voice', 'source', 'rviz',
-            'robot_state_publisher', 'dynamixel', 'dynamixel_config'} == set(declared)
+            'robot_state_publisher', 'dynamixel', 'dynamixel_config', 'play_audio',
+            'playout_delay'} == set(declared)
     for flag, exe in FLAGS.items():
         # the node's condition is exactly IfCondition(LaunchConfiguration(flag))
         (node,) = [c for c in started if _kw(c, 'executable') == exe]
@@ -230,22 +231,26 @@ def _launch(path: pathlib.Path, config: dict, monkeypatch) -> list:
 
 VIEW = {'robot_state_publisher', 'rviz2'}
 CHAIN_NODES = {'prosody_node', 'decoder_node', 'player_node'}
+SOUND = {'audio_player'}
 
 
 @pytest.mark.parametrize('name, args, expected', [
-    ('file_to_rviz', {}, {'audio_source'} | CHAIN_NODES | VIEW),
-    ('file_to_rviz', {'rviz': 'false'}, {'audio_source', 'robot_state_publisher'} | CHAIN_NODES),
+    ('file_to_rviz', {}, {'audio_source'} | CHAIN_NODES | VIEW | SOUND),
+    ('file_to_rviz', {'play_audio': 'false'}, {'audio_source'} | CHAIN_NODES | VIEW),
+    ('file_to_rviz', {'rviz': 'false'},
+     {'audio_source', 'robot_state_publisher'} | CHAIN_NODES | SOUND),
     ('file_to_rviz', {'rviz': 'false', 'robot_state_publisher': 'false'},
-     {'audio_source'} | CHAIN_NODES),
-    ('audio_capture_to_rviz', {}, {'audio_capture_node'} | CHAIN_NODES | VIEW),
-    ('say_to_rviz', {}, {'speech_gestures', 'player_node'} | VIEW),
+     {'audio_source'} | CHAIN_NODES | SOUND),
+    ('audio_capture_to_rviz', {}, {'audio_capture_node'} | CHAIN_NODES | VIEW | SOUND),
+    ('say_to_rviz', {}, {'speech_gestures', 'player_node'} | VIEW | SOUND),
+    ('say_to_rviz', {'play_audio': 'false'}, {'speech_gestures', 'player_node'} | VIEW),
     ('say_to_rviz', {'rviz': 'false'}, {'speech_gestures', 'player_node',
-                                        'robot_state_publisher'}),
-    ('dynamixel_arms', {}, {'audio_source', 'dynamixel_arms'} | CHAIN_NODES),
+                                        'robot_state_publisher'} | SOUND),
+    ('dynamixel_arms', {}, {'audio_source', 'dynamixel_arms'} | CHAIN_NODES | SOUND),
     ('dynamixel_arms', {'rviz': 'true', 'robot_state_publisher': 'true'},
-     {'audio_source', 'dynamixel_arms'} | CHAIN_NODES | VIEW),
+     {'audio_source', 'dynamixel_arms'} | CHAIN_NODES | VIEW | SOUND),
     ('gesture_chain', {'source': 'say', 'dynamixel': 'true', 'rviz': 'false'},
-     {'speech_gestures', 'player_node', 'dynamixel_arms', 'robot_state_publisher'}),
+     {'speech_gestures', 'player_node', 'dynamixel_arms', 'robot_state_publisher'} | SOUND),
 ])
 def test_arguments_select_the_nodes(name, args, expected, monkeypatch):
     started = _launch(REPO / 'launch' / f'{name}.launch.py', dict(args), monkeypatch)
@@ -253,6 +258,7 @@ def test_arguments_select_the_nodes(name, args, expected, monkeypatch):
 
 
 @pytest.mark.parametrize('name, args', [('file_to_rviz', {'rviz': 'yes'}),
+                                        ('say_to_rviz', {'play_audio': 'on'}),
                                         ('dynamixel_arms', {'robot_state_publisher': '1'}),
                                         ('gesture_chain', {'source': 'microphone'})])
 def test_arguments_outside_their_choices_are_refused(name, args, monkeypatch):
@@ -284,10 +290,60 @@ def test_arguments_reach_the_nodes(monkeypatch):
         str(REPO / 'config' / 'dynamixel.yaml')
 
 
+def _param(node, name: str, config: dict):
+    """Return what a started node's parameter ``name`` is: its override, else the file's."""
+    params = node.kwargs['parameters']
+    for layer in reversed(params[1:]):
+        if name in layer:
+            value = layer[name]
+            if isinstance(value, (bool, int, float)):
+                return value
+            return yaml.safe_load(_resolve(value, config))
+    cfg = yaml.safe_load(pathlib.Path(_resolve(params[0], config)).read_text())
+    return cfg[node.kwargs['name']]['ros__parameters'].get(name)
+
+
+@pytest.mark.parametrize('name, args, sound_s, motion_s', [
+    ('say_to_rviz', {}, 0.25, 0.25),                    # audio_player: stamp + 0.25 + lag 0
+    ('say_to_rviz', {'playout_delay': '0.4'}, 0.4, 0.4),
+    ('say_to_rviz', {'play_audio': 'false'}, None, 0.0),
+    ('file_to_rviz', {}, 1.25, 0.25),                    # + the live chain's lag_s, 1 s
+    ('audio_capture_to_rviz', {'playout_delay': '1'}, 2.0, 1.0),
+    ('file_to_rviz', {'play_audio': 'false'}, None, 0.0),
+])
+def test_sound_and_motion_are_delayed_alike(name, args, sound_s, motion_s, monkeypatch):
+    # the sound is heard at stamp + lag + playout delay, the motion played at its stamp
+    # (speech + lag on the live chain) + the same playout delay
+    config = dict(args)
+    started = dict(_launch(REPO / 'launch' / f'{name}.launch.py', config, monkeypatch))
+    player = started['player_node']
+    assert _param(player, 'delay_s', config) == motion_s
+    assert isinstance(_param(player, 'delay_s', config), float)    # a double, as declared
+    if sound_s is None:
+        assert 'audio_player' not in started
+        return
+    audio = started['audio_player']
+    heard = _param(audio, 'playout_delay_s', config) + _param(audio, 'lag_s', config)
+    assert heard == pytest.approx(sound_s)
+    if name != 'say_to_rviz':
+        decoder = started['decoder_node']
+        assert _param(audio, 'lag_s', config) == _param(decoder, 'lag_s', config)
+        remap = audio.kwargs['remappings'][0]
+        assert (remap[0], _resolve(remap[1], config)) == \
+            ('audio', 'audio_stamped' if 'capture' in name else 'audio')
+
+
+def test_launch_delay_default_is_the_parameter_files():
+    chain = _declared(ast.parse(CHAIN.read_text()))
+    cfg = yaml.safe_load((REPO / 'config' / 'gesture_synth.yaml').read_text())
+    assert float(_kw(chain['playout_delay'], 'default_value')) == \
+        cfg['audio_player']['ros__parameters']['playout_delay_s']
+
+
 def test_parameter_file_names_every_gesture_synth_node():
     keys = _param_keys('config/gesture_synth.yaml')
     assert keys == {'audio_source', 'prosody_node', 'decoder_node', 'player_node',
-                    'gesture_pipeline', 'speech_gestures'}
+                    'gesture_pipeline', 'speech_gestures', 'audio_player'}
     cfg = yaml.safe_load((REPO / 'config' / 'gesture_synth.yaml').read_text())
     for name, body in cfg.items():
         assert set(body) == {'ros__parameters'}, name
