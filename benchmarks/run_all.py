@@ -18,6 +18,9 @@
 Usage: ``python benchmarks/run_all.py [--quick] [NAME ...]``; ``--quick`` is the CI smoke run.
 Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdown table:
 
+- ``audio_sync``: the loudspeaker: speech onset at a PulseAudio null sink against the first
+  moving joint_states tick, for say texts and a WAV, audio_player against a naive
+  play-on-arrival peer (targets: median <= 10 ms, p95 <= 20 ms; ``--quick``: 2 goals each);
 - ``decode``: HSMM decoding of an hour of frames, offline and live, against peers;
 - ``dynamixel``: one servo control cycle over a pty;
 - ``features``: the prosody features against pitch trackers;

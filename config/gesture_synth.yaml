@@ -94,6 +94,7 @@ audio_player:
     device: ''               # output device ('' = the default; python -m sounddevice lists them)
     playout_delay_s: 0.25    # a chunk is heard this long after its stamp (+ lag_s) [s]; the
                              # launch files pass their playout_delay (player_node's delay_s)
+    output_latency_s: 0.1    # output buffer asked of the device [s], under playout_delay_s
     lag_s: 1.0               # the live chain's motion follows its speech by decoder_node's
                              # lag_s: the same value (say_to_rviz sets 0: no lag there)
     stamped: true            # audio is AudioDataStamped (false: AudioData, timed on arrival)

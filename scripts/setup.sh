@@ -12,6 +12,11 @@ for tool in espeak-ng sox ffmpeg; do command -v "$tool" >/dev/null || need+=("$t
 command -v xmllint >/dev/null || need+=(libxml2-utils)
 ldconfig -p 2>/dev/null | grep -q libsndfile || need+=(libsndfile1)
 ldconfig -p 2>/dev/null | grep -q libportaudio || need+=(libportaudio2)
+# a real sound server without hardware for audio_player's tests and benchmark: a private
+# PulseAudio with a null sink (test/soundserver.py); libasound2-plugins: ALSA's pulse device
+command -v pulseaudio >/dev/null || need+=(pulseaudio)
+command -v parec >/dev/null || need+=(pulseaudio-utils)
+ls /usr/lib/*/alsa-lib/libasound_module_pcm_pulse.so >/dev/null 2>&1 || need+=(libasound2-plugins)
 if [ "$want_ros" = 1 ]; then
   for tool in cmake g++; do command -v "$tool" >/dev/null || need+=("$tool"); done
 fi

@@ -19,9 +19,13 @@ one null sink, the default, and stops it by its process id. PortAudio (sounddevi
 into it through ALSA's ``pulse`` plugin; :class:`SinkRecorder` records the sink's monitor
 with ``parec`` and knows, for every recorded sample, the wall time it reached the sink: a
 sample cannot arrive before it exists, so the smallest (arrival - samples so far / rate) over
-all blocks is the time of sample 0. Used by the tests (the ``pulse_server`` fixture) and the
-audio benchmark. Needs the Debian packages pulseaudio, pulseaudio-utils, libasound2-plugins
-(scripts/setup.sh installs them).
+all blocks is the time of sample 0. That is when the null sink rendered the sample, which
+it does up to its configured latency (``pactl list sinks``: 5 ms here, the monitor's
+request) ahead of its own clock, the one PortAudio's DAC time is on: so the recording
+hears a player that is exact on the DAC clock a few ms early (measured: tone bursts
+placed by DAC time 5-10 ms early at loads of 1-30 on 2 cores). Used by the tests (the
+``pulse_server`` fixture) and the audio benchmark. Needs the Debian packages pulseaudio,
+pulseaudio-utils, libasound2-plugins (scripts/setup.sh installs them).
 """
 
 import os

@@ -192,3 +192,11 @@ def test_parameters_of_the_yaml_are_accepted(pulse_server):
             assert node.delay_s == params['playout_delay_s'] + params['lag_s']
         finally:
             node.destroy_node()
+
+
+def test_a_buffer_deeper_than_the_delay_is_refused_with_a_reason():
+    from gesture_synth.errors import ParameterError
+    with ros_context() as ctx:
+        with pytest.raises(ParameterError, match='output_latency_s=0.3 must be under '
+                                                 'playout_delay_s=0.2'):
+            _player(ctx, playout_delay_s=0.2, output_latency_s=0.3)

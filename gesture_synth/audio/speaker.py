@@ -30,6 +30,10 @@ from gesture_synth.audio.playout import PlayoutQueue
 
 logger = logging.getLogger(__name__)
 
+#: Output buffer asked of PortAudio [s]: the DAC clock places the chunks whatever it is, so a
+#: deep buffer costs only playout delay, and rides out a starved callback: PortAudio's
+#: 'high' default (35 ms here) underran again and again at a load average of 25 on 2 cores.
+LATENCY_S = 0.1
 #: The stream plays once its clock has held this long [s] ...
 STABLE_S = 0.1
 #: ... which it must within this [s] of opening (PulseAudio here: 1.4 s).
@@ -43,11 +47,12 @@ class NoOutput(RuntimeError):
 class Speaker:
     """Open ``device`` ('' = default) at ``rate`` Hz and play ``self.queue`` on time.
 
-    ``now_s()`` is the wall clock the chunks' times are on (read in every callback).
+    ``now_s()`` is the wall clock the chunks' times are on (read in every callback);
+    ``latency_s`` the buffer asked of PortAudio (the device may round it).
     Raises :class:`NoOutput` with what to do when nothing can be opened.
     """
 
-    def __init__(self, device: str, rate: int, now_s):
+    def __init__(self, device: str, rate: int, now_s, latency_s: float = LATENCY_S):
         try:
             import sounddevice
         except (ImportError, OSError) as exc:
@@ -64,7 +69,7 @@ class Speaker:
         try:
             self._stream = sounddevice.OutputStream(
                 device=device or None, samplerate=rate, channels=1, dtype='float32',
-                callback=self._callback)
+                latency=float(latency_s), callback=self._callback)
             self._stream.start()
         except (sounddevice.PortAudioError, ValueError) as exc:
             raise NoOutput(f'no audio output device could be opened ({exc}): connect one, '

@@ -39,7 +39,7 @@ from rclpy.node import Node
 
 from gesture_synth.audio.io import pcm_to_float, PCM_FORMATS
 from gesture_synth.audio.playout import ArrivalStamper, DROP_REASONS
-from gesture_synth.audio.speaker import NoOutput, Speaker
+from gesture_synth.audio.speaker import LATENCY_S, NoOutput, Speaker
 from gesture_synth.errors import ParameterError
 from gesture_synth.nodes.messages import check_stamp
 from gesture_synth.nodes.ros_bridge import (AUDIO_INFO_SUB_QOS, AUDIO_SUB_QOS, audio_info_format,
@@ -62,6 +62,9 @@ class AudioPlayer(Node):
             'A chunk is heard this long after its stamp (+ lag_s) [s]: more than its arrival '
             "delay plus the device's output latency; player_node's delay_s must be the same; "
             'read-only.', lo=0.0, hi=10.0, read_only=True))
+        d('output_latency_s', LATENCY_S, describe(
+            'Output buffer asked of the device [s]: deeper rides out a starved callback; '
+            'under playout_delay_s; read-only.', lo=0.005, hi=2.0, read_only=True))
         d('lag_s', 0.0, describe(
             "How long the motion follows its speech's stamps [s]: the live chain's lag_s, 0 "
             'for the say action; read-only.', lo=0.0, hi=10.0, read_only=True))
@@ -75,6 +78,10 @@ class AudioPlayer(Node):
         d('diagnostics_period_s', 1.0, describe('Period of the diagnostics [s].', lo=0.05,
                                                 hi=60.0))
         get = self.get_parameter
+        if get('output_latency_s').value >= get('playout_delay_s').value:
+            raise ParameterError(f'output_latency_s={get("output_latency_s").value:g} must be '
+                                 f'under playout_delay_s={get("playout_delay_s").value:g}: '
+                                 'every chunk would come too late to be heard on time.')
         self.delay_s = float(get('playout_delay_s').value) + float(get('lag_s').value)
         self.warn = throttled_warn(self)
         self._log_handler = bridge_logging(self)
@@ -101,7 +108,8 @@ class AudioPlayer(Node):
             self.output.close()
             self.output = None
         try:
-            self.output = Speaker(self.get_parameter('device').value, rate, self._now_s)
+            self.output = Speaker(self.get_parameter('device').value, rate, self._now_s,
+                                  float(self.get_parameter('output_latency_s').value))
         except NoOutput as exc:
             self.problem = str(exc)
             self.get_logger().error(f'{exc}: playing nothing; the rest of the chain runs on')
