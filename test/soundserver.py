@@ -21,15 +21,17 @@ with ``parec`` and knows, for every recorded sample, the wall time it reached th
 sample cannot arrive before it exists, so the smallest (arrival - samples so far / rate) over
 all blocks is the time of sample 0. That is when the null sink rendered the sample, which
 it does up to its configured latency (``pactl list sinks``: 5 ms here, the monitor's
-request) ahead of its own clock, the one PortAudio's DAC time is on: so the recording
-hears a player that is exact on the DAC clock a few ms early (measured: tone bursts
-placed by DAC time 5-10 ms early at loads of 1-30 on 2 cores). Used by the tests (the
+request) ahead of its own clock, the one PortAudio's DAC time is on, so the smallest of
+those estimates is early by that latency: :meth:`SinkRecorder.time_of` adds it back (without
+it, tone bursts placed by DAC time were heard 5-10 ms early at loads of 1-30 on 2 cores;
+with it, within 1.6 ms: 24 bursts at a load of 22). Used by the tests (the
 ``pulse_server`` fixture) and the audio benchmark. Needs the Debian packages pulseaudio,
 pulseaudio-utils, libasound2-plugins (scripts/setup.sh installs them).
 """
 
 import os
 import pathlib
+import re
 import shutil
 import signal
 import subprocess
@@ -120,6 +122,7 @@ class SinkRecorder:
         self._blocks, self._arrivals = [], []
         self.samples = np.zeros(0)
         self.t0 = None
+        self.render_ahead_s = 0.0
 
     def __enter__(self):
         env = dict(os.environ, **self.server.env)
@@ -136,7 +139,20 @@ class SinkRecorder:
             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env)
         self._thread = threading.Thread(target=self._read, daemon=True)
         self._thread.start()
+        self.render_ahead_s = self._configured_latency(env)
         return self
+
+    @staticmethod
+    def _configured_latency(env: dict, bound_s: float = 10.0) -> float:
+        """Return the sink's configured latency [s] once the recording asked for its own."""
+        deadline = time.monotonic() + bound_s
+        while True:
+            out = subprocess.run(['pactl', 'list', 'sinks'], env=env, capture_output=True,
+                                 text=True, timeout=30).stdout
+            found = re.search(r'Latency: \d+ usec, configured (\d+) usec', out)
+            if (found and int(found.group(1)) <= 20_000) or time.monotonic() > deadline:
+                return int(found.group(1)) * 1e-6 if found else 0.0
+            time.sleep(0.05)
 
     def _read(self) -> None:
         while True:
@@ -161,8 +177,8 @@ class SinkRecorder:
         return False
 
     def time_of(self, k) -> float:
-        """Return the wall time [s] at which recorded sample k reached the sink."""
-        return self.t0 + np.asarray(k) / SINK_RATE
+        """Return the wall time [s] at which recorded sample k is played by the sink's clock."""
+        return self.t0 + self.render_ahead_s + np.asarray(k) / SINK_RATE
 
 
 def onsets(x: np.ndarray, rate: int, *, threshold: float = 0.02,
