@@ -20,11 +20,15 @@ speech_gestures, player_node and the loudspeaker run as processes of their own (
 real DDS); this process sends ``say`` goals (espeak-ng texts, and the audio of a WAV file)
 and records ``audio`` and ``joint_states``. Per utterance:
 
-- *sound - motion*: the speech's onset at the sink - the stamp of the first moving
-  joint_states tick (what the issue asks; a 50 Hz player adds 0-20 ms of tick), with the
-  silence that opens the utterance's own audio taken off the sound's side;
-- *sound - plan*: the same onset - where it should be heard (start stamp + the silence +
-  playout delay), the error of the sound alone (no tick in it).
+- *sound - plan*: when the speech was heard at the sink - when the plan puts it (the
+  start stamp + the playout delay), from the cross-correlation of the envelope of its
+  first 0.5 s of sound with the recording's;
+- *motion - plan*: the stamp of the first moving joint_states tick - where the plan puts
+  the motion's onset: the last point of the gesture_trajectory before it leaves its first
+  pose + the same delay (a 50 Hz player adds 0-20 ms of tick; a plan whose arms first
+  rest does not count as motion);
+- *sound - motion*: the first minus the second: the speech's onset against its first
+  moving joint_states tick, each measured from where the one plan puts it (targets on it).
 
 Two loudspeakers, in one run: audio_player (each chunk at its stamp + ``playout_delay_s``;
 player_node's ``delay_s`` the same), and a naive peer that writes each chunk to a blocking
@@ -53,13 +57,16 @@ from ros_graph import spawn, spinning, wait
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / 'test'))          # the tests' sound server and recorder
-from soundserver import onsets, PulseServer, SINK_RATE, SinkRecorder  # noqa: E402
+from soundserver import PulseServer, SINK_RATE, SinkRecorder  # noqa: E402
 
 RATE_HZ = 50.0
 DELAY_S = 0.25
 SAY_RATE = 22050
-#: Loud enough to be speech, at the sink and in the published audio alike.
+#: Loud enough to be speech: where an utterance's audio starts.
 THRESHOLD = 0.02
+#: The sound is looked for this far either side of where it is due [s] (the naive peer's
+#: sound trails by its arrival delay plus up to its 200 ms buffer).
+MAX_LAG_S = 0.5
 TARGETS_MS = (10.0, 20.0)
 NAMESPACE = f'/bench_audio_{os.getpid()}'
 TEXTS = ['Hello, I am your robot.', 'Nice to meet you, and welcome to the lab.',
@@ -119,7 +126,10 @@ def measure(player: str, goals: list, server, logdir: pathlib.Path) -> list:
     from audio_common_msgs.msg import AudioDataStamped
     from gesture_synth_interfaces.action import Say
     from sensor_msgs.msg import JointState
-    from gesture_synth.nodes.ros_bridge import AUDIO_QOS, from_time_msg, JOINT_STATE_QOS
+    from diagnostic_msgs.msg import DiagnosticArray
+    from trajectory_msgs.msg import JointTrajectory
+    from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, from_time_msg, JOINT_STATE_QOS,
+                                                msg_to_trajectory, TRAJECTORY_QOS)
     domain = 201 + (os.getpid() + 17) % 30
     delay = DELAY_S if player == 'audio_player' else 0.0
     with open(logdir / f'{player}.log', 'w') as log:
@@ -132,7 +142,7 @@ def measure(player: str, goals: list, server, logdir: pathlib.Path) -> list:
                                log))
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
-    audio, states, results = [], [], []
+    audio, states, results, trajs, diagnostics = [], [], [], [], []
     naive = NaivePlayer(SAY_RATE) if player == 'naive' else None
     try:
         probe = rclpy.create_node('bench_audio_probe', context=ctx, namespace=NAMESPACE)
@@ -144,6 +154,10 @@ def measure(player: str, goals: list, server, logdir: pathlib.Path) -> list:
         probe.create_subscription(AudioDataStamped, 'audio', on_audio, AUDIO_QOS)
         probe.create_subscription(JointState, 'joint_states', lambda m: states.append(
             (from_time_msg(m.header.stamp), np.array(m.position))), JOINT_STATE_QOS)
+        probe.create_subscription(JointTrajectory, 'gesture_trajectory', lambda m: trajs.append(
+            msg_to_trajectory(m)), TRAJECTORY_QOS)
+        probe.create_subscription(DiagnosticArray, 'diagnostics', lambda m: diagnostics.append(
+            {kv.key: kv.value for kv in m.status[0].values}), 10)
         client = ActionClient(probe, Say, 'say')
         with spinning(ctx, probe, threads=3), SinkRecorder(server) as rec:
             if not wait(lambda: client.server_is_ready() and len(states) > 5
@@ -162,7 +176,7 @@ def measure(player: str, goals: list, server, logdir: pathlib.Path) -> list:
             if not wait(lambda: all(f.done() for f in futures), 30.0 + 10.0 * len(goals)):
                 raise RuntimeError(f'the goals did not finish; see {logdir}/{player}.log')
             results = [f.result().result for f in futures]
-            time.sleep(1.0 + delay)
+            time.sleep(1.5 + delay)
     finally:
         if naive is not None:
             naive.close()
@@ -171,37 +185,81 @@ def measure(player: str, goals: list, server, logdir: pathlib.Path) -> list:
             p.send_signal(signal.SIGINT)
         for p in procs:
             p.wait(timeout=10.0)
-    return _measures(results, [g for g, _ in goals], audio, states, rec, delay)
+    rows = _measures(results, [g for g, _ in goals], audio, states, trajs, rec, delay)
+    late = int(diagnostics[-1].get('dropped_late', 0)) if diagnostics else 0
+    return rows, late
 
 
-def _source_onset(audio: list, start: float, duration: float) -> float:
-    """Return the silence [s] that opens an utterance's published audio (stamps + samples)."""
-    for stamp, data in sorted(audio):
-        if start - 1e-6 <= stamp < start + duration:
-            x = np.frombuffer(data, '<i2') / 32768.0
-            loud = np.flatnonzero(np.abs(x) > THRESHOLD)
-            if len(loud):
-                return stamp + loud[0] / SAY_RATE - start
+def _utterance_audio(audio: list, start: float, duration: float) -> np.ndarray:
+    """Return an utterance's published samples, from its start stamp on [float, SAY_RATE]."""
+    parts = [np.frombuffer(data, '<i2') / 32768.0 for stamp, data in sorted(audio)
+             if start - 1e-6 <= stamp < start + duration]
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def _sound_error(x: np.ndarray, rec, due_s: float) -> float:
+    """Return when the speech x was heard - when it was due [s], by cross-correlation.
+
+    The envelope of the first 0.5 s after x's onset is matched against the recording's
+    (resampled to x's rate) within +-MAX_LAG_S of where it is due (the waveform's own
+    correlation peaks a pitch period off); NaN if nothing like it was heard there.
+    """
+    from scipy.signal import resample_poly
+    loud = np.flatnonzero(np.abs(x) > THRESHOLD)
+    if not len(loud) or rec.t0 is None:
+        return np.nan
+    k0 = int(loud[0])
+    ref = x[k0:k0 + SAY_RATE // 2]
+    at = int(round((due_s + k0 / SAY_RATE - rec.time_of(0)) * SINK_RATE))
+    pad = int(MAX_LAG_S * SINK_RATE)
+    lo = at - pad
+    seg = rec.samples[max(0, lo):at + pad + int(0.5 * SINK_RATE)]
+    if lo < 0 or len(seg) < 2 * pad:
+        return np.nan
+    seg = _envelope(resample_poly(seg, SAY_RATE, SINK_RATE))
+    ref = _envelope(ref)
+    corr = np.correlate(seg - seg.mean(), ref - ref.mean(), mode='valid')
+    best = int(np.argmax(corr))
+    if np.corrcoef(seg[best:best + len(ref)], ref)[0, 1] < 0.8:
+        return np.nan                                   # not heard there (dropped?)
+    return best / SAY_RATE - MAX_LAG_S
+
+
+def _envelope(x: np.ndarray) -> np.ndarray:
+    """Return the 2 ms moving RMS of x (matched without the pitch periods' ambiguity)."""
+    n = max(1, int(0.002 * SAY_RATE))
+    return np.sqrt(np.convolve(x * x, np.ones(n) / n, mode='same'))
+
+
+def _planned_motion_onset(trajs: list, start: float) -> float:
+    """Return when the utterance's planned motion leaves its first pose [s] (NaN: never).
+
+    That is the last point before the first one that differs: the player interpolates
+    from it, so its pose moves right after that point.
+    """
+    for traj, stamp in trajs:
+        if abs(stamp - start) < 1e-6 and len(traj):
+            moved = np.abs(traj.positions - traj.positions[0]).max(axis=1) > 0
+            if moved.any():
+                return stamp + traj.times[max(0, int(np.argmax(moved)) - 1)]
     return np.nan
 
 
-def _measures(results, kinds, audio, states, rec, delay: float) -> list:
+def _measures(results, kinds, audio, states, trajs, rec, delay: float) -> list:
     stamps = np.array([s for s, _ in states])
     poses = np.array([p for _, p in states])
     moving = np.abs(poses - poses[0]).max(axis=1) > 0
-    loud = onsets(rec.samples, SINK_RATE, threshold=THRESHOLD, min_silence_s=0.0)
-    heard_at = rec.time_of(np.array(loud)) if loud else np.array([])
     out = []
     for kind, r in zip(kinds, results):
         start = from_stamp(r.start)
-        lead = _source_onset(audio, start, r.duration_s)
-        window = heard_at[(heard_at >= start) & (heard_at < start + r.duration_s)]
-        after = stamps[(stamps >= start) & moving]
-        sound = window[0] - lead if len(window) else np.nan
-        motion = after[0] if len(after) else np.nan
-        out.append({'kind': kind, 'duration_s': r.duration_s, 'lead_ms': 1e3 * lead,
-                    'motion_ms': 1e3 * (sound - motion),
-                    'plan_ms': 1e3 * (sound - (start + delay))})
+        x = _utterance_audio(audio, start, r.duration_s)
+        sound = _sound_error(x, rec, start + delay)
+        planned = _planned_motion_onset(trajs, start) + delay
+        after = stamps[(stamps >= planned - 0.1) & moving]
+        motion = (after[0] if len(after) else np.nan) - planned
+        out.append({'kind': kind, 'duration_s': r.duration_s,
+                    'plan_ms': 1e3 * sound, 'tick_ms': 1e3 * motion,
+                    'motion_ms': 1e3 * (sound - motion)})
     return out
 
 
@@ -210,17 +268,22 @@ def from_stamp(stamp) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
-def _row(name: str, kind: str, rows: list) -> tuple:
+def _median(values) -> float:
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    return float(np.median(values)) if len(values) else np.nan
+
+
+def _row(name: str, kind: str, rows: list, late: str) -> tuple:
     sel = [m for m in rows if m['kind'] == kind]
     motion = np.array([m['motion_ms'] for m in sel])
-    plan = np.array([m['plan_ms'] for m in sel])
     heard = np.isfinite(motion)
     a = np.abs(motion[heard])
     med = float(np.median(a)) if len(a) else np.nan
     p95 = float(np.percentile(a, 95)) if len(a) else np.nan
     line = (f'| {name} | {kind} | {heard.sum()}/{len(sel)} | {med:.1f} | {p95:.1f} | '
-            f'{np.nanmedian(motion) if heard.any() else np.nan:+.1f} | '
-            f'{np.nanmedian(plan) if heard.any() else np.nan:+.1f} |')
+            f'{_median([m["plan_ms"] for m in sel]):+.1f} | '
+            f'{_median([m["tick_ms"] for m in sel]):+.1f} | {late} |')
     return line, med, p95
 
 
@@ -236,14 +299,16 @@ def run(quick: bool) -> str:
              f'goal audio), PulseAudio null sink recorded at {SINK_RATE} Hz, player_node at '
              f'{RATE_HZ:g} Hz; nodes in their own processes; load average {load:.1f} on '
              f'{os.cpu_count()} cores.', '',
-             '| loudspeaker | speech | heard | median abs(sound - motion) [ms] | p95 [ms] | '
-             'median sound - motion [ms] | median sound - plan [ms] |',
-             '| --- | --- | --- | --- | --- | --- | --- |']
+             '| loudspeaker | speech | measured | median abs(sound - motion) [ms] | p95 [ms] | '
+             'median sound - plan [ms] | median motion - plan [ms] | chunks dropped late |',
+             '| --- | --- | --- | --- | --- | --- | --- | --- |']
     stats = {}
     for player, name in (('audio_player', f'audio_player (delay {DELAY_S:g} s)'),
                          ('naive', 'naive: play on arrival')):
+        measured, late = rows[player]
         for kind in ('say', 'wav'):
-            line, med, p95 = _row(name, kind, rows[player])
+            line, med, p95 = _row(name, kind, measured,
+                                  str(late) if player == 'audio_player' else 'none')
             lines.append(line)
             stats[player, kind] = (med, p95)
     verdict = []
@@ -254,8 +319,7 @@ def run(quick: bool) -> str:
         verdict.append(f'{kind}: median {med:.1f} ms, p95 {p95:.1f} ms '
                        f'({"met" if ok else "MISSED"}); the naive peer is {ratio:.1f}x off')
     lines += ['', f'Targets: median <= {TARGETS_MS[0]:g} ms, p95 <= {TARGETS_MS[1]:g} ms. '
-              + '; '.join(verdict) + '. "sound - plan" is the sound alone against stamp + '
-              'delay (no joint_states tick in it).']
+              + '; '.join(verdict) + '.']
     return '\n'.join(lines)
 
 
