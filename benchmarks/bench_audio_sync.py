@@ -65,8 +65,8 @@ SAY_RATE = 22050
 #: Loud enough to be speech: where an utterance's audio starts.
 THRESHOLD = 0.02
 #: The sound is looked for this far either side of where it is due [s] (the naive peer's
-#: sound trails by its arrival delay plus up to its 200 ms buffer).
-MAX_LAG_S = 0.5
+#: sound trails by its arrival delay plus up to its 200 ms buffer, more under load).
+MAX_LAG_S = 1.0
 TARGETS_MS = (10.0, 20.0)
 NAMESPACE = f'/bench_audio_{os.getpid()}'
 TEXTS = ['Hello, I am your robot.', 'Nice to meet you, and welcome to the lab.',

@@ -70,11 +70,13 @@ class AudioPlayer(Node):
             'for the say action; read-only.', lo=0.0, hi=10.0, read_only=True))
         d('stamped', True, describe('audio is AudioDataStamped (true) or AudioData, stamped '
                                     'on arrival (false); read-only.', read_only=True))
-        d('sample_rate', 16000, describe('Audio rate [Hz] until audio_info arrives.',
-                                         lo=1000, hi=384000))
-        d('channels', 1, describe('Interleaved channels until audio_info arrives.', lo=1, hi=64))
+        d('sample_rate', 16000, describe('Audio rate [Hz] until audio_info arrives; '
+                                         'read-only.', lo=1000, hi=384000, read_only=True))
+        d('channels', 1, describe('Interleaved channels until audio_info arrives; read-only.',
+                                  lo=1, hi=64, read_only=True))
         d('sample_format', 'S16LE', describe(
-            f'PCM format until audio_info arrives: one of {", ".join(PCM_FORMATS)}.'))
+            f'PCM format until audio_info arrives: one of {", ".join(PCM_FORMATS)}; '
+            'read-only.', read_only=True))
         d('diagnostics_period_s', 1.0, describe('Period of the diagnostics [s].', lo=0.05,
                                                 hi=60.0))
         get = self.get_parameter
@@ -87,6 +89,9 @@ class AudioPlayer(Node):
         self._log_handler = bridge_logging(self)
         self.format = (int(get('sample_rate').value), int(get('channels').value),
                        str(get('sample_format').value).upper())
+        if self.format[2] not in PCM_FORMATS:
+            raise ParameterError(f'sample_format={self.format[2]!r} must be one of '
+                                 f'{", ".join(PCM_FORMATS)}.')
         self.output = None          # the open Speaker, or None (no device)
         self.problem = ''           # why there is no sound, in one line
         self._dropped_seen = 0
