@@ -118,8 +118,12 @@ def _goals(texts: list, wav_times: int) -> list:
     return [('say', {'text': t}) for t in texts] + [('wav', audio)] * wav_times
 
 
-def measure(player: str, goals: list, server, logdir: pathlib.Path) -> list:
-    """Say the goals with ``player`` ('audio_player' or 'naive'); one dict per utterance."""
+def measure(player: str, goals: list, server, logdir: pathlib.Path,
+            delay_s: float = DELAY_S) -> tuple:
+    """Say the goals with ``player`` ('audio_player' or 'naive'); one dict per utterance.
+
+    Returns (the dicts, the chunks audio_player dropped as late).
+    """
     import rclpy
     from rclpy.action import ActionClient
     from rclpy.context import Context
@@ -131,13 +135,13 @@ def measure(player: str, goals: list, server, logdir: pathlib.Path) -> list:
     from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, from_time_msg, JOINT_STATE_QOS,
                                                 msg_to_trajectory, TRAJECTORY_QOS)
     domain = 201 + (os.getpid() + 17) % 30
-    delay = DELAY_S if player == 'audio_player' else 0.0
+    delay = delay_s if player == 'audio_player' else 0.0
     with open(logdir / f'{player}.log', 'w') as log:
         procs = [spawn('say_node', {}, NAMESPACE, domain, log),
                  spawn('player_node', {'publish_rate_hz': RATE_HZ, 'delay_s': delay},
                        NAMESPACE, domain, log)]
         if player == 'audio_player':
-            procs.append(spawn('audio_player', {'playout_delay_s': DELAY_S, 'lag_s': 0.0,
+            procs.append(spawn('audio_player', {'playout_delay_s': delay, 'lag_s': 0.0,
                                                 'sample_rate': SAY_RATE}, NAMESPACE, domain,
                                log))
     ctx = Context()
@@ -287,13 +291,13 @@ def _row(name: str, kind: str, rows: list, late: str) -> tuple:
     return line, med, p95
 
 
-def run(quick: bool) -> str:
-    """Return the Markdown table of the sound-to-motion offsets."""
+def run(quick: bool, delay_s: float = DELAY_S) -> str:
+    """Return the Markdown table of the sound-to-motion offsets (``delay_s``: the playout)."""
     goals = _goals(TEXTS[:1] if quick else TEXTS, 1 if quick else 3)
     rows = {}
     with tempfile.TemporaryDirectory(prefix='bench_audio_') as tmp, PulseServer() as server:
         for player in ('audio_player', 'naive'):
-            rows[player] = measure(player, goals, server, pathlib.Path(tmp))
+            rows[player] = measure(player, goals, server, pathlib.Path(tmp), delay_s)
     load = os.getloadavg()[0]
     lines = [f'{len(goals)} say goals per loudspeaker (espeak-ng texts, and {WAV.name} as '
              f'goal audio), PulseAudio null sink recorded at {SINK_RATE} Hz, player_node at '
@@ -303,7 +307,7 @@ def run(quick: bool) -> str:
              'median sound - plan [ms] | median motion - plan [ms] | chunks dropped late |',
              '| --- | --- | --- | --- | --- | --- | --- | --- |']
     stats = {}
-    for player, name in (('audio_player', f'audio_player (delay {DELAY_S:g} s)'),
+    for player, name in (('audio_player', f'audio_player (delay {delay_s:g} s)'),
                          ('naive', 'naive: play on arrival')):
         measured, late = rows[player]
         for kind in ('say', 'wav'):
@@ -327,7 +331,10 @@ def main(argv=None) -> int:
     """Print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true', help='2 utterances per loudspeaker')
-    print(run(parser.parse_args(argv).quick))
+    parser.add_argument('--delay', type=float, default=DELAY_S,
+                        help=f'playout delay [s] (default {DELAY_S:g})')
+    args = parser.parse_args(argv)
+    print(run(args.quick, args.delay))
     return 0
 
 
