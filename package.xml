@@ -25,8 +25,8 @@
   <exec_depend>rviz2</exec_depend>
   <exec_depend>audio_capture</exec_depend>
   <!-- Python packages of setup.py install_requires (and the extras: mic for mic_source,
-       bag for export-bag); the -pip keys without a rosdep python.yaml entry are in
-       rosdep/gesture_synth.yaml -->
+       speaker for audio_player (sounddevice), bag for export-bag); the -pip keys without a
+       rosdep python.yaml entry are in rosdep/gesture_synth.yaml -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-sklearn</exec_depend>

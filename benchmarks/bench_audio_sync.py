@@ -1,0 +1,342 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Benchmark: sound at the loudspeaker against the arms (targets: median <= 10, p95 <= 20 ms).
+
+A private PulseAudio server with a null sink stands in for the loudspeaker
+(test/soundserver.py); its monitor is recorded with the wall time of every sample.
+speech_gestures, player_node and the loudspeaker run as processes of their own (real rclpy,
+real DDS); this process sends ``say`` goals (espeak-ng texts, and the audio of a WAV file)
+and records ``audio`` and ``joint_states``. Per utterance:
+
+- *sound - plan*: when the speech was heard at the sink - when the plan puts it (the
+  start stamp + the playout delay), from the cross-correlation of the envelope of its
+  first 0.5 s of sound with the recording's;
+- *motion - plan*: the stamp of the first moving joint_states tick - where the plan puts
+  the motion's onset: the last point of the gesture_trajectory before it leaves its first
+  pose + the same delay (a 50 Hz player adds 0-20 ms of tick; a plan whose arms first
+  rest does not count as motion);
+- *sound - motion*: the first minus the second: the speech's onset against its first
+  moving joint_states tick, each measured from where the one plan puts it (targets on it).
+
+Two loudspeakers, in one run: audio_player (each chunk at its stamp + ``playout_delay_s``;
+player_node's ``delay_s`` the same), and a naive peer that writes each chunk to a blocking
+PortAudio stream as it arrives (the way ros-drivers/audio_common's ``audio_play`` feeds its
+sink), with the motion not delayed. The ratio is the peer's median |sound - motion| over
+audio_player's.
+
+Usage: ``python benchmarks/bench_audio_sync.py [--quick]`` (quick: 1 text and the WAV per
+player; full: 6 texts and the WAV 3 times). Needs the rclpy wheels and interfaces
+(scripts/setup_ros.sh) and pulseaudio, pulseaudio-utils, libasound2-plugins.
+"""
+
+import argparse
+import os
+import pathlib
+import queue
+import signal
+import sys
+import tempfile
+import threading
+import time
+
+import numpy as np
+
+from ros_graph import spawn, spinning, wait
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / 'test'))          # the tests' sound server and recorder
+from soundserver import PulseServer, SINK_RATE, SinkRecorder  # noqa: E402
+
+RATE_HZ = 50.0
+DELAY_S = 0.25
+SAY_RATE = 22050
+#: Loud enough to be speech: where an utterance's audio starts.
+THRESHOLD = 0.02
+#: The sound is looked for this far either side of where it is due [s] (the naive peer's
+#: sound trails by its arrival delay plus up to its 200 ms buffer, more under load).
+MAX_LAG_S = 1.0
+TARGETS_MS = (10.0, 20.0)
+NAMESPACE = f'/bench_audio_{os.getpid()}'
+TEXTS = ['Hello, I am your robot.', 'Nice to meet you, and welcome to the lab.',
+         'Robots that move their arms while they talk are easier to follow.',
+         'A beat on every stressed word makes the rhythm visible.',
+         'Ask me anything you like.', 'Thank you, and goodbye.']
+WAV = REPO / 'examples' / 'hello.wav'
+#: The peer's buffer [s]: GStreamer's audio sinks' default buffer-time (audio_play's
+#: pulsesink / alsasink), 200 ms.
+PEER_BUFFER_S = 0.2
+
+
+class NaivePlayer:
+    """The peer: each chunk written to a blocking output stream as it arrives."""
+
+    def __init__(self, rate: int):
+        import sounddevice
+        self._stream = sounddevice.OutputStream(samplerate=rate, channels=1, dtype='int16',
+                                                latency=PEER_BUFFER_S)
+        self._stream.start()
+        self._chunks = queue.Queue()
+        self._thread = threading.Thread(target=self._write, daemon=True)
+        self._thread.start()
+
+    def take(self, msg) -> None:
+        """Subscription callback: queue the chunk for the writer."""
+        self._chunks.put(np.frombuffer(bytes(msg.audio.data), '<i2').reshape(-1, 1))
+
+    def _write(self) -> None:
+        while True:
+            chunk = self._chunks.get()
+            if chunk is None:
+                return
+            self._stream.write(chunk)
+
+    def close(self) -> None:
+        """Stop the writer and the stream."""
+        self._chunks.put(None)
+        self._thread.join(timeout=5.0)
+        self._stream.close()
+
+
+def _goals(texts: list, wav_times: int) -> list:
+    """Return the goals' fields: the texts, then the WAV's audio ``wav_times`` times."""
+    import soundfile
+    pcm, rate = soundfile.read(str(WAV), dtype='int16')
+    audio = {'audio': pcm.tobytes(), 'sample_rate': int(rate), 'channels': 1,
+             'sample_format': 'S16LE'}
+    return [('say', {'text': t}) for t in texts] + [('wav', audio)] * wav_times
+
+
+def measure(player: str, goals: list, server, logdir: pathlib.Path,
+            delay_s: float = DELAY_S) -> tuple:
+    """Say the goals with ``player`` ('audio_player' or 'naive'); one dict per utterance.
+
+    Returns (the dicts, the chunks audio_player dropped as late).
+    """
+    import rclpy
+    from rclpy.action import ActionClient
+    from rclpy.context import Context
+    from audio_common_msgs.msg import AudioDataStamped
+    from gesture_synth_interfaces.action import Say
+    from sensor_msgs.msg import JointState
+    from diagnostic_msgs.msg import DiagnosticArray
+    from trajectory_msgs.msg import JointTrajectory
+    from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, from_time_msg, JOINT_STATE_QOS,
+                                                msg_to_trajectory, TRAJECTORY_QOS)
+    domain = 201 + (os.getpid() + 17) % 30
+    delay = delay_s if player == 'audio_player' else 0.0
+    with open(logdir / f'{player}.log', 'w') as log:
+        procs = [spawn('say_node', {}, NAMESPACE, domain, log),
+                 spawn('player_node', {'publish_rate_hz': RATE_HZ, 'delay_s': delay},
+                       NAMESPACE, domain, log)]
+        if player == 'audio_player':
+            procs.append(spawn('audio_player', {'playout_delay_s': delay, 'lag_s': 0.0,
+                                                'sample_rate': SAY_RATE}, NAMESPACE, domain,
+                               log))
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    audio, states, results, trajs, diagnostics = [], [], [], [], []
+    naive = NaivePlayer(SAY_RATE) if player == 'naive' else None
+    try:
+        probe = rclpy.create_node('bench_audio_probe', context=ctx, namespace=NAMESPACE)
+
+        def on_audio(m):
+            audio.append((from_time_msg(m.header.stamp), bytes(m.audio.data)))
+            if naive is not None:
+                naive.take(m)
+        probe.create_subscription(AudioDataStamped, 'audio', on_audio, AUDIO_QOS)
+        probe.create_subscription(JointState, 'joint_states', lambda m: states.append(
+            (from_time_msg(m.header.stamp), np.array(m.position))), JOINT_STATE_QOS)
+        probe.create_subscription(JointTrajectory, 'gesture_trajectory', lambda m: trajs.append(
+            msg_to_trajectory(m)), TRAJECTORY_QOS)
+        probe.create_subscription(DiagnosticArray, 'diagnostics', lambda m: diagnostics.append(
+            {kv.key: kv.value for kv in m.status[0].values}), 10)
+        client = ActionClient(probe, Say, 'say')
+        with spinning(ctx, probe, threads=3), SinkRecorder(server) as rec:
+            if not wait(lambda: client.server_is_ready() and len(states) > 5
+                        and probe.count_subscribers('audio') >= 1 + (naive is None), 300.0):
+                raise RuntimeError(f'the nodes did not come up: {client.server_is_ready()}, '
+                                   f'{len(states)} joint_states, '
+                                   f'{probe.count_subscribers("audio")} audio subscribers; '
+                                   + (logdir / f'{player}.log').read_text()[-2000:])
+            time.sleep(1.0)
+            futures = []
+            for _, fields in goals:
+                sent = client.send_goal_async(Say.Goal(**fields))
+                if not wait(sent.done, 30.0) or not sent.result().accepted:
+                    raise RuntimeError('a goal was not accepted')
+                futures.append(sent.result().get_result_async())
+            if not wait(lambda: all(f.done() for f in futures), 30.0 + 10.0 * len(goals)):
+                raise RuntimeError(f'the goals did not finish; see {logdir}/{player}.log')
+            results = [f.result().result for f in futures]
+            time.sleep(1.5 + delay)
+    finally:
+        if naive is not None:
+            naive.close()
+        rclpy.shutdown(context=ctx)
+        for p in procs:
+            p.send_signal(signal.SIGINT)
+        for p in procs:
+            p.wait(timeout=10.0)
+    rows = _measures(results, [g for g, _ in goals], audio, states, trajs, rec, delay)
+    late = int(diagnostics[-1].get('dropped_late', 0)) if diagnostics else 0
+    return rows, late
+
+
+def _utterance_audio(audio: list, start: float, duration: float) -> np.ndarray:
+    """Return an utterance's published samples, from its start stamp on [float, SAY_RATE]."""
+    parts = [np.frombuffer(data, '<i2') / 32768.0 for stamp, data in sorted(audio)
+             if start - 1e-6 <= stamp < start + duration]
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def _sound_error(x: np.ndarray, rec, due_s: float) -> float:
+    """Return when the speech x was heard - when it was due [s], by cross-correlation.
+
+    The envelope of the first 0.5 s after x's onset is matched against the recording's
+    (resampled to x's rate) within +-MAX_LAG_S of where it is due (the waveform's own
+    correlation peaks a pitch period off); NaN if nothing like it was heard there.
+    """
+    from scipy.signal import resample_poly
+    loud = np.flatnonzero(np.abs(x) > THRESHOLD)
+    if not len(loud) or rec.t0 is None:
+        return np.nan
+    k0 = int(loud[0])
+    ref = x[k0:k0 + SAY_RATE // 2]
+    at = int(round((due_s + k0 / SAY_RATE - rec.time_of(0)) * SINK_RATE))
+    pad = int(MAX_LAG_S * SINK_RATE)
+    lo = at - pad
+    seg = rec.samples[max(0, lo):at + pad + int(0.5 * SINK_RATE)]
+    if lo < 0 or len(seg) < 2 * pad:
+        return np.nan
+    seg = _envelope(resample_poly(seg, SAY_RATE, SINK_RATE))
+    ref = _envelope(ref)
+    corr = np.correlate(seg - seg.mean(), ref - ref.mean(), mode='valid')
+    best = int(np.argmax(corr))
+    if np.corrcoef(seg[best:best + len(ref)], ref)[0, 1] < 0.8:
+        return np.nan                                   # not heard there (dropped?)
+    return best / SAY_RATE - MAX_LAG_S
+
+
+def _envelope(x: np.ndarray) -> np.ndarray:
+    """Return the 2 ms moving RMS of x (matched without the pitch periods' ambiguity)."""
+    n = max(1, int(0.002 * SAY_RATE))
+    return np.sqrt(np.convolve(x * x, np.ones(n) / n, mode='same'))
+
+
+def _planned_motion_onset(trajs: list, start: float) -> float:
+    """Return when the utterance's planned motion leaves its first pose [s] (NaN: never).
+
+    That is the last point before the first one that differs: the player interpolates
+    from it, so its pose moves right after that point.
+    """
+    for traj, stamp in trajs:
+        if abs(stamp - start) < 1e-6 and len(traj):
+            moved = np.abs(traj.positions - traj.positions[0]).max(axis=1) > 0
+            if moved.any():
+                return stamp + traj.times[max(0, int(np.argmax(moved)) - 1)]
+    return np.nan
+
+
+def _measures(results, kinds, audio, states, trajs, rec, delay: float) -> list:
+    stamps = np.array([s for s, _ in states])
+    poses = np.array([p for _, p in states])
+    moving = np.abs(poses - poses[0]).max(axis=1) > 0
+    out = []
+    for kind, r in zip(kinds, results):
+        start = from_stamp(r.start)
+        x = _utterance_audio(audio, start, r.duration_s)
+        sound = _sound_error(x, rec, start + delay)
+        planned = _planned_motion_onset(trajs, start) + delay
+        after = stamps[(stamps >= planned - 0.1) & moving]
+        motion = (after[0] if len(after) else np.nan) - planned
+        out.append({'kind': kind, 'duration_s': r.duration_s,
+                    'plan_ms': 1e3 * sound, 'tick_ms': 1e3 * motion,
+                    'motion_ms': 1e3 * (sound - motion)})
+    return out
+
+
+def from_stamp(stamp) -> float:
+    """Return a builtin_interfaces/Time in seconds."""
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def _median(values) -> float:
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    return float(np.median(values)) if len(values) else np.nan
+
+
+def _row(name: str, kind: str, rows: list, late: str) -> tuple:
+    sel = [m for m in rows if m['kind'] == kind]
+    motion = np.array([m['motion_ms'] for m in sel])
+    heard = np.isfinite(motion)
+    a = np.abs(motion[heard])
+    med = float(np.median(a)) if len(a) else np.nan
+    p95 = float(np.percentile(a, 95)) if len(a) else np.nan
+    line = (f'| {name} | {kind} | {heard.sum()}/{len(sel)} | {med:.1f} | {p95:.1f} | '
+            f'{_median([m["plan_ms"] for m in sel]):+.1f} | '
+            f'{_median([m["tick_ms"] for m in sel]):+.1f} | {late} |')
+    return line, med, p95
+
+
+def run(quick: bool, delay_s: float = DELAY_S) -> str:
+    """Return the Markdown table of the sound-to-motion offsets (``delay_s``: the playout)."""
+    goals = _goals(TEXTS[:1] if quick else TEXTS, 1 if quick else 3)
+    rows = {}
+    with tempfile.TemporaryDirectory(prefix='bench_audio_') as tmp, PulseServer() as server:
+        for player in ('audio_player', 'naive'):
+            rows[player] = measure(player, goals, server, pathlib.Path(tmp), delay_s)
+    load = os.getloadavg()[0]
+    lines = [f'{len(goals)} say goals per loudspeaker (espeak-ng texts, and {WAV.name} as '
+             f'goal audio), PulseAudio null sink recorded at {SINK_RATE} Hz, player_node at '
+             f'{RATE_HZ:g} Hz; nodes in their own processes; load average {load:.1f} on '
+             f'{os.cpu_count()} cores.', '',
+             '| loudspeaker | speech | measured | median abs(sound - motion) [ms] | p95 [ms] | '
+             'median sound - plan [ms] | median motion - plan [ms] | chunks dropped late |',
+             '| --- | --- | --- | --- | --- | --- | --- | --- |']
+    stats = {}
+    for player, name in (('audio_player', f'audio_player (delay {delay_s:g} s)'),
+                         ('naive', 'naive: play on arrival')):
+        measured, late = rows[player]
+        for kind in ('say', 'wav'):
+            line, med, p95 = _row(name, kind, measured,
+                                  str(late) if player == 'audio_player' else 'none')
+            lines.append(line)
+            stats[player, kind] = (med, p95)
+    verdict = []
+    for kind in ('say', 'wav'):
+        med, p95 = stats['audio_player', kind]
+        ok = med <= TARGETS_MS[0] and p95 <= TARGETS_MS[1]
+        ratio = stats['naive', kind][0] / med if med > 0 else np.inf
+        verdict.append(f'{kind}: median {med:.1f} ms, p95 {p95:.1f} ms '
+                       f'({"met" if ok else "MISSED"}); the naive peer is {ratio:.1f}x off')
+    lines += ['', f'Targets: median <= {TARGETS_MS[0]:g} ms, p95 <= {TARGETS_MS[1]:g} ms. '
+              + '; '.join(verdict) + '.']
+    return '\n'.join(lines)
+
+
+def main(argv=None) -> int:
+    """Print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--quick', action='store_true', help='2 utterances per loudspeaker')
+    parser.add_argument('--delay', type=float, default=DELAY_S,
+                        help=f'playout delay [s] (default {DELAY_S:g})')
+    args = parser.parse_args(argv)
+    print(run(args.quick, args.delay))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
