@@ -49,3 +49,7 @@ class DynamixelError(GestureSynthError):
 
 class OutputError(GestureSynthError):
     """An output path that cannot be written: missing folder, not a regular file, no access."""
+
+
+class Cancelled(GestureSynthError):
+    """A piece of work (a TTS process, a queued synthesis) was cancelled before it ended."""

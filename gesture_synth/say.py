@@ -27,6 +27,7 @@ import pathlib
 
 import numpy as np
 
+from gesture_synth.audio.tts import TIMEOUT_S
 from gesture_synth.errors import ParameterError
 from gesture_synth.timing import HOP_S
 from gesture_synth.motion.trajectory import Trajectory
@@ -42,11 +43,16 @@ def add_arguments(p) -> None:
                    help='an utterance another TTS wrote, instead of (or after) the texts '
                         '(repeatable)')
     p.add_argument('--voice', default='en-us',
-                   help='espeak-ng voice (`espeak-ng --voices`), default en-us')
+                   help='voice name (espeak-ng: `espeak-ng --voices`), default en-us; a name, '
+                        'never a path')
     p.add_argument('--rate', type=int, default=160, help='speaking rate [words/min]')
     p.add_argument('--tts', default='espeak-ng',
                    help='the TTS engine: espeak-ng, or "command:<command line>" with {text}, '
-                        '{wav}, {voice} fields (e.g. "command:pico2wave -w {wav} {text}")')
+                        '{wav}, {voice} fields (e.g. "command:pico2wave -w {wav} {text}"); '
+                        'the text is always passed as data, never as an option')
+    p.add_argument('--tts-timeout', type=float, default=TIMEOUT_S, metavar='S',
+                   help=f'longest one TTS call may take [s] (default {TIMEOUT_S:g}); then it '
+                        'and every process it started are killed')
     p.add_argument('-m', '--model', default=None, help='model file (default: the shipped one)')
     p.add_argument('-o', '--output', default=None, help='MP4 video with the speech')
     p.add_argument('--bvh', default=None, help='BVH on the model\'s skeleton')
@@ -73,7 +79,8 @@ def speak_all(args) -> list:
                              '--wav utterance.wav.')
     speeches = []
     if args.text:
-        engine = make_engine(args.tts, voice=args.voice, rate_wpm=args.rate)
+        engine = make_engine(args.tts, voice=args.voice, rate_wpm=args.rate,
+                             timeout_s=args.tts_timeout)
         speeches += [engine.synthesize(text) for text in args.text]
     speeches += [load_wav(path) for path in args.wav]
     return speeches

@@ -104,3 +104,63 @@ def test_missing_espeak_is_one_line(capsys, tmp_path, monkeypatch):
     assert main(['say', 'Hello.', '--csv', str(tmp_path / 'x.csv')]) == 2
     err = capsys.readouterr().err.strip()
     assert 'espeak-ng is not installed' in err and len(err.splitlines()) == 1
+
+
+# -- issue 24: the reproducers through the command line ------------------------------------
+def test_a_text_like_an_option_is_spoken_literally(tmp_path):
+    # exited 0 with 0.73 s: espeak-ng read /etc/hostname aloud (the literal text: 2.18 s)
+    out = tmp_path / 'o.wav'
+    assert main(['say', '--tts', 'command:espeak-ng -w {wav} {text}', '--audio-out', str(out),
+                 '--', '-f/etc/hostname']) == 0
+    literal = tmp_path / 'literal.wav'
+    subprocess.run(['espeak-ng', '-w', str(literal), '--', '-f/etc/hostname'], check=True)
+    assert soundfile.info(out).frames == soundfile.info(literal).frames
+
+
+def _wav_header(path, rate: int, n_frames: int):
+    """Write a mono S16 WAV whose header says ``rate`` (any uint32) over n_frames of noise."""
+    import struct
+    data = np.random.default_rng(0).integers(-3000, 3000, n_frames).astype('<i2').tobytes()
+    fmt = struct.pack('<HHIIHH', 1, 1, rate, (2 * rate) % 2 ** 32, 2, 16)
+    path.write_bytes(b'RIFF' + struct.pack('<I', 36 + len(data)) + b'WAVEfmt '
+                     + struct.pack('<I', 16) + fmt + b'data' + struct.pack('<I', len(data))
+                     + data)
+    return path
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['--voice', '../../../../tmp/x/evil'], 'is not a voice name'),
+    (['--tts', 'command:espeak-ng -w {wav} {text.__class__}'], r'field {text.__class__}'),
+    (['--tts', 'command:sh -c "espeak-ng {text}"'], 'must be a word of its own'),
+    (['--tts', 'command:espeak-ng -v {voice} -w {wav}', '--voice', '/etc/passwd'],
+     'is not a voice name'),
+    (['--tts-timeout', '0'], 'timeout_s=0.0 must be in'),
+])
+def test_unsafe_say_options_are_one_line(argv, message, capsys, tmp_path):
+    out = tmp_path / 'o.wav'
+    assert main(['say', 'Hello.', '--audio-out', str(out)] + argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1, err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize('rate, message', [
+    (3, 'sample rate is 3 Hz'), (7, 'sample rate is 7 Hz'),
+    (4294967295, 'cannot be decoded'),               # (libsndfile refuses the header itself)
+])
+def test_impossible_wav_rates_are_one_line(rate, message, capsys, tmp_path):
+    wav = _wav_header(tmp_path / 'claims.wav', rate, 20_000)       # 40 kB: "hours" at 3 Hz
+    assert main(['say', '--wav', str(wav), '--audio-out', str(tmp_path / 'o.wav')]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1, err
+
+
+def test_a_hung_engine_fails_in_one_line_and_leaves_nothing(capsys, tmp_path):
+    from processes import all_dead, hung_engine, logged_pids
+    script, log = hung_engine(tmp_path)
+    assert main(['say', 'Hello.', '--tts', f'command:{script} {{wav}}', '--tts-timeout', '1',
+                 '--audio-out', str(tmp_path / 'o.wav')]) == 2
+    err = capsys.readouterr().err.strip()
+    assert 'no answer within 1 s' in err and len(err.splitlines()) == 1, err
+    pids = logged_pids(log)
+    assert len(pids) == 2 and all_dead(pids)

@@ -15,14 +15,18 @@
 """The TTS front end: espeak-ng, any command-line engine, WAVs of other engines."""
 
 import shutil
+import subprocess
 import sys
+import threading
 
 import numpy as np
 import pytest
 import soundfile
 
-from gesture_synth.errors import AudioError, ParameterError
+from gesture_synth.errors import AudioError, Cancelled, ParameterError
+from gesture_synth.audio.process_group import run_group
 from gesture_synth.audio.tts import CommandTTS, EspeakNG, load_wav, make_engine, Speech
+from processes import all_dead, alive, hung_engine, logged_pids
 
 needs_espeak = pytest.mark.skipif(shutil.which('espeak-ng') is None,
                                   reason='espeak-ng is not installed')
@@ -79,3 +83,139 @@ def test_any_wav_is_accepted(tmp_path):
         load_wav(tmp_path / 'missing.wav')
     with pytest.raises(AudioError, match='non-empty'):
         Speech(np.zeros(0), 16000)
+
+
+# -- issue 24: text is data, a voice is a name, nothing of an engine outlives its call ------
+def _espeak_literal(tmp_path, text: str) -> int:
+    """Return the samples espeak-ng (default settings) gives for text after '--'."""
+    wav = tmp_path / 'literal.wav'
+    subprocess.run(['espeak-ng', '-w', str(wav), '--', text], check=True, capture_output=True)
+    return soundfile.info(wav).frames
+
+
+@needs_espeak
+def test_a_text_that_looks_like_an_option_is_spoken_literally(tmp_path):
+    # issue 24: with {text} before any '--', espeak-ng read "-f/etc/hostname" as "speak the
+    # file /etc/hostname" (0.73 s of audio instead of the text's 2.18 s)
+    text = '-f/etc/hostname'
+    literal = _espeak_literal(tmp_path, text)
+    for template in ('espeak-ng -w {wav} {text}', 'espeak-ng --stdout {text}',
+                     'espeak-ng -w {wav} -- {text}', 'espeak-ng -w {wav}'):
+        speech = make_engine(f'command:{template}').synthesize(text)
+        assert len(speech.samples) == literal, template
+    assert EspeakNG().synthesize(text).duration_s > 0.5 * literal / 22050
+
+
+def _recorder(tmp_path):
+    """Return a command engine template prefix that logs its argv and stdin, writes a WAV."""
+    script = tmp_path / 'record_tts.py'
+    log = tmp_path / 'argv.json'
+    script.write_text('import json, sys, numpy as np, soundfile\n'
+                      f'json.dump([sys.argv[2:], sys.stdin.read()], open({str(log)!r}, "w"))\n'
+                      'soundfile.write(sys.argv[1], 0.2 * np.sin(np.arange(8000) / 5.0), '
+                      '16000)\n')
+    return f'{sys.executable} {script} {{wav}}', log
+
+
+@pytest.mark.parametrize('tail, argv, stdin', [
+    ('{text}', [' -f/etc/hostname'], ''),                  # a leading '-' is spaced
+    ('-- {text}', ['--', '-f/etc/hostname'], ''),          # after '--': as it is
+    ('--text={text}', ['--text=-f/etc/hostname'], ''),     # an option's value
+    ('', [], '-f/etc/hostname'),                           # on stdin
+    ('-v {voice} {text}', ['-v', 'en-us', ' -f/etc/hostname'], ''),
+])
+def test_the_text_reaches_the_engine_as_data(tmp_path, tail, argv, stdin):
+    import json
+    head, log = _recorder(tmp_path)
+    make_engine(f'command:{head} {tail}', voice='en-us').synthesize('-f/etc/hostname')
+    assert json.loads(log.read_text()) == [argv, stdin]
+
+
+@pytest.mark.parametrize('template, match', [
+    ('espeak-ng -w {wav} {text.__class__}', r'field \{text.__class__\} is not allowed'),
+    ('espeak-ng -w {wav} {text[0]}', r'field \{text\[0\]\} is not allowed'),
+    ('espeak-ng -w {wav} {text!r}', r'field \{text!r\} is not allowed'),
+    ('espeak-ng -w {wav} {0}', r'field \{0\} is not allowed'),
+    ('espeak-ng -w {wav} {}', r'field \{\} is not allowed'),
+    ('espeak-ng -w {wav} {nope}', r'field \{nope\} is not allowed'),
+    ('espeak-ng -w {wav} {text', 'does not parse'),
+    ('sh -c "espeak-ng {text}"', 'must be a word of its own'),
+    ('espeak-ng -w {wav} x{text}', 'must be a word of its own'),
+    ('{text} -w {wav}', 'must be fixed'),
+    ('espeak-ng "unclosed', 'does not parse'),
+    ('', 'is empty'),
+])
+def test_a_template_is_checked_once_at_start(template, match):
+    with pytest.raises(ParameterError, match=match) as err:
+        make_engine(f'command:{template}')
+    assert len(str(err.value).splitlines()) == 1
+
+
+@pytest.mark.parametrize('voice', ['../../../../tmp/x/evil', '/usr/share/espeak-ng-data/x',
+                                   'en/../../x', '..', '-f/etc/hostname', 'en us', 'a' * 65,
+                                   'en-us\n-x'])
+def test_a_voice_is_a_name(tmp_path, voice):
+    # issue 24: --voice ../../../../tmp/x/evil made espeak-ng load a crafted voice file
+    head, log = _recorder(tmp_path)
+    for engine in (EspeakNG(), make_engine(f'command:{head} -v {{voice}}', voice='en-us')):
+        with pytest.raises(ParameterError, match='not a voice name') as err:
+            engine.synthesize('Hello.', voice=voice)
+        assert len(str(err.value).splitlines()) == 1
+    with pytest.raises(ParameterError, match='not a voice name'):
+        make_engine('espeak-ng', voice=voice)
+    with pytest.raises(ParameterError, match='not a voice name'):      # no voice for {voice}
+        make_engine(f'command:{head} -v {{voice}}', voice='').synthesize('Hello.')
+    assert not log.exists()                                 # nothing ran
+
+
+def test_a_hung_engine_is_stopped_with_its_children(tmp_path):
+    # issue 24: the timeout killed the script, and its `sleep` lived on, reparented to PID 1
+    script, log = hung_engine(tmp_path)
+    engine = make_engine(f'command:{script} {{wav}}', timeout_s=1.0)
+    with pytest.raises(AudioError, match='no answer within 1 s') as err:
+        engine.synthesize('Hello.')
+    assert len(str(err.value).splitlines()) == 1
+    pids = logged_pids(log)
+    assert len(pids) == 2 and all_dead(pids)
+
+
+def test_a_cancel_stops_the_engine_and_its_children(tmp_path):
+    script, log = hung_engine(tmp_path)
+    cancel = threading.Event()
+    engine = make_engine(f'command:{script} {{wav}}', timeout_s=600.0)
+    watcher = threading.Thread(target=lambda: (_wait_for(log), cancel.set()))
+    watcher.start()
+    with pytest.raises(Cancelled):
+        engine.synthesize('Hello.', cancel=cancel)
+    watcher.join()
+    pids = logged_pids(log)
+    assert len(pids) == 2 and all_dead(pids)
+
+
+def _wait_for(path, bound_s: float = 30.0) -> None:
+    import time
+    deadline = time.monotonic() + bound_s
+    while not (path.exists() and path.read_text().strip()) and time.monotonic() < deadline:
+        time.sleep(0.01)
+
+
+def test_a_child_left_behind_by_an_engine_that_ends_is_stopped(tmp_path):
+    pid_file = tmp_path / 'child.txt'
+    res = run_group(['sh', '-c', f'sleep 300 >/dev/null 2>&1 & echo $! > {pid_file}; echo ok'],
+                    timeout_s=30.0)
+    assert res.returncode == 0 and res.stdout == b'ok\n'
+    assert all_dead([int(pid_file.read_text())])
+    assert not alive(10 ** 8)
+
+
+@pytest.mark.parametrize('timeout_s', [0.0, -1.0, 601.0, float('nan')])
+def test_the_timeout_is_checked(timeout_s):
+    with pytest.raises(ParameterError, match='timeout_s'):
+        make_engine('espeak-ng', timeout_s=timeout_s)
+
+
+@pytest.mark.parametrize('text, match', [('Hello\x00-f/etc/hostname', 'NUL'),
+                                         ('Hello \ud800', 'surrogate')])
+def test_texts_that_cannot_be_passed_are_refused(text, match):
+    with pytest.raises(ParameterError, match=match):
+        CommandTTS('espeak-ng -w {wav} {text}').synthesize(text)

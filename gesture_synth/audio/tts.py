@@ -32,14 +32,16 @@ from dataclasses import dataclass
 import io
 import logging
 import os
-import shlex
+import re
 import shutil
-import subprocess
 import tempfile
+import threading
 
 import numpy as np
 
 from gesture_synth.audio.io import float_to_pcm16
+from gesture_synth.audio.process_group import check_timeout, run_group
+from gesture_synth.audio.tts_template import CommandTemplate
 from gesture_synth.errors import AudioError, ParameterError
 
 log = logging.getLogger(__name__)
@@ -48,6 +50,10 @@ log = logging.getLogger(__name__)
 DEFAULT_VOICE = 'en-us'
 #: Longest text accepted in one utterance [characters] (a few minutes of speech).
 MAX_TEXT_CHARS = 5000
+#: Longest one TTS call may take by default [s]: espeak-ng says MAX_TEXT_CHARS in about
+#: 1 s here; a network engine gets far more than its usual few seconds.
+TIMEOUT_S = 30.0
+_VOICE = re.compile(r'[A-Za-z0-9][A-Za-z0-9_+.-]{0,63}')
 
 
 @dataclass
@@ -95,7 +101,11 @@ class Speech:
 
 
 def check_text(text) -> str:
-    """Return ``text`` stripped; ParameterError if it is empty or too long."""
+    """Return ``text`` stripped; ParameterError if it is empty, too long or not passable.
+
+    A NUL character or a lone surrogate cannot be an argument or UTF-8 on a pipe: refused
+    here with a line, instead of an exception from the process call.
+    """
     if not isinstance(text, str) or not text.strip():
         raise ParameterError('The text to say is empty; give some words, e.g. "Hello, I am '
                              'your robot."')
@@ -103,7 +113,36 @@ def check_text(text) -> str:
     if len(text) > MAX_TEXT_CHARS:
         raise ParameterError(f'The text has {len(text)} characters; at most {MAX_TEXT_CHARS} '
                              'in one utterance (split it into several).')
+    try:
+        text.encode('utf-8')
+    except UnicodeEncodeError:
+        raise ParameterError('The text is not valid Unicode (a lone surrogate); send it as '
+                             'UTF-8.') from None
+    if '\x00' in text:
+        raise ParameterError('The text contains a NUL character; remove it.')
     return text
+
+
+def check_voice(voice) -> str:
+    """Return ``voice`` if it is a voice name; ParameterError otherwise.
+
+    A name is 1-64 letters, digits and ``_ + . -``, starting with a letter or digit, without
+    ``..``: never a path (espeak-ng loads a voice given as a path from anywhere; a crafted
+    file made it crash) and never an option. espeak-ng's names (``en-us``, ``en-gb+f3``,
+    ``mb-en1``) and Piper's (``en_US-lessac-medium``) are such names.
+    """
+    if not isinstance(voice, str) or not _VOICE.fullmatch(voice) or '..' in voice:
+        shown = repr(voice if not isinstance(voice, str) or len(voice) <= 40
+                     else voice[:40] + '...')
+        raise ParameterError(f'voice={shown} is not a voice name (letters, digits, _ + . -; '
+                             'no path, no leading -), e.g. en-us (`espeak-ng --voices` lists '
+                             'espeak-ng\'s).')
+    return voice
+
+
+def _one_line(message: str) -> str:
+    """Return an engine's message on one line (its lines joined by ' / ')."""
+    return ' / '.join(line.strip() for line in message.strip().splitlines() if line.strip())
 
 
 def read_wav_bytes(raw: bytes, what: str) -> tuple:
@@ -141,11 +180,15 @@ class EspeakNG:
         Pitch offset, 0..99 (50 = the voice's own).
     exe : str, optional
         The espeak-ng binary (default: the one on PATH).
+    timeout_s : float
+        Longest time one call may take [s] (:func:`~gesture_synth.audio.process_group.
+        run_group`: then it and every process it started are killed).
     """
 
     def __init__(self, voice: str = DEFAULT_VOICE, *, rate_wpm: int = 160, pitch: int = 50,
-                 exe: str = None):
+                 exe: str = None, timeout_s: float = TIMEOUT_S):
         self.voice, self.rate_wpm, self.pitch, self.exe = voice, rate_wpm, pitch, exe
+        self.timeout_s = check_timeout(timeout_s)
 
     def _exe(self) -> str:
         exe = self.exe or shutil.which('espeak-ng')
@@ -155,28 +198,31 @@ class EspeakNG:
                              'WAV of another TTS (--wav) or another engine (--tts).')
         return exe
 
-    def synthesize(self, text: str, *, voice: str = None) -> Speech:
-        """Speak ``text`` (with ``voice``, default the engine's) and return the utterance."""
+    def synthesize(self, text: str, *, voice: str = None,
+                   cancel: threading.Event = None) -> Speech:
+        """Speak ``text`` (with ``voice``, default the engine's) and return the utterance.
+
+        The text follows ``--``, so espeak-ng never reads it as an option; ``cancel`` (set
+        from another thread) stops the call with :class:`~gesture_synth.errors.Cancelled`.
+        """
         text = check_text(text)
-        voice = voice or self.voice
-        if not isinstance(voice, str) or not voice.strip() or voice.startswith('-'):
-            raise ParameterError(f'voice={voice!r} is not an espeak-ng voice; e.g. en-us '
-                                 '(`espeak-ng --voices` lists them).')
+        voice = check_voice(voice or self.voice)
         if not (80 <= int(self.rate_wpm) <= 450 and 0 <= int(self.pitch) <= 99):
             raise ParameterError(f'rate_wpm={self.rate_wpm} must be in 80..450 and '
                                  f'pitch={self.pitch} in 0..99.')
         cmd = [self._exe(), '-v', voice, '-s', str(int(self.rate_wpm)), '-p',
                str(int(self.pitch)), '--stdout', '--', text]
         try:
-            res = subprocess.run(cmd, capture_output=True, timeout=120)
-        except (OSError, subprocess.TimeoutExpired) as exc:
+            res = run_group(cmd, timeout_s=self.timeout_s, cancel=cancel)
+        except OSError as exc:
             raise AudioError(f'espeak-ng could not run: {exc}.') from exc
         err = res.stderr.decode(errors='replace').strip()
         if res.returncode != 0 or len(res.stdout) <= 44:
             if 'voice' in err.lower():
                 raise ParameterError(f'espeak-ng has no voice {voice!r}; e.g. en-us, en-gb, '
                                      'de (`espeak-ng --voices` lists them).')
-            raise AudioError(f'espeak-ng failed (exit {res.returncode}): {err or "no audio"}.')
+            raise AudioError(f'espeak-ng failed (exit {res.returncode}): '
+                             f'{_one_line(err) or "no audio"}.')
         y, sr = read_wav_bytes(res.stdout, 'espeak-ng')
         return Speech(y, sr, text)
 
@@ -187,72 +233,70 @@ class CommandTTS:
     Parameters
     ----------
     template : str
-        The command, split like a shell line, with fields ``{text}`` (the text), ``{wav}``
-        (the WAV file to write; without it the WAV is read from stdout) and ``{voice}``.
-        When ``{text}`` is absent the text goes to the command's standard input. Examples:
-        ``pico2wave -l en-US -w {wav} {text}``; ``piper --model en_US-lessac-medium.onnx
-        --output_file {wav}`` (text on stdin); ``text2wave -o {wav}`` (Festival).
+        The command, split like a shell line (no shell runs it), with fields ``{text}``
+        (the text), ``{wav}`` (the WAV file to write; without it the WAV is read from stdout)
+        and ``{voice}``, checked here (:class:`~gesture_synth.audio.tts_template.
+        CommandTemplate`: the text stays data). When ``{text}`` is absent the text goes to
+        the command's standard input. Examples: ``pico2wave -l en-US -w {wav} {text}``;
+        ``piper --model en_US-lessac-medium.onnx --output_file {wav}`` (text on stdin);
+        ``text2wave -o {wav}`` (Festival).
     voice : str
-        Substituted for ``{voice}``.
+        Substituted for ``{voice}`` when a call names none (a name: :func:`check_voice`).
     timeout_s : float
-        Longest time the command may take [s].
+        Longest time the command may take [s]; then its whole process group is killed.
     """
 
-    def __init__(self, template: str, *, voice: str = '', timeout_s: float = 120.0):
-        try:
-            words = shlex.split(template)
-        except ValueError as exc:
-            raise ParameterError(f'TTS command {template!r} does not parse: {exc}.') from exc
-        if not words:
-            raise ParameterError('The TTS command is empty; e.g. "pico2wave -w {wav} {text}".')
-        self.words, self.voice, self.timeout_s = words, voice, float(timeout_s)
+    def __init__(self, template: str, *, voice: str = '', timeout_s: float = TIMEOUT_S):
+        self.template = CommandTemplate(template)
+        self.voice, self.timeout_s = voice, check_timeout(timeout_s)
 
-    def synthesize(self, text: str, *, voice: str = None) -> Speech:
+    def synthesize(self, text: str, *, voice: str = None,
+                   cancel: threading.Event = None) -> Speech:
         """Run the command on ``text`` and read the WAV it wrote."""
         text = check_text(text)
         voice = voice or self.voice
+        if voice or self.template.uses_voice:
+            voice = check_voice(voice)
+        program = self.template.program
+        if shutil.which(program) is None and not os.path.isfile(program):
+            raise AudioError(f'The TTS command {program!r} is not installed (not on PATH).')
         with tempfile.TemporaryDirectory() as tmp:
             wav = os.path.join(tmp, 'utterance.wav')
-            fields = {'text': text, 'wav': wav, 'voice': voice}
+            cmd = self.template.fill(text, wav, voice)
             try:
-                cmd = [w.format(**fields) for w in self.words]
-            except (KeyError, IndexError, ValueError) as exc:
-                raise ParameterError(f'TTS command field {exc} is unknown; use {{text}}, '
-                                     '{wav} and {voice}.') from exc
-            uses_text = any('{text}' in w for w in self.words)
-            uses_wav = any('{wav}' in w for w in self.words)
-            if shutil.which(cmd[0]) is None and not os.path.isfile(cmd[0]):
-                raise AudioError(f'The TTS command {cmd[0]!r} is not installed (not on PATH).')
-            try:
-                res = subprocess.run(cmd, input=None if uses_text else text.encode(),
-                                     capture_output=True, timeout=self.timeout_s)
-            except (OSError, subprocess.TimeoutExpired) as exc:
-                raise AudioError(f'The TTS command {cmd[0]!r} could not run: {exc}.') from exc
+                res = run_group(cmd, stdin=None if self.template.uses_text else text.encode(),
+                                timeout_s=self.timeout_s, cancel=cancel)
+            except OSError as exc:
+                raise AudioError(f'The TTS command {program!r} could not run: {exc}.') from exc
             if res.returncode != 0:
-                err = res.stderr.decode(errors='replace').strip()
-                raise AudioError(f'The TTS command {cmd[0]!r} failed (exit {res.returncode}): '
+                err = _one_line(res.stderr.decode(errors='replace'))
+                raise AudioError(f'The TTS command {program!r} failed (exit {res.returncode}): '
                                  f'{err[-300:] or "no message"}.')
-            if uses_wav:
+            if self.template.uses_wav:
                 if not os.path.isfile(wav):
-                    raise AudioError(f'The TTS command {cmd[0]!r} wrote no file at {{wav}}.')
+                    raise AudioError(f'The TTS command {program!r} wrote no file at {{wav}}.')
                 with open(wav, 'rb') as f:
                     raw = f.read()
             else:
                 raw = res.stdout
-            y, sr = read_wav_bytes(raw, f'The TTS command {cmd[0]!r}')
+            y, sr = read_wav_bytes(raw, f'The TTS command {program!r}')
         return Speech(y, sr, text)
 
 
-def make_engine(spec: str = 'espeak-ng', *, voice: str = DEFAULT_VOICE, rate_wpm: int = 160):
-    """Return the TTS engine named by ``spec``.
+def make_engine(spec: str = 'espeak-ng', *, voice: str = DEFAULT_VOICE, rate_wpm: int = 160,
+                timeout_s: float = TIMEOUT_S):
+    """Return the TTS engine named by ``spec``, checked (a bad template fails here, once).
 
     ``'espeak-ng'`` (or ``''``) is the built-in voice; ``'command:<template>'`` runs another
-    engine (:class:`CommandTTS`).
+    engine (:class:`CommandTTS`). ``voice`` is the default voice (a name:
+    :func:`check_voice`), ``timeout_s`` the longest one call may take [s].
     """
     spec = (spec or 'espeak-ng').strip()
+    if voice:
+        check_voice(voice)
     if spec in ('espeak-ng', 'espeak'):
-        return EspeakNG(voice or DEFAULT_VOICE, rate_wpm=rate_wpm)
+        return EspeakNG(voice or DEFAULT_VOICE, rate_wpm=rate_wpm, timeout_s=timeout_s)
     if spec.startswith('command:'):
-        return CommandTTS(spec[len('command:'):], voice=voice)
+        return CommandTTS(spec[len('command:'):], voice=voice, timeout_s=timeout_s)
     raise ParameterError(f'tts={spec!r} is not an engine; use "espeak-ng" or '
                          '"command:<a command line with {wav} and {text}>".')
