@@ -127,19 +127,20 @@ def bad_info(rng: np.random.Generator, msgs):
 def prosody_crash_cases(rng: np.random.Generator, msgs) -> Iterator[Tuple[str, object]]:
     """Yield (topic, message) of the prosody node's cases in issue 12, in their order.
 
-    The last stamp of int32 seconds, a 64 KB chunk after an audio_info of 1 kHz, one NaN in
-    F32LE audio.
+    The last stamp of int32 seconds, an audio_info of 1 kHz (refused since issue 24: under
+    the 4 kHz of speech) and a 64 KB chunk after one of 4 kHz, one NaN in F32LE audio.
     """
     from gesture_synth.nodes.ros_bridge import to_time_msg
     m = msgs.AudioDataStamped()
     m.header.stamp.sec, m.header.stamp.nanosec = 2 ** 31 - 1, 999_999_999
     m.audio.data = bytes(640)
     yield 'audio', m
-    yield 'audio_info', msgs.AudioInfo(sample_rate=1000, channels=1, sample_format='S16LE',
-                                       coding_format='wave')
+    for rate in (1000, 4000):
+        yield 'audio_info', msgs.AudioInfo(sample_rate=rate, channels=1, sample_format='S16LE',
+                                           coding_format='wave')
     m = msgs.AudioDataStamped()
     m.audio.data = rng.integers(-3000, 3000, 32_000).astype('<i2').tobytes()
-    yield 'audio', m                                         # 32 s at 1 kHz
+    yield 'audio', m                                         # 8 s at 4 kHz
     yield 'audio_info', msgs.AudioInfo(sample_rate=16000, channels=1, sample_format='F32LE',
                                        coding_format='wave')
     x = (0.1 * rng.standard_normal(3200)).astype('<f4')

@@ -100,6 +100,7 @@ def test_prosody_node_survives_a_fuzz_and_labels_the_next_stream(rng, sentence_w
     import rclpy
     import soundfile
     msgs = require_audio_msgs()
+    from gesture_synth.audio.io import MIN_RATE_HZ
     from gesture_synth.nodes.messages import msg_to_labels
     from gesture_synth.nodes.prosody_node import AUDIO_SUB_QOS, ProsodyNode, PROSODY_QOS
     from gesture_synth.nodes.ros_bridge import LATCHED_QOS, to_time_msg
@@ -130,10 +131,13 @@ def test_prosody_node_survives_a_fuzz_and_labels_the_next_stream(rng, sentence_w
             for topic, m in fz.prosody_crash_cases(rng, msgs):    # the cases of the issue
                 if topic == 'audio':
                     send(m)
-                else:
+                else:                                  # (refused under 4 kHz)
+                    bad = stats['bad_messages']
                     info.publish(m)
                     want = (m.sample_rate, m.channels, m.sample_format)
-                    assert spin.wait_for(lambda: node.audio.format == want)
+                    assert spin.wait_for(lambda: node.audio.format == want
+                                         or stats['bad_messages'] > bad)
+                    assert (node.audio.format == want) == (m.sample_rate >= MIN_RATE_HZ)
             for k in range(N_MESSAGES):
                 topic, m = fz.prosody_fuzz(rng, msgs)
                 if topic == 'audio':

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 import soundfile
 
-from gesture_synth.errors import AudioError, Cancelled, ParameterError
+from gesture_synth.errors import AudioError, Cancelled, GestureSynthError, ParameterError
 from gesture_synth.audio.process_group import run_group
 from gesture_synth.audio.tts import CommandTTS, EspeakNG, load_wav, make_engine, Speech
 from processes import all_dead, alive, hung_engine, logged_pids
@@ -219,3 +219,55 @@ def test_the_timeout_is_checked(timeout_s):
 def test_texts_that_cannot_be_passed_are_refused(text, match):
     with pytest.raises(ParameterError, match=match):
         CommandTTS('espeak-ng -w {wav} {text}').synthesize(text)
+
+
+# -- a say goal's PCM: the header checked before anything is allocated ---------------------
+@pytest.mark.parametrize('rate, channels, fmt, n_bytes, match', [
+    (3, 1, 'S16LE', 40_000, r'sample_rate=3 Hz is outside the 4000-384000 Hz'),
+    (7, 1, 'S16LE', 40_000, r'sample_rate=7 Hz'),
+    (4294967295, 1, 'S16LE', 40_000, r'sample_rate=4294967295 Hz'),
+    (0, 1, 'S16LE', 40_000, r'sample_rate=0 Hz'),
+    (384001, 1, 'S16LE', 40_000, r'sample_rate=384001 Hz'),
+    (16000, 0, 'S16LE', 40_000, r'channels=0 must be an integer in 1\.\.8'),
+    (16000, 9, 'S16LE', 40_000, r'channels=9'),
+    (16000, 1, 'MP3', 40_000, r"unknown PCM sample format 'MP3'"),
+    (16000, 2, 'S16LE', 40_002, r'40002 bytes of S16LE is not a whole number of 2-channel'),
+    (4000, 1, 'S16LE', 40_000, r'The utterance lasts 5\.0 s; at most 1 s'),
+    (384000, 8, 'F64LE', 8 * 8 * 384000 * 2, r'lasts 2\.0 s; at most 1 s'),
+])
+def test_pcm_goals_are_refused_from_their_header(rate, channels, fmt, n_bytes, match):
+    import tracemalloc
+    from gesture_synth.audio.tts import speech_from_pcm
+    data = bytes(n_bytes)
+    tracemalloc.start()
+    try:
+        with pytest.raises(GestureSynthError, match=match) as err:
+            speech_from_pcm(data, rate, channels, fmt, rate=22050, max_duration_s=1.0)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert len(str(err.value).splitlines()) == 1
+    assert peak < 100_000                         # nothing of the claim was allocated [bytes]
+
+
+def test_pcm_goals_are_decoded_and_resampled_block_by_block(rng):
+    from gesture_synth.audio.io import pcm_to_float, resample
+    from gesture_synth.audio.tts import speech_from_pcm
+    pcm = (rng.uniform(-0.5, 0.5, (3 * 48000, 2)) * 32767).astype('<i2').tobytes()
+    speech = speech_from_pcm(pcm, 48000, 2, 'S16LE', rate=22050, max_duration_s=60.0)
+    want = resample(pcm_to_float(pcm, 'S16LE', 2), 48000, 22050)
+    assert speech.sample_rate == 22050 and len(speech.samples) == len(want)
+    np.testing.assert_allclose(speech.samples, np.clip(want, -1, 1), atol=1e-5)
+    odd = speech_from_pcm(pcm, 44101, 2, 'S16LE', rate=22050, max_duration_s=60.0)
+    assert len(odd.samples) == pytest.approx(3 * 48000 * 22050 / 44101, rel=2e-4)
+    with pytest.raises(AudioError, match='NaN'):
+        speech_from_pcm(np.full(1000, np.nan, '<f4').tobytes(), 16000, 1, 'F32LE', rate=22050,
+                        max_duration_s=60.0)
+    with pytest.raises(Cancelled):
+        speech_from_pcm(pcm, 48000, 2, 'S16LE', rate=22050, max_duration_s=60.0,
+                        cancel=_set(threading.Event()))
+
+
+def _set(event):
+    event.set()
+    return event

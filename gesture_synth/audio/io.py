@@ -22,6 +22,7 @@ no state), :func:`check_speech` refuses audio that would give meaningless prosod
 """
 
 from collections.abc import Iterator
+from fractions import Fraction
 import logging
 import math
 import os
@@ -47,10 +48,14 @@ CLIP_LEVEL = 0.999
 #: Fraction of clipped samples above which check_speech warns.
 CLIP_FRACTION = 1e-3
 
-#: Native sample rates accepted from a file [Hz]: below 4 kHz the 75-500 Hz pitch range and
-#: the intensity of speech are not there to measure; above 384 kHz no recorder writes.
-MIN_FILE_RATE_HZ = 4000
-MAX_FILE_RATE_HZ = 384000
+#: Sample rates accepted from any source (a file, audio_info, a say goal's PCM) [Hz]: below
+#: 4 kHz the 75-500 Hz pitch range and the intensity of speech are not there to measure;
+#: above 384 kHz no recorder writes.
+MIN_RATE_HZ = 4000
+MAX_RATE_HZ = 384000
+#: Most interleaved channels accepted in raw PCM (audio_info, a say goal, mic_source): the
+#: microphone arrays robots carry have 4-8.
+MAX_CHANNELS = 8
 
 #: What soundfile raises on a file it cannot decode.
 _DECODE_ERRORS = (soundfile.LibsndfileError, RuntimeError, TypeError, ValueError)
@@ -241,9 +246,9 @@ def _sample_rate(path: str) -> int:
 
 def _check_rate(path: str, rate: int) -> None:
     """Refuse a file whose sample rate cannot be that of recorded speech."""
-    if not MIN_FILE_RATE_HZ <= rate <= MAX_FILE_RATE_HZ:
+    if not MIN_RATE_HZ <= rate <= MAX_RATE_HZ:
         raise AudioError(f'{path!r} says its sample rate is {rate} Hz, outside the '
-                         f'{MIN_FILE_RATE_HZ}-{MAX_FILE_RATE_HZ} Hz of recorded speech: its '
+                         f'{MIN_RATE_HZ}-{MAX_RATE_HZ} Hz of recorded speech: its '
                          f'header is wrong or it is not speech; {_CONVERT}')
 
 
@@ -405,43 +410,106 @@ def to_working_rate(audio: np.ndarray, sample_rate: int) -> np.ndarray:
     return resample(y, int(sample_rate), WORKING_SR)
 
 
-def pcm_to_float(data: bytes, sample_format: str, channels: int) -> np.ndarray:
+def check_pcm_format(sample_rate, channels, sample_format) -> tuple:
+    """Return (rate, channels, FORMAT) of a raw PCM stream; AudioError naming a bad field.
+
+    The one check of a PCM header (audio_info, a say goal): a rate in
+    MIN_RATE_HZ..MAX_RATE_HZ, 1..MAX_CHANNELS channels, a format of ``PCM_FORMATS``.
+    """
+    if not (isinstance(sample_rate, (int, np.integer)) and
+            MIN_RATE_HZ <= sample_rate <= MAX_RATE_HZ):
+        raise AudioError(f'sample_rate={sample_rate!r} Hz is outside the {MIN_RATE_HZ}-'
+                         f'{MAX_RATE_HZ} Hz of recorded speech; give the audio\'s real rate, '
+                         'e.g. 22050')
+    return int(sample_rate), *_pcm_layout(sample_format, channels)[:2]
+
+
+def _pcm_layout(sample_format, channels) -> tuple:
+    """Return (channels, FORMAT, bytes per frame); AudioError for an unknown layout."""
+    name = str(sample_format).upper()
+    if name not in _PCM:
+        raise AudioError(f'unknown PCM sample format {str(sample_format)[:40]!r}; supported: '
+                         f'{", ".join(PCM_FORMATS)}')
+    if not (isinstance(channels, (int, np.integer)) and 1 <= channels <= MAX_CHANNELS):
+        raise AudioError(f'channels={channels!r} must be an integer in 1..{MAX_CHANNELS}')
+    dtype = _PCM[name][0]
+    return int(channels), name, (3 if dtype is None else np.dtype(dtype).itemsize) * channels
+
+
+def pcm_frames(n_bytes: int, sample_format: str, channels: int) -> int:
+    """Return the frames in n_bytes of interleaved PCM; AudioError unless a whole number."""
+    channels, name, frame = _pcm_layout(sample_format, channels)
+    if n_bytes % frame:
+        raise AudioError(f'{n_bytes} bytes of {name} is not a whole number of '
+                         f'{channels}-channel frames of {frame} bytes; the '
+                         'message is truncated or sample_format/channels are wrong')
+    return n_bytes // frame
+
+
+def pcm_to_float(data, sample_format: str, channels: int) -> np.ndarray:
     """Decode interleaved raw PCM into mono float32 samples in [-1, 1].
 
     Parameters
     ----------
-    data : bytes
+    data : bytes or any buffer of bytes
         Interleaved samples (e.g. ``audio_common_msgs/AudioData.data``).
     sample_format : str
         One of ``PCM_FORMATS`` (GStreamer names as in ``AudioInfo.sample_format``).
     channels : int
-        Number of interleaved channels; they are averaged.
+        Number of interleaved channels (1..MAX_CHANNELS); they are averaged.
 
     Returns
     -------
     np.ndarray [shape=(n_frames,), float32]
     """
-    name = str(sample_format).upper()
-    if name not in _PCM:
-        raise AudioError(f'unknown PCM sample format {sample_format!r}; supported: '
-                         f'{", ".join(PCM_FORMATS)}')
-    if not (isinstance(channels, (int, np.integer)) and channels >= 1):
-        raise AudioError(f'channels={channels!r} must be an integer >= 1')
+    raw = np.frombuffer(data, dtype=np.uint8)
+    n = pcm_frames(len(raw), sample_format, channels)
+    out = np.empty(n, dtype=np.float32)
+    for lo, block in pcm_blocks(raw, sample_format, channels):
+        out[lo:lo + len(block)] = block
+    return out
+
+
+def pcm_blocks(data, sample_format: str, channels: int,
+               block_frames: int = READ_BLOCK_FRAMES // 4) -> Iterator[tuple]:
+    """Yield (first frame, mono float32 samples) of checked raw PCM, block by block.
+
+    The temporaries (float64 of a block's samples) stay a few MB whatever the length, so
+    a long message costs its mono float32 output and no more.
+    """
+    raw = np.frombuffer(data, dtype=np.uint8)
+    channels, name, frame = _pcm_layout(sample_format, channels)
+    n = pcm_frames(len(raw), name, channels)
     dtype, scale, offset = _PCM[name]
-    width = 3 if dtype is None else np.dtype(dtype).itemsize
-    raw = bytes(data)
-    if len(raw) % (width * channels):
-        raise AudioError(f'{len(raw)} bytes of {name} is not a whole number of '
-                         f'{channels}-channel frames of {width * channels} bytes; the '
-                         'message is truncated or sample_format/channels are wrong')
-    if dtype is None:
-        b = np.frombuffer(raw, dtype=np.uint8).reshape(-1, 3).astype(np.int32)
-        ints = b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16)
-        values = np.where(ints >= 2 ** 23, ints - 2 ** 24, ints).astype(np.float64)
-    else:
-        values = np.frombuffer(raw, dtype=dtype).astype(np.float64)
-    samples = ((values + offset) * scale).reshape(-1, channels).mean(axis=1)
-    return samples.astype(np.float32)
+    for lo in range(0, n, block_frames):
+        part = raw[lo * frame:min(n, lo + block_frames) * frame]
+        if dtype is None:
+            b = part.reshape(-1, 3).astype(np.int32)
+            ints = b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16)
+            values = np.where(ints >= 2 ** 23, ints - 2 ** 24, ints).astype(np.float64)
+        else:
+            with np.errstate(invalid='ignore'):     # a signalling NaN: the callers see NaN
+                values = part.view(dtype).astype(np.float64)
+        yield lo, ((values + offset) * scale).reshape(-1, channels).mean(axis=1).astype(
+            np.float32)
+
+
+#: Largest denominator of the rate ratio of :func:`bounded_resampler`: 2560 is the one of
+#: 384 kHz to 22.05 kHz, so every standard rate pair is exact.
+MAX_RATIO_TERM = 2560
+
+
+def bounded_resampler(native: int, sr: int) -> 'StreamResampler':
+    """Return a StreamResampler from ``native`` to about ``sr`` Hz with a filter of bounded size.
+
+    The filter of an exact ratio grows with its terms: 383,983 Hz (a prime) to 22,050 Hz
+    needs 7.7 M taps (50 MB, 0.4 s to design). Here the ratio is the nearest fraction with a
+    denominator up to :data:`MAX_RATIO_TERM`: exact for every standard pair (8 to 384 kHz
+    to 16, 22.05, 44.1 or 48 kHz), else within 2e-4 of it (measured over every rate of
+    4-384 kHz), a pitch and length change nobody hears, with at most about 1 M taps.
+    """
+    ratio = Fraction(int(sr), int(native)).limit_denominator(MAX_RATIO_TERM)
+    return StreamResampler(ratio.denominator, ratio.numerator)
 
 
 class StreamResampler:

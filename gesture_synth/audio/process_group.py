@@ -33,6 +33,8 @@ from gesture_synth.errors import AudioError, Cancelled, ParameterError
 
 #: How often a running command is checked for a cancel [s].
 POLL_S = 0.05
+#: Process groups of commands running now (their leaders' pids), for :func:`kill_all_groups`.
+_LIVE = set()
 
 
 @dataclass
@@ -71,10 +73,12 @@ def run_group(cmd: Sequence[str], *, stdin: Optional[bytes] = None, timeout_s: f
     proc = subprocess.Popen(list(cmd), stdin=subprocess.DEVNULL if stdin is None else
                             subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True)
+    _LIVE.add(proc.pid)
     try:
         out, err = _communicate(proc, stdin, timeout_s, cancel)
     finally:
         kill_group(proc)
+        _LIVE.discard(proc.pid)
     return Finished(proc.returncode, out, err)
 
 
@@ -106,3 +110,16 @@ def kill_group(proc: subprocess.Popen) -> None:
         if stream is not None:
             stream.close()
     proc.wait()
+
+
+def kill_all_groups() -> None:
+    """SIGKILL the group of every command running now (a process about to ``os._exit``).
+
+    The groups are sessions of their own: neither a terminal's Ctrl-C nor the end of this
+    process reaches them. No lock is taken (safe from an exit-deadline thread).
+    """
+    for pid in list(_LIVE):
+        try:
+            os.killpg(pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass

@@ -39,10 +39,11 @@ import threading
 
 import numpy as np
 
-from gesture_synth.audio.io import float_to_pcm16
+from gesture_synth.audio.io import (bounded_resampler, check_pcm_format, float_to_pcm16,
+                                    pcm_blocks, pcm_frames)
 from gesture_synth.audio.process_group import check_timeout, run_group
 from gesture_synth.audio.tts_template import CommandTemplate
-from gesture_synth.errors import AudioError, ParameterError
+from gesture_synth.errors import AudioError, Cancelled, ParameterError
 
 log = logging.getLogger(__name__)
 
@@ -165,6 +166,38 @@ def load_wav(path, text: str = '') -> Speech:
         native = 16000                    # unreadable: load_speech says why
     y, sr = load_speech(path, sr=native)
     return Speech(y, sr, text)
+
+
+def check_duration(duration_s: float, max_duration_s: float) -> float:
+    """Return ``duration_s`` [s]; ParameterError if an utterance is longer than the most."""
+    if duration_s > max_duration_s:
+        raise ParameterError(f'The utterance lasts {duration_s:.1f} s; at most '
+                             f'{max_duration_s:g} s in one (split it into several).')
+    return duration_s
+
+
+def speech_from_pcm(data, sample_rate, channels, sample_format, *, rate: int,
+                    max_duration_s: float, cancel: threading.Event = None) -> Speech:
+    """Return raw PCM (a say goal's audio) as Speech at ``rate`` Hz; checked before decoding.
+
+    The header is checked first (:func:`~gesture_synth.audio.io.check_pcm_format`, a whole
+    number of frames, at most ``max_duration_s`` of audio by its rate), so no claim of the
+    sender is allocated: a rate of 3 Hz over 40 kB ("hours") or of 4294967295 Hz is refused
+    in a line. The samples are then decoded and resampled block by block
+    (:func:`~gesture_synth.audio.io.bounded_resampler`): memory is the mono float32 output
+    at ``rate`` plus a block. ``cancel`` is looked at between blocks.
+    """
+    raw = np.frombuffer(data, dtype=np.uint8)
+    native, channels, name = check_pcm_format(sample_rate, channels, sample_format or 'S16LE')
+    check_duration(pcm_frames(len(raw), name, channels) / native, max_duration_s)
+    resampler = bounded_resampler(native, rate)
+    parts = []
+    for _, block in pcm_blocks(raw, name, channels):
+        if cancel is not None and cancel.is_set():
+            raise Cancelled('the decoding of the audio was cancelled.')
+        parts.append(resampler.push(block))
+    parts.append(resampler.flush())
+    return Speech(np.concatenate(parts), rate)
 
 
 class EspeakNG:

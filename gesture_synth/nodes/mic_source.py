@@ -29,6 +29,7 @@ from audio_common_msgs.msg import AudioDataStamped
 import numpy as np
 from rclpy.node import Node
 
+from gesture_synth.audio.io import MAX_CHANNELS
 from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, describe,
                                             latched_audio_info, run, to_time_msg,
                                             unbridge_logging)
@@ -67,8 +68,8 @@ class MicSource(Node):
                                                       'default; read-only).', read_only=True))
         self.declare_parameter('sample_rate', 16000, describe(
             'Recording rate [Hz] (read-only).', lo=8000, hi=192000, read_only=True))
-        self.declare_parameter('channels', 1, describe('Channels (read-only).', lo=1, hi=8,
-                                                       read_only=True))
+        self.declare_parameter('channels', 1, describe('Channels (read-only).', lo=1,
+                                                       hi=MAX_CHANNELS, read_only=True))
         self.declare_parameter('chunk_ms', 20.0, describe('Chunk length [ms] (read-only).',
                                                           lo=5.0, hi=500.0, read_only=True))
         self.declare_parameter('frame_id', 'audio', describe('header.frame_id of the chunks.'))

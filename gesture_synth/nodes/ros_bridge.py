@@ -46,6 +46,7 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from gesture_synth.audio.process_group import kill_all_groups
 from gesture_synth.errors import GestureSynthError, ParameterError
 from gesture_synth.resources import share_path
 from gesture_synth.motion.trajectory import Trajectory
@@ -287,6 +288,12 @@ def flush_and_exit(code: int) -> None:
         ctypes.CDLL(None).fflush(None)
     except (OSError, AttributeError):
         pass
+    exit_now(code)
+
+
+def exit_now(code: int) -> None:
+    """Kill the TTS process groups this process runs (sessions of their own), then exit."""
+    kill_all_groups()
     os._exit(code)
 
 
@@ -385,7 +392,7 @@ def _exit_by_deadline(code: int, after_s: float = STOP_DEADLINE_S) -> None:
     thread may hold at that instant (rcutils printing a log line), and a deadline that can
     deadlock is none (1 stop in 100 hung so in test_ros_stop).
     """
-    timer = threading.Timer(after_s, os._exit, (code,))
+    timer = threading.Timer(after_s, exit_now, (code,))
     timer.daemon = True
     timer.start()
 
@@ -514,7 +521,7 @@ class AudioInput:
 
     def __init__(self, node, lag_s: float, on_samples, on_end, on_abandon=None):
         from audio_common_msgs.msg import AudioData, AudioDataStamped, AudioInfo
-        from gesture_synth.audio.io import PCM_FORMATS
+        from gesture_synth.audio.io import MAX_CHANNELS, MAX_RATE_HZ, MIN_RATE_HZ, PCM_FORMATS
         from gesture_synth.synthesis.stream_policy import AudioStreamPolicy
         self.node, self.on_samples, self.on_end = node, on_samples, on_end
         self.on_abandon = on_abandon
@@ -523,9 +530,9 @@ class AudioInput:
         d('stamped', True, describe('audio is AudioDataStamped (true) or AudioData (false); '
                                     'read-only.', read_only=True))
         d('sample_rate', 16000, describe('Audio rate [Hz] until audio_info arrives.',
-                                         lo=1000, hi=384000))
+                                         lo=MIN_RATE_HZ, hi=MAX_RATE_HZ))
         d('channels', 1, describe('Interleaved channels until audio_info arrives.',
-                                  lo=1, hi=64))
+                                  lo=1, hi=MAX_CHANNELS))
         d('sample_format', 'S16LE', describe(
             f'PCM format until audio_info arrives: one of {", ".join(PCM_FORMATS)}.'))
         d('gap_tolerance_s', 0.1, describe(
@@ -574,21 +581,19 @@ class AudioInput:
                 str(self._param('sample_format')))
 
     def _on_info(self, msg) -> None:
-        from gesture_synth.audio.io import PCM_FORMATS
-        fmt = (int(msg.sample_rate), int(msg.channels), str(msg.sample_format).upper())
+        from gesture_synth.audio.io import check_pcm_format
+        from gesture_synth.errors import AudioError
         problem = None
-        if not 1000 <= fmt[0] <= 384000:
-            problem = f'sample_rate={fmt[0]} Hz (need 1000..384000)'
-        elif not 1 <= fmt[1] <= 64:
-            problem = f'channels={fmt[1]} (need 1..64)'
-        elif fmt[2] not in PCM_FORMATS:
-            problem = f'sample_format={msg.sample_format!r} (need one of {PCM_FORMATS})'
-        elif str(msg.coding_format).lower() not in RAW_CODINGS:
+        try:
+            fmt = check_pcm_format(int(msg.sample_rate), int(msg.channels), msg.sample_format)
+        except AudioError as exc:
+            problem = str(exc)
+        if problem is None and str(msg.coding_format).lower() not in RAW_CODINGS:
             problem = (f'coding_format={msg.coding_format!r} (need raw PCM: set the capture '
                        "node's format to 'wave')")
         if problem:
             self.stats['bad_messages'] += 1
-            self.warn(f'ignored audio_info with {problem}; keeping {self.current_format()}')
+            self.warn(f'ignored audio_info: {problem}; keeping {self.current_format()}')
             return
         self.format = fmt
 

@@ -28,15 +28,20 @@ Interfaces:
   (``trajectory_msgs/JointTrajectory`` in URDF joints, for player_node), whose header stamp
   is the stamp of the utterance's first audio chunk.
 
-Everything that decides is the core's (:mod:`gesture_synth.audio.tts`,
-:mod:`gesture_synth.synthesis.utterances`); this node converts goals and messages, keeps the
-clock and publishes. Planning runs on one worker thread (in arrival order) and the audio is
-paced by a thread of its own, so that neither waits for the executor; each goal waits for
-its utterance in an executor thread, so run the node with a multi-threaded executor of more than
-:data:`MAX_GOALS` threads (``main`` does); more goals at once are rejected.
+Everything that decides is the core's (:mod:`gesture_synth.audio.say_request`,
+:mod:`gesture_synth.audio.tts`, :mod:`gesture_synth.synthesis.utterances`); this node
+converts goals and messages, keeps the clock and publishes. A goal is checked at once
+(:func:`~gesture_synth.audio.say_request.check_request`: a bad one is answered in a line
+without waiting); the TTS and the planning run on one worker thread (in arrival order), each
+job with a cancel event that kills its TTS process group; the audio is paced by a thread of
+its own. Each goal waits for its utterance in an executor thread, looking at its cancel
+request all the while, so run the node with a multi-threaded executor of more than
+:data:`MAX_GOALS` threads (``main`` does); more goals at once are rejected, and more than
+MAX_GOALS waiting say_text messages are dropped with a warning: a flood never takes the
+threads that answer cancels.
 """
 
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, TimeoutError as FutureTimeout
 import sys
 import threading
 import warnings
@@ -48,14 +53,16 @@ from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Empty, String
 from trajectory_msgs.msg import JointTrajectory
 
-from gesture_synth.audio.io import float_to_pcm16, pcm_to_float, resample
-from gesture_synth.errors import GestureSynthError, ParameterError
+from gesture_synth.audio.io import float_to_pcm16, resample
+from gesture_synth.audio.say_request import check_request, speak
+from gesture_synth.audio.tts import check_voice, make_engine, Speech, TIMEOUT_S
+from gesture_synth.errors import Cancelled, GestureSynthError, ParameterError
 from gesture_synth.robot.retarget import Retargeter
 from gesture_synth.synthesis.synthesizer import Synthesizer
-from gesture_synth.audio.tts import make_engine, Speech
 from gesture_synth.synthesis.utterances import UtterancePlanner, UtteranceQueue
 from gesture_synth.resources import share_path
 from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, describe,
@@ -67,6 +74,24 @@ FEEDBACK_PERIOD_S = 0.1
 #: Goals accepted at once (each waits in an executor thread until its utterance ends);
 #: ``main`` runs this many threads plus a few for everything else.
 MAX_GOALS = 16
+#: Jobs on the worker at once, cancelled ones included (a goal cancelled while a plan runs
+#: ends at once, its job when the worker reaches it): more are refused, so that a flood of
+#: goals and cancels cannot pile requests up in memory behind one long plan.
+MAX_JOBS = 2 * MAX_GOALS
+#: The action's goal, cancel and result services: reliable and deep. rclpy's default keeps
+#: the last 10 requests, so a burst beyond them may drop some, whose senders then get no
+#: answer at all, not even a rejection; 1000 holds 10 s of a 100 goals/s flood.
+SERVICE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST)
+
+
+class Job:
+    """One utterance being made on the worker: its cancel event, its future, then its item."""
+
+    def __init__(self):
+        self.cancel = threading.Event()
+        self.future = None
+        self.item = None           # set (under the node's lock) when it is queued
 
 
 class SpeechGestures(Node):
@@ -85,7 +110,13 @@ class SpeechGestures(Node):
         d('tts', 'espeak-ng', describe(
             "TTS engine: 'espeak-ng' or 'command:<command line with {wav} {text} {voice}>'; "
             'read-only.', read_only=True))
-        d('voice', 'en-us', describe('Voice of the TTS when a goal names none.'))
+        d('voice', 'en-us', describe('Voice of the TTS when a goal names none (a name).'))
+        d('tts_timeout_s', TIMEOUT_S, describe(
+            'Longest one TTS call may take [s]; then the engine and everything it started '
+            'are killed; read-only.', lo=0.1, hi=600.0, read_only=True))
+        d('max_utterance_s', 60.0, describe(
+            'Longest utterance [s]: longer PCM goals are refused from their header, longer '
+            'TTS speech before it is planned.', lo=1.0, hi=600.0))
         d('rate_wpm', 160, describe('Speaking rate of espeak-ng [words/min].', lo=80, hi=450))
         d('sample_rate', 22050, describe('Rate of the published audio [Hz]; read-only.',
                                          lo=8000, hi=96000, read_only=True))
@@ -117,7 +148,8 @@ class SpeechGestures(Node):
                                     lead_s=get('lead_s').value,
                                     velocity=self.planner.velocity_limits())
         self.engine = make_engine(get('tts').value, voice=get('voice').value,
-                                  rate_wpm=int(get('rate_wpm').value))
+                                  rate_wpm=int(get('rate_wpm').value),
+                                  timeout_s=get('tts_timeout_s').value)
         self.rate = int(get('sample_rate').value)
         self.chunk = max(1, int(round(get('chunk_ms').value * 1e-3 * self.rate)))
         self._lock = threading.RLock()
@@ -126,6 +158,8 @@ class SpeechGestures(Node):
         self._published = set()  # (item id, start_s) whose trajectory is out
         self._closing = False
         self._goals = 0          # accepted goals not finished
+        self._jobs = set()       # jobs on the worker, not finished
+        self._texts = 0          # say_text jobs among them
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='say_plan')
         self._warm_up()
         self._audio_pub = self.create_publisher(AudioDataStamped, 'audio', AUDIO_QOS)
@@ -140,7 +174,9 @@ class SpeechGestures(Node):
         self._action = ActionServer(self, Say, 'say', execute_callback=self._execute,
                                     goal_callback=self._on_goal,
                                     cancel_callback=lambda handle: CancelResponse.ACCEPT,
-                                    callback_group=calls)
+                                    callback_group=calls, goal_service_qos_profile=SERVICE_QOS,
+                                    result_service_qos_profile=SERVICE_QOS,
+                                    cancel_service_qos_profile=SERVICE_QOS)
         self._stop = threading.Event()
         self._pacer = threading.Thread(target=self._pace, name='say_audio', daemon=True)
         self._pacer.start()
@@ -163,28 +199,50 @@ class SpeechGestures(Node):
             except GestureSynthError:
                 pass
 
-    def _speech_of(self, text: str, voice: str = '', audio=b'', sample_rate: int = 0,
-                   channels: int = 0, sample_format: str = '') -> Speech:
-        """Return the speech of a goal: its text through the TTS, else its audio."""
-        if text.strip():
-            return self.engine.synthesize(text, voice=voice or self.get_parameter(
-                'voice').value)
-        if not len(audio):
-            raise ParameterError('The goal has neither text nor audio; give one.')
-        if int(sample_rate) <= 0:
-            raise ParameterError(f'The goal audio has sample_rate={sample_rate}; give its '
-                                 'rate [Hz], e.g. 22050.')
-        y = pcm_to_float(bytes(audio), sample_format or 'S16LE', int(channels) or 1)
-        return Speech(y, int(sample_rate))
+    def _max_s(self) -> float:
+        return float(self.get_parameter('max_utterance_s').value)
 
-    def _plan_and_queue(self, speech: Speech, interrupt: bool):
-        """Plan an utterance (worker thread) and put it on the queue; return its item."""
-        utterance = self.planner.plan(speech)
-        pcm = float_to_pcm16(resample(speech.samples, speech.sample_rate, self.rate))
+    def _submit(self, request, interrupt: bool) -> Job:
+        """Put a checked request on the worker; return its job (ParameterError if full)."""
+        job = Job()
         with self._lock:
+            if len(self._jobs) >= MAX_JOBS:
+                raise ParameterError(f'The node is busy: {MAX_JOBS} utterances are being made '
+                                     'or cancelled; send it again later.')
+            self._jobs.add(job)
+        job.future = self._worker.submit(self._make, request, interrupt, job)
+        job.future.add_done_callback(lambda _: self._forget(job))
+        return job
+
+    def _forget(self, job: Job) -> None:
+        with self._lock:
+            self._jobs.discard(job)
+
+    def _make(self, request, interrupt: bool, job: Job):
+        """Speak, plan and queue a request (worker thread); return its item.
+
+        Cancelled when its cancel event is set on the way: the TTS is killed, a plan in
+        progress is finished and thrown away, nothing is queued.
+        """
+        if job.cancel.is_set():
+            raise Cancelled('cancelled before it started.')
+        with warnings.catch_warnings(record=True) as caught:    # (clipped audio, ...): logged
+            warnings.simplefilter('always')
+            speech = speak(request, self.engine, rate=self.rate,
+                           max_duration_s=self._max_s(), cancel=job.cancel)
+            if job.cancel.is_set():
+                raise Cancelled('cancelled before it started.')
+            utterance = self.planner.plan(speech)
+            pcm = float_to_pcm16(resample(speech.samples, speech.sample_rate, self.rate))
+        for w in caught:
+            self.get_logger().warning(f'say: {w.message}', throttle_duration_sec=1.0)
+        with self._lock:
+            if job.cancel.is_set():
+                raise Cancelled('cancelled before it started.')
             item = self.queue.say(utterance, self._now_s(), interrupt=interrupt)
             self._pcm[item.id] = pcm
             self._sent[item.id] = 0
+            job.item = item
             self._publish_due(self._now_s())
         return item
 
@@ -259,14 +317,41 @@ class SpeechGestures(Node):
 
     # -- callbacks --------------------------------------------------------------------------
     def _on_text(self, msg: String) -> None:
+        """Queue a text; never wait for it (a flood must not hold the executor)."""
+        log = self.get_logger()
         try:
-            speech = self._speech_of(msg.data)
-            self._worker.submit(self._plan_and_queue, speech, False).result()
+            request = check_request(msg.data, max_duration_s=self._max_s())
         except GestureSynthError as exc:
-            self.get_logger().warning(f'say_text ignored: {exc}')
+            log.warning(f'say_text ignored: {exc}', throttle_duration_sec=1.0)
+            return
+        with self._lock:
+            if self._texts >= MAX_GOALS:
+                log.warning(f'say_text ignored: {MAX_GOALS} texts are waiting to be said',
+                            throttle_duration_sec=1.0)
+                return
+            try:
+                job = self._submit(request, False)
+            except GestureSynthError as exc:
+                log.warning(f'say_text ignored: {exc}', throttle_duration_sec=1.0)
+                return
+            self._texts += 1
+        job.future.add_done_callback(self._text_done)
+
+    def _text_done(self, future) -> None:
+        with self._lock:
+            self._texts -= 1
+        exc = future.exception() if not future.cancelled() else None
+        if isinstance(exc, GestureSynthError) and not isinstance(exc, Cancelled):
+            self.get_logger().warning(f'say_text ignored: {exc}', throttle_duration_sec=1.0)
+        elif exc is not None and not isinstance(exc, Cancelled):
+            self.get_logger().error(f'say_text failed: {type(exc).__name__}: {exc}',
+                                    throttle_duration_sec=1.0)
 
     def _on_cancel_all(self, _msg: Empty) -> None:
-        self._cancel(None)
+        with self._lock:
+            for job in self._jobs:
+                job.cancel.set()
+            self._cancel(None)
 
     def _on_goal(self, _goal) -> GoalResponse:
         with self._lock:
@@ -287,13 +372,16 @@ class SpeechGestures(Node):
         """Plan and queue a goal's utterance, send feedback until it ends, return its result."""
         goal = goal_handle.request
         try:
-            item = self._worker.submit(
-                lambda: self._plan_and_queue(self._speech_of(
-                    goal.text, goal.voice, goal.audio, goal.sample_rate, goal.channels,
-                    goal.sample_format), goal.interrupt)).result()
+            request = check_request(goal.text, goal.voice, goal.audio, goal.sample_rate,
+                                    goal.channels, goal.sample_format,
+                                    max_duration_s=self._max_s())
+            job = self._submit(request, goal.interrupt)
         except GestureSynthError as exc:
             goal_handle.abort()
             return Say.Result(message=str(exc))
+        item = self._wait_for_item(goal_handle, job)
+        if isinstance(item, Say.Result):
+            return item
         start = to_time_msg(item.start_s)
         wake = threading.Event()
         while True:
@@ -321,11 +409,51 @@ class SpeechGestures(Node):
                                                       start=start))
             wake.wait(FEEDBACK_PERIOD_S)
 
+    def _wait_for_item(self, goal_handle, job: Job):
+        """Return the goal's queued item, or its result if it ends before it is queued.
+
+        A cancel request (or the node closing) stops the job at once: its TTS is killed and
+        the goal answered without waiting for the worker.
+        """
+        while True:
+            if goal_handle.is_cancel_requested or self._closing:
+                with self._lock:
+                    job.cancel.set()
+                    item = job.item
+                if item is not None:            # (queued just before the cancel)
+                    return item
+                return self._end_early(goal_handle, 'cancelled before it started')
+            try:
+                return job.future.result(timeout=FEEDBACK_PERIOD_S)
+            except FutureTimeout:
+                continue
+            except Cancelled:
+                return self._end_early(goal_handle, 'cancelled before it started')
+            except GestureSynthError as exc:
+                goal_handle.abort()
+                return Say.Result(message=str(exc))
+            except Exception as exc:  # (MemoryError, OSError: the goal still gets a line)
+                self.get_logger().error(f'say: {type(exc).__name__}: {exc}')
+                goal_handle.abort()
+                return Say.Result(message=f'the utterance could not be made: '
+                                          f'{type(exc).__name__}: {exc}'.splitlines()[0])
+
+    @staticmethod
+    def _end_early(goal_handle, message: str):
+        """End a goal cancelled before its utterance was queued (by itself or say_cancel)."""
+        if goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        else:
+            goal_handle.abort()
+        return Say.Result(cancelled=True, message=message)
+
     def _on_parameters(self, params) -> SetParametersResult:
         for p in params:
-            if p.name == 'voice' and not str(p.value).strip():
-                return SetParametersResult(successful=False, reason='voice must not be empty; '
-                                           'e.g. en-us (espeak-ng --voices).')
+            if p.name == 'voice':
+                try:
+                    check_voice(str(p.value))
+                except GestureSynthError as exc:
+                    return SetParametersResult(successful=False, reason=str(exc))
         for p in params:
             if p.name == 'voice':
                 self.engine.voice = str(p.value)
@@ -336,6 +464,9 @@ class SpeechGestures(Node):
     def destroy_node(self):
         """Stop the planning worker and the logging bridge, then destroy the node."""
         self._closing = True
+        with self._lock:
+            for job in self._jobs:
+                job.cancel.set()
         self._stop.set()
         self._pacer.join(timeout=2.0)
         self._worker.shutdown(wait=False, cancel_futures=True)
