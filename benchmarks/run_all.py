@@ -31,6 +31,10 @@ Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdow
 - ``ros_chain``: end-to-end latency of the live ROS graph;
 - ``say``: sync of the say action's audio and motion (start stamps, first joint_states
   tick; target <= 20 ms), queueing (``--quick``: 2 utterances, full: 6);
+- ``say_fuzz``: seeded attacks on the say surface (hostile goals, floods, cancel before
+  accept, interrupt storms, say_text/say_cancel floods): crashes, hangs, peak RSS (<= 600
+  MB), processes left, audio stamps, joint_states limits (``--quick``: one round of 245
+  goals; full: rounds until 10,000 goals);
 - ``streaming``: the live timing, quality against lag;
 - ``unseen_speech``: models trained on the ZEGGS take on espeak-ng speech in eight voices
   (r, its reversed-audio control, KE in pauses; ``--quick``: the shipped model, two voices).
