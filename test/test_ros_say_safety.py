@@ -21,14 +21,15 @@ nothing is left running, and cancels are answered while an engine hangs.
 """
 
 import shutil
+import signal
 import subprocess
 
 import numpy as np
 import pytest
 
 from processes import all_dead, hung_engine, logged_pids
-from test_ros_say import _ready, Graph, MultiSpinner
-from rosutil import ros_context  # noqa: I100 (skips without rclpy)
+from test_ros_say import _interfaces, _probe_class, _ready, Graph, MultiSpinner
+from rosutil import ros_context, spawn_node, Spinner, stop_nodes  # noqa: I100 (skips w/o rclpy)
 
 pytestmark = [pytest.mark.ros, pytest.mark.skipif(shutil.which('espeak-ng') is None,
                                                   reason='espeak-ng is not installed')]
@@ -149,3 +150,28 @@ def test_a_bad_template_or_voice_stops_the_node_at_start_in_one_line():
                                ('voice', '../../../../tmp/x/evil', 'not a voice name')]:
         with ros_context() as ctx, pytest.raises(ParameterError, match=match):
             SpeechGestures(context=ctx, parameter_overrides=[Parameter(name, value=value)])
+
+
+def test_stopping_the_node_stops_a_hung_engine_it_runs(tmp_path):
+    # the engine runs in a session of its own, which neither Ctrl-C nor the node's os._exit
+    # reaches: the node kills the groups it started before it exits
+    from rclpy.action import ActionClient
+    Say = _interfaces().Say
+    script, log = hung_engine(tmp_path)
+    ns = f'/say_stop_{tmp_path.name}'
+    node_log = tmp_path / 'say_node.log'
+    proc = spawn_node('say_node', {'tts': f'command:{script} {{wav}}'}, node_log, ns)
+    try:
+        with ros_context() as ctx:
+            probe = _probe_class()('say_stop_probe', context=ctx, namespace=ns)
+            client = probe.own(ActionClient(probe, Say, 'say'))
+            with Spinner(ctx, probe) as spin:
+                assert spin.wait_for(client.server_is_ready, 120.0), node_log.read_text()
+                client.send_goal_async(Say.Goal(text='Hello.'))
+                assert spin.wait_for(lambda: len(logged_pids(log)) == 2, 60.0)
+                codes = stop_nodes([proc], signal.SIGINT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert codes == [0], node_log.read_text()
+    assert all_dead(logged_pids(log)), node_log.read_text()
