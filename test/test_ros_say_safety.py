@@ -27,7 +27,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from processes import all_dead, hung_engine, logged_pids
+from processes import alive, all_dead, hung_engine, logged_pids
 from test_ros_say import _interfaces, _probe_class, _ready, Graph, MultiSpinner
 from rosutil import ros_context, spawn_node, Spinner, stop_nodes  # noqa: I100 (skips w/o rclpy)
 
@@ -74,11 +74,14 @@ def test_bad_goals_are_refused_in_one_line_and_the_node_still_speaks():
             _ready(spin, g)
             outcomes = [_result(spin, g, **fields) for fields, _ in BAD_GOALS]
             status, ok = _result(spin, g, text='Hello.')
+            from rclpy.parameter import Parameter
+            refused = g.say.set_parameters([Parameter('voice', value='../../../../tmp/x')])[0]
     for (status_bad, result), (fields, message) in zip(outcomes, BAD_GOALS):
         assert status_bad == GoalStatus.STATUS_ABORTED and not result.done, fields
         assert message in result.message and len(result.message.splitlines()) == 1, \
             (fields.keys(), result.message)
     assert status == GoalStatus.STATUS_SUCCEEDED and ok.done
+    assert not refused.successful and 'not a voice name' in refused.reason
 
 
 def test_a_text_like_an_option_is_spoken_literally_by_a_command_engine(tmp_path):
@@ -107,6 +110,8 @@ def test_cancels_are_answered_while_the_engine_hangs_and_nothing_is_left(tmp_pat
             _ready(spin, g)
             first, res_first = g.send(spin, text='Hello.')             # hangs in the engine
             assert spin.wait_for(lambda: len(logged_pids(log)) == 2, 30.0)
+            bad_status, bad = _result(spin, g, audio=bytes(40_000), sample_rate=3)
+            engine_still_hung = all(alive(p) for p in logged_pids(log))   # answered meanwhile
             second, res_second = g.send(spin, text='Nice to meet you.')  # waits behind it
             second.cancel_goal_async()                                 # answered at once
             assert spin.wait_for(res_second.done, 30.0)
@@ -122,6 +127,8 @@ def test_cancels_are_answered_while_the_engine_hangs_and_nothing_is_left(tmp_pat
         assert res.result().status == GoalStatus.STATUS_CANCELED
         assert res.result().result.cancelled
         assert 'cancelled before it started' in res.result().result.message
+    assert bad_status == GoalStatus.STATUS_ABORTED and 'sample_rate=3 Hz' in bad.message
+    assert engine_still_hung
     assert res_third.result().status == GoalStatus.STATUS_ABORTED
     assert res_third.result().result.cancelled
     assert dead_after_cancel and len(logged_pids(log)) == 4 and all_dead(logged_pids(log))
