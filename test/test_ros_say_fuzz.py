@@ -91,7 +91,7 @@ def test_the_say_surface_survives_a_fuzz_and_says_the_next_goal(rng):
             fuzz.interrupts(rng, 6)
             fuzz.text_flood(rng, 100)
             fuzz.cancel_flood(100)
-            assert spin.wait_for(lambda: not say._jobs, sf.BOUND_S)
+            assert spin.wait_for(lambda: not say.jobs.pending(), sf.BOUND_S)
             alive = spin._thread.is_alive()
             said = fuzz.normal_goal(say.rate)
             left = _engines()

@@ -32,8 +32,9 @@ Everything that decides is the core's (:mod:`gesture_synth.audio.say_request`,
 :mod:`gesture_synth.audio.tts`, :mod:`gesture_synth.synthesis.utterances`); this node
 converts goals and messages, keeps the clock and publishes. A goal is checked at once
 (:func:`~gesture_synth.audio.say_request.check_request`: a bad one is answered in a line
-without waiting); the TTS and the planning run on one worker thread (in arrival order), each
-job with a cancel event that kills its TTS process group; the audio is paced by a thread of
+without waiting); the TTS and the planning run as jobs on a thread of their own
+(:class:`~gesture_synth.synthesis.jobs.JobWorker`: in arrival order, each with a cancel
+event that kills its TTS process group); the audio is paced by a thread of
 its own. Each goal waits for its utterance in an executor thread, looking at its cancel
 request all the while, so run the node with a multi-threaded executor of more than
 :data:`MAX_GOALS` threads (``main`` does); more goals at once are rejected, and more than
@@ -41,7 +42,7 @@ MAX_GOALS waiting say_text messages are dropped with a warning: a flood never ta
 threads that answer cancels.
 """
 
-from concurrent.futures import ThreadPoolExecutor, TimeoutError as FutureTimeout
+from concurrent.futures import CancelledError, TimeoutError as FutureTimeout
 import sys
 import threading
 import warnings
@@ -62,6 +63,7 @@ from gesture_synth.audio.say_request import check_request, speak
 from gesture_synth.audio.tts import check_voice, make_engine, Speech, TIMEOUT_S
 from gesture_synth.errors import Cancelled, GestureSynthError, ParameterError
 from gesture_synth.robot.retarget import Retargeter
+from gesture_synth.synthesis.jobs import Job, JobWorker
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.synthesis.utterances import UtterancePlanner, UtteranceQueue
 from gesture_synth.resources import share_path
@@ -75,23 +77,13 @@ FEEDBACK_PERIOD_S = 0.1
 #: ``main`` runs this many threads plus a few for everything else.
 MAX_GOALS = 16
 #: Jobs on the worker at once, cancelled ones included (a goal cancelled while a plan runs
-#: ends at once, its job when the worker reaches it): more are refused, so that a flood of
-#: goals and cancels cannot pile requests up in memory behind one long plan.
+#: ends at once, its job when the worker reaches it): more are refused.
 MAX_JOBS = 2 * MAX_GOALS
 #: The action's goal, cancel and result services: reliable and deep. rclpy's default keeps
 #: the last 10 requests, so a burst beyond them may drop some, whose senders then get no
 #: answer at all, not even a rejection; 1000 holds 10 s of a 100 goals/s flood.
 SERVICE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST)
-
-
-class Job:
-    """One utterance being made on the worker: its cancel event, its future, then its item."""
-
-    def __init__(self):
-        self.cancel = threading.Event()
-        self.future = None
-        self.item = None           # set (under the node's lock) when it is queued
 
 
 class SpeechGestures(Node):
@@ -158,9 +150,8 @@ class SpeechGestures(Node):
         self._published = set()  # (item id, start_s) whose trajectory is out
         self._closing = False
         self._goals = 0          # accepted goals not finished
-        self._jobs = set()       # jobs on the worker, not finished
-        self._texts = 0          # say_text jobs among them
-        self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='say_plan')
+        self._texts = 0          # say_text jobs on the worker
+        self.jobs = JobWorker(self._make, max_jobs=MAX_JOBS, name='say_plan')
         self._warm_up()
         self._audio_pub = self.create_publisher(AudioDataStamped, 'audio', AUDIO_QOS)
         latched_audio_info(self, self.rate, 1)
@@ -202,30 +193,12 @@ class SpeechGestures(Node):
     def _max_s(self) -> float:
         return float(self.get_parameter('max_utterance_s').value)
 
-    def _submit(self, request, interrupt: bool) -> Job:
-        """Put a checked request on the worker; return its job (ParameterError if full)."""
-        job = Job()
-        with self._lock:
-            if len(self._jobs) >= MAX_JOBS:
-                raise ParameterError(f'The node is busy: {MAX_JOBS} utterances are being made '
-                                     'or cancelled; send it again later.')
-            self._jobs.add(job)
-        job.future = self._worker.submit(self._make, request, interrupt, job)
-        job.future.add_done_callback(lambda _: self._forget(job))
-        return job
-
-    def _forget(self, job: Job) -> None:
-        with self._lock:
-            self._jobs.discard(job)
-
-    def _make(self, request, interrupt: bool, job: Job):
-        """Speak, plan and queue a request (worker thread); return its item.
+    def _make(self, job: Job, request, interrupt: bool):
+        """Speak, plan and queue a request (the jobs' thread); return its item.
 
         Cancelled when its cancel event is set on the way: the TTS is killed, a plan in
         progress is finished and thrown away, nothing is queued.
         """
-        if job.cancel.is_set():
-            raise Cancelled('cancelled before it started.')
         with warnings.catch_warnings(record=True) as caught:    # (clipped audio, ...): logged
             warnings.simplefilter('always')
             speech = speak(request, self.engine, rate=self.rate,
@@ -330,7 +303,7 @@ class SpeechGestures(Node):
                             throttle_duration_sec=1.0)
                 return
             try:
-                job = self._submit(request, False)
+                job = self.jobs.submit(request, False)
             except GestureSynthError as exc:
                 log.warning(f'say_text ignored: {exc}', throttle_duration_sec=1.0)
                 return
@@ -349,8 +322,7 @@ class SpeechGestures(Node):
 
     def _on_cancel_all(self, _msg: Empty) -> None:
         with self._lock:
-            for job in self._jobs:
-                job.cancel.set()
+            self.jobs.cancel_all()
             self._cancel(None)
 
     def _on_goal(self, _goal) -> GoalResponse:
@@ -375,7 +347,7 @@ class SpeechGestures(Node):
             request = check_request(goal.text, goal.voice, goal.audio, goal.sample_rate,
                                     goal.channels, goal.sample_format,
                                     max_duration_s=self._max_s())
-            job = self._submit(request, goal.interrupt)
+            job = self.jobs.submit(request, goal.interrupt)
         except GestureSynthError as exc:
             goal_handle.abort()
             return Say.Result(message=str(exc))
@@ -427,7 +399,7 @@ class SpeechGestures(Node):
                 return job.future.result(timeout=FEEDBACK_PERIOD_S)
             except FutureTimeout:
                 continue
-            except Cancelled:
+            except (Cancelled, CancelledError):    # (CancelledError: the node closes)
                 return self._end_early(goal_handle, 'cancelled before it started')
             except GestureSynthError as exc:
                 goal_handle.abort()
@@ -464,12 +436,9 @@ class SpeechGestures(Node):
     def destroy_node(self):
         """Stop the planning worker and the logging bridge, then destroy the node."""
         self._closing = True
-        with self._lock:
-            for job in self._jobs:
-                job.cancel.set()
+        self.jobs.close()
         self._stop.set()
         self._pacer.join(timeout=2.0)
-        self._worker.shutdown(wait=False, cancel_futures=True)
         self._action.destroy()
         unbridge_logging(self._log_handler)
         return super().destroy_node()
