@@ -341,6 +341,8 @@ def test_every_node_that_rests_the_arms_gets_the_one_rest_pose(monkeypatch):
     for name in ('player_node', 'speech_gestures', 'dynamixel_arms'):
         (given,) = [p for p in started[name].kwargs['parameters'] if isinstance(p, dict)]
         assert _resolve(given['rest_pose'], config) == '/tmp/rest.yaml', name
+
+
 def _param(node, name: str, config: dict):
     """Return what a started node's parameter ``name`` is: its override, else the file's."""
     params = node.kwargs['parameters']
