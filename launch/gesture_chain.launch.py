@@ -69,6 +69,8 @@ def _dynamixel_arms(context):
                           name='dynamixel_arms', namespace='',
                           parameters=[LaunchConfiguration('dynamixel_config'), overrides],
                           condition=IfCondition(LaunchConfiguration('dynamixel')))]
+
+
 def _playing(play_audio, source, *names):
     """Return a condition: audio is played and the source is one of names."""
     return IfCondition(PythonExpression(["'", play_audio, "' == 'true' and '", source,
