@@ -28,6 +28,8 @@ Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdow
 - ``quality``: does the motion follow the speech? 3-fold cross-validation on the real ZEGGS
   take, paper-faithful settings vs the defaults vs the shipped model, with baseline and real
   motion (``--quick``: the shipped model only, no training);
+- ``node_start``: each node's process start to ready, cold (empty numba cache) and warm
+  (``--quick``: one warm start a node, one cold start of prosody_node);
 - ``ros_chain``: end-to-end latency of the live ROS graph;
 - ``say``: sync of the say action's audio and motion (start stamps, first joint_states
   tick; target <= 20 ms), queueing (``--quick``: 2 utterances, full: 6);

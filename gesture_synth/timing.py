@@ -32,6 +32,9 @@ HOP_S = 0.025
 MOTION_FPS = 30.0
 #: Longest gesture phrase the HSMM models, D_max of eq. 11 [s].
 D_MAX_S = 10.0
+#: Rate of the rhythm envelope (eq. 8's input) [Hz]; here, not in audio.rhythm, so that the
+#: nodes that only check the wire layout do not load the filters (scipy.signal).
+ENVELOPE_RATE = 80
 
 FRAME_LENGTH = int(round(FRAME_LENGTH_S * WORKING_SR))
 HOP_LENGTH = int(round(HOP_S * WORKING_SR))

@@ -36,7 +36,7 @@ import numpy as np
 import scipy.signal
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.timing import WORKING_SR
+from gesture_synth.timing import ENVELOPE_RATE, WORKING_SR
 
 logger = logging.getLogger(__name__)
 
@@ -44,8 +44,6 @@ logger = logging.getLogger(__name__)
 BAND_HZ = (700.0, 1300.0)
 #: Cut-off of the envelope low-pass [Hz].
 ENVELOPE_CUTOFF_HZ = 10.0
-#: Rate of the rhythm envelope [Hz].
-ENVELOPE_RATE = 80
 #: Number of bands d of eq. 8.
 N_BANDS = 8
 #: Frequency range the bands cover [Hz].

@@ -20,7 +20,6 @@ frames split equally over the branch's N states; the seed spans of the semi-supe
 """
 
 import numpy as np
-from sklearn.cluster import KMeans
 
 from gesture_synth.model.branch_hmm import join_transmat
 
@@ -60,7 +59,12 @@ def _descriptors(X: np.ndarray, bounds: list, n_parts: int) -> np.ndarray:
 
 
 def _cluster(desc: np.ndarray, n_clusters: int, seed) -> np.ndarray:
-    """k-means labels of the descriptors (standardised per column)."""
+    """k-means labels of the descriptors (standardised per column).
+
+    (sklearn.cluster is imported here: only training clusters, and importing it took 0.4 s
+    of CPU from every node's start.)
+    """
+    from sklearn.cluster import KMeans
     if n_clusters == 1:
         return np.zeros(len(desc), dtype=int)
     z = (desc - desc.mean(axis=0)) / (desc.std(axis=0) + 1e-12)

@@ -34,7 +34,7 @@ messages without it are accepted unchecked.
 Every header field is checked against what a real stream can hold before anything is sized
 from it: indices within :data:`MAX_STREAM_S` of stream, stamps from 0 to :data:`MAX_STAMP_S`
 (seconds that fit the messages' int32 with a day of stream after them), the envelope at
-:data:`ENVELOPE_RATE` (:data:`gesture_synth.audio.rhythm.ENVELOPE_RATE`, read from the wire and
+:data:`ENVELOPE_RATE` (:data:`gesture_synth.timing.ENVELOPE_RATE`, read from the wire and
 checked). A field out of range is a :class:`ParameterError` naming it.
 
 ``rhythm_envelope`` (``std_msgs/Float64MultiArray``; float64 so that indices and stamps are
@@ -55,10 +55,9 @@ from std_msgs.msg import (Float64MultiArray, Int32MultiArray, MultiArrayDimensio
                           MultiArrayLayout)
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.audio.rhythm import ENVELOPE_RATE as _CORE_ENVELOPE_RATE
 # EnvelopeFeed and MAX_FILL live in the core; re-exported for the nodes and their tests
 from gesture_synth.synthesis.stream_policy import EnvelopeFeed, MAX_FILL  # noqa: F401
-from gesture_synth.timing import HOP_S
+from gesture_synth.timing import ENVELOPE_RATE as _CORE_ENVELOPE_RATE, HOP_S
 
 #: Header elements in front of the payload of both messages.
 HEADER = 3

@@ -38,9 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gesture_synth.synthesis.live import LiveDecoder, LiveProsody
-from gesture_synth.audio.rhythm import ENVELOPE_RATE
-from gesture_synth.timing import D_MAX_S, frames_to_seconds, WORKING_SR
+from gesture_synth.timing import D_MAX_S, ENVELOPE_RATE, frames_to_seconds, WORKING_SR
 
 #: Longest gap of the envelope [samples] filled with zeros (D_max); longer ones resync.
 MAX_FILL = int(D_MAX_S * ENVELOPE_RATE)
@@ -262,8 +260,11 @@ def warm_up(synth, label_lag: int, decode_lag: int = None, retarget=None) -> Non
     """Run the core once on 2 s of quiet noise (loads the compiled numba code).
 
     Without it the first chunk of the first stream is slowed by loading, and the first
-    gestures miss their lag.
+    gestures miss their lag. (The live timing is imported here, not at the top: the
+    policies alone load no audio core, so that the nodes that only check messages start
+    in a fraction of the time.)
     """
+    from gesture_synth.synthesis.live import LiveDecoder, LiveProsody
     x = 0.01 * np.random.default_rng(0).standard_normal(2 * WORKING_SR)
     prosody = LiveProsody(synth.model, label_lag)
     labels, envelope = prosody.push(x)
