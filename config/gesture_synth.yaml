@@ -10,6 +10,8 @@ audio_source:
     loop: false              # start again at the end of the file
     rate_factor: 1.0         # playback speed (1 = real time; tests use more)
     frame_id: audio          # header.frame_id of the chunks
+    wait_for_subscribers: [audio, prosody_labels, gesture_trajectory]  # play once all are up
+    wait_timeout_s: 60.0     # ... or after this long, with a warning naming what is missing
 
 prosody_node:
   ros__parameters:
@@ -86,3 +88,5 @@ speech_gestures:
     lead_s: 0.2              # an utterance that can start at once starts this long after [s]
     rest: [0.0]              # rest pose, one angle per retargeted joint; must match player_node
     frame_id: ''             # header.frame_id of audio and gesture_trajectory
+    wait_for_subscribers: [gesture_trajectory]  # offer `say` once the player is up
+    wait_timeout_s: 60.0     # ... or after this long, with a warning naming what is missing

@@ -19,10 +19,14 @@ Publishes ``audio_common_msgs/AudioDataStamped`` chunks of interleaved S16LE sam
 ``audio_common_msgs/AudioInfo`` on ``audio_info``, as audio_common's capture node does, so
 that the rest of the graph cannot tell a file from a microphone.
 The info is repeated every ``INFO_PERIOD_S``
-(:func:`gesture_synth.nodes.ros_bridge.latched_audio_info`, which says why).
+(:func:`gesture_synth.nodes.ros_bridge.latched_audio_info`, which says why). Playing starts
+only once the chain downstream has subscribed (``wait_for_subscribers``, or after
+``wait_timeout_s`` with a warning: :class:`gesture_synth.nodes.ros_bridge.ChainGate`), so
+that its first words are not spoken to nodes still starting.
 """
 
 import sys
+import time
 
 from audio_common_msgs.msg import AudioDataStamped
 import numpy as np
@@ -30,9 +34,16 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 import soundfile
 
-from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, describe,
+from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, ChainGate, describe,
                                             latched_audio_info, to_time_msg, unbridge_logging,
                                             run)
+
+#: Topics whose subscribers mean the chain is up, by default (config/gesture_synth.yaml
+#: names the whole chain).
+CHAIN_TOPICS = ['audio']
+#: After the chain is ready, audio_info is sent again and the audio waits this long [s]: a
+#: reader may match its writer a little after the writer has matched it.
+SETTLE_S = 0.2
 
 
 class AudioSource(Node):
@@ -58,7 +69,9 @@ class AudioSource(Node):
         self._pos = 0
         self._t_next = None
         self._pub = self.create_publisher(AudioDataStamped, 'audio', AUDIO_QOS)
-        latched_audio_info(self, self._rate, self._channels)
+        self._send_info = latched_audio_info(self, self._rate, self._channels)
+        self._gate = ChainGate(self, CHAIN_TOPICS, {'audio': self._pub})
+        self._play_after = None     # monotonic time the first chunk may go [s]
         self._timer = None
         self._restart_timer()
         self.add_on_set_parameters_callback(self._on_parameters)
@@ -97,7 +110,18 @@ class AudioSource(Node):
             self._restart_timer()
         return SetParametersResult(successful=True)
 
+    def _waiting(self) -> bool:
+        """Return True until the chain is ready and SETTLE_S has passed (see ChainGate)."""
+        if self._play_after is None:
+            if not self._gate.ready():
+                return True
+            self._send_info()                   # a fresh sample, not the latched one
+            self._play_after = time.monotonic() + SETTLE_S
+        return time.monotonic() < self._play_after
+
     def _tick(self) -> None:
+        if self._waiting():
+            return
         if self._pos >= len(self._samples):
             if not self.get_parameter('loop').value:
                 self.destroy_timer(self._timer)

@@ -409,15 +409,59 @@ def latched_audio_info(node, sample_rate: int, channels: int):
     only at the writer's next heartbeat: it came 3 s after the first audio chunk in 7 of 12
     audio_source starts measured here, and until it comes prosody_node decodes the chunks
     with the previous source's format. Repeated, it comes within about INFO_PERIOD_S
-    (at most 0.48 s in the same 12 starts). Returns the publisher.
+    (at most 0.48 s in the same 12 starts). Returns ``send()``, which publishes it once more
+    (a source calls it when the chain has matched: a new sample goes out at once).
     """
     from audio_common_msgs.msg import AudioInfo
     pub = node.create_publisher(AudioInfo, 'audio_info', LATCHED_QOS)
     msg = AudioInfo(channels=int(channels), sample_rate=int(sample_rate),
                     sample_format='S16LE', bitrate=0, coding_format='wave')
-    pub.publish(msg)
-    node.create_timer(INFO_PERIOD_S, lambda: pub.publish(msg))
-    return pub
+
+    def send() -> None:
+        pub.publish(msg)
+    send()
+    node.create_timer(INFO_PERIOD_S, send)
+    return send
+
+
+class ChainGate:
+    """A speech source's wait for the chain downstream (``wait_for_subscribers``).
+
+    Declares ``wait_for_subscribers`` (topics, ``'topic>=N'`` for N subscribers) and
+    ``wait_timeout_s`` on ``node``; :meth:`ready` counts the subscribers and asks
+    :class:`gesture_synth.synthesis.start_gate.StartGate`, logging once when it opens. A
+    topic the node publishes on counts the subscriptions matched to its publisher (QoS
+    compatible), any other the subscriptions in the graph.
+    """
+
+    def __init__(self, node, default_topics: list, publishers: dict):
+        from gesture_synth.synthesis.start_gate import parse_wanted, StartGate
+        node.declare_parameter('wait_for_subscribers', list(default_topics), describe(
+            "Start only when each topic has a subscriber ('topic>=N': N); read-only.",
+            read_only=True, kind=ParameterType.PARAMETER_STRING_ARRAY))
+        node.declare_parameter('wait_timeout_s', 60.0, describe(
+            'Start anyway after this long without them [s] (0: no wait); read-only.',
+            lo=0.0, hi=3600.0, read_only=True))
+        self.node, self.publishers = node, dict(publishers)
+        self.gate = StartGate(parse_wanted(node.get_parameter('wait_for_subscribers').value),
+                              float(node.get_parameter('wait_timeout_s').value),
+                              time.monotonic())
+
+    def ready(self) -> bool:
+        """Return True once the source may start (logs the first time)."""
+        if self.gate.opened_s is not None:
+            return True
+        counts = {t: (self.publishers[t].get_subscription_count() if t in self.publishers
+                      else self.node.count_subscribers(t)) for t in self.gate.wanted}
+        state = self.gate.check(counts, time.monotonic())
+        if state.open:
+            waited = self.gate.opened_s - self.gate.start_s
+            if state.reason:
+                self.node.get_logger().warning(state.reason)
+            else:
+                self.node.get_logger().info(f'chain ready after {waited:.2f} s '
+                                            f'({", ".join(self.gate.wanted) or "no wait"})')
+        return state.open
 
 
 #: coding_format values of AudioInfo that mean raw PCM.

@@ -33,7 +33,9 @@ Everything that decides is the core's (:mod:`gesture_synth.audio.tts`,
 clock and publishes. Planning runs on one worker thread (in arrival order) and the audio is
 paced by a thread of its own, so that neither waits for the executor; each goal waits for
 its utterance in an executor thread, so run the node with a multi-threaded executor of more than
-:data:`MAX_GOALS` threads (``main`` does); more goals at once are rejected.
+:data:`MAX_GOALS` threads (``main`` does); more goals at once are rejected. The action and
+the topics in are offered only once the chain downstream has subscribed
+(``wait_for_subscribers``, default ``gesture_trajectory``; or after ``wait_timeout_s``).
 """
 
 from concurrent.futures import ThreadPoolExecutor
@@ -58,10 +60,12 @@ from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.audio.tts import make_engine, Speech
 from gesture_synth.synthesis.utterances import UtterancePlanner, UtteranceQueue
 from gesture_synth.resources import share_path
-from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, describe,
+from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, ChainGate, describe,
                                             latched_audio_info, run, to_time_msg, TRAJECTORY_QOS,
                                             trajectory_to_msg, unbridge_logging)
 
+#: Topics whose subscribers mean the chain is up, by default: the player's.
+CHAIN_TOPICS = ['gesture_trajectory']
 #: How often a goal's feedback is sent [s].
 FEEDBACK_PERIOD_S = 0.1
 #: Goals accepted at once (each waits in an executor thread until its utterance ends);
@@ -132,6 +136,26 @@ class SpeechGestures(Node):
         latched_audio_info(self, self.rate, 1)
         self._traj_pub = self.create_publisher(JointTrajectory, 'gesture_trajectory',
                                                TRAJECTORY_QOS)
+        self._gate = ChainGate(self, CHAIN_TOPICS, {'audio': self._audio_pub,
+                                                    'gesture_trajectory': self._traj_pub})
+        self._action = None
+        self._gate_timer = self.create_timer(0.05, self._offer_when_ready)
+        self._stop = threading.Event()
+        self._pacer = threading.Thread(target=self._pace, name='say_audio', daemon=True)
+        self._pacer.start()
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self.get_logger().info(f'speech_gestures: action say, topics say_text/say_cancel; '
+                               f'{len(names)} joints, audio {self.rate} Hz')
+
+    def _offer_when_ready(self) -> None:
+        """Offer the say action and topics once the chain is ready (:class:`ChainGate`).
+
+        A goal before the player has subscribed would play its audio to arms that never
+        move; until then ``say`` is not offered, so a client's wait_for_server waits.
+        """
+        if self._action is not None or not self._gate.ready():
+            return
+        self.destroy_timer(self._gate_timer)
         calls = ReentrantCallbackGroup()
         self.create_subscription(String, 'say_text', self._on_text, TRAJECTORY_QOS,
                                  callback_group=calls)
@@ -141,12 +165,6 @@ class SpeechGestures(Node):
                                     goal_callback=self._on_goal,
                                     cancel_callback=lambda handle: CancelResponse.ACCEPT,
                                     callback_group=calls)
-        self._stop = threading.Event()
-        self._pacer = threading.Thread(target=self._pace, name='say_audio', daemon=True)
-        self._pacer.start()
-        self.add_on_set_parameters_callback(self._on_parameters)
-        self.get_logger().info(f'speech_gestures: action say, topics say_text/say_cancel; '
-                               f'{len(names)} joints, audio {self.rate} Hz')
 
     # -- the core, called ------------------------------------------------------------------
     def _now_s(self) -> float:
@@ -339,7 +357,8 @@ class SpeechGestures(Node):
         self._stop.set()
         self._pacer.join(timeout=2.0)
         self._worker.shutdown(wait=False, cancel_futures=True)
-        self._action.destroy()
+        if self._action is not None:
+            self._action.destroy()
         unbridge_logging(self._log_handler)
         return super().destroy_node()
 
