@@ -266,3 +266,42 @@ def test_unstamped_audio_is_timed_by_its_samples(sentence_wav):
     assert abs(labels[-1].first - 2.0 / 0.025) <= 2
     assert labels[0].start_s == pytest.approx(t0, abs=1.0)       # wall time of the first
     assert node.audio.stats['gaps'] == 0
+
+
+@pytest.mark.parametrize('durability', ['volatile', 'transient_local'])
+def test_audio_info_arrives_from_volatile_and_latched_publishers(durability):
+    """An audio_capture-style publisher offers volatile durability, ours transient-local.
+
+    The latched one publishes once, before prosody_node exists: only a transient-local
+    subscription gets that sample. The volatile one repeats (a volatile reader gets only
+    what is sent after it matched). Either way the format arrives and neither end saw an
+    incompatible QoS.
+    """
+    msgs = require_audio_msgs()
+    import rclpy
+    from rclpy.event_handler import PublisherEventCallbacks
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from gesture_synth.nodes.prosody_node import ProsodyNode
+    latched = durability == 'transient_local'
+    qos = QoSProfile(depth=1 if latched else 10, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                 else DurabilityPolicy.VOLATILE))
+    incompatible = []
+    info = msgs.AudioInfo(channels=2, sample_rate=44100, sample_format='S16LE',
+                          coding_format='wave')
+    with ros_context() as ctx:
+        probe = rclpy.create_node('test_probe', context=ctx, namespace=NS)
+        pub = probe.create_publisher(msgs.AudioInfo, 'audio_info', qos,
+                                     event_callbacks=PublisherEventCallbacks(
+                                         incompatible_qos=incompatible.append))
+        pub.publish(info)
+        node = ProsodyNode(context=ctx, namespace=NS)
+        with Spinner(ctx, node, probe) as spin:
+            def heard():
+                if not latched:
+                    pub.publish(info)
+                return node.audio.format is not None
+            assert spin.wait_for(heard, timeout_s=30.0, poll_s=0.1)
+    assert node.audio.format == (44100, 2, 'S16LE')
+    assert node.audio._info_qos == (True, latched)
+    assert incompatible == []

@@ -102,3 +102,12 @@ def test_the_envelope_feed_fills_gaps_and_drops_repeats():
     assert list(feed.take()) == [1, 1, 1, 1, 0, 0, 1, 1]
     feed.add(Chunk(7, 3))                                      # 7 already handed out
     assert len(feed.take()) == 2 and feed.next == 10
+
+
+def test_the_audio_info_subscription_asks_no_more_than_every_publisher_offers():
+    from gesture_synth.synthesis.stream_policy import info_subscription
+    assert info_subscription([]) is None
+    assert info_subscription([(True, True)]) == (True, True)            # ours: latched
+    assert info_subscription([(True, False)]) == (True, False)          # audio_capture-style
+    assert info_subscription([(True, True), (True, False)]) == (True, False)
+    assert info_subscription([(False, True), (True, True)]) == (False, True)

@@ -587,7 +587,10 @@ class AudioInput:
         stamped = node.get_parameter('stamped').value
         node.create_subscription(AudioDataStamped if stamped else AudioData, 'audio',
                                  self._on_audio, AUDIO_SUB_QOS)
-        node.create_subscription(AudioInfo, 'audio_info', self._on_info, LATCHED_QOS)
+        self._info_type, self._info_sub, self._info_qos = AudioInfo, None, None
+        self._info_topic = node.resolve_topic_name('audio_info')
+        self._adapt_info()
+        node.create_timer(INFO_PERIOD_S, self._adapt_info)
         self._timer = node.create_timer(0.05, self._on_timer)
         node.add_on_set_parameters_callback(self._on_parameters)
 
@@ -616,6 +619,34 @@ class AudioInput:
             return self.format
         return (int(self._param('sample_rate')), int(self._param('channels')),
                 str(self._param('sample_format')))
+
+    def _adapt_info(self) -> None:
+        """Subscribe audio_info with the QoS its publishers offer (volatile or latched).
+
+        :func:`gesture_synth.synthesis.stream_policy.info_subscription` decides; checked
+        every INFO_PERIOD_S, so a publisher of another kind that comes later is matched too.
+        """
+        from gesture_synth.synthesis.stream_policy import info_subscription
+        want = info_subscription(
+            (i.qos_profile.reliability == ReliabilityPolicy.RELIABLE,
+             i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL)
+            for i in self.node.get_publishers_info_by_topic(self._info_topic))
+        if want is None or want == self._info_qos:
+            return
+        if self._info_sub is not None:
+            self.node.destroy_subscription(self._info_sub)
+        reliable, latched = want
+        qos = QoSProfile(depth=1 if latched else 10, history=HistoryPolicy.KEEP_LAST,
+                         reliability=(ReliabilityPolicy.RELIABLE if reliable
+                                      else ReliabilityPolicy.BEST_EFFORT),
+                         durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                     else DurabilityPolicy.VOLATILE))
+        self._info_sub = self.node.create_subscription(self._info_type, 'audio_info',
+                                                       self._on_info, qos)
+        self._info_qos = want
+        self.node.get_logger().info(
+            f'audio_info: subscribed {"reliable" if reliable else "best effort"}, '
+            f'{"transient-local" if latched else "volatile"}, as its publishers offer')
 
     def _on_info(self, msg) -> None:
         from gesture_synth.audio.io import PCM_FORMATS

@@ -30,6 +30,7 @@ without rclpy):
   old stream; labels after an idle end (or an end marker) start a new decoder segment.
 - :class:`EnvelopeFeed`: rhythm envelope samples realigned by index (gaps zero-filled,
   repeats dropped, bounded fills).
+- :func:`info_subscription`: the audio_info QoS that matches every publisher on the topic.
 - :func:`warm_up`: the core run once, so the first chunk of the first stream is not slowed
   by loading compiled code.
 """
@@ -278,3 +279,19 @@ def warm_up(synth, label_lag: int, decode_lag: int = None, retarget=None) -> Non
         for part in (traj, tail):
             if len(part):
                 retarget.apply(part)
+
+
+def info_subscription(offers) -> tuple:
+    """Return (reliable, transient_local) of the audio_info subscription that every offer matches.
+
+    ``offers``: (reliable, transient_local) of each publisher on the topic. A subscription
+    that asks for more than a publisher offers never receives from it and makes both ends
+    warn "incompatible QoS" (an audio_capture-style publisher offers volatile durability;
+    ours offer transient-local, so that a late subscriber gets the last format at once).
+    So ask transient-local only if every publisher offers it, reliable likewise; None if
+    there is no publisher.
+    """
+    offers = list(offers)
+    if not offers:
+        return None
+    return all(r for r, _ in offers), all(t for _, t in offers)
