@@ -146,7 +146,8 @@ def test_prosody_node_survives_a_fuzz_and_labels_the_next_stream(rng, sentence_w
             info.publish(msgs.AudioInfo(sample_rate=rate, channels=1, sample_format='F32LE',
                                         coding_format='wave'))
             assert spin.wait_for(lambda: node.audio.format == (rate, 1, 'F32LE'))
-            start, n = 9000.0, int(round(0.02 * rate))          # (a new format: a new stream)
+            # (a new format: a new stream), stamped on ROS time: far from it would be re-stamped
+            start, n = node.get_clock().now().nanoseconds * 1e-9, int(round(0.02 * rate))
             dropouts = stats['dropouts']
             for i in range(0, len(f32), n):
                 m = msgs.AudioDataStamped()
@@ -154,7 +155,7 @@ def test_prosody_node_survives_a_fuzz_and_labels_the_next_stream(rng, sentence_w
                 m.audio.data = f32[i:i + n].tobytes()
                 send(m)
             m = msgs.AudioDataStamped()                         # a jump ends the stream
-            m.header.stamp = to_time_msg(start + 100.0)
+            m.header.stamp = to_time_msg(start + 30.0)
             m.audio.data = f32[:n].tobytes()
             send(m)
             assert spin.wait_for(lambda: any(c.end and abs(c.start_s - start) < 1e-6

@@ -35,11 +35,14 @@ from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 pytestmark = pytest.mark.ros
 #: Topics of this run under their own namespace: concurrent runs may share a domain.
 NS = f'/test_{os.getpid()}'
-START = 3000.0
 
 
 def _run(wav, **params):
-    """Publish wav as 20 ms AudioDataStamped chunks into a gesture_pipeline; collect output."""
+    """Publish wav as 20 ms AudioDataStamped chunks into a gesture_pipeline; collect output.
+
+    The chunks are stamped from ROS time on (a stamp far from it would be re-stamped);
+    returns the node, trajectories, phrases, samples, rate and that first stamp.
+    """
     msgs = require_audio_msgs()
     import rclpy
     from gesture_synth.nodes.pipeline_node import PipelineNode
@@ -47,6 +50,9 @@ def _run(wav, **params):
     from gesture_synth.nodes.ros_bridge import LATCHED_QOS, to_time_msg, TRAJECTORY_QOS
     y, rate = soundfile.read(wav, dtype='int16')
     params.setdefault('new_stream_gap_s', 0.5)
+    # sent faster than real time: a node a loaded host slows stays within a long lag (and
+    # under the sentence's length, so that the live timing commits it in many pieces)
+    params.setdefault('lag_s', 4.0)
     params.setdefault('end_idle_s', 0.5)
     with ros_context() as ctx:
         node = PipelineNode(context=ctx, namespace=NS, parameter_overrides=[
@@ -68,10 +74,10 @@ def _run(wav, **params):
                 return node.audio.stats['bad_messages'] > 0
             assert spin.wait_for(heard, timeout_s=10.0, poll_s=0.05)
             time.sleep(0.2)
-            n = int(0.02 * rate)
+            n, start = int(0.02 * rate), node.get_clock().now().nanoseconds * 1e-9
             for k, i in enumerate(range(0, len(y), n)):
                 m = msgs.AudioDataStamped()
-                m.header.stamp = to_time_msg(START + i / rate)
+                m.header.stamp = to_time_msg(start + i / rate)
                 m.audio.data = np.ascontiguousarray(y[i:i + n], dtype='<i2').tobytes()
                 # at most 50 chunks in flight: the best-effort queue (100) never overflows
                 assert spin.wait_for(lambda: node.audio.stats['chunks'] >= k - 50)
@@ -83,7 +89,7 @@ def _run(wav, **params):
             assert spin.wait_for(lambda: len(trajs) == count and len(phrases) == n_phrases,
                                  timeout_s=5.0)
     x = np.asarray(y, dtype=np.float64) / 32768.0
-    return node, trajs, phrases, x, rate
+    return node, trajs, phrases, x, rate, start
 
 
 def _absolute(trajs, zero_s):
@@ -102,14 +108,14 @@ def _absolute(trajs, zero_s):
 def test_live_timing_equals_the_core(sentence_wav):
     from gesture_synth.audio.io import resample
     from gesture_synth.synthesis.live import LiveSynthesizer
-    node, trajs, phrases, x, rate = _run(sentence_wav)
+    node, trajs, phrases, x, rate, start = _run(sentence_wav)
     live = LiveSynthesizer(node.synth, node.budget_s)
     y = resample(x, rate, 16000)
     parts = [live.push(y), live.flush()]
     want_t = np.concatenate([p.times for p in parts])
     want = node.out.retarget.apply(type(parts[0])(parts[0].joint_names, want_t, np.concatenate(
         [p.positions for p in parts])))
-    got_t, got = _absolute(trajs, START + node.lag_s)
+    got_t, got = _absolute(trajs, start + node.lag_s)
     assert len(trajs) > 3
     np.testing.assert_allclose(got_t, want.times, rtol=0, atol=1e-6)
     np.testing.assert_allclose(got, want.positions, rtol=0, atol=1e-4)
@@ -119,7 +125,7 @@ def test_live_timing_equals_the_core(sentence_wav):
 
 def test_utterance_timing_plans_the_whole_utterance(sentence_wav):
     from gesture_synth.audio.io import resample
-    node, trajs, phrases, x, rate = _run(sentence_wav, timing='utterance')
+    node, trajs, phrases, x, rate, _ = _run(sentence_wav, timing='utterance')
     assert len(trajs) == 1 and node.stats['utterances'] == 1
     plan = node.synth.plan(resample(x, rate, 16000), 16000)
     want = node.out.retarget.apply(plan.trajectory)

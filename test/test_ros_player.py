@@ -217,3 +217,30 @@ def test_the_first_trajectory_imports_nothing(node):
                          timeout=120, cwd=pathlib.Path(__file__).resolve().parents[1])
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == '[]', out.stdout
+
+
+def test_a_trajectory_on_another_clock_plays_and_one_too_late_is_counted():
+    """A monotonic-clock stamp (1.8e9 s in the past) is re-stamped on arrival and plays.
+
+    Before, every such trajectory was dropped without a word and the arms stayed at rest.
+    A trajectory on ROS time that ended before it arrived is dropped, but counted and
+    reported on diagnostics.
+    """
+    import time
+    from diagnostic_msgs.msg import DiagnosticArray
+    with ros_context() as ctx:
+        player, probe, states, pub = _graph(ctx, publish_rate_hz=50.0, blend_s=0.0)
+        diagnostics = []
+        probe.create_subscription(DiagnosticArray, 'diagnostics', diagnostics.append, 10)
+        i = player.player.joint_names.index('left_elbow')
+        with Spinner(ctx, player, probe) as spin:
+            assert spin.wait_for(lambda: len(states) >= 3 and pub.get_subscription_count())
+            pub.publish(_trajectory(['left_elbow'], np.full((200, 1), 1.0), time.monotonic()))
+            assert spin.wait_for(lambda: states[-1].position[i] == 1.0, 20.0)
+            now = player.get_clock().now().nanoseconds * 1e-9
+            pub.publish(_trajectory(['left_elbow'], np.full((10, 1), 0.5), now - 30.0))
+            assert spin.wait_for(lambda: player.stats['expired'] == 1)
+            assert spin.wait_for(lambda: any(
+                kv.key == 'expired' and kv.value == '1'
+                for d in diagnostics for st in d.status for kv in st.values), timeout_s=10.0)
+    assert player._restamper.restamped == 1 and player.stats['trajectories'] == 2

@@ -88,6 +88,11 @@ def _prime(spin, pub, empty, node) -> None:
     node.audio.stats['bad_messages'] = 0
 
 
+def _ros_now(node) -> float:
+    """Return the node's ROS time [s]: audio stamps far from it would be re-stamped."""
+    return node.get_clock().now().nanoseconds * 1e-9
+
+
 def _chunks(y: np.ndarray, rate: int, chunk_s: float = 0.02):
     n = int(round(chunk_s * rate))
     return [y[i:i + n] for i in range(0, len(y), n)]
@@ -101,14 +106,19 @@ def _audio_msg(msgs, samples: np.ndarray, stamp_s: float):
     return m
 
 
-def _graph(ctx, msgs, rate):
+#: The tests' lag: audio published faster than real time to a node that a loaded host slows
+#: below it falls behind; a lag this long keeps it from catching up (skipping) mid-test.
+TEST_LAG_S = 10.0
+
+
+def _graph(ctx, msgs, rate, lag_s=TEST_LAG_S):
     import rclpy
     from gesture_synth.nodes.messages import msg_to_envelope, msg_to_labels
     from gesture_synth.nodes.prosody_node import AUDIO_SUB_QOS, ProsodyNode, PROSODY_QOS
     from gesture_synth.nodes.ros_bridge import LATCHED_QOS
     node = ProsodyNode(context=ctx, namespace=NS, parameter_overrides=[
         Parameter('new_stream_gap_s', value=0.5), Parameter('end_idle_s', value=0.5),
-        Parameter('warn_period_s', value=0.0)])
+        Parameter('warn_period_s', value=0.0), Parameter('lag_s', value=float(lag_s))])
     probe = rclpy.create_node('test_probe', context=ctx, namespace=NS)
     labels, envelope = [], []
     probe.create_subscription(Int32MultiArray, 'prosody_labels',
@@ -142,7 +152,8 @@ def test_labels_cover_the_audio_with_consecutive_frames(sentence_wav):
         with Spinner(ctx, node, probe) as spin:
             assert spin.wait_for(lambda: node.audio.format is not None)
             _prime(spin, audio, msgs.AudioDataStamped(), node)
-            _play(spin, audio, msgs, _chunks(y, rate), rate, 1000.0, node)
+            t0 = _ros_now(node)
+            _play(spin, audio, msgs, _chunks(y, rate), rate, t0, node)
             assert spin.wait_for(lambda: labels and labels[-1].end, timeout_s=20.0)
     duration = len(y) / rate
     body, end = labels[:-1], labels[-1]
@@ -152,7 +163,7 @@ def test_labels_cover_the_audio_with_consecutive_frames(sentence_wav):
     sizes = np.array([len(c.labels) for c in body])
     assert firsts[0] == 0 and np.array_equal(firsts[1:], np.cumsum(sizes))
     assert end.first == n
-    assert all(c.start_s == pytest.approx(1000.0, abs=1e-6) for c in labels)
+    assert all(c.start_s == pytest.approx(t0, abs=1e-6) for c in labels)
     # the same labels as the core's LiveProsody on the whole file resampled at once
     from gesture_synth.audio.io import pcm_to_float, resample
     from gesture_synth.synthesis.live import LiveProsody
@@ -179,7 +190,7 @@ def test_bad_messages_do_not_kill_it_and_a_gap_is_reported(sentence_wav):
             assert spin.wait_for(lambda: node.audio.format is not None)
             _prime(spin, audio, msgs.AudioDataStamped(), node)
             chunks = _chunks(y, rate)
-            t = _play(spin, audio, msgs, chunks[:50], rate, 500.0, node)
+            t = _play(spin, audio, msgs, chunks[:50], rate, _ros_now(node), node)
             odd = _audio_msg(msgs, chunks[50], t)
             odd.audio.data = odd.audio.data[:-1]                 # not whole S16LE frames
             audio.publish(odd)
@@ -207,12 +218,13 @@ def test_a_long_stamp_jump_starts_a_new_stream(sentence_wav):
         with Spinner(ctx, node, probe) as spin:
             assert spin.wait_for(lambda: node.audio.format is not None)
             _prime(spin, audio, msgs.AudioDataStamped(), node)
-            t = _play(spin, audio, msgs, _chunks(y, rate), rate, 100.0, node)
+            t0 = _ros_now(node)
+            t = _play(spin, audio, msgs, _chunks(y, rate), rate, t0, node)
             _play(spin, audio, msgs, _chunks(y, rate), rate, t + 5.0, node)
             assert spin.wait_for(lambda: sum(c.end for c in labels) == 2, timeout_s=20.0)
     ends = [k for k, c in enumerate(labels) if c.end]
     first, second = labels[:ends[0] + 1], labels[ends[0] + 1:]
-    assert all(c.start_s == pytest.approx(100.0) for c in first)
+    assert all(c.start_s == pytest.approx(t0) for c in first)
     assert second[0].first == 0 and second[0].start_s == pytest.approx(t + 5.0)
     assert node.audio.stats['streams'] == 2
 
@@ -305,3 +317,41 @@ def test_audio_info_arrives_from_volatile_and_latched_publishers(durability):
     assert node.audio.format == (44100, 2, 'S16LE')
     assert node.audio._info_qos == (True, latched)
     assert incompatible == []
+
+
+def test_a_monotonic_clock_is_restamped_and_a_late_chain_catches_up(sentence_wav):
+    """Stamps of another clock are moved onto ROS time; audio older than lag_s is skipped.
+
+    The first part is stamped with a monotonic clock (1.8e9 s before ROS time): its stream
+    starts near ROS time. Then a backlog stamped 3 s behind now (more than lag_s = 1 s)
+    comes: it is skipped, counted and reported on diagnostics, and fresh audio starts a new
+    stream at the present.
+    """
+    msgs = require_audio_msgs()
+    from diagnostic_msgs.msg import DiagnosticArray
+    y, rate = soundfile.read(sentence_wav, dtype='int16')
+    chunks = _chunks(y[:int(1.0 * rate)], rate)
+    with ros_context() as ctx:
+        node, probe, audio, _, labels, _ = _graph(ctx, msgs, rate, lag_s=1.0)
+        diagnostics = []
+        probe.create_subscription(DiagnosticArray, 'diagnostics', diagnostics.append, 10)
+        with Spinner(ctx, node, probe) as spin:
+            assert spin.wait_for(lambda: node.audio.format is not None)
+            _prime(spin, audio, msgs.AudioDataStamped(), node)
+            _play(spin, audio, msgs, chunks, rate, time.monotonic(), node)
+            assert spin.wait_for(lambda: labels and labels[-1].end, timeout_s=20.0)
+            now = node.get_clock().now().nanoseconds * 1e-9
+            n0 = len(labels)
+            t = _play(spin, audio, msgs, chunks, rate, now - 3.0, node)       # behind
+            _play(spin, audio, msgs, chunks, rate,
+                  node.get_clock().now().nanoseconds * 1e-9, node)            # fresh
+            assert spin.wait_for(lambda: labels[-1].end and len(labels) > n0, timeout_s=20.0)
+            assert spin.wait_for(lambda: any(
+                kv.key == 'catch_ups' and int(kv.value) >= 1
+                for d in diagnostics for st in d.status for kv in st.values), timeout_s=10.0)
+    assert abs(labels[0].start_s - now) < 60.0                    # on ROS time, not 2345 s
+    assert node.audio.restamper.restamped >= len(chunks)
+    assert node.audio.lag.episodes >= 1 and node.audio.stats['skipped'] > 0   # (a loaded
+    # host may also leave the fresh part behind: more episodes)
+    fresh = [c for c in labels[n0:] if c.start_s > t - 1.0]
+    assert fresh and fresh[0].first == 0                          # a new stream at the present

@@ -16,12 +16,17 @@
 
 Subscribes ``gesture_trajectory`` (``trajectory_msgs/JointTrajectory`` with URDF joint names;
 header stamp = wall time of its first point, at most ``MAX_AHEAD_S`` ahead; the message is
-checked by :func:`~gesture_synth.nodes.ros_bridge.msg_to_trajectory` before it is queued)
+checked by :func:`~gesture_synth.nodes.ros_bridge.msg_to_trajectory` before it is queued; a
+stamp on another clock, further than ``FOREIGN_CLOCK_S`` in the past, is warned about once
+and re-stamped on arrival, :class:`gesture_synth.synthesis.arrival.Restamper`, and
+``stamp_source:=arrival`` always re-stamps)
 and publishes ``sensor_msgs/JointState`` on ``joint_states`` at ``publish_rate_hz``: the
 queued motion sampled at the wall clock, the rest pose when idle, blended over ``blend_s``
 clamped to the URDF limits, and every published step within the URDF velocity limit times
 one tick (:class:`gesture_synth.robot.playback.TrajectoryPlayer` does all of that). Stamps follow
-the schedule t0 + k / rate and strictly increase.
+the schedule t0 + k / rate and strictly increase. A trajectory that arrives after its start
+plays from now on and is counted as late; one that ended before it arrived is dropped with
+a warning; both are counted on ``diagnostics`` (nothing is dropped silently).
 """
 
 import sys
@@ -36,13 +41,15 @@ from gesture_synth.errors import GestureSynthError, ParameterError
 from gesture_synth.robot.kinematics import load_urdf
 from gesture_synth.robot.playback import TrajectoryPlayer
 from gesture_synth.resources import share_path
-from gesture_synth.nodes.ros_bridge import (JOINT_STATE_QOS, TRAJECTORY_QOS, bridge_logging,
-                                            describe, joint_state_msg, msg_to_trajectory,
-                                            unbridge_logging, run)
+from gesture_synth.synthesis.arrival import Restamper
+from gesture_synth.nodes.ros_bridge import (Diagnostics, JOINT_STATE_QOS, TRAJECTORY_QOS,
+                                            bridge_logging, describe, joint_state_msg,
+                                            msg_to_trajectory, unbridge_logging, run)
 
 RATE_RANGE = (1.0, 1000.0)
 BLEND_RANGE = (0.0, 10.0)
-#: A trajectory may start at most this long after now [s] (lag_s is at most 10 s).
+#: A trajectory may start at most this long after now [s] (lag_s is at most 10 s); one
+#: further ahead is refused, one further in the past is on another clock (re-stamped).
 MAX_AHEAD_S = 60.0
 
 
@@ -65,6 +72,14 @@ class PlayerNode(Node):
         self.declare_parameter('frame_id', '', describe('header.frame_id of joint_states.'))
         self.declare_parameter('warn_period_s', 2.0, describe(
             'Shortest time between two warnings about bad trajectories [s].', lo=0.0, hi=60.0))
+        self.declare_parameter('stamp_source', 'header', describe(
+            "Trajectory stamps: 'header' (a stamp far from ROS time is warned about once, "
+            "then re-stamped on arrival) or 'arrival' (always re-stamped); read-only.",
+            read_only=True))
+        self._restamper = Restamper(self.get_parameter('stamp_source').value,
+                                    'gesture_trajectory header.stamp')
+        self.stats = {'trajectories': 0, 'late': 0, 'expired': 0, 'bad': 0}
+        self._reported = dict(self.stats)
         urdf = self.get_parameter('urdf').value or share_path('urdf/avatar.urdf')
         model = load_urdf(urdf)
         moving = [j for j in model.joints if j.type != 'fixed' and j.type != 'prismatic']
@@ -75,6 +90,7 @@ class PlayerNode(Node):
                                        blend_s=self.get_parameter('blend_s').value,
                                        velocity=[j.velocity for j in moving])
         self._pub = self.create_publisher(JointState, 'joint_states', JOINT_STATE_QOS)
+        self._diagnostics = Diagnostics(self, 'playback')
         self.create_subscription(JointTrajectory, 'gesture_trajectory', self._on_trajectory,
                                  TRAJECTORY_QOS)
         self._timer = None
@@ -129,12 +145,23 @@ class PlayerNode(Node):
             pose = self.player.step(t, self._period)
             self._pub.publish(joint_state_msg(self.player.joint_names, pose, t,
                                               self.get_parameter('frame_id').value))
+            self._report()
         except Exception as exc:  # no exception type may stop the stream
             self._warn(f'joint_states tick failed: {type(exc).__name__}: {exc}')
 
     def _warn(self, text: str) -> None:
         self.get_logger().warning(
             text, throttle_duration_sec=float(self.get_parameter('warn_period_s').value))
+
+    def _report(self) -> None:
+        """Publish the counts on diagnostics (WARN if some came late since the last)."""
+        if self._diagnostics.due():
+            late = {k: self.stats[k] - self._reported[k] for k in ('late', 'expired')}
+            self._reported = dict(self.stats)
+            self._diagnostics.report(any(late.values()), (
+                f'{late["late"]} trajectories late, {late["expired"]} too late to play'
+                if any(late.values()) else 'on time'),
+                dict(self.stats, restamped=self._restamper.restamped))
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         try:
@@ -145,10 +172,23 @@ class PlayerNode(Node):
             if start - now > MAX_AHEAD_S:
                 raise ParameterError(f'JointTrajectory header.stamp is {start - now:.0f} s '
                                      f'ahead of now; at most {MAX_AHEAD_S:g} s.')
+            start, warning = self._restamper.restamp(start, now)
+            if warning:
+                self.get_logger().warning(warning)
+            self.stats['trajectories'] += 1
+            end = start + float(traj.times[-1] - traj.times[0]) if len(traj) else start
+            if end < now:
+                self.stats['expired'] += 1
+                self._warn(f'dropped a gesture_trajectory that ended {now - end:.2f} s before '
+                           'it arrived (the chain is behind its lag; see diagnostics)')
+                return
+            self.stats['late'] += start < now
             self.player.enqueue(traj, start, now_s=now)
         except GestureSynthError as exc:
+            self.stats['bad'] += 1
             self._warn(f'ignored a gesture_trajectory: {exc}')
         except Exception as exc:  # no exception type may kill a callback
+            self.stats['bad'] += 1
             self._warn(f'ignored a gesture_trajectory: unexpected {type(exc).__name__}: {exc}')
 
     def _on_parameters(self, params) -> SetParametersResult:

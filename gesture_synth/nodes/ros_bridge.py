@@ -424,6 +424,40 @@ def latched_audio_info(node, sample_rate: int, channels: int):
     return send
 
 
+#: Shortest time between two diagnostics of one node part [s].
+DIAGNOSTICS_PERIOD_S = 1.0
+
+
+class Diagnostics:
+    """One DiagnosticStatus of a node part on ``diagnostics``, at most every period.
+
+    ``report(warn, message, values)``: level WARN or OK, the values as key/value strings.
+    """
+
+    def __init__(self, node, part: str):
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.node, self.name = node, f'{node.get_name()}: {part}'
+        self._pub = node.create_publisher(DiagnosticArray, 'diagnostics', TRAJECTORY_QOS)
+        self._last = -math.inf
+
+    def due(self) -> bool:
+        """Return True if the last status went out a period ago or more."""
+        return time.monotonic() - self._last >= DIAGNOSTICS_PERIOD_S
+
+    def report(self, warn: bool, message: str, values: dict) -> None:
+        """Publish the status now unless one went out less than a period ago."""
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        if not self.due():
+            return
+        self._last = time.monotonic()
+        status = DiagnosticStatus(level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
+                                  name=self.name, message=message, values=[
+                                      KeyValue(key=k, value=str(v)) for k, v in values.items()])
+        out = DiagnosticArray(status=[status])
+        out.header.stamp = self.node.get_clock().now().to_msg()
+        self._pub.publish(out)
+
+
 class ChainGate:
     """A speech source's wait for the chain downstream (``wait_for_subscribers``).
 
@@ -559,6 +593,7 @@ class AudioInput:
     def __init__(self, node, lag_s: float, on_samples, on_end, on_abandon=None):
         from audio_common_msgs.msg import AudioData, AudioDataStamped, AudioInfo
         from gesture_synth.audio.io import PCM_FORMATS
+        from gesture_synth.synthesis.arrival import LagGuard, Restamper
         from gesture_synth.synthesis.stream_policy import AudioStreamPolicy
         self.node, self.on_samples, self.on_end = node, on_samples, on_end
         self.on_abandon = on_abandon
@@ -577,11 +612,18 @@ class AudioInput:
             lo=0.001, hi=10.0))
         d('new_stream_gap_s', 2.0, describe(
             'A stamp gap longer than this starts a new stream [s].', lo=0.01, hi=60.0))
+        d('stamp_source', 'header', describe(
+            "Audio stamps: 'header' (a stamp far from ROS time is warned about once, then "
+            "re-stamped on arrival) or 'arrival' (always re-stamped); read-only.",
+            read_only=True))
         idle = declare_end_idle(node, 0.25, lag_s, 'audio')
         self.policy = AudioStreamPolicy(self._param('gap_tolerance_s'),
                                         self._param('new_stream_gap_s'), idle)
+        self.restamper = Restamper(self._param('stamp_source'), 'audio header.stamp')
+        self.lag = LagGuard(lag_s)
         self.stats = {'chunks': 0, 'bad_messages': 0, 'gaps': 0, 'streams': 0, 'ended': 0,
-                      'dropouts': 0}
+                      'dropouts': 0, 'skipped': 0}
+        self.diagnostics = Diagnostics(node, 'audio input')
         self.format = None                  # (rate, channels, sample_format) from audio_info
         self.resampler = None
         stamped = node.get_parameter('stamped').value
@@ -691,8 +733,10 @@ class AudioInput:
         if len(data) == 0:
             raise AudioError('the chunk is empty')
         fmt = self.current_format()
-        stamp = self._stamp(msg)
         x, n_bad, clipped = clean_samples(pcm_to_float(bytes(data), fmt[2], fmt[1]))
+        stamp = self._on_time(self._stamp(msg), len(x) / fmt[0])
+        if stamp is None:
+            return
         if n_bad:
             self.stats['dropouts'] += 1
             self.warn(f'audio chunk with {n_bad} non-finite samples: treated as a dropout '
@@ -716,6 +760,32 @@ class AudioInput:
         self.policy.advance(stamp, len(x), time.monotonic())
         self.stats['chunks'] += 1
         self.on_samples(self.start_s, self.resampler.push(x))
+
+    def _on_time(self, stamp: float, duration: float):
+        """Return the chunk's stamp on ROS time, or None to skip it (the chain is behind).
+
+        :class:`gesture_synth.synthesis.arrival.Restamper` and ``LagGuard`` decide; here
+        their warnings are logged and the skips counted.
+        """
+        now = self.node.get_clock().now().nanoseconds * 1e-9
+        stamp, warning = self.restamper.restamp(stamp, now)
+        if warning:
+            self.node.get_logger().warning(warning)
+        if stamp <= 0.0:
+            return stamp                            # unstamped: its lateness is unknown
+        step = self.lag.observe(stamp + duration, duration, now)
+        if step.warning:
+            self.node.get_logger().warning(step.warning)
+        if step.skip:
+            self.stats['skipped'] += 1
+            return None
+        if step.resume:
+            self.node.get_logger().warning(
+                f'caught up to now ({step.late_s:.2f} s behind the audio): '
+                f'{self.lag.skipped_s:.2f} s of audio skipped in {self.lag.episodes} '
+                'episode(s); a new stream starts')
+            self.end_stream()
+        return stamp
 
     def _start(self, stamp: float, fmt: tuple) -> None:
         from gesture_synth.audio.io import StreamResampler
@@ -750,6 +820,14 @@ class AudioInput:
         if self.policy.idle(time.monotonic()):
             with guarded(self.warn, 'could not finish the stream'):
                 self.end_stream()
+        lag = self.lag
+        self.diagnostics.report(
+            lag.skipping or lag.late_s > lag.lag_s,
+            f'{lag.late_s:.2f} s behind the audio' + (', catching up' if lag.skipping else ''),
+            dict(self.stats, late_s=round(lag.late_s, 3), worst_late_s=round(lag.worst_s, 3),
+                 skipped_s=round(lag.skipped_s, 3), catch_ups=lag.episodes,
+                 longest_catch_up_s=round(lag.longest_catch_up_s, 3),
+                 restamped=self.restamper.restamped))
 
 
 #: A trajectory chunk starting within this of the previous one's end is joined to it [s].

@@ -1,0 +1,136 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""A message's stamp against the time it arrived: another clock, or a chain behind its lag.
+
+The nodes give the stamp and the arrival time (ROS time); these decide (no ROS here):
+
+- :class:`Restamper`: a stamp further than :data:`FOREIGN_CLOCK_S` from its arrival is on
+  another clock (a capture node stamping with a monotonic clock gave trajectories 1.8e9 s
+  in the past, and the player dropped every one). With ``stamp_source='header'`` that is
+  warned about once and the stamps are moved onto ROS time; ``'arrival'`` always does it.
+  Either way a stream keeps the spacing of its header stamps (one offset, set by the chunk
+  that showed it), so that gaps in them are still seen.
+- :class:`LagGuard`: data that arrives later than the chain's lag behind its stamp has its
+  motion due before it can be computed (under load the chain fell from 1 s to 9 s behind,
+  and every trajectory came too late). Such data is skipped until the data arriving is
+  fresh again; the episode is warned about once and counted, so nothing is dropped
+  silently, and the next data starts a new stream at the present.
+"""
+
+from dataclasses import dataclass
+
+from gesture_synth.errors import ParameterError
+
+#: A stamp this far from its arrival [s] is on another clock: the chain's own delays are
+#: seconds (lag_s is at most 10 s), a foreign clock's offset is hours to decades.
+FOREIGN_CLOCK_S = 60.0
+STAMP_SOURCES = ('header', 'arrival')
+
+
+class Restamper:
+    """Moves stamps of another clock onto ROS time (see the module doc); times in seconds.
+
+    A stamp of 0 (unstamped) is left alone: the node times it by its samples.
+    """
+
+    def __init__(self, source: str = 'header', what: str = 'header.stamp'):
+        if source not in STAMP_SOURCES:
+            raise ParameterError(f'stamp_source={source!r} must be one of '
+                                 f'{", ".join(STAMP_SOURCES)}.')
+        self.source, self.what = source, what
+        self.offset_s = None            # added to header stamps; None: they are used as is
+        self.restamped = 0              # stamps moved
+        self.warned = False
+
+    def restamp(self, stamp_s: float, arrival_s: float) -> tuple:
+        """Return (stamp to use, a warning the first time a foreign clock is seen, or '')."""
+        if stamp_s <= 0.0:
+            return stamp_s, ''
+        off = abs(stamp_s + (self.offset_s or 0.0) - arrival_s)
+        far = abs(stamp_s - arrival_s) > FOREIGN_CLOCK_S
+        if self.source == 'header' and not far:
+            self.offset_s = None        # back on ROS time
+            return stamp_s, ''
+        if self.offset_s is None or off > FOREIGN_CLOCK_S:
+            self.offset_s = arrival_s - stamp_s
+        self.restamped += 1
+        warning = ''
+        if self.source == 'header' and not self.warned:
+            self.warned = True
+            warning = (f'{self.what} is {stamp_s - arrival_s:+.6g} s from ROS time (another '
+                       'clock?): re-stamped on arrival from now on (stamp_source:=arrival '
+                       'says so and silences this)')
+        return stamp_s + self.offset_s, warning
+
+
+@dataclass
+class LagStep:
+    """What to do with one piece of data.
+
+    ``skip`` it; ``resume`` after a skip (start a new stream with it); ``warning`` once per
+    episode; ``late_s`` how late it arrived [s].
+    """
+
+    skip: bool
+    resume: bool
+    late_s: float
+    warning: str = ''
+
+
+class LagGuard:
+    """Skips data whose motion is due before it could be computed (see the module doc).
+
+    Data ending at stamp ``end_s`` that arrives at ``now_s`` is ``now_s - end_s`` late. More
+    than ``lag_s`` late starts skipping; the skip ends with the first data at most
+    ``lag_s / 2`` late (it is caught up to now, with room to stay so). Data further than
+    :data:`FOREIGN_CLOCK_S` from now is on another clock (:class:`Restamper`'s business)
+    and is never skipped.
+    """
+
+    def __init__(self, lag_s: float):
+        if not lag_s > 0.0:
+            raise ParameterError(f'lag_s={lag_s!r} must be > 0 s.')
+        self.lag_s = float(lag_s)
+        self.skipping = False
+        self.skipped_s = 0.0            # seconds of data skipped, in all
+        self.episodes = 0               # times the chain fell behind and caught up
+        self.worst_s = 0.0              # latest arrival seen [s]
+        self.late_s = 0.0               # lateness of the last data [s]
+        self.longest_catch_up_s = 0.0   # longest time from falling behind to caught up [s]
+        self._behind_since = None       # arrival time of the first data skipped [s]
+
+    def observe(self, end_s: float, duration_s: float, now_s: float) -> LagStep:
+        """Decide for data of ``duration_s`` ending at stamp ``end_s``, arriving at ``now_s``."""
+        late = float(now_s) - float(end_s)
+        if abs(late) > FOREIGN_CLOCK_S:
+            return LagStep(False, False, late)     # another clock: its lateness is unknown
+        self.late_s, self.worst_s = late, max(self.worst_s, late)
+        if self.skipping:
+            if late <= 0.5 * self.lag_s:
+                self.skipping = False
+                self.longest_catch_up_s = max(self.longest_catch_up_s,
+                                              float(now_s) - self._behind_since)
+                return LagStep(False, True, late)
+            self.skipped_s += duration_s
+            return LagStep(True, False, late)
+        if late <= self.lag_s:
+            return LagStep(False, False, late)
+        self.skipping, self.episodes = True, self.episodes + 1
+        self._behind_since = float(now_s)
+        self.skipped_s += duration_s
+        return LagStep(True, False, late, (
+            f'the chain is {late:.2f} s behind its data, more than lag_s={self.lag_s:g} s: '
+            f'its motion would come too late; skipping data until it is caught up to now '
+            f'(episode {self.episodes}, {self.skipped_s:.2f} s skipped so far)'))
