@@ -80,17 +80,26 @@ def test_a_chain_behind_its_lag_skips_warns_once_and_catches_up():
     # a stall of 1.5 s: the backlog arrives at once, is skipped, then fresh chunks again
     steps = _feed(guard, [0.02, 0.04, 0.06, 0.08, 1.0, 1.2, 1.3],
                   [0.03, 1.6, 1.6, 1.61, 1.62, 1.63, 1.64])
-    assert [s.skip for s in steps] == [False, True, True, True, True, False, False]
-    assert [s.resume for s in steps] == [False] * 5 + [True, False]
+    assert [s.skip for s in steps] == [False, True, True, True, False, False, False]
+    assert [s.resume for s in steps] == [False] * 4 + [True, False, False]
     warnings = [s.warning for s in steps if s.warning]
     assert len(warnings) == 1 and 'behind' in warnings[0] and 'lag_s=1' in warnings[0]
-    assert guard.episodes == 1 and guard.skipped_s == pytest.approx(4 * 0.02)
-    assert guard.longest_catch_up_s == pytest.approx(0.03)    # first skipped to resumed
+    assert guard.episodes == 1 and guard.skipped_s == pytest.approx(3 * 0.02)
+    assert guard.longest_catch_up_s == pytest.approx(0.02)    # first skipped to resumed
     assert not guard.skipping
     # a second episode is warned about again, and counted
     more = [guard.observe(10.0, 0.02, 12.0), guard.observe(10.02, 0.02, 10.1)]
     assert more[0].skip and more[0].warning and more[1].resume
     assert guard.episodes == 2
+
+
+def test_a_chain_a_little_behind_plays_late_and_warns_once_per_episode():
+    guard = LagGuard(1.0)
+    steps = _feed(guard, [0.02, 0.04, 0.06, 0.08], [1.22, 1.34, 0.56, 1.28])
+    assert not any(s.skip or s.resume for s in steps)        # under 1.5 lags: no skip
+    assert [bool(s.warning) for s in steps] == [True, False, False, True]
+    assert 'comes late' in steps[0].warning and guard.late_episodes == 2
+    assert guard.episodes == 0 and guard.skipped_s == 0.0
 
 
 def test_data_on_another_clock_is_never_skipped():

@@ -216,6 +216,7 @@ class DecoderNode(Node):
             f'{lag.late_s:.2f} s behind the labels' + (', catching up' if lag.skipping else ''),
             dict(self.stats, late_s=round(lag.late_s, 3), worst_late_s=round(lag.worst_s, 3),
                  skipped_s=round(lag.skipped_s, 3), catch_ups=lag.episodes,
+                 late_episodes=lag.late_episodes,
                  longest_catch_up_s=round(lag.longest_catch_up_s, 3)))
         if self.live is not None and time.monotonic() - self.last_rx > self.end_idle_s:
             with guarded(self.out.warn, 'could not finish the stream', self._abandon):

@@ -826,6 +826,7 @@ class AudioInput:
             f'{lag.late_s:.2f} s behind the audio' + (', catching up' if lag.skipping else ''),
             dict(self.stats, late_s=round(lag.late_s, 3), worst_late_s=round(lag.worst_s, 3),
                  skipped_s=round(lag.skipped_s, 3), catch_ups=lag.episodes,
+                 late_episodes=lag.late_episodes,
                  longest_catch_up_s=round(lag.longest_catch_up_s, 3),
                  restamped=self.restamper.restamped))
 

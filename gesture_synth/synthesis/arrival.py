@@ -24,9 +24,10 @@ The nodes give the stamp and the arrival time (ROS time); these decide (no ROS h
   that showed it), so that gaps in them are still seen.
 - :class:`LagGuard`: data that arrives later than the chain's lag behind its stamp has its
   motion due before it can be computed (under load the chain fell from 1 s to 9 s behind,
-  and every trajectory came too late). Such data is skipped until the data arriving is
-  fresh again; the episode is warned about once and counted, so nothing is dropped
-  silently, and the next data starts a new stream at the present.
+  and every trajectory came too late). That is warned about once per episode; a backlog
+  (more than :data:`SKIP_LAGS` lags late) is skipped until the data arriving is within the
+  lag again, warned about and counted, so nothing is dropped silently, and the next data
+  starts a new stream at the present.
 """
 
 from dataclasses import dataclass
@@ -89,14 +90,21 @@ class LagStep:
     warning: str = ''
 
 
+#: Data more than this many lag_s late is skipped (a backlog); between 1 and this many it
+#: plays late with a warning: a host whose steady delay is near lag_s (1.0-1.3 s at load 32
+#: here, lag_s 1 s) skipped a whole utterance with the skip starting at lag_s.
+SKIP_LAGS = 1.5
+
+
 class LagGuard:
-    """Skips data whose motion is due before it could be computed (see the module doc).
+    """Warns when data comes later than its lag; skips a backlog (see the module doc).
 
     Data ending at stamp ``end_s`` that arrives at ``now_s`` is ``now_s - end_s`` late. More
-    than ``lag_s`` late starts skipping; the skip ends with the first data at most
-    ``lag_s / 2`` late (it is caught up to now, with room to stay so). Data further than
-    :data:`FOREIGN_CLOCK_S` from now is on another clock (:class:`Restamper`'s business)
-    and is never skipped.
+    than ``lag_s`` late is behind (its motion comes late): warned about once per episode.
+    More than :data:`SKIP_LAGS` × ``lag_s`` late starts skipping, which ends with the first
+    data at most ``lag_s`` late (caught up: its motion can be on time again). Data further
+    than :data:`FOREIGN_CLOCK_S` from now is on another clock (:class:`Restamper`'s
+    business) and is never skipped.
     """
 
     def __init__(self, lag_s: float):
@@ -104,11 +112,13 @@ class LagGuard:
             raise ParameterError(f'lag_s={lag_s!r} must be > 0 s.')
         self.lag_s = float(lag_s)
         self.skipping = False
+        self.behind = False             # more than lag_s late now
         self.skipped_s = 0.0            # seconds of data skipped, in all
-        self.episodes = 0               # times the chain fell behind and caught up
+        self.episodes = 0               # times the chain skipped data to catch up
+        self.late_episodes = 0          # times it fell behind its lag
         self.worst_s = 0.0              # latest arrival seen [s]
         self.late_s = 0.0               # lateness of the last data [s]
-        self.longest_catch_up_s = 0.0   # longest time from falling behind to caught up [s]
+        self.longest_catch_up_s = 0.0   # longest time from skipping to caught up [s]
         self._behind_since = None       # arrival time of the first data skipped [s]
 
     def observe(self, end_s: float, duration_s: float, now_s: float) -> LagStep:
@@ -118,19 +128,27 @@ class LagGuard:
             return LagStep(False, False, late)     # another clock: its lateness is unknown
         self.late_s, self.worst_s = late, max(self.worst_s, late)
         if self.skipping:
-            if late <= 0.5 * self.lag_s:
-                self.skipping = False
+            if late <= self.lag_s:
+                self.skipping = self.behind = False
                 self.longest_catch_up_s = max(self.longest_catch_up_s,
                                               float(now_s) - self._behind_since)
                 return LagStep(False, True, late)
             self.skipped_s += duration_s
             return LagStep(True, False, late)
+        if late > SKIP_LAGS * self.lag_s:
+            self.skipping, self.behind, self.episodes = True, True, self.episodes + 1
+            self._behind_since = float(now_s)
+            self.skipped_s += duration_s
+            return LagStep(True, False, late, (
+                f'the chain is {late:.2f} s behind its data, more than {SKIP_LAGS:g} x '
+                f'lag_s={self.lag_s:g} s: skipping data until it is caught up to now '
+                f'(episode {self.episodes}, {self.skipped_s:.2f} s skipped so far)'))
         if late <= self.lag_s:
+            self.behind = False
             return LagStep(False, False, late)
-        self.skipping, self.episodes = True, self.episodes + 1
-        self._behind_since = float(now_s)
-        self.skipped_s += duration_s
-        return LagStep(True, False, late, (
+        if self.behind:
+            return LagStep(False, False, late)
+        self.behind, self.late_episodes = True, self.late_episodes + 1
+        return LagStep(False, False, late, (
             f'the chain is {late:.2f} s behind its data, more than lag_s={self.lag_s:g} s: '
-            f'its motion would come too late; skipping data until it is caught up to now '
-            f'(episode {self.episodes}, {self.skipped_s:.2f} s skipped so far)'))
+            f'its motion comes late (beyond {SKIP_LAGS:g} x lag_s it skips to catch up)'))
