@@ -23,6 +23,12 @@ speech + lag_s, so ready latency must stay below lag_s (*slack* = lag_s - ready 
 and when the arms first move after the speech starts: the timing windows the tests do not
 assert (a loaded machine makes them late; test_ros_chain checks correctness only).
 
+Then the same graph with two CPU hogs beside it (busy processes at the nodes' priority, on
+this 2-core machine): the chain keeps its lag, or it falls behind, warns, skips to the
+present and reports it on ``diagnostics`` (issue 21's target: caught up within 2 s); the
+row shows the catch-ups prosody_node reported, the longest one, the audio they skipped, and
+the trajectories the player got late or too late.
+
 Peer, in the same run: the core alone (:class:`gesture_synth.synthesis.live.LiveSynthesizer`, same
 20 ms
 chunks, same lag budget), whose ready latency is the chunk's end plus its compute time.
@@ -33,6 +39,7 @@ ZEGGS take if present, else a longer sentence).
 """
 
 import argparse
+import contextlib
 import os
 import pathlib
 import shutil
@@ -87,9 +94,31 @@ def _heard(chunks) -> list:
     return []
 
 
-def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
-    """Play wav through the node processes; return ready latencies [s] and tick periods [s]."""
+@contextlib.contextmanager
+def cpu_hogs(n: int):
+    """Run ``n`` busy processes (at this process's priority) while the block runs."""
+    hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(n)]
+    try:
+        yield
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+
+
+def _diagnostics(msg, into: dict) -> None:
+    """Keep the last values of each status of a DiagnosticArray by status name."""
+    for st in msg.status:
+        into[st.name] = {kv.key: kv.value for kv in st.values}
+
+
+def measure_graph(wav: pathlib.Path, logdir: pathlib.Path, hogs: int = 0) -> dict:
+    """Play wav through the node processes; return ready latencies [s] and tick periods [s].
+
+    ``hogs`` CPU hogs run while the speech plays; the last diagnostics are returned too.
+    """
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.context import Context
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
@@ -101,14 +130,14 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
     from gesture_synth.nodes.ros_bridge import (from_time_msg, JOINT_STATE_QOS, msg_to_trajectory,
                                                 TRAJECTORY_QOS)
     domain = 201 + os.getpid() % 30
-    with open(logdir / 'nodes.log', 'w') as log:
+    with open(logdir / f'nodes_{hogs}.log', 'w') as log:
         procs = [spawn('prosody_node', {'lag_s': LAG_S}, NAMESPACE, domain, log),
                  spawn('decoder_node', {'lag_s': LAG_S}, NAMESPACE, domain, log),
                  spawn('player_node', {'publish_rate_hz': RATE_HZ, 'blend_s': BLEND_S},
                        NAMESPACE, domain, log)]
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
-    got = {'trajs': [], 'ticks': [], 'labels': []}
+    got = {'trajs': [], 'ticks': [], 'labels': [], 'diag': {}}
     try:
         probe = rclpy.create_node('bench_probe', context=ctx, namespace=NAMESPACE)
         clock = probe.get_clock()
@@ -123,16 +152,18 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
             JOINT_STATE_QOS)
         probe.create_subscription(Int32MultiArray, 'prosody_labels', lambda m: got[
             'labels'].append(msg_to_labels(m)), PROSODY_QOS)
+        probe.create_subscription(DiagnosticArray, 'diagnostics',
+                                  lambda m: _diagnostics(m, got['diag']), TRAJECTORY_QOS)
         with spinning(ctx, probe):
             if not wait(lambda: got['ticks'] and probe.count_subscribers('audio') >= 1
-                        and probe.count_subscribers('prosody_labels') >= 2, 60.0):
-                raise RuntimeError(f'the nodes did not come up; see {logdir / "nodes.log"}')
+                        and probe.count_subscribers('prosody_labels') >= 2, 300.0):
+                raise RuntimeError(f'the nodes did not come up; see {logdir}/nodes_{hogs}.log')
             source = AudioSource(context=ctx, namespace=NAMESPACE, parameter_overrides=[
                 Parameter('file', value=str(wav))])
             wait(lambda: source._pub.get_subscription_count() >= 1, 10.0)
             time.sleep(0.5)                  # its latched audio_info reaches prosody_node
             got['ticks'].clear()
-            with spinning(ctx, source):
+            with spinning(ctx, source), cpu_hogs(hogs):
                 wait(lambda: _heard(got['labels']), soundfile.info(wav).duration + 30.0)
             time.sleep(3.0)                  # the tail's last chunk follows the stream's end
             source.destroy_node()
@@ -141,16 +172,27 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path) -> dict:
         for p in procs:
             p.send_signal(signal.SIGINT)
         for p in procs:
-            p.wait(timeout=10.0)
+            try:
+                p.wait(timeout=60.0)         # a liveness bound (a loaded host starts slowly)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
     # the end-of-stream flush (new_stream_gap_s after the audio stops) is not live: drop it
-    labels = _heard(got['labels'])
-    start, end = labels[0].start_s, labels[-1].first * 0.025
+    # a chain that fell behind skipped audio and split the speech into streams: then all of
+    # them, from the first one's start
+    labels = _heard(got['labels']) or got['labels']
+    periods = np.diff(np.array([t for t, _ in got['ticks']]))
+    if not labels:                   # every chunk came too late and was skipped
+        return {'ready': np.zeros(0), 'tail_late': float('nan'), 'diag': got['diag'],
+                'periods': periods, 'first_motion': float('nan'),
+                'tick_share': float('nan'), 'moving_share': float('nan')}
+    start = labels[0].start_s
+    end = max(c.start_s + c.first * 0.025 for c in labels) - start
     ready = np.array([t - (stamp - LAG_S) for stamp, t, _ in got['trajs']
                       if start <= stamp - LAG_S and t < start + end + LAG_S + 0.5])
     # the tail: the last chunk (the end of the stream) arrived vs its first point's due time
     tail = got['trajs'][-1][1] - got['trajs'][-1][2] if got['trajs'] else float('nan')
-    out = {'ready': ready, 'tail_late': tail,
-           'periods': np.diff(np.array([t for t, _ in got['ticks']]))}
+    out = {'ready': ready, 'tail_late': tail, 'diag': got['diag'], 'periods': periods}
     out.update(motion_timing(got['ticks'], start, end))
     return out
 
@@ -190,6 +232,8 @@ def measure_core(wav: pathlib.Path) -> np.ndarray:
 
 
 def _row(name: str, ready: np.ndarray, ref_p95: float) -> str:
+    if not len(ready):
+        return f'| {name} | 0 | — | — | — | — | — |'
     p50, p95, mx = np.percentile(ready, 50), np.percentile(ready, 95), ready.max()
     late = np.mean(ready > LAG_S)
     return (f'| {name} | {len(ready)} | {1e3 * p50:.0f} | {1e3 * p95:.0f} | {1e3 * mx:.0f} | '
@@ -204,7 +248,9 @@ def run(quick: bool) -> str:
         duration = soundfile.info(wav).duration
         core = measure_core(wav)
         graph = measure_graph(wav, tmp)
-    load = os.getloadavg()[0]
+        load = os.getloadavg()[0]
+        hogged = measure_graph(wav, tmp, hogs=2)
+        load_hogged = os.getloadavg()[0]
     per = graph['periods']
     lines = [f'Speech {duration:.1f} s, lag_s {LAG_S} s (budget '
              f'{LAG_S - 0.15:.2f} s to the core), load average {load:.1f} on '
@@ -215,7 +261,7 @@ def run(quick: bool) -> str:
              _row('ROS graph (3 node processes + DDS)', graph['ready'],
                   np.percentile(core, 95)), '',
              f'joint_states: {len(per) + 1} ticks, period median {1e3 * np.median(per):.1f} ms '
-             f'(configured {1e3 / RATE_HZ:.0f} ms), max {1e3 * per.max():.0f} ms; '
+             f'(configured {1e3 / RATE_HZ:.0f} ms), max {1e3 * np.max(per, initial=0):.0f} ms; '
              f'{100 * graph["tick_share"]:.0f} % of the ticks due heard.',
              f'First motion {graph["first_motion"]:.3f} s after the speech start (lag_s '
              f'{LAG_S} s, blend_s {BLEND_S} s: expected {LAG_S - BLEND_S:.2f}..{LAG_S:.2f} s); '
@@ -223,8 +269,38 @@ def run(quick: bool) -> str:
              f'the end of the speech; {100 * np.mean(graph["ready"] > LAG_S + 0.3):.0f} % of '
              'the trajectory chunks more than 0.3 s late.',
              f'Tail: the last trajectory chunk arrived {graph["tail_late"]:+.3f} s after its '
-             'first point was due (> 0: late, the player joins it; the audio simply stops).']
+             'first point was due (> 0: late, the player joins it; the audio simply stops).',
+             _diagnostics_line(graph), '',
+             _hog_table(hogged, np.percentile(core, 95), load_hogged)]
     return '\n'.join(lines)
+
+
+def _diagnostics_line(graph: dict) -> str:
+    """Return what prosody_node and player_node reported on diagnostics, in one line."""
+    audio = next((v for k, v in graph['diag'].items() if k.endswith('audio input')), {})
+    player = next((v for k, v in graph['diag'].items() if k.endswith('playback')), {})
+    return (f'prosody_node diagnostics: {audio.get("catch_ups", "?")} catch-up(s), longest '
+            f'{audio.get("longest_catch_up_s", "?")} s, {audio.get("skipped_s", "?")} s of '
+            f'audio skipped, worst {audio.get("worst_late_s", "?")} s behind; player_node: '
+            f'{player.get("late", "?")} of {player.get("trajectories", "?")} trajectories '
+            f'late, {player.get("expired", "?")} too late to play.')
+
+
+def _hog_table(graph: dict, ref_p95: float, load: float) -> str:
+    """Return the rows of the graph under two CPU hogs, with what diagnostics reported."""
+    audio = next((v for k, v in graph['diag'].items() if k.endswith('audio input')), {})
+    catch_ups = int(audio.get('catch_ups', 0))
+    longest = float(audio.get('longest_catch_up_s', 'nan'))
+    verdict = ('kept its lag' if catch_ups == 0 and not np.any(graph['ready'] > LAG_S) else
+               f'fell behind {catch_ups} time(s), longest catch-up {longest:.2f} s '
+               f'({"within" if longest <= 2.0 else "over"} the 2 s target)')
+    return '\n'.join([
+        f'Under two CPU hogs (load average {load:.1f}): {verdict}.', '',
+        '| chain | trajectory chunks | ready p50 [ms] | p95 [ms] | max [ms] | late '
+        '(> lag_s) | p95 / core |', '| --- | --- | --- | --- | --- | --- | --- |',
+        _row('ROS graph + 2 CPU hogs', graph['ready'], ref_p95), '',
+        _diagnostics_line(graph) + f' First motion {graph["first_motion"]:.3f} s after the '
+        'speech start.'])
 
 
 def main(argv=None) -> int:
