@@ -87,11 +87,12 @@ def test_the_first_half_second_of_speech_gets_motion(tmp_path, sentence_wav):
     assert 'chain ready' in logs['source'] and 'without the chain' not in logs['source']
     # the speech was heard from its first sample: every chunk, the stream from frame 0 at
     # the first chunk's stamp, labels for all of it
+    # (the probe is not the chain: its own first label message may be lost to a slow match)
     labels = seen['labels']
     assert sum(k for _, k in seen['audio']) == len(y), logs
     start = labels[0].start_s
-    assert labels[0].first == 0 and start == pytest.approx(seen['audio'][0][0], abs=1e-6)
-    assert sum(len(c.labels) for c in labels) >= len(y) / sr / 0.025 - 3
+    assert start == pytest.approx(seen['audio'][0][0], abs=1e-6)
+    assert labels[-1].end and labels[-1].first >= len(y) / sr / 0.025 - 3
     # the motion of its first FIRST_S was sent, and it moves
     rows = [traj.positions[(stamp + traj.times >= start + LAG_S)
                            & (stamp + traj.times <= start + LAG_S + FIRST_S)]

@@ -34,11 +34,7 @@ decoder holds and restarts it at the new frame. A new stream start stamp commits
 stream and starts afresh; the end-of-stream marker commits everything, and so does
 ``end_idle_s`` without labels (a lost marker): the tail is published while it is still due,
 and labels that come later start a new segment (the player joins it from where the arm is).
-Labels made for another ``lag_s`` (their ``lag_ms``) are warned about. Labels that arrive
-more than ``lag_s`` after their speech (a loaded host) would give motion that is due before
-it is made: they are skipped until fresh ones come, which start a new segment
-(:class:`gesture_synth.synthesis.arrival.LagGuard`); warned about and counted on
-``diagnostics``.
+Labels made for another ``lag_s`` (their ``lag_ms``) are warned about.
 Header fields are checked before anything is sized from them
 (:mod:`gesture_synth.nodes.messages`), labels against the model's; a message that fails is
 dropped with a throttled warning naming the field, and an unexpected error drops the stream,
@@ -54,7 +50,6 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, Int32MultiArray
 
 from gesture_synth.errors import GestureSynthError, ParameterError
-from gesture_synth.synthesis.arrival import LagGuard
 from gesture_synth.synthesis.live import LiveDecoder, split_lag
 from gesture_synth.synthesis.stream_policy import (envelope_index, EnvelopeFeed,
                                                    LabelStreamPolicy, warm_up)
@@ -62,9 +57,8 @@ from gesture_synth.timing import D_MAX_FRAMES, frames_to_seconds
 from gesture_synth.motion.trajectory import Trajectory
 from gesture_synth.nodes.messages import msg_to_envelope, msg_to_labels
 from gesture_synth.nodes.ros_bridge import (bridge_logging, declare_end_idle,
-                                            declare_model_parameters, describe, Diagnostics,
-                                            GestureOutput, guarded, PROSODY_QOS, run,
-                                            unbridge_logging)
+                                            declare_model_parameters, describe, GestureOutput,
+                                            guarded, PROSODY_QOS, run, unbridge_logging)
 
 
 class DecoderNode(Node):
@@ -84,10 +78,7 @@ class DecoderNode(Node):
         with warnings.catch_warnings():
             warnings.simplefilter('ignore')
             warm_up(self.synth, split_lag(budget)[0], self.decode_lag, self.out.retarget)
-        self.stats = {'frames': 0, 'gaps': 0, 'bad_messages': 0, 'streams': 0, 'idle_ends': 0,
-                      'skipped': 0}
-        self.lag = LagGuard(self.lag_s)
-        self.diagnostics = Diagnostics(self, 'decoding')
+        self.stats = {'frames': 0, 'gaps': 0, 'bad_messages': 0, 'streams': 0, 'idle_ends': 0}
         self.policy = LabelStreamPolicy(self.get_parameter('max_gap_frames').value)
         self.feed, self.live, self.last_rx = EnvelopeFeed(), None, 0.0
         self.create_subscription(Int32MultiArray, 'prosody_labels', self._on_labels,
@@ -147,29 +138,7 @@ class DecoderNode(Node):
                 raise
             self._check_lag(chunk.lag_s)
             self.last_rx = time.monotonic()
-            if self._on_time(chunk):
-                self._take_labels(chunk)
-
-    def _on_time(self, chunk) -> bool:
-        """Return False to skip labels that came too late for their motion (LagGuard)."""
-        if not len(chunk.labels):
-            return True
-        n = len(chunk.labels)
-        step = self.lag.observe(chunk.start_s + frames_to_seconds(chunk.first + n),
-                                frames_to_seconds(n), self.get_clock().now().nanoseconds * 1e-9)
-        if step.warning:
-            self.get_logger().warning(step.warning)
-        if step.skip:
-            self.stats['skipped'] += 1
-            return False
-        if step.resume:
-            self.get_logger().warning(
-                f'caught up to now ({step.late_s:.2f} s behind the labels): '
-                f'{self.lag.skipped_s:.2f} s of labels skipped in {self.lag.episodes} '
-                'episode(s); a new segment starts')
-            self.policy.close()
-            self._finish()
-        return True
+            self._take_labels(chunk)
 
     def _check_lag(self, lag_s: float) -> None:
         if lag_s is not None and abs(lag_s - self.lag_s) > 5e-4:
@@ -210,14 +179,6 @@ class DecoderNode(Node):
 
     def _on_timer(self) -> None:
         """Commit the segment after end_idle_s without labels (its end marker was lost)."""
-        lag = self.lag
-        self.diagnostics.report(
-            lag.skipping or lag.late_s > lag.lag_s,
-            f'{lag.late_s:.2f} s behind the labels' + (', catching up' if lag.skipping else ''),
-            dict(self.stats, late_s=round(lag.late_s, 3), worst_late_s=round(lag.worst_s, 3),
-                 skipped_s=round(lag.skipped_s, 3), catch_ups=lag.episodes,
-                 late_episodes=lag.late_episodes,
-                 longest_catch_up_s=round(lag.longest_catch_up_s, 3)))
         if self.live is not None and time.monotonic() - self.last_rx > self.end_idle_s:
             with guarded(self.out.warn, 'could not finish the stream', self._abandon):
                 self.stats['idle_ends'] += 1
