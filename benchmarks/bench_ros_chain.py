@@ -291,9 +291,14 @@ def _hog_table(graph: dict, ref_p95: float, load: float) -> str:
     audio = next((v for k, v in graph['diag'].items() if k.endswith('audio input')), {})
     catch_ups = int(audio.get('catch_ups', 0))
     longest = float(audio.get('longest_catch_up_s', 'nan'))
-    verdict = ('kept its lag' if catch_ups == 0 and not np.any(graph['ready'] > LAG_S) else
-               f'fell behind {catch_ups} time(s), longest catch-up {longest:.2f} s '
-               f'({"within" if longest <= 2.0 else "over"} the 2 s target)')
+    if catch_ups == 0 and not np.any(graph['ready'] > LAG_S):
+        verdict = 'kept its lag'
+    elif catch_ups and not longest > 0.0:      # the only catch-up had not ended
+        verdict = (f'fell behind {catch_ups} time(s) and had not caught up when the speech '
+                   'ended (over the 2 s target)')
+    else:
+        verdict = (f'fell behind {catch_ups} time(s), longest catch-up {longest:.2f} s '
+                   f'({"within" if longest <= 2.0 else "over"} the 2 s target)')
     return '\n'.join([
         f'Under two CPU hogs (load average {load:.1f}): {verdict}.', '',
         '| chain | trajectory chunks | ready p50 [ms] | p95 [ms] | max [ms] | late '
