@@ -92,6 +92,8 @@ class Graph:
                       spawn_node('player_node', {'urdf': URDF, 'publish_rate_hz': RATE_HZ,
                                                  'blend_s': BLEND_S}, logs / 'player.log', NS)]
         self.seen = {'states': [], 'labels': [], 'trajs': [], 'audio': []}
+        # audio that prosody_node skipped to catch up (a loaded host), as it reports it
+        self.skips = {'skipped_s': 0.0, 'reports': 0}
         self.source_codes = []
         self._ctx = ros_context()
         self.ctx = self._ctx.__enter__()
@@ -106,7 +108,17 @@ class Graph:
             'trajs'].append((m, clock.now().nanoseconds * 1e-9)), TRAJECTORY_QOS)
         probe.create_subscription(AudioDataStamped, 'audio', lambda m: seen['audio'].append(
             (_stamp(m), len(m.audio.data) // 2)), AUDIO_QOS)     # (stamp, mono S16 samples)
+        from diagnostic_msgs.msg import DiagnosticArray
+        probe.create_subscription(DiagnosticArray, 'diagnostics', self._on_diagnostics,
+                                  TRAJECTORY_QOS)
         self.spin = Spinner(self.ctx, probe).__enter__()
+
+    def _on_diagnostics(self, msg) -> None:
+        for st in msg.status:
+            if st.name.endswith('audio input'):
+                values = {kv.key: kv.value for kv in st.values}
+                self.skips.update(skipped_s=float(values['skipped_s']),
+                                  reports=self.skips['reports'] + 1)
 
     def play(self, wav: pathlib.Path) -> dict:
         """Play wav through the graph; return what the probe saw meanwhile."""
@@ -116,6 +128,7 @@ class Graph:
             and probe.count_publishers('gesture_trajectory') >= 1, timeout_s=60.0)
         for v in seen.values():
             v.clear()
+        skipped0 = self.skips['skipped_s']
         # audio_source is a process too; what it sends before DDS has matched it with
         # prosody_node is lost, so the speech follows LEAD_S of silence and the stream
         # starts at the first chunk that arrives
@@ -135,9 +148,12 @@ class Graph:
         duration = labels[-1].first * 0.025            # of the stream heard
         end = start + duration + LAG_S + BLEND_S + 0.3
         assert self.spin.wait_for(lambda: _stamp(seen['states'][-1]) > end, timeout_s=10.0)
+        reports = self.skips['reports']                 # a report after the stream's end
+        self.spin.wait_for(lambda: self.skips['reports'] > reports + 1, timeout_s=10.0)
         out = {k: list(v) for k, v in seen.items()}
         audio_end = max(stamp + n / sr for stamp, n in seen['audio'])
         out.update(labels=labels, speech_s=len(y) / sr, start=start, duration=duration,
+                   skipped_s=self.skips['skipped_s'] - skipped0, all_labels=out['labels'],
                    audio_s=audio_end - start,
                    logs={p.stem: p.read_text() for p in self.logs.glob('*.log')})
         return out
@@ -197,7 +213,9 @@ def _check_labels(seen: dict) -> None:
     """Check that the speech was heard whole and in order: no frames lost between chunks.
 
     DDS discovery of a new publisher process can drop its first chunks, which the leading
-    silence mostly covers: up to DISCOVERY_LOSS_S more may be missing. No frames are made up
+    silence mostly covers: up to DISCOVERY_LOSS_S more may be missing, and what prosody_node
+    skipped to catch up on a loaded host, as it reported on diagnostics (nothing else may be
+    missing: nothing is dropped silently). No frames are made up
     either: the stream spans at most the audio clock from its start to the last chunk's end.
     That can exceed LEAD_S + the speech: audio_source restamps at the wall clock after a
     stall, and prosody_node fills the gap in the stamps with silence.
@@ -207,8 +225,11 @@ def _check_labels(seen: dict) -> None:
     assert np.array_equal(firsts, np.cumsum([0] + [len(c.labels) for c in body])[:-1])
     n = sum(len(c.labels) for c in seen['labels'])
     assert seen['labels'][-1].first == n, seen['logs']
-    assert (seen['speech_s'] - DISCOVERY_LOSS_S) / 0.025 - 3 <= n <= seen['audio_s'] / 0.025 + 3, (
-        n, seen['audio_s'])
+    lost = DISCOVERY_LOSS_S + seen['skipped_s']
+    # (a catch-up ends the stream and starts another: then every stream's frames count)
+    heard = sum(len(c.labels) for c in seen['all_labels']) if seen['skipped_s'] else n
+    assert (seen['speech_s'] - lost) / 0.025 - 3 <= heard and n <= seen['audio_s'] / 0.025 + 3, (
+        n, heard, seen['audio_s'], seen['skipped_s'])
 
 
 def _check_trajectories(seen: dict) -> None:
