@@ -416,15 +416,93 @@ def latched_audio_info(node, sample_rate: int, channels: int):
     only at the writer's next heartbeat: it came 3 s after the first audio chunk in 7 of 12
     audio_source starts measured here, and until it comes prosody_node decodes the chunks
     with the previous source's format. Repeated, it comes within about INFO_PERIOD_S
-    (at most 0.48 s in the same 12 starts). Returns the publisher.
+    (at most 0.48 s in the same 12 starts). Returns ``send()``, which publishes it once more
+    (a source calls it when the chain has matched: a new sample goes out at once).
     """
     from audio_common_msgs.msg import AudioInfo
     pub = node.create_publisher(AudioInfo, 'audio_info', LATCHED_QOS)
     msg = AudioInfo(channels=int(channels), sample_rate=int(sample_rate),
                     sample_format='S16LE', bitrate=0, coding_format='wave')
-    pub.publish(msg)
-    node.create_timer(INFO_PERIOD_S, lambda: pub.publish(msg))
-    return pub
+
+    def send() -> None:
+        pub.publish(msg)
+    send()
+    node.create_timer(INFO_PERIOD_S, send)
+    return send
+
+
+#: Shortest time between two diagnostics of one node part [s].
+DIAGNOSTICS_PERIOD_S = 1.0
+
+
+class Diagnostics:
+    """One DiagnosticStatus of a node part on ``diagnostics``, at most every period.
+
+    ``report(warn, message, values)``: level WARN or OK, the values as key/value strings.
+    """
+
+    def __init__(self, node, part: str):
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.node, self.name = node, f'{node.get_name()}: {part}'
+        self._pub = node.create_publisher(DiagnosticArray, 'diagnostics', TRAJECTORY_QOS)
+        self._last = -math.inf
+
+    def due(self) -> bool:
+        """Return True if the last status went out a period ago or more."""
+        return time.monotonic() - self._last >= DIAGNOSTICS_PERIOD_S
+
+    def report(self, warn: bool, message: str, values: dict) -> None:
+        """Publish the status now unless one went out less than a period ago."""
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        if not self.due():
+            return
+        self._last = time.monotonic()
+        status = DiagnosticStatus(level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
+                                  name=self.name, message=message, values=[
+                                      KeyValue(key=k, value=str(v)) for k, v in values.items()])
+        out = DiagnosticArray(status=[status])
+        out.header.stamp = self.node.get_clock().now().to_msg()
+        self._pub.publish(out)
+
+
+class ChainGate:
+    """A speech source's wait for the chain downstream (``wait_for_subscribers``).
+
+    Declares ``wait_for_subscribers`` (topics, ``'topic>=N'`` for N subscribers) and
+    ``wait_timeout_s`` on ``node``; :meth:`ready` counts the subscribers and asks
+    :class:`gesture_synth.synthesis.start_gate.StartGate`, logging once when it opens. A
+    topic the node publishes on counts the subscriptions matched to its publisher (QoS
+    compatible), any other the subscriptions in the graph.
+    """
+
+    def __init__(self, node, default_topics: list, publishers: dict):
+        from gesture_synth.synthesis.start_gate import parse_wanted, StartGate
+        node.declare_parameter('wait_for_subscribers', list(default_topics), describe(
+            "Start only when each topic has a subscriber ('topic>=N': N); read-only.",
+            read_only=True, kind=ParameterType.PARAMETER_STRING_ARRAY))
+        node.declare_parameter('wait_timeout_s', 60.0, describe(
+            'Start anyway after this long without them [s] (0: no wait); read-only.',
+            lo=0.0, hi=3600.0, read_only=True))
+        self.node, self.publishers = node, dict(publishers)
+        self.gate = StartGate(parse_wanted(node.get_parameter('wait_for_subscribers').value),
+                              float(node.get_parameter('wait_timeout_s').value),
+                              time.monotonic())
+
+    def ready(self) -> bool:
+        """Return True once the source may start (logs the first time)."""
+        if self.gate.opened_s is not None:
+            return True
+        counts = {t: (self.publishers[t].get_subscription_count() if t in self.publishers
+                      else self.node.count_subscribers(t)) for t in self.gate.wanted}
+        state = self.gate.check(counts, time.monotonic())
+        if state.open:
+            waited = self.gate.opened_s - self.gate.start_s
+            if state.reason:
+                self.node.get_logger().warning(state.reason)
+            else:
+                self.node.get_logger().info(f'chain ready after {waited:.2f} s '
+                                            f'({", ".join(self.gate.wanted) or "no wait"})')
+        return state.open
 
 
 #: coding_format values of AudioInfo that mean raw PCM.
@@ -590,6 +668,7 @@ class AudioInput:
     def __init__(self, node, lag_s: float, on_samples, on_end, on_abandon=None):
         from audio_common_msgs.msg import AudioData, AudioDataStamped, AudioInfo
         from gesture_synth.audio.io import MAX_CHANNELS, MAX_RATE_HZ, MIN_RATE_HZ, PCM_FORMATS
+        from gesture_synth.synthesis.arrival import LagGuard, Restamper
         from gesture_synth.synthesis.stream_policy import AudioStreamPolicy
         self.node, self.on_samples, self.on_end = node, on_samples, on_end
         self.on_abandon = on_abandon
@@ -608,17 +687,27 @@ class AudioInput:
             lo=0.001, hi=10.0))
         d('new_stream_gap_s', 2.0, describe(
             'A stamp gap longer than this starts a new stream [s].', lo=0.01, hi=60.0))
+        d('stamp_source', 'header', describe(
+            "Audio stamps: 'header' (a stamp far from ROS time is warned about once, then "
+            "re-stamped on arrival) or 'arrival' (always re-stamped); read-only.",
+            read_only=True))
         idle = declare_end_idle(node, 0.25, lag_s, 'audio')
         self.policy = AudioStreamPolicy(self._param('gap_tolerance_s'),
                                         self._param('new_stream_gap_s'), idle)
+        self.restamper = Restamper(self._param('stamp_source'), 'audio header.stamp')
+        self.lag = LagGuard(lag_s)
         self.stats = {'chunks': 0, 'bad_messages': 0, 'gaps': 0, 'streams': 0, 'ended': 0,
-                      'dropouts': 0}
+                      'dropouts': 0, 'skipped': 0}
+        self.diagnostics = Diagnostics(node, 'audio input')
         self.format = None                  # (rate, channels, sample_format) from audio_info
         self.resampler = None
         stamped = node.get_parameter('stamped').value
         node.create_subscription(AudioDataStamped if stamped else AudioData, 'audio',
                                  self._on_audio, AUDIO_SUB_QOS)
-        node.create_subscription(AudioInfo, 'audio_info', self._on_info, LATCHED_QOS)
+        self._info_type, self._info_sub, self._info_qos = AudioInfo, None, None
+        self._info_topic = node.resolve_topic_name('audio_info')
+        self._adapt_info()
+        node.create_timer(INFO_PERIOD_S, self._adapt_info)
         self._timer = node.create_timer(0.05, self._on_timer)
         node.add_on_set_parameters_callback(self._on_parameters)
 
@@ -647,6 +736,34 @@ class AudioInput:
             return self.format
         return (int(self._param('sample_rate')), int(self._param('channels')),
                 str(self._param('sample_format')))
+
+    def _adapt_info(self) -> None:
+        """Subscribe audio_info with the QoS its publishers offer (volatile or latched).
+
+        :func:`gesture_synth.synthesis.stream_policy.info_subscription` decides; checked
+        every INFO_PERIOD_S, so a publisher of another kind that comes later is matched too.
+        """
+        from gesture_synth.synthesis.stream_policy import info_subscription
+        want = info_subscription(
+            (i.qos_profile.reliability == ReliabilityPolicy.RELIABLE,
+             i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL)
+            for i in self.node.get_publishers_info_by_topic(self._info_topic))
+        if want is None or want == self._info_qos:
+            return
+        if self._info_sub is not None:
+            self.node.destroy_subscription(self._info_sub)
+        reliable, latched = want
+        qos = QoSProfile(depth=1 if latched else 10, history=HistoryPolicy.KEEP_LAST,
+                         reliability=(ReliabilityPolicy.RELIABLE if reliable
+                                      else ReliabilityPolicy.BEST_EFFORT),
+                         durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                     else DurabilityPolicy.VOLATILE))
+        self._info_sub = self.node.create_subscription(self._info_type, 'audio_info',
+                                                       self._on_info, qos)
+        self._info_qos = want
+        self.node.get_logger().info(
+            f'audio_info: subscribed {"reliable" if reliable else "best effort"}, '
+            f'{"transient-local" if latched else "volatile"}, as its publishers offer')
 
     def _on_info(self, msg) -> None:
         try:
@@ -679,8 +796,10 @@ class AudioInput:
         if len(data) == 0:
             raise AudioError('the chunk is empty')
         fmt = self.current_format()
-        stamp = self._stamp(msg)
         x, n_bad, clipped = clean_samples(pcm_to_float(bytes(data), fmt[2], fmt[1]))
+        stamp = self._on_time(self._stamp(msg), len(x) / fmt[0])
+        if stamp is None:
+            return
         if n_bad:
             self.stats['dropouts'] += 1
             self.warn(f'audio chunk with {n_bad} non-finite samples: treated as a dropout '
@@ -704,6 +823,32 @@ class AudioInput:
         self.policy.advance(stamp, len(x), time.monotonic())
         self.stats['chunks'] += 1
         self.on_samples(self.start_s, self.resampler.push(x))
+
+    def _on_time(self, stamp: float, duration: float):
+        """Return the chunk's stamp on ROS time, or None to skip it (the chain is behind).
+
+        :class:`gesture_synth.synthesis.arrival.Restamper` and ``LagGuard`` decide; here
+        their warnings are logged and the skips counted.
+        """
+        now = self.node.get_clock().now().nanoseconds * 1e-9
+        stamp, warning = self.restamper.restamp(stamp, now)
+        if warning:
+            self.node.get_logger().warning(warning)
+        if stamp <= 0.0:
+            return stamp                            # unstamped: its lateness is unknown
+        step = self.lag.observe(stamp + duration, duration, now)
+        if step.warning:
+            self.node.get_logger().warning(step.warning)
+        if step.skip:
+            self.stats['skipped'] += 1
+            return None
+        if step.resume:
+            self.node.get_logger().warning(
+                f'caught up to now ({step.late_s:.2f} s behind the audio): '
+                f'{self.lag.skipped_s:.2f} s of audio skipped in {self.lag.episodes} '
+                'episode(s); a new stream starts')
+            self.end_stream()
+        return stamp
 
     def _start(self, stamp: float, fmt: tuple) -> None:
         from gesture_synth.audio.io import StreamResampler
@@ -738,6 +883,15 @@ class AudioInput:
         if self.policy.idle(time.monotonic()):
             with guarded(self.warn, 'could not finish the stream'):
                 self.end_stream()
+        lag = self.lag
+        self.diagnostics.report(
+            lag.skipping or lag.late_s > lag.lag_s,
+            f'{lag.late_s:.2f} s behind the audio' + (', catching up' if lag.skipping else ''),
+            dict(self.stats, late_s=round(lag.late_s, 3), worst_late_s=round(lag.worst_s, 3),
+                 skipped_s=round(lag.skipped_s, 3), catch_ups=lag.episodes,
+                 late_episodes=lag.late_episodes,
+                 longest_catch_up_s=round(lag.longest_catch_up_s, 3),
+                 restamped=self.restamper.restamped))
 
 
 #: A trajectory chunk starting within this of the previous one's end is joined to it [s].

@@ -30,6 +30,7 @@ without rclpy):
   old stream; labels after an idle end (or an end marker) start a new decoder segment.
 - :class:`EnvelopeFeed`: rhythm envelope samples realigned by index (gaps zero-filled,
   repeats dropped, bounded fills).
+- :func:`info_subscription`: the audio_info QoS that matches every publisher on the topic.
 - :func:`warm_up`: the core run once, so the first chunk of the first stream is not slowed
   by loading compiled code.
 """
@@ -38,9 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gesture_synth.synthesis.live import LiveDecoder, LiveProsody
-from gesture_synth.audio.rhythm import ENVELOPE_RATE
-from gesture_synth.timing import D_MAX_S, frames_to_seconds, WORKING_SR
+from gesture_synth.timing import D_MAX_S, ENVELOPE_RATE, frames_to_seconds, WORKING_SR
 
 #: Longest gap of the envelope [samples] filled with zeros (D_max); longer ones resync.
 MAX_FILL = int(D_MAX_S * ENVELOPE_RATE)
@@ -262,8 +261,11 @@ def warm_up(synth, label_lag: int, decode_lag: int = None, retarget=None) -> Non
     """Run the core once on 2 s of quiet noise (loads the compiled numba code).
 
     Without it the first chunk of the first stream is slowed by loading, and the first
-    gestures miss their lag.
+    gestures miss their lag. (The live timing is imported here, not at the top: the
+    policies alone load no audio core, so that the nodes that only check messages start
+    in a fraction of the time.)
     """
+    from gesture_synth.synthesis.live import LiveDecoder, LiveProsody
     x = 0.01 * np.random.default_rng(0).standard_normal(2 * WORKING_SR)
     prosody = LiveProsody(synth.model, label_lag)
     labels, envelope = prosody.push(x)
@@ -277,3 +279,19 @@ def warm_up(synth, label_lag: int, decode_lag: int = None, retarget=None) -> Non
         for part in (traj, tail):
             if len(part):
                 retarget.apply(part)
+
+
+def info_subscription(offers) -> tuple:
+    """Return (reliable, transient_local) of the audio_info subscription that every offer matches.
+
+    ``offers``: (reliable, transient_local) of each publisher on the topic. A subscription
+    that asks for more than a publisher offers never receives from it and makes both ends
+    warn "incompatible QoS" (an audio_capture-style publisher offers volatile durability;
+    ours offer transient-local, so that a late subscriber gets the last format at once).
+    So ask transient-local only if every publisher offers it, reliable likewise; None if
+    there is no publisher.
+    """
+    offers = list(offers)
+    if not offers:
+        return None
+    return all(r for r, _ in offers), all(t for _, t in offers)
