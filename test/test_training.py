@@ -82,8 +82,11 @@ def test_duration_distributions_are_recovered(recovered):
     # 0.65, was 0.5: the calibrated speaker (issue 11) moves between phrases by 0.4-1 s
     # preparations, shifts and retractions, which motion-only clustering splits a little
     # off the true boundary (decoded phrases 0.1-0.2 s longer or shorter), and its rarest
-    # class has ~20 phrases in the training takes: the histograms are noisier, not wrong
-    assert max(kls) < 0.65, kls
+    # class has ~20 phrases in the training takes: the histograms are noisier, not wrong.
+    # Mean 0.41, max 0.79 (the 16-phrase class), since the clustering is maximum likelihood
+    # (issue 20: hmmlearn's covariance prior made it MAP and its likelihood fall); with the
+    # prior the mean was the same (0.41) and the max 0.61, on another class
+    assert np.mean(kls) < 0.45 and max(kls) < 0.85, kls
 
 
 def test_model_file_round_trip_keeps_every_part(synthetic_model, tmp_path):

@@ -108,7 +108,7 @@ class _BranchGaussianHMM(hmm.GaussianHMM):
         super().__init__(n_components=n_branches * n_states, covariance_type=covariance_type,
                          min_covar=min_covar, n_iter=n_iter, tol=tol,
                          random_state=random_state, params='stmc', init_params='',
-                         implementation='scaling')
+                         implementation='scaling', covars_prior=0.0)
         self.n_branches = n_branches
         self.n_states = n_states
         self.penalty = None  # [shape=(n_frames, S)] added to the log-likelihood while fitting
