@@ -31,14 +31,15 @@ Semi-supervised mode (§2.2.1) replaces the paper's manual inspection by a list 
 seed spans; see :meth:`ParallelBranchHMM.fit_semi_supervised`.
 """
 
+import copy
 import logging
 import warnings
 
 import numpy as np
 
 from gesture_synth.model._branch_kernels import _forward_backward, _viterbi
-from gesture_synth.model.branch_hmm import (_BranchGaussianHMM, _safe_log, split_transmat,
-                                            topology_mask)
+from gesture_synth.model.branch_hmm import (_BranchGaussianHMM, join_transmat, _safe_log,
+                                            split_transmat, topology_mask)
 from gesture_synth.model.clustering_init import (_assign, _branch_transmat, _cluster,
                                                  _descriptors, _p_from_duration, _segments,
                                                  _state_params)
@@ -453,6 +454,39 @@ class ParallelBranchHMM:
         self.hmm_ = self._make_hmm(m, old.means_[:m * n], raw, _branch_transmat(p_state, n))
         self.n_branches_ = m
         self.branch_names_ = self.branch_names_[:m]
+
+    def without_branches(self, keep) -> 'ParallelBranchHMM':
+        """Return a copy with only the branches ``keep``: the model never entering the others.
+
+        Emissions, self-loops and advances of the kept states are unchanged; the exits of a
+        kept branch into the removed ones, and the start probabilities of the removed
+        branches, are given to the kept branches in proportion to theirs (the kept model is
+        the old one conditioned on never entering a removed branch at a branch boundary).
+        """
+        model, n = self._fitted(), int(self.n_states)
+        keep = [int(k) for k in keep]
+        if not keep or len(set(keep)) != len(keep) or not all(
+                0 <= k < self.n_branches_ for k in keep):
+            raise ParameterError(f'keep must list distinct branches of 0..'
+                                 f'{self.n_branches_ - 1}; got {keep}.')
+        states = np.concatenate([np.arange(k * n, (k + 1) * n) for k in keep])
+        p_self, p_adv, p_exit = split_transmat(model.transmat_, self.n_branches_, n)
+        p_exit = p_exit[np.ix_(keep, keep)]
+        leave = 1.0 - p_self[states][n - 1::n] if n > 1 else np.ones(len(keep))
+        total = p_exit.sum(axis=1, keepdims=True)
+        p_exit = np.divide(p_exit * leave[:, None], total, out=np.full_like(p_exit, 0.0),
+                           where=total > 0)
+        empty = total[:, 0] <= 0
+        p_exit[empty] = leave[empty, None] / len(keep)
+        raw = model._covars_ if self.covariance_type == 'tied' else model._covars_[states]
+        out = copy.copy(self)
+        out.hmm_ = self._make_hmm(len(keep), model.means_[states], np.array(raw, copy=True),
+                                  join_transmat(p_self[states], p_adv[states], p_exit, n))
+        start = model.startprob_[states]
+        out.hmm_.startprob_ = start / start.sum() if start.sum() > 0 else out.hmm_.startprob_
+        out.n_branches_ = len(keep)
+        out.branch_names_ = [self.branch_names_[k] for k in keep]
+        return out
 
     def _grow(self, X, lengths, spans, labels, owner, k, n_other, decoded) -> None:
         """Build the model of step k: labels[:k+1] seeded, then n_other 'other' branches."""

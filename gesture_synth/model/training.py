@@ -41,6 +41,7 @@ from gesture_synth.model.clustering import (GESTURE_STATES, ParallelBranchHMM, P
 from gesture_synth.errors import MotionError, ParameterError
 from gesture_synth.model.gesture_model import GestureModel
 from gesture_synth.model.hsmm import HSMM
+from gesture_synth.model.lone_classes import absorb_lone_classes, MIN_PHRASES
 from gesture_synth.model.model_selection import (choose_emission_weight, choose_gesture_classes,
                                                  with_weight)
 from gesture_synth.motion.arm import arm_motion, ArmMotion, DEFAULT_ARM_JOINTS, gesture_features
@@ -119,19 +120,24 @@ class TrainingReport:
     gesture_labels: np.ndarray
     total_speech_s: float
     segments: list = field(default_factory=list)   # per take, on the 25 ms grid
+    absorbed_classes: dict = field(default_factory=dict)   # name -> phrases, merged away
 
     def summary(self) -> str:
         """Return a short human-readable summary."""
         lines = [f'trained on {self.total_speech_s:.1f} s of speech',
                  f'{self.n_prosodic_units} prosodic units '
                  f'(mean {np.mean(self.prosodic_unit_durations_s):.2f} s)',
-                 f'{len(self.class_names)} gesture classes, '
+                 f'{len(self.class_names)} gesture classes kept, '
                  f'{sum(self.phrases_per_class.values())} phrases:']
         for name, n in self.phrases_per_class.items():
             durs = self.gesture_durations_s[np.array(
                 [self.class_names[k] for k in self.gesture_labels]) == name]
             mean = f'{durs.mean():.2f} s' if len(durs) else '-'
             lines.append(f'  {name:<14s} {n:4d} phrases, mean {mean}')
+        if self.absorbed_classes:
+            lines.append('absorbed into their nearest classes (fewer than '
+                         f'{MIN_PHRASES} phrases): ' + ', '.join(
+                             f'{name} ({n})' for name, n in self.absorbed_classes.items()))
         return '\n'.join(lines)
 
 
@@ -217,7 +223,7 @@ def train(recordings: list, settings: TrainingSettings = None, *,
     steps = tqdm(total=4, desc='training', disable=not progress)
     prosody_hmm, prosody_labels = fit_prosody(takes, settings)
     steps.update()
-    gesture_hmm, class_names, gesture_segments = fit_gestures(takes, settings)
+    gesture_hmm, class_names, gesture_segments, absorbed = fit_gestures(takes, settings)
     steps.update()
     grid = [motion_to_prosody_segments(seg, t.motion.fps, len(lab))
             for seg, t, lab in zip(gesture_segments, takes, prosody_labels)]
@@ -236,7 +242,9 @@ def train(recordings: list, settings: TrainingSettings = None, *,
                                        pause_gain=pause_gain(takes)),
                          gesture_hmm=gesture_hmm, skeleton_bvh=skeleton_text(recordings[0]),
                          prior=prosody_prior(takes))
-    return model, make_report(takes, prosody_labels, gesture_segments, class_names, grid)
+    report = make_report(takes, prosody_labels, gesture_segments, class_names, grid)
+    report.absorbed_classes = absorbed
+    return model, report
 
 
 def fit_prosody(takes: list, settings: TrainingSettings) -> tuple:
@@ -251,7 +259,11 @@ def fit_prosody(takes: list, settings: TrainingSettings) -> tuple:
 
 
 def fit_gestures(takes: list, settings: TrainingSettings) -> tuple:
-    """Cluster arm motion into gesture phrases (§2.2); return model, class names, segments."""
+    """Cluster arm motion into gesture phrases (§2.2).
+
+    Returns (model, class names, segments, {name: phrases} of the classes absorbed into
+    their nearest classes for holding a single phrase: :mod:`~gesture_synth.model.lone_classes`).
+    """
     x = np.concatenate([t.gesture_x for t in takes])
     lengths = [len(t.gesture_x) for t in takes]
     if settings.mode == 'semi':
@@ -278,10 +290,16 @@ def fit_gestures(takes: list, settings: TrainingSettings) -> tuple:
                                 random_state=settings.seed)
         hmm.fit(x, lengths=lengths)
         names = [f'g{k}' for k in range(m)]
+    return absorb_lone_classes(hmm, names, lambda h: phrases_of(h, x, lengths, settings))
+
+
+def phrases_of(hmm: ParallelBranchHMM, x: np.ndarray, lengths: list,
+               settings: TrainingSettings) -> list:
+    """Return each take's gesture phrases (label, start, n) as decoded by Λ^g (eq. 5)."""
     segments = hmm.predict_segments(x, lengths=lengths)
     if settings.merge_repeats:
         segments = [merge_repeats(s) for s in segments]
-    return hmm, names, segments
+    return segments
 
 
 def merge_repeats(segments: list) -> list:
