@@ -29,7 +29,9 @@ from gesture_synth.model.model_file import (FORMAT_VERSION, load_model_file, Mod
 def tiny_model():
     return ModelFile({'note': 'test'}, {'prosody': {'a': np.arange(3)},
                                         'hsmm': {'pi': np.ones(2) / 2},
-                                        'pool': {'names': np.array(['x', 'y'])}}, 'HIERARCHY')
+                                        'pool': {'names': np.array(['x', 'y'])},
+                                        'timing': {'pause_ke_ratio': np.array(0.2)}},
+                     'HIERARCHY')
 
 
 def test_round_trip(tmp_path):
@@ -82,6 +84,29 @@ def test_old_format_is_refused(tmp_path):
     path = save_model_file(tmp_path / 'm.npz', tiny_model())
     rewrite_header(path, version=0)
     with pytest.raises(ModelFileError, match='old model format'):
+        load_model_file(path)
+
+
+def without_timing(path):
+    """Drop the ``timing`` component of a model file (what format 1 wrote)."""
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files if not k.startswith('timing/')}
+    np.savez(path, **arrays)
+
+
+def test_format_1_is_read_without_the_speaker_timing(tmp_path):
+    path = save_model_file(tmp_path / 'm.npz', tiny_model())
+    without_timing(path)
+    rewrite_header(path, version=1)
+    back = load_model_file(path)
+    assert back.version == 1 and not back.components['timing']
+    np.testing.assert_array_equal(back.components['prosody']['a'], np.arange(3))
+
+
+def test_format_2_without_the_speaker_timing_is_refused(tmp_path):
+    path = save_model_file(tmp_path / 'm.npz', tiny_model())
+    without_timing(path)
+    with pytest.raises(ModelFileError, match="no 'timing' component"):
         load_model_file(path)
 
 

@@ -54,6 +54,10 @@ class GestureModel:
     prior : dict
         Mean and standard deviation of the raw prosody features over the training speech
         (``mean``, ``std``): the warm-up of live normalisation.
+    timing : dict
+        The training speaker's stroke offsets and pause ÷ speech kinetic energy
+        (:func:`gesture_synth.model.speaker_timing.speaker_timing`); empty in a model file of
+        format 1, whose rules then run as they did.
     """
 
     prosody_hmm: ParallelBranchHMM
@@ -64,6 +68,7 @@ class GestureModel:
     gesture_hmm: ParallelBranchHMM = None
     skeleton_bvh: str = ''
     prior: dict = field(default_factory=dict)
+    timing: dict = field(default_factory=dict)
 
     @property
     def channel_names(self) -> list:
@@ -74,7 +79,8 @@ class GestureModel:
         """Write the model to ``path`` (see :mod:`gesture_synth.model.model_file`)."""
         components = {'prosody': self.prosody_hmm.to_dict(), 'hsmm': self.hsmm.to_dict(),
                       'pool': self.pool.to_dict(),
-                      'prior': {k: np.asarray(v) for k, v in self.prior.items()}}
+                      'prior': {k: np.asarray(v) for k, v in self.prior.items()},
+                      'timing': {k: np.asarray(v) for k, v in self.timing.items()}}
         if self.gesture_hmm is not None:
             components['gesture'] = self.gesture_hmm.to_dict()
         settings = dict(self.settings, class_names=list(self.class_names))
@@ -94,7 +100,8 @@ class GestureModel:
                         gesture_hmm=(ParallelBranchHMM.from_dict(comp['gesture'])
                                      if comp.get('gesture') else None),
                         skeleton_bvh=raw.skeleton_bvh,
-                        prior=dict(comp.get('prior', {})))
+                        prior=dict(comp.get('prior', {})),
+                        timing=dict(comp.get('timing', {})))
         except (KeyError, ValueError, TypeError, IndexError) as exc:
             raise ModelFileError(f'The model file {path or "(shipped)"} is incomplete or '
                                  f'inconsistent ({exc!r}). Retrain it with '

@@ -35,10 +35,15 @@ from gesture_synth.atomic import atomic_outputs
 from gesture_synth.resources import data_path
 
 FORMAT_NAME = 'gesture_synth.model'
-#: Version written by this code; files of a higher version are refused.
-FORMAT_VERSION = 1
-#: Oldest version this code can still read.
+#: Version written by this code; files of a higher version are refused. Version 2 adds
+#: the component ``timing``: the training speaker's stroke offsets and pause energy
+#: (:mod:`gesture_synth.model.speaker_timing`).
+FORMAT_VERSION = 2
+#: Oldest version this code can still read. A version-1 file has no ``timing``: its rules
+#: run as they did when it was written (strokes on the peaks, the pause speed bound g₀).
 MIN_FORMAT_VERSION = 1
+#: The first version whose files must hold each component.
+REQUIRED_SINCE = {'prosody': 1, 'hsmm': 1, 'pool': 1, 'timing': 2}
 #: Where the shipped default model lives inside the package.
 SHIPPED_MODEL = data_path('default_model.npz')
 
@@ -46,7 +51,7 @@ SHIPPED_MODEL = data_path('default_model.npz')
 #: holds about 2 MB; a model trained on hours of motion capture stays far below this.
 MAX_MODEL_BYTES = 256 * 2**20
 
-_COMPONENTS = ('prosody', 'gesture', 'hsmm', 'pool', 'prior')
+_COMPONENTS = ('prosody', 'gesture', 'hsmm', 'pool', 'prior', 'timing')
 
 
 @dataclass
@@ -59,7 +64,7 @@ class ModelFile:
         JSON-serialisable training settings and metadata (class names, joint names, ...).
     components : dict of str to dict
         ``{'prosody': {...}, 'gesture': {...}, 'hsmm': {...}, 'pool': {...},
-        'prior': {...}}``, each a ``to_dict()`` of plain arrays.
+        'prior': {...}, 'timing': {...}}``, each a ``to_dict()`` of plain arrays.
     skeleton_bvh : str
         A BVH text (hierarchy and one reference frame) to write synthesized motion on.
     version : int
@@ -121,8 +126,8 @@ def load_model_file(path=None) -> ModelFile:
         if '/' in key:
             comp, name = key.split('/', 1)
             components.setdefault(comp, {})[name] = value
-    for needed in ('prosody', 'hsmm', 'pool'):
-        if not components.get(needed):
+    for needed, since in REQUIRED_SINCE.items():
+        if header['version'] >= since and not components.get(needed):
             raise ModelFileError(f'{path} has no {needed!r} component: the file is incomplete. '
                                  'Retrain it with `gesture-synth train`.')
     skeleton = str(contents['skeleton_bvh']) if 'skeleton_bvh' in contents else ''

@@ -46,6 +46,7 @@ from gesture_synth.model.model_selection import (choose_emission_weight, choose_
                                                  with_weight)
 from gesture_synth.motion.arm import arm_motion, ArmMotion, DEFAULT_ARM_JOINTS, gesture_features
 from gesture_synth.model.pool import GesturePool
+from gesture_synth.model.speaker_timing import speaker_timing
 from gesture_synth.timing import D_MAX_FRAMES, HOP_S, WORKING_SR
 
 log = logging.getLogger(__name__)
@@ -241,7 +242,7 @@ def train(recordings: list, settings: TrainingSettings = None, *,
                          settings=dict(settings_dict(settings, takes[0].motion),
                                        pause_gain=pause_gain(takes)),
                          gesture_hmm=gesture_hmm, skeleton_bvh=skeleton_text(recordings[0]),
-                         prior=prosody_prior(takes))
+                         prior=prosody_prior(takes), timing=speaker_timing(takes))
     report = make_report(takes, prosody_labels, gesture_segments, class_names, grid)
     report.absorbed_classes = absorbed
     return model, report

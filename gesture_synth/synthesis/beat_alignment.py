@@ -50,21 +50,15 @@ from collections import deque
 
 import numpy as np
 
+from gesture_synth.motion.beats import (_smooth3, joint_speed, local_peaks,  # noqa: F401
+                                        MAX_SHIFT_S, MIN_BEAT_GAP_S, motion_beats,
+                                        PEAK_PROMINENCE, prosodic_peak_frames, prosodic_peaks,
+                                        SPEED_WINDOW_S, stroke_indices, STROKE_PROMINENCE)
 from gesture_synth.motion.trajectory import Trajectory
 from gesture_synth.timing import HOP_S
 
-#: Farthest a stroke is moved to meet a prosodic peak [s].
-MAX_SHIFT_S = 0.25
 #: Largest speed-up (and, inverted, slow-down) of the motion between two anchors.
 MAX_RATE = 1.5
-#: Shortest time between two prosodic peaks, or between two strokes [s].
-MIN_BEAT_GAP_S = 0.2
-#: Smallest prominence of a prosodic peak: 3 dB in eq. 1's natural-log units.
-PEAK_PROMINENCE = 0.3 * np.log(10.0)
-#: Trailing window of the joint-speed median that sets a stroke's prominence threshold [s].
-SPEED_WINDOW_S = 10.0
-#: A stroke's speed peak must rise this share of that median above its surroundings.
-STROKE_PROMINENCE = 0.25
 
 
 def reach_s(max_shift_s: float = MAX_SHIFT_S, max_rate: float = MAX_RATE) -> float:
@@ -75,87 +69,6 @@ def reach_s(max_shift_s: float = MAX_SHIFT_S, max_rate: float = MAX_RATE) -> flo
     1 / max_rate, an advance 1 + d / R ≤ max_rate (0.75 s for 0.25 s and 1.5×).
     """
     return max(max_shift_s / (1.0 - 1.0 / max_rate), max_shift_s / (max_rate - 1.0))
-
-
-def _smooth3(x: np.ndarray) -> np.ndarray:
-    """Three-tap moving mean with the edges held, elementwise (the same on any window)."""
-    if len(x) < 2:
-        return x.copy()
-    pad = np.concatenate([x[:1], x, x[-1:]])
-    return (pad[:-2] + pad[1:-1] + pad[2:]) / 3.0
-
-
-def local_peaks(x: np.ndarray, gap: int, threshold) -> np.ndarray:
-    """Return the indices of the peaks of ``x``: highest within ``gap`` samples, prominent enough.
-
-    p (not an end sample) is a peak if x[p] exceeds every sample of the ``gap`` before it
-    and is at least every sample of the ``gap`` after it, and x[p] − max(min before, min
-    after), both within that window, is at least ``threshold`` (a number, or a callable of
-    the candidate indices giving one each). The result at p depends on x[p − gap .. p + gap]
-    only, which lets the live timing find the same peaks on a window of the stream.
-    """
-    x = np.asarray(x, dtype=float)
-    n, gap = len(x), max(1, int(gap))
-    if n < 3:
-        return np.zeros(0, dtype=int)
-    lo_pad, hi_pad = np.full(gap, np.inf), np.full(gap, -np.inf)
-    win = np.lib.stride_tricks.sliding_window_view
-    before_max = win(np.concatenate([hi_pad, x]), gap)[:n].max(axis=1)
-    after_max = win(np.concatenate([x, hi_pad]), gap)[1:n + 1].max(axis=1)
-    cand = np.flatnonzero((x > before_max) & (x >= after_max))
-    cand = cand[(cand > 0) & (cand < n - 1)]
-    if not len(cand):
-        return cand
-    before_min = win(np.concatenate([lo_pad, x]), gap)[cand].min(axis=1)
-    after_min = win(np.concatenate([x, lo_pad]), gap)[cand + 1].min(axis=1)
-    prominence = x[cand] - np.maximum(before_min, after_min)
-    limit = threshold(cand) if callable(threshold) else threshold
-    return cand[prominence >= limit]
-
-
-def prosodic_peak_frames(intensity: np.ndarray, *, hop_s: float = HOP_S) -> np.ndarray:
-    """Return the frame indices of the prominent intensity peaks (see :func:`local_peaks`)."""
-    x = _smooth3(np.asarray(intensity, dtype=float))
-    return local_peaks(x, int(round(MIN_BEAT_GAP_S / hop_s)), PEAK_PROMINENCE)
-
-
-def prosodic_peaks(intensity: np.ndarray, *, hop_s: float = HOP_S) -> np.ndarray:
-    """Return the times of the prominent intensity peaks [s] (frame centres).
-
-    Parameters
-    ----------
-    intensity : np.ndarray [shape=(n_frames,)]
-        Eq. 1 per 25 ms frame. Peaks in pauses are harmless: the rest stage holds the
-        motion there.
-    """
-    return (prosodic_peak_frames(intensity, hop_s=hop_s) + 0.5) * hop_s
-
-
-def joint_speed(positions: np.ndarray, fps: float) -> np.ndarray:
-    """Smoothed joint speed between consecutive samples [rad/s], row by row."""
-    d = np.diff(np.asarray(positions, dtype=float), axis=0)
-    sq = np.zeros(len(d))
-    for j in range(d.shape[1]):           # one column at a time: the same sum on any window
-        sq += d[:, j] * d[:, j]
-    return _smooth3(np.sqrt(sq) * fps)
-
-
-def stroke_indices(speed: np.ndarray, fps: float) -> np.ndarray:
-    """Return the indices of the strokes in a smoothed joint-speed series."""
-    window = max(1, int(round(SPEED_WINDOW_S * fps)))
-
-    def threshold(cand):
-        return np.array([STROKE_PROMINENCE * np.median(speed[max(0, p - window + 1):p + 1])
-                         for p in cand]) + 1e-9
-    return local_peaks(speed, int(round(MIN_BEAT_GAP_S * fps)), threshold)
-
-
-def motion_beats(positions: np.ndarray, fps: float) -> np.ndarray:
-    """Return the times of the strokes (peaks of the joint speed) of a trajectory [s]."""
-    x = np.asarray(positions, dtype=float)
-    if len(x) < 3:
-        return np.zeros(0)
-    return (stroke_indices(joint_speed(x, fps), fps) + 0.5) / fps
 
 
 def pair_beats(beats_s, peaks_s, *, max_shift_s: float = MAX_SHIFT_S) -> list:
@@ -265,10 +178,65 @@ def sample_at(x: np.ndarray, first: int, u: np.ndarray, fps: float) -> np.ndarra
     return x[j - first] * (1.0 - w) + x[j + 1 - first] * w
 
 
+class SpeakerOffsets:
+    """Where the training speaker puts a stroke relative to its peak, by rank (not in the paper).
+
+    Built from the quantiles that training measured
+    (:func:`gesture_synth.model.speaker_timing.speaker_timing`): the offsets (stroke −
+    nearest peak) of the speaker's strokes, and the same against shifted peaks (chance, as
+    unit selection places strokes). A planned stroke at offset o from its peak is aimed at
+    the speaker's offset of the same rank, Q_speaker(F_chance(o)): the order-keeping map,
+    the least movement that turns chance offsets into the speaker's distribution (1-D
+    optimal transport), so that the retimed strokes have the speaker's lead and spread
+    instead of all sitting on the peaks. Without quantiles (too few training strokes) every
+    stroke is aimed at its peak.
+    """
+
+    def __init__(self, levels=(), offset_quantiles=(), chance_quantiles=()):
+        self.levels = np.asarray(levels, dtype=float)
+        self.offsets = np.asarray(offset_quantiles, dtype=float)
+        self.chance = np.asarray(chance_quantiles, dtype=float)
+        if not (len(self.levels) == len(self.offsets) == len(self.chance)):
+            raise ValueError('levels, offset and chance quantiles must have one length.')
+
+    @classmethod
+    def from_timing(cls, timing: dict) -> 'SpeakerOffsets':
+        """Return the map of a model's ``timing`` component (peaks only if it has none)."""
+        keys = ('levels', 'offset_quantiles', 'chance_quantiles')
+        if not timing or not all(k in timing for k in keys):
+            return cls()
+        return cls(*(timing[k] for k in keys))
+
+    @property
+    def max_lead_s(self) -> float:
+        """Largest lead of a target before its peak [s] (0 without quantiles)."""
+        return float(max(0.0, -self.offsets.min())) if len(self.offsets) else 0.0
+
+    def target(self, peak_s: float, stroke_s: float) -> float:
+        """Return where the stroke at ``stroke_s`` paired with ``peak_s`` is to play [s]."""
+        if not len(self.offsets):
+            return peak_s
+        rank = np.interp(stroke_s - peak_s, self.chance, self.levels)
+        return peak_s + float(np.interp(rank, self.levels, self.offsets))
+
+    def aim(self, pairs: list) -> list:
+        """Replace each (peak, stroke) pair's peak by its target (in the peaks' order).
+
+        Targets out of order are left to :func:`accept_anchors`, which keeps an anchor only
+        after the last one kept.
+        """
+        return [(self.target(s, m), m) for s, m in pairs]
+
+
+#: The retiming as it was: every stroke aimed at its peak.
+AT_PEAKS = SpeakerOffsets()
+
+
 def stroke_anchors(beats_s, peaks_s, duration_s: float, *, max_shift_s: float = MAX_SHIFT_S,
-                   max_rate: float = MAX_RATE) -> list:
-    """Return the anchors (peak, stroke) of the warp: pairs inside (0, duration_s) kept."""
-    pairs = [(s, m) for s, m in pair_beats(beats_s, peaks_s, max_shift_s=max_shift_s)
+                   max_rate: float = MAX_RATE, offsets: SpeakerOffsets = AT_PEAKS) -> list:
+    """Return the anchors (target, stroke) of the warp: pairs inside (0, duration_s) kept."""
+    pairs = [(s, m) for s, m in offsets.aim(pair_beats(beats_s, peaks_s,
+                                                       max_shift_s=max_shift_s))
              if s < duration_s and m < duration_s]
     return accept_anchors(pairs, reach=reach_s(max_shift_s, max_rate), max_rate=max_rate)
 
@@ -299,14 +267,19 @@ def retime(positions: np.ndarray, fps: float, anchors, *,
 
 
 def align_strokes(positions: np.ndarray, fps: float, intensity: np.ndarray, *,
-                  hop_s: float = HOP_S, max_shift_s: float = MAX_SHIFT_S) -> np.ndarray:
-    """Retime a planned trajectory so that its strokes fall on the prosodic peaks."""
+                  hop_s: float = HOP_S, max_shift_s: float = MAX_SHIFT_S,
+                  offsets: SpeakerOffsets = AT_PEAKS) -> np.ndarray:
+    """Retime a planned trajectory so that its strokes fall where the speaker's fall.
+
+    ``offsets`` (the speaker's, measured at training) says where relative to its prosodic
+    peak a stroke is to play; the default puts each on its peak.
+    """
     x = np.asarray(positions, dtype=float)
     if len(x) < 3:
         return x.copy()
     duration = (len(x) - 1) / fps
     anchors = stroke_anchors(motion_beats(x, fps), prosodic_peaks(intensity, hop_s=hop_s),
-                             duration, max_shift_s=max_shift_s)
+                             duration, max_shift_s=max_shift_s, offsets=offsets)
     return retime(x, fps, anchors, reach=reach_s(max_shift_s))
 
 
@@ -349,9 +322,11 @@ class StrokeAligner:
         Intensity frame hop [s].
     """
 
-    def __init__(self, fps: float, *, max_shift_s: float = MAX_SHIFT_S, hop_s: float = HOP_S):
+    def __init__(self, fps: float, *, max_shift_s: float = MAX_SHIFT_S, hop_s: float = HOP_S,
+                 offsets: SpeakerOffsets = AT_PEAKS):
         self.fps, self.hop = float(fps), float(hop_s)
         self.max_shift = float(max_shift_s)
+        self.offsets = offsets
         self.reach = reach_s(self.max_shift)
         self.margin_m, self.margin_p = _margins(self.fps, self.hop)
         self.gap_m = int(round(MIN_BEAT_GAP_S * self.fps))
@@ -437,9 +412,8 @@ class StrokeAligner:
         """Pair and accept the anchors of the peaks before ``until_s`` [s]."""
         if until_s <= self.done_s:
             return
-        pairs = [(s, m) for s, m in pair_beats(self.beats, self.peaks,
-                                               max_shift_s=self.max_shift)
-                 if self.done_s <= s < until_s]
+        pairs = self.offsets.aim([(s, m) for s, m in pair_beats(
+            self.beats, self.peaks, max_shift_s=self.max_shift) if self.done_s <= s < until_s])
         if duration_s is not None:
             pairs = [(s, m) for s, m in pairs if s < duration_s and m < duration_s]
         self.anchors.extend(accept_anchors(pairs, self.anchors[-1], reach=self.reach))
@@ -452,8 +426,8 @@ class StrokeAligner:
 
     def _commit(self, final: bool) -> Trajectory:
         """Return the samples whose warp is decided and whose source samples are here."""
-        stop = self.n if final else min(self.n, int(np.ceil((self.done_s - self.reach)
-                                                            * self.fps)))
+        settled = self.done_s - self.reach - self.offsets.max_lead_s
+        stop = self.n if final else min(self.n, int(np.ceil(settled * self.fps)))
         ks = np.arange(self.k, max(self.k, stop))
         if self.names is None:
             return Trajectory([], np.zeros(0), np.zeros((0, 0)))

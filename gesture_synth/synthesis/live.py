@@ -227,7 +227,8 @@ class LiveDecoder:
         keep = max(keep_s, self.decoder.lag_frames * HOP_S) + hsmm.d_max * HOP_S + 2.0
         self.rhythm = RhythmBuffer(ENVELOPE_RATE, keep)
         self.rest = synth.rest_stage(ENVELOPE_RATE) if synth.rest_in_pauses else None
-        self.aligner = (StrokeAligner(synth.fps, max_shift_s=align_shift_s)
+        self.aligner = (StrokeAligner(synth.fps, max_shift_s=align_shift_s,
+                                      offsets=synth.stroke_offsets)
                         if align_shift_s > 0 else None)
         self._last = None                          # last returned sample (slew limit)
         self.segments = deque(maxlen=HISTORY)      # recent committed gesture phrases
@@ -467,8 +468,8 @@ def offline_twin(synth, audio: np.ndarray) -> tuple:
     traj = join_trajectories(parts, synth.model.channel_names)
     if synth.align_beats and len(traj) > 1:
         traj = Trajectory(traj.joint_names, traj.times,
-                          align_strokes(traj.positions, synth.fps, frames.intensity),
-                          traj.labels)
+                          align_strokes(traj.positions, synth.fps, frames.intensity,
+                                        offsets=synth.stroke_offsets), traj.labels)
     if synth.rest_in_pauses:
         traj = synth.rest_in_pauses_of(traj, envelope)
     return labels, segments, traj

@@ -105,17 +105,46 @@ class RestFilter:
         g₀, the bound on the pause speed relative to the mean speech speed, in [0, 1].
     pull_s : float
         Time constant of the pull back to the planned pose [s].
+    pause_energy : float, optional
+        ρ, the training speaker's kinetic energy in pauses ÷ in speech
+        (:mod:`gesture_synth.model.speaker_timing`). Given, it replaces the speed bound: in
+        a pause every step is scaled by ``f = min(1, √(ρ·E_s / E_p))``, where E_s and E_p
+        are the plan's mean squared step over the speech and over the pauses so far, so
+        that the output keeps ρ of the speech's energy in pauses (the speaker's) where the
+        plan has more, and plays as planned where it has less.
     """
 
-    def __init__(self, fps: float, *, pause_gain: float = 0.0, pull_s: float = PULL_S):
+    def __init__(self, fps: float, *, pause_gain: float = 0.0, pull_s: float = PULL_S,
+                 pause_energy: float = None):
         if not (fps > 0 and pull_s > 0 and 0.0 <= pause_gain <= 1.0):
             raise ParameterError(f'Need fps > 0, pull_s > 0 and pause_gain in [0, 1], got '
                                  f'{fps!r}, {pull_s!r}, {pause_gain!r}.')
+        if pause_energy is not None and not (np.isfinite(pause_energy) and pause_energy >= 0):
+            raise ParameterError(f'pause_energy must be a ratio >= 0; got {pause_energy!r}.')
         self.pause_gain = float(pause_gain)
+        self.pause_energy = None if pause_energy is None else float(pause_energy)
         self.c = 1.0 - np.exp(-1.0 / (pull_s * fps))
         self.prev_plan = None       # last planned sample x_{k-1}
         self.prev_out = None        # last output sample y_{k-1}
         self.speech_sum, self.speech_n = 0.0, 0     # planned speed over the speech so far
+        self.speech_sq, self.pause_sq, self.pause_n = 0.0, 0.0, 0   # squared steps so far
+
+    def _factor(self, speed: float, gate: float) -> float:
+        """Return f_k, the share of the planned step a pause sample may keep."""
+        if gate >= 1.0:
+            self.speech_sum += speed
+            self.speech_sq += speed * speed
+            self.speech_n += 1
+        if self.pause_energy is None:
+            cap = self.pause_gain * self.speech_sum / max(self.speech_n, 1)
+            return 1.0 if speed <= cap else cap / speed
+        if gate < 1.0:
+            self.pause_sq += speed * speed
+            self.pause_n += 1
+        if self.pause_sq <= 0.0:
+            return 1.0 if self.speech_n else 0.0
+        wanted = self.pause_energy * self.speech_sq / max(self.speech_n, 1)
+        return min(1.0, float(np.sqrt(wanted * self.pause_n / self.pause_sq)))
 
     def apply(self, planned: np.ndarray, gate: np.ndarray) -> np.ndarray:
         """Filter the next planned samples [shape=(n, n_channels)] with their gate values r."""
@@ -127,12 +156,7 @@ class RestFilter:
                 y = x[k].copy()
             else:
                 step = x[k] - self.prev_plan
-                speed = float(np.sqrt(step @ step))
-                if gate[k] >= 1.0:
-                    self.speech_sum += speed
-                    self.speech_n += 1
-                cap = self.pause_gain * self.speech_sum / max(self.speech_n, 1)
-                f = 1.0 if speed <= cap else cap / speed
+                f = self._factor(float(np.sqrt(step @ step)), float(gate[k]))
                 pred = self.prev_out + (f + (1.0 - f) * gate[k]) * step
                 y = pred + (gate[k] >= 1.0) * self.c * (x[k] - pred)
             out[k] = y
@@ -151,12 +175,14 @@ class RestStage:
         Rate of the rhythm envelope [Hz].
     pause_gain : float
         g₀ of the module docstring.
+    pause_energy : float, optional
+        ρ of :class:`RestFilter` (replaces g₀ when given).
     """
 
     def __init__(self, fps: float, envelope_rate: float, *, pause_gain: float = 0.0,
-                 keep_s: float = LEVEL_WINDOW_S + 2 * LOOKAHEAD_S):
+                 keep_s: float = LEVEL_WINDOW_S + 2 * LOOKAHEAD_S, pause_energy: float = None):
         self.fps, self.rate = float(fps), float(envelope_rate)
-        self.filter = RestFilter(fps, pause_gain=pause_gain)
+        self.filter = RestFilter(fps, pause_gain=pause_gain, pause_energy=pause_energy)
         self.keep = None if keep_s is None else int(np.ceil(keep_s * self.rate))
         self.envelope = np.zeros(0)
         self.env_start = 0                      # absolute index of envelope[0]

@@ -33,7 +33,7 @@ from gesture_synth.audio import rhythm
 from gesture_synth.audio.streaming import StreamingProsody
 from gesture_synth.synthesis.amplitude import check_amplitude
 from gesture_synth.synthesis.animation import TrajectoryBuilder
-from gesture_synth.synthesis.beat_alignment import align_strokes
+from gesture_synth.synthesis.beat_alignment import align_strokes, SpeakerOffsets
 from gesture_synth.errors import ParameterError
 from gesture_synth.model.gesture_model import GestureModel
 from gesture_synth.synthesis.pauses import RestStage
@@ -252,7 +252,7 @@ class Synthesizer:
             return traj
         pos = traj.positions
         if self.align_beats:
-            pos = align_strokes(pos, self.fps, frames.intensity)
+            pos = align_strokes(pos, self.fps, frames.intensity, offsets=self.stroke_offsets)
         traj = Trajectory(traj.joint_names, traj.times, pos, traj.labels)
         if self.rest_in_pauses:
             return self.rest_in_pauses_of(traj, envelope)
@@ -268,10 +268,22 @@ class Synthesizer:
         return Trajectory(traj.joint_names, traj.times, self.model.pool.bound(traj.positions),
                           traj.labels)
 
+    @property
+    def stroke_offsets(self) -> SpeakerOffsets:
+        """Where the training speaker's strokes fall relative to the peaks (retiming target)."""
+        return SpeakerOffsets.from_timing(self.model.timing)
+
+    @property
+    def pause_energy(self) -> float:
+        """ρ, the training speaker's pause ÷ speech kinetic energy; None in a format-1 model."""
+        ratio = float(self.model.timing.get('pause_ke_ratio', np.nan))
+        return ratio if np.isfinite(ratio) else None
+
     def rest_stage(self, envelope_rate: float, **kwargs) -> RestStage:
-        """Return a fresh rest stage (:mod:`~gesture_synth.synthesis.pauses`) with g₀."""
+        """Return a fresh rest stage (:mod:`~gesture_synth.synthesis.pauses`) with ρ (or g₀)."""
         return RestStage(self.fps, envelope_rate,
-                         pause_gain=float(self.model.settings.get('pause_gain', 0.0)), **kwargs)
+                         pause_gain=float(self.model.settings.get('pause_gain', 0.0)),
+                         pause_energy=self.pause_energy, **kwargs)
 
     def phrase_requests(self, segments, envelope: tuple, duration_s: float) -> list:
         """Turn decoded segments into unit-selection requests with their speech rhythm.
