@@ -31,12 +31,14 @@ import pytest
 from scipy.special import logsumexp
 
 from gesture_synth.model import branch_hmm
+from gesture_synth.model._branch_kernels import _forward_backward, _log_forward_backward
+from gesture_synth.model.branch_hmm import initial_transmat, join_transmat, split_transmat
 from gesture_synth.model.clustering import ParallelBranchHMM
 from gesture_synth.model.model_selection import split_takes
 from gesture_synth.model.training import (default_settings, find_recordings, load_take,
                                           Recording, train, TrainingSettings)
 
-from test_clustering import piecewise, seeds_from_truth
+from test_clustering import brute_force_posteriors, piecewise, seeds_from_truth
 
 
 @pytest.fixture
@@ -214,3 +216,37 @@ def test_training_on_zeggs_logs_no_convergence_warning(zeggs, caplog):
     with caplog.at_level(logging.WARNING, logger='hmmlearn'):
         train(recordings, default_settings(recordings), progress=False)
     assert not hmmlearn_warnings(caplog), caplog.text
+
+
+@pytest.mark.parametrize('spread', [1.0, 300.0, 3000.0])
+def test_log_space_forward_backward_equals_brute_force(rng, spread):
+    n_br, n_st = 2, 2
+    transmat = initial_transmat(n_br, n_st, 2.0)
+    start = np.zeros(n_br * n_st)
+    start[::n_st] = 1.0 / n_br
+    loglik = rng.normal(-5.0, spread, (6, n_br * n_st))
+    lp, post, *_ = _log_forward_backward(start, *split_transmat(transmat, n_br, n_st), n_st,
+                                         loglik)
+    ref_lp, ref_post = brute_force_posteriors(start, transmat, loglik)
+    assert lp == pytest.approx(ref_lp, rel=1e-9)
+    np.testing.assert_allclose(post, ref_post, rtol=0, atol=1e-9)
+
+
+def test_a_path_below_the_float_range_is_not_lost():
+    # the only unpinned state of the last frames (state 3) is reached through two
+    # transitions of 1e-200: its forward mass (1e-400) underflows in the scaled pass, which
+    # then explained those frames by the pinned-out states (-1000 nats each): 1,000s of nats
+    # low, the drop that the shipped model's training printed (kernel -107,442 against the
+    # reference's -89,027 nats)
+    tiny = 1e-200
+    p_self = np.array([0.5, 0.5, 1.0 - tiny, 0.5])
+    p_adv = np.array([0.5, 0.0, tiny, 0.0])
+    p_exit = np.array([[0.5 - tiny, tiny], [0.25, 0.25]])
+    transmat = join_transmat(p_self, p_adv, p_exit, 2)
+    start = np.array([1.0, 0.0, 0.0, 0.0])
+    loglik = np.zeros((5, 4))
+    loglik[3:, :3] = -1000.0
+    lp, post, *_ = _forward_backward(start, p_self, p_adv, p_exit, 2, loglik)
+    ref_lp, ref_post = brute_force_posteriors(start, transmat, loglik)
+    assert lp == pytest.approx(ref_lp, rel=1e-9)
+    np.testing.assert_allclose(post, ref_post, rtol=0, atol=1e-9)

@@ -193,15 +193,114 @@ def _backward_log(gamma, p_self, p_adv, p_exit, n_states, loglik):
     return n_self, n_adv, n_exit
 
 
+@njit(cache=True)
+def _log_forward(log_start, ls, la, le, n_states, loglik):
+    """Forward pass in log space: log α [shape=(T, S)] and the log-likelihood."""
+    n_frames, n_total = loglik.shape
+    n_br = n_total // n_states
+    lalpha = np.full((n_frames, n_total), -np.inf)
+    inflow = np.empty(n_br)
+    for s in range(n_total):
+        lalpha[0, s] = log_start[s] + loglik[0, s]
+    for t in range(1, n_frames):
+        for m2 in range(n_br):
+            acc = -np.inf
+            for m1 in range(n_br):
+                acc = _logaddexp(acc, lalpha[t - 1, m1 * n_states + n_states - 1] + le[m1, m2])
+            inflow[m2] = acc
+        for m in range(n_br):
+            for n in range(n_states):
+                s = m * n_states + n
+                v = lalpha[t - 1, s] + ls[s]
+                v = _logaddexp(v, inflow[m] if n == 0 else lalpha[t - 1, s - 1] + la[s - 1])
+                lalpha[t, s] = v + loglik[t, s]
+    total = -np.inf
+    for s in range(n_total):
+        total = _logaddexp(total, lalpha[n_frames - 1, s])
+    return lalpha, total
+
+
+@njit(cache=True)
+def _log_forward_backward(startprob, p_self, p_adv, p_exit, n_states, loglik):
+    """Forward-backward wholly in log space (posteriors of any dynamic range).
+
+    The scaled passes keep each frame's probabilities relative to its best state, so a state
+    whose forward mass falls below the float range (e^-745) is lost even when later frames
+    would favour it by more than that: pinned seed frames (−1000 nats elsewhere) did so,
+    and the scaled likelihood came out 18,414 nats low on the shipped model's corpus.
+    """
+    n_frames, n_total = loglik.shape
+    n_br = n_total // n_states
+    ls, la, le = np.log(p_self), np.log(p_adv), np.log(p_exit)
+    lalpha, log_prob = _log_forward(np.log(startprob), ls, la, le, n_states, loglik)
+    post = np.zeros((n_frames, n_total))
+    n_self = np.zeros(n_total)
+    n_adv = np.zeros(n_total)
+    n_exit = np.zeros((n_br, n_br))
+    if log_prob == -np.inf:
+        return log_prob, post, n_self, n_adv, n_exit
+    lbeta = np.zeros(n_total)
+    new = np.empty(n_total)
+    lg = np.empty(n_total)
+    for s in range(n_total):
+        post[n_frames - 1, s] = np.exp(lalpha[n_frames - 1, s] - log_prob)
+    for t in range(n_frames - 2, -1, -1):
+        for s in range(n_total):
+            lg[s] = loglik[t + 1, s] + lbeta[s]
+        for m in range(n_br):
+            for n in range(n_states):
+                s = m * n_states + n
+                base = lalpha[t, s] - log_prob
+                v = ls[s] + lg[s]
+                n_self[s] += np.exp(base + v)
+                if n < n_states - 1:
+                    w = la[s] + lg[s + 1]
+                    n_adv[s] += np.exp(base + w)
+                    v = _logaddexp(v, w)
+                else:
+                    for m2 in range(n_br):
+                        w = le[m, m2] + lg[m2 * n_states]
+                        n_exit[m, m2] += np.exp(base + w)
+                        v = _logaddexp(v, w)
+                new[s] = v
+        for s in range(n_total):
+            lbeta[s] = new[s]
+            post[t, s] = np.exp(lalpha[t, s] + lbeta[s] - log_prob)
+    return log_prob, post, n_self, n_adv, n_exit
+
+
+@njit(cache=True)
+def _lost_mass(startprob, p_self, p_adv, p_exit, n_states, loglik, shift) -> bool:
+    """Whether a frame is explained by a reachable state e^700 better than the scaled pass saw.
+
+    ``shift`` is each frame's best log-likelihood among the states the scaled forward pass
+    still held; a structurally reachable state far above it means a path was lost to
+    underflow.
+    """
+    n_frames, n_total = loglik.shape
+    for t in range(n_frames):
+        top = -np.inf
+        for s in range(n_total):
+            if loglik[t, s] > top and (t > 0 or startprob[s] > 0.0):
+                top = loglik[t, s]
+        if top - shift[t] > 700.0:
+            return True
+    return False
+
+
 def _forward_backward(startprob, p_self, p_adv, p_exit, n_states, loglik):
     """Forward-backward over the parallel-branch structure.
 
     Returns the log-likelihood, the state posteriors [shape=(T, S)] and the expected
     transition counts split as self-loops (S,), advances (S,) and exits (M, M); a
-    log-likelihood of -inf when no state path explains the frames.
+    log-likelihood of -inf when no state path explains the frames. Scaled passes, and the
+    log-space ones (:func:`_log_forward_backward`) where the scaled forward lost a path.
     """
     log_prob, gamma, shift = _forward(startprob, p_self, p_adv, p_exit, n_states, loglik)
     n_br = loglik.shape[1] // n_states
+    if np.isfinite(log_prob) and _lost_mass(startprob, p_self, p_adv, p_exit, n_states,
+                                            loglik, shift):
+        return _log_forward_backward(startprob, p_self, p_adv, p_exit, n_states, loglik)
     if not np.isfinite(log_prob):
         return (-np.inf, gamma, np.zeros(loglik.shape[1]), np.zeros(loglik.shape[1]),
                 np.zeros((n_br, n_br)))

@@ -22,7 +22,7 @@ hmmlearn does the M-step, the emission densities and the convergence monitor.
 from hmmlearn import hmm
 import numpy as np
 
-from gesture_synth.model._branch_kernels import _forward_backward
+from gesture_synth.model._branch_kernels import _forward_backward, _log_forward_backward
 from gesture_synth.errors import DecodingError
 
 #: A state with less posterior mass than this [frames] keeps its previous parameters.
@@ -140,6 +140,12 @@ class _BranchGaussianHMM(hmm.GaussianHMM):
         return np.ascontiguousarray(-0.5 * (quad + const))
 
     def _do_estep(self, X, lengths):
+        """E-step over the blocks; in log space while seed frames are pinned.
+
+        The pinning penalty (1000 nats) lies outside the scaled passes' float range (e^-745):
+        a path into the pinned branch that had fallen below it was lost, and the likelihood
+        of the shipped model's corpus came out 18,414 nats low in its 12th iteration.
+        """
         stats = self._initialize_sufficient_statistics()
         p_self, p_adv, p_exit = split_transmat(self.transmat_, self.n_branches, self.n_states)
         n_self, n_adv = np.zeros_like(p_self), np.zeros_like(p_adv)
@@ -150,8 +156,8 @@ class _BranchGaussianHMM(hmm.GaussianHMM):
             ll = self.loglik(x)
             if self.penalty is not None:
                 ll = ll + self.penalty[start:start + n]
-            lp, post, a, b, e = _forward_backward(self.startprob_, p_self, p_adv, p_exit,
-                                                  self.n_states, ll)
+            kernel = _forward_backward if self.penalty is None else _log_forward_backward
+            lp, post, a, b, e = kernel(self.startprob_, p_self, p_adv, p_exit, self.n_states, ll)
             if not np.isfinite(lp):
                 raise DecodingError('Every state path has zero probability for the sequence '
                                     f'at frame {start}; check the features for outliers.')
