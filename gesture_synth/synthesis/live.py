@@ -67,7 +67,7 @@ def split_lag(lag_s: float) -> tuple:
     return labeller, max(0, total - labeller)
 
 
-def split_lag_aligned(lag_s: float, fps: float) -> tuple:
+def split_lag_aligned(lag_s: float, fps: float, lead_s: float = 0.0) -> tuple:
     """Split a lag budget [s] into (labeller, motion, stroke-alignment hold) and a radius.
 
     The live stroke retiming (:class:`~gesture_synth.synthesis.beat_alignment.StrokeAligner`)
@@ -77,7 +77,8 @@ def split_lag_aligned(lag_s: float, fps: float) -> tuple:
     takes at most half of the motion lag (in 5 ms steps): the HSMM decoder keeps at least
     half its lookahead (with the whole of it, at lag 1 s, the decoder was left no lag and r
     fell from 0.51 to 0.47 in bench_streaming). Under one trajectory sample the retiming is
-    off (radius 0).
+    off (radius 0). ``lead_s`` is the largest lead of a stroke's target before its peak (the
+    speaker's, :attr:`SpeakerOffsets.max_lead_s`): the aligner holds that much longer.
 
     Returns
     -------
@@ -87,7 +88,8 @@ def split_lag_aligned(lag_s: float, fps: float) -> tuple:
     labeller, motion = split_lag(lag_s)
     for shift in np.arange(MAX_SHIFT_S, 1.0 / fps - 1e-9, -0.005):
         h_m, h_p = hold_s(float(shift), fps)
-        hold = int(np.ceil(max(h_m, h_p - (DELTA_FRAMES + labeller) * HOP_S) / HOP_S - 1e-9))
+        hold = int(np.ceil((max(h_m, h_p - (DELTA_FRAMES + labeller) * HOP_S) + lead_s)
+                           / HOP_S - 1e-9))
         if hold <= motion // 2:
             return labeller, motion - hold, hold, float(shift)
     return labeller, motion, 0, 0.0
@@ -398,7 +400,7 @@ class LiveSynthesizer:
         self.lag_s = synth.lag_s if lag_s is None else float(lag_s)
         if synth.align_beats:
             self.label_lag, self.decode_lag, self.align_hold, self.align_shift_s = \
-                split_lag_aligned(self.lag_s, synth.fps)
+                split_lag_aligned(self.lag_s, synth.fps, synth.stroke_offsets.max_lead_s)
         else:
             (self.label_lag, self.decode_lag), self.align_hold, self.align_shift_s = \
                 split_lag(self.lag_s), 0, 0.0
