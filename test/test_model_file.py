@@ -140,3 +140,53 @@ def test_save_refuses_a_missing_folder(tmp_path):
     from gesture_synth.errors import OutputError
     with pytest.raises(OutputError, match='does not exist'):
         save_model_file(tmp_path / 'no' / 'm.npz', tiny_model())
+
+
+def shipped_with_a_level_stream():
+    from gesture_synth.model.gesture_model import GestureModel
+    from gesture_synth.model.level_stream import LevelStream
+    model = GestureModel.load(None)
+    e = np.random.default_rng(3).dirichlet(np.ones(4), model.hsmm.n_states)
+    model.level = LevelStream(np.array([-30.0, -30.0, -21.5]), e, 0.3)
+    return model
+
+
+def test_level_stream_round_trip(tmp_path):
+    from gesture_synth.model.gesture_model import GestureModel
+    model = shipped_with_a_level_stream()
+    back = GestureModel.load(model.save(tmp_path / 'm.npz'))
+    np.testing.assert_array_equal(back.level.edges, model.level.edges)
+    np.testing.assert_array_equal(back.level.E, model.level.E)
+    assert back.level.emission_weight == 0.3
+    labels = np.random.default_rng(4).integers(0, model.hsmm.n_labels, 300)
+    levels = np.random.default_rng(5).uniform(-30.0, 0.0, 300)
+    assert (back.decoding_hsmm.decode(back.observations(labels, levels))
+            == model.decoding_hsmm.decode(model.observations(labels, levels)))
+
+
+def test_a_format_1_file_loads_without_a_level_stream_and_decodes_as_before(tmp_path):
+    """The shipped model is a format 1 file; saved again it is a file without ``level``."""
+    from gesture_synth.model.gesture_model import GestureModel
+    old = load_model_file(None)
+    assert old.version == 1 and not old.components.get('level')
+    model = GestureModel.load(None)
+    assert model.level is None and model.decoding_hsmm is model.hsmm
+    labels = np.random.default_rng(6).integers(0, model.hsmm.n_labels, 300)
+    np.testing.assert_array_equal(model.observations(labels), labels)
+    path = model.save(tmp_path / 'm.npz')
+    rewrite_header(path, version=1)
+    again = GestureModel.load(path)
+    assert again.level is None
+    assert again.decoding_hsmm.decode(labels) == model.hsmm.decode(labels)
+
+
+def test_a_level_stream_of_the_wrong_shape_is_refused(tmp_path):
+    from gesture_synth.model.gesture_model import GestureModel
+    model = shipped_with_a_level_stream()
+    path = model.save(tmp_path / 'm.npz')
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays['level/edges'] = np.array([-9.0])
+    np.savez(path, **arrays)
+    with pytest.raises(ModelFileError, match='inconsistent'):
+        GestureModel.load(path)

@@ -24,13 +24,15 @@ span's level lies in [−SPEECH_RANGE_DB, a few dB].
 Relative to the speech's own level, as the paper normalises its prosody features per
 utterance (§2.1): a robot's TTS or microphone gain says nothing about vocal effort. Unit
 selection matches a request's level against the level of the speech each pool phrase was
-recorded with (:mod:`gesture_synth.synthesis.unit_selection`).
+recorded with (:mod:`gesture_synth.synthesis.unit_selection`). The HSMM's level stream
+observes each 25 ms frame's level against a causal reference (:class:`FrameLevels`).
 """
 
 import numpy as np
 
 from gesture_synth.audio.speech_activity import (ENVELOPE_FLOOR, SPEECH_PERCENTILE,
                                                  SPEECH_RANGE_DB)
+from gesture_synth.timing import HOP_S
 
 #: dB per neper of amplitude (20 / ln 10).
 DB_PER_NEPER = 20.0 / np.log(10.0)
@@ -84,3 +86,83 @@ def span_levels(envelope: np.ndarray, rate: float, starts_s, ends_s, *,
     ok = n > 0
     out[ok] = (csum[i1[ok]] - csum[i0[ok]]) / n[ok] * DB_PER_NEPER
     return out
+
+
+#: Resolution of :class:`FrameLevels`' running histogram of the log envelope [dB].
+HISTOGRAM_STEP_DB = 0.1
+#: Top of that histogram above full scale [dB]; louder samples count in its last bin.
+HISTOGRAM_TOP_DB = 20.0
+
+
+class FrameLevels:
+    """Each 25 ms frame's level against a causal reference: the same in every timing.
+
+    The level of a frame is the mean over its envelope samples of max(log envelope,
+    ref − SPEECH_RANGE_DB) − ref [dB], as :func:`span_levels`, but ``ref`` is the
+    SPEECH_PERCENTILE th percentile of the log envelope heard *up to the frame's end*
+    (digital silence left out: it carries no level), not of the whole utterance. So a
+    frame's level never depends on speech after it: training, the utterance timing and
+    the live timing compute it by this one class from the start of their take, fed in any
+    chunks, and get the same number (the live timing cannot know the whole utterance).
+    The percentile is read from a histogram of HISTOGRAM_STEP_DB bins (the bin of the
+    sample of rank ⌈q·n⌉; memory stays bounded on an endless stream). A frame before any
+    non-silent sample gets the floor, −SPEECH_RANGE_DB.
+
+    Parameters
+    ----------
+    rate : float
+        Envelope rate [Hz]; a whole number of samples per 25 ms frame.
+    """
+
+    def __init__(self, rate: float):
+        per_frame = float(rate) * HOP_S
+        if abs(per_frame - round(per_frame)) > 1e-9 or round(per_frame) < 1:
+            raise ValueError(f'envelope rate {rate} Hz is not a whole number of samples '
+                             f'per {HOP_S} s frame')
+        self.per_frame = int(round(per_frame))
+        self._low_db = float(np.log(ENVELOPE_FLOOR)) * DB_PER_NEPER
+        n_bins = int(np.ceil((HISTOGRAM_TOP_DB - self._low_db) / HISTOGRAM_STEP_DB))
+        self._counts = np.zeros(n_bins, dtype=np.int64)
+        self._frame = []                 # log envelope [dB] of the frame in progress
+
+    def push(self, envelope) -> np.ndarray:
+        """Add envelope samples; return the levels of the frames they complete [dB]."""
+        out = []
+        for v in log_envelope(envelope) * DB_PER_NEPER:
+            self._frame.append(float(v))
+            if v > self._low_db:
+                k = int((v - self._low_db) / HISTOGRAM_STEP_DB)
+                self._counts[min(k, len(self._counts) - 1)] += 1
+            if len(self._frame) == self.per_frame:
+                out.append(self._level())
+        return np.asarray(out, dtype=float)
+
+    def finish(self) -> np.ndarray:
+        """End the envelope: the level of a last, partial frame if there is one [dB]."""
+        return np.asarray([self._level()] if self._frame else [], dtype=float)
+
+    def reference_db(self) -> float:
+        """Return the running reference [dB]: the percentile so far; NaN before any speech."""
+        n = int(self._counts.sum())
+        if n == 0:
+            return float('nan')
+        rank = int(np.ceil(SPEECH_PERCENTILE / 100.0 * n))
+        k = int(np.searchsorted(np.cumsum(self._counts), max(rank, 1)))
+        return self._low_db + (k + 0.5) * HISTOGRAM_STEP_DB
+
+    def _level(self) -> float:
+        ref = self.reference_db()
+        frame, self._frame = np.asarray(self._frame), []
+        if not np.isfinite(ref):
+            return -SPEECH_RANGE_DB
+        return float(np.mean(np.maximum(frame, ref - SPEECH_RANGE_DB) - ref))
+
+
+def frame_levels(envelope: np.ndarray, rate: float, n_frames: int) -> np.ndarray:
+    """Return the :class:`FrameLevels` of a whole envelope's first ``n_frames`` frames [dB].
+
+    Frames the envelope does not reach get the floor, −SPEECH_RANGE_DB.
+    """
+    meter = FrameLevels(rate)
+    got = np.concatenate([meter.push(envelope), meter.finish()])[:n_frames]
+    return np.concatenate([got, np.full(n_frames - len(got), -SPEECH_RANGE_DB)])

@@ -24,9 +24,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gesture_synth.audio.speech_level import frame_levels
 from gesture_synth.model.clustering import ParallelBranchHMM
-from gesture_synth.errors import ModelFileError
+from gesture_synth.errors import ModelFileError, ParameterError
 from gesture_synth.model.hsmm import HSMM
+from gesture_synth.model.level_stream import LevelStream
 from gesture_synth.model.model_file import load_model_file, ModelFile, save_model_file
 from gesture_synth.model.pool import GesturePool
 
@@ -54,6 +56,10 @@ class GestureModel:
     prior : dict
         Mean and standard deviation of the raw prosody features over the training speech
         (``mean``, ``std``): the warm-up of live normalisation.
+    level : LevelStream, optional
+        The HSMM's second emission stream, the speech level (:mod:`gesture_synth.model.
+        level_stream`); None (a model trained without it, or any format 1 file): the
+        prosody labels alone, as the paper.
     """
 
     prosody_hmm: ParallelBranchHMM
@@ -64,6 +70,38 @@ class GestureModel:
     gesture_hmm: ParallelBranchHMM = None
     skeleton_bvh: str = ''
     prior: dict = field(default_factory=dict)
+    level: LevelStream = None
+
+    @property
+    def decoding_hsmm(self) -> HSMM:
+        """The HSMM both decoders run: Λ^gp, or Λ^gp over (prosody label, level bin)."""
+        if self.level is None:
+            return self.hsmm
+        key = (id(self.hsmm), id(self.level))
+        if getattr(self, '_joint_key', None) != key:
+            self._joint, self._joint_key = self.level.joint(self.hsmm), key
+        return self._joint
+
+    def observations(self, prosody_labels: np.ndarray, levels=None) -> np.ndarray:
+        """Return what :attr:`decoding_hsmm` observes: the labels, or the joint labels.
+
+        ``levels`` are the frames' :class:`~gesture_synth.audio.speech_level.FrameLevels`
+        [dB]; only a model with a level stream needs them.
+        """
+        if self.level is None:
+            return np.asarray(prosody_labels)
+        return self.level.labels(prosody_labels, levels)
+
+    def observations_of(self, prosody_labels: np.ndarray, envelope: tuple) -> np.ndarray:
+        """:meth:`observations` of a take's labels, its levels from its rhythm envelope.
+
+        ``envelope`` is (samples, rate) from the take's start; the levels are
+        :func:`~gesture_synth.audio.speech_level.frame_levels`, as training measures them.
+        """
+        if self.level is None:
+            return np.asarray(prosody_labels)
+        return self.observations(prosody_labels,
+                                 frame_levels(envelope[0], envelope[1], len(prosody_labels)))
 
     @property
     def channel_names(self) -> list:
@@ -77,6 +115,8 @@ class GestureModel:
                       'prior': {k: np.asarray(v) for k, v in self.prior.items()}}
         if self.gesture_hmm is not None:
             components['gesture'] = self.gesture_hmm.to_dict()
+        if self.level is not None:
+            components['level'] = self.level.to_dict()
         settings = dict(self.settings, class_names=list(self.class_names))
         return save_model_file(path, ModelFile(settings, components, self.skeleton_bvh))
 
@@ -94,8 +134,10 @@ class GestureModel:
                         gesture_hmm=(ParallelBranchHMM.from_dict(comp['gesture'])
                                      if comp.get('gesture') else None),
                         skeleton_bvh=raw.skeleton_bvh,
-                        prior=dict(comp.get('prior', {})))
-        except (KeyError, ValueError, TypeError, IndexError) as exc:
+                        prior=dict(comp.get('prior', {})),
+                        level=(LevelStream.from_dict(comp['level'])
+                               if comp.get('level') else None))
+        except (KeyError, ValueError, TypeError, IndexError, ParameterError) as exc:
             raise ModelFileError(f'The model file {path or "(shipped)"} is incomplete or '
                                  f'inconsistent ({exc!r}). Retrain it with '
                                  '`gesture-synth train`.') from exc

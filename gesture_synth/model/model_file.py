@@ -35,8 +35,10 @@ from gesture_synth.atomic import atomic_outputs
 from gesture_synth.resources import data_path
 
 FORMAT_NAME = 'gesture_synth.model'
-#: Version written by this code; files of a higher version are refused.
-FORMAT_VERSION = 1
+#: Version written by this code; files of a higher version are refused. Version 2 adds the
+#: optional ``level`` component (the HSMM's level stream); a version 1 file has none and
+#: decodes with the prosody stream alone, as before.
+FORMAT_VERSION = 2
 #: Oldest version this code can still read.
 MIN_FORMAT_VERSION = 1
 #: Where the shipped default model lives inside the package.
@@ -46,7 +48,7 @@ SHIPPED_MODEL = data_path('default_model.npz')
 #: holds about 2 MB; a model trained on hours of motion capture stays far below this.
 MAX_MODEL_BYTES = 256 * 2**20
 
-_COMPONENTS = ('prosody', 'gesture', 'hsmm', 'pool', 'prior')
+_COMPONENTS = ('prosody', 'gesture', 'hsmm', 'pool', 'prior', 'level')
 
 
 @dataclass
@@ -59,7 +61,8 @@ class ModelFile:
         JSON-serialisable training settings and metadata (class names, joint names, ...).
     components : dict of str to dict
         ``{'prosody': {...}, 'gesture': {...}, 'hsmm': {...}, 'pool': {...},
-        'prior': {...}}``, each a ``to_dict()`` of plain arrays.
+        'prior': {...}, 'level': {...}}``, each a ``to_dict()`` of plain arrays (``level``
+        only in a model trained with the level stream).
     skeleton_bvh : str
         A BVH text (hierarchy and one reference frame) to write synthesized motion on.
     version : int

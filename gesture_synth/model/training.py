@@ -20,7 +20,8 @@ and gesture features (eq. 6–7). Then prosody is clustered into prosodic units 
 parallel-branch HMM (§2.1) and arm motion into gesture phrases, semi-supervised from a few
 labelled examples (§2.2.1) or unsupervised (§2.2.2). The gesture phrases are moved onto the
 25 ms prosody grid, the HSMM is counted from them (eq. 13–16), and every phrase goes into
-the gesture pool with the rhythm vector of its speech (§2.3).
+the gesture pool with the rhythm vector of its speech (§2.3). With ``level_emission`` the
+HSMM also observes each frame's speech level (:mod:`gesture_synth.model.level_stream`).
 """
 
 from dataclasses import asdict, dataclass, field
@@ -35,13 +36,15 @@ from gesture_synth.motion import labels_io
 from gesture_synth.audio import prosody
 from gesture_synth.audio import rhythm
 from gesture_synth.audio.speech_activity import activity_threshold, envelope_levels, pause_mask
-from gesture_synth.audio.speech_level import span_levels
+from gesture_synth.audio.speech_level import frame_levels, span_levels
 from gesture_synth.motion.bvh import format_bvh, read_bvh
 from gesture_synth.model.clustering import (GESTURE_STATES, ParallelBranchHMM, PROSODY_BRANCHES,
                                             PROSODY_STATES)
 from gesture_synth.errors import MotionError, ParameterError
 from gesture_synth.model.gesture_model import GestureModel
 from gesture_synth.model.hsmm import HSMM
+from gesture_synth.model.level_stream import (count_level_emission, level_edges, LEVEL_BINS,
+                                              LevelStream)
 from gesture_synth.model.model_selection import (choose_emission_weight, choose_gesture_classes,
                                                  with_weight)
 from gesture_synth.motion.arm import arm_motion, ArmMotion, DEFAULT_ARM_JOINTS, gesture_features
@@ -81,6 +84,7 @@ class TrainingSettings:
     merge_repeats: bool = True
     duration_bandwidth: float = 5.0
     emission_weight: float = None            # None: fitted to the phrase count
+    level_emission: bool = False             # the HSMM's level stream (level_stream.py)
     alpha: float = 0.2
     beta: float = 0.5
 
@@ -228,6 +232,8 @@ def train(recordings: list, settings: TrainingSettings = None, *,
     weight = settings.emission_weight or choose_emission_weight(
         hsmm, prosody_labels, sum(len(g) for g in grid))
     hsmm = with_weight(hsmm, weight)
+    level = (fit_level_stream(hsmm, grid, prosody_labels, [t.audio for t in takes])
+             if settings.level_emission else None)
     steps.update()
     pool = build_pool(takes, gesture_segments)
     steps.update()
@@ -236,8 +242,64 @@ def train(recordings: list, settings: TrainingSettings = None, *,
                          settings=dict(settings_dict(settings, takes[0].motion),
                                        pause_gain=pause_gain(takes)),
                          gesture_hmm=gesture_hmm, skeleton_bvh=skeleton_text(recordings[0]),
-                         prior=prosody_prior(takes))
+                         prior=prosody_prior(takes), level=level)
     return model, make_report(takes, prosody_labels, gesture_segments, class_names, grid)
+
+
+def take_levels(audio: np.ndarray, n_frames: int) -> np.ndarray:
+    """Return a take's frame levels [dB], measured as both timings measure them."""
+    env, rate = rhythm.rhythm_envelope(audio, sr=WORKING_SR)
+    return frame_levels(env, rate, n_frames)
+
+
+def fit_level_stream(hsmm: HSMM, grids: list, prosody_labels: list, audios: list, *,
+                     weight: float = None) -> LevelStream:
+    """Learn the level stream: bin edges, E (eq. 14's counting) and the joint weight w.
+
+    Parameters
+    ----------
+    hsmm : HSMM
+        The counted Λ^gp (its B is the prosody stream).
+    grids, prosody_labels, audios : list
+        Per training take: its gesture phrases on the 25 ms grid, its prosody labels and
+        its speech at the working rate.
+    weight : float, optional
+        A fixed w; by default fitted to the phrase count as training fits it for B.
+    """
+    levels = [take_levels(y, len(lab)) for y, lab in zip(audios, prosody_labels)]
+    edges = level_edges(levels, LEVEL_BINS)
+    probe = LevelStream(edges, np.full((hsmm.n_states, LEVEL_BINS), 1.0 / LEVEL_BINS), 1.0)
+    bins = [probe.bins(v) for v in levels]
+    stream = LevelStream(edges, count_level_emission(grids, bins, hsmm.n_states, LEVEL_BINS),
+                         1.0)
+    if weight is None:
+        joint = stream.joint(hsmm)
+        seqs = [stream.labels(lab, v) for lab, v in zip(prosody_labels, levels)]
+        weight = choose_emission_weight(joint, seqs, sum(len(g) for g in grids))
+    stream.emission_weight = float(weight)
+    return stream
+
+
+def add_level_stream(model: GestureModel, recordings: list) -> GestureModel:
+    """Return ``model`` with the level stream training would have given it on ``recordings``.
+
+    The training takes' prosody labels and gesture phrases are re-derived with the model's
+    own clusterers (as :func:`fit_prosody` and :func:`fit_gestures` derive them after
+    fitting), so a model trained without ``level_emission`` on these recordings gets the
+    stream that training with it gives (benchmarks reuse their trained models this way).
+    """
+    takes = [load_take(r, TrainingSettings(joints=tuple(model.settings.get(
+        'joints', DEFAULT_ARM_JOINTS)))) for r in recordings]
+    labels = [np.asarray(model.prosody_hmm.predict(t.prosody_x)) for t in takes]
+    grids = []
+    for t, lab in zip(takes, labels):
+        segs = model.gesture_hmm.predict_segments(t.gesture_x)[0]
+        if model.settings.get('merge_repeats', True):
+            segs = merge_repeats(segs)
+        grids.append(motion_to_prosody_segments(segs, t.motion.fps, len(lab)))
+    model.level = fit_level_stream(model.hsmm, grids, labels, [t.audio for t in takes])
+    model.settings = dict(model.settings, level_emission=True)
+    return model
 
 
 def fit_prosody(takes: list, settings: TrainingSettings) -> tuple:

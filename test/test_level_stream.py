@@ -1,0 +1,137 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The HSMM's level stream: causal frame levels, E's counting, the two-stream Viterbi."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from gesture_synth.audio.speech_activity import (ENVELOPE_FLOOR, SPEECH_PERCENTILE,
+                                                 SPEECH_RANGE_DB)
+from gesture_synth.audio.speech_level import FrameLevels, frame_levels, HISTOGRAM_STEP_DB
+from gesture_synth.model.hsmm import HSMM
+from gesture_synth.model.level_stream import count_level_emission, level_edges, LevelStream
+
+RATE = 80.0          # envelope rate [Hz]: 2 samples per 25 ms frame
+
+
+def direct_levels(env: np.ndarray) -> np.ndarray:
+    """Each frame's level by definition: the exact percentile of the prefix, written out."""
+    db = 20.0 * np.log10(np.maximum(env, ENVELOPE_FLOOR))
+    out = []
+    for k in range(len(env) // 2):
+        seen = db[:2 * k + 2]
+        seen = seen[seen > 20.0 * np.log10(ENVELOPE_FLOOR)]
+        if not seen.size:
+            out.append(-SPEECH_RANGE_DB)
+            continue
+        ref = np.percentile(seen, SPEECH_PERCENTILE, method='inverted_cdf')
+        frame = db[2 * k:2 * k + 2]
+        out.append(np.mean(np.maximum(frame, ref - SPEECH_RANGE_DB) - ref))
+    return np.array(out)
+
+
+def test_frame_levels_match_the_prefix_percentile(rng):
+    env = np.exp(rng.normal(-4.0, 1.5, 400))
+    env[:30] = 0.0                                       # digital silence first
+    got = frame_levels(env, RATE, 200)
+    np.testing.assert_allclose(got, direct_levels(env), atol=HISTOGRAM_STEP_DB)
+    assert np.all(got[:15] == -SPEECH_RANGE_DB)          # no level before any speech
+
+
+def test_frame_levels_are_causal_and_chunk_invariant(rng):
+    env = np.exp(rng.normal(-4.0, 1.5, 301))
+    whole = frame_levels(env, RATE, 152)
+    assert len(whole) == 152 and whole[-1] == -SPEECH_RANGE_DB  # beyond the envelope: floor
+    meter, parts, i = FrameLevels(RATE), [], 0
+    while i < len(env):
+        n = int(rng.integers(1, 9))
+        parts.append(meter.push(env[i:i + n]))
+        i += n
+    parts.append(meter.finish())
+    np.testing.assert_array_equal(np.concatenate(parts), whole[:151])
+    louder_later = env.copy()
+    louder_later[200:] *= 100.0
+    np.testing.assert_array_equal(frame_levels(louder_later, RATE, 152)[:100], whole[:100])
+
+
+def test_level_edges_are_quartiles_and_bins_count_edges():
+    levels = [np.arange(8.0), np.arange(8.0, 12.0)]
+    np.testing.assert_allclose(level_edges(levels, 4), np.quantile(np.arange(12.0),
+                                                                   [0.25, 0.5, 0.75]))
+    stream = LevelStream(np.array([-20.0, -10.0, -5.0]), np.full((2, 4), 0.25), 1.0)
+    np.testing.assert_array_equal(stream.bins([-25, -20, -15, -10, -7, -5, 0]),
+                                  [0, 0, 1, 1, 2, 2, 3])
+    np.testing.assert_array_equal(stream.labels([0, 1, 2], [-25, -15, 0]), [0, 5, 11])
+
+
+def test_level_emission_is_counted_like_eq_14():
+    grids = [[(0, 0, 3), (1, 3, 2)], [(1, 0, 4)]]
+    bins = [np.array([0, 0, 2, 1, 1]), np.array([2, 2, 2, 0])]
+    # hand count: class 0 sees bins 0, 0, 2; class 1 sees 1, 1 and 2, 2, 2, 0
+    counts = np.array([[2, 0, 1], [1, 2, 3]], dtype=float)
+    want = (counts + 1.0) / (counts + 1.0).sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(count_level_emission(grids, bins, 2, 3), want)
+    np.testing.assert_allclose(count_level_emission(grids, bins, 2, 3, smoothing=0.0),
+                               counts / counts.sum(axis=1, keepdims=True))
+
+
+def brute_force(pi, A, B, E, D, w, labels, levels):
+    """Best log score over every segmentation and class sequence (eq. 17, two streams)."""
+    T, m, dm = len(labels), len(pi), D.shape[1]
+    best = -np.inf
+    for cuts in itertools.product([0, 1], repeat=T - 1):
+        bounds = [0] + [t + 1 for t, c in enumerate(cuts) if c] + [T]
+        durs = np.diff(bounds)
+        if durs.max() > dm:
+            continue
+        for states in itertools.product(range(m), repeat=len(durs)):
+            score = np.log(pi[states[0]])
+            for k, (j, a, n) in enumerate(zip(states, bounds[:-1], durs)):
+                if k:
+                    score += np.log(A[states[k - 1], j])
+                score += np.log(D[j, n - 1])
+                score += w * sum(np.log(B[j, labels[t]]) + np.log(E[j, levels[t]])
+                                 for t in range(a, a + n))
+            best = max(best, score)
+    return best
+
+
+@pytest.mark.parametrize('trial', range(6))
+def test_two_stream_viterbi_equals_brute_force(trial):
+    rng = np.random.default_rng(100 + trial)
+    m, k, q, dm, T = 2, 3, 2, 3, 6
+    pi = rng.dirichlet(np.ones(m))
+    A = rng.dirichlet(np.ones(m), m)
+    B = rng.dirichlet(np.ones(k), m)
+    E = rng.dirichlet(np.ones(q), m)
+    D = rng.dirichlet(np.ones(dm), m)
+    w = float(rng.uniform(0.3, 1.5))
+    labels, bins = rng.integers(0, k, T), rng.integers(0, q, T)
+    stream = LevelStream(np.array([0.0]), E, w)
+    joint = stream.joint(HSMM(pi, A, B, D))
+    segments, score = joint.decode(labels * q + bins)
+    assert score == pytest.approx(brute_force(pi, A, B, E, D, w, labels, bins), abs=1e-9)
+    assert sum(n for _, _, n in segments) == T
+
+
+def test_level_stream_round_trips_its_arrays():
+    stream = LevelStream(np.array([-9.0, -3.0]), np.array([[0.2, 0.3, 0.5], [0.6, 0.2, 0.2]]),
+                         0.4)
+    back = LevelStream.from_dict(stream.to_dict())
+    np.testing.assert_array_equal(back.edges, stream.edges)
+    np.testing.assert_array_equal(back.E, stream.E)
+    assert back.emission_weight == 0.4
