@@ -239,7 +239,8 @@ class Synthesizer:
         envelope = (stream.take_envelope(), rhythm.ENVELOPE_RATE)
         duration_s = check.n_samples / WORKING_SR
         labels = np.asarray(self.model.prosody_hmm.predict(prosody.prosody_features(frames)))
-        segments, loglik = self.model.hsmm.decode(labels)
+        segments, loglik = self.model.decoding_hsmm.decode(
+            self.model.observations_of(labels, envelope))
         requests = self.phrase_requests(segments, envelope, duration_s)
         log.info('decoded %d phrases over %.1f s', len(segments), duration_s)
         return Decoded(segments, labels, float(loglik), frames, requests, envelope, duration_s)
