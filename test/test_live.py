@@ -237,3 +237,35 @@ def test_one_hour_stream_has_flat_memory(synth, speech):
             base = resident_bytes()
     grown = resident_bytes() - base
     assert grown < 10e6, f'memory grew by {grown / 1e6:.1f} MB over 55 minutes'
+
+
+@pytest.fixture(scope='module')
+def level_stream_synth():
+    """Return the shipped model with a level stream whose E strongly prefers some classes."""
+    from gesture_synth.model.level_stream import LevelStream
+    model = GestureModel.load(None)
+    e = np.random.default_rng(11).dirichlet(np.full(4, 0.3), model.hsmm.n_states)
+    model.level = LevelStream(np.array([-20.0, -10.0, -4.0]), e, model.hsmm.emission_weight)
+    return Synthesizer(model)
+
+
+def test_unbounded_lag_equals_offline_with_the_level_stream(synth, level_stream_synth, speech):
+    live, pieces, _ = stream(level_stream_synth, speech, 800, 1e4)
+    labels, segments, offline = offline_twin(level_stream_synth, speech)
+    assert list(live.labels) == list(labels)
+    assert list(live.segments) == [tuple(s) for s in segments]
+    traj = join_trajectories(pieces, synth.model.channel_names)
+    np.testing.assert_allclose(traj.positions, offline.positions, rtol=0, atol=1e-12)
+    assert [tuple(s) for s in segments] != [tuple(s) for s in offline_twin(synth, speech)[1]]
+
+
+def test_chunk_size_does_not_change_anything_with_the_level_stream(level_stream_synth, speech):
+    y = speech[:4 * WORKING_SR]
+    names = level_stream_synth.model.channel_names
+    results = []
+    for chunk in (1, 37, 16000):
+        live, pieces, _ = stream(level_stream_synth, y, chunk, 1.0)
+        results.append((list(live.segments), join_trajectories(pieces, names).positions))
+    for segments, positions in results[1:]:
+        assert segments == results[0][0]
+        np.testing.assert_array_equal(positions, results[0][1])

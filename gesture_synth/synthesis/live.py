@@ -16,12 +16,13 @@
 """The live timing of DESIGN.md: gestures while the speech is still arriving.
 
 Audio chunks of any size go through the streaming prosody extractor (running
-normalisation), a fixed-lag Viterbi over the prosody clusterer (one label per frame), the
-incremental HSMM decoder (eq. 17 over a sliding window) and causal unit selection. The
-motion is streamed within the lag from the decoder's best current knowledge (committed
-phrases, then the best path's uncommitted ones), while the phrase decisions themselves keep
-a lag of at least D_max frames, so that a short lag does not cut long phrases into pieces
-(see :class:`LiveDecoder`). Nothing already returned is ever revised. Every stage keeps a
+normalisation), a fixed-lag Viterbi over the prosody clusterer (one label per frame, paired
+with its frame's level bin if the model has a level stream), the incremental HSMM decoder
+(eq. 17 over a sliding window) and causal unit selection. The motion is streamed within
+the lag from the decoder's best current knowledge (committed phrases, then the best path's
+uncommitted ones), while the phrase decisions themselves keep a lag of at least D_max
+frames, so that a short lag does not cut long phrases into pieces (see
+:class:`LiveDecoder`). Nothing already returned is ever revised. Every stage keeps a
 bounded window, so memory and per-frame cost do not grow with the length of the stream.
 
 The lag budget ``lag_s`` bounds the delay from a speech sample to the joint samples at its
@@ -41,7 +42,8 @@ from gesture_synth.audio.io import to_working_rate
 from gesture_synth.audio.prosody import NormStats
 from gesture_synth.audio.streaming import running_features, StreamingProsody
 from gesture_synth.audio.rhythm import ENVELOPE_RATE, rhythm_envelope, rhythm_vectors
-from gesture_synth.audio.speech_level import reference_level, span_levels
+from gesture_synth.audio.speech_activity import SPEECH_RANGE_DB
+from gesture_synth.audio.speech_level import FrameLevels, reference_level, span_levels
 from gesture_synth.timing import FRAME_LENGTH_S, HOP_S, WORKING_SR
 from gesture_synth.motion.trajectory import join_trajectories, Trajectory
 from gesture_synth.synthesis.beat_alignment import (align_strokes, hold_s, MAX_SHIFT_S,
@@ -188,6 +190,46 @@ def expected_durations(D: np.ndarray) -> np.ndarray:
     return np.maximum(out, n[None, :])
 
 
+class LevelPairing:
+    """Pairs each frame's prosody label with its level bin: what the live HSMM observes.
+
+    A model without a level stream observes the labels as they come. With one, each
+    frame's level comes from :class:`~gesture_synth.audio.speech_level.FrameLevels` fed the
+    envelope as it arrives (causal, chunk-invariant), and a label waits until its frame's
+    level is known (the envelope runs ahead of the labels, so only at the end of the
+    stream); :meth:`flush` gives the last, partial frame its level and any frame beyond the
+    envelope the floor, as :func:`~gesture_synth.audio.speech_level.frame_levels` does.
+    """
+
+    def __init__(self, model):
+        self.model = model
+        self.meter = FrameLevels(ENVELOPE_RATE) if model.level is not None else None
+        self._labels, self._levels = deque(), deque()
+
+    def push(self, labels, envelope=()) -> list:
+        """Take new labels and envelope samples; return the observations now complete."""
+        if self.meter is None:
+            return [int(v) for v in labels]
+        self._labels.extend(int(v) for v in labels)
+        self._levels.extend(self.meter.push(np.asarray(envelope, dtype=float)))
+        return self._pairs()
+
+    def flush(self) -> list:
+        """End the stream: the observations of every label still waiting."""
+        if self.meter is None:
+            return []
+        self._levels.extend(self.meter.finish())
+        self._levels.extend([-SPEECH_RANGE_DB] * max(0, len(self._labels) - len(self._levels)))
+        return self._pairs()
+
+    def _pairs(self) -> list:
+        n = min(len(self._labels), len(self._levels))
+        labels = [self._labels.popleft() for _ in range(n)]
+        levels = [self._levels.popleft() for _ in range(n)]
+        return [int(v) for v in self.model.observations(np.array(labels, dtype=np.int64),
+                                                        np.array(levels, dtype=float))]
+
+
 class LiveDecoder:
     """Second half of the live chain: prosody labels in, trajectory samples out.
 
@@ -227,8 +269,9 @@ class LiveDecoder:
     def __init__(self, synth, decode_lag: int, *, keep_s: float, align_shift_s: float = 0.0):
         self.synth = synth
         self.motion_lag = int(decode_lag)
-        hsmm = synth.model.hsmm
+        hsmm = synth.model.decoding_hsmm
         self.decoder = IncrementalDecoder(hsmm, max(self.motion_lag, hsmm.d_max))
+        self.levels = LevelPairing(synth.model)
         self.selector = CausalSelector(synth.model.pool, synth.candidates, weights=synth)
         self.builder = synth.new_builder()
         keep = max(keep_s, self.decoder.lag_frames * HOP_S) + hsmm.d_max * HOP_S + 2.0
@@ -263,15 +306,21 @@ class LiveDecoder:
         self.rhythm.append(np.asarray(envelope, dtype=float))
         if self.rest is not None:
             self.rest.push_envelope(np.asarray(envelope, dtype=float))
+        return self._follow_speech(join_trajectories(
+            self._decode(self.levels.push(labels, envelope)), self.channel_names))
+
+    def _decode(self, observations) -> list:
+        """Push observations (labels, or joint labels) into the HSMM decoder; play on."""
         parts = []
-        for lab in labels:
+        for lab in observations:
             self.realise(self.decoder.push(int(lab)))
             parts += self._stream()
-        return self._follow_speech(join_trajectories(parts, self.channel_names))
+        return parts
 
     def flush(self, end_s: float = None) -> Trajectory:
         """End the stream: commit the rest; the last phrase reaches ``end_s`` if given."""
-        parts = self.realise(self.decoder.flush(), end_s=end_s)
+        head = self._decode(self.levels.flush())
+        parts = head + self.realise(self.decoder.flush(), end_s=end_s)
         self._reset_play()
         return self._follow_speech(join_trajectories(parts, self.channel_names), final=True)
 
@@ -465,8 +514,8 @@ def offline_twin(synth, audio: np.ndarray) -> tuple:
     frames = extract_frames(y, sr=WORKING_SR)
     x = running_features(frames, prior=model_prior(synth.model))
     labels = np.asarray(synth.model.prosody_hmm.predict(x))
-    segments, _ = synth.model.hsmm.decode(labels)
     envelope = rhythm_envelope(y, sr=WORKING_SR)
+    segments, _ = synth.model.decoding_hsmm.decode(synth.model.observations_of(labels, envelope))
     requests = synth.phrase_requests(segments, envelope, len(y) / WORKING_SR)
     selector = CausalSelector(synth.model.pool, synth.candidates, weights=synth)
     builder = synth.new_builder()
