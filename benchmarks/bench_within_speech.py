@@ -34,19 +34,17 @@ timing at lag 1 s; the ablations stay utterance-timed.
 These ablations are this benchmark's own, for judging the level match; the evaluation's
 official ones live in :mod:`gesture_synth.evaluation.crossval`.
 
-``--level-emission`` adds an experiment that is not in the package: the speech level as a
-second emission stream of the HSMM, b_j(ξ, q) = B[j, ξ] · E[j, q], where q is the quartile
-bin (edges: the training frames' quartiles) of each 25 ms frame's level
-(:func:`~gesture_synth.audio.speech_level.span_levels`, against the whole take's or
-utterance's level), E is counted from the training takes like eq. 14, and the emission
-weight is refitted to the phrase count as training does. Unit selection is the default's;
-the ablations are built on its decoding (the shifted labels shift the joint labels);
-utterance timing only.
+``--level-emission`` adds the HSMM's level stream (:mod:`gesture_synth.model.level_stream`):
+each fold and seed trained with ``level_emission=True`` (with ``--models``, the kept plain
+model of the same fold and seed plus :func:`~gesture_synth.model.training.add_level_stream`,
+which gives what training with the setting gives), λ = 0. Its ablations are built on its own
+decoding (the shifted labels shift the joint labels); ``--live`` streams it too.
 
 Usage: ``python benchmarks/bench_within_speech.py [--live] [--seeds N] [--models DIR]
-[--shares λ ...] [--level-emission]``.
+[--shares λ ...] [--level-emission] [--no-share]``.
 The real take is read at run time (``GESTURE_SYNTH_ZEGGS``); ``--models`` keeps the trained
-models in DIR (``f{fold}_s{seed}.npz``, fold from 0) and reuses them on the next run, so
+models in DIR (``f{fold}_s{seed}.npz``, fold from 0; ``f{fold}_s{seed}_level.npz`` with the
+level stream) and reuses them on the next run, so
 that ``--live`` scores the same models; nothing else is written but temporary files.
 """
 
@@ -60,18 +58,12 @@ import numpy as np
 from gesture_synth.evaluation import crossval as cv
 from gesture_synth.evaluation import follow
 from gesture_synth.evaluation.paper import load_held_out
-from gesture_synth.audio import rhythm
-from gesture_synth.audio.speech_level import span_levels
 from gesture_synth.model.gesture_model import GestureModel
-from gesture_synth.model.hsmm import HSMM
-from gesture_synth.model.model_selection import choose_emission_weight, with_weight
-from gesture_synth.model.training import (default_settings, load_take, merge_repeats,
-                                          motion_to_prosody_segments, Recording, train,
-                                          TrainingSettings)
+from gesture_synth.model.training import add_level_stream, default_settings, Recording, train
 from gesture_synth.synthesis.baseline import baseline_trajectory
 from gesture_synth.synthesis.live import stream_utterance
 from gesture_synth.synthesis.synthesizer import Decoded, Synthesizer
-from gesture_synth.timing import HOP_S, WORKING_SR
+from gesture_synth.timing import WORKING_SR
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS',
@@ -84,10 +76,8 @@ INTERIOR_S = 0.5
 #: name -> Synthesizer keyword arguments.
 CONFIGURATIONS = {'level share fitted': {'level_share': None},
                   'level share 0 (the default)': {}}
-#: Level bins of the level-emission experiment (quartiles).
-LEVEL_BINS = 4
-#: Name of the level-emission experiment's configuration.
-EXPERIMENT = 'experiment: level as an HSMM emission stream (utterance timing)'
+#: Name of the configuration with the HSMM's level stream.
+LEVEL_STREAM = 'level stream (level_emission=True), λ = 0'
 ABLATIONS = ('random classes', 'permuted segments', 'shifted labels', 'baseline + stages')
 
 
@@ -115,45 +105,6 @@ def series(audio: np.ndarray, motion: np.ndarray, fps: float) -> dict:
             'ke': ke}
 
 
-def frame_levels(audio: np.ndarray, n_frames: int) -> np.ndarray:
-    """Return each 25 ms frame's level [dB] against the speech's (−30 dB where empty)."""
-    env, rate = rhythm.rhythm_envelope(audio, sr=WORKING_SR)
-    k = np.arange(n_frames)
-    level = span_levels(env, rate, k * HOP_S, (k + 1) * HOP_S)
-    return np.where(np.isfinite(level), level, -30.0)
-
-
-class LevelEmission:
-    """The experiment's joint HSMM over (prosody label, level bin), from one fold's model."""
-
-    def __init__(self, model: GestureModel, recs: list):
-        grids, labels, levels = [], [], []
-        for rec in recs:
-            take = load_take(rec, TrainingSettings())
-            lab = np.asarray(model.prosody_hmm.predict(take.prosody_x))
-            segs = merge_repeats(model.gesture_hmm.predict_segments(take.gesture_x)[0])
-            grids.append(motion_to_prosody_segments(segs, take.motion.fps, len(lab)))
-            labels.append(lab)
-            levels.append(frame_levels(take.audio, len(lab)))
-        self.edges = np.quantile(np.concatenate(levels), np.arange(1, LEVEL_BINS) / LEVEL_BINS)
-        h = model.hsmm
-        e = HSMM.estimate(list(zip(grids, [self.bins(v) for v in levels])),
-                          n_states=h.n_states, n_labels=LEVEL_BINS, d_max=h.d_max)
-        joint_b = (h.B[:, :, None] * e.B[:, None, :]).reshape(h.n_states, -1)
-        joint = HSMM(h.pi, h.A, joint_b, h.D)
-        seqs = [lab * LEVEL_BINS + self.bins(v) for lab, v in zip(labels, levels)]
-        self.hsmm = with_weight(joint, choose_emission_weight(joint, seqs, sum(map(len, grids))))
-
-    def bins(self, levels: np.ndarray) -> np.ndarray:
-        """Return the level bin of each frame."""
-        return np.searchsorted(self.edges, levels)
-
-    def labels(self, prosody_labels: np.ndarray, audio: np.ndarray) -> np.ndarray:
-        """Return the joint labels of an utterance's frames."""
-        levels = frame_levels(audio, len(prosody_labels))
-        return prosody_labels * LEVEL_BINS + self.bins(levels)
-
-
 def redecoded(synth: Synthesizer, dec: Decoded, segments: list) -> Decoded:
     """Return ``dec`` with other gesture segments (and their requests)."""
     return Decoded(segments, dec.prosody_labels, dec.log_likelihood, dec.frames,
@@ -161,8 +112,7 @@ def redecoded(synth: Synthesizer, dec: Decoded, segments: list) -> Decoded:
                    dec.audio_s)
 
 
-def ablated(synth: Synthesizer, dec: Decoded, rng: np.random.Generator,
-            decode_shifted=None) -> dict:
+def ablated(synth: Synthesizer, dec: Decoded, rng: np.random.Generator) -> dict:
     """Return the ablations' motions: the same stages, the HSMM's mapping destroyed."""
     segs = dec.segments
     rand = [(int(rng.choice(synth.model.hsmm.n_states)), a, n) for _, a, n in segs]
@@ -170,8 +120,9 @@ def ablated(synth: Synthesizer, dec: Decoded, rng: np.random.Generator,
     for j in order:
         perm.append((segs[j][0], t, segs[j][2]))
         t += segs[j][2]
-    shifted = (decode_shifted or (lambda: synth.model.hsmm.decode(np.roll(
-        dec.prosody_labels, len(dec.prosody_labels) // 2))[0]))()
+    model = synth.model          # what the decoder observes, shifted by half the clip
+    seen = model.observations_of(dec.prosody_labels, dec.envelope)
+    shifted = model.decoding_hsmm.decode(np.roll(seen, len(seen) // 2))[0]
     base, _ = baseline_trajectory(synth.model.pool, dec.audio_s, fps=synth.fps, rng=rng,
                                   builder=synth.new_builder())
     out = {name: synth.realise(redecoded(synth, dec, s))[0].positions for name, s in
@@ -181,20 +132,15 @@ def ablated(synth: Synthesizer, dec: Decoded, rng: np.random.Generator,
 
 
 def motions(synth: Synthesizer, audio: np.ndarray, rng: np.random.Generator,
-            live: bool, emission: LevelEmission = None) -> dict:
+            live: bool) -> dict:
     """Return the system's motion, the ablations' and the levels-shuffled control's."""
     dec = synth.decode(audio, WORKING_SR)
-    decode_shifted = None
-    if emission is not None:                  # the experiment: decode the joint labels
-        joint = emission.labels(dec.prosody_labels, audio)
-        dec = redecoded(synth, dec, emission.hsmm.decode(joint)[0])
-        decode_shifted = (lambda: emission.hsmm.decode(np.roll(joint, len(joint) // 2))[0])
 
     def system():
         return (stream_utterance(synth, audio)[0].positions if live
                 else synth.realise(dec)[0].positions)
     out = {'system': system()}
-    out.update(ablated(synth, dec, rng, decode_shifted))
+    out.update(ablated(synth, dec, rng))
     pool = synth.model.pool
     kept = pool.speech_level
     pool.speech_level = rng.permutation(kept)
@@ -211,25 +157,39 @@ def pooled_r(per_fold: list) -> float:
                           np.concatenate([z(s['log_ke']) for s in per_fold]))
 
 
-def fold_model(recs: list, seed: int, path: pathlib.Path = None) -> GestureModel:
-    """Train one fold's model with the CLI's defaults, or load it from ``path``."""
+def fold_model(recs: list, seed: int, path: pathlib.Path = None, *,
+               level_emission: bool = False) -> GestureModel:
+    """Train one fold's model with the CLI's defaults, or load it from ``path``.
+
+    With ``level_emission``, a kept model of the same fold and seed trained without it gets
+    its level stream from :func:`~gesture_synth.model.training.add_level_stream` (what
+    training with the setting gives, without training the clusterers again).
+    """
     if path is not None and path.exists():
         return GestureModel.load(path)
-    model, _ = train(recs, default_settings(recs, seed=seed), progress=False)
+    plain = path.with_name(path.name.replace('_level', '')) if path is not None else None
+    if level_emission and plain is not None and plain.exists():
+        model = add_level_stream(GestureModel.load(plain), recs)
+    else:
+        model, _ = train(recs, default_settings(recs, seed=seed,
+                                                level_emission=level_emission),
+                         progress=False)
     if path is not None:
         model.save(path)
     return model
 
 
 def run(n_seeds: int, live: bool, models: pathlib.Path = None,
-        level_emission: bool = False, shares=()) -> str:
+        level_emission: bool = False, shares=(), share: bool = True) -> str:
     """Train every fold and seed once, score every configuration; return the tables."""
     src = cv._load_source(TAKE)
     folds = cv.plan_folds([src.duration_s], K)
-    configs = dict(CONFIGURATIONS)
-    configs.update({f'level share {v:g} for every model': {'level_share': v} for v in shares})
+    configs = {k: (v, False) for k, v in CONFIGURATIONS.items()
+               if share or not v}
+    configs.update({f'level share {v:g} for every model': ({'level_share': v}, False)
+                    for v in shares})
     if level_emission:
-        configs[EXPERIMENT] = {}
+        configs[LEVEL_STREAM] = ({}, True)
     scores = {c: {} for c in configs}       # config -> method -> (fold, seed) -> series
     with tempfile.TemporaryDirectory(prefix='bench_within_') as tmp:
         tmp = pathlib.Path(tmp)
@@ -237,17 +197,18 @@ def run(n_seeds: int, live: bool, models: pathlib.Path = None,
             recs = [cv._write_piece(src, p, tmp / f'f{i}_train{j}') for j, p in enumerate(rest)]
             held_rec = cv._write_piece(src, held[0], tmp / f'f{i}_test')
             for s in range(n_seeds):
-                model = fold_model(recs, s, models / f'f{i}_s{s}.npz' if models else None)
-                for name, kwargs in configs.items():
+                for name, (kwargs, level) in configs.items():
+                    tag = f'f{i}_s{s}' + ('_level' if level else '')
+                    model = fold_model(recs, s, models / f'{tag}.npz' if models else None,
+                                       level_emission=level)
                     synth = Synthesizer(model, **kwargs)
                     take = load_held_out(held_rec, synth)
-                    emission = LevelEmission(model, recs) if name == EXPERIMENT else None
-                    got = motions(synth, take.audio, np.random.default_rng([7, i, s]),
-                                  live and emission is None, emission)
+                    got = motions(synth, take.audio, np.random.default_rng([7, i, s]), live)
                     got['real'] = take.real
                     for method, pos in got.items():
                         scores[name].setdefault(method, {})[(i, s)] = series(
                             take.audio, pos, take.fps)
+                    print(f'fold {i + 1} seed {s} {name}: done', flush=True)
     return '\n\n'.join(table(name, scores[name], n_seeds) for name in configs)
 
 
@@ -288,11 +249,14 @@ def main() -> None:
     parser.add_argument('--shares', type=float, nargs='*', default=(),
                         help='add configurations with these fixed level shares λ')
     parser.add_argument('--level-emission', action='store_true',
-                        help='add the level-emission experiment (module docstring)')
+                        help="add the HSMM's level stream (module docstring)")
+    parser.add_argument('--no-share', action='store_true',
+                        help='leave out the fitted level share configuration')
     args = parser.parse_args()
     if args.models:
         args.models.mkdir(parents=True, exist_ok=True)
-    print(run(args.seeds, args.live, args.models, args.level_emission, args.shares))
+    print(run(args.seeds, args.live, args.models, args.level_emission, args.shares,
+              not args.no_share))
 
 
 if __name__ == '__main__':
