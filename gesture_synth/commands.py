@@ -19,6 +19,7 @@ Each ``args_<name>(parser)`` declares the options of one subcommand and each
 ``cmd_<name>(args)`` runs it by calling the core; neither holds an algorithm.
 """
 
+import argparse
 import pathlib
 import sys
 
@@ -121,6 +122,9 @@ def args_train(p) -> None:
     p.add_argument('--n-iter', type=int, default=None,
                    help='Baum-Welch iterations (default 15)')
     p.add_argument('--seed', type=int, default=None, help='random seed (default 0)')
+    p.add_argument('--level-emission', action=argparse.BooleanOptionalAction, default=None,
+                   help="the HSMM also observes each frame's speech level (a second emission "
+                        'stream, not in the paper; default off, README)')
     p.add_argument('--plot', default=None, help='duration histogram PNG (default: beside -o)')
     p.add_argument('--quiet', action='store_true', help='no progress bars')
 
@@ -160,7 +164,7 @@ def training_options(args) -> dict:
     return {'mode': args.mode, 'prosody_branches': args.prosody_branches,
             'prosody_states': args.prosody_states, 'gesture_branches': args.gesture_branches,
             'gesture_states': args.gesture_states, 'n_iter': args.n_iter, 'seed': args.seed,
-            'joints': args.joints}
+            'joints': args.joints, 'level_emission': args.level_emission}
 
 
 # -- synthesize -------------------------------------------------------------------------

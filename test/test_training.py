@@ -116,6 +116,27 @@ def test_train_command_writes_model_and_plot(synthetic_corpus, tmp_path, capsys)
     assert 'phrases' in capsys.readouterr().out
 
 
+def test_level_stream_is_learned_and_add_level_stream_gives_it(synthetic_corpus, tmp_path):
+    from gesture_synth.model.gesture_model import GestureModel
+    from gesture_synth.model.training import add_level_stream
+    recs = find_recordings(synthetic_corpus)[:2]
+    args = ['train', '--audio'] + [str(r.wav) for r in recs] + ['--bvh'] + [
+        str(r.bvh) for r in recs] + ['--seeds'] + [str(r.seeds) for r in recs] + [
+        '--quiet', '--n-iter', '5']
+    out = tmp_path / 'level.npz'
+    assert cli.main(args + ['-o', str(out), '--level-emission']) == 0
+    assert cli.main(args + ['-o', str(tmp_path / 'plain.npz')]) == 0
+    level = GestureModel.load(out)
+    plain = GestureModel.load(tmp_path / 'plain.npz')
+    assert plain.level is None and level.level is not None
+    assert level.settings['level_emission'] is True
+    np.testing.assert_allclose(level.level.E.sum(axis=1), 1.0)
+    added = add_level_stream(plain, recs).level
+    np.testing.assert_array_equal(added.edges, level.level.edges)
+    np.testing.assert_array_equal(added.E, level.level.E)
+    assert added.emission_weight == level.level.emission_weight
+
+
 def test_segments_move_onto_the_prosody_grid():
     segs = [(0, 0, 30), (1, 30, 45), (0, 75, 15)]     # 30 fps: 1 s, 1.5 s, 0.5 s
     out = motion_to_prosody_segments(segs, 30.0, 120)

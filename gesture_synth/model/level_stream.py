@@ -31,8 +31,11 @@ The emission weight w is refitted on the joint stream as training fits it for B
 Why a departure: eq. 17 lets the prosody labels choose the class, and the labels are
 normalised per utterance, so how loud the speech is never reached the class; within speech
 the learned mapping barely beat ablations that keep every post-decoding stage (issue 20).
-Measured with ``benchmarks/bench_within_speech.py`` (ZEGGS 3-fold CV, 5 training seeds;
-numbers in the README's decision entry).
+With this stream, on the ZEGGS take (``benchmarks/bench_within_speech.py --level-emission``,
+3-fold CV, 5 training seeds), the utterance timing beats every such ablation in every fold
+(interior-speech r pooled 0.35 against the best ablation's 0.20), but live at lag 1 s it
+falls to 0.23 (0.28 without it), so training leaves it off by default (the README's
+decision entry has the tables).
 
 The Q bins are the quantiles of the training frames' levels (quartiles, Q = LEVEL_BINS):
 equally populated bins are the principle (each bin's row of E is counted from a quarter of
