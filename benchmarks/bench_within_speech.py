@@ -29,7 +29,7 @@ permuted; decoding from the prosody labels shifted by half the clip; the §6.1 b
 through the same stages. "levels shuffled" destroys only the level match of unit selection
 (the pool's recorded speech levels permuted), its own control; it is not one of the
 ablations. ``--live`` streams the system (and the levels-shuffled control) through the live
-timing at lag 1 s; the ablations stay utterance-timed.
+timing at lag 1 s (``--lag``); the ablations stay utterance-timed.
 
 These ablations are this benchmark's own, for judging the level match; the evaluation's
 official ones live in :mod:`gesture_synth.evaluation.crossval`.
@@ -40,7 +40,7 @@ model of the same fold and seed plus :func:`~gesture_synth.model.training.add_le
 which gives what training with the setting gives), λ = 0. Its ablations are built on its own
 decoding (the shifted labels shift the joint labels); ``--live`` streams it too.
 
-Usage: ``python benchmarks/bench_within_speech.py [--live] [--seeds N] [--models DIR]
+Usage: ``python benchmarks/bench_within_speech.py [--live [--lag S]] [--seeds N] [--models DIR]
 [--shares λ ...] [--level-emission] [--no-share]``.
 The real take is read at run time (``GESTURE_SYNTH_ZEGGS``); ``--models`` keeps the trained
 models in DIR (``f{fold}_s{seed}.npz``, fold from 0; ``f{fold}_s{seed}_level.npz`` with the
@@ -180,7 +180,7 @@ def fold_model(recs: list, seed: int, path: pathlib.Path = None, *,
 
 
 def run(n_seeds: int, live: bool, models: pathlib.Path = None,
-        level_emission: bool = False, shares=(), share: bool = True) -> str:
+        level_emission: bool = False, shares=(), share: bool = True, lag_s: float = 1.0) -> str:
     """Train every fold and seed once, score every configuration; return the tables."""
     src = cv._load_source(TAKE)
     folds = cv.plan_folds([src.duration_s], K)
@@ -201,7 +201,7 @@ def run(n_seeds: int, live: bool, models: pathlib.Path = None,
                     tag = f'f{i}_s{s}' + ('_level' if level else '')
                     model = fold_model(recs, s, models / f'{tag}.npz' if models else None,
                                        level_emission=level)
-                    synth = Synthesizer(model, **kwargs)
+                    synth = Synthesizer(model, lag_s=lag_s, **kwargs)
                     take = load_held_out(held_rec, synth)
                     got = motions(synth, take.audio, np.random.default_rng([7, i, s]), live)
                     got['real'] = take.real
@@ -243,7 +243,8 @@ def table(name: str, rows: dict, n_seeds: int) -> str:
 def main() -> None:
     """Parse the command line and print the tables."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--live', action='store_true', help='stream the system (lag 1 s)')
+    parser.add_argument('--live', action='store_true', help='stream the system (lag --lag)')
+    parser.add_argument('--lag', type=float, default=1.0, help='live lag budget [s]')
     parser.add_argument('--seeds', type=int, default=TRAINING_SEEDS, help='training seeds')
     parser.add_argument('--models', type=pathlib.Path, help='keep and reuse the models here')
     parser.add_argument('--shares', type=float, nargs='*', default=(),
@@ -256,7 +257,7 @@ def main() -> None:
     if args.models:
         args.models.mkdir(parents=True, exist_ok=True)
     print(run(args.seeds, args.live, args.models, args.level_emission, args.shares,
-              not args.no_share))
+              not args.no_share, args.lag))
 
 
 if __name__ == '__main__':
