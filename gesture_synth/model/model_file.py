@@ -36,11 +36,13 @@ from gesture_synth.resources import data_path
 
 FORMAT_NAME = 'gesture_synth.model'
 #: Version written by this code; files of a higher version are refused. Version 2 adds
-#: the component ``timing``: the training speaker's stroke offsets and pause energy
-#: (:mod:`gesture_synth.model.speaker_timing`).
+#: the component ``timing`` (the training speaker's stroke offsets and pause energy,
+#: :mod:`gesture_synth.model.speaker_timing`) and the optional ``level`` (the HSMM's level
+#: stream, :mod:`gesture_synth.model.level_stream`).
 FORMAT_VERSION = 2
 #: Oldest version this code can still read. A version-1 file has no ``timing``: its rules
-#: run as they did when it was written (strokes on the peaks, the pause speed bound g₀).
+#: run as they did when it was written (strokes on the peaks, the pause speed bound g₀); and
+#: no ``level``: it decodes with the prosody stream alone.
 MIN_FORMAT_VERSION = 1
 #: The first version whose files must hold each component.
 REQUIRED_SINCE = {'prosody': 1, 'hsmm': 1, 'pool': 1, 'timing': 2}
@@ -51,7 +53,7 @@ SHIPPED_MODEL = data_path('default_model.npz')
 #: holds about 2 MB; a model trained on hours of motion capture stays far below this.
 MAX_MODEL_BYTES = 256 * 2**20
 
-_COMPONENTS = ('prosody', 'gesture', 'hsmm', 'pool', 'prior', 'timing')
+_COMPONENTS = ('prosody', 'gesture', 'hsmm', 'pool', 'prior', 'timing', 'level')
 
 
 @dataclass
@@ -64,7 +66,8 @@ class ModelFile:
         JSON-serialisable training settings and metadata (class names, joint names, ...).
     components : dict of str to dict
         ``{'prosody': {...}, 'gesture': {...}, 'hsmm': {...}, 'pool': {...},
-        'prior': {...}, 'timing': {...}}``, each a ``to_dict()`` of plain arrays.
+        'prior': {...}, 'timing': {...}, 'level': {...}}``, each a ``to_dict()`` of plain
+        arrays (``level`` only in a model trained with the level stream).
     skeleton_bvh : str
         A BVH text (hierarchy and one reference frame) to write synthesized motion on.
     version : int
