@@ -190,18 +190,19 @@ def test_level_stream_round_trip(tmp_path):
 
 
 def test_a_format_1_file_loads_without_a_level_stream_and_decodes_as_before(tmp_path):
-    """The shipped model is a format 1 file; saved again it is a file without ``level``."""
+    """A format 1 file (no ``timing``, no ``level``) decodes with the prosody stream alone."""
     from gesture_synth.model.gesture_model import GestureModel
-    old = load_model_file(None)
-    assert old.version == 1 and not old.components.get('level')
     model = GestureModel.load(None)
+    assert not load_model_file(None).components.get('level')
     assert model.level is None and model.decoding_hsmm is model.hsmm
     labels = np.random.default_rng(6).integers(0, model.hsmm.n_labels, 300)
     np.testing.assert_array_equal(model.observations(labels), labels)
     path = model.save(tmp_path / 'm.npz')
+    without_timing(path)
     rewrite_header(path, version=1)
+    assert load_model_file(path).version == 1
     again = GestureModel.load(path)
-    assert again.level is None
+    assert again.level is None and not again.timing
     assert again.decoding_hsmm.decode(labels) == model.hsmm.decode(labels)
 
 
