@@ -49,7 +49,6 @@ Usage: ``python benchmarks/bench_quality.py [--quick]``.
 """
 
 import argparse
-import os
 import pathlib
 import time
 
@@ -57,14 +56,10 @@ import numpy as np
 
 from gesture_synth.evaluation.crossval import cross_validate, synthesizer_options
 from gesture_synth.model.gesture_model import GestureModel
-from gesture_synth.model.training import Recording
 from gesture_synth.synthesis.synthesizer import PAPER_SYNTHESIS
+from zeggs_take import K, TAKE, ZEGGS
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS',
-                                    REPO.parent / 'shared' / 'data' / 'zeggs'))
-TAKE = Recording(ZEGGS / '067_Speech_2_x_1_0.wav', ZEGGS / '067_Speech_2_x_1_0_30fps.bvh')
-K = 3
 #: Models trained per fold and configuration (training seeds 0..TRAINING_SEEDS-1).
 TRAINING_SEEDS = 5
 #: Per-fold scores of the new defaults: (score, heading, format, target in words, met?).

@@ -38,7 +38,6 @@ Usage: ``python benchmarks/bench_unseen_speech.py [--quick]``.
 """
 
 import argparse
-import os
 import pathlib
 import sys
 import tempfile
@@ -52,16 +51,14 @@ from gesture_synth.evaluation.follow import evaluate_follow, interior_correlatio
 from gesture_synth.synthesis.live import stream_utterance
 from gesture_synth.timing import WORKING_SR
 from gesture_synth.model.gesture_model import GestureModel
-from gesture_synth.model.training import default_settings, Recording, train
+from gesture_synth.model.training import default_settings, train
 from gesture_synth.synthesis.synthesizer import PAPER_SYNTHESIS, Synthesizer
+from zeggs_take import TAKE, ZEGGS
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / 'test'))          # the tests' sentences and their speech
 from conftest import PAUSED_SENTENCES, speech_with_pauses  # noqa: E402
 
-ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS',
-                                    REPO.parent / 'shared' / 'data' / 'zeggs'))
-TAKE = Recording(ZEGGS / '067_Speech_2_x_1_0.wav', ZEGGS / '067_Speech_2_x_1_0_30fps.bvh')
 TRAINING_SEEDS = 5
 #: name -> (training overrides, Synthesizer keyword arguments)
 CONFIGURATIONS = {

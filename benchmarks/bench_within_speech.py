@@ -49,7 +49,6 @@ that ``--live`` scores the same models; nothing else is written but temporary fi
 """
 
 import argparse
-import os
 import pathlib
 import tempfile
 
@@ -59,17 +58,14 @@ from gesture_synth.evaluation import crossval as cv
 from gesture_synth.evaluation import follow
 from gesture_synth.evaluation.paper import load_held_out
 from gesture_synth.model.gesture_model import GestureModel
-from gesture_synth.model.training import add_level_stream, default_settings, Recording, train
+from gesture_synth.model.training import add_level_stream, default_settings, train
 from gesture_synth.synthesis.baseline import baseline_trajectory
 from gesture_synth.synthesis.live import stream_utterance
 from gesture_synth.synthesis.synthesizer import Decoded, Synthesizer
 from gesture_synth.timing import WORKING_SR
+from zeggs_take import K, TAKE
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-ZEGGS = pathlib.Path(os.environ.get('GESTURE_SYNTH_ZEGGS',
-                                    REPO.parent / 'shared' / 'data' / 'zeggs'))
-TAKE = Recording(ZEGGS / '067_Speech_2_x_1_0.wav', ZEGGS / '067_Speech_2_x_1_0_30fps.bvh')
-K = 3
 TRAINING_SEEDS = 5
 #: Interior speech: at least this far from any pause [s].
 INTERIOR_S = 0.5
