@@ -190,7 +190,8 @@ def test_delay_s_plays_a_trajectory_that_long_after_its_stamp():
             pub.publish(_trajectory(['left_elbow'], np.full((50, 1), 1.0), start))
             i = player.player.joint_names.index('left_elbow')
             assert spin.wait_for(lambda: states and states[-1].position[i] == 1.0, 10.0)
-    moved = [_stamp(m) for m in states if m.position[i] != 0.0]
+    rest = states[0].position[i]                               # the one rest pose's angle
+    moved = [_stamp(m) for m in states if m.position[i] != rest]
     assert start + 0.5 - 0.02 <= moved[0] <= start + 0.5 + 0.02
     assert player.get_parameter('delay_s').value == 0.5
 
