@@ -138,6 +138,8 @@ def _build(name: str, ctx, emu):
     """Construct node ``name`` as it runs (dynamixel_arms: configured, its topics exist)."""
     from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
     overrides = {'audio_source': {'file': str(REPO / 'examples' / 'hello.wav')},
+                 # no wait for the chain: the say topics it offers once the chain is up
+                 'speech_gestures': {'wait_timeout_s': 0.0},
                  'dynamixel_arms': {'port': emu.device if emu else '',
                                     'latency_timer_ms': 100.0}}.get(name, {})
     node = _node_class(name)(context=ctx, parameter_overrides=[
@@ -165,9 +167,14 @@ def test_the_readme_qos_table_is_the_qos_of_the_node(name, monkeypatch):
                 if name == 'mic_source' and 'no audio input device' in str(exc):
                     pytest.skip(f'no audio input device here: {exc}')
                 raise
-            used = {(t, k): q for (n, t, k), q in seen.items()
-                    if n == node.get_name() and t not in ROS_OWN}
+
+            def used() -> dict:
+                return {(t, k): q for (n, t, k), q in seen.items()
+                        if n == node.get_name() and t not in ROS_OWN}
             with Spinner(ctx, node) as spin:
+                # a node may offer some topics once it spins (speech_gestures: ChainGate)
+                spin.wait_for(lambda: used().keys() >= documented[name].keys(), 30.0)
+                used = used()
                 assert used == documented[name]
                 # what `ros2 topic info -v` shows (discovery: no depth) agrees
                 for (topic, kind), (reliability, durability, _) in used.items():

@@ -742,13 +742,18 @@ class AudioInput:
 
         :func:`gesture_synth.synthesis.stream_policy.info_subscription` decides; checked
         every INFO_PERIOD_S, so a publisher of another kind that comes later is matched too.
+        Before any publisher is seen it subscribes best effort and volatile, which matches
+        every publisher: a source that starts at once (its first chunk before the next
+        check) still gives its format (test_ros_ready lost its first chunk to that).
         """
         from gesture_synth.synthesis.stream_policy import info_subscription
         want = info_subscription(
             (i.qos_profile.reliability == ReliabilityPolicy.RELIABLE,
              i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL)
             for i in self.node.get_publishers_info_by_topic(self._info_topic))
-        if want is None or want == self._info_qos:
+        if want is None:          # no publisher seen yet: a subscription that matches any
+            want = self._info_qos or (False, False)
+        if want == self._info_qos:
             return
         if self._info_sub is not None:
             self.node.destroy_subscription(self._info_sub)
