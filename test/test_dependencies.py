@@ -54,7 +54,7 @@ PYTHON = {
 #: ROS packages: their import name is their package.xml name. Test-only ones come from
 #: scripts/setup_ros.sh (ROS wheels), not from pip extras.
 ROS_TEST_ONLY = {'action_msgs', 'ament_flake8', 'ament_pep257', 'ament_package',
-                 'lifecycle_msgs'}
+                 'lifecycle_msgs', 'unique_identifier_msgs'}
 #: Keys of rosdep/gesture_synth.yaml: the ones rosdep's python.yaml lacks on noble.
 LOCAL_KEYS = {'python3-hmmlearn-pip', 'python3-numba-pip', 'python3-rosbags-pip',
               'espeak-ng'}

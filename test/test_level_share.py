@@ -85,7 +85,8 @@ def test_no_levels_or_no_pairs_give_the_paper(rng):
 def test_the_synthesizer_fits_the_share_when_asked(rng):
     from gesture_synth.model.gesture_model import GestureModel
     from gesture_synth.synthesis.synthesizer import PAPER_SYNTHESIS, Synthesizer
-    model = GestureModel.load(None)                     # the shipped pool has no levels
+    model = GestureModel.load(None)
+    model.pool.speech_level = np.full(len(model.pool), np.nan)     # a pool without levels
     assert Synthesizer(model, level_share=None).level_share == 0.0
     model.pool.speech_level = rng.uniform(-30.0, 0.0, len(model.pool))
     assert Synthesizer(model).level_share == 0.0        # off by default
