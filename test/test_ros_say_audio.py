@@ -71,6 +71,9 @@ def test_both_utterances_are_heard_whole_and_in_order(pulse_server, tmp_path):
             with MultiSpinner(ctx, *g.nodes) as spin, SinkRecorder(pulse_server) as rec:
                 _ready(spin, g)
                 assert spin.wait_for(lambda: diagnostics, 60.0), log.read_text()
+                # the loudspeaker's audio subscription is matched too (the probe's is one)
+                assert spin.wait_for(lambda: g.say._audio_pub.get_subscription_count() >= 2,
+                                     60.0), log.read_text()
                 for text in TEXTS:
                     y, rate = soundfile.read(str(espeak(tmp_path / 'say.wav', text)),
                                              dtype='int16')
