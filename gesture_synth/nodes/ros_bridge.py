@@ -705,6 +705,7 @@ class AudioInput:
         node.create_subscription(AudioDataStamped if stamped else AudioData, 'audio',
                                  self._on_audio, AUDIO_SUB_QOS)
         self._info_type, self._info_sub, self._info_qos = AudioInfo, None, None
+        self._last_info = None               # the fields of the last audio_info taken
         self._info_topic = node.resolve_topic_name('audio_info')
         self._adapt_info()
         node.create_timer(INFO_PERIOD_S, self._adapt_info)
@@ -771,6 +772,12 @@ class AudioInput:
             f'{"transient-local" if latched else "volatile"}, as its publishers offer')
 
     def _on_info(self, msg) -> None:
+        # the same message again (a publisher's repeat, or the latched sample that a new
+        # subscription of _adapt_info is given once more) has been taken already
+        key = (msg.sample_rate, msg.channels, msg.sample_format, msg.coding_format)
+        if key == self._last_info:
+            return
+        self._last_info = key
         try:
             self.format = audio_info_format(msg)
         except ParameterError as exc:
