@@ -175,9 +175,17 @@ def fold_model(recs: list, seed: int, path: pathlib.Path = None, *,
     return model
 
 
-def run(n_seeds: int, live: bool, models: pathlib.Path = None,
-        level_emission: bool = False, shares=(), share: bool = True, lag_s: float = 1.0) -> str:
-    """Train every fold and seed once, score every configuration; return the tables."""
+def run(n_seeds: int = TRAINING_SEEDS, live: bool = False, models: pathlib.Path = None,
+        level_emission: bool = False, shares=(), share: bool = True, lag_s: float = 1.0,
+        quick: bool = False) -> str:
+    """Train every fold and seed once, score every configuration; return the tables.
+
+    ``quick`` (``run_all.py --quick``, CI's smoke run) trains nothing: 15 fold models are
+    an on-demand run, not a smoke test.
+    """
+    if quick:
+        return ('bench_within_speech: no quick run (it trains 3 folds x 5 seeds on the ZEGGS '
+                'take); run `python benchmarks/bench_within_speech.py`.')
     src = cv._load_source(TAKE)
     folds = cv.plan_folds([src.duration_s], K)
     configs = {k: (v, False) for k, v in CONFIGURATIONS.items()
