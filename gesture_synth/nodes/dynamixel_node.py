@@ -40,7 +40,6 @@ import signal
 import sys
 import warnings
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterType
 from rclpy.executors import ExternalShutdownException
@@ -56,6 +55,7 @@ from gesture_synth.errors import GestureSynthError
 from gesture_synth.resources import share_path
 from gesture_synth.nodes.ros_bridge import (bridge_logging, describe, flush_and_exit,
                                             init_with_python_signals, JOINT_STATE_QOS,
+                                            release_endpoints,
                                             spin_until_stopped, STOP_REQUESTED, to_time_msg,
                                             TRAJECTORY_QOS, unbridge_logging)
 
@@ -343,6 +343,8 @@ def main(args=None) -> None:
     Ctrl-C or SIGTERM: the slow move to rest and the torque off of an active arm run to
     their end (bounded by ``shutdown_timeout_s``; further signals are ignored meanwhile, and
     SIGKILL leaves the servos' bus watchdog to stop them), then the process exits at once.
+    The node handle is not destroyed (see :func:`release_endpoints`: in CI an unconfigured
+    dynamixel_node hung in ``destroy_node`` after SIGINT, 1 stop of 140).
     """
     init_with_python_signals(args, deadline=False)       # the safe stop runs to its end
     node = DynamixelArmNode()
@@ -358,9 +360,7 @@ def main(args=None) -> None:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, signal.SIG_IGN)       # nothing interrupts the safe stop
         node.release()
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        release_endpoints(node)     # not destroy_node: its rcl fini hung 1 stop in hundreds
     flush_and_exit(0)
 
 
