@@ -74,6 +74,14 @@ CONFIGURATIONS = {'level share fitted': {'level_share': None},
                   'level share 0 (the default)': {}}
 #: Name of the configuration with the HSMM's level stream.
 LEVEL_STREAM = 'level stream (level_emission=True), λ = 0'
+#: Names of the configurations with energy sub-classes, without and with the level stream.
+ENERGY = 'energy classes (energy_classes=True), λ = 0'
+ENERGY_LEVEL = 'energy classes and level stream, λ = 0'
+#: Training variant -> (model file suffix, training keywords).
+VARIANTS = {'plain': ('', {}), 'level': ('_level', {'level_emission': True}),
+            'energy': ('_energy', {'energy_classes': True}),
+            'energy_level': ('_energy_level', {'energy_classes': True,
+                                               'level_emission': True})}
 ABLATIONS = ('random classes', 'permuted segments', 'shifted labels', 'baseline + stages')
 
 
@@ -154,7 +162,7 @@ def pooled_r(per_fold: list) -> float:
 
 
 def fold_model(recs: list, seed: int, path: pathlib.Path = None, *,
-               level_emission: bool = False) -> GestureModel:
+               level_emission: bool = False, energy_classes: bool = False) -> GestureModel:
     """Train one fold's model with the CLI's defaults, or load it from ``path``.
 
     With ``level_emission``, a kept model of the same fold and seed trained without it gets
@@ -164,11 +172,12 @@ def fold_model(recs: list, seed: int, path: pathlib.Path = None, *,
     if path is not None and path.exists():
         return GestureModel.load(path)
     plain = path.with_name(path.name.replace('_level', '')) if path is not None else None
-    if level_emission and plain is not None and plain.exists():
+    if level_emission and not energy_classes and plain is not None and plain.exists():
         model = add_level_stream(GestureModel.load(plain), recs)
     else:
         model, _ = train(recs, default_settings(recs, seed=seed,
-                                                level_emission=level_emission),
+                                                level_emission=level_emission,
+                                                energy_classes=energy_classes),
                          progress=False)
     if path is not None:
         model.save(path)
@@ -177,7 +186,7 @@ def fold_model(recs: list, seed: int, path: pathlib.Path = None, *,
 
 def run(n_seeds: int = TRAINING_SEEDS, live: bool = False, models: pathlib.Path = None,
         level_emission: bool = False, shares=(), share: bool = True, lag_s: float = 1.0,
-        quick: bool = False) -> str:
+        quick: bool = False, energy_classes: bool = False) -> str:
     """Train every fold and seed once, score every configuration; return the tables.
 
     ``quick`` (``run_all.py --quick``, CI's smoke run) trains nothing: 15 fold models are
@@ -188,12 +197,16 @@ def run(n_seeds: int = TRAINING_SEEDS, live: bool = False, models: pathlib.Path 
                 'take); run `python benchmarks/bench_within_speech.py`.')
     src = cv._load_source(TAKE)
     folds = cv.plan_folds([src.duration_s], K)
-    configs = {k: (v, False) for k, v in CONFIGURATIONS.items()
+    configs = {k: (v, 'plain') for k, v in CONFIGURATIONS.items()
                if share or not v}
-    configs.update({f'level share {v:g} for every model': ({'level_share': v}, False)
+    configs.update({f'level share {v:g} for every model': ({'level_share': v}, 'plain')
                     for v in shares})
     if level_emission:
-        configs[LEVEL_STREAM] = ({}, True)
+        configs[LEVEL_STREAM] = ({}, 'level')
+    if energy_classes:
+        configs[ENERGY] = ({}, 'energy')
+        if level_emission:
+            configs[ENERGY_LEVEL] = ({}, 'energy_level')
     scores = {c: {} for c in configs}       # config -> method -> (fold, seed) -> series
     with tempfile.TemporaryDirectory(prefix='bench_within_') as tmp:
         tmp = pathlib.Path(tmp)
@@ -201,10 +214,11 @@ def run(n_seeds: int = TRAINING_SEEDS, live: bool = False, models: pathlib.Path 
             recs = [cv._write_piece(src, p, tmp / f'f{i}_train{j}') for j, p in enumerate(rest)]
             held_rec = cv._write_piece(src, held[0], tmp / f'f{i}_test')
             for s in range(n_seeds):
-                for name, (kwargs, level) in configs.items():
-                    tag = f'f{i}_s{s}' + ('_level' if level else '')
+                for name, (kwargs, variant) in configs.items():
+                    suffix, training = VARIANTS[variant]
+                    tag = f'f{i}_s{s}' + suffix
                     model = fold_model(recs, s, models / f'{tag}.npz' if models else None,
-                                       level_emission=level)
+                                       **training)
                     synth = Synthesizer(model, lag_s=lag_s, **kwargs)
                     take = load_held_out(held_rec, synth)
                     got = motions(synth, take.audio, np.random.default_rng([7, i, s]), live)
@@ -255,13 +269,15 @@ def main() -> None:
                         help='add configurations with these fixed level shares λ')
     parser.add_argument('--level-emission', action='store_true',
                         help="add the HSMM's level stream (module docstring)")
+    parser.add_argument('--energy-classes', action='store_true',
+                        help='add energy sub-classes (gesture_synth.model.energy_classes)')
     parser.add_argument('--no-share', action='store_true',
                         help='leave out the fitted level share configuration')
     args = parser.parse_args()
     if args.models:
         args.models.mkdir(parents=True, exist_ok=True)
     print(run(args.seeds, args.live, args.models, args.level_emission, args.shares,
-              not args.no_share, args.lag))
+              not args.no_share, args.lag, energy_classes=args.energy_classes))
 
 
 if __name__ == '__main__':

@@ -125,6 +125,9 @@ def args_train(p) -> None:
     p.add_argument('--level-emission', action=argparse.BooleanOptionalAction, default=None,
                    help="the HSMM also observes each frame's speech level (a second emission "
                         'stream, not in the paper; default off, README)')
+    p.add_argument('--energy-classes', action=argparse.BooleanOptionalAction, default=None,
+                   help='split each gesture class into its calm and vivid phrases (two HSMM '
+                        'states, not in the paper; README)')
     p.add_argument('--plot', default=None, help='duration histogram PNG (default: beside -o)')
     p.add_argument('--quiet', action='store_true', help='no progress bars')
 
@@ -164,7 +167,8 @@ def training_options(args) -> dict:
     return {'mode': args.mode, 'prosody_branches': args.prosody_branches,
             'prosody_states': args.prosody_states, 'gesture_branches': args.gesture_branches,
             'gesture_states': args.gesture_states, 'n_iter': args.n_iter, 'seed': args.seed,
-            'joints': args.joints, 'level_emission': args.level_emission}
+            'joints': args.joints, 'level_emission': args.level_emission,
+            'energy_classes': args.energy_classes}
 
 
 # -- the rules beyond the paper ----------------------------------------------------------

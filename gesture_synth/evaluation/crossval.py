@@ -553,13 +553,14 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
 
     def score_synthesis(result: tuple, method: str = None) -> dict:
         """Score a :func:`synthesize` result, with its unit warp."""
-        return dict(score(result[0], result[1], method), unit_log_warp=result[3])
+        segments = synth.model.clusterer_classes(result[1]) if result[1] else result[1]
+        return dict(score(result[0], segments, method), unit_log_warp=result[3])
 
     duration = len(take.audio) / WORKING_SR
     base, phrases = baseline_trajectory(synth.model.pool, duration, fps=synth.fps, rng=rng,
                                         builder=synth.new_builder())
-    base_segs = [(c, int(round(a / HOP_S)), max(1, int(round(d / HOP_S))))
-                 for c, a, d in phrases]
+    base_segs = synth.model.clusterer_classes(
+        [(c, int(round(a / HOP_S)), max(1, int(round(d / HOP_S)))) for c, a, d in phrases])
     shift = int(rng.integers(n // 4, max(n // 4 + 1, 3 * n // 4)))
     rev = synthesize(synth, take.audio[::-1].copy(), timing)
     others = [synthesize(synth, _tile(y, len(take.audio)), timing) for y in other_audio]

@@ -101,7 +101,8 @@ def score_methods(synth: Synthesizer, take: HeldOut, *, rng: np.random.Generator
     common = dict(fps=take.fps, prosody=f_p, rng=rng, n_shifts=n_shifts)
     scores = {
         'hsmm': metrics.evaluate(real, hsmm_traj.positions[:n], ref_segments=take.ref_segments,
-                                 est_segments=decoded.segments, **common),
+                                 est_segments=synth.model.clusterer_classes(decoded.segments),
+                                 **common),
         'baseline': metrics.evaluate(real, base_traj.positions[:n],
                                      ref_segments=take.ref_segments,
                                      est_segments=base_segments, **common),

@@ -108,6 +108,18 @@ class GestureModel:
         return self.observations(prosody_labels,
                                  frame_levels(envelope[0], envelope[1], len(prosody_labels)))
 
+    def clusterer_classes(self, segments: list) -> list:
+        """Map decoded (class, start, n) phrases onto the gesture clusterer's classes.
+
+        A model with energy sub-classes (:mod:`~gesture_synth.model.energy_classes`) decodes
+        halves of the clusterer's classes; the evaluation compares them with the real
+        motion's phrases, which the clusterer labels. Other models: the phrases as given.
+        """
+        parent = self.settings.get('class_parent')
+        if not parent:
+            return list(segments)
+        return [(int(parent[int(c)]), a, n) for c, a, n in segments]
+
     @property
     def channel_names(self) -> list:
         """Angle channels of the synthesized motion."""

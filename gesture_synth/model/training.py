@@ -41,6 +41,7 @@ from gesture_synth.motion.bvh import format_bvh, read_bvh
 from gesture_synth.model.clustering import (GESTURE_STATES, ParallelBranchHMM, PROSODY_BRANCHES,
                                             PROSODY_STATES)
 from gesture_synth.errors import MotionError, ParameterError
+from gesture_synth.model.energy_classes import split_by_energy
 from gesture_synth.model.gesture_model import GestureModel
 from gesture_synth.model.hsmm import HSMM
 from gesture_synth.model.level_stream import (count_level_emission, level_edges, LEVEL_BINS,
@@ -87,6 +88,7 @@ class TrainingSettings:
     duration_bandwidth: float = 5.0
     emission_weight: float = None            # None: fitted to the phrase count
     level_emission: bool = False             # the HSMM's level stream (level_stream.py)
+    energy_classes: bool = False             # calm/vivid halves of each class (energy_classes.py)
     alpha: float = 0.2
     beta: float = 0.5
 
@@ -230,6 +232,10 @@ def train(recordings: list, settings: TrainingSettings = None, *,
     prosody_hmm, prosody_labels = fit_prosody(takes, settings)
     steps.update()
     gesture_hmm, class_names, gesture_segments, absorbed = fit_gestures(takes, settings)
+    parent = None
+    if settings.energy_classes:
+        gesture_segments, class_names, parent = split_by_energy(
+            gesture_segments, [t.motion.angles for t in takes], class_names)
     steps.update()
     grid = [motion_to_prosody_segments(seg, t.motion.fps, len(lab))
             for seg, t, lab in zip(gesture_segments, takes, prosody_labels)]
@@ -247,7 +253,9 @@ def train(recordings: list, settings: TrainingSettings = None, *,
     steps.close()
     model = GestureModel(prosody_hmm, hsmm, pool, class_names,
                          settings=dict(settings_dict(settings, takes[0].motion),
-                                       pause_gain=pause_gain(takes)),
+                                       pause_gain=pause_gain(takes),
+                                       class_parent=(None if parent is None
+                                                     else [int(v) for v in parent])),
                          gesture_hmm=gesture_hmm, skeleton_bvh=skeleton_text(recordings[0]),
                          prior=prosody_prior(takes), timing=speaker_timing(takes), level=level)
     report = make_report(takes, prosody_labels, gesture_segments, class_names, grid)
