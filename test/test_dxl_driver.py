@@ -242,7 +242,8 @@ BASE = {'id': 1, 'model': 'XM430-W350', 'lower': -1.0, 'upper': 1.0}
 
 
 @pytest.mark.parametrize('joint, match', [
-    ({**BASE, 'model': 'AX-12'}, 'unknown Dynamixel model'),
+    ({**BASE, 'model': 'RX-28'}, 'unknown Dynamixel model'),
+    ({**BASE, 'model': 'AX-12A'}, r'protocol=2.0, but .* j \(AX-12A: Protocol 1.0\)'),
     ({**BASE, 'id': 400}, 'out of 0..252'),
     ({**BASE, 'direction': 2}, 'direction 2'),
     ({**BASE, 'lower': 1.0}, 'lower < upper'),
@@ -255,6 +256,16 @@ BASE = {'id': 1, 'model': 'XM430-W350', 'lower': -1.0, 'upper': 1.0}
 def test_bad_joint_configs(joint, match):
     with pytest.raises(ParameterError, match=match):
         config_from_params({'joints': {'j': joint}})
+
+
+@pytest.mark.parametrize('top, match', [
+    ({'protocol': 1.5}, 'protocol=1.5; use 1.0'),
+    ({'driver': 'herkulex'}, "driver='herkulex'; use one of \\['dynamixel'\\]"),
+    ({'protocol': 1.0}, r'speak another one: j \(XM430-W350: Protocol 2.0\)'),
+])
+def test_bad_bus_configs(top, match):
+    with pytest.raises(ParameterError, match=match):
+        config_from_params({'joints': {'j': BASE}, **top})
 
 
 def test_the_rest_pose_must_fit_the_servo_limits():

@@ -26,12 +26,13 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from gesture_synth.robot.arm import ArmState, ServoArm
 from gesture_synth.robot.dynamixel.config import load_config
-from gesture_synth.robot.dynamixel.driver import ArmState, DynamixelArm, rad_to_tick
+from gesture_synth.robot.dynamixel.control_table import decode_hardware_error
+from gesture_synth.robot.dynamixel.driver import DynamixelArm, rad_to_tick
 from gesture_synth.robot.dynamixel.emulator import Emulator, servos_from_config
-from gesture_synth.robot.dynamixel.safety import (ArmSupervisor, SafetyFilter, Watchdog,
-                                                  decode_hardware_error, merge_limits,
-                                                  step_toward)
+from gesture_synth.robot.safety import (ArmSupervisor, SafetyFilter, Watchdog, merge_limits,
+                                        step_toward)
 from gesture_synth.errors import DynamixelError, ParameterError
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -54,7 +55,12 @@ class FakeClock:
 
 
 class FakeArm:
-    """Records what the supervisor sends; positions follow goals at once."""
+    """A ServoArm without a bus watchdog; records what the supervisor sends.
+
+    Positions follow goals at once.
+    """
+
+    bus_watchdog_s = None
 
     def __init__(self, names):
         self.joints = {n: None for n in names}
@@ -63,6 +69,18 @@ class FakeArm:
         self.position = {n: 0.0 for n in names}
         self.errors = {}
         self.missing = set()
+
+    def open(self):
+        return self
+
+    def close(self):
+        pass
+
+    def clear_bus_watchdog(self, names):
+        pass
+
+    def fault_names(self, name, bits):
+        return decode_hardware_error(bits)
 
     def read_state(self):
         return ArmState(position={n: q for n, q in self.position.items()
@@ -84,6 +102,17 @@ def test_decode_hardware_error():
                                                'electrical shock', 'overload']
     assert decode_hardware_error(0b011, 'XL320') == ['overload', 'overheating']
     assert decode_hardware_error(0b10) == ['unknown bit 1']
+    assert decode_hardware_error(0b100101, 'AX') == ['input voltage', 'overheating',
+                                                     'overload']
+
+
+def test_the_supervisor_takes_any_servo_arm_and_refuses_what_is_not_one():
+    config = load_config(YAML)
+    assert isinstance(FakeArm(config.names), ServoArm)
+    assert isinstance(DynamixelArm(config), ServoArm)
+    with pytest.raises(ParameterError, match=r"not a ServoArm: it lacks \['bus_watchdog_s'"):
+        ArmSupervisor(type('Half', (), {'joints': {}, 'missing': set(),
+                                        'read_state': None})(), config)
 
 
 def _step(filt, dt=None):
@@ -328,7 +357,7 @@ SIGINT_SCRIPT = '''
 import sys
 from gesture_synth.robot.dynamixel.config import load_config
 from gesture_synth.robot.dynamixel.driver import DynamixelArm
-from gesture_synth.robot.dynamixel.safety import ArmSupervisor
+from gesture_synth.robot.safety import ArmSupervisor
 cfg = load_config(sys.argv[1], port=sys.argv[2], latency_timer_ms=100.0, rest_velocity=4.0,
                   watchdog_s=600.0)
 arm = DynamixelArm(cfg).open()

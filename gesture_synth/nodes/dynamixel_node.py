@@ -12,7 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""dynamixel_arms: a lifecycle node around the Dynamixel driver and its safety supervisor.
+"""dynamixel_arms: a lifecycle node around a servo arm and its safety supervisor.
+
+The arm is the one that :func:`~gesture_synth.robot.arm_factory.make_arm` makes of the
+parameters (``driver``: ``dynamixel``; ``protocol``: ``2.0`` or ``1.0``); the node only wires
+it to topics and lifecycle transitions.
 
 Transitions: *configure* opens the port and pings/sets up every servo; *activate* switches
 the torque on and starts the control loop; *deactivate* moves slowly to the rest pose and
@@ -25,7 +29,7 @@ other unknown name once when it first comes, and then ignored) and, while active
 publishes the measured ``dynamixel/joint_states`` every ``command_period_s`` and
 ``diagnostics`` (``diagnostic_msgs/DiagnosticArray``, one status per joint) every
 ``diagnostics_period_s``. Everything that decides (limits, rate limits,
-watchdog, slow moves) is in :mod:`gesture_synth.robot.dynamixel.safety`.
+watchdog, slow moves) is in :mod:`gesture_synth.robot.safety`.
 
 Parameters: those of ``config/dynamixel.yaml`` (its values are the defaults; a ROS parameter
 file of the same form overrides them), plus ``config_file``, ``urdf``, ``rest_pose`` (the
@@ -47,9 +51,9 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
+from gesture_synth.robot.arm_factory import make_arm
 from gesture_synth.robot.dynamixel.config import ArmConfig, config_from_params, load_config
-from gesture_synth.robot.dynamixel.driver import DynamixelArm
-from gesture_synth.robot.dynamixel.safety import ArmSupervisor
+from gesture_synth.robot.safety import ArmSupervisor
 from gesture_synth.robot.rest_pose import load_rest_pose
 from gesture_synth.errors import GestureSynthError
 from gesture_synth.resources import share_path
@@ -65,6 +69,9 @@ JOINT_KEYS = ('id', 'model', 'offset', 'direction', 'gear_ratio', 'lower', 'uppe
 
 # name: (description, range or None, read-only at run time)
 TOP_LEVEL = {
+    'driver': ("Which servo arm: 'dynamixel' (the only one so far).", None),
+    'protocol': ('Dynamixel protocol of the bus: 1.0 (AX, MX(1.0)) or 2.0 (X, MX(2.0), '
+                 'XL-320); one bus speaks one.', (1.0, 2.0)),
     'port': ('Serial device of the bus, e.g. /dev/ttyUSB0.', None),
     'baud': ('Baud rate of the bus.', (9600, 4500000)),
     'command_period_s': ('Control period: one sync write + sync read [s].', (0.001, 1.0)),
@@ -83,7 +90,8 @@ TOP_LEVEL = {
     'latency_timer_ms': ('USB adapter latency; the reply timeout is 2x this + 2 ms [ms].',
                          (0.0, 1000.0)),
     'bus_watchdog_s': ('Servo-side Bus Watchdog: a servo that hears no packet for this long '
-                       'stops and refuses goals until cleared (0: off; X/MX only) [s].',
+                       'stops and refuses goals until cleared (0: off; X/MX(2.0) only: '
+                       'Protocol 1.0 has none, the torque off on exit stands in) [s].',
                        (0.0, 2.54)),
 }
 
@@ -190,7 +198,7 @@ class DynamixelArmNode(LifecycleNode):
         """Open the port, ping and set up every servo."""
         try:
             config = self.arm_config()
-            self.arm = DynamixelArm(config).open()
+            self.arm = make_arm(config)
             urdf = self._urdf_limits()
             undriven = sorted(set(urdf or ()) - set(config.names))
             self.supervisor = ArmSupervisor(self.arm, config, urdf_limits=urdf,
@@ -202,7 +210,8 @@ class DynamixelArmNode(LifecycleNode):
             self.arm = None
             return TransitionCallbackReturn.FAILURE
         missing = sorted(self.arm.missing)
-        self.get_logger().info(f'{len(self.arm.models)} servo(s) on {config.port}'
+        found = len(self.arm.joints) - len(missing)
+        self.get_logger().info(f'{found} servo(s) on {config.port}'
                                + (f'; missing: {missing}' if missing else ''))
         if undriven:
             self.get_logger().info(f'URDF joints that no servo drives (ignored in '
@@ -342,7 +351,8 @@ def main(args=None) -> None:
 
     Ctrl-C or SIGTERM: the slow move to rest and the torque off of an active arm run to
     their end (bounded by ``shutdown_timeout_s``; further signals are ignored meanwhile, and
-    SIGKILL leaves the servos' bus watchdog to stop them), then the process exits at once.
+    SIGKILL leaves the servos' bus watchdog to stop them, or, on Protocol 1.0, which has
+    none, the servos holding their last goal), then the process exits at once.
     The node handle is not destroyed (see :func:`release_endpoints`: in CI an unconfigured
     dynamixel_node hung in ``destroy_node`` after SIGINT, 1 stop of 140).
     """

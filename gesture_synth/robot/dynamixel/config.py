@@ -15,7 +15,9 @@
 """Configuration of the Dynamixel arms: loading and validating ``config/dynamixel.yaml``.
 
 The file is a ROS 2 parameter file (``dynamixel_arms: ros__parameters: ...``) so that the
-lifecycle node and the ROS-free core read the same thing; :func:`config_from_params` takes
+lifecycle node and the ROS-free core read the same thing; ``driver`` (``dynamixel``) and
+``protocol`` (``2.0`` by default, or ``1.0``: one bus speaks one) say which arm to make
+(:mod:`gesture_synth.robot.arm_factory`); :func:`config_from_params` takes
 the ``ros__parameters`` mapping (or the node's parameters, flattened or nested) and returns
 a frozen :class:`ArmConfig`. All angles are URDF joint angles in radians. The joints' rest
 angles are not in it: they come from the one rest pose of the arms
@@ -36,6 +38,7 @@ from gesture_synth.robot.rest_pose import load_rest_pose, REST_POSE_FILE
 from gesture_synth.errors import DynamixelError, ParameterError
 
 NODE_NAME = 'dynamixel_arms'
+DRIVERS = frozenset({'dynamixel'})
 MODES = frozenset({'relax', 'hold'})
 JOINT_NAMES = ('left_shoulder_pitch', 'left_shoulder_roll', 'left_shoulder_yaw', 'left_elbow',
                'right_shoulder_pitch', 'right_shoulder_roll', 'right_shoulder_yaw',
@@ -72,6 +75,8 @@ class ArmConfig:
     """The bus, the joints and the safety settings of the arms (see the YAML for meanings)."""
 
     joints: tuple
+    driver: str = 'dynamixel'
+    protocol: float = 2.0
     port: str = '/dev/ttyUSB0'
     baud: int = 1000000
     command_period_s: float = 0.02
@@ -223,6 +228,17 @@ def config_from_params(params: Mapping, rest_pose: Optional[Mapping] = None) -> 
 
 
 def _check_config(c: ArmConfig) -> None:
+    if c.driver not in DRIVERS:
+        raise ParameterError(f'driver={c.driver!r}; use one of {sorted(DRIVERS)}')
+    if c.protocol not in ct.PROTOCOLS:
+        raise ParameterError(f'protocol={c.protocol}; use 1.0 (AX, MX with Protocol 1.0 '
+                             'firmware) or 2.0 (X, MX(2.0), XL-320)')
+    wrong = [f'{j.name} ({j.info.name}: Protocol {ct.PROTOCOL[j.info.family]})'
+             for j in c.joints if ct.PROTOCOL[j.info.family] != c.protocol]
+    if wrong:
+        raise ParameterError(f'protocol={c.protocol}, but these servos speak another one: '
+                             f'{", ".join(wrong)}; one bus speaks one protocol (set '
+                             '`protocol:`, or the model, e.g. MX-28(1.0))')
     for key in ('on_watchdog', 'on_shutdown'):
         if getattr(c, key) not in MODES:
             raise ParameterError(f'{key}={getattr(c, key)!r}; use one of {sorted(MODES)}')

@@ -12,32 +12,42 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""A ROS-free driver of Dynamixel servo arms over the dynamixel-sdk (Protocol 2.0).
+"""A ROS-free driver of Dynamixel servo arms over the dynamixel-sdk (Protocol 1.0 or 2.0).
 
-:class:`DynamixelArm` owns the SDK's ``PortHandler`` and ``PacketHandler(2.0)``; every bus
+:class:`DynamixelArm` is a :class:`~gesture_synth.robot.arm.ServoArm`. It owns the SDK's
+``PortHandler`` and ``PacketHandler(protocol)`` (``protocol`` from the config); every bus
 transaction runs under one lock, and the SDK's return codes ``(comm_result, dxl_error)`` are
 turned into :class:`~gesture_synth.errors.DynamixelError` carrying the SDK's own texts
 (``getTxRxResult``, ``getRxPacketError``). Angles are URDF joint angles in radians; the
 conversion to ticks applies each joint's offset, direction and gear ratio (:mod:`.config`).
 
-Goals go out in one GroupSyncWrite per address layout; the state comes back in one
-GroupSyncRead of a 15-byte indirect-address block for X/MX servos (position, velocity,
-current, voltage, temperature, hardware error, bus watchdog) and in one READ per XL-320
-(which has no SYNC_READ). A servo that stops answering is marked missing and reported in
+Goals go out in one GroupSyncWrite per address layout (SYNC_WRITE exists in both
+protocols); the state comes back in one GroupSyncRead of a 15-byte indirect-address block for
+X/MX(2.0) servos (position, velocity, current, voltage, temperature, hardware error, bus
+watchdog) and in one READ per servo that has no SYNC_READ: the XL-320, and every Protocol 1.0
+servo (the SDK's GroupSyncRead answers COMM_NOT_AVAILABLE there; its 1.0 BULK_READ is MX
+only), 8 bytes from Present Position (36) to Present Temperature (43). Protocol 1.0 servos
+have no Hardware Error Status: their alarms (voltage, overheating, overload) are the alarm
+bits of that READ's status packet. A servo that stops answering is marked missing and reported in
 :class:`ArmState`, the others keep going, and :meth:`DynamixelArm.reping` (called by
 :meth:`~DynamixelArm.read_state` every ``reping_period_s``) picks it up again.
 
 Two guarantees do not depend on a servo being marked present: torque off goes to every
 servo (one broadcast WRITE, then each one written and read back, retried) and raises an
-error naming those it could not confirm; and every X/MX servo runs its own Bus Watchdog
-(``bus_watchdog_s``), so that a process that dies stops the arm within that time.
+error naming those it could not confirm; and every X/MX(2.0) servo runs its own Bus
+Watchdog (``bus_watchdog_s``), so that a process that dies stops the arm within that time.
+
+Protocol 1.0 has no bus watchdog register (:attr:`DynamixelArm.bus_watchdog_s` is None and
+``bus_watchdog_s`` of the config is ignored): what stops the arm is the host's torque off on
+its exit paths (:class:`~gesture_synth.robot.safety.ArmSupervisor`); a SIGKILL leaves the
+servos holding their last goal, torque on. Nor has it REBOOT (:meth:`DynamixelArm.reboot`
+raises): an AX/MX(1.0) alarm clears when its cause goes, or with a power cycle.
 """
 
 from __future__ import annotations
 
 import collections
 import contextlib
-import dataclasses
 import logging
 import math
 import threading
@@ -46,50 +56,14 @@ from typing import Iterable, Mapping, Optional
 
 import dynamixel_sdk as sdk
 
+from gesture_synth.robot.arm import ArmState
 from gesture_synth.robot.dynamixel import control_table as ct
 from gesture_synth.robot.dynamixel.config import ArmConfig, JointConfig
 from gesture_synth.errors import DynamixelError, ParameterError
 
+__all__ = ['ArmState', 'DynamixelArm', 'rad_to_tick', 'tick_to_rad', 'velocity_to_rad_s']
+
 logger = logging.getLogger(__name__)
-
-XL320_BLOCK = (37, 14)  # present position .. hardware error status, one READ
-
-
-@dataclasses.dataclass
-class ArmState:
-    """One measurement of the arms (joints that did not answer are absent).
-
-    Attributes
-    ----------
-    position, velocity : dict
-        Joint name -> rad, rad/s.
-    current : dict
-        Joint name -> raw Present Current (or load) units.
-    voltage, temperature : dict
-        Joint name -> volts, degrees Celsius.
-    hardware_error : dict
-        Joint name -> Hardware Error Status byte (0: none).
-    bus_watchdog : dict
-        Joint name -> Bus Watchdog register (X/MX: 0 off, 1..127 on, 0xFF fired).
-    missing : tuple
-        Joints whose servo does not answer.
-    watchdog_tripped : tuple
-        Joints whose servo's Bus Watchdog has fired: stopped, refusing goals until cleared
-        (:meth:`DynamixelArm.clear_bus_watchdog`).
-    stamp : float
-        ``time.monotonic()`` of the read.
-    """
-
-    position: dict = dataclasses.field(default_factory=dict)
-    velocity: dict = dataclasses.field(default_factory=dict)
-    current: dict = dataclasses.field(default_factory=dict)
-    voltage: dict = dataclasses.field(default_factory=dict)
-    temperature: dict = dataclasses.field(default_factory=dict)
-    hardware_error: dict = dataclasses.field(default_factory=dict)
-    bus_watchdog: dict = dataclasses.field(default_factory=dict)
-    missing: tuple = ()
-    watchdog_tripped: tuple = ()
-    stamp: float = 0.0
 
 
 def _signed(value: int, size: int) -> int:
@@ -155,7 +129,8 @@ class DynamixelArm:
         self.config = config
         self.joints = {j.name: j for j in config.joints}
         self.port = _Port(config.port, config.latency_timer_ms)
-        self.packet = sdk.PacketHandler(2.0)
+        self.protocol = float(config.protocol)
+        self.packet = sdk.PacketHandler(self.protocol)
         self.lock = threading.RLock()
         self.models = {}
         self.missing = set()
@@ -184,11 +159,13 @@ class DynamixelArm:
     def _check(self, comm: int, error: int, what: str, dxl_id: Optional[int] = None) -> None:
         """Raise :class:`DynamixelError` for a failed transaction, SDK text included."""
         who = '' if dxl_id is None else f' (ID {dxl_id})'
+        bits = ct.STATUS_BITS[self.protocol]
         if comm != sdk.COMM_SUCCESS:
             raise DynamixelError(f'{what}{who}: {self.packet.getTxRxResult(comm)}')
-        if error & ~0x80:
-            raise DynamixelError(f'{what}{who}: {self.packet.getRxPacketError(error)}')
-        if error & 0x80:
+        if error & bits['failed']:
+            raise DynamixelError(f'{what}{who}: '
+                                 f'{self.packet.getRxPacketError(error & bits["failed"])}')
+        if error & bits['alarm']:
             logger.warning('%s%s: %s', what, who, self.packet.getRxPacketError(error))
 
     def _write(self, dxl_id: int, family: str, name: str, value: int) -> None:
@@ -226,6 +203,10 @@ class DynamixelArm:
                 raise DynamixelError(f'cannot open {self.config.port} at {self.config.baud} '
                                      'baud; use a standard rate such as 57600 or 1000000')
             self.is_open = True
+        if self.bus_watchdog_s is None and self.config.bus_watchdog_s > 0:
+            logger.info('Protocol %.1f servos have no bus watchdog: bus_watchdog_s=%s is '
+                        'ignored (the host turns the torque off on its exit paths)',
+                        self.protocol, self.config.bus_watchdog_s)
         found = self.identify()
         if not found:
             self.close()
@@ -251,6 +232,18 @@ class DynamixelArm:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+    # -- the ServoArm interface beyond commands --------------------------------------------
+    @property
+    def bus_watchdog_s(self) -> Optional[float]:
+        """The servos' Bus Watchdog (s), 0 if off; None on Protocol 1.0, which has none."""
+        if self.protocol < 2.0:
+            return None
+        return self.bus_watchdog_units() * ct.BUS_WATCHDOG_UNIT_S
+
+    def fault_names(self, name: str, bits: int) -> list:
+        """Return the names of the set hardware-error ``bits`` of joint ``name``'s servo."""
+        return ct.decode_hardware_error(bits, self.family(name))
 
     # -- identification --------------------------------------------------------------------
     def ping(self, name: str) -> Optional[ct.ModelInfo]:
@@ -286,18 +279,24 @@ class DynamixelArm:
         return (self.models.get(name) or self.joints[name].info).family
 
     def setup_servo(self, name: str) -> None:
-        """Torque off, position mode, position limits, profile, indirect state block."""
+        """Torque off, position mode, position limits, profile, indirect state block.
+
+        On Protocol 1.0 the CW/CCW Angle Limits are the position limits (and, not both 0,
+        select joint mode) and Moving Speed the profile velocity; the servo refuses a goal
+        outside the limits with an Angle Limit Error.
+        """
         joint, fam = self.joints[name], self.family(name)
         dxl_id = joint.dxl_id
         self._write(dxl_id, fam, 'torque_enable', 0)
-        self._write(dxl_id, fam, 'operating_mode', ct.POSITION_MODE[fam])
+        if ct.has_field(fam, 'operating_mode'):   # (1.0: angle limits not both 0 = joint mode)
+            self._write(dxl_id, fam, 'operating_mode', ct.POSITION_MODE[fam])
         lo, hi = sorted((rad_to_tick(joint, joint.lower), rad_to_tick(joint, joint.upper)))
         self._write(dxl_id, fam, 'min_position_limit', lo)
         self._write(dxl_id, fam, 'max_position_limit', hi)
         info = joint.info
         scale = joint.gear_ratio / info.velocity_unit
         pv = int(round(self.config.profile_velocity * scale))
-        self._write(dxl_id, fam, 'profile_velocity', min(pv, 1023 if fam == 'XL320' else 32767))
+        self._write(dxl_id, fam, 'profile_velocity', min(pv, ct.MAX_PROFILE_VELOCITY[fam]))
         if ct.has_field(fam, 'profile_acceleration'):
             # 214.577 rev/min^2 per unit
             unit = 214.577 * 2.0 * math.pi / 3600.0
@@ -385,8 +384,11 @@ class DynamixelArm:
                 self._lost(name, exc)
 
     def _torque_off(self, names: list, attempts: int) -> None:
-        if self.is_open and any(self.family(n) != 'XL320' for n in names):
-            addr, _ = ct.field('X', 'torque_enable')
+        # one broadcast per Torque Enable address on the bus; none at the XL-320's (24),
+        # which is Moving Threshold on an X servo of a mixed 2.0 bus
+        addrs = sorted({ct.field(self.family(n), 'torque_enable')[0] for n in names
+                        if self.family(n) != 'XL320'})
+        for addr in addrs if self.is_open else ():
             with self._bus():   # every servo that hears it, also one never identified
                 self.packet.write1ByteTxOnly(self.port, sdk.BROADCAST_ID, addr, 0)
         pending, why = list(names), {}
@@ -507,20 +509,24 @@ class DynamixelArm:
 
     def _read_one(self, name: str, state: ArmState) -> None:
         joint, fam = self.joints[name], self.family(name)
-        if fam == 'XL320':
-            addr, length = XL320_BLOCK
+        if fam in ct.STATE_READ:
+            addr, length = ct.STATE_READ[fam]
             fields = ('present_position', 'present_velocity', 'present_current',
                       'present_input_voltage', 'present_temperature', 'hardware_error_status')
+            fields = tuple(f for f in fields if ct.has_field(fam, f))
         else:
             addr, _ = ct.field(fam, 'indirect_data')
             length = sum(s for _, s in ct.STATE_BLOCK)
             fields = tuple(f for f, _ in ct.STATE_BLOCK)
         with self._bus():
             data, comm, error = self.packet.readTxRx(self.port, joint.dxl_id, addr, length)
-        self._check(comm, error, 'read state', joint.dxl_id)
-        if fam == 'XL320':
+        alarm = error & ct.STATUS_BITS[self.protocol]['alarm']
+        self._check(comm, error & ~alarm, 'read state', joint.dxl_id)
+        if fam in ct.STATE_READ:
             values = {f: int.from_bytes(bytes(data[a - addr:a - addr + s]), 'little')
                       for f in fields for a, s in [ct.field(fam, f)]}
+            if not ct.has_field(fam, 'hardware_error_status'):   # Protocol 1.0
+                values['hardware_error_status'] = alarm
         else:
             values, offset = {}, 0
             for f, size in ct.STATE_BLOCK:
@@ -532,16 +538,17 @@ class DynamixelArm:
         joint, fam = self.joints[name], self.family(name)
         _, vsize = ct.field(fam, 'present_velocity')
         _, psize = ct.field(fam, 'present_position')
-        if fam == 'XL320':
-            raw = values['present_velocity']
+        if fam in ct.STATE_READ:            # bit 10 the direction (CW), bits 0..9 the size
+            raw, load = values['present_velocity'], values['present_current']
             vel = -(raw & 1023) if raw & 1024 else raw & 1023
-            volts = values['present_input_voltage'] / 10.0
+            current = -(load & 1023) if load & 1024 else load & 1023
         else:
             vel = _signed(values['present_velocity'], vsize)
-            volts = values['present_input_voltage'] / 10.0
+            current = _signed(values['present_current'], 2)
+        volts = values['present_input_voltage'] / 10.0
         state.position[name] = tick_to_rad(joint, _signed(values['present_position'], psize))
         state.velocity[name] = velocity_to_rad_s(joint, vel)
-        state.current[name] = _signed(values['present_current'], 2)
+        state.current[name] = current
         state.voltage[name] = volts
         state.temperature[name] = float(values['present_temperature'])
         state.hardware_error[name] = int(values['hardware_error_status'])
@@ -591,10 +598,13 @@ class DynamixelArm:
         ParameterError
             For an unknown joint name.
         DynamixelError
-            If the servo does not answer the reboot.
+            If the servo does not answer the reboot, or on Protocol 1.0 (no REBOOT there).
         """
         if name not in self.joints:
             raise ParameterError(f'unknown joint {name!r}; configured: {list(self.joints)}')
+        if self.protocol < 2.0:
+            raise DynamixelError(f'joint {name}: Protocol 1.0 has no REBOOT; an alarm clears '
+                                 'when its cause goes, or power-cycle the servo')
         dxl_id = self.joints[name].dxl_id
         with self._bus():
             comm, error = self.packet.reboot(self.port, dxl_id)

@@ -12,29 +12,36 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Safety of the Dynamixel arms: limits, rate limits, rejection, watchdog, safe shutdown.
+"""Safety of servo arms: limits, rate limits, rejection, watchdog, safe shutdown.
 
-Pure pieces, testable without a bus:
+It runs on any :class:`~gesture_synth.robot.arm.ServoArm` and knows no servo brand: what a
+bus has or lacks (a servo-side bus watchdog, how its hardware-error bits are named) the arm
+says. Pure pieces, testable without a bus:
 
 - :class:`SafetyFilter` keeps two poses: the *goal* that commands ask for and the *target*
   last commanded to the servos. A command (a mapping joint name -> rad) only changes the
   goal: NaN, inf, huge or non-numeric values are rejected with a warning (the joint keeps
   its goal); a name that no servo drives is named once, then ignored (a URDF has joints
   without servos, and joint_states names them at every tick); the rest is clamped to the
-  joint limits (the YAML's,
-  intersected with the URDF's when given). Once a control period the target steps toward
-  the goal by at most ``max_velocity * min(dt, period)``, ``dt`` the time since the last
-  write, so no flood, second publisher or timer jitter moves a goal faster.
+  joint limits (the configuration's, intersected with the URDF's when given). Once a control
+  period the target steps toward the goal by at most ``max_velocity * min(dt, period)``,
+  ``dt`` the time since the last write, so no flood, second publisher or timer jitter moves
+  a goal faster.
 - :class:`Watchdog` says when commands have stopped for ``watchdog_s``.
 - :func:`step_toward` is one step of a slow move (to the rest pose).
-- :func:`decode_hardware_error` names the bits of Hardware Error Status.
 
-:class:`ArmSupervisor` puts them around anything with the driver's interface
-(``joints``, ``read_state()``, ``write_positions()``, ``set_torque()``): it follows commands
-each period, goes slowly to rest when the watchdog fires and then relaxes (torque off) or
-holds, and on shutdown moves slowly to rest before torque off (or holds). A command that is
-rejected as a whole never feeds the watchdog nor switches the torque on; a servo whose own
-Bus Watchdog fired is cleared and followed on from where it stopped.
+:class:`ArmSupervisor` puts them around a :class:`~gesture_synth.robot.arm.ServoArm`: it
+follows commands each period, goes slowly to rest when the watchdog fires and then relaxes
+(torque off) or holds, and on shutdown moves slowly to rest before torque off (or holds). A
+command that is rejected as a whole never feeds the watchdog nor switches the torque on; a
+servo whose own bus watchdog fired is cleared and followed on from where it stopped.
+
+The host's exit paths all end in :meth:`ArmSupervisor.shutdown` (:meth:`ArmSupervisor.run`:
+SIGINT, SIGTERM, an exception in the loop; the node: deactivate, shutdown, Ctrl-C). What
+no host code can cover, a SIGKILL or a crash of the machine, is left to the servos' bus
+watchdog where the arm has one (``arm.bus_watchdog_s``); where it has none (None), the
+servos hold their last goal with the torque on until power or a new host process (which
+starts from the measured pose) takes over.
 """
 
 from __future__ import annotations
@@ -46,34 +53,14 @@ import signal
 import threading
 import time
 import warnings
-from typing import Callable, Iterable, Mapping, Optional
+from typing import Callable, Iterable, Mapping, Optional, Protocol, Sequence
 
-from gesture_synth.robot.dynamixel.control_table import HARDWARE_ERROR_BITS
-from gesture_synth.errors import DynamixelError, ParameterError
+from gesture_synth.errors import GestureSynthError, ParameterError
+from gesture_synth.robot.arm import ServoArm
 
 logger = logging.getLogger(__name__)
 
 HUGE_RAD = 100.0  # |q| beyond this is garbage, not an out-of-range wish
-
-
-def decode_hardware_error(bits: int, family: str = 'X') -> list:
-    """Return the names of the set bits of a Hardware Error Status byte.
-
-    Parameters
-    ----------
-    bits : int
-        The byte (0..255).
-    family : str
-        ``'X'``, ``'MX2'`` or ``'XL320'`` (the XL-320 numbers its bits differently).
-
-    Examples
-    --------
-    >>> decode_hardware_error(0b100100)
-    ['overheating', 'overload']
-    """
-    names = HARDWARE_ERROR_BITS.get(family, HARDWARE_ERROR_BITS['X'])
-    out = [names.get(b, f'unknown bit {b}') for b in range(8) if bits >> b & 1]
-    return out
 
 
 def merge_limits(limits: Mapping[str, tuple], urdf_limits: Optional[Mapping] = None) -> dict:
@@ -253,14 +240,47 @@ class Watchdog:
         return self.clock() - self.last > self.timeout_s
 
 
+class JointLimits(Protocol):
+    """One joint as the supervisor reads it: name, limits (rad), velocity limit (rad/s)."""
+
+    name: str
+    lower: float
+    upper: float
+    max_velocity: float
+
+
+class SafetySettings(Protocol):
+    """What :class:`ArmSupervisor` reads of an arm configuration (any driver's).
+
+    :class:`~gesture_synth.robot.dynamixel.config.ArmConfig` is one; the meanings are those
+    of ``config/dynamixel.yaml``.
+    """
+
+    joints: Sequence[JointLimits]
+    command_period_s: float
+    watchdog_s: float
+    on_watchdog: str
+    on_shutdown: str
+    rest_velocity: float
+    rest_tolerance: float
+    shutdown_timeout_s: float
+
+    @property
+    def names(self) -> tuple:
+        """Joint names in configuration order."""
+
+    def rest_pose(self) -> dict:
+        """Return ``{joint name: rest angle (rad)}``."""
+
+
 class ArmSupervisor:
     """Commands in, safe goals out: the safety layer between a command stream and the arm.
 
     Parameters
     ----------
-    arm : DynamixelArm or alike
-        Has ``joints``, ``read_state()``, ``write_positions(dict)``, ``set_torque(bool)``.
-    config : ArmConfig
+    arm : ServoArm
+        Any servo arm (:class:`~gesture_synth.robot.arm.ServoArm`).
+    config : SafetySettings
         Limits, velocities, rest pose, watchdog and shutdown settings.
     urdf_limits : dict, optional
         Joint name -> ``(lower, upper)`` rad, intersected with the YAML limits.
@@ -278,9 +298,15 @@ class ArmSupervisor:
         Joint name -> decoded hardware errors of the last read.
     """
 
-    def __init__(self, arm, config, *, urdf_limits: Optional[Mapping] = None,
-                 ignored: Iterable[str] = (), clock: Callable[[], float] = time.monotonic,
+    def __init__(self, arm: ServoArm, config: SafetySettings, *,
+                 urdf_limits: Optional[Mapping] = None, ignored: Iterable[str] = (),
+                 clock: Callable[[], float] = time.monotonic,
                  sleep: Callable[[float], None] = time.sleep):
+        if not isinstance(arm, ServoArm):
+            missing = [n for n in ('joints', 'missing', 'bus_watchdog_s', 'read_state',
+                                   'write_positions', 'set_torque', 'clear_bus_watchdog',
+                                   'fault_names') if not hasattr(arm, n)]
+            raise ParameterError(f'{type(arm).__name__} is not a ServoArm: it lacks {missing}')
         self.arm = arm
         self.config = config
         self.clock, self.sleep = clock, sleep
@@ -313,7 +339,7 @@ class ArmSupervisor:
         self.state = self.arm.read_state()
         self.filter.reset(self.rest, goal=True)
         self.filter.reset(self.state.position, goal=True)
-        self._missing = set(getattr(self.state, 'missing', ()))
+        self._missing = set(self.state.missing)
         self.arm.write_positions(self.filter.target)
         self._last_write = self.clock()
         self.arm.set_torque(True)
@@ -378,7 +404,7 @@ class ArmSupervisor:
         """
         now = self.clock()
         target = self.filter.next_target(now - self._last_write, max_velocity=max_velocity)
-        skipped = set(getattr(self.arm, 'missing', ()))
+        skipped = set(self.arm.missing)
         self._missing |= skipped & set(target)      # resynced from its measured pose later
         self.arm.write_positions(target)
         self.filter.commit({n: q for n, q in target.items() if n not in skipped})
@@ -387,18 +413,18 @@ class ArmSupervisor:
 
     def _recover_bus_watchdog(self, state) -> None:
         """Clear servos whose Bus Watchdog fired; follow on from where they stopped."""
-        tripped = [n for n in getattr(state, 'watchdog_tripped', ()) if n in state.position]
+        tripped = [n for n in state.watchdog_tripped if n in state.position]
         if not tripped:
             return
-        logger.warning('joints %s: their bus watchdog stopped them (no packet for %.2f s); '
+        logger.warning('joints %s: their bus watchdog stopped them (no packet for %s s); '
                        'clearing it and following on from the measured pose', tripped,
-                       self.config.bus_watchdog_s)
+                       self.arm.bus_watchdog_s)
         self.arm.clear_bus_watchdog(tripped)
         self.filter.reset({n: state.position[n] for n in tripped})
 
     def _resync_returned(self, state) -> None:
         """Restart the rate limit of a servo that answers again from where it really is."""
-        missing = set(getattr(state, 'missing', ()))
+        missing = set(state.missing)
         back = {n: state.position[n] for n in self._missing - missing if n in state.position}
         if back:
             self.filter.reset(back)
@@ -414,7 +440,7 @@ class ArmSupervisor:
         if how == 'relax':
             try:
                 self.arm.set_torque(False)
-            except DynamixelError as exc:
+            except GestureSynthError as exc:
                 logger.error('torque off: %s', exc)
                 raise
             self.mode = 'relaxed'
@@ -425,10 +451,9 @@ class ArmSupervisor:
 
     def _check_faults(self, state) -> None:
         faults = {}
-        for name, bits in getattr(state, 'hardware_error', {}).items():
+        for name, bits in state.hardware_error.items():
             if bits:
-                faults[name] = decode_hardware_error(bits, self.arm.family(name)
-                                                     if hasattr(self.arm, 'family') else 'X')
+                faults[name] = self.arm.fault_names(name, bits)
                 if self.faults.get(name) != faults[name]:
                     logger.error('joint %s: hardware error %s', name, ', '.join(faults[name]))
         self.faults = faults
@@ -438,8 +463,9 @@ class ArmSupervisor:
 
         Raises
         ------
-        DynamixelError
-            When relaxing, naming the servos whose torque off could not be confirmed.
+        GestureSynthError
+            When relaxing, naming the servos whose torque off could not be confirmed (the
+            driver's error, e.g. :class:`~gesture_synth.errors.DynamixelError`).
         """
         with self._lock:
             if self.mode in ('idle', 'relaxed'):
