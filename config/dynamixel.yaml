@@ -12,6 +12,9 @@
 # The limits here lie inside the URDF's; the node can also intersect them (`urdf:`).
 dynamixel_arms:
   ros__parameters:
+    driver: dynamixel           # the arm that robot/arm_factory makes
+    protocol: 2.0               # 2.0 (X, MX(2.0), XL-320) | 1.0 (AX, MX(1.0)):
+                                # config/dynamixel_ax12.yaml
     port: /dev/ttyUSB0
     baud: 1000000
     command_period_s: 0.02      # the control loop: 50 Hz
@@ -27,7 +30,8 @@ dynamixel_arms:
     reping_period_s: 1.0        # how often a missing servo is pinged again
     latency_timer_ms: 16.0      # USB adapter latency; the reply timeout is 2x this + 2 ms
     bus_watchdog_s: 0.2         # servo-side: no packet for this long -> the servo stops and
-                                # refuses goals until cleared (a killed process); 0 = off
+                                # refuses goals until cleared (a killed process); 0 = off;
+                                # Protocol 2.0 only
     joint_names: [left_shoulder_pitch, left_shoulder_roll, left_shoulder_yaw, left_elbow,
                   right_shoulder_pitch, right_shoulder_roll, right_shoulder_yaw, right_elbow]
     joints:

@@ -12,7 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Safety: limits, rate limits, rejection, watchdog, shutdown; pure and over the emulator."""
+"""Safety: limits, rate limits, rejection, watchdog, shutdown; pure and over the emulator.
+
+The bus tests run on both Dynamixel protocols, over the pty with the real dynamixel-sdk:
+2.0 (config/dynamixel.yaml, X servos) and 1.0 (config/dynamixel_ax12.yaml, AX servos).
+"""
 
 import math
 import os
@@ -28,8 +32,9 @@ from numpy.testing import assert_allclose
 
 from gesture_synth.robot.arm import ArmState, ServoArm
 from gesture_synth.robot.dynamixel.config import load_config
+from gesture_synth.robot.dynamixel import control_table as ct
 from gesture_synth.robot.dynamixel.control_table import decode_hardware_error
-from gesture_synth.robot.dynamixel.driver import DynamixelArm, rad_to_tick
+from gesture_synth.robot.dynamixel.driver import DynamixelArm, rad_to_tick, tick_to_rad
 from gesture_synth.robot.dynamixel.emulator import Emulator, servos_from_config
 from gesture_synth.robot.safety import (ArmSupervisor, SafetyFilter, Watchdog, merge_limits,
                                         step_toward)
@@ -37,6 +42,8 @@ from gesture_synth.errors import DynamixelError, ParameterError
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 YAML = REPO / 'config' / 'dynamixel.yaml'
+YAML_AX = REPO / 'config' / 'dynamixel_ax12.yaml'
+BUSES = [pytest.param(YAML, id='protocol2'), pytest.param(YAML_AX, id='protocol1')]
 LIMITS = {'a': (-1.0, 1.0), 'b': (0.0, 2.0)}
 ADVERSARIAL = [float('nan'), float('inf'), -float('inf'), 1e300, -1e9, 'x', None, True]
 
@@ -290,10 +297,10 @@ def test_hardware_errors_are_decoded_and_reported(caplog):
 
 
 # -- over the emulator -----------------------------------------------------------------------
-@pytest.fixture
-def bus_rig():
-    config = load_config(YAML, latency_timer_ms=100.0, rest_velocity=4.0, watchdog_s=0.2,
-                         reping_period_s=1e9)
+@pytest.fixture(params=BUSES)
+def bus_rig(request):
+    config = load_config(request.param, latency_timer_ms=100.0, rest_velocity=4.0,
+                         watchdog_s=0.2, reping_period_s=1e9)
     emu = Emulator(servos_from_config(config), time_scale=50.0)
     arm = DynamixelArm(config.replace(port=emu.start())).open()
     yield emu, arm, config
@@ -318,8 +325,9 @@ def test_limits_never_exceeded_on_the_bus(bus_rig, rng):
         log = emu.servos[j.dxl_id].goal_log
         assert len(log) >= 60
         assert lo <= min(log) and max(log) <= hi
-        steps = np.abs(np.diff(log)) / j.info.ticks_per_rad
-        assert steps.max() <= j.max_velocity * config.command_period_s + 1.5 / 651
+        tpr = j.info.ticks_per_rad
+        steps = np.abs(np.diff(log)) / tpr
+        assert steps.max() <= j.max_velocity * config.command_period_s + 1.5 / tpr
 
 
 def test_watchdog_on_the_bus_relaxes_at_rest(bus_rig):
@@ -371,12 +379,15 @@ print('stopped', sup.mode, flush=True)
 '''
 
 
-def test_torque_off_after_sigint(tmp_path):
-    config = load_config(YAML)
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+@pytest.mark.parametrize('yaml_file', BUSES)
+def test_torque_off_after_sigint(tmp_path, yaml_file, sig):
+    """The host's exit paths switch the torque off: on Protocol 1.0 that is all there is."""
+    config = load_config(yaml_file)
     with Emulator(servos_from_config(config), time_scale=50.0) as emu:
         script = tmp_path / 'run_arm.py'
         script.write_text(SIGINT_SCRIPT)
-        proc = subprocess.Popen([sys.executable, str(script), str(YAML), emu.device],
+        proc = subprocess.Popen([sys.executable, str(script), str(yaml_file), emu.device],
                                 stdout=subprocess.PIPE, text=True, cwd=str(REPO),
                                 env=dict(os.environ, PYTHONPATH=str(REPO)))
         try:
@@ -386,7 +397,7 @@ def test_torque_off_after_sigint(tmp_path):
                 time.sleep(0.01)
             assert all(emu.torque(j.dxl_id) for j in config.joints)
             time.sleep(0.3)
-            proc.send_signal(signal.SIGINT)
+            proc.send_signal(sig)
             out, _ = proc.communicate(timeout=20)
         finally:
             if proc.poll() is None:
@@ -518,8 +529,9 @@ def test_goals_on_the_bus_under_a_threaded_flood_and_jitter(bus_rig, rng):
     for j in config.joints:
         log = np.array(emu.servos[j.dxl_id].goal_log)
         assert len(log) >= 60
-        steps = np.abs(np.diff(log)) / j.info.ticks_per_rad
-        assert steps.max() <= j.max_velocity * config.command_period_s + 1.5 / 651
+        tpr = j.info.ticks_per_rad
+        steps = np.abs(np.diff(log)) / tpr
+        assert steps.max() <= j.max_velocity * config.command_period_s + 1.5 / tpr
 
 
 # -- torque off reaches every servo ----------------------------------------------------------
@@ -642,6 +654,73 @@ def test_a_killed_process_stops_the_arm(tmp_path, monkeypatch):
             arm.write_positions({'left_elbow': 1.0})
             arm.ping('left_elbow')
             assert emu.read_field(4, 'goal_position') == rad_to_tick(elbow, 1.0)
+
+
+# -- Protocol 1.0: no bus watchdog, and what stands in for it ------------------------------
+def test_an_arm_says_whether_it_has_a_bus_watchdog(bus_rig):
+    emu, arm, config = bus_rig
+    if config.protocol == 2.0:
+        assert arm.bus_watchdog_s == pytest.approx(0.2)
+        return
+    assert arm.bus_watchdog_s is None
+    assert not any(ct.has_field(s.family, 'bus_watchdog') for s in emu.servos.values())
+    arm.set_torque(True)
+    arm.clear_bus_watchdog(config.names)         # nothing to clear, nothing lost
+    assert not arm.missing and arm.read_state().watchdog_tripped == ()
+
+
+def test_an_exception_in_the_control_loop_still_relaxes_the_arm(bus_rig):
+    emu, arm, config = bus_rig
+    sup = ArmSupervisor(arm, config.replace(watchdog_s=600.0))
+    sup.start()
+    sup.command({'left_elbow': 0.5})
+    step, calls = sup.step, []
+
+    def failing_step():
+        calls.append(None)
+        if len(calls) == 5:
+            raise RuntimeError('a bug in the loop')
+        return step()
+    sup.step = failing_step
+    with pytest.raises(RuntimeError, match='a bug in the loop'):
+        sup.run(handle_signals=False)
+    assert sup.mode == 'relaxed'
+    assert not any(emu.torque(j.dxl_id) for j in config.joints)
+
+
+def test_a_killed_protocol1_host_leaves_the_servos_holding_their_last_goal(tmp_path):
+    """No bus watchdog: after SIGKILL the AX servos hold, torque on, until a host returns."""
+    config = load_config(YAML_AX, latency_timer_ms=100.0)
+    with Emulator(servos_from_config(config), time_scale=1.0) as emu:
+        script = tmp_path / 'run_arm.py'
+        script.write_text(SIGKILL_SCRIPT)
+        proc = subprocess.Popen([sys.executable, str(script), str(YAML_AX), emu.device],
+                                stdout=subprocess.PIPE, text=True, cwd=str(REPO),
+                                env=dict(os.environ, PYTHONPATH=str(REPO)))
+        try:
+            assert proc.stdout.readline().strip() == 'running'
+            deadline = time.monotonic() + 60.0    # a liveness bound, not a timing window
+            while len(emu.servos[4].goal_log) < 5 and time.monotonic() < deadline:
+                time.sleep(0.01)
+            assert len(emu.servos[4].goal_log) >= 5           # it is on its way
+        finally:
+            proc.kill()
+            proc.communicate()
+        log = emu.servos[4].goal_log
+        heard, last = len(log), log[-1]
+        emu.advance(10.0)                          # long after: nothing stopped them
+        assert all(emu.torque(j.dxl_id) for j in config.joints)
+        assert len(log) == heard
+        assert emu.read_field(4, 'goal_position') == last
+        assert emu.read_field(4, 'present_position') == last  # it went on to it and holds
+        elbow = config.joint('left_elbow')
+        with DynamixelArm(config.replace(port=emu.device)) as arm:  # a new host takes over
+            sup = ArmSupervisor(arm, config)
+            sup.start()                            # from the measured pose, not a jump
+            assert sup.filter.target['left_elbow'] == pytest.approx(
+                tick_to_rad(elbow, last), abs=1.0 / elbow.info.ticks_per_rad)
+            sup.shutdown()
+        assert not any(emu.torque(j.dxl_id) for j in config.joints)
 
 
 def test_a_servo_lost_between_two_reads_resumes_from_its_last_goal():

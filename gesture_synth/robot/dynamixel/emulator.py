@@ -12,13 +12,24 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""A Protocol 2.0 Dynamixel bus emulator behind a pseudo-terminal.
+"""A Dynamixel bus emulator behind a pseudo-terminal, speaking Protocol 2.0 and 1.0.
 
 :class:`Emulator` opens a pty pair (``os.openpty``, slave in raw mode), and a thread answers
 instruction packets written to the slave device (``/dev/pts/N``) exactly as a chain of servos
-would: PING, READ, WRITE, REG_WRITE/ACTION, SYNC_READ, SYNC_WRITE, BULK_READ, REBOOT and
-FACTORY_RESET, with status packets carrying the error byte (the alert bit 0x80 while a
-hardware error is set). Each servo keeps its control table as bytes (:mod:`control_table`
+would. Each servo speaks the protocol of its firmware (:data:`~.control_table.PROTOCOL`) and
+ignores packets of the other, as on a real bus; the stream is split into packets of either
+framing (a 2.0 header FF FF FD 00 never starts a valid 1.0 packet).
+
+Protocol 2.0 servos answer PING, READ, WRITE, REG_WRITE/ACTION, SYNC_READ, SYNC_WRITE,
+BULK_READ, REBOOT and FACTORY_RESET, with status packets carrying the error code (and the
+alert bit 0x80 while a hardware error is set). Protocol 1.0 servos (AX, MX(1.0)) answer PING,
+READ, WRITE, REG_WRITE/ACTION, RESET and SYNC_WRITE (BULK_READ: MX(1.0) only; no SYNC_READ,
+no REBOOT: an unknown instruction gets the Instruction Error bit), with the 1.0 error bits:
+Angle Limit for a goal outside the CW/CCW limits, Range for a read-only address, Checksum,
+and the alarms (input voltage, overheating, overload) in every status packet while they
+last; an alarm in Shutdown (18) makes Torque Limit 0 (no output), as the e-manual says, and
+a torque-on write clears the emulated alarms. Their EEPROM is writable with the torque on
+(only Lock (47) would lock it). Each servo keeps its control table as bytes (:mod:`control_table`
 layout), refuses EEPROM writes while its torque is on, refuses goals outside its position
 limits (data limit error) and moves its present position toward the goal at the profile
 velocity on a simulated clock (``time_scale`` times faster than real time, or advanced by
@@ -48,11 +59,26 @@ from typing import Mapping, Optional, Union
 
 from gesture_synth.robot.dynamixel import control_table as ct
 from gesture_synth.robot.dynamixel import protocol as p
+from gesture_synth.robot.dynamixel import protocol1 as p1
 from gesture_synth.errors import DynamixelError, ParameterError
 
 logger = logging.getLogger(__name__)
 
 FIRMWARE_VERSION = 45
+
+# the error byte of each kind of refusal, per protocol
+ERRORS = {2.0: {'access': p.ERR_ACCESS, 'range': p.ERR_DATA_RANGE, 'limit': p.ERR_DATA_LIMIT,
+                'length': p.ERR_DATA_LENGTH, 'instruction': p.ERR_INSTRUCTION,
+                'crc': p.ERR_CRC},
+          1.0: {'access': p1.ERRBIT_RANGE, 'range': p1.ERRBIT_RANGE, 'limit': p1.ERRBIT_ANGLE,
+                'length': p1.ERRBIT_INSTRUCTION, 'instruction': p1.ERRBIT_INSTRUCTION,
+                'crc': p1.ERRBIT_CHECKSUM}}
+
+# factory values that differ per family: baud rate, temperature limit, max and min voltage
+# limit (0.1 V), shutdown bits, present voltage (0.1 V)
+FACTORY = {'X': (3, 80, 160, 95, 52, 120), 'MX2': (3, 80, 160, 95, 52, 120),
+           'XL320': (3, 65, 90, 60, 3, 74),
+           'AX': (1, 70, 140, 60, 0x24, 120), 'MX1': (34, 80, 160, 60, 0x24, 120)}
 
 
 class SimClock:
@@ -98,6 +124,9 @@ class Servo:
         self.dxl_id = dxl_id
         self.model = model
         self.family = model.family
+        self.protocol = ct.PROTOCOL[model.family]
+        self.errors = ERRORS[self.protocol]
+        self.alarm = 0          # Protocol 1.0: the alarm bits (no Hardware Error Status)
         self.clock = clock
         self.present = False
         self.goal_log = []
@@ -110,6 +139,11 @@ class Servo:
         """Return field ``name`` as an unsigned integer (after a motion update)."""
         addr, size = ct.field(self.family, name)
         self.update()
+        return int.from_bytes(self.table[addr:addr + size], 'little')
+
+    def raw(self, name: str) -> int:
+        """Return field ``name`` as stored, without a motion update."""
+        addr, size = ct.field(self.family, name)
         return int.from_bytes(self.table[addr:addr + size], 'little')
 
     def set(self, name: str, value: int) -> None:
@@ -125,18 +159,24 @@ class Servo:
         self.set('model_number', m.number)
         self.set('firmware_version', FIRMWARE_VERSION)
         self.set('id', self.dxl_id)
-        self.set('baud_rate', 3 if self.family != 'XL320' else 3)
+        baud, temperature, vmax, vmin, shutdown, _ = FACTORY[self.family]
+        self.set('baud_rate', baud)
         self.set('return_delay_time', 250)
-        self.set('operating_mode', ct.POSITION_MODE[self.family])
-        self.set('temperature_limit', 80 if self.family != 'XL320' else 65)
-        self.set('max_voltage_limit', 160 if self.family != 'XL320' else 90)
-        self.set('min_voltage_limit', 95 if self.family != 'XL320' else 60)
+        if ct.has_field(self.family, 'operating_mode'):
+            self.set('operating_mode', ct.POSITION_MODE[self.family])
+        self.set('temperature_limit', temperature)
+        self.set('max_voltage_limit', vmax)
+        self.set('min_voltage_limit', vmin)
+        if ct.has_field(self.family, 'max_torque'):
+            self.set('max_torque', 1023)
         if ct.has_field(self.family, 'velocity_limit'):
             self.set('velocity_limit', m.default_velocity_limit)
         self.set('max_position_limit', m.max_tick)
         self.set('min_position_limit', 0)
         self.set('status_return_level', 2)
-        self.set('shutdown', 52 if self.family != 'XL320' else 3)
+        self.set('shutdown', shutdown)
+        if ct.has_field(self.family, 'alarm_led'):
+            self.set('alarm_led', shutdown)
         if ct.has_field(self.family, 'indirect_address'):
             base, _ = ct.field(self.family, 'indirect_address')
             data, _ = ct.field(self.family, 'indirect_data')
@@ -148,10 +188,14 @@ class Servo:
         if not hasattr(self, 'position'):
             self.position = float(self.model.center_tick)
         self.set('torque_enable', 0)
-        self.set('hardware_error_status', 0)
+        self.alarm = 0
+        if ct.has_field(self.family, 'hardware_error_status'):
+            self.set('hardware_error_status', 0)
+        if ct.has_field(self.family, 'torque_limit'):
+            self.set('torque_limit', self.raw('max_torque'))
         self.set('goal_position', int(round(self.position)))
         self.set('present_position', int(round(self.position)))
-        self.set('present_input_voltage', 120 if self.family != 'XL320' else 74)
+        self.set('present_input_voltage', FACTORY[self.family][5])
         self.set('present_temperature', 35)
         if ct.has_field(self.family, 'bus_watchdog'):
             self.set('bus_watchdog', 0)
@@ -171,7 +215,9 @@ class Servo:
 
     @property
     def hardware_error(self) -> int:
-        """The Hardware Error Status byte."""
+        """The Hardware Error Status byte (Protocol 1.0: the alarm bits)."""
+        if not ct.has_field(self.family, 'hardware_error_status'):
+            return self.alarm
         addr, _ = ct.field(self.family, 'hardware_error_status')
         return self.table[addr]
 
@@ -199,9 +245,19 @@ class Servo:
         return self.last_heard + units * ct.BUS_WATCHDOG_UNIT_S
 
     def inject_hardware_error(self, bits: int) -> None:
-        """Set Hardware Error Status bits; a bit in Shutdown turns the torque off."""
-        self.set('hardware_error_status', self.hardware_error | bits)
+        """Set hardware-error bits; a bit in Shutdown stops the output.
+
+        Protocol 2.0: Hardware Error Status, and the torque goes off. Protocol 1.0: the
+        alarm bits of the status packets, and Torque Limit becomes 0.
+        """
         addr, _ = ct.field(self.family, 'shutdown')
+        if self.protocol < 2.0:
+            self.update()
+            self.alarm |= bits
+            if bits & self.table[addr]:
+                self.set('torque_limit', 0)
+            return
+        self.set('hardware_error_status', self.hardware_error | bits)
         if bits & self.table[addr]:
             self.set('torque_enable', 0)
 
@@ -217,48 +273,55 @@ class Servo:
     def read(self, addr: int, length: int) -> tuple:
         """Return ``(error, data)`` of a READ of ``length`` bytes at ``addr``."""
         if length < 1 or addr + length > len(self.table):
-            return p.ERR_ACCESS, b''
+            return self.errors['access'], b''
         self.update()
         data = bytes(self.table[self._map(a)] for a in range(addr, addr + length))
         return self.status_error(), data
 
     def write(self, addr: int, data: bytes) -> int:
         """Apply a WRITE at ``addr``; return the error byte (0 if it was applied)."""
+        err = self.errors
         if not data or addr + len(data) > len(self.table):
-            return p.ERR_ACCESS
+            return err['access']
         self.update()
         targets = [self._map(a) for a in range(addr, addr + len(data))]
         if any(lo <= a < hi for a in targets for lo, hi in ct.READ_ONLY[self.family]):
-            return p.ERR_ACCESS | self._alert()
-        if self.torque and min(targets) < ct.EEPROM_END[self.family]:
-            return p.ERR_ACCESS | self._alert()
+            return err['access'] | self._alert()
+        if (self.torque and min(targets) < ct.EEPROM_END[self.family]
+                and ct.EEPROM_LOCKED_BY_TORQUE[self.family]):
+            return err['access'] | self._alert()
         goal, gsize = ct.field(self.family, 'goal_position')
         if ct.has_field(self.family, 'bus_watchdog'):
             dog, _ = ct.field(self.family, 'bus_watchdog')
             if dog in targets:
                 value = data[targets.index(dog)]
                 if value > ct.BUS_WATCHDOG_MAX or (self.watchdog_tripped and value != 0):
-                    return p.ERR_DATA_RANGE | self._alert()
+                    return err['range'] | self._alert()
             if goal in targets and self.watchdog_tripped:
-                return p.ERR_DATA_RANGE | self._alert()
+                return err['range'] | self._alert()
         if goal in targets:
             value = int.from_bytes(bytes(data[targets.index(goal):][:gsize]), 'little',
                                    signed=True)
             lo, hi = self.get('min_position_limit'), self.get('max_position_limit')
             if not lo <= value <= hi:
-                return p.ERR_DATA_LIMIT | self._alert()
+                return err['limit'] | self._alert()
             self.goal_log.append(value)
         torque_addr, _ = ct.field(self.family, 'torque_enable')
         self.update()
         for a, byte in zip(targets, data):
             if a == torque_addr and byte and self.hardware_error:
-                continue
+                if self.protocol >= 2.0:
+                    continue                # 2.0: only a REBOOT clears it
+                self.alarm = 0              # 1.0 (no REBOOT): torque on again clears it
+                self.set('torque_limit', self.raw('max_torque'))
             self.table[a] = byte
         if torque_addr in targets and self.torque:
             self.last_t = self.clock.now()
         return self._alert()
 
     def _alert(self) -> int:
+        if self.protocol < 2.0:
+            return self.alarm
         return p.ERR_ALERT if self.hardware_error else 0
 
     def status_error(self) -> int:
@@ -296,7 +359,9 @@ class Servo:
         addr, size = ct.field(self.family, 'goal_position')
         goal = int.from_bytes(self.table[addr:addr + size], 'little', signed=True)
         error = goal - self.position
-        if self.torque and error != 0.0 and dt > 0.0:
+        output = not ct.has_field(self.family, 'torque_limit') or self.table[
+            ct.field(self.family, 'torque_limit')[0]:][:2] != b'\x00\x00'
+        if self.torque and output and error != 0.0 and dt > 0.0:
             speed = self._speed_ticks()
             step = min(abs(error), speed * dt)
             self.position += step if error > 0 else -step
@@ -307,12 +372,44 @@ class Servo:
         moving = self.torque and abs(goal - self.position) > 0.5
         vel_units = int(round(self.velocity / (self.model.ticks_per_rad
                                                * self.model.velocity_unit)))
-        if self.family == 'XL320':
+        if self.family in ct.STATE_READ:    # XL-320, 1.0: bit 10 the direction
             vel_units = abs(vel_units) | (1024 if vel_units < 0 else 0)
         self.set('present_position', int(round(self.position)))
         self.set('present_velocity', vel_units)
         self.set('present_current', 40 if moving else 5)
         self.set('moving', int(moving))
+
+
+class BusParser:
+    """Incremental decoder of a byte stream that carries Protocol 2.0 and 1.0 packets.
+
+    Every packet starts at FF FF; FF FF FD 00 is a 2.0 header (:func:`.protocol1.is_protocol2`),
+    anything else a 1.0 one. Bytes before a header are skipped.
+    """
+
+    def __init__(self):
+        self._buf = bytearray()
+
+    def feed(self, data: bytes) -> list:
+        """Add received bytes; return every complete packet found (``Packet.version`` set)."""
+        buf = self._buf
+        buf.extend(data)
+        packets = []
+        while True:
+            start = buf.find(p1.HEADER)
+            if start < 0:
+                del buf[:-1 if buf.endswith(b'\xff') else len(buf)]
+                return packets
+            del buf[:start]
+            if len(buf) < 4:
+                return packets
+            size = len(buf)
+            take = p.next_packet if p1.is_protocol2(buf) else p1.next_packet
+            packet = take(buf)
+            if packet is not None:
+                packets.append(packet)
+            elif len(buf) == size:          # incomplete: wait for more bytes
+                return packets
 
 
 ServoSpec = Union[str, int, ct.ModelInfo]
@@ -447,7 +544,7 @@ class Emulator:
 
     # -- serving -------------------------------------------------------------------------
     def _serve(self) -> None:
-        parser = p.PacketParser()
+        parser = BusParser()
         while not self._stop.is_set():
             ready, _, _ = select.select([self._master], [], [], 0.05)
             if not ready:
@@ -478,7 +575,8 @@ class Emulator:
             view = view[n:]
 
     def _status(self, servo: Servo, error: int, params: bytes = b'') -> bytes:
-        frame = bytearray(p.encode_status(servo.dxl_id, error, params))
+        encode = p.encode_status if servo.protocol >= 2.0 else p1.encode_status
+        frame = bytearray(encode(servo.dxl_id, error, params))
         for key in (servo.dxl_id, None):
             if key in self._corrupt:
                 self._corrupt.discard(key)
@@ -486,28 +584,38 @@ class Emulator:
                 break
         return bytes(frame)
 
-    def _live(self, dxl_id: int) -> Optional[Servo]:
+    def _live(self, dxl_id: int, version: Optional[float] = None) -> Optional[Servo]:
         servo = self.servos.get(dxl_id)
-        return servo if servo is not None and servo.present else None
+        if servo is None or not servo.present or (version is not None
+                                                  and servo.protocol != version):
+            return None
+        return servo
 
     def handle(self, packet: p.Packet) -> list:
-        """Return the status packets (wire bytes) that the bus sends in answer to ``packet``."""
-        inst, prm = packet.instruction, packet.params
+        """Return the status packets (wire bytes) that the bus sends in answer to ``packet``.
+
+        Only the servos that speak the packet's protocol hear it.
+        """
+        inst, prm, version = packet.instruction, packet.params, packet.version
         if packet.crc_ok:
             for servo in self.servos.values():
-                if servo.present and packet.dxl_id in (servo.dxl_id, p.BROADCAST_ID):
+                if (servo.present and servo.protocol == version
+                        and packet.dxl_id in (servo.dxl_id, p.BROADCAST_ID)):
                     servo.heard()
         if packet.dxl_id == p.BROADCAST_ID:
             if not packet.crc_ok:
                 return []
+            if version < 2.0:
+                return self._broadcast1(inst, prm)
             return self._broadcast(inst, prm)
-        servo = self._live(packet.dxl_id)
+        servo = self._live(packet.dxl_id, version)
         if servo is None or servo.dxl_id in self._muted:
             return []
         if not packet.crc_ok:
-            return [self._status(servo, p.ERR_CRC)]
+            return [self._status(servo, servo.errors['crc'])]
         level = servo.get('status_return_level')
-        error, params = self._unicast(servo, inst, prm)
+        unicast = self._unicast if version >= 2.0 else self._unicast1
+        error, params = unicast(servo, inst, prm)
         if error is None or (level == 0 and inst != p.INST_PING) or (
                 level == 1 and inst not in (p.INST_PING, p.INST_READ)):
             return []
@@ -545,6 +653,61 @@ class Emulator:
         return p.ERR_INSTRUCTION, b''
 
     @staticmethod
+    def _unicast1(servo: Servo, inst: int, prm: bytes) -> tuple:
+        """Answer one Protocol 1.0 instruction: ``(error bits, data)``, or None: no reply."""
+        bad = p1.ERRBIT_INSTRUCTION | servo.status_error()
+        if inst == p1.INST_PING:
+            return servo.status_error(), b''
+        if inst == p1.INST_READ:
+            if len(prm) != 2:
+                return bad, b''
+            return servo.read(prm[0], prm[1])
+        if inst in (p1.INST_WRITE, p1.INST_REG_WRITE):
+            if len(prm) < 2:
+                return bad, b''
+            if inst == p1.INST_REG_WRITE:
+                servo.pending = (prm[0], bytes(prm[1:]))
+                return servo.status_error(), b''
+            return servo.write(prm[0], prm[1:]), b''
+        if inst == p1.INST_ACTION:
+            if servo.pending is None:
+                return bad, b''
+            Emulator._action(servo)
+            return servo.status_error(), b''
+        if inst == p1.INST_RESET:
+            servo.factory_reset()
+            return 0, b''
+        return bad, b''                     # SYNC_READ, REBOOT, ...: not in Protocol 1.0
+
+    def _broadcast1(self, inst: int, prm: bytes) -> list:
+        """Apply a Protocol 1.0 broadcast; only BULK_READ (MX) is answered."""
+        live = [s for i, s in sorted(self.servos.items()) if self._live(i, 1.0) is not None]
+        if inst == p1.INST_ACTION:
+            for servo in live:
+                self._action(servo)
+        elif inst == p1.INST_WRITE and len(prm) >= 2:
+            for servo in live:
+                servo.write(prm[0], prm[1:])
+        elif inst == p1.INST_SYNC_WRITE and len(prm) >= 2 and prm[1] > 0:
+            addr, step = prm[0], prm[1] + 1
+            block = prm[2:]
+            for k in range(0, len(block) - step + 1, step):
+                servo = self._live(block[k], 1.0)
+                if servo is not None:
+                    servo.write(addr, block[k + 1:k + step])
+        elif inst == p1.INST_BULK_READ and len(prm) % 3 == 1:
+            replies = []                    # 0x00, then (length, ID, address) per servo
+            for k in range(1, len(prm), 3):
+                length, dxl_id, addr = prm[k], prm[k + 1], prm[k + 2]
+                servo = self._live(dxl_id, 1.0)
+                if servo is None or dxl_id in self._muted or servo.family != 'MX1':
+                    break
+                error, data = servo.read(addr, length)
+                replies.append(self._status(servo, error, data))
+            return replies
+        return []
+
+    @staticmethod
     def _action(servo: Servo) -> None:
         if servo.pending is not None:
             servo.write(*servo.pending)
@@ -554,17 +717,17 @@ class Emulator:
         replies = []
         if inst == p.INST_PING:
             for dxl_id in sorted(self.servos):
-                servo = self._live(dxl_id)
+                servo = self._live(dxl_id, 2.0)
                 if servo is not None and dxl_id not in self._muted:
                     error, params = self._unicast(servo, inst, prm)
                     replies.append(self._status(servo, error, params))
         elif inst == p.INST_ACTION:
             for servo in self.servos.values():
-                if servo.present:
+                if servo.present and servo.protocol == 2.0:
                     self._action(servo)
         elif inst == p.INST_WRITE and len(prm) >= 3:
             for servo in self.servos.values():
-                if servo.present:
+                if servo.present and servo.protocol == 2.0:
                     servo.write(int.from_bytes(prm[:2], 'little'), prm[2:])
         elif inst in (p.INST_SYNC_WRITE, p.INST_SYNC_READ) and len(prm) >= 4:
             addr, length = int.from_bytes(prm[:2], 'little'), int.from_bytes(prm[2:4], 'little')
@@ -581,7 +744,7 @@ class Emulator:
     def _sync_write(self, addr: int, length: int, block: bytes) -> None:
         step = length + 1
         for k in range(0, len(block) - step + 1, step):
-            servo = self._live(block[k])
+            servo = self._live(block[k], 2.0)
             if servo is not None:
                 servo.write(addr, block[k + 1:k + step])
 
@@ -592,7 +755,7 @@ class Emulator:
         """
         replies = []
         for dxl_id, addr, length in items:
-            servo = self._live(dxl_id)
+            servo = self._live(dxl_id, 2.0)
             no_sync = servo is not None and not ct.supports_sync_read(servo.family)
             if servo is None or dxl_id in self._muted or (inst == p.INST_SYNC_READ
                                                           and no_sync):

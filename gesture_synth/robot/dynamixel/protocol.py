@@ -136,12 +136,17 @@ def encode_status(dxl_id: int, error: int = 0, params: bytes = b'') -> bytes:
 
 @dataclasses.dataclass(frozen=True)
 class Packet:
-    """One decoded packet: ``params`` is unstuffed; ``crc_ok`` says whether the CRC matched."""
+    """One decoded packet: ``params`` is unstuffed; ``crc_ok`` says whether the CRC matched.
+
+    ``version`` is the protocol that framed it (1.0: :mod:`.protocol1`, whose checksum
+    ``crc_ok`` then stands for).
+    """
 
     dxl_id: int
     instruction: int
     params: bytes
     crc_ok: bool = True
+    version: float = 2.0
 
 
 class PacketParser:
@@ -168,26 +173,40 @@ class PacketParser:
 
     def _next(self) -> Optional[Packet]:
         buf = self._buf
-        start = buf.find(HEADER)
-        if start < 0:
-            keep = 3 if len(buf) >= 3 else len(buf)
-            del buf[:len(buf) - keep]
-            return None
-        del buf[:start]
-        if len(buf) < 7:
-            return None
-        length = buf[5] | (buf[6] << 8)
-        if length < 3 or length > self.MAX_LENGTH:
-            del buf[:1]
-            return self._next()
-        total = 7 + length
-        if len(buf) < total:
-            return None
-        frame = bytes(buf[:total])
-        del buf[:total]
-        crc_ok = crc16(frame[:-2]) == (frame[-2] | (frame[-1] << 8))
-        body = unstuff(frame[7:-2])
-        return Packet(frame[4], body[0], body[1:], crc_ok)
+        while True:
+            start = buf.find(HEADER)
+            if start < 0:
+                keep = 3 if len(buf) >= 3 else len(buf)
+                del buf[:len(buf) - keep]
+                return None
+            del buf[:start]
+            size = len(buf)
+            packet = next_packet(buf)
+            if packet is not None or len(buf) == size:
+                return packet
+
+
+def next_packet(buf: bytearray) -> Optional[Packet]:
+    """Take one complete packet off the front of ``buf`` (which starts at the header).
+
+    Returns None while the packet is incomplete, and also when the length is impossible:
+    then the first byte is dropped (``buf`` is shorter) so that the caller looks for the
+    next header.
+    """
+    if len(buf) < 7:
+        return None
+    length = buf[5] | (buf[6] << 8)
+    if length < 3 or length > PacketParser.MAX_LENGTH:
+        del buf[:1]
+        return None
+    total = 7 + length
+    if len(buf) < total:
+        return None
+    frame = bytes(buf[:total])
+    del buf[:total]
+    crc_ok = crc16(frame[:-2]) == (frame[-2] | (frame[-1] << 8))
+    body = unstuff(frame[7:-2])
+    return Packet(frame[4], body[0], body[1:], crc_ok)
 
 
 def decode(frame: bytes) -> Packet:
