@@ -314,3 +314,84 @@ def test_write_positions_refuses_unknown_joints(rig):
     emu, arm = rig
     with pytest.raises(ParameterError, match=r"unknown joints \['tail'\]"):
         arm.write_positions({'tail': 0.0})
+
+
+# -- Protocol 1.0 (config/dynamixel_ax12.yaml: AX-18A and AX-12A) -------------------------
+YAML_AX = YAML.parent / 'dynamixel_ax12.yaml'
+
+
+@pytest.fixture
+def rig1():
+    config = load_config(YAML_AX, latency_timer_ms=100.0, reping_period_s=1e9,
+                         bus_watchdog_s=0.2)    # set, to show it is ignored
+    emu = Emulator(servos_from_config(config), time_scale=None)
+    arm = DynamixelArm(config.replace(port=emu.start())).open()
+    yield emu, arm, config
+    arm.close()
+    emu.stop()
+
+
+def test_protocol1_setup_writes_angle_limits_and_moving_speed(rig1):
+    emu, arm, config = rig1
+    assert arm.protocol == 1.0 and arm.packet.getProtocolVersion() == 1.0
+    assert {n: m.number for n, m in arm.models.items()} == {
+        j.name: 18 if j.model == 'AX-18A' else 12 for j in config.joints}
+    for j in config.joints:
+        lo, hi = sorted((rad_to_tick(j, j.lower), rad_to_tick(j, j.upper)))
+        assert 0 < lo < hi <= 1023                       # joint mode: not both 0
+        assert emu.read_field(j.dxl_id, 'min_position_limit') == lo    # CW Angle Limit
+        assert emu.read_field(j.dxl_id, 'max_position_limit') == hi    # CCW Angle Limit
+        speed = round(config.profile_velocity / (0.111 * 2 * math.pi / 60))
+        assert emu.read_field(j.dxl_id, 'profile_velocity') == speed   # Moving Speed
+    assert arm.bus_watchdog_s is None
+    assert not any(emu.torque(j.dxl_id) for j in config.joints)
+
+
+def test_protocol1_positions_round_trip_in_one_sync_write(rig1, rng):
+    emu, arm, config = rig1
+    arm.set_torque(True)
+    goal = {j.name: float(rng.uniform(j.lower, j.upper)) for j in config.joints}
+    seen = emu.packets_seen
+    arm.write_positions(goal)
+    _advance(emu, arm, 30.0)
+    assert emu.packets_seen == seen + 3          # one SYNC_WRITE, then the ping's two
+    state = arm.read_state()
+    tick = 1.0 / ct.model_by_name('AX-12A').ticks_per_rad
+    assert_allclose([state.position[n] for n in config.names], [goal[n] for n in config.names],
+                    atol=0.5 * tick + 1e-12)
+    assert all(v == pytest.approx(12.0) for v in state.voltage.values())
+    assert state.hardware_error == {n: 0 for n in config.names}
+    assert state.bus_watchdog == {} and state.watchdog_tripped == ()
+
+
+def test_protocol1_velocity_has_its_direction_bit(rig1):
+    emu, arm, config = rig1
+    arm.set_torque(True)
+    arm.write_positions({'left_elbow': 2.0, 'right_elbow': 2.0})   # right: direction -1
+    _advance(emu, arm, 0.1)
+    state = arm.read_state()
+    speed = config.profile_velocity
+    assert state.velocity['left_elbow'] == pytest.approx(speed, rel=0.01)
+    assert state.velocity['right_elbow'] == pytest.approx(speed, rel=0.01)
+
+
+def test_protocol1_alarms_come_in_the_status_packet(rig1):
+    emu, arm, config = rig1
+    arm.set_torque(True)
+    emu.inject_hardware_error(4, 0x20 | 0x04)             # overload, overheating
+    state = arm.read_state()
+    assert state.hardware_error['left_elbow'] == 0x24
+    assert arm.fault_names('left_elbow', 0x24) == ['overheating', 'overload']
+    assert state.missing == ()
+    with pytest.raises(DynamixelError, match='Protocol 1.0 has no REBOOT'):
+        arm.reboot('left_elbow')
+
+
+def test_protocol1_torque_off_reaches_every_servo(rig1):
+    emu, arm, config = rig1
+    arm.set_torque(True)
+    assert all(emu.torque(j.dxl_id) for j in config.joints)
+    emu.mute(3)                       # hears the broadcast, never confirms
+    with pytest.raises(DynamixelError, match=r'not confirmed for left_shoulder_yaw \(ID 3\)'):
+        arm.set_torque(False)
+    assert not any(emu.torque(j.dxl_id) for j in config.joints)

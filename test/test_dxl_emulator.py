@@ -25,6 +25,7 @@ import pytest
 
 from gesture_synth.robot.dynamixel import control_table as ct
 from gesture_synth.robot.dynamixel import protocol as p
+from gesture_synth.robot.dynamixel import protocol1 as p1
 from gesture_synth.robot.dynamixel.emulator import Emulator
 from gesture_synth.errors import ParameterError
 
@@ -329,3 +330,122 @@ def test_broadcast_write_and_a_muted_servo(bus):
     assert not any(emu.torque(i) for i in (1, 2, 4))
     emu.mute(2, False)
     assert ph.ping(port, 2)[:2] == (311, 0)
+
+
+# -- Protocol 1.0 (AX, MX(1.0)), sharing the pty with a 2.0 servo -----------------------------
+SERVOS_P1 = {1: 'AX-12A', 2: 'AX-18A', 3: 'MX-28(1.0)', 4: 'MX-64(1.0)', 9: 'XM430-W350'}
+
+
+@pytest.fixture
+def bus1(monkeypatch):
+    monkeypatch.setattr(sdk.port_handler, 'LATENCY_TIMER', 100)
+    emu = Emulator(SERVOS_P1, time_scale=None)
+    port = sdk.PortHandler(emu.start())
+    assert port.openPort() and port.setBaudRate(1000000)
+    yield emu, port, sdk.PacketHandler(1.0)
+    port.closePort()
+    emu.stop()
+
+
+def _raw1(port, ph, frame):
+    """Send a hand-made 1.0 frame; return the status packet (bytes) and the SDK's result."""
+    port.writePort(frame)
+    port.setPacketTimeout(6)
+    packet, comm = ph.rxPacket(port)
+    return bytes(packet), comm
+
+
+def test_protocol1_ping_reads_the_emanual_model_numbers(bus1):
+    emu, port, ph = bus1
+    got = {i: ph.ping(port, i)[:2] for i in (1, 2, 3, 4)}
+    assert got == {1: (12, 0), 2: (18, 0), 3: (29, 0), 4: (310, 0)}
+    assert ph.ping(port, 9)[1] == sdk.COMM_RX_TIMEOUT       # a 2.0 servo ignores 1.0
+    ph2 = sdk.PacketHandler(2.0)
+    assert ph2.ping(port, 9)[:2] == (1020, 0)                # and answers 2.0 on one pty
+    assert ph2.ping(port, 1)[1] == sdk.COMM_RX_TIMEOUT       # which AX servos ignore
+
+
+def test_protocol1_addresses_of_the_ax12a(bus1):
+    """The AX-12A control table (e-manual): 24 torque, 30 goal, 32 speed, 36 position."""
+    emu, port, ph = bus1
+    assert ph.read2ByteTxRx(port, 1, 36) == (512, 0, 0)      # centre of 0..1023
+    assert ph.read2ByteTxRx(port, 1, 8) == (1023, 0, 0)      # CCW Angle Limit
+    assert ph.read1ByteTxRx(port, 1, 18) == (0x24, 0, 0)     # Shutdown: heat, overload
+    assert ph.write2ByteTxRx(port, 1, 32, 100) == (0, 0)
+    assert ph.write1ByteTxRx(port, 1, 24, 1) == (0, 0)
+    assert ph.write2ByteTxRx(port, 1, 30, 712) == (0, 0)
+    emu.advance(0.5)
+    speed = 100 * 0.111 / 60.0 * 1023 / 300.0 * 360.0         # ticks per second
+    assert abs(ph.read2ByteTxRx(port, 1, 36)[0] - (512 + 0.5 * speed)) <= 1
+    assert ph.read1ByteTxRx(port, 1, 46)[0] == 1              # moving
+    assert ph.read2ByteTxRx(port, 1, 38)[0] == 100            # CCW: bit 10 clear
+    emu.advance(100.0)
+    assert ph.read2ByteTxRx(port, 1, 36)[0] == 712
+    assert ph.write2ByteTxRx(port, 1, 30, 600) == (0, 0)
+    emu.advance(0.1)
+    assert ph.read2ByteTxRx(port, 1, 38)[0] == 100 | 1024     # CW: bit 10 set
+
+
+def test_protocol1_eeprom_is_writable_with_torque_on_and_limits_refuse_goals(bus1):
+    emu, port, ph = bus1
+    assert ph.write1ByteTxRx(port, 1, 24, 1) == (0, 0)
+    assert ph.write2ByteTxRx(port, 1, 8, 700) == (0, 0)       # CCW limit, torque on
+    assert ph.write2ByteTxRx(port, 1, 30, 701) == (0, p1.ERRBIT_ANGLE)
+    assert emu.read_field(1, 'goal_position') == 512
+    assert ph.write2ByteTxRx(port, 1, 36, 5) == (0, p1.ERRBIT_RANGE)   # read-only
+    assert ph.write2ByteTxRx(port, 1, 30, 700) == (0, 0)
+    assert emu.servos[1].goal_log == [700]
+
+
+def test_protocol1_has_no_sync_read_and_no_reboot(bus1):
+    emu, port, ph = bus1
+    reader = sdk.GroupSyncRead(port, ph, 36, 2)
+    reader.addParam(1)
+    assert reader.txRxPacket() == sdk.COMM_NOT_AVAILABLE     # the SDK says so itself
+    assert ph.reboot(port, 1)[0] == sdk.COMM_NOT_AVAILABLE
+    status, comm = _raw1(port, ph, p1.encode(1, 0x08))       # sent by hand: refused
+    assert comm == 0 and status[4] == p1.ERRBIT_INSTRUCTION
+
+
+def test_protocol1_sync_write(bus1):
+    emu, port, ph = bus1
+    writer = sdk.GroupSyncWrite(port, ph, 30, 2)
+    for dxl_id, tick in ((1, 300), (2, 800), (3, 3000)):
+        assert writer.addParam(dxl_id, list(tick.to_bytes(2, 'little')))
+    assert writer.txPacket() == sdk.COMM_SUCCESS
+    seen = emu.packets_seen
+    _wait(lambda: emu.packets_seen > seen or emu.read_field(3, 'goal_position') == 3000)
+    assert [emu.read_field(i, 'goal_position') for i in (1, 2, 3)] == [300, 800, 3000]
+
+
+def test_protocol1_checksum_error_and_alarm_bits(bus1):
+    emu, port, ph = bus1
+    frame = bytearray(p1.encode(1, p1.INST_PING))
+    frame[-1] ^= 1
+    status, comm = _raw1(port, ph, bytes(frame))
+    assert comm == 0 and status[4] == p1.ERRBIT_CHECKSUM
+    assert ph.write1ByteTxRx(port, 1, 24, 1) == (0, 0)
+    assert ph.write2ByteTxRx(port, 1, 30, 900) == (0, 0)
+    emu.inject_hardware_error(1, p1.ERRBIT_OVERLOAD)          # in Shutdown: no output
+    before = ph.read2ByteTxRx(port, 1, 36)
+    assert before[2] == p1.ERRBIT_OVERLOAD                    # in every status packet
+    assert ph.read2ByteTxRx(port, 1, 34)[0] == 0              # Torque Limit 0
+    emu.advance(10.0)
+    assert ph.read2ByteTxRx(port, 1, 36)[0] == before[0]
+    assert ph.write1ByteTxRx(port, 1, 24, 1) == (0, 0)        # torque on again clears it
+    assert ph.read2ByteTxRx(port, 1, 36)[2] == 0
+    emu.advance(10.0)
+    assert ph.read2ByteTxRx(port, 1, 36)[0] == 900
+
+
+def test_protocol1_bulk_read_is_mx_only(bus1):
+    emu, port, ph = bus1
+    frame = p1.encode(0xFE, p1.INST_BULK_READ, bytes([0, 2, 3, 36, 2, 4, 0]))
+    port.writePort(frame)
+    port.setPacketTimeout(20)
+    assert ph.readRx(port, 3, 2) == ([0x00, 0x08], 0, 0)      # MX-28: 2048
+    assert ph.readRx(port, 4, 2) == ([310 & 0xFF, 310 >> 8], 0, 0)
+    frame = p1.encode(0xFE, p1.INST_BULK_READ, bytes([0, 2, 1, 36]))
+    port.writePort(frame)
+    port.setPacketTimeout(8)
+    assert ph.readRx(port, 1, 2)[1] == sdk.COMM_RX_TIMEOUT     # an AX has no BULK_READ

@@ -21,6 +21,7 @@ import pytest
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
+from gesture_synth.errors import ParameterError
 from gesture_synth.robot.dynamixel.config import load_config
 from gesture_synth.robot.dynamixel.driver import rad_to_tick
 from gesture_synth.robot.dynamixel.emulator import Emulator, servos_from_config
@@ -29,6 +30,7 @@ from rosutil import ros_context, Spinner
 pytestmark = pytest.mark.ros
 REPO = pathlib.Path(__file__).resolve().parents[1]
 YAML = REPO / 'config' / 'dynamixel.yaml'
+YAML_AX = REPO / 'config' / 'dynamixel_ax12.yaml'
 URDF = REPO / 'urdf' / 'avatar.urdf'
 #: Liveness bound of a wait [s]: a hang, not a timing window (a loaded host is slow).
 LIVENESS_S = 60.0
@@ -57,14 +59,15 @@ def _lifecycle_state(spin, client) -> str:
     return future.result().current_state.label
 
 
-def test_lifecycle_configure_activate_command_deactivate_cleanup():
+@pytest.mark.parametrize('yaml_file', [YAML, YAML_AX], ids=['protocol2', 'protocol1'])
+def test_lifecycle_configure_activate_command_deactivate_cleanup(yaml_file):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.lifecycle import TransitionCallbackReturn as R
     from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS
-    config = load_config(YAML)
+    config = load_config(yaml_file)
     with Emulator(servos_from_config(config), time_scale=20.0) as emu, ros_context() as ctx:
-        node = _node(ctx, emu.device)
+        node = _node(ctx, emu.device, config_file=str(yaml_file))
         probe = rclpy.create_node('dxl_probe', context=ctx)
         measured, diags = [], []
         probe.create_subscription(JointState, 'dynamixel/joint_states', measured.append,
@@ -74,6 +77,7 @@ def test_lifecycle_configure_activate_command_deactivate_cleanup():
         with Spinner(ctx, node, probe) as spin:
             assert node.trigger_configure() == R.SUCCESS
             assert node.arm is not None and node.arm.missing == set()
+            assert node.arm.protocol == config.protocol     # the factory made the right arm
             assert not any(_torques(emu, config))          # configured: still relaxed
             assert node.trigger_activate() == R.SUCCESS
             assert all(_torques(emu, config))              # active: torque on
@@ -131,6 +135,24 @@ def test_parameters_mirror_the_yaml():
             node.destroy_node()
     assert got.joints == config.joints
     assert got.port == '/dev/null' and got.latency_timer_ms == 100.0
+    assert (got.driver, got.protocol) == ('dynamixel', 2.0)
+
+
+def test_the_protocol_comes_from_the_config_file_or_a_parameter():
+    with ros_context() as ctx:
+        node = _node(ctx, '/dev/null', config_file=str(YAML_AX))
+        try:
+            got = node.arm_config()
+        finally:
+            node.destroy_node()
+    assert got.protocol == 1.0 and got.joints == load_config(YAML_AX).joints
+    with ros_context() as ctx:
+        node = _node(ctx, '/dev/null', protocol=1.0)   # X servos named: refused, clearly
+        try:
+            with pytest.raises(ParameterError, match='speak another one'):
+                node.arm_config()
+        finally:
+            node.destroy_node()
 
 
 def test_a_flood_from_two_publishers_and_junk_stay_within_the_step():
