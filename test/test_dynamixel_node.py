@@ -14,7 +14,9 @@
 
 """dynamixel_arms with the real rclpy over the emulator: the lifecycle, step by step."""
 
+import os
 import pathlib
+import signal
 import time
 
 import pytest
@@ -301,3 +303,28 @@ def test_idle_arms_hold_the_pose_they_stop_at():
     for j in config.joints:
         after = emu.servos[j.dxl_id].goal_log[n_held[j.dxl_id]:]
         assert set(after) <= {held[j.dxl_id]}, (j.name, after[:5])
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_the_node_process_relaxes_protocol1_servos_on_its_exit_paths(tmp_path, sig):
+    """Protocol 1.0 has no bus watchdog: the node's own exit path is what turns torque off."""
+    from rosutil import spawn_node, stop_nodes
+    config = load_config(YAML_AX)
+    with Emulator(servos_from_config(config), time_scale=20.0) as emu:
+        log = tmp_path / 'dynamixel_node.log'
+        proc = spawn_node('dynamixel_node', {
+            'config_file': str(YAML_AX), 'port': emu.device, 'latency_timer_ms': 100.0,
+            'rest_velocity': 4.0, 'autostart': 'true'}, log, f'/dxl1_{os.getpid()}')
+        try:
+            deadline = time.monotonic() + LIVENESS_S   # a liveness bound, not a timing window
+            while 'autostart: active' not in log.read_text():
+                assert proc.poll() is None, f'the node died:\n{log.read_text()}'
+                assert time.monotonic() < deadline, log.read_text()
+                time.sleep(0.05)
+            assert all(_torques(emu, config))
+        finally:
+            (code,) = stop_nodes([proc], sig)
+        assert code == 0, log.read_text()
+        assert not any(_torques(emu, config)), log.read_text()
+        elbow = config.joint('left_elbow')
+        assert emu.read_field(4, 'goal_position') == rad_to_tick(elbow, elbow.rest)
