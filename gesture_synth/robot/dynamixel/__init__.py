@@ -12,8 +12,9 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Dynamixel servo arms: Protocol 2.0 driver (dynamixel-sdk), safety layer and emulator.
+"""Dynamixel servo arms, Protocol 1.0 and 2.0: control tables, driver (dynamixel-sdk), emulator.
 
-The modules import the SDK only in :mod:`.driver`, so that the protocol, the emulator, the
-configuration and the safety code work without it.
+The driver is one :class:`~gesture_synth.robot.arm.ServoArm`; the safety layer that runs on
+it (and on any arm) is :mod:`gesture_synth.robot.safety`. The modules import the SDK only in
+:mod:`.driver`, so that the framing, the emulator and the configuration work without it.
 """

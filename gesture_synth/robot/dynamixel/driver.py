@@ -25,12 +25,14 @@ Goals go out in one GroupSyncWrite per address layout (SYNC_WRITE exists in both
 protocols); the state comes back in one GroupSyncRead of a 15-byte indirect-address block for
 X/MX(2.0) servos (position, velocity, current, voltage, temperature, hardware error, bus
 watchdog) and in one READ per servo that has no SYNC_READ: the XL-320, and every Protocol 1.0
-servo (the SDK's GroupSyncRead answers COMM_NOT_AVAILABLE there; its 1.0 BULK_READ is MX
-only), 8 bytes from Present Position (36) to Present Temperature (43). Protocol 1.0 servos
-have no Hardware Error Status: their alarms (voltage, overheating, overload) are the alarm
-bits of that READ's status packet. A servo that stops answering is marked missing and reported in
-:class:`ArmState`, the others keep going, and :meth:`DynamixelArm.reping` (called by
-:meth:`~DynamixelArm.read_state` every ``reping_period_s``) picks it up again.
+servo (the SDK's GroupSyncRead answers COMM_NOT_AVAILABLE there; 1.0's BULK_READ is MX
+only, and dynamixel-sdk 4.1.0's GroupBulkRead calls the 1.0 ``bulkReadTx`` with one argument
+too many: a TypeError), 8 bytes from Present Position (36) to Present Temperature (43).
+Protocol 1.0 servos have no Hardware Error Status: their alarms (voltage, overheating,
+overload) are the alarm bits of that READ's status packet. A servo that stops answering is
+marked missing and reported in :class:`ArmState`, the others keep going, and
+:meth:`DynamixelArm.reping` (called by :meth:`~DynamixelArm.read_state` every
+``reping_period_s``) picks it up again.
 
 Two guarantees do not depend on a servo being marked present: torque off goes to every
 servo (one broadcast WRITE, then each one written and read back, retried) and raises an
