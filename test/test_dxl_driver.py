@@ -395,3 +395,15 @@ def test_protocol1_torque_off_reaches_every_servo(rig1):
     with pytest.raises(DynamixelError, match=r'not confirmed for left_shoulder_yaw \(ID 3\)'):
         arm.set_torque(False)
     assert not any(emu.torque(j.dxl_id) for j in config.joints)
+
+
+def test_the_factory_makes_the_arm_the_config_names():
+    import types
+    from gesture_synth.robot.arm import ServoArm
+    from gesture_synth.robot.arm_factory import make_arm
+    for path, protocol, watchdog in ((YAML, 2.0, 0.2), (YAML_AX, 1.0, None)):
+        arm = make_arm(load_config(path), open_port=False)
+        assert isinstance(arm, DynamixelArm) and isinstance(arm, ServoArm)
+        assert arm.protocol == protocol and arm.bus_watchdog_s == watchdog
+    with pytest.raises(ParameterError, match=r"driver='herkulex'; known drivers: \['dynamixel'"):
+        make_arm(types.SimpleNamespace(driver='herkulex'))
