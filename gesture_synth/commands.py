@@ -124,10 +124,10 @@ def args_train(p) -> None:
     p.add_argument('--seed', type=int, default=None, help='random seed (default 0)')
     p.add_argument('--level-emission', action=argparse.BooleanOptionalAction, default=None,
                    help="the HSMM also observes each frame's speech level (a second emission "
-                        'stream, not in the paper; default off, README)')
+                        'stream, not in the paper; default on, README)')
     p.add_argument('--energy-classes', action=argparse.BooleanOptionalAction, default=None,
                    help='split each gesture class into its calm and vivid phrases (two HSMM '
-                        'states, not in the paper; README)')
+                        'states, not in the paper; default on, README)')
     p.add_argument('--plot', default=None, help='duration histogram PNG (default: beside -o)')
     p.add_argument('--quiet', action='store_true', help='no progress bars')
 
@@ -183,7 +183,9 @@ def add_rule_arguments(p) -> None:
                    help='realise a long phrase by several units of its class (default: on)')
     p.add_argument('--paper', action='store_true',
                    help='the system as printed in the paper: eq. 17 with w = 1, one unit per '
-                        'phrase, none of the rules (a rule named too is turned back on)')
+                        'phrase, none of the rules (a rule named too is turned back on); with '
+                        'a model trained with --no-energy-classes --no-level-emission, the '
+                        "paper's HSMM too")
 
 
 def rule_options(args) -> dict:

@@ -162,7 +162,10 @@ def test_short_lag_does_not_cut_phrases(synth, speech, lag_s):
     # shorter than D_max is never forced: its phrases are exactly the offline decoding
     live, pieces, _ = stream(synth, speech, 320, lag_s)
     assert len(live.labels) < synth.model.hsmm.d_max
-    offline, _ = synth.model.hsmm.decode(np.asarray(live.labels))
+    from gesture_synth.audio.rhythm import rhythm_envelope
+    seen = synth.model.observations_of(np.asarray(live.labels),    # (with the level stream)
+                                       rhythm_envelope(speech, sr=WORKING_SR))
+    offline, _ = synth.model.decoding_hsmm.decode(seen)
     assert list(live.segments) == [tuple(s) for s in offline]
     traj = join_trajectories(pieces, synth.model.channel_names)
     assert np.all(np.abs(np.diff(traj.positions, axis=0))

@@ -103,7 +103,9 @@ def test_training_keeps_no_class_of_one_phrase_and_reports_it(synthetic_corpus):
                                                        gesture_branches=20), progress=False)
     assert min(report.phrases_per_class.values()) >= 2
     assert report.absorbed_classes, 'expected a lone class on one take with 20 classes'
-    assert len(model.class_names) == model.hsmm.n_states == model.gesture_hmm.n_branches_
+    assert len(model.class_names) == model.hsmm.n_states     # energy halves of the classes
+    assert sorted(set(model.settings['class_parent'])) == list(range(
+        model.gesture_hmm.n_branches_))
     assert model.gesture_hmm.n_branches_ == 20 - len(report.absorbed_classes)
     assert np.all(np.bincount(model.pool.labels, minlength=model.hsmm.n_states) >= 2)
     text = report.summary()

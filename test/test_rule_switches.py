@@ -27,7 +27,7 @@ from gesture_synth.timing import WORKING_SR
 
 #: The paper's system, written out here (not read from the code under test).
 PAPER = {'rest_in_pauses': False, 'align_beats': False, 'split_phrases': False,
-         'level_share': 0.0, 'emission_weight': 1.0}
+         'level_share': 0.0, 'emission_weight': 1.0, 'level_stream': False}
 RULES = ('rest_in_pauses', 'align_beats', 'split_phrases')
 
 

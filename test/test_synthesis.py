@@ -27,6 +27,7 @@ from gesture_synth.errors import AudioError
 from gesture_synth.evaluation.paper import evaluate_recordings, format_table
 from gesture_synth.motion.arm import arm_motion
 from gesture_synth.synthesis.synthesizer import Synthesizer
+from gesture_synth.timing import WORKING_SR
 from gesture_synth.model.training import find_recordings, Recording, train, TrainingSettings
 
 
@@ -53,8 +54,12 @@ def test_plan_is_deterministic_and_covers_the_speech(sentence_wav):
     assert a.trajectory.duration_s == pytest.approx(len(y) / sr, abs=2 / synth.fps)
     total = sum(n for _, _, n in a.segments)
     assert total == len(a.prosody_labels)
+    from gesture_synth.audio.rhythm import rhythm_envelope
+    from gesture_synth.audio.io import to_working_rate
+    envelope = rhythm_envelope(to_working_rate(y, sr), sr=WORKING_SR)
+    seen = synth.model.observations_of(a.prosody_labels, envelope)   # (+ the level stream)
     assert a.log_likelihood == pytest.approx(
-        synth.model.hsmm.log_likelihood(a.prosody_labels, a.segments), abs=1e-6)
+        synth.model.decoding_hsmm.log_likelihood(seen, a.segments), abs=1e-6)
 
 
 def test_stereo_int16_at_another_rate_plans_as_the_float_mono_speech(sentence_wav):
@@ -174,7 +179,8 @@ def test_block_wise_plan_is_the_whole_utterance_computation(zeggs):
     frames = prosody.extract_frames(y, sr=sr)
     env, rate = rhythm.rhythm_envelope(y, sr=sr)
     labels = np.asarray(synth.model.prosody_hmm.predict(prosody.prosody_features(frames)))
-    segments, _ = synth.model.hsmm.decode(labels)
+    segments, _ = synth.model.decoding_hsmm.decode(synth.model.observations_of(labels,
+                                                                               (env, rate)))
     whole = synth.plan(y, sr)
     decoded = synth.decode_stream(y[i:i + 12345] for i in range(0, len(y), 12345))
     for got in (whole.frames, decoded.frames):

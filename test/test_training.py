@@ -128,7 +128,7 @@ def test_level_stream_is_learned_and_add_level_stream_gives_it(synthetic_corpus,
         '--quiet', '--n-iter', '5']
     out = tmp_path / 'level.npz'
     assert cli.main(args + ['-o', str(out), '--level-emission']) == 0
-    assert cli.main(args + ['-o', str(tmp_path / 'plain.npz')]) == 0
+    assert cli.main(args + ['-o', str(tmp_path / 'plain.npz'), '--no-level-emission']) == 0
     level = GestureModel.load(out)
     plain = GestureModel.load(tmp_path / 'plain.npz')
     assert plain.level is None and level.level is not None

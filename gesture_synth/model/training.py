@@ -87,8 +87,8 @@ class TrainingSettings:
     merge_repeats: bool = True
     duration_bandwidth: float = 5.0
     emission_weight: float = None            # None: fitted to the phrase count
-    level_emission: bool = False             # the HSMM's level stream (level_stream.py)
-    energy_classes: bool = False             # calm/vivid halves of each class (energy_classes.py)
+    level_emission: bool = True              # the HSMM's level stream (level_stream.py)
+    energy_classes: bool = True              # calm/vivid halves of each class (energy_classes.py)
     alpha: float = 0.2
     beta: float = 0.5
 
@@ -308,12 +308,16 @@ def add_level_stream(model: GestureModel, recordings: list) -> GestureModel:
     takes = [load_take(r, TrainingSettings(joints=tuple(model.settings.get(
         'joints', DEFAULT_ARM_JOINTS)))) for r in recordings]
     labels = [np.asarray(model.prosody_hmm.predict(t.prosody_x)) for t in takes]
-    grids = []
-    for t, lab in zip(takes, labels):
+    phrases = []
+    for t in takes:
         segs = model.gesture_hmm.predict_segments(t.gesture_x)[0]
-        if model.settings.get('merge_repeats', True):
-            segs = merge_repeats(segs)
-        grids.append(motion_to_prosody_segments(segs, t.motion.fps, len(lab)))
+        phrases.append(merge_repeats(segs) if model.settings.get('merge_repeats', True)
+                       else segs)
+    if model.settings.get('class_parent'):          # the HSMM's states are energy halves
+        phrases, _, _ = split_by_energy(phrases, [t.motion.angles for t in takes],
+                                        list(range(model.gesture_hmm.n_branches_)))
+    grids = [motion_to_prosody_segments(segs, t.motion.fps, len(lab))
+             for segs, t, lab in zip(phrases, takes, labels)]
     model.level = fit_level_stream(model.hsmm, grids, labels, [t.audio for t in takes])
     model.settings = dict(model.settings, level_emission=True)
     return model

@@ -54,8 +54,10 @@ log = logging.getLogger(__name__)
 PAPER_SYNTHESIS = {'rest_in_pauses': False, 'align_beats': False, 'split_phrases': False,
                    'level_share': 0.0}
 #: Synthesizer keywords of the system as printed in the paper: §5 without the rules, and
-#: eq. 17 with w = 1 whatever weight training fitted (``--paper``).
-PAPER_SYSTEM = dict(PAPER_SYNTHESIS, emission_weight=1.0)
+#: eq. 17 with w = 1 over the prosody labels alone, whatever weight training fitted and
+#: whether it learned a level stream (``--paper``; energy sub-classes are training's:
+#: ``train --no-energy-classes`` for the paper's classes).
+PAPER_SYSTEM = dict(PAPER_SYNTHESIS, emission_weight=1.0, level_stream=False)
 
 
 def rule_switches(*, paper: bool = False, rest_in_pauses: bool = None,
@@ -169,6 +171,9 @@ class Synthesizer:
     emission_weight : float, optional
         Decode eq. 17 with this emission weight w instead of the one training fitted
         (1 is the paper's HSMM); the model given is not changed.
+    level_stream : bool
+        Decode with the model's level stream, if it has one (False: the prosody labels
+        alone, as the paper; the model given is not changed).
     """
 
     def __init__(self, model: GestureModel, *, lag_s: float = 1.0,
@@ -176,7 +181,7 @@ class Synthesizer:
                  amplitude: float = 1.0, rest_in_pauses: bool = True,
                  align_beats: bool = True, split_phrases: bool = True,
                  level_share: float = DEFAULT_LEVEL_SHARE,
-                 emission_weight: float = None):
+                 emission_weight: float = None, level_stream: bool = True):
         check_weights(alpha, beta)
         self.level_share = check_level_share(fit_level_share(model.pool) if level_share is None
                                              else level_share)
@@ -187,6 +192,9 @@ class Synthesizer:
             model = copy.copy(model)
             h = model.hsmm
             model.hsmm = HSMM(h.pi, h.A, h.B, h.D, emission_weight=emission_weight)
+        if not level_stream and model.level is not None:
+            model = copy.copy(model)
+            model.level = None
         self.model, self.lag_s = model, float(lag_s)
         self.alpha, self.beta = float(alpha), float(beta)
         self.amplitude = check_amplitude(amplitude)
