@@ -17,12 +17,11 @@
 import numpy as np
 
 from gesture_synth.model.energy_classes import split_by_energy
-from gesture_synth.model.gesture_model import GestureModel
 from gesture_synth.model.training import find_recordings, train, TrainingSettings
 
 
 def _take(rng, speeds, labels, n=20):
-    """A take of phrases of n frames, each a random walk of the given step size."""
+    """Return a take of phrases of n frames, each a random walk of the given step size."""
     steps = np.concatenate([s * rng.standard_normal((n, 12)) for s in speeds])
     segs = [(lab, k * n, n) for k, lab in enumerate(labels)]
     return np.cumsum(steps, axis=0).reshape(-1, 4, 3), segs
