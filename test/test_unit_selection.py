@@ -239,3 +239,37 @@ def test_causal_selector_reads_the_level_share(rng):
 def test_bad_level_share_is_refused(rng):
     with pytest.raises(ParameterError, match='level_share'):
         select_units(random_pool(rng), random_requests(rng, 2), level_share=1.5)
+
+
+def reference_select_units(pool, requests, alpha, beta, start_pose, candidates):
+    """select_units as it was before its eq. 18 matrices were shared per pair of classes."""
+    from gesture_synth.synthesis.unit_selection import continuity_cost, unary_cost
+    sets = [candidates(r.label) for r in requests]
+    cost = unary_cost(pool, requests[0], sets[0], alpha, beta)
+    if start_pose is not None:
+        cost = cost + beta * alpha * minmax(
+            continuity_cost(np.asarray(start_pose)[None, :], pool.first_pose[sets[0]])[0])
+    back = []
+    for k in range(1, len(requests)):
+        step = beta * alpha * minmax(continuity_cost(pool.last_pose[sets[k - 1]],
+                                                     pool.first_pose[sets[k]]))
+        total = cost[:, None] + step
+        back.append(np.argmin(total, axis=0))
+        cost = total[back[-1], np.arange(len(sets[k]))] + unary_cost(
+            pool, requests[k], sets[k], alpha, beta)
+    path = [int(np.argmin(cost))]
+    for ptr in reversed(back):
+        path.append(int(ptr[path[-1]]))
+    path.reverse()
+    return np.array([sets[k][j] for k, j in enumerate(path)], dtype=np.int64)
+
+
+def test_shared_continuity_matrices_choose_what_the_per_phrase_ones_did(rng):
+    for trial in range(8):
+        pool = random_pool(rng, n_classes=3, per_class=int(rng.integers(2, 7)), n_channels=12)
+        reqs = random_requests(rng, int(rng.integers(2, 60)))
+        cands = CandidateSets(pool, 3)
+        start = rng.normal(0, 1, pool.n_channels) if trial % 2 else None
+        np.testing.assert_array_equal(
+            select_units(pool, reqs, start_pose=start, candidates=cands),
+            reference_select_units(pool, reqs, 0.2, 0.5, start, cands))

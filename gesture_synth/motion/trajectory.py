@@ -82,12 +82,27 @@ def join_trajectories(parts: list, joint_names) -> Trajectory:
 
 
 def slew_limit(frames: np.ndarray, max_step: np.ndarray, prev: np.ndarray = None) -> np.ndarray:
-    """Return ``frames`` with no step larger than ``max_step`` [rad], from ``prev`` if given."""
-    out = np.empty_like(np.asarray(frames, dtype=float))
-    if len(out) == 0:
-        return out
-    prev = frames[0] if prev is None else prev
-    for k in range(len(out)):
-        prev = prev + np.clip(frames[k] - prev, -max_step, max_step)
-        out[k] = prev
-    return out
+    """Return ``frames`` with no step larger than ``max_step`` [rad], from ``prev`` if given.
+
+    Parameters
+    ----------
+    frames : np.ndarray [shape=(n, n_channels), rad]
+    max_step : float or np.ndarray [shape=(n_channels,), rad]
+        Largest change per sample of each channel.
+    prev : np.ndarray [shape=(n_channels,), rad], optional
+        The sample before ``frames[0]`` (default: ``frames[0]`` itself).
+
+    The recursion y_k = y_{k-1} + clip(x_k - y_{k-1}, -max_step, max_step) runs in a numba
+    kernel (:mod:`gesture_synth.motion._slew_kernel`), bit-identical to that loop in numpy.
+    """
+    x = np.asarray(frames, dtype=float)
+    if len(x) == 0:
+        return np.empty_like(x)
+    flat = x.reshape(len(x), -1)
+    start = flat[0] if prev is None else np.asarray(prev, dtype=float).reshape(-1)
+    step = np.broadcast_to(np.asarray(max_step, dtype=float), flat.shape[1:])
+    # imported here: the kernel's numba stays off the import path of this module
+    from gesture_synth.motion._slew_kernel import slew_kernel
+    out = slew_kernel(np.ascontiguousarray(flat), np.ascontiguousarray(step),
+                      np.broadcast_to(start, flat.shape[1:]).copy())
+    return out.reshape(x.shape)
