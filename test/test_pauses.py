@@ -188,3 +188,93 @@ def test_a_stream_that_opens_with_digital_silence_holds_still_through_it(rng):
     speed = np.linalg.norm(np.diff(np.concatenate(parts), axis=0), axis=1)
     assert speed[:int(1.8 * FPS)].max() < 1e-12             # silence: the arms wait
     assert speed[int(2.5 * FPS):int(3.8 * FPS)].min() > 0   # speech: they gesture
+
+
+def reference_rest_gate(pause, times_s, *, hop_s, ramp_s=0.2, speech_starts=True):
+    """Return rest_gate as it was before its kernel: every pause masks all the samples."""
+    pause = np.asarray(pause, dtype=bool)
+    t = np.asarray(times_s, dtype=float)
+    g = np.ones(len(t))
+    edges = np.diff(np.concatenate([[0], pause.astype(np.int8), [0]]))
+    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+        t0, t1 = a * hop_s, b * hop_s
+        inside = (t >= t0) & (t < t1)
+        down = (np.zeros(len(t)) if a == 0 and speech_starts
+                else np.clip(1.0 - (t - t0) / ramp_s, 0.0, 1.0))
+        up = np.clip(1.0 - (t1 - t) / ramp_s, 0.0, 1.0)
+        g[inside] = np.minimum(g[inside], np.maximum(down, up)[inside])
+    return g
+
+
+class ReferenceRestFilter(RestFilter):
+    """RestFilter with apply as it was before its kernel: a numpy loop over the samples."""
+
+    def _factor(self, speed, gate):
+        if gate >= 1.0:
+            self.speech_sum += speed
+            self.speech_sq += speed * speed
+            self.speech_n += 1
+        if self.pause_energy is None:
+            cap = self.pause_gain * self.speech_sum / max(self.speech_n, 1)
+            return 1.0 if speed <= cap else cap / speed
+        if gate < 1.0:
+            self.pause_sq += speed * speed
+            self.pause_n += 1
+        if self.pause_sq <= 0.0:
+            return 1.0 if self.speech_n else 0.0
+        wanted = self.pause_energy * self.speech_sq / max(self.speech_n, 1)
+        return min(1.0, float(np.sqrt(wanted * self.pause_n / self.pause_sq)))
+
+    def apply(self, planned, gate):
+        x = np.asarray(planned, dtype=float)
+        gate = np.asarray(gate, dtype=float)
+        out = np.empty_like(x)
+        for k in range(len(x)):
+            if self.prev_out is None:
+                y = x[k].copy()
+            else:
+                step = x[k] - self.prev_plan
+                f = self._factor(float(np.sqrt(step @ step)), float(gate[k]))
+                pred = self.prev_out + (f + (1.0 - f) * gate[k]) * step
+                y = pred + (gate[k] >= 1.0) * self.c * (x[k] - pred)
+            out[k] = y
+            self.prev_plan, self.prev_out = x[k], y
+        return out
+
+
+def random_pauses(rng, n):
+    """Return a random per-frame pause mask with runs of 1-30 frames."""
+    runs = rng.integers(1, 30, n)
+    return np.repeat(np.arange(n) % 2 == int(rng.integers(2)), runs)
+
+
+@pytest.mark.parametrize('speech_starts', [True, False])
+def test_rest_gate_is_bit_identical_to_the_masked_loop(rng, speech_starts):
+    for _ in range(5):
+        pause = random_pauses(rng, 20)
+        t = np.sort(rng.uniform(-0.1, len(pause) / FPS + 0.1, 300))
+        t[10:13] = t[10]                # repeated times
+        for times in (t, rng.permutation(t)):
+            np.testing.assert_array_equal(
+                rest_gate(pause, times, hop_s=1 / FPS, ramp_s=0.15, speech_starts=speech_starts),
+                reference_rest_gate(pause, times, hop_s=1 / FPS, ramp_s=0.15,
+                                    speech_starts=speech_starts))
+
+
+@pytest.mark.parametrize('kwargs', [{'pause_gain': 0.0}, {'pause_gain': 0.4},
+                                    {'pause_energy': 0.2}, {'pause_energy': 0.0}])
+def test_hold_kernel_is_bit_identical_to_the_numpy_loop(rng, kwargs):
+    n = 240
+    plan = np.cumsum(rng.normal(scale=0.05, size=(n, 12)), axis=0)
+    plan[50:60] = plan[50]          # a held pose: zero steps
+    gate = np.clip(rng.uniform(-0.5, 1.5, n), 0.0, 1.0)
+    gate[:20] = 0.0                 # a pause before any speech
+    new, ref = RestFilter(FPS, **kwargs), ReferenceRestFilter(FPS, **kwargs)
+    got, want = [], []
+    for lo, hi in ((0, 1), (1, 90), (90, 90), (90, 240)):      # chunk by chunk, as live
+        got.append(new.apply(plan[lo:hi], gate[lo:hi]))
+        want.append(ref.apply(plan[lo:hi], gate[lo:hi]))
+    np.testing.assert_array_equal(np.concatenate(got), np.concatenate(want))
+    assert (new.speech_n, new.pause_n) == (ref.speech_n, ref.pause_n)
+    assert (new.speech_sum, new.speech_sq, new.pause_sq) == (ref.speech_sum, ref.speech_sq,
+                                                             ref.pause_sq)

@@ -83,14 +83,22 @@ def rest_gate(pause: np.ndarray, times_s: np.ndarray, *, hop_s: float,
     pause = np.asarray(pause, dtype=bool)
     t = np.asarray(times_s, dtype=float)
     g = np.ones(len(t))
+    order = None if np.all(t[1:] >= t[:-1]) else np.argsort(t, kind='stable')
+    ts = t if order is None else t[order]
     edges = np.diff(np.concatenate([[0], pause.astype(np.int8), [0]]))
-    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
-        t0, t1 = a * hop_s, b * hop_s
-        inside = (t >= t0) & (t < t1)
-        down = (np.zeros(len(t)) if a == 0 and speech_starts
-                else np.clip(1.0 - (t - t0) / ramp_s, 0.0, 1.0))
-        up = np.clip(1.0 - (t1 - t) / ramp_s, 0.0, 1.0)
-        g[inside] = np.minimum(g[inside], np.maximum(down, up)[inside])
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    # each pause touches only its own samples: [lo, hi) of the sorted times
+    los = np.searchsorted(ts, starts * hop_s, side='left')
+    his = np.searchsorted(ts, ends * hop_s, side='left')
+    for a, b, lo, hi in zip(starts, ends, los, his):
+        if hi <= lo:
+            continue
+        t0, t1, tt = a * hop_s, b * hop_s, ts[lo:hi]
+        down = (np.zeros(hi - lo) if a == 0 and speech_starts
+                else np.clip(1.0 - (tt - t0) / ramp_s, 0.0, 1.0))
+        up = np.clip(1.0 - (t1 - tt) / ramp_s, 0.0, 1.0)
+        idx = slice(lo, hi) if order is None else order[lo:hi]
+        g[idx] = np.minimum(g[idx], np.maximum(down, up))
     return g
 
 
@@ -129,38 +137,36 @@ class RestFilter:
         self.speech_sum, self.speech_n = 0.0, 0     # planned speed over the speech so far
         self.speech_sq, self.pause_sq, self.pause_n = 0.0, 0.0, 0   # squared steps so far
 
-    def _factor(self, speed: float, gate: float) -> float:
-        """Return f_k, the share of the planned step a pause sample may keep."""
-        if gate >= 1.0:
-            self.speech_sum += speed
-            self.speech_sq += speed * speed
-            self.speech_n += 1
-        if self.pause_energy is None:
-            cap = self.pause_gain * self.speech_sum / max(self.speech_n, 1)
-            return 1.0 if speed <= cap else cap / speed
-        if gate < 1.0:
-            self.pause_sq += speed * speed
-            self.pause_n += 1
-        if self.pause_sq <= 0.0:
-            return 1.0 if self.speech_n else 0.0
-        wanted = self.pause_energy * self.speech_sq / max(self.speech_n, 1)
-        return min(1.0, float(np.sqrt(wanted * self.pause_n / self.pause_sq)))
-
     def apply(self, planned: np.ndarray, gate: np.ndarray) -> np.ndarray:
-        """Filter the next planned samples [shape=(n, n_channels)] with their gate values r."""
-        x = np.asarray(planned, dtype=float)
-        gate = np.asarray(gate, dtype=float)
+        """Filter the next planned samples [shape=(n, n_channels)] with their gate values r.
+
+        The recursion runs in a numba kernel (:mod:`gesture_synth.synthesis._rest_kernel`),
+        bit-identical to it written sample by sample in numpy.
+        """
+        x = np.ascontiguousarray(planned, dtype=float)
+        gate = np.ascontiguousarray(gate, dtype=float)
         out = np.empty_like(x)
-        for k in range(len(x)):
-            if self.prev_out is None:
-                y = x[k].copy()
-            else:
-                step = x[k] - self.prev_plan
-                f = self._factor(float(np.sqrt(step @ step)), float(gate[k]))
-                pred = self.prev_out + (f + (1.0 - f) * gate[k]) * step
-                y = pred + (gate[k] >= 1.0) * self.c * (x[k] - pred)
-            out[k] = y
-            self.prev_plan, self.prev_out = x[k], y
+        if len(x) == 0:
+            return out
+        if self.prev_out is None:       # the very first sample is the plan itself
+            out[0] = x[0]
+            self.prev_plan, self.prev_out = x[0].copy(), x[0].copy()
+            x, gate, rest = x[1:], gate[1:], out[1:]
+        else:
+            rest = out
+        if len(x):
+            steps = np.diff(np.concatenate([self.prev_plan[None, :], x]), axis=0)
+            speeds = np.sqrt(np.matmul(steps[:, None, :], steps[:, :, None])[:, 0, 0])
+            sums = np.array([self.speech_sum, self.speech_sq, self.pause_sq])
+            counts = np.array([self.speech_n, self.pause_n], dtype=np.int64)
+            from gesture_synth.synthesis._rest_kernel import hold_kernel   # numba, on use
+            rest[:] = hold_kernel(x, gate, speeds, np.asarray(self.prev_plan, dtype=float),
+                                  np.asarray(self.prev_out, dtype=float), self.c,
+                                  self.pause_gain, self.pause_energy or 0.0,
+                                  self.pause_energy is not None, sums, counts)
+            self.speech_sum, self.speech_sq, self.pause_sq = (float(v) for v in sums)
+            self.speech_n, self.pause_n = (int(v) for v in counts)
+            self.prev_plan, self.prev_out = x[-1].copy(), rest[-1].copy()
         return out
 
 

@@ -1,0 +1,76 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Numba kernel of the hold filter (:class:`gesture_synth.synthesis.pauses.RestFilter`).
+
+The filter is a recursion (y_k needs y_{k−1}, and the pause speed bound needs the running
+sums of the speech's speeds), so it cannot be vectorised. As a Python loop it took 2.2 s of
+the hour of speech (``benchmarks/bench_long_input.py``). This kernel does the loop's
+arithmetic in the loop's order; the speeds |x_k − x_{k−1}| come in precomputed by numpy
+(a stacked ``np.matmul``: per row the BLAS dot that ``step @ step`` is), so the output is
+bit-identical (``test/test_pauses.py`` checks it against the loop).
+
+The running state travels in two small arrays, so that a stream fed chunk by chunk (the
+live timing) continues exactly where the last chunk stopped:
+``sums = [speech_sum, speech_sq, pause_sq]`` and ``counts = [speech_n, pause_n]``.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _factor(speed, gate, pause_gain, pause_energy, use_energy, sums, counts):
+    """Return f_k of the pauses module docstring and update the running sums."""
+    if gate >= 1.0:
+        sums[0] += speed
+        sums[1] += speed * speed
+        counts[0] += 1
+    if not use_energy:
+        cap = pause_gain * sums[0] / max(counts[0], 1)
+        return 1.0 if speed <= cap else cap / speed
+    if gate < 1.0:
+        sums[2] += speed * speed
+        counts[1] += 1
+    if sums[2] <= 0.0:
+        return 1.0 if counts[0] else 0.0
+    wanted = pause_energy * sums[1] / max(counts[0], 1)
+    return min(1.0, math.sqrt(wanted * counts[1] / sums[2]))
+
+
+@njit(cache=True)
+def hold_kernel(x, gate, speeds, prev_plan, prev_out, c, pause_gain, pause_energy, use_energy,
+                sums, counts):
+    """Filter planned samples ``x`` [shape=(n, m)] that follow samples already filtered.
+
+    ``prev_plan`` and ``prev_out`` [shape=(m,)] are the last planned and output samples
+    x_{−1}, y_{−1}; ``speeds[k]`` = |x_k − x_{k−1}|; ``c`` is the pull's gain per sample;
+    ``use_energy`` picks the energy bound ρ = ``pause_energy`` over the speed bound g₀ =
+    ``pause_gain``. Returns y [shape=(n, m)]; ``sums`` and ``counts`` are updated in place.
+    """
+    n, m = x.shape
+    out = np.empty((n, m))
+    y = prev_out.copy()
+    for k in range(n):
+        f = _factor(speeds[k], gate[k], pause_gain, pause_energy, use_energy, sums, counts)
+        g = f + (1.0 - f) * gate[k]
+        pull = (1.0 if gate[k] >= 1.0 else 0.0) * c
+        for j in range(m):
+            step = x[k, j] - (x[k - 1, j] if k > 0 else prev_plan[j])
+            pred = y[j] + g * step
+            y[j] = pred + pull * (x[k, j] - pred)
+            out[k, j] = y[j]
+    return out
