@@ -124,3 +124,26 @@ def test_bad_frames_shape(rng):
         Bvh(joints, 1 / 30, np.zeros((3, 12)))
     with pytest.raises(MotionError, match='not positive'):
         Bvh(joints, 0.0, np.zeros((3, 13)))
+
+
+def reference_format_frames(frames):
+    """Return the MOTION lines as format_bvh printed them before format_frames: repr each."""
+    return '\n'.join(' '.join(map(repr, r)) for r in np.asarray(frames).tolist()) + '\n'
+
+
+@pytest.mark.parametrize('n, c', [(1, 1), (1, 5), (7, 3), (40, 12)])
+def test_format_frames_is_the_repr_of_every_value(rng, n, c):
+    from gesture_synth.motion.bvh import format_frames
+    frames = rng.normal(scale=50, size=(n, c))
+    frames[:, 0] = 95.0                         # held channels, printed once
+    if c > 2:
+        frames[:, 2] = -0.0
+        frames[n // 2:, 1] = 0.0                # 0.0 below -0.0: not one value
+        frames[:n // 2, 1] = -0.0
+    frames[rng.random((n, c)) < 0.1] = np.round(frames[0, -1], 2)
+    if n > 1:
+        frames[-1, -1] = 1e-300
+        frames[0, -1] = 1.5e17                  # exponents print as repr prints them
+    assert format_frames(frames) == reference_format_frames(frames)
+    assert format_frames(np.asfortranarray(frames)) == reference_format_frames(frames)
+    assert format_frames(np.zeros((0, c))) == ''

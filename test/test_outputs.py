@@ -152,3 +152,26 @@ def test_text_and_figure_outputs_are_complete_or_absent(tmp_path):
     with pytest.raises(Exception):
         bar_table({'score': {'a': 1.0}}, tmp_path / 'bars.nosuchformat', title='t')
     assert sorted(os.listdir(tmp_path)) == ['bars.png', 'table.md']      # nothing half-written
+
+
+def reference_write_csv(traj, path):
+    """Write the CSV as write_csv_file did before its bulk formatting: a writerow per row."""
+    import csv
+    with open(path, 'w', newline='') as fh:
+        w = csv.writer(fh)
+        w.writerow(['time_s', 'label'] + list(traj.joint_names))
+        for t, lab, row in zip(traj.times, traj.labels, traj.positions):
+            w.writerow([f'{t:.4f}', int(lab)] + [f'{v:.6f}' for v in row])
+
+
+@pytest.mark.parametrize('n, window', [(0, 5), (1, 5), (23, 5), (40, 8192)])
+def test_csv_is_the_writerow_text(rng, tmp_path, n, window):
+    from gesture_synth.motion.trajectory import Trajectory
+    from gesture_synth.outputs.files import write_csv_file
+    names = ['LeftArm_Zrotation', 'odd, "name"', 'j2']
+    pos = rng.normal(scale=2.0, size=(n, 3))
+    pos[rng.random((n, 3)) < 0.2] = -1e-9           # prints as -0.000000
+    traj = Trajectory(names, np.arange(n) / 30.0 + 1e-5, pos, rng.integers(-1, 40, n))
+    write_csv_file(traj, tmp_path / 'new.csv', window=window)
+    reference_write_csv(traj, tmp_path / 'old.csv')
+    assert (tmp_path / 'new.csv').read_bytes() == (tmp_path / 'old.csv').read_bytes()

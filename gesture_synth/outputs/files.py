@@ -27,7 +27,7 @@ import numpy as np
 
 from gesture_synth.audio.io import audio_blocks, SpeechCheck
 from gesture_synth.synthesis.baseline import baseline_trajectory
-from gesture_synth.motion.bvh import Bvh, format_bvh, parse_bvh
+from gesture_synth.motion.bvh import Bvh, format_bvh, format_frames, parse_bvh
 from gesture_synth.errors import ModelFileError
 from gesture_synth.motion.arm import apply_arm_motion, ArmMotion
 from gesture_synth.atomic import atomic_outputs
@@ -103,8 +103,8 @@ def write_bvh_in_windows(bvh: Bvh, path, *, window: int = BVH_WINDOW_FRAMES) -> 
     ``format_bvh`` builds the whole text at once: the frames as Python floats (32 B a
     value), their strings and the joined text, about 9x the frames' own float64 size
     (0.65 GB for 2 h at 30 fps on the 42-channel skeleton). Here the hierarchy is printed
-    by format_bvh itself and the frame lines with its format (``repr`` of each value,
-    shortest exact), ``window`` frames at a time.
+    by format_bvh itself and the frame lines by its :func:`format_frames` (``repr`` of each
+    value, shortest exact), ``window`` frames at a time.
     """
     head = format_bvh(Bvh(bvh.joints, bvh.frame_time, bvh.frames[:0]))
     tail = f'Frames: 0\nFrame Time: {bvh.frame_time!r}\n'
@@ -114,17 +114,31 @@ def write_bvh_in_windows(bvh: Bvh, path, *, window: int = BVH_WINDOW_FRAMES) -> 
     with open(path, 'w', encoding='utf-8', newline='\n') as f:
         f.write(head)
         for lo in range(0, bvh.n_frames, window):
-            rows = bvh.frames[lo:lo + window].tolist()
-            f.write('\n'.join(' '.join(map(repr, r)) for r in rows) + '\n')
+            f.write(format_frames(bvh.frames[lo:lo + window]))
 
 
-def write_csv_file(traj: Trajectory, path) -> pathlib.Path:
-    """Write ``time_s, label, <joint angles in rad>`` rows."""
+#: Rows of the CSV formatted at once by write_csv_file.
+CSV_WINDOW_ROWS = 8192
+
+
+def write_csv_file(traj: Trajectory, path, *, window: int = CSV_WINDOW_ROWS) -> pathlib.Path:
+    """Write ``time_s, label, <joint angles in rad>`` rows.
+
+    The header goes through ``csv.writer`` (it quotes a joint name that needs it); the
+    numbers, which never need quoting, through one ``%`` per ``window`` rows with the
+    writer's formats (``%.4f`` time, ``%d`` label, ``%.6f`` angles) and its CRLF: the
+    same text as a ``writerow`` per row, without a Python string per value (the CSV of the
+    hour of speech took longer than its synthesis).
+    """
+    n_joints = len(traj.joint_names)
+    line = ','.join(['%.4f', '%d'] + ['%.6f'] * n_joints) + '\r\n'
     with open(path, 'w', newline='') as fh:
-        w = csv.writer(fh)
-        w.writerow(['time_s', 'label'] + list(traj.joint_names))
-        for t, lab, row in zip(traj.times, traj.labels, traj.positions):
-            w.writerow([f'{t:.4f}', int(lab)] + [f'{v:.6f}' for v in row])
+        csv.writer(fh).writerow(['time_s', 'label'] + list(traj.joint_names))
+        for lo in range(0, len(traj), window):
+            part = slice(lo, lo + window)
+            rows = np.column_stack([traj.times[part], traj.labels[part].astype(float),
+                                    traj.positions[part]])     # %d prints a label exactly
+            fh.write((line * len(rows)) % tuple(rows.ravel().tolist()))
     return pathlib.Path(path)
 
 
