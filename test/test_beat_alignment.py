@@ -133,3 +133,56 @@ def test_streamed_alignment_equals_the_whole_signal_for_any_chunking(seed):
         got = np.concatenate([p.positions for p in parts])
         np.testing.assert_array_equal(np.concatenate([p.times for p in parts]), t)
         np.testing.assert_array_equal(got, want)
+
+
+def reference_warp_at(t, anchors, start=(0.0, 0.0), *, reach):
+    """Return warp_at as it was before it was vectorised: a mask per anchor."""
+    from gesture_synth.synthesis.beat_alignment import _approach, _ramp
+    t = np.asarray(t, dtype=float)
+    S = np.array([start[0]] + [a[0] for a in anchors])
+    M = np.array([start[1]] + [a[1] for a in anchors])
+    k = np.clip(np.searchsorted(S, t, side='right') - 1, 0, len(S) - 1)
+    u = np.empty(len(t))
+    for j in np.unique(k):
+        sel = k == j
+        u[sel] = _ramp(S[j], M[j], t[sel], reach)
+        if j + 1 < len(S):
+            p, q = _approach((S[j], M[j]), S[j + 1], reach)
+            on = sel & (t >= p)
+            u[on] = q + (t[on] - p) * (M[j + 1] - q) / (S[j + 1] - p)
+    return u
+
+
+def test_vectorised_warp_is_bit_identical_to_the_masked_loop(rng):
+    from gesture_synth.synthesis.beat_alignment import accept_anchors, warp_at
+    for trial in range(20):
+        s = np.cumsum(rng.uniform(0.05, 1.5, int(rng.integers(0, 12))))
+        pairs = list(zip(s, s + rng.normal(scale=0.1, size=len(s))))
+        if trial % 3 == 0 and pairs:
+            pairs[0] = (pairs[0][0], pairs[0][0])           # an anchor on real time
+        start = (0.0, 0.0) if trial % 2 else (0.3, 0.25)
+        anchors = accept_anchors(pairs, start, reach=0.4) if trial % 4 else pairs
+        t = np.sort(rng.uniform(start[0], (s[-1] if len(s) else 1.0) + 1.0, 300))
+        t = np.concatenate([t, s])                         # on the anchors themselves
+        np.testing.assert_array_equal(warp_at(t, anchors, start, reach=0.4),
+                                      reference_warp_at(t, anchors, start, reach=0.4))
+
+
+def reference_stroke_indices(speed, fps):
+    """Return stroke_indices as it was before its medians were vectorised: one a candidate."""
+    from gesture_synth.motion.beats import MIN_BEAT_GAP_S, SPEED_WINDOW_S, STROKE_PROMINENCE
+    window = max(1, int(round(SPEED_WINDOW_S * fps)))
+
+    def threshold(cand):
+        return np.array([STROKE_PROMINENCE * np.median(speed[max(0, p - window + 1):p + 1])
+                         for p in cand]) + 1e-9
+    return local_peaks(speed, int(round(MIN_BEAT_GAP_S * fps)), threshold)
+
+
+@pytest.mark.parametrize('n', [3, 20, 90, 2000])
+def test_vectorised_stroke_thresholds_are_the_per_candidate_medians(rng, n):
+    from gesture_synth.motion.beats import stroke_indices
+    speed = np.abs(rng.normal(size=n)).cumsum() % 3.0        # many peaks, ties rare
+    speed[n // 3:n // 3 + 5] = 1.0                           # a plateau
+    np.testing.assert_array_equal(stroke_indices(speed, FPS),
+                                  reference_stroke_indices(speed, FPS))

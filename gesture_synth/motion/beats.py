@@ -105,9 +105,15 @@ def stroke_indices(speed: np.ndarray, fps: float) -> np.ndarray:
     """Return the indices of the strokes in a smoothed joint-speed series."""
     window = max(1, int(round(SPEED_WINDOW_S * fps)))
 
-    def threshold(cand):
-        return np.array([STROKE_PROMINENCE * np.median(speed[max(0, p - window + 1):p + 1])
-                         for p in cand]) + 1e-9
+    def threshold(cand):        # the median of the window up to each candidate, all at once
+        med = np.empty(len(cand))
+        full = cand >= window - 1
+        if full.any():
+            rows = np.lib.stride_tricks.sliding_window_view(speed, window)
+            med[full] = np.median(rows[cand[full] - window + 1], axis=1)
+        for i in np.flatnonzero(~full):                 # the first window - 1 samples
+            med[i] = np.median(speed[:cand[i] + 1])
+        return STROKE_PROMINENCE * med + 1e-9
     return local_peaks(speed, int(round(MIN_BEAT_GAP_S * fps)), threshold)
 
 

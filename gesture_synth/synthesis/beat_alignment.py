@@ -156,17 +156,23 @@ def warp_at(t: np.ndarray, anchors, start: tuple = (0.0, 0.0), *,
     knows fewer).
     """
     t = np.asarray(t, dtype=float)
-    S = np.array([start[0]] + [a[0] for a in anchors])
-    M = np.array([start[1]] + [a[1] for a in anchors])
+    S = np.array([start[0]] + [a[0] for a in anchors], dtype=float)
+    M = np.array([start[1]] + [a[1] for a in anchors], dtype=float)
     k = np.clip(np.searchsorted(S, t, side='right') - 1, 0, len(S) - 1)
-    u = np.empty(len(t))
-    for j in np.unique(k):
-        sel = k == j
-        u[sel] = _ramp(S[j], M[j], t[sel], reach)
-        if j + 1 < len(S):
-            p, q = _approach((S[j], M[j]), S[j + 1], reach)
-            on = sel & (t >= p)
-            u[on] = q + (t[on] - p) * (M[j + 1] - q) / (S[j + 1] - p)
+    # every sample at once, with _ramp's and _approach's arithmetic (bit-identical to them)
+    t0, u0 = S[k], M[k]
+    u = np.where(t >= t0 + reach, t, u0 + (t - t0) * ((t0 + reach) - u0) / reach)
+    u = np.where(t0 == u0, t, u)
+    if len(S) > 1:
+        lo = S[1:] - reach
+        P = np.where(lo > S[:-1], lo, S[:-1])                  # Python's max(t0, s - reach)
+        Q = np.where(P >= S[:-1] + reach, P, M[:-1] + (P - S[:-1]) * (
+            (S[:-1] + reach) - M[:-1]) / reach)
+        Q = np.where(S[:-1] == M[:-1], P, Q)
+        on = np.flatnonzero(k + 1 < len(S))
+        kk = k[on]
+        on, kk = on[t[on] >= P[kk]], kk[t[on] >= P[kk]]
+        u[on] = Q[kk] + (t[on] - P[kk]) * (M[kk + 1] - Q[kk]) / (S[kk + 1] - P[kk])
     return u
 
 
