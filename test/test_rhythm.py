@@ -87,3 +87,35 @@ def test_bad_arguments():
         RhythmEnvelope(sr=11025)
     with pytest.raises(ParameterError, match='one shape'):
         rhythm_vectors(np.zeros(10), 80, [0, 1], [1])
+
+
+class ReferenceEnvelope(RhythmEnvelope):
+    """RhythmEnvelope with push as it was before its fused kernel: two scipy sosfilt calls."""
+
+    def push(self, samples):
+        import scipy.signal
+        x = np.asarray(samples, dtype=np.float64).reshape(-1)
+        if self._n_pending + len(x) < self._step:
+            self._pending.append(x)
+            self._n_pending += len(x)
+            return np.zeros(0)
+        if self._pending:
+            x = np.concatenate(self._pending + [x])
+            self._pending, self._n_pending = [], 0
+        band, self._zi_band = scipy.signal.sosfilt(self._band, x, zi=self._zi_band)
+        low, self._zi_low = scipy.signal.sosfilt(self._low, np.abs(band), zi=self._zi_low)
+        first = (-self._phase) % self._step
+        self._phase = (self._phase + len(x)) % self._step
+        return low[first::self._step].copy()
+
+
+def test_fused_kernel_is_bit_identical_to_two_sosfilt_calls(rng, sentence_wav):
+    import soundfile
+    speech, _ = soundfile.read(str(sentence_wav), dtype='float64')
+    for y in (rng.normal(scale=0.3, size=30_000), speech[:40_000] * 7.0):
+        sizes = rng.integers(1, 2_000, 100)
+        edges = np.cumsum(sizes)[np.cumsum(sizes) < len(y)]
+        new, ref = RhythmEnvelope(sr=16000), ReferenceEnvelope(sr=16000)
+        for chunk in np.split(y, edges):
+            np.testing.assert_array_equal(new.push(chunk), ref.push(chunk))
+        np.testing.assert_array_equal(new._zi_low, ref._zi_low)

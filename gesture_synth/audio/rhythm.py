@@ -90,11 +90,46 @@ class RhythmEnvelope:
         if self._pending:
             x = np.concatenate(self._pending + [x])
             self._pending, self._n_pending = [], 0
-        band, self._zi_band = scipy.signal.sosfilt(self._band, x, zi=self._zi_band)
-        low, self._zi_low = scipy.signal.sosfilt(self._low, np.abs(band), zi=self._zi_low)
         first = (-self._phase) % self._step
         self._phase = (self._phase + len(x)) % self._step
-        return low[first::self._step].copy()
+        return _envelope_kernel(self._band, self._low, x, self._zi_band, self._zi_low, first,
+                                self._step)
+
+
+@numba.njit(cache=True)
+def _envelope_kernel(band, low, x, zi_band, zi_low, first, step):
+    """Band-pass, rectify and low-pass x in one pass; return every ``step``-th output.
+
+    ``band`` and ``low`` are second-order sections [shape=(n_sections, 6)] run in direct
+    form II transposed, with the arithmetic of ``scipy.signal.sosfilt`` (y = b0·x + z0,
+    z0 = b1·x − a1·y + z1, z1 = b2·x − a2·y), so the envelope is bit-identical to the two
+    sosfilt calls it replaces; ``zi_band``, ``zi_low`` [shape=(n_sections, 2)] are their
+    states, carried in place. Output sample j is the low-passed value at input sample
+    ``first + j·step``. One pass instead of two sosfilt calls, each with a copy of its
+    input and a full-rate output: the rhythm envelope took 1.5 s of the hour of speech
+    (``benchmarks/bench_long_input.py``).
+    """
+    n = len(x)
+    out = np.empty(max(0, (n - first + step - 1) // step))
+    j, keep = 0, first              # the next output and the input sample it is taken at
+    for k in range(n):
+        v = x[k]
+        for s in range(band.shape[0]):
+            y = band[s, 0] * v + zi_band[s, 0]
+            zi_band[s, 0] = band[s, 1] * v - band[s, 4] * y + zi_band[s, 1]
+            zi_band[s, 1] = band[s, 2] * v - band[s, 5] * y
+            v = y
+        v = abs(v)
+        for s in range(low.shape[0]):
+            y = low[s, 0] * v + zi_low[s, 0]
+            zi_low[s, 0] = low[s, 1] * v - low[s, 4] * y + zi_low[s, 1]
+            zi_low[s, 1] = low[s, 2] * v - low[s, 5] * y
+            v = y
+        if k == keep:
+            out[j] = v
+            j += 1
+            keep += step
+    return out
 
 
 def rhythm_envelope(y: np.ndarray, *, sr: int = WORKING_SR) -> tuple[np.ndarray, int]:
