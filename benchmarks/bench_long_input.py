@@ -22,11 +22,12 @@ speech synthesized, and exported as a bag, under 1 GB each.
 
 The offline hour (issue 22): the real ZEGGS take (espeak-ng speech without it) tiled to an
 hour at 16 kHz goes through ``gesture-synth synthesize -o out.bvh`` twice in fresh
-processes, after a warm-up run that fills the numba cache: once plain, for the wall time
+processes, with the numba cache filled by an earlier run: once plain, for the wall time
 and peak RSS (target: 3 s, 500 MB), once under cProfile, whose cumulative times are split
-into the parts of :data:`PARTS`. Beside it, in the same run, the package's YIN and Praat's
-pitch analysis (parselmouth ``to_pitch``, 60-500 Hz, 25 ms step: the peer of
-``bench_features``) each time the same hour, minute by minute, and their ratio.
+into the parts of :data:`PARTS` (a part's time includes loading its numba kernels from the
+cache; the first prosody frame loads YIN's). Beside it, in the same run, the package's
+YIN and Praat's pitch analysis (parselmouth ``to_pitch``, 60-500 Hz, 25 ms step: the peer
+of ``bench_features``) each time the same hour, minute by minute, and their ratio.
 
 Usage::
 
@@ -70,7 +71,7 @@ PARTS = [
     ('YIN pitch', [('audio/pitch.py', 'yin')]),
     ('other prosody features (eq. 1-4)', [('audio/prosody.py', 'extract_frames'),
                                           ('-audio/pitch.py', 'yin')]),
-    ('rhythm envelope (band-pass sosfilt, eq. 8)', [('audio/rhythm.py', 'push')]),
+    ('rhythm envelope (band-pass, rectify, low-pass; eq. 8)', [('audio/rhythm.py', 'push')]),
     ('prosody labels (branch HMM, eq. 5)', [('model/clustering.py', 'predict_states')]),
     ('HSMM Viterbi (eq. 17)', [('model/hsmm.py', 'decode')]),
     ('unit selection (eq. 18-21)', [('synthesis/unit_selection.py', 'select_units')]),
@@ -212,17 +213,22 @@ def pitch_times(wav: pathlib.Path) -> tuple[float, float]:
     return ours, praat
 
 
-def hour_table(minutes: float) -> str:
-    """Return the profile of synthesize on ``minutes`` of speech, its wall time and peak RSS."""
+def hour_table(minutes: float, *, warm: bool = True) -> str:
+    """Return the profile of synthesize on ``minutes`` of speech, its wall time and peak RSS.
+
+    ``warm``: first fill the numba cache with a short run (needless after another
+    synthesize of this package, as :func:`length_table`'s).
+    """
     with tempfile.TemporaryDirectory() as tmp:
         folder = pathlib.Path(tmp)
         base, what = hour_speech(folder)
         wav = folder / 'hour.wav'
         n = int(minutes * 60 * HOUR_RATE)
         soundfile.write(str(wav), np.resize(base, n), HOUR_RATE, 'PCM_16')
-        warm = folder / 'warm.wav'          # fills the numba cache (compiles are not timed)
-        soundfile.write(str(warm), base[:10 * HOUR_RATE], HOUR_RATE, 'PCM_16')
-        measure(['synthesize', str(warm), '-o', str(folder / 'warm.bvh')])
+        if warm:                            # fills the numba cache (compiles are not timed)
+            short = folder / 'warm.wav'
+            soundfile.write(str(short), base[:10 * HOUR_RATE], HOUR_RATE, 'PCM_16')
+            measure(['synthesize', str(short), '-o', str(folder / 'warm.bvh')])
         rss, wall = measure(['synthesize', str(wav), '-o', str(folder / 'out.bvh')])
         prof = folder / 'synthesize.prof'
         subprocess.run([sys.executable, '-m', 'cProfile', '-o', str(prof), '-m',
@@ -249,7 +255,7 @@ def hour_table(minutes: float) -> str:
 
 def run(quick: bool) -> str:
     """Return the Markdown tables: RSS and time against length, and the profile of the hour."""
-    return length_table(quick) + '\n\n' + hour_table(1 if quick else 60)
+    return length_table(quick) + '\n\n' + hour_table(1 if quick else 60, warm=False)
 
 
 def main(argv=None) -> int:
