@@ -28,6 +28,8 @@ Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdow
   peak RSS, joint_states and servo goal steps over the velocity limit) and the stop latency
   of every node (``--quick``: 100 messages a node, 2 stops; full: 100,000 and 20);
 - ``long_input``: peak RSS and time of synthesize, export-bag vs speech length (issue 12);
+  the offline hour: wall, peak RSS and a profile per part of synthesize, beside Praat's
+  pitch analysis of the same speech (issue 22; ``--quick``: 1 min);
 - ``quality``: does the motion follow the speech? 3-fold cross-validation on the real ZEGGS
   take, paper-faithful settings vs the defaults vs the shipped model, with baseline and real
   motion (``--quick``: the shipped model only, no training);
