@@ -55,16 +55,9 @@ def test_decoding_the_training_speech_gives_the_speakers_phrases(zeggs, zeggs_mo
     assert ks_2samp(decoded, trained).pvalue > 0.05      # same duration distribution
 
 
-#: Since rest in pauses keeps the training speaker's share of the energy (issue 20), the es
-#: clip's pauses hold 0.47 of its speech's kinetic energy (de 0.32, fr 0.23, en-us 0.14;
-#: 0.09 for de before): over issue 10's 0.35 and over 1.5 x the speaker's 0.27. An open
-#: miss, reported, not a pass.
-LIVELY_PAUSES = pytest.mark.xfail(strict=False, reason='es: KE in pauses 0.47 of speech with '
-                                  "the speaker's pause energy (issue 20), over 0.35")
-
-
-@pytest.mark.parametrize('voice', ['de', 'en-us', pytest.param('es', marks=LIVELY_PAUSES),
-                                   'fr'])
+# KE in pauses ÷ speech with the energy sub-classes (issue 20): de 0.33, en-us 0.32, es 0.18,
+# fr 0.27 (es was 0.47 before them, an expected failure then); r 0.30 / 0.31 / 0.54 / 0.39
+@pytest.mark.parametrize('voice', ['de', 'en-us', 'es', 'fr'])
 def test_unseen_speech_rests_in_pauses_and_follows_the_speech(zeggs_model, voice, tmp_path):
     model, _ = zeggs_model
     synth = Synthesizer(model)
