@@ -257,16 +257,32 @@ def envelope_index(frame: int, rate: float = ENVELOPE_RATE) -> int:
     return int(round(frames_to_seconds(frame) * rate))
 
 
+def warm_up_sound(seconds: float = 2.0) -> np.ndarray:
+    """Return a voiced, syllable-paced tone with a pause at the end [shape=(n,), working rate].
+
+    150 Hz with five harmonics, amplitude-modulated at 4 Hz (a syllable rate) over the
+    first three quarters, then quiet noise: it has pitch, intensity peaks and a pause.
+    """
+    n = int(seconds * WORKING_SR)
+    t = np.arange(n) / WORKING_SR
+    voiced = sum(np.sin(2 * np.pi * 150.0 * k * t) / k for k in range(1, 6))
+    syllables = 0.5 * (1.0 - np.cos(2 * np.pi * 4.0 * t))
+    x = 0.2 * voiced * syllables * (t < 0.75 * seconds)
+    return x + 0.001 * np.random.default_rng(0).standard_normal(n)
+
+
 def warm_up(synth, label_lag: int, decode_lag: int = None, retarget=None) -> None:
-    """Run the core once on 2 s of quiet noise (loads the compiled numba code).
+    """Run the core once on 2 s of speech-like sound (loads the compiled numba code).
 
     Without it the first chunk of the first stream is slowed by loading, and the first
-    gestures miss their lag. (The live timing is imported here, not at the top: the
-    policies alone load no audio core, so that the nodes that only check messages start
-    in a fraction of the time.)
+    gestures miss their lag. The sound is :func:`warm_up_sound`: voiced syllables, then
+    a pause, so that the voiced and the unvoiced paths of every kernel run (quiet noise
+    alone left the voiced ones to the first real chunk). (The live timing is imported
+    here, not at the top: the policies alone load no audio core, so that the nodes that
+    only check messages start in a fraction of the time.)
     """
     from gesture_synth.synthesis.live import LiveDecoder, LiveProsody
-    x = 0.01 * np.random.default_rng(0).standard_normal(2 * WORKING_SR)
+    x = warm_up_sound()
     prosody = LiveProsody(synth.model, label_lag)
     labels, envelope = prosody.push(x)
     labels += prosody.flush()
