@@ -16,7 +16,10 @@
 """The subcommands of ``gesture-synth``: argument definitions and thin handlers.
 
 Each ``args_<name>(parser)`` declares the options of one subcommand and each
-``cmd_<name>(args)`` runs it by calling the core; neither holds an algorithm.
+``cmd_<name>(args)`` runs it by calling the core; neither holds an algorithm. The
+``args_`` functions import nothing beyond the standard library and light constants modules:
+the whole parser is built for every call (``gesture-synth -h`` included), so numpy, scipy
+and numba are imported by the ``cmd_`` that needs them, not here (issue 22, cold start).
 """
 
 import argparse
@@ -27,11 +30,11 @@ import sys
 # -- features ---------------------------------------------------------------------------
 def args_features(p) -> None:
     """Options of ``gesture-synth features``."""
-    from gesture_synth.audio.pitch import FMAX_HZ, FMIN_HZ
     p.add_argument('audio', help='speech file (WAV or FLAC, any rate, mono or stereo)')
     p.add_argument('-o', '--output', default='-', help='CSV file (default: standard output)')
-    p.add_argument('--fmin', type=float, default=FMIN_HZ, help='lowest pitch [Hz]')
-    p.add_argument('--fmax', type=float, default=FMAX_HZ, help='highest pitch [Hz]')
+    # None: the pitch tracker's own range (audio.pitch.FMIN_HZ, FMAX_HZ), not imported here
+    p.add_argument('--fmin', type=float, default=None, help='lowest pitch [Hz] (default 60)')
+    p.add_argument('--fmax', type=float, default=None, help='highest pitch [Hz] (default 500)')
     p.add_argument('--eq4', action='store_true',
                    help='also write the normalised eq. 4 features and their deltas')
 
@@ -40,10 +43,13 @@ def cmd_features(args) -> int:
     """Write one CSV row per 25 ms frame: time_s, intensity, f0_hz, confidence, ..."""
     from gesture_synth.audio.io import load_speech
     from gesture_synth.atomic import atomic_outputs
+    from gesture_synth.audio.pitch import FMAX_HZ, FMIN_HZ
     from gesture_synth.audio.prosody import extract_frames, prosody_features, write_features_csv
+    fmin = FMIN_HZ if args.fmin is None else args.fmin
+    fmax = FMAX_HZ if args.fmax is None else args.fmax
     with atomic_outputs(args.output) as (out,):
         y, sr = load_speech(args.audio)
-        frames = extract_frames(y, sr=sr, fmin=args.fmin, fmax=args.fmax)
+        frames = extract_frames(y, sr=sr, fmin=fmin, fmax=fmax)
         features = prosody_features(frames) if args.eq4 else None
         write_features_csv(sys.stdout if out == '-' else out, frames, features)
     return 0
@@ -453,8 +459,39 @@ def cmd_dxl_emulator(args) -> int:
 # -- say --------------------------------------------------------------------------------
 def args_say(p) -> None:
     """Options of ``gesture-synth say``."""
-    from gesture_synth.say import add_arguments
-    add_arguments(p)
+    from gesture_synth.audio.tts_defaults import DEFAULT_VOICE, TIMEOUT_S
+    p.add_argument('text', nargs='*',
+                   help='what to say; several texts are said one after another')
+    p.add_argument('--wav', action='append', default=[], metavar='UTTERANCE.wav',
+                   help='an utterance another TTS wrote, instead of (or after) the texts '
+                        '(repeatable)')
+    p.add_argument('--voice', default=DEFAULT_VOICE,
+                   help=f'voice name (espeak-ng: `espeak-ng --voices`), default {DEFAULT_VOICE}; '
+                        'a name, never a path')
+    p.add_argument('--rate', type=int, default=160, help='speaking rate [words/min]')
+    p.add_argument('--tts', default='espeak-ng',
+                   help='the TTS engine: espeak-ng, or "command:<command line>" with {text}, '
+                        '{wav}, {voice} fields (e.g. "command:pico2wave -w {wav} {text}"); '
+                        'the text is always passed as data, never as an option')
+    p.add_argument('--tts-timeout', type=float, default=TIMEOUT_S, metavar='S',
+                   help=f'longest one TTS call may take [s] (default {TIMEOUT_S:g}); then it '
+                        'and every process it started are killed')
+    p.add_argument('-m', '--model', default=None, help='model file (default: the shipped one)')
+    p.add_argument('-o', '--output', default=None, help='MP4 video with the speech')
+    p.add_argument('--bvh', default=None, help='BVH on the model\'s skeleton')
+    p.add_argument('--csv', default=None, help='robot joint angles over time [rad]')
+    p.add_argument('--audio-out', default=None, metavar='SPEECH.wav',
+                   help='the speech track as WAV')
+    p.add_argument('--urdf', default=None, help='robot/avatar URDF (default: urdf/avatar.urdf)')
+    p.add_argument('--retarget', default=None,
+                   help='retargeting YAML (default: config/retarget.yaml)')
+    p.add_argument('--gap', type=float, default=0.3, help='rest between utterances [s]')
+    p.add_argument('--blend', type=float, default=0.4,
+                   help='time to rise from and return to rest [s]')
+    p.add_argument('--fps', type=float, default=30.0, help='video frame rate')
+    p.add_argument('--size', type=int, nargs=2, default=None, metavar=('W', 'H'),
+                   help='video frame size in pixels')
+    p.add_argument('--quiet', action='store_true', help='no progress bar')
     add_rule_arguments(p)
 
 

@@ -27,48 +27,11 @@ import pathlib
 
 import numpy as np
 
-from gesture_synth.audio.tts import TIMEOUT_S
 from gesture_synth.errors import ParameterError
 from gesture_synth.timing import HOP_S
 from gesture_synth.motion.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
-
-
-def add_arguments(p) -> None:
-    """Options of ``gesture-synth say``."""
-    p.add_argument('text', nargs='*',
-                   help='what to say; several texts are said one after another')
-    p.add_argument('--wav', action='append', default=[], metavar='UTTERANCE.wav',
-                   help='an utterance another TTS wrote, instead of (or after) the texts '
-                        '(repeatable)')
-    p.add_argument('--voice', default='en-us',
-                   help='voice name (espeak-ng: `espeak-ng --voices`), default en-us; a name, '
-                        'never a path')
-    p.add_argument('--rate', type=int, default=160, help='speaking rate [words/min]')
-    p.add_argument('--tts', default='espeak-ng',
-                   help='the TTS engine: espeak-ng, or "command:<command line>" with {text}, '
-                        '{wav}, {voice} fields (e.g. "command:pico2wave -w {wav} {text}"); '
-                        'the text is always passed as data, never as an option')
-    p.add_argument('--tts-timeout', type=float, default=TIMEOUT_S, metavar='S',
-                   help=f'longest one TTS call may take [s] (default {TIMEOUT_S:g}); then it '
-                        'and every process it started are killed')
-    p.add_argument('-m', '--model', default=None, help='model file (default: the shipped one)')
-    p.add_argument('-o', '--output', default=None, help='MP4 video with the speech')
-    p.add_argument('--bvh', default=None, help='BVH on the model\'s skeleton')
-    p.add_argument('--csv', default=None, help='robot joint angles over time [rad]')
-    p.add_argument('--audio-out', default=None, metavar='SPEECH.wav',
-                   help='the speech track as WAV')
-    p.add_argument('--urdf', default=None, help='robot/avatar URDF (default: urdf/avatar.urdf)')
-    p.add_argument('--retarget', default=None,
-                   help='retargeting YAML (default: config/retarget.yaml)')
-    p.add_argument('--gap', type=float, default=0.3, help='rest between utterances [s]')
-    p.add_argument('--blend', type=float, default=0.4,
-                   help='time to rise from and return to rest [s]')
-    p.add_argument('--fps', type=float, default=30.0, help='video frame rate')
-    p.add_argument('--size', type=int, nargs=2, default=None, metavar=('W', 'H'),
-                   help='video frame size in pixels')
-    p.add_argument('--quiet', action='store_true', help='no progress bar')
 
 
 def speak_all(args) -> list:

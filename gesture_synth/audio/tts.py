@@ -42,18 +42,12 @@ import numpy as np
 from gesture_synth.audio.io import (bounded_resampler, check_pcm_format, float_to_pcm16,
                                     pcm_blocks, pcm_frames)
 from gesture_synth.audio.process_group import check_timeout, run_group
+from gesture_synth.audio.tts_defaults import DEFAULT_VOICE, MAX_TEXT_CHARS, TIMEOUT_S
 from gesture_synth.audio.tts_template import CommandTemplate
 from gesture_synth.errors import AudioError, Cancelled, ParameterError
 
 log = logging.getLogger(__name__)
 
-#: Default espeak-ng voice.
-DEFAULT_VOICE = 'en-us'
-#: Longest text accepted in one utterance [characters] (a few minutes of speech).
-MAX_TEXT_CHARS = 5000
-#: Longest one TTS call may take by default [s]: espeak-ng says MAX_TEXT_CHARS in about
-#: 1 s here; a network engine gets far more than its usual few seconds.
-TIMEOUT_S = 30.0
 _VOICE = re.compile(r'[A-Za-z0-9][A-Za-z0-9_+.-]{0,63}')
 
 

@@ -1,0 +1,56 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""What a fresh process imports, so that the first call is fast (issue 22).
+
+Structural checks only: each one runs a new interpreter and reads its ``sys.modules``; the
+times are measured in ``benchmarks/bench_cold_start.py``, never asserted here.
+"""
+
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+#: Packages whose import costs tenths of a second each on a 2-core machine.
+HEAVY = ('numpy', 'scipy', 'numba', 'sklearn', 'hmmlearn', 'soundfile', 'matplotlib', 'yaml')
+
+
+def _imported_after(code: str) -> set:
+    """Run ``code`` in a new interpreter; return the top-level packages it imported."""
+    probe = (code + '\nimport json, sys\n'
+             'print(json.dumps(sorted({m.split(".")[0] for m in sys.modules})))')
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
+    out = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
+                         env=env, timeout=120, check=True).stdout
+    return set(json.loads(out.splitlines()[-1]))
+
+
+def test_the_command_line_parser_imports_no_numeric_stack():
+    """``gesture-synth -h`` builds every subcommand's options: none may import numpy."""
+    got = _imported_after('from gesture_synth.cli import build_parser\nbuild_parser()')
+    assert not got & set(HEAVY), sorted(got & set(HEAVY))
+
+
+def test_the_features_help_states_the_pitch_trackers_range():
+    """The parser does not import audio.pitch, so its help repeats the range: keep them equal."""
+    from gesture_synth.audio.pitch import FMAX_HZ, FMIN_HZ
+    from gesture_synth.cli import build_parser
+    sub = next(a for a in build_parser()._actions if a.dest == 'command')
+    helps = {a.dest: a.help for a in sub.choices['features']._actions}
+    assert f'(default {FMIN_HZ:g})' in helps['fmin']
+    assert f'(default {FMAX_HZ:g})' in helps['fmax']
