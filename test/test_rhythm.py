@@ -19,6 +19,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from gesture_synth.errors import ParameterError
+from gesture_synth.audio.iir import butter_sos, sosfilt
 from gesture_synth.audio.rhythm import (BAND_RANGE_HZ, RhythmEnvelope, rhythm_envelope,
                                         rhythm_vector, rhythm_vectors)
 
@@ -87,3 +88,34 @@ def test_bad_arguments():
         RhythmEnvelope(sr=11025)
     with pytest.raises(ParameterError, match='one shape'):
         rhythm_vectors(np.zeros(10), 80, [0, 1], [1])
+
+
+@pytest.mark.parametrize('order,cutoff,btype,fs', [
+    (4, (700.0, 1300.0), 'bandpass', 16000), (4, 10.0, 'lowpass', 16000),
+    (2, 100.0, 'lowpass', 8000), (6, (300.0, 3400.0), 'bandpass', 16000)])
+def test_butterworth_sections_match_scipy(rng, order, cutoff, btype, fs):
+    """The own design (no scipy.signal at import, issue 22) is scipy's filter."""
+    signal = pytest.importorskip('scipy.signal')
+    ours = butter_sos(order, cutoff, fs=fs, btype=btype)
+    ref = signal.butter(order, cutoff, btype=btype, fs=fs, output='sos')
+    assert ours.shape == ref.shape
+    _, h_ours = signal.sosfreqz(ours, 2048, fs=fs)
+    _, h_ref = signal.sosfreqz(ref, 2048, fs=fs)
+    assert_allclose(h_ours, h_ref, rtol=0, atol=1e-10)
+    x = rng.standard_normal(8000)
+    zi = np.zeros((len(ours), 2))
+    head, state = sosfilt(ours, x[:3001], zi)
+    tail, _ = sosfilt(ours, x[3001:], state)
+    want = signal.sosfilt(ref, x)
+    assert_allclose(np.concatenate([head, tail]), want, rtol=0,
+                    atol=1e-9 * np.abs(want).max())
+    assert not zi.any()   # the caller's state is not modified
+
+
+def test_butterworth_refuses_what_it_cannot_design():
+    with pytest.raises(ParameterError, match='even integer'):
+        butter_sos(3, 100.0, fs=16000)
+    with pytest.raises(ParameterError, match='two rising edges'):
+        butter_sos(4, (1300.0, 700.0), fs=16000, btype='bandpass')
+    with pytest.raises(ParameterError, match='btype'):
+        butter_sos(4, 100.0, fs=16000, btype='highpass')

@@ -29,7 +29,6 @@ import os
 import warnings
 
 import numpy as np
-import scipy.signal
 import soundfile
 
 from gesture_synth.errors import AudioError, ParameterError
@@ -117,6 +116,7 @@ def load_audio(path, *, sr: int = WORKING_SR) -> tuple[np.ndarray, int]:
 def resample(y: np.ndarray, native: int, sr: int) -> np.ndarray:
     """Resample mono samples from ``native`` to ``sr`` Hz (polyphase) as float32."""
     if native != sr and len(y):
+        import scipy.signal   # here: 0.8 s to import, and 16 kHz input never needs it
         g = math.gcd(int(native), int(sr))
         y = scipy.signal.resample_poly(np.asarray(y, dtype=np.float64), sr // g, native // g)
         logger.debug('resampled from %d Hz to %d Hz', native, sr)
@@ -533,6 +533,7 @@ class StreamResampler:
         self.n_in = self.n_out = 0
         if self.up == self.down:
             return
+        import scipy.signal   # here: 0.8 s to import, and 16 kHz input never needs it
         h = scipy.signal.firwin(2 * self.half + 1, 1.0 / max(self.up, self.down),
                                 window=('kaiser', 5.0)) * self.up
         self.taps = -(-len(h) // self.up)

@@ -71,7 +71,6 @@ import logging
 
 import numba
 import numpy as np
-import scipy.fft
 
 from gesture_synth.errors import ParameterError
 from gesture_synth.timing import FRAME_LENGTH, HOP_LENGTH, WORKING_SR, n_prosody_frames
@@ -189,7 +188,27 @@ def difference_function(y: np.ndarray, n_frames: int, *, tau_max: int,
 
 def _fft_length(frame_length: int, win_length: int, tau_max: int) -> int:
     """Return an FFT size with no circular wrap into lags 0..tau_max."""
-    return max(frame_length, scipy.fft.next_fast_len(win_length + tau_max, real=True))
+    return max(frame_length, _next_smooth(win_length + tau_max))
+
+
+def _next_smooth(n: int) -> int:
+    """Return the least 5-smooth integer >= n (2^a 3^b 5^c: the sizes pocketfft is fast at).
+
+    The same length ``scipy.fft.next_fast_len(n, real=True)`` gives; numpy's FFT (pocketfft
+    too) is used so that a fresh process does not import scipy (0.2-0.7 s, issue 22).
+    """
+    best = 1 << max(0, int(n - 1).bit_length())   # a power of 2 >= n bounds the search
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            m = p35
+            while m < n:
+                m *= 2
+            best = min(best, m)
+            p35 *= 3
+        p5 *= 5
+    return best
 
 
 def _difference_batch(seg, n, tau_max, frame_length, hop_length, win_length, n_fft, blocks):
@@ -198,16 +217,16 @@ def _difference_batch(seg, n, tau_max, frame_length, hop_length, win_length, n_f
         # frame k = block k ++ block k+1: its spectrum is F_k + exp(-2πi f·hop/N) F_{k+1}.
         padded = np.zeros((n + 1, n_fft))
         padded[:, :hop_length] = seg[:(n + 1) * hop_length].reshape(n + 1, hop_length)
-        spec = scipy.fft.rfft(padded, axis=1)
+        spec = np.fft.rfft(padded, axis=1)
         shift = np.exp(-2j * np.pi * np.arange(spec.shape[1]) * hop_length / n_fft)
         if 2 * hop_length == n_fft:
             shift = np.rint(shift.real) + 0j
         cross = _block_cross_spectrum(spec, shift)
     else:
         frames = np.lib.stride_tricks.sliding_window_view(seg, frame_length)[::hop_length][:n]
-        head = scipy.fft.rfft(frames[:, :win_length], n_fft)
-        cross = np.conj(head) * scipy.fft.rfft(frames, n_fft)
-    corr = scipy.fft.irfft(cross, n_fft)
+        head = np.fft.rfft(frames[:, :win_length], n_fft)
+        cross = np.conj(head) * np.fft.rfft(frames, n_fft)
+    corr = np.fft.irfft(cross, n_fft)
     return _energy_terms(seg, n, tau_max, hop_length, win_length, corr)
 
 

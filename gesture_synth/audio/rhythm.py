@@ -33,8 +33,8 @@ import logging
 
 import numba
 import numpy as np
-import scipy.signal
 
+from gesture_synth.audio.iir import butter_sos, sosfilt
 from gesture_synth.errors import ParameterError
 from gesture_synth.timing import ENVELOPE_RATE, WORKING_SR
 
@@ -72,8 +72,8 @@ class RhythmEnvelope:
         self.sr = int(sr)
         self.rate = ENVELOPE_RATE
         self._step = self.sr // ENVELOPE_RATE
-        self._band = scipy.signal.butter(4, BAND_HZ, btype='bandpass', fs=sr, output='sos')
-        self._low = scipy.signal.butter(4, ENVELOPE_CUTOFF_HZ, fs=sr, output='sos')
+        self._band = butter_sos(4, BAND_HZ, btype='bandpass', fs=sr)
+        self._low = butter_sos(4, ENVELOPE_CUTOFF_HZ, fs=sr)
         self._zi_band = np.zeros((self._band.shape[0], 2))
         self._zi_low = np.zeros((self._low.shape[0], 2))
         self._phase = 0
@@ -90,8 +90,8 @@ class RhythmEnvelope:
         if self._pending:
             x = np.concatenate(self._pending + [x])
             self._pending, self._n_pending = [], 0
-        band, self._zi_band = scipy.signal.sosfilt(self._band, x, zi=self._zi_band)
-        low, self._zi_low = scipy.signal.sosfilt(self._low, np.abs(band), zi=self._zi_low)
+        band, self._zi_band = sosfilt(self._band, x, self._zi_band)
+        low, self._zi_low = sosfilt(self._low, np.abs(band), self._zi_low)
         first = (-self._phase) % self._step
         self._phase = (self._phase + len(x)) % self._step
         return low[first::self._step].copy()

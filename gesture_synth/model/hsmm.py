@@ -35,7 +35,6 @@ import logging
 import warnings
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from gesture_synth.model import _hsmm_kernels as _k
 from gesture_synth.errors import DecodingError, ParameterError
@@ -432,6 +431,7 @@ def _smooth_durations(h: np.ndarray, alpha: float, bandwidth: float) -> np.ndarr
     """Gaussian-kernel histogram + alpha phrases of a gamma prior (+ a tiny uniform floor)."""
     if alpha == 0:
         return h
+    from scipy.ndimage import gaussian_filter1d   # here: only estimation smooths (0.3 s)
     m, dm = h.shape
     n = np.arange(1, dm + 1, dtype=float)
     pooled = h.sum(axis=0)

@@ -25,8 +25,6 @@ from dataclasses import dataclass
 import logging
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.spatial.transform import Rotation
 
 from gesture_synth.motion.bvh import Bvh, BvhJoint
 from gesture_synth.errors import MotionError, ParameterError
@@ -194,6 +192,7 @@ def resample_angles(angles: np.ndarray, fps_in: float, fps_out: float) -> np.nda
     if n < 4:
         return np.stack([np.interp(t_out, t_in, a) for a in angles.T], axis=1)
     logger.debug('resampling %d frames from %.3f to %.3f fps', n, fps_in, fps_out)
+    from scipy.interpolate import CubicSpline   # here: synthesis never resamples a take
     return CubicSpline(t_in, angles, axis=0)(t_out)
 
 
@@ -263,6 +262,7 @@ def apply_arm_motion(template: Bvh, motion: ArmMotion, *, rest: str = 'reference
                               'one X, Y and Z rotation channel.')
         ang = motion.angles[:, i, :]
         if order != motion.channel_orders[i] and len(ang):
+            from scipy.spatial.transform import Rotation   # here: most skeletons agree
             ang = Rotation.from_euler(motion.channel_orders[i], ang).as_euler(order)
             ang = np.unwrap(ang, axis=0)
         frames[:, template.rotation_index(name)] = np.rad2deg(ang)
