@@ -30,7 +30,7 @@ import numpy as np
 import pytest
 from scipy.special import logsumexp
 
-from gesture_synth.model import branch_hmm
+from gesture_synth.model import branch_em
 from gesture_synth.model._branch_kernels import _forward_backward, _log_forward_backward
 from gesture_synth.model.branch_hmm import initial_transmat, join_transmat, split_transmat
 from gesture_synth.model.clustering import ParallelBranchHMM
@@ -45,8 +45,8 @@ from test_clustering import brute_force_posteriors, piecewise, seeds_from_truth
 def m_steps(monkeypatch):
     """Record (parameters before, parameters after, penalty, X, lengths) of every M-step."""
     log = []
-    original_estep, original_mstep = (branch_hmm._BranchGaussianHMM._do_estep,
-                                      branch_hmm._BranchGaussianHMM._do_mstep)
+    original_estep, original_mstep = (branch_em._BranchGaussianHMM._do_estep,
+                                      branch_em._BranchGaussianHMM._do_mstep)
 
     def estep(self, X, lengths):
         self._recorded_data = (X, np.asarray(lengths))
@@ -57,8 +57,8 @@ def m_steps(monkeypatch):
         original_mstep(self, stats)
         log.append((before, parameters(self), self.penalty, *self._recorded_data))
 
-    monkeypatch.setattr(branch_hmm._BranchGaussianHMM, '_do_estep', estep)
-    monkeypatch.setattr(branch_hmm._BranchGaussianHMM, '_do_mstep', mstep)
+    monkeypatch.setattr(branch_em._BranchGaussianHMM, '_do_estep', estep)
+    monkeypatch.setattr(branch_em._BranchGaussianHMM, '_do_mstep', mstep)
     return log
 
 

@@ -54,3 +54,14 @@ def test_the_features_help_states_the_pitch_trackers_range():
     helps = {a.dest: a.help for a in sub.choices['features']._actions}
     assert f'(default {FMIN_HZ:g})' in helps['fmin']
     assert f'(default {FMAX_HZ:g})' in helps['fmax']
+
+
+def test_synthesis_imports_neither_training_nor_scipy_filters():
+    """A model read from a file decodes without hmmlearn/scikit-learn and scipy.signal."""
+    got = _imported_after('import gesture_synth.outputs.files\n'
+                          'import gesture_synth.synthesis.utterances\n'
+                          'from gesture_synth.synthesis.synthesizer import Synthesizer\n'
+                          'Synthesizer.load()\n'
+                          'import sys\n'
+                          'assert "scipy.signal" not in sys.modules, "scipy.signal"')
+    assert not got & {'sklearn', 'hmmlearn', 'matplotlib'}, sorted(got)

@@ -38,8 +38,8 @@ import warnings
 import numpy as np
 
 from gesture_synth.model._branch_kernels import _forward_backward, _viterbi
-from gesture_synth.model.branch_hmm import (_BranchGaussianHMM, join_transmat, _safe_log,
-                                            split_transmat, topology_mask)
+from gesture_synth.model.branch_gaussians import BranchGaussians, DIAGONAL_TYPES
+from gesture_synth.model.branch_hmm import join_transmat, _safe_log, split_transmat, topology_mask
 from gesture_synth.model.clustering_init import (_assign, _branch_transmat, _cluster,
                                                  _descriptors, _p_from_duration, _segments,
                                                  _state_params)
@@ -192,8 +192,11 @@ class ParallelBranchHMM:
 
     Attributes
     ----------
-    hmm_ : hmmlearn GaussianHMM
-        The expanded model of S = M·N states (state m·N + n is state n of branch m).
+    hmm_ : hmmlearn GaussianHMM or BranchGaussians
+        The expanded model of S = M·N states (state m·N + n is state n of branch m): the
+        hmmlearn model once fitted, a :class:`~gesture_synth.model.branch_gaussians.
+        BranchGaussians` (same attribute names) when a 'diag' or 'spherical' model is read
+        by :meth:`from_dict`, so that decoding does not import hmmlearn.
     startprob_, transmat_, means_, covars_ : ndarray
         Its parameters; ``covars_`` in hmmlearn's raw per-type form ((S, D) for 'diag').
     n_branches_, n_features_ : int
@@ -276,7 +279,9 @@ class ParallelBranchHMM:
                                  'branches.')
         return names
 
-    def _make_hmm(self, n_branches, means, covars, transmat) -> _BranchGaussianHMM:
+    def _make_hmm(self, n_branches, means, covars, transmat):
+        """Return the trainable hmmlearn model (imported here: only training needs it)."""
+        from gesture_synth.model.branch_em import _BranchGaussianHMM
         model = _BranchGaussianHMM(n_branches, self.n_states, self.covariance_type,
                                    self.min_covar, self.n_iter, self.tol)
         start = np.zeros(n_branches * self.n_states)
@@ -335,7 +340,7 @@ class ParallelBranchHMM:
                   self.hmm_.monitor_.iter)
         return self
 
-    def _initial_model(self, X, lengths, seed: int) -> _BranchGaussianHMM:
+    def _initial_model(self, X, lengths, seed: int):
         """Build the expanded model before Baum–Welch (see ``init`` in the class docstring)."""
         m, n = int(self.n_branches), int(self.n_states)
         seg_len = 2 * n if self.init == 'segments' else n
@@ -629,9 +634,14 @@ class ParallelBranchHMM:
             if (transmat[~topology_mask(m, n)] != 0).any():
                 raise ModelFileError('parallel-branch HMM transmat allows transitions the '
                                      'parallel-branch topology forbids.')
-            hmm_ = self._make_hmm(m, means, np.asarray(d['covars'], dtype=float), transmat)
-            hmm_.startprob_ = np.asarray(d['startprob'], dtype=float)
-            hmm_._check()
+            covars = np.asarray(d['covars'], dtype=float)
+            if self.covariance_type in DIAGONAL_TYPES:   # decoding needs no hmmlearn
+                hmm_ = BranchGaussians(self.covariance_type, d['startprob'], transmat, means,
+                                       covars)
+            else:
+                hmm_ = self._make_hmm(m, means, covars, transmat)
+                hmm_.startprob_ = np.asarray(d['startprob'], dtype=float)
+                hmm_._check()
         except (KeyError, TypeError, ValueError) as exc:
             if isinstance(exc, ModelFileError):
                 raise
