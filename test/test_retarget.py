@@ -172,3 +172,27 @@ def test_bad_input_is_refused():
         _raw(amplitude=-1.0)
     with pytest.raises(ParameterError, match='no urdf'):
         Retargeter.from_yaml(YAML, urdf=None)
+
+
+@pytest.mark.parametrize('seq', ['XYZ', 'XZY', 'YXZ', 'YZX', 'ZXY', 'ZYX'])
+def test_tait_bryan_angles_equal_scipys(rng, seq):
+    """robot.rotations (no scipy.spatial at import, issue 22) is scipy's Rotation."""
+    from gesture_synth.robot.rotations import euler_from_matrices, matrices_from_euler
+    angles = rng.uniform(-3.0, 3.0, size=(200, 3))
+    angles[:, 1] = rng.uniform(-1.5, 1.5, size=200)
+    angles[:10, 1] = np.pi / 2 * np.sign(rng.standard_normal(10))   # gimbal lock
+    ref = Rotation.from_euler(seq, angles)
+    assert_allclose(matrices_from_euler(seq, angles), ref.as_matrix(), rtol=0, atol=1e-14)
+    with pytest.warns(UserWarning, match='Gimbal lock'):
+        want = ref.as_euler(seq)
+    got = euler_from_matrices(seq, ref.as_matrix())
+    assert_allclose(np.angle(np.exp(1j * (got - want))), 0.0, rtol=0, atol=1e-12)
+
+
+def test_rotation_vectors_and_bad_sequences():
+    from gesture_synth.robot.rotations import matrices_from_euler, matrix_from_rotvec
+    v = np.array([0.3, -1.2, 0.5])
+    assert_allclose(matrix_from_rotvec(v), Rotation.from_rotvec(v).as_matrix(), atol=1e-15)
+    assert_allclose(matrix_from_rotvec(np.zeros(3)), np.eye(3))
+    with pytest.raises(ParameterError, match='three different axes'):
+        matrices_from_euler('ZXZ', [0.0, 0.0, 0.0])

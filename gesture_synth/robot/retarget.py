@@ -43,10 +43,11 @@ import pathlib
 import warnings
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from gesture_synth.errors import ParameterError
 from gesture_synth.robot.kinematics import collision_boxes, forward_kinematics, load_urdf
+from gesture_synth.robot.rotations import (euler_from_matrices, matrices_from_euler,
+                                           matrix_from_rotvec)
 from gesture_synth.motion.trajectory import Trajectory
 from gesture_synth.resources import share_path
 
@@ -259,17 +260,13 @@ class Retargeter:
         chain = plan['chain']
         r_arm = _bvh_rotation(chain.upper_arm, pos, cols)
         r_fore = _bvh_rotation(chain.forearm, pos, cols)
-        c = Rotation.from_matrix(BVH_TO_URDF)
-        q = Rotation.from_matrix(plan['q_rest'])
-        mount = Rotation.from_matrix(plan['mount'])
-        upper = mount.inv() * c * r_arm * c.inv() * q           # M, in the shoulder mount frame
-        fore = q.inv() * c * r_fore * c.inv() * q               # F, in the upper-arm frame
-        with warnings.catch_warnings():
-            # At a decomposition's singularity scipy warns and picks one of the equal
-            # solutions; the motion through it is still exact.
-            warnings.filterwarnings('ignore', message='Gimbal lock detected')
-            sh = upper.as_euler(plan['shoulder_seq'])
-            fa = fore.as_euler(plan['forearm_seq'])[:, [0, 2]]
+        c, q, mount = BVH_TO_URDF, plan['q_rest'], plan['mount']
+        upper = mount.T @ c @ r_arm @ c.T @ q           # M, in the shoulder mount frame
+        fore = q.T @ c @ r_fore @ c.T @ q               # F, in the upper-arm frame
+        # at a decomposition's singularity (gimbal lock) one of the equal solutions is
+        # taken (robot.rotations); the motion through it is still exact
+        sh = euler_from_matrices(plan['shoulder_seq'], upper)
+        fa = euler_from_matrices(plan['forearm_seq'], fore)[:, [0, 2]]
         angles = np.concatenate([sh, fa], axis=1) * plan['signs']
         angles = np.unwrap(angles, axis=0) if len(angles) > 1 else angles
         maps = [self._map(n) for n in plan['names']]
@@ -311,11 +308,11 @@ def _rest(bone_axis) -> np.ndarray:
     angle = np.arctan2(np.linalg.norm(axis), URDF_BONE @ target)
     if np.linalg.norm(axis) < 1e-12:
         axis = np.array([1.0, 0.0, 0.0])  # parallel or opposite: any perpendicular axis
-    return Rotation.from_rotvec(axis / np.linalg.norm(axis) * angle).as_matrix()
+    return matrix_from_rotvec(axis / np.linalg.norm(axis) * angle)
 
 
-def _bvh_rotation(joint: str, pos: np.ndarray, cols: dict) -> Rotation:
-    """Return the joint's rotations over time from its three channels, in their column order."""
+def _bvh_rotation(joint: str, pos: np.ndarray, cols: dict) -> np.ndarray:
+    """Return the joint's rotation matrices over time [shape=(T, 3, 3)] from its channels."""
     found = sorted((cols[f'{joint}_{a}rotation'], a) for a in _AXES
                    if f'{joint}_{a}rotation' in cols)
     if len(found) != 3:
@@ -323,7 +320,7 @@ def _bvh_rotation(joint: str, pos: np.ndarray, cols: dict) -> Rotation:
                              f'{joint}_Zrotation, {joint}_Yrotation, {joint}_Xrotation; '
                              f'it has {sorted(cols)}.')
     order = ''.join(a for _, a in found)  # BVH channel order: R = R_order[0] R_.. R_..
-    return Rotation.from_euler(order, pos[:, [i for i, _ in found]])
+    return matrices_from_euler(order, pos[:, [i for i, _ in found]])
 
 
 def avatar_retargeter(urdf=None, config=None) -> tuple:
