@@ -21,6 +21,9 @@ Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdow
 - ``audio_sync``: the loudspeaker: speech onset at a PulseAudio null sink against the first
   moving joint_states tick, for say texts and a WAV, audio_player against a naive
   play-on-arrival peer (targets: median <= 10 ms, p95 <= 20 ms; ``--quick``: 2 goals each);
+- ``cold_start``: the first call in a fresh process (issue 22): ``gesture-synth -h``,
+  synthesize of a 3 s clip with an empty and with a warm numba cache, and
+  UtterancePlanner.load() + first plan, each beside a peer (``--quick``: 2 runs a row);
 - ``decode``: HSMM decoding of an hour of frames, offline and live, against peers;
 - ``dynamixel``: one servo control cycle over a pty;
 - ``features``: the prosody features against pitch trackers;

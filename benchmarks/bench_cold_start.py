@@ -1,0 +1,182 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Benchmark: the first call in a fresh process (issue 22, cold start), each beside a peer.
+
+Rows (median of several fresh processes; wall and CPU = user + system seconds of the child,
+from ``getrusage``, which a loaded host inflates less than the wall time):
+
+- ``gesture-synth -h`` (target <= 0.3 s) beside ``python -c pass``: the interpreter's own
+  start (site and the venv's path hooks), the floor of any Python command line;
+- ``gesture-synth synthesize`` of a 3 s clip (the first 3 s of ``examples/hello.wav``, the
+  shipped model; target <= 1.0 s), *cold* with an empty numba cache (``NUMBA_CACHE_DIR`` a
+  new folder: the first run after an install, every ``cache=True`` kernel compiled) and
+  *warm* (that cache filled), beside ``python -c "import numpy, numba"``: what any tool
+  built on numba kernels pays before its first kernel runs;
+- ``UtterancePlanner.load()`` + the first ``plan`` of that clip in a fresh process, warm
+  cache (target <= 0.5 s; timed inside the process, so the interpreter start is excluded
+  and the imports that load and plan make are included) beside ``espeak-ng`` writing a
+  sentence of about 3 s to a WAV (a fresh process): the say command runs the TTS before
+  every plan, so planning should cost no more than making the speech.
+
+The ratio is row / peer. The load average is printed: this is a shared 2-core machine.
+
+Usage: ``python benchmarks/bench_cold_start.py [--quick]`` (quick, the CI smoke run: 2
+processes a row, 1 cold; full: 7 a row, 3 cold).
+"""
+
+import argparse
+import json
+import os
+import pathlib
+import resource
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+CLIP_S = 3.0
+#: A sentence that espeak-ng 1.51 says in 3.4 s, for the TTS peer.
+PEER_TEXT = 'Hello. I am a robot, and I move my arms as I speak.'
+PLAN = '''
+import json, sys, time
+import soundfile
+from gesture_synth.audio.tts import Speech
+t0 = time.perf_counter()
+from gesture_synth.synthesis.utterances import UtterancePlanner
+y, sr = soundfile.read(sys.argv[1], dtype="float32")
+t1, c1 = time.perf_counter(), time.process_time()
+planner = UtterancePlanner.load()
+t2 = time.perf_counter()
+planner.plan(Speech(y, sr))
+t3, c3 = time.perf_counter(), time.process_time()
+print(json.dumps({"import": t1 - t0, "load": t2 - t1, "plan": t3 - t2, "cpu": c3 - c1}))
+'''
+
+
+def _env(cache: pathlib.Path) -> dict:
+    """Environment of a child: this checkout first on the path, its own numba cache."""
+    path = [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]
+    return dict(os.environ, PYTHONPATH=os.pathsep.join(path), NUMBA_CACHE_DIR=str(cache))
+
+
+def _children_cpu_s() -> float:
+    """Return the user + system CPU seconds of this process's reaped children so far."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def timed(args: list, cache: pathlib.Path) -> tuple:
+    """Run one fresh process; return (wall s, CPU s, standard output).
+
+    Children run one at a time, so the increase of RUSAGE_CHILDREN is this child's CPU.
+    """
+    cpu0, t0 = _children_cpu_s(), time.perf_counter()
+    proc = subprocess.run(args, env=_env(cache), capture_output=True, text=True, timeout=600)
+    wall, cpu = time.perf_counter() - t0, _children_cpu_s() - cpu0
+    if proc.returncode != 0:
+        raise RuntimeError(f'{" ".join(map(str, args))} failed: {proc.stderr.strip()[-500:]}')
+    return wall, cpu, proc.stdout
+
+
+def _median(samples: list, k: int) -> float:
+    return statistics.median(s[k] for s in samples)
+
+
+def _clip(folder: pathlib.Path) -> pathlib.Path:
+    """Write the first CLIP_S seconds of examples/hello.wav."""
+    import soundfile
+    y, sr = soundfile.read(REPO / 'examples' / 'hello.wav', dtype='int16')
+    out = folder / 'clip3s.wav'
+    soundfile.write(out, y[:int(CLIP_S * sr)], sr, subtype='PCM_16')
+    return out
+
+
+def measure(n: int, n_cold: int, folder: pathlib.Path) -> list:
+    """Return the table's rows: (name, target s, samples, peer name, peer samples)."""
+    py = sys.executable
+    clip = _clip(folder)
+    warm = folder / 'numba-warm'
+    cli = [py, '-m', 'gesture_synth.cli']
+    synth = cli + ['synthesize', str(clip), '-o', str(folder / 'out.bvh')]
+    timed(synth, warm)                                  # fills the warm cache
+    rows = []
+    peer = [timed([py, '-c', 'pass'], warm) for _ in range(n)]
+    rows.append(('gesture-synth -h', 0.3, [timed(cli + ['-h'], warm) for _ in range(n)],
+                 'python -c pass', peer))
+    peer = [timed([py, '-c', 'import numpy, numba'], warm) for _ in range(n)]
+    cold = [timed(synth, folder / f'numba-cold-{i}') for i in range(n_cold)]
+    rows.append((f'synthesize {CLIP_S:g} s clip, cold (empty numba cache)', 1.0, cold,
+                 'python -c "import numpy, numba"', peer))
+    rows.append((f'synthesize {CLIP_S:g} s clip, warm', 1.0,
+                 [timed(synth, warm) for _ in range(n)], 'python -c "import numpy, numba"',
+                 peer))
+    plans = []
+    for _ in range(n):
+        _, _, out = timed([py, '-c', PLAN, str(clip)], warm)
+        t = json.loads(out.splitlines()[-1])
+        plans.append((t['load'] + t['plan'], t['cpu'], t))
+    espeak = shutil.which('espeak-ng')
+    peer = ([timed([espeak, '-w', str(folder / 'peer.wav'), PEER_TEXT], warm)
+             for _ in range(n)] if espeak else None)
+    rows.append(('UtterancePlanner.load() + first plan (in process, warm)', 0.5, plans,
+                 'espeak-ng, 3.4 s sentence to WAV', peer))
+    return rows
+
+
+def _row(name, target, samples, peer_name, peer) -> str:
+    wall, cpu = _median(samples, 0), _median(samples, 1)
+    if peer:
+        p_wall, p_cpu = _median(peer, 0), _median(peer, 1)
+        peer_cell = f'{peer_name}: {p_wall:.2f} / {p_cpu:.2f}'
+        ratio = f'{wall / p_wall:.1f}'
+    else:
+        peer_cell, ratio = f'{peer_name}: not installed', '—'
+    return (f'| {name} | {wall:.2f} | {cpu:.2f} | {target:g} | {len(samples)} | '
+            f'{peer_cell} | {ratio} |')
+
+
+def run(quick: bool) -> str:
+    """Return the Markdown table of fresh-process times."""
+    load0 = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory() as tmp:
+        rows = measure(2 if quick else 7, 1 if quick else 3, pathlib.Path(tmp))
+    load1 = os.getloadavg()[0]
+    lines = [f'Load average {load0:.1f} before, {load1:.1f} after, on {os.cpu_count()} cores. '
+             'Medians of fresh processes; wall / CPU seconds.', '',
+             '| call | wall s | CPU s | target s | runs | peer: wall / CPU s | ratio (wall) |',
+             '| --- | --- | --- | --- | --- | --- | --- |']
+    lines += [_row(*r) for r in rows]
+    plan = rows[-1][2]
+    lines += ['', 'UtterancePlanner, inside the process (median s): import '
+              f'{statistics.median(s[2]["import"] for s in plan):.2f}, load '
+              f'{statistics.median(s[2]["load"] for s in plan):.2f}, first plan '
+              f'{statistics.median(s[2]["plan"] for s in plan):.2f}.']
+    return '\n'.join(lines)
+
+
+def main(argv=None) -> int:
+    """Print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--quick', action='store_true',
+                        help='2 processes a row, 1 cold (CI smoke run)')
+    print(run(parser.parse_args(argv).quick))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
