@@ -22,11 +22,15 @@ from ``getrusage``, which a loaded host inflates less than the wall time):
 - ``gesture-synth synthesize`` of a 3 s clip (the first 3 s of ``examples/hello.wav``, the
   shipped model; target <= 1.0 s), *cold* with an empty numba cache (``NUMBA_CACHE_DIR`` a
   new folder: the first run after an install, every ``cache=True`` kernel compiled) and
-  *warm* (that cache filled), beside ``python -c "import numpy, numba"``: what any tool
-  built on numba kernels pays before its first kernel runs;
-- ``UtterancePlanner.load()`` + the first ``plan`` of that clip in a fresh process, warm
-  cache (target <= 0.5 s; timed inside the process, so the interpreter start is excluded
-  and the imports that load and plan make are included) beside ``espeak-ng`` writing a
+  *warm* (that cache filled), beside a process that imports numpy and numba and sets up
+  numba's CPU target (``cpu_target.target_context.refresh()``, which the first kernel
+  call does, importing scipy.linalg for BLAS): what any tool built on numba kernels pays
+  before its first kernel runs;
+- ``UtterancePlanner.load()`` + the first ``plan`` of that clip, warm cache (target <=
+  0.5 s; timed inside the process, so the interpreter start is excluded and the imports
+  that load and plan make are included), in a fresh process and in one where numba is
+  imported and its CPU target set up (as in a process that has run a kernel: what numba
+  itself costs, ~0.9 s CPU here, is then outside the row), beside ``espeak-ng`` writing a
   sentence of about 3 s to a WAV (a fresh process): the say command runs the TTS before
   every plan, so planning should cost no more than making the speech.
 
@@ -52,10 +56,17 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 CLIP_S = 3.0
 #: A sentence that espeak-ng 1.51 says in 3.4 s, for the TTS peer.
 PEER_TEXT = 'Hello. I am a robot, and I move my arms as I speak.'
+NUMBA_READY = ('import numpy, numba\n'
+               'from numba.core.registry import cpu_target\n'
+               'cpu_target.target_context.refresh()')
 PLAN = '''
 import json, sys, time
 import soundfile
 from gesture_synth.audio.tts import Speech
+if sys.argv[2] == "numba-ready":     # a process that has run numba kernels before
+    import numba  # noqa: F401
+    from numba.core.registry import cpu_target
+    cpu_target.target_context.refresh()
 t0 = time.perf_counter()
 from gesture_synth.synthesis.utterances import UtterancePlanner
 y, sr = soundfile.read(sys.argv[1], dtype="float32")
@@ -118,23 +129,25 @@ def measure(n: int, n_cold: int, folder: pathlib.Path) -> list:
     peer = [timed([py, '-c', 'pass'], warm) for _ in range(n)]
     rows.append(('gesture-synth -h', 0.3, [timed(cli + ['-h'], warm) for _ in range(n)],
                  'python -c pass', peer))
-    peer = [timed([py, '-c', 'import numpy, numba'], warm) for _ in range(n)]
+    peer = [timed([py, '-c', NUMBA_READY], warm) for _ in range(n)]
     cold = [timed(synth, folder / f'numba-cold-{i}') for i in range(n_cold)]
     rows.append((f'synthesize {CLIP_S:g} s clip, cold (empty numba cache)', 1.0, cold,
-                 'python -c "import numpy, numba"', peer))
+                 'numpy + numba + CPU target', peer))
     rows.append((f'synthesize {CLIP_S:g} s clip, warm', 1.0,
-                 [timed(synth, warm) for _ in range(n)], 'python -c "import numpy, numba"',
+                 [timed(synth, warm) for _ in range(n)], 'numpy + numba + CPU target',
                  peer))
-    plans = []
-    for _ in range(n):
-        _, _, out = timed([py, '-c', PLAN, str(clip)], warm)
-        t = json.loads(out.splitlines()[-1])
-        plans.append((t['load'] + t['plan'], t['cpu'], t))
     espeak = shutil.which('espeak-ng')
     peer = ([timed([espeak, '-w', str(folder / 'peer.wav'), PEER_TEXT], warm)
              for _ in range(n)] if espeak else None)
-    rows.append(('UtterancePlanner.load() + first plan (in process, warm)', 0.5, plans,
-                 'espeak-ng, 3.4 s sentence to WAV', peer))
+    for mode, name in (('fresh', 'fresh process'),
+                       ('numba-ready', 'numba imported and its CPU target set up')):
+        plans = []
+        for _ in range(n):
+            _, _, out = timed([py, '-c', PLAN, str(clip), mode], warm)
+            t = json.loads(out.splitlines()[-1])
+            plans.append((t['load'] + t['plan'], t['cpu'], t))
+        rows.append((f'UtterancePlanner.load() + first plan ({name}, warm cache)', 0.5, plans,
+                     'espeak-ng, 3.4 s sentence to WAV', peer))
     return rows
 
 
@@ -161,11 +174,12 @@ def run(quick: bool) -> str:
              '| call | wall s | CPU s | target s | runs | peer: wall / CPU s | ratio (wall) |',
              '| --- | --- | --- | --- | --- | --- | --- |']
     lines += [_row(*r) for r in rows]
-    plan = rows[-1][2]
-    lines += ['', 'UtterancePlanner, inside the process (median s): import '
-              f'{statistics.median(s[2]["import"] for s in plan):.2f}, load '
-              f'{statistics.median(s[2]["load"] for s in plan):.2f}, first plan '
-              f'{statistics.median(s[2]["plan"] for s in plan):.2f}.']
+    lines.append('')
+    for name, _, plan, _, _ in rows[-2:]:
+        lines.append(f'{name}, inside the process (median wall s): import of the module '
+                     f'{statistics.median(s[2]["import"] for s in plan):.2f}, load '
+                     f'{statistics.median(s[2]["load"] for s in plan):.2f}, first plan '
+                     f'{statistics.median(s[2]["plan"] for s in plan):.2f}.')
     return '\n'.join(lines)
 
 
