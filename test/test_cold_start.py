@@ -56,12 +56,15 @@ def test_the_features_help_states_the_pitch_trackers_range():
     assert f'(default {FMAX_HZ:g})' in helps['fmax']
 
 
-def test_synthesis_imports_neither_training_nor_scipy_filters():
-    """A model read from a file decodes without hmmlearn/scikit-learn and scipy.signal."""
+def test_synthesis_imports_neither_training_nor_scipy_subpackages():
+    """A read model decodes and retargets without hmmlearn, scikit-learn, scipy subpackages.
+
+    scipy.signal, scipy.fft and scipy.spatial are checked; numba itself imports scipy.linalg.
+    """
     got = _imported_after('import gesture_synth.outputs.files\n'
-                          'import gesture_synth.synthesis.utterances\n'
-                          'from gesture_synth.synthesis.synthesizer import Synthesizer\n'
-                          'Synthesizer.load()\n'
+                          'from gesture_synth.synthesis.utterances import UtterancePlanner\n'
+                          'UtterancePlanner.load()\n'
                           'import sys\n'
-                          'assert "scipy.signal" not in sys.modules, "scipy.signal"')
+                          'late = {"scipy.signal", "scipy.fft", "scipy.spatial"}\n'
+                          'assert not late & set(sys.modules), late & set(sys.modules)')
     assert not got & {'sklearn', 'hmmlearn', 'matplotlib'}, sorted(got)
