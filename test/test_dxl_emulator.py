@@ -19,6 +19,7 @@ import signal
 import subprocess
 import sys
 import time
+from typing import Iterator
 
 import dynamixel_sdk as sdk
 import pytest
@@ -39,16 +40,24 @@ def _wait(condition, timeout=2.0):
         time.sleep(0.001)
 
 
-@pytest.fixture
-def bus(monkeypatch):
+def _sdk_bus(monkeypatch, servos: dict, protocol: float) -> Iterator[tuple]:
+    """Run an emulator of ``servos`` and open its pty with the SDK at ``protocol``.
+
+    Yields ``(emulator, port, packet handler)`` for a fixture, and closes both after it.
+    """
     # the emulator shares this process (and 2 busy cores): allow 200 ms for a reply
     monkeypatch.setattr(sdk.port_handler, 'LATENCY_TIMER', 100)
-    emu = Emulator(SERVOS, time_scale=None)
+    emu = Emulator(servos, time_scale=None)
     port = sdk.PortHandler(emu.start())
     assert port.openPort() and port.setBaudRate(1000000)
-    yield emu, port, sdk.PacketHandler(2.0)
+    yield emu, port, sdk.PacketHandler(protocol)
     port.closePort()
     emu.stop()
+
+
+@pytest.fixture
+def bus(monkeypatch):
+    yield from _sdk_bus(monkeypatch, SERVOS, 2.0)
 
 
 def test_ping_returns_model_numbers(bus):
@@ -338,13 +347,7 @@ SERVOS_P1 = {1: 'AX-12A', 2: 'AX-18A', 3: 'MX-28(1.0)', 4: 'MX-64(1.0)', 9: 'XM4
 
 @pytest.fixture
 def bus1(monkeypatch):
-    monkeypatch.setattr(sdk.port_handler, 'LATENCY_TIMER', 100)
-    emu = Emulator(SERVOS_P1, time_scale=None)
-    port = sdk.PortHandler(emu.start())
-    assert port.openPort() and port.setBaudRate(1000000)
-    yield emu, port, sdk.PacketHandler(1.0)
-    port.closePort()
-    emu.stop()
+    yield from _sdk_bus(monkeypatch, SERVOS_P1, 1.0)
 
 
 def _raw1(port, ph, frame):
