@@ -55,6 +55,14 @@ def _sdk_bus(monkeypatch, servos: dict, protocol: float) -> Iterator[tuple]:
     emu.stop()
 
 
+def _sync_write(port, ph, address: int, size: int, ticks: dict) -> None:
+    """Send one SDK SYNC_WRITE of ``ticks`` ({ID: value}, ``size`` bytes each) at ``address``."""
+    writer = sdk.GroupSyncWrite(port, ph, address, size)
+    for dxl_id, tick in ticks.items():
+        assert writer.addParam(dxl_id, list(tick.to_bytes(size, 'little')))
+    assert writer.txPacket() == sdk.COMM_SUCCESS
+
+
 @pytest.fixture
 def bus(monkeypatch):
     yield from _sdk_bus(monkeypatch, SERVOS, 2.0)
@@ -125,10 +133,7 @@ def test_no_motion_without_torque(bus):
 
 def test_sync_write_and_sync_read_round_trip(bus):
     emu, port, ph = bus
-    writer = sdk.GroupSyncWrite(port, ph, 116, 4)
-    for dxl_id, tick in ((1, 1000), (2, 3000), (4, 2100)):
-        assert writer.addParam(dxl_id, list(tick.to_bytes(4, 'little')))
-    assert writer.txPacket() == sdk.COMM_SUCCESS
+    _sync_write(port, ph, 116, 4, {1: 1000, 2: 3000, 4: 2100})
     reader = sdk.GroupSyncRead(port, ph, 116, 4)
     for dxl_id in (1, 2, 4):
         reader.addParam(dxl_id)
@@ -412,10 +417,7 @@ def test_protocol1_has_no_sync_read_and_no_reboot(bus1):
 
 def test_protocol1_sync_write(bus1):
     emu, port, ph = bus1
-    writer = sdk.GroupSyncWrite(port, ph, 30, 2)
-    for dxl_id, tick in ((1, 300), (2, 800), (3, 3000)):
-        assert writer.addParam(dxl_id, list(tick.to_bytes(2, 'little')))
-    assert writer.txPacket() == sdk.COMM_SUCCESS
+    _sync_write(port, ph, 30, 2, {1: 300, 2: 800, 3: 3000})
     seen = emu.packets_seen
     _wait(lambda: emu.packets_seen > seen or emu.read_field(3, 'goal_position') == 3000)
     assert [emu.read_field(i, 'goal_position') for i in (1, 2, 3)] == [300, 800, 3000]
