@@ -379,17 +379,26 @@ print('stopped', sup.mode, flush=True)
 '''
 
 
+def _start_host(tmp_path: pathlib.Path, script: str, yaml_file: pathlib.Path,
+                emu: Emulator) -> subprocess.Popen:
+    """Start ``script`` as the arm's host process on ``emu``'s pty, its stdout a text pipe.
+
+    A process of its own, so that the tests can signal or kill the host as a user would.
+    """
+    path = tmp_path / 'run_arm.py'
+    path.write_text(script)
+    return subprocess.Popen([sys.executable, str(path), str(yaml_file), emu.device],
+                            stdout=subprocess.PIPE, text=True, cwd=str(REPO),
+                            env=dict(os.environ, PYTHONPATH=str(REPO)))
+
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 @pytest.mark.parametrize('yaml_file', BUSES)
 def test_torque_off_after_sigint(tmp_path, yaml_file, sig):
     """The host's exit paths switch the torque off: on Protocol 1.0 that is all there is."""
     config = load_config(yaml_file)
     with Emulator(servos_from_config(config), time_scale=50.0) as emu:
-        script = tmp_path / 'run_arm.py'
-        script.write_text(SIGINT_SCRIPT)
-        proc = subprocess.Popen([sys.executable, str(script), str(yaml_file), emu.device],
-                                stdout=subprocess.PIPE, text=True, cwd=str(REPO),
-                                env=dict(os.environ, PYTHONPATH=str(REPO)))
+        proc = _start_host(tmp_path, SIGINT_SCRIPT, yaml_file, emu)
         try:
             assert proc.stdout.readline().strip() == 'running'
             deadline = time.monotonic() + 5.0
@@ -611,24 +620,29 @@ SIGKILL_SCRIPT = SIGINT_SCRIPT.replace("sup.command({'left_elbow': 0.9, "
                                        "'right_shoulder_pitch': -0.9})")
 
 
+def _kill_the_host_on_its_way(tmp_path: pathlib.Path, yaml_file: pathlib.Path,
+                              emu: Emulator) -> None:
+    """Run SIGKILL_SCRIPT's host on ``emu`` and SIGKILL it mid-move (servo 4 has had 5 goals).
+
+    The host gets no chance to stop or relax the arm: what follows is the servos' own doing.
+    """
+    proc = _start_host(tmp_path, SIGKILL_SCRIPT, yaml_file, emu)
+    try:
+        assert proc.stdout.readline().strip() == 'running'
+        deadline = time.monotonic() + 60.0        # a liveness bound, not a timing window
+        while len(emu.servos[4].goal_log) < 5 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert len(emu.servos[4].goal_log) >= 5               # it is on its way
+    finally:
+        proc.kill()
+        proc.communicate()
+
+
 def test_a_killed_process_stops_the_arm(tmp_path, monkeypatch):
     import dynamixel_sdk as sdk
     config = load_config(YAML, latency_timer_ms=100.0)
     with Emulator(servos_from_config(config), time_scale=1.0) as emu:
-        script = tmp_path / 'run_arm.py'
-        script.write_text(SIGKILL_SCRIPT)
-        proc = subprocess.Popen([sys.executable, str(script), str(YAML), emu.device],
-                                stdout=subprocess.PIPE, text=True, cwd=str(REPO),
-                                env=dict(os.environ, PYTHONPATH=str(REPO)))
-        try:
-            assert proc.stdout.readline().strip() == 'running'
-            deadline = time.monotonic() + 60.0    # a liveness bound, not a timing window
-            while len(emu.servos[4].goal_log) < 5 and time.monotonic() < deadline:
-                time.sleep(0.01)
-            assert len(emu.servos[4].goal_log) >= 5           # it is on its way
-        finally:
-            proc.kill()
-            proc.communicate()
+        _kill_the_host_on_its_way(tmp_path, YAML, emu)
         deadline = time.monotonic() + 60.0        # a liveness bound, not a timing window
         while not all(emu.watchdog_tripped(j.dxl_id) for j in config.joints):
             assert time.monotonic() < deadline, 'the bus watchdogs did not fire'
@@ -692,20 +706,7 @@ def test_a_killed_protocol1_host_leaves_the_servos_holding_their_last_goal(tmp_p
     """No bus watchdog: after SIGKILL the AX servos hold, torque on, until a host returns."""
     config = load_config(YAML_AX, latency_timer_ms=100.0)
     with Emulator(servos_from_config(config), time_scale=1.0) as emu:
-        script = tmp_path / 'run_arm.py'
-        script.write_text(SIGKILL_SCRIPT)
-        proc = subprocess.Popen([sys.executable, str(script), str(YAML_AX), emu.device],
-                                stdout=subprocess.PIPE, text=True, cwd=str(REPO),
-                                env=dict(os.environ, PYTHONPATH=str(REPO)))
-        try:
-            assert proc.stdout.readline().strip() == 'running'
-            deadline = time.monotonic() + 60.0    # a liveness bound, not a timing window
-            while len(emu.servos[4].goal_log) < 5 and time.monotonic() < deadline:
-                time.sleep(0.01)
-            assert len(emu.servos[4].goal_log) >= 5           # it is on its way
-        finally:
-            proc.kill()
-            proc.communicate()
+        _kill_the_host_on_its_way(tmp_path, YAML_AX, emu)
         log = emu.servos[4].goal_log
         heard, last = len(log), log[-1]
         emu.advance(10.0)                          # long after: nothing stopped them
