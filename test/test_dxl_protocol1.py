@@ -94,3 +94,18 @@ def test_the_bus_parser_flags_a_bad_checksum():
     frame[-1] ^= 0x55
     (packet,) = BusParser().feed(bytes(frame))
     assert packet.version == 1.0 and not packet.crc_ok
+
+
+@pytest.mark.parametrize('take, packet, bad', [
+    (p.next_packet, p.encode(1, p.INST_PING), p.HEADER + bytes([1, 2, 0])),   # LEN < 3
+    (p1.next_packet, p1.encode(1, p1.INST_PING), b'\xff\xff\x01\x01'),       # LEN < 2
+    (p1.next_packet, p1.encode(1, p1.INST_PING), b'\xff\xff\xff\x02'),       # ID 0xFF
+], ids=['protocol2', 'protocol1', 'protocol1-third-ff'])
+def test_next_packet_waits_for_the_rest_and_drops_a_byte_of_an_impossible_header(
+        take, packet, bad):
+    buf = bytearray(packet[:-1])
+    assert take(buf) is None and buf == packet[:-1]            # incomplete: untouched
+    buf.extend(packet[-1:])
+    assert take(buf).crc_ok and buf == b''
+    buf = bytearray(bad + packet)
+    assert take(buf) is None and buf == bad[1:] + packet       # one byte off, then resync

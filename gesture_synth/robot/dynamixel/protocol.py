@@ -30,6 +30,8 @@ from __future__ import annotations
 import dataclasses
 from typing import Optional
 
+from gesture_synth.robot.dynamixel.framing import take_frame
+
 HEADER = b'\xff\xff\xfd\x00'
 BROADCAST_ID = 0xFE
 
@@ -186,24 +188,25 @@ class PacketParser:
                 return packet
 
 
+def _frame_size(head: bytearray) -> Optional[int]:
+    """Return the size of the packet whose header is ``head``: 7 bytes + LEN (LEN_L LEN_H).
+
+    None for a LEN that cannot be (below INST + CRC, or above :attr:`PacketParser.MAX_LENGTH`).
+    """
+    length = head[5] | (head[6] << 8)
+    return 7 + length if 3 <= length <= PacketParser.MAX_LENGTH else None
+
+
 def next_packet(buf: bytearray) -> Optional[Packet]:
     """Take one complete packet off the front of ``buf`` (which starts at the header).
 
-    Returns None while the packet is incomplete, and also when the length is impossible:
-    then the first byte is dropped (``buf`` is shorter) so that the caller looks for the
-    next header.
+    None while the packet is incomplete or its length impossible (:func:`.framing.take_frame`
+    says what then happens to ``buf``); a packet whose CRC does not match comes back with
+    ``crc_ok=False``.
     """
-    if len(buf) < 7:
+    frame = take_frame(buf, 7, _frame_size)
+    if frame is None:
         return None
-    length = buf[5] | (buf[6] << 8)
-    if length < 3 or length > PacketParser.MAX_LENGTH:
-        del buf[:1]
-        return None
-    total = 7 + length
-    if len(buf) < total:
-        return None
-    frame = bytes(buf[:total])
-    del buf[:total]
     crc_ok = crc16(frame[:-2]) == (frame[-2] | (frame[-1] << 8))
     body = unstuff(frame[7:-2])
     return Packet(frame[4], body[0], body[1:], crc_ok)

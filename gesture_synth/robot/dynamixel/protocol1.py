@@ -35,6 +35,7 @@ from __future__ import annotations
 
 from typing import Optional
 
+from gesture_synth.robot.dynamixel.framing import take_frame
 from gesture_synth.robot.dynamixel.protocol import Packet
 
 HEADER = b'\xff\xff'
@@ -89,23 +90,24 @@ def is_protocol2(frame: bytes) -> bool:
     return frame[2:4] == b'\xfd\x00'
 
 
+def _frame_size(head: bytearray) -> Optional[int]:
+    """Return the size of the 1.0 packet whose header is ``head``: 4 bytes + LEN.
+
+    None for a LEN below INST/ERROR + checksum, or an ID of 0xFF (a third FF: not a header).
+    """
+    length = head[3]
+    return None if length < 2 or head[2] == 0xFF else 4 + length
+
+
 def next_packet(buf: bytearray) -> Optional[Packet]:
     """Take one complete 1.0 packet off the front of ``buf`` (which starts at FF FF).
 
-    Returns None while the packet is incomplete; a packet whose checksum does not match
-    comes back with ``crc_ok=False``; a header with an impossible length loses its first
-    byte so that the caller looks for the next header.
+    None while the packet is incomplete or its length impossible (:func:`.framing.take_frame`
+    says what then happens to ``buf``); a packet whose checksum does not match comes back
+    with ``crc_ok=False``.
     """
-    if len(buf) < 4:
+    frame = take_frame(buf, 4, _frame_size)
+    if frame is None:
         return None
-    length = buf[3]
-    if length < 2 or buf[2] == 0xFF:
-        del buf[:1]
-        return None
-    total = 4 + length
-    if len(buf) < total:
-        return None
-    frame = bytes(buf[:total])
-    del buf[:total]
     ok = checksum(frame[2:-1]) == frame[-1]
     return Packet(frame[2], frame[4], frame[5:-1], ok, version=1.0)
