@@ -12,16 +12,29 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""What the Dynamixel Protocol 1.0 and 2.0 framings share: cutting a packet off a buffer.
+"""What the Dynamixel Protocol 1.0 and 2.0 framings share: codes, and cutting off a packet.
 
 :mod:`.protocol` (2.0) and :mod:`.protocol1` (1.0) differ in their headers, in how the
-length is written and in what checks a packet; once a header says how long its packet is,
-taking the packet's bytes off a receive buffer is the same, and lives here.
+length is written and in what checks a packet; the broadcast ID and the codes of the
+instructions both have are the same (ROBOTIS e-manual), and so is taking a packet's bytes
+off a receive buffer once its header says how long it is. Those live here; each protocol
+module offers the codes under its own name too (``protocol.INST_PING``, ``protocol1.INST_PING``).
 """
 
 from __future__ import annotations
 
 from typing import Callable, Optional
+
+BROADCAST_ID = 0xFE
+
+INST_PING = 0x01
+INST_READ = 0x02
+INST_WRITE = 0x03
+INST_REG_WRITE = 0x04
+INST_ACTION = 0x05
+INST_FACTORY_RESET = 0x06   # (1.0 calls it RESET)
+INST_SYNC_WRITE = 0x83
+INST_BULK_READ = 0x92
 
 
 def take_frame(buf: bytearray, head: int,

@@ -30,22 +30,16 @@ from __future__ import annotations
 import dataclasses
 from typing import Optional
 
-from gesture_synth.robot.dynamixel.framing import take_frame
+from gesture_synth.robot.dynamixel.framing import (  # noqa: F401 (the shared codes, as p.*)
+    BROADCAST_ID, INST_ACTION, INST_BULK_READ, INST_FACTORY_RESET, INST_PING, INST_READ,
+    INST_REG_WRITE, INST_SYNC_WRITE, INST_WRITE, take_frame)
 
 HEADER = b'\xff\xff\xfd\x00'
-BROADCAST_ID = 0xFE
 
-INST_PING = 0x01
-INST_READ = 0x02
-INST_WRITE = 0x03
-INST_REG_WRITE = 0x04
-INST_ACTION = 0x05
-INST_FACTORY_RESET = 0x06
+# the instructions only 2.0 has (those both protocols have: framing.py)
 INST_REBOOT = 0x08
 INST_STATUS = 0x55
 INST_SYNC_READ = 0x82
-INST_SYNC_WRITE = 0x83
-INST_BULK_READ = 0x92
 
 ERR_RESULT_FAIL = 0x01
 ERR_INSTRUCTION = 0x02

@@ -35,20 +35,13 @@ from __future__ import annotations
 
 from typing import Optional
 
-from gesture_synth.robot.dynamixel.framing import take_frame
+from gesture_synth.robot.dynamixel.framing import (  # noqa: F401 (the shared codes, as p1.*)
+    BROADCAST_ID, INST_ACTION, INST_BULK_READ, INST_FACTORY_RESET, INST_PING, INST_READ,
+    INST_REG_WRITE, INST_SYNC_WRITE, INST_WRITE, take_frame)
 from gesture_synth.robot.dynamixel.protocol import Packet
 
 HEADER = b'\xff\xff'
-BROADCAST_ID = 0xFE
-
-INST_PING = 0x01
-INST_READ = 0x02
-INST_WRITE = 0x03
-INST_REG_WRITE = 0x04
-INST_ACTION = 0x05
-INST_RESET = 0x06
-INST_SYNC_WRITE = 0x83
-INST_BULK_READ = 0x92
+INST_RESET = INST_FACTORY_RESET     # 1.0's name for it (the codes: framing.py)
 
 ERRBIT_VOLTAGE = 0x01       # alarm: input voltage out of the limits
 ERRBIT_ANGLE = 0x02         # a goal position outside the CW/CCW angle limits
@@ -67,14 +60,9 @@ def checksum(body: bytes) -> int:
 def encode(dxl_id: int, instruction: int, params: bytes = b'') -> bytes:
     """Return the wire bytes of one instruction packet (or, with the error byte, a status).
 
-    Parameters
-    ----------
-    dxl_id : int
-        0..253, or 254 for broadcast.
-    instruction : int
-        The instruction byte (in a status packet: the error byte).
-    params : bytes
-        The parameters.
+    The arguments are those of 2.0's :func:`.protocol.encode`, but for three things: an ID may
+    be 253 too, a status packet has its error byte in ``instruction``, and the parameters go
+    on the wire as they are (1.0 has no byte stuffing).
     """
     body = bytes([dxl_id, len(params) + 2, instruction]) + bytes(params)
     return HEADER + body + bytes([checksum(body)])
