@@ -25,8 +25,9 @@
   <exec_depend>rviz2</exec_depend>
   <exec_depend>audio_capture</exec_depend>
   <!-- Python packages of setup.py install_requires (and the extras: mic for mic_source,
-       speaker for audio_player (sounddevice), bag for export-bag); the -pip keys without a
-       rosdep python.yaml entry are in rosdep/gesture_synth.yaml -->
+       speaker for audio_player (sounddevice), bag for export-bag; not cluster, the Dask
+       client of train's scheduler option); the -pip keys without a rosdep python.yaml
+       entry are in rosdep/gesture_synth.yaml -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-sklearn</exec_depend>
@@ -35,6 +36,7 @@
   <exec_depend>python3-soundfile</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-joblib</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-sounddevice-pip</exec_depend>

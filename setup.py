@@ -66,6 +66,7 @@ setup(
         'soundfile>=0.12',
         'PyYAML>=6',
         'tqdm>=4.60',
+        'joblib>=1.3',
         'matplotlib>=3.6',
         'Pillow>=9',
     ],
@@ -75,11 +76,14 @@ setup(
         'speaker': ['sounddevice>=0.4'],
         'render': ['imageio-ffmpeg>=0.4'],
         'bag': ['rosbags>=0.10'],
+        # train --scheduler: the per-take work on a Dask cluster (joblib's dask backend)
+        'cluster': ['dask[distributed]>=2023.1'],
         # librosa is only an oracle of the tests and benchmarks (YIN), not a runtime need
         'dev': [
             'pytest>=7', 'flake8>=6', 'flake8-docstrings', 'pep257', 'praat-parselmouth>=0.4',
             'dynamixel-sdk>=3.7.31', 'rosbags>=0.10', 'yourdfpy>=0.0.56', 'librosa>=0.10',
             'imageio-ffmpeg>=0.4', 'gaussian-hsmm==0.1.0', 'sounddevice>=0.4', 'catkin_pkg>=1',
+            'dask[distributed]>=2023.1',
         ],
     },
     zip_safe=True,

@@ -126,6 +126,12 @@ def args_train(p) -> None:
                    help="the HSMM also observes each frame's speech level (a second emission "
                         'stream, not in the paper; default off, README)')
     p.add_argument('--plot', default=None, help='duration histogram PNG (default: beside -o)')
+    p.add_argument('--jobs', type=int, default=1,
+                   help='processes for the per-take work (features, decoding); -1: one per '
+                        'core (default 1; the model is the same for any number)')
+    p.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
+                   help='run the per-take work on this Dask scheduler\'s workers instead '
+                        '(the cluster extra; README)')
     p.add_argument('--quiet', action='store_true', help='no progress bars')
 
 
@@ -150,7 +156,8 @@ def cmd_train(args) -> int:
     out = pathlib.Path(args.output)
     plot = pathlib.Path(args.plot) if args.plot else out.with_suffix('.durations.png')
     with atomic_outputs(out, plot) as (tmp_model, tmp_plot):
-        model, report = train(recordings, settings, progress=not args.quiet)
+        model, report = train(recordings, settings, progress=not args.quiet, jobs=args.jobs,
+                              scheduler=args.scheduler)
         model.save(tmp_model)
         duration_histograms(report.prosodic_unit_durations_s, report.gesture_durations_s,
                             tmp_plot)

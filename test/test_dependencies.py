@@ -38,6 +38,8 @@ PYTHON = {
     'soundfile': ('soundfile', 'python3-soundfile'),
     'yaml': ('PyYAML', 'python3-yaml'),
     'tqdm': ('tqdm', 'python3-tqdm'),
+    'joblib': ('joblib', 'python3-joblib'),
+    'dask': ('dask', None),
     'matplotlib': ('matplotlib', 'python3-matplotlib'),
     'PIL': ('Pillow', 'python3-pil'),
     'sounddevice': ('sounddevice', 'python3-sounddevice-pip'),

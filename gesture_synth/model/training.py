@@ -22,9 +22,12 @@ labelled examples (§2.2.1) or unsupervised (§2.2.2). The gesture phrases are m
 25 ms prosody grid, the HSMM is counted from them (eq. 13–16), and every phrase goes into
 the gesture pool with the rhythm vector of its speech (§2.3). With ``level_emission`` the
 HSMM also observes each frame's speech level (:mod:`gesture_synth.model.level_stream`).
+The per-take work (features, decoding with the fitted clusterers) runs where ``jobs`` or
+``scheduler`` say (:mod:`gesture_synth.model.parallel`); the model is the same either way.
 """
 
 from dataclasses import asdict, dataclass, field
+from functools import partial
 import logging
 import pathlib
 
@@ -46,6 +49,7 @@ from gesture_synth.model.hsmm import HSMM
 from gesture_synth.model.level_stream import (count_level_emission, level_edges, LEVEL_BINS,
                                               LevelStream)
 from gesture_synth.model.lone_classes import absorb_lone_classes, MIN_PHRASES
+from gesture_synth.model.parallel import TakeRunner, Workers
 from gesture_synth.model.model_selection import (choose_emission_weight, choose_gesture_classes,
                                                  with_weight)
 from gesture_synth.motion.arm import arm_motion, ArmMotion, DEFAULT_ARM_JOINTS, gesture_features
@@ -206,7 +210,7 @@ def motion_to_prosody_segments(segments: list, fps: float, n_frames: int) -> lis
 
 
 def train(recordings: list, settings: TrainingSettings = None, *,
-          progress: bool = True) -> tuple:
+          progress: bool = True, jobs: int = 1, scheduler: str = None) -> tuple:
     """Learn a gesture model from recordings.
 
     Parameters
@@ -215,6 +219,12 @@ def train(recordings: list, settings: TrainingSettings = None, *,
     settings : TrainingSettings, optional
     progress : bool
         Show progress bars.
+    jobs : int
+        Processes for the per-take work (features, decoding): 1 here, -1 one per core.
+    scheduler : str, optional
+        A Dask scheduler's address (``tcp://HOST:PORT``) to run the per-take work on
+        instead; its workers must import gesture_synth and read the recordings' paths.
+        The model is identical to the one of ``jobs=1`` for the same settings.
 
     Returns
     -------
@@ -222,15 +232,17 @@ def train(recordings: list, settings: TrainingSettings = None, *,
     """
     settings = settings or TrainingSettings()
     settings.validate()
+    workers = Workers(jobs, scheduler)
     if not recordings:
         raise ParameterError('No recordings to train on.')
-    takes = [load_take(r, settings) for r in tqdm(recordings, desc='features', unit='take',
-                                                  disable=not progress)]
-    steps = tqdm(total=4, desc='training', disable=not progress)
-    prosody_hmm, prosody_labels = fit_prosody(takes, settings)
-    steps.update()
-    gesture_hmm, class_names, gesture_segments, absorbed = fit_gestures(takes, settings)
-    steps.update()
+    with TakeRunner(workers, progress=progress) as runner:
+        takes = runner.map(partial(load_take, settings=settings), recordings, desc='features')
+        steps = tqdm(total=4, desc='training', disable=not progress)
+        prosody_hmm, prosody_labels = fit_prosody(takes, settings, runner=runner)
+        steps.update()
+        gesture_hmm, class_names, gesture_segments, absorbed = fit_gestures(
+            takes, settings, runner=runner)
+        steps.update()
     grid = [motion_to_prosody_segments(seg, t.motion.fps, len(lab))
             for seg, t, lab in zip(gesture_segments, takes, prosody_labels)]
     hsmm = HSMM.estimate(list(zip(grid, prosody_labels)), n_states=len(class_names),
@@ -311,22 +323,30 @@ def add_level_stream(model: GestureModel, recordings: list) -> GestureModel:
     return model
 
 
-def fit_prosody(takes: list, settings: TrainingSettings) -> tuple:
-    """Cluster prosody into prosodic units (§2.1); return the model and per-take labels."""
+def fit_prosody(takes: list, settings: TrainingSettings, *,
+                runner: TakeRunner = None) -> tuple:
+    """Cluster prosody into prosodic units (§2.1); return the model and per-take labels.
+
+    Each take is labelled on its own (eq. 5's Viterbi path), by ``runner``'s workers.
+    """
     x = np.concatenate([t.prosody_x for t in takes])
     lengths = [len(t.prosody_x) for t in takes]
     hmm = ParallelBranchHMM(settings.prosody_branches, settings.prosody_states,
                             n_iter=settings.n_iter, random_state=settings.seed)
     hmm.fit(x, lengths=lengths)
-    labels = hmm.predict(x, lengths=lengths)
-    return hmm, np.split(np.asarray(labels), np.cumsum(lengths)[:-1])
+    del x
+    labels = (runner or TakeRunner()).map(hmm.predict, [t.prosody_x for t in takes],
+                                          desc='prosody labels', bar=False)
+    return hmm, [np.asarray(lab) for lab in labels]
 
 
-def fit_gestures(takes: list, settings: TrainingSettings) -> tuple:
+def fit_gestures(takes: list, settings: TrainingSettings, *,
+                 runner: TakeRunner = None) -> tuple:
     """Cluster arm motion into gesture phrases (§2.2).
 
     Returns (model, class names, segments, {name: phrases} of the classes absorbed into
     their nearest classes for holding a single phrase: :mod:`~gesture_synth.model.lone_classes`).
+    The phrases of each take are decoded on their own, by ``runner``'s workers.
     """
     x = np.concatenate([t.gesture_x for t in takes])
     lengths = [len(t.gesture_x) for t in takes]
@@ -354,13 +374,20 @@ def fit_gestures(takes: list, settings: TrainingSettings) -> tuple:
                                 random_state=settings.seed)
         hmm.fit(x, lengths=lengths)
         names = [f'g{k}' for k in range(m)]
-    return absorb_lone_classes(hmm, names, lambda h: phrases_of(h, x, lengths, settings))
+    del x
+    xs = [t.gesture_x for t in takes]
+    return absorb_lone_classes(hmm, names, lambda h: phrases_of(h, xs, settings, runner))
 
 
-def phrases_of(hmm: ParallelBranchHMM, x: np.ndarray, lengths: list,
-               settings: TrainingSettings) -> list:
-    """Return each take's gesture phrases (label, start, n) as decoded by Λ^g (eq. 5)."""
-    segments = hmm.predict_segments(x, lengths=lengths)
+def phrases_of(hmm: ParallelBranchHMM, xs: list, settings: TrainingSettings,
+               runner: TakeRunner = None) -> list:
+    """Return each take's gesture phrases (label, start, n) as decoded by Λ^g (eq. 5).
+
+    ``xs`` holds each take's gesture features; ``runner``'s workers decode them.
+    """
+    decoded = (runner or TakeRunner()).map(hmm.predict_segments, xs, desc='gesture phrases',
+                                           bar=False)
+    segments = [s[0] for s in decoded]
     if settings.merge_repeats:
         segments = [merge_repeats(s) for s in segments]
     return segments
