@@ -67,6 +67,7 @@ setup(
         'PyYAML>=6',
         'tqdm>=4.60',
         'joblib>=1.3',
+        'threadpoolctl>=3',
         'matplotlib>=3.6',
         'Pillow>=9',
     ],

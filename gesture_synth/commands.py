@@ -127,8 +127,8 @@ def args_train(p) -> None:
                         'stream, not in the paper; default off, README)')
     p.add_argument('--plot', default=None, help='duration histogram PNG (default: beside -o)')
     p.add_argument('--jobs', type=int, default=1,
-                   help='processes for the per-take work (features, decoding); -1: one per '
-                        'core (default 1; the model is the same for any number)')
+                   help='processes for the per-take work (features, E-steps, decoding); -1: '
+                        'one per core (default 1; the model is the same for any number)')
     p.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
                    help='run the per-take work on this Dask scheduler\'s workers instead '
                         '(the cluster extra; README)')

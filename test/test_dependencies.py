@@ -39,6 +39,7 @@ PYTHON = {
     'yaml': ('PyYAML', 'python3-yaml'),
     'tqdm': ('tqdm', 'python3-tqdm'),
     'joblib': ('joblib', 'python3-joblib'),
+    'threadpoolctl': ('threadpoolctl', 'python3-threadpoolctl'),
     'dask': ('dask', None),
     'matplotlib': ('matplotlib', 'python3-matplotlib'),
     'PIL': ('Pillow', 'python3-pil'),

@@ -17,7 +17,16 @@
 Dense expanded matrices <-> (self, advance, exit) blocks, and the hmmlearn subclass whose
 E-step runs :mod:`gesture_synth.model._branch_kernels` (and can pin seed frames to a branch).
 hmmlearn does the M-step, the emission densities and the convergence monitor.
+
+The E-step's work is per sequence (a take): inside :func:`estep_runner` it runs on a
+:class:`~gesture_synth.model.parallel.TakeRunner`'s workers, and its statistics are summed
+here in sequence order, as the serial loop sums them, so that the fit does not depend on
+where the sequences were processed.
 """
+
+from contextlib import contextmanager
+import contextvars
+import copy
 
 from hmmlearn import hmm
 import numpy as np
@@ -27,6 +36,22 @@ from gesture_synth.errors import DecodingError
 
 #: A state with less posterior mass than this [frames] keeps its previous parameters.
 _DEAD_STATE = 1e-3
+#: The runner of the E-steps' per-sequence work (None: this process); see estep_runner.
+_RUNNER = contextvars.ContextVar('estep_runner', default=None)
+
+
+@contextmanager
+def estep_runner(runner):
+    """Run the per-sequence work of every E-step inside the block on ``runner`` (a TakeRunner).
+
+    The statistics are the serial loop's, bit for bit: each sequence's are computed alone
+    and summed in sequence order.
+    """
+    token = _RUNNER.set(runner)
+    try:
+        yield
+    finally:
+        _RUNNER.reset(token)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -150,14 +175,16 @@ class _BranchGaussianHMM(hmm.GaussianHMM):
         p_self, p_adv, p_exit = split_transmat(self.transmat_, self.n_branches, self.n_states)
         n_self, n_adv = np.zeros_like(p_self), np.zeros_like(p_adv)
         n_exit = np.zeros_like(p_exit)
-        total, start = 0.0, 0
-        for n in lengths:
-            x = X[start:start + n]
-            ll = self.loglik(x)
-            if self.penalty is not None:
-                ll = ll + self.penalty[start:start + n]
-            kernel = _forward_backward if self.penalty is None else _log_forward_backward
-            lp, post, a, b, e = kernel(self.startprob_, p_self, p_adv, p_exit, self.n_states, ll)
+        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(int)
+        work = [(X[a:a + n], None if self.penalty is None else self.penalty[a:a + n])
+                for a, n in zip(starts, lengths)]
+        lean = copy.copy(self)          # what a worker needs: no penalty, picklable
+        lean.penalty = None
+        runner = _RUNNER.get()
+        per_sequence = (runner.map(lean.sequence_stats, work, desc='E-step', bar=False)
+                        if runner is not None else [lean.sequence_stats(w) for w in work])
+        total = 0.0
+        for start, (lp, start_post, post_sum, obs, obs2, a, b, e) in zip(starts, per_sequence):
             if not np.isfinite(lp):
                 raise DecodingError('Every state path has zero probability for the sequence '
                                     f'at frame {start}; check the features for outliers.')
@@ -165,19 +192,37 @@ class _BranchGaussianHMM(hmm.GaussianHMM):
             n_adv += b
             n_exit += e
             stats['nobs'] += 1
-            stats['start'] += post[0]
-            stats['post'] += post.sum(axis=0)
-            stats['obs'] += post.T @ x
+            stats['start'] += start_post
+            stats['post'] += post_sum
+            stats['obs'] += obs
             if self.covariance_type in ('spherical', 'diag'):
-                stats['obs**2'] += post.T @ x ** 2
+                stats['obs**2'] += obs2
             else:
-                stats['obs*obs.T'] += np.einsum('ij,ik,il->jkl', post, x, x)
+                stats['obs*obs.T'] += obs2
             total += lp
-            start += n
         if self.n_states == 1:
             n_self[:] = 0.0
         stats['trans'] = join_transmat(n_self, n_adv, n_exit, self.n_states)
         return stats, total
+
+    def sequence_stats(self, work: tuple) -> tuple:
+        """Return one sequence's E-step statistics; ``work`` is (x, penalty or None).
+
+        (log-likelihood, posterior of the first frame, posterior sums, Σ post·x, Σ post·x²
+        (or Σ post·x·xᵀ), and the self, advance and exit counts).
+        """
+        x, penalty = work
+        p_self, p_adv, p_exit = split_transmat(self.transmat_, self.n_branches, self.n_states)
+        ll = self.loglik(x)
+        if penalty is not None:
+            ll = ll + penalty
+        kernel = _forward_backward if penalty is None else _log_forward_backward
+        lp, post, a, b, e = kernel(self.startprob_, p_self, p_adv, p_exit, self.n_states, ll)
+        if self.covariance_type in ('spherical', 'diag'):
+            second = post.T @ x ** 2
+        else:
+            second = np.einsum('ij,ik,il->jkl', post, x, x)
+        return lp, post[0], post.sum(axis=0), post.T @ x, second, a, b, e
 
     def _do_mstep(self, stats):
         dead = stats['post'] < _DEAD_STATE

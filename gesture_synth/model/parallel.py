@@ -14,17 +14,25 @@
 
 """Where training's per-take work runs: here, in joblib's processes, or on a Dask cluster.
 
-Training does the same work for every take (audio and motion features, decoding with a
-fitted clusterer) before it pools the takes. :class:`Workers` names where that work runs
-and :meth:`TakeRunner.map` runs a function over the takes there, returning the results in
-take order: whatever pools them then sees what the serial loop gives, so the model file is
-the same for any ``jobs`` and on a cluster.
+Training does the same work for every take (audio and motion features, its share of each
+Baum–Welch E-step, decoding with a fitted clusterer) before it pools the takes.
+:class:`Workers` names where that work runs and :meth:`TakeRunner.map` runs a function
+over the takes there, returning the results in take order: whatever pools them then sees
+what the serial loop gives, so the model file is the same for any ``jobs`` and on a
+cluster.
 
 joblib (``jobs`` > 1, its ``loky`` processes) and dask.distributed (``scheduler``, through
 joblib's ``dask`` backend) are imported here only, and only when work runs in parallel.
 On a cluster every worker must import gesture_synth and read the recordings' paths.
+
+Training's BLAS runs one thread (:func:`one_blas_thread`), in this process and in every
+worker: its matrix products are small (a take's frames by a few hundred states), where a
+second BLAS thread costs more than it gives (4× slower training on two busy cores), and
+OpenBLAS sums a product's long axis in an order that depends on its thread count, so that
+the model would depend on the machine's cores. The parallel work is across takes.
 """
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 import os
 from typing import Callable, Iterable, Optional
@@ -38,6 +46,26 @@ SCHEMES = ('tcp', 'tls')
 CONNECT_TIMEOUT_S = 10.0
 #: What to install for ``scheduler``.
 CLUSTER_HINT = "pip install 'gesture_synth[cluster]' (the `cluster` extra)"
+
+
+@contextmanager
+def one_blas_thread():
+    """Run the block with one BLAS thread (numpy's OpenBLAS or MKL), then restore them."""
+    from threadpoolctl import threadpool_limits
+    with threadpool_limits(limits=1, user_api='blas'):
+        yield
+
+
+class OneBlasThread:
+    """``func`` as a picklable callable that runs with one BLAS thread where it is called."""
+
+    def __init__(self, func: Callable):
+        self.func = func
+
+    def __call__(self, item):
+        """Return ``func(item)``."""
+        with one_blas_thread():
+            return self.func(item)
 
 
 def check_scheduler(address: str) -> str:
@@ -146,8 +174,8 @@ class TakeRunner:
                 config = joblib.parallel_config(backend='loky', n_jobs=self.workers.jobs)
             out = []
             with config:
-                for result in joblib.Parallel(return_as='generator')(
-                        joblib.delayed(func)(item) for item in items):
+                task = joblib.delayed(OneBlasThread(func))
+                for result in joblib.Parallel(return_as='generator')(task(i) for i in items):
                     out.append(result)
                     bar.update()
             return out

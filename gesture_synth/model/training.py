@@ -22,8 +22,9 @@ labelled examples (§2.2.1) or unsupervised (§2.2.2). The gesture phrases are m
 25 ms prosody grid, the HSMM is counted from them (eq. 13–16), and every phrase goes into
 the gesture pool with the rhythm vector of its speech (§2.3). With ``level_emission`` the
 HSMM also observes each frame's speech level (:mod:`gesture_synth.model.level_stream`).
-The per-take work (features, decoding with the fitted clusterers) runs where ``jobs`` or
-``scheduler`` say (:mod:`gesture_synth.model.parallel`); the model is the same either way.
+The per-take work (features, E-steps, decoding with the fitted clusterers) runs where
+``jobs`` or ``scheduler`` say (:mod:`gesture_synth.model.parallel`); the model is the same
+either way.
 """
 
 from dataclasses import asdict, dataclass, field
@@ -41,6 +42,7 @@ from gesture_synth.audio import rhythm
 from gesture_synth.audio.speech_activity import activity_threshold, envelope_levels, pause_mask
 from gesture_synth.audio.speech_level import frame_levels, span_levels
 from gesture_synth.motion.bvh import format_bvh, read_bvh
+from gesture_synth.model.branch_hmm import estep_runner
 from gesture_synth.model.clustering import (GESTURE_STATES, ParallelBranchHMM, PROSODY_BRANCHES,
                                             PROSODY_STATES)
 from gesture_synth.errors import MotionError, ParameterError
@@ -49,7 +51,7 @@ from gesture_synth.model.hsmm import HSMM
 from gesture_synth.model.level_stream import (count_level_emission, level_edges, LEVEL_BINS,
                                               LevelStream)
 from gesture_synth.model.lone_classes import absorb_lone_classes, MIN_PHRASES
-from gesture_synth.model.parallel import TakeRunner, Workers
+from gesture_synth.model.parallel import one_blas_thread, TakeRunner, Workers
 from gesture_synth.model.model_selection import (choose_emission_weight, choose_gesture_classes,
                                                  with_weight)
 from gesture_synth.motion.arm import arm_motion, ArmMotion, DEFAULT_ARM_JOINTS, gesture_features
@@ -220,7 +222,8 @@ def train(recordings: list, settings: TrainingSettings = None, *,
     progress : bool
         Show progress bars.
     jobs : int
-        Processes for the per-take work (features, decoding): 1 here, -1 one per core.
+        Processes for the per-take work (features, E-steps, decoding): 1 here, -1 one
+        per core.
     scheduler : str, optional
         A Dask scheduler's address (``tcp://HOST:PORT``) to run the per-take work on
         instead; its workers must import gesture_synth and read the recordings' paths.
@@ -235,7 +238,14 @@ def train(recordings: list, settings: TrainingSettings = None, *,
     workers = Workers(jobs, scheduler)
     if not recordings:
         raise ParameterError('No recordings to train on.')
-    with TakeRunner(workers, progress=progress) as runner:
+    with one_blas_thread():
+        return _train(recordings, settings, TakeRunner(workers, progress=progress))
+
+
+def _train(recordings: list, settings: TrainingSettings, runner: TakeRunner) -> tuple:
+    """Train (:func:`train`, its arguments checked) with the per-take work on ``runner``."""
+    progress = runner.progress
+    with runner:
         takes = runner.map(partial(load_take, settings=settings), recordings, desc='features')
         steps = tqdm(total=4, desc='training', disable=not progress)
         prosody_hmm, prosody_labels = fit_prosody(takes, settings, runner=runner)
@@ -327,13 +337,15 @@ def fit_prosody(takes: list, settings: TrainingSettings, *,
                 runner: TakeRunner = None) -> tuple:
     """Cluster prosody into prosodic units (§2.1); return the model and per-take labels.
 
-    Each take is labelled on its own (eq. 5's Viterbi path), by ``runner``'s workers.
+    The E-steps' per-take work, and the labelling of each take on its own (eq. 5's Viterbi
+    path), run on ``runner``'s workers.
     """
     x = np.concatenate([t.prosody_x for t in takes])
     lengths = [len(t.prosody_x) for t in takes]
     hmm = ParallelBranchHMM(settings.prosody_branches, settings.prosody_states,
                             n_iter=settings.n_iter, random_state=settings.seed)
-    hmm.fit(x, lengths=lengths)
+    with estep_runner(runner):
+        hmm.fit(x, lengths=lengths)
     del x
     labels = (runner or TakeRunner()).map(hmm.predict, [t.prosody_x for t in takes],
                                           desc='prosody labels', bar=False)
@@ -346,7 +358,8 @@ def fit_gestures(takes: list, settings: TrainingSettings, *,
 
     Returns (model, class names, segments, {name: phrases} of the classes absorbed into
     their nearest classes for holding a single phrase: :mod:`~gesture_synth.model.lone_classes`).
-    The phrases of each take are decoded on their own, by ``runner``'s workers.
+    The E-steps' per-take work, and the decoding of each take's phrases, run on
+    ``runner``'s workers.
     """
     x = np.concatenate([t.gesture_x for t in takes])
     lengths = [len(t.gesture_x) for t in takes]
@@ -363,16 +376,18 @@ def fit_gestures(takes: list, settings: TrainingSettings, *,
                                  'use --mode unsupervised.')
         hmm = ParallelBranchHMM(2, settings.gesture_states, n_iter=settings.n_iter,
                                 random_state=settings.seed)
-        hmm.fit_semi_supervised(x, seeds, lengths=lengths, drop_other=True)
+        with estep_runner(runner):
+            hmm.fit_semi_supervised(x, seeds, lengths=lengths, drop_other=True)
         names = list(hmm.branch_names_)
     else:
-        m = settings.gesture_branches or choose_gesture_classes(
-            x, lengths, n_states=settings.gesture_states, n_iter=settings.n_iter,
-            seed=settings.seed, progress=lambda m, ll: log.info(
-                'M_g = %d: held-out log-likelihood %.3f per frame', m, ll))
-        hmm = ParallelBranchHMM(m, settings.gesture_states, n_iter=settings.n_iter,
-                                random_state=settings.seed)
-        hmm.fit(x, lengths=lengths)
+        with estep_runner(runner):
+            m = settings.gesture_branches or choose_gesture_classes(
+                x, lengths, n_states=settings.gesture_states, n_iter=settings.n_iter,
+                seed=settings.seed, progress=lambda m, ll: log.info(
+                    'M_g = %d: held-out log-likelihood %.3f per frame', m, ll))
+            hmm = ParallelBranchHMM(m, settings.gesture_states, n_iter=settings.n_iter,
+                                    random_state=settings.seed)
+            hmm.fit(x, lengths=lengths)
         names = [f'g{k}' for k in range(m)]
     del x
     xs = [t.gesture_x for t in takes]
