@@ -41,6 +41,9 @@ Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdow
   MB), processes left, audio stamps, joint_states limits (``--quick``: one round of 245
   goals; full: rounds until 10,000 goals);
 - ``streaming``: the live timing, quality against lag;
+- ``training_scale``: ``train`` on 1, 10, 60 and 300 minutes of the synthetic speaker:
+  time, CPU, peak RSS, model and pool size, synthesis cost per hour of speech, and the
+  ``--jobs 2`` time against ``--jobs 1`` (``--quick``: 1 minute);
 - ``unseen_speech``: models trained on the ZEGGS take on espeak-ng speech in eight voices
   (r, its reversed-audio control, KE in pauses; ``--quick``: the shipped model, two voices).
 """
