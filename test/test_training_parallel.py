@@ -146,3 +146,29 @@ def test_the_cli_and_serial_work_never_import_dask():
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          cwd=REPO, check=True).stdout
     assert 'dask' not in out and 'distributed' not in out
+
+
+class ReversedRunner:
+    """A runner that computes the items last to first, here, and returns them in order."""
+
+    def __init__(self):
+        self.calls = []
+
+    def map(self, func, items, **_):
+        items = list(items)
+        self.calls.append(len(items))
+        return [func(item) for item in reversed(items)][::-1]
+
+
+def test_e_steps_on_a_runner_fit_the_serial_model(rng):
+    from gesture_synth.model.branch_hmm import estep_runner
+    from gesture_synth.model.clustering import ParallelBranchHMM
+    x = np.concatenate([rng.normal(loc=k % 3, size=(40, 2)) for k in range(6)])
+    lengths = [80, 60, 100]
+    serial = ParallelBranchHMM(3, 2, n_iter=4, random_state=1).fit(x, lengths=lengths)
+    runner = ReversedRunner()
+    with estep_runner(runner):
+        mapped = ParallelBranchHMM(3, 2, n_iter=4, random_state=1).fit(x, lengths=lengths)
+    assert runner.calls and set(runner.calls) == {len(lengths)}      # one item per take
+    for name in ('means_', 'covars_', 'transmat_', 'startprob_'):
+        np.testing.assert_array_equal(getattr(mapped.hmm_, name), getattr(serial.hmm_, name))
