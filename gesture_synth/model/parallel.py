@@ -156,15 +156,15 @@ class TakeRunner:
         """
         items = list(items)
         from tqdm.auto import tqdm
-        bar = tqdm(total=len(items), desc=desc, unit='take',
-                   disable=not (self.progress and bar))
-        with bar:
+        shown = tqdm(total=len(items), desc=desc, unit='take',
+                     disable=not (self.progress and bar))
+        with shown:
             if not self.workers.parallel or len(items) < 2 or (
                     self.workers.scheduler and self._client is None):
                 out = []
                 for item in items:
                     out.append(func(item))
-                    bar.update()
+                    shown.update()
                 return out
             import joblib
             if self._client is not None:
@@ -177,7 +177,7 @@ class TakeRunner:
                 task = joblib.delayed(OneBlasThread(func))
                 for result in joblib.Parallel(return_as='generator')(task(i) for i in items):
                     out.append(result)
-                    bar.update()
+                    shown.update()
             return out
 
 
