@@ -285,9 +285,14 @@ def _cmnd(diff_k, cmnd):
         cmnd[tau] = diff_k[tau] * tau / total if total > 0.0 else 1.0
 
 
-@numba.njit(cache=True, fastmath={'reassoc', 'contract'})
+@numba.njit(cache=True, fastmath={'contract'})
 def _dot(x, tau):
-    """Σ_j x[j] x[j+τ] (vectorised: rounding may differ from a sequential sum)."""
+    """Σ_j x[j] x[j+τ], summed in order.
+
+    Not reassociated: a vectorised sum's rounding depends on where the array sits in
+    memory (its peeled head), so a block-wise analysis and the whole-utterance one gave f0
+    values apart in the last bit in one CI run of test_synthesis's block-wise test.
+    """
     acc = 0.0
     for j in range(len(x) - tau):
         acc += x[j] * x[j + tau]
@@ -326,9 +331,13 @@ def _nearest_peak(xw, energy, window_ac, cache, tau, lo, hi):
     return tau, tau + shift, peak
 
 
-@numba.njit(cache=True, fastmath={'reassoc', 'contract'})
+@numba.njit(cache=True, fastmath={'contract'})
 def _windowed_frame(y, start, window, xw, half_peak):
-    """Write the mean-removed, windowed frame into xw; return (energy, local peak)."""
+    """Write the mean-removed, windowed frame into xw; return (energy, local peak).
+
+    Summed in order, not reassociated (see :func:`_dot`): y[start:] lies elsewhere in
+    memory in a block than in the whole utterance.
+    """
     n = len(window)
     mean = 0.0
     for j in range(n):
