@@ -111,6 +111,21 @@ def random_take(rng, duration_s):
     return t, x, intensity + 0.05 * rng.standard_normal(len(ti))
 
 
+def stream_randomly(aligner, t, x, intensity, rng) -> list:
+    """Push motion and intensity through ``aligner`` in random chunks, each on its own."""
+    parts, i, j = [], 0, 0
+    while i < len(x):
+        b = int(rng.integers(0, 40))
+        aligner.push_intensity(intensity[j:j + b])
+        j += b
+        a = int(rng.integers(0, 25))
+        parts.append(aligner.push(Trajectory(list('abcd'), t[i:i + a], x[i:i + a])))
+        i += a
+    aligner.push_intensity(intensity[j:])
+    parts.append(aligner.flush())
+    return parts
+
+
 @pytest.mark.parametrize('seed', [0, 1, 2])
 def test_streamed_alignment_equals_the_whole_signal_for_any_chunking(seed):
     # oracle: align_strokes on the whole signal; the stream (20 s, past the aligner's
@@ -120,16 +135,7 @@ def test_streamed_alignment_equals_the_whole_signal_for_any_chunking(seed):
     want = align_strokes(x, FPS, intensity)
     assert np.abs(want - x).max() > 0.1                  # something was moved
     for _ in range(3):
-        aligner, parts, i, j = StrokeAligner(FPS), [], 0, 0
-        while i < len(x):
-            b = int(rng.integers(0, 40))
-            aligner.push_intensity(intensity[j:j + b])
-            j += b
-            a = int(rng.integers(0, 25))
-            parts.append(aligner.push(Trajectory(list('abcd'), t[i:i + a], x[i:i + a])))
-            i += a
-        aligner.push_intensity(intensity[j:])
-        parts.append(aligner.flush())
+        parts = stream_randomly(StrokeAligner(FPS), t, x, intensity, rng)
         got = np.concatenate([p.positions for p in parts])
         np.testing.assert_array_equal(np.concatenate([p.times for p in parts]), t)
         np.testing.assert_array_equal(got, want)

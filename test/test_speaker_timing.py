@@ -20,12 +20,11 @@ import pytest
 from gesture_synth.evaluation.stroke_offsets import offset_summary, stroke_offsets
 from gesture_synth.model.speaker_timing import (LEVELS, nearest_offsets, pause_energy,
                                                 take_offsets)
-from gesture_synth.motion.trajectory import Trajectory
 from gesture_synth.synthesis.beat_alignment import (align_strokes, motion_beats, SpeakerOffsets,
                                                     StrokeAligner)
 from gesture_synth.synthesis.pauses import RestFilter
 
-from test_beat_alignment import FPS, intensity_peaks_at, random_take, strokes_at
+from test_beat_alignment import FPS, intensity_peaks_at, random_take, stream_randomly, strokes_at
 from test_pauses import moving, RATE, speech_envelope
 
 
@@ -124,16 +123,7 @@ def test_streamed_alignment_with_speaker_offsets_equals_the_whole_signal(seed):
     levels, chance = uniform_chance()
     offsets = SpeakerOffsets(levels, np.linspace(-0.2, 0.1, len(levels)), chance)
     want = align_strokes(x, FPS, intensity, offsets=offsets)
-    aligner, parts, i, j = StrokeAligner(FPS, offsets=offsets), [], 0, 0
-    while i < len(x):
-        b = int(rng.integers(0, 40))
-        aligner.push_intensity(intensity[j:j + b])
-        j += b
-        a = int(rng.integers(0, 25))
-        parts.append(aligner.push(Trajectory(list('abcd'), t[i:i + a], x[i:i + a])))
-        i += a
-    aligner.push_intensity(intensity[j:])
-    parts.append(aligner.flush())
+    parts = stream_randomly(StrokeAligner(FPS, offsets=offsets), t, x, intensity, rng)
     np.testing.assert_array_equal(np.concatenate([p.positions for p in parts]), want)
 
 
