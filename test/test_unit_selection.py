@@ -273,3 +273,42 @@ def test_shared_continuity_matrices_choose_what_the_per_phrase_ones_did(rng):
         np.testing.assert_array_equal(
             select_units(pool, reqs, start_pose=start, candidates=cands),
             reference_select_units(pool, reqs, 0.2, 0.5, start, cands))
+
+
+def test_a_large_class_keeps_its_best_candidates_and_the_lattice_is_exact_on_them(
+        rng, monkeypatch):
+    # oracle: exhaustive search over each request's `keep` candidates of lowest eq. 19-20
+    # cost, eq. 18 normalised over the kept ones (a lattice of them, searched by brute force)
+    from gesture_synth.synthesis import unit_selection as us
+    keep = 3
+    monkeypatch.setattr(us, 'MAX_CANDIDATES', 5)
+    monkeypatch.setattr(us, 'KEPT_CANDIDATES', keep)
+    for trial in range(6):
+        pool = random_pool(rng, per_class=6)
+        reqs = random_requests(rng, int(rng.integers(2, 5)))
+        cands = CandidateSets(pool, 3)
+        unary = [us.unary_cost(pool, r, cands(r.label), 0.2, 0.5) for r in reqs]
+        kept = [cands(r.label)[np.sort(np.argsort(u, kind='stable')[:keep])]
+                for r, u in zip(reqs, unary)]
+        kept_u = [u[np.sort(np.argsort(u, kind='stable')[:keep])] for u in unary]
+
+        def cost(combo):
+            idx = [int(np.flatnonzero(s == c)[0]) for s, c in zip(kept, combo)]
+            total = sum(u[j] for u, j in zip(kept_u, idx))
+            for k in range(1, len(combo)):
+                step = minmax(us.continuity_cost(pool.last_pose[kept[k - 1]],
+                                                 pool.first_pose[kept[k]]))
+                total += 0.2 * 0.5 * step[idx[k - 1], idx[k]]
+            return total
+        chosen = select_units(pool, reqs, candidates=cands)
+        assert all(c in s for c, s in zip(chosen, kept))
+        assert cost(chosen) == pytest.approx(min(cost(c) for c in itertools.product(*kept)),
+                                             abs=1e-12)
+
+
+def test_prune_leaves_a_small_class_alone():
+    from gesture_synth.synthesis.unit_selection import prune
+    c, u = np.arange(5), np.array([0.5, 0.1, 0.9, 0.1, 0.3])
+    assert prune(c, u, 5)[0] is c
+    np.testing.assert_array_equal(prune(c, u, 3)[0], [1, 3, 4])
+    np.testing.assert_array_equal(prune(c, u, 3)[1], [0.1, 0.1, 0.3])

@@ -53,6 +53,10 @@ DEFAULT_ALPHA = 0.2
 DEFAULT_BETA = 0.5
 #: Share λ of eq. 21's speech term given to the level match (0: eq. 20 alone, as printed).
 DEFAULT_LEVEL_SHARE = 0.0
+#: A class of more candidates than this is pruned per request (:func:`prune`) ...
+MAX_CANDIDATES = 256
+#: ... to this many, the ones of lowest eq. 19–20 cost.
+KEPT_CANDIDATES = 64
 
 
 @dataclass
@@ -265,32 +269,62 @@ def select_units(pool: GesturePool, requests: list, *, alpha: float = DEFAULT_AL
     The candidates of a request depend on its class alone, so the continuity matrix of
     eq. 18 between two consecutive requests is computed once per pair of classes and
     reused (an hour of speech: 2,175 matrices of one pair of pools each, 3 s, became 25).
+    A class of more than :data:`MAX_CANDIDATES` phrases (hours of training speech) gives
+    each request only its :data:`KEPT_CANDIDATES` of lowest eq. 19–20 cost
+    (:func:`prune`), with an eq. 18 matrix of its own: the lattice is quadratic in the
+    candidates (eq. 18 between 2,000 phrases of two classes took 4.9 s; 10,165 phrases in
+    the pool made synthesis 40× slower than 2,053 did), the pruned search linear in the
+    pool. Smaller classes are searched whole, with the shared matrices, as before.
     """
     check_weights(alpha, beta)
     level_share = check_level_share(level_share)
     if not requests:
         return np.zeros(0, dtype=np.int64)
     cands = candidates or CandidateSets(pool, 1 + max(r.label for r in requests))
-    sets = [cands(r.label) for r in requests]
-    cost = unary_cost(pool, requests[0], sets[0], alpha, beta, level_share)
+    sets, unary, pruned = [], [], []
+    for r in requests:
+        cset = cands(r.label)
+        u = unary_cost(pool, r, cset, alpha, beta, level_share)
+        pruned.append(len(cset) > MAX_CANDIDATES)
+        cset, u = prune(cset, u) if pruned[-1] else (cset, u)
+        sets.append(cset)
+        unary.append(u)
+    cost = unary[0]
     if start_pose is not None:
         cost = cost + beta * alpha * minmax(
             continuity_cost(np.asarray(start_pose)[None, :], pool.first_pose[sets[0]])[0])
     back, steps = [], {}
     for k in range(1, len(requests)):
         key = (requests[k - 1].label, requests[k].label)
-        if key not in steps:        # one eq. 18 matrix per pair of classes, not per phrase
-            steps[key] = beta * alpha * minmax(continuity_cost(pool.last_pose[sets[k - 1]],
-                                                               pool.first_pose[sets[k]]))
-        total = cost[:, None] + steps[key]
+        own = pruned[k - 1] or pruned[k]
+        if own or key not in steps:      # one eq. 18 matrix per pair of whole classes
+            step = beta * alpha * minmax(continuity_cost(pool.last_pose[sets[k - 1]],
+                                                         pool.first_pose[sets[k]]))
+            if not own:
+                steps[key] = step
+        else:
+            step = steps[key]
+        total = cost[:, None] + step
         back.append(np.argmin(total, axis=0))
-        cost = total[back[-1], np.arange(len(sets[k]))] + unary_cost(
-            pool, requests[k], sets[k], alpha, beta, level_share)
+        cost = total[back[-1], np.arange(len(sets[k]))] + unary[k]
     path = [int(np.argmin(cost))]
     for ptr in reversed(back):
         path.append(int(ptr[path[-1]]))
     path.reverse()
     return np.array([sets[k][j] for k, j in enumerate(path)], dtype=np.int64)
+
+
+def prune(candidates: np.ndarray, unary: np.ndarray, keep: int = None) -> tuple:
+    """Keep the ``keep`` (default :data:`KEPT_CANDIDATES`) candidates of lowest unary cost.
+
+    Returns (candidates, their costs), in the pool's order; unchanged when there are no
+    more than ``keep``. Ties are broken by pool order, so the result is deterministic.
+    """
+    keep = KEPT_CANDIDATES if keep is None else int(keep)
+    if len(candidates) <= keep:
+        return candidates, unary
+    best = np.sort(np.argsort(unary, kind='stable')[:keep])
+    return candidates[best], unary[best]
 
 
 def path_cost(pool: GesturePool, requests: list, chosen, *, alpha: float = DEFAULT_ALPHA,
