@@ -75,13 +75,19 @@ def test_chunk_size_does_not_change_anything(synth, speech):
         np.testing.assert_array_equal(traj.times, results[0][2].times)
 
 
-def test_unbounded_lag_equals_offline(synth, speech):
+def assert_unbounded_lag_is_offline(synth, speech) -> list:
+    """Stream ``speech`` at an unbounded lag; check it against offline_twin; return phrases."""
     live, pieces, _ = stream(synth, speech, 800, 1e4)
     labels, segments, offline = offline_twin(synth, speech)
     assert list(live.labels) == list(labels)
     assert list(live.segments) == [tuple(s) for s in segments]
     traj = join_trajectories(pieces, synth.model.channel_names)
     np.testing.assert_allclose(traj.positions, offline.positions, rtol=0, atol=1e-12)
+    return [tuple(s) for s in segments]
+
+
+def test_unbounded_lag_equals_offline(synth, speech):
+    assert_unbounded_lag_is_offline(synth, speech)
 
 
 def test_the_level_match_is_the_same_in_both_timings(synth, level_synth, speech):
@@ -253,13 +259,8 @@ def level_stream_synth():
 
 
 def test_unbounded_lag_equals_offline_with_the_level_stream(synth, level_stream_synth, speech):
-    live, pieces, _ = stream(level_stream_synth, speech, 800, 1e4)
-    labels, segments, offline = offline_twin(level_stream_synth, speech)
-    assert list(live.labels) == list(labels)
-    assert list(live.segments) == [tuple(s) for s in segments]
-    traj = join_trajectories(pieces, synth.model.channel_names)
-    np.testing.assert_allclose(traj.positions, offline.positions, rtol=0, atol=1e-12)
-    assert [tuple(s) for s in segments] != [tuple(s) for s in offline_twin(synth, speech)[1]]
+    segments = assert_unbounded_lag_is_offline(level_stream_synth, speech)
+    assert segments != [tuple(s) for s in offline_twin(synth, speech)[1]]
 
 
 def test_chunk_size_does_not_change_anything_with_the_level_stream(level_stream_synth, speech):
