@@ -15,18 +15,21 @@
 """Benchmark: does the motion follow speech the model never heard? Issue 10's second half.
 
 Models trained on the whole ZEGGS take with the CLI's defaults, training seeds
-0..TRAINING_SEEDS-1, synthesize espeak-ng speech in every voice of the tests'
-``PAUSED_SENTENCES`` (three sentences, each followed by 1 s of silence). Scored by
+0..TRAINING_SEEDS-1, synthesize espeak-ng speech in eight voices. Scored by
 ``gesture_synth.evaluation.follow``, apart from the synthesis code:
 
-- r: intensity–log KE correlation (target ≥ 0.25), beside the same model's motion for the
-  time-reversed audio scored against the original (the control: r must beat it by > 0.1);
-- KE in pauses ÷ speech (target ≤ 0.35);
-- within speech: the intensity–log KE r on interior speech (≥ 0.5 s from any pause) of the
-  synthesis, of its live timing (lag 1 s) and of every ablation of
-  ``gesture_synth.evaluation.ablations`` (the configuration's post-decoding rules kept,
-  the learned mapping destroyed; utterance timing, seeded per pair); the count of pairs
-  whose synthesis beats every ablation there (issue 20's target: ≥ 80 %).
+- on ``PAUSED_SENTENCES`` (three sentences per voice, each followed by 1 s of silence):
+  r, the intensity–log KE correlation (target ≥ 0.25), beside the same model's motion for
+  the time-reversed audio scored against the original (the control: r must beat it by
+  > 0.1), and KE in pauses ÷ speech (target ≤ 0.35);
+- within speech, on the voice's passage (``test/passages.py``: those sentences and ten
+  more read as connected speech, 30–60 s, where the pause clips hold only 3–11 s of
+  interior speech, too little to tell a model from an ablation): the intensity–log KE r on
+  interior speech (≥ 0.5 s from any pause) of the synthesis, of its live timing (lag 1 s)
+  and of every ablation of ``gesture_synth.evaluation.ablations`` (the configuration's
+  post-decoding rules kept, the learned mapping destroyed; utterance timing, seeded per
+  pair); the count of pairs whose synthesis beats every ablation there (issue 20's
+  target: ≥ 80 %). A second table gives each ablation's mean.
 
 Configurations: the new defaults, and the paper-faithful settings (eq. 17 with w = 1, no
 rest, no stroke retiming, one unit per phrase) as the peer. Each row is one voice: mean ± sd
@@ -46,7 +49,7 @@ import time
 import numpy as np
 
 from gesture_synth.audio.io import to_working_rate
-from gesture_synth.evaluation.ablations import ablation_motion, ABLATIONS
+from gesture_synth.evaluation.ablations import ABLATION_NAMES, ablation_motion, ABLATIONS
 from gesture_synth.evaluation.follow import evaluate_follow, interior_correlation
 from gesture_synth.synthesis.live import stream_utterance
 from gesture_synth.timing import WORKING_SR
@@ -58,6 +61,7 @@ from zeggs_take import TAKE, ZEGGS
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / 'test'))          # the tests' sentences and their speech
 from conftest import PAUSED_SENTENCES, speech_with_pauses  # noqa: E402
+from passages import passage_speech  # noqa: E402
 
 TRAINING_SEEDS = 5
 #: name -> (training overrides, Synthesizer keyword arguments)
@@ -72,22 +76,27 @@ QUICK_VOICES = ('en-us', 'de')
 SCORES = ('r', 'r reversed', 'pause', 'interior r', 'interior r live') + ABLATIONS
 
 
-def scores(synth: Synthesizer, y: np.ndarray, sr: int, rng: np.random.Generator) -> tuple:
-    """Return one utterance's scores, in the order of :data:`SCORES`.
+def scores(synth: Synthesizer, paused: tuple, passage: tuple,
+           rng: np.random.Generator) -> tuple:
+    """Return one voice's scores, in the order of :data:`SCORES`.
 
-    (r, r of the reversed audio's motion, KE pauses ÷ speech, interior r, interior r of the
-    live timing, then the interior r of every ablation.)
+    (r, r of the reversed audio's motion, KE pauses ÷ speech, on the paused sentences; then
+    on the passage the interior r, the interior r of the live timing, and the interior r of
+    every ablation.)
     """
+    y, sr = paused
     matched = evaluate_follow(y, sr, synth.plan(y, sr).trajectory.positions, synth.fps)
     reversed_ = evaluate_follow(y, sr, synth.plan(y[::-1].copy(), sr).trajectory.positions,
                                 synth.fps)
+    y, sr = passage
     speech = to_working_rate(y, sr)
     decoded = synth.decode(speech, WORKING_SR)
-    live = stream_utterance(synth, speech)[0].positions
-    within = [interior_correlation(y, sr, m, synth.fps) for m in
-              [live] + [ablation_motion(synth, a, speech, decoded, rng) for a in ABLATIONS]]
+    motions = [synth.plan(speech, WORKING_SR).trajectory.positions,
+               stream_utterance(synth, speech)[0].positions]
+    motions += [ablation_motion(synth, a, speech, decoded, rng) for a in ABLATIONS]
+    within = [interior_correlation(speech, WORKING_SR, m, synth.fps) for m in motions]
     return (matched['intensity_logke_r'], reversed_['intensity_logke_r'],
-            matched['pause_ke_ratio'], matched['interior_logke_r'], *within)
+            matched['pause_ke_ratio'], *within)
 
 
 def models(name: str, quick: bool) -> list:
@@ -107,6 +116,20 @@ def table(name: str, results: dict) -> list:
         everything.append(v)
         rows.append(_row(f'{name}: {voice}', v))
     rows.append(_row(f'{name}: all voices', np.concatenate(everything)))
+    return rows
+
+
+def ablation_table(name: str, results: dict) -> list:
+    """Markdown rows: per voice (and all), the mean interior r of each motion on the passage."""
+    rows, everything = [], []
+    for voice, per_seed in list(results.items()) + [('all voices', None)]:
+        v = (np.concatenate(everything) if per_seed is None
+             else np.array(per_seed, dtype=float))
+        if per_seed is not None:
+            everything.append(v)
+        rows.append(f'| {name}: {voice} | '
+                    + ' | '.join(f'{np.nanmean(v[:, k]):.2f}' for k in range(3, v.shape[1]))
+                    + ' |')
     return rows
 
 
@@ -136,9 +159,10 @@ def run(quick: bool) -> str:
            'interior r | interior r, live | interior r, best ablation | interior r > every '
            'ablation | live interior r > every ablation |',
            '|' + '---|' * 14]
-    timings, pairs = {}, {}
+    timings, pairs, ablation_rows = {}, {}, {}
     with tempfile.TemporaryDirectory() as tmp:
-        audio = {v: speech_with_pauses(pathlib.Path(tmp), v) for v in voices}
+        folder = pathlib.Path(tmp)
+        audio = {v: (speech_with_pauses(folder, v), passage_speech(folder, v)) for v in voices}
         for name in configs:
             start = time.perf_counter()
             synths = [Synthesizer(m, **CONFIGURATIONS[name][1]) for m in models(name, quick)]
@@ -146,13 +170,21 @@ def run(quick: bool) -> str:
                            for j, s in enumerate(synths)] for i, v in enumerate(voices)}
             timings[name] = time.perf_counter() - start
             out += table(name, results)
+            ablation_rows[name] = ablation_table(name, results)
             pairs[name] = np.concatenate([np.array(v, dtype=float) for v in results.values()])
     source = ('the shipped model (synthetic speaker, no training)' if quick else
               f'models trained on the whole ZEGGS take {TAKE.wav.name}, training seeds '
               f'0–{TRAINING_SEEDS - 1}')
     out = first_line(pairs) + out
-    out += ['', f'espeak-ng voices {", ".join(voices)}, three sentences each followed by 1 s '
-            f'of silence; {source}. Seconds per configuration: '
+    out += ['', 'Within speech (interior r on the passages), each ablation:', '',
+            '| configuration: voice | synthesis | live | '
+            + ' | '.join(ABLATION_NAMES[a] for a in ABLATIONS) + ' |',
+            '|' + '---|' * (3 + len(ABLATIONS))]
+    for rows in ablation_rows.values():
+        out += rows
+    out += ['', f'espeak-ng voices {", ".join(voices)}: three sentences each followed by 1 s '
+            f'of silence (r, pauses), and a passage of 13 sentences read as connected speech '
+            f'(within speech); {source}. Seconds per configuration: '
             + ', '.join(f'{n} {t:.0f}' for n, t in timings.items()) + '.']
     return '\n'.join(out)
 
