@@ -49,7 +49,8 @@ import time
 import numpy as np
 
 from gesture_synth.audio.io import to_working_rate
-from gesture_synth.evaluation.ablations import ABLATION_NAMES, ablation_motion, ABLATIONS
+from gesture_synth.evaluation.ablations import (ABLATION_NAMES, ablation_motion, ABLATIONS,
+                                                live_rules)
 from gesture_synth.evaluation.follow import evaluate_follow, interior_correlation
 from gesture_synth.synthesis.live import stream_utterance
 from gesture_synth.timing import WORKING_SR
@@ -73,7 +74,11 @@ QUICK_VOICES = ('en-us', 'de')
 
 
 #: Columns of one (voice, seed) pair, in the order :func:`scores` returns them.
-SCORES = ('r', 'r reversed', 'pause', 'interior r', 'interior r live') + ABLATIONS
+SCORES = (('r', 'r reversed', 'pause', 'interior r', 'interior r live') + ABLATIONS
+          + tuple(f'live {a}' for a in ABLATIONS))
+#: Columns of the utterance timing's ablations, and of the live timing's.
+UTTERANCE_ABLATIONS = slice(5, 5 + len(ABLATIONS))
+LIVE_ABLATIONS = slice(5 + len(ABLATIONS), 5 + 2 * len(ABLATIONS))
 
 
 def scores(synth: Synthesizer, paused: tuple, passage: tuple,
@@ -81,8 +86,8 @@ def scores(synth: Synthesizer, paused: tuple, passage: tuple,
     """Return one voice's scores, in the order of :data:`SCORES`.
 
     (r, r of the reversed audio's motion, KE pauses ÷ speech, on the paused sentences; then
-    on the passage the interior r, the interior r of the live timing, and the interior r of
-    every ablation.)
+    on the passage the interior r, the interior r of the live timing, the interior r of
+    every ablation, and of every ablation with the live timing's rules.)
     """
     y, sr = paused
     matched = evaluate_follow(y, sr, synth.plan(y, sr).trajectory.positions, synth.fps)
@@ -94,6 +99,9 @@ def scores(synth: Synthesizer, paused: tuple, passage: tuple,
     motions = [synth.plan(speech, WORKING_SR).trajectory.positions,
                stream_utterance(synth, speech)[0].positions]
     motions += [ablation_motion(synth, a, speech, decoded, rng) for a in ABLATIONS]
+    rules = live_rules(synth)
+    motions += (motions[2:] if rules is synth else
+                [ablation_motion(rules, a, speech, decoded, rng) for a in ABLATIONS])
     within = [interior_correlation(speech, WORKING_SR, m, synth.fps) for m in motions]
     return (matched['intensity_logke_r'], reversed_['intensity_logke_r'],
             matched['pause_ke_ratio'], *within)
@@ -135,7 +143,7 @@ def ablation_table(name: str, results: dict) -> list:
 
 def _row(label: str, v: np.ndarray) -> str:
     r, rev, pause, inner, live = (v[:, k] for k in range(5))
-    best = np.nanmax(v[:, 5:], axis=1)
+    best = np.nanmax(v[:, UTTERANCE_ABLATIONS], axis=1)
     utt_beats, live_beats = beats_ablations(v)
     n = len(v)
 
@@ -157,7 +165,7 @@ def run(quick: bool) -> str:
     out = ['| configuration: voice | r | r, lowest | r, reversed audio | KE pauses ÷ speech | '
            'KE pauses ÷ speech, highest | r ≥ 0.25 | r − reversed > 0.1 | pauses ≤ 0.35 | '
            'interior r | interior r, live | interior r, best ablation | interior r > every '
-           'ablation | live interior r > every ablation |',
+           'ablation | live interior r > every ablation with the live rules |',
            '|' + '---|' * 14]
     timings, pairs, ablation_rows = {}, {}, {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -178,8 +186,9 @@ def run(quick: bool) -> str:
     out = first_line(pairs) + out
     out += ['', 'Within speech (interior r on the passages), each ablation:', '',
             '| configuration: voice | synthesis | live | '
-            + ' | '.join(ABLATION_NAMES[a] for a in ABLATIONS) + ' |',
-            '|' + '---|' * (3 + len(ABLATIONS))]
+            + ' | '.join(ABLATION_NAMES[a] for a in ABLATIONS) + ' | '
+            + ' | '.join(f'live rules: {ABLATION_NAMES[a]}' for a in ABLATIONS) + ' |',
+            '|' + '---|' * (3 + 2 * len(ABLATIONS))]
     for rows in ablation_rows.values():
         out += rows
     out += ['', f'espeak-ng voices {", ".join(voices)}: three sentences each followed by 1 s '
@@ -190,10 +199,15 @@ def run(quick: bool) -> str:
 
 
 def beats_ablations(v: np.ndarray) -> tuple:
-    """Return, for pairs [shape=(n, len(SCORES))], (utterance, live) beating every ablation."""
-    abl = v[:, 5:]
-    best = np.max(np.where(np.isfinite(abl), abl, np.inf), axis=1)
-    return (np.isfinite(v[:, 3]) & (v[:, 3] > best), np.isfinite(v[:, 4]) & (v[:, 4] > best))
+    """Return, for pairs [shape=(n, len(SCORES))], (utterance, live) beating every ablation.
+
+    Each timing against the ablations with its own rules (the live timing's: ``live_rules``).
+    """
+    def best(columns):
+        abl = v[:, columns]
+        return np.max(np.where(np.isfinite(abl), abl, np.inf), axis=1)
+    return (np.isfinite(v[:, 3]) & (v[:, 3] > best(UTTERANCE_ABLATIONS)),
+            np.isfinite(v[:, 4]) & (v[:, 4] > best(LIVE_ABLATIONS)))
 
 
 def first_line(pairs: dict) -> list:

@@ -112,3 +112,26 @@ def test_ablations_are_seeded(speech):
         a = ab.ablation_motion(synth, name, speech, decoded, np.random.default_rng(3))
         b = ab.ablation_motion(synth, name, speech, decoded, np.random.default_rng(3))
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize('lag_s', [1.0, 4.0])
+def test_the_live_timings_ablations_keep_the_rules_the_live_timing_has(speech, monkeypatch,
+                                                                       rng, lag_s):
+    from gesture_synth.synthesis.live import LiveSynthesizer
+    synth = Synthesizer.load(lag_s=lag_s)
+    retimes_live = LiveSynthesizer(synth).align_shift_s > 0     # what the live timing does
+    rules = ab.live_rules(synth)
+    assert rules.align_beats == retimes_live and synth.align_beats    # synth unchanged
+    assert rules.rest_in_pauses == synth.rest_in_pauses and rules.model is synth.model
+    calls = Counter()
+    for module in (synthesizer_module, ab):
+
+        def spy(*args, _original=module.align_strokes, **kwargs):
+            calls['align_strokes'] += 1
+            return _original(*args, **kwargs)
+        monkeypatch.setattr(module, 'align_strokes', spy)
+    decoded = synth.decode(speech, WORKING_SR)
+    for name in ab.ABLATIONS:
+        calls.clear()
+        ab.ablation_motion(rules, name, speech, decoded, rng)
+        assert calls['align_strokes'] == int(retimes_live), name

@@ -37,8 +37,14 @@ What it destroys:
   pauses (the rest stage).
 
 Every ablation is seeded by the generator it is given; all of them use the utterance
-timing (exact decoding of the whole piece).
+timing (exact decoding of the whole piece). The ablations of the live timing keep the
+rules that timing has (:func:`live_rules`): at a lag too short for the live stroke
+retiming (radius 0, under about 2 s: :func:`~gesture_synth.synthesis.live.split_lag_aligned`)
+the live motion is not retimed, so its ablations are not either; otherwise a score of the
+live timing beside them would measure the retiming, not the learned mapping.
 """
+
+import copy
 
 import dataclasses
 
@@ -49,6 +55,7 @@ from gesture_synth.errors import ParameterError
 from gesture_synth.motion.trajectory import join_trajectories, Trajectory
 from gesture_synth.synthesis.baseline import baseline_trajectory
 from gesture_synth.synthesis.beat_alignment import align_strokes
+from gesture_synth.synthesis.live import split_lag_aligned
 from gesture_synth.synthesis.synthesizer import Decoded, Synthesizer
 from gesture_synth.timing import WORKING_SR
 
@@ -63,6 +70,22 @@ ABLATION_NAMES = {'random_classes': 'random classes on the decoded boundaries',
                   'gated_clips': 'no model: speech-gated random clips'}
 #: Shortest and longest clip of the training motion of ``gated_clips`` [s].
 CLIP_RANGE_S = (1.0, 3.0)
+
+
+def live_rules(synth: Synthesizer) -> Synthesizer:
+    """Return ``synth`` with the post-decoding rules of its live timing at its lag.
+
+    Rest in pauses, unit splitting and unit selection are the same in both timings; the
+    stroke retiming runs live only where the lag leaves it a search radius.
+    """
+    if not synth.align_beats:
+        return synth
+    radius = split_lag_aligned(synth.lag_s, synth.fps, synth.stroke_offsets.max_lead_s)[3]
+    if radius > 0:
+        return synth
+    live = copy.copy(synth)
+    live.align_beats, live._live = False, None
+    return live
 
 
 def random_classes(segments, classes, rng: np.random.Generator) -> list:
@@ -140,7 +163,8 @@ def gated_clips(synth: Synthesizer, audio: np.ndarray, rng: np.random.Generator)
     traj = join_trajectories(parts, pool.channel_names)
     if synth.align_beats and len(traj) > 2:
         traj = Trajectory(traj.joint_names, traj.times,
-                          align_strokes(traj.positions, synth.fps, frames.intensity),
+                          align_strokes(traj.positions, synth.fps, frames.intensity,
+                                        offsets=synth.stroke_offsets),
                           traj.labels)
     return synth.rest_in_pauses_of(traj, envelope)
 

@@ -30,7 +30,8 @@ follows the speech means"):
   block), averaged over those folds;
 - the ablations of :mod:`gesture_synth.evaluation.ablations` (every post-decoding rule of
   the synthesizer kept, the learned mapping destroyed), in the utterance timing whatever
-  the synthesis's timing.
+  the synthesis's timing, with the rules of the synthesis's timing
+  (:func:`~gesture_synth.evaluation.ablations.live_rules` for the live one).
 
 The first line of the table asks whether the synthesis beats every ablation *within
 speech*: its intensity–log KE r on interior speech
@@ -75,7 +76,8 @@ from gesture_synth.audio.io import load_speech
 from gesture_synth.synthesis.baseline import baseline_trajectory
 from gesture_synth.motion.bvh import read_bvh, write_bvh
 from gesture_synth.errors import MotionError, ParameterError
-from gesture_synth.evaluation.ablations import ABLATION_NAMES, ABLATIONS, ablation_motion
+from gesture_synth.evaluation.ablations import (ABLATION_NAMES, ABLATIONS, ablation_motion,
+                                                live_rules)
 from gesture_synth.evaluation.paper import load_held_out, prosody_on_motion_grid
 from gesture_synth.evaluation.follow import evaluate_follow, interior_series, pooled_correlation
 from gesture_synth.evaluation.plots import bar_table
@@ -577,8 +579,9 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
     scores['_mismatched'] = mismatched
     decoded = synth.decode(take.audio, WORKING_SR)
     ablation_rng = np.random.default_rng(rng.integers(2 ** 63))    # after every other draw
+    rules = live_rules(synth) if timing == 'live' else synth
     for name in ABLATIONS:
-        scores[name] = score(ablation_motion(synth, name, take.audio, decoded, ablation_rng),
+        scores[name] = score(ablation_motion(rules, name, take.audio, decoded, ablation_rng),
                              None, name)
     scores['_interior'] = interior
     return scores
