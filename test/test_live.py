@@ -273,3 +273,15 @@ def test_chunk_size_does_not_change_anything_with_the_level_stream(level_stream_
     for segments, positions in results[1:]:
         assert segments == results[0][0]
         np.testing.assert_array_equal(positions, results[0][1])
+
+
+@pytest.mark.parametrize('lag_s', [1.0, 4.0])
+def test_live_motion_is_bounded_with_the_rest_stage_off(synth, speech, lag_s):
+    """The pool's joint ranges and per-sample step hold live as in the utterance timing."""
+    free = Synthesizer(synth.model, rest_in_pauses=False, lag_s=lag_s)
+    live, pieces, _ = stream(free, speech, 4000, lag_s)
+    traj = join_trajectories(pieces, live.channel_names)
+    low, high = free.model.pool.joint_range()
+    assert np.all(traj.positions >= low - 1e-12) and np.all(traj.positions <= high + 1e-12)
+    steps = np.abs(np.diff(traj.positions, axis=0))
+    assert np.all(steps <= free.model.pool.max_step() + 1e-9)

@@ -330,6 +330,9 @@ class LiveDecoder:
     def _follow_speech(self, traj: Trajectory, final: bool = False) -> Trajectory:
         """Strokes onto the peaks, rest in the pauses (as the utterance timing), then bound.
 
+        Bounded (slew limit from the last sample returned, the pool's joint ranges) with the
+        rest stage off too, as :meth:`Synthesizer.follow_speech` bounds the utterance.
+
         The stroke retiming holds samples back until they are final (see
         :class:`~gesture_synth.synthesis.beat_alignment.StrokeAligner`).
         """
@@ -337,9 +340,10 @@ class LiveDecoder:
             traj = self.aligner.push(traj)
             if final:
                 traj = join_trajectories([traj, self.aligner.flush()], self.channel_names)
-        if self.rest is None or len(traj) == 0:
+        if len(traj) == 0:
             return traj
-        traj = self.rest.apply(traj)
+        if self.rest is not None:
+            traj = self.rest.apply(traj)
         pos = self.synth.model.pool.bound(traj.positions, self._last)
         self._last = pos[-1].copy()
         return Trajectory(traj.joint_names, traj.times, pos, traj.labels)
@@ -531,4 +535,7 @@ def offline_twin(synth, audio: np.ndarray) -> tuple:
                                         offsets=synth.stroke_offsets), traj.labels)
     if synth.rest_in_pauses:
         traj = synth.rest_in_pauses_of(traj, envelope)
+    elif len(traj):
+        traj = Trajectory(traj.joint_names, traj.times, synth.model.pool.bound(traj.positions),
+                          traj.labels)
     return labels, segments, traj
