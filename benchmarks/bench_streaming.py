@@ -33,6 +33,7 @@ Usage: ``python benchmarks/bench_streaming.py [--quick]``.
 
 import argparse
 import pathlib
+import sys
 import tempfile
 import time
 
@@ -43,13 +44,16 @@ from gesture_synth.audio.io import load_speech
 from gesture_synth.motion.bvh import read_bvh
 from gesture_synth.corpus.synthetic import make_corpus
 from gesture_synth.evaluation.paper import load_held_out
-from gesture_synth.synthesis.live import LiveSynthesizer, offline_twin
+from gesture_synth.synthesis.live import LiveSynthesizer
 from gesture_synth.evaluation.follow import evaluate_follow
 from gesture_synth.motion.arm import arm_motion
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.timing import HOP_LENGTH, HOP_S, WORKING_SR
 from gesture_synth.motion.trajectory import join_trajectories
 from gesture_synth.model.training import find_recordings
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / 'test'))
+from live_twin import offline_twin  # noqa: E402  (the tests' reference of the live chain)
 
 LAGS = (0.25, 0.5, 1.0, 2.0, 4.0)
 

@@ -23,11 +23,12 @@ from gesture_synth.synthesis.animation import TrajectoryBuilder
 from gesture_synth.audio.io import load_speech
 from gesture_synth.errors import ParameterError
 from gesture_synth.model.gesture_model import GestureModel
-from gesture_synth.synthesis.live import (expected_durations, LiveSynthesizer, offline_twin,
-                                          split_lag, split_lag_aligned)
+from gesture_synth.synthesis.live import (expected_durations, LiveSynthesizer, split_lag,
+                                          split_lag_aligned)
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.timing import WORKING_SR
 from gesture_synth.motion.trajectory import join_trajectories
+from live_twin import offline_twin
 
 
 @pytest.fixture(scope='module')

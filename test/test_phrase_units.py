@@ -27,7 +27,8 @@ import pytest
 from gesture_synth.audio.io import load_speech
 from gesture_synth.model.pool import GesturePool
 from gesture_synth.motion.trajectory import join_trajectories
-from gesture_synth.synthesis.live import LiveSynthesizer, offline_twin
+from gesture_synth.synthesis.live import LiveSynthesizer
+from live_twin import offline_twin
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.synthesis.unit_selection import split_span, unit_count
 from gesture_synth.timing import HOP_S, WORKING_SR

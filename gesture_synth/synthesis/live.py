@@ -38,16 +38,14 @@ import numpy as np
 
 from gesture_synth.model.clustering_online import OnlineLabeller
 from gesture_synth.model.hsmm_incremental import IncrementalDecoder
-from gesture_synth.audio.io import to_working_rate
 from gesture_synth.audio.prosody import NormStats
-from gesture_synth.audio.streaming import running_features, StreamingProsody
-from gesture_synth.audio.rhythm import ENVELOPE_RATE, rhythm_envelope, rhythm_vectors
+from gesture_synth.audio.streaming import StreamingProsody
+from gesture_synth.audio.rhythm import ENVELOPE_RATE, rhythm_vectors
 from gesture_synth.audio.speech_activity import SPEECH_RANGE_DB
 from gesture_synth.audio.speech_level import FrameLevels, reference_level, span_levels
 from gesture_synth.timing import FRAME_LENGTH_S, HOP_S, WORKING_SR
 from gesture_synth.motion.trajectory import join_trajectories, Trajectory
-from gesture_synth.synthesis.beat_alignment import (align_strokes, hold_s, MAX_SHIFT_S,
-                                                    StrokeAligner)
+from gesture_synth.synthesis.beat_alignment import hold_s, MAX_SHIFT_S, StrokeAligner
 from gesture_synth.synthesis.unit_selection import CausalSelector, PhraseRequest
 
 #: Share of the lag budget given to the prosody labeller (the rest goes to the decoder).
@@ -507,35 +505,3 @@ def stream_utterance(synth, audio: np.ndarray, *, chunk_s: float = HOP_S,
     parts = [live.push(audio[i:i + step]) for i in range(0, len(audio), step)]
     parts.append(live.flush())
     return join_trajectories(parts, live.channel_names), list(live.segments)
-
-
-def offline_twin(synth, audio: np.ndarray) -> tuple:
-    """Compute offline what the live chain computes with an unbounded lag (for checking).
-
-    Returns the prosody labels and the trajectory of exact decoding on the running-normalised
-    features with causal unit selection, strokes retimed as the utterance timing does
-    (:func:`~gesture_synth.synthesis.beat_alignment.align_strokes`, if ``align_beats``).
-    """
-    from gesture_synth.audio.prosody import extract_frames
-    y = to_working_rate(audio, WORKING_SR)
-    frames = extract_frames(y, sr=WORKING_SR)
-    x = running_features(frames, prior=model_prior(synth.model))
-    labels = np.asarray(synth.model.prosody_hmm.predict(x))
-    envelope = rhythm_envelope(y, sr=WORKING_SR)
-    segments, _ = synth.model.decoding_hsmm.decode(synth.model.observations_of(labels, envelope))
-    requests = synth.phrase_requests(segments, envelope, len(y) / WORKING_SR)
-    selector = CausalSelector(synth.model.pool, synth.candidates, weights=synth)
-    builder = synth.new_builder()
-    parts = [builder.append(synth.scaled(synth.model.pool.phrase(selector.select(r))),
-                            r.start_s, r.duration_s, r.label) for r in requests]
-    traj = join_trajectories(parts, synth.model.channel_names)
-    if synth.align_beats and len(traj) > 1:
-        traj = Trajectory(traj.joint_names, traj.times,
-                          align_strokes(traj.positions, synth.fps, frames.intensity,
-                                        offsets=synth.stroke_offsets), traj.labels)
-    if synth.rest_in_pauses:
-        traj = synth.rest_in_pauses_of(traj, envelope)
-    elif len(traj):
-        traj = Trajectory(traj.joint_names, traj.times, synth.model.pool.bound(traj.positions),
-                          traj.labels)
-    return labels, segments, traj
