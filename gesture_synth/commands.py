@@ -229,12 +229,13 @@ def cmd_synthesize(args) -> int:
     from gesture_synth.errors import ParameterError
     from gesture_synth.atomic import atomic_outputs
     from gesture_synth.outputs import files as outputs
+    from gesture_synth.performance import synthesize_file
     if not (args.output or args.csv or args.npz):
         raise ParameterError('Say where to write the motion: -o out.bvh, --csv, or --npz.')
     with atomic_outputs(args.output, args.csv, args.npz) as (bvh, csv, npz):
-        result = outputs.synthesize_file(args.audio, model_path=args.model, alpha=args.alpha,
-                                         beta=args.beta, baseline=args.baseline,
-                                         seed=args.seed, synth_kwargs=rule_options(args))
+        result = synthesize_file(args.audio, model_path=args.model, alpha=args.alpha,
+                                 beta=args.beta, baseline=args.baseline, seed=args.seed,
+                                 synth_kwargs=rule_options(args))
         outputs.write_to(result, bvh=bvh, csv=csv, npz=npz)
     written = [p for p in (args.output, args.csv, args.npz) if p]
     traj = result.trajectory
@@ -418,12 +419,17 @@ def args_render(p) -> None:
 def cmd_render(args) -> int:
     """Render the avatar with the synthesized (and optionally real and baseline) motion."""
     from gesture_synth.atomic import atomic_outputs
-    from gesture_synth.outputs.video import render_performance
+    from gesture_synth.outputs.video import render_still, render_video
+    from gesture_synth.performance import performance_tracks
     with atomic_outputs(args.output, args.still) as (video, still):
-        render_performance(args.audio, video, still_path=still, still_time=args.still_time,
-                           fps=args.fps, size=args.size, progress=not args.quiet,
-                           model=args.model, urdf=args.urdf, retarget=args.retarget,
-                           compare=args.compare, seed=args.seed)
+        shown, sound, plan, names, urdf = performance_tracks(
+            args.audio, model=args.model, urdf=args.urdf, retarget=args.retarget,
+            compare=args.compare, seed=args.seed)
+        common = dict(urdf=str(urdf), size=args.size, class_track=plan.segments,
+                      prosody=plan.frames, class_names=names)
+        render_video(shown, sound, video, fps=args.fps, progress=not args.quiet, **common)
+        if still:
+            render_still(shown, sound, still, t_s=args.still_time, **common)
     print(f'video: {args.output}')
     if args.still:
         print(f'still: {args.still}')
@@ -444,11 +450,17 @@ def args_export_bag(p) -> None:
 def cmd_export_bag(args) -> int:
     """Write joint states, TF, robot description and audio as a rosbag2."""
     from gesture_synth.atomic import atomic_outputs
-    from gesture_synth.outputs.bag import export_performance
+    from gesture_synth.outputs.bag import export_bag, require_rosbags
+    from gesture_synth.performance import performance_trajectory
+    from gesture_synth.timing import WORKING_SR
+    require_rosbags()                               # before the synthesis, not after it
     with atomic_outputs(directories=[args.output]) as (folder,):
-        duration_s = export_performance(folder, args.audio, model=args.model, urdf=args.urdf,
-                                        retarget=args.retarget, rate_hz=args.rate,
-                                        baseline=args.baseline, seed=args.seed)
+        traj, n_samples, urdf = performance_trajectory(
+            args.audio, model=args.model, urdf=args.urdf, retarget=args.retarget,
+            baseline=args.baseline, seed=args.seed)
+        export_bag(folder, traj, args.audio, urdf_path=str(urdf), rate_hz=args.rate,
+                   n_samples=n_samples)
+    duration_s = n_samples / WORKING_SR
     out = args.output
     print(f'bag: {out} ({duration_s:.2f} s; play with `ros2 bag play {out}`)')
     return 0

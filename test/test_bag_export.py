@@ -238,14 +238,14 @@ def raw_messages(path) -> list:
 @pytest.mark.slow
 @pytest.mark.parametrize('baseline', [False, True], ids=['hsmm', 'baseline'])
 def test_performance_read_in_blocks_writes_the_whole_array_bag(zeggs, tmp_path, baseline):
-    """export_performance plans with plan_file and takes /audio from the file block by block.
+    """performance_trajectory plans with plan_file; export_bag takes /audio from the file.
 
     The bag equals the one of the whole-recording path (load_speech, Synthesizer.plan, the
     samples as an array) message for message: same topics, stamps and bytes. The ZEGGS
     take (69 s) spans two read blocks of audio_blocks.
     """
     from gesture_synth.audio.io import load_speech
-    from gesture_synth.outputs.video import baseline_motion
+    from gesture_synth.performance import baseline_motion, performance_trajectory
     from gesture_synth.robot.retarget import avatar_retargeter
     from gesture_synth.synthesis.synthesizer import Synthesizer
     retargeter, urdf = avatar_retargeter(None, None)
@@ -255,9 +255,10 @@ def test_performance_read_in_blocks_writes_the_whole_array_bag(zeggs, tmp_path, 
             synth.plan(y, sr).trajectory)
     bag_export.export_bag(tmp_path / 'whole', retargeter.apply(traj), (y, sr),
                           urdf_path=str(urdf), start_ns=START)
-    duration = bag_export.export_performance(tmp_path / 'blocks', zeggs['wav'],
-                                             baseline=baseline, seed=3, start_ns=START)
-    assert duration == len(y) / sr
+    blocks, n_samples, _ = performance_trajectory(zeggs['wav'], baseline=baseline, seed=3)
+    bag_export.export_bag(tmp_path / 'blocks', blocks, zeggs['wav'], urdf_path=str(urdf),
+                          start_ns=START, n_samples=n_samples)
+    assert n_samples == len(y)
     whole, blocks = raw_messages(tmp_path / 'whole'), raw_messages(tmp_path / 'blocks')
     assert len(blocks) == len(whole)
     assert blocks == whole

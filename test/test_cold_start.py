@@ -61,7 +61,7 @@ def test_synthesis_imports_neither_training_nor_scipy_subpackages():
 
     scipy.signal, scipy.fft and scipy.spatial are checked; numba itself imports scipy.linalg.
     """
-    got = _imported_after('import gesture_synth.outputs.files\n'
+    got = _imported_after('import gesture_synth.outputs.files, gesture_synth.performance\n'
                           'from gesture_synth.synthesis.utterances import UtterancePlanner\n'
                           'UtterancePlanner.load()\n'
                           'import sys\n'

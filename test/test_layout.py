@@ -33,7 +33,7 @@ RANK = {
     'synthesis': 4,
     'evaluation': 5, 'outputs': 5,
     'corpus': 6,
-    'nodes': 7, 'say': 7, 'synthesizer': 7, 'hsmm': 7, 'hsmm_incremental': 7,  # (public paths)
+    'nodes': 7, 'say': 7, 'performance': 7, 'synthesizer': 7, 'hsmm': 7, 'hsmm_incremental': 7,  # (public paths)
     'commands': 8,
     'cli': 9,
 }
@@ -120,3 +120,12 @@ def test_no_import_cycle_between_modules():
     for m in sorted(graph):
         if m not in state:
             visit(m, [])
+
+
+@pytest.mark.parametrize('path,module', [m for m in _modules() if _stage(m[1]) == 'outputs'],
+                         ids=lambda v: str(v))
+def test_writers_run_no_part_of_the_pipeline(path, module):
+    """Outputs write what they are given; the commands (and ``performance``) compose."""
+    for name in _imports(path):
+        assert not name.startswith(('gesture_synth.synthesis', 'gesture_synth.synthesizer',
+                                    'gesture_synth.model')), f'{module} imports {name}'

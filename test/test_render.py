@@ -27,6 +27,7 @@ import pytest
 from conftest import require
 from gesture_synth.outputs import drawing as avatar_frames
 from gesture_synth.outputs import video as render
+from gesture_synth import performance
 from gesture_synth.errors import ParameterError
 from gesture_synth.robot.kinematics import forward_kinematics, load_urdf
 from gesture_synth.motion.trajectory import Trajectory
@@ -265,7 +266,7 @@ def test_performance_read_in_blocks_renders_as_the_whole_array(zeggs, tmp_path):
     y, sr = load_speech(wav)
     retargeter, urdf = avatar_retargeter(None, None)
     old_plan = Synthesizer.load(None).plan(y, sr)
-    tracks, sound, plan, _, _ = render.performance_tracks(wav)
+    tracks, sound, plan, _, _ = performance.performance_tracks(wav)
     assert isinstance(sound, FileSpeech) and sound.n_samples == len(y)
     assert_allclose(plan.trajectory.positions, old_plan.trajectory.positions, rtol=0, atol=0)
     old = retargeter.apply(old_plan.trajectory)
@@ -290,7 +291,7 @@ def test_windowed_clearance_retargets_as_the_whole(zeggs):
     from gesture_synth.robot.retarget import avatar_retargeter
     traj = arm_motion(read_bvh(zeggs['bvh'])).to_trajectory()
     whole = avatar_retargeter(None, None)[0]
-    windowed = render.windowed_clearance(avatar_retargeter(None, None)[0], frames=97)
+    windowed = performance.windowed_clearance(avatar_retargeter(None, None)[0], frames=97)
     q = whole.apply(traj).positions
     assert np.array_equal(windowed.hand_clearance(q), whole.hand_clearance(q))
     assert np.array_equal(windowed.apply(traj).positions, whole.apply(traj).positions)

@@ -37,14 +37,12 @@ import time
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from gesture_synth.audio import io as audio_io
 from gesture_synth.audio.io import float_to_pcm16
 from gesture_synth.errors import OutputError, ParameterError
 from gesture_synth.robot.kinematics import forward_kinematics, load_urdf
 from gesture_synth.outputs.video import joint_matrix
 from gesture_synth.motion.trajectory import Trajectory
 from gesture_synth.outputs.speech_source import speech_source
-from gesture_synth.timing import WORKING_SR
 
 logger = logging.getLogger(__name__)
 
@@ -293,37 +291,3 @@ def _windows(first: list, ns: np.ndarray, audio_ns: np.ndarray, size: int, make,
         a = b
         msgs.sort(key=lambda m: m[0])
         yield msgs
-
-
-# -- a performance ----------------------------------------------------------------------
-def export_performance(folder, audio, *, model=None, urdf=None, retarget=None,
-                       rate_hz: float = 50.0, baseline: bool = False, seed: int = 0,
-                       start_ns: int = None) -> float:
-    """Synthesize a speech file's motion (or the baseline's), retarget it, write the bag.
-
-    ``model``, ``urdf``, ``retarget`` default to the shipped files; ``seed`` seeds the
-    baseline; ``start_ns`` is the bag time of the first sample (default now). The speech
-    is read block by block, for the plan (:meth:`Synthesizer.plan_file`) and again for the
-    /audio messages, so a 2 h input is never held whole. Returns its duration [s].
-    """
-    from gesture_synth.outputs.video import baseline_motion, windowed_clearance
-    from gesture_synth.robot.retarget import avatar_retargeter
-    from gesture_synth.synthesis.synthesizer import Synthesizer
-    require_rosbags()                               # before the synthesis, not after it
-    retargeter, urdf = avatar_retargeter(urdf, retarget)
-    retargeter = windowed_clearance(retargeter)      # bounded forward kinematics
-    synth = Synthesizer.load(model)
-    if baseline:
-        check = audio_io.SpeechCheck(WORKING_SR)    # load_speech's checks, block by block
-        for block in audio_io.audio_blocks(audio, sr=WORKING_SR):
-            check.push(block)
-        check.finish()
-        n_samples = check.n_samples
-        traj = baseline_motion(synth, n_samples / WORKING_SR, seed)
-    else:
-        plan = synth.plan_file(audio)
-        n_samples, traj = int(round(plan.audio_s * WORKING_SR)), plan.trajectory
-        del plan                                    # its prosody frames and labels
-    export_bag(folder, retargeter.apply(traj), audio, urdf_path=str(urdf), rate_hz=rate_hz,
-               start_ns=start_ns, n_samples=n_samples)
-    return n_samples / WORKING_SR

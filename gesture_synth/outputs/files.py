@@ -25,14 +25,10 @@ import pathlib
 
 import numpy as np
 
-from gesture_synth.audio.io import audio_blocks, SpeechCheck
-from gesture_synth.synthesis.baseline import baseline_trajectory
 from gesture_synth.motion.bvh import Bvh, format_bvh, format_frames, parse_bvh
 from gesture_synth.errors import ModelFileError
 from gesture_synth.motion.arm import apply_arm_motion, ArmMotion
 from gesture_synth.atomic import atomic_outputs
-from gesture_synth.synthesis.synthesizer import Synthesizer
-from gesture_synth.timing import HOP_S, WORKING_SR
 from gesture_synth.motion.trajectory import Trajectory
 
 
@@ -44,34 +40,7 @@ class SynthesisResult:
     segments: list
     fps: float
     audio_s: float
-    synthesizer: Synthesizer
-
-
-def synthesize_file(audio_path, *, model_path=None, alpha=None, beta=None,
-                    baseline: bool = False, seed: int = 0,
-                    synth_kwargs: dict = None) -> SynthesisResult:
-    """Load speech and a model, and synthesize the arm motion of the whole utterance.
-
-    ``synth_kwargs``: further :class:`Synthesizer` keywords (the rule switches).
-    """
-    blocks = audio_blocks(audio_path)      # the file is checked before the model is read
-    kwargs = dict(synth_kwargs or {})
-    kwargs.update({k: v for k, v in (('alpha', alpha), ('beta', beta)) if v is not None})
-    synth = Synthesizer.load(model_path, **kwargs)
-    if baseline:
-        check = SpeechCheck(WORKING_SR)
-        for block in blocks:
-            check.push(block)
-        check.finish()
-        audio_s = check.n_samples / WORKING_SR
-        traj, phrases = baseline_trajectory(synth.model.pool, audio_s, fps=synth.fps,
-                                            rng=np.random.default_rng(seed),
-                                            builder=synth.new_builder())
-        segments = [(c, int(round(a / HOP_S)), int(round(d / HOP_S))) for c, a, d in phrases]
-    else:
-        plan = synth.plan_stream(blocks)   # block by block: a 2 h file is never held whole
-        traj, segments, audio_s = plan.trajectory, plan.segments, plan.audio_s
-    return SynthesisResult(traj, segments, synth.fps, audio_s, synth)
+    synthesizer: object          # the Synthesizer that made it (its model's skeleton, orders)
 
 
 def to_arm_motion(result: SynthesisResult) -> ArmMotion:

@@ -40,7 +40,6 @@ from PIL import Image
 from gesture_synth.errors import GestureSynthError, ParameterError
 from gesture_synth.outputs.drawing import arm_points, FrameRasterizer, joint_matrix
 from gesture_synth.robot.kinematics import load_urdf
-from gesture_synth.motion.trajectory import Trajectory
 from gesture_synth.outputs.speech_source import ArraySpeech, speech_source
 
 logger = logging.getLogger(__name__)
@@ -224,94 +223,3 @@ def _write_wav(path: str, speech) -> None:
     with soundfile.SoundFile(path, 'w', speech.sr, 1, 'PCM_16') as f:
         for block in speech.chunks(1 << 20):
             f.write(np.clip(np.asarray(block, np.float32), -1.0, 1.0))
-
-
-# -- a performance ----------------------------------------------------------------------
-def baseline_motion(synth, duration_s: float, seed: int) -> Trajectory:
-    """Return the paper's baseline (§6.1) for a Synthesizer's pool, as a Trajectory."""
-    from gesture_synth.synthesis.baseline import baseline_trajectory
-    out = baseline_trajectory(synth.model.pool, duration_s, fps=synth.fps,
-                              rng=np.random.default_rng(seed), builder=synth.new_builder())
-    return out[0] if isinstance(out, tuple) else out  # (trajectory, phrases) or trajectory
-
-
-#: Frames of one hand-clearance check (forward kinematics of every link) at a time.
-CLEARANCE_FRAMES = 4096
-
-
-def windowed_clearance(retargeter, frames: int = CLEARANCE_FRAMES):
-    """Return retargeter, its ``hand_clearance`` computed CLEARANCE_FRAMES frames at a time.
-
-    The clearance is per frame (each frame's forward kinematics), so the values are the
-    same; but ``apply``'s box avoidance asks it for every frame at once, and the poses of
-    every link of 2 h at 30 fps alone took ~0.9 GB. (Belongs in robot.retarget itself.)
-    """
-    whole = type(retargeter).hand_clearance.__get__(retargeter)
-
-    def hand_clearance(q):
-        if len(q) <= frames:
-            return whole(q)
-        return np.concatenate([whole(q[lo:lo + frames]) for lo in range(0, len(q), frames)])
-    retargeter.hand_clearance = hand_clearance
-    return retargeter
-
-
-def performance_tracks(audio, *, model=None, urdf=None, retarget=None, compare=None,
-                       seed: int = 0) -> tuple:
-    """Synthesize the tracks to show for a speech file.
-
-    Parameters
-    ----------
-    audio : path
-        The speech file.
-    model, urdf, retarget : path, optional
-        Model file, avatar URDF, retargeting YAML (default: the shipped ones).
-    compare : path, optional
-        A real motion BVH: also show it and the baseline (seeded with ``seed``), §6.5.
-
-    Returns
-    -------
-    tracks : list of (str, Trajectory)
-        In URDF joints: the HSMM synthesis, or real / HSMM / baseline with ``compare``.
-    audio : FileSpeech
-        The speech file, read block by block (``render_video`` and ``render_still`` take
-        it as their audio): never held whole.
-    plan : synthesizer.Plan
-    class_names : list of str
-    urdf : pathlib.Path
-    """
-    from gesture_synth.robot.retarget import avatar_retargeter
-    from gesture_synth.synthesis.synthesizer import Synthesizer
-    from gesture_synth.timing import WORKING_SR
-    retargeter, urdf = avatar_retargeter(urdf, retarget)
-    retargeter = windowed_clearance(retargeter)
-    synth = Synthesizer.load(model)
-    plan = synth.plan_file(audio)                  # read and analysed block by block
-    n_samples = int(round(plan.audio_s * WORKING_SR))
-    tracks = [('HSMM synthesis', retargeter.apply(plan.trajectory))]
-    if compare:
-        from gesture_synth.motion.bvh import read_bvh
-        from gesture_synth.motion.arm import arm_motion
-        real = arm_motion(read_bvh(compare)).to_trajectory()
-        base = baseline_motion(synth, n_samples / WORKING_SR, seed)
-        tracks = [('real motion', retargeter.apply(real)), tracks[0],
-                  ('baseline', retargeter.apply(base))]
-    sound = speech_source(audio, n_samples, dtype=np.float32)
-    return tracks, sound, plan, list(synth.model.class_names), urdf
-
-
-def render_performance(audio, video_path, *, still_path=None, still_time: float = None,
-                       fps: float = 30.0, size=None, progress: bool = True,
-                       **tracks) -> None:
-    """Synthesize a speech file's motion and write it as an MP4 (and one frame as PNG).
-
-    ``tracks`` are the keyword arguments of :func:`performance_tracks` (model, urdf,
-    retarget, compare, seed); the rest are those of :func:`render_video` and
-    :func:`render_still` (``still_time`` None: the middle).
-    """
-    shown, sound, plan, names, urdf = performance_tracks(audio, **tracks)
-    common = dict(urdf=str(urdf), size=size, class_track=plan.segments,
-                  prosody=plan.frames, class_names=names)
-    render_video(shown, sound, video_path, fps=fps, progress=progress, **common)
-    if still_path:
-        render_still(shown, sound, still_path, t_s=still_time, **common)
