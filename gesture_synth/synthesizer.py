@@ -12,8 +12,9 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Public path of :mod:`gesture_synth.synthesis.synthesizer` (the README imports from here)."""
+"""Public path of :mod:`gesture_synth.synthesis.synthesizer` (the README imports from here), and of the live timing's :class:`~gesture_synth.synthesis.live.LiveSynthesizer`."""
 
+from gesture_synth.synthesis.live import LiveSynthesizer  # noqa: F401
 from gesture_synth.synthesis.synthesizer import Synthesizer  # noqa: F401
 
-__all__ = ['Synthesizer']
+__all__ = ['LiveSynthesizer', 'Synthesizer']

@@ -124,12 +124,14 @@ def test_output_is_append_only_and_within_the_lag(synth, speech, lag_s):
     assert total == int(np.ceil(len(speech) / WORKING_SR * fps - 1e-9))
 
 
-def test_facade_push_and_flush(synth, speech):
-    parts = [synth.push(speech[i:i + 1600]) for i in range(0, len(speech), 1600)]
-    parts.append(synth.flush())
+def test_the_public_live_path_push_and_flush(synth, speech):
+    """The README's live example: gesture_synth.synthesizer.LiveSynthesizer over a Synthesizer."""
+    from gesture_synth.synthesizer import LiveSynthesizer as Public
+    live = Public(synth)
+    parts = [live.push(speech[i:i + 1600]) for i in range(0, len(speech), 1600)]
+    parts.append(live.flush())
     traj = join_trajectories(parts, synth.model.channel_names)
     assert traj.duration_s == pytest.approx(len(speech) / WORKING_SR, abs=2 / synth.fps)
-    assert len(synth.flush()) == 0
 
 
 def test_lag_budget_is_split_and_bounded():

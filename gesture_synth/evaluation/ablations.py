@@ -84,7 +84,7 @@ def live_rules(synth: Synthesizer) -> Synthesizer:
     if radius > 0:
         return synth
     live = copy.copy(synth)
-    live.align_beats, live._live = False, None
+    live.align_beats = False
     return live
 
 

@@ -201,7 +201,6 @@ class Synthesizer:
         self.rest_in_pauses, self.align_beats = bool(rest_in_pauses), bool(align_beats)
         self.split_phrases = bool(split_phrases)
         self.candidates = CandidateSets(model.pool, model.hsmm.n_states, model.hsmm.D)
-        self._live = None
 
     @classmethod
     def load(cls, model_path=None, **kwargs) -> 'Synthesizer':
@@ -369,25 +368,6 @@ class Synthesizer:
         if not self.split_phrases:
             return [(int(state), float(start_s), float(end_s))]
         return split_span(state, start_s, end_s, self.candidates.typical_s(int(state)))
-
-    # -- live timing ----------------------------------------------------------------------
-    def push(self, samples: np.ndarray) -> Trajectory:
-        """Live timing: feed speech at the working rate; return the newly committed samples.
-
-        Nothing returned is revised later; the samples trail the speech by at most
-        ``lag_s`` (see :mod:`gesture_synth.synthesis.live`).
-        """
-        if self._live is None:
-            from gesture_synth.synthesis.live import LiveSynthesizer
-            self._live = LiveSynthesizer(self)
-        return self._live.push(samples)
-
-    def flush(self) -> Trajectory:
-        """Live timing: end the utterance, return the rest, and get ready for a new one."""
-        if self._live is None:
-            return join_trajectories([], self.model.channel_names)
-        out, self._live = self._live.flush(), None
-        return out
 
     def scaled(self, frames: np.ndarray) -> np.ndarray:
         """Scale a phrase around the pool's mean pose by the amplitude parameter."""
