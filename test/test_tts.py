@@ -271,3 +271,17 @@ def test_pcm_goals_are_decoded_and_resampled_block_by_block(rng):
 def _set(event):
     event.set()
     return event
+
+
+def test_both_engines_are_tts_engines_and_take_a_rate_as_they_can():
+    """The seam the say surface speaks through: voice, synthesize, set_rate (no hasattr)."""
+    from gesture_synth.audio.tts import (CommandTTS, EspeakNG, ESPEAK_RATE_WPM, make_engine,
+                                         TTSEngine)
+    espeak, command = make_engine('espeak-ng'), make_engine('command:espeak-ng -w {wav} {text}')
+    assert isinstance(espeak, EspeakNG) and isinstance(command, CommandTTS)
+    assert isinstance(espeak, TTSEngine) and isinstance(command, TTSEngine)
+    assert espeak.set_rate(200) is True and espeak.rate_wpm == 200
+    assert command.set_rate(200) is False
+    with pytest.raises(ParameterError, match='must be in 80..450'):
+        espeak.set_rate(ESPEAK_RATE_WPM[1] + 1)
+    assert espeak.rate_wpm == 200                    # a refused rate leaves the old one

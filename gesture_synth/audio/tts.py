@@ -36,6 +36,7 @@ import re
 import shutil
 import tempfile
 import threading
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -194,6 +195,28 @@ def speech_from_pcm(data, sample_rate, channels, sample_format, *, rate: int,
     return Speech(np.concatenate(parts), rate)
 
 
+@runtime_checkable
+class TTSEngine(Protocol):
+    """What a TTS engine is to the say surface: a default voice, a rate it may take, speech.
+
+    The seam that the command line and the say node speak through (:func:`make_engine` makes
+    one); an engine of another kind implements these three and nothing else is asked of it.
+    """
+
+    voice: str
+
+    def synthesize(self, text: str, *, voice: str = None,
+                   cancel: threading.Event = None) -> 'Speech':
+        """Speak ``text`` (a voice name, default the engine's); ``cancel`` stops the call."""
+
+    def set_rate(self, rate_wpm: int) -> bool:
+        """Take a speaking rate [words/min]; False where the engine has none to set."""
+
+
+#: Speaking rates espeak-ng takes [words per minute].
+ESPEAK_RATE_WPM = (80, 450)
+
+
 class EspeakNG:
     """espeak-ng, the built-in voice.
 
@@ -234,8 +257,9 @@ class EspeakNG:
         """
         text = check_text(text)
         voice = check_voice(voice or self.voice)
-        if not (80 <= int(self.rate_wpm) <= 450 and 0 <= int(self.pitch) <= 99):
-            raise ParameterError(f'rate_wpm={self.rate_wpm} must be in 80..450 and '
+        lo, hi = ESPEAK_RATE_WPM
+        if not (lo <= int(self.rate_wpm) <= hi and 0 <= int(self.pitch) <= 99):
+            raise ParameterError(f'rate_wpm={self.rate_wpm} must be in {lo}..{hi} and '
                                  f'pitch={self.pitch} in 0..99.')
         cmd = [self._exe(), '-v', voice, '-s', str(int(self.rate_wpm)), '-p',
                str(int(self.pitch)), '--stdout', '--', text]
@@ -252,6 +276,14 @@ class EspeakNG:
                              f'{_one_line(err) or "no audio"}.')
         y, sr = read_wav_bytes(res.stdout, 'espeak-ng')
         return Speech(y, sr, text)
+
+    def set_rate(self, rate_wpm: int) -> bool:
+        """Speak at ``rate_wpm`` from the next call on; ParameterError outside 80..450."""
+        lo, hi = ESPEAK_RATE_WPM
+        if not lo <= int(rate_wpm) <= hi:
+            raise ParameterError(f'rate_wpm={rate_wpm} must be in {lo}..{hi}, e.g. 160.')
+        self.rate_wpm = int(rate_wpm)
+        return True
 
 
 class CommandTTS:
@@ -309,9 +341,13 @@ class CommandTTS:
             y, sr = read_wav_bytes(raw, f'The TTS command {program!r}')
         return Speech(y, sr, text)
 
+    def set_rate(self, rate_wpm: int) -> bool:
+        """A command's template has no rate field: the rate is the command's own (False)."""
+        return False
+
 
 def make_engine(spec: str = 'espeak-ng', *, voice: str = DEFAULT_VOICE, rate_wpm: int = 160,
-                timeout_s: float = TIMEOUT_S):
+                timeout_s: float = TIMEOUT_S) -> TTSEngine:
     """Return the TTS engine named by ``spec``, checked (a bad template fails here, once).
 
     ``'espeak-ng'`` (or ``''``) is the built-in voice; ``'command:<template>'`` runs another

@@ -62,7 +62,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 from gesture_synth.audio.io import float_to_pcm16, resample
 from gesture_synth.audio.say_request import check_request, speak
-from gesture_synth.audio.tts import check_voice, make_engine, Speech, TIMEOUT_S
+from gesture_synth.audio.tts import (check_voice, ESPEAK_RATE_WPM, make_engine, Speech,
+                                     TIMEOUT_S)
 from gesture_synth.errors import Cancelled, GestureSynthError
 from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
 from gesture_synth.robot.retarget import Retargeter
@@ -115,7 +116,8 @@ class SpeechGestures(Node):
         d('max_utterance_s', 60.0, describe(
             'Longest utterance [s]: longer PCM goals are refused from their header, longer '
             'TTS speech before it is planned.', lo=1.0, hi=600.0))
-        d('rate_wpm', 160, describe('Speaking rate of espeak-ng [words/min].', lo=80, hi=450))
+        d('rate_wpm', 160, describe('Speaking rate of espeak-ng [words/min].',
+                                    lo=ESPEAK_RATE_WPM[0], hi=ESPEAK_RATE_WPM[1]))
         d('sample_rate', 22050, describe('Rate of the published audio [Hz]; read-only.',
                                          lo=8000, hi=96000, read_only=True))
         d('chunk_ms', 20.0, describe('Length of one audio chunk [ms]; read-only.', lo=5.0,
@@ -447,8 +449,8 @@ class SpeechGestures(Node):
         for p in params:
             if p.name == 'voice':
                 self.engine.voice = str(p.value)
-            elif p.name == 'rate_wpm' and hasattr(self.engine, 'rate_wpm'):
-                self.engine.rate_wpm = int(p.value)
+            elif p.name == 'rate_wpm':
+                self.engine.set_rate(int(p.value))      # (a command: engine has its own)
         return SetParametersResult(successful=True)
 
     def destroy_node(self):
