@@ -118,7 +118,11 @@ def run(quick: bool = False) -> str:
             '|---|---|---|---|---|---|---|']
     peer = None
     for cores in budgets:
-        d, throttled = run_budget(cores, seconds)
+        try:
+            d, throttled = run_budget(cores, seconds)
+        except OSError as exc:                      # a cgroup this machine refuses
+            rows.append(f'| {cores:g} | could not set the quota: {exc} | | | | | |')
+            continue
         d = d * 1e3
         p99 = float(np.percentile(d, 99))
         peer = p99 if cores is None else peer
