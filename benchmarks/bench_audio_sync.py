@@ -132,8 +132,8 @@ def measure(player: str, goals: list, server, logdir: pathlib.Path,
     from sensor_msgs.msg import JointState
     from diagnostic_msgs.msg import DiagnosticArray
     from trajectory_msgs.msg import JointTrajectory
-    from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, from_time_msg, JOINT_STATE_QOS,
-                                                msg_to_trajectory, TRAJECTORY_QOS)
+    from gesture_synth.nodes.bridge.conversions import from_time_msg, msg_to_trajectory
+    from gesture_synth.nodes.bridge.qos import AUDIO_QOS, JOINT_STATE_QOS, TRAJECTORY_QOS
     domain = 201 + (os.getpid() + 17) % 30
     delay = delay_s if player == 'audio_player' else 0.0
     with open(logdir / f'{player}.log', 'w') as log:

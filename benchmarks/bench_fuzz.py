@@ -168,7 +168,7 @@ class Rig:
         from std_msgs.msg import Float64MultiArray, Int32MultiArray
         from trajectory_msgs.msg import JointTrajectory
         from gesture_synth.nodes.prosody_node import AUDIO_SUB_QOS, PROSODY_QOS
-        from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS, LATCHED_QOS, TRAJECTORY_QOS
+        from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS, LATCHED_QOS, TRAJECTORY_QOS
         types = {'prosody_labels': (Int32MultiArray, PROSODY_QOS),
                  'rhythm_envelope': (Float64MultiArray, PROSODY_QOS),
                  'audio': (msgs.AudioDataStamped, AUDIO_SUB_QOS),
@@ -186,7 +186,7 @@ class Rig:
         from std_msgs.msg import Int32MultiArray
         from trajectory_msgs.msg import JointTrajectory
         from gesture_synth.nodes.prosody_node import PROSODY_QOS
-        from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS, TRAJECTORY_QOS
+        from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS, TRAJECTORY_QOS
         seen, ns = self.seen, {k: t.ns for k, t in self.targets.items()}
 
         def state(m):
@@ -255,7 +255,7 @@ def answers_decoder(rig: Rig, rng: np.random.Generator) -> bool:
 
 def answers_prosody(rig: Rig, rng: np.random.Generator) -> bool:
     """Send 3 s of 16 kHz audio, then a jump that ends the stream: its labels must come."""
-    from gesture_synth.nodes.ros_bridge import to_time_msg
+    from gesture_synth.nodes.bridge.conversions import to_time_msg
     msgs, pubs = _audio_msgs(), rig.targets['prosody_node'].pubs
     pubs['audio_info'].publish(msgs.AudioInfo(sample_rate=16000, channels=1,
                                               sample_format='S16LE', coding_format='wave'))
@@ -274,7 +274,7 @@ def answers_prosody(rig: Rig, rng: np.random.Generator) -> bool:
 def answers_player(rig: Rig, rng: np.random.Generator) -> bool:
     """Send 5 s at 70 % of the widest joint's range: joint_states must get there."""
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-    from gesture_synth.nodes.ros_bridge import to_duration_msg, to_time_msg
+    from gesture_synth.nodes.bridge.conversions import to_duration_msg, to_time_msg
     names = list(rig.limits)
     j = int(np.argmax([hi - lo for lo, hi, _ in rig.limits.values()]))
     lo, hi, _ = rig.limits[names[j]]

@@ -126,9 +126,8 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path, hogs: int = 0) -> dic
     from trajectory_msgs.msg import JointTrajectory
     from gesture_synth.nodes.audio_source import AudioSource
     from gesture_synth.nodes.messages import msg_to_labels
-    from gesture_synth.nodes.prosody_node import PROSODY_QOS
-    from gesture_synth.nodes.ros_bridge import (from_time_msg, JOINT_STATE_QOS, msg_to_trajectory,
-                                                TRAJECTORY_QOS)
+    from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS, PROSODY_QOS, TRAJECTORY_QOS
+    from gesture_synth.nodes.bridge.conversions import from_time_msg, msg_to_trajectory
     from gesture_synth.robot.rest_pose import load_rest_pose
     domain = 201 + os.getpid() % 30
     with open(logdir / f'nodes_{hogs}.log', 'w') as log:

@@ -60,8 +60,8 @@ def measure(texts: list, logdir: pathlib.Path) -> list:
     from gesture_synth_interfaces.action import Say
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
-    from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, from_time_msg, JOINT_STATE_QOS,
-                                                TRAJECTORY_QOS)
+    from gesture_synth.nodes.bridge.conversions import from_time_msg
+    from gesture_synth.nodes.bridge.qos import AUDIO_QOS, JOINT_STATE_QOS, TRAJECTORY_QOS
     domain = 201 + (os.getpid() + 13) % 30
     with open(logdir / 'nodes.log', 'w') as log:
         procs = [spawn('say_node', {}, NAMESPACE, domain, log),

@@ -130,7 +130,7 @@ def prosody_crash_cases(rng: np.random.Generator, msgs) -> Iterator[Tuple[str, o
     The last stamp of int32 seconds, an audio_info of 1 kHz (refused since issue 24: under
     the 4 kHz of speech) and a 64 KB chunk after one of 4 kHz, one NaN in F32LE audio.
     """
-    from gesture_synth.nodes.ros_bridge import to_time_msg
+    from gesture_synth.nodes.bridge.conversions import to_time_msg
     m = msgs.AudioDataStamped()
     m.header.stamp.sec, m.header.stamp.nanosec = 2 ** 31 - 1, 999_999_999
     m.audio.data = bytes(640)
@@ -172,7 +172,7 @@ def bad_trajectory(rng: np.random.Generator, names: Sequence[str],
 
     ``now`` is the player's clock [s]: stamps fall around it (late, due, far ahead, 0).
     """
-    from gesture_synth.nodes.ros_bridge import to_time_msg
+    from gesture_synth.nodes.bridge.conversions import to_time_msg
     msg = JointTrajectory()
     r = rng.random()
     msg.header.stamp = to_time_msg(pick(rng, [now + 0.1, now + 1.0, now - 5.0, now + 100.0,

@@ -89,7 +89,7 @@ class SayFuzzer:
         from rclpy.qos import QoSProfile
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Empty, String
-        from gesture_synth.nodes.ros_bridge import AUDIO_QOS, JOINT_STATE_QOS, TRAJECTORY_QOS
+        from gesture_synth.nodes.bridge.qos import AUDIO_QOS, JOINT_STATE_QOS, TRAJECTORY_QOS
         from gesture_synth.nodes.say_node import SERVICE_QOS
         self.node, self.Say, self.wait = node, say_type, wait
         self.client = ActionClient(node, say_type, 'say', goal_service_qos_profile=SERVICE_QOS,

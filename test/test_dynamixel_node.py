@@ -66,7 +66,7 @@ def test_lifecycle_configure_activate_command_deactivate_cleanup(yaml_file):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.lifecycle import TransitionCallbackReturn as R
-    from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS
+    from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS
     config = load_config(yaml_file)
     with Emulator(servos_from_config(config), time_scale=20.0) as emu, ros_context() as ctx:
         node = _node(ctx, emu.device, config_file=str(yaml_file))
@@ -160,7 +160,7 @@ def test_the_protocol_comes_from_the_config_file_or_a_parameter():
 def test_a_flood_from_two_publishers_and_junk_stay_within_the_step():
     import numpy as np
     from rclpy.lifecycle import TransitionCallbackReturn as R
-    from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS
+    from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS
     import rclpy
     config = load_config(YAML)
     with Emulator(servos_from_config(config), time_scale=20.0) as emu, ros_context() as ctx:
@@ -196,7 +196,7 @@ def test_urdf_joints_without_a_servo_are_named_once_then_ignored():
     from rcl_interfaces.msg import Log
     from rclpy.lifecycle import TransitionCallbackReturn as R
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS
+    from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS
     from gesture_synth.robot.kinematics import joint_limits
     config = load_config(YAML)
     urdf_names = sorted(joint_limits(str(URDF)))

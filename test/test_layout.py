@@ -20,6 +20,7 @@ so a lazy import inside a function cannot hide a cycle.
 
 import ast
 import pathlib
+import re
 
 import pytest
 
@@ -91,14 +92,39 @@ def test_no_relative_imports_and_no_ros_outside_nodes():
             assert not ros, f'{module} (core) imports ROS: {ros}'
 
 
+#: The nodes' shared plumbing: the wire formats and the bridge subpackage (no node there).
+SHARED = ('gesture_synth.nodes.messages', 'gesture_synth.nodes.bridge')
+
+
+def _shared(module: str) -> bool:
+    return any(module == s or module.startswith(s + '.') for s in SHARED)
+
+
 def test_no_node_imports_another_node():
-    shared = {'gesture_synth.nodes.ros_bridge', 'gesture_synth.nodes.messages'}
     for path, module in _modules():
-        if _stage(module) != 'nodes' or module in shared | {'gesture_synth.nodes'}:
+        if _stage(module) != 'nodes' or module == 'gesture_synth.nodes':
             continue
         nodes = {n for n in _imports(path) if n.startswith('gesture_synth.nodes.')
-                 and _is_module(n) and n not in shared}
-        assert not nodes, f'{module} imports other nodes: {sorted(nodes)}'
+                 and _is_module(n) and not _shared(n)}
+        assert not nodes, f'{module} imports nodes: {sorted(nodes)}'
+
+
+def test_every_module_beside_the_shared_ones_is_a_node_of_setup_py():
+    """nodes/ holds nodes and the shared plumbing; each node is a console script."""
+    setup = (PACKAGE.parent / 'setup.py').read_text()
+    for path, module in _modules():
+        if _stage(module) != 'nodes' or module == 'gesture_synth.nodes' or _shared(module):
+            continue
+        assert f"'{module}:main'" in setup, f'{module} is neither shared nor a node of setup.py'
+
+
+def test_the_readme_names_every_bridge_module():
+    """The README's layout row of ``nodes/`` lists each module of the bridge."""
+    readme = (PACKAGE.parent / 'README.md').read_text()
+    row = next(line for line in readme.splitlines() if line.startswith('| `nodes/`'))
+    bridge = {p.stem for p in (PACKAGE / 'nodes' / 'bridge').glob('*.py')} - {'__init__'}
+    missing = bridge - set(re.findall(r'`(\w+)`', row))
+    assert not missing, f'the README layout row of nodes/ lacks {sorted(missing)}'
 
 
 def test_no_import_cycle_between_modules():

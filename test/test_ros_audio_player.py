@@ -54,7 +54,7 @@ class Probe:
         import rclpy
         from audio_common_msgs.msg import AudioData, AudioDataStamped, AudioInfo
         from diagnostic_msgs.msg import DiagnosticArray
-        from gesture_synth.nodes.ros_bridge import AUDIO_QOS, LATCHED_QOS
+        from gesture_synth.nodes.bridge.qos import AUDIO_QOS, LATCHED_QOS
         self.node = rclpy.create_node('audio_probe', context=ctx)
         self.stamped = stamped
         self.audio = self.node.create_publisher(AudioDataStamped if stamped else AudioData,
@@ -73,7 +73,7 @@ class Probe:
     def send(self, pcm: np.ndarray, start_s: float) -> int:
         """Publish pcm in 20 ms chunks stamped from start_s; return the number of chunks."""
         from audio_common_msgs.msg import AudioData, AudioDataStamped
-        from gesture_synth.nodes.ros_bridge import to_time_msg
+        from gesture_synth.nodes.bridge.conversions import to_time_msg
         n = 0
         for k in range(0, len(pcm), CHUNK):
             data = pcm[k:k + CHUNK].tobytes()

@@ -45,7 +45,7 @@ def test_publishes_the_whole_file_in_chunks(tone_wav):
             Parameter('rate_factor', value=4.0)])
         sink = rclpy_node(ctx)
         chunks, infos = [], []
-        from gesture_synth.nodes.ros_bridge import AUDIO_QOS, LATCHED_QOS
+        from gesture_synth.nodes.bridge.qos import AUDIO_QOS, LATCHED_QOS
         sink.create_subscription(msgs.AudioDataStamped, 'audio', chunks.append, AUDIO_QOS)
         with Spinner(ctx, src, sink) as spin:
             # the latched info reaches a subscriber that comes late, and comes again (a

@@ -80,9 +80,9 @@ class Graph:
     def __init__(self, logs: pathlib.Path):
         import rclpy
         from gesture_synth.nodes.messages import msg_to_labels
-        from gesture_synth.nodes.prosody_node import PROSODY_QOS
+        from gesture_synth.nodes.bridge.qos import (AUDIO_QOS, JOINT_STATE_QOS, PROSODY_QOS,
+                                                    TRAJECTORY_QOS)
         from audio_common_msgs.msg import AudioDataStamped
-        from gesture_synth.nodes.ros_bridge import AUDIO_QOS, JOINT_STATE_QOS, TRAJECTORY_QOS
         self.logs = logs
         # end_idle_s near lag_s: a loaded host's stalls must not split the stream in two
         self.procs = [spawn_node('prosody_node', {'lag_s': LAG_S, 'end_idle_s': 0.8},
@@ -237,7 +237,7 @@ def _check_trajectories(seen: dict) -> None:
 
     (Up to the last 2 lag_s: the end of the stream commits its tail, rest included.)
     """
-    from gesture_synth.nodes.ros_bridge import msg_to_trajectory
+    from gesture_synth.nodes.bridge.conversions import msg_to_trajectory
     ours = [msg_to_trajectory(m) for m, _ in seen['trajs']]
     ours = [(traj, stamp) for traj, stamp in ours if stamp >= seen['start']]
     stamps = [stamp for _, stamp in ours]
@@ -266,7 +266,7 @@ def test_the_tail_is_played_when_the_audio_simply_stops(graph, sentence_wav):
     the rest, so the trajectories reach the end of the speech (within one 25 ms frame)
     instead of stopping up to 2 lag_s short, and the player joins it within the limits.
     """
-    from gesture_synth.nodes.ros_bridge import msg_to_trajectory
+    from gesture_synth.nodes.bridge.conversions import msg_to_trajectory
     seen = graph.play(sentence_wav)
     _check(seen)
     ours = [msg_to_trajectory(m) for m, _ in seen['trajs']]

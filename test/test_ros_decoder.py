@@ -52,8 +52,7 @@ def prosody(sentence_wav):
 def _graph(ctx, **params):
     import rclpy
     from gesture_synth.nodes.decoder_node import DecoderNode
-    from gesture_synth.nodes.prosody_node import PROSODY_QOS
-    from gesture_synth.nodes.ros_bridge import TRAJECTORY_QOS
+    from gesture_synth.nodes.bridge.qos import PROSODY_QOS, TRAJECTORY_QOS
     node = DecoderNode(context=ctx, namespace=NS, parameter_overrides=[
         Parameter(k, value=v) for k, v in params.items()])
     probe = rclpy.create_node('test_probe', context=ctx, namespace=NS)
@@ -69,7 +68,7 @@ def _graph(ctx, **params):
 
 def _absolute(trajs, start_s):
     """Concatenate JointTrajectory messages into (times from start_s, positions)."""
-    from gesture_synth.nodes.ros_bridge import msg_to_trajectory
+    from gesture_synth.nodes.bridge.conversions import msg_to_trajectory
     times, rows = [], []
     for m in trajs:
         traj, stamp = msg_to_trajectory(m)

@@ -49,8 +49,8 @@ def test_decoder_node_survives_a_fuzz_and_decodes_the_next_stream(rng):
     import rclpy
     from gesture_synth.nodes.decoder_node import DecoderNode
     from gesture_synth.nodes.messages import envelope_to_msg, labels_to_msg
-    from gesture_synth.nodes.prosody_node import PROSODY_QOS
-    from gesture_synth.nodes.ros_bridge import msg_to_trajectory, TRAJECTORY_QOS
+    from gesture_synth.nodes.bridge.qos import PROSODY_QOS, TRAJECTORY_QOS
+    from gesture_synth.nodes.bridge.conversions import msg_to_trajectory
     with ros_context() as ctx:
         node = DecoderNode(context=ctx, namespace=NS, parameter_overrides=[
             Parameter('warn_period_s', value=0.0)])
@@ -102,8 +102,9 @@ def test_prosody_node_survives_a_fuzz_and_labels_the_next_stream(rng, sentence_w
     msgs = require_audio_msgs()
     from gesture_synth.audio.io import MIN_RATE_HZ
     from gesture_synth.nodes.messages import msg_to_labels
-    from gesture_synth.nodes.prosody_node import AUDIO_SUB_QOS, ProsodyNode, PROSODY_QOS
-    from gesture_synth.nodes.ros_bridge import LATCHED_QOS, to_time_msg
+    from gesture_synth.nodes.bridge.qos import AUDIO_SUB_QOS, LATCHED_QOS, PROSODY_QOS
+    from gesture_synth.nodes.prosody_node import ProsodyNode
+    from gesture_synth.nodes.bridge.conversions import to_time_msg
     y, rate = soundfile.read(sentence_wav, dtype='int16')
     with ros_context() as ctx:
         # the valid stream must not end on wall time when a loaded machine stalls this
@@ -186,8 +187,8 @@ def test_prosody_node_survives_a_fuzz_and_labels_the_next_stream(rng, sentence_w
 def test_player_node_survives_a_fuzz_and_plays_the_next_trajectory(rng):
     import rclpy
     from gesture_synth.nodes.player_node import PlayerNode
-    from gesture_synth.nodes.ros_bridge import (JOINT_STATE_QOS, to_duration_msg, to_time_msg,
-                                                TRAJECTORY_QOS)
+    from gesture_synth.nodes.bridge.conversions import to_duration_msg, to_time_msg
+    from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS, TRAJECTORY_QOS
     import pathlib
     urdf = pathlib.Path(__file__).resolve().parents[1] / 'urdf' / 'avatar.urdf'
     with ros_context() as ctx:
@@ -287,7 +288,7 @@ def test_dynamixel_node_survives_a_fuzz_and_follows_the_next_command(rng):
     from gesture_synth.robot.dynamixel.driver import rad_to_tick
     from gesture_synth.robot.dynamixel.emulator import Emulator, servos_from_config
     from gesture_synth.nodes.dynamixel_node import DynamixelArmNode
-    from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS
+    from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS
     import pathlib
     yaml = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'dynamixel.yaml'
     config = load_config(yaml)

@@ -30,7 +30,7 @@ def input_devices():
 def test_microphone_or_a_clear_message():
     msgs = require_audio_msgs()
     from gesture_synth.nodes.mic_source import MicSource
-    from gesture_synth.nodes.ros_bridge import AUDIO_QOS
+    from gesture_synth.nodes.bridge.qos import AUDIO_QOS
     with ros_context() as ctx:
         if not input_devices():
             with pytest.raises(ValueError, match='no audio input device'):

@@ -46,8 +46,8 @@ def _run(wav, **params):
     msgs = require_audio_msgs()
     import rclpy
     from gesture_synth.nodes.pipeline_node import PipelineNode
-    from gesture_synth.nodes.prosody_node import AUDIO_SUB_QOS
-    from gesture_synth.nodes.ros_bridge import LATCHED_QOS, to_time_msg, TRAJECTORY_QOS
+    from gesture_synth.nodes.bridge.qos import AUDIO_SUB_QOS, LATCHED_QOS, TRAJECTORY_QOS
+    from gesture_synth.nodes.bridge.conversions import to_time_msg
     y, rate = soundfile.read(wav, dtype='int16')
     params.setdefault('new_stream_gap_s', 0.5)
     # sent faster than real time: a node a loaded host slows stays within a long lag (and
@@ -93,7 +93,7 @@ def _run(wav, **params):
 
 
 def _absolute(trajs, zero_s):
-    from gesture_synth.nodes.ros_bridge import msg_to_trajectory
+    from gesture_synth.nodes.bridge.conversions import msg_to_trajectory
     times, rows = [], []
     for m in trajs:
         traj, stamp = msg_to_trajectory(m)
@@ -129,7 +129,7 @@ def test_utterance_timing_plans_the_whole_utterance(sentence_wav):
     assert len(trajs) == 1 and node.stats['utterances'] == 1
     plan = node.synth.plan(resample(x, rate, 16000), 16000)
     want = node.out.retarget.apply(plan.trajectory)
-    from gesture_synth.nodes.ros_bridge import msg_to_trajectory
+    from gesture_synth.nodes.bridge.conversions import msg_to_trajectory
     got, _ = msg_to_trajectory(trajs[0])
     np.testing.assert_allclose(got.times, want.times - want.times[0], rtol=0, atol=1e-6)
     np.testing.assert_allclose(got.positions, want.positions, rtol=0, atol=1e-4)

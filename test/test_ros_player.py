@@ -37,7 +37,7 @@ def _stamp(msg) -> float:
 def _graph(ctx, **params):
     import rclpy
     from gesture_synth.nodes.player_node import PlayerNode
-    from gesture_synth.nodes.ros_bridge import JOINT_STATE_QOS, TRAJECTORY_QOS
+    from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS, TRAJECTORY_QOS
     overrides = [Parameter('urdf', value=str(URDF))]
     overrides += [Parameter(k, value=v) for k, v in params.items()]
     player = PlayerNode(context=ctx, parameter_overrides=overrides)
@@ -49,7 +49,7 @@ def _graph(ctx, **params):
 
 
 def _trajectory(names, positions, start_s, dt=0.02):
-    from gesture_synth.nodes.ros_bridge import to_duration_msg, to_time_msg
+    from gesture_synth.nodes.bridge.conversions import to_duration_msg, to_time_msg
     msg = JointTrajectory()
     msg.header.stamp = to_time_msg(start_s)
     msg.joint_names = list(names)
@@ -226,7 +226,8 @@ def test_the_first_trajectory_imports_nothing(node):
     code = (f'import sys, numpy as np\n'
             f'import gesture_synth.nodes.{node}\n'
             'from gesture_synth.motion.trajectory import Trajectory\n'
-            'from gesture_synth.nodes.ros_bridge import msg_to_trajectory, trajectory_to_msg\n'
+            'from gesture_synth.nodes.bridge.conversions import (msg_to_trajectory,\n'
+            '    trajectory_to_msg)\n'
             "msg = trajectory_to_msg(Trajectory(['a'], np.arange(3) / 30, np.zeros((3, 1))),"
             ' 1.0)\n'
             'before = set(sys.modules)\n'

@@ -99,7 +99,7 @@ def _chunks(y: np.ndarray, rate: int, chunk_s: float = 0.02):
 
 
 def _audio_msg(msgs, samples: np.ndarray, stamp_s: float):
-    from gesture_synth.nodes.ros_bridge import to_time_msg
+    from gesture_synth.nodes.bridge.conversions import to_time_msg
     m = msgs.AudioDataStamped()
     m.header.stamp = to_time_msg(stamp_s)
     m.audio.data = np.ascontiguousarray(samples, dtype='<i2').tobytes()
@@ -114,8 +114,8 @@ TEST_LAG_S = 10.0
 def _graph(ctx, msgs, rate, lag_s=TEST_LAG_S):
     import rclpy
     from gesture_synth.nodes.messages import msg_to_envelope, msg_to_labels
-    from gesture_synth.nodes.prosody_node import AUDIO_SUB_QOS, ProsodyNode, PROSODY_QOS
-    from gesture_synth.nodes.ros_bridge import LATCHED_QOS
+    from gesture_synth.nodes.bridge.qos import AUDIO_SUB_QOS, LATCHED_QOS, PROSODY_QOS
+    from gesture_synth.nodes.prosody_node import ProsodyNode
     node = ProsodyNode(context=ctx, namespace=NS, parameter_overrides=[
         Parameter('new_stream_gap_s', value=0.5), Parameter('end_idle_s', value=0.5),
         Parameter('warn_period_s', value=0.0), Parameter('lag_s', value=float(lag_s))])
@@ -254,7 +254,8 @@ def test_unstamped_audio_is_timed_by_its_samples(sentence_wav):
     msgs = require_audio_msgs()
     import rclpy
     from gesture_synth.nodes.messages import msg_to_labels
-    from gesture_synth.nodes.prosody_node import AUDIO_SUB_QOS, ProsodyNode, PROSODY_QOS
+    from gesture_synth.nodes.bridge.qos import AUDIO_SUB_QOS, PROSODY_QOS
+    from gesture_synth.nodes.prosody_node import ProsodyNode
     y, rate = soundfile.read(sentence_wav, dtype='int16')
     y = y[:int(2.0 * rate)]
     with ros_context() as ctx:

@@ -52,8 +52,8 @@ def test_the_first_half_second_of_speech_gets_motion(tmp_path, sentence_wav):
     msgs = require_audio_msgs()
     import rclpy
     from gesture_synth.nodes.messages import msg_to_labels
-    from gesture_synth.nodes.ros_bridge import AUDIO_QOS, msg_to_trajectory, PROSODY_QOS, \
-        TRAJECTORY_QOS
+    from gesture_synth.nodes.bridge.conversions import msg_to_trajectory
+    from gesture_synth.nodes.bridge.qos import AUDIO_QOS, PROSODY_QOS, TRAJECTORY_QOS
     y, sr = soundfile.read(sentence_wav, dtype='int16')
     with ros_context() as ctx:
         probe = rclpy.create_node('test_probe', context=ctx, namespace=NS)

@@ -100,7 +100,7 @@ class Graph:
         from std_msgs.msg import Empty, String
         from trajectory_msgs.msg import JointTrajectory
         from gesture_synth.nodes.player_node import PlayerNode
-        from gesture_synth.nodes.ros_bridge import AUDIO_QOS, JOINT_STATE_QOS, TRAJECTORY_QOS
+        from gesture_synth.nodes.bridge.qos import AUDIO_QOS, JOINT_STATE_QOS, TRAJECTORY_QOS
         from gesture_synth.nodes.say_node import SpeechGestures
         Say = _interfaces().Say
         self.Say = Say

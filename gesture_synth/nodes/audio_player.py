@@ -42,9 +42,13 @@ from gesture_synth.audio.playout import ArrivalStamper, DROP_REASONS
 from gesture_synth.audio.speaker import LATENCY_S, NoOutput, Speaker
 from gesture_synth.errors import ParameterError
 from gesture_synth.nodes.messages import check_stamp
-from gesture_synth.nodes.ros_bridge import (AUDIO_INFO_SUB_QOS, AUDIO_SUB_QOS, audio_info_format,
-                                            bridge_logging, describe, from_time_msg, guarded,
-                                            run, throttled_warn, unbridge_logging)
+from gesture_synth.nodes.bridge.audio_info import audio_info_format
+from gesture_synth.nodes.bridge.callbacks import guarded, throttled_warn
+from gesture_synth.nodes.bridge.conversions import from_time_msg
+from gesture_synth.nodes.bridge.parameters import describe
+from gesture_synth.nodes.bridge.qos import AUDIO_INFO_SUB_QOS, AUDIO_SUB_QOS
+from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.runner import run
 from gesture_synth.synthesis.stream_policy import clean_samples
 
 NODE_NAME = 'audio_player'

@@ -19,10 +19,10 @@ Publishes ``audio_common_msgs/AudioDataStamped`` chunks of interleaved S16LE sam
 ``audio_common_msgs/AudioInfo`` on ``audio_info``, as audio_common's capture node does, so
 that the rest of the graph cannot tell a file from a microphone.
 The info is repeated every ``INFO_PERIOD_S``
-(:func:`gesture_synth.nodes.ros_bridge.latched_audio_info`, which says why). Playing starts
-only once the chain downstream has subscribed (``wait_for_subscribers``, or after
-``wait_timeout_s`` with a warning: :class:`gesture_synth.nodes.ros_bridge.ChainGate`), so
-that its first words are not spoken to nodes still starting.
+(:func:`gesture_synth.nodes.bridge.audio_info.latched_audio_info`, which says why). Playing
+starts only once the chain downstream has subscribed (``wait_for_subscribers``, or after
+``wait_timeout_s`` with a warning: :class:`gesture_synth.nodes.bridge.chain_gate.ChainGate`),
+so that its first words are not spoken to nodes still starting.
 """
 
 import sys
@@ -34,9 +34,13 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 import soundfile
 
-from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, ChainGate, describe,
-                                            latched_audio_info, to_time_msg, unbridge_logging,
-                                            run)
+from gesture_synth.nodes.bridge.audio_info import latched_audio_info
+from gesture_synth.nodes.bridge.chain_gate import ChainGate
+from gesture_synth.nodes.bridge.conversions import to_time_msg
+from gesture_synth.nodes.bridge.parameters import describe
+from gesture_synth.nodes.bridge.qos import AUDIO_QOS
+from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.runner import run
 
 #: Topics whose subscribers mean the chain is up, by default (config/gesture_synth.yaml
 #: names the whole chain).

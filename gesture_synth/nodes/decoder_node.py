@@ -41,9 +41,9 @@ dropped with a throttled warning naming the field, and an unexpected error drops
 never the node.
 alpha, beta and amplitude may be changed while it runs; model, lag_s, urdf and the rule
 switches (``paper``, ``rest_in_pauses``, ``align_beats``, ``split_phrases``:
-:func:`gesture_synth.nodes.ros_bridge.declare_rule_parameters`) are read-only. The stroke
-retiming needs the speech's intensity frames, which ``prosody_labels`` does not carry, so
-this node never retimes strokes whatever ``align_beats`` says (gesture_pipeline does).
+:func:`gesture_synth.nodes.bridge.parameters.declare_rule_parameters`) are read-only. The
+stroke retiming needs the speech's intensity frames, which ``prosody_labels`` does not carry,
+so this node never retimes strokes whatever ``align_beats`` says (gesture_pipeline does).
 """
 
 import sys
@@ -60,9 +60,13 @@ from gesture_synth.synthesis.stream_policy import (envelope_index, EnvelopeFeed,
 from gesture_synth.timing import D_MAX_FRAMES, frames_to_seconds
 from gesture_synth.motion.trajectory import Trajectory
 from gesture_synth.nodes.messages import msg_to_envelope, msg_to_labels
-from gesture_synth.nodes.ros_bridge import (bridge_logging, declare_end_idle,
-                                            declare_model_parameters, describe, GestureOutput,
-                                            guarded, PROSODY_QOS, run, unbridge_logging)
+from gesture_synth.nodes.bridge.callbacks import guarded
+from gesture_synth.nodes.bridge.gesture_output import GestureOutput
+from gesture_synth.nodes.bridge.parameters import (declare_end_idle, declare_model_parameters,
+                                                   describe)
+from gesture_synth.nodes.bridge.qos import PROSODY_QOS
+from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.runner import run
 
 
 class DecoderNode(Node):

@@ -57,11 +57,13 @@ from gesture_synth.robot.safety import ArmSupervisor
 from gesture_synth.robot.rest_pose import load_rest_pose
 from gesture_synth.errors import GestureSynthError
 from gesture_synth.resources import share_path
-from gesture_synth.nodes.ros_bridge import (bridge_logging, describe, flush_and_exit,
-                                            init_with_python_signals, JOINT_STATE_QOS,
-                                            release_endpoints,
-                                            spin_until_stopped, STOP_REQUESTED, to_time_msg,
-                                            TRAJECTORY_QOS, unbridge_logging)
+from gesture_synth.nodes.bridge.conversions import to_time_msg
+from gesture_synth.nodes.bridge.parameters import describe
+from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS, TRAJECTORY_QOS
+from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.runner import (flush_and_exit, init_with_python_signals,
+                                               release_endpoints, spin_until_stopped,
+                                               STOP_REQUESTED)
 
 NODE_NAME = 'dynamixel_arms'
 JOINT_KEYS = ('id', 'model', 'offset', 'direction', 'gear_ratio', 'lower', 'upper',

@@ -30,9 +30,12 @@ import numpy as np
 from rclpy.node import Node
 
 from gesture_synth.audio.io import MAX_CHANNELS
-from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, describe,
-                                            latched_audio_info, run, to_time_msg,
-                                            unbridge_logging)
+from gesture_synth.nodes.bridge.audio_info import latched_audio_info
+from gesture_synth.nodes.bridge.conversions import to_time_msg
+from gesture_synth.nodes.bridge.parameters import describe
+from gesture_synth.nodes.bridge.qos import AUDIO_QOS
+from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.runner import run
 
 
 def open_input(device, sample_rate: int, channels: int, blocksize: int, sink):

@@ -14,9 +14,10 @@
 
 """gesture_pipeline: the whole chain in one process; audio in, gesture_trajectory out.
 
-The audio handling of prosody_node (:class:`gesture_synth.nodes.ros_bridge.AudioInput`:
-``audio``, ``audio_info``, format parameters, resampling, gaps, streams) and the output of
-decoder_node (:class:`gesture_synth.nodes.ros_bridge.GestureOutput`: retargeting,
+The audio handling of prosody_node
+(:class:`gesture_synth.nodes.bridge.audio_input.AudioInput`: ``audio``, ``audio_info``,
+format parameters, resampling, gaps, streams) and the output of decoder_node
+(:class:`gesture_synth.nodes.bridge.gesture_output.GestureOutput`: retargeting,
 ``gesture_trajectory``, ``gesture_phrases``, live alpha/beta/amplitude) around one of the two
 timings of DESIGN.md, chosen by the read-only parameter ``timing``:
 
@@ -42,8 +43,11 @@ from gesture_synth.synthesis.live import LiveSynthesizer, split_lag
 from gesture_synth.synthesis.stream_policy import warm_up
 from gesture_synth.timing import WORKING_SR
 from gesture_synth.motion.trajectory import Trajectory
-from gesture_synth.nodes.ros_bridge import (AudioInput, bridge_logging, declare_model_parameters,
-                                            describe, GestureOutput, run, unbridge_logging)
+from gesture_synth.nodes.bridge.audio_input import AudioInput
+from gesture_synth.nodes.bridge.gesture_output import GestureOutput
+from gesture_synth.nodes.bridge.parameters import declare_model_parameters, describe
+from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.runner import run
 
 TIMINGS = ('live', 'utterance')
 

@@ -16,9 +16,9 @@
 
 Subscribes ``gesture_trajectory`` (``trajectory_msgs/JointTrajectory`` with URDF joint names;
 header stamp = wall time of its first point, at most ``MAX_AHEAD_S`` ahead; the message is
-checked by :func:`~gesture_synth.nodes.ros_bridge.msg_to_trajectory` before it is queued; a
-stamp on another clock, further than ``FOREIGN_CLOCK_S`` in the past, is warned about once
-and re-stamped on arrival, :class:`gesture_synth.synthesis.arrival.Restamper`, and
+checked by :func:`~gesture_synth.nodes.bridge.conversions.msg_to_trajectory` before it is
+queued; a stamp on another clock, further than ``FOREIGN_CLOCK_S`` in the past, is warned
+about once and re-stamped on arrival, :class:`gesture_synth.synthesis.arrival.Restamper`, and
 ``stamp_source:=arrival`` always re-stamps)
 and publishes ``sensor_msgs/JointState`` on ``joint_states`` at ``publish_rate_hz``: the
 queued motion sampled at the wall clock, the rest pose when idle (the arms' one rest pose,
@@ -47,9 +47,12 @@ from gesture_synth.robot.playback import TrajectoryPlayer
 from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
 from gesture_synth.resources import share_path
 from gesture_synth.synthesis.arrival import Restamper
-from gesture_synth.nodes.ros_bridge import (Diagnostics, JOINT_STATE_QOS, TRAJECTORY_QOS,
-                                            bridge_logging, describe, joint_state_msg,
-                                            msg_to_trajectory, unbridge_logging, run)
+from gesture_synth.nodes.bridge.conversions import joint_state_msg, msg_to_trajectory
+from gesture_synth.nodes.bridge.diagnostics import Diagnostics
+from gesture_synth.nodes.bridge.parameters import describe
+from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS, TRAJECTORY_QOS
+from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.runner import run
 
 RATE_RANGE = (1.0, 1000.0)
 BLEND_RANGE = (0.0, 10.0)

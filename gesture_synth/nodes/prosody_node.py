@@ -46,9 +46,11 @@ from std_msgs.msg import Float64MultiArray, Int32MultiArray
 from gesture_synth.synthesis.live import LiveProsody, split_lag
 from gesture_synth.synthesis.stream_policy import warm_up
 from gesture_synth.nodes.messages import ENVELOPE_RATE, envelope_to_msg, labels_to_msg
-from gesture_synth.nodes.ros_bridge import (AUDIO_SUB_QOS, AudioInput,  # noqa: F401 (tests)
-                                            bridge_logging, declare_model_parameters,
-                                            PROSODY_QOS, run, unbridge_logging)
+from gesture_synth.nodes.bridge.audio_input import AudioInput
+from gesture_synth.nodes.bridge.parameters import declare_model_parameters
+from gesture_synth.nodes.bridge.qos import PROSODY_QOS
+from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.runner import run
 
 
 class ProsodyNode(Node):

@@ -70,10 +70,13 @@ from gesture_synth.synthesis.jobs import Job, JobWorker
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.synthesis.utterances import UtterancePlanner, UtteranceQueue
 from gesture_synth.resources import share_path
-from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, ChainGate,
-                                            declare_rule_parameters, describe,
-                                            latched_audio_info, run, to_time_msg,
-                                            TRAJECTORY_QOS, trajectory_to_msg, unbridge_logging)
+from gesture_synth.nodes.bridge.audio_info import latched_audio_info
+from gesture_synth.nodes.bridge.chain_gate import ChainGate
+from gesture_synth.nodes.bridge.conversions import to_time_msg, trajectory_to_msg
+from gesture_synth.nodes.bridge.parameters import declare_rule_parameters, describe
+from gesture_synth.nodes.bridge.qos import AUDIO_QOS, TRAJECTORY_QOS
+from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.runner import run
 
 #: Topics whose subscribers mean the chain is up, by default: the player's.
 CHAIN_TOPICS = ['gesture_trajectory']

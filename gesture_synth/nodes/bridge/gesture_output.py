@@ -1,0 +1,133 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The output half of decoder_node and gesture_pipeline (:class:`GestureOutput`)."""
+
+import numpy as np
+from rcl_interfaces.msg import SetParametersResult
+from trajectory_msgs.msg import JointTrajectory
+
+from gesture_synth.errors import GestureSynthError
+from gesture_synth.motion.trajectory import Trajectory
+from gesture_synth.nodes.bridge.callbacks import throttled_warn
+from gesture_synth.nodes.bridge.conversions import trajectory_to_msg
+from gesture_synth.nodes.bridge.parameters import describe
+from gesture_synth.nodes.bridge.qos import TRAJECTORY_QOS
+from gesture_synth.resources import share_path
+from gesture_synth.synthesis.amplitude import check_amplitude, MAX_AMPLITUDE
+
+
+#: A trajectory chunk starting within this of the previous one's end is joined to it [s].
+JOIN_S = 0.2
+
+
+class GestureOutput:
+    """The output half of decoder_node and gesture_pipeline.
+
+    Declares alpha, beta, amplitude (live), urdf, retarget_config, frame_id (read-only) and
+    warn_period_s on ``node``; retargets trajectories and publishes them with their phrases.
+    """
+
+    def __init__(self, node, synth):
+        from std_msgs.msg import String
+        from gesture_synth.robot.retarget import Retargeter
+        self.node, self.synth = node, synth
+        self.warn = throttled_warn(node)
+        d = node.declare_parameter
+        d('alpha', float(synth.alpha), describe(
+            'Unit-selection weight of eq. 21 (rhythm vs. duration).', lo=0.0, hi=1.0))
+        d('beta', float(synth.beta), describe(
+            'Unit-selection weight of eq. 21 (join cost).', lo=0.0, hi=1.0))
+        d('amplitude', float(synth.amplitude), describe(
+            'Gain on the motion around the pool mean pose.', lo=0.0, hi=MAX_AMPLITUDE))
+        d('urdf', '', describe("URDF to retarget to ('' = urdf/avatar.urdf); read-only.",
+                               read_only=True))
+        d('retarget_config', '', describe(
+            "Retargeting YAML ('' = config/retarget.yaml); read-only.", read_only=True))
+        d('frame_id', '', describe('header.frame_id of gesture_trajectory.'))
+        self._set_weights(float(node.get_parameter('alpha').value),
+                          float(node.get_parameter('beta').value),
+                          float(node.get_parameter('amplitude').value))
+        urdf = node.get_parameter('urdf').value or share_path('urdf/avatar.urdf')
+        config = node.get_parameter('retarget_config').value or share_path(
+            'config/retarget.yaml')
+        self.retarget = Retargeter.from_yaml(config, urdf)
+        self._traj_pub = node.create_publisher(JointTrajectory, 'gesture_trajectory',
+                                               TRAJECTORY_QOS)
+        self._phrase_pub = node.create_publisher(String, 'gesture_phrases', TRAJECTORY_QOS)
+        self._last = None                   # (absolute time [s], URDF pose) last published
+        self.next_phrase = 0                # frames before this are published
+        self.n_phrases = 0
+        self.n_published = 0
+        node.add_on_set_parameters_callback(self._on_parameters)
+
+    def _set_weights(self, alpha: float, beta: float, amplitude: float) -> None:
+        """Check alpha, beta, amplitude and give them to the synthesizer (their one home)."""
+        from gesture_synth.synthesis.unit_selection import check_weights
+        check_weights(alpha, beta)
+        amplitude = check_amplitude(amplitude)
+        self.synth.alpha, self.synth.beta, self.synth.amplitude = alpha, beta, amplitude
+
+    def _on_parameters(self, params) -> SetParametersResult:
+        values = {p.name: p.value for p in params}
+        if 'lag_s' in values and values['lag_s'] != self.synth.lag_s:
+            return SetParametersResult(successful=False, reason='lag_s is fixed at start '
+                                       '(restart the node with the new lag_s).')
+        try:
+            self._set_weights(float(values.get('alpha', self.synth.alpha)),
+                              float(values.get('beta', self.synth.beta)),
+                              float(values.get('amplitude', self.synth.amplitude)))
+        except GestureSynthError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def publish(self, traj: Trajectory, stamp_s: float) -> None:
+        """Retarget traj (BVH channels, times from the stream start) and publish it.
+
+        ``stamp_s`` [s] is the wall time at which ``traj`` time 0 plays.
+        """
+        if not len(traj):
+            return
+        out = self.retarget.apply(traj)
+        times, pos = out.times + stamp_s, out.positions
+        if self._last is not None and 0.0 < times[0] - self._last[0] <= JOIN_S:
+            times = np.concatenate([[self._last[0]], times])      # seamless with the last
+            pos = np.concatenate([self._last[1][None, :], pos])
+        self._last = (float(times[-1]), pos[-1].copy())
+        joined = Trajectory(out.joint_names, times - times[0], pos)
+        self._traj_pub.publish(trajectory_to_msg(
+            joined, float(times[0]), self.node.get_parameter('frame_id').value))
+        self.n_published += 1
+
+    def publish_phrases(self, segments, offset_frames: int = 0) -> None:
+        """Publish committed phrases ``(state, start_frame, n_frames)`` as JSON strings.
+
+        ``segments`` may repeat phrases already published (a window of the recent ones):
+        only those starting after the last published one go out.
+        """
+        import json
+        from std_msgs.msg import String
+        from gesture_synth.timing import frames_to_seconds
+        names = list(self.synth.model.class_names)
+        for state, start, n in segments:
+            start = offset_frames + int(start)
+            if start < self.next_phrase:
+                continue
+            self.next_phrase = start + 1
+            self.n_phrases += 1
+            state = int(state)
+            name = names[state] if state < len(names) else str(state)
+            self._phrase_pub.publish(String(data=json.dumps({
+                'class': name, 'state': state, 'start_s': frames_to_seconds(start),
+                'duration_s': frames_to_seconds(n)})))

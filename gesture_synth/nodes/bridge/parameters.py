@@ -1,0 +1,128 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Parameter descriptors and the parameters several nodes declare alike.
+
+:func:`describe` (a descriptor with a range), the model, lag and rule parameters of the
+decoding nodes, and ``end_idle_s``.
+"""
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType)
+
+from gesture_synth.errors import ParameterError
+
+
+def describe(description: str, *, lo=None, hi=None, step=0.0, read_only=False,
+             kind=None) -> ParameterDescriptor:
+    """Return a ParameterDescriptor with a description and an optional [lo, hi] range."""
+    d = ParameterDescriptor(description=description, read_only=read_only)
+    if kind is not None:
+        d.type = kind
+    if lo is not None and isinstance(lo, int) and isinstance(hi, int):
+        d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=int(step))]
+        d.type = ParameterType.PARAMETER_INTEGER
+    elif lo is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi),
+                                                     step=float(step))]
+        d.type = ParameterType.PARAMETER_DOUBLE
+    return d
+
+
+LAG_RANGE = (0.2, 10.0)
+
+
+def declare_rule_parameters(node) -> dict:
+    """Declare the rule switches (read-only) on node; return their Synthesizer keywords.
+
+    ``paper`` (the system as printed: w = 1, one unit per phrase, no rules),
+    ``rest_in_pauses``, ``align_beats`` (stroke retiming) and ``split_phrases`` (unit
+    splitting): a rule's parameter left at '' keeps the default (on, or off with
+    ``paper``), true / false (a bool or its string) sets it
+    (:func:`~gesture_synth.synthesis.synthesizer.rule_switches`).
+    """
+    from gesture_synth.synthesis.synthesizer import rule_switches
+    node.declare_parameter('paper', False, describe(
+        'Run the system as printed in the paper (w = 1, one unit per phrase, no rules); '
+        'read-only.', read_only=True))
+    rules = {}
+    for name, what in RULE_PARAMETERS.items():
+        d = describe(f"{what}: true, false or '' (the default: on, off with paper); "
+                     'read-only.', read_only=True)
+        d.dynamic_typing = True            # -p rest_in_pauses:=false arrives as a bool
+        node.declare_parameter(name, '', d)
+        rules[name] = _tristate(name, node.get_parameter(name).value)
+    return rule_switches(paper=bool(node.get_parameter('paper').value), **rules)
+
+
+#: The rule switches of :func:`declare_rule_parameters`: parameter -> what it switches.
+RULE_PARAMETERS = {'rest_in_pauses': 'Hold the arms still in the pauses of the speech',
+                   'align_beats': 'Move the strokes onto the prosodic peaks',
+                   'split_phrases': 'Realise a long phrase by several units of its class'}
+
+
+def _tristate(name: str, value):
+    """Return True, False or None (default) for a rule parameter's value (bool or string)."""
+    if isinstance(value, bool):
+        return value
+    text = str(value).strip().lower()
+    if text in ('', 'default'):
+        return None
+    if text in ('true', 'false'):
+        return text == 'true'
+    raise ParameterError(f"{name}={value!r}: give 'true', 'false' or '' (the default).")
+
+
+def declare_model_parameters(node) -> tuple:
+    """Declare ``model``, ``lag_s``, ``latency_reserve_s`` and the rules (read-only).
+
+    Returns (Synthesizer, lag_s, budget_s): the core gets the budget ``lag_s -
+    latency_reserve_s`` (:func:`gesture_synth.synthesis.live.split_lag`), the rest covers chunking,
+    transport and processing, so that a trajectory stamped speech time + lag_s arrives
+    before it is due.
+    """
+    from gesture_synth.synthesis.synthesizer import Synthesizer
+    node.declare_parameter('model', '', describe(
+        "Model file ('' = the shipped model); read-only.", read_only=True))
+    node.declare_parameter('lag_s', 1.0, describe(
+        'Live lag [s]: motion plays this long after its speech (prosody_node and '
+        'decoder_node must agree: the labels carry it); read-only.', lo=LAG_RANGE[0],
+        hi=LAG_RANGE[1], read_only=True))
+    node.declare_parameter('latency_reserve_s', 0.15, describe(
+        'Part of lag_s kept for chunking, transport and processing [s]; read-only.',
+        lo=0.0, hi=5.0, read_only=True))
+    lag_s = float(node.get_parameter('lag_s').value)
+    reserve = float(node.get_parameter('latency_reserve_s').value)
+    if lag_s - reserve < 0.1:
+        raise ParameterError(f'latency_reserve_s={reserve:g} leaves less than 0.1 s of '
+                             f'lag_s={lag_s:g} to the decoder; lower it or raise lag_s.')
+    synth = Synthesizer.load(node.get_parameter('model').value or None, lag_s=lag_s,
+                             **declare_rule_parameters(node))
+    return synth, lag_s, lag_s - reserve
+
+
+def declare_end_idle(node, default_s: float, lag_s: float, what: str) -> float:
+    """Declare ``end_idle_s`` (read-only): silence of the input that ends the stream [s].
+
+    It must stay under ``lag_s``: the held-back tail is flushed when it elapses and its
+    motion is due ``lag_s`` after its speech.
+    """
+    node.declare_parameter('end_idle_s', default_s, describe(
+        f'No {what} for this long [s] of wall time ends the stream (its held-back tail is '
+        'published); under lag_s; read-only.', lo=0.02, hi=LAG_RANGE[1], read_only=True))
+    idle = float(node.get_parameter('end_idle_s').value)
+    if idle >= lag_s:
+        raise ParameterError(f'end_idle_s={idle:g} must be under lag_s={lag_s:g}: the tail of '
+                             'an utterance would be flushed after its motion was due.')
+    return idle
