@@ -473,6 +473,8 @@ def cmd_dxl_emulator(args) -> int:
 def args_say(p) -> None:
     """Options of ``gesture-synth say``."""
     from gesture_synth.audio.tts_defaults import DEFAULT_VOICE, TIMEOUT_S
+    from gesture_synth.robot.blend_defaults import BLEND_S
+    from gesture_synth.synthesis.utterance_defaults import GAP_S
     p.add_argument('text', nargs='*',
                    help='what to say; several texts are said one after another')
     p.add_argument('--wav', action='append', default=[], metavar='UTTERANCE.wav',
@@ -498,9 +500,10 @@ def args_say(p) -> None:
     p.add_argument('--urdf', default=None, help='robot/avatar URDF (default: urdf/avatar.urdf)')
     p.add_argument('--retarget', default=None,
                    help='retargeting YAML (default: config/retarget.yaml)')
-    p.add_argument('--gap', type=float, default=0.3, help='rest between utterances [s]')
-    p.add_argument('--blend', type=float, default=0.4,
-                   help='time to rise from and return to rest [s]')
+    p.add_argument('--gap', type=float, default=GAP_S,
+                   help=f'rest between utterances [s] (default {GAP_S:g})')
+    p.add_argument('--blend', type=float, default=BLEND_S,
+                   help=f'time to rise from and return to rest [s] (default {BLEND_S:g})')
     p.add_argument('--fps', type=float, default=30.0, help='video frame rate')
     p.add_argument('--size', type=int, nargs=2, default=None, metavar=('W', 'H'),
                    help='video frame size in pixels')

@@ -28,6 +28,8 @@ import pathlib
 import numpy as np
 
 from gesture_synth.errors import ParameterError
+from gesture_synth.robot.blend_defaults import BLEND_S
+from gesture_synth.synthesis.utterance_defaults import GAP_S
 from gesture_synth.timing import HOP_S
 from gesture_synth.motion.trajectory import Trajectory
 
@@ -49,7 +51,7 @@ def speak_all(args) -> list:
     return speeches
 
 
-def plan_timeline(speeches, planner, *, gap_s: float = 0.3, blend_s: float = 0.4):
+def plan_timeline(speeches, planner, *, gap_s: float = GAP_S, blend_s: float = BLEND_S):
     """Plan every utterance and queue them from time 0; return the queue.
 
     The arms rest at the robot's one rest pose (:mod:`gesture_synth.robot.rest_pose`), as

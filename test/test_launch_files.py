@@ -407,6 +407,16 @@ def test_parameter_file_names_every_gesture_synth_node():
     assert cfg['player_node']['ros__parameters']['publish_rate_hz'] == 50.0
 
 
+def test_parameter_file_blends_and_gaps_are_the_cores_defaults():
+    """blend_s, gap_s, lead_s: the file states the core's defaults (their one home)."""
+    from gesture_synth.robot.blend_defaults import BLEND_S
+    from gesture_synth.synthesis.utterance_defaults import GAP_S, LEAD_S
+    cfg = yaml.safe_load((REPO / 'config' / 'gesture_synth.yaml').read_text())
+    say = cfg['speech_gestures']['ros__parameters']
+    assert cfg['player_node']['ros__parameters']['blend_s'] == BLEND_S
+    assert (say['blend_s'], say['gap_s'], say['lead_s']) == (BLEND_S, GAP_S, LEAD_S)
+
+
 def test_rviz_config_shows_the_avatar():
     rviz = yaml.safe_load((REPO / 'urdf' / 'avatar.rviz').read_text())
     manager = rviz['Visualization Manager']

@@ -158,14 +158,14 @@ def _play(player, t0, t1, dt=0.02):
 
 
 def test_a_late_start_is_joined_from_where_the_arm_is_under_the_limit():
-    from gesture_synth.robot.playback import JOIN_SPEED_SHARE
+    from gesture_synth.robot.blend_defaults import BLEND_SPEED_SHARE
     player = _limited(velocity=2.0)
     _play(player, 0.0, 1.0)                                  # at rest
     hold = Trajectory(['a'], np.array([0.0, 3.0]), np.array([[1.5], [1.5]]))
     player.enqueue(hold, start_s=0.7, now_s=1.0)              # 0.3 s late, 1.5 rad away
     ts, q = _play(player, 1.0, 3.7)                         # (before the blend to rest)
     steps = np.abs(np.diff(q)) / 0.02
-    assert steps.max() <= JOIN_SPEED_SHARE * 2.0 + 1e-9      # never clipped by the limiter
+    assert steps.max() <= BLEND_SPEED_SHARE * 2.0 + 1e-9      # never clipped by the limiter
     assert q[0] < 0.1 and abs(q[ts.searchsorted(3.5)] - 1.5) < 1e-9   # then on the trajectory
 
 

@@ -43,6 +43,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from gesture_synth.errors import GestureSynthError, ParameterError
 from gesture_synth.robot.kinematics import load_urdf
+from gesture_synth.robot.blend_defaults import BLEND_RANGE_S, BLEND_S
 from gesture_synth.robot.playback import TrajectoryPlayer
 from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
 from gesture_synth.resources import share_path
@@ -55,7 +56,6 @@ from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logg
 from gesture_synth.nodes.bridge.runner import run
 
 RATE_RANGE = (1.0, 1000.0)
-BLEND_RANGE = (0.0, 10.0)
 #: A trajectory may start at most this long after now [s] (lag_s is at most 10 s); one
 #: further ahead is refused, one further in the past is on another clock (re-stamped).
 MAX_AHEAD_S = 60.0
@@ -73,9 +73,9 @@ class PlayerNode(Node):
             'shipped avatar; read-only).', read_only=True))
         self.declare_parameter('publish_rate_hz', 50.0, describe(
             'Rate of joint_states [Hz].', lo=RATE_RANGE[0], hi=RATE_RANGE[1]))
-        self.declare_parameter('blend_s', 0.4, describe(
-            'Time to blend between rest and a trajectory [s].', lo=BLEND_RANGE[0],
-            hi=BLEND_RANGE[1]))
+        self.declare_parameter('blend_s', BLEND_S, describe(
+            'Time to blend between rest and a trajectory [s].', lo=BLEND_RANGE_S[0],
+            hi=BLEND_RANGE_S[1]))
         self.declare_parameter('rest_pose', '', describe(
             "The arms' rest pose file, shared with dynamixel_arms and speech_gestures ('' = "
             'config/rest_pose.yaml); read-only.', read_only=True))
@@ -211,10 +211,10 @@ class PlayerNode(Node):
                                                  f'[{RATE_RANGE[0]:g}, {RATE_RANGE[1]:g}] Hz.')
             elif p.name == 'blend_s':
                 v = float(p.value)
-                if not BLEND_RANGE[0] <= v <= BLEND_RANGE[1]:
+                lo, hi = BLEND_RANGE_S
+                if not lo <= v <= hi:
                     return SetParametersResult(
-                        successful=False, reason=f'blend_s={v:g} must be in '
-                                                 f'[{BLEND_RANGE[0]:g}, {BLEND_RANGE[1]:g}] s.')
+                        successful=False, reason=f'blend_s={v:g} must be in [{lo:g}, {hi:g}] s.')
         for p in params:
             if p.name == 'publish_rate_hz':
                 self._start_timer(float(p.value))

@@ -64,10 +64,12 @@ from gesture_synth.audio.io import float_to_pcm16, resample
 from gesture_synth.audio.say_request import check_request, speak
 from gesture_synth.audio.tts import check_voice, make_engine, Speech, TIMEOUT_S
 from gesture_synth.errors import Cancelled, GestureSynthError
+from gesture_synth.robot.blend_defaults import BLEND_RANGE_S, BLEND_S
 from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
 from gesture_synth.robot.retarget import Retargeter
 from gesture_synth.synthesis.jobs import Job, JobWorker
 from gesture_synth.synthesis.synthesizer import Synthesizer
+from gesture_synth.synthesis.utterance_defaults import GAP_RANGE_S, GAP_S, LEAD_S
 from gesture_synth.synthesis.utterances import UtterancePlanner, UtteranceQueue
 from gesture_synth.resources import share_path
 from gesture_synth.nodes.bridge.audio_info import latched_audio_info
@@ -123,13 +125,15 @@ class SpeechGestures(Node):
                                          lo=8000, hi=96000, read_only=True))
         d('chunk_ms', 20.0, describe('Length of one audio chunk [ms]; read-only.', lo=5.0,
                                      hi=200.0, read_only=True))
-        d('blend_s', 0.4, describe('Rise from / return to rest, blend after cancel [s]; '
-                                   'read-only.', lo=0.0, hi=5.0, read_only=True))
-        d('gap_s', 0.3, describe('Rest between queued utterances [s]; read-only.', lo=0.0,
-                                 hi=10.0, read_only=True))
-        d('lead_s', 0.2, describe('An utterance that can start at once starts this long after '
-                                  'it is planned [s]; read-only.', lo=0.02, hi=5.0,
-                                  read_only=True))
+        d('blend_s', BLEND_S, describe('Rise from / return to rest, blend after cancel [s]; '
+                                       'read-only.', lo=BLEND_RANGE_S[0], hi=BLEND_RANGE_S[1],
+                                       read_only=True))
+        d('gap_s', GAP_S, describe('Rest between queued utterances [s]; read-only.',
+                                   lo=GAP_RANGE_S[0], hi=GAP_RANGE_S[1], read_only=True))
+        # (at least 20 ms: the audio and the trajectory need time to reach their subscribers)
+        d('lead_s', LEAD_S, describe('An utterance that can start at once starts this long '
+                                     'after it is planned [s]; read-only.', lo=0.02, hi=5.0,
+                                     read_only=True))
         d('rest_pose', '', describe("The arms' rest pose file, shared with player_node and "
                                     "dynamixel_arms ('' = config/rest_pose.yaml); read-only.",
                                     read_only=True))

@@ -29,10 +29,10 @@ late trajectory, one that replaces another mid-motion), no published step is fas
 the URDF allows. A new stream's trajectory that arrives late, away from where the resting
 arm is, gets a join (``enqueue(..., now_s=...)``): from the arm's pose the motion blends
 onto the trajectory with a smoothstep long enough that the blend itself stays under
-:data:`JOIN_SPEED_SHARE` of each joint's velocity limit, so the arm joins it from where it
-is instead of being clipped along by the limiter. A late chunk of a stream that is playing
-gets no join: the limiter chases it at full speed (a slower join per chunk made the arm lag
-further behind at every chunk).
+:data:`~gesture_synth.robot.blend_defaults.BLEND_SPEED_SHARE` of each joint's velocity limit,
+so the arm joins it from where it is instead of being clipped along by the limiter. A late
+chunk of a stream that is playing gets no join: the limiter chases it at full speed (a
+slower join per chunk made the arm lag further behind at every chunk).
 """
 
 from dataclasses import dataclass
@@ -41,12 +41,11 @@ import logging
 import numpy as np
 
 from gesture_synth.errors import ParameterError
+from gesture_synth.robot.blend_defaults import BLEND_RANGE_S, BLEND_S, BLEND_SPEED_SHARE
 from gesture_synth.motion.trajectory import Trajectory
 
 logger = logging.getLogger(__name__)
 
-#: A join onto a trajectory moves the arm at most this share of the velocity limit.
-JOIN_SPEED_SHARE = 0.8
 #: Peak slope of the smoothstep 3x² − 2x³ (at x = 1/2).
 SMOOTHSTEP_PEAK = 1.5
 
@@ -87,6 +86,17 @@ def smoothstep(x: np.ndarray) -> np.ndarray:
     return x * x * (3.0 - 2.0 * x)
 
 
+def smoothstep_s(distance, velocity) -> float:
+    """Return the shortest smoothstep [s] over ``distance`` within the blend's speed share.
+
+    ``distance`` [shape=(n_joints,), rad] and ``velocity`` (the limits, rad/s) per joint:
+    no joint moves faster than
+    :data:`~gesture_synth.robot.blend_defaults.BLEND_SPEED_SHARE` times its limit (0 for no move).
+    """
+    need = SMOOTHSTEP_PEAK * np.abs(distance) / (BLEND_SPEED_SHARE * np.asarray(velocity))
+    return float(np.max(need, initial=0.0))
+
+
 class TrajectoryPlayer:
     """A queue of timed trajectories, sampled with blending to and from rest and clamping.
 
@@ -104,7 +114,7 @@ class TrajectoryPlayer:
         Velocity limits of :meth:`step` (inf: none; default none).
     """
 
-    def __init__(self, joint_names, rest, lower, upper, *, blend_s: float = 0.4,
+    def __init__(self, joint_names, rest, lower, upper, *, blend_s: float = BLEND_S,
                  velocity=None):
         self.joint_names = list(joint_names)
         n = len(self.joint_names)
@@ -130,8 +140,10 @@ class TrajectoryPlayer:
 
     @blend_s.setter
     def blend_s(self, value: float):
-        if not (np.isfinite(value) and 0.0 <= value <= 10.0):
-            raise ParameterError(f'blend_s={value!r} must be in [0, 10] s, e.g. 0.4.')
+        lo, hi = BLEND_RANGE_S
+        if not (np.isfinite(value) and lo <= value <= hi):
+            raise ParameterError(f'blend_s={value!r} must be in [{lo:g}, {hi:g}] s, e.g. '
+                                 f'{BLEND_S:g}.')
         self._blend_s = float(value)
 
     def __len__(self) -> int:
@@ -182,10 +194,8 @@ class TrajectoryPlayer:
         return float(now_s), self.sample(float(now_s))
 
     def _plan_join(self, t0: float, pose: np.ndarray) -> None:
-        """Blend from ``pose`` at t0 onto the queue, under JOIN_SPEED_SHARE of the limits."""
-        distance = np.abs(self._queued(t0) - pose)
-        need = SMOOTHSTEP_PEAK * distance / (JOIN_SPEED_SHARE * self.velocity)
-        duration = float(np.max(need, initial=0.0))
+        """Blend from ``pose`` at t0 onto the queue, under BLEND_SPEED_SHARE of the limits."""
+        duration = smoothstep_s(self._queued(t0) - pose, self.velocity)
         if duration > 1e-6:                       # (a continuation keeps a running join)
             self._join = _Join(t0, pose, duration)
 

@@ -42,7 +42,10 @@ import logging
 import numpy as np
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.robot.playback import smoothstep
+from gesture_synth.robot.blend_defaults import BLEND_RANGE_S, BLEND_S
+from gesture_synth.robot.playback import smoothstep, smoothstep_s
+from gesture_synth.synthesis.utterance_defaults import (GAP_RANGE_S, GAP_S, LEAD_RANGE_S,
+                                                        LEAD_S)
 from gesture_synth.motion.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -184,11 +187,6 @@ class Item:
         return self.cancelled and self.audio_end_s <= self.start_s
 
 
-#: Ramps keep every joint under this fraction of its velocity limit.
-SPEED_MARGIN = 0.8
-#: Steepest slope of :func:`~gesture_synth.robot.playback.smoothstep` (at its middle).
-_SMOOTHSTEP_SLOPE = 1.5
-
 #: States of an item, see :meth:`UtteranceQueue.state`.
 STATES = ('queued', 'playing', 'done', 'cancelled')
 
@@ -212,12 +210,13 @@ class UtteranceQueue:
         its audio and motion to reach the robot before they play.
     velocity : array_like [shape=(n_joints,), rad/s], optional
         Joint velocity limits (the URDF's). A rise, return or blend that would move a joint
-        faster than :data:`SPEED_MARGIN` times its limit lasts longer than ``blend_s``, so
+        faster than :data:`~gesture_synth.robot.blend_defaults.BLEND_SPEED_SHARE` times its limit
+        lasts longer than ``blend_s``, so
         that a velocity-limited player follows it without falling behind the audio.
     """
 
-    def __init__(self, joint_names, rest=None, *, blend_s: float = 0.4, gap_s: float = 0.3,
-                 lead_s: float = 0.2, velocity=None):
+    def __init__(self, joint_names, rest=None, *, blend_s: float = BLEND_S,
+                 gap_s: float = GAP_S, lead_s: float = LEAD_S, velocity=None):
         self.joint_names = list(joint_names)
         n = len(self.joint_names)
         self.rest = np.zeros(n) if rest is None else np.asarray(rest, dtype=float).reshape(n)
@@ -226,10 +225,10 @@ class UtteranceQueue:
         if np.any(np.isnan(self.velocity)) or np.any(self.velocity <= 0):
             raise ParameterError(f'velocity={self.velocity} must be > 0 rad/s per joint '
                                  '(inf for no limit).')
-        for name, v, hi in (('blend_s', blend_s, 10.0), ('gap_s', gap_s, 60.0),
-                            ('lead_s', lead_s, 10.0)):
-            if not (np.isfinite(v) and 0.0 <= v <= hi):
-                raise ParameterError(f'{name}={v!r} must be in [0, {hi:g}] s.')
+        for name, v, (lo, hi) in (('blend_s', blend_s, BLEND_RANGE_S),
+                                  ('gap_s', gap_s, GAP_RANGE_S), ('lead_s', lead_s, LEAD_RANGE_S)):
+            if not (np.isfinite(v) and lo <= v <= hi):
+                raise ParameterError(f'{name}={v!r} must be in [{lo:g}, {hi:g}] s.')
         self.blend_s, self.gap_s, self.lead_s = float(blend_s), float(gap_s), float(lead_s)
         self.items = []
         self._ids = itertools.count(1)
@@ -360,11 +359,11 @@ class UtteranceQueue:
     def ramp_s(self, distance) -> float:
         """Return how long a smoothstep over ``distance`` [rad per joint] must last [s].
 
-        At least ``blend_s``; longer where a joint would exceed :data:`SPEED_MARGIN` times
-        its velocity limit.
+        At least ``blend_s``; longer where a joint would exceed
+        :data:`~gesture_synth.robot.blend_defaults.BLEND_SPEED_SHARE` times its velocity limit
+        (:func:`~gesture_synth.robot.playback.smoothstep_s`).
         """
-        need = _SMOOTHSTEP_SLOPE * np.max(np.abs(distance) / (SPEED_MARGIN * self.velocity))
-        return float(max(self.blend_s, need))
+        return float(max(self.blend_s, smoothstep_s(distance, self.velocity)))
 
     def _shape(self, motion: Trajectory, from_pose=None) -> Trajectory:
         """Rise from rest (or from_pose) and return to rest inside the motion.
