@@ -47,9 +47,10 @@ CLIP_LEVEL = 0.999
 #: Fraction of clipped samples above which check_speech warns.
 CLIP_FRACTION = 1e-3
 
-#: Sample rates accepted from any source (a file, audio_info, a say goal's PCM) [Hz]: below
-#: 4 kHz the 75-500 Hz pitch range and the intensity of speech are not there to measure;
-#: above 384 kHz no recorder writes.
+#: Sample rates accepted from any source (a file, audio_info, a say goal's PCM), and so the
+#: rates the nodes may publish at (mic_source, speech_gestures) [Hz]: below 4 kHz the
+#: 75-500 Hz pitch range and the intensity of speech are not there to measure; above
+#: 384 kHz no recorder writes.
 MIN_RATE_HZ = 4000
 MAX_RATE_HZ = 384000
 #: Most interleaved channels accepted in raw PCM (audio_info, a say goal, mic_source): the

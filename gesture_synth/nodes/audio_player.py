@@ -37,7 +37,8 @@ from audio_common_msgs.msg import AudioData, AudioDataStamped, AudioInfo
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
-from gesture_synth.audio.io import pcm_to_float, PCM_FORMATS
+from gesture_synth.audio.io import (MAX_CHANNELS, MAX_RATE_HZ, MIN_RATE_HZ, pcm_to_float,
+                                    PCM_FORMATS)
 from gesture_synth.audio.playout import ArrivalStamper, DROP_REASONS
 from gesture_synth.audio.speaker import LATENCY_S, NoOutput, Speaker
 from gesture_synth.errors import ParameterError
@@ -75,9 +76,10 @@ class AudioPlayer(Node):
         d('stamped', True, describe('audio is AudioDataStamped (true) or AudioData, stamped '
                                     'on arrival (false); read-only.', read_only=True))
         d('sample_rate', 16000, describe('Audio rate [Hz] until audio_info arrives; '
-                                         'read-only.', lo=1000, hi=384000, read_only=True))
+                                         'read-only.', lo=MIN_RATE_HZ, hi=MAX_RATE_HZ,
+                                         read_only=True))
         d('channels', 1, describe('Interleaved channels until audio_info arrives; read-only.',
-                                  lo=1, hi=64, read_only=True))
+                                  lo=1, hi=MAX_CHANNELS, read_only=True))
         d('sample_format', 'S16LE', describe(
             f'PCM format until audio_info arrives: one of {", ".join(PCM_FORMATS)}; '
             'read-only.', read_only=True))

@@ -29,7 +29,7 @@ from audio_common_msgs.msg import AudioDataStamped
 import numpy as np
 from rclpy.node import Node
 
-from gesture_synth.audio.io import MAX_CHANNELS
+from gesture_synth.audio.io import MAX_CHANNELS, MAX_RATE_HZ, MIN_RATE_HZ
 from gesture_synth.nodes.bridge.audio_info import latched_audio_info
 from gesture_synth.nodes.bridge.conversions import to_time_msg
 from gesture_synth.nodes.bridge.parameters import describe
@@ -70,7 +70,7 @@ class MicSource(Node):
         self.declare_parameter('device', '', describe('Input device name or index ('' = the '
                                                       'default; read-only).', read_only=True))
         self.declare_parameter('sample_rate', 16000, describe(
-            'Recording rate [Hz] (read-only).', lo=8000, hi=192000, read_only=True))
+            'Recording rate [Hz] (read-only).', lo=MIN_RATE_HZ, hi=MAX_RATE_HZ, read_only=True))
         self.declare_parameter('channels', 1, describe('Channels (read-only).', lo=1,
                                                        hi=MAX_CHANNELS, read_only=True))
         self.declare_parameter('chunk_ms', 20.0, describe('Chunk length [ms] (read-only).',

@@ -60,7 +60,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Empty, String
 from trajectory_msgs.msg import JointTrajectory
 
-from gesture_synth.audio.io import float_to_pcm16, resample
+from gesture_synth.audio.io import float_to_pcm16, MAX_RATE_HZ, MIN_RATE_HZ, resample
 from gesture_synth.audio.say_request import check_request, speak
 from gesture_synth.audio.tts import check_voice, make_engine, Speech, TIMEOUT_S
 from gesture_synth.errors import Cancelled, GestureSynthError
@@ -122,7 +122,7 @@ class SpeechGestures(Node):
             'TTS speech before it is planned.', lo=1.0, hi=600.0))
         d('rate_wpm', 160, describe('Speaking rate of espeak-ng [words/min].', lo=80, hi=450))
         d('sample_rate', 22050, describe('Rate of the published audio [Hz]; read-only.',
-                                         lo=8000, hi=96000, read_only=True))
+                                         lo=MIN_RATE_HZ, hi=MAX_RATE_HZ, read_only=True))
         d('chunk_ms', 20.0, describe('Length of one audio chunk [ms]; read-only.', lo=5.0,
                                      hi=200.0, read_only=True))
         d('blend_s', BLEND_S, describe('Rise from / return to rest, blend after cancel [s]; '
