@@ -144,6 +144,13 @@ def test_toy_limits():
     assert 'fix' not in lim
 
 
+def test_what_moves_is_one_rule():
+    """moving_joints: revolute, continuous and prismatic, the columns of forward kinematics."""
+    model = load_urdf(TOY)
+    assert [j.name for j in model.moving_joints] == model.joint_names == ['j1', 'j2', 'j3']
+    assert set(joint_limits(TOY)) == set(model.joint_names)
+
+
 @pytest.mark.parametrize('text, match', [
     ('/no/such/robot.urdf', 'does not exist'),
     ('<robot name="x"><link name="a"/>', 'well-formed'),

@@ -97,7 +97,7 @@ class PlayerNode(Node):
         self._reported = dict(self.stats)
         urdf = self.get_parameter('urdf').value or share_path('urdf/avatar.urdf')
         model = load_urdf(urdf)
-        moving = [j for j in model.joints if j.type != 'fixed' and j.type != 'prismatic']
+        moving = model.moving_joints
         names = [j.name for j in moving]
         rest = rest_vector(names, load_rest_pose(self.get_parameter('rest_pose').value),
                            [(j.lower, j.upper) for j in moving])

@@ -86,9 +86,18 @@ class KinematicModel:
     links: tuple
 
     @property
+    def moving_joints(self) -> list:
+        """The moving (non-fixed: revolute, continuous, prismatic) joints, in tree order.
+
+        The one rule of what moves: what forward kinematics turns, and what player_node
+        publishes on joint_states (robot_state_publisher needs every one of them).
+        """
+        return [j for j in self.joints if j.type in _MOVING]
+
+    @property
     def joint_names(self) -> list:
         """Names of the moving (non-fixed) joints, in tree order: the columns of an array."""
-        return [j.name for j in self.joints if j.type in _MOVING]
+        return [j.name for j in self.moving_joints]
 
     def joint(self, name: str) -> UrdfJoint:
         """Return the joint called name."""
@@ -139,7 +148,7 @@ def joint_limits(urdf) -> dict:
     ``(-inf, inf, velocity)``.
     """
     model = load_urdf(urdf)
-    return {j.name: (j.lower, j.upper, j.velocity) for j in model.joints if j.type in _MOVING}
+    return {j.name: (j.lower, j.upper, j.velocity) for j in model.moving_joints}
 
 
 def collision_boxes(urdf) -> dict:
