@@ -36,7 +36,11 @@ from gesture_synth.errors import ParameterError
 SPEECH_RANGE_DB = 30.0
 #: Percentile of the log envelope that is the speech's level (the noise floor: 5th).
 SPEECH_PERCENTILE = 95.0
-#: Shortest silence treated as a pause [s].
+#: Shortest silence treated as a pause [s]: the synthesis's rule (the arms rest in it), on
+#: the rhythm envelope. Not the same fact as the pauses that the speaker statistics
+#: (:data:`gesture_synth.corpus.speaker_stats.MIN_PAUSE_S`, a measurement on eq. 1
+#: intensity) and the evaluation (:data:`gesture_synth.evaluation.follow.MIN_PAUSE_S`,
+#: written apart from the synthesis on purpose) find by rules of their own.
 MIN_PAUSE_S = 0.4
 #: Floor of the envelope before its logarithm (silence, and filter undershoot).
 ENVELOPE_FLOOR = 1e-7

@@ -67,6 +67,9 @@ logger = logging.getLogger(__name__)
 STATS_FORMAT = 1
 #: The statistics of the real ZEGGS speaker that ship with the package.
 ZEGGS_STATS = data_path('speaker_stats_zeggs.yaml')
+#: Non-speech runs shorter than this are stop closures, filled [s] (the measurement's rule on
+#: eq. 1 intensity; not the synthesis's rest rule,
+#: :data:`gesture_synth.audio.speech_activity.MIN_PAUSE_S`, which works on the envelope).
 MIN_PAUSE_S = 0.3
 MIN_SPEECH_S = 0.1
 STILL_DEG_S = 10.0
