@@ -48,14 +48,14 @@ from gesture_synth.nodes.bridge.callbacks import guarded, throttled_warn
 from gesture_synth.nodes.bridge.conversions import from_time_msg
 from gesture_synth.nodes.bridge.parameters import describe
 from gesture_synth.nodes.bridge.qos import AUDIO_INFO_SUB_QOS, AUDIO_SUB_QOS
-from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
 from gesture_synth.synthesis.stream_policy import clean_samples
 
 NODE_NAME = 'audio_player'
 
 
-class AudioPlayer(Node):
+class AudioPlayer(LoggingBridge, Node):
     """Play timed audio chunks on the default (or the named) output device."""
 
     def __init__(self, **kwargs):
@@ -92,7 +92,6 @@ class AudioPlayer(Node):
                                  'every chunk would come too late to be heard on time.')
         self.delay_s = float(get('playout_delay_s').value) + float(get('lag_s').value)
         self.warn = throttled_warn(self)
-        self._log_handler = bridge_logging(self)
         self.format = (int(get('sample_rate').value), int(get('channels').value),
                        str(get('sample_format').value).upper())
         if self.format[2] not in PCM_FORMATS:
@@ -209,7 +208,6 @@ class AudioPlayer(Node):
         """Close the stream, detach the logging bridge, then destroy the node."""
         if self.output is not None:
             self.output.close()
-        unbridge_logging(self._log_handler)
         return super().destroy_node()
 
 

@@ -39,7 +39,7 @@ from gesture_synth.nodes.bridge.chain_gate import ChainGate
 from gesture_synth.nodes.bridge.conversions import to_time_msg
 from gesture_synth.nodes.bridge.parameters import describe
 from gesture_synth.nodes.bridge.qos import AUDIO_QOS
-from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
 
 #: Topics whose subscribers mean the chain is up, by default (config/gesture_synth.yaml
@@ -50,7 +50,7 @@ CHAIN_TOPICS = ['audio']
 SETTLE_S = 0.2
 
 
-class AudioSource(Node):
+class AudioSource(LoggingBridge, Node):
     """Publish a sound file in chunks at real-time pace (``rate_factor`` times faster)."""
 
     def __init__(self, **kwargs):
@@ -79,7 +79,6 @@ class AudioSource(Node):
         self._timer = None
         self._restart_timer()
         self.add_on_set_parameters_callback(self._on_parameters)
-        self._log_handler = bridge_logging(self)
         self.get_logger().info(f'playing {path}: {len(self._samples) / self._rate:.2f} s, '
                                f'{self._rate} Hz, {self._channels} channel(s)')
 
@@ -145,11 +144,6 @@ class AudioSource(Node):
             self._pub.publish(msg)
             self._pos += len(chunk)
             self._t_next += len(chunk) / self._rate / self._rate_factor
-
-    def destroy_node(self):
-        """Detach the logging bridge, then destroy the node."""
-        unbridge_logging(self._log_handler)
-        return super().destroy_node()
 
 
 def main(args=None) -> int:

@@ -65,16 +65,15 @@ from gesture_synth.nodes.bridge.gesture_output import GestureOutput
 from gesture_synth.nodes.bridge.parameters import (declare_end_idle, declare_model_parameters,
                                                    describe)
 from gesture_synth.nodes.bridge.qos import PROSODY_QOS
-from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
 
 
-class DecoderNode(Node):
+class DecoderNode(LoggingBridge, Node):
     """Prosody labels in; gesture_trajectory and gesture_phrases out."""
 
     def __init__(self, **kwargs):
         super().__init__('decoder_node', **kwargs)
-        self._log_handler = bridge_logging(self)
         self.synth, self.lag_s, budget = declare_model_parameters(self)
         self.declare_parameter('max_gap_frames', D_MAX_FRAMES, describe(
             'Longest frame gap filled with the last label; longer ones restart the decoder.',
@@ -192,11 +191,6 @@ class DecoderNode(Node):
                 self.stats['idle_ends'] += 1
                 self.policy.close()
                 self._finish()
-
-    def destroy_node(self):
-        """Detach the logging bridge, then destroy the node."""
-        unbridge_logging(self._log_handler)
-        return super().destroy_node()
 
 
 def main(args=None) -> int:

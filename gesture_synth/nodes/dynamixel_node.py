@@ -60,7 +60,7 @@ from gesture_synth.resources import share_path
 from gesture_synth.nodes.bridge.conversions import to_time_msg
 from gesture_synth.nodes.bridge.parameters import describe
 from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS, TRAJECTORY_QOS
-from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import (flush_and_exit, init_with_python_signals,
                                                release_endpoints, spin_until_stopped,
                                                STOP_REQUESTED)
@@ -98,12 +98,11 @@ TOP_LEVEL = {
 }
 
 
-class DynamixelArmNode(LifecycleNode):
+class DynamixelArmNode(LoggingBridge, LifecycleNode):
     """Lifecycle node: joint commands in, measured joint states and diagnostics out."""
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self._log_handler = bridge_logging(self)
         self.declare_parameter('config_file', '', describe(
             "YAML whose dynamixel_arms parameters are the defaults, read at start ('' = the "
             "package's config/dynamixel.yaml).", read_only=True))
@@ -286,11 +285,6 @@ class DynamixelArmNode(LifecycleNode):
         if self.arm is not None:
             self.arm.close()
         self.arm = self.supervisor = None
-
-    def destroy_node(self):
-        """Unhook the logging bridge, then destroy the node."""
-        unbridge_logging(self._log_handler)
-        return super().destroy_node()
 
     # -- callbacks -------------------------------------------------------------------------
     def _on_command(self, msg: JointState) -> None:

@@ -34,7 +34,7 @@ from gesture_synth.nodes.bridge.audio_info import latched_audio_info
 from gesture_synth.nodes.bridge.conversions import to_time_msg
 from gesture_synth.nodes.bridge.parameters import describe
 from gesture_synth.nodes.bridge.qos import AUDIO_QOS
-from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
 
 
@@ -62,7 +62,7 @@ def open_input(device, sample_rate: int, channels: int, blocksize: int, sink):
     return stream
 
 
-class MicSource(Node):
+class MicSource(LoggingBridge, Node):
     """Publish microphone audio in chunks, with its format latched on ``audio_info``."""
 
     def __init__(self, **kwargs):
@@ -87,7 +87,6 @@ class MicSource(Node):
         self._start_s = self.get_clock().now().nanoseconds * 1e-9
         self._n = 0
         self._timer = self.create_timer(block / self._rate / 2, self._drain)
-        self._log_handler = bridge_logging(self)
 
     def _drain(self) -> None:
         """Publish every block the device delivered since the last call."""
@@ -105,8 +104,6 @@ class MicSource(Node):
         if getattr(self, '_stream', None) is not None:
             self._stream.stop()
             self._stream.close()
-        if getattr(self, '_log_handler', None) is not None:
-            unbridge_logging(self._log_handler)
         return super().destroy_node()
 
 

@@ -46,18 +46,17 @@ from gesture_synth.motion.trajectory import Trajectory
 from gesture_synth.nodes.bridge.audio_input import AudioInput
 from gesture_synth.nodes.bridge.gesture_output import GestureOutput
 from gesture_synth.nodes.bridge.parameters import declare_model_parameters, describe
-from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
 
 TIMINGS = ('live', 'utterance')
 
 
-class PipelineNode(Node):
+class PipelineNode(LoggingBridge, Node):
     """Audio in; gesture_trajectory and gesture_phrases out, in live or utterance timing."""
 
     def __init__(self, **kwargs):
         super().__init__('gesture_pipeline', **kwargs)
-        self._log_handler = bridge_logging(self)
         self.synth, self.lag_s, self.budget_s = declare_model_parameters(self)
         self.declare_parameter('timing', 'live', describe(
             "'live' (bounded lag) or 'utterance' (plan each utterance whole); read-only.",
@@ -112,11 +111,6 @@ class PipelineNode(Node):
         self.out.next_phrase = 0
         self.out.publish_phrases(plan.segments)
         self.stats['utterances'] += 1
-
-    def destroy_node(self):
-        """Detach the logging bridge, then destroy the node."""
-        unbridge_logging(self._log_handler)
-        return super().destroy_node()
 
 
 def main(args=None) -> int:

@@ -52,7 +52,7 @@ from gesture_synth.nodes.bridge.conversions import joint_state_msg, msg_to_traje
 from gesture_synth.nodes.bridge.diagnostics import Diagnostics
 from gesture_synth.nodes.bridge.parameters import describe
 from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS, TRAJECTORY_QOS
-from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
 
 RATE_RANGE = (1.0, 1000.0)
@@ -63,7 +63,7 @@ MAX_AHEAD_S = 60.0
 DELAY_RANGE = (0.0, 10.0)
 
 
-class PlayerNode(Node):
+class PlayerNode(LoggingBridge, Node):
     """Sample queued JointTrajectory messages at a steady rate onto joint_states."""
 
     def __init__(self, **kwargs):
@@ -113,7 +113,6 @@ class PlayerNode(Node):
         self._last_s = None                 # stamp of the last joint_states [s]
         self._start_timer(self.get_parameter('publish_rate_hz').value)
         self.add_on_set_parameters_callback(self._on_parameters)
-        self._log_handler = bridge_logging(self)
         self.get_logger().info(f'publishing {len(names)} joints of {urdf} at '
                                f'{self.get_parameter("publish_rate_hz").value:g} Hz, '
                                f'{self._delay_s:g} s after their stamps')
@@ -221,11 +220,6 @@ class PlayerNode(Node):
             elif p.name == 'blend_s':
                 self.player.blend_s = float(p.value)
         return SetParametersResult(successful=True)
-
-    def destroy_node(self):
-        """Detach the logging bridge, then destroy the node."""
-        unbridge_logging(self._log_handler)
-        return super().destroy_node()
 
 
 def main(args=None) -> int:

@@ -49,16 +49,15 @@ from gesture_synth.nodes.messages import ENVELOPE_RATE, envelope_to_msg, labels_
 from gesture_synth.nodes.bridge.audio_input import AudioInput
 from gesture_synth.nodes.bridge.parameters import declare_model_parameters
 from gesture_synth.nodes.bridge.qos import PROSODY_QOS
-from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
 
 
-class ProsodyNode(Node):
+class ProsodyNode(LoggingBridge, Node):
     """Audio in; per-frame prosodic-unit labels and the rhythm envelope out."""
 
     def __init__(self, **kwargs):
         super().__init__('prosody_node', **kwargs)
-        self._log_handler = bridge_logging(self)
         self.synth, self.lag_s, budget = declare_model_parameters(self)
         self.label_lag = split_lag(budget)[0]
         warm_up(self.synth, self.label_lag)
@@ -98,11 +97,6 @@ class ProsodyNode(Node):
             self._labels_pub.publish(labels_to_msg(self.n_frames, start_s, [], self.lag_s))
             self.get_logger().info(f'end of stream after {self.n_frames} frames')
             self._reset()
-
-    def destroy_node(self):
-        """Detach the logging bridge, then destroy the node."""
-        unbridge_logging(self._log_handler)
-        return super().destroy_node()
 
 
 def main(args=None) -> int:

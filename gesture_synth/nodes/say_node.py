@@ -77,7 +77,7 @@ from gesture_synth.nodes.bridge.chain_gate import ChainGate
 from gesture_synth.nodes.bridge.conversions import to_time_msg, trajectory_to_msg
 from gesture_synth.nodes.bridge.parameters import declare_rule_parameters, describe
 from gesture_synth.nodes.bridge.qos import AUDIO_QOS, TRAJECTORY_QOS
-from gesture_synth.nodes.bridge.ros_logging import bridge_logging, unbridge_logging
+from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
 
 #: Topics whose subscribers mean the chain is up, by default: the player's.
@@ -97,12 +97,11 @@ SERVICE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST)
 
 
-class SpeechGestures(Node):
+class SpeechGestures(LoggingBridge, Node):
     """The ``say`` action and topics in; audio and gesture_trajectory out, one start stamp."""
 
     def __init__(self, **kwargs):
         super().__init__('speech_gestures', **kwargs)
-        self._log_handler = bridge_logging(self)
         d = self.declare_parameter
         d('model', '', describe("Model file ('' = the shipped model); read-only.",
                                 read_only=True))
@@ -466,7 +465,6 @@ class SpeechGestures(Node):
         self._pacer.join(timeout=2.0)
         if self._action is not None:
             self._action.destroy()
-        unbridge_logging(self._log_handler)
         return super().destroy_node()
 
 

@@ -15,7 +15,8 @@
 """The logging bridge: the core logs with :mod:`logging`, the node's ROS logger gets it.
 
 :func:`bridge_logging` forwards the core's records to the node's ROS logger so that they
-reach ``/rosout``.
+reach ``/rosout``; :class:`LoggingBridge` does it for a node's whole life (every node of
+the package is one).
 """
 
 import logging
@@ -57,3 +58,21 @@ def bridge_logging(node, name: str = PACKAGE, level: int = logging.INFO) -> RosL
 def unbridge_logging(handler: RosLogHandler, name: str = PACKAGE) -> None:
     """Undo :func:`bridge_logging` (call before destroying the node)."""
     logging.getLogger(name).removeHandler(handler)
+
+
+class LoggingBridge:
+    """A mixin before ``Node`` or ``LifecycleNode``: the core's records reach its ROS logger.
+
+    Bridged (:func:`bridge_logging`) as soon as the node exists, unbridged in
+    :meth:`destroy_node` before the node goes. A node with more to release overrides
+    ``destroy_node`` and ends it with ``return super().destroy_node()``.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._log_handler = bridge_logging(self)
+
+    def destroy_node(self):
+        """Detach the logging bridge, then destroy the node."""
+        unbridge_logging(self._log_handler)
+        return super().destroy_node()
