@@ -46,6 +46,7 @@ from gesture_synth.robot.kinematics import load_urdf
 from gesture_synth.robot.blend_defaults import BLEND_RANGE_S, BLEND_S
 from gesture_synth.robot.playback import TrajectoryPlayer
 from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
+from gesture_synth.robot.retarget import AVATAR_URDF
 from gesture_synth.resources import share_path
 from gesture_synth.synthesis.arrival import Restamper
 from gesture_synth.nodes.bridge.conversions import joint_state_msg, msg_to_trajectory
@@ -95,7 +96,7 @@ class PlayerNode(LoggingBridge, Node):
                                     'gesture_trajectory header.stamp')
         self.stats = {'trajectories': 0, 'late': 0, 'expired': 0, 'bad': 0}
         self._reported = dict(self.stats)
-        urdf = self.get_parameter('urdf').value or share_path('urdf/avatar.urdf')
+        urdf = self.get_parameter('urdf').value or share_path(AVATAR_URDF)
         model = load_urdf(urdf)
         moving = model.moving_joints
         names = [j.name for j in moving]

@@ -66,16 +66,15 @@ from gesture_synth.audio.tts import check_voice, make_engine, Speech, TIMEOUT_S
 from gesture_synth.errors import Cancelled, GestureSynthError
 from gesture_synth.robot.blend_defaults import BLEND_RANGE_S, BLEND_S
 from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
-from gesture_synth.robot.retarget import Retargeter
 from gesture_synth.synthesis.jobs import Job, JobWorker
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.synthesis.utterance_defaults import GAP_RANGE_S, GAP_S, LEAD_S
 from gesture_synth.synthesis.utterances import UtterancePlanner, UtteranceQueue
-from gesture_synth.resources import share_path
 from gesture_synth.nodes.bridge.audio_info import latched_audio_info
 from gesture_synth.nodes.bridge.chain_gate import ChainGate
 from gesture_synth.nodes.bridge.conversions import to_time_msg, trajectory_to_msg
-from gesture_synth.nodes.bridge.parameters import declare_rule_parameters, describe
+from gesture_synth.nodes.bridge.parameters import (declare_retargeting, declare_rule_parameters,
+                                                   describe)
 from gesture_synth.nodes.bridge.qos import AUDIO_QOS, TRAJECTORY_QOS
 from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
@@ -105,10 +104,6 @@ class SpeechGestures(LoggingBridge, Node):
         d = self.declare_parameter
         d('model', '', describe("Model file ('' = the shipped model); read-only.",
                                 read_only=True))
-        d('urdf', '', describe("URDF to retarget to ('' = urdf/avatar.urdf); read-only.",
-                               read_only=True))
-        d('retarget_config', '', describe(
-            "Retargeting YAML ('' = config/retarget.yaml); read-only.", read_only=True))
         d('tts', 'espeak-ng', describe(
             "TTS engine: 'espeak-ng' or 'command:<command line with {wav} {text} {voice}>'; "
             'read-only.', read_only=True))
@@ -138,11 +133,10 @@ class SpeechGestures(LoggingBridge, Node):
                                     read_only=True))
         d('frame_id', '', describe('header.frame_id of audio and gesture_trajectory.'))
         get = self.get_parameter
-        urdf = get('urdf').value or share_path('urdf/avatar.urdf')
-        config = get('retarget_config').value or share_path('config/retarget.yaml')
+        retarget = declare_retargeting(self)
         self.planner = UtterancePlanner(Synthesizer.load(get('model').value or None,
                                                          **declare_rule_parameters(self)),
-                                        Retargeter.from_yaml(config, urdf))
+                                        retarget)
         names = self.planner.joint_names
         self.queue = UtteranceQueue(names, rest_vector(names, load_rest_pose(
                                         get('rest_pose').value)),

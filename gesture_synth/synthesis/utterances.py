@@ -94,13 +94,11 @@ class UtterancePlanner:
     @classmethod
     def load(cls, model_path=None, *, urdf=None, retarget_config=None, **synth_kwargs):
         """Load a model (None: the shipped one) and a retargeting (None: the shipped avatar)."""
-        from gesture_synth.resources import share_path
-        from gesture_synth.robot.retarget import Retargeter
+        from gesture_synth.robot.retarget import avatar_retargeter
         from gesture_synth.synthesis.synthesizer import Synthesizer
         synth = Synthesizer.load(model_path, **synth_kwargs)
-        urdf = urdf or share_path('urdf/avatar.urdf')
-        config = retarget_config or share_path('config/retarget.yaml')
-        return cls(synth, Retargeter.from_yaml(str(config), str(urdf)))
+        retarget, _ = avatar_retargeter(urdf, retarget_config)
+        return cls(synth, retarget)
 
     @property
     def joint_names(self) -> list:

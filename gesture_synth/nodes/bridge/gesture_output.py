@@ -22,9 +22,8 @@ from gesture_synth.errors import GestureSynthError
 from gesture_synth.motion.trajectory import Trajectory
 from gesture_synth.nodes.bridge.callbacks import throttled_warn
 from gesture_synth.nodes.bridge.conversions import trajectory_to_msg
-from gesture_synth.nodes.bridge.parameters import describe
+from gesture_synth.nodes.bridge.parameters import declare_retargeting, describe
 from gesture_synth.nodes.bridge.qos import TRAJECTORY_QOS
-from gesture_synth.resources import share_path
 from gesture_synth.synthesis.amplitude import check_amplitude, MAX_AMPLITUDE
 
 
@@ -41,7 +40,6 @@ class GestureOutput:
 
     def __init__(self, node, synth):
         from std_msgs.msg import String
-        from gesture_synth.robot.retarget import Retargeter
         self.node, self.synth = node, synth
         self.warn = throttled_warn(node)
         d = node.declare_parameter
@@ -51,18 +49,11 @@ class GestureOutput:
             'Unit-selection weight of eq. 21 (join cost).', lo=0.0, hi=1.0))
         d('amplitude', float(synth.amplitude), describe(
             'Gain on the motion around the pool mean pose.', lo=0.0, hi=MAX_AMPLITUDE))
-        d('urdf', '', describe("URDF to retarget to ('' = urdf/avatar.urdf); read-only.",
-                               read_only=True))
-        d('retarget_config', '', describe(
-            "Retargeting YAML ('' = config/retarget.yaml); read-only.", read_only=True))
         d('frame_id', '', describe('header.frame_id of gesture_trajectory.'))
         self._set_weights(float(node.get_parameter('alpha').value),
                           float(node.get_parameter('beta').value),
                           float(node.get_parameter('amplitude').value))
-        urdf = node.get_parameter('urdf').value or share_path('urdf/avatar.urdf')
-        config = node.get_parameter('retarget_config').value or share_path(
-            'config/retarget.yaml')
-        self.retarget = Retargeter.from_yaml(config, urdf)
+        self.retarget = declare_retargeting(node)
         self._traj_pub = node.create_publisher(JointTrajectory, 'gesture_trajectory',
                                                TRAJECTORY_QOS)
         self._phrase_pub = node.create_publisher(String, 'gesture_phrases', TRAJECTORY_QOS)

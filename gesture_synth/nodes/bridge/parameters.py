@@ -15,7 +15,8 @@
 """Parameter descriptors and the parameters several nodes declare alike.
 
 :func:`describe` (a descriptor with a range), the model, lag and rule parameters of the
-decoding nodes, and ``end_idle_s``.
+decoding nodes, ``end_idle_s``, and the retargeting of the nodes that publish
+trajectories (``urdf``, ``retarget_config``).
 """
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -126,3 +127,19 @@ def declare_end_idle(node, default_s: float, lag_s: float, what: str) -> float:
         raise ParameterError(f'end_idle_s={idle:g} must be under lag_s={lag_s:g}: the tail of '
                              'an utterance would be flushed after its motion was due.')
     return idle
+
+
+def declare_retargeting(node):
+    """Declare ``urdf`` and ``retarget_config`` (read-only); return the Retargeter they name.
+
+    '' for either: the shipped avatar or its retargeting
+    (:func:`gesture_synth.robot.retarget.avatar_retargeter`, the one home of those defaults).
+    """
+    from gesture_synth.robot.retarget import avatar_retargeter
+    node.declare_parameter('urdf', '', describe(
+        "URDF to retarget to ('' = urdf/avatar.urdf); read-only.", read_only=True))
+    node.declare_parameter('retarget_config', '', describe(
+        "Retargeting YAML ('' = config/retarget.yaml); read-only.", read_only=True))
+    retarget, _ = avatar_retargeter(node.get_parameter('urdf').value or None,
+                                    node.get_parameter('retarget_config').value or None)
+    return retarget
