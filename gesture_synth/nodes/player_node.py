@@ -49,6 +49,7 @@ from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
 from gesture_synth.robot.retarget import AVATAR_URDF
 from gesture_synth.resources import share_path
 from gesture_synth.synthesis.arrival import Restamper
+from gesture_synth.nodes.bridge.callbacks import throttled_warn
 from gesture_synth.nodes.bridge.conversions import joint_state_msg, msg_to_trajectory
 from gesture_synth.nodes.bridge.diagnostics import Diagnostics
 from gesture_synth.nodes.bridge.parameters import describe
@@ -86,8 +87,7 @@ class PlayerNode(LoggingBridge, Node):
             'so that the motion stays with the sound as heard; read-only.', lo=DELAY_RANGE[0],
             hi=DELAY_RANGE[1], read_only=True))
         self._delay_s = float(self.get_parameter('delay_s').value)
-        self.declare_parameter('warn_period_s', 2.0, describe(
-            'Shortest time between two warnings about bad trajectories [s].', lo=0.0, hi=60.0))
+        self._warn = throttled_warn(self)            # declares warn_period_s
         self.declare_parameter('stamp_source', 'header', describe(
             "Trajectory stamps: 'header' (a stamp far from ROS time is warned about once, "
             "then re-stamped on arrival) or 'arrival' (always re-stamped); read-only.",
@@ -156,10 +156,6 @@ class PlayerNode(LoggingBridge, Node):
             self._report()
         except Exception as exc:  # no exception type may stop the stream
             self._warn(f'joint_states tick failed: {type(exc).__name__}: {exc}')
-
-    def _warn(self, text: str) -> None:
-        self.get_logger().warning(
-            text, throttle_duration_sec=float(self.get_parameter('warn_period_s').value))
 
     def _report(self) -> None:
         """Publish the counts on diagnostics (WARN if some came late since the last)."""
