@@ -61,3 +61,8 @@ def test_colcon_build_installs_the_package(tmp_path):
     for exe in EXECUTABLES:
         path = prefix / 'lib' / 'gesture_synth' / exe
         assert path.is_file() and os.access(path, os.X_OK), exe
+    # every subpackage is installed (the nodes' shared plumbing is one: nodes/bridge/)
+    site = next(prefix.glob('lib/python*/site-packages/gesture_synth'))
+    for package in sorted((REPO / 'gesture_synth').rglob('__init__.py')):
+        rel = package.relative_to(REPO / 'gesture_synth')
+        assert (site / rel).is_file(), rel.parent
