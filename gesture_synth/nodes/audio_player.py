@@ -46,7 +46,7 @@ from gesture_synth.nodes.messages import check_stamp
 from gesture_synth.nodes.bridge.audio_info import audio_info_format
 from gesture_synth.nodes.bridge.callbacks import guarded, throttled_warn
 from gesture_synth.nodes.bridge.conversions import from_time_msg
-from gesture_synth.nodes.bridge.parameters import describe
+from gesture_synth.nodes.bridge.parameters import describe, LAG_RANGE
 from gesture_synth.nodes.bridge.qos import AUDIO_INFO_SUB_QOS, AUDIO_SUB_QOS
 from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
@@ -72,7 +72,7 @@ class AudioPlayer(LoggingBridge, Node):
             'under playout_delay_s; read-only.', lo=0.005, hi=2.0, read_only=True))
         d('lag_s', 0.0, describe(
             "How long the motion follows its speech's stamps [s]: the live chain's lag_s, 0 "
-            'for the say action; read-only.', lo=0.0, hi=10.0, read_only=True))
+            'for the say action; read-only.', lo=0.0, hi=LAG_RANGE[1], read_only=True))
         d('stamped', True, describe('audio is AudioDataStamped (true) or AudioData, stamped '
                                     'on arrival (false); read-only.', read_only=True))
         d('sample_rate', 16000, describe('Audio rate [Hz] until audio_info arrives; '

@@ -50,6 +50,9 @@ from gesture_synth.synthesis.unit_selection import (CandidateSets, check_level_s
 
 log = logging.getLogger(__name__)
 
+#: The live lag L by default [s]: motion plays this long after its speech (the nodes'
+#: ``lag_s`` too).
+LAG_S = 1.0
 #: Synthesizer keywords that turn every departure from §5 off (the benchmarks' paper peer).
 PAPER_SYNTHESIS = {'rest_in_pauses': False, 'align_beats': False, 'split_phrases': False,
                    'level_share': 0.0}
@@ -176,7 +179,7 @@ class Synthesizer:
         alone, as the paper; the model given is not changed).
     """
 
-    def __init__(self, model: GestureModel, *, lag_s: float = 1.0,
+    def __init__(self, model: GestureModel, *, lag_s: float = LAG_S,
                  alpha: float = DEFAULT_ALPHA, beta: float = DEFAULT_BETA,
                  amplitude: float = 1.0, rest_in_pauses: bool = True,
                  align_beats: bool = True, split_phrases: bool = True,
@@ -187,7 +190,7 @@ class Synthesizer:
                                              else level_share)
         if not (np.isfinite(lag_s) and lag_s > 0):
             raise ParameterError(f'lag_s = {lag_s!r} must be a positive number of seconds, '
-                                 'e.g. 1.0.')
+                                 f'e.g. {LAG_S:g}.')
         if emission_weight is not None:
             model = copy.copy(model)
             h = model.hsmm

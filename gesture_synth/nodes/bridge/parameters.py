@@ -41,6 +41,8 @@ def describe(description: str, *, lo=None, hi=None, step=0.0, read_only=False,
     return d
 
 
+#: Live lags the decoding nodes accept [s]; audio_player's lag_s goes from 0 (the say
+#: action) to the same top.
 LAG_RANGE = (0.2, 10.0)
 
 
@@ -93,10 +95,10 @@ def declare_model_parameters(node) -> tuple:
     transport and processing, so that a trajectory stamped speech time + lag_s arrives
     before it is due.
     """
-    from gesture_synth.synthesis.synthesizer import Synthesizer
+    from gesture_synth.synthesis.synthesizer import LAG_S, Synthesizer
     node.declare_parameter('model', '', describe(
         "Model file ('' = the shipped model); read-only.", read_only=True))
-    node.declare_parameter('lag_s', 1.0, describe(
+    node.declare_parameter('lag_s', LAG_S, describe(
         'Live lag [s]: motion plays this long after its speech (prosody_node and '
         'decoder_node must agree: the labels carry it); read-only.', lo=LAG_RANGE[0],
         hi=LAG_RANGE[1], read_only=True))
