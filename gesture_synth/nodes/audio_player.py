@@ -37,20 +37,25 @@ from audio_common_msgs.msg import AudioData, AudioDataStamped, AudioInfo
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
-from gesture_synth.audio.io import pcm_to_float, PCM_FORMATS
+from gesture_synth.audio.io import (MAX_CHANNELS, MAX_RATE_HZ, MIN_RATE_HZ, pcm_to_float,
+                                    PCM_FORMATS)
 from gesture_synth.audio.playout import ArrivalStamper, DROP_REASONS
 from gesture_synth.audio.speaker import LATENCY_S, NoOutput, Speaker
 from gesture_synth.errors import ParameterError
 from gesture_synth.nodes.messages import check_stamp
-from gesture_synth.nodes.ros_bridge import (AUDIO_INFO_SUB_QOS, AUDIO_SUB_QOS, audio_info_format,
-                                            bridge_logging, describe, from_time_msg, guarded,
-                                            run, throttled_warn, unbridge_logging)
+from gesture_synth.nodes.bridge.audio_info import audio_info_format
+from gesture_synth.nodes.bridge.callbacks import guarded, throttled_warn
+from gesture_synth.nodes.bridge.conversions import from_time_msg
+from gesture_synth.nodes.bridge.parameters import describe, LAG_RANGE
+from gesture_synth.nodes.bridge.qos import AUDIO_INFO_SUB_QOS, AUDIO_SUB_QOS
+from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
+from gesture_synth.nodes.bridge.runner import run
 from gesture_synth.synthesis.stream_policy import clean_samples
 
 NODE_NAME = 'audio_player'
 
 
-class AudioPlayer(Node):
+class AudioPlayer(LoggingBridge, Node):
     """Play timed audio chunks on the default (or the named) output device."""
 
     def __init__(self, **kwargs):
@@ -67,13 +72,14 @@ class AudioPlayer(Node):
             'under playout_delay_s; read-only.', lo=0.005, hi=2.0, read_only=True))
         d('lag_s', 0.0, describe(
             "How long the motion follows its speech's stamps [s]: the live chain's lag_s, 0 "
-            'for the say action; read-only.', lo=0.0, hi=10.0, read_only=True))
+            'for the say action; read-only.', lo=0.0, hi=LAG_RANGE[1], read_only=True))
         d('stamped', True, describe('audio is AudioDataStamped (true) or AudioData, stamped '
                                     'on arrival (false); read-only.', read_only=True))
         d('sample_rate', 16000, describe('Audio rate [Hz] until audio_info arrives; '
-                                         'read-only.', lo=1000, hi=384000, read_only=True))
+                                         'read-only.', lo=MIN_RATE_HZ, hi=MAX_RATE_HZ,
+                                         read_only=True))
         d('channels', 1, describe('Interleaved channels until audio_info arrives; read-only.',
-                                  lo=1, hi=64, read_only=True))
+                                  lo=1, hi=MAX_CHANNELS, read_only=True))
         d('sample_format', 'S16LE', describe(
             f'PCM format until audio_info arrives: one of {", ".join(PCM_FORMATS)}; '
             'read-only.', read_only=True))
@@ -86,7 +92,6 @@ class AudioPlayer(Node):
                                  'every chunk would come too late to be heard on time.')
         self.delay_s = float(get('playout_delay_s').value) + float(get('lag_s').value)
         self.warn = throttled_warn(self)
-        self._log_handler = bridge_logging(self)
         self.format = (int(get('sample_rate').value), int(get('channels').value),
                        str(get('sample_format').value).upper())
         if self.format[2] not in PCM_FORMATS:
@@ -203,7 +208,6 @@ class AudioPlayer(Node):
         """Close the stream, detach the logging bridge, then destroy the node."""
         if self.output is not None:
             self.output.close()
-        unbridge_logging(self._log_handler)
         return super().destroy_node()
 
 

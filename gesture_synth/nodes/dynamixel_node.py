@@ -57,11 +57,13 @@ from gesture_synth.robot.safety import ArmSupervisor
 from gesture_synth.robot.rest_pose import load_rest_pose
 from gesture_synth.errors import GestureSynthError
 from gesture_synth.resources import share_path
-from gesture_synth.nodes.ros_bridge import (bridge_logging, describe, flush_and_exit,
-                                            init_with_python_signals, JOINT_STATE_QOS,
-                                            release_endpoints,
-                                            spin_until_stopped, STOP_REQUESTED, to_time_msg,
-                                            TRAJECTORY_QOS, unbridge_logging)
+from gesture_synth.nodes.bridge.conversions import to_time_msg
+from gesture_synth.nodes.bridge.parameters import describe
+from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS, TRAJECTORY_QOS
+from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
+from gesture_synth.nodes.bridge.runner import (flush_and_exit, init_with_python_signals,
+                                               release_endpoints, spin_until_stopped,
+                                               STOP_REQUESTED)
 
 NODE_NAME = 'dynamixel_arms'
 JOINT_KEYS = ('id', 'model', 'offset', 'direction', 'gear_ratio', 'lower', 'upper',
@@ -96,12 +98,11 @@ TOP_LEVEL = {
 }
 
 
-class DynamixelArmNode(LifecycleNode):
+class DynamixelArmNode(LoggingBridge, LifecycleNode):
     """Lifecycle node: joint commands in, measured joint states and diagnostics out."""
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self._log_handler = bridge_logging(self)
         self.declare_parameter('config_file', '', describe(
             "YAML whose dynamixel_arms parameters are the defaults, read at start ('' = the "
             "package's config/dynamixel.yaml).", read_only=True))
@@ -284,11 +285,6 @@ class DynamixelArmNode(LifecycleNode):
         if self.arm is not None:
             self.arm.close()
         self.arm = self.supervisor = None
-
-    def destroy_node(self):
-        """Unhook the logging bridge, then destroy the node."""
-        unbridge_logging(self._log_handler)
-        return super().destroy_node()
 
     # -- callbacks -------------------------------------------------------------------------
     def _on_command(self, msg: JointState) -> None:

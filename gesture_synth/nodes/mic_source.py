@@ -29,10 +29,13 @@ from audio_common_msgs.msg import AudioDataStamped
 import numpy as np
 from rclpy.node import Node
 
-from gesture_synth.audio.io import MAX_CHANNELS
-from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, describe,
-                                            latched_audio_info, run, to_time_msg,
-                                            unbridge_logging)
+from gesture_synth.audio.io import MAX_CHANNELS, MAX_RATE_HZ, MIN_RATE_HZ
+from gesture_synth.nodes.bridge.audio_info import latched_audio_info
+from gesture_synth.nodes.bridge.conversions import to_time_msg
+from gesture_synth.nodes.bridge.parameters import describe
+from gesture_synth.nodes.bridge.qos import AUDIO_QOS
+from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
+from gesture_synth.nodes.bridge.runner import run
 
 
 def open_input(device, sample_rate: int, channels: int, blocksize: int, sink):
@@ -59,7 +62,7 @@ def open_input(device, sample_rate: int, channels: int, blocksize: int, sink):
     return stream
 
 
-class MicSource(Node):
+class MicSource(LoggingBridge, Node):
     """Publish microphone audio in chunks, with its format latched on ``audio_info``."""
 
     def __init__(self, **kwargs):
@@ -67,7 +70,7 @@ class MicSource(Node):
         self.declare_parameter('device', '', describe('Input device name or index ('' = the '
                                                       'default; read-only).', read_only=True))
         self.declare_parameter('sample_rate', 16000, describe(
-            'Recording rate [Hz] (read-only).', lo=8000, hi=192000, read_only=True))
+            'Recording rate [Hz] (read-only).', lo=MIN_RATE_HZ, hi=MAX_RATE_HZ, read_only=True))
         self.declare_parameter('channels', 1, describe('Channels (read-only).', lo=1,
                                                        hi=MAX_CHANNELS, read_only=True))
         self.declare_parameter('chunk_ms', 20.0, describe('Chunk length [ms] (read-only).',
@@ -84,7 +87,6 @@ class MicSource(Node):
         self._start_s = self.get_clock().now().nanoseconds * 1e-9
         self._n = 0
         self._timer = self.create_timer(block / self._rate / 2, self._drain)
-        self._log_handler = bridge_logging(self)
 
     def _drain(self) -> None:
         """Publish every block the device delivered since the last call."""
@@ -102,8 +104,6 @@ class MicSource(Node):
         if getattr(self, '_stream', None) is not None:
             self._stream.stop()
             self._stream.close()
-        if getattr(self, '_log_handler', None) is not None:
-            unbridge_logging(self._log_handler)
         return super().destroy_node()
 
 

@@ -16,9 +16,9 @@
 
 Subscribes ``gesture_trajectory`` (``trajectory_msgs/JointTrajectory`` with URDF joint names;
 header stamp = wall time of its first point, at most ``MAX_AHEAD_S`` ahead; the message is
-checked by :func:`~gesture_synth.nodes.ros_bridge.msg_to_trajectory` before it is queued; a
-stamp on another clock, further than ``FOREIGN_CLOCK_S`` in the past, is warned about once
-and re-stamped on arrival, :class:`gesture_synth.synthesis.arrival.Restamper`, and
+checked by :func:`~gesture_synth.nodes.bridge.conversions.msg_to_trajectory` before it is
+queued; a stamp on another clock, further than ``FOREIGN_CLOCK_S`` in the past, is warned
+about once and re-stamped on arrival, :class:`gesture_synth.synthesis.arrival.Restamper`, and
 ``stamp_source:=arrival`` always re-stamps)
 and publishes ``sensor_msgs/JointState`` on ``joint_states`` at ``publish_rate_hz``: the
 queued motion sampled at the wall clock, the rest pose when idle (the arms' one rest pose,
@@ -43,16 +43,21 @@ from trajectory_msgs.msg import JointTrajectory
 
 from gesture_synth.errors import GestureSynthError, ParameterError
 from gesture_synth.robot.kinematics import load_urdf
+from gesture_synth.robot.blend_defaults import BLEND_RANGE_S, BLEND_S
 from gesture_synth.robot.playback import TrajectoryPlayer
 from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
+from gesture_synth.robot.retarget import AVATAR_URDF
 from gesture_synth.resources import share_path
 from gesture_synth.synthesis.arrival import Restamper
-from gesture_synth.nodes.ros_bridge import (Diagnostics, JOINT_STATE_QOS, TRAJECTORY_QOS,
-                                            bridge_logging, describe, joint_state_msg,
-                                            msg_to_trajectory, unbridge_logging, run)
+from gesture_synth.nodes.bridge.callbacks import throttled_warn
+from gesture_synth.nodes.bridge.conversions import joint_state_msg, msg_to_trajectory
+from gesture_synth.nodes.bridge.diagnostics import Diagnostics
+from gesture_synth.nodes.bridge.parameters import describe
+from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS, TRAJECTORY_QOS
+from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
+from gesture_synth.nodes.bridge.runner import run
 
 RATE_RANGE = (1.0, 1000.0)
-BLEND_RANGE = (0.0, 10.0)
 #: A trajectory may start at most this long after now [s] (lag_s is at most 10 s); one
 #: further ahead is refused, one further in the past is on another clock (re-stamped).
 MAX_AHEAD_S = 60.0
@@ -60,7 +65,7 @@ MAX_AHEAD_S = 60.0
 DELAY_RANGE = (0.0, 10.0)
 
 
-class PlayerNode(Node):
+class PlayerNode(LoggingBridge, Node):
     """Sample queued JointTrajectory messages at a steady rate onto joint_states."""
 
     def __init__(self, **kwargs):
@@ -70,9 +75,9 @@ class PlayerNode(Node):
             'shipped avatar; read-only).', read_only=True))
         self.declare_parameter('publish_rate_hz', 50.0, describe(
             'Rate of joint_states [Hz].', lo=RATE_RANGE[0], hi=RATE_RANGE[1]))
-        self.declare_parameter('blend_s', 0.4, describe(
-            'Time to blend between rest and a trajectory [s].', lo=BLEND_RANGE[0],
-            hi=BLEND_RANGE[1]))
+        self.declare_parameter('blend_s', BLEND_S, describe(
+            'Time to blend between rest and a trajectory [s].', lo=BLEND_RANGE_S[0],
+            hi=BLEND_RANGE_S[1]))
         self.declare_parameter('rest_pose', '', describe(
             "The arms' rest pose file, shared with dynamixel_arms and speech_gestures ('' = "
             'config/rest_pose.yaml); read-only.', read_only=True))
@@ -82,8 +87,7 @@ class PlayerNode(Node):
             'so that the motion stays with the sound as heard; read-only.', lo=DELAY_RANGE[0],
             hi=DELAY_RANGE[1], read_only=True))
         self._delay_s = float(self.get_parameter('delay_s').value)
-        self.declare_parameter('warn_period_s', 2.0, describe(
-            'Shortest time between two warnings about bad trajectories [s].', lo=0.0, hi=60.0))
+        self._warn = throttled_warn(self)            # declares warn_period_s
         self.declare_parameter('stamp_source', 'header', describe(
             "Trajectory stamps: 'header' (a stamp far from ROS time is warned about once, "
             "then re-stamped on arrival) or 'arrival' (always re-stamped); read-only.",
@@ -92,9 +96,9 @@ class PlayerNode(Node):
                                     'gesture_trajectory header.stamp')
         self.stats = {'trajectories': 0, 'late': 0, 'expired': 0, 'bad': 0}
         self._reported = dict(self.stats)
-        urdf = self.get_parameter('urdf').value or share_path('urdf/avatar.urdf')
+        urdf = self.get_parameter('urdf').value or share_path(AVATAR_URDF)
         model = load_urdf(urdf)
-        moving = [j for j in model.joints if j.type != 'fixed' and j.type != 'prismatic']
+        moving = model.moving_joints
         names = [j.name for j in moving]
         rest = rest_vector(names, load_rest_pose(self.get_parameter('rest_pose').value),
                            [(j.lower, j.upper) for j in moving])
@@ -110,7 +114,6 @@ class PlayerNode(Node):
         self._last_s = None                 # stamp of the last joint_states [s]
         self._start_timer(self.get_parameter('publish_rate_hz').value)
         self.add_on_set_parameters_callback(self._on_parameters)
-        self._log_handler = bridge_logging(self)
         self.get_logger().info(f'publishing {len(names)} joints of {urdf} at '
                                f'{self.get_parameter("publish_rate_hz").value:g} Hz, '
                                f'{self._delay_s:g} s after their stamps')
@@ -153,10 +156,6 @@ class PlayerNode(Node):
             self._report()
         except Exception as exc:  # no exception type may stop the stream
             self._warn(f'joint_states tick failed: {type(exc).__name__}: {exc}')
-
-    def _warn(self, text: str) -> None:
-        self.get_logger().warning(
-            text, throttle_duration_sec=float(self.get_parameter('warn_period_s').value))
 
     def _report(self) -> None:
         """Publish the counts on diagnostics (WARN if some came late since the last)."""
@@ -208,21 +207,16 @@ class PlayerNode(Node):
                                                  f'[{RATE_RANGE[0]:g}, {RATE_RANGE[1]:g}] Hz.')
             elif p.name == 'blend_s':
                 v = float(p.value)
-                if not BLEND_RANGE[0] <= v <= BLEND_RANGE[1]:
+                lo, hi = BLEND_RANGE_S
+                if not lo <= v <= hi:
                     return SetParametersResult(
-                        successful=False, reason=f'blend_s={v:g} must be in '
-                                                 f'[{BLEND_RANGE[0]:g}, {BLEND_RANGE[1]:g}] s.')
+                        successful=False, reason=f'blend_s={v:g} must be in [{lo:g}, {hi:g}] s.')
         for p in params:
             if p.name == 'publish_rate_hz':
                 self._start_timer(float(p.value))
             elif p.name == 'blend_s':
                 self.player.blend_s = float(p.value)
         return SetParametersResult(successful=True)
-
-    def destroy_node(self):
-        """Detach the logging bridge, then destroy the node."""
-        unbridge_logging(self._log_handler)
-        return super().destroy_node()
 
 
 def main(args=None) -> int:

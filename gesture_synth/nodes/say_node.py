@@ -60,21 +60,25 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Empty, String
 from trajectory_msgs.msg import JointTrajectory
 
-from gesture_synth.audio.io import float_to_pcm16, resample
+from gesture_synth.audio.io import float_to_pcm16, MAX_RATE_HZ, MIN_RATE_HZ, resample
 from gesture_synth.audio.say_request import check_request, speak
 from gesture_synth.audio.tts import (check_voice, ESPEAK_RATE_WPM, make_engine, Speech,
                                      TIMEOUT_S)
 from gesture_synth.errors import Cancelled, GestureSynthError
+from gesture_synth.robot.blend_defaults import BLEND_RANGE_S, BLEND_S
 from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
-from gesture_synth.robot.retarget import Retargeter
 from gesture_synth.synthesis.jobs import Job, JobWorker
 from gesture_synth.synthesis.synthesizer import Synthesizer
+from gesture_synth.synthesis.utterance_defaults import GAP_RANGE_S, GAP_S, LEAD_S
 from gesture_synth.synthesis.utterances import UtterancePlanner, UtteranceQueue
-from gesture_synth.resources import share_path
-from gesture_synth.nodes.ros_bridge import (AUDIO_QOS, bridge_logging, ChainGate,
-                                            declare_rule_parameters, describe,
-                                            latched_audio_info, run, to_time_msg,
-                                            TRAJECTORY_QOS, trajectory_to_msg, unbridge_logging)
+from gesture_synth.nodes.bridge.audio_info import latched_audio_info
+from gesture_synth.nodes.bridge.chain_gate import ChainGate
+from gesture_synth.nodes.bridge.conversions import to_time_msg, trajectory_to_msg
+from gesture_synth.nodes.bridge.parameters import (declare_retargeting, declare_rule_parameters,
+                                                   describe)
+from gesture_synth.nodes.bridge.qos import AUDIO_QOS, TRAJECTORY_QOS
+from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
+from gesture_synth.nodes.bridge.runner import run
 
 #: Topics whose subscribers mean the chain is up, by default: the player's.
 CHAIN_TOPICS = ['gesture_trajectory']
@@ -93,19 +97,14 @@ SERVICE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST)
 
 
-class SpeechGestures(Node):
+class SpeechGestures(LoggingBridge, Node):
     """The ``say`` action and topics in; audio and gesture_trajectory out, one start stamp."""
 
     def __init__(self, **kwargs):
         super().__init__('speech_gestures', **kwargs)
-        self._log_handler = bridge_logging(self)
         d = self.declare_parameter
         d('model', '', describe("Model file ('' = the shipped model); read-only.",
                                 read_only=True))
-        d('urdf', '', describe("URDF to retarget to ('' = urdf/avatar.urdf); read-only.",
-                               read_only=True))
-        d('retarget_config', '', describe(
-            "Retargeting YAML ('' = config/retarget.yaml); read-only.", read_only=True))
         d('tts', 'espeak-ng', describe(
             "TTS engine: 'espeak-ng' or 'command:<command line with {wav} {text} {voice}>'; "
             'read-only.', read_only=True))
@@ -119,26 +118,27 @@ class SpeechGestures(Node):
         d('rate_wpm', 160, describe('Speaking rate of espeak-ng [words/min].',
                                     lo=ESPEAK_RATE_WPM[0], hi=ESPEAK_RATE_WPM[1]))
         d('sample_rate', 22050, describe('Rate of the published audio [Hz]; read-only.',
-                                         lo=8000, hi=96000, read_only=True))
+                                         lo=MIN_RATE_HZ, hi=MAX_RATE_HZ, read_only=True))
         d('chunk_ms', 20.0, describe('Length of one audio chunk [ms]; read-only.', lo=5.0,
                                      hi=200.0, read_only=True))
-        d('blend_s', 0.4, describe('Rise from / return to rest, blend after cancel [s]; '
-                                   'read-only.', lo=0.0, hi=5.0, read_only=True))
-        d('gap_s', 0.3, describe('Rest between queued utterances [s]; read-only.', lo=0.0,
-                                 hi=10.0, read_only=True))
-        d('lead_s', 0.2, describe('An utterance that can start at once starts this long after '
-                                  'it is planned [s]; read-only.', lo=0.02, hi=5.0,
-                                  read_only=True))
+        d('blend_s', BLEND_S, describe('Rise from / return to rest, blend after cancel [s]; '
+                                       'read-only.', lo=BLEND_RANGE_S[0], hi=BLEND_RANGE_S[1],
+                                       read_only=True))
+        d('gap_s', GAP_S, describe('Rest between queued utterances [s]; read-only.',
+                                   lo=GAP_RANGE_S[0], hi=GAP_RANGE_S[1], read_only=True))
+        # (at least 20 ms: the audio and the trajectory need time to reach their subscribers)
+        d('lead_s', LEAD_S, describe('An utterance that can start at once starts this long '
+                                     'after it is planned [s]; read-only.', lo=0.02, hi=5.0,
+                                     read_only=True))
         d('rest_pose', '', describe("The arms' rest pose file, shared with player_node and "
                                     "dynamixel_arms ('' = config/rest_pose.yaml); read-only.",
                                     read_only=True))
         d('frame_id', '', describe('header.frame_id of audio and gesture_trajectory.'))
         get = self.get_parameter
-        urdf = get('urdf').value or share_path('urdf/avatar.urdf')
-        config = get('retarget_config').value or share_path('config/retarget.yaml')
+        retarget = declare_retargeting(self)
         self.planner = UtterancePlanner(Synthesizer.load(get('model').value or None,
                                                          **declare_rule_parameters(self)),
-                                        Retargeter.from_yaml(config, urdf))
+                                        retarget)
         names = self.planner.joint_names
         self.queue = UtteranceQueue(names, rest_vector(names, load_rest_pose(
                                         get('rest_pose').value)),
@@ -461,7 +461,6 @@ class SpeechGestures(Node):
         self._pacer.join(timeout=2.0)
         if self._action is not None:
             self._action.destroy()
-        unbridge_logging(self._log_handler)
         return super().destroy_node()
 
 
