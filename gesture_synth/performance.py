@@ -31,6 +31,7 @@ from gesture_synth.synthesis.baseline import baseline_trajectory
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.timing import HOP_S, WORKING_SR
 
+
 def synthesize_file(audio_path, *, model_path=None, alpha=None, beta=None,
                     baseline: bool = False, seed: int = 0,
                     synth_kwargs: dict = None) -> SynthesisResult:

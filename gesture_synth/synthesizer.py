@@ -12,7 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Public path of :mod:`gesture_synth.synthesis.synthesizer` (the README imports from here), and of the live timing's :class:`~gesture_synth.synthesis.live.LiveSynthesizer`."""
+"""Public path of the two timings (the README imports from here).
+
+:class:`~gesture_synth.synthesis.synthesizer.Synthesizer` (utterance timing) and
+:class:`~gesture_synth.synthesis.live.LiveSynthesizer` (live timing).
+"""
 
 from gesture_synth.synthesis.live import LiveSynthesizer  # noqa: F401
 from gesture_synth.synthesis.synthesizer import Synthesizer  # noqa: F401

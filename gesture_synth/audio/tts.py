@@ -342,7 +342,7 @@ class CommandTTS:
         return Speech(y, sr, text)
 
     def set_rate(self, rate_wpm: int) -> bool:
-        """A command's template has no rate field: the rate is the command's own (False)."""
+        """Return False: a command's template has no rate field (the rate is its own)."""
         return False
 
 
