@@ -51,7 +51,6 @@ import warnings
 
 from audio_common_msgs.msg import AudioDataStamped
 from gesture_synth_interfaces.action import Say
-import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -68,9 +67,11 @@ from gesture_synth.errors import Cancelled, GestureSynthError
 from gesture_synth.robot.blend_defaults import BLEND_RANGE_S, BLEND_S
 from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
 from gesture_synth.synthesis.jobs import Job, JobWorker
+from gesture_synth.synthesis.stream_policy import warm_up_sound
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.synthesis.utterance_defaults import GAP_RANGE_S, GAP_S, LEAD_S
 from gesture_synth.synthesis.utterances import UtterancePlanner, UtteranceQueue
+from gesture_synth.timing import WORKING_SR
 from gesture_synth.nodes.bridge.audio_info import latched_audio_info
 from gesture_synth.nodes.bridge.chain_gate import ChainGate
 from gesture_synth.nodes.bridge.conversions import to_time_msg, trajectory_to_msg
@@ -200,13 +201,11 @@ class SpeechGestures(LoggingBridge, Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _warm_up(self) -> None:
-        """Plan 1.5 s of a syllable-like tone once (loads the compiled code)."""
-        t = np.arange(int(1.5 * 16000)) / 16000
-        y = 0.3 * np.sin(2 * np.pi * 140 * t) * (0.6 + 0.4 * np.sin(2 * np.pi * 4 * t)) ** 2
+        """Plan the chain's warm-up sound once (loads the compiled code)."""
         with warnings.catch_warnings():
             warnings.simplefilter('ignore')
             try:
-                self.planner.plan(Speech(y, 16000))
+                self.planner.plan(Speech(warm_up_sound(), WORKING_SR))
             except GestureSynthError:
                 pass
 
