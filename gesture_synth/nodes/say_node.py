@@ -66,6 +66,7 @@ from gesture_synth.audio.tts import (check_voice, ESPEAK_RATE_WPM, make_engine, 
 from gesture_synth.errors import Cancelled, GestureSynthError
 from gesture_synth.robot.blend_defaults import BLEND_RANGE_S, BLEND_S
 from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
+from gesture_synth.synthesis.audio_pacing import AudioPacer
 from gesture_synth.synthesis.jobs import Job, JobWorker
 from gesture_synth.synthesis.stream_policy import warm_up_sound
 from gesture_synth.synthesis.synthesizer import Synthesizer
@@ -152,8 +153,7 @@ class SpeechGestures(LoggingBridge, Node):
         self.rate = int(get('sample_rate').value)
         self.chunk = max(1, int(round(get('chunk_ms').value * 1e-3 * self.rate)))
         self._lock = threading.RLock()
-        self._pcm = {}           # item id -> int16 samples at self.rate
-        self._sent = {}          # item id -> samples published
+        self.pacer = AudioPacer(self.rate, self.chunk)   # each item's speech, and what is out
         self._published = set()  # (item id, start_s) whose trajectory is out
         self._closing = False
         self._goals = 0          # accepted goals not finished
@@ -232,8 +232,7 @@ class SpeechGestures(LoggingBridge, Node):
             if job.cancel.is_set():
                 raise Cancelled('cancelled before it started.')
             item = self.queue.say(utterance, self._now_s(), interrupt=interrupt)
-            self._pcm[item.id] = pcm
-            self._sent[item.id] = 0
+            self.pacer.add(item.id, pcm)
             job.item = item
             self._publish_due(self._now_s())
         return item
@@ -241,14 +240,10 @@ class SpeechGestures(LoggingBridge, Node):
     def _cancel(self, item_id=None) -> None:
         """Cancel one item (None: all) now: its audio stops, the arms blend to rest.
 
-        The cancel time is now, or the end of the audio chunk already out if that is later:
-        the sound stops where the blend to rest begins.
+        At :meth:`AudioPacer.cancel_time`: the sound stops where the blend to rest begins.
         """
         with self._lock:
-            now = self._now_s()
-            out = [i.start_s + self._sent.get(i.id, 0) / self.rate for i in self.queue.items
-                   if (item_id is None or i.id == item_id) and i.start_s <= now]
-            now = max([now] + out)
+            now = self.pacer.cancel_time(self.queue.items, self._now_s(), item_id)
             blend = self.queue.cancel(now, item_id)
             if blend is not None:
                 self._publish_motion(blend, now)
@@ -271,21 +266,12 @@ class SpeechGestures(LoggingBridge, Node):
                     and now >= item.start_s - self.queue.lead_s:
                 self._publish_motion(item.motion, item.start_s)
                 self._published.add(key)
-            pcm = self._pcm.get(item.id)
-            if pcm is None:
-                continue
-            end = min(len(pcm), int(round((item.audio_end_s - item.start_s) * self.rate)))
-            while self._sent[item.id] < end:
-                pos = self._sent[item.id]
-                stamp = item.start_s + pos / self.rate
-                if stamp > now + 1e-4:
-                    break
-                msg = AudioDataStamped()
-                msg.header.stamp = to_time_msg(stamp)
-                msg.header.frame_id = frame_id
-                msg.audio.data = pcm[pos:min(pos + self.chunk, end)].tobytes()
-                self._audio_pub.publish(msg)
-                self._sent[item.id] = min(pos + self.chunk, end)
+        for chunk in self.pacer.due(self.queue.items, now):
+            msg = AudioDataStamped()
+            msg.header.stamp = to_time_msg(chunk.stamp_s)
+            msg.header.frame_id = frame_id
+            msg.audio.data = chunk.pcm.tobytes()
+            self._audio_pub.publish(msg)
 
     def _pace(self) -> None:
         """Publish what is due every half chunk until the node is destroyed (own thread)."""
@@ -301,11 +287,8 @@ class SpeechGestures(LoggingBridge, Node):
         with self._lock:
             now = self._now_s()
             self._publish_due(now)
-            before = {i.id for i in self.queue.items}
             self.queue.prune(now)
-            for gone in before - {i.id for i in self.queue.items}:
-                self._pcm.pop(gone, None)
-                self._sent.pop(gone, None)
+            self.pacer.forget(i.id for i in self.queue.items)
 
     # -- callbacks --------------------------------------------------------------------------
     def _on_text(self, msg: String) -> None:
