@@ -35,7 +35,6 @@ silently).
 
 import sys
 
-import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -45,6 +44,7 @@ from gesture_synth.errors import GestureSynthError, ParameterError
 from gesture_synth.robot.kinematics import load_urdf
 from gesture_synth.robot.blend_defaults import BLEND_RANGE_S, BLEND_S
 from gesture_synth.robot.playback import TrajectoryPlayer
+from gesture_synth.robot.tick_schedule import TickSchedule
 from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
 from gesture_synth.robot.retarget import AVATAR_URDF
 from gesture_synth.resources import share_path
@@ -111,7 +111,6 @@ class PlayerNode(LoggingBridge, Node):
         self.create_subscription(JointTrajectory, 'gesture_trajectory', self._on_trajectory,
                                  TRAJECTORY_QOS)
         self._timer = None
-        self._last_s = None                 # stamp of the last joint_states [s]
         self._start_timer(self.get_parameter('publish_rate_hz').value)
         self.add_on_set_parameters_callback(self._on_parameters)
         self.get_logger().info(f'publishing {len(names)} joints of {urdf} at '
@@ -124,33 +123,22 @@ class PlayerNode(LoggingBridge, Node):
     def _start_timer(self, rate_hz: float) -> None:
         if self._timer is not None:
             self.destroy_timer(self._timer)
-        self._period = 1.0 / rate_hz
-        self._next_s = None
-        self._timer = self.create_timer(self._period, self._tick)
+            self._schedule.set_rate(rate_hz)
+        else:
+            self._schedule = TickSchedule(rate_hz)
+        self._timer = self.create_timer(self._schedule.period, self._tick)
 
     def _tick(self) -> None:
-        """Publish the pose of the latest due tick of the schedule t0 + k / rate.
+        """Publish the pose at the schedule's stamp (:class:`TickSchedule`), if one is due.
 
-        The stamp is the scheduled time the pose was sampled at, so a late callback does not
-        make the stamps irregular; ticks that a stall made obsolete are skipped, not replayed.
-        A callback up to half a period early publishes the next tick (never the previous
-        one again): stamps strictly increase. Every step is velocity-limited
-        (:meth:`TrajectoryPlayer.step`).
+        Every step is velocity-limited (:meth:`TrajectoryPlayer.step`).
         """
         try:
-            now = self._now_s()
-            if self._next_s is None or now < self._next_s - 1.0:
-                self._next_s = now                    # start, or the clock went back
-            # after a stall the schedule keeps its phase: the obsolete ticks are skipped
-            if now < self._next_s - 0.5 * self._period:
-                return                                # a second call within one tick
-            k = max(0.0, np.floor((now - self._next_s) / self._period))
-            t = self._next_s + self._period * k
-            if self._last_s is not None and t <= self._last_s:
-                t = self._last_s + self._period       # (after a rate change)
-            self._next_s, self._last_s = t + self._period, t
+            t = self._schedule.tick(self._now_s())
+            if t is None:
+                return
             self.player.prune(t)
-            pose = self.player.step(t, self._period)
+            pose = self.player.step(t, self._schedule.period)
             self._pub.publish(joint_state_msg(self.player.joint_names, pose, t,
                                               self.get_parameter('frame_id').value))
             self._report()
