@@ -186,19 +186,7 @@ class PlayerNode(LoggingBridge, Node):
             self._warn(f'ignored a gesture_trajectory: unexpected {type(exc).__name__}: {exc}')
 
     def _on_parameters(self, params) -> SetParametersResult:
-        for p in params:
-            if p.name == 'publish_rate_hz':
-                v = float(p.value)
-                if not RATE_RANGE[0] <= v <= RATE_RANGE[1]:
-                    return SetParametersResult(
-                        successful=False, reason=f'publish_rate_hz={v:g} must be in '
-                                                 f'[{RATE_RANGE[0]:g}, {RATE_RANGE[1]:g}] Hz.')
-            elif p.name == 'blend_s':
-                v = float(p.value)
-                lo, hi = BLEND_RANGE_S
-                if not lo <= v <= hi:
-                    return SetParametersResult(
-                        successful=False, reason=f'blend_s={v:g} must be in [{lo:g}, {hi:g}] s.')
+        """Apply a new rate or blend (rclpy has checked them against their descriptors)."""
         for p in params:
             if p.name == 'publish_rate_hz':
                 self._start_timer(float(p.value))
