@@ -39,13 +39,12 @@ What it destroys:
 Every ablation is seeded by the generator it is given; all of them use the utterance
 timing (exact decoding of the whole piece). The ablations of the live timing keep the
 rules that timing has (:func:`live_rules`): at a lag too short for the live stroke
-retiming (radius 0, under about 2 s: :func:`~gesture_synth.synthesis.live.split_lag_aligned`)
+retiming (radius 0, under about 2 s: :func:`~gesture_synth.synthesis.live.live_lags`)
 the live motion is not retimed, so its ablations are not either; otherwise a score of the
 live timing beside them would measure the retiming, not the learned mapping.
 """
 
 import copy
-
 import dataclasses
 
 import numpy as np
@@ -55,7 +54,7 @@ from gesture_synth.errors import ParameterError
 from gesture_synth.motion.trajectory import join_trajectories, Trajectory
 from gesture_synth.synthesis.baseline import baseline_trajectory
 from gesture_synth.synthesis.beat_alignment import align_strokes
-from gesture_synth.synthesis.live import split_lag_aligned
+from gesture_synth.synthesis.live import live_lags
 from gesture_synth.synthesis.synthesizer import Decoded, Synthesizer
 from gesture_synth.timing import WORKING_SR
 
@@ -78,10 +77,7 @@ def live_rules(synth: Synthesizer) -> Synthesizer:
     Rest in pauses, unit splitting and unit selection are the same in both timings; the
     stroke retiming runs live only where the lag leaves it a search radius.
     """
-    if not synth.align_beats:
-        return synth
-    radius = split_lag_aligned(synth.lag_s, synth.fps, synth.stroke_offsets.max_lead_s)[3]
-    if radius > 0:
+    if not synth.align_beats or live_lags(synth, synth.lag_s)[3] > 0:
         return synth
     live = copy.copy(synth)
     live.align_beats = False

@@ -96,6 +96,17 @@ def split_lag_aligned(lag_s: float, fps: float, lead_s: float = 0.0) -> tuple:
     return labeller, motion, 0, 0.0
 
 
+def live_lags(synth, lag_s: float) -> tuple:
+    """Return the live timing's (labeller, motion, hold, retiming radius) at ``lag_s``.
+
+    :func:`split_lag_aligned` where the synthesizer retimes strokes, else :func:`split_lag`
+    with no hold and radius 0 (the live timing then does not retime).
+    """
+    if synth.align_beats:
+        return split_lag_aligned(lag_s, synth.fps, synth.stroke_offsets.max_lead_s)
+    return (*split_lag(lag_s), 0, 0.0)
+
+
 def model_prior(model) -> NormStats:
     """Return the training speech's raw prosody statistics (live normalisation warm-up)."""
     if model.prior and 'mean' in model.prior:
@@ -457,12 +468,8 @@ class LiveSynthesizer:
     def __init__(self, synth, lag_s: float = None):
         self.synth = synth
         self.lag_s = synth.lag_s if lag_s is None else float(lag_s)
-        if synth.align_beats:
-            self.label_lag, self.decode_lag, self.align_hold, self.align_shift_s = \
-                split_lag_aligned(self.lag_s, synth.fps, synth.stroke_offsets.max_lead_s)
-        else:
-            (self.label_lag, self.decode_lag), self.align_hold, self.align_shift_s = \
-                split_lag(self.lag_s), 0, 0.0
+        self.label_lag, self.decode_lag, self.align_hold, self.align_shift_s = \
+            live_lags(synth, self.lag_s)
         self.prosody = LiveProsody(synth.model, self.label_lag)
         self.decoder = LiveDecoder(synth, self.decode_lag, keep_s=self.lag_s,
                                    align_shift_s=self.align_shift_s)
