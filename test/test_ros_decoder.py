@@ -113,7 +113,8 @@ def test_same_motion_as_the_core_with_a_gap_filled(prosody):
     filled = labels.copy()
     filled[gap[0]:gap[1]] = labels[gap[0] - 1]
     synth = node.synth
-    ref = LiveDecoder(synth, node.decode_lag, keep_s=1.0)
+    ref = LiveDecoder(synth.model, synth.realiser, node.decode_lag, keep_s=1.0,
+                      rest_in_pauses=synth.rest_in_pauses)
     head = ref.push(filled, envelope)
     tail = ref.flush(end_s=len(labels) * 0.025)
     want_t = np.concatenate([head.times, tail.times])

@@ -109,7 +109,8 @@ class DecoderNode(LoggingBridge, Node):
             self.feed.restart(origin)
         else:
             self.feed = EnvelopeFeed(start_s, origin)
-        self.live = LiveDecoder(self.synth, self.decode_lag, keep_s=self.lag_s)
+        self.live = LiveDecoder(self.synth.model, self.synth.realiser, self.decode_lag,
+                                keep_s=self.lag_s, rest_in_pauses=self.synth.rest_in_pauses)
         self.out.next_phrase = frame
         self.stats['streams'] += 1
 

@@ -46,7 +46,7 @@ from gesture_synth.audio.speech_level import FrameLevels, reference_level, span_
 from gesture_synth.timing import FRAME_LENGTH_S, HOP_S, WORKING_SR
 from gesture_synth.motion.trajectory import join_trajectories, Trajectory
 from gesture_synth.synthesis.beat_alignment import hold_s, MAX_SHIFT_S, StrokeAligner
-from gesture_synth.synthesis.unit_selection import CausalSelector, PhraseRequest
+from gesture_synth.synthesis.unit_selection import PhraseRequest
 
 #: Share of the lag budget given to the prosody labeller (the rest goes to the decoder).
 LABELLER_SHARE = 0.25
@@ -265,31 +265,38 @@ class LiveDecoder:
 
     Parameters
     ----------
-    synth : Synthesizer
+    model : GestureModel
+        Its decoding HSMM (eq. 17, with the level stream if it has one).
+    realiser : Realiser
+        The post-decoding steps both timings share (units, weights, builder, rest stage):
+        the synthesizer's :attr:`~gesture_synth.synthesis.synthesizer.Synthesizer.realiser`.
     decode_lag : int
         Lag of the motion behind the newest label [25 ms frames]: every sample before
         frame ``n_pushed - decode_lag`` has been returned by the time that label is pushed.
     keep_s : float
         Extra rhythm-envelope history to keep [s] (at least the lag budget).
+    rest_in_pauses : bool
+        Hold the arms still in the speech's pauses (the realiser's rest stage).
     align_shift_s : float
         Search radius of the live stroke retiming [s]; 0 (the default) leaves the strokes
         where the units put them. Its hold (:func:`split_lag_aligned`) comes on top of
         ``decode_lag``, and :meth:`push` then needs the intensity of the frames.
     """
 
-    def __init__(self, synth, decode_lag: int, *, keep_s: float, align_shift_s: float = 0.0):
-        self.synth = synth
+    def __init__(self, model, realiser, decode_lag: int, *, keep_s: float,
+                 rest_in_pauses: bool, align_shift_s: float = 0.0):
+        self.model, self.realiser = model, realiser
         self.motion_lag = int(decode_lag)
-        hsmm = synth.model.decoding_hsmm
+        hsmm = model.decoding_hsmm
         self.decoder = IncrementalDecoder(hsmm, max(self.motion_lag, hsmm.d_max))
-        self.levels = LevelPairing(synth.model)
-        self.selector = CausalSelector(synth.model.pool, synth.candidates, weights=synth)
-        self.builder = synth.new_builder()
+        self.levels = LevelPairing(model)
+        self.selector = realiser.selector()
+        self.builder = realiser.new_builder()
         keep = max(keep_s, self.decoder.lag_frames * HOP_S) + hsmm.d_max * HOP_S + 2.0
         self.rhythm = RhythmBuffer(ENVELOPE_RATE, keep)
-        self.rest = synth.rest_stage(ENVELOPE_RATE) if synth.rest_in_pauses else None
-        self.aligner = (StrokeAligner(synth.fps, max_shift_s=align_shift_s,
-                                      offsets=synth.stroke_offsets)
+        self.rest = realiser.rest_stage(ENVELOPE_RATE) if rest_in_pauses else None
+        self.aligner = (StrokeAligner(realiser.fps, max_shift_s=align_shift_s,
+                                      offsets=realiser.stroke_offsets)
                         if align_shift_s > 0 else None)
         self._last = None                          # last returned sample (slew limit)
         self.segments = deque(maxlen=HISTORY)      # recent committed gesture phrases
@@ -305,7 +312,7 @@ class LiveDecoder:
     @property
     def channel_names(self) -> list:
         """Angle channels of the returned samples."""
-        return self.synth.model.channel_names
+        return self.model.channel_names
 
     def push(self, labels, envelope=(), intensity=()) -> Trajectory:
         """Take the next frames' prosody labels (rhythm, intensity); return the new samples.
@@ -353,7 +360,7 @@ class LiveDecoder:
             return traj
         if self.rest is not None:
             traj = self.rest.apply(traj)
-        pos = self.synth.model.pool.bound(traj.positions, self._last)
+        pos = self.realiser.bound(traj.positions, self._last)
         self._last = pos[-1].copy()
         return Trajectory(traj.joint_names, traj.times, pos, traj.labels)
 
@@ -390,7 +397,7 @@ class LiveDecoder:
         parts = self._drain(until)
         if self._final or not self._reaches(until):
             return parts
-        cursor = self.builder.next_index / self.synth.fps
+        cursor = self.builder.next_index / self.realiser.fps
         path = self.decoder.tentative_since(int(cursor / HOP_S) - 1)
         for k, (state, start, n) in enumerate(path):
             if k == len(path) - 1:                 # the open phrase: its expected end
@@ -406,7 +413,7 @@ class LiveDecoder:
 
     def _reaches(self, until_s: float) -> bool:
         """Whether the builder still has samples to emit before ``until_s`` [s]."""
-        return until_s == np.inf or int(np.ceil(until_s * self.synth.fps - 1e-9)) > \
+        return until_s == np.inf or int(np.ceil(until_s * self.realiser.fps - 1e-9)) > \
             self.builder.next_index
 
     def _advance(self, state: int, start: int, stop_s: float, known_s: float, until: float,
@@ -421,7 +428,7 @@ class LiveDecoder:
         causal selection sees every unit the utterance timing sees.
         """
         parts = []
-        for j, (_, a, b) in enumerate(self.synth.unit_spans(state, start * HOP_S, stop_s)):
+        for j, (_, a, b) in enumerate(self.realiser.unit_spans(state, start * HOP_S, stop_s)):
             key = (state, start, j)
             if not self._reaches(b):
                 if committed and key != self._piece and key not in self._units:
@@ -449,8 +456,8 @@ class LiveDecoder:
         unit = self._units.get(key)
         if unit is None:
             unit = self._units[key] = self._select(key[0], a, stop_s, rhythm_stop_s)
-        pool = self.synth.model.pool
-        self.builder.begin(self.synth.scaled(pool.phrase(unit)), a, stop_s - a, key[0])
+        pool = self.realiser.pool
+        self.builder.begin(self.realiser.scaled(pool.phrase(unit)), a, stop_s - a, key[0])
         self._piece, self._piece_end = key, stop_s
 
 
@@ -459,7 +466,11 @@ class LiveSynthesizer:
 
     Parameters
     ----------
-    synth : Synthesizer
+    model : GestureModel
+        Its decoding HSMM (eq. 17, with the level stream if it has one).
+    realiser : Realiser
+        The post-decoding steps both timings share (units, weights, builder, rest stage):
+        the synthesizer's :attr:`~gesture_synth.synthesis.synthesizer.Synthesizer.realiser`.
         Model, weights and bounds to use.
     lag_s : float
         Lag budget [s] (see the module docstring).
@@ -471,7 +482,8 @@ class LiveSynthesizer:
         self.label_lag, self.decode_lag, self.align_hold, self.align_shift_s = \
             live_lags(synth, self.lag_s)
         self.prosody = LiveProsody(synth.model, self.label_lag)
-        self.decoder = LiveDecoder(synth, self.decode_lag, keep_s=self.lag_s,
+        self.decoder = LiveDecoder(synth.model, synth.realiser, self.decode_lag,
+                                   keep_s=self.lag_s, rest_in_pauses=synth.rest_in_pauses,
                                    align_shift_s=self.align_shift_s)
         self.labels = deque(maxlen=HISTORY)        # recent prosody labels (for inspection)
 

@@ -288,7 +288,8 @@ def warm_up(synth, label_lag: int, decode_lag: int = None, retarget=None) -> Non
     labels += prosody.flush()
     if decode_lag is None:
         return
-    decoder = LiveDecoder(synth, decode_lag, keep_s=synth.lag_s)
+    decoder = LiveDecoder(synth.model, synth.realiser, decode_lag, keep_s=synth.lag_s,
+                          rest_in_pauses=synth.rest_in_pauses)
     traj = decoder.push(labels, envelope)
     tail = decoder.flush(end_s=frames_to_seconds(len(labels)))
     if retarget is not None:

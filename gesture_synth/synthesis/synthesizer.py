@@ -41,12 +41,13 @@ from gesture_synth.model.gesture_model import GestureModel
 from gesture_synth.synthesis.level_share import fit_level_share
 from gesture_synth.model.hsmm import HSMM
 from gesture_synth.synthesis.pauses import RestStage
+from gesture_synth.synthesis.realiser import Realiser
 from gesture_synth.timing import HOP_S, WORKING_SR
 from gesture_synth.motion.trajectory import join_trajectories, Trajectory
-from gesture_synth.synthesis.unit_selection import (CandidateSets, check_level_share,
-                                                    check_weights, DEFAULT_ALPHA, DEFAULT_BETA,
+from gesture_synth.synthesis.unit_selection import (CandidateSets, check_weights,
+                                                    DEFAULT_ALPHA, DEFAULT_BETA,
                                                     DEFAULT_LEVEL_SHARE, PhraseRequest,
-                                                    select_units, split_span)
+                                                    select_units)
 
 log = logging.getLogger(__name__)
 
@@ -186,8 +187,8 @@ class Synthesizer:
                  level_share: float = DEFAULT_LEVEL_SHARE,
                  emission_weight: float = None, level_stream: bool = True):
         check_weights(alpha, beta)
-        self.level_share = check_level_share(fit_level_share(model.pool) if level_share is None
-                                             else level_share)
+        if level_share is None:
+            level_share = fit_level_share(model.pool)
         if not (np.isfinite(lag_s) and lag_s > 0):
             raise ParameterError(f'lag_s = {lag_s!r} must be a positive number of seconds, '
                                  f'e.g. {LAG_S:g}.')
@@ -199,11 +200,11 @@ class Synthesizer:
             model = copy.copy(model)
             model.level = None
         self.model, self.lag_s = model, float(lag_s)
-        self.alpha, self.beta = float(alpha), float(beta)
-        self.amplitude = check_amplitude(amplitude)
         self.rest_in_pauses, self.align_beats = bool(rest_in_pauses), bool(align_beats)
-        self.split_phrases = bool(split_phrases)
-        self.candidates = CandidateSets(model.pool, model.hsmm.n_states, model.hsmm.D)
+        self.realiser = Realiser(model, CandidateSets(model.pool, model.hsmm.n_states,
+                                                      model.hsmm.D),
+                                 alpha=alpha, beta=beta, level_share=level_share,
+                                 amplitude=amplitude, split_phrases=split_phrases)
 
     @classmethod
     def load(cls, model_path=None, **kwargs) -> 'Synthesizer':
@@ -215,11 +216,27 @@ class Synthesizer:
         """Sample rate of the output trajectory [samples/s]."""
         return self.model.pool.fps
 
+    # -- the post-decoding steps: the realiser's (their one home) --------------------------
+    alpha = property(lambda self: self.realiser.alpha,
+                     lambda self, v: setattr(self.realiser, 'alpha', float(v)),
+                     doc='α of eq. 21 (the realiser\'s).')
+    beta = property(lambda self: self.realiser.beta,
+                    lambda self, v: setattr(self.realiser, 'beta', float(v)),
+                    doc='β of eq. 21 (the realiser\'s).')
+    amplitude = property(lambda self: self.realiser.amplitude,
+                         lambda self, v: setattr(self.realiser, 'amplitude',
+                                                 check_amplitude(v)),
+                         doc='Scale of the motion around the pool\'s mean pose.')
+    level_share = property(lambda self: self.realiser.level_share,
+                           doc='λ of eq. 21\'s level match (the realiser\'s).')
+    split_phrases = property(lambda self: self.realiser.split_phrases,
+                             doc='Long phrases cut into units (the realiser\'s).')
+    candidates = property(lambda self: self.realiser.candidates,
+                          doc='Each class\'s pool phrases (the realiser\'s).')
+
     def new_builder(self) -> TrajectoryBuilder:
         """Return a trajectory builder bounded by the pool's own steps and joint ranges."""
-        pool = self.model.pool
-        return TrajectoryBuilder(pool.channel_names, pool.fps, max_step=pool.max_step(),
-                                 limits=pool.joint_range())
+        return self.realiser.new_builder()
 
     # -- utterance timing ---------------------------------------------------------------
     def plan(self, audio: np.ndarray, sample_rate: int) -> Plan:
@@ -325,19 +342,16 @@ class Synthesizer:
     @property
     def stroke_offsets(self) -> SpeakerOffsets:
         """Where the training speaker's strokes fall relative to the peaks (retiming target)."""
-        return SpeakerOffsets.from_timing(self.model.timing)
+        return self.realiser.stroke_offsets
 
     @property
     def pause_energy(self) -> float:
         """ρ, the training speaker's pause ÷ speech kinetic energy; None in a format-1 model."""
-        ratio = float(self.model.timing.get('pause_ke_ratio', np.nan))
-        return ratio if np.isfinite(ratio) else None
+        return self.realiser.pause_energy
 
     def rest_stage(self, envelope_rate: float, **kwargs) -> RestStage:
         """Return a fresh rest stage (:mod:`~gesture_synth.synthesis.pauses`) with ρ (or g₀)."""
-        return RestStage(self.fps, envelope_rate,
-                         pause_gain=float(self.model.settings.get('pause_gain', 0.0)),
-                         pause_energy=self.pause_energy, **kwargs)
+        return self.realiser.rest_stage(envelope_rate, **kwargs)
 
     def phrase_requests(self, segments, envelope: tuple, duration_s: float) -> list:
         """Turn decoded segments into unit-selection requests with their speech rhythm.
@@ -363,18 +377,9 @@ class Synthesizer:
                 for (label, a, b), vec, level in zip(spans, vectors, levels)]
 
     def unit_spans(self, state: int, start_s: float, end_s: float) -> list:
-        """Return the (state, a, b) spans whose units realise a phrase [start_s, end_s).
-
-        One span, unless ``split_phrases``: then :func:`split_span` at the class's typical
-        phrase length. Both timings cut phrases here, so they realise the same units.
-        """
-        if not self.split_phrases:
-            return [(int(state), float(start_s), float(end_s))]
-        return split_span(state, start_s, end_s, self.candidates.typical_s(int(state)))
+        """Return the (state, a, b) spans whose units realise a phrase (the realiser's)."""
+        return self.realiser.unit_spans(state, start_s, end_s)
 
     def scaled(self, frames: np.ndarray) -> np.ndarray:
         """Scale a phrase around the pool's mean pose by the amplitude parameter."""
-        if self.amplitude == 1.0:
-            return frames
-        centre = self.model.pool.frames.mean(axis=0)
-        return centre + self.amplitude * (frames - centre)
+        return self.realiser.scaled(frames)
