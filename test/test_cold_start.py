@@ -68,3 +68,18 @@ def test_synthesis_imports_neither_training_nor_scipy_subpackages():
                           'late = {"scipy.signal", "scipy.fft", "scipy.spatial"}\n'
                           'assert not late & set(sys.modules), late & set(sys.modules)')
     assert not got & {'sklearn', 'hmmlearn', 'matplotlib'}, sorted(got)
+
+
+def test_an_audio_subscribers_warm_up_loads_the_resampling_of_other_rates():
+    """warm_up_resampling loads what a first chunk at another rate needs (scipy.signal).
+
+    Loaded on that chunk instead (1.2-1.5 s idle, seconds under load), the chunks arriving
+    meanwhile queued up behind it, and test_ros_ready lost the start of its speech.
+    """
+    _imported_after('import sys\n'
+                    'from gesture_synth.synthesis.stream_policy import warm_up_resampling\n'
+                    'assert "scipy.signal" not in sys.modules\n'
+                    'warm_up_resampling(16000)\n'
+                    'assert "scipy.signal" in sys.modules\n'
+                    'from gesture_synth.audio.io import StreamResampler\n'
+                    'StreamResampler(22050).push([0.0] * 441)\n')

@@ -67,8 +67,11 @@ def test_the_first_half_second_of_speech_gets_motion(tmp_path, sentence_wav):
             'trajs'].append((msg_to_trajectory(m), clock.now().nanoseconds)), TRAJECTORY_QOS)
         # the probe is one more subscriber of each topic than the chain's own
         wanted = '[audio>=2, prosody_labels>=2, gesture_trajectory>=2]'
+        # the gate's fallback (wait_timeout_s) past the liveness bound: a cold numba cache on
+        # a loaded host took more than its default 60 s to start the chain
         procs = [spawn_node('audio_source', {'file': sentence_wav,
-                                             'wait_for_subscribers': wanted},
+                                             'wait_for_subscribers': wanted,
+                                             'wait_timeout_s': 600.0},
                             tmp_path / 'source.log', NS),
                  spawn_node('prosody_node', {'lag_s': LAG_S, 'end_idle_s': END_IDLE_S},
                             tmp_path / 'prosody.log', NS),

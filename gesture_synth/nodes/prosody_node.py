@@ -15,7 +15,7 @@
 """prosody_node: the audio subscriber; speech chunks in, prosodic-unit labels and rhythm out.
 
 Subscribes ``audio`` (``audio_common_msgs/AudioDataStamped``, or ``AudioData`` with
-``stamped:=false``) with a best-effort QoS of depth 100 (it matches reliable and best-effort
+``stamped:=false``) with a best-effort QoS of depth 2000 (it matches reliable and best-effort
 publishers alike) and the latched ``audio_info``. The PCM format comes from ``audio_info``
 once it has arrived, from the parameters ``sample_rate``, ``channels``, ``sample_format``
 until then. Chunks are decoded (:func:`gesture_synth.audio.io.pcm_to_float`), resampled to

@@ -399,8 +399,13 @@ def _exit_by_deadline(code: int, after_s: float = STOP_DEADLINE_S) -> None:
 
 # -- shared halves of the prosody, decoder and pipeline nodes --------------------------------
 
-#: Audio subscription: best effort matches every publisher; 100 chunks = 2 s of 20 ms.
-AUDIO_SUB_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
+#: Audio subscription: best effort matches every publisher (reliable ones and sensor-data
+#: ones alike). Deep enough that a busy subscriber loses nothing in the queue: 2000 chunks =
+#: 20 s of 10 ms, more than the backlog LagGuard skips at, with a warning (SKIP_LAGS x the
+#: largest lag_s = 15 s). At depth 100 (2 s), a subscriber held 4 s lost 2 s of chunks,
+#: best effort or reliable alike; at 1000, none (under two CPU hogs too, and best effort
+#: lost none while it kept up: on one host it loses nothing reliable would resend).
+AUDIO_SUB_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT,
                            history=HistoryPolicy.KEEP_LAST)
 #: Labels and envelope: every frame matters; reliable, 10 s of 20 ms chunks in flight.
 PROSODY_QOS = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE,
@@ -669,7 +674,7 @@ class AudioInput:
         from audio_common_msgs.msg import AudioData, AudioDataStamped, AudioInfo
         from gesture_synth.audio.io import MAX_CHANNELS, MAX_RATE_HZ, MIN_RATE_HZ, PCM_FORMATS
         from gesture_synth.synthesis.arrival import LagGuard, Restamper
-        from gesture_synth.synthesis.stream_policy import AudioStreamPolicy
+        from gesture_synth.synthesis.stream_policy import AudioStreamPolicy, warm_up_resampling
         self.node, self.on_samples, self.on_end = node, on_samples, on_end
         self.on_abandon = on_abandon
         self.warn = throttled_warn(node)
@@ -701,6 +706,7 @@ class AudioInput:
         self.diagnostics = Diagnostics(node, 'audio input')
         self.format = None                  # (rate, channels, sample_format) from audio_info
         self.resampler = None
+        warm_up_resampling(self._param('sample_rate'))     # before the chain can match it
         stamped = node.get_parameter('stamped').value
         node.create_subscription(AudioDataStamped if stamped else AudioData, 'audio',
                                  self._on_audio, AUDIO_SUB_QOS)

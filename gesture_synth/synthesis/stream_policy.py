@@ -32,7 +32,7 @@ without rclpy):
   repeats dropped, bounded fills).
 - :func:`info_subscription`: the audio_info QoS that matches every publisher on the topic.
 - :func:`warm_up`: the core run once, so the first chunk of the first stream is not slowed
-  by loading compiled code.
+  by loading compiled code; :func:`warm_up_resampling` likewise for audio of another rate.
 """
 
 from dataclasses import dataclass
@@ -295,6 +295,30 @@ def warm_up(synth, label_lag: int, decode_lag: int = None, retarget=None) -> Non
         for part in (traj, tail):
             if len(part):
                 retarget.apply(part)
+
+
+#: The rate :func:`warm_up_resampling` resamples from when the expected one needs no
+#: resampling (any other rate loads the same code) [Hz].
+WARM_UP_RATE = 48000
+
+
+def warm_up_resampling(native_rate: int = WARM_UP_RATE) -> None:
+    """Resample 0.1 s of sound from ``native_rate`` once (loads what a stream's first chunk needs).
+
+    The first chunk of audio at another rate than the working one builds a
+    :class:`gesture_synth.audio.io.StreamResampler`, which imports ``scipy.signal``: 1.2-1.5 s
+    on an idle 2-core machine, several seconds under load or beside nodes compiling their
+    kernels. An audio subscriber that did that on its first chunk held the chunks arriving
+    meanwhile in its queue, and a queue that overflowed lost the first seconds of the
+    speech (test_ros_ready's flake: gaps of 1.7-2.6 s after the first chunk). A rate equal
+    to the working rate needs no filter: :data:`WARM_UP_RATE` is resampled then, since the
+    rate may change with the first ``audio_info``.
+    """
+    from gesture_synth.audio.io import StreamResampler
+    rate = int(native_rate) if int(native_rate) != WORKING_SR else WARM_UP_RATE
+    resampler = StreamResampler(rate, WORKING_SR)
+    resampler.push(np.zeros(rate // 10))
+    resampler.flush()
 
 
 def info_subscription(offers) -> tuple:
