@@ -17,7 +17,7 @@
 import numpy as np
 
 from gesture_synth.synthesis.stream_policy import (AudioStreamPolicy, clean_samples, EnvelopeFeed,
-                                                   LabelStreamPolicy)
+                                                   FormatWait, LabelStreamPolicy)
 
 FMT = (16000, 1, 'S16LE')
 
@@ -111,3 +111,22 @@ def test_the_audio_info_subscription_asks_no_more_than_every_publisher_offers():
     assert info_subscription([(True, False)]) == (True, False)          # audio_capture-style
     assert info_subscription([(True, True), (True, False)]) == (True, False)
     assert info_subscription([(False, True), (True, True)]) == (False, True)
+
+
+def test_the_first_chunks_wait_for_an_offered_format_for_a_while():
+    wait = FormatWait(wait_s=0.75)
+    assert wait.hold(10.0, known=False, offered=True)          # audio_info has a publisher
+    assert wait.hold(10.5, known=False, offered=False)         # held since 10.0: still waits
+    assert not wait.expired(10.7)
+    assert wait.expired(10.75) and not wait.expired(11.0)      # runs out once
+    assert not wait.hold(10.8, known=False, offered=True)      # and never holds again
+
+
+def test_chunks_wait_for_no_format_once_it_is_known_or_without_a_publisher():
+    known = FormatWait()
+    assert not known.hold(0.0, known=True, offered=True)
+    assert not known.hold(0.1, known=False, offered=True)      # a later format change
+    assert not known.expired(5.0)
+    unoffered = FormatWait()
+    assert not unoffered.hold(0.0, known=False, offered=False)  # the parameters' format
+    assert not unoffered.hold(0.1, known=False, offered=True)

@@ -674,7 +674,8 @@ class AudioInput:
         from audio_common_msgs.msg import AudioData, AudioDataStamped, AudioInfo
         from gesture_synth.audio.io import MAX_CHANNELS, MAX_RATE_HZ, MIN_RATE_HZ, PCM_FORMATS
         from gesture_synth.synthesis.arrival import LagGuard, Restamper
-        from gesture_synth.synthesis.stream_policy import AudioStreamPolicy, warm_up_resampling
+        from gesture_synth.synthesis.stream_policy import (AudioStreamPolicy, FormatWait,
+                                                           warm_up_resampling)
         self.node, self.on_samples, self.on_end = node, on_samples, on_end
         self.on_abandon = on_abandon
         self.warn = throttled_warn(node)
@@ -706,10 +707,8 @@ class AudioInput:
         self.diagnostics = Diagnostics(node, 'audio input')
         self.format = None                  # (rate, channels, sample_format) from audio_info
         self.resampler = None
+        self.format_wait, self._held = FormatWait(), []     # chunks before the format
         warm_up_resampling(self._param('sample_rate'))     # before the chain can match it
-        stamped = node.get_parameter('stamped').value
-        node.create_subscription(AudioDataStamped if stamped else AudioData, 'audio',
-                                 self._on_audio, AUDIO_SUB_QOS)
         self._info_type, self._info_sub, self._info_qos = AudioInfo, None, None
         self._last_info = None               # the fields of the last audio_info taken
         self._info_topic = node.resolve_topic_name('audio_info')
@@ -717,6 +716,10 @@ class AudioInput:
         node.create_timer(INFO_PERIOD_S, self._adapt_info)
         self._timer = node.create_timer(0.05, self._on_timer)
         node.add_on_set_parameters_callback(self._on_parameters)
+        # the audio last: a source that waits for this subscriber finds it ready
+        stamped = node.get_parameter('stamped').value
+        node.create_subscription(AudioDataStamped if stamped else AudioData, 'audio',
+                                 self._on_audio, AUDIO_SUB_QOS)
 
     @property
     def start_s(self) -> float:
@@ -789,8 +792,26 @@ class AudioInput:
         except ParameterError as exc:
             self.stats['bad_messages'] += 1
             self.warn(f'{exc}; keeping {self.current_format()}')
+        self._release()
 
     def _on_audio(self, msg) -> None:
+        """Take a chunk, or hold it while its format may still come (:class:`FormatWait`)."""
+        offered = self.node.count_publishers(self._info_topic) > 0
+        if self.format_wait.hold(time.monotonic(), self.format is not None, offered):
+            if not self._held:
+                self._adapt_info()          # the QoS its publishers offer, at once
+            self._held.append(msg)
+            return
+        self._release()
+        self._take_one(msg)
+
+    def _release(self) -> None:
+        """Take the chunks held for the format, in order."""
+        held, self._held = self._held, []
+        for msg in held:
+            self._take_one(msg)
+
+    def _take_one(self, msg) -> None:
         bad = self.stats['bad_messages']
         self.stats['bad_messages'] += 1        # undone below unless the chunk failed
         with guarded(self.warn, 'dropped an audio chunk', self.abandon_stream):
@@ -828,8 +849,7 @@ class AudioInput:
         if place.gap_s:
             self.stats['gaps'] += 1
         if place.new_stream:
-            if place.gap_s:
-                self.warn(f'{place.reason}: starting a new stream')
+            self.warn(f'{place.reason}: starting a new stream')
             self.end_stream()
         elif place.fill:
             self.warn(f'gap of {place.gap_s:.3f} s in the audio stamps (lost chunks?): filled '
@@ -898,6 +918,10 @@ class AudioInput:
             self.on_abandon()
 
     def _on_timer(self) -> None:
+        if self.format_wait.expired(time.monotonic()):
+            self.warn(f'no audio_info came within {self.format_wait.wait_s:g} s of the first '
+                      f'chunk though it has a publisher: decoding as {self.current_format()}')
+            self._release()
         if self.policy.idle(time.monotonic()):
             with guarded(self.warn, 'could not finish the stream'):
                 self.end_stream()

@@ -24,6 +24,7 @@ without rclpy):
   ends the stream, so that the labels held back for the lag come out while their motion is
   still due (an utterance's tail is not kept until the next one).
 - :func:`clean_samples`: non-finite samples are a dropout (zeroed), beyond full scale clipped.
+- :class:`FormatWait`: the first chunks wait a little for the audio_info a publisher offers.
 - :class:`LabelStreamPolicy`: prosody labels by frame index. Frame gaps up to
   ``max_gap_frames`` are filled with the last label, longer ones commit the decoder and
   restart it at the new frame; repeated frames are dropped; a new stream start commits the
@@ -129,6 +130,45 @@ def clean_samples(x: np.ndarray) -> tuple:
     if clipped:
         x = np.clip(x, -1.0, 1.0).astype(np.float32)
     return x, n_bad, clipped
+
+
+#: Longest wait of the first audio chunks for the audio_info a publisher offers [s]: over
+#: the period at which the sources repeat it (ros_bridge.INFO_PERIOD_S, 0.5 s).
+FORMAT_WAIT_S = 0.75
+
+
+class FormatWait:
+    """Whether an audio subscriber's first chunks wait for their format (times in seconds).
+
+    A subscriber may get the first chunks before the first ``audio_info`` (it subscribed
+    both at once, and a latched sample can come a heartbeat later). Decoded with the
+    parameters' format, 22.05 kHz speech read as 16 kHz, and when the audio_info came the
+    format changed under the stream: a new stream, the first 0.2-0.3 s of labels lost
+    (test_ros_ready, 3 runs in 4 here). So while the format is unknown and ``audio_info``
+    has a publisher, chunks are held, for at most ``wait_s`` from the first one; without a
+    publisher, or once the format is known or the wait is over, nothing is held again.
+    """
+
+    def __init__(self, wait_s: float = FORMAT_WAIT_S):
+        self.wait_s = float(wait_s)
+        self.since = None             # arrival of the first held chunk; None: none held
+        self.over = False             # the wait is over for good
+
+    def hold(self, now_s: float, known: bool, offered: bool) -> bool:
+        """Return True if a chunk arriving at ``now_s`` waits (``known``: the format is)."""
+        if self.over or known or not (offered or self.since is not None):
+            self.over = True
+            return False
+        if self.since is None:
+            self.since = float(now_s)
+        return not self.expired(now_s)
+
+    def expired(self, now_s: float) -> bool:
+        """Return True once, when the wait for a format that did not come runs out."""
+        if self.over or self.since is None or now_s - self.since < self.wait_s:
+            return False
+        self.over = True
+        return True
 
 
 @dataclass
