@@ -19,6 +19,11 @@ launch file starts them); audio_source waits for the chain (``wait_for_subscribe
 the speech is heard from its first sample and the motion of its first 0.5 s is planned and
 sent. Without the wait, the speech played while the other nodes were still starting
 (several seconds here) and its start got no motion. Correctness only: no clock is asserted.
+It failed in 2 of 3 fresh runs once: prosody_node imported scipy.signal on its first chunk
+(22.05 kHz audio needs resampling), which held it for 1.5 s idle and 4-5 s beside the other
+nodes' cold numba compiles, and its queue of 2 s of chunks overflowed (1.7-2.6 s of the
+speech lost: a gap filled with silence, or a new stream); now the resampling is loaded
+before it subscribes, and its queue holds 20 s.
 """
 
 import os
@@ -46,8 +51,6 @@ def _stamp(msg) -> float:
     return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
 
-@pytest.mark.xfail(strict=False, reason='failed in a fresh clone\'s full run (cold numba '
-                   'cache) after passing alone; the cause is not found yet (issue 21)')
 def test_the_first_half_second_of_speech_gets_motion(tmp_path, sentence_wav):
     msgs = require_audio_msgs()
     import rclpy
