@@ -23,7 +23,10 @@ It failed in 2 of 3 fresh runs once: prosody_node imported scipy.signal on its f
 (22.05 kHz audio needs resampling), which held it for 1.5 s idle and 4-5 s beside the other
 nodes' cold numba compiles, and its queue of 2 s of chunks overflowed (1.7-2.6 s of the
 speech lost: a gap filled with silence, or a new stream); now the resampling is loaded
-before it subscribes, and its queue holds 20 s.
+before it subscribes, and its queue holds 20 s. And warm, 3 runs in 4 lacked 9-11 frames:
+the gate opened before prosody_node had subscribed audio_info, its first chunks were read
+as 16 kHz and the format's arrival restarted the stream; now it subscribes audio last and
+holds the first chunks while an offered audio_info has not come.
 """
 
 import os
