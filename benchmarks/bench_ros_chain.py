@@ -27,7 +27,11 @@ Then the same graph with two CPU hogs beside it (busy processes at the nodes' pr
 this 2-core machine): the chain keeps its lag, or it falls behind, warns, skips to the
 present and reports it on ``diagnostics`` (issue 21's target: caught up within 2 s); the
 row shows the catch-ups prosody_node reported, the longest one, the audio they skipped, and
-the trajectories the player got late or too late.
+the trajectories the player got late or too late. A last table puts the two runs side by
+side: whether the lag held, how far the motion fell behind its speech at worst, the
+warnings the nodes logged, the longest catch-up, and the speech lost without a word (the
+frames the stream should have minus those heard and those skipped with a warning; more
+than 2 frames: something was dropped silently).
 
 Peer, in the same run: the core alone (:class:`gesture_synth.synthesis.live.LiveSynthesizer`, same
 20 ms
@@ -180,6 +184,9 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path, hogs: int = 0) -> dic
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+    warnings = sum(line.startswith('[WARN]')
+                   for line in (logdir / f'nodes_{hogs}.log').read_text().splitlines())
+    heard = sum(len(c.labels) for c in got['labels'])      # every stream's frames
     # the end-of-stream flush (new_stream_gap_s after the audio stops) is not live: drop it
     # a chain that fell behind skipped audio and split the speech into streams: then all of
     # them, from the first one's start
@@ -187,6 +194,7 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path, hogs: int = 0) -> dic
     periods = np.diff(np.array([t for t, _ in got['ticks']]))
     if not labels:                   # every chunk came too late and was skipped
         return {'ready': np.zeros(0), 'tail_late': float('nan'), 'diag': got['diag'],
+                'warnings': warnings, 'heard': heard,
                 'periods': periods, 'first_motion': float('nan'),
                 'tick_share': float('nan'), 'moving_share': float('nan')}
     start = labels[0].start_s
@@ -195,7 +203,8 @@ def measure_graph(wav: pathlib.Path, logdir: pathlib.Path, hogs: int = 0) -> dic
                       if start <= stamp - LAG_S and t < start + end + LAG_S + 0.5])
     # the tail: the last chunk (the end of the stream) arrived vs its first point's due time
     tail = got['trajs'][-1][1] - got['trajs'][-1][2] if got['trajs'] else float('nan')
-    out = {'ready': ready, 'tail_late': tail, 'diag': got['diag'], 'periods': periods}
+    out = {'ready': ready, 'tail_late': tail, 'diag': got['diag'], 'periods': periods,
+           'warnings': warnings, 'heard': heard}
     out.update(motion_timing(got['ticks'], start, end))
     return out
 
@@ -274,8 +283,49 @@ def run(quick: bool) -> str:
              f'Tail: the last trajectory chunk arrived {graph["tail_late"]:+.3f} s after its '
              'first point was due (> 0: late, the player joins it; the audio simply stops).',
              _diagnostics_line(graph), '',
-             _hog_table(hogged, np.percentile(core, 95), load_hogged)]
+             _hog_table(hogged, np.percentile(core, 95), load_hogged), '',
+             _hold_table({'idle': graph, 'two CPU hogs': hogged}, duration)]
     return '\n'.join(lines)
+
+
+#: Frames a stream may lack for rounding (the resampler's and the last frame's) [frames].
+ROUNDING_FRAMES = 2
+
+
+def _hold_table(runs: dict, duration: float) -> str:
+    """Return the idle and the hogged run side by side: lag, lateness, warnings, losses.
+
+    *Lost unwarned*: the speech's frames minus the frames heard on prosody_labels (gaps
+    filled with silence count as heard: they were warned about) minus the audio skipped to
+    catch up (warned about too); *lag held*: no catch-up, no trajectory later than lag_s,
+    none the player dropped as too late; late and too late trajectories as the player
+    reported them on diagnostics (a late one it joins, a too late one it drops with a
+    warning).
+    """
+    lines = ['| chain | lag held | max behind the speech [s] | warnings | catch-ups | '
+             'longest catch-up [s] | audio skipped [s] | trajectories late / too late | '
+             'lost unwarned [frames] | max behind / idle |',
+             '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |']
+    ref = None
+    for name, g in runs.items():
+        audio = next((v for k, v in g['diag'].items() if k.endswith('audio input')), {})
+        player = next((v for k, v in g['diag'].items() if k.endswith('playback')), {})
+        catch_ups = int(audio.get('catch_ups', 0))
+        skipped = float(audio.get('skipped_s', 0.0))
+        behind = float(np.max(g['ready'])) if len(g['ready']) else float('nan')
+        ref = behind if ref is None else ref
+        held = catch_ups == 0 and behind <= LAG_S and not int(player.get('expired', 0))
+        lost = round(duration / 0.025) - g['heard'] - round(skipped / 0.025)
+        longest = float(audio.get('longest_catch_up_s', 0.0))
+        caught = ('not caught up' if catch_ups and not longest > 0.0 else f'{longest:.2f}')
+        lines.append(f'| {name} | {"yes" if held else "no"} | {behind:.2f} | {g["warnings"]} | '
+                     f'{catch_ups} | {caught} | {skipped:.2f} | {player.get("late", "?")} / '
+                     f'{player.get("expired", "?")} of {player.get("trajectories", "?")} | '
+                     f'{max(lost, 0)} | '
+                     f'{behind / ref:.2f} |')
+    return '\n'.join([f'Lag {LAG_S} s; target under load: the lag held, or warned and caught '
+                      'up within 2 s, nothing lost unwarned (at most '
+                      f'{ROUNDING_FRAMES} frames of rounding).', ''] + lines)
 
 
 def _diagnostics_line(graph: dict) -> str:
