@@ -130,3 +130,11 @@ def test_chunks_wait_for_no_format_once_it_is_known_or_without_a_publisher():
     unoffered = FormatWait()
     assert not unoffered.hold(0.0, known=False, offered=False)  # the parameters' format
     assert not unoffered.hold(0.1, known=False, offered=True)
+
+
+def test_a_format_that_comes_ends_the_wait():
+    wait = FormatWait(wait_s=0.75)
+    assert wait.hold(0.0, known=False, offered=True)
+    wait.end()                                                  # audio_info came
+    assert not wait.expired(1.0)                                # nothing to warn about
+    assert not wait.hold(1.1, known=False, offered=True)

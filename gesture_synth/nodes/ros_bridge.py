@@ -789,6 +789,7 @@ class AudioInput:
         self._last_info = key
         try:
             self.format = audio_info_format(msg)
+            self.format_wait.end()
         except ParameterError as exc:
             self.stats['bad_messages'] += 1
             self.warn(f'{exc}; keeping {self.current_format()}')
@@ -796,8 +797,9 @@ class AudioInput:
 
     def _on_audio(self, msg) -> None:
         """Take a chunk, or hold it while its format may still come (:class:`FormatWait`)."""
-        offered = self.node.count_publishers(self._info_topic) > 0
-        if self.format_wait.hold(time.monotonic(), self.format is not None, offered):
+        if (self.format is None and not self.format_wait.over      # (no graph query after)
+                and self.format_wait.hold(time.monotonic(), False,
+                                          self.node.count_publishers(self._info_topic) > 0)):
             if not self._held:
                 self._adapt_info()          # the QoS its publishers offer, at once
             self._held.append(msg)

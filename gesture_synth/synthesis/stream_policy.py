@@ -163,6 +163,10 @@ class FormatWait:
             self.since = float(now_s)
         return not self.expired(now_s)
 
+    def end(self) -> None:
+        """End the wait: the format came, nothing waits from now on."""
+        self.over = True
+
     def expired(self, now_s: float) -> bool:
         """Return True once, when the wait for a format that did not come runs out."""
         if self.over or self.since is None or now_s - self.since < self.wait_s:
