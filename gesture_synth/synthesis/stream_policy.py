@@ -24,6 +24,7 @@ without rclpy):
   ends the stream, so that the labels held back for the lag come out while their motion is
   still due (an utterance's tail is not kept until the next one).
 - :func:`clean_samples`: non-finite samples are a dropout (zeroed), beyond full scale clipped.
+- :class:`FormatWait`: the first chunks wait a little for the audio_info a publisher offers.
 - :class:`LabelStreamPolicy`: prosody labels by frame index. Frame gaps up to
   ``max_gap_frames`` are filled with the last label, longer ones commit the decoder and
   restart it at the new frame; repeated frames are dropped; a new stream start commits the
@@ -32,7 +33,7 @@ without rclpy):
   repeats dropped, bounded fills).
 - :func:`info_subscription`: the audio_info QoS that matches every publisher on the topic.
 - :func:`warm_up`: the core run once, so the first chunk of the first stream is not slowed
-  by loading compiled code.
+  by loading compiled code; :func:`warm_up_resampling` likewise for audio of another rate.
 """
 
 from dataclasses import dataclass
@@ -129,6 +130,49 @@ def clean_samples(x: np.ndarray) -> tuple:
     if clipped:
         x = np.clip(x, -1.0, 1.0).astype(np.float32)
     return x, n_bad, clipped
+
+
+#: Longest wait of the first audio chunks for the audio_info a publisher offers [s]: over
+#: the period at which the sources repeat it (bridge.audio_info.INFO_PERIOD_S, 0.5 s).
+FORMAT_WAIT_S = 0.75
+
+
+class FormatWait:
+    """Whether an audio subscriber's first chunks wait for their format (times in seconds).
+
+    A subscriber may get the first chunks before the first ``audio_info`` (it subscribed
+    both at once, and a latched sample can come a heartbeat later). Decoded with the
+    parameters' format, 22.05 kHz speech read as 16 kHz, and when the audio_info came the
+    format changed under the stream: a new stream, the first 0.2-0.3 s of labels lost
+    (test_ros_ready, 3 runs in 4 here). So while the format is unknown and ``audio_info``
+    has a publisher, chunks are held, for at most ``wait_s`` from the first one; without a
+    publisher, or once the format is known or the wait is over, nothing is held again.
+    """
+
+    def __init__(self, wait_s: float = FORMAT_WAIT_S):
+        self.wait_s = float(wait_s)
+        self.since = None             # arrival of the first held chunk; None: none held
+        self.over = False             # the wait is over for good
+
+    def hold(self, now_s: float, known: bool, offered: bool) -> bool:
+        """Return True if a chunk arriving at ``now_s`` waits (``known``: the format is)."""
+        if self.over or known or not (offered or self.since is not None):
+            self.over = True
+            return False
+        if self.since is None:
+            self.since = float(now_s)
+        return not self.expired(now_s)
+
+    def end(self) -> None:
+        """End the wait: the format came, nothing waits from now on."""
+        self.over = True
+
+    def expired(self, now_s: float) -> bool:
+        """Return True once, when the wait for a format that did not come runs out."""
+        if self.over or self.since is None or now_s - self.since < self.wait_s:
+            return False
+        self.over = True
+        return True
 
 
 @dataclass
@@ -296,6 +340,30 @@ def warm_up(synth, label_lag: int, decode_lag: int = None, retarget=None) -> Non
         for part in (traj, tail):
             if len(part):
                 retarget.apply(part)
+
+
+#: The rate :func:`warm_up_resampling` resamples from when the expected one needs no
+#: resampling (any other rate loads the same code) [Hz].
+WARM_UP_RATE = 48000
+
+
+def warm_up_resampling(native_rate: int = WARM_UP_RATE) -> None:
+    """Resample 0.1 s of sound from ``native_rate`` once (loads what a stream's first chunk needs).
+
+    The first chunk of audio at another rate than the working one builds a
+    :class:`gesture_synth.audio.io.StreamResampler`, which imports ``scipy.signal``: 1.2-1.5 s
+    on an idle 2-core machine, several seconds under load or beside nodes compiling their
+    kernels. An audio subscriber that did that on its first chunk held the chunks arriving
+    meanwhile in its queue, and a queue that overflowed lost the first seconds of the
+    speech (test_ros_ready's flake: gaps of 1.7-2.6 s after the first chunk). A rate equal
+    to the working rate needs no filter: :data:`WARM_UP_RATE` is resampled then, since the
+    rate may change with the first ``audio_info``.
+    """
+    from gesture_synth.audio.io import StreamResampler
+    rate = int(native_rate) if int(native_rate) != WORKING_SR else WARM_UP_RATE
+    resampler = StreamResampler(rate, WORKING_SR)
+    resampler.push(np.zeros(rate // 10))
+    resampler.flush()
 
 
 def info_subscription(offers) -> tuple:

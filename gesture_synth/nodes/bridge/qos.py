@@ -26,8 +26,13 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 #: 20 ms chunks. Matches audio_common's capture node (reliable, depth 10).
 AUDIO_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                        history=HistoryPolicy.KEEP_LAST)
-#: Audio subscription: best effort matches every publisher; 100 chunks = 2 s of 20 ms.
-AUDIO_SUB_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
+#: Audio subscription: best effort matches every publisher (reliable ones and sensor-data
+#: ones alike). Deep enough that a busy subscriber loses nothing in the queue: 2000 chunks =
+#: 20 s of 10 ms, more than the backlog LagGuard skips at, with a warning (SKIP_LAGS x the
+#: largest lag_s = 15 s). At depth 100 (2 s), a subscriber held 4 s lost 2 s of chunks,
+#: best effort or reliable alike; at 1000, none (under two CPU hogs too, and best effort
+#: lost none while it kept up: on one host it loses nothing reliable would resend).
+AUDIO_SUB_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT,
                            history=HistoryPolicy.KEEP_LAST)
 #: Latched topics (audio_info, robot_description style): a late subscriber gets the last one.
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
