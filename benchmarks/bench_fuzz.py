@@ -167,7 +167,7 @@ class Rig:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray, Int32MultiArray
         from trajectory_msgs.msg import JointTrajectory
-        from gesture_synth.nodes.prosody_node import AUDIO_SUB_QOS, PROSODY_QOS
+        from gesture_synth.nodes.bridge.qos import AUDIO_SUB_QOS, PROSODY_QOS
         from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS, LATCHED_QOS, TRAJECTORY_QOS
         types = {'prosody_labels': (Int32MultiArray, PROSODY_QOS),
                  'rhythm_envelope': (Float64MultiArray, PROSODY_QOS),
