@@ -23,12 +23,21 @@ and records ``audio`` and ``joint_states``. Per utterance:
 - *sound - plan*: when the speech was heard at the sink - when the plan puts it (the
   start stamp + the playout delay), from the cross-correlation of the envelope of its
   first 0.5 s of sound with the recording's;
-- *motion - plan*: the stamp of the first moving joint_states tick - where the plan puts
-  the motion's onset: the last point of the gesture_trajectory before it leaves its first
-  pose + the same delay (a 50 Hz player adds 0-20 ms of tick; a plan whose arms first
-  rest does not count as motion);
-- *sound - motion*: the first minus the second: the speech's onset against its first
-  moving joint_states tick, each measured from where the one plan puts it (targets on it).
+- *motion - plan*: how far the joint_states stream trails its plan (the gesture_trajectory
+  + the same delay, linearly interpolated as the player does): the shift that lays the plan
+  best onto the stream's stamped poses over the first 0.5 s of planned motion (least
+  squares, 0.1 ms steps), the motion's counterpart of the sound's envelope match;
+- *sound - motion*: the first minus the second: the speech's onset against the arms' motion,
+  each measured from where the one plan puts it (targets on it).
+
+Beside them, per utterance: *first moving tick - plan*, the stamp of the first joint_states
+tick that differs from the rest pose - where the plan leaves its first pose (the measure
+before: a stream that carries the plan's exact pose at every stamp still scores 0-20 ms on
+it at 50 Hz, where the onset falls between ticks, and exactly one tick if a tick fell on the
+onset, whose pose is the unmoved one; it says where the ticks fall, not how late the motion
+is), and *joint_states received - stamp*, when this process received the ticks of that
+window (a driver that moves on arrival, as dynamixel_arms does, is that much later; this
+process's own callback delay included).
 
 Two loudspeakers, in one run: audio_player (each chunk at its stamp + ``playout_delay_s``;
 player_node's ``delay_s`` the same), and a naive peer that writes each chunk to a blocking
@@ -67,6 +76,10 @@ THRESHOLD = 0.02
 #: The sound is looked for this far either side of where it is due [s] (the naive peer's
 #: sound trails by its arrival delay plus up to its 200 ms buffer, more under load).
 MAX_LAG_S = 1.0
+#: The motion is matched over this much of its planned onset [s] (the sound: 0.5 s too).
+MOTION_WINDOW_S = 0.5
+#: The motion's shift is looked for this far either side of its plan [s], in these steps.
+MAX_SHIFT_S, SHIFT_STEP_S = 0.1, 1e-4
 TARGETS_MS = (10.0, 20.0)
 NAMESPACE = f'/bench_audio_{os.getpid()}'
 TEXTS = ['Hello, I am your robot.', 'Nice to meet you, and welcome to the lab.',
@@ -146,7 +159,7 @@ def measure(player: str, goals: list, server, logdir: pathlib.Path,
                                log))
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
-    audio, states, results, trajs, diagnostics = [], [], [], [], []
+    audio, states, results, trajs, diagnostics, names = [], [], [], [], [], []
     naive = NaivePlayer(SAY_RATE) if player == 'naive' else None
     try:
         probe = rclpy.create_node('bench_audio_probe', context=ctx, namespace=NAMESPACE)
@@ -156,8 +169,12 @@ def measure(player: str, goals: list, server, logdir: pathlib.Path,
             if naive is not None:
                 naive.take(m)
         probe.create_subscription(AudioDataStamped, 'audio', on_audio, AUDIO_QOS)
-        probe.create_subscription(JointState, 'joint_states', lambda m: states.append(
-            (from_time_msg(m.header.stamp), np.array(m.position))), JOINT_STATE_QOS)
+
+        def on_state(m):
+            states.append((from_time_msg(m.header.stamp), np.array(m.position), time.time()))
+            if not names:
+                names.extend(m.name)
+        probe.create_subscription(JointState, 'joint_states', on_state, JOINT_STATE_QOS)
         probe.create_subscription(JointTrajectory, 'gesture_trajectory', lambda m: trajs.append(
             msg_to_trajectory(m)), TRAJECTORY_QOS)
         probe.create_subscription(DiagnosticArray, 'diagnostics', lambda m: diagnostics.append(
@@ -189,7 +206,7 @@ def measure(player: str, goals: list, server, logdir: pathlib.Path,
             p.send_signal(signal.SIGINT)
         for p in procs:
             p.wait(timeout=10.0)
-    rows = _measures(results, [g for g, _ in goals], audio, states, trajs, rec, delay)
+    rows = _measures(results, [g for g, _ in goals], audio, states, names, trajs, rec, delay)
     late = int(diagnostics[-1].get('dropped_late', 0)) if diagnostics else 0
     return rows, late
 
@@ -235,35 +252,77 @@ def _envelope(x: np.ndarray) -> np.ndarray:
     return np.sqrt(np.convolve(x * x, np.ones(n) / n, mode='same'))
 
 
-def _planned_motion_onset(trajs: list, start: float) -> float:
-    """Return when the utterance's planned motion leaves its first pose [s] (NaN: never).
+def _planned_motion(trajs: list, start: float):
+    """Return the utterance's trajectory, its points' times [s] and its onset, or None.
 
-    That is the last point before the first one that differs: the player interpolates
-    from it, so its pose moves right after that point.
+    The onset is when the planned motion leaves its first pose: the last point before the
+    first one that differs (the player interpolates from it, so its pose moves right after
+    that point). None if no trajectory has that start or it never moves.
     """
     for traj, stamp in trajs:
         if abs(stamp - start) < 1e-6 and len(traj):
             moved = np.abs(traj.positions - traj.positions[0]).max(axis=1) > 0
             if moved.any():
-                return stamp + traj.times[max(0, int(np.argmax(moved)) - 1)]
-    return np.nan
+                times = stamp + traj.times - traj.times[0]
+                return traj, times, float(times[max(0, int(np.argmax(moved)) - 1)])
+    return None
 
 
-def _measures(results, kinds, audio, states, trajs, rec, delay: float) -> list:
-    stamps = np.array([s for s, _ in states])
-    poses = np.array([p for _, p in states])
+def stream_offset(stamps, poses, times, positions, onset: float,
+                  window_s: float = MOTION_WINDOW_S, max_shift_s: float = MAX_SHIFT_S,
+                  step_s: float = SHIFT_STEP_S) -> float:
+    """Return how far a sampled joint stream trails its plan [s] (< 0: ahead; NaN: unknown).
+
+    ``stamps`` [shape=(n,)] and ``poses`` [shape=(n, J)]: the stream; ``times``
+    [shape=(m,)] and ``positions`` [shape=(m, J)]: the plan's points (the same J joints),
+    linearly interpolated, ends held. The answer is the shift d on a grid of ``step_s``
+    within +-``max_shift_s`` that minimises the squared distance between the stream's poses
+    at its stamps in [onset, onset + window_s] and the plan at those stamps - d. Sampling
+    does not bias it: a stream that carries the plan's pose at every stamp gives 0 at any
+    tick rate and phase. NaN without ticks in the window or motion in the plan there.
+    """
+    stamps, poses = np.asarray(stamps, float), np.asarray(poses, float)
+    times, positions = np.asarray(times, float), np.asarray(positions, float)
+    sel = (stamps >= onset) & (stamps <= onset + window_s)
+    if not sel.any():
+        return np.nan
+    ts, q = stamps[sel], poses[sel]
+    shifts = np.arange(-max_shift_s, max_shift_s + 0.5 * step_s, step_s)
+    at = ts[None, :] - shifts[:, None]                               # (shift, tick)
+    cost = np.zeros(len(shifts))
+    for j in range(positions.shape[1]):
+        cost += ((np.interp(at, times, positions[:, j]) - q[None, :, j]) ** 2).sum(axis=1)
+    if np.ptp(cost) <= 0.0:
+        return np.nan                                   # no motion there: no shift tells
+    best = np.flatnonzero(cost == cost.min())
+    return float(shifts[best[len(best) // 2]])
+
+
+def _measures(results, kinds, audio, states, names, trajs, rec, delay: float) -> list:
+    stamps = np.array([s for s, _, _ in states])
+    poses = np.array([p for _, p, _ in states])
+    received = np.array([r for _, _, r in states])
     moving = np.abs(poses - poses[0]).max(axis=1) > 0
     out = []
     for kind, r in zip(kinds, results):
         start = from_stamp(r.start)
         x = _utterance_audio(audio, start, r.duration_s)
         sound = _sound_error(x, rec, start + delay)
-        planned = _planned_motion_onset(trajs, start) + delay
-        after = stamps[(stamps >= planned - 0.1) & moving]
-        motion = (after[0] if len(after) else np.nan) - planned
+        motion = first = late = np.nan
+        plan = _planned_motion(trajs, start)
+        if plan is not None:
+            traj, times, onset = plan
+            times, onset = times + delay, onset + delay
+            cols = [names.index(n) for n in traj.joint_names]
+            motion = stream_offset(stamps, poses[:, cols], times, traj.positions, onset)
+            after = stamps[(stamps >= onset - 0.1) & moving]
+            first = (after[0] if len(after) else np.nan) - onset
+            win = (stamps >= onset) & (stamps <= onset + MOTION_WINDOW_S)
+            late = float(np.median(received[win] - stamps[win])) if win.any() else np.nan
         out.append({'kind': kind, 'duration_s': r.duration_s,
                     'plan_ms': 1e3 * sound, 'tick_ms': 1e3 * motion,
-                    'motion_ms': 1e3 * (sound - motion)})
+                    'motion_ms': 1e3 * (sound - motion), 'first_ms': 1e3 * first,
+                    'received_ms': 1e3 * late})
     return out
 
 
@@ -287,7 +346,9 @@ def _row(name: str, kind: str, rows: list, late: str) -> tuple:
     p95 = float(np.percentile(a, 95)) if len(a) else np.nan
     line = (f'| {name} | {kind} | {heard.sum()}/{len(sel)} | {med:.1f} | {p95:.1f} | '
             f'{_median([m["plan_ms"] for m in sel]):+.1f} | '
-            f'{_median([m["tick_ms"] for m in sel]):+.1f} | {late} |')
+            f'{_median([m["tick_ms"] for m in sel]):+.1f} | '
+            f'{_median([m["first_ms"] for m in sel]):+.1f} | '
+            f'{_median([m["received_ms"] for m in sel]):+.1f} | {late} |')
     return line, med, p95
 
 
@@ -304,8 +365,10 @@ def run(quick: bool, delay_s: float = DELAY_S) -> str:
              f'{RATE_HZ:g} Hz; nodes in their own processes; load average {load:.1f} on '
              f'{os.cpu_count()} cores.', '',
              '| loudspeaker | speech | measured | median abs(sound - motion) [ms] | p95 [ms] | '
-             'median sound - plan [ms] | median motion - plan [ms] | chunks dropped late |',
-             '| --- | --- | --- | --- | --- | --- | --- | --- |']
+             'median sound - plan [ms] | median motion - plan [ms] | '
+             'median first moving tick - plan [ms] | median joint_states received - stamp '
+             '[ms] | chunks dropped late |',
+             '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |']
     stats = {}
     for player, name in (('audio_player', f'audio_player (delay {delay_s:g} s)'),
                          ('naive', 'naive: play on arrival')):
