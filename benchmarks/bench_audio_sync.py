@@ -207,7 +207,9 @@ def measure(player: str, goals: list, server, logdir: pathlib.Path,
         for p in procs:
             p.wait(timeout=10.0)
     rows = _measures(results, [g for g, _ in goals], audio, states, names, trajs, rec, delay)
-    late = int(diagnostics[-1].get('dropped_late', 0)) if diagnostics else 0
+    # player_node reports on the same topic: audio_player's count is the last that has one
+    counts = [d['dropped_late'] for d in diagnostics if 'dropped_late' in d]
+    late = int(counts[-1]) if counts else 0
     return rows, late
 
 
