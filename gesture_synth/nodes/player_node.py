@@ -25,7 +25,9 @@ queued motion sampled at the wall clock, the rest pose when idle (the arms' one 
 ``rest_pose``, which dynamixel_arms shares: :mod:`gesture_synth.robot.rest_pose`), blended
 over ``blend_s`` clamped to the URDF limits, and every published step within the URDF
 velocity limit times one tick (:class:`gesture_synth.robot.playback.TrajectoryPlayer` does
-all of that). Stamps follow the schedule t0 + k / rate and strictly increase. ``delay_s``
+all of that). Stamps follow the schedule t0 + k / rate, in the timer's own phase (not the
+first callback's; :class:`~gesture_synth.robot.tick_schedule.TickSchedule`), so each pose
+goes out at its stamp, and strictly increase. ``delay_s``
 plays every trajectory that much after its stamp: set it to audio_player's
 ``playout_delay_s``, so that the arms move with the sound as it is heard. A trajectory that
 arrives after its start plays from now on and is counted as late; one that ended before it
@@ -44,7 +46,7 @@ from gesture_synth.errors import GestureSynthError, ParameterError
 from gesture_synth.robot.kinematics import load_urdf
 from gesture_synth.robot.blend_defaults import BLEND_RANGE_S, BLEND_S
 from gesture_synth.robot.playback import TrajectoryPlayer
-from gesture_synth.robot.tick_schedule import TickSchedule
+from gesture_synth.robot.tick_schedule import LOCK_WINDOW_S, TickSchedule
 from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
 from gesture_synth.robot.retarget import AVATAR_URDF
 from gesture_synth.resources import share_path
@@ -125,7 +127,7 @@ class PlayerNode(LoggingBridge, Node):
             self.destroy_timer(self._timer)
             self._schedule.set_rate(rate_hz)
         else:
-            self._schedule = TickSchedule(rate_hz)
+            self._schedule = TickSchedule(rate_hz, lock_window_s=LOCK_WINDOW_S)
         self._timer = self.create_timer(self._schedule.period, self._tick)
 
     def _tick(self) -> None:
@@ -153,7 +155,8 @@ class PlayerNode(LoggingBridge, Node):
             self._diagnostics.report(any(late.values()), (
                 f'{late["late"]} trajectories late, {late["expired"]} too late to play'
                 if any(late.values()) else 'on time'),
-                dict(self.stats, restamped=self._restamper.restamped))
+                dict(self.stats, restamped=self._restamper.restamped,
+                     phase_moves=self._schedule.phase_moves))
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         try:
