@@ -35,9 +35,9 @@ tick that differs from the rest pose - where the plan leaves its first pose (the
 before: a stream that carries the plan's exact pose at every stamp still scores 0-20 ms on
 it at 50 Hz, where the onset falls between ticks, and exactly one tick if a tick fell on the
 onset, whose pose is the unmoved one; it says where the ticks fall, not how late the motion
-is), and *joint_states received - stamp*, when this process received the ticks of that
-window (a driver that moves on arrival, as dynamixel_arms does, is that much later; this
-process's own callback delay included).
+is); and per run *tick published - stamp*, the median of player_node's own
+``tick_offset_median_ms`` (its timer callbacks against their stamps: a driver that moves on
+arrival, as dynamixel_arms does, is that much later, plus the transport).
 
 Two loudspeakers, in one run: audio_player (each chunk at its stamp + ``playout_delay_s``;
 player_node's ``delay_s`` the same), and a naive peer that writes each chunk to a blocking
@@ -135,7 +135,8 @@ def measure(player: str, goals: list, server, logdir: pathlib.Path,
             delay_s: float = DELAY_S) -> tuple:
     """Say the goals with ``player`` ('audio_player' or 'naive'); one dict per utterance.
 
-    Returns (the dicts, the chunks audio_player dropped as late).
+    Returns (the dicts, the chunks audio_player dropped as late, the median of player_node's
+    reported tick offsets [ms]).
     """
     import rclpy
     from rclpy.action import ActionClient
@@ -171,7 +172,7 @@ def measure(player: str, goals: list, server, logdir: pathlib.Path,
         probe.create_subscription(AudioDataStamped, 'audio', on_audio, AUDIO_QOS)
 
         def on_state(m):
-            states.append((from_time_msg(m.header.stamp), np.array(m.position), time.time()))
+            states.append((from_time_msg(m.header.stamp), np.array(m.position)))
             if not names:
                 names.extend(m.name)
         probe.create_subscription(JointState, 'joint_states', on_state, JOINT_STATE_QOS)
@@ -210,7 +211,9 @@ def measure(player: str, goals: list, server, logdir: pathlib.Path,
     # player_node reports on the same topic: audio_player's count is the last that has one
     counts = [d['dropped_late'] for d in diagnostics if 'dropped_late' in d]
     late = int(counts[-1]) if counts else 0
-    return rows, late
+    offset = _median([float(d['tick_offset_median_ms']) for d in diagnostics
+                      if 'tick_offset_median_ms' in d][1:])     # (the first: before a lock)
+    return rows, late, offset
 
 
 def _utterance_audio(audio: list, start: float, duration: float) -> np.ndarray:
@@ -301,16 +304,15 @@ def stream_offset(stamps, poses, times, positions, onset: float,
 
 
 def _measures(results, kinds, audio, states, names, trajs, rec, delay: float) -> list:
-    stamps = np.array([s for s, _, _ in states])
-    poses = np.array([p for _, p, _ in states])
-    received = np.array([r for _, _, r in states])
+    stamps = np.array([s for s, _ in states])
+    poses = np.array([p for _, p in states])
     moving = np.abs(poses - poses[0]).max(axis=1) > 0
     out = []
     for kind, r in zip(kinds, results):
         start = from_stamp(r.start)
         x = _utterance_audio(audio, start, r.duration_s)
         sound = _sound_error(x, rec, start + delay)
-        motion = first = late = np.nan
+        motion = first = np.nan
         plan = _planned_motion(trajs, start)
         if plan is not None:
             traj, times, onset = plan
@@ -319,12 +321,9 @@ def _measures(results, kinds, audio, states, names, trajs, rec, delay: float) ->
             motion = stream_offset(stamps, poses[:, cols], times, traj.positions, onset)
             after = stamps[(stamps >= onset - 0.1) & moving]
             first = (after[0] if len(after) else np.nan) - onset
-            win = (stamps >= onset) & (stamps <= onset + MOTION_WINDOW_S)
-            late = float(np.median(received[win] - stamps[win])) if win.any() else np.nan
         out.append({'kind': kind, 'duration_s': r.duration_s,
                     'plan_ms': 1e3 * sound, 'tick_ms': 1e3 * motion,
-                    'motion_ms': 1e3 * (sound - motion), 'first_ms': 1e3 * first,
-                    'received_ms': 1e3 * late})
+                    'motion_ms': 1e3 * (sound - motion), 'first_ms': 1e3 * first})
     return out
 
 
@@ -339,7 +338,7 @@ def _median(values) -> float:
     return float(np.median(values)) if len(values) else np.nan
 
 
-def _row(name: str, kind: str, rows: list, late: str) -> tuple:
+def _row(name: str, kind: str, rows: list, offset: float, late: str) -> tuple:
     sel = [m for m in rows if m['kind'] == kind]
     motion = np.array([m['motion_ms'] for m in sel])
     heard = np.isfinite(motion)
@@ -350,7 +349,7 @@ def _row(name: str, kind: str, rows: list, late: str) -> tuple:
             f'{_median([m["plan_ms"] for m in sel]):+.1f} | '
             f'{_median([m["tick_ms"] for m in sel]):+.1f} | '
             f'{_median([m["first_ms"] for m in sel]):+.1f} | '
-            f'{_median([m["received_ms"] for m in sel]):+.1f} | {late} |')
+            f'{offset:+.1f} | {late} |')
     return line, med, p95
 
 
@@ -368,15 +367,15 @@ def run(quick: bool, delay_s: float = DELAY_S) -> str:
              f'{os.cpu_count()} cores.', '',
              '| loudspeaker | speech | measured | median abs(sound - motion) [ms] | p95 [ms] | '
              'median sound - plan [ms] | median motion - plan [ms] | '
-             'median first moving tick - plan [ms] | median joint_states received - stamp '
-             '[ms] | chunks dropped late |',
+             'median first moving tick - plan [ms] | tick published - stamp [ms] | '
+             'chunks dropped late |',
              '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |']
     stats = {}
     for player, name in (('audio_player', f'audio_player (delay {delay_s:g} s)'),
                          ('naive', 'naive: play on arrival')):
-        measured, late = rows[player]
+        measured, late, offset = rows[player]
         for kind in ('say', 'wav'):
-            line, med, p95 = _row(name, kind, measured,
+            line, med, p95 = _row(name, kind, measured, offset,
                                   str(late) if player == 'audio_player' else 'none')
             lines.append(line)
             stats[player, kind] = (med, p95)

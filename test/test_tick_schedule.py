@@ -129,3 +129,11 @@ def test_a_locked_schedule_across_a_rate_change_and_a_clock_going_back():
     assert after > first[-1]
     back = s.tick(5.0)                              # the clock went back by > 1 s
     assert back > after
+
+
+def test_the_offsets_of_the_ticks_are_taken_once():
+    s = TickSchedule(RATE)
+    for now in (10.0, 10.0 + P + 0.003, 10.0 + 2 * P - 0.002):
+        s.tick(now)
+    np.testing.assert_allclose(s.take_offsets(), [0.0, 0.003, -0.002], atol=1e-9)
+    assert len(s.take_offsets()) == 0

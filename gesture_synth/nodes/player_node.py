@@ -37,6 +37,7 @@ silently).
 
 import sys
 
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -156,7 +157,8 @@ class PlayerNode(LoggingBridge, Node):
                 f'{late["late"]} trajectories late, {late["expired"]} too late to play'
                 if any(late.values()) else 'on time'),
                 dict(self.stats, restamped=self._restamper.restamped,
-                     phase_moves=self._schedule.phase_moves))
+                     phase_moves=self._schedule.phase_moves,
+                     **_offset_values(self._schedule.take_offsets())))
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         try:
@@ -196,6 +198,14 @@ class PlayerNode(LoggingBridge, Node):
             elif p.name == 'blend_s':
                 self.player.blend_s = float(p.value)
         return SetParametersResult(successful=True)
+
+
+def _offset_values(offsets) -> dict:
+    """Return the diagnostics of the ticks' callback offsets [s] (publish time - stamp)."""
+    if not len(offsets):
+        return {}
+    return {'tick_offset_median_ms': f'{1e3 * float(np.median(offsets)):.2f}',
+            'tick_offset_max_ms': f'{1e3 * float(np.max(offsets)):.2f}'}
 
 
 def main(args=None) -> int:

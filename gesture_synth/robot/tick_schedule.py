@@ -31,6 +31,7 @@ tick (from -1/2 to +1 period: no two stamps closer than half a period, none repl
 earliest is the timer's own phase; later ones are load, which the schedule does not follow.
 """
 
+from collections import deque
 from typing import Optional
 
 import numpy as np
@@ -41,6 +42,8 @@ RESTART_AFTER_BACK_S = 1.0
 PHASE_TOLERANCE_S = 0.001
 #: The player's window: its schedule follows its timer's phase about once a second [s].
 LOCK_WINDOW_S = 1.0
+#: The callback offsets kept for :meth:`TickSchedule.take_offsets` (the last ones).
+OFFSETS_KEPT = 1000
 
 
 class TickSchedule:
@@ -62,6 +65,7 @@ class TickSchedule:
         self._last_s: Optional[float] = None   # the last tick given [s]
         self._window = None                    # (first stamp, earliest now - stamp) [s]
         self.phase_moves = 0                   # how often the phase followed the timer
+        self._offsets = deque(maxlen=OFFSETS_KEPT)  # now - stamp of the ticks given [s]
 
     def set_rate(self, rate_hz: float) -> None:
         """Change the rate; the next tick is at the first call after (still increasing)."""
@@ -79,8 +83,15 @@ class TickSchedule:
         if self._last_s is not None and t <= self._last_s:
             t = self._last_s + self.period             # (after a rate change)
         move = self._phase_move(np.inf if fresh else now_s - t, t)  # (a start: on time)
+        self._offsets.append(now_s - t)
         self._next_s, self._last_s = t + self.period + move, t
         return float(t)
+
+    def take_offsets(self) -> np.ndarray:
+        """Return (and forget) how late each tick's callback came after its stamp [s]."""
+        out = np.array(self._offsets, dtype=float)
+        self._offsets.clear()
+        return out
 
     def _phase_move(self, late: float, t: float) -> float:
         """Return how far the grid moves after the tick t given ``late`` [s] (0: stays)."""
