@@ -26,7 +26,7 @@ and records ``audio`` and ``joint_states``. Per utterance:
 - *motion - plan*: how far the joint_states stream trails its plan (the gesture_trajectory
   + the same delay, linearly interpolated as the player does): the shift that lays the plan
   best onto the stream's stamped poses over the first 0.5 s of planned motion (least
-  squares, 0.1 ms steps), the motion's counterpart of the sound's envelope match;
+  squares, 0.1 ms steps within +-0.5 s), the counterpart of the sound's envelope match;
 - *sound - motion*: the first minus the second: the speech's onset against the arms' motion,
   each measured from where the one plan puts it (targets on it).
 
@@ -78,8 +78,9 @@ THRESHOLD = 0.02
 MAX_LAG_S = 1.0
 #: The motion is matched over this much of its planned onset [s] (the sound: 0.5 s too).
 MOTION_WINDOW_S = 0.5
-#: The motion's shift is looked for this far either side of its plan [s], in these steps.
-MAX_SHIFT_S, SHIFT_STEP_S = 0.1, 1e-4
+#: The motion's shift is looked for this far either side of its plan [s], in these steps
+#: (the rise from rest that opens every plan keeps a beat period's shift from fitting).
+MAX_SHIFT_S, SHIFT_STEP_S = 0.5, 1e-4
 TARGETS_MS = (10.0, 20.0)
 NAMESPACE = f'/bench_audio_{os.getpid()}'
 TEXTS = ['Hello, I am your robot.', 'Nice to meet you, and welcome to the lab.',

@@ -95,3 +95,12 @@ def test_no_ticks_or_no_motion_in_the_window_tell_nothing():
     still = np.zeros_like(positions)
     stamps = ONSET + P * np.arange(20)
     assert np.isnan(stream_offset(stamps, np.zeros((20, 2)), times, still, ONSET))
+
+
+def test_a_stream_far_off_its_plan_is_found_there_not_a_beat_away():
+    times, positions = plan()
+    stamps = ONSET - 0.6 + 0.0131 + P * np.arange(120)
+    for late_s in (0.33, -0.26):
+        poses = sampled(times, positions, stamps - late_s)
+        got = stream_offset(stamps, poses, times, positions, ONSET)
+        assert got == pytest.approx(late_s, abs=0.6e-4)
