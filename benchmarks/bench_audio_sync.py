@@ -45,9 +45,10 @@ PortAudio stream as it arrives (the way ros-drivers/audio_common's ``audio_play`
 sink), with the motion not delayed. The ratio is the peer's median |sound - motion| over
 audio_player's.
 
-Usage: ``python benchmarks/bench_audio_sync.py [--quick]`` (quick: 1 text and the WAV per
-player; full: 6 texts and the WAV 3 times). Needs the rclpy wheels and interfaces
-(scripts/setup_ros.sh) and pulseaudio, pulseaudio-utils, libasound2-plugins.
+Usage: ``python benchmarks/bench_audio_sync.py [--quick] [--delay S] [--each]`` (quick: 1
+text and the WAV per player; full: 6 texts and the WAV 3 times; each: a line per utterance
+too). Needs the rclpy wheels and interfaces (scripts/setup_ros.sh) and pulseaudio,
+pulseaudio-utils, libasound2-plugins.
 """
 
 import argparse
@@ -293,7 +294,8 @@ def stream_offset(stamps, poses, times, positions, onset: float,
     if not sel.any():
         return np.nan
     ts, q = stamps[sel], poses[sel]
-    shifts = np.arange(-max_shift_s, max_shift_s + 0.5 * step_s, step_s)
+    n = int(round(max_shift_s / step_s))
+    shifts = step_s * np.arange(-n, n + 1)                          # (0 exactly among them)
     at = ts[None, :] - shifts[:, None]                               # (shift, tick)
     cost = np.zeros(len(shifts))
     for j in range(positions.shape[1]):
@@ -354,8 +356,11 @@ def _row(name: str, kind: str, rows: list, offset: float, late: str) -> tuple:
     return line, med, p95
 
 
-def run(quick: bool, delay_s: float = DELAY_S) -> str:
-    """Return the Markdown table of the sound-to-motion offsets (``delay_s``: the playout)."""
+def run(quick: bool, delay_s: float = DELAY_S, each: bool = False) -> str:
+    """Return the Markdown table of the sound-to-motion offsets (``delay_s``: the playout).
+
+    ``each``: one line per utterance follows the table.
+    """
     goals = _goals(TEXTS[:1] if quick else TEXTS, 1 if quick else 3)
     rows = {}
     with tempfile.TemporaryDirectory(prefix='bench_audio_') as tmp, PulseServer() as server:
@@ -389,6 +394,11 @@ def run(quick: bool, delay_s: float = DELAY_S) -> str:
                        f'({"met" if ok else "MISSED"}); the naive peer is {ratio:.1f}x off')
     lines += ['', f'Targets: median <= {TARGETS_MS[0]:g} ms, p95 <= {TARGETS_MS[1]:g} ms. '
               + '; '.join(verdict) + '.']
+    if each:
+        lines += [''] + [f'{player} {m["kind"]} {m["duration_s"]:.1f} s: sound - plan '
+                         f'{m["plan_ms"]:+.1f}, motion - plan {m["tick_ms"]:+.1f}, first '
+                         f'moving tick - plan {m["first_ms"]:+.1f} ms'
+                         for player in rows for m in rows[player][0]]
     return '\n'.join(lines)
 
 
@@ -398,8 +408,9 @@ def main(argv=None) -> int:
     parser.add_argument('--quick', action='store_true', help='2 utterances per loudspeaker')
     parser.add_argument('--delay', type=float, default=DELAY_S,
                         help=f'playout delay [s] (default {DELAY_S:g})')
+    parser.add_argument('--each', action='store_true', help='one line per utterance too')
     args = parser.parse_args(argv)
-    print(run(args.quick, args.delay))
+    print(run(args.quick, args.delay, args.each))
     return 0
 
 

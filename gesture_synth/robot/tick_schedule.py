@@ -23,12 +23,15 @@ changes too. A clock that goes back by more than a second (a simulated clock res
 restarts the schedule's phase, and the stamps still go on after the last one given.
 
 The phase is the first callback's, which a node's start delays by a random part of a tick
-(the timer's later callbacks came 5 ms before to 9 ms after their stamps, by start, at
-50 Hz), so a driver that moves on arrival would be off by that. With ``lock_window_s`` the
-schedule follows its timer's phase: after each window, if the earliest callback of it came
-more than :data:`PHASE_TOLERANCE_S` off its stamp, the grid moves by that much at the next
-tick (from -1/2 to +1 period: no two stamps closer than half a period, none replayed). The
-earliest is the timer's own phase; later ones are load, which the schedule does not follow.
+(player_node's later callbacks came 9.3 ms before to 11.5 ms after their stamps at 50 Hz,
+fixed per start, six starts), so a driver that moves on arrival would be off by that. With
+``lock_window_s`` the schedule follows its timer's phase: after each window, if the
+earliest callback of it came more than :data:`PHASE_TOLERANCE_S` off its stamp, the grid
+moves by that much at the next tick (from -1/2 to +1 period: no two stamps closer than half
+a period, none replayed). The earliest is the timer's own phase; later ones are load, which
+the schedule does not follow. ``take_offsets`` says how far off the callbacks came. (A
+trajectory's onset sets no phase: a stream that carries the pose of every stamp is on time
+at any phase, and a tick on the onset would carry the still unmoved pose.)
 """
 
 from collections import deque
