@@ -238,7 +238,9 @@ def _sound_error(x: np.ndarray, rec, due_s: float) -> float:
         return np.nan
     k0 = int(loud[0])
     ref = x[k0:k0 + SAY_RATE // 2]
-    at = int(round((due_s + k0 / SAY_RATE - rec.time_of(0)) * SINK_RATE))
+    due = due_s + k0 / SAY_RATE
+    at = int(round((due - rec.time_of(0)) * SINK_RATE))          # near the sample due, then
+    at -= int(round((rec.time_of(at) - due) * SINK_RATE))        # on it (the sink's clock)
     pad = int(MAX_LAG_S * SINK_RATE)
     lo = at - pad
     seg = rec.samples[max(0, lo):at + pad + int(0.5 * SINK_RATE)]
@@ -250,7 +252,7 @@ def _sound_error(x: np.ndarray, rec, due_s: float) -> float:
     best = int(np.argmax(corr))
     if np.corrcoef(seg[best:best + len(ref)], ref)[0, 1] < 0.8:
         return np.nan                                   # not heard there (dropped?)
-    return best / SAY_RATE - MAX_LAG_S
+    return float(rec.time_of(lo + best * SINK_RATE / SAY_RATE)) - due
 
 
 def _envelope(x: np.ndarray) -> np.ndarray:

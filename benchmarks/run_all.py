@@ -18,8 +18,8 @@
 Usage: ``python benchmarks/run_all.py [--quick] [NAME ...]``; ``--quick`` is the CI smoke run.
 Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdown table:
 
-- ``audio_sync``: the loudspeaker: speech onset at a PulseAudio null sink against the first
-  moving joint_states tick, for say texts and a WAV, audio_player against a naive
+- ``audio_sync``: the loudspeaker: speech onset at a PulseAudio null sink against the
+  joint_states stream's shift from its plan, for say texts and a WAV, audio_player against a naive
   play-on-arrival peer (targets: median <= 10 ms, p95 <= 20 ms; ``--quick``: 2 goals each);
 - ``cold_start``: the first call in a fresh process (issue 22): ``gesture-synth -h``,
   synthesize of a 3 s clip with an empty and with a warm numba cache, and

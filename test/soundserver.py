@@ -18,8 +18,13 @@
 one null sink, the default, and stops it by its process id. PortAudio (sounddevice) plays
 into it through ALSA's ``pulse`` plugin; :class:`SinkRecorder` records the sink's monitor
 with ``parec`` and knows, for every recorded sample, the wall time it reached the sink: a
-sample cannot arrive before it exists, so the smallest (arrival - samples so far / rate) over
-all blocks is the time of sample 0. That is when the null sink rendered the sample, which
+sample cannot arrive before it exists, so (arrival - samples so far / rate) of every block
+is at or after the time of sample 0, and the lowest of them, their lower convex hull over
+the recording, is that time. A hull, not one smallest value: while a PortAudio client
+plays, the null sink's clock runs off the wall clock's (150-180 ppm fast here, steadily),
+so one value fits one end of a recording only (tone bursts placed by DAC time came up to
+16 ms early at the other end of 90 s, drifting 0.18 ms/s; with the hull within 1 ms
+throughout). That is when the null sink rendered the sample, which
 it does up to its configured latency (``pactl list sinks``: 5 ms here, the monitor's
 request) ahead of its own clock, the one PortAudio's DAC time is on, so the smallest of
 those estimates is early by that latency: :meth:`SinkRecorder.time_of` adds it back (without
@@ -122,6 +127,7 @@ class SinkRecorder:
         self._blocks, self._arrivals = [], []
         self.samples = np.zeros(0)
         self.t0 = None
+        self._hull = None               # (sample index, time of sample 0) at the hull's corners
         self.render_ahead_s = 0.0
 
     def __enter__(self):
@@ -173,12 +179,29 @@ class SinkRecorder:
         self.samples = np.frombuffer(raw, '<i2').astype(float) / 32768.0
         ends = np.cumsum([len(b) for b in self._blocks]) // 2
         if len(ends):
-            self.t0 = float(np.min(np.array(self._arrivals) - ends / SINK_RATE))
+            self._hull = _lower_hull(ends.astype(float),
+                                     np.array(self._arrivals) - ends / SINK_RATE)
+            self.t0 = float(self._hull[1][0])
         return False
 
     def time_of(self, k) -> float:
         """Return the wall time [s] at which recorded sample k is played by the sink's clock."""
-        return self.t0 + self.render_ahead_s + np.asarray(k) / SINK_RATE
+        k = np.asarray(k, dtype=float)
+        return np.interp(k, *self._hull) + self.render_ahead_s + k / SINK_RATE
+
+
+def _lower_hull(x: np.ndarray, y: np.ndarray) -> tuple:
+    """Return the corners (x, y) of the lower convex hull of the points (x increasing)."""
+    corners = []
+    for p in zip(x.tolist(), y.tolist()):
+        while len(corners) >= 2:
+            (x1, y1), (x2, y2) = corners[-2], corners[-1]
+            if (x2 - x1) * (p[1] - y1) - (y2 - y1) * (p[0] - x1) > 0:
+                break                   # a left turn: the corner stays
+            corners.pop()
+        corners.append(p)
+    cx, cy = (np.array(v) for v in zip(*corners))
+    return cx, cy
 
 
 def onsets(x: np.ndarray, rate: int, *, threshold: float = 0.02,
