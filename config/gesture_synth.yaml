@@ -22,7 +22,7 @@ prosody_node:
     sample_rate: 16000       # audio rate [Hz] until audio_info arrives (any rate is resampled)
     channels: 1              # interleaved channels until audio_info arrives
     sample_format: S16LE     # PCM format until audio_info arrives
-    gap_tolerance_s: 0.1     # a chunk this much later than the last one's end is a gap [s]
+    gap_tolerance_s: 0.1     # stamps this much ahead of the samples so far: a gap, filled [s]
     new_stream_gap_s: 2.0    # a longer stamp jump starts a new stream [s]
     end_idle_s: 0.25         # this long without audio ends the stream, tail out (< lag_s) [s]
     warn_period_s: 2.0       # shortest time between two warnings of a kind [s]
@@ -70,7 +70,7 @@ gesture_pipeline:
     sample_rate: 16000       # audio rate [Hz] until audio_info arrives
     channels: 1              # interleaved channels until audio_info arrives
     sample_format: S16LE     # PCM format until audio_info arrives
-    gap_tolerance_s: 0.1     # a chunk this much later than the last one's end is a gap [s]
+    gap_tolerance_s: 0.1     # stamps this much ahead of the samples so far: a gap, filled [s]
     new_stream_gap_s: 2.0    # a longer stamp jump starts a new stream [s]
     end_idle_s: 0.25         # this long without audio ends the stream, tail out (< lag_s) [s]
     warn_period_s: 2.0       # shortest time between two warnings of a kind [s]

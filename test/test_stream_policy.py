@@ -25,7 +25,7 @@ FMT = (16000, 1, 'S16LE')
 def _open_audio(**kw) -> AudioStreamPolicy:
     policy = AudioStreamPolicy(kw.get('tol', 0.1), kw.get('new', 2.0), kw.get('idle', 0.25))
     policy.begin(100.0, FMT)
-    policy.advance(100.0, 320, now_s=10.0)              # 20 ms, ends at 100.02
+    policy.advance(320, now_s=10.0)              # 20 ms, ends at 100.02
     return policy
 
 
@@ -45,10 +45,33 @@ def test_a_long_jump_either_way_or_a_new_format_starts_a_new_stream():
     assert policy.place(100.02, (48000, 1, 'S16LE')).new_stream
 
 
+def test_gaps_under_the_tolerance_add_up_until_they_are_filled():
+    policy = _open_audio(tol=0.1)                       # samples end at 100.02
+    fills, stamp = [], 100.02
+    for _ in range(12):                                 # each chunk follows a lost one
+        stamp += 0.02
+        place = policy.place(stamp, FMT)
+        fills.append(place.fill)
+        policy.advance(place.fill + 320, now_s=10.0)
+        stamp += 0.02
+        assert abs(stamp - policy.prev_end_s) <= 0.1 + 1e-9   # never further behind
+    assert sum(fills) > 0 and fills[:4] == [0, 0, 0, 0]
+    assert abs(policy.prev_end_s - stamp) < 0.1
+
+
+def test_stamp_jitter_that_does_not_add_up_fills_nothing():
+    policy = _open_audio(tol=0.1)
+    rng = np.random.default_rng(0)
+    for k in range(1, 500):
+        place = policy.place(100.0 + 0.02 * k + rng.uniform(0.0, 0.09), FMT)
+        assert place.fill == 0 and not place.new_stream
+        policy.advance(320, now_s=10.0)
+
+
 def test_unstamped_audio_is_timed_by_its_samples():
     policy = _open_audio()
     assert policy.place(0.0, FMT).fill == 0
-    policy.advance(0.0, 16000, now_s=10.1)
+    policy.advance(16000, now_s=10.1)
     assert abs(policy.prev_end_s - 101.02) < 1e-9
 
 

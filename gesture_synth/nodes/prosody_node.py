@@ -25,16 +25,16 @@ as ``scipy.signal.resample_poly``, so chunk borders do not click) and pushed int
 ``rhythm_envelope`` in the layout of :mod:`gesture_synth.nodes.messages`.
 
 Streams (policy: :class:`gesture_synth.synthesis.stream_policy.AudioStreamPolicy`): a stream starts
-with the first chunk (its header stamp is the stream start). A gap in the stamps (a chunk
-later than the previous one's end by more than ``gap_tolerance_s``) is warned about and
-filled with silence, so that frame indices keep matching the audio clock; a gap of more than
-``new_stream_gap_s``, stamps that go back by as much, a change of format, or no audio for
-``end_idle_s`` of wall time (under ``lag_s``) end the stream: the held-back labels are
-published, then the end-of-stream marker (a message of no labels), while the motion of the
-utterance's tail is still due. The labels carry ``lag_s`` (``lag_ms``). Unstamped
-audio (``stamped:=false``, or a zero stamp) is timed by its sample count from the wall time
-of its first chunk, so its gaps cannot be seen. A bad message (unknown format, a payload that
-is not whole frames, empty) is dropped with a throttled warning; the node keeps running.
+with the first chunk (its header stamp is the stream start). A gap in the stamps (a chunk stamped
+later than the samples so far reach by more than ``gap_tolerance_s``; smaller gaps add up) is
+warned about and filled with silence, so that frame indices keep matching the audio clock; a gap of
+more than ``new_stream_gap_s``, stamps that go back by as much, a change of format, or no audio for
+``end_idle_s`` of wall time (under ``lag_s``) end the stream: the held-back labels are published,
+then the end-of-stream marker (a message of no labels), while the motion of the utterance's tail is
+still due. The labels carry ``lag_s`` (``lag_ms``). Unstamped audio (``stamped:=false``, or a zero
+stamp) is timed by its sample count from the wall time of its first chunk, so its gaps cannot be
+seen. A bad message (unknown format, a payload that is not whole frames, empty) is dropped with a
+throttled warning; the node keeps running.
 """
 
 import sys

@@ -17,12 +17,16 @@
 The nodes only convert messages and call these (no ROS here, so the policies are unit-tested
 without rclpy):
 
-- :class:`AudioStreamPolicy`: audio chunks by their stamps. A chunk later than the last
-  one's end by more than ``gap_tolerance_s`` is a gap, filled with silence so that frame
-  indices keep matching the audio clock; a jump of more than ``new_stream_gap_s`` (either
-  way) or a change of format starts a new stream; no audio for ``end_idle_s`` of wall time
-  ends the stream, so that the labels held back for the lag come out while their motion is
-  still due (an utterance's tail is not kept until the next one).
+- :class:`AudioStreamPolicy`: audio chunks by their stamps. The stream's samples are its
+  clock (frame i is at the start stamp + i hops), so a chunk stamped later than the samples
+  so far reach by more than ``gap_tolerance_s`` is a gap, filled with silence so that frame
+  indices keep matching the stamps. The lead is measured against the samples, not against
+  the last chunk's stamp: gaps under the tolerance (a lost 20 ms chunk) add up until they
+  are filled, so the motion never drifts from the sound by more than the tolerance, while
+  stamp jitter, which does not add up, fills nothing; a jump of more than
+  ``new_stream_gap_s`` (either way) or a change of format starts a new stream; no audio for
+  ``end_idle_s`` of wall time ends the stream, so that the labels held back for the lag come
+  out while their motion is still due (an utterance's tail is not kept until the next one).
 - :func:`clean_samples`: non-finite samples are a dropout (zeroed), beyond full scale clipped.
 - :class:`FormatWait`: the first chunks wait a little for the audio_info a publisher offers.
 - :class:`LabelStreamPolicy`: prosody labels by frame index. Frame gaps up to
@@ -72,7 +76,7 @@ class AudioStreamPolicy:
         self.end_idle_s = float(end_idle_s)
         self.start_s = None           # stream start stamp; None: no stream
         self.format = None            # (rate, channels, sample_format) of the stream
-        self.prev_end_s = 0.0         # stamp where the last chunk ended
+        self.prev_end_s = 0.0         # where the stream's samples so far end [stamp clock]
         self.last_rx_s = 0.0          # wall time of the last chunk
 
     @property
@@ -88,7 +92,7 @@ class AudioStreamPolicy:
             return ChunkPlacement(new_stream=True, reason=f'the format changed to {fmt}')
         if stamp_s <= 0.0:
             return ChunkPlacement()
-        gap = stamp_s - self.prev_end_s
+        gap = stamp_s - self.prev_end_s            # the stamps' lead over the samples
         if abs(gap) > self.new_stream_gap_s:
             return ChunkPlacement(new_stream=True, gap_s=gap,
                                   reason=f'audio stamps jump by {gap:+.3f} s')
@@ -100,10 +104,9 @@ class AudioStreamPolicy:
         """Open a stream whose first sample is at ``stamp_s`` (the wall time if unstamped)."""
         self.start_s, self.prev_end_s, self.format = float(stamp_s), float(stamp_s), fmt
 
-    def advance(self, stamp_s: float, n_native: int, now_s: float) -> None:
-        """Record a chunk of ``n_native`` samples (fill included) starting at ``stamp_s``."""
-        base = stamp_s if stamp_s > 0.0 else self.prev_end_s
-        self.prev_end_s = base + n_native / self.format[0]
+    def advance(self, n_native: int, now_s: float) -> None:
+        """Record a chunk of ``n_native`` samples (fill included), received at ``now_s``."""
+        self.prev_end_s += n_native / self.format[0]
         self.last_rx_s = float(now_s)
 
     def idle(self, now_s: float) -> bool:

@@ -59,7 +59,8 @@ class AudioInput:
         d('sample_format', 'S16LE', describe(
             f'PCM format until audio_info arrives: one of {", ".join(PCM_FORMATS)}.'))
         d('gap_tolerance_s', 0.1, describe(
-            'A chunk this much later than the previous one ends is a gap [s].',
+            'A chunk stamped this much later than the samples so far reach is a gap, '
+            'filled with silence; smaller gaps add up until they reach it [s].',
             lo=0.001, hi=10.0))
         d('new_stream_gap_s', 2.0, describe(
             'A stamp gap longer than this starts a new stream [s].', lo=0.01, hi=60.0))
@@ -219,13 +220,12 @@ class AudioInput:
             self.warn(f'{place.reason}: starting a new stream')
             self.end_stream()
         elif place.fill:
-            self.warn(f'gap of {place.gap_s:.3f} s in the audio stamps (lost chunks?): filled '
-                      'with silence')
+            self.warn(f'the audio stamps run {place.gap_s:.3f} s ahead of its samples (lost '
+                      'chunks?): filled with silence')
             x = np.concatenate([np.zeros(place.fill, np.float32), x])
-            stamp -= place.gap_s
         if not self.policy.open:
             self._start(stamp, fmt)
-        self.policy.advance(stamp, len(x), time.monotonic())
+        self.policy.advance(len(x), time.monotonic())
         self.stats['chunks'] += 1
         self.on_samples(self.start_s, self.resampler.push(x))
 
