@@ -41,6 +41,7 @@ Usage: ``python benchmarks/bench_unseen_speech.py [--quick]``.
 """
 
 import argparse
+import dataclasses
 import pathlib
 import sys
 import tempfile
@@ -96,12 +97,12 @@ def scores(synth: Synthesizer, paused: tuple, passage: tuple,
     y, sr = passage
     speech = to_working_rate(y, sr)
     decoded = synth.decode(speech, WORKING_SR)
-    motions = [synth.plan(speech, WORKING_SR).trajectory.positions,
-               stream_utterance(synth, speech)[0].positions]
+    live, live_phrases = stream_utterance(synth, speech)
+    motions = [synth.plan(speech, WORKING_SR).trajectory.positions, live.positions]
     motions += [ablation_motion(synth, a, speech, decoded, rng) for a in ABLATIONS]
-    rules = live_rules(synth)
-    motions += (motions[2:] if rules is synth else
-                [ablation_motion(rules, a, speech, decoded, rng) for a in ABLATIONS])
+    live_decoded = dataclasses.replace(decoded, segments=list(live_phrases))
+    motions += [ablation_motion(live_rules(synth), a, speech, live_decoded, rng, live=True)
+                for a in ABLATIONS]
     within = [interior_correlation(speech, WORKING_SR, m, synth.fps) for m in motions]
     return (matched['intensity_logke_r'], reversed_['intensity_logke_r'],
             matched['pause_ke_ratio'], *within)
@@ -201,7 +202,8 @@ def run(quick: bool) -> str:
 def beats_ablations(v: np.ndarray) -> tuple:
     """Return, for pairs [shape=(n, len(SCORES))], (utterance, live) beating every ablation.
 
-    Each timing against the ablations with its own rules (the live timing's: ``live_rules``).
+    Each timing against the ablations with its own rules (the live timing's: ``live_rules``,
+    its realisation of the phrases and its own decoded phrases).
     """
     def best(columns):
         abl = v[:, columns]

@@ -135,3 +135,54 @@ def test_the_live_timings_ablations_keep_the_rules_the_live_timing_has(speech, m
         calls.clear()
         ab.ablation_motion(rules, name, speech, decoded, rng)
         assert calls['align_strokes'] == int(retimes_live), name
+
+
+def test_scripted_phrases_are_known_from_their_start_and_final_at_their_end():
+    script = ab.ScriptedPhrases([(2, 0, 3), (0, 3, 2), (1, 5, 4)])
+    assert script.tentative_since(0) == []                      # nothing heard yet
+    done = [script.push(0) for _ in range(4)]                   # frames 0..3 heard
+    assert done == [[], [], [(2, 0, 3)], []]                    # committed at its last frame
+    assert script.n_pushed == 4
+    assert script.tentative_since(0) == [(0, 3, 1)]             # open: its length so far
+    assert script.push(0) == [(0, 3, 2)]
+    assert script.tentative_since(0) == []                      # the next one starts at 5
+    script.push(0)
+    assert script.tentative_since(0) == [(1, 5, 1)] and script.tentative_since(9) == []
+    assert script.flush() == [(1, 5, 4)] and script.flush() == []
+
+
+def test_the_live_chain_plays_scripted_phrases_as_given(speech):
+    synth = Synthesizer.load()
+    classes = ab.pool_classes(synth)
+    n_frames = len(speech) // int(WORKING_SR * 0.025)
+    segments, t, k = [], 0, 0
+    while t < n_frames:                                         # 1 s phrases, classes in turn
+        n = min(40, n_frames - t)
+        segments.append((int(classes[k % len(classes)]), t, n))
+        t, k = t + n, k + 1
+    from gesture_synth.synthesis.live import stream_utterance
+    traj, committed = stream_utterance(synth, speech, decisions=ab.ScriptedPhrases(segments))
+    assert [tuple(s) for s in committed] == segments            # every phrase, in order
+    frame = (np.asarray(traj.times) / 0.025).astype(int)
+    script = np.concatenate([np.full(n, s) for s, _, n in segments])
+    inside = frame < len(script)
+    agree = np.mean(np.asarray(traj.labels)[inside] == script[frame[inside]])
+    assert agree > 0.9                                          # blends at the joins only
+
+
+def test_the_live_timings_phrase_ablations_are_realised_by_the_live_chain(speech, monkeypatch,
+                                                                          rng):
+    synth = Synthesizer.load()
+    decoded = synth.decode(speech, WORKING_SR)
+    calls = Counter()
+    original = ab.stream_utterance
+
+    def spy(*args, **kwargs):
+        calls[type(kwargs.get('decisions')).__name__] += 1
+        return original(*args, **kwargs)
+    monkeypatch.setattr(ab, 'stream_utterance', spy)
+    monkeypatch.setattr(synth, 'realise', lambda *a, **k: pytest.fail('utterance realiser'))
+    for name in ('random_classes', 'permuted_segments', 'shifted_labels'):
+        calls.clear()
+        motion = ab.ablation_motion(synth, name, speech, decoded, rng, live=True)
+        assert calls == {'ScriptedPhrases': 1} and np.all(np.isfinite(motion)), name

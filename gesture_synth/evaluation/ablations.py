@@ -36,12 +36,17 @@ What it destroys:
   strokes retimed as the synthesizer would, and always gated toward rest by the speech's
   pauses (the rest stage).
 
-Every ablation is seeded by the generator it is given; all of them use the utterance
-timing (exact decoding of the whole piece). The ablations of the live timing keep the
-rules that timing has (:func:`live_rules`): at a lag too short for the live stroke
-retiming (radius 0, under about 2 s: :func:`~gesture_synth.synthesis.live.live_lags`)
-the live motion is not retimed, so its ablations are not either; otherwise a score of the
-live timing beside them would measure the retiming, not the learned mapping.
+Every ablation is seeded by the generator it is given. The ablations of the utterance
+timing realise their phrases as the utterance timing does. The ablations of the live
+timing keep the rules that timing has: its stroke retiming (:func:`live_rules`: at a lag
+too short for it, radius 0 under about 2 s, :func:`~gesture_synth.synthesis.live.live_lags`,
+the live motion is not retimed, so its ablations are not either), and for the three that
+have phrases (random classes, permuted segments, shifted labels) its realisation
+(:func:`live_realisation`): the phrases are handed to the live chain in place of the HSMM's
+decisions (:class:`ScriptedPhrases`), so each unit is chosen causally from the speech heard
+so far and each phrase's end is unknown until it comes, as for the live system. Otherwise a
+score of the live timing beside them would measure the live chain's rules (which the
+utterance timing's ablations do not have), not the learned mapping.
 """
 
 import copy
@@ -54,7 +59,7 @@ from gesture_synth.errors import ParameterError
 from gesture_synth.motion.trajectory import join_trajectories, Trajectory
 from gesture_synth.synthesis.baseline import baseline_trajectory
 from gesture_synth.synthesis.beat_alignment import align_strokes
-from gesture_synth.synthesis.live import live_lags
+from gesture_synth.synthesis.live import live_lags, stream_utterance
 from gesture_synth.synthesis.synthesizer import Decoded, Synthesizer
 from gesture_synth.timing import WORKING_SR
 
@@ -82,6 +87,53 @@ def live_rules(synth: Synthesizer) -> Synthesizer:
     live = copy.copy(synth)
     live.align_beats = False
     return live
+
+
+class ScriptedPhrases:
+    """Given phrases in place of the HSMM's live decisions (for the live ablations).
+
+    The interface :class:`~gesture_synth.synthesis.live.LiveDecoder` uses of
+    :class:`~gesture_synth.model.hsmm_incremental.IncrementalDecoder`. A phrase is known,
+    open (its length so far), from its first frame on, and committed once its last frame is
+    pushed: the live chain learns what comes no later than the HSMM would let it, and where
+    a phrase ends only when it ends. The labels pushed only count the frames.
+    """
+
+    def __init__(self, segments):
+        self.segments = [tuple(int(v) for v in seg) for seg in segments]
+        self.n_pushed = 0
+        self._next = 0                   # the first phrase not yet committed
+
+    def push(self, _label) -> list:
+        """Take one frame; return the phrases it completes."""
+        self.n_pushed += 1
+        done = []
+        while self._next < len(self.segments) and sum(self.segments[self._next][1:]) \
+                <= self.n_pushed:
+            done.append(self.segments[self._next])
+            self._next += 1
+        return done
+
+    def tentative_since(self, frame: int) -> list:
+        """Return the uncommitted phrases begun so far that reach ``frame`` or later."""
+        out = []
+        for state, start, n in self.segments[self._next:]:
+            if start >= self.n_pushed:
+                break
+            if start + n > frame:
+                out.append((state, start, min(n, self.n_pushed - start)))
+        return out
+
+    def flush(self) -> list:
+        """Return every phrase not yet committed."""
+        rest, self._next = self.segments[self._next:], len(self.segments)
+        return rest
+
+
+def live_realisation(synth: Synthesizer, segments: list, audio: np.ndarray) -> np.ndarray:
+    """Return the joint angles the live chain makes of ``audio`` with these phrases."""
+    traj, _ = stream_utterance(synth, audio, decisions=ScriptedPhrases(segments))
+    return traj.positions
 
 
 def random_classes(segments, classes, rng: np.random.Generator) -> list:
@@ -166,11 +218,14 @@ def gated_clips(synth: Synthesizer, audio: np.ndarray, rng: np.random.Generator)
 
 
 def ablation_motion(synth: Synthesizer, name: str, audio: np.ndarray, decoded: Decoded,
-                    rng: np.random.Generator) -> np.ndarray:
+                    rng: np.random.Generator, *, live: bool = False) -> np.ndarray:
     """Return the joint angles [shape=(T, n_channels), rad] of one ablation of ``decoded``.
 
     ``decoded`` is :meth:`Synthesizer.decode` of ``audio`` (mono, ``WORKING_SR``); the
-    ablation ``name`` is one of :data:`ABLATIONS` (module docstring).
+    ablation ``name`` is one of :data:`ABLATIONS` (module docstring). With ``live``, the
+    phrases are realised by the live chain (:func:`live_realisation`) and ``synth`` should
+    carry the live rules (:func:`live_rules`); ``decoded.segments`` may then be the live
+    chain's own committed phrases.
     """
     if name == 'gated_clips':
         return gated_clips(synth, audio, rng).positions
@@ -186,5 +241,7 @@ def ablation_motion(synth: Synthesizer, name: str, audio: np.ndarray, decoded: D
         segments, _ = synth.model.hsmm.decode(shifted_labels(decoded.prosody_labels))
     else:
         raise ParameterError(f'ablation {name!r}: use one of {", ".join(ABLATIONS)}.')
+    if live:
+        return live_realisation(synth, segments, audio)
     traj, _ = synth.realise(with_segments(synth, decoded, segments))
     return traj.positions

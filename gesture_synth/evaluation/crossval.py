@@ -29,9 +29,10 @@ follows the speech means"):
 - ``other_fold``: motion synthesized from the other folds' speech (as long as the held-out
   block), averaged over those folds;
 - the ablations of :mod:`gesture_synth.evaluation.ablations` (every post-decoding rule of
-  the synthesizer kept, the learned mapping destroyed), in the utterance timing whatever
-  the synthesis's timing, with the rules of the synthesis's timing
-  (:func:`~gesture_synth.evaluation.ablations.live_rules` for the live one).
+  the synthesizer kept, the learned mapping destroyed), with the rules of the synthesis's
+  timing: for the live one its stroke retiming
+  (:func:`~gesture_synth.evaluation.ablations.live_rules`), and the phrases of the live
+  chain's own decoding, destroyed, then realised by the live chain.
 
 The first line of the table asks whether the synthesis beats every ablation *within
 speech*: its intensity–log KE r on interior speech
@@ -57,6 +58,7 @@ against the spread of training itself.
 """
 
 import copy
+import dataclasses
 from dataclasses import dataclass, field
 import inspect
 import json
@@ -579,10 +581,13 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
     scores['_mismatched'] = mismatched
     decoded = synth.decode(take.audio, WORKING_SR)
     ablation_rng = np.random.default_rng(rng.integers(2 ** 63))    # after every other draw
-    rules = live_rules(synth) if timing == 'live' else synth
+    live = timing == 'live'
+    rules = live_rules(synth) if live else synth
+    if live:                                   # the live chain's own phrases (its boundaries)
+        decoded = dataclasses.replace(decoded, segments=list(ours[1]))
     for name in ABLATIONS:
-        scores[name] = score(ablation_motion(rules, name, take.audio, decoded, ablation_rng),
-                             None, name)
+        scores[name] = score(ablation_motion(rules, name, take.audio, decoded, ablation_rng,
+                                             live=live), None, name)
     scores['_interior'] = interior
     return scores
 

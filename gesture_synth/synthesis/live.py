@@ -281,18 +281,26 @@ class LiveDecoder:
         Search radius of the live stroke retiming [s]; 0 (the default) leaves the strokes
         where the units put them. Its hold (:func:`split_lag_aligned`) comes on top of
         ``decode_lag``, and :meth:`push` then needs the intensity of the frames.
+    decisions : optional
+        Where the phrases come from: anything with the
+        :class:`~gesture_synth.model.hsmm_incremental.IncrementalDecoder` interface used
+        here (``push``, ``n_pushed``, ``tentative_since``, ``flush``). The default is that
+        decoder on the model's decoding HSMM; the evaluation's live ablations give scripted
+        phrases, so that they pass through these same post-decoding rules.
     """
 
     def __init__(self, model, realiser, decode_lag: int, *, keep_s: float,
-                 rest_in_pauses: bool, align_shift_s: float = 0.0):
+                 rest_in_pauses: bool, align_shift_s: float = 0.0, decisions=None):
         self.model, self.realiser = model, realiser
         self.motion_lag = int(decode_lag)
         hsmm = model.decoding_hsmm
-        self.decoder = IncrementalDecoder(hsmm, max(self.motion_lag, hsmm.d_max))
+        self.decoder = decisions if decisions is not None else IncrementalDecoder(
+            hsmm, max(self.motion_lag, hsmm.d_max))
         self.levels = LevelPairing(model)
         self.selector = realiser.selector()
         self.builder = realiser.new_builder()
-        keep = max(keep_s, self.decoder.lag_frames * HOP_S) + hsmm.d_max * HOP_S + 2.0
+        lookahead = max(self.motion_lag, hsmm.d_max) * HOP_S      # the decoder's lag bound
+        keep = max(keep_s, lookahead) + hsmm.d_max * HOP_S + 2.0
         self.rhythm = RhythmBuffer(ENVELOPE_RATE, keep)
         self.rest = realiser.rest_stage(ENVELOPE_RATE) if rest_in_pauses else None
         self.aligner = (StrokeAligner(realiser.fps, max_shift_s=align_shift_s,
@@ -474,9 +482,11 @@ class LiveSynthesizer:
         Model, weights and bounds to use.
     lag_s : float
         Lag budget [s] (see the module docstring).
+    decisions : optional
+        The phrase decisions, passed to :class:`LiveDecoder` (default: the HSMM's).
     """
 
-    def __init__(self, synth, lag_s: float = None):
+    def __init__(self, synth, lag_s: float = None, *, decisions=None):
         self.synth = synth
         self.lag_s = synth.lag_s if lag_s is None else float(lag_s)
         self.label_lag, self.decode_lag, self.align_hold, self.align_shift_s = \
@@ -484,7 +494,7 @@ class LiveSynthesizer:
         self.prosody = LiveProsody(synth.model, self.label_lag)
         self.decoder = LiveDecoder(synth.model, synth.realiser, self.decode_lag,
                                    keep_s=self.lag_s, rest_in_pauses=synth.rest_in_pauses,
-                                   align_shift_s=self.align_shift_s)
+                                   align_shift_s=self.align_shift_s, decisions=decisions)
         self.labels = deque(maxlen=HISTORY)        # recent prosody labels (for inspection)
 
     @property
@@ -513,13 +523,14 @@ class LiveSynthesizer:
 
 
 def stream_utterance(synth, audio: np.ndarray, *, chunk_s: float = HOP_S,
-                     lag_s: float = None) -> tuple:
+                     lag_s: float = None, decisions=None) -> tuple:
     """Synthesize an utterance with the live timing, fed ``chunk_s`` of speech at a time.
 
     ``audio`` is mono at the working rate. Returns (trajectory, committed gesture phrases):
     what a robot streaming this speech would play, for scoring beside :meth:`Synthesizer.plan`.
+    ``decisions`` replaces the HSMM's phrase decisions (see :class:`LiveDecoder`).
     """
-    live = LiveSynthesizer(synth, lag_s)
+    live = LiveSynthesizer(synth, lag_s, decisions=decisions)
     step = max(1, int(round(chunk_s * WORKING_SR)))
     parts = [live.push(audio[i:i + step]) for i in range(0, len(audio), step)]
     parts.append(live.flush())
