@@ -29,8 +29,9 @@ Interfaces:
   is the stamp of the utterance's first audio chunk.
 
 Everything that decides is the core's (:mod:`gesture_synth.audio.say_request`,
-:mod:`gesture_synth.audio.tts`, :mod:`gesture_synth.synthesis.utterances`); this node
-converts goals and messages, keeps the clock and publishes. A goal is checked at once
+:mod:`gesture_synth.audio.tts`, :mod:`gesture_synth.synthesis.utterances`; what goes out
+when: :mod:`gesture_synth.synthesis.audio_pacing`, :mod:`gesture_synth.synthesis.motion_pacing`);
+this node converts goals and messages, keeps the clock and publishes. A goal is checked at once
 (:func:`~gesture_synth.audio.say_request.check_request`: a bad one is answered in a line
 without waiting); the TTS and the planning run as jobs on a thread of their own
 (:class:`~gesture_synth.synthesis.jobs.JobWorker`: in arrival order, each with a cancel
@@ -68,6 +69,7 @@ from gesture_synth.robot.blend_defaults import BLEND_RANGE_S, BLEND_S
 from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
 from gesture_synth.synthesis.audio_pacing import AudioPacer
 from gesture_synth.synthesis.jobs import Job, JobWorker
+from gesture_synth.synthesis.motion_pacing import MotionPacer
 from gesture_synth.synthesis.stream_policy import warm_up_sound
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.synthesis.utterance_defaults import GAP_RANGE_S, GAP_S, LEAD_S
@@ -154,7 +156,7 @@ class SpeechGestures(LoggingBridge, Node):
         self.chunk = max(1, int(round(get('chunk_ms').value * 1e-3 * self.rate)))
         self._lock = threading.RLock()
         self.pacer = AudioPacer(self.rate, self.chunk)   # each item's speech, and what is out
-        self._published = set()  # (item id, start_s) whose trajectory is out
+        self.trajectories = MotionPacer(self.queue.lead_s)   # which are out
         self._closing = False
         self._goals = 0          # accepted goals not finished
         self._texts = 0          # say_text jobs on the worker
@@ -244,28 +246,20 @@ class SpeechGestures(LoggingBridge, Node):
         """
         with self._lock:
             now = self.pacer.cancel_time(self.queue.items, self._now_s(), item_id)
-            blend = self.queue.cancel(now, item_id)
-            if blend is not None:
-                self._publish_motion(blend, now)
-                self._published = {k for k in self._published if k[1] < now}
+            for motion in self.trajectories.cut(self.queue.cancel(now, item_id), now):
+                self._publish_motion(motion)
             self._publish_due(now)
 
     # -- publishing -------------------------------------------------------------------------
-    def _publish_motion(self, traj, start_s: float) -> None:
-        self._traj_pub.publish(trajectory_to_msg(traj, start_s,
+    def _publish_motion(self, motion) -> None:
+        self._traj_pub.publish(trajectory_to_msg(motion.trajectory, motion.start_s,
                                                  self.get_parameter('frame_id').value))
 
     def _publish_due(self, now: float) -> None:
         """Publish what is due: trajectories lead_s ahead, audio chunks at their stamps."""
         frame_id = self.get_parameter('frame_id').value
-        for item in self.queue.items:
-            if item.dropped:
-                continue
-            key = (item.id, item.start_s)
-            if key not in self._published and not item.cancelled \
-                    and now >= item.start_s - self.queue.lead_s:
-                self._publish_motion(item.motion, item.start_s)
-                self._published.add(key)
+        for motion in self.trajectories.due(self.queue.items, now):
+            self._publish_motion(motion)
         for chunk in self.pacer.due(self.queue.items, now):
             msg = AudioDataStamped()
             msg.header.stamp = to_time_msg(chunk.stamp_s)
@@ -288,7 +282,9 @@ class SpeechGestures(LoggingBridge, Node):
             now = self._now_s()
             self._publish_due(now)
             self.queue.prune(now)
-            self.pacer.forget(i.id for i in self.queue.items)
+            kept = [i.id for i in self.queue.items]
+            self.pacer.forget(kept)
+            self.trajectories.forget(kept)
 
     # -- callbacks --------------------------------------------------------------------------
     def _on_text(self, msg: String) -> None:
