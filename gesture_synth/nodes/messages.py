@@ -113,6 +113,29 @@ def _layout(label: str, n: int) -> MultiArrayLayout:
                             data_offset=HEADER)
 
 
+def _check_header(topic: str, layout: MultiArrayLayout, data: np.ndarray, unit: str,
+                  max_index: int, expected: str) -> int:
+    """Check the header of a message of ``topic`` in the layout; return its payload length.
+
+    ParameterError naming the topic and the field: a data_offset other than
+    :data:`HEADER`, fewer elements than the header (or, for float data, one not finite:
+    the message ``expected`` says what it should hold), or a first ``unit`` index (data[0])
+    whose payload would reach beyond index ``max_index`` of a :data:`MAX_STREAM_S` stream.
+    """
+    floats = np.issubdtype(data.dtype, np.floating)
+    if (layout.data_offset != HEADER or len(data) < HEADER
+            or (floats and not np.all(np.isfinite(data)))):
+        raise ParameterError(f'{topic} message has data_offset {layout.data_offset} and '
+                             f'{len(data)} elements; expected data_offset {HEADER} and '
+                             f'{expected}.')
+    n = len(data) - HEADER
+    if not 0 <= data[0] <= max_index - n:
+        first = f'{data[0]:g}' if floats else f'{data[0]}'
+        raise ParameterError(f'{topic} data[0] (first {unit}) = {first} is beyond a '
+                             f'{MAX_STREAM_S / 3600:g} h stream (0..{max_index - n})')
+    return n
+
+
 def labels_to_msg(first: int, start_s: float, labels, lag_s: float = None) -> Int32MultiArray:
     """Pack frame labels (first frame index ``first``) of the stream started at start_s.
 
@@ -133,15 +156,9 @@ def labels_to_msg(first: int, start_s: float, labels, lag_s: float = None) -> In
 def msg_to_labels(msg: Int32MultiArray) -> LabelChunk:
     """Unpack a ``prosody_labels`` message; ParameterError if it is not in the layout."""
     data = np.asarray(msg.data, dtype=np.int64)
-    if msg.layout.data_offset != HEADER or len(data) < HEADER:
-        raise ParameterError(f'prosody_labels message has data_offset '
-                             f'{msg.layout.data_offset} and {len(data)} elements; expected '
-                             f'data_offset {HEADER} and [first_frame >= 0, sec, nanosec, '
-                             'labels...] (see gesture_synth.nodes.messages).')
-    n = len(data) - HEADER
-    if not 0 <= data[0] <= MAX_FRAME - n:
-        raise ParameterError(f'prosody_labels data[0] (first frame) = {data[0]} is beyond a '
-                             f'{MAX_STREAM_S / 3600:g} h stream (0..{MAX_FRAME - n})')
+    n = _check_header('prosody_labels', msg.layout, data, 'frame', MAX_FRAME,
+                      '[first_frame >= 0, sec, nanosec, labels...] (see '
+                      'gesture_synth.nodes.messages)')
     if not 0 <= data[2] < 1_000_000_000:
         raise ParameterError(f'prosody_labels data[2] (nanosec) = {data[2]} is not in '
                              '0..999999999')
@@ -177,16 +194,8 @@ def envelope_to_msg(first: int, rate: float, start_s: float, samples) -> Float64
 def msg_to_envelope(msg: Float64MultiArray) -> EnvelopeChunk:
     """Unpack a ``rhythm_envelope`` message; ParameterError if it is not in the layout."""
     data = np.asarray(msg.data, dtype=np.float64)
-    if (msg.layout.data_offset != HEADER or len(data) < HEADER
-            or not np.all(np.isfinite(data))):
-        raise ParameterError(f'rhythm_envelope message has data_offset '
-                             f'{msg.layout.data_offset} and {len(data)} elements; expected '
-                             f'data_offset {HEADER} and [first_sample >= 0, rate > 0, '
-                             'start_s, samples...], all finite.')
-    n = len(data) - HEADER
-    if not 0 <= data[0] <= MAX_ENVELOPE_INDEX - n:
-        raise ParameterError(f'rhythm_envelope data[0] (first sample) = {data[0]:g} is beyond '
-                             f'a {MAX_STREAM_S / 3600:g} h stream (0..{MAX_ENVELOPE_INDEX - n})')
+    _check_header('rhythm_envelope', msg.layout, data, 'sample', MAX_ENVELOPE_INDEX,
+                  '[first_sample >= 0, rate > 0, start_s, samples...], all finite')
     if data[1] != ENVELOPE_RATE:
         raise ParameterError(f'rhythm_envelope data[1] (rate) = {data[1]:g} Hz; the envelope '
                              f'runs at {ENVELOPE_RATE:g} Hz (gesture_synth.audio.rhythm); dropped')
