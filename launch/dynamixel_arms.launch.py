@@ -27,32 +27,17 @@ from launch.launch_description_sources import PythonLaunchDescriptionSource
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.substitutions import FindPackageShare
 
+from gesture_synth.launch_arguments import ARMS, ARMS_PASS, CHAIN_FILE, declare
+
 
 def generate_launch_description():
     """Return the graph that drives the servo arms from speech."""
-    chain = PathJoinSubstitution([FindPackageShare('gesture_synth'), 'launch',
-                                  'gesture_chain.launch.py'])
+    chain = PathJoinSubstitution([FindPackageShare('gesture_synth'), *CHAIN_FILE.parts])
     return LaunchDescription([
-        DeclareLaunchArgument('rviz', default_value='false', choices=['true', 'false'],
-                              description='Show the avatar in RViz.'),
-        DeclareLaunchArgument('robot_state_publisher', default_value='false',
-                              choices=['true', 'false'],
-                              description='Publish /tf and /robot_description.'),
-        DeclareLaunchArgument('port', default_value='',
-                              description="Serial device of the servo bus, e.g. /dev/ttyUSB0 "
-                                          "('' = config/dynamixel.yaml's)."),
-        DeclareLaunchArgument('baud', default_value='',
-                              description="Baud rate of the servo bus ('' = "
-                                          "config/dynamixel.yaml's)."),
-        DeclareLaunchArgument('autostart', default_value='true', choices=['true', 'false'],
-                              description='Configure and activate the arms at start.'),
+        *declare(ARMS, DeclareLaunchArgument),
         IncludeLaunchDescription(PythonLaunchDescriptionSource(chain), launch_arguments={
             'source': 'file',
             'dynamixel': 'true',
-            'rviz': LaunchConfiguration('rviz'),
-            'robot_state_publisher': LaunchConfiguration('robot_state_publisher'),
-            'dynamixel_port': LaunchConfiguration('port'),
-            'dynamixel_baud': LaunchConfiguration('baud'),
-            'dynamixel_autostart': LaunchConfiguration('autostart'),
+            **{chain_name: LaunchConfiguration(name) for name, chain_name in ARMS_PASS.items()},
         }.items()),
     ])

@@ -26,11 +26,12 @@ from launch.launch_description_sources import PythonLaunchDescriptionSource
 from launch.substitutions import PathJoinSubstitution
 from launch_ros.substitutions import FindPackageShare
 
+from gesture_synth.launch_arguments import CHAIN_FILE
+
 
 def generate_launch_description():
     """Return the graph that plays a sound file and shows the avatar gesturing in RViz."""
-    chain = PathJoinSubstitution([FindPackageShare('gesture_synth'), 'launch',
-                                  'gesture_chain.launch.py'])
+    chain = PathJoinSubstitution([FindPackageShare('gesture_synth'), *CHAIN_FILE.parts])
     return LaunchDescription([
         IncludeLaunchDescription(PythonLaunchDescriptionSource(chain),
                                  launch_arguments={'source': 'file'}.items()),

@@ -39,8 +39,7 @@ from launch_ros.actions import LifecycleNode, Node
 from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 
-#: The speech sources that ``source:=`` accepts.
-SOURCES = ['file', 'audio_capture', 'say']
+from gesture_synth.launch_arguments import CHAIN, declare
 
 
 def _source_is(source, *names):
@@ -88,54 +87,13 @@ def generate_launch_description():
     # audio_common's capture node publishes AudioDataStamped on `audio_stamped`
     audio_topic = PythonExpression(["'audio_stamped' if '", source,
                                     "' == 'audio_capture' else 'audio'"])
-    flag = {'choices': ['true', 'false']}
     play_audio = LaunchConfiguration('play_audio')
     delay = PythonExpression(['float(', LaunchConfiguration('playout_delay'), ')'])
     motion_delay = PythonExpression(['float(', LaunchConfiguration('playout_delay'),
                                      ") if '", play_audio, "' == 'true' else 0.0"])
     return LaunchDescription([
-        DeclareLaunchArgument('source', default_value='file', choices=SOURCES,
-                              description='Speech: a sound file, a microphone, or the say '
-                                          'action.'),
-        DeclareLaunchArgument('model', default_value='',
-                              description="Model file ('' = the shipped model)."),
-        DeclareLaunchArgument('config', default_value=PathJoinSubstitution(
-            [share, 'config', 'gesture_synth.yaml']), description='Parameter file of the nodes.'),
-        DeclareLaunchArgument('urdf', default_value=PathJoinSubstitution(
-            [share, 'urdf', 'avatar.urdf']), description='URDF of the avatar (its limits bind '
-                                                         'the player).'),
-        DeclareLaunchArgument('rest_pose', default_value=PathJoinSubstitution(
-            [share, 'config', 'rest_pose.yaml']), description="The arms' one rest pose (player, "
-                                                              'say, servo arms).'),
-        DeclareLaunchArgument('wav', default_value=PathJoinSubstitution(
-            [share, 'examples', 'hello.wav']), description='Speech to play (source:=file; WAV '
-                                                           'or FLAC).'),
-        DeclareLaunchArgument('voice', default_value='en-us',
-                              description='espeak-ng voice of say goals that name none.'),
-        DeclareLaunchArgument('rviz', default_value='true', **flag,
-                              description='Show the avatar in RViz.'),
-        DeclareLaunchArgument('robot_state_publisher', default_value='true', **flag,
-                              description='Publish /tf and /robot_description from joint_states.'),
-        DeclareLaunchArgument('dynamixel', default_value='false', **flag,
-                              description='Drive the Dynamixel servo arms from joint_states.'),
-        DeclareLaunchArgument('play_audio', default_value='true', **flag,
-                              description='Play the speech on the loudspeaker (audio_player).'),
-        DeclareLaunchArgument('playout_delay', default_value='0.25',
-                              description='Sound and motion come this long after the stamps '
-                                          '[s] (play_audio:=true): more than the audio '
-                                          "arrival delay plus the device's output latency."),
-        DeclareLaunchArgument('dynamixel_config', default_value=PathJoinSubstitution(
-            [share, 'config', 'dynamixel.yaml']), description='Parameter file of the servo '
-                                                              'arms.'),
-        DeclareLaunchArgument('dynamixel_port', default_value='',
-                              description="Serial device of the servo bus ('' = "
-                                          "dynamixel_config's)."),
-        DeclareLaunchArgument('dynamixel_baud', default_value='',
-                              description="Baud rate of the servo bus ('' = "
-                                          "dynamixel_config's)."),
-        DeclareLaunchArgument('dynamixel_autostart', default_value='true', **flag,
-                              description='Configure and activate the servo arms at start '
-                                          '(false: by lifecycle transitions).'),
+        *declare(CHAIN, DeclareLaunchArgument,
+                 lambda parts: PathJoinSubstitution([share, *parts])),
         Node(package='gesture_synth', executable='audio_source', name='audio_source',
              parameters=[config, {'file': LaunchConfiguration('wav')}],
              condition=_source_is(source, 'file')),

@@ -21,6 +21,8 @@ import sys
 import pytest
 import yaml
 
+from gesture_synth.launch_arguments import CHAIN as CHAIN_ARGS, ShareFile, SOURCES
+
 REPO = pathlib.Path(__file__).resolve().parents[1]
 LAUNCH = sorted((REPO / 'launch').glob('*.launch.py'))
 #: Executables of other packages that the launch files may start.
@@ -57,7 +59,8 @@ def _share_files(tree):
     """Yield the files named as PathJoinSubstitution([share, 'folder', 'file'])."""
     for call in _calls(tree, 'PathJoinSubstitution'):
         parts = call.args[0].elts
-        if isinstance(parts[0], ast.Name) and parts[0].id == 'share':
+        if isinstance(parts[0], ast.Name) and parts[0].id == 'share' \
+                and all(isinstance(p, ast.Constant) for p in parts[1:]):
             yield pathlib.Path(*[ast.literal_eval(a) for a in parts[1:]])
 
 
@@ -65,9 +68,10 @@ def _param_keys(path: str) -> set:
     return set(yaml.safe_load((REPO / path).read_text()))
 
 
-def _declared(tree) -> dict:
-    """Return {argument name: DeclareLaunchArgument call}."""
-    return {ast.literal_eval(c.args[0]): c for c in _calls(tree, 'DeclareLaunchArgument')}
+def _declared(path: pathlib.Path) -> dict:
+    """Return {argument name: its DeclareLaunchArgument}, as the file declares them (stub)."""
+    return {a.args[0]: a for a in _description(path)
+            if type(a).__name__ == 'DeclareLaunchArgument'}
 
 
 CHAIN = REPO / 'launch' / 'gesture_chain.launch.py'
@@ -88,11 +92,15 @@ def test_there_are_the_launch_files():
 def test_launch_file_is_consistent(path):
     tree = ast.parse(path.read_text())
     # every LaunchConfiguration is declared, and every declared argument has a default
-    used = {ast.literal_eval(c.args[0]) for c in _calls(tree, 'LaunchConfiguration')}
-    declared = _declared(tree)
+    used = {ast.literal_eval(c.args[0]) for c in _calls(tree, 'LaunchConfiguration')
+            if isinstance(c.args[0], ast.Constant)}
+    used |= {r.args[0] for r in _recorded(_description(path))
+             if type(r).__name__ == 'LaunchConfiguration'}
+    declared = _declared(path)
     assert used <= set(declared), f'undeclared: {used - set(declared)}'
-    for name, c in declared.items():
-        assert _kw(c, 'default_value') is not None, name
+    for name, a in declared.items():
+        assert a.kwargs.get('default_value') is not None, name
+        assert set(a.kwargs) <= {'default_value', 'description', 'choices'}, name
     compile(path.read_text(), str(path), 'exec')  # valid Python
 
 
@@ -110,14 +118,15 @@ def test_chain_starts_existing_nodes_with_existing_files():
         else:
             assert (pkg, exe) in FOREIGN, (pkg, exe)
     # every file it names exists in the source tree (installed under share/gesture_synth)
-    files = set(_share_files(tree))
+    files = set(_share_files(tree)) | {pathlib.Path(*a.default.parts) for a in CHAIN_ARGS
+                                       if isinstance(a.default, ShareFile)}
     assert files == {pathlib.Path('config/gesture_synth.yaml'),
                      pathlib.Path('config/dynamixel.yaml'), pathlib.Path('urdf/avatar.urdf'),
                      pathlib.Path('config/rest_pose.yaml'),
                      pathlib.Path('urdf/avatar.rviz'), pathlib.Path('examples/hello.wav')}
     for rel in files:
         assert (REPO / rel).is_file(), f'{rel} does not exist'
-    declared = _declared(tree)
+    declared = _declared(CHAIN)
     assert {'model', 'config', 'urdf', 'wav', 'voice', 'source', 'rviz',
             'robot_state_publisher', 'dynamixel', 'dynamixel_config', 'dynamixel_port',
             'dynamixel_baud', 'dynamixel_autostart', 'rest_pose', 'play_audio',
@@ -135,18 +144,14 @@ def test_chain_starts_existing_nodes_with_existing_files():
 def test_wrapper_includes_the_chain_and_repeats_no_node(path):
     tree = ast.parse(path.read_text())
     assert not list(_calls(tree, 'Node')) and not list(_calls(tree, 'LifecycleNode'))
-    (include,) = _calls(tree, 'IncludeLaunchDescription')
-    assert include.args[0].func.id == 'PythonLaunchDescriptionSource'
-    (join,) = _calls(tree, 'PathJoinSubstitution')
-    share, *rel = join.args[0].elts
-    assert share.func.id == 'FindPackageShare'
-    assert ast.literal_eval(share.args[0]) == 'gesture_synth'
-    assert REPO.joinpath(*[ast.literal_eval(r) for r in rel]) == CHAIN
-    chain_args = _declared(ast.parse(CHAIN.read_text()))
-    args = _kw(include, 'launch_arguments').func.value           # {...}.items()
-    passed = dict(zip([ast.literal_eval(k) for k in args.keys], args.values))
-    assert set(passed) <= set(chain_args)
-    assert ast.literal_eval(passed['source']) in ('file', 'audio_capture', 'say')
+    (include,) = [a for a in _description(path)
+                  if type(a).__name__ == 'IncludeLaunchDescription']
+    source = include.args[0]
+    assert type(source).__name__ == 'PythonLaunchDescriptionSource'
+    assert pathlib.Path(_resolve(source.args[0], {})) == CHAIN
+    passed = dict(include.kwargs['launch_arguments'])
+    assert set(passed) <= set(_declared(CHAIN))
+    assert passed['source'] in SOURCES
 
 
 # ------------------------------------------------- the launch files, evaluated on a stub
@@ -203,13 +208,29 @@ def _resolve(value, config: dict) -> str:
     raise AssertionError(f'no rule for {kind}')
 
 
+def _description(path: pathlib.Path) -> list:
+    """Return the actions of the file's launch description, made with the stub."""
+    import runpy
+    from unittest import mock
+    with mock.patch.dict(sys.modules, _stub_modules()):
+        return runpy.run_path(str(path))['generate_launch_description']().args[0]
+
+
+def _recorded(value):
+    """Yield every stub object in value (actions, substitutions), nested ones too."""
+    if isinstance(value, _Recorder):
+        yield value
+        yield from _recorded(list(value.args) + list(value.kwargs.values()))
+    elif isinstance(value, dict):
+        yield from _recorded(list(value.values()))
+    elif isinstance(value, (list, tuple, type({}.items()))):
+        for v in value:
+            yield from _recorded(v)
+
+
 def _launch(path: pathlib.Path, config: dict, monkeypatch) -> list:
     """Return the [(executable, node)] that ``ros2 launch path`` with config would start."""
-    import runpy
-    for name, module in _stub_modules().items():
-        monkeypatch.setitem(sys.modules, name, module)
-    description = runpy.run_path(str(path))['generate_launch_description']()
-    return _perform(description.args[0], config, monkeypatch)
+    return _perform(_description(path), config, monkeypatch)
 
 
 def _perform(actions, config: dict, monkeypatch) -> list:
@@ -387,9 +408,9 @@ def test_sound_and_motion_are_delayed_alike(name, args, sound_s, motion_s, monke
 
 
 def test_launch_delay_default_is_the_parameter_files():
-    chain = _declared(ast.parse(CHAIN.read_text()))
+    chain = _declared(CHAIN)
     cfg = yaml.safe_load((REPO / 'config' / 'gesture_synth.yaml').read_text())
-    assert float(_kw(chain['playout_delay'], 'default_value')) == \
+    assert float(chain['playout_delay'].kwargs['default_value']) == \
         cfg['audio_player']['ros__parameters']['playout_delay_s']
 
 
@@ -428,3 +449,53 @@ def test_rviz_config_shows_the_avatar():
     assert model['Description Source'] == 'Topic'
     assert model['Description Topic']['Value'] == '/robot_description'
     assert 'rviz_default_plugins/TF' in displays
+
+
+# ------------------------------------------------- the arguments' one home (pure data)
+
+def test_the_chain_declares_its_arguments_from_the_data_in_order():
+    from gesture_synth.launch_arguments import ARMS
+    for path, arguments in ((CHAIN, CHAIN_ARGS),
+                            (REPO / 'launch' / 'dynamixel_arms.launch.py', ARMS)):
+        declared = list(_declared(path).values())
+        assert [d.args[0] for d in declared] == [a.name for a in arguments]
+        for d, a in zip(declared, arguments):
+            assert d.kwargs['description'] == a.description
+            assert d.kwargs.get('choices') == (None if a.choices is None else list(a.choices))
+
+
+def test_every_argument_is_named_once_described_and_defaults_to_a_choice():
+    from gesture_synth.launch_arguments import ARMS
+    for arguments in (CHAIN_ARGS, ARMS):
+        names = [a.name for a in arguments]
+        assert len(set(names)) == len(names)
+        for a in arguments:
+            assert a.description.endswith('.') and a.description[0].isupper() \
+                or a.description.startswith('espeak-ng'), a.name
+            assert a.choices is None or a.default in a.choices, a.name
+
+
+def test_the_arms_arguments_are_the_chains_servo_bus_ones_renamed():
+    from gesture_synth.launch_arguments import ARMS, ARMS_PASS
+    chain = {a.name: a for a in CHAIN_ARGS}
+    arms = {a.name: a for a in ARMS}
+    assert set(arms) == set(ARMS_PASS) == {'rviz', 'robot_state_publisher', 'port', 'baud',
+                                           'autostart'}
+    for own, passed in ARMS_PASS.items():
+        assert (arms[own].description, arms[own].choices) == \
+            (chain[passed].description, chain[passed].choices)
+    assert (arms['rviz'].default, arms['robot_state_publisher'].default) == ('false', 'false')
+    assert (arms['port'].default, arms['autostart'].default) == ('', 'true')   # the chain's
+
+
+def test_declare_gives_each_argument_to_the_launch_api_and_resolves_share_files():
+    from gesture_synth.launch_arguments import Argument, declare
+    args = [Argument('a', 'x', 'A.', ('x', 'y')),
+            Argument('f', ShareFile(('config', 'f.yaml')), 'F.')]
+    made = declare(args, lambda *a, **kw: (a, kw), lambda parts: '/share/' + '/'.join(parts))
+    assert made == [(('a',), {'default_value': 'x', 'description': 'A.',
+                              'choices': ['x', 'y']}),
+                    (('f',), {'default_value': '/share/config/f.yaml', 'description': 'F.'})]
+    with pytest.raises(ValueError, match=r"'f' is a file under the share folder "
+                                         r'\(config/f.yaml\): pass share_file'):
+        declare(args, lambda *a, **kw: None)

@@ -34,7 +34,7 @@ RANK = {
     'synthesis': 4,
     'evaluation': 5, 'outputs': 5,
     'corpus': 6,
-    'nodes': 7, 'say': 7, 'performance': 7,
+    'nodes': 7, 'say': 7, 'performance': 7, 'launch_arguments': 7,
     'synthesizer': 7, 'hsmm': 7, 'hsmm_incremental': 7,  # (public paths)
     'commands': 8,
     'cli': 9,
