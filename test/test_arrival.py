@@ -17,7 +17,8 @@
 import pytest
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.synthesis.arrival import FOREIGN_CLOCK_S, LagGuard, Restamper
+from gesture_synth.synthesis.arrival import (FOREIGN_CLOCK_S, LagGuard, MAX_AHEAD_S, Restamper,
+                                             TrajectoryArrival)
 
 NOW = 1.8e9                      # ROS time of the arrivals [s]
 MONOTONIC = 2345.0               # a capture node's monotonic clock at the same moment [s]
@@ -111,3 +112,43 @@ def test_data_on_another_clock_is_never_skipped():
 def test_a_bad_lag_is_refused():
     with pytest.raises(ParameterError, match='lag_s'):
         LagGuard(0.0)
+
+
+def test_a_trajectory_plays_its_delay_after_its_stamp_and_an_unstamped_one_at_once():
+    arrival = TrajectoryArrival(0.25)
+    start = arrival.arrive(NOW + 0.5, 2.0, NOW)
+    assert (start.start_s, start.play, start.late, start.warning) == (NOW + 0.75, True, False,
+                                                                      '')
+    start = arrival.arrive(0.0, 2.0, NOW)                          # unstamped: no delay
+    assert (start.start_s, start.play, start.late) == (NOW, True, False)
+    assert arrival.stats == {'trajectories': 2, 'late': 0, 'expired': 0, 'bad': 0}
+
+
+def test_late_and_expired_trajectories_are_told_apart_and_counted():
+    arrival = TrajectoryArrival(0.25)
+    late = arrival.arrive(NOW - 1.0, 2.0, NOW)                     # plays 0.75 .. 2.75 late
+    assert (late.start_s, late.play, late.late) == (NOW - 0.75, True, True)
+    gone = arrival.arrive(NOW - 3.0, 2.0, NOW)                     # ended 0.75 s ago
+    assert (gone.play, gone.late) == (False, False)
+    assert gone.ended_s == pytest.approx(0.75)
+    empty = arrival.arrive(NOW - 0.25, 0.0, NOW)                   # one point, now: plays
+    assert empty.play and not empty.late
+    assert arrival.stats == {'trajectories': 3, 'late': 1, 'expired': 1, 'bad': 0}
+
+
+def test_a_trajectory_too_far_ahead_is_refused_uncounted():
+    arrival = TrajectoryArrival(1.0)
+    arrival.arrive(NOW + MAX_AHEAD_S - 1.0, 1.0, NOW)              # just within, delay in
+    with pytest.raises(ParameterError, match=r'61 s ahead of now; at most 60 s'):
+        arrival.arrive(NOW + MAX_AHEAD_S, 1.0, NOW)
+    assert arrival.stats['trajectories'] == 1
+
+
+def test_a_trajectory_on_another_clock_is_restamped_with_one_warning():
+    arrival = TrajectoryArrival(0.0, 'header', 'gesture_trajectory header.stamp')
+    first = arrival.arrive(MONOTONIC - 3.0, 2.0, NOW)              # 3 s in the past, far
+    assert first.start_s == NOW and first.play and not first.late
+    assert 'gesture_trajectory header.stamp' in first.warning
+    second = arrival.arrive(MONOTONIC - 2.0, 2.0, NOW + 1.0)
+    assert second.start_s == pytest.approx(NOW + 1.0) and second.warning == ''
+    assert arrival.restamper.restamped == 2

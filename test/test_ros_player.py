@@ -263,4 +263,4 @@ def test_a_trajectory_on_another_clock_plays_and_one_too_late_is_counted():
             assert spin.wait_for(lambda: any(
                 kv.key == 'expired' and kv.value == '1'
                 for d in diagnostics for st in d.status for kv in st.values), timeout_s=10.0)
-    assert player._restamper.restamped == 1 and player.stats['trajectories'] == 2
+    assert player.arrival.restamper.restamped == 1 and player.stats['trajectories'] == 2

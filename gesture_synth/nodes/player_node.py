@@ -18,8 +18,8 @@ Subscribes ``gesture_trajectory`` (``trajectory_msgs/JointTrajectory`` with URDF
 header stamp = wall time of its first point, at most ``MAX_AHEAD_S`` ahead; the message is
 checked by :func:`~gesture_synth.nodes.bridge.conversions.msg_to_trajectory` before it is
 queued; a stamp on another clock, further than ``FOREIGN_CLOCK_S`` in the past, is warned
-about once and re-stamped on arrival, :class:`gesture_synth.synthesis.arrival.Restamper`, and
-``stamp_source:=arrival`` always re-stamps)
+about once and re-stamped on arrival, and ``stamp_source:=arrival`` always re-stamps; when
+it plays is :class:`gesture_synth.synthesis.arrival.TrajectoryArrival`'s decision)
 and publishes ``sensor_msgs/JointState`` on ``joint_states`` at ``publish_rate_hz``: the
 queued motion sampled at the wall clock, the rest pose when idle (the arms' one rest pose,
 ``rest_pose``, which dynamixel_arms shares: :mod:`gesture_synth.robot.rest_pose`), blended
@@ -40,7 +40,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from gesture_synth.errors import GestureSynthError, ParameterError
+from gesture_synth.errors import GestureSynthError
 from gesture_synth.robot.kinematics import load_urdf
 from gesture_synth.robot.blend_defaults import BLEND_RANGE_S, BLEND_S
 from gesture_synth.robot.playback import TrajectoryPlayer
@@ -48,7 +48,7 @@ from gesture_synth.robot.tick_schedule import TickSchedule
 from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
 from gesture_synth.robot.retarget import AVATAR_URDF
 from gesture_synth.resources import share_path
-from gesture_synth.synthesis.arrival import Restamper
+from gesture_synth.synthesis.arrival import TrajectoryArrival
 from gesture_synth.nodes.bridge.callbacks import throttled_warn
 from gesture_synth.nodes.bridge.conversions import joint_state_msg, msg_to_trajectory
 from gesture_synth.nodes.bridge.diagnostics import Diagnostics
@@ -58,9 +58,6 @@ from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
 
 RATE_RANGE = (1.0, 1000.0)
-#: A trajectory may start at most this long after now [s] (lag_s is at most 10 s); one
-#: further ahead is refused, one further in the past is on another clock (re-stamped).
-MAX_AHEAD_S = 60.0
 #: Range of delay_s [s].
 DELAY_RANGE = (0.0, 10.0)
 
@@ -92,9 +89,9 @@ class PlayerNode(LoggingBridge, Node):
             "Trajectory stamps: 'header' (a stamp far from ROS time is warned about once, "
             "then re-stamped on arrival) or 'arrival' (always re-stamped); read-only.",
             read_only=True))
-        self._restamper = Restamper(self.get_parameter('stamp_source').value,
-                                    'gesture_trajectory header.stamp')
-        self.stats = {'trajectories': 0, 'late': 0, 'expired': 0, 'bad': 0}
+        self.arrival = TrajectoryArrival(self._delay_s, self.get_parameter('stamp_source').value,
+                                         'gesture_trajectory header.stamp')
+        self.stats = self.arrival.stats
         self._reported = dict(self.stats)
         urdf = self.get_parameter('urdf').value or share_path(AVATAR_URDF)
         model = load_urdf(urdf)
@@ -153,31 +150,21 @@ class PlayerNode(LoggingBridge, Node):
             self._diagnostics.report(any(late.values()), (
                 f'{late["late"]} trajectories late, {late["expired"]} too late to play'
                 if any(late.values()) else 'on time'),
-                dict(self.stats, restamped=self._restamper.restamped))
+                dict(self.stats, restamped=self.arrival.restamper.restamped))
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         try:
-            traj, start = msg_to_trajectory(msg)
+            traj, stamp = msg_to_trajectory(msg)
             now = self._now_s()
-            if start == 0.0:
-                start = now             # an unstamped trajectory plays at once
-            else:
-                start += self._delay_s
-            if start - now > MAX_AHEAD_S:
-                raise ParameterError(f'JointTrajectory header.stamp is {start - now:.0f} s '
-                                     f'ahead of now; at most {MAX_AHEAD_S:g} s.')
-            start, warning = self._restamper.restamp(start, now)
-            if warning:
-                self.get_logger().warning(warning)
-            self.stats['trajectories'] += 1
-            end = start + float(traj.times[-1] - traj.times[0]) if len(traj) else start
-            if end < now:
-                self.stats['expired'] += 1
-                self._warn(f'dropped a gesture_trajectory that ended {now - end:.2f} s before '
-                           'it arrived (the chain is behind its lag; see diagnostics)')
+            duration = float(traj.times[-1] - traj.times[0]) if len(traj) else 0.0
+            arrival = self.arrival.arrive(stamp, duration, now)
+            if arrival.warning:
+                self.get_logger().warning(arrival.warning)
+            if not arrival.play:
+                self._warn(f'dropped a gesture_trajectory that ended {arrival.ended_s:.2f} s '
+                           'before it arrived (the chain is behind its lag; see diagnostics)')
                 return
-            self.stats['late'] += start < now
-            self.player.enqueue(traj, start, now_s=now)
+            self.player.enqueue(traj, arrival.start_s, now_s=now)
         except GestureSynthError as exc:
             self.stats['bad'] += 1
             self._warn(f'ignored a gesture_trajectory: {exc}')

@@ -28,6 +28,10 @@ The nodes give the stamp and the arrival time (ROS time); these decide (no ROS h
   (more than :data:`SKIP_LAGS` lags late) is skipped until the data arriving is within the
   lag again, warned about and counted, so nothing is dropped silently, and the next data
   starts a new stream at the present.
+- :class:`TrajectoryArrival`: when an arriving trajectory plays (the player node's): at its
+  stamp plus the playout delay, at once when unstamped, re-stamped by a :class:`Restamper`;
+  refused when it would start more than :data:`MAX_AHEAD_S` from now, dropped when it ended
+  before it arrived, late when it plays from now on instead of from its start; all counted.
 """
 
 from dataclasses import dataclass
@@ -152,3 +156,65 @@ class LagGuard:
         return LagStep(False, False, late, (
             f'the chain is {late:.2f} s behind its data, more than lag_s={self.lag_s:g} s: '
             f'its motion comes late (beyond {SKIP_LAGS:g} x lag_s it skips to catch up)'))
+
+
+#: A trajectory may start at most this long after it arrives [s] (lag_s is at most 10 s);
+#: one further ahead is refused, one further in the past is on another clock (re-stamped).
+MAX_AHEAD_S = 60.0
+
+
+@dataclass
+class TrajectoryStart:
+    """When one arriving trajectory plays.
+
+    ``start_s`` of its first point [s, ROS time]; ``play`` False when it ended before it
+    arrived (``ended_s`` before, [s]); ``late`` when it starts before it arrived (it plays
+    from now on); ``warning`` the restamper's, the first time a foreign clock is seen.
+    """
+
+    start_s: float
+    play: bool
+    late: bool
+    ended_s: float = 0.0
+    warning: str = ''
+
+
+class TrajectoryArrival:
+    """Decides when arriving trajectories play (see the module doc), and counts them.
+
+    Parameters
+    ----------
+    delay_s : float
+        Every stamped trajectory plays this long after its stamp [s] (the playout delay).
+    stamp_source, what : str
+        :class:`Restamper`'s.
+
+    ``stats`` counts ``trajectories`` (played or dropped), ``late``, ``expired`` (dropped)
+    and ``bad``: the caller's count of messages it could not read or that :meth:`arrive`
+    refused.
+    """
+
+    def __init__(self, delay_s: float = 0.0, stamp_source: str = 'header',
+                 what: str = 'header.stamp'):
+        self.delay_s = float(delay_s)
+        self.restamper = Restamper(stamp_source, what)
+        self.stats = {'trajectories': 0, 'late': 0, 'expired': 0, 'bad': 0}
+
+    def arrive(self, stamp_s: float, duration_s: float, now_s: float) -> TrajectoryStart:
+        """Decide for a trajectory of ``duration_s`` stamped ``stamp_s`` (0: none) at ``now_s``.
+
+        ParameterError when it would start more than :data:`MAX_AHEAD_S` after now.
+        """
+        start = now_s if stamp_s == 0.0 else stamp_s + self.delay_s
+        if start - now_s > MAX_AHEAD_S:
+            raise ParameterError(f'JointTrajectory header.stamp is {start - now_s:.0f} s '
+                                 f'ahead of now; at most {MAX_AHEAD_S:g} s.')
+        start, warning = self.restamper.restamp(start, now_s)
+        self.stats['trajectories'] += 1
+        end = start + duration_s
+        if end < now_s:
+            self.stats['expired'] += 1
+            return TrajectoryStart(start, False, False, now_s - end, warning)
+        late = start < now_s
+        self.stats['late'] += late
+        return TrajectoryStart(start, True, late, warning=warning)
