@@ -111,7 +111,7 @@ class DecoderNode(LoggingBridge, Node):
             self.feed = EnvelopeFeed(start_s, origin)
         self.live = LiveDecoder(self.synth.model, self.synth.realiser, self.decode_lag,
                                 keep_s=self.lag_s, rest_in_pauses=self.synth.rest_in_pauses)
-        self.out.next_phrase = frame
+        self.out.phrases.restart(frame)
         self.stats['streams'] += 1
 
     def _emit(self, traj: Trajectory) -> None:

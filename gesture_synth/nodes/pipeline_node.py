@@ -86,7 +86,7 @@ class PipelineNode(LoggingBridge, Node):
             return
         if self.live is None:
             self.live = LiveSynthesizer(self.synth, self.budget_s)
-            self.out.next_phrase = 0
+            self.out.phrases.restart()
         self._emit(self.live.push(samples), start_s + self.lag_s)
 
     def _abandon(self) -> None:
@@ -108,7 +108,7 @@ class PipelineNode(LoggingBridge, Node):
         self.buffer = []
         plan = self.synth.plan(audio, WORKING_SR)
         self.out.publish(plan.trajectory, self.get_clock().now().nanoseconds * 1e-9)
-        self.out.next_phrase = 0
+        self.out.phrases.restart()
         self.out.publish_phrases(plan.segments)
         self.stats['utterances'] += 1
 

@@ -14,7 +14,6 @@
 
 """The output half of decoder_node and gesture_pipeline (:class:`GestureOutput`)."""
 
-import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from trajectory_msgs.msg import JointTrajectory
 
@@ -25,17 +24,15 @@ from gesture_synth.nodes.bridge.conversions import trajectory_to_msg
 from gesture_synth.nodes.bridge.parameters import declare_retargeting, describe
 from gesture_synth.nodes.bridge.qos import TRAJECTORY_QOS
 from gesture_synth.synthesis.amplitude import check_amplitude, MAX_AMPLITUDE
-
-
-#: A trajectory chunk starting within this of the previous one's end is joined to it [s].
-JOIN_S = 0.2
+from gesture_synth.synthesis.gesture_stream import ChunkJoiner, PhraseLog
 
 
 class GestureOutput:
     """The output half of decoder_node and gesture_pipeline.
 
     Declares alpha, beta, amplitude (live), urdf, retarget_config, frame_id (read-only) and
-    warn_period_s on ``node``; retargets trajectories and publishes them with their phrases.
+    warn_period_s on ``node``; retargets trajectories and publishes them with their phrases
+    (what is joined and which phrases go out: :mod:`gesture_synth.synthesis.gesture_stream`).
     """
 
     def __init__(self, node, synth):
@@ -57,9 +54,8 @@ class GestureOutput:
         self._traj_pub = node.create_publisher(JointTrajectory, 'gesture_trajectory',
                                                TRAJECTORY_QOS)
         self._phrase_pub = node.create_publisher(String, 'gesture_phrases', TRAJECTORY_QOS)
-        self._last = None                   # (absolute time [s], URDF pose) last published
-        self.next_phrase = 0                # frames before this are published
-        self.n_phrases = 0
+        self.joiner = ChunkJoiner()
+        self.phrases = PhraseLog(synth.model.class_names)
         self.n_published = 0
         node.add_on_set_parameters_callback(self._on_parameters)
 
@@ -90,15 +86,9 @@ class GestureOutput:
         """
         if not len(traj):
             return
-        out = self.retarget.apply(traj)
-        times, pos = out.times + stamp_s, out.positions
-        if self._last is not None and 0.0 < times[0] - self._last[0] <= JOIN_S:
-            times = np.concatenate([[self._last[0]], times])      # seamless with the last
-            pos = np.concatenate([self._last[1][None, :], pos])
-        self._last = (float(times[-1]), pos[-1].copy())
-        joined = Trajectory(out.joint_names, times - times[0], pos)
+        start_s, joined = self.joiner.join(self.retarget.apply(traj), stamp_s)
         self._traj_pub.publish(trajectory_to_msg(
-            joined, float(times[0]), self.node.get_parameter('frame_id').value))
+            joined, start_s, self.node.get_parameter('frame_id').value))
         self.n_published += 1
 
     def publish_phrases(self, segments, offset_frames: int = 0) -> None:
@@ -109,16 +99,10 @@ class GestureOutput:
         """
         import json
         from std_msgs.msg import String
-        from gesture_synth.timing import frames_to_seconds
-        names = list(self.synth.model.class_names)
-        for state, start, n in segments:
-            start = offset_frames + int(start)
-            if start < self.next_phrase:
-                continue
-            self.next_phrase = start + 1
-            self.n_phrases += 1
-            state = int(state)
-            name = names[state] if state < len(names) else str(state)
-            self._phrase_pub.publish(String(data=json.dumps({
-                'class': name, 'state': state, 'start_s': frames_to_seconds(start),
-                'duration_s': frames_to_seconds(n)})))
+        for phrase in self.phrases.new(segments, offset_frames):
+            self._phrase_pub.publish(String(data=json.dumps(phrase)))
+
+    @property
+    def n_phrases(self) -> int:
+        """Phrases published."""
+        return self.phrases.count
