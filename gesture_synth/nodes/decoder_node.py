@@ -15,8 +15,9 @@
 """decoder_node: prosodic-unit labels in, retargeted gesture trajectories out (live timing).
 
 Subscribes ``prosody_labels`` and ``rhythm_envelope`` (layout:
-:mod:`gesture_synth.nodes.messages`), pushes them into
-:class:`gesture_synth.synthesis.live.LiveDecoder`
+:mod:`gesture_synth.nodes.messages`), pushes them through
+:class:`gesture_synth.synthesis.label_stream.LabelStreamDecoder` (which decides everything
+below) into :class:`gesture_synth.synthesis.live.LiveDecoder`
 (incremental HSMM, eq. 17; causal unit selection, eq. 18-21), retargets each new stretch of
 samples to the URDF joints (:class:`gesture_synth.robot.retarget.Retargeter`) and publishes it on
 ``gesture_trajectory`` with header stamp = stream start + time of its first point + lag_s, so
@@ -53,12 +54,11 @@ import warnings
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, Int32MultiArray
 
-from gesture_synth.errors import GestureSynthError, ParameterError
-from gesture_synth.synthesis.live import LiveDecoder, split_lag
-from gesture_synth.synthesis.stream_policy import (envelope_index, EnvelopeFeed,
-                                                   LabelStreamPolicy, warm_up)
-from gesture_synth.timing import D_MAX_FRAMES, frames_to_seconds
-from gesture_synth.motion.trajectory import Trajectory
+from gesture_synth.errors import GestureSynthError
+from gesture_synth.synthesis.label_stream import LabelStreamDecoder
+from gesture_synth.synthesis.live import split_lag
+from gesture_synth.synthesis.stream_policy import warm_up
+from gesture_synth.timing import D_MAX_FRAMES
 from gesture_synth.nodes.messages import msg_to_envelope, msg_to_labels
 from gesture_synth.nodes.bridge.callbacks import guarded
 from gesture_synth.nodes.bridge.gesture_output import GestureOutput
@@ -85,9 +85,10 @@ class DecoderNode(LoggingBridge, Node):
         with warnings.catch_warnings():
             warnings.simplefilter('ignore')
             warm_up(self.synth, split_lag(budget)[0], self.decode_lag, self.out.retarget)
-        self.stats = {'frames': 0, 'gaps': 0, 'bad_messages': 0, 'streams': 0, 'idle_ends': 0}
-        self.policy = LabelStreamPolicy(self.get_parameter('max_gap_frames').value)
-        self.feed, self.live, self.last_rx = EnvelopeFeed(), None, 0.0
+        self.decoding = LabelStreamDecoder(self.synth, self.decode_lag, self.lag_s,
+                                           self.get_parameter('max_gap_frames').value,
+                                           self.end_idle_s)
+        self.stats = self.decoding.stats
         self.create_subscription(Int32MultiArray, 'prosody_labels', self._on_labels,
                                  PROSODY_QOS)
         self.create_subscription(Float64MultiArray, 'rhythm_envelope', self._on_envelope,
@@ -99,99 +100,43 @@ class DecoderNode(LoggingBridge, Node):
     @property
     def start_s(self) -> float:
         """Start stamp of the segment being decoded [s]; None once it is committed."""
-        return self.segment_s if self.live is not None else None
+        return self.decoding.start_s
 
-    def _begin(self, start_s: float, frame: int) -> None:
-        """Start a decoder segment at absolute frame ``frame`` of the stream start_s."""
-        self.segment_s, self.origin, self.next_frame = start_s, frame, frame
-        origin = envelope_index(frame)
-        if self.policy.same_stream(start_s, self.feed.start_s):
-            self.feed.restart(origin)
-        else:
-            self.feed = EnvelopeFeed(start_s, origin)
-        self.live = LiveDecoder(self.synth.model, self.synth.realiser, self.decode_lag,
-                                keep_s=self.lag_s, rest_in_pauses=self.synth.rest_in_pauses)
-        self.out.phrases.restart(frame)
-        self.stats['streams'] += 1
-
-    def _emit(self, traj: Trajectory) -> None:
-        offset = frames_to_seconds(self.origin)
-        self.out.publish(Trajectory(traj.joint_names, traj.times + offset, traj.positions,
-                                    traj.labels), self.segment_s + self.lag_s)
-        self.out.publish_phrases(self.live.segments, self.origin)
-
-    def _finish(self) -> None:
-        """Commit what the decoder holds; end the segment."""
-        if self.live is not None:
-            self._emit(self.live.flush(end_s=frames_to_seconds(self.next_frame - self.origin)))
-        self.live = None
-
-    def _abandon(self) -> None:
-        """Drop the segment after an unexpected error: the next stream starts afresh."""
-        self.live = None
-        self.policy.close()
-        self.feed = EnvelopeFeed()
+    def _publish(self, e) -> None:
+        """Publish one :class:`~gesture_synth.synthesis.label_stream.Emission`."""
+        if e.begins:
+            self.out.phrases.restart(e.origin)
+        self.out.publish(e.trajectory, e.stamp_s)
+        self.out.publish_phrases(e.segments, e.origin)
 
     def _on_labels(self, msg: Int32MultiArray) -> None:
-        with guarded(self.out.warn, 'prosody_labels', self._abandon):
+        with guarded(self.out.warn, 'prosody_labels', self.decoding.abandon):
             try:
                 chunk = msg_to_labels(msg)
-                n_labels = int(self.synth.model.hsmm.n_labels)
-                if len(chunk.labels) and chunk.labels.max() >= n_labels:
-                    raise ParameterError(f'prosody_labels data[3:] has the label '
-                                         f'{chunk.labels.max()}; the model has labels '
-                                         f'0..{n_labels - 1}')
+                lag_warning = self.decoding.check(chunk)
             except GestureSynthError:
                 self.stats['bad_messages'] += 1
                 raise
-            self._check_lag(chunk.lag_s)
-            self.last_rx = time.monotonic()
-            self._take_labels(chunk)
-
-    def _check_lag(self, lag_s: float) -> None:
-        if lag_s is not None and abs(lag_s - self.lag_s) > 5e-4:
-            self.out.warn(f'prosody_labels were made for lag_s={lag_s:g} s, this decoder has '
-                          f'lag_s={self.lag_s:g} s: set both to one value (the motion is '
-                          f'{self.lag_s - lag_s:+.3f} s off its budget)')
-
-    def _take_labels(self, chunk) -> None:
-        step = self.policy.take(chunk.first, chunk.start_s, chunk.labels)
-        if step.restart_gap:
-            self.stats['gaps'] += 1
-            self.out.warn(f'{step.restart_gap} frames of prosody labels are missing: '
-                          f'restarting the decoder at frame {chunk.first}')
-        elif step.filled:
-            self.stats['gaps'] += 1
-            self.out.warn(f'{step.filled} frames of prosody labels are missing (frames '
-                          f'{chunk.first - step.filled}..{chunk.first - 1}): filled with the '
-                          'last label')
-        if step.finish:
-            self._finish()
-        if step.begin is not None:
-            self._begin(chunk.start_s, step.begin)
-        if len(step.labels):
-            self.next_frame += len(step.labels)
-            self.stats['frames'] += len(step.labels)
-            self._emit(self.live.push(step.labels, self.feed.take()))
+            if lag_warning:
+                self.out.warn(lag_warning)
+            step, gap_warning = self.decoding.take(chunk, time.monotonic())
+            if gap_warning:
+                self.out.warn(gap_warning)
+            self.decoding.apply(step, chunk, self._publish)
 
     def _on_envelope(self, msg: Float64MultiArray) -> None:
-        with guarded(self.out.warn, 'rhythm_envelope', self._abandon):
+        with guarded(self.out.warn, 'rhythm_envelope', self.decoding.abandon):
             try:
                 chunk = msg_to_envelope(msg)
             except GestureSynthError:
                 self.stats['bad_messages'] += 1
                 raise
-            if not self.policy.same_stream(chunk.start_s, self.feed.start_s):
-                self.feed = EnvelopeFeed(chunk.start_s, chunk.first)
-            self.feed.add(chunk)
+            self.decoding.envelope(chunk)
 
     def _on_timer(self) -> None:
         """Commit the segment after end_idle_s without labels (its end marker was lost)."""
-        if self.live is not None and time.monotonic() - self.last_rx > self.end_idle_s:
-            with guarded(self.out.warn, 'could not finish the stream', self._abandon):
-                self.stats['idle_ends'] += 1
-                self.policy.close()
-                self._finish()
+        with guarded(self.out.warn, 'could not finish the stream', self.decoding.abandon):
+            self.decoding.idle(time.monotonic(), self._publish)
 
 
 def main(args=None) -> int:
