@@ -52,6 +52,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
 from gesture_synth.robot.arm_factory import make_arm
+from gesture_synth.robot.arm_status import ERROR, joint_statuses, OK, WARN
 from gesture_synth.robot.dynamixel.config import ArmConfig, config_from_params, load_config
 from gesture_synth.robot.safety import ArmSupervisor
 from gesture_synth.robot.rest_pose import load_rest_pose
@@ -66,6 +67,8 @@ from gesture_synth.nodes.bridge.runner import (flush_and_exit, init_with_python_
                                                STOP_REQUESTED)
 
 NODE_NAME = 'dynamixel_arms'
+#: The diagnostic level of each joint status level (:mod:`gesture_synth.robot.arm_status`).
+LEVELS = {OK: DiagnosticStatus.OK, WARN: DiagnosticStatus.WARN, ERROR: DiagnosticStatus.ERROR}
 JOINT_KEYS = ('id', 'model', 'offset', 'direction', 'gear_ratio', 'lower', 'upper',
               'max_velocity')
 
@@ -321,23 +324,17 @@ class DynamixelArmNode(LoggingBridge, LifecycleNode):
             self._pub_diag.publish(self.diagnostics(state, stamp))
 
     def diagnostics(self, state, stamp: float) -> DiagnosticArray:
-        """Return one DiagnosticStatus per joint: OK, WARN (hardware error) or ERROR (gone)."""
+        """Return one DiagnosticStatus per joint: OK, WARN (hardware error) or ERROR (gone).
+
+        What each joint's is: :func:`~gesture_synth.robot.arm_status.joint_statuses`.
+        """
         out = DiagnosticArray()
         out.header.stamp = to_time_msg(stamp)
-        for j in self.supervisor.config.joints:
-            st = DiagnosticStatus(name=f'{NODE_NAME}: {j.name}', hardware_id=f'dxl-id-{j.dxl_id}')
-            values = {'id': j.dxl_id, 'model': j.model, 'mode': self.supervisor.mode}
-            if j.name in state.missing:
-                st.level, st.message = DiagnosticStatus.ERROR, 'servo does not answer'
-            elif j.name in self.supervisor.faults:
-                st.level = DiagnosticStatus.WARN
-                st.message = 'hardware error: ' + ', '.join(self.supervisor.faults[j.name])
-            else:
-                st.level, st.message = DiagnosticStatus.OK, 'ok'
-            for key in ('position', 'velocity', 'voltage', 'temperature', 'hardware_error'):
-                if j.name in getattr(state, key):
-                    values[key] = getattr(state, key)[j.name]
-            st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        for j in joint_statuses(self.supervisor.config.joints, state, self.supervisor.faults,
+                                self.supervisor.mode):
+            st = DiagnosticStatus(name=f'{NODE_NAME}: {j.name}', hardware_id=j.hardware_id,
+                                  level=LEVELS[j.level], message=j.message)
+            st.values = [KeyValue(key=k, value=str(v)) for k, v in j.values.items()]
             out.status.append(st)
         return out
 
