@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from gesture_synth.audio.dac_clock import DacClock, JUMP_RUN
-from gesture_synth.audio.playout import PlayoutQueue, TOLERANCE_S
+from gesture_synth.audio.playout import DropReport, PlayoutQueue, PlayoutStats, TOLERANCE_S
 
 RATE = 1000
 
@@ -214,3 +214,25 @@ def test_unstamped_chunks_arriving_in_a_burst_play_back_to_back():
     np.testing.assert_allclose(starts, 10.0 + 0.02 * np.arange(12))
     assert stamper.stamp(10.24 + 0.09, 20) == pytest.approx(10.24)       # within join_s
     assert stamper.stamp(11.0, 20) == 11.0                               # later: a new stream
+
+
+def test_drops_are_warned_about_once_each_with_their_reasons():
+    report, stats = DropReport(), PlayoutStats()
+    assert report.check(stats, 0.25, None, 0.1) == ''
+    stats.dropped['late'] = 2
+    warning = report.check(stats, 0.25, None, 0.1)             # no measurement: the device's
+    assert warning.startswith('dropped audio chunks (2 late so far)')
+    assert 'playout_delay_s=0.25 s' in warning and '100 ms' in warning
+    assert report.check(stats, 0.25, 0.03, 0.1) == ''            # nothing new
+    stats.dropped['overlap'] = 1
+    warning = report.check(stats, 0.25, 0.03, 0.1)
+    assert '(2 late, 1 overlap so far)' in warning and '30 ms' in warning
+
+
+def test_an_output_buffer_as_long_as_the_playout_delay_is_refused():
+    from gesture_synth.audio.speaker import check_latency
+    from gesture_synth.errors import ParameterError
+    check_latency(0.1, 0.25)
+    with pytest.raises(ParameterError, match=r'output_latency_s=0.25 must be under '
+                                             r'playout_delay_s=0.25: every chunk'):
+        check_latency(0.25, 0.25)

@@ -224,3 +224,34 @@ class ArrivalStamper:
             start = self._next_s
         self._next_s = start + n_samples / self.rate
         return start
+
+
+class DropReport:
+    """A warning whenever more chunks were dropped than at the last one (none in between).
+
+    The queue drops silently (from the stream's thread); the node asks :meth:`check` now
+    and then and logs what it returns, so that no drop goes unsaid.
+    """
+
+    def __init__(self):
+        self.seen = 0               # drops already warned about
+
+    def check(self, stats: PlayoutStats, delay_s: float, measured_s: float,
+              reported_s: float) -> str:
+        """Return a warning if chunks were dropped since the last one, else ''.
+
+        ``delay_s`` is the playout delay (+ lag) [s]; the output latency in the text is the
+        measured one (``measured_s``, None before a measurement), else the device's
+        ``reported_s`` [s].
+        """
+        total = sum(stats.dropped.values())
+        if total <= self.seen:
+            return ''
+        self.seen = total
+        latency = measured_s or reported_s
+        counts = ', '.join(f'{v} {k}' for k, v in stats.dropped.items() if v)
+        return (f'dropped audio chunks ({counts} so far): a late one came after its '
+                f'time at the loudspeaker (playout_delay_s={delay_s:g} s must '
+                f'exceed the arrival delay plus the output latency, '
+                f'{latency * 1e3:.0f} ms); an overlapping one repeats audio already '
+                'queued (two sources on one topic?)')

@@ -27,6 +27,7 @@ import time
 
 from gesture_synth.audio.dac_clock import DacClock
 from gesture_synth.audio.playout import PlayoutQueue
+from gesture_synth.errors import ParameterError
 
 logger = logging.getLogger(__name__)
 
@@ -38,6 +39,14 @@ LATENCY_S = 0.1
 STABLE_S = 0.1
 #: ... which it must within this [s] of opening (PulseAudio here: 1.4 s).
 START_BOUND_S = 5.0
+
+
+def check_latency(output_latency_s: float, playout_delay_s: float) -> None:
+    """Raise ParameterError unless the output buffer is shorter than the playout delay [s]."""
+    if output_latency_s >= playout_delay_s:
+        raise ParameterError(f'output_latency_s={output_latency_s:g} must be under '
+                             f'playout_delay_s={playout_delay_s:g}: every chunk would come '
+                             'too late to be heard on time.')
 
 
 class NoOutput(RuntimeError):

@@ -39,8 +39,8 @@ from rclpy.node import Node
 
 from gesture_synth.audio.io import (MAX_CHANNELS, MAX_RATE_HZ, MIN_RATE_HZ, pcm_to_float,
                                     PCM_FORMATS)
-from gesture_synth.audio.playout import ArrivalStamper, DROP_REASONS
-from gesture_synth.audio.speaker import LATENCY_S, NoOutput, Speaker
+from gesture_synth.audio.playout import ArrivalStamper, DROP_REASONS, DropReport
+from gesture_synth.audio.speaker import check_latency, LATENCY_S, NoOutput, Speaker
 from gesture_synth.errors import ParameterError
 from gesture_synth.nodes.messages import check_stamp
 from gesture_synth.nodes.bridge.audio_info import audio_info_format
@@ -86,10 +86,7 @@ class AudioPlayer(LoggingBridge, Node):
         d('diagnostics_period_s', 1.0, describe('Period of the diagnostics [s].', lo=0.05,
                                                 hi=60.0))
         get = self.get_parameter
-        if get('output_latency_s').value >= get('playout_delay_s').value:
-            raise ParameterError(f'output_latency_s={get("output_latency_s").value:g} must be '
-                                 f'under playout_delay_s={get("playout_delay_s").value:g}: '
-                                 'every chunk would come too late to be heard on time.')
+        check_latency(get('output_latency_s').value, get('playout_delay_s').value)
         self.delay_s = float(get('playout_delay_s').value) + float(get('lag_s').value)
         self.warn = throttled_warn(self)
         self.format = (int(get('sample_rate').value), int(get('channels').value),
@@ -99,7 +96,7 @@ class AudioPlayer(LoggingBridge, Node):
                                  f'{", ".join(PCM_FORMATS)}.')
         self.output = None          # the open Speaker, or None (no device)
         self.problem = ''           # why there is no sound, in one line
-        self._dropped_seen = 0
+        self._drops = DropReport()
         self._open(self.format[0])
         self._arrivals = ArrivalStamper(self.format[0])
         stamped = bool(get('stamped').value)
@@ -168,17 +165,11 @@ class AudioPlayer(LoggingBridge, Node):
     def _warn_drops(self) -> None:
         if self.output is None:
             return
-        dropped = self.output.queue.stats.dropped
-        total = sum(dropped.values())
-        if total > self._dropped_seen:
-            latency = self.output.clock.latency_s or self.output.reported_latency_s
-            counts = ', '.join(f'{v} {k}' for k, v in dropped.items() if v)
-            self.warn(f'dropped audio chunks ({counts} so far): a late one came after its '
-                      f'time at the loudspeaker (playout_delay_s={self.delay_s:g} s must '
-                      f'exceed the arrival delay plus the output latency, '
-                      f'{latency * 1e3:.0f} ms); an overlapping one repeats audio already '
-                      'queued (two sources on one topic?)')
-            self._dropped_seen = total
+        warning = self._drops.check(self.output.queue.stats, self.delay_s,
+                                    self.output.clock.latency_s,
+                                    self.output.reported_latency_s)
+        if warning:
+            self.warn(warning)
 
     def diagnostics(self) -> DiagnosticArray:
         """Return the loudspeaker's state: latency, counts, or why it plays nothing."""
