@@ -152,3 +152,14 @@ def test_a_trajectory_on_another_clock_is_restamped_with_one_warning():
     second = arrival.arrive(MONOTONIC - 2.0, 2.0, NOW + 1.0)
     assert second.start_s == pytest.approx(NOW + 1.0) and second.warning == ''
     assert arrival.restamper.restamped == 2
+
+
+def test_a_report_says_what_came_late_since_the_last_one():
+    arrival = TrajectoryArrival(0.0)
+    assert arrival.report() == (False, 'on time')
+    arrival.arrive(NOW - 1.0, 2.0, NOW)                          # late
+    arrival.arrive(NOW - 3.0, 2.0, NOW)                          # expired
+    arrival.arrive(NOW - 1.5, 2.0, NOW)                          # late
+    assert arrival.report() == (True, '2 trajectories late, 1 too late to play')
+    arrival.arrive(NOW + 1.0, 2.0, NOW)                          # on time
+    assert arrival.report() == (False, 'on time')

@@ -92,7 +92,6 @@ class PlayerNode(LoggingBridge, Node):
         self.arrival = TrajectoryArrival(self._delay_s, self.get_parameter('stamp_source').value,
                                          'gesture_trajectory header.stamp')
         self.stats = self.arrival.stats
-        self._reported = dict(self.stats)
         urdf = self.get_parameter('urdf').value or share_path(AVATAR_URDF)
         model = load_urdf(urdf)
         moving = model.moving_joints
@@ -145,12 +144,9 @@ class PlayerNode(LoggingBridge, Node):
     def _report(self) -> None:
         """Publish the counts on diagnostics (WARN if some came late since the last)."""
         if self._diagnostics.due():
-            late = {k: self.stats[k] - self._reported[k] for k in ('late', 'expired')}
-            self._reported = dict(self.stats)
-            self._diagnostics.report(any(late.values()), (
-                f'{late["late"]} trajectories late, {late["expired"]} too late to play'
-                if any(late.values()) else 'on time'),
-                dict(self.stats, restamped=self.arrival.restamper.restamped))
+            warn, message = self.arrival.report()
+            self._diagnostics.report(warn, message, dict(
+                self.stats, restamped=self.arrival.restamper.restamped))
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         try:

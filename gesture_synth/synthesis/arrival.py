@@ -199,6 +199,19 @@ class TrajectoryArrival:
         self.delay_s = float(delay_s)
         self.restamper = Restamper(stamp_source, what)
         self.stats = {'trajectories': 0, 'late': 0, 'expired': 0, 'bad': 0}
+        self._reported = dict(self.stats)
+
+    def report(self) -> tuple:
+        """Return (warn, message) for a status now: warn if some came late since the last.
+
+        The message counts the late and the expired (too late to play) since the last
+        report, or says 'on time'.
+        """
+        late = {k: self.stats[k] - self._reported[k] for k in ('late', 'expired')}
+        self._reported = dict(self.stats)
+        if not any(late.values()):
+            return False, 'on time'
+        return True, f'{late["late"]} trajectories late, {late["expired"]} too late to play'
 
     def arrive(self, stamp_s: float, duration_s: float, now_s: float) -> TrajectoryStart:
         """Decide for a trajectory of ``duration_s`` stamped ``stamp_s`` (0: none) at ``now_s``.
