@@ -34,6 +34,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 import soundfile
 
+from gesture_synth.audio.file_pacing import FilePacer
 from gesture_synth.nodes.bridge.audio_info import latched_audio_info
 from gesture_synth.nodes.bridge.chain_gate import ChainGate
 from gesture_synth.nodes.bridge.conversions import to_time_msg
@@ -68,10 +69,9 @@ class AudioSource(LoggingBridge, Node):
             raise ValueError('audio_source needs the parameter file:=<a WAV or FLAC file>.')
         self._samples, self._rate = soundfile.read(path, dtype='int16', always_2d=True)
         self._channels = self._samples.shape[1]
-        self._chunk_ms = float(self.get_parameter('chunk_ms').value)
-        self._rate_factor = float(self.get_parameter('rate_factor').value)
-        self._pos = 0
-        self._t_next = None
+        self._pacer = FilePacer(self._samples, self._rate,
+                                float(self.get_parameter('chunk_ms').value) * 1e-3,
+                                float(self.get_parameter('rate_factor').value))
         self._pub = self.create_publisher(AudioDataStamped, 'audio', AUDIO_QOS)
         self._send_info = latched_audio_info(self, self._rate, self._channels)
         self._gate = ChainGate(self, CHAIN_TOPICS, {'audio': self._pub})
@@ -85,15 +85,12 @@ class AudioSource(LoggingBridge, Node):
     @property
     def chunk_frames(self) -> int:
         """Samples (per channel) in one chunk."""
-        return max(1, int(round(self._chunk_ms * 1e-3 * self._rate)))
-
-    def _period_s(self) -> float:
-        return self.chunk_frames / self._rate / self._rate_factor
+        return self._pacer.chunk_frames
 
     def _restart_timer(self) -> None:
         if self._timer is not None:
             self.destroy_timer(self._timer)
-        self._timer = self.create_timer(self._period_s(), self._tick)
+        self._timer = self.create_timer(self._pacer.period_s, self._tick)
 
     def _on_parameters(self, params) -> SetParametersResult:
         for p in params:
@@ -106,9 +103,9 @@ class AudioSource(LoggingBridge, Node):
                                                   '[0.01, 100].')
         for p in params:
             if p.name == 'chunk_ms':
-                self._chunk_ms = float(p.value)
+                self._pacer.chunk_s = float(p.value) * 1e-3
             elif p.name == 'rate_factor':
-                self._rate_factor = float(p.value)
+                self._pacer.rate_factor = float(p.value)
         if any(p.name in ('chunk_ms', 'rate_factor') for p in params):
             self._restart_timer()
         return SetParametersResult(successful=True)
@@ -123,27 +120,21 @@ class AudioSource(LoggingBridge, Node):
         return time.monotonic() < self._play_after
 
     def _tick(self) -> None:
+        """Publish the chunks that are due (:class:`FilePacer`); stop at the end of the file."""
         if self._waiting():
             return
-        if self._pos >= len(self._samples):
-            if not self.get_parameter('loop').value:
-                self.destroy_timer(self._timer)
-                self.get_logger().info('end of file')
-                return
-            self._pos = 0
-        now = self.get_clock().now().nanoseconds * 1e-9
-        if self._t_next is None or abs(self._t_next - now) > 0.5:
-            self._t_next = now   # start (or resync after a stall) at the wall clock
-        # publish every chunk that is due: a late callback catches up, the stamps stay regular
-        while self._t_next <= now + 1e-4 and self._pos < len(self._samples):
-            chunk = self._samples[self._pos:self._pos + self.chunk_frames]
+        chunks = self._pacer.due(self.get_clock().now().nanoseconds * 1e-9,
+                                 loop=self.get_parameter('loop').value)
+        if self._pacer.ended:
+            self.destroy_timer(self._timer)
+            self.get_logger().info('end of file')
+            return
+        for stamp, chunk in chunks:
             msg = AudioDataStamped()
-            msg.header.stamp = to_time_msg(self._t_next)
+            msg.header.stamp = to_time_msg(stamp)
             msg.header.frame_id = self.get_parameter('frame_id').value
             msg.audio.data = np.ascontiguousarray(chunk, dtype='<i2').tobytes()
             self._pub.publish(msg)
-            self._pos += len(chunk)
-            self._t_next += len(chunk) / self._rate / self._rate_factor
 
 
 def main(args=None) -> int:
