@@ -65,9 +65,13 @@ def test_both_utterances_are_heard_whole_and_in_order(pulse_server, tmp_path):
     try:
         with ros_context() as ctx:
             g = Graph(ctx, gap_s=0.6)
-            g.probe.create_subscription(DiagnosticArray, 'diagnostics', lambda m: diagnostics
-                                        .append({kv.key: kv.value for kv in m.status[0].values}),
-                                        10)
+
+            def on_diagnostics(msg) -> None:
+                # the loudspeaker's own status; the player node in this graph reports there too
+                values = {kv.key: kv.value for kv in msg.status[0].values}
+                if 'chunks_pushed' in values:
+                    diagnostics.append(values)
+            g.probe.create_subscription(DiagnosticArray, 'diagnostics', on_diagnostics, 10)
             with MultiSpinner(ctx, *g.nodes) as spin, SinkRecorder(pulse_server) as rec:
                 _ready(spin, g)
                 assert spin.wait_for(lambda: diagnostics, 60.0), log.read_text()
