@@ -95,7 +95,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'gesture-synth = gesture_synth.cli:main',
+            'gesture-synth = gesture_synth.cli:run',
         ] + [f'{name} = {target}' for name, target in NODES.items()],
     },
 )

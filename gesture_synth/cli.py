@@ -25,8 +25,10 @@ import importlib
 import logging
 import sys
 import warnings
+from typing import NoReturn
 
 from gesture_synth.errors import GestureSynthError
+from gesture_synth.process_exit import finish
 
 #: subcommand -> (module, function, one-line help). The function takes the parsed args.
 COMMANDS = {
@@ -90,6 +92,15 @@ def main(argv=None) -> int:
         return 130
 
 
+def run() -> NoReturn:
+    """Run :func:`main` on the process arguments and exit without the interpreter's teardown.
+
+    The console script and ``python -m gesture_synth.cli``: the teardown of numba's objects
+    cost 0.3-0.4 s after the work was done (:mod:`gesture_synth.process_exit`).
+    """
+    finish(main())
+
+
 def _one_line_warning(prefix, message, category, filename, lineno, file=None,
                       line=None) -> None:
     """Print a warning as one line, ``gesture-synth CMD: warning: ...``, without source."""
@@ -97,4 +108,4 @@ def _one_line_warning(prefix, message, category, filename, lineno, file=None,
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    run()

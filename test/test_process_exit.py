@@ -1,0 +1,41 @@
+# Copyright 2026 gesture_synth maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""process_exit.finish: a command's process ends as after a normal exit, only sooner."""
+
+import os
+import pathlib
+import subprocess
+import sys
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+PROBE = '''
+import atexit, sys, threading, time
+from gesture_synth.process_exit import finish
+atexit.register(lambda: print("atexit ran", end=""))
+threading.Thread(target=lambda: (time.sleep(0.2), print("thread done ", end=""))).start()
+sys.stdout.write("unflushed ")
+finish(3)
+'''
+
+
+def test_finish_joins_threads_runs_atexit_flushes_and_keeps_the_code():
+    """Threads joined, atexit handlers run, buffered output written, exit status kept."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
+    proc = subprocess.run([sys.executable, '-c', PROBE], capture_output=True, text=True,
+                          env=env, timeout=60)
+    assert proc.returncode == 3, proc.stderr
+    assert proc.stdout == 'unflushed thread done atexit ran'
