@@ -19,7 +19,9 @@ numba loaded that took 0.3-0.4 s of a 1.5 s ``gesture-synth synthesize`` (its ty
 target registries, LLVM's objects), and nothing of it is visible outside the process: the
 OS releases the memory and closes the files at once. :func:`finish` does what the normal
 exit does that can be seen (threads joined, ``atexit`` handlers run, so logging is flushed
-and temporary folders removed, output streams flushed) and then ``os._exit``.
+and temporary folders removed, output streams flushed) and then ``os._exit``. Under a
+profiler or a tracer (``python -m cProfile``, coverage) it exits normally instead: they
+write their results after the program returns.
 """
 
 import atexit
@@ -53,6 +55,8 @@ def flush_streams() -> None:
 
 def finish(code: int) -> NoReturn:
     """Exit with ``code`` after the visible steps of a normal exit, skipping the teardown."""
+    if sys.getprofile() is not None or sys.gettrace() is not None:
+        sys.exit(code)
     join_threads()
     atexit._run_exitfuncs()     # logging.shutdown, weakref.finalize, multiprocessing, ...
     flush_streams()
