@@ -35,9 +35,12 @@ from ``getrusage``, which a loaded host inflates less than the wall time):
   every plan, so planning should cost no more than making the speech.
 
 The ratio is row / peer. The load average is printed: this is a shared 2-core machine.
+``--against DIR`` times another checkout (the code before a change) in the same run, each
+of its processes right after the matching one of this checkout, so that a load that comes
+and goes falls on both alike; its medians get a column of their own.
 
-Usage: ``python benchmarks/bench_cold_start.py [--quick]`` (quick, the CI smoke run: 2
-processes a row, 1 cold; full: 7 a row, 3 cold).
+Usage: ``python benchmarks/bench_cold_start.py [--quick] [--against DIR]`` (quick, the CI
+smoke run: 2 processes a row, 1 cold; full: 7 a row, 3 cold).
 """
 
 import argparse
@@ -79,9 +82,9 @@ print(json.dumps({"import": t1 - t0, "load": t2 - t1, "plan": t3 - t2, "cpu": c3
 '''
 
 
-def _env(cache: pathlib.Path) -> dict:
-    """Environment of a child: this checkout first on the path, its own numba cache."""
-    path = [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]
+def _env(cache: pathlib.Path, repo: pathlib.Path) -> dict:
+    """Environment of a child: the checkout ``repo`` first on the path, its own numba cache."""
+    path = [str(repo)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]
     return dict(os.environ, PYTHONPATH=os.pathsep.join(path), NUMBA_CACHE_DIR=str(cache))
 
 
@@ -91,17 +94,28 @@ def _children_cpu_s() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def timed(args: list, cache: pathlib.Path) -> tuple:
-    """Run one fresh process; return (wall s, CPU s, standard output).
+def timed(args: list, cache: pathlib.Path, repo: pathlib.Path = REPO) -> tuple:
+    """Run one fresh process of the checkout ``repo``; return (wall s, CPU s, standard output).
 
+    It runs in ``repo`` (``python -m`` and ``-c`` import from the working folder first).
     Children run one at a time, so the increase of RUSAGE_CHILDREN is this child's CPU.
     """
     cpu0, t0 = _children_cpu_s(), time.perf_counter()
-    proc = subprocess.run(args, env=_env(cache), capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(args, env=_env(cache, repo), cwd=repo, capture_output=True,
+                          text=True, timeout=600)
     wall, cpu = time.perf_counter() - t0, _children_cpu_s() - cpu0
     if proc.returncode != 0:
         raise RuntimeError(f'{" ".join(map(str, args))} failed: {proc.stderr.strip()[-500:]}')
     return wall, cpu, proc.stdout
+
+
+def interleaved(n: int, trees: list, sample) -> list:
+    """Return, per checkout in ``trees``, n samples ``sample(i, tree)`` taken in turns."""
+    runs = [[] for _ in trees]
+    for i in range(n):
+        for k, tree in enumerate(trees):
+            runs[k].append(sample(i, tree))
+    return runs
 
 
 def _median(samples: list, k: int) -> float:
@@ -117,41 +131,53 @@ def _clip(folder: pathlib.Path) -> pathlib.Path:
     return out
 
 
-def measure(n: int, n_cold: int, folder: pathlib.Path) -> list:
-    """Return the table's rows: (name, target s, samples, peer name, peer samples)."""
+def _plan_sample(clip: pathlib.Path, mode: str, cache: pathlib.Path, tree: pathlib.Path):
+    """Return (load + plan wall s, CPU s, the child's timings) of one planner process."""
+    _, _, out = timed([sys.executable, '-c', PLAN, str(clip), mode], cache, tree)
+    t = json.loads(out.splitlines()[-1])
+    return t['load'] + t['plan'], t['cpu'], t
+
+
+def measure(n: int, n_cold: int, folder: pathlib.Path, trees: list) -> list:
+    """Return the table's rows: (name, target s, samples per tree, peer name, peer samples)."""
     py = sys.executable
     clip = _clip(folder)
-    warm = folder / 'numba-warm'
+    warm = {tree: folder / f'numba-warm-{k}' for k, tree in enumerate(trees)}
     cli = [py, '-m', 'gesture_synth.cli']
     synth = cli + ['synthesize', str(clip), '-o', str(folder / 'out.bvh')]
-    timed(synth, warm)                                  # fills the warm cache
+    for tree in trees:
+        timed(synth, warm[tree], tree)                  # fills the warm cache
     rows = []
-    peer = [timed([py, '-c', 'pass'], warm) for _ in range(n)]
-    rows.append(('gesture-synth -h', 0.3, [timed(cli + ['-h'], warm) for _ in range(n)],
+    peer = [timed([py, '-c', 'pass'], warm[REPO]) for _ in range(n)]
+    rows.append(('gesture-synth -h', 0.3,
+                 interleaved(n, trees, lambda i, t: timed(cli + ['-h'], warm[t], t)),
                  'python -c pass', peer))
-    peer = [timed([py, '-c', NUMBA_READY], warm) for _ in range(n)]
-    cold = [timed(synth, folder / f'numba-cold-{i}') for i in range(n_cold)]
+    peer = [timed([py, '-c', NUMBA_READY], warm[REPO]) for _ in range(n)]
+    cold = interleaved(n_cold, trees, lambda i, t: timed(
+        synth, folder / f'numba-cold-{trees.index(t)}-{i}', t))
     rows.append((f'synthesize {CLIP_S:g} s clip, cold (empty numba cache)', 1.0, cold,
                  'numpy + numba + CPU target', peer))
     rows.append((f'synthesize {CLIP_S:g} s clip, warm', 1.0,
-                 [timed(synth, warm) for _ in range(n)], 'numpy + numba + CPU target',
-                 peer))
+                 interleaved(n, trees, lambda i, t: timed(synth, warm[t], t)),
+                 'numpy + numba + CPU target', peer))
     espeak = shutil.which('espeak-ng')
-    peer = ([timed([espeak, '-w', str(folder / 'peer.wav'), PEER_TEXT], warm)
+    peer = ([timed([espeak, '-w', str(folder / 'peer.wav'), PEER_TEXT], warm[REPO])
              for _ in range(n)] if espeak else None)
     for mode, name in (('fresh', 'fresh process'),
                        ('numba-ready', 'numba imported and its CPU target set up')):
-        plans = []
-        for _ in range(n):
-            _, _, out = timed([py, '-c', PLAN, str(clip), mode], warm)
-            t = json.loads(out.splitlines()[-1])
-            plans.append((t['load'] + t['plan'], t['cpu'], t))
+        plans = interleaved(n, trees, lambda i, t: _plan_sample(clip, mode, warm[t], t))
         rows.append((f'UtterancePlanner.load() + first plan ({name}, warm cache)', 0.5, plans,
                      'espeak-ng, 3.4 s sentence to WAV', peer))
     return rows
 
 
-def _row(name, target, samples, peer_name, peer) -> str:
+def _cell(samples: list) -> str:
+    """Return 'wall / CPU' medians of samples."""
+    return f'{_median(samples, 0):.2f} / {_median(samples, 1):.2f}'
+
+
+def _row(name, target, runs, peer_name, peer) -> str:
+    samples = runs[0]
     wall, cpu = _median(samples, 0), _median(samples, 1)
     if peer:
         p_wall, p_cpu = _median(peer, 0), _median(peer, 1)
@@ -159,27 +185,37 @@ def _row(name, target, samples, peer_name, peer) -> str:
         ratio = f'{wall / p_wall:.1f}'
     else:
         peer_cell, ratio = f'{peer_name}: not installed', '—'
-    return (f'| {name} | {wall:.2f} | {cpu:.2f} | {target:g} | {len(samples)} | '
+    before = ''.join(f' {_cell(other)} |' for other in runs[1:])
+    return (f'| {name} | {wall:.2f} | {cpu:.2f} |{before} {target:g} | {len(samples)} | '
             f'{peer_cell} | {ratio} |')
 
 
-def run(quick: bool) -> str:
-    """Return the Markdown table of fresh-process times."""
+def _inside(name: str, plan: list, tree: str) -> str:
+    """Return the line of a planner row's timings inside the process."""
+    return (f'{name}{tree}, inside the process (median wall s): import of the module '
+            f'{statistics.median(s[2]["import"] for s in plan):.2f}, load '
+            f'{statistics.median(s[2]["load"] for s in plan):.2f}, first plan '
+            f'{statistics.median(s[2]["plan"] for s in plan):.2f}.')
+
+
+def run(quick: bool, against=None) -> str:
+    """Return the Markdown table of fresh-process times (and of ``against``'s, interleaved)."""
+    trees = [REPO] + ([pathlib.Path(against).resolve()] if against else [])
     load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
-        rows = measure(2 if quick else 7, 1 if quick else 3, pathlib.Path(tmp))
+        rows = measure(2 if quick else 7, 1 if quick else 3, pathlib.Path(tmp), trees)
     load1 = os.getloadavg()[0]
+    before = f' {trees[1]}: wall / CPU s |' if against else ''
     lines = [f'Load average {load0:.1f} before, {load1:.1f} after, on {os.cpu_count()} cores. '
              'Medians of fresh processes; wall / CPU seconds.', '',
-             '| call | wall s | CPU s | target s | runs | peer: wall / CPU s | ratio (wall) |',
-             '| --- | --- | --- | --- | --- | --- | --- |']
+             f'| call | wall s | CPU s |{before} target s | runs | peer: wall / CPU s | '
+             'ratio (wall) |',
+             '| --- | --- | --- |' + ' --- |' * len(trees[1:]) + ' --- | --- | --- | --- |']
     lines += [_row(*r) for r in rows]
     lines.append('')
-    for name, _, plan, _, _ in rows[-2:]:
-        lines.append(f'{name}, inside the process (median wall s): import of the module '
-                     f'{statistics.median(s[2]["import"] for s in plan):.2f}, load '
-                     f'{statistics.median(s[2]["load"] for s in plan):.2f}, first plan '
-                     f'{statistics.median(s[2]["plan"] for s in plan):.2f}.')
+    for name, _, runs, _, _ in rows[-2:]:
+        for plan, tree in zip(runs, trees):
+            lines.append(_inside(name, plan, '' if tree == REPO else f' ({tree})'))
     return '\n'.join(lines)
 
 
@@ -188,7 +224,10 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true',
                         help='2 processes a row, 1 cold (CI smoke run)')
-    print(run(parser.parse_args(argv).quick))
+    parser.add_argument('--against', metavar='DIR',
+                        help='another checkout to time in the same run, interleaved')
+    args = parser.parse_args(argv)
+    print(run(args.quick, args.against))
     return 0
 
 
