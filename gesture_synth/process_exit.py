@@ -32,11 +32,13 @@ from typing import NoReturn
 
 
 def join_threads() -> None:
-    """Wait for the non-daemon threads, as the interpreter does before it exits."""
-    current = threading.current_thread()
-    for thread in threading.enumerate():
-        if thread is not current and not thread.daemon:
-            thread.join()
+    """Wait for the non-daemon threads as the interpreter does before it exits.
+
+    ``threading._shutdown`` is what the interpreter itself calls: it first runs the hooks
+    that thread pools register (a ThreadPoolExecutor left open stops its idle workers), then
+    joins the threads; a plain loop of ``join`` would wait for those workers for good.
+    """
+    threading._shutdown()
 
 
 def flush_streams() -> None:

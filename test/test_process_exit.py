@@ -26,13 +26,18 @@ import atexit, sys, threading, time
 from gesture_synth.process_exit import finish
 atexit.register(lambda: print("atexit ran", end=""))
 threading.Thread(target=lambda: (time.sleep(0.2), print("thread done ", end=""))).start()
+from concurrent.futures import ThreadPoolExecutor
+ThreadPoolExecutor(max_workers=1).submit(int)   # left open: its idle worker must not block
 sys.stdout.write("unflushed ")
 finish(3)
 '''
 
 
 def test_finish_joins_threads_runs_atexit_flushes_and_keeps_the_code():
-    """Threads joined, atexit handlers run, buffered output written, exit status kept."""
+    """Threads joined, atexit handlers run, buffered output written, exit status kept.
+
+    A thread pool left open does not keep the process alive (as at a normal exit).
+    """
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
     proc = subprocess.run([sys.executable, '-c', PROBE], capture_output=True, text=True,
