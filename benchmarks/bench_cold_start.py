@@ -25,7 +25,11 @@ from ``getrusage``, which a loaded host inflates less than the wall time):
   *warm* (that cache filled), beside a process that imports numpy and numba and sets up
   numba's CPU target (``cpu_target.target_context.refresh()``, which the first kernel
   call does, importing scipy.linalg for BLAS): what any tool built on numba kernels pays
-  before its first kernel runs;
+  before its first kernel runs; and *interpreted* (``NUMBA_DISABLE_JIT=1``: every kernel
+  runs as plain Python, numba is imported but its CPU target never set up) beside a
+  process that imports numpy and numba: the row minus its peer is what the 3 s synthesis
+  would cost with interpreted kernels and no numba at all (the choice a jit policy for
+  short inputs would make);
 - ``UtterancePlanner.load()`` + the first ``plan`` of that clip, warm cache (target <=
   0.5 s; timed inside the process, so the interpreter start is excluded and the imports
   that load and plan make are included), in a fresh process and in one where numba is
@@ -59,6 +63,7 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 CLIP_S = 3.0
 #: A sentence that espeak-ng 1.51 says in 3.4 s, for the TTS peer.
 PEER_TEXT = 'Hello. I am a robot, and I move my arms as I speak.'
+NUMBA_IMPORTED = 'import numpy, numba'
 NUMBA_READY = ('import numpy, numba\n'
                'from numba.core.registry import cpu_target\n'
                'cpu_target.target_context.refresh()')
@@ -82,10 +87,11 @@ print(json.dumps({"import": t1 - t0, "load": t2 - t1, "plan": t3 - t2, "cpu": c3
 '''
 
 
-def _env(cache: pathlib.Path, repo: pathlib.Path) -> dict:
+def _env(cache: pathlib.Path, repo: pathlib.Path, extra: dict = None) -> dict:
     """Environment of a child: the checkout ``repo`` first on the path, its own numba cache."""
     path = [str(repo)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]
-    return dict(os.environ, PYTHONPATH=os.pathsep.join(path), NUMBA_CACHE_DIR=str(cache))
+    return dict(os.environ, PYTHONPATH=os.pathsep.join(path), NUMBA_CACHE_DIR=str(cache),
+                **(extra or {}))
 
 
 def _children_cpu_s() -> float:
@@ -94,14 +100,15 @@ def _children_cpu_s() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def timed(args: list, cache: pathlib.Path, repo: pathlib.Path = REPO) -> tuple:
+def timed(args: list, cache: pathlib.Path, repo: pathlib.Path = REPO,
+          extra_env: dict = None) -> tuple:
     """Run one fresh process of the checkout ``repo``; return (wall s, CPU s, standard output).
 
     It runs in ``repo`` (``python -m`` and ``-c`` import from the working folder first).
     Children run one at a time, so the increase of RUSAGE_CHILDREN is this child's CPU.
     """
     cpu0, t0 = _children_cpu_s(), time.perf_counter()
-    proc = subprocess.run(args, env=_env(cache, repo), cwd=repo, capture_output=True,
+    proc = subprocess.run(args, env=_env(cache, repo, extra_env), cwd=repo, capture_output=True,
                           text=True, timeout=600)
     wall, cpu = time.perf_counter() - t0, _children_cpu_s() - cpu0
     if proc.returncode != 0:
@@ -160,6 +167,11 @@ def measure(n: int, n_cold: int, folder: pathlib.Path, trees: list) -> list:
     rows.append((f'synthesize {CLIP_S:g} s clip, warm', 1.0,
                  interleaved(n, trees, lambda i, t: timed(synth, warm[t], t)),
                  'numpy + numba + CPU target', peer))
+    peer = [timed([py, '-c', NUMBA_IMPORTED], warm[REPO]) for _ in range(n)]
+    rows.append((f'synthesize {CLIP_S:g} s clip, kernels interpreted (NUMBA_DISABLE_JIT=1)',
+                 1.0, interleaved(n, trees, lambda i, t: timed(
+                     synth, warm[t], t, {'NUMBA_DISABLE_JIT': '1'})),
+                 'numpy + numba imported', peer))
     espeak = shutil.which('espeak-ng')
     peer = ([timed([espeak, '-w', str(folder / 'peer.wav'), PEER_TEXT], warm[REPO])
              for _ in range(n)] if espeak else None)
