@@ -23,12 +23,16 @@ import argparse
 import functools
 import importlib
 import logging
+import os
 import sys
 import warnings
 from typing import NoReturn
 
 from gesture_synth.errors import GestureSynthError
 from gesture_synth.process_exit import finish
+
+#: Subcommands of a few seconds' work, run with one BLAS thread (see :func:`one_blas_thread`).
+ONE_BLAS_THREAD = frozenset({'features', 'synthesize', 'say'})
 
 #: subcommand -> (module, function, one-line help). The function takes the parsed args.
 COMMANDS = {
@@ -96,9 +100,25 @@ def run() -> NoReturn:
     """Run :func:`main` on the process arguments and exit without the interpreter's teardown.
 
     The console script and ``python -m gesture_synth.cli``: the teardown of numba's objects
-    cost 0.3-0.4 s after the work was done (:mod:`gesture_synth.process_exit`).
+    cost 0.3-0.4 s after the work was done (:mod:`gesture_synth.process_exit`). A short
+    subcommand gets one BLAS thread first (:func:`one_blas_thread`).
     """
+    one_blas_thread(sys.argv[1:])
     finish(main())
+
+
+def one_blas_thread(argv: list) -> None:
+    """Give numpy's OpenBLAS one thread if ``argv`` runs a short subcommand (before numpy).
+
+    OpenBLAS starts a thread per core, and its idle threads spin after every call: 0.3 s
+    CPU of the 3 s ``synthesize`` (1.44-1.63 -> 1.15-1.35 s CPU, 4 runs each), which on a
+    loaded machine is taken from the work itself. Its matrices are small, and the output
+    is bit-identical (BVH, CSV and NPZ of examples/hello.wav and of its first 3 s). A
+    thread count set by the user is kept.
+    """
+    command = next((a for a in argv if not a.startswith('-')), None)
+    if command in ONE_BLAS_THREAD:
+        os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
 
 def _one_line_warning(prefix, message, category, filename, lineno, file=None,

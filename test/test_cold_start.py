@@ -83,3 +83,16 @@ def test_an_audio_subscribers_warm_up_loads_the_resampling_of_other_rates():
                     'assert "scipy.signal" in sys.modules\n'
                     'from gesture_synth.audio.io import StreamResampler\n'
                     'StreamResampler(22050).push([0.0] * 441)\n')
+
+
+def test_short_subcommands_get_one_blas_thread_unless_the_user_set_one(monkeypatch):
+    """cli.one_blas_thread: synthesize, say, features; not train; a user's count is kept."""
+    from gesture_synth.cli import one_blas_thread
+    monkeypatch.delenv('OPENBLAS_NUM_THREADS', raising=False)
+    one_blas_thread(['train', 'corpus', '-o', 'm.npz'])
+    assert 'OPENBLAS_NUM_THREADS' not in os.environ
+    one_blas_thread(['-v', 'synthesize', 'a.wav', '-o', 'a.bvh'])
+    assert os.environ['OPENBLAS_NUM_THREADS'] == '1'
+    monkeypatch.setenv('OPENBLAS_NUM_THREADS', '2')
+    one_blas_thread(['say', 'Hello.', '--bvh', 'a.bvh'])
+    assert os.environ['OPENBLAS_NUM_THREADS'] == '2'
