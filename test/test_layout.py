@@ -28,13 +28,13 @@ PACKAGE = pathlib.Path(__file__).resolve().parents[1] / 'gesture_synth'
 #: Each stage may import only stages of a lower rank (or itself).
 RANK = {
     '__init__': 0, 'errors': 0,
-    'timing': 1, 'resources': 1, 'atomic': 1,
+    'timing': 1, 'resources': 1, 'atomic': 1, 'process_exit': 1,
     'audio': 2, 'motion': 2,
     'model': 3, 'robot': 3,
     'synthesis': 4,
     'evaluation': 5, 'outputs': 5,
     'corpus': 6,
-    'nodes': 7, 'say': 7, 'performance': 7,
+    'nodes': 7, 'say': 7, 'performance': 7, 'launch_arguments': 7,
     'synthesizer': 7, 'hsmm': 7, 'hsmm_incremental': 7,  # (public paths)
     'commands': 8,
     'cli': 9,

@@ -137,3 +137,13 @@ def test_the_offsets_of_the_ticks_are_taken_once():
         s.tick(now)
     np.testing.assert_allclose(s.take_offsets(), [0.0, 0.003, -0.002], atol=1e-9)
     assert len(s.take_offsets()) == 0
+
+
+def test_the_report_gives_the_phase_moves_and_the_offsets_since_the_last():
+    s = TickSchedule(RATE, lock_window_s=0.1)
+    assert s.report() == {'phase_moves': 0}                       # no tick yet
+    for now in (10.0, 10.0 + P + 0.003, 10.0 + 2 * P + 0.001):
+        s.tick(now)
+    assert s.report() == {'phase_moves': 0, 'tick_offset_median_ms': '1.00',
+                          'tick_offset_max_ms': '3.00'}
+    assert s.report() == {'phase_moves': 0}

@@ -96,6 +96,19 @@ class TickSchedule:
         self._offsets.clear()
         return out
 
+    def report(self) -> dict:
+        """Return the diagnostics values: phase moves, and the offsets since the last report.
+
+        ``tick_offset_median_ms`` and ``tick_offset_max_ms``: publish time - stamp of the
+        ticks given since (none if no tick was).
+        """
+        out = {'phase_moves': self.phase_moves}
+        offsets = self.take_offsets()
+        if len(offsets):
+            out['tick_offset_median_ms'] = f'{1e3 * float(np.median(offsets)):.2f}'
+            out['tick_offset_max_ms'] = f'{1e3 * float(np.max(offsets)):.2f}'
+        return out
+
     def _phase_move(self, late: float, t: float) -> float:
         """Return how far the grid moves after the tick t given ``late`` [s] (0: stays)."""
         if self.lock_window_s is None:
