@@ -19,12 +19,14 @@ one null sink, the default, and stops it by its process id. PortAudio (sounddevi
 into it through ALSA's ``pulse`` plugin; :class:`SinkRecorder` records the sink's monitor
 with ``parec`` and knows, for every recorded sample, the wall time it reached the sink: a
 sample cannot arrive before it exists, so (arrival - samples so far / rate) of every block
-is at or after the time of sample 0, and the lowest of them, their lower convex hull over
-the recording, is that time. A hull, not one smallest value: while a PortAudio client
-plays, the null sink's clock runs off the wall clock's (150-180 ppm fast here, steadily),
-so one value fits one end of a recording only (tone bursts placed by DAC time came up to
-16 ms early at the other end of 90 s, drifting 0.18 ms/s; with the hull within 1 ms
-throughout). That is when the null sink rendered the sample, which
+is at or after the time of sample 0, and the lowest of them, window by window
+(:data:`ENVELOPE_WINDOW_S`) and interpolated between, is that time. Not one smallest value
+over the whole recording: while a PortAudio client plays, the null sink's clock runs off the
+wall clock's (150-180 ppm fast here, steadily), so one value fits one end of a recording
+only (tone bursts placed by DAC time came up to 16 ms early at the other end of 90 s,
+drifting 0.18 ms/s; window by window within 0.3 ms throughout); and a recording that lost
+samples (parec fell behind: 600 ms once, with the naive peer) is placed again after the
+loss instead of all of it being off by it. That is when the null sink rendered the sample, which
 it does up to its configured latency (``pactl list sinks``: 5 ms here, the monitor's
 request) ahead of its own clock, the one PortAudio's DAC time is on, so the smallest of
 those estimates is early by that latency: :meth:`SinkRecorder.time_of` adds it back (without
@@ -115,6 +117,10 @@ def _stop(pid: int, bound_s: float = 10.0) -> None:
             time.sleep(0.02)
 
 
+#: The recording is placed by its lowest block in each window this long [s].
+ENVELOPE_WINDOW_S = 2.0
+
+
 class SinkRecorder:
     """Record the null sink's monitor (``parec``) while in the ``with`` block.
 
@@ -127,7 +133,7 @@ class SinkRecorder:
         self._blocks, self._arrivals = [], []
         self.samples = np.zeros(0)
         self.t0 = None
-        self._hull = None               # (sample index, time of sample 0) at the hull's corners
+        self._envelope = None           # (sample index, time of sample 0) per window
         self.render_ahead_s = 0.0
 
     def __enter__(self):
@@ -179,29 +185,25 @@ class SinkRecorder:
         self.samples = np.frombuffer(raw, '<i2').astype(float) / 32768.0
         ends = np.cumsum([len(b) for b in self._blocks]) // 2
         if len(ends):
-            self._hull = _lower_hull(ends.astype(float),
-                                     np.array(self._arrivals) - ends / SINK_RATE)
-            self.t0 = float(self._hull[1][0])
+            self._envelope = _lower_envelope(ends.astype(float),
+                                             np.array(self._arrivals) - ends / SINK_RATE)
+            self.t0 = float(self._envelope[1][0])
         return False
 
     def time_of(self, k) -> float:
         """Return the wall time [s] at which recorded sample k is played by the sink's clock."""
         k = np.asarray(k, dtype=float)
-        return np.interp(k, *self._hull) + self.render_ahead_s + k / SINK_RATE
+        return np.interp(k, *self._envelope) + self.render_ahead_s + k / SINK_RATE
 
 
-def _lower_hull(x: np.ndarray, y: np.ndarray) -> tuple:
-    """Return the corners (x, y) of the lower convex hull of the points (x increasing)."""
-    corners = []
-    for p in zip(x.tolist(), y.tolist()):
-        while len(corners) >= 2:
-            (x1, y1), (x2, y2) = corners[-2], corners[-1]
-            if (x2 - x1) * (p[1] - y1) - (y2 - y1) * (p[0] - x1) > 0:
-                break                   # a left turn: the corner stays
-            corners.pop()
-        corners.append(p)
-    cx, cy = (np.array(v) for v in zip(*corners))
-    return cx, cy
+def _lower_envelope(x: np.ndarray, y: np.ndarray,
+                    window: float = None) -> tuple:
+    """Return the lowest point (x, y) of each window of ``window`` samples (x increasing)."""
+    window = ENVELOPE_WINDOW_S * SINK_RATE if window is None else window
+    k = np.floor((x - x[0]) / window).astype(int)
+    starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+    lows = [a + int(np.argmin(y[a:b])) for a, b in zip(starts, np.r_[starts[1:], len(x)])]
+    return x[lows], y[lows]
 
 
 def onsets(x: np.ndarray, rate: int, *, threshold: float = 0.02,
