@@ -25,8 +25,8 @@ over the whole recording: while a PortAudio client plays, the null sink's clock 
 wall clock's (150-180 ppm fast here, steadily), so one value fits one end of a recording
 only (tone bursts placed by DAC time came up to 16 ms early at the other end of 90 s,
 drifting 0.18 ms/s; window by window within 0.3 ms throughout); and a recording that lost
-samples (parec fell behind: 600 ms once, with the naive peer) is placed again after the
-loss instead of all of it being off by it. That is when the null sink rendered the sample, which
+samples (600 ms once, with the naive peer) is placed again after the gap instead of all
+that follows being off by it. That is when the null sink rendered the sample, which
 it does up to its configured latency (``pactl list sinks``: 5 ms here, the monitor's
 request) ahead of its own clock, the one PortAudio's DAC time is on, so the smallest of
 those estimates is early by that latency: :meth:`SinkRecorder.time_of` adds it back (without
