@@ -23,6 +23,7 @@ and numba are imported by the ``cmd_`` that needs them, not here (issue 22, cold
 """
 
 import argparse
+import os
 import pathlib
 import sys
 
@@ -242,6 +243,36 @@ def cmd_synthesize(args) -> int:
     print(f'{len(traj)} frames ({len(traj) / result.fps:.2f} s, speech '
           f'{result.audio_s:.2f} s), {len(result.segments)} gesture phrases -> '
           + ', '.join(str(w) for w in written))
+    return 0
+
+
+# -- warm-up ----------------------------------------------------------------------------
+def args_warm_up(p) -> None:
+    """Options of ``gesture-synth warm-up``."""
+    p.add_argument('-m', '--model', default=None, help='model file (default: the shipped one)')
+
+
+def cmd_warm_up(args) -> int:
+    """Compile the kernels of the synthesis and the live chain into numba's cache, once.
+
+    After an install the cache is empty, and the first synthesize or node start compiles
+    every kernel: 13 s on an idle 2-core machine, a minute under load, which a chain's
+    ``wait_timeout_s`` can run out on. This runs both timings once on
+    :func:`~gesture_synth.synthesis.stream_policy.warm_up_sound`, as a node's start does,
+    so that every later process only loads the compiled code.
+    """
+    import time
+    from gesture_synth.synthesis.live import split_lag
+    from gesture_synth.synthesis.stream_policy import warm_up, warm_up_sound
+    from gesture_synth.synthesis.synthesizer import Synthesizer
+    from gesture_synth.timing import WORKING_SR
+    start = time.perf_counter()
+    synth = Synthesizer.load(args.model)
+    synth.plan(warm_up_sound(), WORKING_SR)                     # the utterance timing
+    warm_up(synth, *split_lag(synth.lag_s))                     # the live chain
+    cache = os.environ.get('NUMBA_CACHE_DIR') or 'the __pycache__ folders beside the sources'
+    print(f'gesture-synth warm-up: synthesis and live chain compiled in '
+          f'{time.perf_counter() - start:.1f} s (numba cache: {cache})')
     return 0
 
 

@@ -34,4 +34,7 @@ PY=${PYTHON:-python3}
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip >/dev/null
 .venv/bin/python -m pip install -q -e ".[dev]"
+# numba's cache is empty after an install: compile the synthesis and live-chain kernels now,
+# so that the first synthesize and the first node start only load them
+.venv/bin/gesture-synth warm-up
 if [ "$want_ros" = 1 ]; then bash scripts/setup_ros.sh; fi

@@ -24,7 +24,10 @@ import pathlib
 import subprocess
 import sys
 
+import pytest
+
 REPO = pathlib.Path(__file__).resolve().parents[1]
+EXAMPLES = REPO / 'examples'
 #: Packages whose import costs tenths of a second each on a 2-core machine.
 HEAVY = ('numpy', 'scipy', 'numba', 'sklearn', 'hmmlearn', 'soundfile', 'matplotlib', 'yaml')
 
@@ -96,3 +99,23 @@ def test_short_subcommands_get_one_blas_thread_unless_the_user_set_one(monkeypat
     monkeypatch.setenv('OPENBLAS_NUM_THREADS', '2')
     one_blas_thread(['say', 'Hello.', '--bvh', 'a.bvh'])
     assert os.environ['OPENBLAS_NUM_THREADS'] == '2'
+
+
+@pytest.mark.slow
+def test_warm_up_compiles_every_kernel_a_synthesis_then_only_loads(tmp_path):
+    # real numba, a cache of its own: what warm-up leaves is all that synthesize needs
+    cache = tmp_path / 'numba_cache'
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=os.pathsep.join(
+        [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
+
+    def run(*args):
+        done = subprocess.run([sys.executable, '-m', 'gesture_synth.cli', *args], env=env,
+                              capture_output=True, text=True, timeout=900, cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+        return done.stdout
+
+    assert 'compiled' in run('warm-up')
+    compiled = sorted(p.name for p in cache.rglob('*.nbc'))
+    assert len(compiled) >= 10                       # the synthesis's and live chain's kernels
+    run('synthesize', str(EXAMPLES / 'hello.wav'), '-o', str(tmp_path / 'hello.bvh'))
+    assert sorted(p.name for p in cache.rglob('*.nbc')) == compiled     # nothing new compiled
