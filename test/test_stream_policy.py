@@ -17,7 +17,7 @@
 import numpy as np
 
 from gesture_synth.synthesis.stream_policy import (AudioStreamPolicy, clean_samples, EnvelopeFeed,
-                                                   FormatWait, LabelStreamPolicy)
+                                                   FormatWait, LabelStreamPolicy, UtteranceAudio)
 
 FMT = (16000, 1, 'S16LE')
 
@@ -161,3 +161,13 @@ def test_a_format_that_comes_ends_the_wait():
     wait.end()                                                  # audio_info came
     assert not wait.expired(1.0)                                # nothing to warn about
     assert not wait.hold(1.1, known=False, offered=True)
+
+
+def test_the_utterance_audio_is_held_whole_up_to_max_s():
+    held = UtteranceAudio(max_s=1.0, rate=100)
+    chunks = [np.full(30, k, np.float32) for k in range(4)]
+    assert [held.append(c) for c in chunks] == [False, False, False, True]   # 120 >= 100
+    np.testing.assert_array_equal(held.take(), np.concatenate(chunks))
+    assert len(held.take()) == 0 and not held.append(chunks[0])              # forgotten
+    held.clear()
+    assert held.take().dtype == np.float32

@@ -40,7 +40,7 @@ import numpy as np
 from rclpy.node import Node
 
 from gesture_synth.synthesis.live import LiveSynthesizer, split_lag
-from gesture_synth.synthesis.stream_policy import warm_up
+from gesture_synth.synthesis.stream_policy import UtteranceAudio, warm_up
 from gesture_synth.timing import WORKING_SR
 from gesture_synth.motion.trajectory import Trajectory
 from gesture_synth.nodes.bridge.audio_input import AudioInput
@@ -72,16 +72,16 @@ class PipelineNode(LoggingBridge, Node):
         with warnings.catch_warnings():
             warnings.simplefilter('ignore')
             warm_up(self.synth, label_lag, decode_lag, self.out.retarget)
-        self.live, self.buffer = None, []
+        self.live = None
+        self.buffer = UtteranceAudio(self.get_parameter('max_utterance_s').value)
         self.stats = {'utterances': 0}
         self.audio = AudioInput(self, self.lag_s, self._on_samples, self._on_end, self._abandon)
         self.get_logger().info(f'gesture_pipeline: {self.timing} timing, lag_s {self.lag_s:g} s')
 
     def _on_samples(self, start_s: float, samples: np.ndarray) -> None:
         if self.timing == 'utterance':
-            self.buffer.append(samples)
-            if sum(map(len, self.buffer)) >= self.get_parameter('max_utterance_s').value \
-                    * WORKING_SR:
+            self.buffer.max_s = self.get_parameter('max_utterance_s').value
+            if self.buffer.append(samples):
                 self.audio.end_stream()
             return
         if self.live is None:
@@ -90,7 +90,8 @@ class PipelineNode(LoggingBridge, Node):
         self._emit(self.live.push(samples), start_s + self.lag_s)
 
     def _abandon(self) -> None:
-        self.live, self.buffer = None, []
+        self.live = None
+        self.buffer.clear()
 
     def _emit(self, traj: Trajectory, stamp_s: float) -> None:
         self.out.publish(traj, stamp_s)
@@ -104,9 +105,7 @@ class PipelineNode(LoggingBridge, Node):
                 finally:
                     self.live = None
             return
-        audio = np.concatenate(self.buffer) if self.buffer else np.zeros(0, np.float32)
-        self.buffer = []
-        plan = self.synth.plan(audio, WORKING_SR)
+        plan = self.synth.plan(self.buffer.take(), WORKING_SR)
         self.out.publish(plan.trajectory, self.get_clock().now().nanoseconds * 1e-9)
         self.out.phrases.restart()
         self.out.publish_phrases(plan.segments)

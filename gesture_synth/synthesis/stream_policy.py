@@ -299,6 +299,35 @@ class EnvelopeFeed:
             self.next = int(origin)
 
 
+class UtteranceAudio:
+    """A stream's speech held whole for the utterance timing, up to ``max_s`` of it.
+
+    The pipeline node plans an utterance when its stream ends, or when this much audio has
+    come (the stream is then ended early, so that a talker who never pauses still gets
+    motion). The count is kept as chunks come, not summed again over every chunk held.
+    """
+
+    def __init__(self, max_s: float, rate: int = WORKING_SR):
+        self.max_s, self.rate = float(max_s), int(rate)
+        self._chunks, self._n = [], 0
+
+    def append(self, samples: np.ndarray) -> bool:
+        """Hold a chunk; return True once ``max_s`` of audio is held (plan now)."""
+        self._chunks.append(samples)
+        self._n += len(samples)
+        return self._n >= self.max_s * self.rate
+
+    def take(self) -> np.ndarray:
+        """Return the audio held (float32, possibly empty) and forget it."""
+        audio = np.concatenate(self._chunks) if self._chunks else np.zeros(0, np.float32)
+        self.clear()
+        return audio
+
+    def clear(self) -> None:
+        """Forget the audio held."""
+        self._chunks, self._n = [], 0
+
+
 def envelope_index(frame: int, rate: float = ENVELOPE_RATE) -> int:
     """Return the envelope sample index at the start of prosody frame ``frame``."""
     return int(round(frames_to_seconds(frame) * rate))
