@@ -11,7 +11,7 @@ audio_source:
     rate_factor: 1.0         # playback speed (1 = real time; tests use more)
     frame_id: audio          # header.frame_id of the chunks
     wait_for_subscribers: [audio, prosody_labels, gesture_trajectory]  # play once all are up
-    wait_timeout_s: 60.0     # ... or after this long, with a warning naming what is missing
+    wait_timeout_s: 60.0     # ... or after this long without a new one, with a warning
 
 prosody_node:
   ros__parameters:
@@ -91,7 +91,7 @@ speech_gestures:
     rest_pose: ''            # the arms' one rest pose file ('' = config/rest_pose.yaml); read-only
     frame_id: ''             # header.frame_id of audio and gesture_trajectory
     wait_for_subscribers: [gesture_trajectory]  # offer `say` once the player is up
-    wait_timeout_s: 60.0     # ... or after this long, with a warning naming what is missing
+    wait_timeout_s: 60.0     # ... or after this long without a new one, with a warning
 
 audio_player:
   ros__parameters:

@@ -51,3 +51,22 @@ def test_no_wait_and_a_bad_timeout():
     assert StartGate({}, 10.0, 0.0).check({}, 0.0).open
     with pytest.raises(ParameterError, match='wait_timeout_s'):
         StartGate({}, -1.0, 0.0)
+
+
+def test_the_timeout_runs_from_the_last_new_subscriber():
+    # a chain coming up one node after another (a cold start under load) is still coming
+    gate = StartGate({'audio': 1, 'prosody_labels': 1, 'gesture_trajectory': 1}, 60.0, 0.0)
+    assert not gate.check({}, 0.5).open
+    assert not gate.check({'audio': 1}, 40.0).open
+    assert not gate.check({'audio': 1}, 99.0).open                  # 59 s since audio came
+    assert not gate.check({'audio': 1, 'prosody_labels': 1}, 99.5).open
+    state = gate.check({'audio': 1, 'prosody_labels': 1, 'gesture_trajectory': 1}, 150.0)
+    assert state.open and state.reason == ''                       # the whole chain, 150 s
+    # one that comes and goes is no progress: nothing new for 60 s is a stall
+    gate = StartGate({'audio': 1, 'prosody_labels': 1}, 60.0, 0.0)
+    assert not gate.check({'audio': 1}, 10.0).open
+    assert not gate.check({}, 30.0).open
+    assert not gate.check({'audio': 1}, 50.0).open
+    state = gate.check({'audio': 1}, 70.0)
+    assert state.open and 'without a new subscriber' in state.reason
+    assert 'prosody_labels has 0 of 1' in state.reason

@@ -19,8 +19,12 @@ prosody_node or decoder_node took 14.7 and 18.1 s to start on the first run afte
 and the whole clip played with no motion. Each node of the chain subscribes its input only
 after its warm-up, so a subscriber on a topic means a node that is ready for it. The source
 names the topics of the chain (``wait_for_subscribers``: ``'topic'`` or ``'topic>=N'`` for
-at least N subscribers) and starts when every one has them, or after ``timeout_s`` with a
-one-line reason (then it starts anyway: a source must not stay silent for good). The node
+at least N subscribers) and starts when every one has them, or after ``timeout_s`` with no
+new subscriber, with a one-line reason (then it starts anyway: a source must not stay
+silent for good). The timeout counts from the last subscriber that came, not from the
+start: a chain whose nodes come up one after another is still coming up (the first start
+after an install, every kernel compiling, under load took 64 s in all, longer than the
+60 s default), while a chain in which nothing has come for that long is stuck. The node
 counts; this decides (no ROS here).
 """
 
@@ -56,9 +60,11 @@ class GateState:
 
 
 class StartGate:
-    """Opens once every wanted topic has its subscribers, or ``timeout_s`` after ``start_s``.
+    """Opens once every wanted topic has its subscribers, or after ``timeout_s`` without one more.
 
-    ``timeout_s`` = 0 opens at once. Once open it stays open.
+    The timeout runs from ``start_s``, and again from each check that sees more of the
+    wanted subscribers than any check before (the first check's counts are where it
+    starts). ``timeout_s`` = 0 opens at once. Once open it stays open.
     """
 
     def __init__(self, wanted: dict, timeout_s: float, start_s: float):
@@ -68,6 +74,8 @@ class StartGate:
         self.timeout_s = float(timeout_s)
         self.start_s = float(start_s)
         self.opened_s = None          # when it opened [s]; None while closed
+        self.progress_s = float(start_s)    # when the last new subscriber was seen [s]
+        self._most = None             # the most wanted subscribers seen at one check
 
     def missing(self, counts: dict) -> dict:
         """Return {topic: (have, want)} of the topics still short of subscribers."""
@@ -82,9 +90,14 @@ class StartGate:
         if not missing or self.timeout_s == 0.0:
             self.opened_s = float(now_s)
             return GateState(True)
-        if now_s - self.start_s < self.timeout_s:
+        held = sum(min(int(counts.get(t, 0)), n) for t, n in self.wanted.items())
+        if self._most is not None and held > self._most:
+            self.progress_s = float(now_s)
+        self._most = held if self._most is None else max(self._most, held)
+        if now_s - self.progress_s < self.timeout_s:
             return GateState(False)
         self.opened_s = float(now_s)
         short = ', '.join(f'{t} has {have} of {want}' for t, (have, want) in missing.items())
         return GateState(True, f'starting without the chain after wait_timeout_s='
-                               f'{self.timeout_s:g} s: {short} subscriber(s)')
+                               f'{self.timeout_s:g} s without a new subscriber: {short} '
+                               'subscriber(s)')

@@ -37,7 +37,8 @@ class ChainGate:
             "Start only when each topic has a subscriber ('topic>=N': N); read-only.",
             read_only=True, kind=ParameterType.PARAMETER_STRING_ARRAY))
         node.declare_parameter('wait_timeout_s', 60.0, describe(
-            'Start anyway after this long without them [s] (0: no wait); read-only.',
+            'Start anyway after this long without a new subscriber [s] (0: no wait); '
+            'read-only.',
             lo=0.0, hi=3600.0, read_only=True))
         self.node, self.publishers = node, dict(publishers)
         self.gate = StartGate(parse_wanted(node.get_parameter('wait_for_subscribers').value),
