@@ -294,13 +294,13 @@ class LiveDecoder:
         self.model, self.realiser = model, realiser
         self.motion_lag = int(decode_lag)
         hsmm = model.decoding_hsmm
+        commit_lag = max(self.motion_lag, hsmm.d_max)      # the HSMM decoder's lag bound
         self.decoder = decisions if decisions is not None else IncrementalDecoder(
-            hsmm, max(self.motion_lag, hsmm.d_max))
+            hsmm, commit_lag)
         self.levels = LevelPairing(model)
         self.selector = realiser.selector()
         self.builder = realiser.new_builder()
-        lookahead = max(self.motion_lag, hsmm.d_max) * HOP_S      # the decoder's lag bound
-        keep = max(keep_s, lookahead) + hsmm.d_max * HOP_S + 2.0
+        keep = max(keep_s, commit_lag * HOP_S) + hsmm.d_max * HOP_S + 2.0
         self.rhythm = RhythmBuffer(ENVELOPE_RATE, keep)
         self.rest = realiser.rest_stage(ENVELOPE_RATE) if rest_in_pauses else None
         self.aligner = (StrokeAligner(realiser.fps, max_shift_s=align_shift_s,
