@@ -14,8 +14,9 @@
 
 """Prosody-driven synthesis of beat gestures (Bozkurt, Yemez and Erzin, 2016).
 
-The core of the package (everything outside ``gesture_synth.nodes``) never imports ROS:
-speech audio goes in, arm joint trajectories come out.
+The core of the package (everything outside ``gesture_synth.nodes``) never imports ROS as it
+loads (``launch_chain`` imports launch in the functions that only launch files call): speech
+audio goes in, arm joint trajectories come out.
 """
 
 __version__ = '0.1.0'

@@ -16,7 +16,8 @@
 
 The one home of what ``launch/*.launch.py`` declare, so that an argument two files offer is
 written once. ``gesture_chain.launch.py`` declares :data:`CHAIN`; the files that include it
-pass its arguments through (:data:`CHAIN_FILE`), and ``dynamixel_arms.launch.py`` declares
+pass its arguments through (:data:`CHAIN_FILE`, which
+:mod:`gesture_synth.launch_chain` includes), and ``dynamixel_arms.launch.py`` declares
 :data:`ARMS` as well: short names for the chain's servo bus arguments and the views off
 (:data:`ARMS_PASS` says which chain argument each one sets). Each launch file turns the data
 into ``DeclareLaunchArgument`` actions with :func:`declare`, so this module imports nothing of

@@ -17,19 +17,9 @@ The graph is launch/gesture_chain.launch.py's; every argument of it passes throu
 (``ros2 launch gesture_synth audio_capture_to_rviz.launch.py --show-args``).
 """
 
-from launch import LaunchDescription
-from launch.actions import IncludeLaunchDescription
-from launch.launch_description_sources import PythonLaunchDescriptionSource
-from launch.substitutions import PathJoinSubstitution
-from launch_ros.substitutions import FindPackageShare
-
-from gesture_synth.launch_arguments import CHAIN_FILE
+from gesture_synth.launch_chain import chain_with_source
 
 
 def generate_launch_description():
     """Return the graph that listens to a microphone and shows the avatar in RViz."""
-    chain = PathJoinSubstitution([FindPackageShare('gesture_synth'), *CHAIN_FILE.parts])
-    return LaunchDescription([
-        IncludeLaunchDescription(PythonLaunchDescriptionSource(chain),
-                                 launch_arguments={'source': 'audio_capture'}.items()),
-    ])
+    return chain_with_source('audio_capture')

@@ -22,22 +22,20 @@ The graph is launch/gesture_chain.launch.py's; every argument of it passes throu
 """
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, IncludeLaunchDescription
-from launch.launch_description_sources import PythonLaunchDescriptionSource
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
-from launch_ros.substitutions import FindPackageShare
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
 
-from gesture_synth.launch_arguments import ARMS, ARMS_PASS, CHAIN_FILE, declare
+from gesture_synth.launch_arguments import ARMS, ARMS_PASS, declare
+from gesture_synth.launch_chain import include_chain
 
 
 def generate_launch_description():
     """Return the graph that drives the servo arms from speech."""
-    chain = PathJoinSubstitution([FindPackageShare('gesture_synth'), *CHAIN_FILE.parts])
     return LaunchDescription([
         *declare(ARMS, DeclareLaunchArgument),
-        IncludeLaunchDescription(PythonLaunchDescriptionSource(chain), launch_arguments={
+        include_chain({
             'source': 'file',
             'dynamixel': 'true',
             **{chain_name: LaunchConfiguration(name) for name, chain_name in ARMS_PASS.items()},
-        }.items()),
+        }),
     ])

@@ -16,26 +16,13 @@
 speech_gestures publishes the speech on ``audio`` and the planned motion on
 ``gesture_trajectory`` with the same start stamp; player_node turns it into ``joint_states``.
 
-audio_player plays the speech on the loudspeaker and player_node delays the motion by the
-same ``playout_delay`` (``play_audio:=false``: no sound, no delay).
-
 The graph is launch/gesture_chain.launch.py's; every argument of it passes through
 (``ros2 launch gesture_synth say_to_rviz.launch.py --show-args``).
 """
 
-from launch import LaunchDescription
-from launch.actions import IncludeLaunchDescription
-from launch.launch_description_sources import PythonLaunchDescriptionSource
-from launch.substitutions import PathJoinSubstitution
-from launch_ros.substitutions import FindPackageShare
-
-from gesture_synth.launch_arguments import CHAIN_FILE
+from gesture_synth.launch_chain import chain_with_source
 
 
 def generate_launch_description():
     """Return the graph that says texts sent to the say action with the avatar in RViz."""
-    chain = PathJoinSubstitution([FindPackageShare('gesture_synth'), *CHAIN_FILE.parts])
-    return LaunchDescription([
-        IncludeLaunchDescription(PythonLaunchDescriptionSource(chain),
-                                 launch_arguments={'source': 'say'}.items()),
-    ])
+    return chain_with_source('say')

@@ -140,8 +140,21 @@ def test_chain_starts_existing_nodes_with_existing_files():
         assert ast.literal_eval(cond.args[0].args[0]) == flag
 
 
+#: What each wrapper passes to the chain, besides its own arguments (dynamixel_arms' renamed
+#: servo bus and view arguments, checked below).
+PASSED = {'file_to_rviz.launch.py': {'source': 'file'},
+          'say_to_rviz.launch.py': {'source': 'say'},
+          'audio_capture_to_rviz.launch.py': {'source': 'audio_capture'},
+          'dynamixel_arms.launch.py': {'source': 'file', 'dynamixel': 'true'}}
+
+
+def test_every_wrapper_is_named_with_what_it_passes():
+    assert set(PASSED) == {p.name for p in WRAPPERS}
+    assert {passed['source'] for passed in PASSED.values()} == set(SOURCES)
+
+
 @pytest.mark.parametrize('path', WRAPPERS, ids=[p.name for p in WRAPPERS])
-def test_wrapper_includes_the_chain_and_repeats_no_node(path):
+def test_wrapper_includes_the_chain_with_its_source_and_repeats_no_node(path):
     tree = ast.parse(path.read_text())
     assert not list(_calls(tree, 'Node')) and not list(_calls(tree, 'LifecycleNode'))
     (include,) = [a for a in _description(path)
@@ -151,7 +164,29 @@ def test_wrapper_includes_the_chain_and_repeats_no_node(path):
     assert pathlib.Path(_resolve(source.args[0], {})) == CHAIN
     passed = dict(include.kwargs['launch_arguments'])
     assert set(passed) <= set(_declared(CHAIN))
-    assert passed['source'] in SOURCES
+    fixed = {k: v for k, v in passed.items() if isinstance(v, str)}
+    assert fixed == PASSED[path.name]
+    given = {k: v.args[0] for k, v in passed.items() if not isinstance(v, str)}
+    if path.name == 'dynamixel_arms.launch.py':
+        from gesture_synth.launch_arguments import ARMS_PASS
+        assert given == {chain: own for own, chain in ARMS_PASS.items()}
+    else:
+        assert not given and set(_declared(path)) == set()    # all the chain's own
+
+
+def test_the_include_imports_launch_only_when_called(monkeypatch):
+    """gesture_synth.launch_chain imports without launch; its functions build the include."""
+    import importlib
+    for name in ('launch', 'launch_ros', 'gesture_synth.launch_chain'):
+        monkeypatch.delitem(sys.modules, name, raising=False)
+    monkeypatch.setitem(sys.modules, 'launch', None)          # as where it is not installed
+    chain = importlib.import_module('gesture_synth.launch_chain')
+    with pytest.raises(ImportError):
+        chain.chain_with_source('say')
+    from unittest import mock
+    with mock.patch.dict(sys.modules, _stub_modules()):
+        (include,) = chain.chain_with_source('say').args[0]
+    assert dict(include.kwargs['launch_arguments']) == {'source': 'say'}
 
 
 # ------------------------------------------------- the launch files, evaluated on a stub

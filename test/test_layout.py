@@ -36,7 +36,7 @@ RANK = {
     'corpus': 6,
     'nodes': 7, 'say': 7, 'performance': 7, 'launch_arguments': 7,
     'synthesizer': 7, 'hsmm': 7, 'hsmm_incremental': 7,  # (public paths)
-    'commands': 8,
+    'commands': 8, 'launch_chain': 8,
     'cli': 9,
 }
 ROS = ('rclpy', 'std_msgs', 'sensor_msgs', 'trajectory_msgs', 'audio_common_msgs',
@@ -91,6 +91,30 @@ def test_no_relative_imports_and_no_ros_outside_nodes():
         if _stage(module) != 'nodes':
             ros = [n for n in _imports(path) if n.split('.')[0] in ROS]
             assert not ros, f'{module} (core) imports ROS: {ros}'
+
+
+def _module_level_imports(tree: ast.Module) -> list:
+    """Return the names imported outside every function body (run when the module loads)."""
+    out, todo = [], list(tree.body)
+    while todo:
+        node = todo.pop()
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
+            continue
+        if isinstance(node, ast.Import):
+            out += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            out.append(node.module)
+        todo += list(ast.iter_child_nodes(node))
+    return out
+
+
+def test_the_core_imports_launch_only_inside_functions():
+    """launch_chain builds the launch files' include; importing it needs no launch."""
+    for path, module in _modules():
+        if _stage(module) != 'nodes':
+            top = _module_level_imports(ast.parse(path.read_text()))
+            launch = [n for n in top if n.split('.')[0] in ('launch', 'launch_ros')]
+            assert not launch, f'{module} (core) imports launch as it loads: {launch}'
 
 
 #: The nodes' shared plumbing: the wire formats and the bridge subpackage (no node there).
