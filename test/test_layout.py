@@ -152,6 +152,31 @@ def test_the_readme_names_every_bridge_module():
     assert not missing, f'the README layout row of nodes/ lacks {sorted(missing)}'
 
 
+def _layout_section() -> str:
+    readme = (PACKAGE.parent / 'README.md').read_text()
+    return readme[readme.index('## Layout'):readme.index('## Tests and benchmarks')]
+
+
+SUBPACKAGES = sorted(p.name for p in PACKAGE.iterdir() if (p / '__init__.py').is_file())
+
+
+@pytest.mark.parametrize('sub', SUBPACKAGES)
+def test_the_readme_layout_row_names_every_module_of_its_subpackage(sub):
+    """The README's layout table and the tree agree: each module is in its stage's row."""
+    row = next(line for line in _layout_section().splitlines()
+               if line.startswith(f'| `{sub}/`'))
+    modules = {p.stem for p in (PACKAGE / sub).rglob('*.py')} - {'__init__'}
+    missing = modules - set(re.findall(r'`(\w+)`', row))
+    assert not missing, f'the README layout row of {sub}/ lacks {sorted(missing)}'
+
+
+def test_the_readme_layout_names_every_top_level_module():
+    named = set(re.findall(r'gesture_synth\.(\w+)|`(\w+)`', _layout_section()))
+    named = {a or b for a, b in named}
+    modules = {p.stem for p in PACKAGE.glob('*.py')} - {'__init__'}
+    assert modules <= named, f'the README layout lacks {sorted(modules - named)}'
+
+
 def test_no_import_cycle_between_modules():
     graph = {}
     for path, module in _modules():
