@@ -303,6 +303,9 @@ def args_evaluate(p) -> None:
     p.add_argument('--timing', choices=('utterance', 'live'), default='utterance',
                    help='with --folds: synthesize each held-out piece whole (utterance) or '
                         'stream it through the live timing with its lag (--synth lag_s=1.0)')
+    p.add_argument('--ablation-draws', type=int, default=None, metavar='N',
+                   help='with --folds: realise each random ablation N times per fold '
+                        'training and score their mean (default 3)')
     p.add_argument('--training', action='append', default=[], metavar='NAME=VALUE',
                    help='with --folds: a training setting to override, e.g. '
                         'emission_weight=1.0 (repeatable)')
@@ -352,9 +355,11 @@ def cmd_evaluate(args) -> int:
     from gesture_synth.synthesis.synthesizer import Synthesizer
     if args.folds is not None:
         return crossval(args)
-    if args.training or args.synth or args.training_seeds != 1 or args.timing != 'utterance':
-        raise ParameterError('--training, --training-seeds, --timing and --synth only apply '
-                             'with --folds K (evaluate --folds K DIR --synth NAME=VALUE).')
+    if (args.training or args.synth or args.training_seeds != 1 or args.timing != 'utterance'
+            or args.ablation_draws is not None):
+        raise ParameterError('--training, --training-seeds, --timing, --ablation-draws and '
+                             '--synth only apply with --folds K (evaluate --folds K DIR '
+                             '--synth NAME=VALUE).')
     out = pathlib.Path(args.output)
     synth = Synthesizer.load(args.model, **weights_given(args))
     table = evaluate_held_out(synth, held_out_recordings(args), out, seed=args.seed,
@@ -367,6 +372,7 @@ def cmd_evaluate(args) -> int:
 
 def crossval(args) -> int:
     """Run ``evaluate --folds K``: print the table, write it, a PNG, JSON and report.md."""
+    from gesture_synth.evaluation.ablations import ABLATION_DRAWS
     from gesture_synth.evaluation.crossval import check_folds, cross_validate, write_outputs
     from gesture_synth.evaluation.paper import write_report
     from gesture_synth.model.gesture_model import GestureModel
@@ -378,7 +384,9 @@ def crossval(args) -> int:
                             training_overrides=parse_assignments(args.training, '--training'),
                             synth_kwargs=synth_kwargs, model=model, seed=args.seed,
                             n_shifts=args.shifts, training_seeds=args.training_seeds,
-                            timing=args.timing)
+                            timing=args.timing,
+                            ablation_draws=(ABLATION_DRAWS if args.ablation_draws is None
+                                            else args.ablation_draws))
     md, png = write_outputs(result, args.output)
     print(result.table())
     print(f'\nwritten: {md}, {png}, {md.with_suffix(".json")}, '

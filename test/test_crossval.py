@@ -22,7 +22,7 @@ from scipy import stats
 
 from gesture_synth import cli
 from gesture_synth.commands import parse_assignments
-from gesture_synth.evaluation.ablations import ABLATIONS
+from gesture_synth.evaluation.ablations import ABLATION_DRAWS, ABLATIONS, DETERMINISTIC
 from gesture_synth.evaluation.crossval import (ALL_METHODS, cross_validate, METHOD_NAMES, METHODS,
                                                plan_folds, ROW_NAMES)
 from gesture_synth.errors import ParameterError
@@ -129,10 +129,32 @@ def test_the_first_line_says_whether_every_ablation_is_beaten_within_speech(synt
     for method in ('synthesis', 'real', 'reversed', 'other_fold') + ABLATIONS:   # one row each
         assert sum(line.startswith(f'| {ROW_NAMES[method]} |') for line in lines) == 1
     # pooled: each fold's interior series z-scored by scipy, joined, correlated
-    for method in ('synthesis', 'real', 'gated_clips'):
-        x = np.concatenate([stats.zscore(f.interior[method][0]) for f in result.folds])
-        y = np.concatenate([stats.zscore(f.interior[method][1]) for f in result.folds])
-        assert result.pooled_interior(method)[0] == pytest.approx(stats.pearsonr(x, y)[0])
+
+    def pooled(key):
+        x = np.concatenate([stats.zscore(f.interior[key][0]) for f in result.folds])
+        y = np.concatenate([stats.zscore(f.interior[key][1]) for f in result.folds])
+        return stats.pearsonr(x, y)[0]
+    for method in ('synthesis', 'real'):
+        assert result.pooled_interior(method)[0] == pytest.approx(pooled(method))
+    # a random ablation: the mean over its draws, each pooled alone
+    draws = [f'gated_clips@{d}' for d in range(ABLATION_DRAWS)]
+    assert result.pooled_interior('gated_clips')[0] == pytest.approx(
+        np.mean([pooled(d) for d in draws]))
+
+
+def test_random_ablations_are_the_mean_of_their_draws(synthetic_cv):
+    for fold in synthetic_cv.folds:
+        for name in ABLATIONS:
+            n = 1 if name in DETERMINISTIC else ABLATION_DRAWS
+            keys = sorted(k for k in fold.interior if k.startswith(name + '@'))
+            assert keys == [f'{name}@{d}' for d in range(n)]
+        series = {tuple(fold.interior[f'gated_clips@{d}'][1]) for d in range(ABLATION_DRAWS)}
+        assert len(series) == ABLATION_DRAWS                       # each draw another motion
+
+
+def test_ablation_draws_must_be_a_whole_number(small_corpus):
+    with pytest.raises(ParameterError, match='ablation_draws 0'):
+        cross_validate(find_recordings(small_corpus), 2, ablation_draws=0, progress=False)
 
 
 def test_training_seeds_train_every_fold_again_and_report_the_spread(small_corpus):
@@ -195,6 +217,7 @@ def test_evaluate_folds_command_writes_table_png_and_report(small_corpus, tmp_pa
     (['--folds', '20'], 'K ≤ 13'),
     (['--training', 'n_iter=3'], 'only apply with --folds'),
     (['--training-seeds', '2'], 'only apply with --folds'),
+    (['--ablation-draws', '2'], 'only apply with --folds'),
     (['--folds', '2', '--training-seeds', '0'], 'whole number of models'),
     (['--folds', '2', '--training-seeds', '2', '-m', str(SHIPPED_MODEL)], 'drop one'),
     (['--folds', '2', '--training', 'n_iters=3'], 'unknown training setting'),

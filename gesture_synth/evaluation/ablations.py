@@ -72,6 +72,13 @@ ABLATION_NAMES = {'random_classes': 'random classes on the decoded boundaries',
                   'shifted_labels': 'prosody labels shifted by half the clip',
                   'baseline_rules': '§6.1 baseline through the same stages',
                   'gated_clips': 'no model: speech-gated random clips'}
+#: The ablations that draw nothing at random (one realisation says all there is of them).
+DETERMINISTIC = ('shifted_labels',)
+#: Realisations of each random ablation an evaluation averages. One draw is a noisy bar: on
+#: the ZEGGS folds, other draws of the same ablations on the same trainings moved them by
+#: up to ±0.07 in interior r, and the best of five single draws is biased upwards. The mean
+#: of a few draws estimates what the ablation scores, which is what the system must beat.
+ABLATION_DRAWS = 3
 #: Shortest and longest clip of the training motion of ``gated_clips`` [s].
 CLIP_RANGE_S = (1.0, 3.0)
 

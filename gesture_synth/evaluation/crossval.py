@@ -78,7 +78,8 @@ from gesture_synth.audio.io import load_speech
 from gesture_synth.synthesis.baseline import baseline_trajectory
 from gesture_synth.motion.bvh import read_bvh, write_bvh
 from gesture_synth.errors import MotionError, ParameterError
-from gesture_synth.evaluation.ablations import (ABLATION_NAMES, ABLATIONS, ablation_motion,
+from gesture_synth.evaluation.ablations import (ABLATION_DRAWS, ABLATION_NAMES, ABLATIONS,
+                                                DETERMINISTIC, ablation_motion,
                                                 live_rules)
 from gesture_synth.evaluation.paper import load_held_out, prosody_on_motion_grid
 from gesture_synth.evaluation.follow import evaluate_follow, interior_series, pooled_correlation
@@ -110,6 +111,8 @@ ABLATION_ROWS = ('synthesis',) + ABLATIONS + ('real', 'reversed', 'other_fold', 
 #: Every method's name in the ablation table.
 ROW_NAMES = dict(METHOD_NAMES, synthesis='full system', baseline='baseline (§6.1, no rules)',
                  **ABLATION_NAMES)
+#: Joins an ablation's name and its draw in the interior series' keys (``random_classes@0``).
+DRAW_MARK = '@'
 #: The score the ablations are judged by: intensity–log KE r in interior speech.
 INTERIOR_SCORE = 'interior_logke_r'
 #: Scores of the table: (key, label).
@@ -177,6 +180,7 @@ class CrossValResult:
     folds: list
     notes: list = field(default_factory=list)
     n_seeds: int = 1
+    ablation_draws: int = 1
 
     def values(self, method: str, score: str) -> np.ndarray:
         """Return one score of one method for every trained fold [shape=(k × n_seeds,)]."""
@@ -218,14 +222,19 @@ class CrossValResult:
 
         For each seed, every fold's interior series z-scored and joined
         (:func:`~gesture_synth.evaluation.follow.pooled_correlation`); NaN for a method
-        without series (``other_fold``, an average of several syntheses).
+        without series (``other_fold``, an average of several syntheses). A random ablation
+        realised several times (:func:`score_piece`'s ``ablation_draws``) gets the mean of
+        its draws' pooled r.
         """
+        draws = sorted({k for f in self.folds for k in f.interior
+                        if k.startswith(method + DRAW_MARK)}) or [method]
         out = np.full(self.n_seeds, np.nan)
         for s in range(self.n_seeds):
-            pairs = [f.interior[method] for f in self.folds
-                     if f.training_seed == s and method in f.interior]
-            if pairs:
-                out[s] = pooled_correlation(pairs)
+            per_draw = [pooled_correlation(pairs) for pairs in
+                        ([f.interior[d] for f in self.folds
+                          if f.training_seed == s and d in f.interior] for d in draws) if pairs]
+            if per_draw:
+                out[s] = float(np.mean(per_draw))
         return out
 
     def pooled_mean_sd(self, method: str) -> tuple:
@@ -318,7 +327,8 @@ class CrossValResult:
                  f'; per fold and pooled: mean ± sd over {self.n_seeds} training seeds')
         lines = [self.ablation_verdict(), self.verdict(), '',
                  'Within speech (interior: ≥ 0.5 s from any pause), beside the whole clip; '
-                 'every ablation keeps the synthesis\'s post-decoding rules. Whole-clip and '
+                 'every ablation keeps the synthesis\'s post-decoding rules (a random one: '
+                 f'the mean of {self.ablation_draws} draws per fold training). Whole-clip and '
                  f'stroke columns: mean ± sd over folds{seeds}:', '']
         lines += self.ablation_table() + ['', head, '|' + '---|' * (len(METHODS) + 1)]
         for key, label in TABLE_ROWS:
@@ -350,6 +360,7 @@ class CrossValResult:
         def clean(d):
             return {k: (float(v) if np.isfinite(v) else None) for k, v in d.items()}
         return {'k': self.k, 'training_seeds': self.n_seeds,
+                'ablation_draws': self.ablation_draws,
                 'follows_the_speech': self.follows(), 'verdict': self.verdict(),
                 'beats_every_ablation': bool(np.all(self.beats_ablations())),
                 'ablation_verdict': self.ablation_verdict(),
@@ -532,12 +543,15 @@ def synthesize(synth: Synthesizer, audio: np.ndarray, timing: str) -> tuple:
 
 
 def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float, *,
-                rng: np.random.Generator, n_shifts: int = 3, timing: str = 'utterance') -> dict:
+                rng: np.random.Generator, n_shifts: int = 3, timing: str = 'utterance',
+                ablation_draws: int = ABLATION_DRAWS) -> dict:
     """Score the synthesis of one held-out piece and all its controls: {method: scores}.
 
     ``timing`` is how the synthesis and the mismatched-audio controls are made:
     ``'utterance'`` (:meth:`Synthesizer.plan`) or ``'live'`` (streamed in 25 ms chunks with
-    the synthesizer's lag, :func:`~gesture_synth.synthesis.live.stream_utterance`).
+    the synthesizer's lag, :func:`~gesture_synth.synthesis.live.stream_utterance`). Each
+    random ablation is realised ``ablation_draws`` times (its scores are their mean, its
+    interior series kept per draw as ``name@d``); the deterministic ones once.
     """
     ours = synthesize(synth, take.audio, timing)
     frames = ours[2]
@@ -586,8 +600,10 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
     if live:                                   # the live chain's own phrases (its boundaries)
         decoded = dataclasses.replace(decoded, segments=list(ours[1]))
     for name in ABLATIONS:
-        scores[name] = score(ablation_motion(rules, name, take.audio, decoded, ablation_rng,
-                                             live=live), None, name)
+        draws = 1 if name in DETERMINISTIC else ablation_draws
+        scores[name] = _mean_dicts([
+            score(ablation_motion(rules, name, take.audio, decoded, ablation_rng, live=live),
+                  None, f'{name}{DRAW_MARK}{d}') for d in range(draws)])
     scores['_interior'] = interior
     return scores
 
@@ -597,6 +613,7 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
 def cross_validate(recordings: list, k: int, *, training_overrides: dict = None,
                    synth_kwargs: dict = None, model=None, seed: int = 0, n_shifts: int = 3,
                    training_seeds: int = 1, timing: str = 'utterance', workdir=None,
+                   ablation_draws: int = ABLATION_DRAWS,
                    progress: bool = True) -> CrossValResult:
     """Run K-fold cross-validation of the synthesis with its controls.
 
@@ -626,6 +643,9 @@ def cross_validate(recordings: list, k: int, *, training_overrides: dict = None,
         the Synthesizer's bounded lag, ``synth_kwargs`` ``lag_s``): see :func:`score_piece`.
     workdir : path, optional
         Where the temporary WAV + BVH pieces go (default: the system's temporary folder).
+    ablation_draws : int
+        Realisations of each random ablation per fold training, averaged (≥ 1; see
+        :data:`~gesture_synth.evaluation.ablations.ABLATION_DRAWS`).
     progress : bool
         Show a progress bar over the folds.
     """
@@ -635,6 +655,9 @@ def cross_validate(recordings: list, k: int, *, training_overrides: dict = None,
     n_seeds = check_training_seeds(training_seeds, model)
     if timing not in TIMINGS:
         raise ParameterError(f'timing {timing!r}: use one of {", ".join(TIMINGS)}.')
+    if not (isinstance(ablation_draws, int) and ablation_draws >= 1):
+        raise ParameterError(f'ablation_draws {ablation_draws!r}: give a whole number ≥ 1 '
+                             '(--ablation-draws 3).')
     synth_kwargs = check_synth_kwargs(synth_kwargs or {})
     overrides = dict(training_overrides or {})
     default_settings(recordings, **overrides).validate()      # fail before any work
@@ -675,7 +698,8 @@ def cross_validate(recordings: list, k: int, *, training_overrides: dict = None,
             synth = make_synthesizer(fold_model, synth_kwargs)
             other_audio = [a for j, a in enumerate(held_audio) if j != i]
             per_piece = [score_piece(synth, load_held_out(rec, synth), other_audio,
-                                     train_median, rng=rng, n_shifts=n_shifts, timing=timing)
+                                     train_median, rng=rng, n_shifts=n_shifts, timing=timing,
+                                     ablation_draws=ablation_draws)
                          for rec in held_recs]
             weights = [p.duration_s for p in held]
             scores = {m: _mean_dicts([pp[m] for pp in per_piece], weights)
@@ -695,7 +719,7 @@ def cross_validate(recordings: list, k: int, *, training_overrides: dict = None,
             if failed:
                 notes.append(f'fold {i + 1}: the paper\'s metrics failed (LinAlgError in '
                              f'metrics_correlation) for {", ".join(failed)}; left blank.')
-    return CrossValResult(int(k), results, notes, n_seeds)
+    return CrossValResult(int(k), results, notes, n_seeds, ablation_draws)
 
 
 def _seeds_in(src: _Source, piece: Piece) -> bool:
