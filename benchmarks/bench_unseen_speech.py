@@ -28,7 +28,8 @@ Models trained on the whole ZEGGS take with the CLI's defaults, training seeds
   interior speech (≥ 0.5 s from any pause) of the synthesis, of its live timing (lag 1 s)
   and of every ablation of ``gesture_synth.evaluation.ablations`` (the configuration's
   post-decoding rules kept, the learned mapping destroyed; utterance timing, seeded per
-  pair); the count of pairs whose synthesis beats every ablation there (issue 20's
+  pair; a random ablation is the mean of ``ABLATION_DRAWS`` realisations); the count of
+  pairs whose synthesis beats every ablation there (issue 20's
   target: ≥ 80 %). A second table gives each ablation's mean.
 
 Configurations: the new defaults, and the paper-faithful settings (eq. 17 with w = 1, no
@@ -51,7 +52,7 @@ import numpy as np
 
 from gesture_synth.audio.io import to_working_rate
 from gesture_synth.evaluation.ablations import (ABLATION_NAMES, ablation_motion, ABLATIONS,
-                                                live_rules)
+                                                draw_count, live_rules)
 from gesture_synth.evaluation.follow import evaluate_follow, interior_correlation
 from gesture_synth.synthesis.live import stream_utterance
 from gesture_synth.timing import WORKING_SR
@@ -98,12 +99,21 @@ def scores(synth: Synthesizer, paused: tuple, passage: tuple,
     speech = to_working_rate(y, sr)
     decoded = synth.decode(speech, WORKING_SR)
     live, live_phrases = stream_utterance(synth, speech)
-    motions = [synth.plan(speech, WORKING_SR).trajectory.positions, live.positions]
-    motions += [ablation_motion(synth, a, speech, decoded, rng) for a in ABLATIONS]
+
+    def r(motion):
+        return interior_correlation(speech, WORKING_SR, motion, synth.fps)
+
+    def ablation_r(rules, name, phrases, live_chain=False):
+        """Return the ablation's interior r: the mean over its draws (ABLATION_DRAWS)."""
+        draws = [ablation_motion(rules, name, speech, phrases, rng, live=live_chain)
+                 for _ in range(draw_count(name))]
+        return float(np.nanmean([r(m) for m in draws]))
+
+    within = [r(synth.plan(speech, WORKING_SR).trajectory.positions), r(live.positions)]
+    within += [ablation_r(synth, a, decoded) for a in ABLATIONS]
     live_decoded = dataclasses.replace(decoded, segments=list(live_phrases))
-    motions += [ablation_motion(live_rules(synth), a, speech, live_decoded, rng, live=True)
-                for a in ABLATIONS]
-    within = [interior_correlation(speech, WORKING_SR, m, synth.fps) for m in motions]
+    within += [ablation_r(live_rules(synth), a, live_decoded, live_chain=True)
+               for a in ABLATIONS]
     return (matched['intensity_logke_r'], reversed_['intensity_logke_r'],
             matched['pause_ke_ratio'], *within)
 

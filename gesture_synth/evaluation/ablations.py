@@ -83,6 +83,11 @@ ABLATION_DRAWS = 3
 CLIP_RANGE_S = (1.0, 3.0)
 
 
+def draw_count(name: str, draws: int = ABLATION_DRAWS) -> int:
+    """Return how many realisations of ablation ``name`` to average: 1 if it is not random."""
+    return 1 if name in DETERMINISTIC else int(draws)
+
+
 def live_rules(synth: Synthesizer) -> Synthesizer:
     """Return ``synth`` with the post-decoding rules of its live timing at its lag.
 

@@ -79,7 +79,7 @@ from gesture_synth.synthesis.baseline import baseline_trajectory
 from gesture_synth.motion.bvh import read_bvh, write_bvh
 from gesture_synth.errors import MotionError, ParameterError
 from gesture_synth.evaluation.ablations import (ABLATION_DRAWS, ABLATION_NAMES, ABLATIONS,
-                                                DETERMINISTIC, ablation_motion,
+                                                ablation_motion, draw_count,
                                                 live_rules)
 from gesture_synth.evaluation.paper import load_held_out, prosody_on_motion_grid
 from gesture_synth.evaluation.follow import evaluate_follow, interior_series, pooled_correlation
@@ -600,10 +600,10 @@ def score_piece(synth: Synthesizer, take, other_audio: list, train_median: float
     if live:                                   # the live chain's own phrases (its boundaries)
         decoded = dataclasses.replace(decoded, segments=list(ours[1]))
     for name in ABLATIONS:
-        draws = 1 if name in DETERMINISTIC else ablation_draws
         scores[name] = _mean_dicts([
             score(ablation_motion(rules, name, take.audio, decoded, ablation_rng, live=live),
-                  None, f'{name}{DRAW_MARK}{d}') for d in range(draws)])
+                  None, f'{name}{DRAW_MARK}{d}')
+            for d in range(draw_count(name, ablation_draws))])
     scores['_interior'] = interior
     return scores
 
