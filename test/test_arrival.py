@@ -163,3 +163,36 @@ def test_a_report_says_what_came_late_since_the_last_one():
     assert arrival.report() == (True, '2 trajectories late, 1 too late to play')
     arrival.arrive(NOW + 1.0, 2.0, NOW)                          # on time
     assert arrival.report() == (False, 'on time')
+
+
+def test_late_and_dropped_trajectories_are_warned_in_one_throttled_line():
+    """A late or dropped trajectory is told in the log, not only on diagnostics.
+
+    One line at most per warn_period_s (virtual times here): those held back are counted in
+    the next one, which comes with the next late one or when asked once the period is over.
+    """
+    arrival = TrajectoryArrival(0.25, warn_period_s=2.0)
+    assert arrival.arrive(NOW + 0.5, 2.0, NOW).late_warning == ''            # on time
+    first = arrival.arrive(NOW - 0.30, 2.0, NOW)                             # 0.05 s late
+    assert first.late and first.late_warning == (
+        '1 trajectory late (up to 0.050 s after the start: played from arrival on): the chain '
+        'is later than the playout delay delay_s=0.25 s (counted on diagnostics)')
+    assert arrival.arrive(NOW + 0.5, 1.0, NOW + 1.0).late_warning == ''      # late, held
+    assert arrival.arrive(NOW - 3.0, 2.0, NOW + 1.0).late_warning == ''      # dropped, held
+    assert arrival.pending_warning(NOW + 1.9) == ''                          # not yet due
+    told = arrival.pending_warning(NOW + 2.0)
+    assert told == ('1 trajectory late (up to 0.250 s after the start: played from arrival '
+                    'on) and 1 trajectory dropped (ended up to 1.750 s before arrival) since '
+                    'the last warning: the chain is later than the playout delay '
+                    'delay_s=0.25 s (counted on diagnostics)')
+    assert arrival.pending_warning(NOW + 10.0) == ''                         # all told
+    again = arrival.arrive(NOW + 1.0, 0.5, NOW + 4.0)                        # 2.75 s late
+    assert again.play is False and again.late_warning.startswith('1 trajectory dropped')
+    assert arrival.stats == {'trajectories': 5, 'late': 2, 'expired': 2, 'bad': 0}
+
+
+def test_every_late_trajectory_is_warned_with_no_period_and_a_bad_period_is_refused():
+    arrival = TrajectoryArrival(0.0, warn_period_s=0.0)
+    assert all(arrival.arrive(NOW - 1.0, 2.0, NOW).late_warning for _ in range(3))
+    with pytest.raises(ParameterError, match='warn_period_s'):
+        TrajectoryArrival(0.0, warn_period_s=-1.0)

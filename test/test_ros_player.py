@@ -48,6 +48,22 @@ def _graph(ctx, **params):
     return player, probe, states, pub
 
 
+def _record_warnings(node) -> list:
+    """Return the list that the node's warnings are added to (they are still logged)."""
+    logger, logged = node.get_logger(), []
+
+    class Recorder:
+        def warning(self, text, **kwargs):
+            logged.append(text)
+            return logger.warning(text, **kwargs)
+
+        def __getattr__(self, name):
+            return getattr(logger, name)
+    recorder = Recorder()
+    node.get_logger = lambda: recorder
+    return logged
+
+
 def _trajectory(names, positions, start_s, dt=0.02):
     from gesture_synth.nodes.bridge.conversions import to_duration_msg, to_time_msg
     msg = JointTrajectory()
@@ -244,13 +260,14 @@ def test_a_trajectory_on_another_clock_plays_and_one_too_late_is_counted():
     """A monotonic-clock stamp (1.8e9 s in the past) is re-stamped on arrival and plays.
 
     Before, every such trajectory was dropped without a word and the arms stayed at rest.
-    A trajectory on ROS time that ended before it arrived is dropped, but counted and
-    reported on diagnostics.
+    A trajectory on ROS time that ended before it arrived is dropped, but counted,
+    reported on diagnostics and warned about in the log.
     """
     import time
     from diagnostic_msgs.msg import DiagnosticArray
     with ros_context() as ctx:
         player, probe, states, pub = _graph(ctx, publish_rate_hz=50.0, blend_s=0.0)
+        logged = _record_warnings(player)
         diagnostics = []
         probe.create_subscription(DiagnosticArray, 'diagnostics', diagnostics.append, 10)
         i = player.player.joint_names.index('left_elbow')
@@ -265,3 +282,6 @@ def test_a_trajectory_on_another_clock_plays_and_one_too_late_is_counted():
                 kv.key == 'expired' and kv.value == '1'
                 for d in diagnostics for st in d.status for kv in st.values), timeout_s=10.0)
     assert player.arrival.restamper.restamped == 1 and player.stats['trajectories'] == 2
+    dropped = [w for w in logged if 'dropped' in w]
+    assert len(dropped) == 1 and dropped[0].startswith(
+        'gesture_trajectory: 1 trajectory dropped (ended up to 29.'), dropped

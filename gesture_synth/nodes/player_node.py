@@ -31,8 +31,9 @@ goes out at its stamp, and strictly increase. ``delay_s``
 plays every trajectory that much after its stamp: set it to audio_player's
 ``playout_delay_s``, so that the arms move with the sound as it is heard. A trajectory that
 arrives after its start plays from now on and is counted as late; one that ended before it
-arrived is dropped with a warning; both are counted on ``diagnostics`` (nothing is dropped
-silently).
+arrived is dropped; both are counted on ``diagnostics`` and told in the log by a one-line
+warning at most once per ``warn_period_s`` that counts all since the last (nothing is
+dropped silently; the throttle is :class:`TrajectoryArrival`'s).
 """
 
 import sys
@@ -92,7 +93,8 @@ class PlayerNode(LoggingBridge, Node):
             "then re-stamped on arrival) or 'arrival' (always re-stamped); read-only.",
             read_only=True))
         self.arrival = TrajectoryArrival(self._delay_s, self.get_parameter('stamp_source').value,
-                                         'gesture_trajectory header.stamp')
+                                         'gesture_trajectory header.stamp',
+                                         self.get_parameter('warn_period_s').value)
         self.stats = self.arrival.stats
         urdf = self.get_parameter('urdf').value or share_path(AVATAR_URDF)
         model = load_urdf(urdf)
@@ -139,12 +141,13 @@ class PlayerNode(LoggingBridge, Node):
             pose = self.player.step(t, self._schedule.period)
             self._pub.publish(joint_state_msg(self.player.joint_names, pose, t,
                                               self.get_parameter('frame_id').value))
-            self._report()
+            self._report(t)
         except Exception as exc:  # no exception type may stop the stream
             self._warn(f'joint_states tick failed: {type(exc).__name__}: {exc}')
 
-    def _report(self) -> None:
-        """Publish the counts on diagnostics (WARN if some came late since the last)."""
+    def _report(self, now_s: float) -> None:
+        """Log the late warning held back, if due; the counts on diagnostics (WARN if late)."""
+        self._log_late(self.arrival.pending_warning(now_s))
         if self._diagnostics.due():
             warn, message = self.arrival.report()
             self._diagnostics.report(warn, message, dict(
@@ -159,17 +162,19 @@ class PlayerNode(LoggingBridge, Node):
             arrival = self.arrival.arrive(stamp, duration, now)
             if arrival.warning:
                 self.get_logger().warning(arrival.warning)
-            if not arrival.play:
-                self._warn(f'dropped a gesture_trajectory that ended {arrival.ended_s:.2f} s '
-                           'before it arrived (the chain is behind its lag; see diagnostics)')
-                return
-            self.player.enqueue(traj, arrival.start_s, now_s=now)
+            self._log_late(arrival.late_warning)
+            if arrival.play:
+                self.player.enqueue(traj, arrival.start_s, now_s=now)
         except GestureSynthError as exc:
             self.stats['bad'] += 1
             self._warn(f'ignored a gesture_trajectory: {exc}')
         except Exception as exc:  # no exception type may kill a callback
             self.stats['bad'] += 1
             self._warn(f'ignored a gesture_trajectory: unexpected {type(exc).__name__}: {exc}')
+
+    def _log_late(self, warning: str) -> None:
+        if warning:
+            self.get_logger().warning(f'gesture_trajectory: {warning}')
 
     def _on_parameters(self, params) -> SetParametersResult:
         """Apply a new rate or blend (rclpy has checked them against their descriptors)."""
@@ -178,6 +183,8 @@ class PlayerNode(LoggingBridge, Node):
                 self._start_timer(float(p.value))
             elif p.name == 'blend_s':
                 self.player.blend_s = float(p.value)
+            elif p.name == 'warn_period_s':
+                self.arrival.warn_period_s = float(p.value)
         return SetParametersResult(successful=True)
 
 

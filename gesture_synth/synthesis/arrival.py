@@ -31,7 +31,10 @@ The nodes give the stamp and the arrival time (ROS time); these decide (no ROS h
 - :class:`TrajectoryArrival`: when an arriving trajectory plays (the player node's): at its
   stamp plus the playout delay, at once when unstamped, re-stamped by a :class:`Restamper`;
   refused when it would start more than :data:`MAX_AHEAD_S` from now, dropped when it ended
-  before it arrived, late when it plays from now on instead of from its start; all counted.
+  before it arrived, late when it plays from now on instead of from its start; all counted,
+  and told in the log too: a one-line warning at most once per ``warn_period_s`` that counts
+  every late and dropped trajectory since the last one (none goes untold; the one-liner
+  waiting is given by :meth:`TrajectoryArrival.pending_warning` once the period is over).
 """
 
 from dataclasses import dataclass
@@ -169,7 +172,8 @@ class TrajectoryStart:
 
     ``start_s`` of its first point [s, ROS time]; ``play`` False when it ended before it
     arrived (``ended_s`` before, [s]); ``late`` when it starts before it arrived (it plays
-    from now on); ``warning`` the restamper's, the first time a foreign clock is seen.
+    from now on); ``warning`` the restamper's, the first time a foreign clock is seen;
+    ``late_warning`` the throttled one-liner on late and dropped trajectories, or ''.
     """
 
     start_s: float
@@ -177,6 +181,15 @@ class TrajectoryStart:
     late: bool
     ended_s: float = 0.0
     warning: str = ''
+    late_warning: str = ''
+
+
+#: Shortest time between two warnings on late trajectories [s] (the nodes' warn_period_s).
+WARN_PERIOD_S = 2.0
+
+
+def _trajectories(n: int) -> str:
+    return f'{n} trajectory' if n == 1 else f'{n} trajectories'
 
 
 class TrajectoryArrival:
@@ -188,6 +201,9 @@ class TrajectoryArrival:
         Every stamped trajectory plays this long after its stamp [s] (the playout delay).
     stamp_source, what : str
         :class:`Restamper`'s.
+    warn_period_s : float
+        Shortest time between two warnings on late or dropped trajectories [s]; each one
+        counts all since the last, so a throttled one is told in the next.
 
     ``stats`` counts ``trajectories`` (played or dropped), ``late``, ``expired`` (dropped)
     and ``bad``: the caller's count of messages it could not read or that :meth:`arrive`
@@ -195,11 +211,54 @@ class TrajectoryArrival:
     """
 
     def __init__(self, delay_s: float = 0.0, stamp_source: str = 'header',
-                 what: str = 'header.stamp'):
+                 what: str = 'header.stamp', warn_period_s: float = WARN_PERIOD_S):
         self.delay_s = float(delay_s)
         self.restamper = Restamper(stamp_source, what)
+        if not warn_period_s >= 0.0:
+            raise ParameterError(f'warn_period_s={warn_period_s!r} must be >= 0 s.')
+        self.warn_period_s = float(warn_period_s)
         self.stats = {'trajectories': 0, 'late': 0, 'expired': 0, 'bad': 0}
         self._reported = dict(self.stats)
+        self._warned_at = None          # arrival time of the last late warning [s]
+        self._untold = self._no_lateness()
+
+    @staticmethod
+    def _no_lateness() -> dict:
+        return {'late': 0, 'late_s': 0.0, 'expired': 0, 'ended_s': 0.0}
+
+    def _note(self, now_s: float, late_s: float = 0.0, ended_s: float = None) -> str:
+        """Count one late (``late_s`` behind its start) or dropped trajectory; warn if due."""
+        u = self._untold
+        if ended_s is None:
+            u['late'] += 1
+            u['late_s'] = max(u['late_s'], late_s)
+        else:
+            u['expired'] += 1
+            u['ended_s'] = max(u['ended_s'], ended_s)
+        return self.pending_warning(now_s)
+
+    def pending_warning(self, now_s: float) -> str:
+        """Return the one-liner on the late and dropped not yet told, if it is due; else ''.
+
+        Due when some are untold and ``warn_period_s`` has passed since the last warning
+        (at ``now_s``, the caller's clock: ROS time in the node, any clock in a test).
+        """
+        u = self._untold
+        if not (u['late'] or u['expired']):
+            return ''
+        if self._warned_at is not None and now_s - self._warned_at < self.warn_period_s:
+            return ''
+        since = '' if self._warned_at is None else ' since the last warning'
+        self._warned_at, self._untold = float(now_s), self._no_lateness()
+        parts = []
+        if u['late']:
+            parts.append(f'{_trajectories(u["late"])} late (up to {u["late_s"]:.3f} s after '
+                         'the start: played from arrival on)')
+        if u['expired']:
+            parts.append(f'{_trajectories(u["expired"])} dropped (ended up to '
+                         f'{u["ended_s"]:.3f} s before arrival)')
+        return (f'{" and ".join(parts)}{since}: the chain is later than the playout delay '
+                f'delay_s={self.delay_s:g} s (counted on diagnostics)')
 
     def report(self) -> tuple:
         """Return (warn, message) for a status now: warn if some came late since the last.
@@ -227,7 +286,9 @@ class TrajectoryArrival:
         end = start + duration_s
         if end < now_s:
             self.stats['expired'] += 1
-            return TrajectoryStart(start, False, False, now_s - end, warning)
+            return TrajectoryStart(start, False, False, now_s - end, warning,
+                                   self._note(now_s, ended_s=now_s - end))
         late = start < now_s
         self.stats['late'] += late
-        return TrajectoryStart(start, True, late, warning=warning)
+        return TrajectoryStart(start, True, late, warning=warning,
+                               late_warning=self._note(now_s, now_s - start) if late else '')
