@@ -26,7 +26,8 @@ and records ``audio`` and ``joint_states``. Per utterance:
 - *motion - plan*: how far the joint_states stream trails its plan (the gesture_trajectory
   + the same delay, linearly interpolated as the player does): the shift that lays the plan
   best onto the stream's stamped poses over the first 0.5 s of planned motion (least
-  squares, 0.1 ms steps within +-0.5 s), the counterpart of the sound's envelope match;
+  squares, 0.1 ms steps within +-0.5 s; motion_offset.py, bench_say's too), the
+  counterpart of the sound's envelope match;
 - *sound - motion*: the first minus the second: the speech's onset against the arms' motion,
   each measured from where the one plan puts it (targets on it).
 
@@ -63,6 +64,7 @@ import time
 
 import numpy as np
 
+from motion_offset import utterance_motion
 from ros_graph import spawn, spinning, wait
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -77,11 +79,6 @@ THRESHOLD = 0.02
 #: The sound is looked for this far either side of where it is due [s] (the naive peer's
 #: sound trails by its arrival delay plus up to its 200 ms buffer, more under load).
 MAX_LAG_S = 1.0
-#: The motion is matched over this much of its planned onset [s] (the sound: 0.5 s too).
-MOTION_WINDOW_S = 0.5
-#: The motion's shift is looked for this far either side of its plan [s], in these steps
-#: (the rise from rest that opens every plan keeps a beat period's shift from fitting).
-MAX_SHIFT_S, SHIFT_STEP_S = 0.5, 1e-4
 TARGETS_MS = (10.0, 20.0)
 NAMESPACE = f'/bench_audio_{os.getpid()}'
 TEXTS = ['Hello, I am your robot.', 'Nice to meet you, and welcome to the lab.',
@@ -261,71 +258,15 @@ def _envelope(x: np.ndarray) -> np.ndarray:
     return np.sqrt(np.convolve(x * x, np.ones(n) / n, mode='same'))
 
 
-def _planned_motion(trajs: list, start: float):
-    """Return the utterance's trajectory, its points' times [s] and its onset, or None.
-
-    The onset is when the planned motion leaves its first pose: the last point before the
-    first one that differs (the player interpolates from it, so its pose moves right after
-    that point). None if no trajectory has that start or it never moves.
-    """
-    for traj, stamp in trajs:
-        if abs(stamp - start) < 1e-6 and len(traj):
-            moved = np.abs(traj.positions - traj.positions[0]).max(axis=1) > 0
-            if moved.any():
-                times = stamp + traj.times - traj.times[0]
-                return traj, times, float(times[max(0, int(np.argmax(moved)) - 1)])
-    return None
-
-
-def stream_offset(stamps, poses, times, positions, onset: float,
-                  window_s: float = MOTION_WINDOW_S, max_shift_s: float = MAX_SHIFT_S,
-                  step_s: float = SHIFT_STEP_S) -> float:
-    """Return how far a sampled joint stream trails its plan [s] (< 0: ahead; NaN: unknown).
-
-    ``stamps`` [shape=(n,)] and ``poses`` [shape=(n, J)]: the stream; ``times``
-    [shape=(m,)] and ``positions`` [shape=(m, J)]: the plan's points (the same J joints),
-    linearly interpolated, ends held. The answer is the shift d on a grid of ``step_s``
-    within +-``max_shift_s`` that minimises the squared distance between the stream's poses
-    at its stamps in [onset, onset + window_s] and the plan at those stamps - d. Sampling
-    does not bias it: a stream that carries the plan's pose at every stamp gives 0 at any
-    tick rate and phase. NaN without ticks in the window or motion in the plan there.
-    """
-    stamps, poses = np.asarray(stamps, float), np.asarray(poses, float)
-    times, positions = np.asarray(times, float), np.asarray(positions, float)
-    sel = (stamps >= onset) & (stamps <= onset + window_s)
-    if not sel.any():
-        return np.nan
-    ts, q = stamps[sel], poses[sel]
-    n = int(round(max_shift_s / step_s))
-    shifts = step_s * np.arange(-n, n + 1)                          # (0 exactly among them)
-    at = ts[None, :] - shifts[:, None]                               # (shift, tick)
-    cost = np.zeros(len(shifts))
-    for j in range(positions.shape[1]):
-        cost += ((np.interp(at, times, positions[:, j]) - q[None, :, j]) ** 2).sum(axis=1)
-    if np.ptp(cost) <= 0.0:
-        return np.nan                                   # no motion there: no shift tells
-    best = np.flatnonzero(cost == cost.min())
-    return float(shifts[best[len(best) // 2]])
-
-
 def _measures(results, kinds, audio, states, names, trajs, rec, delay: float) -> list:
     stamps = np.array([s for s, _ in states])
     poses = np.array([p for _, p in states])
-    moving = np.abs(poses - poses[0]).max(axis=1) > 0
     out = []
     for kind, r in zip(kinds, results):
         start = from_stamp(r.start)
         x = _utterance_audio(audio, start, r.duration_s)
         sound = _sound_error(x, rec, start + delay)
-        motion = first = np.nan
-        plan = _planned_motion(trajs, start)
-        if plan is not None:
-            traj, times, onset = plan
-            times, onset = times + delay, onset + delay
-            cols = [names.index(n) for n in traj.joint_names]
-            motion = stream_offset(stamps, poses[:, cols], times, traj.positions, onset)
-            after = stamps[(stamps >= onset - 0.1) & moving]
-            first = (after[0] if len(after) else np.nan) - onset
+        motion, first = utterance_motion(stamps, poses, names, trajs, start, delay)
         out.append({'kind': kind, 'duration_s': r.duration_s,
                     'plan_ms': 1e3 * sound, 'tick_ms': 1e3 * motion,
                     'motion_ms': 1e3 * (sound - motion), 'first_ms': 1e3 * first})

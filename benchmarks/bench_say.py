@@ -19,8 +19,13 @@ process sends queued ``say`` goals (espeak-ng texts) and records ``audio``,
 ``gesture_trajectory`` and ``joint_states``. Per utterance:
 
 - *stamp error*: first audio chunk stamp - JointTrajectory header stamp (the shared start);
-- *played error*: stamp of the first joint_states tick that moves - the audio start stamp
-  (bounded by one player tick, 20 ms at 50 Hz; the joint_states before it are at rest);
+- *motion - plan*: how far the joint_states stream trails its gesture_trajectory: the
+  least-squares shift laying the plan onto the stamped poses over its first 0.5 s of
+  motion (motion_offset.py, bench_audio_sync's measure too), and *motion - audio*: that
+  shift plus the plan's stamp - the audio start stamp (the target is on it);
+- *first moving tick*: stamp of the first joint_states tick that moves - the audio start
+  stamp (the measure before: 0-20 ms at 50 Hz wherever the motion is, as it says where the
+  ticks fall; the joint_states before it are at rest);
 - *audio late*: wall time the first audio chunk arrived here - its stamp (what an audio
   player that plays on arrival adds), and *motion early*: the start stamp - wall time the
   trajectory arrived (> 0: the player had it in time);
@@ -40,6 +45,7 @@ import time
 
 import numpy as np
 
+from motion_offset import utterance_motion
 from ros_graph import spawn, spinning, wait
 
 RATE_HZ = 50.0
@@ -60,7 +66,7 @@ def measure(texts: list, logdir: pathlib.Path) -> list:
     from gesture_synth_interfaces.action import Say
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
-    from gesture_synth.nodes.bridge.conversions import from_time_msg
+    from gesture_synth.nodes.bridge.conversions import from_time_msg, msg_to_trajectory
     from gesture_synth.nodes.bridge.qos import AUDIO_QOS, JOINT_STATE_QOS, TRAJECTORY_QOS
     domain = 201 + (os.getpid() + 13) % 30
     with open(logdir / 'nodes.log', 'w') as log:
@@ -68,7 +74,7 @@ def measure(texts: list, logdir: pathlib.Path) -> list:
                  spawn('player_node', {'publish_rate_hz': RATE_HZ}, NAMESPACE, domain, log)]
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
-    audio, trajs, states, results = [], [], [], []
+    audio, trajs, states, results, names = [], [], [], [], []
     try:
         probe = rclpy.create_node('bench_say_probe', context=ctx, namespace=NAMESPACE)
         clock = probe.get_clock()
@@ -76,9 +82,13 @@ def measure(texts: list, logdir: pathlib.Path) -> list:
         probe.create_subscription(AudioDataStamped, 'audio', lambda m: audio.append(
             (from_time_msg(m.header.stamp), now())), AUDIO_QOS)
         probe.create_subscription(JointTrajectory, 'gesture_trajectory', lambda m: trajs.append(
-            (from_time_msg(m.header.stamp), now())), TRAJECTORY_QOS)
-        probe.create_subscription(JointState, 'joint_states', lambda m: states.append(
-            (from_time_msg(m.header.stamp), np.array(m.position))), JOINT_STATE_QOS)
+            msg_to_trajectory(m) + (now(),)), TRAJECTORY_QOS)
+
+        def on_state(m):
+            states.append((from_time_msg(m.header.stamp), np.array(m.position)))
+            if not names:
+                names.extend(m.name)
+        probe.create_subscription(JointState, 'joint_states', on_state, JOINT_STATE_QOS)
         client = ActionClient(probe, Say, 'say')
         with spinning(ctx, probe, threads=3):
             if not wait(lambda: client.server_is_ready() and len(states) > 5
@@ -103,10 +113,10 @@ def measure(texts: list, logdir: pathlib.Path) -> list:
             p.send_signal(signal.SIGINT)
         for p in procs:
             p.wait(timeout=10.0)
-    return _measures(results, audio, trajs, states)
+    return _measures(results, audio, trajs, states, names)
 
 
-def _measures(results, audio, trajs, states) -> list:
+def _measures(results, audio, trajs, states, names) -> list:
     stamps = np.array([s for s, _ in states])
     poses = np.array([p for _, p in states])
     idle = poses[0]
@@ -115,15 +125,18 @@ def _measures(results, audio, trajs, states) -> list:
     for r in results:
         start = r.start.sec + 1e-9 * r.start.nanosec
         first_audio = min((a for a in audio if a[0] >= start - 1e-9), key=lambda a: a[0])
-        traj = min(trajs, key=lambda t: abs(t[0] - start))
+        _, stamp, arrived = min(trajs, key=lambda t: abs(t[1] - start))
         after = (stamps >= start) & moving
         played = stamps[after][0] if after.any() else np.nan
+        motion, _ = utterance_motion(stamps, poses, names, [t[:2] for t in trajs], stamp)
         out.append({'duration_s': r.duration_s, 'done': r.done,
-                    'stamp_ms': 1e3 * (first_audio[0] - traj[0]),
+                    'stamp_ms': 1e3 * (first_audio[0] - stamp),
+                    'motion_ms': 1e3 * motion,
+                    'sync_ms': 1e3 * (stamp + motion - first_audio[0]),
                     'played_ms': 1e3 * (played - first_audio[0]),
                     'rest_before': not moving[(stamps < start) & (stamps > start - 0.2)].any(),
                     'audio_late_ms': 1e3 * (first_audio[1] - first_audio[0]),
-                    'motion_early_ms': 1e3 * (traj[0] - traj[1]),
+                    'motion_early_ms': 1e3 * (stamp - arrived),
                     'gap_s': np.nan if prev_end is None else start - prev_end})
         prev_end = start + r.duration_s
     return out
@@ -138,22 +151,26 @@ def run(quick: bool) -> str:
     lines = [f'{len(rows)} queued say goals (espeak-ng en-us), player_node at {RATE_HZ:g} Hz; '
              f'speech_gestures and player_node in their own processes; load average '
              f'{load:.1f} on {os.cpu_count()} cores.', '',
-             '| # | speech [s] | audio - motion start stamp [ms] | first moving joint_states - '
-             'audio start [ms] | rest before | audio late [ms] | motion early [ms] | gap [s] |',
-             '| --- | --- | --- | --- | --- | --- | --- | --- |']
+             '| # | speech [s] | audio - motion start stamp [ms] | motion - plan [ms] | '
+             'motion - audio [ms] | first moving joint_states - audio start [ms] | '
+             'rest before | audio late [ms] | motion early [ms] | gap [s] |',
+             '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |']
     for i, m in enumerate(rows, 1):
         gap = '' if np.isnan(m['gap_s']) else f'{m["gap_s"]:.2f}'
         lines.append(f'| {i} | {m["duration_s"]:.2f} | {m["stamp_ms"]:.3f} | '
+                     f'{m["motion_ms"]:+.1f} | {m["sync_ms"]:+.1f} | '
                      f'{m["played_ms"]:.1f} | {"yes" if m["rest_before"] else "no"} | '
                      f'{m["audio_late_ms"]:.1f} | {m["motion_early_ms"]:.0f} | {gap} |')
     stamp = max(abs(m['stamp_ms']) for m in rows)
+    sync = np.array([abs(m['sync_ms']) for m in rows])
+    worst = max(stamp, float(sync.max()) if np.isfinite(sync).all() else np.inf)
     played = max(abs(m['played_ms']) for m in rows)
-    worst = max(stamp, played)
     late = max(m['audio_late_ms'] for m in rows)
-    lines += ['', f'Sync error: start stamps {stamp:.3f} ms, as played (first joint_states '
-              f'tick) {played:.1f} ms; target <= {TARGET_MS:g} ms: '
-              f'{"met" if worst <= TARGET_MS else "MISSED"}. Audio chunks arrive at most '
-              f'{late:.1f} ms after their stamps (a player that plays on arrival adds that, '
+    lines += ['', f'Sync error: start stamps {stamp:.3f} ms, as played (motion - audio, the '
+              f'plan laid onto joint_states) {float(np.max(sync)):.1f} ms; target <= '
+              f'{TARGET_MS:g} ms: {"met" if worst <= TARGET_MS else "MISSED"} (first moving '
+              f'joint_states tick, the measure before: {played:.1f} ms). Audio chunks arrive at '
+              f'most {late:.1f} ms after their stamps (a player that plays on arrival adds that, '
               'plus its own buffer).']
     return '\n'.join(lines)
 

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""bench_audio_sync's motion measure on virtual streams: a shift, not where the ticks fall."""
+"""The benchmarks' motion measure (motion_offset.py) on virtual streams: a shift, not ticks."""
 
 import pathlib
 import sys
@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / 'benchmarks'))
-from bench_audio_sync import stream_offset  # noqa: E402
+from motion_offset import stream_offset, utterance_motion  # noqa: E402
 
 from gesture_synth.motion.trajectory import Trajectory  # noqa: E402
 from gesture_synth.robot.playback import smoothstep, TrajectoryPlayer  # noqa: E402
@@ -104,3 +104,20 @@ def test_a_stream_far_off_its_plan_is_found_there_not_a_beat_away():
         poses = sampled(times, positions, stamps - late_s)
         got = stream_offset(stamps, poses, times, positions, ONSET)
         assert got == pytest.approx(late_s, abs=0.6e-4)
+
+
+def test_an_utterance_is_measured_on_its_own_plan_its_joints_and_its_delay():
+    """utterance_motion finds the utterance's trajectory by its start, its joints by name."""
+    times, positions = plan()
+    traj = Trajectory(['b', 'a'], times - ONSET, positions[:, ::-1])
+    other = Trajectory(['a', 'b'], times - ONSET, -positions)          # another utterance
+    delay, late_s = 0.25, 0.0047
+    stamps = ONSET + delay - 0.2 + 0.0131 + P * np.arange(60)
+    stream = sampled(times + delay, positions, stamps - late_s)        # a, b
+    poses = np.concatenate([np.full((60, 1), 0.7), stream], axis=1)   # a still joint first
+    trajs = [(other, ONSET - 3.0), (traj, ONSET)]
+    motion, first = utterance_motion(stamps, poses, ['c', 'a', 'b'], trajs, ONSET, delay)
+    assert motion == pytest.approx(late_s, abs=0.6e-4)
+    assert late_s < first <= late_s + P + 1e-9                         # where a tick fell
+    assert all(np.isnan(utterance_motion(stamps, poses, ['c', 'a', 'b'], trajs,
+                                         ONSET + 1.0, delay)))        # no such utterance
