@@ -284,6 +284,11 @@ def _median(values) -> float:
     return float(np.median(values)) if len(values) else np.nan
 
 
+def _ms(value: float, sign: str = '+') -> str:
+    """Return a cell of milliseconds, '-' when not measured."""
+    return f'{value:{sign}.1f}' if np.isfinite(value) else '-'
+
+
 def _row(name: str, kind: str, rows: list, offset: float, late: str) -> tuple:
     sel = [m for m in rows if m['kind'] == kind]
     motion = np.array([m['motion_ms'] for m in sel])
@@ -291,11 +296,10 @@ def _row(name: str, kind: str, rows: list, offset: float, late: str) -> tuple:
     a = np.abs(motion[heard])
     med = float(np.median(a)) if len(a) else np.nan
     p95 = float(np.percentile(a, 95)) if len(a) else np.nan
-    line = (f'| {name} | {kind} | {heard.sum()}/{len(sel)} | {med:.1f} | {p95:.1f} | '
-            f'{_median([m["plan_ms"] for m in sel]):+.1f} | '
-            f'{_median([m["tick_ms"] for m in sel]):+.1f} | '
-            f'{_median([m["first_ms"] for m in sel]):+.1f} | '
-            f'{offset:+.1f} | {late} |')
+    line = (f'| {name} | {kind} | {heard.sum()}/{len(sel)} | {_ms(med, "")} | '
+            f'{_ms(p95, "")} | {_ms(_median([m["plan_ms"] for m in sel]))} | '
+            f'{_ms(_median([m["tick_ms"] for m in sel]))} | '
+            f'{_ms(_median([m["first_ms"] for m in sel]))} | {_ms(offset)} | {late} |')
     return line, med, p95
 
 
@@ -333,8 +337,10 @@ def run(quick: bool, delay_s: float = DELAY_S, each: bool = False) -> str:
         med, p95 = stats['audio_player', kind]
         ok = med <= TARGETS_MS[0] and p95 <= TARGETS_MS[1]
         ratio = stats['naive', kind][0] / med if med > 0 else np.inf
+        peer = (f'the naive peer is {ratio:.1f}x off' if np.isfinite(stats['naive', kind][0])
+                else 'the naive peer not measured')
         verdict.append(f'{kind}: median {med:.1f} ms, p95 {p95:.1f} ms '
-                       f'({"met" if ok else "MISSED"}); the naive peer is {ratio:.1f}x off')
+                       f'({"met" if ok else "MISSED"}); {peer}')
     lines += ['', f'Targets: median <= {TARGETS_MS[0]:g} ms, p95 <= {TARGETS_MS[1]:g} ms. '
               + '; '.join(verdict) + '.']
     if each:
