@@ -87,6 +87,9 @@ class MicSource(LoggingBridge, Node):
         self._start_s = self.get_clock().now().nanoseconds * 1e-9
         self._n = 0
         self._timer = self.create_timer(block / self._rate / 2, self._drain)
+        device = self.get_parameter('device').value or 'the default input'
+        self.get_logger().info(f'mic_source: recording {device} at {self._rate} Hz, '
+                               f'{self._channels} channel(s), {block} frames a chunk')
 
     def _drain(self) -> None:
         """Publish every block the device delivered since the last call."""
