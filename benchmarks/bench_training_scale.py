@@ -52,6 +52,12 @@ QUICK_SIZES = (1,)
 SEED = 3
 #: Speech planned for the synthesis cost: this many seconds of the corpus's first takes.
 SYNTH_SPEECH_S = 60.0
+#: Pool sizes of the planning-cost table [phrases, about]: the smallest model's pool tiled.
+POOL_SIZES = (300, 1500, 6000, 15000)
+#: ... of ``--quick``.
+QUICK_POOL_SIZES = (40, 400)
+#: Sizes also planned with unit selection searching every candidate (the peer).
+WHOLE_SIZES = (400, 1500, 6000)
 
 
 def corpus(folder: pathlib.Path, minutes: float) -> pathlib.Path:
@@ -135,6 +141,62 @@ def synthesis_cost(model: pathlib.Path, audio: np.ndarray) -> tuple:
     return len(synth.model.pool), elapsed / (len(audio) / WORKING_SR) * 3600.0
 
 
+def tiled(model, k: int, rng: np.random.Generator):
+    """Return ``model`` with each pool phrase k times (copies 1e-3 rad apart: distinct)."""
+    import copy
+    from gesture_synth.model.pool import GesturePool
+    pool = model.pool
+    phrases = [pool.phrase(i) + rng.normal(0.0, 1e-3, pool.phrase(i).shape)
+               for _ in range(k) for i in range(len(pool))]
+    level = None if pool.speech_level is None else np.tile(pool.speech_level, k)
+    out = copy.copy(model)
+    out.pool = GesturePool.from_phrases(pool.channel_names, pool.fps, np.tile(pool.labels, k),
+                                        phrases, np.tile(pool.rhythm, (k, 1)), level)
+    return out
+
+
+def plan_cpu_per_hour(model, audio: np.ndarray, *, whole: bool = False) -> float:
+    """Return the CPU seconds to plan an hour of speech (``whole``: no candidate pruning)."""
+    from gesture_synth.synthesis import unit_selection
+    from gesture_synth.synthesizer import Synthesizer
+    from gesture_synth.timing import WORKING_SR
+    kept = unit_selection.MAX_CANDIDATES
+    unit_selection.MAX_CANDIDATES = len(model.pool) if whole else kept
+    try:
+        synth = Synthesizer(model)
+        synth.plan(audio[:5 * WORKING_SR], WORKING_SR)
+        start = time.process_time()
+        synth.plan(audio, WORKING_SR)
+        elapsed = time.process_time() - start
+    finally:
+        unit_selection.MAX_CANDIDATES = kept
+    return elapsed / (len(audio) / WORKING_SR) * 3600.0
+
+
+def pool_scaling(model_file: pathlib.Path, audio: np.ndarray, sizes) -> list:
+    """Return Markdown rows: planning cost per hour of speech against the pool's size.
+
+    The model's pool tiled to about each size stands in for that much more motion (the cost
+    of unit selection depends on how many candidates a class has, not on what they hold).
+    Beside each size in :data:`WHOLE_SIZES`, the same plan searching every candidate
+    (``unit_selection.prune`` off): the peer, and its ratio.
+    """
+    from gesture_synth.model.gesture_model import GestureModel
+    base = GestureModel.load(model_file)
+    rows = ['| pool [phrases] | largest class | plan CPU [s per h of speech] | '
+            'every candidate [s per h] | ratio pruned / every |', '|' + '---|' * 5]
+    for size in sizes:
+        k = max(1, int(round(size / len(base.pool))))
+        model = tiled(base, k, np.random.default_rng(k))
+        cost = plan_cpu_per_hour(model, audio)
+        whole = plan_cpu_per_hour(model, audio, whole=True) if size in WHOLE_SIZES else None
+        cells = ('—', '—') if whole is None else (f'{whole:.1f}', f'{cost / whole:.2f}')
+        rows.append(f'| {len(model.pool)} | {int(np.bincount(model.pool.labels).max())} | '
+                    f'{cost:.1f} | {cells[0]} | {cells[1]} |')
+        print(rows[-1], file=sys.stderr, flush=True)
+    return rows
+
+
 def run(quick: bool, minutes=None, corpus_dir=None) -> str:
     """Return the Markdown table of training cost against corpus length."""
     sizes = tuple(minutes or (QUICK_SIZES if quick else SIZES))
@@ -158,6 +220,9 @@ def run(quick: bool, minutes=None, corpus_dir=None) -> str:
                         f'{one.stat().st_size / 1e6:.2f} | {pool} | {cost:.1f} | {t2:.1f} | '
                         f'{t2 / t1:.2f} | {same} |')
             print(rows[-1], file=sys.stderr, flush=True)
+        rows += ['', 'Planning cost against the pool (the smallest model\'s pool tiled):', '']
+        rows += pool_scaling(tmp / f'one_{sizes[0]}.npz', audio,
+                             QUICK_POOL_SIZES if quick else POOL_SIZES)
     rows.append(f'\n{os.cpu_count()} cores; the synthesis plans {SYNTH_SPEECH_S:.0f} s of the '
                 'corpus\'s speech (utterance timing) after a warm-up.')
     return '\n'.join(rows)
