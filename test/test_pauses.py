@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.audio.speech_activity import activity_threshold, envelope_levels, pause_mask
+from gesture_synth.audio.speech_activity import (activity_threshold, envelope_levels,
+                                                 pause_mask, percentile_pair)
 from gesture_synth.model.training import pause_speed_ratio
 from gesture_synth.synthesis.pauses import rest_gate, RestFilter, RestStage
 from gesture_synth.motion.trajectory import Trajectory
@@ -278,3 +279,31 @@ def test_hold_kernel_is_bit_identical_to_the_numpy_loop(rng, kwargs):
     assert (new.speech_n, new.pause_n) == (ref.speech_n, ref.pause_n)
     assert (new.speech_sum, new.speech_sq, new.pause_sq) == (ref.speech_sum, ref.speech_sq,
                                                              ref.pause_sq)
+
+
+def test_percentile_pair_is_np_percentile_to_the_bit(rng):
+    for n in (1, 2, 3, 19, 20, 21, 101, 937):
+        for x in (rng.normal(size=n), np.round(rng.normal(size=n), 1)):     # ties too
+            for q in ((5.0, 95.0), (0.0, 100.0), (25.0, 50.0)):
+                want = tuple(float(v) for v in np.percentile(x, q))
+                assert percentile_pair(x, *q) == want
+
+
+def reference_pause_mask(active, *, hop_s, min_pause_s=0.4):
+    """Return pause_mask as it was before it was vectorised: a loop over the silent runs."""
+    active = np.asarray(active, dtype=bool)
+    edges = np.diff(np.concatenate([[1], active.astype(np.int8), [1]]))
+    out = np.zeros(len(active), dtype=bool)
+    min_frames = int(np.ceil(min_pause_s / hop_s - 1e-9))
+    for a, b in zip(np.flatnonzero(edges == -1), np.flatnonzero(edges == 1)):
+        if b - a >= min_frames:
+            out[a:b] = True
+    return out
+
+
+def test_pause_mask_is_the_run_loop(rng):
+    for _ in range(20):
+        active = ~random_pauses(rng, int(rng.integers(1, 40)))
+        np.testing.assert_array_equal(pause_mask(active, hop_s=1 / FPS),
+                                      reference_pause_mask(active, hop_s=1 / FPS))
+    assert pause_mask(np.zeros(0, dtype=bool), hop_s=1 / FPS).shape == (0,)

@@ -57,14 +57,31 @@ def envelope_levels(envelope: np.ndarray, rate: float, fps: float, first: int,
     Sample k covers [k / fps, (k + 1) / fps); ``envelope[j]`` is at time j / rate. Samples
     past the end of the envelope get the last level.
     """
-    env = np.log(np.maximum(np.asarray(envelope, dtype=float), ENVELOPE_FLOOR))
-    if env.size == 0:
+    return log_envelope_levels(log_floored(envelope), rate, fps, first, n)
+
+
+def log_floored(envelope: np.ndarray) -> np.ndarray:
+    """Return the log of the envelope floored at ``ENVELOPE_FLOOR`` (elementwise).
+
+    A stream can take it of each new chunk and keep it
+    (:class:`~gesture_synth.synthesis.pauses.RestStage`): the same numbers, taken once.
+    """
+    return np.log(np.maximum(np.asarray(envelope, dtype=float), ENVELOPE_FLOOR))
+
+
+def log_envelope_levels(log_env: np.ndarray, rate: float, fps: float, first: int,
+                        n: int) -> np.ndarray:
+    """Return :func:`envelope_levels` from the envelope's :func:`log_floored` values."""
+    if log_env.size == 0:
         return np.full(n, np.log(ENVELOPE_FLOOR))
+    size = len(log_env)
     k = np.arange(first, first + n + 1)
-    edges = np.minimum(np.ceil(k * rate / fps - 1e-9).astype(int), len(env))
-    csum = np.concatenate([[0.0], np.cumsum(env)])
+    edges = np.minimum(np.ceil(k * rate / fps - 1e-9).astype(int), size)
+    csum = np.empty(size + 1)
+    csum[0] = 0.0
+    np.cumsum(log_env, out=csum[1:])
     lo, hi = edges[:-1], np.maximum(edges[1:], edges[:-1] + 1)
-    lo, hi = np.minimum(lo, len(env) - 1), np.minimum(hi, len(env))
+    lo, hi = np.minimum(lo, size - 1), np.minimum(hi, size)
     return (csum[hi] - csum[lo]) / (hi - lo)
 
 
@@ -74,10 +91,38 @@ def activity_threshold(levels: np.ndarray) -> float:
     x = x[np.isfinite(x)]
     if x.size == 0:
         raise ParameterError('No finite level to find the speech level from.')
-    lo, hi = np.percentile(x, [100.0 - SPEECH_PERCENTILE, SPEECH_PERCENTILE])
+    lo, hi = percentile_pair(x, 100.0 - SPEECH_PERCENTILE, SPEECH_PERCENTILE)
     if hi - lo < 1e-6:      # a flat level: nothing to tell a pause by, but digital silence
         return SILENCE_LEVEL + 1e-6     # (above the rounding of the levels' average)
     return float(max(0.5 * (lo + hi), hi - SPEECH_RANGE_DB * np.log(10.0) / 20.0))
+
+
+def percentile_pair(x: np.ndarray, q_lo: float, q_hi: float) -> tuple:
+    """Return ``np.percentile(x, [q_lo, q_hi])`` of finite ``x`` (its 'linear' method).
+
+    The same numbers to the bit, from one partition and scalar interpolation: the live rest
+    stage takes the threshold every 25 ms frame, and np.percentile's general machinery cost
+    more than the partition itself on its 30 s of levels (bench_streaming).
+    """
+    n = len(x)
+    at = [_neighbours(n, q) for q in (q_lo, q_hi)]
+    part = np.partition(x, sorted({i for pair in at for i in pair[:2]}))
+    return tuple(_lerp(float(part[a]), float(part[b]), gamma) for a, b, gamma in at)
+
+
+def _neighbours(n: int, q: float) -> tuple:
+    """Sorted-order indices around percentile ``q`` of n values, and the weight of the upper."""
+    virtual = (n - 1) * (q / 100.0)
+    if virtual >= n - 1:
+        return n - 1, n - 1, 0.0
+    below = int(np.floor(virtual))
+    return below, below + 1, virtual - below
+
+
+def _lerp(a: float, b: float, gamma: float) -> float:
+    """Interpolate between a and b as numpy's quantiles do (from the nearer end)."""
+    diff = b - a
+    return b - diff * (1.0 - gamma) if gamma >= 0.5 else a + diff * gamma
 
 
 def pause_mask(active: np.ndarray, *, hop_s: float,
@@ -86,9 +131,8 @@ def pause_mask(active: np.ndarray, *, hop_s: float,
     active = np.asarray(active, dtype=bool)
     edges = np.diff(np.concatenate([[1], active.astype(np.int8), [1]]))
     starts, ends = np.flatnonzero(edges == -1), np.flatnonzero(edges == 1)
-    out = np.zeros(len(active), dtype=bool)
-    min_frames = int(np.ceil(min_pause_s / hop_s - 1e-9))
-    for a, b in zip(starts, ends):
-        if b - a >= min_frames:
-            out[a:b] = True
-    return out
+    long = ends - starts >= int(np.ceil(min_pause_s / hop_s - 1e-9))
+    step = np.zeros(len(active) + 1, dtype=np.int64)   # runs are disjoint: no index twice
+    step[starts[long]] = 1
+    step[ends[long]] = -1
+    return np.cumsum(step[:-1]) > 0

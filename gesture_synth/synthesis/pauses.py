@@ -56,8 +56,8 @@ level is estimated from the speech heard so far (the last :data:`LEVEL_WINDOW_S`
 
 import numpy as np
 
-from gesture_synth.audio.speech_activity import (activity_threshold, envelope_levels,
-                                                 MIN_PAUSE_S, pause_mask)
+from gesture_synth.audio.speech_activity import (activity_threshold, log_envelope_levels,
+                                                 log_floored, MIN_PAUSE_S, pause_mask)
 from gesture_synth.errors import ParameterError
 from gesture_synth.motion.trajectory import Trajectory
 
@@ -90,9 +90,8 @@ def rest_gate(pause: np.ndarray, times_s: np.ndarray, *, hop_s: float,
     # each pause touches only its own samples: [lo, hi) of the sorted times
     los = np.searchsorted(ts, starts * hop_s, side='left')
     his = np.searchsorted(ts, ends * hop_s, side='left')
-    for a, b, lo, hi in zip(starts, ends, los, his):
-        if hi <= lo:
-            continue
+    touched = his > los      # pauses with samples (a live chunk has one at most)
+    for a, b, lo, hi in zip(starts[touched], ends[touched], los[touched], his[touched]):
         t0, t1, tt = a * hop_s, b * hop_s, ts[lo:hi]
         down = (np.zeros(hi - lo) if a == 0 and speech_starts
                 else np.clip(1.0 - (tt - t0) / ramp_s, 0.0, 1.0))
@@ -190,17 +189,20 @@ class RestStage:
         self.fps, self.rate = float(fps), float(envelope_rate)
         self.filter = RestFilter(fps, pause_gain=pause_gain, pause_energy=pause_energy)
         self.keep = None if keep_s is None else int(np.ceil(keep_s * self.rate))
-        self.envelope = np.zeros(0)
-        self.env_start = 0                      # absolute index of envelope[0]
+        self.log_envelope = np.zeros(0)         # log_floored of the envelope kept
+        self.env_start = 0                      # absolute index of log_envelope[0]
         self.n_env = 0                          # envelope samples pushed in all
 
     def push_envelope(self, samples: np.ndarray) -> None:
-        """Add rhythm-envelope samples; keep the last ``keep_s`` of them (all if None)."""
-        self.envelope = np.concatenate([self.envelope, np.asarray(samples, dtype=float)])
+        """Add rhythm-envelope samples; keep the last ``keep_s`` of them (all if None).
+
+        Their log is taken here, once, not again at every :meth:`apply`.
+        """
+        self.log_envelope = np.concatenate([self.log_envelope, log_floored(samples)])
         self.n_env += len(samples)
-        if self.keep is not None and len(self.envelope) > self.keep:
-            drop = len(self.envelope) - self.keep
-            self.envelope = self.envelope[drop:]
+        if self.keep is not None and len(self.log_envelope) > self.keep:
+            drop = len(self.log_envelope) - self.keep
+            self.log_envelope = self.log_envelope[drop:]
             self.env_start += drop
 
     def apply(self, traj: Trajectory) -> Trajectory:
@@ -214,8 +216,8 @@ class RestStage:
         if first < base:
             raise ParameterError(f'Samples from {traj.times[0]:.2f} s are older than the '
                                  'speech the rest stage keeps; feed them in time order.')
-        env = self.envelope[int(round(base / self.fps * self.rate)) - self.env_start:]
-        levels = envelope_levels(env, self.rate, self.fps, 0, last - base)
+        env = self.log_envelope[int(round(base / self.fps * self.rate)) - self.env_start:]
+        levels = log_envelope_levels(env, self.rate, self.fps, 0, last - base)
         history = levels[:max(1, min(known, last) - base)]
         active = levels > activity_threshold(history)
         gate = rest_gate(pause_mask(active, hop_s=1.0 / self.fps),
