@@ -19,7 +19,7 @@ import pytest
 
 from gesture_synth.errors import ParameterError
 from gesture_synth.audio.speech_activity import (activity_threshold, envelope_levels,
-                                                 pause_mask, percentile_pair)
+                                                 pause_mask, percentiles)
 from gesture_synth.model.training import pause_speed_ratio
 from gesture_synth.synthesis.pauses import rest_gate, RestFilter, RestStage
 from gesture_synth.motion.trajectory import Trajectory
@@ -281,12 +281,13 @@ def test_hold_kernel_is_bit_identical_to_the_numpy_loop(rng, kwargs):
                                                              ref.pause_sq)
 
 
-def test_percentile_pair_is_np_percentile_to_the_bit(rng):
+def test_percentiles_are_np_percentile_to_the_bit(rng):
     for n in (1, 2, 3, 19, 20, 21, 101, 937):
         for x in (rng.normal(size=n), np.round(rng.normal(size=n), 1)):     # ties too
             for q in ((5.0, 95.0), (0.0, 100.0), (25.0, 50.0)):
                 want = tuple(float(v) for v in np.percentile(x, q))
-                assert percentile_pair(x, *q) == want
+                assert percentiles(x, *q) == want
+                assert percentiles(x, q[1]) == want[1:]
 
 
 def reference_pause_mask(active, *, hop_s, min_pause_s=0.4):

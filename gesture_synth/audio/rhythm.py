@@ -29,6 +29,7 @@ vector is normalised to sum 1 (eq. 8); a span with no modulation (silence, a con
 gets the uniform vector.
 """
 
+import functools
 import logging
 
 import numba
@@ -194,15 +195,27 @@ def _band_energies(env, i0, i1, n_fft, rate, n_bands, lo, hi):
     """Tapered power spectra of the spans, summed per band and normalised."""
     segments = _tapered_segments(env, i0, i1, n_fft)
     power = np.abs(np.fft.rfft(segments, axis=1)) ** 2
-    freqs = np.fft.rfftfreq(n_fft, d=1.0 / rate)
-    band = np.floor((freqs - lo) / (hi - lo) * n_bands).astype(int)
-    member = (band[:, None] == np.arange(n_bands)[None, :]) & (freqs[:, None] < hi)
-    energy = power @ member.astype(np.float64)
+    energy = power @ _band_members(n_fft, float(rate), n_bands, float(lo), float(hi))
     total = energy.sum(axis=1, keepdims=True)
     flat = total[:, 0] <= 1e-20 * np.maximum(1.0, np.sum(segments ** 2, axis=1))
     energy[flat] = 1.0
     total[flat] = n_bands
     return energy / total
+
+
+@functools.lru_cache(maxsize=64)
+def _band_members(n_fft: int, rate: float, n_bands: int, lo: float, hi: float) -> np.ndarray:
+    """Return which rfft bin falls in which band [shape=(n_fft // 2 + 1, n_bands), 0/1].
+
+    Kept per FFT size: the live chain asks for one span's vector at a time, and building
+    this matrix cost as much as the span's FFT (bench_streaming).
+    """
+    freqs = np.fft.rfftfreq(n_fft, d=1.0 / rate)
+    band = np.floor((freqs - lo) / (hi - lo) * n_bands).astype(int)
+    member = (band[:, None] == np.arange(n_bands)[None, :]) & (freqs[:, None] < hi)
+    out = member.astype(np.float64)
+    out.flags.writeable = False
+    return out
 
 
 @numba.njit(cache=True)

@@ -91,21 +91,21 @@ def activity_threshold(levels: np.ndarray) -> float:
     x = x[np.isfinite(x)]
     if x.size == 0:
         raise ParameterError('No finite level to find the speech level from.')
-    lo, hi = percentile_pair(x, 100.0 - SPEECH_PERCENTILE, SPEECH_PERCENTILE)
+    lo, hi = percentiles(x, 100.0 - SPEECH_PERCENTILE, SPEECH_PERCENTILE)
     if hi - lo < 1e-6:      # a flat level: nothing to tell a pause by, but digital silence
         return SILENCE_LEVEL + 1e-6     # (above the rounding of the levels' average)
     return float(max(0.5 * (lo + hi), hi - SPEECH_RANGE_DB * np.log(10.0) / 20.0))
 
 
-def percentile_pair(x: np.ndarray, q_lo: float, q_hi: float) -> tuple:
-    """Return ``np.percentile(x, [q_lo, q_hi])`` of finite ``x`` (its 'linear' method).
+def percentiles(x: np.ndarray, *qs: float) -> tuple:
+    """Return ``np.percentile(x, qs)`` of finite, non-empty ``x`` (its 'linear' method).
 
-    The same numbers to the bit, from one partition and scalar interpolation: the live rest
-    stage takes the threshold every 25 ms frame, and np.percentile's general machinery cost
-    more than the partition itself on its 30 s of levels (bench_streaming).
+    The same numbers to the bit, from one partition and scalar interpolation: the live
+    chain takes speech levels every 25 ms frame, and np.percentile's general machinery cost
+    more than the partition itself on its seconds of levels (bench_streaming).
     """
     n = len(x)
-    at = [_neighbours(n, q) for q in (q_lo, q_hi)]
+    at = [_neighbours(n, q) for q in qs]
     part = np.partition(x, sorted({i for pair in at for i in pair[:2]}))
     return tuple(_lerp(float(part[a]), float(part[b]), gamma) for a, b, gamma in at)
 

@@ -30,8 +30,8 @@ observes each 25 ms frame's level against a causal reference (:class:`FrameLevel
 
 import numpy as np
 
-from gesture_synth.audio.speech_activity import (ENVELOPE_FLOOR, SPEECH_PERCENTILE,
-                                                 SPEECH_RANGE_DB)
+from gesture_synth.audio.speech_activity import (ENVELOPE_FLOOR, percentiles,
+                                                 SPEECH_PERCENTILE, SPEECH_RANGE_DB)
 from gesture_synth.timing import HOP_S
 
 #: dB per neper of amplitude (20 / ln 10).
@@ -49,7 +49,7 @@ def reference_level(envelope: np.ndarray) -> float:
 
 
 def _percentile_level(log_env: np.ndarray) -> float:
-    return float(np.percentile(log_env, SPEECH_PERCENTILE)) if log_env.size else float('nan')
+    return percentiles(log_env, SPEECH_PERCENTILE)[0] if log_env.size else float('nan')
 
 
 def span_levels(envelope: np.ndarray, rate: float, starts_s, ends_s, *,

@@ -401,9 +401,10 @@ class CausalSelector:
         """Return the pool index chosen for ``request`` and remember its closing pose."""
         cset = self.candidates(request.label)
         cost = unary_cost(self.pool, request, cset, self.alpha, self.beta, self.level_share)
-        if self.prev_end is not None:
+        frames, offsets = self.pool.frames, self.pool.offsets
+        if self.prev_end is not None:     # first_pose / last_pose of the candidates alone
             cost = cost + self.beta * self.alpha * minmax(
-                continuity_cost(self.prev_end[None, :], self.pool.first_pose[cset])[0])
+                continuity_cost(self.prev_end[None, :], frames[offsets[cset]])[0])
         idx = int(cset[int(np.argmin(cost))])
-        self.prev_end = self.pool.last_pose[idx]
+        self.prev_end = frames[offsets[idx + 1] - 1]
         return idx
