@@ -191,11 +191,13 @@ def _fft_length(frame_length: int, win_length: int, tau_max: int) -> int:
     return max(frame_length, _next_smooth(win_length + tau_max))
 
 
+@functools.lru_cache(maxsize=64)
 def _next_smooth(n: int) -> int:
     """Return the least 5-smooth integer >= n (2^a 3^b 5^c: the sizes pocketfft is fast at).
 
     The same length ``scipy.fft.next_fast_len(n, real=True)`` gives; numpy's FFT (pocketfft
     too) is used so that a fresh process does not import scipy (0.2-0.7 s, issue 22).
+    Kept per n: the live chain asks for it every 25 ms frame.
     """
     best = 1 << max(0, int(n - 1).bit_length())   # a power of 2 >= n bounds the search
     p5 = 1
@@ -218,16 +220,27 @@ def _difference_batch(seg, n, tau_max, frame_length, hop_length, win_length, n_f
         padded = np.zeros((n + 1, n_fft))
         padded[:, :hop_length] = seg[:(n + 1) * hop_length].reshape(n + 1, hop_length)
         spec = np.fft.rfft(padded, axis=1)
-        shift = np.exp(-2j * np.pi * np.arange(spec.shape[1]) * hop_length / n_fft)
-        if 2 * hop_length == n_fft:
-            shift = np.rint(shift.real) + 0j
-        cross = _block_cross_spectrum(spec, shift)
+        cross = _block_cross_spectrum(spec, _block_shift(spec.shape[1], hop_length, n_fft))
     else:
         frames = np.lib.stride_tricks.sliding_window_view(seg, frame_length)[::hop_length][:n]
         head = np.fft.rfft(frames[:, :win_length], n_fft)
         cross = np.conj(head) * np.fft.rfft(frames, n_fft)
     corr = np.fft.irfft(cross, n_fft)
     return _energy_terms(seg, n, tau_max, hop_length, win_length, corr)
+
+
+@functools.lru_cache(maxsize=8)
+def _block_shift(n_bins: int, hop_length: int, n_fft: int) -> np.ndarray:
+    """Return exp(-2πi f·hop/N) of the rfft bins, the delay of a frame's second block.
+
+    Kept per size: the live chain analyses one frame per 25 ms push, and this vector cost
+    as much as the frame's FFTs (bench_streaming).
+    """
+    shift = np.exp(-2j * np.pi * np.arange(n_bins) * hop_length / n_fft)
+    if 2 * hop_length == n_fft:
+        shift = np.rint(shift.real) + 0j
+    shift.flags.writeable = False
+    return shift
 
 
 @numba.njit(cache=True)
