@@ -308,3 +308,28 @@ def test_pause_mask_is_the_run_loop(rng):
         np.testing.assert_array_equal(pause_mask(active, hop_s=1 / FPS),
                                       reference_pause_mask(active, hop_s=1 / FPS))
     assert pause_mask(np.zeros(0, dtype=bool), hop_s=1 / FPS).shape == (0,)
+
+
+@pytest.mark.parametrize('speech_starts', [True, False])
+def test_stream_kernels_are_the_numpy_levels_mask_and_gate(rng, speech_starts):
+    from gesture_synth.audio.speech_activity import log_envelope_levels, log_floored, MIN_PAUSE_S
+    from gesture_synth.synthesis._rest_kernel import stream_gate, window_levels
+    from gesture_synth.synthesis.pauses import RAMP_S
+    held = 0
+    for _ in range(20):
+        runs = rng.integers(1, 80, int(rng.integers(1, 12)))       # speech and silences
+        loud = np.repeat(np.arange(len(runs)) % 2 == int(rng.integers(2)), runs)
+        env = np.abs(rng.normal(size=len(loud))) * np.where(loud, 1.0, 1e-4) * 10 ** rng.normal()
+        log_env = log_floored(env)
+        n = int(len(env) / RATE * FPS) + int(rng.integers(0, 5))    # samples past the end too
+        levels = log_envelope_levels(log_env, RATE, FPS, 0, n)
+        np.testing.assert_array_equal(window_levels(log_env, RATE, FPS, n), levels)
+        thr = activity_threshold(levels[:max(1, n - 3)])
+        times = rng.permutation(np.concatenate([np.arange(n), rng.uniform(0, n, 9)]) / FPS)
+        want = rest_gate(pause_mask(levels > thr, hop_s=1 / FPS), times, hop_s=1 / FPS,
+                         speech_starts=speech_starts)
+        got = stream_gate(levels, thr, times, 1 / FPS, RAMP_S,
+                          int(np.ceil(MIN_PAUSE_S * FPS - 1e-9)), speech_starts)
+        np.testing.assert_array_equal(got, want)
+        held += int(np.sum(want < 1))
+    assert held > 0

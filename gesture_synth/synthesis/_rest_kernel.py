@@ -74,3 +74,61 @@ def hold_kernel(x, gate, speeds, prev_plan, prev_out, c, pause_gain, pause_energ
             y[j] = pred + pull * (x[k, j] - pred)
             out[k, j] = y[j]
     return out
+
+
+@njit(cache=True)
+def window_levels(log_env, rate, fps, n):
+    """:func:`~gesture_synth.audio.speech_activity.log_envelope_levels` from sample 0.
+
+    The same arithmetic in the same order (the prefix sums accumulate left to right, as
+    ``np.cumsum`` does), so the levels are bit-identical; ``log_env`` must not be empty.
+    The live rest stage takes them over its whole window at every 25 ms frame, where
+    numpy's dozen small calls cost ~50 µs a frame (bench_streaming).
+    """
+    size = len(log_env)
+    csum = np.empty(size + 1)
+    csum[0] = 0.0
+    for i in range(size):
+        csum[i + 1] = csum[i] + log_env[i]
+    out = np.empty(n)
+    lo_edge = min(math.ceil(0.0 * rate / fps - 1e-9), size)
+    for k in range(n):
+        hi_edge = min(math.ceil((k + 1) * rate / fps - 1e-9), size)
+        lo, hi = min(lo_edge, size - 1), min(max(hi_edge, lo_edge + 1), size)
+        out[k] = (csum[hi] - csum[lo]) / (hi - lo)
+        lo_edge = hi_edge
+    return out
+
+
+@njit(cache=True)
+def stream_gate(levels, threshold, times, hop_s, ramp_s, min_frames, speech_starts):
+    """Return the rest gate at ``times`` of the samples whose ``levels`` are given.
+
+    :func:`~gesture_synth.synthesis.pauses.rest_gate` of
+    :func:`~gesture_synth.audio.speech_activity.pause_mask` of ``levels > threshold``,
+    bit-identical (each time lies in at most one pause, and its ramps are the same
+    expressions), without building the mask of the whole window: the live rest stage asks
+    for the gate of a sample or two at every 25 ms frame.
+    """
+    n = len(levels)
+    gate = np.ones(len(times))
+    a = 0
+    while a < n:
+        if levels[a] > threshold:
+            a += 1
+            continue
+        b = a
+        while b < n and not levels[b] > threshold:
+            b += 1
+        if b - a >= min_frames:
+            t0, t1 = a * hop_s, b * hop_s
+            for i in range(len(times)):
+                tt = times[i]
+                if t0 <= tt < t1:
+                    down = 0.0
+                    if not (a == 0 and speech_starts):
+                        down = min(max(1.0 - (tt - t0) / ramp_s, 0.0), 1.0)
+                    up = min(max(1.0 - (t1 - tt) / ramp_s, 0.0), 1.0)
+                    gate[i] = min(gate[i], max(down, up))
+        a = b
+    return gate

@@ -217,11 +217,28 @@ class RestStage:
             raise ParameterError(f'Samples from {traj.times[0]:.2f} s are older than the '
                                  'speech the rest stage keeps; feed them in time order.')
         env = self.log_envelope[int(round(base / self.fps * self.rate)) - self.env_start:]
-        levels = log_envelope_levels(env, self.rate, self.fps, 0, last - base)
-        history = levels[:max(1, min(known, last) - base)]
-        active = levels > activity_threshold(history)
-        gate = rest_gate(pause_mask(active, hop_s=1.0 / self.fps),
-                         traj.times - base / self.fps, hop_s=1.0 / self.fps,
-                         speech_starts=base == 0)
+        gate = self._gate(env, last - base, max(1, min(known, last) - base),
+                          traj.times - base / self.fps, speech_starts=base == 0)
         return Trajectory(traj.joint_names, traj.times, self.filter.apply(traj.positions, gate),
                           traj.labels)
+
+    def _gate(self, log_env: np.ndarray, n: int, n_heard: int, times: np.ndarray, *,
+              speech_starts: bool) -> np.ndarray:
+        """Return the gate at ``times`` [s from the window's start] of an ``n``-sample window.
+
+        The window's levels, the threshold of its first ``n_heard`` (the speech heard so
+        far), its pauses and their ramps: :func:`rest_gate` of :func:`pause_mask`, in the
+        kernels of :mod:`gesture_synth.synthesis._rest_kernel` (bit-identical).
+        """
+        hop_s = 1.0 / self.fps
+        if log_env.size == 0:
+            levels = log_envelope_levels(log_env, self.rate, self.fps, 0, n)
+            return rest_gate(pause_mask(levels > activity_threshold(levels[:n_heard]),
+                                        hop_s=hop_s), times, hop_s=hop_s,
+                             speech_starts=speech_starts)
+        from gesture_synth.synthesis._rest_kernel import stream_gate, window_levels
+        levels = window_levels(log_env, self.rate, self.fps, n)
+        min_frames = int(np.ceil(MIN_PAUSE_S / hop_s - 1e-9))
+        return stream_gate(levels, activity_threshold(levels[:n_heard]),
+                           np.ascontiguousarray(times, dtype=float), hop_s, RAMP_S,
+                           min_frames, speech_starts)
