@@ -21,7 +21,8 @@ import pytest
 
 from gesture_synth.audio.speech_activity import (ENVELOPE_FLOOR, SPEECH_PERCENTILE,
                                                  SPEECH_RANGE_DB)
-from gesture_synth.audio.speech_level import FrameLevels, frame_levels, HISTOGRAM_STEP_DB
+from gesture_synth.audio.speech_level import (DB_PER_NEPER, FrameLevels, frame_levels,
+                                              HISTOGRAM_STEP_DB)
 from gesture_synth.model.hsmm import HSMM
 from gesture_synth.model.level_stream import count_level_emission, level_edges, LevelStream
 
@@ -135,3 +136,33 @@ def test_level_stream_round_trips_its_arrays():
     np.testing.assert_array_equal(back.edges, stream.edges)
     np.testing.assert_array_equal(back.E, stream.E)
     assert back.emission_weight == 0.4
+
+
+def searched_reference_db(db_seen: np.ndarray, meter: FrameLevels) -> float:
+    """Return the running reference as first written: a search of the cumulative histogram."""
+    low = float(np.log(ENVELOPE_FLOOR)) * DB_PER_NEPER
+    db_seen = db_seen[db_seen > low]
+    if not db_seen.size:
+        return float('nan')
+    counts = np.zeros(len(meter._counts), dtype=np.int64)
+    np.add.at(counts, np.minimum(((db_seen - low) / HISTOGRAM_STEP_DB).astype(int),
+                                 len(counts) - 1), 1)
+    rank = int(np.ceil(SPEECH_PERCENTILE / 100.0 * len(db_seen)))
+    k = int(np.searchsorted(np.cumsum(counts), max(rank, 1)))
+    return low + (k + 0.5) * HISTOGRAM_STEP_DB
+
+
+def test_the_moved_percentile_bin_is_the_searched_one(rng):
+    env = np.exp(rng.normal(-4.0, 1.5, 600))
+    env[:20] = 0.0                                       # digital silence first
+    env[300:400] *= 1e3                                  # the level jumps up, then back
+    env[450:] *= 1e-3
+    meter, i = FrameLevels(RATE), 0
+    db = np.log(np.maximum(env, ENVELOPE_FLOOR)) * DB_PER_NEPER
+    while i < len(env):
+        n = int(rng.integers(1, 7))
+        meter.push(env[i:i + n])
+        i += n
+        want = searched_reference_db(db[:i], meter)
+        got = meter.reference_db()
+        assert got == want or (np.isnan(got) and np.isnan(want))

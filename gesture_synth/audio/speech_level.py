@@ -28,6 +28,8 @@ recorded with (:mod:`gesture_synth.synthesis.unit_selection`). The HSMM's level 
 observes each 25 ms frame's level against a causal reference (:class:`FrameLevels`).
 """
 
+import math
+
 import numpy as np
 
 from gesture_synth.audio.speech_activity import (ENVELOPE_FLOOR, percentiles,
@@ -122,17 +124,23 @@ class FrameLevels:
         self.per_frame = int(round(per_frame))
         self._low_db = float(np.log(ENVELOPE_FLOOR)) * DB_PER_NEPER
         n_bins = int(np.ceil((HISTOGRAM_TOP_DB - self._low_db) / HISTOGRAM_STEP_DB))
-        self._counts = np.zeros(n_bins, dtype=np.int64)
+        self._counts = [0] * n_bins      # the histogram, and where its percentile is:
+        self._n = 0                      # samples counted,
+        self._bin = 0                    # the bin of the percentile's rank (see reference_db)
+        self._below = 0                  # and the samples in the bins under it
         self._frame = []                 # log envelope [dB] of the frame in progress
 
     def push(self, envelope) -> np.ndarray:
         """Add envelope samples; return the levels of the frames they complete [dB]."""
         out = []
-        for v in log_envelope(envelope) * DB_PER_NEPER:
-            self._frame.append(float(v))
+        top = len(self._counts) - 1
+        for v in (log_envelope(envelope) * DB_PER_NEPER).tolist():
+            self._frame.append(v)
             if v > self._low_db:
-                k = int((v - self._low_db) / HISTOGRAM_STEP_DB)
-                self._counts[min(k, len(self._counts) - 1)] += 1
+                k = min(int((v - self._low_db) / HISTOGRAM_STEP_DB), top)
+                self._counts[k] += 1
+                self._n += 1
+                self._below += k < self._bin
             if len(self._frame) == self.per_frame:
                 out.append(self._level())
         return np.asarray(out, dtype=float)
@@ -142,13 +150,23 @@ class FrameLevels:
         return np.asarray([self._level()] if self._frame else [], dtype=float)
 
     def reference_db(self) -> float:
-        """Return the running reference [dB]: the percentile so far; NaN before any speech."""
-        n = int(self._counts.sum())
-        if n == 0:
+        """Return the running reference [dB]: the percentile so far; NaN before any speech.
+
+        The bin is the first whose cumulative count reaches the rank. It is moved from
+        where it was, not searched for again: the live chain asks every 25 ms frame, and
+        between two frames the rank moves by a sample or two.
+        """
+        if self._n == 0:
             return float('nan')
-        rank = int(np.ceil(SPEECH_PERCENTILE / 100.0 * n))
-        k = int(np.searchsorted(np.cumsum(self._counts), max(rank, 1)))
-        return self._low_db + (k + 0.5) * HISTOGRAM_STEP_DB
+        rank = max(math.ceil(SPEECH_PERCENTILE / 100.0 * self._n), 1)
+        counts = self._counts
+        while self._below + counts[self._bin] < rank:
+            self._below += counts[self._bin]
+            self._bin += 1
+        while self._bin > 0 and self._below >= rank:
+            self._bin -= 1
+            self._below -= counts[self._bin]
+        return self._low_db + (self._bin + 0.5) * HISTOGRAM_STEP_DB
 
     def _level(self) -> float:
         ref = self.reference_db()

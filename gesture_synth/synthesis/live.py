@@ -42,7 +42,7 @@ from gesture_synth.audio.prosody import NormStats
 from gesture_synth.audio.streaming import StreamingProsody
 from gesture_synth.audio.rhythm import ENVELOPE_RATE, rhythm_vectors
 from gesture_synth.audio.speech_activity import SPEECH_RANGE_DB
-from gesture_synth.audio.speech_level import FrameLevels, reference_level, span_levels
+from gesture_synth.audio.speech_level import FrameLevels, span_levels
 from gesture_synth.timing import FRAME_LENGTH_S, HOP_S, WORKING_SR
 from gesture_synth.motion.trajectory import join_trajectories, Trajectory
 from gesture_synth.synthesis.beat_alignment import hold_s, MAX_SHIFT_S, StrokeAligner
@@ -140,9 +140,9 @@ class RhythmBuffer:
 
     def levels(self, starts_s, ends_s) -> np.ndarray:
         """Levels of spans in absolute seconds [dB] against the speech kept so far."""
-        offset = self.start / self.rate
+        offset = self.start / self.rate      # the reference: that of the data (the default)
         return span_levels(self.data, self.rate, np.asarray(starts_s) - offset,
-                           np.asarray(ends_s) - offset, reference=reference_level(self.data))
+                           np.asarray(ends_s) - offset)
 
 
 class LiveProsody:
