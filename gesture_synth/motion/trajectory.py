@@ -100,9 +100,20 @@ def slew_limit(frames: np.ndarray, max_step: np.ndarray, prev: np.ndarray = None
         return np.empty_like(x)
     flat = x.reshape(len(x), -1)
     start = flat[0] if prev is None else np.asarray(prev, dtype=float).reshape(-1)
-    step = np.broadcast_to(np.asarray(max_step, dtype=float), flat.shape[1:])
     # imported here: the kernel's numba stays off the import path of this module
     from gesture_synth.motion._slew_kernel import slew_kernel
-    out = slew_kernel(np.ascontiguousarray(flat), np.ascontiguousarray(step),
-                      np.broadcast_to(start, flat.shape[1:]).copy())
+    out = slew_kernel(np.ascontiguousarray(flat), _per_channel(max_step, flat.shape[1]),
+                      _per_channel(start, flat.shape[1], copy=True))
     return out.reshape(x.shape)
+
+
+def _per_channel(value, n: int, *, copy: bool = False) -> np.ndarray:
+    """Return ``value`` as a contiguous float array of n channels (broadcast if need be).
+
+    Broadcasting only what is not one value per channel already: the live timing slew-limits
+    a sample or two at a time, where two np.broadcast_to calls cost more than the kernel.
+    """
+    v = np.asarray(value, dtype=float)
+    if v.shape != (n,):
+        v = np.broadcast_to(v, (n,))
+    return v.copy() if copy else np.ascontiguousarray(v)

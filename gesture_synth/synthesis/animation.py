@@ -179,15 +179,16 @@ class TrajectoryBuilder:
         """Return the current piece's unit position (frames, 0..n) at times ``t`` [s]."""
         p = self._piece
         n = len(p['frames'])
-        rel = np.clip(t - p['a'], 0.0, None)
+        # np.maximum, not np.clip (a third of extend's cost): the same for t - a != -0.0
+        rel = np.maximum(t - p['a'], 0.0)
         return p['u0'] + rel / p['dur'] * (n - p['u0'])
 
     def _piece_frames(self, u: np.ndarray) -> np.ndarray:
         """Interpolate the current piece's frames at unit positions ``u`` (as warp_phrase)."""
         frames = self._piece['frames']
         n = len(frames)
-        pos = np.clip(u - 0.5, 0.0, n - 1.0)
-        lo = np.floor(pos).astype(int)
+        pos = np.minimum(np.maximum(u - 0.5, 0.0), n - 1.0)    # np.clip's, u - 0.5 != -0.0
+        lo = pos.astype(int)                                  # pos >= 0: floor
         hi = np.minimum(lo + 1, n - 1)
         w = (pos - lo)[:, None]
         return frames[lo] * (1 - w) + frames[hi] * w
