@@ -312,3 +312,13 @@ def test_prune_leaves_a_small_class_alone():
     assert prune(c, u, 5)[0] is c
     np.testing.assert_array_equal(prune(c, u, 3)[0], [1, 3, 4])
     np.testing.assert_array_equal(prune(c, u, 3)[1], [0.1, 0.1, 0.3])
+
+
+def test_rhythm_distance_and_minmax_are_the_numpy_forms_to_the_bit(rng):
+    rhythm, request = rng.random((40, 5)), rng.random(5)
+    gap = rhythm - request[None, :]
+    np.testing.assert_array_equal(np.sqrt(np.add.reduce(gap * gap, axis=1)),
+                                  np.linalg.norm(rhythm - request[None, :], axis=1))
+    x = rng.normal(size=17)
+    np.testing.assert_array_equal(minmax(x), (x - x.min()) / (x.max() - x.min()))
+    assert minmax(np.zeros(0)).shape == (0,) and not minmax(np.ones(3)).any()

@@ -36,6 +36,7 @@ import numba
 import numpy as np
 
 from gesture_synth.audio.iir import butter_sos
+from gesture_synth.audio.speech_activity import sample_index
 from gesture_synth.errors import ParameterError
 from gesture_synth.timing import ENVELOPE_RATE, WORKING_SR
 
@@ -180,10 +181,11 @@ def rhythm_vectors(envelope: np.ndarray, rate: float, starts_s, ends_s, *,
         raise ParameterError(f'need starts and ends of one shape ({starts.shape} vs '
                              f'{ends.shape}), n_bands >= 1 (got {n_bands}) and 0 <= '
                              f'{lo} < {hi} <= rate/2 = {rate / 2}')
-    i0 = np.clip(np.rint(starts * rate), 0, len(env)).astype(np.int64)
-    i1 = np.clip(np.rint(ends * rate), 0, len(env)).astype(np.int64)
+    i0, i1 = sample_index(starts, rate, len(env)), sample_index(ends, rate, len(env))
     i1 = np.maximum(i1, i0)
     n_fft = np.maximum(MIN_FFT, 2 ** np.ceil(np.log2(np.maximum(i1 - i0, 1)))).astype(int)
+    if len(n_fft) == 1:       # the live chain's one span: no grouping by FFT size
+        return _band_energies(env, i0, i1, int(n_fft[0]), rate, n_bands, lo, hi)
     out = np.empty((len(starts), n_bands))
     for size in np.unique(n_fft):
         rows = np.flatnonzero(n_fft == size)

@@ -136,3 +136,12 @@ def pause_mask(active: np.ndarray, *, hop_s: float,
     step[starts[long]] = 1
     step[ends[long]] = -1
     return np.cumsum(step[:-1]) > 0
+
+
+def sample_index(times_s: np.ndarray, rate: float, n: int) -> np.ndarray:
+    """Return the nearest sample index of each time, clipped to 0..n [int64].
+
+    np.minimum and np.maximum, not np.clip, whose wrappers cost more than the work on the
+    live chain's one span (the sign of a zero, where they may differ, is lost to the int).
+    """
+    return np.minimum(np.maximum(np.rint(times_s * rate), 0), n).astype(np.int64)

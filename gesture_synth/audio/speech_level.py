@@ -33,7 +33,8 @@ import math
 import numpy as np
 
 from gesture_synth.audio.speech_activity import (ENVELOPE_FLOOR, percentiles,
-                                                 SPEECH_PERCENTILE, SPEECH_RANGE_DB)
+                                                 sample_index, SPEECH_PERCENTILE,
+                                                 SPEECH_RANGE_DB)
 from gesture_synth.timing import HOP_S
 
 #: dB per neper of amplitude (20 / ln 10).
@@ -80,9 +81,10 @@ def span_levels(envelope: np.ndarray, rate: float, starts_s, ends_s, *,
     if not (log_env.size and np.isfinite(ref)):
         return np.full(len(starts), np.nan)
     floor = ref - SPEECH_RANGE_DB / DB_PER_NEPER
-    csum = np.concatenate([[0.0], np.cumsum(np.maximum(log_env, floor) - ref)])
-    i0 = np.clip(np.rint(starts * rate), 0, len(log_env)).astype(np.int64)
-    i1 = np.clip(np.rint(ends * rate), 0, len(log_env)).astype(np.int64)
+    csum = np.empty(len(log_env) + 1)
+    csum[0] = 0.0
+    np.cumsum(np.maximum(log_env, floor) - ref, out=csum[1:])
+    i0, i1 = sample_index(starts, rate, len(log_env)), sample_index(ends, rate, len(log_env))
     n = i1 - i0
     out = np.full(len(starts), np.nan)
     ok = n > 0

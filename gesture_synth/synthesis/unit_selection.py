@@ -102,8 +102,11 @@ def check_level_share(level_share: float) -> float:
 def minmax(x: np.ndarray) -> np.ndarray:
     """Min-max normalise ``x`` to [0, 1] (all zeros where it is constant), as eq. 21 asks."""
     x = np.asarray(x, dtype=float)
-    span = x.max() - x.min() if x.size else 0.0
-    return (x - x.min()) / span if span > 0 else np.zeros_like(x)
+    if not x.size:
+        return np.zeros_like(x)
+    low = x.min()
+    span = x.max() - low
+    return (x - low) / span if span > 0 else np.zeros_like(x)
 
 
 def angle_gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -147,8 +150,8 @@ def unary_cost(pool: GesturePool, request: PhraseRequest, candidates: np.ndarray
     it is D̄_r alone, as printed.
     """
     d_kappa = np.abs(pool.durations_s[candidates] - request.duration_s)
-    d_rhythm = np.linalg.norm(pool.rhythm[candidates] - np.asarray(request.rhythm)[None, :],
-                              axis=1)
+    gap = pool.rhythm[candidates] - np.asarray(request.rhythm)[None, :]
+    d_rhythm = np.sqrt(np.add.reduce(gap * gap, axis=1))     # np.linalg.norm's own sum
     speech = minmax(d_rhythm)
     if level_share > 0 and np.isfinite(request.level_db) and np.isfinite(
             pool.speech_level[candidates]).any():
