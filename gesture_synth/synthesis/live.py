@@ -449,9 +449,15 @@ class LiveDecoder:
         return parts
 
     def _select(self, state: int, a: float, stop_s: float, rhythm_stop_s: float) -> int:
-        """Choose the unit of a span from ``a`` [s] (eq. 18–21) from the rhythm known so far."""
+        """Choose the unit of a span from ``a`` [s] (eq. 18–21) from the rhythm known so far.
+
+        The speech's level is measured only when the selection weighs it (λ > 0): with
+        λ = 0 (eq. 21 as printed) it cannot change the choice, and it was a third of the
+        cost of a selection frame, the live chain's slowest (bench_streaming p99).
+        """
         span = (np.array([a]), np.array([max(rhythm_stop_s, a)]))
-        vec, level = self.rhythm.vectors(*span)[0], self.rhythm.levels(*span)[0]
+        vec = self.rhythm.vectors(*span)[0]
+        level = self.rhythm.levels(*span)[0] if self.selector.level_share > 0 else np.nan
         return self.selector.select(PhraseRequest(state, a, stop_s - a, vec, float(level)))
 
     def _play(self, key: tuple, a: float, stop_s: float, rhythm_stop_s: float) -> None:
