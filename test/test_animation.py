@@ -90,3 +90,36 @@ def test_baseline_covers_the_duration(rng):
     assert len(traj) == 360
     assert sum(d for _, _, d in phrases) == pytest.approx(12.0)
     assert set(np.unique(traj.labels)) <= {0, 1, 2}
+
+
+def blend_as_computed(builder, k):
+    """Return the blend weights as the builder computed them at every call, before the table."""
+    window = int(round(builder.smooth_s * builder.fps))
+    if window <= 0:
+        return np.zeros(len(k))
+    tau = builder.tau_s * builder.fps
+    k = np.asarray(k, dtype=float)
+    floor = np.exp(-window / tau)
+    w = (np.exp(-k / tau) - floor) / (1.0 - floor)
+    w[k >= window] = 0.0
+    return w
+
+
+@pytest.mark.parametrize('smooth_s', [0.0, 0.02, 0.4])
+def test_blend_table_gives_the_formula_to_the_bit(rng, smooth_s):
+    builder = TrajectoryBuilder(['a'], 30.0, smooth_s=smooth_s, tau_s=0.12)
+    for n in (1, 2, 7, 40):
+        k = rng.integers(0, 30, n)
+        np.testing.assert_array_equal(builder._blend(k), blend_as_computed(builder, k))
+    builder.smooth_s = 0.2                                 # a changed window: a new table
+    k = np.arange(12)
+    np.testing.assert_array_equal(builder._blend(k), blend_as_computed(builder, k))
+
+
+def test_one_sample_interpolation_is_the_vector_one(rng):
+    builder = TrajectoryBuilder(['a', 'b'], 30.0)
+    builder.begin(rng.normal(size=(9, 2)), 0.0, 1.0)
+    for u in np.concatenate([[0.0, 0.5, 0.7, 8.5, 9.0], rng.uniform(0, 9, 20)]):
+        one = builder._piece_frames(np.array([u]))
+        both = builder._piece_frames(np.array([u, u]))
+        np.testing.assert_array_equal(one, both[:1])

@@ -95,6 +95,7 @@ class TrajectoryBuilder:
         self.next_index = 0          # index of the next output sample
         self.last = None             # last sample emitted [n_channels]
         self._piece = None           # the phrase :meth:`extend` realises (live timing)
+        self._table, self._table_key = None, None     # blend weights, and their parameters
 
     def append(self, frames: np.ndarray, start_s: float, duration_s: float,
                label: int = -1) -> Trajectory:
@@ -187,6 +188,11 @@ class TrajectoryBuilder:
         """Interpolate the current piece's frames at unit positions ``u`` (as warp_phrase)."""
         frames = self._piece['frames']
         n = len(frames)
+        if len(u) == 1:                       # the live timing's usual sample: as scalars
+            pos = min(max(float(u[0]) - 0.5, 0.0), n - 1.0)
+            lo = int(pos)
+            w = pos - lo
+            return (frames[lo] * (1 - w) + frames[min(lo + 1, n - 1)] * w)[None, :]
         pos = np.minimum(np.maximum(u - 0.5, 0.0), n - 1.0)    # np.clip's, u - 0.5 != -0.0
         lo = pos.astype(int)                                  # pos >= 0: floor
         hi = np.minimum(lo + 1, n - 1)
@@ -194,16 +200,27 @@ class TrajectoryBuilder:
         return frames[lo] * (1 - w) + frames[hi] * w
 
     def _blend(self, k: np.ndarray) -> np.ndarray:
-        """Return the weights of :func:`blend_weights` at sample offsets ``k`` from the join."""
-        window = int(round(self.smooth_s * self.fps))
-        if window <= 0:
-            return np.zeros(len(k))
-        tau = self.tau_s * self.fps
-        k = np.asarray(k, dtype=float)
-        floor = np.exp(-window / tau)
-        w = (np.exp(-k / tau) - floor) / (1.0 - floor)
-        w[k >= window] = 0.0
-        return w
+        """Return the weights of :func:`blend_weights` at sample offsets ``k >= 0`` from the join.
+
+        Looked up in a table of the window's weights (each the formula's value, taken
+        once), not recomputed: the live timing asks for a sample or two at a time.
+        """
+        table = self._blend_table()
+        return table[np.minimum(k, len(table) - 1)]
+
+    def _blend_table(self) -> np.ndarray:
+        """Return the blend weights at offsets 0..window, the last one 0 (past the window)."""
+        key = (self.smooth_s, self.tau_s, self.fps)
+        if self._table_key != key:
+            window = max(int(round(self.smooth_s * self.fps)), 0)
+            table = np.zeros(window + 1)
+            if window > 0:
+                tau = self.tau_s * self.fps
+                floor = np.exp(-window / tau)
+                k = np.arange(window, dtype=float)
+                table[:window] = (np.exp(-k / tau) - floor) / (1.0 - floor)
+            self._table, self._table_key = table, key
+        return self._table
 
     def _join(self, out: np.ndarray) -> np.ndarray:
         """Shift by whole turns to continue the last pose, then blend the jump away."""
