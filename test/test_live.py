@@ -288,3 +288,14 @@ def test_live_motion_is_bounded_with_the_rest_stage_off(synth, speech, lag_s):
     assert np.all(traj.positions >= low - 1e-12) and np.all(traj.positions <= high + 1e-12)
     steps = np.abs(np.diff(traj.positions, axis=0))
     assert np.all(steps <= free.model.pool.max_step() + 1e-9)
+
+
+def test_the_warm_up_runs_once_and_leaves_no_trace(synth, speech, monkeypatch):
+    from gesture_synth.synthesis import live as live_module
+    before = join_trajectories(stream(synth, speech, 400, 1.0)[1], synth.model.channel_names)
+    monkeypatch.setattr(live_module, '_WARM', False)
+    live_module.warm_up(synth.model, synth.realiser)       # again, between two streams
+    assert live_module._WARM
+    after = join_trajectories(stream(synth, speech, 400, 1.0)[1], synth.model.channel_names)
+    np.testing.assert_array_equal(after.positions, before.positions)
+    np.testing.assert_array_equal(after.times, before.times)

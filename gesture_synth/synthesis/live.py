@@ -43,7 +43,8 @@ from gesture_synth.audio.streaming import StreamingProsody
 from gesture_synth.audio.rhythm import ENVELOPE_RATE, rhythm_vectors
 from gesture_synth.audio.speech_activity import SPEECH_RANGE_DB
 from gesture_synth.audio.speech_level import FrameLevels, span_levels
-from gesture_synth.timing import FRAME_LENGTH_S, HOP_S, WORKING_SR
+from gesture_synth.errors import DecodingError
+from gesture_synth.timing import FRAME_LENGTH_S, HOP_LENGTH, HOP_S, WORKING_SR
 from gesture_synth.motion.trajectory import join_trajectories, Trajectory
 from gesture_synth.synthesis.beat_alignment import hold_s, MAX_SHIFT_S, StrokeAligner
 from gesture_synth.synthesis.unit_selection import PhraseRequest
@@ -475,6 +476,40 @@ class LiveDecoder:
         self._piece, self._piece_end = key, stop_s
 
 
+#: Whether this process has run :func:`warm_up` (its kernels stay loaded once it has).
+_WARM = False
+
+
+def warm_up(model, realiser) -> None:
+    """Run 1.5 s of a synthetic voice through a throwaway live chain, once per process.
+
+    Every numba kernel of the chain is loaded from its cache (or compiled) at its first call,
+    which in a stream fell on its first frames, its first forced commit and its first
+    retimed stroke: 7–34 ms each, above a 25 ms frame (bench_streaming, a first stream at
+    lag 1 s). Here they fall before the speech does. The HSMM commits with lag 0, so that
+    its forced commit runs too; nothing of the throwaway chain is kept.
+    """
+    global _WARM
+    if _WARM:
+        return
+    _WARM = True
+    t = np.arange(int(1.5 * WORKING_SR)) / WORKING_SR
+    voice = sum(np.sin(2 * np.pi * 150.0 * h * t) / h for h in (1, 2, 3))
+    y = 0.2 * voice * np.clip(np.sin(2 * np.pi * 2.0 * t), 0.0, None) * (np.abs(t - 0.9) > 0.3)
+    prosody = LiveProsody(model, 1)
+    decoder = LiveDecoder(model, realiser, 1, keep_s=1.0, rest_in_pauses=True,
+                          align_shift_s=0.05,
+                          decisions=IncrementalDecoder(model.decoding_hsmm, 0))
+    try:
+        for i in range(0, len(y), HOP_LENGTH):
+            labels, envelope = prosody.push(y[i:i + HOP_LENGTH])
+            decoder.push(labels, envelope, prosody.last_intensity)
+        decoder.push(prosody.flush())
+        decoder.flush(end_s=len(y) / WORKING_SR)
+    except DecodingError:          # a model this voice cannot drive: warmed as far as it got
+        pass
+
+
 class LiveSynthesizer:
     """Streaming synthesis with a bounded lag: ``push`` audio, get new trajectory samples.
 
@@ -493,6 +528,7 @@ class LiveSynthesizer:
     """
 
     def __init__(self, synth, lag_s: float = None, *, decisions=None):
+        warm_up(synth.model, synth.realiser)
         self.synth = synth
         self.lag_s = synth.lag_s if lag_s is None else float(lag_s)
         self.label_lag, self.decode_lag, self.align_hold, self.align_shift_s = \
