@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.audio.speech_activity import activity_threshold, envelope_levels, pause_mask
+from gesture_synth.audio.speech_activity import (activity_threshold, envelope_levels,
+                                                 pause_mask, percentiles)
 from gesture_synth.model.training import pause_speed_ratio
 from gesture_synth.synthesis.pauses import rest_gate, RestFilter, RestStage
 from gesture_synth.motion.trajectory import Trajectory
@@ -278,3 +279,57 @@ def test_hold_kernel_is_bit_identical_to_the_numpy_loop(rng, kwargs):
     assert (new.speech_n, new.pause_n) == (ref.speech_n, ref.pause_n)
     assert (new.speech_sum, new.speech_sq, new.pause_sq) == (ref.speech_sum, ref.speech_sq,
                                                              ref.pause_sq)
+
+
+def test_percentiles_are_np_percentile_to_the_bit(rng):
+    for n in (1, 2, 3, 19, 20, 21, 101, 937):
+        for x in (rng.normal(size=n), np.round(rng.normal(size=n), 1)):     # ties too
+            for q in ((5.0, 95.0), (0.0, 100.0), (25.0, 50.0)):
+                want = tuple(float(v) for v in np.percentile(x, q))
+                assert percentiles(x, *q) == want
+                assert percentiles(x, q[1]) == want[1:]
+
+
+def reference_pause_mask(active, *, hop_s, min_pause_s=0.4):
+    """Return pause_mask as it was before it was vectorised: a loop over the silent runs."""
+    active = np.asarray(active, dtype=bool)
+    edges = np.diff(np.concatenate([[1], active.astype(np.int8), [1]]))
+    out = np.zeros(len(active), dtype=bool)
+    min_frames = int(np.ceil(min_pause_s / hop_s - 1e-9))
+    for a, b in zip(np.flatnonzero(edges == -1), np.flatnonzero(edges == 1)):
+        if b - a >= min_frames:
+            out[a:b] = True
+    return out
+
+
+def test_pause_mask_is_the_run_loop(rng):
+    for _ in range(20):
+        active = ~random_pauses(rng, int(rng.integers(1, 40)))
+        np.testing.assert_array_equal(pause_mask(active, hop_s=1 / FPS),
+                                      reference_pause_mask(active, hop_s=1 / FPS))
+    assert pause_mask(np.zeros(0, dtype=bool), hop_s=1 / FPS).shape == (0,)
+
+
+@pytest.mark.parametrize('speech_starts', [True, False])
+def test_stream_kernels_are_the_numpy_levels_mask_and_gate(rng, speech_starts):
+    from gesture_synth.audio.speech_activity import log_envelope_levels, log_floored, MIN_PAUSE_S
+    from gesture_synth.synthesis._rest_kernel import stream_gate, window_levels
+    from gesture_synth.synthesis.pauses import RAMP_S
+    held = 0
+    for _ in range(20):
+        runs = rng.integers(1, 80, int(rng.integers(1, 12)))       # speech and silences
+        loud = np.repeat(np.arange(len(runs)) % 2 == int(rng.integers(2)), runs)
+        env = np.abs(rng.normal(size=len(loud))) * np.where(loud, 1.0, 1e-4) * 10 ** rng.normal()
+        log_env = log_floored(env)
+        n = int(len(env) / RATE * FPS) + int(rng.integers(0, 5))    # samples past the end too
+        levels = log_envelope_levels(log_env, RATE, FPS, 0, n)
+        np.testing.assert_array_equal(window_levels(log_env, RATE, FPS, n), levels)
+        thr = activity_threshold(levels[:max(1, n - 3)])
+        times = rng.permutation(np.concatenate([np.arange(n), rng.uniform(0, n, 9)]) / FPS)
+        want = rest_gate(pause_mask(levels > thr, hop_s=1 / FPS), times, hop_s=1 / FPS,
+                         speech_starts=speech_starts)
+        got = stream_gate(levels, thr, times, 1 / FPS, RAMP_S,
+                          int(np.ceil(MIN_PAUSE_S * FPS - 1e-9)), speech_starts)
+        np.testing.assert_array_equal(got, want)
+        held += int(np.sum(want < 1))
+    assert held > 0

@@ -29,12 +29,14 @@ vector is normalised to sum 1 (eq. 8); a span with no modulation (silence, a con
 gets the uniform vector.
 """
 
+import functools
 import logging
 
 import numba
 import numpy as np
 
 from gesture_synth.audio.iir import butter_sos
+from gesture_synth.audio.speech_activity import sample_index
 from gesture_synth.errors import ParameterError
 from gesture_synth.timing import ENVELOPE_RATE, WORKING_SR
 
@@ -179,10 +181,11 @@ def rhythm_vectors(envelope: np.ndarray, rate: float, starts_s, ends_s, *,
         raise ParameterError(f'need starts and ends of one shape ({starts.shape} vs '
                              f'{ends.shape}), n_bands >= 1 (got {n_bands}) and 0 <= '
                              f'{lo} < {hi} <= rate/2 = {rate / 2}')
-    i0 = np.clip(np.rint(starts * rate), 0, len(env)).astype(np.int64)
-    i1 = np.clip(np.rint(ends * rate), 0, len(env)).astype(np.int64)
+    i0, i1 = sample_index(starts, rate, len(env)), sample_index(ends, rate, len(env))
     i1 = np.maximum(i1, i0)
     n_fft = np.maximum(MIN_FFT, 2 ** np.ceil(np.log2(np.maximum(i1 - i0, 1)))).astype(int)
+    if len(n_fft) == 1:       # the live chain's one span: no grouping by FFT size
+        return _band_energies(env, i0, i1, int(n_fft[0]), rate, n_bands, lo, hi)
     out = np.empty((len(starts), n_bands))
     for size in np.unique(n_fft):
         rows = np.flatnonzero(n_fft == size)
@@ -194,15 +197,27 @@ def _band_energies(env, i0, i1, n_fft, rate, n_bands, lo, hi):
     """Tapered power spectra of the spans, summed per band and normalised."""
     segments = _tapered_segments(env, i0, i1, n_fft)
     power = np.abs(np.fft.rfft(segments, axis=1)) ** 2
-    freqs = np.fft.rfftfreq(n_fft, d=1.0 / rate)
-    band = np.floor((freqs - lo) / (hi - lo) * n_bands).astype(int)
-    member = (band[:, None] == np.arange(n_bands)[None, :]) & (freqs[:, None] < hi)
-    energy = power @ member.astype(np.float64)
+    energy = power @ _band_members(n_fft, float(rate), n_bands, float(lo), float(hi))
     total = energy.sum(axis=1, keepdims=True)
     flat = total[:, 0] <= 1e-20 * np.maximum(1.0, np.sum(segments ** 2, axis=1))
     energy[flat] = 1.0
     total[flat] = n_bands
     return energy / total
+
+
+@functools.lru_cache(maxsize=64)
+def _band_members(n_fft: int, rate: float, n_bands: int, lo: float, hi: float) -> np.ndarray:
+    """Return which rfft bin falls in which band [shape=(n_fft // 2 + 1, n_bands), 0/1].
+
+    Kept per FFT size: the live chain asks for one span's vector at a time, and building
+    this matrix cost as much as the span's FFT (bench_streaming).
+    """
+    freqs = np.fft.rfftfreq(n_fft, d=1.0 / rate)
+    band = np.floor((freqs - lo) / (hi - lo) * n_bands).astype(int)
+    member = (band[:, None] == np.arange(n_bands)[None, :]) & (freqs[:, None] < hi)
+    out = member.astype(np.float64)
+    out.flags.writeable = False
+    return out
 
 
 @numba.njit(cache=True)
