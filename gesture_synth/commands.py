@@ -258,12 +258,13 @@ def cmd_warm_up(args) -> int:
     After an install the cache is empty, and the first synthesize or node start compiles
     every kernel: 13 s on an idle 2-core machine, a minute under load, which a chain's
     ``wait_timeout_s`` can run out on. This runs both timings once on
-    :func:`~gesture_synth.synthesis.stream_policy.warm_up_sound`, as a node's start does,
+    :func:`~gesture_synth.audio.warm_up_sound.warm_up_sound`, as a node's start does,
     so that every later process only loads the compiled code.
     """
     import time
     from gesture_synth.synthesis.live import split_lag
-    from gesture_synth.synthesis.stream_policy import warm_up, warm_up_sound
+    from gesture_synth.audio.warm_up_sound import warm_up_sound
+    from gesture_synth.synthesis.stream_policy import warm_up
     from gesture_synth.synthesis.synthesizer import Synthesizer
     from gesture_synth.timing import WORKING_SR
     start = time.perf_counter()

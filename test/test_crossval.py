@@ -159,9 +159,11 @@ def test_ablation_draws_must_be_a_whole_number(small_corpus):
 
 def test_training_seeds_train_every_fold_again_and_report_the_spread(small_corpus):
     recs = find_recordings(small_corpus)
+    # one draw per ablation: the draws are test_random_ablations_are_the_mean_of_their_draws'
     two = cross_validate(recs, 2, training_overrides=QUICK, n_shifts=1, progress=False,
-                         training_seeds=2)
-    one = cross_validate(recs, 2, training_overrides=QUICK, n_shifts=1, progress=False)
+                         training_seeds=2, ablation_draws=1)
+    one = cross_validate(recs, 2, training_overrides=QUICK, n_shifts=1, progress=False,
+                         ablation_draws=1)
     assert two.n_seeds == 2 and sorted((f.index, f.training_seed) for f in two.folds) == [
         (0, 0), (0, 1), (1, 0), (1, 1)]
     # seed 0 is the single-seed run, score for score; the real motion does not depend on it
@@ -184,8 +186,9 @@ def test_training_seeds_train_every_fold_again_and_report_the_spread(small_corpu
 
 def test_live_timing_is_scored_beside_the_same_controls(small_corpus):
     recs, model = find_recordings(small_corpus), GestureModel.load(SHIPPED_MODEL)
-    live = cross_validate(recs, 2, model=model, n_shifts=1, progress=False, timing='live')
-    whole = cross_validate(recs, 2, model=model, n_shifts=1, progress=False)
+    live = cross_validate(recs, 2, model=model, n_shifts=1, progress=False, timing='live',
+                          ablation_draws=1)
+    whole = cross_validate(recs, 2, model=model, n_shifts=1, progress=False, ablation_draws=1)
     for f, g in zip(live.folds, whole.folds):
         assert f.n_mismatched == g.n_mismatched == 2
         assert np.isfinite(f.scores['synthesis']['intensity_logke_r'])
@@ -199,14 +202,16 @@ def test_evaluate_folds_command_writes_table_png_and_report(small_corpus, tmp_pa
     out = tmp_path / 'out'
     # -m: synthesize every fold with the shipped model (fast: no training)
     assert cli.main(['evaluate', '--folds', '2', str(small_corpus), '-m', str(SHIPPED_MODEL),
-                     '-o', str(out), '--shifts', '1', '--synth', 'amplitude=0.9']) == 0
+                     '-o', str(out), '--shifts', '1', '--synth', 'amplitude=0.9',
+                     '--ablation-draws', '2']) == 0
     assert 'follows the speech: ' in capsys.readouterr().out
     text = (out / 'crossval.md').read_text()
     assert text.splitlines()[2].startswith('beats every ablation within speech')
     assert text.splitlines()[3].startswith('follows the speech: ')
     assert (out / 'crossval.png').exists()
     saved = json.loads((out / 'crossval.json').read_text())
-    assert saved['k'] == 2 and len(saved['folds']) == 2
+    assert saved['k'] == 2 and len(saved['folds']) == 2 and saved['ablation_draws'] == 2
+    assert 'the mean of 2 draws per fold training' in text
     assert set(saved['folds'][0]['scores']) == set(ALL_METHODS)
     assert saved['beats_every_ablation'] in (True, False)
     assert 'crossval.png' in (out / 'report.md').read_text()
@@ -239,7 +244,7 @@ def test_zeggs_synthesis_follows_the_speech_better_than_reversed_audio(zeggs, tm
     (folder / 'take.wav').symlink_to(zeggs['wav'])
     (folder / 'take.bvh').symlink_to(zeggs['bvh'])
     result = cross_validate(find_recordings(folder), 3, n_shifts=1, workdir=tmp_path,
-                            progress=False)
+                            progress=False, ablation_draws=1)
     print(result.table())
     assert len(result.folds) == 3
     ours = result.mean_sd('synthesis', 'intensity_logke_r')[0]

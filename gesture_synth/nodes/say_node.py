@@ -70,7 +70,7 @@ from gesture_synth.robot.rest_pose import load_rest_pose, rest_vector
 from gesture_synth.synthesis.audio_pacing import AudioPacer
 from gesture_synth.synthesis.jobs import Job, JobWorker
 from gesture_synth.synthesis.motion_pacing import MotionPacer
-from gesture_synth.synthesis.stream_policy import warm_up_sound
+from gesture_synth.audio.warm_up_sound import warm_up_sound
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.synthesis.utterance_defaults import GAP_RANGE_S, GAP_S, LEAD_S
 from gesture_synth.synthesis.utterances import UtterancePlanner, UtteranceQueue

@@ -43,6 +43,7 @@ from gesture_synth.audio.streaming import StreamingProsody
 from gesture_synth.audio.rhythm import ENVELOPE_RATE, rhythm_vectors
 from gesture_synth.audio.speech_activity import SPEECH_RANGE_DB
 from gesture_synth.audio.speech_level import FrameLevels, span_levels
+from gesture_synth.audio.warm_up_sound import warm_up_sound
 from gesture_synth.errors import DecodingError
 from gesture_synth.timing import FRAME_LENGTH_S, HOP_LENGTH, HOP_S, WORKING_SR
 from gesture_synth.motion.trajectory import join_trajectories, Trajectory
@@ -481,7 +482,7 @@ _WARM = False
 
 
 def warm_up(model, realiser) -> None:
-    """Run 1.5 s of a synthetic voice through a throwaway live chain, once per process.
+    """Run the warm-up sound through a throwaway live chain, once per process.
 
     Every numba kernel of the chain is loaded from its cache (or compiled) at its first call,
     which in a stream fell on its first frames, its first forced commit and its first
@@ -493,9 +494,7 @@ def warm_up(model, realiser) -> None:
     if _WARM:
         return
     _WARM = True
-    t = np.arange(int(1.5 * WORKING_SR)) / WORKING_SR
-    voice = sum(np.sin(2 * np.pi * 150.0 * h * t) / h for h in (1, 2, 3))
-    y = 0.2 * voice * np.clip(np.sin(2 * np.pi * 2.0 * t), 0.0, None) * (np.abs(t - 0.9) > 0.3)
+    y = warm_up_sound()
     prosody = LiveProsody(model, 1)
     decoder = LiveDecoder(model, realiser, 1, keep_s=1.0, rest_in_pauses=True,
                           align_shift_s=0.05,

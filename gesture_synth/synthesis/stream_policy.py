@@ -44,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gesture_synth.audio.warm_up_sound import warm_up_sound
 from gesture_synth.timing import D_MAX_S, ENVELOPE_RATE, frames_to_seconds, WORKING_SR
 
 #: Longest gap of the envelope [samples] filled with zeros (D_max); longer ones resync.
@@ -333,37 +334,23 @@ def envelope_index(frame: int, rate: float = ENVELOPE_RATE) -> int:
     return int(round(frames_to_seconds(frame) * rate))
 
 
-def warm_up_sound(seconds: float = 2.0) -> np.ndarray:
-    """Return a voiced, syllable-paced tone with a pause at the end [shape=(n,), working rate].
-
-    150 Hz with five harmonics, amplitude-modulated at 4 Hz (a syllable rate) over the
-    first three quarters, then quiet noise: it has pitch, intensity peaks and a pause.
-    """
-    n = int(seconds * WORKING_SR)
-    t = np.arange(n) / WORKING_SR
-    voiced = sum(np.sin(2 * np.pi * 150.0 * k * t) / k for k in range(1, 6))
-    syllables = 0.5 * (1.0 - np.cos(2 * np.pi * 4.0 * t))
-    x = 0.2 * voiced * syllables * (t < 0.75 * seconds)
-    return x + 0.001 * np.random.default_rng(0).standard_normal(n)
-
-
 def warm_up(synth, label_lag: int, decode_lag: int = None, retarget=None) -> None:
     """Run the core once on 2 s of speech-like sound (loads the compiled numba code).
 
     Without it the first chunk of the first stream is slowed by loading, and the first
-    gestures miss their lag. The sound is :func:`warm_up_sound`: voiced syllables, then
-    a pause, so that the voiced and the unvoiced paths of every kernel run (quiet noise
-    alone left the voiced ones to the first real chunk). (The live timing is imported
+    gestures miss their lag. The sound is
+    :func:`~gesture_synth.audio.warm_up_sound.warm_up_sound`. (The live timing is imported
     here, not at the top: the policies alone load no audio core, so that the nodes that
     only check messages start in a fraction of the time.)
     """
-    from gesture_synth.synthesis.live import LiveDecoder, LiveProsody
+    from gesture_synth.synthesis.live import LiveDecoder, LiveProsody, warm_up as warm_chain
     x = warm_up_sound()
     prosody = LiveProsody(synth.model, label_lag)
     labels, envelope = prosody.push(x)
     labels += prosody.flush()
     if decode_lag is None:
         return
+    warm_chain(synth.model, synth.realiser)        # the forced commit's and retiming's code
     decoder = LiveDecoder(synth.model, synth.realiser, decode_lag, keep_s=synth.lag_s,
                           rest_in_pauses=synth.rest_in_pauses)
     traj = decoder.push(labels, envelope)
