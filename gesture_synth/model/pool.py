@@ -115,12 +115,24 @@ class GesturePool:
     @property
     def first_pose(self) -> np.ndarray:
         """Opening pose ω_b of each phrase (eq. 18) [shape=(n_phrases, n_channels), rad]."""
-        return self.frames[self.offsets[:-1]]
+        return self.opening_poses(slice(None))
 
     @property
     def last_pose(self) -> np.ndarray:
         """Closing pose ω_e of each phrase (eq. 18) [shape=(n_phrases, n_channels), rad]."""
-        return self.frames[self.offsets[1:] - 1]
+        return self.closing_poses(slice(None))
+
+    def opening_poses(self, phrases) -> np.ndarray:
+        """Return ω_b of the given phrases (indices or a slice) alone, not of the whole pool.
+
+        The live chain's unit selection asks for a class's candidates at each request, and
+        :attr:`first_pose` gathers every phrase's first.
+        """
+        return self.frames[self.offsets[:-1][phrases]]
+
+    def closing_poses(self, phrases) -> np.ndarray:
+        """Return ω_e of the given phrases (indices, one index or a slice) alone."""
+        return self.frames[self.offsets[1:][phrases] - 1]
 
     def phrase(self, i: int) -> np.ndarray:
         """Return the joint angles of phrase i [shape=(n_i, n_channels), rad]."""

@@ -404,10 +404,9 @@ class CausalSelector:
         """Return the pool index chosen for ``request`` and remember its closing pose."""
         cset = self.candidates(request.label)
         cost = unary_cost(self.pool, request, cset, self.alpha, self.beta, self.level_share)
-        frames, offsets = self.pool.frames, self.pool.offsets
-        if self.prev_end is not None:     # first_pose / last_pose of the candidates alone
+        if self.prev_end is not None:
             cost = cost + self.beta * self.alpha * minmax(
-                continuity_cost(self.prev_end[None, :], frames[offsets[cset]])[0])
+                continuity_cost(self.prev_end[None, :], self.pool.opening_poses(cset))[0])
         idx = int(cset[int(np.argmin(cost))])
-        self.prev_end = frames[offsets[idx + 1] - 1]
+        self.prev_end = self.pool.closing_poses(idx)
         return idx
