@@ -62,6 +62,11 @@ def seconds_to_frames(t_s, *, hop_s: float = HOP_S):
     return int(out) if out.ndim == 0 else out
 
 
+#: Shortest time between two warnings of a kind [s]: the nodes' ``warn_period_s`` default,
+#: and the player's throttle on late trajectories (:mod:`gesture_synth.synthesis.arrival`).
+WARN_PERIOD_S = 2.0
+
+
 def frames_to_seconds(frames, *, hop_s: float = HOP_S):
     """Convert prosody-frame indices (or counts) to seconds from the stream start."""
     out = np.asarray(frames, dtype=float) * hop_s

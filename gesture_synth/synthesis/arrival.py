@@ -40,6 +40,7 @@ The nodes give the stamp and the arrival time (ROS time); these decide (no ROS h
 from dataclasses import dataclass
 
 from gesture_synth.errors import ParameterError
+from gesture_synth.timing import WARN_PERIOD_S
 
 #: A stamp this far from its arrival [s] is on another clock: the chain's own delays are
 #: seconds (lag_s is at most 10 s), a foreign clock's offset is hours to decades.
@@ -182,10 +183,6 @@ class TrajectoryStart:
     ended_s: float = 0.0
     warning: str = ''
     late_warning: str = ''
-
-
-#: Shortest time between two warnings on late trajectories [s] (the nodes' warn_period_s).
-WARN_PERIOD_S = 2.0
 
 
 def _trajectories(n: int) -> str:

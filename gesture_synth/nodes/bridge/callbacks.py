@@ -19,12 +19,13 @@ import warnings
 
 from gesture_synth.errors import GestureSynthError
 from gesture_synth.nodes.bridge.parameters import describe
+from gesture_synth.timing import WARN_PERIOD_S
 
 
 def throttled_warn(node):
     """Return ``warn(text)``: a warning at most once per ``warn_period_s`` per call site."""
     if not node.has_parameter('warn_period_s'):
-        node.declare_parameter('warn_period_s', 2.0, describe(
+        node.declare_parameter('warn_period_s', WARN_PERIOD_S, describe(
             'Shortest time between two warnings of a kind [s].', lo=0.0, hi=60.0))
 
     def warn(text: str) -> None:
