@@ -62,9 +62,9 @@ from gesture_synth.nodes.bridge.conversions import to_time_msg
 from gesture_synth.nodes.bridge.parameters import describe
 from gesture_synth.nodes.bridge.qos import JOINT_STATE_QOS, TRAJECTORY_QOS
 from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
-from gesture_synth.nodes.bridge.runner import (flush_and_exit, init_with_python_signals,
-                                               release_endpoints, spin_until_stopped,
-                                               STOP_REQUESTED)
+from gesture_synth.nodes.bridge.runner import (exit_within, flush_and_exit,
+                                               init_with_python_signals, release_endpoints,
+                                               spin_until_stopped, STOP_REQUESTED)
 
 NODE_NAME = 'dynamixel_arms'
 #: The diagnostic level of each joint status level (:mod:`gesture_synth.robot.arm_status`).
@@ -339,6 +339,10 @@ class DynamixelArmNode(LoggingBridge, LifecycleNode):
         return out
 
 
+#: Time the torque off and the closing of the bus get after the longest slow move to rest [s].
+SAFE_STOP_MARGIN_S = 5.0
+
+
 def main(args=None) -> None:
     """Run the node; it starts unconfigured (lifecycle transitions) unless ``autostart``.
 
@@ -362,6 +366,10 @@ def main(args=None) -> None:
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, signal.SIG_IGN)       # nothing interrupts the safe stop
+        # the safe stop is bounded by shutdown_timeout_s; a hang after it (closing, releasing
+        # the endpoints: an unconfigured node hung so in CI, 1 stop in hundreds) cannot hold
+        # the process past that bound and SAFE_STOP_MARGIN_S
+        exit_within(node.get_parameter('shutdown_timeout_s').value + SAFE_STOP_MARGIN_S)
         node.release()
         release_endpoints(node)     # not destroy_node: its rcl fini hung 1 stop in hundreds
     flush_and_exit(0)

@@ -209,6 +209,11 @@ def spin_until_stopped(node, threads: int = 1) -> None:
         executor.shutdown(timeout_sec=0.0)
 
 
+def exit_within(after_s: float) -> None:
+    """Make the process exit (code 0) at the latest ``after_s`` from now, even if it hangs."""
+    _exit_by_deadline(0, after_s)
+
+
 def _exit_by_deadline(code: int, after_s: float = STOP_DEADLINE_S) -> None:
     """Make the process exit with ``code`` after ``after_s``, even if teardown hangs.
 
