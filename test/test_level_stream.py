@@ -166,3 +166,23 @@ def test_the_moved_percentile_bin_is_the_searched_one(rng):
         want = searched_reference_db(db[:i], meter)
         got = meter.reference_db()
         assert got == want or (np.isnan(got) and np.isnan(want))
+
+
+def test_levels_taken_together_equal_each_frame_alone(rng):
+    """The frames a push completes are levelled together, to the bit as one by one."""
+    env = np.exp(rng.normal(-4.0, 2.0, 501))
+    env[:25] = 0.0                                       # digital silence first
+    env[rng.random(len(env)) < 0.1] = 0.0
+    db = np.log(np.maximum(env, ENVELOPE_FLOOR)) * DB_PER_NEPER
+    meter = FrameLevels(RATE)
+    want = []
+    for k in range(len(env) // 2):
+        ref = searched_reference_db(db[:2 * k + 2], meter)
+        frame = db[2 * k:2 * k + 2]
+        want.append(-SPEECH_RANGE_DB if np.isnan(ref) else
+                    float(np.mean(np.maximum(frame, ref - SPEECH_RANGE_DB) - ref)))
+    got = meter.push(env)
+    assert got.tobytes() == np.array(want).tobytes()
+    last = meter.finish()                                # the odd sample: a partial frame
+    ref = searched_reference_db(db, meter)
+    assert last.tolist() == [float(np.mean(np.maximum(db[-1:], ref - SPEECH_RANGE_DB) - ref))]

@@ -133,8 +133,13 @@ class FrameLevels:
         self._frame = []                 # log envelope [dB] of the frame in progress
 
     def push(self, envelope) -> np.ndarray:
-        """Add envelope samples; return the levels of the frames they complete [dB]."""
-        out = []
+        """Add envelope samples; return the levels of the frames they complete [dB].
+
+        The histogram and the reference move sample by sample; the levels of the frames
+        completed are then taken together (:func:`_levels`): one numpy call per frame was
+        3 of the offline hour's 13 s of CPU.
+        """
+        frames, refs = [], []
         top = len(self._counts) - 1
         for v in (log_envelope(envelope) * DB_PER_NEPER).tolist():
             self._frame.append(v)
@@ -144,8 +149,11 @@ class FrameLevels:
                 self._n += 1
                 self._below += k < self._bin
             if len(self._frame) == self.per_frame:
-                out.append(self._level())
-        return np.asarray(out, dtype=float)
+                frames.append(self._frame)
+                refs.append(self.reference_db())
+                self._frame = []
+        return _levels(np.asarray(frames, dtype=float).reshape(len(frames), self.per_frame),
+                       np.asarray(refs, dtype=float))
 
     def finish(self) -> np.ndarray:
         """End the envelope: the level of a last, partial frame if there is one [dB]."""
@@ -172,10 +180,21 @@ class FrameLevels:
 
     def _level(self) -> float:
         ref = self.reference_db()
-        frame, self._frame = np.asarray(self._frame), []
-        if not np.isfinite(ref):
-            return -SPEECH_RANGE_DB
-        return float(np.mean(np.maximum(frame, ref - SPEECH_RANGE_DB) - ref))
+        frame, self._frame = np.asarray(self._frame, dtype=float), []
+        return float(_levels(frame[None, :], np.array([ref]))[0])
+
+
+def _levels(frames: np.ndarray, refs: np.ndarray) -> np.ndarray:
+    """Return each frame's level: the row mean of max(frame, ref − range) − ref [dB].
+
+    ``frames`` [shape=(n, k), dB] and ``refs`` [shape=(n,), dB]; a NaN reference (no speech
+    heard yet) gives the floor, −SPEECH_RANGE_DB. Each row is reduced as ``np.mean`` reduces
+    it alone, so the levels do not depend on how many frames come together.
+    """
+    known = np.isfinite(refs)
+    ref = np.where(known, refs, 0.0)[:, None]
+    out = np.mean(np.maximum(frames, ref - SPEECH_RANGE_DB) - ref, axis=1)
+    return np.where(known, out, -SPEECH_RANGE_DB)
 
 
 def frame_levels(envelope: np.ndarray, rate: float, n_frames: int) -> np.ndarray:
