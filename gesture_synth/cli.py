@@ -58,6 +58,8 @@ COMMANDS = {
                      'emulate the Dynamixel servos of a configuration on a pseudo-terminal'),
     'say': ('gesture_synth.commands', 'cmd_say',
             'say a text (espeak-ng or any TTS) with arm gestures: MP4 with sound, BVH, CSV'),
+    'build-kernels': ('gesture_synth.commands', 'cmd_build_kernels',
+                      'compile the numba kernels ahead of time into a C extension (setup)'),
     'warm-up': ('gesture_synth.commands', 'cmd_warm_up',
                 'compile the synthesis and live-chain kernels once, after an install'),
 }

@@ -246,6 +246,23 @@ def cmd_synthesize(args) -> int:
     return 0
 
 
+# -- build-kernels ------------------------------------------------------------------------
+def args_build_kernels(p) -> None:
+    """Options of ``gesture-synth build-kernels`` (none)."""
+
+
+def cmd_build_kernels(args) -> int:
+    """Compile the package's numba kernels ahead of time into one C extension, once.
+
+    Afterwards a fresh process runs them without importing numba (about a second saved
+    at every start: :mod:`gesture_synth.kernels`); ``scripts/setup.sh`` runs this after
+    the install. Needs a C compiler; without the extension every kernel runs JIT.
+    """
+    from gesture_synth.kernels import build
+    build()
+    return 0
+
+
 # -- warm-up ----------------------------------------------------------------------------
 def args_warm_up(p) -> None:
     """Options of ``gesture-synth warm-up``."""
@@ -259,9 +276,11 @@ def cmd_warm_up(args) -> int:
     every kernel: 13 s on an idle 2-core machine, a minute under load, which a chain's
     ``wait_timeout_s`` can run out on. This runs both timings once on
     :func:`~gesture_synth.audio.warm_up_sound.warm_up_sound`, as a node's start does,
-    so that every later process only loads the compiled code.
+    so that every later process only loads the compiled code. Kernels that run compiled
+    ahead of time (``build-kernels``) need no cache.
     """
     import time
+    from gesture_synth.kernels import REGISTRY
     from gesture_synth.synthesis.live import split_lag
     from gesture_synth.audio.warm_up_sound import warm_up_sound
     from gesture_synth.synthesis.stream_policy import warm_up
@@ -272,8 +291,11 @@ def cmd_warm_up(args) -> int:
     synth.plan(warm_up_sound(), WORKING_SR)                     # the utterance timing
     warm_up(synth, *split_lag(synth.lag_s))                     # the live chain
     cache = os.environ.get('NUMBA_CACHE_DIR') or 'the __pycache__ folders beside the sources'
+    routes = [k.route for k in REGISTRY.values() if k.route]
     print(f'gesture-synth warm-up: synthesis and live chain compiled in '
-          f'{time.perf_counter() - start:.1f} s (numba cache: {cache})')
+          f'{time.perf_counter() - start:.1f} s; of their {len(routes)} kernels called from '
+          f'Python {routes.count("aot")} ran compiled ahead of time, {routes.count("jit")} JIT '
+          f'(numba cache: {cache})')
     return 0
 
 

@@ -10,6 +10,7 @@ for arg in "$@"; do [ "$arg" = "--ros" ] && want_ros=1; done
 need=()
 for tool in espeak-ng sox ffmpeg; do command -v "$tool" >/dev/null || need+=("$tool"); done
 command -v xmllint >/dev/null || need+=(libxml2-utils)
+command -v cc >/dev/null || need+=(gcc)     # gesture-synth build-kernels
 ldconfig -p 2>/dev/null | grep -q libsndfile || need+=(libsndfile1)
 ldconfig -p 2>/dev/null | grep -q libportaudio || need+=(libportaudio2)
 # a real sound server without hardware for audio_player's tests and benchmark: a private
@@ -34,7 +35,10 @@ PY=${PYTHON:-python3}
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip >/dev/null
 .venv/bin/python -m pip install -q -e ".[dev]"
-# numba's cache is empty after an install: compile the synthesis and live-chain kernels now,
-# so that the first synthesize and the first node start only load them
+# the kernels compiled ahead of time into a C extension (about a minute), so that a fresh
+# process never imports numba (issue 22); without a C compiler they stay JIT-compiled
+.venv/bin/gesture-synth build-kernels || echo "setup: kernels not compiled ahead of time" >&2
+# numba's cache is empty after an install: compile what runs JIT (the kernels, if the
+# extension is missing) now, so that the first synthesize and node start only load them
 .venv/bin/gesture-synth warm-up
 if [ "$want_ros" = 1 ]; then bash scripts/setup_ros.sh; fi

@@ -103,10 +103,12 @@ def test_short_subcommands_get_one_blas_thread_unless_the_user_set_one(monkeypat
 
 @pytest.mark.slow
 def test_warm_up_compiles_every_kernel_a_synthesis_then_only_loads(tmp_path):
-    # real numba, a cache of its own: what warm-up leaves is all that synthesize needs
+    # real numba, a cache of its own: what warm-up leaves is all that synthesize needs (the
+    # kernels JIT: those compiled ahead of time need no cache)
     cache = tmp_path / 'numba_cache'
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=os.pathsep.join(
-        [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
+    path = [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), GESTURE_SYNTH_JIT='1',
+               PYTHONPATH=os.pathsep.join(path))
 
     def run(*args):
         done = subprocess.run([sys.executable, '-m', 'gesture_synth.cli', *args], env=env,

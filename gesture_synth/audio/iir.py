@@ -24,10 +24,10 @@ transposed, ``zi`` of shape (n_sections, 2)), so ``scipy.signal.sosfilt`` runs t
 test_rhythm checks both against scipy.
 """
 
-import numba
 import numpy as np
 
 from gesture_synth.errors import ParameterError
+from gesture_synth.kernels import kernel
 
 _BTYPES = frozenset({'lowpass', 'bandpass'})
 
@@ -109,7 +109,7 @@ def sosfilt(sos: np.ndarray, x: np.ndarray, zi: np.ndarray) -> tuple:
     return y, z
 
 
-@numba.njit(cache=True)
+@kernel('f8[:,::1], f8[::1], f8[:,::1]')
 def _sosfilt_inplace(sos, y, z):
     """Filter y in place through every section (direct form II transposed), updating z."""
     for s in range(sos.shape[0]):

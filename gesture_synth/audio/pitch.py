@@ -69,10 +69,10 @@ import dataclasses
 import functools
 import logging
 
-import numba
 import numpy as np
 
 from gesture_synth.errors import ParameterError
+from gesture_synth.kernels import kernel
 from gesture_synth.timing import FRAME_LENGTH, HOP_LENGTH, WORKING_SR, n_prosody_frames
 
 logger = logging.getLogger(__name__)
@@ -243,7 +243,7 @@ def _block_shift(n_bins: int, hop_length: int, n_fft: int) -> np.ndarray:
     return shift
 
 
-@numba.njit(cache=True)
+@kernel('c16[:,::1], c16[::1]', readonly=('shift',))
 def _block_cross_spectrum(spec, shift):
     """conj(F_k) · (F_k + shift · F_{k+1}) for every frame k, in one pass."""
     n, m = spec.shape[0] - 1, spec.shape[1]
@@ -255,7 +255,7 @@ def _block_cross_spectrum(spec, shift):
     return out
 
 
-@numba.njit(cache=True)
+@kernel('f8[::1], i8, i8, i8, i8, f8[:,::1]')
 def _energy_terms(seg, n, tau_max, hop, win, corr):
     """Turn r(τ) into e(τ) = E(0) + E(τ) − 2 r(τ), E(τ) the energy of x[τ:τ+W]."""
     out = np.empty((n, tau_max + 1))
@@ -288,7 +288,7 @@ def hann_window(frame_length: int) -> tuple[np.ndarray, np.ndarray]:
     return window, window_ac
 
 
-@numba.njit(cache=True)
+@kernel()
 def _cmnd(diff_k, cmnd):
     """Fill cmnd with d'(τ) of one frame (eq. 2 normalised by its cumulative mean)."""
     cmnd[0] = 1.0
@@ -298,7 +298,7 @@ def _cmnd(diff_k, cmnd):
         cmnd[tau] = diff_k[tau] * tau / total if total > 0.0 else 1.0
 
 
-@numba.njit(cache=True, fastmath={'contract'})
+@kernel(fastmath={'contract'})
 def _dot(x, tau):
     """Σ_j x[j] x[j+τ], summed in order.
 
@@ -312,7 +312,7 @@ def _dot(x, tau):
     return acc
 
 
-@numba.njit(cache=True)
+@kernel()
 def _autocorr(xw, energy, window_ac, cache, tau):
     """Boersma's s(τ) = r_xw(τ) / (r_xw(0) r_w(τ)) of the windowed frame xw, memoised."""
     if np.isnan(cache[tau]):
@@ -320,7 +320,7 @@ def _autocorr(xw, energy, window_ac, cache, tau):
     return cache[tau]
 
 
-@numba.njit(cache=True)
+@kernel()
 def _nearest_peak(xw, energy, window_ac, cache, tau, lo, hi):
     """Climb s(τ) from tau to a local maximum in [lo, hi]; return (lag, refined lag, s)."""
     here = _autocorr(xw, energy, window_ac, cache, tau)
@@ -344,7 +344,7 @@ def _nearest_peak(xw, energy, window_ac, cache, tau, lo, hi):
     return tau, tau + shift, peak
 
 
-@numba.njit(cache=True, fastmath={'contract'})
+@kernel(fastmath={'contract'})
 def _windowed_frame(y, start, window, xw, half_peak):
     """Write the mean-removed, windowed frame into xw; return (energy, local peak).
 
@@ -366,7 +366,7 @@ def _windowed_frame(y, start, window, xw, half_peak):
     return energy, peak
 
 
-@numba.njit(cache=True)
+@kernel()
 def _lowest_dips(cmnd, tau_min, out):
     """Write the lags of the len(out) lowest local minima of cmnd[tau_min:]; return how many."""
     m, n_out, found = len(cmnd), len(out), 0
@@ -388,7 +388,12 @@ def _lowest_dips(cmnd, tau_min, out):
     return found
 
 
-@numba.njit(cache=True)
+#: The argument types of :func:`_yin_decide` after ``diff`` and ``y`` (float64 or float32).
+_YIN_TYPES = 'i8, i8, f8, f8, f8, f8, f8, f8[::1], f8[::1], i8, i8, f8, f8, f8, f8'
+
+
+@kernel(f'f8[:,::1], f8[::1], {_YIN_TYPES}', f'f8[:,::1], f4[::1], {_YIN_TYPES}',
+        readonly=('window', 'window_ac'))
 def _yin_decide(diff, y, hop, tau_min, threshold, voicing, silence, octave_cost, sr,
                 window, window_ac, half_peak, n_candidates, period_min, period_max,
                 peak_before, peak_floor):

@@ -38,12 +38,12 @@ Two choices the paper leaves open, made here so that a streaming extractor
 import dataclasses
 import logging
 
-import numba
 import numpy as np
 
 from gesture_synth.errors import ParameterError
 from gesture_synth.audio.pitch import (FMAX_HZ, FMIN_HZ, SILENCE_THRESHOLD, THRESHOLD,
                                        VOICING_THRESHOLD, yin)
+from gesture_synth.kernels import kernel
 from gesture_synth.timing import FRAME_LENGTH_S, HOP_S, WORKING_SR, n_prosody_frames
 
 logger = logging.getLogger(__name__)
@@ -123,7 +123,7 @@ def frame_intensity(y: np.ndarray, n_frames: int, frame_length: int,
                       ENERGY_FLOOR)
 
 
-@numba.njit(cache=True)
+@kernel('f8[::1], i8, i8, i8, f8')
 def _intensity(y, n_frames, frame_length, hop_length, floor):
     """Sum each frame in the same order whatever the batch, so streaming matches exactly."""
     out = np.empty(n_frames)

@@ -32,12 +32,12 @@ gets the uniform vector.
 import functools
 import logging
 
-import numba
 import numpy as np
 
 from gesture_synth.audio.iir import butter_sos
 from gesture_synth.audio.speech_activity import sample_index
 from gesture_synth.errors import ParameterError
+from gesture_synth.kernels import kernel
 from gesture_synth.timing import ENVELOPE_RATE, WORKING_SR
 
 logger = logging.getLogger(__name__)
@@ -98,7 +98,7 @@ class RhythmEnvelope:
                                 self._step)
 
 
-@numba.njit(cache=True)
+@kernel('f8[:,::1], f8[:,::1], f8[::1], f8[:,::1], f8[:,::1], i8, i8')
 def _envelope_kernel(band, low, x, zi_band, zi_low, first, step):
     """Band-pass, rectify and low-pass x in one pass; return every ``step``-th output.
 
@@ -220,7 +220,7 @@ def _band_members(n_fft: int, rate: float, n_bands: int, lo: float, hi: float) -
     return out
 
 
-@numba.njit(cache=True)
+@kernel('f8[::1], i8[::1], i8[::1], i8')
 def _tapered_segments(env, i0, i1, n_fft):
     """Mean-removed, sin²-tapered spans, zero-padded to n_fft [shape=(n_spans, n_fft)]."""
     out = np.zeros((len(i0), n_fft))

@@ -34,7 +34,6 @@ so a stream and a file can be compared; deltas lag ``delta_width`` frames (see p
 
 import logging
 
-import numba
 import numpy as np
 
 from gesture_synth.errors import ParameterError
@@ -43,6 +42,7 @@ from gesture_synth.audio.pitch import (FMAX_HZ, FMIN_HZ, SILENCE_THRESHOLD, THRE
 from gesture_synth.audio.prosody import (DELTA_WIDTH, STD_FLOOR, NormStats, ProsodyFrames,
                                          delta_valid, extract_frames, frame_grid)
 from gesture_synth.audio.rhythm import RhythmEnvelope
+from gesture_synth.kernels import kernel
 from gesture_synth.timing import HOP_S, WORKING_SR
 
 logger = logging.getLogger(__name__)
@@ -101,7 +101,7 @@ class RunningNorm:
         return out
 
 
-@numba.njit(cache=True)
+@kernel('f8[:,::1], b1[::1], f8[:,::1], f8, f8, f8, f8[:,::1]')
 def _running_norm(raw, voiced, sums, decay, std_floor, held, out):
     """Update sums in place frame by frame and write the normalised rows; return held."""
     for k in range(raw.shape[0]):

@@ -38,10 +38,10 @@ Conventions
   independent noise, maximised over lags, is far from 0 for 6 s windows.
 """
 
-from numba import njit
 import numpy as np
 
 from gesture_synth.errors import ParameterError
+from gesture_synth.kernels import kernel
 
 #: Window size W (§6.4) [s].
 WINDOW_S = 6.0
@@ -147,13 +147,13 @@ def _whiteners(cov: np.ndarray, floor: float, reg: float):
     return np.linalg.inv(chol), degenerate
 
 
-@njit(cache=True)
+@kernel()
 def _lapack_top(a: np.ndarray) -> float:
     """Largest eigenvalue of a symmetric matrix by LAPACK (numba's ``np.linalg.eigvalsh``)."""
     return np.linalg.eigvalsh(a)[-1]
 
 
-@njit(cache=True)
+@kernel()
 def _top_eigenvalue(a: np.ndarray) -> float:
     """Largest eigenvalue of a small symmetric PSD matrix (the Gram of eq. 22).
 
@@ -215,7 +215,7 @@ def _top_eigenvalue(a: np.ndarray) -> float:
     return _lapack_top(a)
 
 
-@njit(cache=True)
+@kernel()
 def _lag_kernel(x, y, sx, sy, wx, wy, bad_x, bad_y, anchors, lags, w):
     """ρ_{k,τ} [shape=(n_anchors, n_lags)] from window sums and whiteners (eq. 22, 24)."""
     n_frames, p = x.shape

@@ -22,15 +22,16 @@ per Baum–Welch iteration. Frame probabilities are rescaled per frame by the be
 state; the backward pass falls back to log space where the scaled one underflows.
 """
 
-from numba import njit
 import numpy as np
+
+from gesture_synth.kernels import kernel
 
 
 # ---------------------------------------------------------------------------------------------
 # numba kernels over the block structure (plain float64 arrays of one sequence)
 # ---------------------------------------------------------------------------------------------
 
-@njit(cache=True)
+@kernel('f8[::1], f8[::1], f8[::1], f8[:,::1], i8, f8[:,::1]')
 def _forward(startprob, p_self, p_adv, p_exit, n_states, loglik):
     """Scaled forward pass over the parallel-branch structure.
 
@@ -77,7 +78,7 @@ def _forward(startprob, p_self, p_adv, p_exit, n_states, loglik):
     return log_prob, gamma, shift
 
 
-@njit(cache=True)
+@kernel('f8[:,::1], f8[::1], f8[::1], f8[::1], f8[:,::1], i8, f8[:,::1]')
 def _backward(gamma, shift, p_self, p_adv, p_exit, n_states, loglik):
     """Backward pass with β rescaled to max 1 per frame; turns ``gamma`` into posteriors.
 
@@ -131,7 +132,7 @@ def _backward(gamma, shift, p_self, p_adv, p_exit, n_states, loglik):
     return True, n_self, n_adv, n_exit
 
 
-@njit(cache=True)
+@kernel()
 def _logaddexp(a, b):
     m = max(a, b)
     if m == -np.inf:
@@ -139,7 +140,7 @@ def _logaddexp(a, b):
     return m + np.log(np.exp(a - m) + np.exp(b - m))
 
 
-@njit(cache=True)
+@kernel('f8[:,::1], f8[::1], f8[::1], f8[:,::1], i8, f8[:,::1]')
 def _backward_log(gamma, p_self, p_adv, p_exit, n_states, loglik):
     """Run the backward pass in log space: the fallback where :func:`_backward` underflows.
 
@@ -193,7 +194,7 @@ def _backward_log(gamma, p_self, p_adv, p_exit, n_states, loglik):
     return n_self, n_adv, n_exit
 
 
-@njit(cache=True)
+@kernel()
 def _log_forward(log_start, ls, la, le, n_states, loglik):
     """Forward pass in log space: log α [shape=(T, S)] and the log-likelihood."""
     n_frames, n_total = loglik.shape
@@ -220,7 +221,7 @@ def _log_forward(log_start, ls, la, le, n_states, loglik):
     return lalpha, total
 
 
-@njit(cache=True)
+@kernel('f8[::1], f8[::1], f8[::1], f8[:,::1], i8, f8[:,::1]')
 def _log_forward_backward(startprob, p_self, p_adv, p_exit, n_states, loglik):
     """Forward-backward wholly in log space (posteriors of any dynamic range).
 
@@ -269,7 +270,7 @@ def _log_forward_backward(startprob, p_self, p_adv, p_exit, n_states, loglik):
     return log_prob, post, n_self, n_adv, n_exit
 
 
-@njit(cache=True)
+@kernel('f8[::1], f8[::1], f8[::1], f8[:,::1], i8, f8[:,::1], f8[::1]')
 def _lost_mass(startprob, p_self, p_adv, p_exit, n_states, loglik, shift) -> bool:
     """Whether a frame is explained by a reachable state e^700 better than the scaled pass saw.
 
@@ -312,7 +313,7 @@ def _forward_backward(startprob, p_self, p_adv, p_exit, n_states, loglik):
     return log_prob, gamma, n_self, n_adv, n_exit
 
 
-@njit(cache=True)
+@kernel()
 def viterbi_step(delta, loglik_t, log_self, log_adv, log_exit, n_states, out, psi):
     """Advance Viterbi by one frame over the block structure.
 
@@ -346,7 +347,7 @@ def viterbi_step(delta, loglik_t, log_self, log_adv, log_exit, n_states, out, ps
             psi[s] = arg
 
 
-@njit(cache=True)
+@kernel('f8[::1], f8[::1], f8[::1], f8[:,::1], i8, f8[:,::1]')
 def _viterbi(log_start, log_self, log_adv, log_exit, n_states, loglik):
     """Return the best state path [shape=(T,)] and its log-probability."""
     n_frames, n_total = loglik.shape

@@ -35,7 +35,8 @@ Every kernel assumes validated input; Python does the checks.
 """
 
 import numpy as np
-from numba import njit
+
+from gesture_synth.kernels import kernel
 
 NEG_INF = -np.inf
 #: Root codes of the incremental decoder's survivor bookkeeping.
@@ -43,7 +44,7 @@ ROOT_DEAD = -1
 ROOT_AT_C = -2
 
 
-@njit(cache=True)
+@kernel()
 def advance(label, lb, bzero, C, lz, t):
     """Add frame t-1 (prosody label ``label``) to the cumulative log emissions C, lz."""
     for j in range(C.shape[0]):
@@ -53,7 +54,7 @@ def advance(label, lb, bzero, C, lz, t):
             C[j] += lb[j, label]
 
 
-@njit(cache=True)
+@kernel()
 def _argmax_sum(x, i0, y, k0, n):
     """Return max_m x[i0+m] + y[k0+m] over m < n and its first argmax (-1 if all -inf).
 
@@ -90,7 +91,7 @@ def _argmax_sum(x, i0, y, k0, n):
     return best, arg
 
 
-@njit(cache=True)
+@kernel('i8, i8, f8[::1], i8[::1], f8[:,::1], i8, f8[:,::1], f8[::1], i8[::1]')
 def durations(t, c, C, lz, Gd, R, table, psi, dur):
     """Best segment of each state ending at t: ψ_t (eq. 17's max over τ) and its duration.
 
@@ -109,7 +110,7 @@ def durations(t, c, C, lz, Gd, R, table, psi, dur):
             dur[j] = 0
 
 
-@njit(cache=True)
+@kernel('i8, f8[::1], f8[::1], f8[:,::1], f8[:,::1], i8, i8[::1]')
 def enter(t, C, psi, la, Gd, R, prev):
     """Best entering score of each state at t (max_i ψ_t(i) + log a_ij), into ring slot t % R."""
     M = psi.shape[0]
@@ -128,7 +129,7 @@ def enter(t, C, psi, la, Gd, R, prev):
         prev[j] = arg
 
 
-@njit(cache=True)
+@kernel('f8[::1], f8[:,::1], i8, i8[::1]')
 def enter_start(lpi, Gd, R, prev):
     """Entering scores at frame 0: log π (C = 0 there)."""
     for j in range(lpi.shape[0]):
@@ -137,7 +138,8 @@ def enter_start(lpi, Gd, R, prev):
         prev[j] = -1
 
 
-@njit(cache=True)
+@kernel('i8[::1], f8[::1], f8[:,::1], f8[:,::1], b1[:,::1], f8[:,::1], f8[:,::1], b1, '
+        'i2[:,::1], i2[:,::1]')
 def viterbi(labels, lpi, la, lb, bzero, ldr, lsr, right_censored, dur_all, prev_all):
     """Offline explicit-duration Viterbi over a whole sequence (eq. 17, exact).
 
@@ -178,7 +180,7 @@ def viterbi(labels, lpi, la, lb, bzero, ldr, lsr, right_censored, dur_all, prev_
     return arg, last, best
 
 
-@njit(cache=True)
+@kernel('i8, i8, f8[::1], i8[::1], f8[:,::1], i8, i8, f8[:,::1], i8[:,::1], i8')
 def survivors(t, c, C, lz, Gd, R, Rb, lsr, rootE, thresh):
     """Scan the open segments alive at t (the survivor paths of the incremental decoder).
 
@@ -214,7 +216,7 @@ def survivors(t, c, C, lz, Gd, R, Rb, lsr, rootE, thresh):
     return common, n_alive, bs, bj, bv, rs, rj
 
 
-@njit(cache=True)
+@kernel('i8, i8, i8, i8, i8, i8, i8[:,::1], i8[:,::1], f8[:,::1], i8[:,::1], i8[:,::1]')
 def roots_at(u, c, qc, R, Rb, M, dur_r, prev_r, Gd, rootP, rootE):
     """Root of the boundary nodes (u, i) and entering nodes (u, j): the first phrase after c.
 
@@ -242,14 +244,17 @@ def roots_at(u, c, qc, R, Rb, M, dur_r, prev_r, Gd, rootP, rootE):
             rootE[k, j] = rootP[k, p] if p >= 0 else ROOT_DEAD
 
 
-@njit(cache=True)
+@kernel('i8, i8, i8, i8, i8, i8, i8[:,::1], i8[:,::1], f8[:,::1], i8[:,::1], '
+        'i8[:,::1]')
 def roots_forward(c, qc, t, R, Rb, M, dur_r, prev_r, Gd, rootP, rootE):
     """Recompute every root in the window [c, t] after the committed boundary moved to c."""
     for u in range(c, t + 1):
         roots_at(u, c, qc, R, Rb, M, dur_r, prev_r, Gd, rootP, rootE)
 
 
-@njit(cache=True)
+@kernel('i8, i8, i8, i8, f8[:,::1], b1[:,::1], f8[:,::1], f8[:,::1], f8[:,::1], f8[::1], '
+        'i8[::1], f8[:,::1], i8[:,::1], f8[:,::1], i8, i8, f8[:,::1], i8[:,::1], i8[:,::1], '
+        'i8[:,::1], i8[:,::1], i8')
 def push(label, t, c, qc, lb, bzero, ldr, lsr, la, C, lz, C_r, lz_r, Gd, R, Rb,
          psi_r, dur_r, prev_r, rootP, rootE, thresh):
     """One incremental step: take frame t-1, extend the recursion to t, scan the survivors.
@@ -268,7 +273,8 @@ def push(label, t, c, qc, lb, bzero, ldr, lsr, la, C, lz, C_r, lz_r, Gd, R, Rb,
     return survivors(t, c, C, lz, Gd, R, Rb, lsr, rootE, thresh)
 
 
-@njit(cache=True)
+@kernel('i8, i8, i8, i8, f8[:,::1], f8[:,::1], f8[:,::1], i8[:,::1], f8[:,::1], i8, i8, '
+        'f8[:,::1], i8[:,::1], i8[:,::1], i8[:,::1], i8[:,::1]')
 def replay(e, t, c, qc, ldr, la, C_r, lz_r, Gd, R, Rb, psi_r, dur_r, prev_r, rootP, rootE):
     """Redo the recursion for frames e+1..t after entries at e were constrained (forced commit)."""
     M = ldr.shape[0]
@@ -279,7 +285,7 @@ def replay(e, t, c, qc, ldr, la, C_r, lz_r, Gd, R, Rb, psi_r, dur_r, prev_r, roo
     roots_forward(c, qc, t, R, Rb, M, dur_r, prev_r, Gd, rootP, rootE)
 
 
-@njit(cache=True)
+@kernel('i8, i8, f8[::1], i8[::1], f8[:,::1], i8, f8[:,::1]')
 def closures(t, c, C, lz, Gd, R, ldr):
     """Best way to end an open segment exactly at t: (start, state, score), for a forced commit."""
     M, D = ldr.shape

@@ -24,9 +24,9 @@ labels equal :meth:`ParallelBranchHMM.predict`.
 
 import logging
 
-from numba import njit
 import numpy as np
 
+from gesture_synth.kernels import kernel
 from gesture_synth.model._branch_kernels import viterbi_step
 from gesture_synth.model.clustering import ParallelBranchHMM
 from gesture_synth.errors import ParameterError
@@ -34,7 +34,7 @@ from gesture_synth.errors import ParameterError
 _log = logging.getLogger(__name__)
 
 
-@njit(cache=True)
+@kernel('f8[::1], f8[:,::1], f8[:,::1], f8[::1], f8[::1]')
 def _loglik_diag(x, means, prec, const, out):
     """Diagonal Gaussian log-densities of one frame under every state."""
     n_total, n_feat = means.shape
@@ -46,7 +46,7 @@ def _loglik_diag(x, means, prec, const, out):
         out[s] = -0.5 * (q + const[s])
 
 
-@njit(cache=True)
+@kernel('f8[::1], f8[:,::1], f8[:,:,::1], f8[::1], f8[::1]')
 def _loglik_full(x, means, chol, const, out):
     """Full Gaussian log-densities; chol[s] is the lower Cholesky factor of the precision."""
     n_total, n_feat = means.shape
@@ -60,7 +60,7 @@ def _loglik_full(x, means, chol, const, out):
         out[s] = -0.5 * (q + const[s])
 
 
-@njit(cache=True)
+@kernel('i8, f8[::1], f8[::1], f8[::1], i4[:,::1], f8[::1], f8[::1], f8[::1], f8[:,::1], i8')
 def _advance(t, ll, delta, scratch, psi, log_start, log_self, log_adv, log_exit, n_states):
     """Take frame t into the recursion; the result is left in delta."""
     ring = psi.shape[0]
@@ -72,7 +72,7 @@ def _advance(t, ll, delta, scratch, psi, log_start, log_self, log_adv, log_exit,
     delta[:] = scratch
 
 
-@njit(cache=True)
+@kernel('i8, i8, i8, f8[::1], i4[:,::1], i8, b1, i8[::1], i8[::1]')
 def _commit(last, committed, lag, delta, psi, n_states, final, frames, labels):
     """Commit frames committed..upto; return how many (written to frames/labels).
 

@@ -22,10 +22,11 @@ loop (d = x_k − y_{k−1}, clipped, then y_k = y_{k−1} + d), so the output i
 """
 
 import numpy as np
-from numba import njit
+
+from gesture_synth.kernels import kernel
 
 
-@njit(cache=True)
+@kernel('f8[:,::1], f8[::1], f8[::1]')
 def slew_kernel(frames: np.ndarray, max_step: np.ndarray, prev: np.ndarray) -> np.ndarray:
     """Return y with y_k = y_{k−1} + clip(x_k − y_{k−1}, −max_step, max_step), y_{−1} = prev.
 

@@ -29,10 +29,11 @@ live timing) continues exactly where the last chunk stopped:
 import math
 
 import numpy as np
-from numba import njit
+
+from gesture_synth.kernels import kernel
 
 
-@njit(cache=True)
+@kernel()
 def _factor(speed, gate, pause_gain, pause_energy, use_energy, sums, counts):
     """Return f_k of the pauses module docstring and update the running sums."""
     if gate >= 1.0:
@@ -51,7 +52,7 @@ def _factor(speed, gate, pause_gain, pause_energy, use_energy, sums, counts):
     return min(1.0, math.sqrt(wanted * counts[1] / sums[2]))
 
 
-@njit(cache=True)
+@kernel('f8[:,::1], f8[::1], f8[::1], f8[::1], f8[::1], f8, f8, f8, b1, f8[::1], i8[::1]')
 def hold_kernel(x, gate, speeds, prev_plan, prev_out, c, pause_gain, pause_energy, use_energy,
                 sums, counts):
     """Filter planned samples ``x`` [shape=(n, m)] that follow samples already filtered.
@@ -76,7 +77,7 @@ def hold_kernel(x, gate, speeds, prev_plan, prev_out, c, pause_gain, pause_energ
     return out
 
 
-@njit(cache=True)
+@kernel('f8[::1], f8, f8, i8')
 def window_levels(log_env, rate, fps, n):
     """:func:`~gesture_synth.audio.speech_activity.log_envelope_levels` from sample 0.
 
@@ -100,7 +101,7 @@ def window_levels(log_env, rate, fps, n):
     return out
 
 
-@njit(cache=True)
+@kernel('f8[::1], f8, f8[::1], f8, f8, i8, b1')
 def stream_gate(levels, threshold, times, hop_s, ramp_s, min_frames, speech_starts):
     """Return the rest gate at ``times`` of the samples whose ``levels`` are given.
 
