@@ -20,23 +20,26 @@ from ``getrusage``, which a loaded host inflates less than the wall time):
 - ``gesture-synth -h`` (target <= 0.3 s) beside ``python -c pass``: the interpreter's own
   start (site and the venv's path hooks), the floor of any Python command line;
 - ``gesture-synth synthesize`` of a 3 s clip (the first 3 s of ``examples/hello.wav``, the
-  shipped model; target <= 1.0 s), *cold* with an empty numba cache (``NUMBA_CACHE_DIR`` a
-  new folder: the first run after an install, every ``cache=True`` kernel compiled) and
-  *warm* (that cache filled), beside a process that imports numpy and numba and sets up
-  numba's CPU target (``cpu_target.target_context.refresh()``, which the first kernel
-  call does, importing scipy.linalg for BLAS): what any tool built on numba kernels pays
-  before its first kernel runs; and *interpreted* (``NUMBA_DISABLE_JIT=1``: every kernel
-  runs as plain Python, numba is imported but its CPU target never set up) beside a
-  process that imports numpy and numba: the row minus its peer is what the 3 s synthesis
-  would cost with interpreted kernels and no numba at all (the choice a jit policy for
-  short inputs would make);
-- ``UtterancePlanner.load()`` + the first ``plan`` of that clip, warm cache (target <=
-  0.5 s; timed inside the process, so the interpreter start is excluded and the imports
-  that load and plan make are included), in a fresh process and in one where numba is
-  imported and its CPU target set up (as in a process that has run a kernel: what numba
-  itself costs, ~0.9 s CPU here, is then outside the row), beside ``espeak-ng`` writing a
-  sentence of about 3 s to a WAV (a fresh process): the say command runs the TTS before
-  every plan, so planning should cost no more than making the speech.
+  shipped model; target <= 1.0 s) with the kernels *compiled ahead of time*
+  (``gesture-synth build-kernels``: numba is never imported; the default where the
+  extension is built, see the line above the table) beside a process that imports numpy;
+  then with the kernels *JIT* (``GESTURE_SYNTH_JIT=1``, as without the extension): *cold*
+  with an empty numba cache (``NUMBA_CACHE_DIR`` a new folder: the first run after an
+  install, every ``cache=True`` kernel compiled) and *warm* (that cache filled), beside a
+  process that imports numpy and numba and sets up numba's CPU target
+  (``cpu_target.target_context.refresh()``, which the first kernel call does, importing
+  scipy.linalg for BLAS): what any tool built on numba kernels pays before its first
+  kernel runs; and *interpreted* (``NUMBA_DISABLE_JIT=1``: every kernel runs as plain
+  Python, numba is imported but its CPU target never set up) beside a process that
+  imports numpy and numba;
+- ``UtterancePlanner.load()`` + the first ``plan`` of that clip (target <= 0.5 s; timed
+  inside the process, so the interpreter start is excluded and the imports that load and
+  plan make are included), in a fresh process with the kernels compiled ahead of time and
+  with them JIT (warm cache), and in one where numba is imported and its CPU target set up
+  (JIT, as in a process that has run a kernel: what numba itself costs, ~0.9 s CPU here,
+  is then outside the row), beside ``espeak-ng`` writing a sentence of about 3 s to a WAV
+  (a fresh process): the say command runs the TTS before every plan, so planning should
+  cost no more than making the speech.
 
 The ratio is row / peer. The load average is printed: this is a shared 2-core machine.
 ``--against DIR`` times another checkout (the code before a change) in the same run, each
@@ -63,7 +66,13 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 CLIP_S = 3.0
 #: A sentence that espeak-ng 1.51 says in 3.4 s, for the TTS peer.
 PEER_TEXT = 'Hello. I am a robot, and I move my arms as I speak.'
+NUMPY_IMPORTED = 'import numpy'
 NUMBA_IMPORTED = 'import numpy, numba'
+#: The environment of the rows with JIT kernels (the compiled extension ignored).
+JIT = {'GESTURE_SYNTH_JIT': '1'}
+#: Prints whether the checkout's compiled kernels are built and usable.
+BUILT = ('from gesture_synth import kernels\n'
+         'print(kernels.extension()[0] is not None)')
 NUMBA_READY = ('import numpy, numba\n'
                'from numba.core.registry import cpu_target\n'
                'cpu_target.target_context.refresh()')
@@ -138,9 +147,10 @@ def _clip(folder: pathlib.Path) -> pathlib.Path:
     return out
 
 
-def _plan_sample(clip: pathlib.Path, mode: str, cache: pathlib.Path, tree: pathlib.Path):
+def _plan_sample(clip: pathlib.Path, mode: str, cache: pathlib.Path, tree: pathlib.Path,
+                 extra_env: dict = None):
     """Return (load + plan wall s, CPU s, the child's timings) of one planner process."""
-    _, _, out = timed([sys.executable, '-c', PLAN, str(clip), mode], cache, tree)
+    _, _, out = timed([sys.executable, '-c', PLAN, str(clip), mode], cache, tree, extra_env)
     t = json.loads(out.splitlines()[-1])
     return t['load'] + t['plan'], t['cpu'], t
 
@@ -153,19 +163,24 @@ def measure(n: int, n_cold: int, folder: pathlib.Path, trees: list) -> list:
     cli = [py, '-m', 'gesture_synth.cli']
     synth = cli + ['synthesize', str(clip), '-o', str(folder / 'out.bvh')]
     for tree in trees:
-        timed(synth, warm[tree], tree)                  # fills the warm cache
+        timed(synth, warm[tree], tree, JIT)             # fills the warm cache
+        timed(synth, warm[tree], tree)                  # and loads the compiled kernels
     rows = []
     peer = [timed([py, '-c', 'pass'], warm[REPO]) for _ in range(n)]
     rows.append(('gesture-synth -h', 0.3,
                  interleaved(n, trees, lambda i, t: timed(cli + ['-h'], warm[t], t)),
                  'python -c pass', peer))
+    peer = [timed([py, '-c', NUMPY_IMPORTED], warm[REPO]) for _ in range(n)]
+    rows.append((f'synthesize {CLIP_S:g} s clip, kernels compiled ahead of time', 1.0,
+                 interleaved(n, trees, lambda i, t: timed(synth, warm[t], t)),
+                 'numpy imported', peer))
     peer = [timed([py, '-c', NUMBA_READY], warm[REPO]) for _ in range(n)]
     cold = interleaved(n_cold, trees, lambda i, t: timed(
-        synth, folder / f'numba-cold-{trees.index(t)}-{i}', t))
-    rows.append((f'synthesize {CLIP_S:g} s clip, cold (empty numba cache)', 1.0, cold,
+        synth, folder / f'numba-cold-{trees.index(t)}-{i}', t, JIT))
+    rows.append((f'synthesize {CLIP_S:g} s clip, JIT, cold (empty numba cache)', 1.0, cold,
                  'numpy + numba + CPU target', peer))
-    rows.append((f'synthesize {CLIP_S:g} s clip, warm', 1.0,
-                 interleaved(n, trees, lambda i, t: timed(synth, warm[t], t)),
+    rows.append((f'synthesize {CLIP_S:g} s clip, JIT, warm', 1.0,
+                 interleaved(n, trees, lambda i, t: timed(synth, warm[t], t, JIT)),
                  'numpy + numba + CPU target', peer))
     peer = [timed([py, '-c', NUMBA_IMPORTED], warm[REPO]) for _ in range(n)]
     rows.append((f'synthesize {CLIP_S:g} s clip, kernels interpreted (NUMBA_DISABLE_JIT=1)',
@@ -175,12 +190,23 @@ def measure(n: int, n_cold: int, folder: pathlib.Path, trees: list) -> list:
     espeak = shutil.which('espeak-ng')
     peer = ([timed([espeak, '-w', str(folder / 'peer.wav'), PEER_TEXT], warm[REPO])
              for _ in range(n)] if espeak else None)
-    for mode, name in (('fresh', 'fresh process'),
-                       ('numba-ready', 'numba imported and its CPU target set up')):
-        plans = interleaved(n, trees, lambda i, t: _plan_sample(clip, mode, warm[t], t))
-        rows.append((f'UtterancePlanner.load() + first plan ({name}, warm cache)', 0.5, plans,
+    for mode, env, name in (
+            ('fresh', None, 'fresh process, kernels compiled ahead of time'),
+            ('fresh', JIT, 'fresh process, JIT, warm cache'),
+            ('numba-ready', JIT, 'numba imported, its CPU target set up, JIT, warm cache')):
+        plans = interleaved(n, trees, lambda i, t: _plan_sample(clip, mode, warm[t], t, env))
+        rows.append((f'UtterancePlanner.load() + first plan ({name})', 0.5, plans,
                      'espeak-ng, 3.4 s sentence to WAV', peer))
     return rows
+
+
+def _built(tree: pathlib.Path, cache: pathlib.Path) -> str:
+    """Say whether the checkout ``tree`` has its kernels compiled ahead of time, usable."""
+    try:
+        built = timed([sys.executable, '-c', BUILT], cache, tree)[2].split()[-1] == 'True'
+    except RuntimeError:                # a checkout before gesture_synth.kernels
+        built = False
+    return f'{"built" if built else "NOT built (JIT)"} in {tree}'
 
 
 def _cell(samples: list) -> str:
@@ -215,17 +241,19 @@ def run(quick: bool, against=None) -> str:
     trees = [REPO] + ([pathlib.Path(against).resolve()] if against else [])
     load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
+        built = ', '.join(_built(t, pathlib.Path(tmp)) for t in trees)
         rows = measure(2 if quick else 7, 1 if quick else 3, pathlib.Path(tmp), trees)
     load1 = os.getloadavg()[0]
     before = f' {trees[1]}: wall / CPU s |' if against else ''
     lines = [f'Load average {load0:.1f} before, {load1:.1f} after, on {os.cpu_count()} cores. '
-             'Medians of fresh processes; wall / CPU seconds.', '',
+             'Medians of fresh processes; wall / CPU seconds. Kernels compiled ahead of time '
+             f'(gesture-synth build-kernels): {built}.', '',
              f'| call | wall s | CPU s |{before} target s | runs | peer: wall / CPU s | '
              'ratio (wall) |',
              '| --- | --- | --- |' + ' --- |' * len(trees[1:]) + ' --- | --- | --- | --- |']
     lines += [_row(*r) for r in rows]
     lines.append('')
-    for name, _, runs, _, _ in rows[-2:]:
+    for name, _, runs, _, _ in rows[-3:]:
         for plan, tree in zip(runs, trees):
             lines.append(_inside(name, plan, '' if tree == REPO else f' ({tree})'))
     return '\n'.join(lines)
