@@ -129,7 +129,8 @@ class Kernel:
 
     def jit(self):
         """Return the numba dispatcher of this kernel (imports numba on first use)."""
-        return _jit_namespace(self.module)[self.name]
+        with _LOCK:
+            return _jit_namespace(self.module)[self.name]
 
     def call_jit(self, *args):
         """Call the JIT form: where arguments do not match the compiled types.
@@ -335,6 +336,42 @@ def build(progress=print) -> pathlib.Path:
     manifest last, so that a process never sees a half-written one (a manifest of another
     build is refused by its build id).
     """
+    start = time.perf_counter()
+    CC = _pycc()
+    for module in KERNEL_MODULES:
+        importlib.import_module(module)
+    compiled = [k for k in REGISTRY.values() if k.signatures]
+    progress(f'gesture-synth build-kernels: compiling {len(compiled)} kernels ahead of time '
+             f'into {MANIFEST.parent} (about a minute) ...')
+    build_id = int.from_bytes(os.urandom(7), 'little')
+    cc = CC(EXTENSION.rsplit('.', 1)[1])
+    cc.target_cpu, cc.output_dir = 'host', str(MANIFEST.parent)
+    final = MANIFEST.parent / cc.output_file
+    cc.output_file = f'.{build_id}.part.{cc.output_file}'
+    manifest = dict(_environment(), build=build_id,
+                    kernels={k.qualname: _export(cc, k) for k in compiled})
+    cc.export('build_id', 'i8()')(_constant(build_id))
+    try:
+        _quiet_compile(cc)
+        os.replace(MANIFEST.parent / cc.output_file, final)
+    except Exception as exc:            # distutils' CompileError, LinkError, ...
+        from gesture_synth.errors import GestureSynthError
+        raise GestureSynthError(f'compiling the extension failed ({type(exc).__name__}: '
+                                f'{str(exc).strip()[-300:]}); are the Python headers '
+                                'installed (python3-dev)? The kernels run JIT-compiled '
+                                'meanwhile') from None
+    finally:
+        (MANIFEST.parent / cc.output_file).unlink(missing_ok=True)
+    tmp = MANIFEST.with_name(f'.{build_id}.part.{MANIFEST.name}')
+    tmp.write_text(json.dumps(manifest, indent=1) + '\n')
+    os.replace(tmp, MANIFEST)
+    progress(f'gesture-synth build-kernels: {final.name} built in '
+             f'{time.perf_counter() - start:.1f} s')
+    return final
+
+
+def _pycc():
+    """Return numba.pycc's CC, or raise a one-line error if pycc or a C compiler is missing."""
     import warnings
     from gesture_synth.errors import GestureSynthError
     try:
@@ -346,38 +383,17 @@ def build(progress=print) -> pathlib.Path:
         raise GestureSynthError(f'numba.pycc cannot be loaded ({exc}): pip install setuptools; '
                                 'the kernels run JIT-compiled meanwhile') from None
     if not external_compiler_works():
-        raise GestureSynthError('no working C compiler (cc): install one, e.g. sudo apt-get '
-                                'install gcc; the kernels run JIT-compiled meanwhile')
-    for module in KERNEL_MODULES:
-        importlib.import_module(module)
-    build_id = int.from_bytes(os.urandom(7), 'little')
-    cc = CC(EXTENSION.rsplit('.', 1)[1])
-    cc.target_cpu, cc.output_dir = 'host', str(MANIFEST.parent)
-    final = MANIFEST.parent / cc.output_file
-    cc.output_file = f'.{build_id}.part.{cc.output_file}'
-    manifest = dict(_environment(), build=build_id, kernels={})
-    for k in [k for k in REGISTRY.values() if k.signatures]:
-        manifest['kernels'][k.qualname] = _export(cc, k)
-    cc.export('build_id', 'i8()')(_constant(build_id))
-    n = sum(len(e['exports']) for e in manifest['kernels'].values())
-    progress(f'gesture-synth build-kernels: compiling {len(manifest["kernels"])} kernels '
-             f'({n} forms) ahead of time ...')
-    start = time.perf_counter()
-    try:
-        _quiet_compile(cc)
-        os.replace(MANIFEST.parent / cc.output_file, final)
-    finally:
-        (MANIFEST.parent / cc.output_file).unlink(missing_ok=True)
-    tmp = MANIFEST.with_name(f'.{build_id}.part.{MANIFEST.name}')
-    tmp.write_text(json.dumps(manifest, indent=1) + '\n')
-    os.replace(tmp, MANIFEST)
-    progress(f'gesture-synth build-kernels: {final.name} built in '
-             f'{time.perf_counter() - start:.1f} s')
-    return final
+        raise GestureSynthError('no working C and C++ compiler (numba.pycc tries both): '
+                                'install them, e.g. sudo apt-get install g++; the kernels run '
+                                'JIT-compiled meanwhile')
+    return CC
 
 
 def _export(cc, k: Kernel) -> dict:
     """Export each compiled form of ``k`` to ``cc``; return its manifest entry."""
+    if k.options:       # pycc compiles an exported function with numba's default flags
+        raise TypeError(f'{k.qualname}: options {k.options} are not compiled ahead of time; '
+                        'give it no types (JIT only) or move them to a kernel it calls')
     dispatcher = k.jit()
     params = k.py_func.__code__.co_varnames[:k.py_func.__code__.co_argcount]
     exports = []
@@ -395,8 +411,8 @@ def _arg_types(text: str, params: tuple, readonly: tuple) -> tuple:
     """Return numba's argument types of a signature string, ``readonly`` arrays read-only."""
     from numba.core import sigutils, types as nt
     args, _ = sigutils.normalize_signature(f'({text},)')
-    if len(args) != len(params):
-        raise TypeError(f'{text!r} has {len(args)} types for {len(params)} arguments')
+    if len(args) != len(params) or not set(readonly) <= set(params):
+        raise TypeError(f'{text!r} (read-only {readonly}) does not fit the arguments {params}')
     return tuple(t.copy(readonly=True) if p in readonly and isinstance(t, nt.Array) else t
                  for t, p in zip(args, params))
 

@@ -10,7 +10,10 @@ for arg in "$@"; do [ "$arg" = "--ros" ] && want_ros=1; done
 need=()
 for tool in espeak-ng sox ffmpeg; do command -v "$tool" >/dev/null || need+=("$tool"); done
 command -v xmllint >/dev/null || need+=(libxml2-utils)
-command -v cc >/dev/null || need+=(gcc)     # gesture-synth build-kernels
+command -v c++ >/dev/null || need+=(g++)   # gesture-synth build-kernels (C and C++)
+"${PYTHON:-python3}" -c 'import os, sysconfig, sys
+sys.exit(not os.path.exists(os.path.join(sysconfig.get_paths()["include"], "Python.h")))' ||
+  need+=(python3-dev)                         # its headers, for the same
 ldconfig -p 2>/dev/null | grep -q libsndfile || need+=(libsndfile1)
 ldconfig -p 2>/dev/null | grep -q libportaudio || need+=(libportaudio2)
 # a real sound server without hardware for audio_player's tests and benchmark: a private
