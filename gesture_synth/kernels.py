@@ -263,6 +263,9 @@ def _compiled_call(k: Kernel):
     module, kernels = extension()
     entry = kernels.get(k.qualname)
     if entry is None or entry['source'] != source_hash(k):
+        if module is not None:
+            _LOG.info('kernels: %s is not in the extension or changed since its build '
+                      '(gesture-synth build-kernels): JIT', k.qualname)
         return None
     return checked_call(k, [(getattr(module, e['symbol']), e['args']) for e in entry['exports']])
 

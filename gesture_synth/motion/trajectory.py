@@ -100,7 +100,7 @@ def slew_limit(frames: np.ndarray, max_step: np.ndarray, prev: np.ndarray = None
         return np.empty_like(x)
     flat = x.reshape(len(x), -1)
     start = flat[0] if prev is None else np.asarray(prev, dtype=float).reshape(-1)
-    # imported here: the kernel's numba stays off the import path of this module
+    # imported here: the kernel (compiled, or numba's JIT) stays off this module's import path
     from gesture_synth.motion._slew_kernel import slew_kernel
     out = slew_kernel(np.ascontiguousarray(flat), _per_channel(max_step, flat.shape[1]),
                       _per_channel(start, flat.shape[1], copy=True))

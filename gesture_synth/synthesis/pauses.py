@@ -158,7 +158,7 @@ class RestFilter:
             speeds = np.sqrt(np.matmul(steps[:, None, :], steps[:, :, None])[:, 0, 0])
             sums = np.array([self.speech_sum, self.speech_sq, self.pause_sq])
             counts = np.array([self.speech_n, self.pause_n], dtype=np.int64)
-            from gesture_synth.synthesis._rest_kernel import hold_kernel   # numba, on use
+            from gesture_synth.synthesis._rest_kernel import hold_kernel   # on use
             rest[:] = hold_kernel(x, gate, speeds, np.asarray(self.prev_plan, dtype=float),
                                   np.asarray(self.prev_out, dtype=float), self.c,
                                   self.pause_gain, self.pause_energy or 0.0,
