@@ -22,8 +22,9 @@ Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdow
   joint_states stream's shift from its plan, for say texts and a WAV, audio_player against a naive
   play-on-arrival peer (targets: median <= 10 ms, p95 <= 20 ms; ``--quick``: 2 goals each);
 - ``cold_start``: the first call in a fresh process (issue 22): ``gesture-synth -h``,
-  synthesize of a 3 s clip with an empty and with a warm numba cache, and
-  UtterancePlanner.load() + first plan, each beside a peer (``--quick``: 2 runs a row);
+  synthesize of a 3 s clip with the kernels compiled ahead of time and JIT with an empty
+  and a warm numba cache, and UtterancePlanner.load() + first plan, each beside a peer
+  (``--quick``: 2 runs a row);
 - ``cpu_quota``: the live chain fed in real time inside a cgroup CPU quota (1, 0.5, 0.25,
   0.1 cores): per-chunk delay and the lag that holds, beside no quota (``--quick``: 10 s,
   1 and 0.5 cores; needs root and the cgroup v1 cpu controller, else only the peer);
