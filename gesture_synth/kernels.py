@@ -101,7 +101,7 @@ class Kernel:
         self.module, self.name = py_func.__module__, py_func.__name__
         self.qualname = f'{self.module}.{self.name}'
         self.signatures, self.readonly, self.options = signatures, readonly, options
-        self.__doc__ = py_func.__doc__
+        self.__doc__, self.__name__ = py_func.__doc__, py_func.__name__
         self.route, self.fell_back = None, False
         self._target = self._first_call
 
@@ -291,9 +291,9 @@ def mismatch(k: Kernel, args: tuple) -> str:
     """Describe the first argument of ``args`` that no compiled form of ``k`` takes."""
     code = k.py_func.__code__
     params = code.co_varnames[:code.co_argcount]
-    _, kernels = extension()
+    exports = extension()[1].get(k.qualname, {}).get('exports', [])
     for i, (p, a) in enumerate(zip(params, args)):
-        specs = {tuple(e['args'][i]) for e in kernels[k.qualname]['exports']}
+        specs = {tuple(e['args'][i]) for e in exports}
         if not any(_matches(a, s) for s in specs):
             kind = (f'a {a.ndim}-d {a.dtype} array (C order {a.flags.c_contiguous}, '
                     f'writeable {a.flags.writeable}, aligned {a.flags.aligned})'
@@ -377,6 +377,9 @@ def _pycc():
     """Return numba.pycc's CC, or raise a one-line error if pycc or a C compiler is missing."""
     import warnings
     from gesture_synth.errors import GestureSynthError
+    if os.environ.get('NUMBA_DISABLE_JIT', '0') not in ('', '0'):
+        raise GestureSynthError('NUMBA_DISABLE_JIT is set, and numba then compiles nothing: '
+                                'unset it to compile the kernels')
     try:
         with warnings.catch_warnings():             # pycc's pending deprecation
             warnings.simplefilter('ignore')

@@ -175,9 +175,13 @@ def test_compiled_kernel_equals_its_jit_form_on_real_calls(recorded, built, qual
         assert [_bits(v) for v in a] == [_bits(v) for v in b], 'an array written differs'
 
 
-def test_mismatched_arguments_run_the_jit_form_instead_of_crashing(built, rng):
+def test_mismatched_arguments_run_the_jit_form_instead_of_crashing(built, rng, caplog):
     from gesture_synth.motion._slew_kernel import slew_kernel
     assert slew_kernel.resolve() is not slew_kernel.jit()
+    slew_kernel.fell_back = False                   # the first fallback is logged, once
+    with caplog.at_level('INFO', logger='gesture_synth.kernels'):
+        slew_kernel(np.zeros((3, 2), np.float32), np.zeros(2), np.zeros(2))
+    assert 'frames = a 2-d float32 array' in caplog.text
     frames, step, prev = rng.normal(size=(50, 4)), np.full(4, 0.1), np.zeros(4)
     want = slew_kernel.jit()(frames, step, prev)
     assert np.array_equal(slew_kernel(frames, step, prev), want)
