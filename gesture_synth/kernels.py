@@ -26,8 +26,8 @@ A kernel is a function decorated with :func:`kernel` in place of ``@njit(cache=T
 given the argument types of its compiled forms in numba's notation. It becomes a
 :class:`Kernel`, which resolves once, at its first call:
 
-- to the extension's functions, if the extension is built (for this numpy and this CPU)
-  and the source files of the kernel's module, and of the modules of the kernels it
+- to the extension's functions, if the extension is built (for this Python, numpy, numba
+  and CPU) and the source files of the kernel's module, and of the modules of the kernels it
   calls, hash to what they did at build time, so that an edited kernel never runs stale
   compiled code. Each call then checks its arguments against the compiled types (dtype,
   dimensions, alignment, C order, writeable; the scalars' types), because pycc checks
@@ -229,10 +229,22 @@ def cpu_fingerprint() -> str:
     return hashlib.sha256(f'{platform.machine()} {flags}'.encode()).hexdigest()[:16]
 
 
+def numba_stamp() -> str:
+    """Return a hash of the installed numba's version file, found without importing numba.
+
+    A new numba may compile the JIT forms differently: the compiled forms, which the
+    fallback must equal bit for bit, are then rebuilt.
+    """
+    import importlib.util
+    spec = importlib.util.find_spec('numba')
+    path = pathlib.Path(spec.origin).with_name('_version.py') if spec and spec.origin else None
+    return _file_hash(str(path)).hex()[:16] if path and path.is_file() else 'unknown'
+
+
 def _environment() -> dict:
     """Return what the extension is built for; any difference at run time makes it unused."""
     return {'python': sys.implementation.cache_tag, 'numpy': np.__version__,
-            'cpu': cpu_fingerprint()}
+            'numba': numba_stamp(), 'cpu': cpu_fingerprint()}
 
 
 @functools.lru_cache(maxsize=None)
