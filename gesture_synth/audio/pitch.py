@@ -72,6 +72,7 @@ import logging
 import numba
 import numpy as np
 
+from gesture_synth.audio.fft import irfft_rows, rfft_rows
 from gesture_synth.errors import ParameterError
 from gesture_synth.timing import FRAME_LENGTH, HOP_LENGTH, WORKING_SR, n_prosody_frames
 
@@ -219,13 +220,13 @@ def _difference_batch(seg, n, tau_max, frame_length, hop_length, win_length, n_f
         # frame k = block k ++ block k+1: its spectrum is F_k + exp(-2πi f·hop/N) F_{k+1}.
         padded = np.zeros((n + 1, n_fft))
         padded[:, :hop_length] = seg[:(n + 1) * hop_length].reshape(n + 1, hop_length)
-        spec = np.fft.rfft(padded, axis=1)
+        spec = rfft_rows(padded)
         cross = _block_cross_spectrum(spec, _block_shift(spec.shape[1], hop_length, n_fft))
     else:
         frames = np.lib.stride_tricks.sliding_window_view(seg, frame_length)[::hop_length][:n]
         head = np.fft.rfft(frames[:, :win_length], n_fft)
         cross = np.conj(head) * np.fft.rfft(frames, n_fft)
-    corr = np.fft.irfft(cross, n_fft)
+    corr = irfft_rows(cross, n_fft)
     return _energy_terms(seg, n, tau_max, hop_length, win_length, corr)
 
 

@@ -35,6 +35,7 @@ import logging
 import numba
 import numpy as np
 
+from gesture_synth.audio.fft import rfft_rows
 from gesture_synth.audio.iir import butter_sos
 from gesture_synth.audio.speech_activity import sample_index
 from gesture_synth.errors import ParameterError
@@ -196,7 +197,7 @@ def rhythm_vectors(envelope: np.ndarray, rate: float, starts_s, ends_s, *,
 def _band_energies(env, i0, i1, n_fft, rate, n_bands, lo, hi):
     """Tapered power spectra of the spans, summed per band and normalised."""
     segments = _tapered_segments(env, i0, i1, n_fft)
-    power = np.abs(np.fft.rfft(segments, axis=1)) ** 2
+    power = np.abs(rfft_rows(segments)) ** 2
     energy = power @ _band_members(n_fft, float(rate), n_bands, float(lo), float(hi))
     total = energy.sum(axis=1, keepdims=True)
     flat = total[:, 0] <= 1e-20 * np.maximum(1.0, np.sum(segments ** 2, axis=1))
