@@ -151,3 +151,25 @@ def test_butterworth_refuses_what_it_cannot_design():
         butter_sos(4, (1300.0, 700.0), fs=16000, btype='bandpass')
     with pytest.raises(ParameterError, match='btype'):
         butter_sos(4, 100.0, fs=16000, btype='highpass')
+
+
+def test_one_span_vector_is_the_array_paths_row_to_the_bit():
+    """rhythm_vector's scalar indices give what rhythm_vectors of the one span gives."""
+    rng = np.random.default_rng(5)
+    env = np.abs(rng.standard_normal(2000))
+    env[300:400] = 0.25                                  # a flat stretch
+    spans = [(0.0, 0.0), (-1.0, 0.5), (3.75, 3.7625), (4.99375, 5.00625), (2.0, 40.0),
+             (24.9, 30.0), (0.0125 * 7, 0.0125 * 9), (3.8, 4.9), (0.5, 13.4), (0.1, 25.0)]
+    spans += [tuple(sorted(rng.uniform(-1, 26, 2))) for _ in range(300)]
+    spans += [(a, a + d) for a, d in zip(rng.uniform(0, 24, 200), rng.uniform(0, 0.1, 200))]
+    for a, b in spans:
+        want = rhythm_vectors(env, 80, np.array([a]), np.array([b]))[0]
+        assert np.array_equal(rhythm_vector(env, 80, a, b), want), (a, b)
+
+
+def test_one_span_index_rounds_half_to_even_as_rint():
+    from gesture_synth.audio.rhythm import _sample_index
+    from gesture_synth.audio.speech_activity import sample_index
+    times = np.concatenate([(np.arange(-20, 200) + 0.5) / 80, np.linspace(-1, 3, 977)])
+    want = sample_index(times, 80.0, 160)
+    assert [_sample_index(float(t), 80.0, 160) for t in times] == want.tolist()

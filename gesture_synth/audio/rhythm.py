@@ -148,9 +148,32 @@ def rhythm_envelope(y: np.ndarray, *, sr: int = WORKING_SR) -> tuple[np.ndarray,
 
 
 def rhythm_vector(envelope: np.ndarray, rate: float, start_s: float, end_s: float, *,
-                  n_bands: int = N_BANDS) -> np.ndarray:
-    """Return eq. 8's rhythm vector of the span [start_s, end_s) [shape=(n_bands,)]."""
-    return rhythm_vectors(envelope, rate, [start_s], [end_s], n_bands=n_bands)[0]
+                  n_bands: int = N_BANDS,
+                  band_range_hz: tuple[float, float] = BAND_RANGE_HZ) -> np.ndarray:
+    """Return eq. 8's rhythm vector of the span [start_s, end_s) [shape=(n_bands,)].
+
+    :func:`rhythm_vectors` of the one span, to the bit, with its sample indices and FFT
+    size taken as Python scalars: the live chain asks for one span at each unit
+    selection, where the arrays' wrappers cost more than the indices (bench_streaming,
+    issue 22).
+    """
+    env = np.asarray(envelope, dtype=np.float64).reshape(-1)
+    lo, hi = band_range_hz
+    if n_bands < 1 or not 0 <= lo < hi <= rate / 2:
+        raise ParameterError(f'need n_bands >= 1 (got {n_bands}) and 0 <= {lo} < {hi} <= '
+                             f'rate/2 = {rate / 2}')
+    i0 = _sample_index(float(start_s), rate, len(env))
+    i1 = max(_sample_index(float(end_s), rate, len(env)), i0)
+    n_fft = max(MIN_FFT, 1 << (max(i1 - i0, 1) - 1).bit_length())
+    return _span_energies(env, i0, i1, n_fft, rate, n_bands, lo, hi)
+
+
+def _sample_index(t_s: float, rate: float, n: int) -> int:
+    """:func:`~gesture_synth.audio.speech_activity.sample_index` of one time, as an int.
+
+    ``round`` rounds half to even, as ``np.rint`` does.
+    """
+    return min(max(round(t_s * rate), 0), n)
 
 
 def rhythm_vectors(envelope: np.ndarray, rate: float, starts_s, ends_s, *,
@@ -203,6 +226,17 @@ def _band_energies(env, i0, i1, n_fft, rate, n_bands, lo, hi):
     flat = total[:, 0] <= 1e-20 * np.maximum(1.0, np.sum(segments ** 2, axis=1))
     energy[flat] = 1.0
     total[flat] = n_bands
+    return energy / total
+
+
+def _span_energies(env, i0: int, i1: int, n_fft: int, rate, n_bands: int, lo, hi):
+    """:func:`_band_energies` of one span [shape=(n_bands,)], its sums taken as scalars."""
+    segment = _tapered_segments(env, np.array([i0]), np.array([i1]), n_fft)
+    power = np.abs(rfft_rows(segment)) ** 2
+    energy = (power @ _band_members(n_fft, float(rate), n_bands, float(lo), float(hi)))[0]
+    total = energy.sum()
+    if total <= 1e-20 * max(1.0, np.sum(segment ** 2)):
+        return np.full(n_bands, 1.0 / n_bands)
     return energy / total
 
 

@@ -40,7 +40,7 @@ from gesture_synth.model.clustering_online import OnlineLabeller
 from gesture_synth.model.hsmm_incremental import IncrementalDecoder
 from gesture_synth.audio.prosody import NormStats
 from gesture_synth.audio.streaming import StreamingProsody
-from gesture_synth.audio.rhythm import ENVELOPE_RATE, rhythm_vectors
+from gesture_synth.audio.rhythm import ENVELOPE_RATE, rhythm_vector, rhythm_vectors
 from gesture_synth.audio.speech_activity import SPEECH_RANGE_DB
 from gesture_synth.audio.speech_level import FrameLevels, span_levels
 from gesture_synth.audio.warm_up_sound import warm_up_sound
@@ -139,6 +139,11 @@ class RhythmBuffer:
         offset = self.start / self.rate
         return rhythm_vectors(self.data, self.rate, np.asarray(starts_s) - offset,
                               np.asarray(ends_s) - offset)
+
+    def vector(self, start_s: float, end_s: float) -> np.ndarray:
+        """Eq. 8 rhythm vector of one span in absolute seconds (:meth:`vectors`' row)."""
+        offset = self.start / self.rate
+        return rhythm_vector(self.data, self.rate, start_s - offset, end_s - offset)
 
     def levels(self, starts_s, ends_s) -> np.ndarray:
         """Levels of spans in absolute seconds [dB] against the speech kept so far."""
@@ -457,9 +462,10 @@ class LiveDecoder:
         λ = 0 (eq. 21 as printed) it cannot change the choice, and it was a third of the
         cost of a selection frame, the live chain's slowest (bench_streaming p99).
         """
-        span = (np.array([a]), np.array([max(rhythm_stop_s, a)]))
-        vec = self.rhythm.vectors(*span)[0]
-        level = self.rhythm.levels(*span)[0] if self.selector.level_share > 0 else np.nan
+        vec = self.rhythm.vector(a, max(rhythm_stop_s, a))
+        level = np.nan
+        if self.selector.level_share > 0:
+            level = self.rhythm.levels(np.array([a]), np.array([max(rhythm_stop_s, a)]))[0]
         return self.selector.select(PhraseRequest(state, a, stop_s - a, vec, float(level)))
 
     def _play(self, key: tuple, a: float, stop_s: float, rhythm_stop_s: float) -> None:
