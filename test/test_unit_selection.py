@@ -22,7 +22,8 @@ import pytest
 
 from gesture_synth.errors import ParameterError
 from gesture_synth.model.pool import GesturePool
-from gesture_synth.synthesis.unit_selection import (CandidateSets, CausalSelector, minmax,
+from gesture_synth.synthesis.unit_selection import (CandidateSets, CausalSelector,
+                                                    continuity_cost, minmax,
                                                     path_cost, PhraseRequest, select_units,
                                                     UnitWeights)
 
@@ -322,3 +323,70 @@ def test_rhythm_distance_and_minmax_are_the_numpy_forms_to_the_bit(rng):
     x = rng.normal(size=17)
     np.testing.assert_array_equal(minmax(x), (x - x.min()) / (x.max() - x.min()))
     assert minmax(np.zeros(0)).shape == (0,) and not minmax(np.ones(3)).any()
+
+
+def _old_causal_cost(pool, cands, request, prev_end, alpha, beta):
+    """CausalSelector's cost as it was computed at each request (the reference form)."""
+    cset = cands(request.label)
+    d_kappa = np.abs(pool.durations_s[cset] - request.duration_s)
+    gap = pool.rhythm[cset] - np.asarray(request.rhythm)[None, :]
+    speech = minmax(np.sqrt(np.add.reduce(gap * gap, axis=1)))
+    cost = beta * (1 - alpha) * minmax(d_kappa) + (1 - beta) * speech
+    if prev_end is not None:
+        cost = cost + beta * alpha * minmax(
+            continuity_cost(prev_end[None, :], pool.opening_poses(cset))[0])
+    return cost
+
+
+@pytest.mark.parametrize('alpha,beta', [(0.2, 0.5), (0.3, 0.9), (1.0, 1.0), (0.0, 0.5)])
+def test_causal_costs_with_kept_tables_are_the_per_request_ones_to_the_bit(rng, alpha, beta):
+    """Per-class arrays and eq. 18 tables kept give the costs and choices computed anew."""
+    for trial in range(4):
+        pool = random_pool(rng, per_class=int(rng.integers(1, 12)), n_channels=12)
+        cands = CandidateSets(pool, 3)
+        start = rng.normal(0, 1, pool.n_channels) if trial % 2 else None
+        sel = CausalSelector(pool, cands, alpha=alpha, beta=beta, start_pose=start)
+        prev = start
+        for req in random_requests(rng, 40):
+            want = _old_causal_cost(pool, cands, req, prev, alpha, beta)
+            assert np.array_equal(sel.costs(req), want)
+            idx = sel.select(req)
+            assert idx == int(cands(req.label)[np.argmin(want)])
+            prev = pool.closing_poses(idx)
+
+
+def test_continuity_table_rows_are_minmax_of_eq18_from_each_phrase(rng):
+    pool = random_pool(rng, per_class=9, n_channels=12)
+    cands = CandidateSets(pool, 3)
+    for label in range(3):
+        table = cands.continuity(label)
+        opening = pool.opening_poses(cands(label))
+        assert table.shape == (len(pool), len(opening))
+        for i in range(len(pool)):
+            row = minmax(continuity_cost(pool.closing_poses(i)[None, :], opening)[0])
+            assert np.array_equal(table[i], row)
+
+
+def test_minmax_rows_is_minmax_of_each_row():
+    from gesture_synth.synthesis.unit_selection import minmax_rows
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal((30, 17))
+    x[4] = 2.5                                          # a constant row: zeros
+    x[7, :3] = np.nan
+    got = minmax_rows(x)
+    for i in range(len(x)):
+        assert np.array_equal(got[i], minmax(x[i]), equal_nan=True)
+
+
+def test_a_pool_too_large_to_tabulate_is_scored_per_request(rng, monkeypatch):
+    from gesture_synth.synthesis import unit_selection
+    monkeypatch.setattr(unit_selection, 'MAX_CONTINUITY_TABLE', 10)
+    pool = random_pool(rng, per_class=5, n_channels=12)
+    cands = CandidateSets(pool, 3)
+    sel = CausalSelector(pool, cands)
+    assert cands.continuity(0) is None
+    prev = None
+    for req in random_requests(rng, 10):
+        want = _old_causal_cost(pool, cands, req, prev, sel.alpha, sel.beta)
+        assert np.array_equal(sel.costs(req), want)
+        prev = pool.closing_poses(sel.select(req))

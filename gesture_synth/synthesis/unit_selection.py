@@ -57,6 +57,9 @@ DEFAULT_LEVEL_SHARE = 0.0
 MAX_CANDIDATES = 256
 #: ... to this many, the ones of lowest eq. 19–20 cost.
 KEPT_CANDIDATES = 64
+#: Largest table of eq. 18 a class keeps for the live selector (:meth:`CandidateSets.continuity`)
+#: [pool phrases × candidates]; a larger pool is scored at each request instead.
+MAX_CONTINUITY_TABLE = 250_000
 
 
 @dataclass
@@ -109,6 +112,14 @@ def minmax(x: np.ndarray) -> np.ndarray:
     return (x - low) / span if span > 0 else np.zeros_like(x)
 
 
+def minmax_rows(x: np.ndarray) -> np.ndarray:
+    """:func:`minmax` of each row of a 2-D ``x``, to the bit (its min and max are exact)."""
+    low = x.min(axis=1, keepdims=True)
+    span = x.max(axis=1, keepdims=True) - low
+    spread = span > 0
+    return np.where(spread, (x - low) / np.where(spread, span, 1.0), 0.0)
+
+
 def angle_gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Return ``b - a`` wrapped into [-π, π), so that 2π apart counts as no gap [rad]."""
     return np.mod(np.asarray(b) - np.asarray(a) + np.pi, 2 * np.pi) - np.pi
@@ -136,7 +147,12 @@ def level_cost(pool: GesturePool, request: PhraseRequest, candidates: np.ndarray
     A candidate without a recorded level gets the largest gap of the others (never the
     best match); without any level to compare, every gap is 0.
     """
-    gap = np.abs(pool.speech_level[candidates] - request.level_db)
+    return level_gap(pool.speech_level[candidates], request.level_db)
+
+
+def level_gap(levels_db: np.ndarray, level_db: float) -> np.ndarray:
+    """:func:`level_cost` from the candidates' recorded levels ``levels_db`` [dB]."""
+    gap = np.abs(levels_db - level_db)
     known = np.isfinite(gap)
     return np.where(known, gap, gap[known].max() if known.any() else 0.0)
 
@@ -149,14 +165,26 @@ def unary_cost(pool: GesturePool, request: PhraseRequest, candidates: np.ndarray
     where the level is known (the request's, and some candidate's recorded one); elsewhere
     it is D̄_r alone, as printed.
     """
-    d_kappa = np.abs(pool.durations_s[candidates] - request.duration_s)
-    gap = pool.rhythm[candidates] - np.asarray(request.rhythm)[None, :]
+    levels = pool.speech_level[candidates] if level_share > 0 else None
+    return candidate_cost(pool.durations_s[candidates], pool.rhythm[candidates], levels,
+                          request, alpha, beta, level_share)
+
+
+def candidate_cost(durations_s: np.ndarray, rhythm: np.ndarray, levels_db, request,
+                   alpha: float, beta: float, level_share: float = 0.0) -> np.ndarray:
+    """:func:`unary_cost` from the candidates' own durations, rhythm vectors and levels.
+
+    ``levels_db`` (their recorded speech levels) is read only when λ > 0. The live
+    selector keeps these arrays per class (:class:`CausalSelector`), not gathered from the
+    pool at each request.
+    """
+    d_kappa = np.abs(durations_s - request.duration_s)
+    gap = rhythm - np.asarray(request.rhythm)[None, :]
     d_rhythm = np.sqrt(np.add.reduce(gap * gap, axis=1))     # np.linalg.norm's own sum
     speech = minmax(d_rhythm)
-    if level_share > 0 and np.isfinite(request.level_db) and np.isfinite(
-            pool.speech_level[candidates]).any():
+    if level_share > 0 and np.isfinite(request.level_db) and np.isfinite(levels_db).any():
         speech = (1 - level_share) * speech + level_share * minmax(
-            level_cost(pool, request, candidates))
+            level_gap(levels_db, request.level_db))
     return beta * (1 - alpha) * minmax(d_kappa) + (1 - beta) * speech
 
 
@@ -217,6 +245,7 @@ class CandidateSets:
         self._order = fallback_order(pool, n_classes, durations_pmf)
         self._warned = set()
         self._typical = {}
+        self._continuity = {}
 
     def __call__(self, label: int) -> np.ndarray:
         """Return the candidate pool indices for class ``label``."""
@@ -233,6 +262,33 @@ class CandidateSets:
                                   f'nearest class {other} instead.', stacklevel=3)
                 return members
         return np.arange(len(self.pool))
+
+    def continuity(self, label: int) -> np.ndarray:
+        """Return min-max normalised eq. 18 from each pool phrase to class ``label``'s candidates.
+
+        Row i is ``minmax(continuity_cost(ω_e of phrase i, ω_b of the candidates))``
+        [shape=(n_phrases, n_candidates)]: the live selector's continuity term after it
+        chose phrase i, to the bit. The pool is fixed, so it is computed once per class
+        (:meth:`tabulate`), not at each request, where it was half of a live selection
+        (bench_streaming's p99 frames, issue 22). None where the table would be larger
+        than :data:`MAX_CONTINUITY_TABLE`.
+        """
+        if label not in self._continuity:
+            cset, pool = self(label), self.pool
+            self._continuity[label] = None if len(pool) * len(cset) > \
+                MAX_CONTINUITY_TABLE else minmax_rows(continuity_cost(
+                    pool.closing_poses(slice(None)), pool.opening_poses(cset)))
+        return self._continuity[label]
+
+    def tabulate(self) -> None:
+        """Compute :meth:`continuity` of every class that has phrases of its own, once.
+
+        Called where a live selector is made, before the speech: the tables then cost no
+        frame of the stream.
+        """
+        for label in range(len(self._order)):
+            if len(self.pool.members(label)):
+                self.continuity(label)
 
     def typical_s(self, label: int) -> float:
         """Return the median duration of class ``label``'s candidates [s] (see unit_count).
@@ -376,6 +432,17 @@ class CausalSelector:
         self.pool, self.candidates = pool, candidates
         self.weights = UnitWeights(alpha, beta) if weights is None else weights
         self.prev_end = None if start_pose is None else np.asarray(start_pose, dtype=float)
+        self._classes = {}
+        candidates.tabulate()
+
+    @property
+    def prev_end(self) -> np.ndarray:
+        """ω_e the next choice continues from [rad]; None before the first without a pose."""
+        return self._prev_end
+
+    @prev_end.setter
+    def prev_end(self, pose) -> None:
+        self._prev_end, self._prev_index = pose, None
 
     @property
     def alpha(self) -> float:
@@ -402,11 +469,42 @@ class CausalSelector:
 
     def select(self, request: PhraseRequest) -> int:
         """Return the pool index chosen for ``request`` and remember its closing pose."""
-        cset = self.candidates(request.label)
-        cost = unary_cost(self.pool, request, cset, self.alpha, self.beta, self.level_share)
-        if self.prev_end is not None:
-            cost = cost + self.beta * self.alpha * minmax(
-                continuity_cost(self.prev_end[None, :], self.pool.opening_poses(cset))[0])
-        idx = int(cset[int(np.argmin(cost))])
+        cset = self._class(request.label)[0]
+        idx = int(cset[int(np.argmin(self.costs(request)))])
         self.prev_end = self.pool.closing_poses(idx)
+        self._prev_index = idx
         return idx
+
+    def costs(self, request: PhraseRequest) -> np.ndarray:
+        """Return eq. 21 of each candidate of ``request``'s class, after the last choice."""
+        cset, durations, rhythm, levels, opening = self._class(request.label)
+        alpha, beta = self.alpha, self.beta
+        cost = candidate_cost(durations, rhythm, levels, request, alpha, beta,
+                              self.level_share)
+        if self.prev_end is not None:
+            cost = cost + beta * alpha * self._continuity(request.label, opening)
+        return cost
+
+    def _continuity(self, label: int, opening: np.ndarray) -> np.ndarray:
+        """Min-max normalised eq. 18 from :attr:`prev_end` to the class's opening poses.
+
+        The class's table row of the phrase chosen last (:meth:`CandidateSets.continuity`)
+        where there is one; computed here after a start pose, or for a large pool.
+        """
+        table = None if self._prev_index is None else self.candidates.continuity(label)
+        if table is not None:
+            return table[self._prev_index]
+        return minmax(continuity_cost(self.prev_end[None, :], opening)[0])
+
+    def _class(self, label: int) -> tuple:
+        """Return (candidates, durations, rhythm, levels, opening poses) of class ``label``.
+
+        Kept per class: the pool is fixed, and gathering them from it at each request was
+        a fifth of a live selection (bench_streaming's p99 frames, issue 22).
+        """
+        got = self._classes.get(label)
+        if got is None:
+            cset, pool = self.candidates(label), self.pool
+            got = self._classes[label] = (cset, pool.durations_s[cset], pool.rhythm[cset],
+                                          pool.speech_level[cset], pool.opening_poses(cset))
+        return got
