@@ -326,7 +326,7 @@ def test_rhythm_distance_and_minmax_are_the_numpy_forms_to_the_bit(rng):
 
 
 def _old_causal_cost(pool, cands, request, prev_end, alpha, beta):
-    """CausalSelector's cost as it was computed at each request (the reference form)."""
+    """Return the causal selector's cost as computed at each request (the reference form)."""
     cset = cands(request.label)
     d_kappa = np.abs(pool.durations_s[cset] - request.duration_s)
     gap = pool.rhythm[cset] - np.asarray(request.rhythm)[None, :]
