@@ -155,3 +155,42 @@ def test_halflife_forgets(rng):
 def test_bad_arguments(kwargs, match):
     with pytest.raises(ParameterError, match=match):
         StreamingProsody(**kwargs)
+
+
+def _general_rows(self, norm):
+    """StreamingProsody's rows of one new frame by the general path (the reference form)."""
+    context = np.concatenate([self._context, norm])
+    rows = self._rows(context)
+    self._context = context[-2 * self.delta_width:]
+    return rows
+
+
+@pytest.mark.parametrize('width', [1, 2, 3])
+def test_one_frame_rows_are_the_general_paths_to_the_bit(speech, monkeypatch, width):
+    """The scalar delta of a one-frame push gives the rows the array path gives."""
+    hop = 400
+    y = np.concatenate([speech, np.zeros(4000), -speech[:8000]])
+    _, fast, _, _ = stream(y, hop, delta_width=width)
+    monkeypatch.setattr(StreamingProsody, '_next_row', _general_rows)
+    _, slow, _, _ = stream(y, hop, delta_width=width)
+    assert fast.shape == slow.shape and len(fast) > 100
+    assert np.array_equal(fast, slow)
+    assert np.array_equal(np.signbit(fast), np.signbit(slow))
+
+
+def test_running_norm_raw_matrix_is_column_stacks(rng):
+    """RunningNorm's raw [I, log F0, c] fill gives np.column_stack's normalised rows."""
+    n = 200
+    voiced = rng.random(n) > 0.4
+    frames = ProsodyFrames(time_s=np.arange(n) * 0.025, intensity=rng.normal(-8, 3, n),
+                           f0_hz=np.where(voiced, rng.uniform(80, 300, n), 0.0),
+                           confidence=rng.random(n), voiced=voiced)
+    from gesture_synth.audio.streaming import _running_norm
+    from gesture_synth.audio.prosody import STD_FLOOR
+    norm = RunningNorm()
+    sums, decay = norm._sums.copy(), norm._decay
+    raw = np.column_stack([frames.intensity, np.log(np.where(voiced, frames.f0_hz, 1.0)),
+                           frames.confidence])
+    want = np.empty_like(raw)
+    _running_norm(raw, voiced, sums, decay, STD_FLOOR, np.nan, want)
+    assert np.array_equal(norm.update(frames), want)

@@ -93,8 +93,10 @@ class RunningNorm:
 
     def update(self, frames: ProsodyFrames) -> np.ndarray:
         """Normalise the next frames, updating the statistics [shape=(n_frames, 3)]."""
-        log_f0 = np.log(np.where(frames.voiced, frames.f0_hz, 1.0))
-        raw = np.column_stack([frames.intensity, log_f0, frames.confidence])
+        raw = np.empty((len(frames), 3))          # np.column_stack's, without its wrapper
+        raw[:, 0] = frames.intensity
+        raw[:, 1] = np.log(np.where(frames.voiced, frames.f0_hz, 1.0))
+        raw[:, 2] = frames.confidence
         out = np.empty_like(raw)
         self._held = _running_norm(raw, frames.voiced, self._sums, self._decay,
                                    STD_FLOOR, self._held, out)
@@ -229,6 +231,8 @@ class StreamingProsody:
             return np.zeros((0, 6))
         norm = self._norm.update(frames)
         n = self.delta_width
+        if len(norm) == 1 and len(self._context) == 2 * n:
+            return self._next_row(norm)
         if self.n_features == 0 and len(self._context) == 0:
             norm = np.concatenate([np.repeat(norm[:1], n, axis=0), norm])
         context = np.concatenate([self._context, norm])
@@ -245,6 +249,28 @@ class StreamingProsody:
         rows = self._rows(context)
         self._context = np.zeros((0, 3))
         return rows
+
+    def _next_row(self, norm: np.ndarray) -> np.ndarray:
+        """The row of one new frame after a full context, as :meth:`_rows` gives it.
+
+        The regression delta of :func:`~gesture_synth.audio.prosody.delta_valid` in Python
+        floats, in its order of operations (so to the bit): a stream's usual push is one
+        25 ms frame, where the arrays' wrappers cost more than the three sums
+        (bench_streaming, issue 22).
+        """
+        n = self.delta_width
+        context = np.concatenate([self._context, norm])
+        rows = context.tolist()
+        scale = 2.0 * sum(lag * lag for lag in range(1, n + 1))
+        delta = []
+        for j in range(3):
+            acc = 0.0
+            for lag in range(1, n + 1):
+                acc += lag * (rows[n + lag][j] - rows[n - lag][j])
+            delta.append(acc / scale)
+        self._context = context[-2 * n:]
+        self.n_features += 1
+        return np.array([rows[n] + delta])
 
     def _rows(self, context: np.ndarray) -> np.ndarray:
         """Feature rows of the context rows that have N rows on either side."""
