@@ -158,7 +158,7 @@ def test_bad_arguments(kwargs, match):
 
 
 def _general_rows(self, norm):
-    """StreamingProsody's rows of one new frame by the general path (the reference form)."""
+    """Return the rows of one new frame by the general path (the reference form)."""
     context = np.concatenate([self._context, norm])
     rows = self._rows(context)
     self._context = context[-2 * self.delta_width:]
@@ -179,7 +179,7 @@ def test_one_frame_rows_are_the_general_paths_to_the_bit(speech, monkeypatch, wi
 
 
 def test_running_norm_raw_matrix_is_column_stacks(rng):
-    """RunningNorm's raw [I, log F0, c] fill gives np.column_stack's normalised rows."""
+    """The raw [I, log F0, c] fill of RunningNorm gives the column-stacked rows."""
     n = 200
     voiced = rng.random(n) > 0.4
     frames = ProsodyFrames(time_s=np.arange(n) * 0.025, intensity=rng.normal(-8, 3, n),

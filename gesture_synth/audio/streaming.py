@@ -251,7 +251,7 @@ class StreamingProsody:
         return rows
 
     def _next_row(self, norm: np.ndarray) -> np.ndarray:
-        """The row of one new frame after a full context, as :meth:`_rows` gives it.
+        """Return the row of one new frame after a full context, as :meth:`_rows` gives it.
 
         The regression delta of :func:`~gesture_synth.audio.prosody.delta_valid` in Python
         floats, in its order of operations (so to the bit): a stream's usual push is one
