@@ -333,3 +333,21 @@ def test_stream_kernels_are_the_numpy_levels_mask_and_gate(rng, speech_starts):
         np.testing.assert_array_equal(got, want)
         held += int(np.sum(want < 1))
     assert held > 0
+
+
+@pytest.mark.parametrize('kwargs', [{'pause_gain': 0.4}, {'pause_energy': 0.2}])
+def test_hold_filter_fed_a_sample_or_two_is_the_numpy_loop(rng, kwargs):
+    """The live path's one- and two-sample pushes: steps from the last plan, to the bit."""
+    n = 120
+    plan = np.cumsum(rng.normal(scale=0.05, size=(n, 12)), axis=0)
+    gate = np.clip(rng.uniform(-0.5, 1.5, n), 0.0, 1.0)
+    new, ref = RestFilter(FPS, **kwargs), ReferenceRestFilter(FPS, **kwargs)
+    edges = np.cumsum(rng.integers(1, 3, n))
+    edges = np.concatenate([[0], edges[edges < n], [n]])
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        np.testing.assert_array_equal(new.apply(plan[lo:hi], gate[lo:hi]),
+                                      ref.apply(plan[lo:hi], gate[lo:hi]))
+    assert (new.speech_n, new.pause_n) == (ref.speech_n, ref.pause_n)
+    assert (new.speech_sum, new.speech_sq, new.pause_sq) == (ref.speech_sum, ref.speech_sq,
+                                                             ref.pause_sq)
+    assert isinstance(new.speech_sum, float) and isinstance(new.speech_n, int)

@@ -154,7 +154,9 @@ class RestFilter:
         else:
             rest = out
         if len(x):
-            steps = np.diff(np.concatenate([self.prev_plan[None, :], x]), axis=0)
+            steps = np.empty_like(x)        # np.diff of prev_plan then x, without its wrapper
+            np.subtract(x[0], self.prev_plan, out=steps[0])
+            np.subtract(x[1:], x[:-1], out=steps[1:])
             speeds = np.sqrt(np.matmul(steps[:, None, :], steps[:, :, None])[:, 0, 0])
             sums = np.array([self.speech_sum, self.speech_sq, self.pause_sq])
             counts = np.array([self.speech_n, self.pause_n], dtype=np.int64)
@@ -163,8 +165,8 @@ class RestFilter:
                                   np.asarray(self.prev_out, dtype=float), self.c,
                                   self.pause_gain, self.pause_energy or 0.0,
                                   self.pause_energy is not None, sums, counts)
-            self.speech_sum, self.speech_sq, self.pause_sq = (float(v) for v in sums)
-            self.speech_n, self.pause_n = (int(v) for v in counts)
+            self.speech_sum, self.speech_sq, self.pause_sq = sums.tolist()
+            self.speech_n, self.pause_n = counts.tolist()
             self.prev_plan, self.prev_out = x[-1].copy(), rest[-1].copy()
         return out
 
