@@ -166,3 +166,39 @@ def test_the_moved_percentile_bin_is_the_searched_one(rng):
         want = searched_reference_db(db[:i], meter)
         got = meter.reference_db()
         assert got == want or (np.isnan(got) and np.isnan(want))
+
+
+def test_one_frames_joint_label_is_labels_row():
+    """The live pairing's scalar joint label is :meth:`LevelStream.labels` of the frame."""
+    rng = np.random.default_rng(2)
+    stream = LevelStream(np.array([-20.0, -10.0, -10.0, -5.0]), np.full((3, 5), 0.2), 1.0)
+    levels = np.concatenate([rng.uniform(-30, 5, 500), [-20.0, -10.0, -5.0, -0.0, 0.0,
+                                                        -SPEECH_RANGE_DB, np.nan, np.inf]])
+    labels = rng.integers(0, 3, len(levels))
+    want = stream.labels(labels, levels)
+    got = [stream.joint_label(int(q), float(v)) for q, v in zip(labels, levels)]
+    assert got == want.tolist() and all(type(v) is int for v in got)
+
+
+class ReferenceFrameLevels(FrameLevels):
+    """FrameLevels with each frame's level by np.mean, as it was (the reference form)."""
+
+    def _level(self):
+        ref = self.reference_db()
+        frame, self._frame = np.asarray(self._frame), []
+        if not np.isfinite(ref):
+            return -SPEECH_RANGE_DB
+        return float(np.mean(np.maximum(frame, ref - SPEECH_RANGE_DB) - ref))
+
+
+@pytest.mark.parametrize('rate', [RATE, 200.0, 40.0])
+def test_frame_levels_mean_is_np_means_to_the_bit(rate):
+    rng = np.random.default_rng(int(rate))
+    env = np.abs(rng.standard_normal(4000)) * np.repeat(rng.uniform(0, 0.3, 40), 100)
+    env[:37] = 0.0                                     # digital silence first: the floor
+    new, ref = FrameLevels(rate), ReferenceFrameLevels(rate)
+    edges = np.concatenate([[0], np.cumsum(rng.integers(1, 7, 1500))])
+    edges = np.concatenate([edges[edges < len(env)], [len(env)]])
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        np.testing.assert_array_equal(new.push(env[lo:hi]), ref.push(env[lo:hi]))
+    np.testing.assert_array_equal(new.finish(), ref.finish())

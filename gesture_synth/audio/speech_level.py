@@ -173,9 +173,11 @@ class FrameLevels:
     def _level(self) -> float:
         ref = self.reference_db()
         frame, self._frame = np.asarray(self._frame), []
-        if not np.isfinite(ref):
+        if not math.isfinite(ref):
             return -SPEECH_RANGE_DB
-        return float(np.mean(np.maximum(frame, ref - SPEECH_RANGE_DB) - ref))
+        gaps = np.maximum(frame, ref - SPEECH_RANGE_DB) - ref
+        # np.mean's sum and division, without its wrapper (the live chain: every frame)
+        return float(np.add.reduce(gaps)) / len(gaps) if len(gaps) else float(np.mean(gaps))
 
 
 def frame_levels(envelope: np.ndarray, rate: float, n_frames: int) -> np.ndarray:

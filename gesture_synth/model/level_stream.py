@@ -42,7 +42,9 @@ equally populated bins are the principle (each bin's row of E is counted from a 
 the frames, whatever the speaker's level distribution), not a tuned threshold.
 """
 
+import bisect
 from dataclasses import dataclass
+import math
 import warnings
 
 import numpy as np
@@ -94,6 +96,18 @@ class LevelStream:
         """Return each frame's level bin q [shape=(n,), int]."""
         return np.searchsorted(self.edges, np.asarray(levels, dtype=float),
                                side='left').astype(np.int64)
+
+    def joint_label(self, prosody_label: int, level_db: float) -> int:
+        """Return :meth:`labels` of one frame as an int: ξ·Q + its level's bin.
+
+        ``bisect_left`` on the edges is ``searchsorted(side='left')`` for a finite level;
+        the live chain pairs one frame at a time, where the arrays cost more than the
+        search (bench_streaming, issue 22).
+        """
+        if not math.isfinite(level_db):
+            return int(self.labels(np.array([prosody_label]), np.array([level_db]))[0])
+        return int(prosody_label) * self.n_bins + bisect.bisect_left(self.edges.tolist(),
+                                                                     level_db)
 
     def labels(self, prosody_labels: np.ndarray, levels: np.ndarray) -> np.ndarray:
         """Return the joint labels ξ·Q + q of frames (prosody labels and levels [dB])."""

@@ -242,6 +242,9 @@ class LevelPairing:
 
     def _pairs(self) -> list:
         n = min(len(self._labels), len(self._levels))
+        if n == 1:                   # a stream's usual frame: its joint label as scalars
+            return [self.model.level.joint_label(self._labels.popleft(),
+                                                 float(self._levels.popleft()))]
         labels = [self._labels.popleft() for _ in range(n)]
         levels = [self._levels.popleft() for _ in range(n)]
         return [int(v) for v in self.model.observations(np.array(labels, dtype=np.int64),
