@@ -287,3 +287,25 @@ def test_voicing_agrees_with_praat_on_espeak(espeak_voice, voice, pitch, gain):
     error, gross = voicing_scores(yin(clip), praat_f0)
     assert error <= MAX_VOICING_ERROR
     assert gross < MAX_GROSS_ERROR
+
+
+def test_one_batch_difference_function_is_the_batched_loops(monkeypatch):
+    """A single batch returned as it is gives what the loop's copies into the output did."""
+    from gesture_synth.audio import pitch
+    y = np.random.default_rng(4).standard_normal(40 * HOP_LENGTH + FRAME_LENGTH)
+    n = 40
+    whole = difference_function(y, n, tau_max=267)
+    monkeypatch.setattr(pitch, '_BATCH', 7)
+    assert_array_equal(difference_function(y, n, tau_max=267), whole)
+    assert_array_equal(difference_function(y[:FRAME_LENGTH], 1, tau_max=267), whole[:1])
+    assert difference_function(y, 0, tau_max=267).shape == (0, 268)
+
+
+def test_kept_argument_checks_still_refuse_what_they_refused():
+    y = np.zeros(FRAME_LENGTH)
+    yin(y, sr=16000)
+    with pytest.raises(ParameterError):
+        yin(y, sr=16000.0)                 # typed: not the int's checked arguments
+    for _ in range(2):                     # a failure is not kept: it raises again
+        with pytest.raises(ParameterError):
+            yin(y, fmin=20.0)

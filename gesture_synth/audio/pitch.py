@@ -68,6 +68,7 @@ exactly.
 import dataclasses
 import functools
 import logging
+import math
 
 import numba
 import numpy as np
@@ -176,9 +177,13 @@ def difference_function(y: np.ndarray, n_frames: int, *, tau_max: int,
     ``e_k(τ) = Σ_{j<W} (x[j] − x[j+τ])²`` with x the samples of frame k and W = win_length.
     """
     y = np.asarray(y)      # each batch in float64, not a float64 copy of the whole utterance
-    out = np.empty((n_frames, tau_max + 1))
     n_fft = _fft_length(frame_length, win_length, tau_max)
     blocks = frame_length == 2 * hop_length and win_length == hop_length
+    if 0 < n_frames <= _BATCH:    # one batch (a stream's frame): no copy into the output
+        seg = np.asarray(y[:(n_frames - 1) * hop_length + frame_length], np.float64)
+        return _difference_batch(seg, n_frames, tau_max, frame_length, hop_length,
+                                 win_length, n_fft, blocks)
+    out = np.empty((n_frames, tau_max + 1))
     for k0 in range(0, n_frames, _BATCH):
         k1 = min(n_frames, k0 + _BATCH)
         seg = np.asarray(y[k0 * hop_length:(k1 - 1) * hop_length + frame_length], np.float64)
@@ -462,6 +467,21 @@ def _yin_decide(diff, y, hop, tau_min, threshold, voicing, silence, octave_cost,
     return f0, lag, conf, strength, voiced
 
 
+@functools.lru_cache(maxsize=16, typed=True)
+def _checked_lags(sr, fmin, fmax, threshold, frame_length, win_length, voicing_threshold,
+                  silence_threshold) -> tuple[int, int]:
+    """:func:`validate_pitch_args`, then :func:`lag_range`; kept per set of arguments.
+
+    A stream analyses one frame per 25 ms push with the same arguments (bench_streaming,
+    issue 22); arguments that fail raise at every call (an exception is not kept), and
+    ``typed`` keeps 16000 and 16000.0 apart (a float rate is refused).
+    """
+    validate_pitch_args(sr, fmin, fmax, threshold, frame_length, win_length,
+                        voicing_threshold=voicing_threshold,
+                        silence_threshold=silence_threshold)
+    return lag_range(sr, fmin, fmax)
+
+
 def yin(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ,
         fmax: float = FMAX_HZ, threshold: float = THRESHOLD,
         voicing_threshold: float = VOICING_THRESHOLD,
@@ -503,16 +523,14 @@ def yin(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ,
         per frame.
     """
     win_length = frame_length // 2 if win_length is None else int(win_length)
-    validate_pitch_args(sr, fmin, fmax, threshold, frame_length, win_length,
-                        voicing_threshold=voicing_threshold,
-                        silence_threshold=silence_threshold)
+    tau_min, tau_max = _checked_lags(sr, fmin, fmax, threshold, frame_length, win_length,
+                                     voicing_threshold, silence_threshold)
     y = np.asarray(y)
     if y.ndim != 1:
         raise ParameterError(f'y must be mono [shape=(n_samples,)], got shape {y.shape}')
-    if not (np.isfinite(running_peak) and running_peak >= 0):
+    if not (math.isfinite(running_peak) and running_peak >= 0):
         raise ParameterError(f'running_peak={running_peak} must be a finite |sample| >= 0; '
                              'use 0 for a whole recording')
-    tau_min, tau_max = lag_range(sr, fmin, fmax)
     n_frames = n_prosody_frames(len(y), frame_length=frame_length, hop_length=hop_length)
     diff = difference_function(y, n_frames, tau_max=tau_max, frame_length=frame_length,
                                hop_length=hop_length, win_length=win_length)
