@@ -351,3 +351,21 @@ def test_hold_filter_fed_a_sample_or_two_is_the_numpy_loop(rng, kwargs):
     assert (new.speech_sum, new.speech_sq, new.pause_sq) == (ref.speech_sum, ref.speech_sq,
                                                              ref.pause_sq)
     assert isinstance(new.speech_sum, float) and isinstance(new.speech_n, int)
+
+
+def test_scalar_rounding_and_threshold_forms_are_numpys(rng):
+    """math.floor/ceil where np.floor/ceil were taken of one float; the threshold's constant."""
+    import math
+    from gesture_synth.audio.speech_activity import (activity_threshold, percentiles,
+                                                     SILENCE_LEVEL, SPEECH_PERCENTILE,
+                                                     SPEECH_RANGE_DB)
+    xs = np.concatenate([rng.uniform(-1e4, 1e4, 2000), np.arange(-50, 50) / 3.0,
+                         np.arange(0, 3000) / 80.0 * 30.0 - 1e-9, [0.0, -0.0, 1e-12]])
+    for x in xs.tolist():
+        assert math.ceil(x) == int(np.ceil(x)) and math.floor(x) == int(np.floor(x))
+    for _ in range(50):
+        levels = rng.normal(-6, 2, int(rng.integers(1, 900)))
+        lo, hi = percentiles(levels, 100.0 - SPEECH_PERCENTILE, SPEECH_PERCENTILE)
+        want = (SILENCE_LEVEL + 1e-6 if hi - lo < 1e-6 else
+                float(max(0.5 * (lo + hi), hi - SPEECH_RANGE_DB * np.log(10.0) / 20.0)))
+        assert activity_threshold(levels) == want

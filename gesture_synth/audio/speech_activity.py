@@ -28,6 +28,8 @@ Used at training time (the speaker's pause gain, :func:`gesture_synth.model.trai
 pause_speed_ratio`) and at synthesis time (:mod:`gesture_synth.synthesis.pauses`).
 """
 
+import math
+
 import numpy as np
 
 from gesture_synth.errors import ParameterError
@@ -48,6 +50,9 @@ ENVELOPE_FLOOR = 1e-7
 #: file's lead-in, a muted capture) has a flat level; before this rule a flat level counted
 #: as speech, and the arms gestured through the silence (ZEGGS, first held-out third: 2 s).
 SILENCE_LEVEL = float(np.log(ENVELOPE_FLOOR))
+#: SPEECH_RANGE_DB in nepers (natural log of amplitude), the expression the threshold had
+#: taken at every call.
+_RANGE_NEPER = SPEECH_RANGE_DB * np.log(10.0) / 20.0
 
 
 def envelope_levels(envelope: np.ndarray, rate: float, fps: float, first: int,
@@ -94,7 +99,7 @@ def activity_threshold(levels: np.ndarray) -> float:
     lo, hi = percentiles(x, 100.0 - SPEECH_PERCENTILE, SPEECH_PERCENTILE)
     if hi - lo < 1e-6:      # a flat level: nothing to tell a pause by, but digital silence
         return SILENCE_LEVEL + 1e-6     # (above the rounding of the levels' average)
-    return float(max(0.5 * (lo + hi), hi - SPEECH_RANGE_DB * np.log(10.0) / 20.0))
+    return float(max(0.5 * (lo + hi), hi - _RANGE_NEPER))
 
 
 def percentiles(x: np.ndarray, *qs: float) -> tuple:
@@ -115,7 +120,7 @@ def _neighbours(n: int, q: float) -> tuple:
     virtual = (n - 1) * (q / 100.0)
     if virtual >= n - 1:
         return n - 1, n - 1, 0.0
-    below = int(np.floor(virtual))
+    below = math.floor(virtual)
     return below, below + 1, virtual - below
 
 

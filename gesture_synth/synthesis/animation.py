@@ -23,6 +23,8 @@ after phrase while the earlier ones are already playing. A slew limit (no step l
 the largest step in the pool's own motion) and the pool's joint ranges bound the result.
 """
 
+import math
+
 import numpy as np
 
 from gesture_synth.errors import ParameterError
@@ -153,7 +155,7 @@ class TrajectoryBuilder:
     def extend(self, until_s: float) -> Trajectory:
         """Emit the current piece's samples at times before ``until_s`` [s]; return them."""
         piece = self._piece
-        end_index = int(np.ceil(until_s * self.fps - 1e-9))
+        end_index = math.ceil(until_s * self.fps - 1e-9)     # np.ceil's, as an int
         idx = np.arange(self.next_index, max(end_index, self.next_index))
         if piece is None or len(idx) == 0:
             return self._empty()

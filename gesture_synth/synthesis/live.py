@@ -33,6 +33,7 @@ after their speech.
 """
 
 from collections import deque
+import math
 
 import numpy as np
 
@@ -431,7 +432,7 @@ class LiveDecoder:
 
     def _reaches(self, until_s: float) -> bool:
         """Whether the builder still has samples to emit before ``until_s`` [s]."""
-        return until_s == np.inf or int(np.ceil(until_s * self.realiser.fps - 1e-9)) > \
+        return until_s == math.inf or math.ceil(until_s * self.realiser.fps - 1e-9) > \
             self.builder.next_index
 
     def _advance(self, state: int, start: int, stop_s: float, known_s: float, until: float,

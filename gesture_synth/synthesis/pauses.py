@@ -54,6 +54,8 @@ agree exactly where the live motion lag covers the lookahead, except that the li
 level is estimated from the speech heard so far (the last :data:`LEVEL_WINDOW_S`).
 """
 
+import math
+
 import numpy as np
 
 from gesture_synth.audio.speech_activity import (activity_threshold, log_envelope_levels,
@@ -212,9 +214,9 @@ class RestStage:
         if len(traj) == 0:
             return traj
         first = int(round(traj.times[0] * self.fps))
-        known = int(np.floor(self.n_env / self.rate * self.fps))     # samples with speech
+        known = math.floor(self.n_env / self.rate * self.fps)     # samples with speech
         last = max(first + len(traj), known)
-        base = int(np.ceil(self.env_start / self.rate * self.fps - 1e-9))
+        base = math.ceil(self.env_start / self.rate * self.fps - 1e-9)
         if first < base:
             raise ParameterError(f'Samples from {traj.times[0]:.2f} s are older than the '
                                  'speech the rest stage keeps; feed them in time order.')
@@ -240,7 +242,7 @@ class RestStage:
                              speech_starts=speech_starts)
         from gesture_synth.synthesis._rest_kernel import stream_gate, window_levels
         levels = window_levels(log_env, self.rate, self.fps, n)
-        min_frames = int(np.ceil(MIN_PAUSE_S / hop_s - 1e-9))
+        min_frames = math.ceil(MIN_PAUSE_S / hop_s - 1e-9)
         return stream_gate(levels, activity_threshold(levels[:n_heard]),
                            np.ascontiguousarray(times, dtype=float), hop_s, RAMP_S,
                            min_frames, speech_starts)
