@@ -51,3 +51,12 @@ def test_zero_padded_rows_as_yin_and_rhythm_use_them():
 def test_numpy_2_takes_the_ufuncs():
     if int(np.__version__.split('.')[0]) >= 2:
         assert fft._UFUNCS
+
+
+def test_other_dtypes_are_numpys_own():
+    x = np.random.default_rng(1).standard_normal((2, 64)).astype(np.float32)
+    want = np.fft.rfft(x, axis=-1)
+    got = fft.rfft_rows(x)
+    assert got.dtype == want.dtype and np.array_equal(got, want)
+    spec = want.astype(np.complex64)
+    assert np.array_equal(fft.irfft_rows(spec, 64), np.fft.irfft(spec, 64))

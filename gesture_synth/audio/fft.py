@@ -35,8 +35,11 @@ _AXES = [(-1,), (), (-1,)]
 
 
 def rfft_rows(x: np.ndarray) -> np.ndarray:
-    """Return ``np.fft.rfft(x, axis=-1)`` of float64 rows [shape=(..., n // 2 + 1)]."""
-    if not _UFUNCS:
+    """Return ``np.fft.rfft(x, axis=-1)`` of float64 rows [shape=(..., n // 2 + 1)].
+
+    Another dtype goes to ``np.fft.rfft`` itself (numpy 2 transforms float32 in float32).
+    """
+    if not _UFUNCS or x.dtype != np.float64:
         return np.fft.rfft(x, axis=-1)
     n = x.shape[-1]
     out = np.empty(x.shape[:-1] + (n // 2 + 1,), dtype=np.complex128)
@@ -45,8 +48,11 @@ def rfft_rows(x: np.ndarray) -> np.ndarray:
 
 
 def irfft_rows(spec: np.ndarray, n: int) -> np.ndarray:
-    """Return ``np.fft.irfft(spec, n, axis=-1)`` of complex rows [shape=(..., n)]."""
-    if not _UFUNCS:
+    """Return ``np.fft.irfft(spec, n, axis=-1)`` of complex128 rows [shape=(..., n)].
+
+    Another dtype goes to ``np.fft.irfft`` itself.
+    """
+    if not _UFUNCS or spec.dtype != np.complex128:
         return np.fft.irfft(spec, n, axis=-1)
     out = np.empty(spec.shape[:-1] + (int(n),), dtype=np.float64)
     return _pfu.irfft(spec, 1.0 / n, axes=_AXES, out=out)
