@@ -186,3 +186,56 @@ def test_levels_taken_together_equal_each_frame_alone(rng):
     last = meter.finish()                                # the odd sample: a partial frame
     ref = searched_reference_db(db, meter)
     assert last.tolist() == [float(np.mean(np.maximum(db[-1:], ref - SPEECH_RANGE_DB) - ref))]
+
+
+def test_one_frames_joint_label_is_labels_row():
+    """The live pairing's scalar joint label is :meth:`LevelStream.labels` of the frame."""
+    rng = np.random.default_rng(2)
+    stream = LevelStream(np.array([-20.0, -10.0, -10.0, -5.0]), np.full((3, 5), 0.2), 1.0)
+    levels = np.concatenate([rng.uniform(-30, 5, 500), [-20.0, -10.0, -5.0, -0.0, 0.0,
+                                                        -SPEECH_RANGE_DB, np.nan, np.inf]])
+    labels = rng.integers(0, 3, len(levels))
+    want = stream.labels(labels, levels)
+    got = [stream.joint_label(int(q), float(v)) for q, v in zip(labels, levels)]
+    assert got == want.tolist() and all(type(v) is int for v in got)
+
+
+class ReferenceFrameLevels(FrameLevels):
+    """FrameLevels as it was: each frame levelled by np.mean as it completes (the reference)."""
+
+    def push(self, envelope):
+        out = []
+        top = len(self._counts) - 1
+        for v in (np.log(np.maximum(np.asarray(envelope, dtype=float), ENVELOPE_FLOOR))
+                  * DB_PER_NEPER).tolist():
+            self._frame.append(v)
+            if v > self._low_db:
+                k = min(int((v - self._low_db) / HISTOGRAM_STEP_DB), top)
+                self._counts[k] += 1
+                self._n += 1
+                self._below += k < self._bin
+            if len(self._frame) == self.per_frame:
+                out.append(self._level())
+        return np.asarray(out, dtype=float)
+
+    def _level(self):
+        ref = self.reference_db()
+        frame, self._frame = np.asarray(self._frame), []
+        if not np.isfinite(ref):
+            return -SPEECH_RANGE_DB
+        return float(np.mean(np.maximum(frame, ref - SPEECH_RANGE_DB) - ref))
+
+
+@pytest.mark.parametrize('rate', [RATE, 200.0, 40.0])
+def test_frame_levels_mean_is_np_means_to_the_bit(rate):
+    rng = np.random.default_rng(int(rate))
+    env = np.abs(rng.standard_normal(4000)) * np.repeat(rng.uniform(0, 0.3, 40), 100)
+    env[:37] = 0.0                                     # digital silence first: the floor
+    new, ref = FrameLevels(rate), ReferenceFrameLevels(rate)
+    edges = np.concatenate([[0], np.cumsum(rng.integers(1, 7, 1500))])
+    edges = np.concatenate([edges[edges < len(env)], [len(env)]])
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        np.testing.assert_array_equal(new.push(env[lo:hi]), ref.push(env[lo:hi]))
+    np.testing.assert_array_equal(new.finish(), ref.finish())
+    whole, ref = FrameLevels(rate), ReferenceFrameLevels(rate)     # one push of every frame
+    np.testing.assert_array_equal(whole.push(env), ref.push(env))

@@ -137,7 +137,8 @@ class FrameLevels:
 
         The histogram and the reference move sample by sample; the levels of the frames
         completed are then taken together (:func:`_levels`): one numpy call per frame was
-        3 of the offline hour's 13 s of CPU.
+        3 of the offline hour's 13 s of CPU. A single frame (the live chain's push) takes
+        the scalar form, which costs less than the batch's.
         """
         frames, refs = [], []
         top = len(self._counts) - 1
@@ -152,6 +153,8 @@ class FrameLevels:
                 frames.append(self._frame)
                 refs.append(self.reference_db())
                 self._frame = []
+        if len(frames) == 1:                   # the live chain: a frame a push
+            return np.array([_frame_level(frames[0], refs[0])])
         return _levels(np.asarray(frames, dtype=float).reshape(len(frames), self.per_frame),
                        np.asarray(refs, dtype=float))
 
@@ -180,8 +183,20 @@ class FrameLevels:
 
     def _level(self) -> float:
         ref = self.reference_db()
-        frame, self._frame = np.asarray(self._frame, dtype=float), []
-        return float(_levels(frame[None, :], np.array([ref]))[0])
+        frame, self._frame = self._frame, []
+        return _frame_level(frame, ref)
+
+
+def _frame_level(frame: list, ref: float) -> float:
+    """Return one frame's level, max(frame, ref − range) − ref averaged [dB] (floor if NaN ref).
+
+    ``np.mean``'s sum and division without its wrapper: the live chain levels one frame a
+    push, every 25 ms.
+    """
+    if not math.isfinite(ref):
+        return -SPEECH_RANGE_DB
+    gaps = np.maximum(np.asarray(frame, dtype=float), ref - SPEECH_RANGE_DB) - ref
+    return float(np.add.reduce(gaps)) / len(gaps) if len(gaps) else float(np.mean(gaps))
 
 
 def _levels(frames: np.ndarray, refs: np.ndarray) -> np.ndarray:
@@ -189,7 +204,8 @@ def _levels(frames: np.ndarray, refs: np.ndarray) -> np.ndarray:
 
     ``frames`` [shape=(n, k), dB] and ``refs`` [shape=(n,), dB]; a NaN reference (no speech
     heard yet) gives the floor, −SPEECH_RANGE_DB. Each row is reduced as ``np.mean`` reduces
-    it alone, so the levels do not depend on how many frames come together.
+    it alone (:func:`_frame_level`), so the levels do not depend on how many frames come
+    together.
     """
     known = np.isfinite(refs)
     ref = np.where(known, refs, 0.0)[:, None]

@@ -33,6 +33,7 @@ after their speech.
 """
 
 from collections import deque
+import math
 
 import numpy as np
 
@@ -40,7 +41,7 @@ from gesture_synth.model.clustering_online import OnlineLabeller
 from gesture_synth.model.hsmm_incremental import IncrementalDecoder
 from gesture_synth.audio.prosody import NormStats
 from gesture_synth.audio.streaming import StreamingProsody
-from gesture_synth.audio.rhythm import ENVELOPE_RATE, rhythm_vectors
+from gesture_synth.audio.rhythm import ENVELOPE_RATE, rhythm_vector, rhythm_vectors
 from gesture_synth.audio.speech_activity import SPEECH_RANGE_DB
 from gesture_synth.audio.speech_level import FrameLevels, span_levels
 from gesture_synth.audio.warm_up_sound import warm_up_sound
@@ -140,6 +141,11 @@ class RhythmBuffer:
         return rhythm_vectors(self.data, self.rate, np.asarray(starts_s) - offset,
                               np.asarray(ends_s) - offset)
 
+    def vector(self, start_s: float, end_s: float) -> np.ndarray:
+        """Eq. 8 rhythm vector of one span in absolute seconds (:meth:`vectors`' row)."""
+        offset = self.start / self.rate
+        return rhythm_vector(self.data, self.rate, start_s - offset, end_s - offset)
+
     def levels(self, starts_s, ends_s) -> np.ndarray:
         """Levels of spans in absolute seconds [dB] against the speech kept so far."""
         offset = self.start / self.rate      # the reference: that of the data (the default)
@@ -237,6 +243,9 @@ class LevelPairing:
 
     def _pairs(self) -> list:
         n = min(len(self._labels), len(self._levels))
+        if n == 1:                   # a stream's usual frame: its joint label as scalars
+            return [self.model.level.joint_label(self._labels.popleft(),
+                                                 float(self._levels.popleft()))]
         labels = [self._labels.popleft() for _ in range(n)]
         levels = [self._levels.popleft() for _ in range(n)]
         return [int(v) for v in self.model.observations(np.array(labels, dtype=np.int64),
@@ -423,7 +432,7 @@ class LiveDecoder:
 
     def _reaches(self, until_s: float) -> bool:
         """Whether the builder still has samples to emit before ``until_s`` [s]."""
-        return until_s == np.inf or int(np.ceil(until_s * self.realiser.fps - 1e-9)) > \
+        return until_s == math.inf or math.ceil(until_s * self.realiser.fps - 1e-9) > \
             self.builder.next_index
 
     def _advance(self, state: int, start: int, stop_s: float, known_s: float, until: float,
@@ -457,9 +466,10 @@ class LiveDecoder:
         λ = 0 (eq. 21 as printed) it cannot change the choice, and it was a third of the
         cost of a selection frame, the live chain's slowest (bench_streaming p99).
         """
-        span = (np.array([a]), np.array([max(rhythm_stop_s, a)]))
-        vec = self.rhythm.vectors(*span)[0]
-        level = self.rhythm.levels(*span)[0] if self.selector.level_share > 0 else np.nan
+        vec = self.rhythm.vector(a, max(rhythm_stop_s, a))
+        level = np.nan
+        if self.selector.level_share > 0:
+            level = self.rhythm.levels(np.array([a]), np.array([max(rhythm_stop_s, a)]))[0]
         return self.selector.select(PhraseRequest(state, a, stop_s - a, vec, float(level)))
 
     def _play(self, key: tuple, a: float, stop_s: float, rhythm_stop_s: float) -> None:

@@ -54,6 +54,8 @@ agree exactly where the live motion lag covers the lookahead, except that the li
 level is estimated from the speech heard so far (the last :data:`LEVEL_WINDOW_S`).
 """
 
+import math
+
 import numpy as np
 
 from gesture_synth.audio.speech_activity import (activity_threshold, log_envelope_levels,
@@ -154,7 +156,9 @@ class RestFilter:
         else:
             rest = out
         if len(x):
-            steps = np.diff(np.concatenate([self.prev_plan[None, :], x]), axis=0)
+            steps = np.empty_like(x)        # np.diff of prev_plan then x, without its wrapper
+            np.subtract(x[0], self.prev_plan, out=steps[0])
+            np.subtract(x[1:], x[:-1], out=steps[1:])
             speeds = np.sqrt(np.matmul(steps[:, None, :], steps[:, :, None])[:, 0, 0])
             sums = np.array([self.speech_sum, self.speech_sq, self.pause_sq])
             counts = np.array([self.speech_n, self.pause_n], dtype=np.int64)
@@ -163,8 +167,8 @@ class RestFilter:
                                   np.asarray(self.prev_out, dtype=float), self.c,
                                   self.pause_gain, self.pause_energy or 0.0,
                                   self.pause_energy is not None, sums, counts)
-            self.speech_sum, self.speech_sq, self.pause_sq = (float(v) for v in sums)
-            self.speech_n, self.pause_n = (int(v) for v in counts)
+            self.speech_sum, self.speech_sq, self.pause_sq = sums.tolist()
+            self.speech_n, self.pause_n = counts.tolist()
             self.prev_plan, self.prev_out = x[-1].copy(), rest[-1].copy()
         return out
 
@@ -210,9 +214,9 @@ class RestStage:
         if len(traj) == 0:
             return traj
         first = int(round(traj.times[0] * self.fps))
-        known = int(np.floor(self.n_env / self.rate * self.fps))     # samples with speech
+        known = math.floor(self.n_env / self.rate * self.fps)     # samples with speech
         last = max(first + len(traj), known)
-        base = int(np.ceil(self.env_start / self.rate * self.fps - 1e-9))
+        base = math.ceil(self.env_start / self.rate * self.fps - 1e-9)
         if first < base:
             raise ParameterError(f'Samples from {traj.times[0]:.2f} s are older than the '
                                  'speech the rest stage keeps; feed them in time order.')
@@ -238,7 +242,7 @@ class RestStage:
                              speech_starts=speech_starts)
         from gesture_synth.synthesis._rest_kernel import stream_gate, window_levels
         levels = window_levels(log_env, self.rate, self.fps, n)
-        min_frames = int(np.ceil(MIN_PAUSE_S / hop_s - 1e-9))
+        min_frames = math.ceil(MIN_PAUSE_S / hop_s - 1e-9)
         return stream_gate(levels, activity_threshold(levels[:n_heard]),
                            np.ascontiguousarray(times, dtype=float), hop_s, RAMP_S,
                            min_frames, speech_starts)
