@@ -168,26 +168,6 @@ def test_the_moved_percentile_bin_is_the_searched_one(rng):
         assert got == want or (np.isnan(got) and np.isnan(want))
 
 
-def test_levels_taken_together_equal_each_frame_alone(rng):
-    """The frames a push completes are levelled together, to the bit as one by one."""
-    env = np.exp(rng.normal(-4.0, 2.0, 501))
-    env[:25] = 0.0                                       # digital silence first
-    env[rng.random(len(env)) < 0.1] = 0.0
-    db = np.log(np.maximum(env, ENVELOPE_FLOOR)) * DB_PER_NEPER
-    meter = FrameLevels(RATE)
-    want = []
-    for k in range(len(env) // 2):
-        ref = searched_reference_db(db[:2 * k + 2], meter)
-        frame = db[2 * k:2 * k + 2]
-        want.append(-SPEECH_RANGE_DB if np.isnan(ref) else
-                    float(np.mean(np.maximum(frame, ref - SPEECH_RANGE_DB) - ref)))
-    got = meter.push(env)
-    assert got.tobytes() == np.array(want).tobytes()
-    last = meter.finish()                                # the odd sample: a partial frame
-    ref = searched_reference_db(db, meter)
-    assert last.tolist() == [float(np.mean(np.maximum(db[-1:], ref - SPEECH_RANGE_DB) - ref))]
-
-
 def test_one_frames_joint_label_is_labels_row():
     """The live pairing's scalar joint label is :meth:`LevelStream.labels` of the frame."""
     rng = np.random.default_rng(2)
@@ -200,42 +180,32 @@ def test_one_frames_joint_label_is_labels_row():
     assert got == want.tolist() and all(type(v) is int for v in got)
 
 
-class ReferenceFrameLevels(FrameLevels):
-    """FrameLevels as it was: each frame levelled by np.mean as it completes (the reference)."""
-
-    def push(self, envelope):
-        out = []
-        top = len(self._counts) - 1
-        for v in (np.log(np.maximum(np.asarray(envelope, dtype=float), ENVELOPE_FLOOR))
-                  * DB_PER_NEPER).tolist():
-            self._frame.append(v)
-            if v > self._low_db:
-                k = min(int((v - self._low_db) / HISTOGRAM_STEP_DB), top)
-                self._counts[k] += 1
-                self._n += 1
-                self._below += k < self._bin
-            if len(self._frame) == self.per_frame:
-                out.append(self._level())
-        return np.asarray(out, dtype=float)
-
-    def _level(self):
-        ref = self.reference_db()
-        frame, self._frame = np.asarray(self._frame), []
-        if not np.isfinite(ref):
-            return -SPEECH_RANGE_DB
-        return float(np.mean(np.maximum(frame, ref - SPEECH_RANGE_DB) - ref))
+def levels_one_by_one(env: np.ndarray, rate: float) -> np.ndarray:
+    """Each frame's level by np.mean, against the searched reference (an independent form)."""
+    per = int(round(rate * 0.025))
+    db = np.log(np.maximum(env, ENVELOPE_FLOOR)) * DB_PER_NEPER
+    meter, out = FrameLevels(rate), []
+    for k in range(0, len(db), per):
+        ref = searched_reference_db(db[:k + per], meter)
+        frame = db[k:k + per]
+        out.append(-SPEECH_RANGE_DB if np.isnan(ref) else
+                   float(np.mean(np.maximum(frame, ref - SPEECH_RANGE_DB) - ref)))
+    return np.array(out)
 
 
 @pytest.mark.parametrize('rate', [RATE, 200.0, 40.0])
-def test_frame_levels_mean_is_np_means_to_the_bit(rate):
+def test_frame_levels_pushed_in_any_pieces_equal_each_frame_alone(rate):
+    """Frames levelled one a push (the live chain) or many together, to the bit as alone."""
     rng = np.random.default_rng(int(rate))
-    env = np.abs(rng.standard_normal(4000)) * np.repeat(rng.uniform(0, 0.3, 40), 100)
+    env = np.abs(rng.standard_normal(4001)) * np.repeat(rng.uniform(0, 0.3, 41), 100)[:4001]
     env[:37] = 0.0                                     # digital silence first: the floor
-    new, ref = FrameLevels(rate), ReferenceFrameLevels(rate)
+    env[rng.random(len(env)) < 0.05] = 0.0
+    want = levels_one_by_one(env, rate)
+    meter, parts = FrameLevels(rate), []
     edges = np.concatenate([[0], np.cumsum(rng.integers(1, 7, 1500))])
-    edges = np.concatenate([edges[edges < len(env)], [len(env)]])
     for lo, hi in zip(edges[:-1], edges[1:]):
-        np.testing.assert_array_equal(new.push(env[lo:hi]), ref.push(env[lo:hi]))
-    np.testing.assert_array_equal(new.finish(), ref.finish())
-    whole, ref = FrameLevels(rate), ReferenceFrameLevels(rate)     # one push of every frame
-    np.testing.assert_array_equal(whole.push(env), ref.push(env))
+        parts.append(meter.push(env[lo:hi]))
+    parts.append(meter.finish())
+    assert np.concatenate(parts).tobytes() == want.tobytes()
+    whole = FrameLevels(rate)                          # one push of every frame
+    assert np.concatenate([whole.push(env), whole.finish()]).tobytes() == want.tobytes()
