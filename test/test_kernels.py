@@ -224,11 +224,11 @@ def test_the_source_hash_follows_the_file_and_the_callees_modules(tmp_path, monk
     module.write_text('from gesture_synth.kernels import kernel\n\n\n@kernel("f8")\n'
                       'def twice(x):\n    return 2 * x\n')
     monkeypatch.syspath_prepend(str(tmp_path))
-    import edited_kernels
-    before = kernels.source_hash(edited_kernels.twice)
+    edited = importlib.import_module('edited_kernels')   # a module of this test's own
+    before = kernels.source_hash(edited.twice)
     module.write_text(module.read_text().replace('2 * x', '3 * x'))
     kernels._file_hash.cache_clear()
-    assert kernels.source_hash(edited_kernels.twice) != before
+    assert kernels.source_hash(edited.twice) != before
     from gesture_synth.model import clustering_online
     from gesture_synth.model import _branch_kernels
     assert kernels._kernel_modules(clustering_online.__name__, set()) == {
