@@ -43,7 +43,6 @@ ZEGGS take if present, else a longer sentence).
 """
 
 import argparse
-import contextlib
 import os
 import pathlib
 import shutil
@@ -56,6 +55,7 @@ import time
 import numpy as np
 import soundfile
 
+from cpu_hogs import cpu_hogs
 from ros_graph import spawn, spinning, wait
 
 LAG_S = 1.0
@@ -96,18 +96,6 @@ def _heard(chunks) -> list:
                 return stream
             stream = []
     return []
-
-
-@contextlib.contextmanager
-def cpu_hogs(n: int):
-    """Run ``n`` busy processes (at this process's priority) while the block runs."""
-    hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(n)]
-    try:
-        yield
-    finally:
-        for h in hogs:
-            h.kill()
-            h.wait()
 
 
 def _diagnostics(msg, into: dict) -> None:

@@ -28,10 +28,15 @@ synthetic speaker (made on the fly, seed 99) in 25 ms chunks. Reported per lag:
   per-frame cost;
 - algorithmic latency: the largest delay from a speech sample to its joint sample.
 
-Usage: ``python benchmarks/bench_streaming.py [--quick]``.
+``--hogs N`` runs N busy processes beside it (at its priority) and ``--nice K`` then adds K
+to its niceness (negative, as root: a priority above the hogs', as a robot runs its control
+loop; :mod:`cpu_hogs`): the per-frame times under load.
+
+Usage: ``python benchmarks/bench_streaming.py [--quick] [--hogs N] [--nice K]``.
 """
 
 import argparse
+import os
 import pathlib
 import sys
 import tempfile
@@ -54,6 +59,9 @@ from gesture_synth.model.training import find_recordings
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / 'test'))
 from live_twin import offline_twin  # noqa: E402  (the tests' reference of the live chain)
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from cpu_hogs import cpu_hogs, set_niceness  # noqa: E402
 
 LAGS = (0.25, 0.5, 1.0, 2.0, 4.0)
 
@@ -171,4 +179,13 @@ def run(quick: bool = False) -> str:
 if __name__ == '__main__':
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true', help='small input (CI smoke run)')
-    print(run(parser.parse_args().quick))
+    parser.add_argument('--hogs', type=int, default=0, help='busy processes beside the run')
+    parser.add_argument('--nice', type=int, default=0,
+                        help='niceness added to this process after the hogs start')
+    args = parser.parse_args()
+    with cpu_hogs(args.hogs):
+        niceness = set_niceness(args.nice) if args.nice else os.nice(0)
+        if args.hogs:
+            print(f'Beside {args.hogs} CPU hogs at niceness {niceness - args.nice}; this '
+                  f'process at niceness {niceness}.\n')
+        print(run(args.quick))
