@@ -26,7 +26,10 @@ synthetic speaker (made on the fly, seed 99) in 25 ms chunks. Reported per lag:
 - per-frame processing time (median, p99) of prosody (features + labeller), of decoding
   (HSMM + unit selection + smoothing) and of the whole chain, beside the offline
   per-frame cost;
-- algorithmic latency: the largest delay from a speech sample to its joint sample.
+- algorithmic latency: the largest delay from a speech sample to its joint sample;
+- the per-frame times at lag 1 s of the first take's first 20 s (quick) or 60 s fed in real
+  time, a chunk every 25 ms as a microphone gives them, beside the same speech in the
+  tight loop of the rows above: the frames of a paced chain find colder caches.
 
 ``--hogs N`` runs N busy processes beside it (at its priority) and ``--nice K`` then adds K
 to its niceness (negative, as root: a priority above the hogs', as a robot runs its control
@@ -64,6 +67,8 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from cpu_hogs import cpu_hogs, set_niceness  # noqa: E402
 
 LAGS = (0.25, 0.5, 1.0, 2.0, 4.0)
+#: Speech fed in real time for the paced rows [s] (quick, full).
+PACED_S = (20.0, 60.0)
 
 
 def frame_labels(segments, n):
@@ -74,12 +79,19 @@ def frame_labels(segments, n):
     return out
 
 
-def stream_take(synth, y, lag_s):
-    """Stream one take in 25 ms chunks; return live object, trajectory, timings, latency."""
+def stream_take(synth, y, lag_s, *, paced: bool = False):
+    """Stream one take in 25 ms chunks; return live object, trajectory, timings, latency.
+
+    ``paced`` feeds a chunk every 25 ms of the clock, as a microphone gives them, instead of
+    each as soon as the last is done.
+    """
     live = LiveSynthesizer(synth, lag_s)
     t_pros, t_dec, t_all, parts, latency = [], [], [], [], 0.0
     sent = 0
+    start = time.perf_counter()
     for i in range(0, len(y), HOP_LENGTH):
+        if paced:
+            time.sleep(max(0.0, start + i / WORKING_SR - time.perf_counter()))
         t0 = time.perf_counter()
         labels, env = live.prosody.push(y[i:i + HOP_LENGTH])
         t1 = time.perf_counter()
@@ -173,7 +185,24 @@ def run(quick: bool = False) -> str:
                      f'{r[12]:.2f} | {r[13]:.2f} | '
                      f'{r[5]:.3f} / {r[6]:.3f} | {r[7]:.3f} / {r[8]:.3f} | '
                      f'{r[9]:.3f} / {r[10]:.3f} | {r[10] / per_frame_off:.1f} | {r[11]:.2f} |')
+    lines += ['', paced_rows(synth, audio[0], PACED_S[0] if quick else PACED_S[1])]
     return '\n'.join(lines)
+
+
+def paced_rows(synth, y, seconds: float, lag_s: float = 1.0) -> str:
+    """Per-frame times of the chain fed in real time beside the tight loop, same speech."""
+    y = y[:int(seconds * WORKING_SR)]
+    out = [f'The first {len(y) / WORKING_SR:.0f} s of the first take at lag {lag_s:g} s, fed '
+           'in real time (a chunk every 25 ms, as a microphone gives them) and in a tight '
+           'loop (each chunk as soon as the last is done), ms per frame:', '',
+           '| feed | prosody (median / p99) | decode (median / p99) | chain (median / p99) |',
+           '|---|---|---|---|']
+    for name, paced in (('real time', True), ('tight loop', False)):
+        *_, p, d, a, _ = stream_take(synth, y, lag_s, paced=paced)
+        cells = [f'{np.median(x) * 1e3:.3f} / {np.percentile(x, 99) * 1e3:.3f}'
+                 for x in (p, d, a)]
+        out.append(f'| {name} | ' + ' | '.join(cells) + ' |')
+    return '\n'.join(out)
 
 
 if __name__ == '__main__':
