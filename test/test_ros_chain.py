@@ -123,8 +123,12 @@ class Graph:
     def play(self, wav: pathlib.Path) -> dict:
         """Play wav through the graph; return what the probe saw meanwhile."""
         probe, seen = self.probe, self.seen
+        # the probe records prosody_node's labels from their first frame: it must know that
+        # publisher before the stream starts (its labels are volatile; the nodes, compiled
+        # ahead of time, can be up before DDS has matched it with the probe)
         assert self.spin.wait_for(lambda: len(seen['states']) >= 5 and probe.count_subscribers(
             'audio') >= 1 and probe.count_subscribers('prosody_labels') >= 2
+            and probe.count_publishers('prosody_labels') >= 1
             and probe.count_publishers('gesture_trajectory') >= 1, timeout_s=60.0)
         for v in seen.values():
             v.clear()
