@@ -17,7 +17,8 @@
 Speech (espeak-ng, or the ZEGGS take if espeak-ng is missing) is repeated to each length
 and written as a 22.05 kHz int16 WAV (espeak-ng's own format, so synthesize resamples as
 for a real file); each command runs in a fresh process, whose peak RSS is read from
-``wait4`` (what ``/usr/bin/time -v`` prints as "Maximum resident set size"). Target: 2 h of
+``wait4`` (what ``/usr/bin/time -v`` prints as "Maximum resident set size") by a small
+launcher whose child it is (:mod:`child_usage`: a child's peak counts its parent's). Target: 2 h of
 speech synthesized, and exported as a bag, under 1 GB each.
 
 The offline hour (issue 22): the real ZEGGS take (espeak-ng speech without it) tiled to an
@@ -50,6 +51,9 @@ import time
 
 import numpy as np
 import soundfile
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from child_usage import run_measured  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 ZEGGS_WAV = ROOT.parent / 'shared' / 'data' / 'zeggs' / '067_Speech_2_x_1_0.wav'
@@ -115,15 +119,10 @@ def measure(args: list) -> tuple[float, float]:
     """Run the CLI with args in a fresh process; return (peak RSS [MB], wall time [s])."""
     exe = pathlib.Path(sys.executable).with_name('gesture-synth')
     cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', 'gesture_synth.cli']
-    start = time.perf_counter()
-    proc = subprocess.Popen(cmd + args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    err = proc.stderr.read()
-    _, status, usage = os.wait4(proc.pid, 0)
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    elapsed = time.perf_counter() - start
-    if proc.returncode:
-        raise RuntimeError(f'{" ".join(args[:1])} failed: {err.decode()[-500:]}')
-    return usage.ru_maxrss / 1024.0, elapsed
+    rss, wall, _, code, err = run_measured(cmd + args)
+    if code:
+        raise RuntimeError(f'{" ".join(args[:1])} failed: {err[-500:]}')
+    return rss, wall
 
 
 def length_table(quick: bool) -> str:

@@ -18,7 +18,8 @@ One corpus of the synthetic speaker (seed 3) as long as the longest size is made
 trains on its first utterances (utterance i of a corpus depends only on the seed and i, so
 a prefix is that size's own corpus but for the length of its last utterance). Each
 ``gesture-synth train`` runs in a fresh process, whose peak RSS is read from ``wait4``
-(with ``--jobs 2`` the workers' memory is not in it). Per size: training time with
+(by :mod:`child_usage`'s launcher, so that the benchmark's own memory is not counted;
+with ``--jobs 2`` the workers' memory is not in it). Per size: training time with
 ``--jobs 1``, peak RSS, model file size, gesture pool size (phrases), the cost of planning
 (utterance timing) per hour of speech with that pool, and the ``--jobs 2`` time beside it
 (the peer ratio t(jobs=2) / t(jobs=1), and whether the two model files hold the same
@@ -36,13 +37,15 @@ hours on two cores). ``--corpus DIR`` keeps the corpus there (made if missing) f
 import argparse
 import os
 import pathlib
-import subprocess
 import sys
 import tempfile
 import time
 
 import numpy as np
 import soundfile
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from child_usage import run_measured  # noqa: E402
 
 #: Corpus lengths of the full run [min].
 SIZES = (1, 10, 60, 300)
@@ -99,14 +102,10 @@ def train(folder: pathlib.Path, out: pathlib.Path, jobs: int) -> tuple:
     exe = pathlib.Path(sys.executable).with_name('gesture-synth')
     cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', 'gesture_synth.cli']
     args = ['train', str(folder), '-o', str(out), '--quiet', '--jobs', str(jobs)]
-    start = time.perf_counter()
-    proc = subprocess.Popen(cmd + args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    err = proc.stderr.read()
-    _, status, usage = os.wait4(proc.pid, 0)
-    elapsed = time.perf_counter() - start
-    if os.waitstatus_to_exitcode(status):
-        raise RuntimeError(f'train --jobs {jobs} on {folder.name} failed: {err.decode()[-500:]}')
-    return usage.ru_maxrss / 1024.0, elapsed, usage.ru_utime + usage.ru_stime
+    rss, elapsed, cpu, code, err = run_measured(cmd + args)     # (child_usage: its own peak)
+    if code:
+        raise RuntimeError(f'train --jobs {jobs} on {folder.name} failed: {err[-500:]}')
+    return rss, elapsed, cpu
 
 
 def same_arrays(a: pathlib.Path, b: pathlib.Path) -> bool:
