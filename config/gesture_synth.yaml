@@ -18,6 +18,7 @@ prosody_node:
     model: ''                # model file ('' = the shipped model); read-only
     lag_s: 1.0               # live lag budget [s], 0.2..10; decoder_node warns unless equal
     latency_reserve_s: 0.15  # part of lag_s kept for chunking, transport, processing [s]
+    niceness: -10            # threads lowered to this niceness at start (needs root/CAP_SYS_NICE)
     stamped: true            # audio is AudioDataStamped (false: plain AudioData); read-only
     sample_rate: 16000       # audio rate [Hz] until audio_info arrives (any rate is resampled)
     channels: 1              # interleaved channels until audio_info arrives
@@ -32,6 +33,7 @@ decoder_node:
     model: ''                # model file ('' = the shipped model); read-only
     lag_s: 1.0               # live decoding: commit gestures this long after the speech [s]
     latency_reserve_s: 0.15  # part of lag_s kept for chunking, transport, processing [s]
+    niceness: -10            # threads lowered to this niceness at start (needs root/CAP_SYS_NICE)
     alpha: 0.2               # unit-selection weight of eq. 21, 0..1 (live)
     beta: 0.5                # unit-selection weight of eq. 21 (join cost), 0..1 (live)
     amplitude: 1.0           # gain on the motion around the pool mean pose, 0..2 (live)
@@ -59,6 +61,7 @@ gesture_pipeline:
     timing: live             # live (bounded lag) or utterance (plan each utterance whole)
     lag_s: 1.0               # live decoding lag [s]
     latency_reserve_s: 0.15  # part of lag_s kept for chunking, transport, processing [s]
+    niceness: -10            # threads lowered to this niceness at start (needs root/CAP_SYS_NICE)
     max_utterance_s: 30.0    # utterance timing: plan at the latest after this much audio [s]
     alpha: 0.2               # unit-selection weight of eq. 21, 0..1 (live)
     beta: 0.5                # unit-selection weight of eq. 21 (join cost), 0..1 (live)

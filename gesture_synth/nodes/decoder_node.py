@@ -63,7 +63,7 @@ from gesture_synth.nodes.messages import msg_to_envelope, msg_to_labels
 from gesture_synth.nodes.bridge.callbacks import guarded
 from gesture_synth.nodes.bridge.gesture_output import GestureOutput
 from gesture_synth.nodes.bridge.parameters import (declare_end_idle, declare_model_parameters,
-                                                   describe)
+                                                   declare_niceness, describe)
 from gesture_synth.nodes.bridge.qos import PROSODY_QOS
 from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
@@ -75,6 +75,7 @@ class DecoderNode(LoggingBridge, Node):
     def __init__(self, **kwargs):
         super().__init__('decoder_node', **kwargs)
         self.synth, self.lag_s, budget = declare_model_parameters(self)
+        declare_niceness(self)
         self.declare_parameter('max_gap_frames', D_MAX_FRAMES, describe(
             'Longest frame gap filled with the last label; longer ones restart the decoder.',
             lo=0, hi=100000))

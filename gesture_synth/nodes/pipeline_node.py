@@ -45,7 +45,8 @@ from gesture_synth.timing import WORKING_SR
 from gesture_synth.motion.trajectory import Trajectory
 from gesture_synth.nodes.bridge.audio_input import AudioInput
 from gesture_synth.nodes.bridge.gesture_output import GestureOutput
-from gesture_synth.nodes.bridge.parameters import declare_model_parameters, describe
+from gesture_synth.nodes.bridge.parameters import (declare_model_parameters, declare_niceness,
+                                                   describe)
 from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
 
@@ -58,6 +59,7 @@ class PipelineNode(LoggingBridge, Node):
     def __init__(self, **kwargs):
         super().__init__('gesture_pipeline', **kwargs)
         self.synth, self.lag_s, self.budget_s = declare_model_parameters(self)
+        declare_niceness(self)
         self.declare_parameter('timing', 'live', describe(
             "'live' (bounded lag) or 'utterance' (plan each utterance whole); read-only.",
             read_only=True))

@@ -17,6 +17,7 @@
 ``qos`` (the QoS profiles), ``ros_logging`` (the core's log records to the ROS logger),
 ``parameters`` (descriptors and the shared declarations), ``conversions`` (time, duration,
 trajectory and joint-state messages), ``runner`` (a node's process: spin, signals, exit),
+``cpu_priority`` (the live chain's niceness, above other work),
 ``callbacks`` (throttled warnings, guarded callbacks), ``diagnostics``, ``chain_gate`` (a
 source's wait for its subscribers), ``audio_info`` (the audio format on the wire), and the
 halves that several nodes are made of: ``audio_input`` (the audio subscriber of prosody_node

@@ -115,6 +115,22 @@ def declare_model_parameters(node) -> tuple:
     return synth, lag_s, lag_s - reserve
 
 
+def declare_niceness(node) -> int:
+    """Declare ``niceness`` (read-only): what the node's process lowers its threads to.
+
+    The live chain's nodes declare it; :func:`gesture_synth.nodes.bridge.runner.run` applies
+    it once the node is built (after the model's load and warm-up), and only when the node
+    is its own process: a node built inside another program leaves that program's niceness
+    alone (:mod:`gesture_synth.nodes.bridge.cpu_priority`).
+    """
+    from gesture_synth.nodes.bridge.cpu_priority import DEFAULT_NICENESS, NICENESS_RANGE
+    node.declare_parameter('niceness', DEFAULT_NICENESS, describe(
+        'Niceness the node lowers its threads to when it starts, above other work (never '
+        'raised; 0: not above it); needs root, CAP_SYS_NICE or a nice limit, else a '
+        'warning; read-only.', lo=NICENESS_RANGE[0], hi=NICENESS_RANGE[1], read_only=True))
+    return int(node.get_parameter('niceness').value)
+
+
 def declare_end_idle(node, default_s: float, lag_s: float, what: str) -> float:
     """Declare ``end_idle_s`` (read-only): silence of the input that ends the stream [s].
 

@@ -32,6 +32,7 @@ from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
 from rclpy.signals import SignalHandlerOptions
 
 from gesture_synth.audio.process_group import kill_all_groups
+from gesture_synth.nodes.bridge.cpu_priority import lower_niceness
 
 
 #: After Ctrl-C or SIGTERM a node's process ends within this [s], whatever its cleanup does.
@@ -53,6 +54,7 @@ def run(node_class, name: str, args=None, *, exit_process: bool = True,
     node, code = None, 0
     try:
         node = node_class()
+        lower_to_parameter(node)
         spin_until_stopped(node, threads)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -75,6 +77,24 @@ def run(node_class, name: str, args=None, *, exit_process: bool = True,
     if exit_process:
         flush_and_exit(code)
     return code
+
+
+def lower_to_parameter(node) -> None:
+    """Lower the process's threads to the node's ``niceness`` parameter, if it has one.
+
+    Here, in the process's own runner, not in the node: a node built inside another program
+    (a test, a composition) leaves that program's priority alone. Logged either way; a
+    refusal is a warning and the node runs on as launched.
+    """
+    if not node.has_parameter('niceness'):
+        return
+    target = int(node.get_parameter('niceness').value)
+    refused = lower_niceness(target)
+    if refused:
+        node.get_logger().warning(refused)
+    else:
+        node.get_logger().info(f'threads at niceness {os.getpriority(os.PRIO_PROCESS, 0)} '
+                               f'(parameter niceness {target})')
 
 
 def release_endpoints(node) -> None:
