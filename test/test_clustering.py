@@ -23,8 +23,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from gesture_synth.model._branch_kernels import _backward_log, _forward, _forward_backward
-from gesture_synth.model.branch_hmm import initial_transmat, split_transmat, topology_mask
+from gesture_synth.model.branch_hmm import initial_transmat, topology_mask
 from gesture_synth.model.clustering import (GESTURE_BRANCHES, GESTURE_STATES, ParallelBranchHMM,
                                             PROSODY_BRANCHES, PROSODY_STATES)
 from gesture_synth.errors import ModelFileError, ParameterError
@@ -301,31 +300,3 @@ def brute_force_posteriors(start, transmat, loglik):
     for t in range(n_frames):
         np.add.at(post[t], paths[:, t], w)
     return top + np.log(w.sum()), post / w.sum()
-
-
-@pytest.mark.parametrize('spread', [1.0, 300.0, 3000.0])
-def test_forward_backward_equals_brute_force_even_when_badly_scaled(rng, spread):
-    # spread 300 / 3000: the frames' log-likelihoods differ by hundreds to thousands of nats
-    # between states, where 1 / scale used to overflow and the posteriors turned NaN; the
-    # rescaled backward pass (and its log-space fallback) must still be exact
-    n_br, n_st = 2, 2
-    transmat = initial_transmat(n_br, n_st, 2.0)
-    start = np.zeros(n_br * n_st)
-    start[::n_st] = 1.0 / n_br
-    loglik = rng.normal(-5.0, spread, (6, n_br * n_st))
-    lp, post, *_ = _forward_backward(start, *split_transmat(transmat, n_br, n_st), n_st, loglik)
-    ref_lp, ref_post = brute_force_posteriors(start, transmat, loglik)
-    assert lp == pytest.approx(ref_lp, rel=1e-9)
-    assert_allclose(post, ref_post, atol=1e-9)
-
-
-def test_log_space_backward_equals_brute_force(rng):
-    n_br, n_st = 2, 2
-    transmat = initial_transmat(n_br, n_st, 2.0)
-    start = np.zeros(n_br * n_st)
-    start[::n_st] = 1.0 / n_br
-    loglik = rng.normal(-5.0, 2.0, (6, n_br * n_st))
-    parts = split_transmat(transmat, n_br, n_st)
-    _, gamma, _ = _forward(start, *parts, n_st, loglik)
-    _backward_log(gamma, *parts, n_st, loglik)
-    assert_allclose(gamma, brute_force_posteriors(start, transmat, loglik)[1], atol=1e-9)

@@ -31,7 +31,7 @@ import pytest
 from scipy.special import logsumexp
 
 from gesture_synth.model import branch_em
-from gesture_synth.model._branch_kernels import _forward_backward, _log_forward_backward
+from gesture_synth.model._branch_kernels import _log_forward_backward
 from gesture_synth.model.branch_hmm import initial_transmat, join_transmat, split_transmat
 from gesture_synth.model.clustering import ParallelBranchHMM
 from gesture_synth.model.model_selection import split_takes
@@ -190,6 +190,21 @@ def test_em_never_lowers_the_likelihood_on_the_zeggs_gestures(zeggs_take, m_step
 
 
 @pytest.mark.slow
+def test_a_slow_underflow_on_the_zeggs_gestures_loses_no_likelihood(zeggs_take, m_steps):
+    # M_g = 3 from EM seed 307626447 on the fit part: a pass rescaled per frame lost 810
+    # nats in the 10th E-step (-1686.6 against hmmlearn's -876.2 for the same parameters),
+    # no frame more than e^700 off, and the M-step after it lowered the true likelihood
+    x_fit, lengths, _, _ = split_takes(zeggs_take.gesture_x, [len(zeggs_take.gesture_x)])
+    model = ParallelBranchHMM(3, 10, n_iter=11, random_state=307626447)
+    model.fit(x_fit, lengths=lengths)
+    path, = likelihood_path(m_steps)            # hmmlearn's, before each M-step and after
+    assert_never_decreases([path])
+    own = list(model.hmm_.monitor_.history)     # the E-steps' own, before each M-step
+    np.testing.assert_allclose(own, path[:len(own)], rtol=1e-9)
+    assert model.score(x_fit, lengths) == pytest.approx(path[-1], rel=1e-9)
+
+
+@pytest.mark.slow
 def test_em_never_lowers_the_likelihood_on_the_zeggs_prosody(zeggs_take, m_steps):
     ParallelBranchHMM(n_iter=4, random_state=0).fit(zeggs_take.prosody_x)
     assert_never_decreases(likelihood_path(m_steps))
@@ -246,7 +261,7 @@ def test_a_path_below_the_float_range_is_not_lost():
     start = np.array([1.0, 0.0, 0.0, 0.0])
     loglik = np.zeros((5, 4))
     loglik[3:, :3] = -1000.0
-    lp, post, *_ = _forward_backward(start, p_self, p_adv, p_exit, 2, loglik)
+    lp, post, *_ = _log_forward_backward(start, p_self, p_adv, p_exit, 2, loglik)
     ref_lp, ref_post = brute_force_posteriors(start, transmat, loglik)
     assert lp == pytest.approx(ref_lp, rel=1e-9)
     np.testing.assert_allclose(post, ref_post, rtol=0, atol=1e-9)

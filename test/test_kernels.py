@@ -94,7 +94,7 @@ def _workloads() -> None:
     from gesture_synth.audio.iir import butter_sos, sosfilt
     from gesture_synth.audio.io import load_audio
     from gesture_synth.model import _hsmm_kernels
-    from gesture_synth.model._branch_kernels import _backward_log, _forward, _log_forward_backward
+    from gesture_synth.model._branch_kernels import _log_forward, _log_forward_backward
     from gesture_synth.model.clustering import ParallelBranchHMM
     from gesture_synth.model.clustering_online import OnlineLabeller
     from gesture_synth.model.hsmm_incremental import IncrementalDecoder
@@ -132,8 +132,7 @@ def _workloads() -> None:
     branch = (np.full(s, 1 / s), np.full(s, 0.8), np.full(s, 0.2), np.full((2, 2), 0.5), 3)
     loglik = rng.normal(size=(40, s))
     _log_forward_backward(*branch, loglik)
-    _, gamma, _ = _forward(*branch, loglik)
-    _backward_log(gamma, *branch[1:], loglik)
+    _log_forward(*[np.log(p) for p in branch[:4]], branch[4], loglik)
 
 
 @pytest.fixture(scope='module')

@@ -33,7 +33,7 @@ import copy
 from hmmlearn import hmm
 import numpy as np
 
-from gesture_synth.model._branch_kernels import _forward_backward, _log_forward_backward
+from gesture_synth.model._branch_kernels import _log_forward_backward
 from gesture_synth.model.branch_gaussians import diagonal_loglik
 from gesture_synth.model.branch_hmm import join_transmat, split_transmat, topology_mask
 from gesture_synth.errors import DecodingError
@@ -142,8 +142,8 @@ class _BranchGaussianHMM(hmm.GaussianHMM):
         ll = self.loglik(x)
         if penalty is not None:
             ll = ll + penalty
-        kernel = _forward_backward if penalty is None else _log_forward_backward
-        lp, post, a, b, e = kernel(self.startprob_, p_self, p_adv, p_exit, self.n_states, ll)
+        lp, post, a, b, e = _log_forward_backward(self.startprob_, p_self, p_adv, p_exit,
+                                                  self.n_states, ll)
         if self.covariance_type in ('spherical', 'diag'):
             second = post.T @ x ** 2
         else:

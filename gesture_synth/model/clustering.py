@@ -37,7 +37,7 @@ import warnings
 
 import numpy as np
 
-from gesture_synth.model._branch_kernels import _forward_backward, _viterbi
+from gesture_synth.model._branch_kernels import _log_forward, _viterbi
 from gesture_synth.model.branch_gaussians import BranchGaussians, DIAGONAL_TYPES
 from gesture_synth.model.branch_hmm import join_transmat, _safe_log, split_transmat, topology_mask
 from gesture_synth.model.clustering_init import (_assign, _branch_transmat, _cluster,
@@ -588,10 +588,12 @@ class ParallelBranchHMM:
         lengths = _check_lengths(lengths, len(X))
         model = self._fitted()
         p_self, p_adv, p_exit = split_transmat(model.transmat_, self.n_branches_, self.n_states)
+        with np.errstate(divide='ignore'):                # a zero probability: log 0 = -inf
+            logs = [np.log(p) for p in (model.startprob_, p_self, p_adv, p_exit)]
         total, start = 0.0, 0
         for n in lengths:
-            lp = _forward_backward(model.startprob_, p_self, p_adv, p_exit, int(self.n_states),
-                                   model.loglik(X[start:start + n]))[0]
+            lp = _log_forward(*logs, int(self.n_states),
+                              model.loglik(X[start:start + n]))[1]
             total += lp
             start += n
         return float(total)
