@@ -68,10 +68,12 @@ MANIFEST = pathlib.Path(__file__).resolve().parent / '_aot_kernels.json'
 #: Every module that defines kernels (``test/test_kernels.py`` checks the list).
 KERNEL_MODULES = (
     'gesture_synth.audio.iir', 'gesture_synth.audio.pitch', 'gesture_synth.audio.prosody',
-    'gesture_synth.audio.rhythm', 'gesture_synth.audio.streaming',
+    'gesture_synth.audio.rhythm', 'gesture_synth.audio.speech_level',
+    'gesture_synth.audio.streaming',
     'gesture_synth.motion._slew_kernel', 'gesture_synth.model._branch_kernels',
     'gesture_synth.model._hsmm_kernels', 'gesture_synth.model.clustering_online',
-    'gesture_synth.synthesis._rest_kernel', 'gesture_synth.evaluation.correlation',
+    'gesture_synth.synthesis._rest_kernel', 'gesture_synth.synthesis.animation',
+    'gesture_synth.evaluation.correlation',
 )
 #: Bits of ``ndarray.flags.num`` (numpy's C API: NPY_ARRAY_C_CONTIGUOUS, ..._ALIGNED, ...).
 C_CONTIGUOUS, F_CONTIGUOUS, ALIGNED, WRITEABLE = 0x1, 0x2, 0x100, 0x400

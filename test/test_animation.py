@@ -18,10 +18,11 @@
 import numpy as np
 import pytest
 
+from gesture_synth.errors import ParameterError
 from gesture_synth.synthesis.animation import blend_weights, TrajectoryBuilder, warp_phrase
 from gesture_synth.synthesis.baseline import baseline_trajectory
 from gesture_synth.model.pool import GesturePool
-from gesture_synth.motion.trajectory import join_trajectories
+from gesture_synth.motion.trajectory import join_trajectories, slew_limit, Trajectory
 from gesture_synth.synthesis.unit_selection import PhraseRequest, select_units
 
 
@@ -123,3 +124,91 @@ def test_one_sample_interpolation_is_the_vector_one(rng):
         one = builder._piece_frames(np.array([u]))
         both = builder._piece_frames(np.array([u, u]))
         np.testing.assert_array_equal(one, both[:1])
+
+
+class NumpyBuilder(TrajectoryBuilder):
+    """TrajectoryBuilder with append as it was before its kernel: numpy steps (reference)."""
+
+    def append(self, frames, start_s, duration_s, label=-1):
+        end_index = int(np.ceil((start_s + duration_s) * self.fps - 1e-9))
+        idx = np.arange(self.next_index, max(end_index, self.next_index))
+        t = idx / self.fps
+        if len(idx) == 0:
+            return self._empty()
+        rel = np.clip(t - start_s, 0.0, None)
+        out = warp_phrase(np.asarray(frames, dtype=float), rel, duration_s)
+        if self.last is not None:
+            turns = np.round((self.last - out[0]) / (2 * np.pi))
+            out = out + 2 * np.pi * turns
+            gap = self.last - out[0]
+            w = blend_weights(len(out), int(round(self.smooth_s * self.fps)),
+                              self.tau_s * self.fps)
+            out = out + w[:, None] * gap[None, :]
+        if self.limits is not None:
+            out = np.clip(out, self.limits[0], self.limits[1])
+        if self.max_step is not None:
+            out = slew_limit(out, self.max_step, self.last)
+        self.next_index = int(idx[-1]) + 1
+        self.last = out[-1].copy()
+        return Trajectory(self.channel_names, t, out, np.full(len(t), label, dtype=int))
+
+
+def phrase_requests(rng, n: int) -> list:
+    """Return (start, duration) of phrases with gaps, overlaps and sub-frame durations."""
+    out, t = [], 0.0
+    for _ in range(n):
+        t = max(0.0, t + float(rng.choice([rng.uniform(-0.3, 0.0), 0.0, rng.uniform(0, 1.0)])))
+        d = float(rng.choice([rng.uniform(0.005, 0.04), rng.uniform(0.3, 3.0)]))
+        out.append((t, d))
+        t += d
+    return out
+
+
+def _same(a, b) -> bool:
+    return (a.times.tobytes() == b.times.tobytes() and a.labels.tobytes() == b.labels.tobytes()
+            and a.positions.tobytes() == b.positions.tobytes())
+
+
+@pytest.mark.parametrize('bounds', ['both', 'limits', 'slew', 'none'])
+def test_appended_phrases_are_the_numpy_steps_to_the_bit(rng, bounds):
+    """Warp, join (whole turns, blend), joint ranges and slew limit as the numpy form."""
+    c = 5
+    low, high = -rng.uniform(0.5, 3.0, c), rng.uniform(0.5, 3.0, c)
+    low[1], high[2] = 0.0, 0.0                           # ranges that end at zero
+    kwargs = {'fps': 30.0, 'smooth_s': float(rng.choice([0.0, 0.4])), 'tau_s': 0.12}
+    if bounds in ('both', 'limits'):
+        kwargs['limits'] = (low, high)
+    if bounds in ('both', 'slew'):
+        kwargs['max_step'] = rng.uniform(0.01, 0.3, c)
+    for trial in range(6):
+        names = [f'j{k}' for k in range(c)]
+        new, ref = TrajectoryBuilder(names, **kwargs), NumpyBuilder(names, **kwargs)
+        for i, (start, dur) in enumerate(phrase_requests(rng, 40)):
+            frames = rng.normal(scale=float(rng.choice([0.5, 8.0])),       # whole turns too
+                                size=(int(rng.choice([1, 2, rng.integers(3, 80)])), c))
+            frames[:, 1:4] = rng.choice([-0.0, 0.0, 1.0], (len(frames), 3))   # signed zeros
+            got, want = new.append(frames, start, dur, i % 4), ref.append(frames, start, dur,
+                                                                          i % 4)
+            assert _same(got, want)
+            assert new.next_index == ref.next_index
+            assert (new.last is None and ref.last is None) or \
+                new.last.tobytes() == ref.last.tobytes()
+
+
+def test_the_synthesized_pool_phrases_append_as_the_numpy_steps(rng):
+    pool = smooth_pool(rng, n_phrases=20, n_channels=6)
+    kwargs = dict(fps=30.0, max_step=pool.max_step(), limits=pool.joint_range())
+    new = TrajectoryBuilder(pool.channel_names, **kwargs)
+    ref = NumpyBuilder(pool.channel_names, **kwargs)
+    for i, (start, dur) in enumerate(phrase_requests(rng, 60)):
+        frames = pool.phrase(int(rng.integers(0, 20)))
+        assert _same(new.append(frames, start, dur, i), ref.append(frames, start, dur, i))
+
+
+def test_append_refuses_what_it_cannot_warp():
+    builder = TrajectoryBuilder(['a', 'b'], 30.0)
+    for frames, start, dur in ((np.zeros((0, 2)), 0.0, 1.0), (np.zeros((4, 3)), 0.0, 1.0),
+                               (np.zeros((4, 2)), 0.0, 0.0), (np.zeros((4, 2)), np.nan, 1.0),
+                               (np.zeros((4, 2)), 0.0, np.inf)):
+        with pytest.raises(ParameterError):
+            builder.append(frames, start, dur)

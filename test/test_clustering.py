@@ -329,3 +329,28 @@ def test_log_space_backward_equals_brute_force(rng):
     _, gamma, _ = _forward(start, *parts, n_st, loglik)
     _backward_log(gamma, *parts, n_st, loglik)
     assert_allclose(gamma, brute_force_posteriors(start, transmat, loglik)[1], atol=1e-9)
+
+
+def loglik_as_written(means, covars, x):
+    """diagonal_loglik as it was before its in-place sums: one expression (reference)."""
+    var = np.maximum(np.broadcast_to(np.asarray(covars).reshape(len(means), -1),
+                                     means.shape), np.finfo(float).tiny)
+    centre = means.mean(axis=0)
+    xc, mc = x - centre, means - centre
+    prec = 1.0 / var
+    const = np.log(2 * np.pi) * x.shape[1] + np.log(var).sum(axis=1) \
+        + (mc ** 2 * prec).sum(axis=1)
+    quad = (xc ** 2) @ prec.T - 2.0 * xc @ (mc * prec).T
+    return np.ascontiguousarray(-0.5 * (quad + const))
+
+
+@pytest.mark.parametrize('covariance_type', ['diag', 'spherical'])
+def test_diagonal_loglik_is_the_expression_to_the_bit(rng, covariance_type):
+    from gesture_synth.model.branch_gaussians import diagonal_loglik
+    for s, d, t in ((1, 1, 1), (48, 6, 3000), (7, 3, 0), (400, 12, 257)):
+        means = rng.normal(scale=3.0, size=(s, d))
+        covars = rng.uniform(1e-3, 5.0, (s, d) if covariance_type == 'diag' else s)
+        x = rng.normal(scale=4.0, size=(t, d))
+        got = diagonal_loglik(means, covars, x)
+        assert got.flags.c_contiguous
+        assert got.tobytes() == loglik_as_written(means, covars, x).tobytes()

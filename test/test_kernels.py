@@ -92,6 +92,7 @@ def _record(calls: dict):
 def _workloads() -> None:
     """Plan and stream hello.wav with the shipped model; fit and run a small branch HMM."""
     from gesture_synth.audio.iir import butter_sos, sosfilt
+    from gesture_synth.audio.speech_level import FrameLevels
     from gesture_synth.audio.io import load_audio
     from gesture_synth.model import _hsmm_kernels
     from gesture_synth.model._branch_kernels import _backward_log, _forward, _log_forward_backward
@@ -128,6 +129,10 @@ def _workloads() -> None:
         labeller.flush()
     sos = butter_sos(4, [700.0, 1300.0], fs=16000.0, btype='bandpass')
     sosfilt(sos, y[:4000], np.zeros((len(sos), 2)))
+    meter = FrameLevels(80.0)               # the reference asked between pushes, a last part
+    meter.push(np.abs(y[:801]))
+    meter.reference_db()
+    meter.finish()
     s = 6                                   # 2 branches of 3 states
     branch = (np.full(s, 1 / s), np.full(s, 0.8), np.full(s, 0.2), np.full((2, 2), 0.5), 3)
     loglik = rng.normal(size=(40, s))

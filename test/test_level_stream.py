@@ -15,14 +15,16 @@
 """The HSMM's level stream: causal frame levels, E's counting, the two-stream Viterbi."""
 
 import itertools
+import math
 
 import numpy as np
 import pytest
 
 from gesture_synth.audio.speech_activity import (ENVELOPE_FLOOR, SPEECH_PERCENTILE,
                                                  SPEECH_RANGE_DB)
-from gesture_synth.audio.speech_level import (DB_PER_NEPER, FrameLevels, frame_levels,
-                                              HISTOGRAM_STEP_DB)
+from gesture_synth.audio.speech_level import (_frame_level, _levels, DB_PER_NEPER,
+                                              FrameLevels, frame_levels, HISTOGRAM_STEP_DB,
+                                              HISTOGRAM_TOP_DB, log_envelope)
 from gesture_synth.model.hsmm import HSMM
 from gesture_synth.model.level_stream import count_level_emission, level_edges, LevelStream
 
@@ -209,3 +211,106 @@ def test_frame_levels_pushed_in_any_pieces_equal_each_frame_alone(rate):
     assert np.concatenate(parts).tobytes() == want.tobytes()
     whole = FrameLevels(rate)                          # one push of every frame
     assert np.concatenate([whole.push(env), whole.finish()]).tobytes() == want.tobytes()
+
+
+class LoopFrameLevels:
+    """FrameLevels as it was before its kernel: the per-sample walk in Python (reference)."""
+
+    def __init__(self, rate: float):
+        self.per_frame = int(round(float(rate) * 0.025))
+        self._low_db = float(np.log(ENVELOPE_FLOOR)) * DB_PER_NEPER
+        n_bins = int(np.ceil((HISTOGRAM_TOP_DB - self._low_db) / HISTOGRAM_STEP_DB))
+        self._counts = [0] * n_bins
+        self._n, self._bin, self._below, self._frame = 0, 0, 0, []
+
+    def push(self, envelope) -> np.ndarray:
+        frames, refs = [], []
+        top = len(self._counts) - 1
+        for v in (log_envelope(envelope) * DB_PER_NEPER).tolist():
+            self._frame.append(v)
+            if v > self._low_db:
+                k = min(int((v - self._low_db) / HISTOGRAM_STEP_DB), top)
+                self._counts[k] += 1
+                self._n += 1
+                self._below += k < self._bin
+            if len(self._frame) == self.per_frame:
+                frames.append(self._frame)
+                refs.append(self.reference_db())
+                self._frame = []
+        if len(frames) == 1:
+            return np.array([_frame_level(frames[0], refs[0])])
+        return _levels(np.asarray(frames, dtype=float).reshape(len(frames), self.per_frame),
+                       np.asarray(refs, dtype=float))
+
+    def finish(self) -> np.ndarray:
+        if not self._frame:
+            return np.zeros(0)
+        ref, frame, self._frame = self.reference_db(), self._frame, []
+        return np.array([_frame_level(frame, ref)])
+
+    def reference_db(self) -> float:
+        if self._n == 0:
+            return float('nan')
+        rank = max(math.ceil(SPEECH_PERCENTILE / 100.0 * self._n), 1)
+        counts = self._counts
+        while self._below + counts[self._bin] < rank:
+            self._below += counts[self._bin]
+            self._bin += 1
+        while self._bin > 0 and self._below >= rank:
+            self._bin -= 1
+            self._below -= counts[self._bin]
+        return self._low_db + (self._bin + 0.5) * HISTOGRAM_STEP_DB
+
+
+def test_state(meter) -> tuple:
+    """Return what a meter carries: histogram, count, bin, count under it, frame so far."""
+    return (list(np.asarray(meter._counts).tolist()), meter._n, meter._bin, meter._below,
+            [float(v) for v in meter._frame])
+
+
+test_state.__test__ = False                  # a helper, not a test
+
+
+def level_envelope(rng, n: int) -> np.ndarray:
+    """Return an envelope with digital silence, jumps, quiet and over-range (> top bin) parts."""
+    env = np.exp(rng.normal(-4.0, 3.0, n)) * np.repeat(rng.uniform(0, 2, n // 50 + 1), 50)[:n]
+    env[:int(rng.integers(0, 60))] = 0.0
+    env[rng.random(n) < 0.1] = 0.0
+    env[rng.random(n) < 0.01] = 1e9                   # louder than the histogram's top
+    return env
+
+
+@pytest.mark.parametrize('rate', [RATE, 200.0, 40.0])
+def test_the_kernel_walk_is_the_python_loop_to_the_bit(rate):
+    """Pushes of any size (none, one sample, frames): levels, references and state as before."""
+    rng = np.random.default_rng(int(rate) + 7)
+    for trial in range(12):
+        env = level_envelope(rng, int(rng.integers(0, 900)))
+        meter, loop, got, want, i = FrameLevels(rate), LoopFrameLevels(rate), [], [], 0
+        while i < len(env):
+            n = int(rng.integers(0, 13))
+            got.append(meter.push(env[i:i + n]))
+            want.append(loop.push(env[i:i + n]))
+            i += n
+            assert test_state(meter) == test_state(loop)
+            a, b = meter.reference_db(), loop.reference_db()
+            assert a == b or (np.isnan(a) and np.isnan(b))
+        got.append(meter.finish())
+        want.append(loop.finish())
+        assert np.concatenate(got).tobytes() == np.concatenate(want).tobytes()
+        whole, big = LoopFrameLevels(rate), FrameLevels(rate)    # one big push, as offline
+        one = np.concatenate([big.push(env), big.finish()])
+        assert one.tobytes() == np.concatenate([whole.push(env), whole.finish()]).tobytes()
+        assert one.tobytes() == np.concatenate(got).tobytes()   # chunks: the one push
+
+
+def test_a_long_envelope_in_one_push_is_the_loops(rng):
+    """The offline form: a minute's envelope (4800 frames) at once, and its last state."""
+    env = level_envelope(rng, 9601)
+    meter, loop = FrameLevels(RATE), LoopFrameLevels(RATE)
+    assert meter.push(env).tobytes() == loop.push(env).tobytes()
+    assert test_state(meter) == test_state(loop)
+    assert meter.finish().tobytes() == loop.finish().tobytes()
+    loop = LoopFrameLevels(RATE)                       # 4800 frames and a last sample
+    assert frame_levels(env, RATE, 4810).tobytes() == np.concatenate(
+        [loop.push(env), loop.finish(), np.full(9, -SPEECH_RANGE_DB)]).tobytes()

@@ -173,3 +173,93 @@ def test_one_span_index_rounds_half_to_even_as_rint():
     times = np.concatenate([(np.arange(-20, 200) + 0.5) / 80, np.linspace(-1, 3, 977)])
     want = sample_index(times, 80.0, 160)
     assert [_sample_index(float(t), 80.0, 160) for t in times] == want.tolist()
+
+
+def loop_envelope(band, low, x, zi_band, zi_low, first, step):
+    """Run the envelope kernel as it was before its unrolled form: the sections in a loop."""
+    n = len(x)
+    out = np.empty(max(0, (n - first + step - 1) // step))
+    j, keep = 0, first
+    for k in range(n):
+        v = x[k]
+        for s in range(band.shape[0]):
+            y = band[s, 0] * v + zi_band[s, 0]
+            zi_band[s, 0] = band[s, 1] * v - band[s, 4] * y + zi_band[s, 1]
+            zi_band[s, 1] = band[s, 2] * v - band[s, 5] * y
+            v = y
+        v = abs(v)
+        for s in range(low.shape[0]):
+            y = low[s, 0] * v + zi_low[s, 0]
+            zi_low[s, 0] = low[s, 1] * v - low[s, 4] * y + zi_low[s, 1]
+            zi_low[s, 1] = low[s, 2] * v - low[s, 5] * y
+            v = y
+        if k == keep:
+            out[j] = v
+            j += 1
+            keep += step
+    return out
+
+
+class LoopEnvelope(RhythmEnvelope):
+    """RhythmEnvelope with its kernel as it was (``loop_envelope``, compiled by numba)."""
+
+    def push(self, samples):
+        import numba
+        x = np.asarray(samples, dtype=np.float64).reshape(-1)
+        if self._n_pending + len(x) < self._step:
+            self._pending.append(x)
+            self._n_pending += len(x)
+            return np.zeros(0)
+        if self._pending:
+            x = np.concatenate(self._pending + [x])
+            self._pending, self._n_pending = [], 0
+        first = (-self._phase) % self._step
+        self._phase = (self._phase + len(x)) % self._step
+        kernel = _LOOP.setdefault('kernel', numba.njit(loop_envelope))
+        return kernel(self._band, self._low, x, self._zi_band, self._zi_low, first, self._step)
+
+
+_LOOP = {}
+
+
+def test_the_unrolled_envelope_is_the_section_loops_to_the_bit(rng, sentence_wav):
+    """Envelopes of every kind of input are the loop's to the bit, in chunks and at once.
+
+    Speech, noise, digital silence (from the start: zero states; after speech: the states
+    decay into subnormals) and subnormal input. The band-pass states may differ from the
+    loop's in the sign of a zero only (the unrolled form keeps them negated); the low-pass
+    states are the loop's to the bit.
+    """
+    import soundfile
+    from gesture_synth.audio.rhythm import _envelope_kernel, _is_envelope
+    speech, _ = soundfile.read(str(sentence_wav), dtype='float64')
+    silence = np.zeros(40_000)                  # the band-pass state decays to subnormals
+    signals = [np.concatenate([speech[:30_000], silence, speech[30_000:60_000]]),
+               rng.normal(scale=0.3, size=20_000),
+               np.concatenate([rng.normal(scale=1e-310, size=5_000), silence[:30_000],
+                               rng.normal(scale=1e-300, size=5_000)]),
+               np.zeros(3_000)]
+    for y in signals:
+        new, loop = RhythmEnvelope(sr=16000), LoopEnvelope(sr=16000)
+        assert _is_envelope.py_func(new._band, new._low)        # the unrolled form runs
+        sizes = rng.integers(0, 9_000, 200)
+        edges = np.cumsum(sizes)[np.cumsum(sizes) < len(y)]
+        got, want = [], []
+        for chunk in np.split(y, edges):
+            got.append(new.push(chunk))
+            want.append(loop.push(chunk))
+            assert new._zi_low.tobytes() == loop._zi_low.tobytes()
+            np.testing.assert_array_equal(new._zi_band, loop._zi_band)
+        got, want = np.concatenate(got), np.concatenate(want)
+        assert got.tobytes() == want.tobytes()
+        whole = RhythmEnvelope(sr=16000)                         # one big push
+        assert whole.push(y).tobytes() == want.tobytes()
+    # sections of another design take the loop, as before
+    band = butter_sos(6, (300.0, 3400.0), fs=16000, btype='bandpass')
+    low = butter_sos(2, 100.0, fs=16000)
+    x = rng.normal(size=5_000)
+    zb, zl = np.zeros((len(band), 2)), np.zeros((len(low), 2))
+    zb2, zl2 = zb.copy(), zl.copy()
+    assert _envelope_kernel(band, low, x, zb, zl, 3, 200).tobytes() == \
+        loop_envelope(band, low, x, zb2, zl2, 3, 200).tobytes()
+    assert zb.tobytes() == zb2.tobytes() and zl.tobytes() == zl2.tobytes()

@@ -110,8 +110,11 @@ def _envelope_kernel(band, low, x, zi_band, zi_low, first, step):
     states, carried in place. Output sample j is the low-passed value at input sample
     ``first + j·step``. One pass instead of two sosfilt calls, each with a copy of its
     input and a full-rate output: the rhythm envelope took 1.5 s of the hour of speech
-    (``benchmarks/bench_long_input.py``).
+    (``benchmarks/bench_long_input.py``). The envelope's own sections (:func:`_is_envelope`)
+    run in :func:`_envelope_4_2`: the same envelope, the hour's in 0.36 s instead of 0.66.
     """
+    if _is_envelope(band, low):
+        return _envelope_4_2(band, low, x, zi_band, zi_low, first, step)
     n = len(x)
     out = np.empty(max(0, (n - first + step - 1) // step))
     j, keep = 0, first              # the next output and the input sample it is taken at
@@ -132,6 +135,87 @@ def _envelope_kernel(band, low, x, zi_band, zi_low, first, step):
             out[j] = v
             j += 1
             keep += step
+    return out
+
+
+@kernel()
+def _is_envelope(band, low):
+    """Whether the sections are those :func:`_envelope_4_2` runs: :func:`butter_sos`'s.
+
+    Four band-pass sections with zeros b = (b0, 0, −b0), b0 = 1 after the first (the
+    gain's), and two low-pass sections with b2 = b0: exactly, as the design writes them.
+    """
+    if band.shape[0] != 4 or low.shape[0] != 2:
+        return False
+    for s in range(4):
+        if band[s, 1] != 0.0 or band[s, 2] != -band[s, 0] or (s > 0 and band[s, 0] != 1.0):
+            return False
+    return low[0, 2] == low[0, 0] and low[1, 2] == low[1, 0]
+
+
+@kernel()
+def _envelope_4_2(band, low, x, zi_band, zi_low, first, step):
+    """:func:`_envelope_kernel` of the envelope's sections (:func:`_is_envelope`), unrolled.
+
+    The same envelope to the bit with fewer operations, by exact identities only, no
+    reassociation: 1·v = v and b2·v = −(b0·v) for b2 = −b0 (IEEE products are exact in
+    sign, and round to nearest is symmetric), b2·v = b0·v where b2 = b0, and each
+    band-pass state kept negated (w = −z), which turns z0 = 0·v − a1·y + z1 into
+    w0 = a1·y + w1 and z1 = −b0·v − a2·y into w1 = b0·v + a2·y. Those last two can differ
+    from the loop's only in the sign of a zero (0·v is ±0), and a zero's sign never
+    changes a sum or product that is not zero; the band-pass output is rectified, which
+    drops any such sign, so every envelope sample is the loop's bit for bit (states
+    written back un-negated). The low-pass keeps the loop's arithmetic term for term,
+    less the repeated product. Coefficients and states are locals, held in registers:
+    6 sections cost 37 floating-point operations a sample instead of 54, and the
+    band-pass recurrence is 3 operations long instead of 4 (the loop was 0.8 s of the
+    offline hour's 9.6 under cProfile, issue 22). ``test/test_rhythm.py`` keeps the loop.
+    """
+    n = len(x)
+    out = np.empty(max(0, (n - first + step - 1) // step))
+    g0, p4, p5 = band[0, 0], band[0, 4], band[0, 5]
+    q4, q5, r4, r5, s4, s5 = band[1, 4], band[1, 5], band[2, 4], band[2, 5], band[3, 4], \
+        band[3, 5]
+    t0, t1, t4, t5 = low[0, 0], low[0, 1], low[0, 4], low[0, 5]
+    u0, u1, u4, u5 = low[1, 0], low[1, 1], low[1, 4], low[1, 5]
+    pa, pb, qa, qb = -zi_band[0, 0], -zi_band[0, 1], -zi_band[1, 0], -zi_band[1, 1]
+    ra, rb, sa, sb = -zi_band[2, 0], -zi_band[2, 1], -zi_band[3, 0], -zi_band[3, 1]
+    ta, tb, ua, ub = zi_low[0, 0], zi_low[0, 1], zi_low[1, 0], zi_low[1, 1]
+    j, keep = 0, first              # the next output and the input sample it is taken at
+    for k in range(n):
+        g = g0 * x[k]               # band-pass: y = b0·v − w0, w0 = a1·y + w1, w1 = b0·v + a2·y
+        y = g - pa
+        pa = p4 * y + pb
+        pb = g + p5 * y
+        g = y
+        y = g - qa
+        qa = q4 * y + qb
+        qb = g + q5 * y
+        g = y
+        y = g - ra
+        ra = r4 * y + rb
+        rb = g + r5 * y
+        g = y
+        y = g - sa
+        sa = s4 * y + sb
+        sb = g + s5 * y
+        v = abs(y)                  # low-pass: the loop's arithmetic, b0·v taken once
+        g = t0 * v
+        y = g + ta
+        ta = t1 * v - t4 * y + tb
+        tb = g - t5 * y
+        v = y
+        g = u0 * v
+        y = g + ua
+        ua = u1 * v - u4 * y + ub
+        ub = g - u5 * y
+        if k == keep:
+            out[j] = y
+            j += 1
+            keep += step
+    zi_band[0, 0], zi_band[0, 1], zi_band[1, 0], zi_band[1, 1] = -pa, -pb, -qa, -qb
+    zi_band[2, 0], zi_band[2, 1], zi_band[3, 0], zi_band[3, 1] = -ra, -rb, -sa, -sb
+    zi_low[0, 0], zi_low[0, 1], zi_low[1, 0], zi_low[1, 1] = ta, tb, ua, ub
     return out
 
 

@@ -35,6 +35,7 @@ import numpy as np
 from gesture_synth.audio.speech_activity import (ENVELOPE_FLOOR, percentiles,
                                                  sample_index, SPEECH_PERCENTILE,
                                                  SPEECH_RANGE_DB)
+from gesture_synth.kernels import kernel
 from gesture_synth.timing import HOP_S
 
 #: dB per neper of amplitude (20 / ln 10).
@@ -112,6 +113,11 @@ class FrameLevels:
     sample of rank ⌈q·n⌉; memory stays bounded on an endless stream). A frame before any
     non-silent sample gets the floor, −SPEECH_RANGE_DB.
 
+    The state is a few arrays that the kernel :func:`_walk` carries sample by sample: the
+    histogram ``_counts``, ``_state`` (samples counted, the percentile's bin, the samples
+    in the bins under it, the samples of the frame in progress) and that frame's samples
+    ``_partial`` [dB]; ``_n``, ``_bin``, ``_below`` and ``_frame`` read them.
+
     Parameters
     ----------
     rate : float
@@ -124,67 +130,174 @@ class FrameLevels:
             raise ValueError(f'envelope rate {rate} Hz is not a whole number of samples '
                              f'per {HOP_S} s frame')
         self.per_frame = int(round(per_frame))
-        self._low_db = float(np.log(ENVELOPE_FLOOR)) * DB_PER_NEPER
+        self._low_db = float(float(np.log(ENVELOPE_FLOOR)) * DB_PER_NEPER)
         n_bins = int(np.ceil((HISTOGRAM_TOP_DB - self._low_db) / HISTOGRAM_STEP_DB))
-        self._counts = [0] * n_bins      # the histogram, and where its percentile is:
-        self._n = 0                      # samples counted,
-        self._bin = 0                    # the bin of the percentile's rank (see reference_db)
-        self._below = 0                  # and the samples in the bins under it
-        self._frame = []                 # log envelope [dB] of the frame in progress
+        self._counts = np.zeros(n_bins, dtype=np.int64)   # the histogram, and (_STATE):
+        self._state = np.zeros(len(_STATE), dtype=np.int64)
+        self._partial = np.zeros(self.per_frame)          # the frame in progress [dB]
+        self._params = np.array([float(DB_PER_NEPER), self._low_db, HISTOGRAM_STEP_DB,
+                                 SPEECH_PERCENTILE / 100.0, SPEECH_RANGE_DB])
+        self._params.flags.writeable = False
+
+    @property
+    def _n(self) -> int:
+        """Samples counted in the histogram (the non-silent ones so far)."""
+        return int(self._state[_N])
+
+    @property
+    def _bin(self) -> int:
+        """The bin of the percentile's rank, where :meth:`reference_db` last left it."""
+        return int(self._state[_BIN])
+
+    @property
+    def _below(self) -> int:
+        """The samples counted in the bins under ``_bin``."""
+        return int(self._state[_BELOW])
+
+    @property
+    def _frame(self) -> list:
+        """Log envelope [dB] of the frame in progress (a copy)."""
+        return self._partial[:self._state[_FILLED]].tolist()
 
     def push(self, envelope) -> np.ndarray:
         """Add envelope samples; return the levels of the frames they complete [dB].
 
-        The histogram and the reference move sample by sample; the levels of the frames
-        completed are then taken together (:func:`_levels`): one numpy call per frame was
-        3 of the offline hour's 13 s of CPU. A single frame (the live chain's push) takes
-        the scalar form, which costs less than the batch's.
+        The histogram and the reference move sample by sample in :func:`_walk`; the levels
+        of the frames completed are then taken together (:func:`_levels`): one numpy call
+        per frame was 3 of the offline hour's 13 s of CPU, and the per-sample walk in
+        Python 0.55 s more. A single frame of one or two samples (the live chain's push at
+        80 Hz) is levelled in the kernel too (:func:`_walk_one`), which costs less than
+        the walk and one numpy level.
         """
-        frames, refs = [], []
-        top = len(self._counts) - 1
-        for v in (log_envelope(envelope) * DB_PER_NEPER).tolist():
-            self._frame.append(v)
-            if v > self._low_db:
-                k = min(int((v - self._low_db) / HISTOGRAM_STEP_DB), top)
-                self._counts[k] += 1
-                self._n += 1
-                self._below += k < self._bin
-            if len(self._frame) == self.per_frame:
-                frames.append(self._frame)
-                refs.append(self.reference_db())
-                self._frame = []
-        if len(frames) == 1:                   # the live chain: a frame a push
-            return np.array([_frame_level(frames[0], refs[0])])
-        return _levels(np.asarray(frames, dtype=float).reshape(len(frames), self.per_frame),
-                       np.asarray(refs, dtype=float))
+        log_env = log_envelope(envelope)
+        n_out = (int(self._state[_FILLED]) + len(log_env)) // self.per_frame
+        if n_out == 1 and self.per_frame <= 2:          # the live chain: a frame a push
+            return np.array([_walk_one(log_env, self._params, self._counts, self._state,
+                                       self._partial)])
+        frames, refs = np.empty((n_out, self.per_frame)), np.empty(n_out)
+        _walk(log_env, self._params, self._counts, self._state, self._partial, frames, refs)
+        if n_out == 0:
+            return np.zeros(0)
+        if n_out == 1:
+            return np.array([_frame_level(frames[0], float(refs[0]))])
+        return _levels(frames, refs)
 
     def finish(self) -> np.ndarray:
         """End the envelope: the level of a last, partial frame if there is one [dB]."""
-        return np.asarray([self._level()] if self._frame else [], dtype=float)
+        return np.asarray([self._level()] if self._state[_FILLED] else [], dtype=float)
 
     def reference_db(self) -> float:
         """Return the running reference [dB]: the percentile so far; NaN before any speech.
 
         The bin is the first whose cumulative count reaches the rank. It is moved from
-        where it was, not searched for again: the live chain asks every 25 ms frame, and
-        between two frames the rank moves by a sample or two.
+        where it was, not searched for again (:func:`_percentile_bin`): the live chain asks
+        every 25 ms frame, and between two frames the rank moves by a sample or two.
         """
-        if self._n == 0:
+        if self._state[_N] == 0:
             return float('nan')
-        rank = max(math.ceil(SPEECH_PERCENTILE / 100.0 * self._n), 1)
-        counts = self._counts
-        while self._below + counts[self._bin] < rank:
-            self._below += counts[self._bin]
-            self._bin += 1
-        while self._bin > 0 and self._below >= rank:
-            self._bin -= 1
-            self._below -= counts[self._bin]
-        return self._low_db + (self._bin + 0.5) * HISTOGRAM_STEP_DB
+        k = _percentile_bin(self._params, self._counts, self._state)
+        return self._low_db + (k + 0.5) * HISTOGRAM_STEP_DB
 
     def _level(self) -> float:
         ref = self.reference_db()
-        frame, self._frame = self._frame, []
+        frame = self._partial[:self._state[_FILLED]].copy()
+        self._state[_FILLED] = 0
         return _frame_level(frame, ref)
+
+
+#: Fields of :class:`FrameLevels`' ``_state``: samples counted, the percentile's bin, the
+#: samples in the bins under it, and the samples of the frame in progress.
+_STATE = _N, _BIN, _BELOW, _FILLED = range(4)
+#: The kernels' ``params`` (:attr:`FrameLevels._params`) are, in order: dB per neper, the
+#: floor's dB (digital silence), the histogram's step [dB], the percentile as a fraction,
+#: and SPEECH_RANGE_DB.
+
+
+@kernel('f8[::1], i8[::1], i8[::1]', readonly=('params', 'counts'))
+def _percentile_bin(params, counts, state):
+    """Move ``state``'s percentile bin to the first whose cumulative count reaches the rank.
+
+    The rank is max(⌈q·n⌉, 1) of the ``n = state[0]`` samples counted (n > 0), q the
+    percentile's fraction ``params[3]``; ``state[1]`` is the bin and ``state[2]`` the
+    count under it, both moved in place from where they were. Returns the bin.
+    """
+    rank = max(math.ceil(params[3] * state[0]), 1)
+    k, below = state[1], state[2]
+    while below + counts[k] < rank:
+        below += counts[k]
+        k += 1
+    while k > 0 and below >= rank:
+        k -= 1
+        below -= counts[k]
+    state[1], state[2] = k, below
+    return k
+
+
+@kernel('f8[::1], f8[::1], i8[::1], i8[::1], f8[::1], f8[:,::1], f8[::1]',
+        readonly=('log_env', 'params'))
+def _walk(log_env, params, counts, state, partial, frames, refs):
+    """Count each sample in the histogram; write the frames it completes and their references.
+
+    Sample i is ``log_env[i] · params[0]`` [dB]; a sample above ``params[1]`` (not digital
+    silence) counts in bin ⌊(v − params[1]) / params[2]⌋, the last bin taking the louder
+    ones. ``counts``, ``state`` (see ``_STATE``) and the frame in progress ``partial`` are
+    carried in place. ``frames`` [shape=(m, k), dB] and ``refs`` [shape=(m,), dB] get the
+    m frames completed and the reference at the end of each (:func:`_percentile_bin`; NaN
+    before any speech); m is the number the samples complete. The Python loop it replaces
+    to the bit (``test/test_level_stream.py`` keeps it).
+    """
+    per = partial.shape[0]
+    low_db, step_db = params[1], params[2]
+    filled = state[3]
+    top = counts.shape[0] - 1
+    j = 0
+    for i in range(log_env.shape[0]):
+        v = log_env[i] * params[0]
+        partial[filled] = v
+        filled += 1
+        if v > low_db:
+            x = (v - low_db) / step_db
+            k = top if x >= top else int(x)
+            counts[k] += 1
+            state[0] += 1
+            if k < state[1]:
+                state[2] += 1
+        if filled == per:
+            for c in range(per):
+                frames[j, c] = partial[c]
+            if state[0] == 0:
+                refs[j] = np.nan
+            else:
+                refs[j] = low_db + (_percentile_bin(params, counts, state) + 0.5) * step_db
+            j += 1
+            filled = 0
+    state[3] = filled
+
+
+@kernel('f8[::1], f8[::1], i8[::1], i8[::1], f8[::1]', readonly=('log_env', 'params'))
+def _walk_one(log_env, params, counts, state, partial):
+    """:func:`_walk` of samples that complete one frame of one or two; return its level [dB].
+
+    The level is :func:`_frame_level`'s, to the bit: the floor −``params[4]`` before any
+    speech, else the mean of max(v, ref − range) − ref (np.maximum's, a NaN kept). Its
+    sum of one or two terms is np.add.reduce's (the first term plus the rest's sum; no
+    term is −0: v is a logarithm in dB and ref − range a difference, never −0, so neither
+    is their maximum, nor that minus ref).
+    """
+    per = partial.shape[0]
+    frames = np.empty((1, per))
+    refs = np.empty(1)
+    _walk(log_env, params, counts, state, partial, frames, refs)
+    ref = refs[0]
+    if not np.isfinite(ref):
+        return -params[4]
+    floor = ref - params[4]
+    total = 0.0
+    for c in range(per):
+        v = frames[0, c]
+        gap = (v if (v >= floor or v != v) else floor) - ref
+        total = gap if c == 0 else total + gap
+    return total / per
 
 
 def _frame_level(frame: list, ref: float) -> float:

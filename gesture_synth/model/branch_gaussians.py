@@ -35,7 +35,10 @@ def diagonal_loglik(means: np.ndarray, covars: np.ndarray, x: np.ndarray) -> np.
 
     ``means`` [shape=(S, D)], ``covars`` the variances, (S, D) ('diag') or (S,)
     ('spherical'), ``x`` [shape=(T, D)]. Two matrix products about the states' centre;
-    hmmlearn's own builds a (T, S, D) temporary instead, gigabytes at S = 400.
+    hmmlearn's own builds a (T, S, D) temporary instead, gigabytes at S = 400. The
+    (T, S) sums are taken in place in the first product, the same operations in the same
+    order as ``-0.5 * ((xc ** 2) @ prec.T - 2.0 * xc @ (mc * prec).T + const)``, to the bit,
+    without its three (T, S) temporaries (the offline hour labels 144,000 frames).
     """
     var = np.maximum(np.broadcast_to(np.asarray(covars).reshape(len(means), -1),
                                      means.shape), np.finfo(float).tiny)
@@ -44,8 +47,11 @@ def diagonal_loglik(means: np.ndarray, covars: np.ndarray, x: np.ndarray) -> np.
     prec = 1.0 / var
     const = np.log(2 * np.pi) * x.shape[1] + np.log(var).sum(axis=1) \
         + (mc ** 2 * prec).sum(axis=1)
-    quad = (xc ** 2) @ prec.T - 2.0 * xc @ (mc * prec).T
-    return np.ascontiguousarray(-0.5 * (quad + const))
+    out = (xc ** 2) @ prec.T
+    out -= (2.0 * xc) @ (mc * prec).T
+    out += const
+    out *= -0.5
+    return np.ascontiguousarray(out)
 
 
 class BranchGaussians:

@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from gesture_synth.errors import ParameterError
+from gesture_synth.kernels import kernel
 from gesture_synth.motion.trajectory import slew_limit, Trajectory
 
 
@@ -98,27 +99,64 @@ class TrajectoryBuilder:
         self.last = None             # last sample emitted [n_channels]
         self._piece = None           # the phrase :meth:`extend` realises (live timing)
         self._table, self._table_key = None, None     # blend weights, and their parameters
+        self._cached = {}            # limits, max_step per channel: key -> (source, array)
 
     def append(self, frames: np.ndarray, start_s: float, duration_s: float,
                label: int = -1) -> Trajectory:
         """Realise one phrase over [start_s, start_s + duration_s) and return the new samples.
 
         Phrases must come in time order; a gap before ``start_s`` is filled by holding the
-        last pose.
+        last pose. The warp (:func:`warp_phrase`), the join (:meth:`_join`) and the bounds
+        (:meth:`_bound`) run in one kernel, :func:`_realise_kernel`, to the bit as those
+        numpy steps: about 30 numpy calls a phrase were 0.3 s of the offline hour's
+        2177 phrases (issue 22).
         """
-        end_index = int(np.ceil((start_s + duration_s) * self.fps - 1e-9))
-        idx = np.arange(self.next_index, max(end_index, self.next_index))
-        t = idx / self.fps
-        if len(idx) == 0:
+        frames = np.ascontiguousarray(frames, dtype=float)
+        if not (duration_s > 0 and math.isfinite(duration_s) and math.isfinite(start_s)
+                and frames.ndim == 2 and len(frames)
+                and frames.shape[1] == len(self.channel_names)):
+            raise ParameterError(f'append needs a phrase of shape (n >= 1, '
+                                 f'{len(self.channel_names)}) and a finite start and '
+                                 f'duration > 0; got shape {frames.shape}, start_s = '
+                                 f'{start_s!r}, duration_s = {duration_s!r}.')
+        end_index = math.ceil((start_s + duration_s) * self.fps - 1e-9)     # np.ceil's
+        if end_index <= self.next_index:
             return self._empty()
-        rel = np.clip(t - start_s, 0.0, None)
-        out = warp_phrase(np.asarray(frames, dtype=float), rel, duration_s)
-        if self.last is not None:
-            out = self._join(out)
-        out = self._bound(out)
-        self.next_index = int(idx[-1]) + 1
+        t = np.arange(self.next_index, end_index) / self.fps
+        joined, bounded, slewed = (self.last is not None, self.limits is not None,
+                                   self.max_step is not None)
+        c = len(self.channel_names)
+        last = np.ascontiguousarray(self.last, dtype=float) if joined else _NO_LAST
+        out = _realise_kernel(frames, t, float(start_s), float(duration_s), last, joined,
+                              self._blend_table(),
+                              self._limit(0, c) if bounded else _NONE,
+                              self._limit(1, c) if bounded else _NONE, bounded,
+                              self._step_limit(c) if slewed else _NONE, slewed)
+        self.next_index = end_index
         self.last = out[-1].copy()
         return Trajectory(self.channel_names, t, out, np.full(len(t), label, dtype=int))
+
+    def _limit(self, k: int, n: int) -> np.ndarray:
+        """Return ``limits[k]`` as one float64 per channel, contiguous (as the kernel takes it)."""
+        return self._per_channel(('limit', k), self.limits[k], n)
+
+    def _step_limit(self, n: int) -> np.ndarray:
+        """Return ``max_step`` as one float64 per channel, contiguous."""
+        return self._per_channel('step', self.max_step, n)
+
+    def _per_channel(self, key, value, n: int) -> np.ndarray:
+        """Return ``value`` as ``n`` contiguous, read-only float64s, made once per object.
+
+        Read-only whatever ``value`` is, as :data:`_NONE` is: numba's JIT compiles a form
+        for each array type it is given, and the warm-up must meet the types that a
+        synthesis passes (``test/test_cold_start.py``).
+        """
+        source, got = self._cached.get(key, (None, None))
+        if source is not value:
+            got = np.array(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
+            got.flags.writeable = False
+            self._cached[key] = value, got
+        return got
 
     # -- progressive realisation (live timing) ------------------------------------------
     def begin(self, frames: np.ndarray, start_s: float, duration_s: float,
@@ -243,3 +281,79 @@ class TrajectoryBuilder:
 
     def _empty(self) -> Trajectory:
         return Trajectory(self.channel_names, np.zeros(0), np.zeros((0, len(self.channel_names))))
+
+
+#: Empty arrays where :func:`_realise_kernel` is told that a step is off: read-only as the
+#: bounds it stands for (:meth:`TrajectoryBuilder._per_channel`), and writeable as the last
+#: sample (a copy) is, so that the JIT form meets one array type per argument.
+_NONE = np.zeros(0)
+_NONE.flags.writeable = False
+_NO_LAST = np.zeros(0)
+
+
+@kernel('f8[:,::1], f8[::1], f8, f8, f8[::1], b1, f8[::1], f8[::1], f8[::1], b1, f8[::1], b1',
+        readonly=('frames', 't', 'last', 'table', 'low', 'high', 'max_step'))
+def _realise_kernel(frames, t, start_s, duration_s, last, joined, table, low, high, bounded,
+                    max_step, slewed):
+    """Return one phrase realised at the sample times ``t`` [shape=(len(t), n_channels)].
+
+    The steps of :meth:`TrajectoryBuilder.append`, each with the arithmetic of its numpy
+    form, in its order, so that the result is theirs to the bit (``test/test_animation.py``
+    keeps that form): the warp of :func:`warp_phrase` at times ``max(t − start_s, 0)``;
+    if ``joined``, :meth:`TrajectoryBuilder._join` to the last sample ``last`` (the
+    whole-turn shift np.round(d / 2π) is np.rint, and the blend weights are ``table``,
+    :meth:`TrajectoryBuilder._blend_table`, which gives :func:`blend_weights` to the bit);
+    if ``bounded``, ``np.clip`` into [``low``, ``high``] per channel (NaN stays, then
+    max(x, low), then min(., high), as numpy's clip against per-channel bounds); if
+    ``slewed``, the slew limit of :func:`~gesture_synth.motion._slew_kernel.slew_kernel`
+    from ``last`` (or the first sample).
+    """
+    n, c = frames.shape
+    m = t.shape[0]
+    out = np.empty((m, c))
+    top = n - 1.0
+    for i in range(m):
+        rel = t[i] - start_s
+        if rel <= 0.0:                  # np.clip(t - start_s, 0, None): np.maximum's +0
+            rel = 0.0
+        pos = rel / duration_s * n - 0.5
+        if pos == pos:                  # np.clip(pos, 0, n - 1)
+            pos = pos if pos > 0.0 else 0.0
+            pos = pos if pos < top else top
+        lo = int(np.floor(pos))
+        hi = min(lo + 1, n - 1)
+        w = pos - lo
+        for j in range(c):
+            out[i, j] = frames[lo, j] * (1 - w) + frames[hi, j] * w
+    if joined:
+        two_pi = 2 * np.pi
+        last_w = table.shape[0] - 1
+        shift = np.empty(c)
+        gap = np.empty(c)
+        for j in range(c):
+            shift[j] = two_pi * np.rint((last[j] - out[0, j]) / two_pi)
+            gap[j] = last[j] - (out[0, j] + shift[j])
+        for i in range(m):
+            b = table[min(i, last_w)]
+            for j in range(c):
+                out[i, j] = (out[i, j] + shift[j]) + b * gap[j]
+    if bounded:
+        for i in range(m):
+            for j in range(c):
+                v = out[i, j]
+                if v == v:
+                    v = v if v > low[j] else low[j]
+                    v = v if v < high[j] else high[j]
+                out[i, j] = v
+    if slewed:
+        y = last.copy() if joined else out[0].copy()
+        for i in range(m):
+            for j in range(c):
+                d = out[i, j] - y[j]
+                if not np.isnan(d):
+                    lo_step = -max_step[j]
+                    d = d if d > lo_step else lo_step
+                    d = d if d < max_step[j] else max_step[j]
+                y[j] = y[j] + d
+                out[i, j] = y[j]
+    return out

@@ -341,9 +341,14 @@ def select_units(pool: GesturePool, requests: list, *, alpha: float = DEFAULT_AL
         return np.zeros(0, dtype=np.int64)
     cands = candidates or CandidateSets(pool, 1 + max(r.label for r in requests))
     sets, unary, pruned = [], [], []
+    durations_s, by_class = pool.durations_s, {}
     for r in requests:
-        cset = cands(r.label)
-        u = unary_cost(pool, r, cset, alpha, beta, level_share)
+        if r.label not in by_class:     # unary_cost's gathers, once per class
+            cset = cands(r.label)
+            by_class[r.label] = (cset, durations_s[cset], pool.rhythm[cset],
+                                 pool.speech_level[cset] if level_share > 0 else None)
+        cset, d, rhythm, levels = by_class[r.label]
+        u = candidate_cost(d, rhythm, levels, r, alpha, beta, level_share)
         pruned.append(len(cset) > MAX_CANDIDATES)
         cset, u = prune(cset, u) if pruned[-1] else (cset, u)
         sets.append(cset)
