@@ -69,7 +69,8 @@ MANIFEST = pathlib.Path(__file__).resolve().parent / '_aot_kernels.json'
 KERNEL_MODULES = (
     'gesture_synth.audio.iir', 'gesture_synth.audio.pitch', 'gesture_synth.audio.prosody',
     'gesture_synth.audio.rhythm', 'gesture_synth.audio.streaming',
-    'gesture_synth.motion._slew_kernel', 'gesture_synth.model._branch_kernels',
+    'gesture_synth.motion._repr_kernel', 'gesture_synth.motion._slew_kernel',
+    'gesture_synth.model._branch_kernels',
     'gesture_synth.model._hsmm_kernels', 'gesture_synth.model.clustering_online',
     'gesture_synth.synthesis._rest_kernel', 'gesture_synth.evaluation.correlation',
 )

@@ -260,6 +260,72 @@ def test_reblock_keeps_every_sample_in_order(rng):
     assert np.array_equal(np.concatenate(out), np.concatenate(parts))
 
 
+def old_reblock(parts, block_frames):
+    """Return reblock's blocks as it made them before its one-copy path for whole blocks."""
+    buf, fill, out = np.empty(block_frames, dtype=np.float32), 0, []
+    for part in parts:
+        part = np.asarray(part).reshape(-1)
+        while len(part):
+            take = min(block_frames - fill, len(part))
+            buf[fill:fill + take] = part[:take]
+            fill += take
+            part = part[take:]
+            if fill == block_frames:
+                out.append(buf.copy())
+                fill = 0
+    return out + ([buf[:fill].copy()] if fill else [])
+
+
+def _bits(blocks):
+    return [(b.dtype.str, b.tobytes()) for b in blocks]
+
+
+def test_reblock_gives_the_bits_it_gave_before(rng):
+    special = np.array([np.nan, -0.0, np.inf, -np.inf, 1e-40, 3e38, 2.0 ** -149])
+    for dtype in (np.float32, np.float64, np.int16):
+        for sizes in ((8, 8, 8), (0, 20, 3, 8, 17), (30,), (5, 3, 16, 1)):
+            parts = [(rng.normal(size=n) * 1e4).astype(dtype) for n in sizes]
+            if dtype != np.int16:
+                parts[-1][:len(special)] = special[:len(parts[-1])]
+            got = list(reblock(parts, 8))
+            assert _bits(got) == _bits(old_reblock(parts, 8))
+            got[0][0] = 7.0                         # each block is its own array
+            assert all(not np.shares_memory(got[0], p) for p in parts)
+
+
+@pytest.mark.parametrize('n, channels', [(2000, 1), ((1 << 20) + 5, 1), ((1 << 20) - 3, 2)])
+def test_blocks_at_the_working_rate_are_the_files_samples(tmp_path, rng, n, channels):
+    from gesture_synth.audio.io import READ_BLOCK_FRAMES
+    path = tmp_path / 'speech.wav'
+    soundfile.write(path, (0.3 * rng.normal(size=(n, channels))).clip(-1, 1), 16000,
+                    subtype='PCM_16')
+    y = soundfile.read(path, dtype='float32', always_2d=True)[0]
+    want = (y.mean(axis=1) if channels > 1 else y[:, 0]).astype(np.float64).astype(np.float32)
+    for block_frames in (READ_BLOCK_FRAMES, 1000, 3 * READ_BLOCK_FRAMES):
+        blocks = list(audio_blocks(path, block_frames=block_frames))
+        assert [len(b) for b in blocks[:-1]] == [block_frames] * (len(blocks) - 1)
+        assert np.concatenate(blocks).tobytes() == want.tobytes()
+        assert len({id(b) for b in blocks}) == len(blocks)
+        assert not any(np.shares_memory(a, b) for a, b in zip(blocks, blocks[1:]))
+    assert load_audio(path)[0].tobytes() == want.tobytes()
+
+
+def test_one_rate_resampler_gives_the_bits_of_its_float64_trip(rng):
+    from gesture_synth.audio.io import StreamResampler
+    snan = np.array([0x7F800001, 0xFFA00000], dtype=np.uint32).view(np.float32)
+    x = np.concatenate([rng.normal(size=1000), [np.nan, -0.0, np.inf, 1e-45, 3e38]])
+    ints = [(x[:1000] * scale).clip(-top, top).astype(dtype) for dtype, scale, top in
+            ((np.int16, 1e4, 3e4), (np.int32, 1e9, 2e9), (np.int64, 1e18, 9e18))]
+    for y in (x.astype(np.float32), np.append(x, 1e300), *ints,
+              np.concatenate([x[:5].astype(np.float32), snan]),
+              x[:1000].astype(np.float32)[::3], x[:1000].astype(np.float32).reshape(-1, 1)):
+        with np.errstate(over='ignore', invalid='ignore'):  # 1e300 and a signalling NaN
+            got = StreamResampler(16000, 16000).push(y)
+            want = np.asarray(y, dtype=np.float64).reshape(-1).astype(np.float32)
+        assert got.dtype == np.float32 and got.tobytes() == want.tobytes()
+        assert not np.shares_memory(got, y)
+
+
 @pytest.mark.parametrize('kind', ['nan', 'empty', 'short', 'silent', 'clipped', 'speech'])
 def test_speech_check_in_blocks_is_check_speech(rng, kind):
     y = (0.1 * rng.normal(size=40000)).astype(np.float32)

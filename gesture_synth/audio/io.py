@@ -161,7 +161,7 @@ def _file_blocks(path: str, sr: int, block_frames: int) -> Iterator[np.ndarray]:
     try:
         with soundfile.SoundFile(path) as sf:
             frames, native = sf.frames, sf.samplerate
-            yield from reblock(_resampled_parts(sf, sr), block_frames)
+            yield from reblock(_resampled_parts(sf, sr), block_frames, owned=True)
     except AudioError:
         raise
     except _DECODE_ERRORS as exc:
@@ -169,16 +169,28 @@ def _file_blocks(path: str, sr: int, block_frames: int) -> Iterator[np.ndarray]:
     _warn_if_truncated(path, frames, native)
 
 
-def reblock(parts, block_frames: int) -> Iterator[np.ndarray]:
+def reblock(parts, block_frames: int, *, owned: bool = False) -> Iterator[np.ndarray]:
     """Yield the samples of consecutive arrays again in blocks of block_frames (float32).
 
     Each block is a new array (the last one may be shorter); the same samples in the same
-    order, so sums taken block by block do not depend on how the input was cut.
+    order, so sums taken block by block do not depend on how the input was cut. ``owned``:
+    the parts are arrays that nothing else holds or changes (a file's resampled blocks),
+    so that a part that is exactly one block of contiguous float32 is yielded itself, not
+    copied (a file at the working rate: each sample copied once in all, not three times).
     """
     buf, fill = np.empty(block_frames, dtype=np.float32), 0
     for part in parts:
+        if (owned and fill == 0 and isinstance(part, np.ndarray) and part.ndim == 1
+                and len(part) == block_frames and part.dtype == np.float32
+                and part.flags.c_contiguous):
+            yield part
+            continue
         part = np.asarray(part).reshape(-1)
         while len(part):
+            if fill == 0 and len(part) >= block_frames:     # a whole block: one copy
+                yield np.array(part[:block_frames], dtype=np.float32)
+                part = part[block_frames:]
+                continue
             take = min(block_frames - fill, len(part))
             buf[fill:fill + take] = part[:take]
             fill += take
@@ -213,7 +225,10 @@ def _resampled_parts(sf: soundfile.SoundFile, sr: int) -> Iterator[np.ndarray]:
     ``resample_poly`` took about 6x the output.
     """
     stream = StreamResampler(sf.samplerate, sr)
-    for block in sf.blocks(blocksize=READ_BLOCK_FRAMES, dtype='float32', always_2d=True):
+    # read into one buffer, of the size that soundfile would make, without the copy of each
+    # block out of it that it would make: push returns new arrays, never views of its input
+    out = np.zeros((min(READ_BLOCK_FRAMES, max(sf.frames, 0)), sf.channels), np.float32)
+    for block in (sf.blocks(out=out) if len(out) else ()):
         yield stream.push(block.mean(axis=1) if block.shape[1] > 1 else block[:, 0])
     yield stream.flush()
 
@@ -545,10 +560,18 @@ class StreamResampler:
         self.first = -self.taps
 
     def push(self, x: np.ndarray) -> np.ndarray:
-        """Feed input samples; return every output sample that is now complete."""
-        x = np.asarray(x, dtype=np.float64).reshape(-1)
+        """Feed input samples; return every output sample that is now complete (a new array).
+
+        At one rate the output is the input in float32: float32 samples are copied as they
+        are (their trip through float64 was exact, and 0.3 s of the offline hour); a NaN
+        among them takes that trip still, which quiets a signalling one.
+        """
         if self.up == self.down:
-            return x.astype(np.float32)
+            x = np.asarray(x).reshape(-1)
+            if x.dtype == np.float32 and not np.isnan(x.min(initial=0.0)):
+                return x.copy()
+            return x.astype(np.float64).astype(np.float32)
+        x = np.asarray(x, dtype=np.float64).reshape(-1)
         self.buffer = np.concatenate([self.buffer, x])
         self.n_in += len(x)
         return self._emit(self.n_in)

@@ -29,6 +29,7 @@ import re
 import numpy as np
 
 from gesture_synth.errors import MotionError
+from gesture_synth.motion._repr_kernel import MAX_REPR, repr_lines, tables
 
 logger = logging.getLogger(__name__)
 
@@ -320,21 +321,45 @@ def format_frames(frames: np.ndarray) -> str:
     """Return the MOTION lines of ``frames`` [shape=(n, n_channels)]: ``repr`` of each value.
 
     The text is exactly one line per row, its values' ``repr`` joined by single spaces
-    (shortest exact form, so that reading it back gives bit-identical frames), made faster:
-    a channel that holds one value in every row (on a model skeleton, every joint but the
-    arms: 30 of 42 channels) is printed once into a line template, and the other values go
-    through one ``%`` of the whole block. That halved the BVH text of the hour of speech
-    (``benchmarks/bench_long_input.py``); the ``repr`` of the arm values is what remains.
+    (shortest exact form, so that reading it back gives bit-identical frames); see
+    :func:`format_frames_bytes`, whose ASCII text this is.
+    """
+    return format_frames_bytes(frames).decode('ascii')
+
+
+def format_frames_bytes(frames: np.ndarray) -> bytes:
+    """Return :func:`format_frames`'s text as ASCII bytes, as it is written to a file.
+
+    A channel that holds one value in every row (on a model skeleton, every joint but the
+    arms: 30 of 42 channels) is printed once, by ``repr``, into the literal text between
+    the other values; those go through the kernel :func:`._repr_kernel.repr_lines`, which
+    prints each value's ``repr`` (the same shortest digits, by Ryu's algorithm in integer
+    arithmetic) into one byte buffer: 0.1 us a value against ``repr``'s 0.7 us, which took
+    1.0 s of the offline hour's 9 s (issue 22). ``test/test_bvh_text.py`` holds the text to
+    ``repr``'s on millions of values and on a synthesized take.
     """
     frames = np.ascontiguousarray(frames, dtype=float)
     if len(frames) == 0:
-        return ''
+        return b''
     bits = frames.view(np.uint64)
     fixed = np.all(bits == bits[:1], axis=0)        # bitwise: 0.0 and -0.0 print apart
-    line = ' '.join(repr(v) if k else '%r' for v, k in zip(frames[0].tolist(), fixed)) + '\n'
+    pieces, text = [], ''
+    for j, (v, k) in enumerate(zip(frames[0].tolist(), fixed)):
+        text += ' ' if j else ''
+        if k:
+            text += repr(v)
+        else:
+            pieces.append(text)
+            text = ''
+    pieces.append(text + '\n')
     if fixed.all():
-        return line * len(frames)
-    return (line * len(frames)) % tuple(frames[:, ~fixed].ravel().tolist())
+        return pieces[0].encode('ascii') * len(frames)
+    literal = ''.join(pieces).encode('ascii')
+    cuts = np.cumsum([0] + [len(p) for p in pieces], dtype=np.int64)
+    values = np.ascontiguousarray(bits[:, ~fixed])
+    out = np.empty(len(values) * (len(literal) + values.shape[1] * MAX_REPR), np.uint8)
+    n = repr_lines(values, np.frombuffer(literal, np.uint8), cuts, out, *tables())
+    return out[:n].tobytes()
 
 
 def write_bvh(bvh: Bvh, path, *, precision=None) -> None:

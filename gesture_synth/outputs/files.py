@@ -25,7 +25,7 @@ import pathlib
 
 import numpy as np
 
-from gesture_synth.motion.bvh import Bvh, format_bvh, format_frames, parse_bvh
+from gesture_synth.motion.bvh import Bvh, format_bvh, format_frames_bytes, parse_bvh
 from gesture_synth.errors import ModelFileError
 from gesture_synth.motion.arm import apply_arm_motion, ArmMotion
 from gesture_synth.atomic import atomic_outputs
@@ -73,17 +73,20 @@ def write_bvh_in_windows(bvh: Bvh, path, *, window: int = BVH_WINDOW_FRAMES) -> 
     value), their strings and the joined text, about 9x the frames' own float64 size
     (0.65 GB for 2 h at 30 fps on the 42-channel skeleton). Here the hierarchy is printed
     by format_bvh itself and the frame lines by its :func:`format_frames` (``repr`` of each
-    value, shortest exact), ``window`` frames at a time.
+    value, shortest exact), ``window`` frames at a time, as the ASCII bytes that it makes
+    (:func:`~gesture_synth.motion.bvh.format_frames_bytes`): the file is written in binary,
+    the head encoded as UTF-8, which is what the text file of ``write_bvh`` holds (it
+    translates no newline).
     """
     head = format_bvh(Bvh(bvh.joints, bvh.frame_time, bvh.frames[:0]))
     tail = f'Frames: 0\nFrame Time: {bvh.frame_time!r}\n'
     if not head.endswith(tail):
         raise ModelFileError('The BVH hierarchy does not print as expected; cannot write it.')
     head = head[:-len(tail)] + f'Frames: {bvh.n_frames}\nFrame Time: {bvh.frame_time!r}\n'
-    with open(path, 'w', encoding='utf-8', newline='\n') as f:
-        f.write(head)
+    with open(path, 'wb') as f:
+        f.write(head.encode('utf-8'))
         for lo in range(0, bvh.n_frames, window):
-            f.write(format_frames(bvh.frames[lo:lo + window]))
+            f.write(format_frames_bytes(bvh.frames[lo:lo + window]))
 
 
 #: Rows of the CSV formatted at once by write_csv_file.
