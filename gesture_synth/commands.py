@@ -270,7 +270,7 @@ def args_warm_up(p) -> None:
 
 
 def cmd_warm_up(args) -> int:
-    """Compile the kernels of the synthesis, its BVH text and the live chain into numba's cache.
+    """Compile the kernels of the synthesis, its files and the live chain into numba's cache.
 
     After an install the cache is empty, and the first synthesize or node start compiles
     every kernel: 13 s on an idle 2-core machine, a minute under load, which a chain's
@@ -283,6 +283,7 @@ def cmd_warm_up(args) -> int:
     import numpy as np
     from gesture_synth.kernels import REGISTRY
     from gesture_synth.motion.bvh import format_frames
+    from gesture_synth.outputs.files import format_csv_rows
     from gesture_synth.synthesis.live import split_lag
     from gesture_synth.audio.warm_up_sound import warm_up_sound
     from gesture_synth.synthesis.stream_policy import warm_up
@@ -293,6 +294,7 @@ def cmd_warm_up(args) -> int:
     synth.plan(warm_up_sound(), WORKING_SR)                     # the utterance timing
     warm_up(synth, *split_lag(synth.lag_s))                     # the live chain
     format_frames(np.array([[0.0, 0.5], [0.0, -0.25]]))         # a BVH file's frame lines
+    format_csv_rows(np.array([[0.0, 1.0, -0.5]]))               # and a CSV file's rows
     cache = os.environ.get('NUMBA_CACHE_DIR') or 'the __pycache__ folders beside the sources'
     routes = [k.route for k in REGISTRY.values() if k.route]
     print(f'gesture-synth warm-up: synthesis and live chain compiled in '

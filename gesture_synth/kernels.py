@@ -72,6 +72,7 @@ KERNEL_MODULES = (
     'gesture_synth.motion._repr_kernel', 'gesture_synth.motion._slew_kernel',
     'gesture_synth.model._branch_kernels',
     'gesture_synth.model._hsmm_kernels', 'gesture_synth.model.clustering_online',
+    'gesture_synth.outputs._csv_kernel',
     'gesture_synth.synthesis._rest_kernel', 'gesture_synth.evaluation.correlation',
 )
 #: Bits of ``ndarray.flags.num`` (numpy's C API: NPY_ARRAY_C_CONTIGUOUS, ..._ALIGNED, ...).

@@ -326,6 +326,36 @@ def test_one_rate_resampler_gives_the_bits_of_its_float64_trip(rng):
         assert not np.shares_memory(got, y)
 
 
+def test_speech_check_counts_as_it_did_with_fresh_temporaries(rng):
+    def old_push(state, b):
+        b = np.asarray(b).reshape(-1)
+        ok = np.isfinite(b)
+        bad = len(b) - int(np.count_nonzero(ok))
+        if bad and state['n_bad'] == 0:
+            state['first_bad'] = state['n'] + int(np.argmax(~ok))
+        state['n_bad'] += bad
+        b64 = np.asarray(b, np.float64)
+        state['energy'] += float(np.dot(b64, b64))
+        state['clipped'] += int(np.count_nonzero(np.abs(b) >= 0.999))
+        state['n'] += len(b)
+
+    y = rng.normal(scale=0.4, size=50_000)
+    y[[7, 30_000]], y[[9, 12]] = np.nan, 1.0
+    blocks = [y[:20_000].astype(np.float32), y[20_000:20_100].astype(np.float32),
+              y[20_100:45_000].astype(np.float32), y[45_000:], np.zeros(0, np.float32),
+              (np.nan_to_num(y[:3000]) * 3e4).clip(-32767, 32767).astype(np.int16),
+              y[:5].astype(np.float32)]
+    check, state = SpeechCheck(16000), dict(n=0, n_bad=0, first_bad=-1, energy=0.0, clipped=0)
+    from gesture_synth.audio import io
+    assert io.CLIP_LEVEL == 0.999
+    for b in blocks:
+        check.push(b)
+        old_push(state, b)
+        assert (check.n_samples, check.n_bad, check.first_bad, check._clipped) == (
+            state['n'], state['n_bad'], state['first_bad'], state['clipped'])
+        assert check._energy.hex() == state['energy'].hex()
+
+
 @pytest.mark.parametrize('kind', ['nan', 'empty', 'short', 'silent', 'clipped', 'speech'])
 def test_speech_check_in_blocks_is_check_speech(rng, kind):
     y = (0.1 * rng.normal(size=40000)).astype(np.float32)

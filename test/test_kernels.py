@@ -130,6 +130,8 @@ def _workloads() -> None:
     frames = rng.normal(scale=40, size=(30, 6)) * [1, 1, 1e-5, 1e17, 1, 1]
     frames[:, 4], frames[::3, 1] = 95.0, -0.0           # a held channel; -0.0 among values
     format_frames(frames)
+    from gesture_synth.outputs.files import format_csv_rows
+    format_csv_rows(np.column_stack([np.arange(30) / 30, rng.integers(0, 5, 30), frames]))
     sos = butter_sos(4, [700.0, 1300.0], fs=16000.0, btype='bandpass')
     sosfilt(sos, y[:4000], np.zeros((len(sos), 2)))
     s = 6                                   # 2 branches of 3 states

@@ -161,7 +161,7 @@ def _file_blocks(path: str, sr: int, block_frames: int) -> Iterator[np.ndarray]:
     try:
         with soundfile.SoundFile(path) as sf:
             frames, native = sf.frames, sf.samplerate
-            yield from reblock(_resampled_parts(sf, sr), block_frames, owned=True)
+            yield from reblock(_resampled_parts(sf, sr), block_frames)
     except AudioError:
         raise
     except _DECODE_ERRORS as exc:
@@ -169,25 +169,19 @@ def _file_blocks(path: str, sr: int, block_frames: int) -> Iterator[np.ndarray]:
     _warn_if_truncated(path, frames, native)
 
 
-def reblock(parts, block_frames: int, *, owned: bool = False) -> Iterator[np.ndarray]:
+def reblock(parts, block_frames: int) -> Iterator[np.ndarray]:
     """Yield the samples of consecutive arrays again in blocks of block_frames (float32).
 
     Each block is a new array (the last one may be shorter); the same samples in the same
-    order, so sums taken block by block do not depend on how the input was cut. ``owned``:
-    the parts are arrays that nothing else holds or changes (a file's resampled blocks),
-    so that a part that is exactly one block of contiguous float32 is yielded itself, not
-    copied (a file at the working rate: each sample copied once in all, not three times).
+    order, so sums taken block by block do not depend on how the input was cut. A whole
+    block at the start of a part is copied out of it once (a file at the working rate:
+    every block), the rest through a buffer.
     """
     buf, fill = np.empty(block_frames, dtype=np.float32), 0
     for part in parts:
-        if (owned and fill == 0 and isinstance(part, np.ndarray) and part.ndim == 1
-                and len(part) == block_frames and part.dtype == np.float32
-                and part.flags.c_contiguous):
-            yield part
-            continue
         part = np.asarray(part).reshape(-1)
         while len(part):
-            if fill == 0 and len(part) >= block_frames:     # a whole block: one copy
+            if fill == 0 and len(part) >= block_frames:
                 yield np.array(part[:block_frames], dtype=np.float32)
                 part = part[block_frames:]
                 continue
@@ -226,7 +220,7 @@ def _resampled_parts(sf: soundfile.SoundFile, sr: int) -> Iterator[np.ndarray]:
     """
     stream = StreamResampler(sf.samplerate, sr)
     # read into one buffer, of the size that soundfile would make, without the copy of each
-    # block out of it that it would make: push returns new arrays, never views of its input
+    # block out of it that soundfile would make: push copies what it returns
     out = np.zeros((min(READ_BLOCK_FRAMES, max(sf.frames, 0)), sf.channels), np.float32)
     for block in (sf.blocks(out=out) if len(out) else ()):
         yield stream.push(block.mean(axis=1) if block.shape[1] > 1 else block[:, 0])
@@ -340,6 +334,7 @@ class SpeechCheck:
         self.first_bad = -1
         self._energy = 0.0
         self._clipped = 0
+        self._f64 = self._flags = self._mag = None
 
     @property
     def finite(self) -> bool:
@@ -347,17 +342,29 @@ class SpeechCheck:
         return self.n_bad == 0
 
     def push(self, block: np.ndarray) -> None:
-        """Account for the next samples [shape=(n,)]."""
+        """Account for the next samples [shape=(n,)].
+
+        The temporaries (finite flags, float64 copy, magnitudes) go into buffers kept from
+        block to block: fresh ones, 14 bytes a sample, cost the offline hour about 0.3 s
+        of page faults. The same values and the same dot product as fresh arrays.
+        """
         b = np.asarray(block).reshape(-1)
-        ok = np.isfinite(b)
-        bad = len(b) - int(np.count_nonzero(ok))
+        n = len(b)
+        if self._f64 is None or len(self._f64) < n or self._mag.dtype != b.dtype:
+            self._f64, self._flags = np.empty(n), np.empty(n, dtype=bool)
+            self._mag = np.empty(n, dtype=np.abs(b[:0]).dtype)
+        ok = np.isfinite(b, out=self._flags[:n])
+        bad = n - int(np.count_nonzero(ok))
         if bad and self.n_bad == 0:
             self.first_bad = self.n_samples + int(np.argmax(~ok))
         self.n_bad += bad
-        b64 = np.asarray(b, np.float64)
+        b64 = self._f64[:n]
+        np.copyto(b64, b, casting='unsafe')
         self._energy += float(np.dot(b64, b64))
-        self._clipped += int(np.count_nonzero(np.abs(b) >= CLIP_LEVEL))
-        self.n_samples += len(b)
+        mag = np.abs(b, out=self._mag[:n])
+        self._clipped += int(np.count_nonzero(np.greater_equal(mag, CLIP_LEVEL,
+                                                               out=self._flags[:n])))
+        self.n_samples += n
 
     def finish(self, *, stacklevel: int = 2) -> None:
         """Raise AudioError unless the audio pushed is usable speech; warn if clipped."""

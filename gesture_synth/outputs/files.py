@@ -30,6 +30,7 @@ from gesture_synth.errors import ModelFileError
 from gesture_synth.motion.arm import apply_arm_motion, ArmMotion
 from gesture_synth.atomic import atomic_outputs
 from gesture_synth.motion.trajectory import Trajectory
+from gesture_synth.outputs._csv_kernel import fixed_lines, MAX_FIXED
 
 
 @dataclass
@@ -97,21 +98,38 @@ def write_csv_file(traj: Trajectory, path, *, window: int = CSV_WINDOW_ROWS) -> 
     """Write ``time_s, label, <joint angles in rad>`` rows.
 
     The header goes through ``csv.writer`` (it quotes a joint name that needs it); the
-    numbers, which never need quoting, through one ``%`` per ``window`` rows with the
-    writer's formats (``%.4f`` time, ``%d`` label, ``%.6f`` angles) and its CRLF: the
-    same text as a ``writerow`` per row, without a Python string per value (the CSV of the
-    hour of speech took longer than its synthesis).
+    numbers, which never need quoting, through :func:`format_csv_rows`, ``window`` rows
+    at a time: the same text as a ``writerow`` per row.
     """
-    n_joints = len(traj.joint_names)
-    line = ','.join(['%.4f', '%d'] + ['%.6f'] * n_joints) + '\r\n'
     with open(path, 'w', newline='') as fh:
         csv.writer(fh).writerow(['time_s', 'label'] + list(traj.joint_names))
         for lo in range(0, len(traj), window):
             part = slice(lo, lo + window)
-            rows = np.column_stack([traj.times[part], traj.labels[part].astype(float),
-                                    traj.positions[part]])     # %d prints a label exactly
-            fh.write((line * len(rows)) % tuple(rows.ravel().tolist()))
+            fh.write(format_csv_rows(np.column_stack([
+                traj.times[part], traj.labels[part].astype(float), traj.positions[part]])))
     return pathlib.Path(path)
+
+
+def format_csv_rows(rows: np.ndarray) -> str:
+    """Return CSV lines of ``rows`` [shape=(n, 2 + n_joints)]: time, label, joint angles.
+
+    With the CSV writer's formats (``%.4f`` time, ``%d`` label, ``%.6f`` angles), commas
+    and CRLF: the text of a ``writerow`` per row. The kernel
+    :func:`._csv_kernel.fixed_lines` prints it (the correctly rounded decimals in integer
+    arithmetic: 0.7 s less for the hour of speech), or, if a value is beyond its range
+    (inf, nan, |x| from about 10^13 on), one ``%`` of the rows' whole template does.
+    """
+    rows = np.ascontiguousarray(rows, dtype=np.float64)     # %d prints a label exactly
+    decimals = np.array([4, -1] + [6] * (rows.shape[1] - 2), dtype=np.int64)     # -1: %d
+    out = np.empty(len(rows) * (rows.shape[1] * (MAX_FIXED + 1) + 2), np.uint8)
+    n = fixed_lines(rows.view(np.uint64), decimals, _CRLF, out)
+    if n >= 0:
+        return out[:n].tobytes().decode('ascii')
+    line = ','.join(['%.4f', '%d'] + ['%.6f'] * (rows.shape[1] - 2)) + '\r\n'
+    return (line * len(rows)) % tuple(rows.ravel().tolist())
+
+
+_CRLF = np.frombuffer(b'\r\n', dtype=np.uint8)
 
 
 def write_npz_file(result: SynthesisResult, path) -> pathlib.Path:
