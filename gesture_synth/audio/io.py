@@ -345,8 +345,8 @@ class SpeechCheck:
         """Account for the next samples [shape=(n,)].
 
         The temporaries (finite flags, float64 copy, magnitudes) go into buffers kept from
-        block to block: fresh ones, 14 bytes a sample, cost the offline hour about 0.3 s
-        of page faults. The same values and the same dot product as fresh arrays.
+        block to block: fresh ones, 14 bytes a sample, are page faults each time (in the
+        offline hour 0.1-0.3 s). The same values and the same dot product as fresh arrays.
         """
         b = np.asarray(block).reshape(-1)
         n = len(b)
@@ -570,7 +570,7 @@ class StreamResampler:
         """Feed input samples; return every output sample that is now complete (a new array).
 
         At one rate the output is the input in float32: float32 samples are copied as they
-        are (their trip through float64 was exact, and 0.3 s of the offline hour); a NaN
+        are (their trip through float64 was exact, and 0.1 s of the offline hour); a NaN
         among them takes that trip still, which quiets a signalling one.
         """
         if self.up == self.down:

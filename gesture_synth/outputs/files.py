@@ -116,7 +116,7 @@ def format_csv_rows(rows: np.ndarray) -> str:
     With the CSV writer's formats (``%.4f`` time, ``%d`` label, ``%.6f`` angles), commas
     and CRLF: the text of a ``writerow`` per row. The kernel
     :func:`._csv_kernel.fixed_lines` prints it (the correctly rounded decimals in integer
-    arithmetic: 0.7 s less for the hour of speech), or, if a value is beyond its range
+    arithmetic: 0.35 → 0.07 s for the hour of speech), or, if a value is beyond its range
     (inf, nan, |x| from about 10^13 on), one ``%`` of the rows' whole template does.
     """
     rows = np.ascontiguousarray(rows, dtype=np.float64)     # %d prints a label exactly
