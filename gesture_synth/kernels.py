@@ -70,8 +70,10 @@ KERNEL_MODULES = (
     'gesture_synth.audio.iir', 'gesture_synth.audio.pitch', 'gesture_synth.audio.prosody',
     'gesture_synth.audio.rhythm', 'gesture_synth.audio.speech_level',
     'gesture_synth.audio.streaming',
-    'gesture_synth.motion._slew_kernel', 'gesture_synth.model._branch_kernels',
+    'gesture_synth.motion._repr_kernel', 'gesture_synth.motion._slew_kernel',
+    'gesture_synth.model._branch_kernels',
     'gesture_synth.model._hsmm_kernels', 'gesture_synth.model.clustering_online',
+    'gesture_synth.outputs._csv_kernel',
     'gesture_synth.synthesis._rest_kernel', 'gesture_synth.synthesis.animation',
     'gesture_synth.evaluation.correlation',
 )

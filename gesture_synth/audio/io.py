@@ -173,12 +173,18 @@ def reblock(parts, block_frames: int) -> Iterator[np.ndarray]:
     """Yield the samples of consecutive arrays again in blocks of block_frames (float32).
 
     Each block is a new array (the last one may be shorter); the same samples in the same
-    order, so sums taken block by block do not depend on how the input was cut.
+    order, so sums taken block by block do not depend on how the input was cut. A whole
+    block at the start of a part is copied out of it once (a file at the working rate:
+    every block), the rest through a buffer.
     """
     buf, fill = np.empty(block_frames, dtype=np.float32), 0
     for part in parts:
         part = np.asarray(part).reshape(-1)
         while len(part):
+            if fill == 0 and len(part) >= block_frames:
+                yield np.array(part[:block_frames], dtype=np.float32)
+                part = part[block_frames:]
+                continue
             take = min(block_frames - fill, len(part))
             buf[fill:fill + take] = part[:take]
             fill += take
@@ -213,7 +219,10 @@ def _resampled_parts(sf: soundfile.SoundFile, sr: int) -> Iterator[np.ndarray]:
     ``resample_poly`` took about 6x the output.
     """
     stream = StreamResampler(sf.samplerate, sr)
-    for block in sf.blocks(blocksize=READ_BLOCK_FRAMES, dtype='float32', always_2d=True):
+    # read into one buffer, of the size that soundfile would make, without the copy of each
+    # block out of it that soundfile would make: push copies what it returns
+    out = np.zeros((min(READ_BLOCK_FRAMES, max(sf.frames, 0)), sf.channels), np.float32)
+    for block in (sf.blocks(out=out) if len(out) else ()):
         yield stream.push(block.mean(axis=1) if block.shape[1] > 1 else block[:, 0])
     yield stream.flush()
 
@@ -325,6 +334,7 @@ class SpeechCheck:
         self.first_bad = -1
         self._energy = 0.0
         self._clipped = 0
+        self._f64 = self._flags = self._mag = None
 
     @property
     def finite(self) -> bool:
@@ -332,17 +342,29 @@ class SpeechCheck:
         return self.n_bad == 0
 
     def push(self, block: np.ndarray) -> None:
-        """Account for the next samples [shape=(n,)]."""
+        """Account for the next samples [shape=(n,)].
+
+        The temporaries (finite flags, float64 copy, magnitudes) go into buffers kept from
+        block to block: fresh ones, 14 bytes a sample, are page faults each time (in the
+        offline hour 0.1-0.3 s). The same values and the same dot product as fresh arrays.
+        """
         b = np.asarray(block).reshape(-1)
-        ok = np.isfinite(b)
-        bad = len(b) - int(np.count_nonzero(ok))
+        n = len(b)
+        if self._f64 is None or len(self._f64) < n or self._mag.dtype != b.dtype:
+            self._f64, self._flags = np.empty(n), np.empty(n, dtype=bool)
+            self._mag = np.empty(n, dtype=np.abs(b[:0]).dtype)
+        ok = np.isfinite(b, out=self._flags[:n])
+        bad = n - int(np.count_nonzero(ok))
         if bad and self.n_bad == 0:
             self.first_bad = self.n_samples + int(np.argmax(~ok))
         self.n_bad += bad
-        b64 = np.asarray(b, np.float64)
+        b64 = self._f64[:n]
+        np.copyto(b64, b, casting='unsafe')
         self._energy += float(np.dot(b64, b64))
-        self._clipped += int(np.count_nonzero(np.abs(b) >= CLIP_LEVEL))
-        self.n_samples += len(b)
+        mag = np.abs(b, out=self._mag[:n])
+        self._clipped += int(np.count_nonzero(np.greater_equal(mag, CLIP_LEVEL,
+                                                               out=self._flags[:n])))
+        self.n_samples += n
 
     def finish(self, *, stacklevel: int = 2) -> None:
         """Raise AudioError unless the audio pushed is usable speech; warn if clipped."""
@@ -545,10 +567,18 @@ class StreamResampler:
         self.first = -self.taps
 
     def push(self, x: np.ndarray) -> np.ndarray:
-        """Feed input samples; return every output sample that is now complete."""
-        x = np.asarray(x, dtype=np.float64).reshape(-1)
+        """Feed input samples; return every output sample that is now complete (a new array).
+
+        At one rate the output is the input in float32: float32 samples are copied as they
+        are (their trip through float64 was exact, and 0.1 s of the offline hour); a NaN
+        among them takes that trip still, which quiets a signalling one.
+        """
         if self.up == self.down:
-            return x.astype(np.float32)
+            x = np.asarray(x).reshape(-1)
+            if x.dtype == np.float32 and not np.isnan(x.min(initial=0.0)):
+                return x.copy()
+            return x.astype(np.float64).astype(np.float32)
+        x = np.asarray(x, dtype=np.float64).reshape(-1)
         self.buffer = np.concatenate([self.buffer, x])
         self.n_in += len(x)
         return self._emit(self.n_in)
