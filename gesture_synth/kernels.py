@@ -45,6 +45,7 @@ JIT forms are bit-identical (``test/test_kernels.py``).
 every kernel JIT, whatever is built.
 """
 
+import contextlib
 import functools
 import hashlib
 import importlib
@@ -276,7 +277,8 @@ def _compiled_call(k: Kernel):
         return None
     module, kernels = extension()
     entry = kernels.get(k.qualname)
-    if entry is None or entry['source'] != source_hash(k):
+    if (entry is None or entry['source'] != source_hash(k)
+            or entry.get('nogil', False) != bool(k.options.get('nogil'))):
         if module is not None:
             _LOG.info('kernels: %s is not in the extension or changed since its build '
                       '(gesture-synth build-kernels): JIT', k.qualname)
@@ -365,11 +367,13 @@ def build(progress=print) -> pathlib.Path:
     cc.target_cpu, cc.output_dir = 'host', str(MANIFEST.parent)
     final = MANIFEST.parent / cc.output_file
     cc.output_file = f'.{build_id}.part.{cc.output_file}'
+    nogil = set()
     manifest = dict(_environment(), build=build_id,
-                    kernels={k.qualname: _export(cc, k) for k in compiled})
+                    kernels={k.qualname: _export(cc, k, nogil) for k in compiled})
     cc.export('build_id', 'i8()')(_constant(build_id))
     try:
-        _quiet_compile(cc)
+        with _nogil(nogil):
+            _quiet_compile(cc)
         os.replace(MANIFEST.parent / cc.output_file, final)
     except Exception as exc:            # distutils' CompileError, LinkError, ...
         from gesture_synth.errors import GestureSynthError
@@ -409,12 +413,18 @@ def _pycc():
     return CC
 
 
-def _export(cc, k: Kernel) -> dict:
-    """Export each compiled form of ``k`` to ``cc``; return its manifest entry."""
-    if k.options:       # pycc compiles an exported function with numba's default flags
-        raise TypeError(f'{k.qualname}: options {k.options} are not compiled ahead of time; '
+def _export(cc, k: Kernel, nogil: set) -> dict:
+    """Export each compiled form of ``k`` to ``cc``; return its manifest entry.
+
+    The py_func of a kernel with ``nogil=True`` is added to ``nogil`` (see :func:`_nogil`).
+    """
+    refused = {key: v for key, v in k.options.items() if key != 'nogil'}
+    if refused:         # pycc compiles an exported function with numba's default flags
+        raise TypeError(f'{k.qualname}: options {refused} are not compiled ahead of time; '
                         'give it no types (JIT only) or move them to a kernel it calls')
     dispatcher = k.jit()
+    if k.options.get('nogil'):
+        nogil.add(dispatcher.py_func)
     params = k.py_func.__code__.co_varnames[:k.py_func.__code__.co_argcount]
     exports = []
     for i, text in enumerate(k.signatures):
@@ -424,7 +434,7 @@ def _export(cc, k: Kernel) -> dict:
         symbol = f'{k.qualname.replace(".", "_")}_{i}'
         cc.export(symbol, restype(*args))(dispatcher.py_func)
         exports.append({'symbol': symbol, 'args': [_spec(t) for t in args]})
-    return {'source': source_hash(k), 'exports': exports}
+    return {'source': source_hash(k), 'exports': exports, 'nogil': bool(k.options.get('nogil'))}
 
 
 def _arg_types(text: str, params: tuple, readonly: tuple) -> tuple:
@@ -445,6 +455,34 @@ def _spec(t) -> list:
     if str(t) not in SCALARS:
         raise TypeError(f'no run-time check for the argument type {t}')
     return [str(t)]
+
+
+@contextlib.contextmanager
+def _nogil(functions: set):
+    """Make pycc's Python wrappers of ``functions`` release the GIL while they run.
+
+    pycc compiles every exported function with one set of default flags, whose
+    ``release_gil`` (``nogil=True`` of ``numba.njit``) is off: its wrapper holds the GIL
+    through the call, so that two threads calling compiled kernels take turns (issue 22).
+    The flag only changes the wrapper (it saves the thread state after unboxing the
+    arguments and restores it before boxing the result), not the compiled function, so
+    the result is the JIT form's to the bit. Set here per function, around pycc's calls
+    of numba's ``compile_extra``.
+    """
+    from numba.pycc import compiler
+    compile_extra = compiler.compile_extra
+
+    def per_function(typingctx, targetctx, func, args, return_type, flags, *rest, **kwargs):
+        if func in functions:
+            flags = flags.copy()
+            flags.release_gil = True
+        return compile_extra(typingctx, targetctx, func, args, return_type, flags, *rest,
+                             **kwargs)
+    compiler.compile_extra = per_function
+    try:
+        yield
+    finally:
+        compiler.compile_extra = compile_extra
 
 
 def _constant(value: int):

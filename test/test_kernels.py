@@ -106,6 +106,10 @@ def _workloads() -> None:
     y, sr = load_audio(HELLO)
     synth.plan(y, sr)
     stream_utterance(synth, y)
+    from gesture_synth.audio.pitch import _SPLIT_FRAMES, yin
+    long = np.resize(y, (_SPLIT_FRAMES + 1) * 400 + 400)      # split over two threads
+    yin(long, sr=sr)
+    yin(long.astype(np.float32), sr=sr)
     h = random_model(np.random.default_rng(3), 3, 3, 4)
     for lag in (0, 2, 6):                           # forced commits, right-censored ends
         decoder = IncrementalDecoder(h, lag, right_censored=True)

@@ -34,25 +34,37 @@ except ImportError:                     # pragma: no cover (numpy 1.x)
 _AXES = [(-1,), (), (-1,)]
 
 
-def rfft_rows(x: np.ndarray) -> np.ndarray:
+def rfft_rows(x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """Return ``np.fft.rfft(x, axis=-1)`` of float64 rows [shape=(..., n // 2 + 1)].
 
-    Another dtype goes to ``np.fft.rfft`` itself (numpy 2 transforms float32 in float32).
+    Written into ``out`` (complex128, C order) if given. Another dtype goes to
+    ``np.fft.rfft`` itself (numpy 2 transforms float32 in float32).
     """
     if not _UFUNCS or x.dtype != np.float64:
-        return np.fft.rfft(x, axis=-1)
+        return _into(np.fft.rfft(x, axis=-1), out)
     n = x.shape[-1]
-    out = np.empty(x.shape[:-1] + (n // 2 + 1,), dtype=np.complex128)
+    if out is None:
+        out = np.empty(x.shape[:-1] + (n // 2 + 1,), dtype=np.complex128)
     ufunc = _pfu.rfft_n_even if n % 2 == 0 else _pfu.rfft_n_odd
     return ufunc(x, 1, axes=_AXES, out=out)
 
 
-def irfft_rows(spec: np.ndarray, n: int) -> np.ndarray:
+def irfft_rows(spec: np.ndarray, n: int, out: np.ndarray | None = None) -> np.ndarray:
     """Return ``np.fft.irfft(spec, n, axis=-1)`` of complex128 rows [shape=(..., n)].
 
-    Another dtype goes to ``np.fft.irfft`` itself.
+    Written into ``out`` (float64, C order) if given. Another dtype goes to
+    ``np.fft.irfft`` itself.
     """
     if not _UFUNCS or spec.dtype != np.complex128:
-        return np.fft.irfft(spec, n, axis=-1)
-    out = np.empty(spec.shape[:-1] + (int(n),), dtype=np.float64)
+        return _into(np.fft.irfft(spec, n, axis=-1), out)
+    if out is None:
+        out = np.empty(spec.shape[:-1] + (int(n),), dtype=np.float64)
     return _pfu.irfft(spec, 1.0 / n, axes=_AXES, out=out)
+
+
+def _into(result: np.ndarray, out: np.ndarray | None) -> np.ndarray:
+    """Return result, copied into out if one is given."""
+    if out is None:
+        return result
+    out[...] = result
+    return out

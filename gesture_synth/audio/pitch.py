@@ -65,10 +65,13 @@ only, so a stream that keeps less than one window of audio and that peak reprodu
 exactly.
 """
 
+import concurrent.futures
 import dataclasses
 import functools
 import logging
 import math
+import os
+import threading
 
 import numpy as np
 
@@ -97,8 +100,15 @@ PEAK_FLOOR = 0.01
 OCTAVE_COST = 0.01
 #: How many of the lowest dips of d' seed the search for τ* where none reaches the threshold.
 N_CANDIDATES = 3
-#: Frames per FFT batch: keeps the working set in cache without a Python loop per frame.
-_BATCH = 512
+#: Frames per FFT batch: keeps the working set in cache without a Python loop per frame
+#: (128 frames: the rows, spectra and correlations take 0.3 MB each; 512 were 10 % slower).
+_BATCH = 128
+#: Least number of frames that :func:`yin` splits over two threads: offline analyses (a
+#: file's 65 s blocks are 2600 frames); a live push of a frame or two stays on its thread.
+_SPLIT_FRAMES = 1024
+#: The executor of the helper thread (None: not made yet; False: one CPU, no helper).
+_POOL = None
+_POOL_LOCK = threading.Lock()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -184,11 +194,15 @@ def difference_function(y: np.ndarray, n_frames: int, *, tau_max: int,
         return _difference_batch(seg, n_frames, tau_max, frame_length, hop_length,
                                  win_length, n_fft, blocks)
     out = np.empty((n_frames, tau_max + 1))
+    # the batches' FFT rows, spectra and correlations, allocated once (a fresh 3 MB array
+    # per batch cost its page faults: a tenth of the difference function, issue 22)
+    buffers = (np.zeros((_BATCH + 1, n_fft)), np.empty((_BATCH + 1, n_fft // 2 + 1), complex),
+               np.empty((_BATCH, n_fft))) if blocks else None
     for k0 in range(0, n_frames, _BATCH):
         k1 = min(n_frames, k0 + _BATCH)
         seg = np.asarray(y[k0 * hop_length:(k1 - 1) * hop_length + frame_length], np.float64)
-        out[k0:k1] = _difference_batch(seg, k1 - k0, tau_max, frame_length, hop_length,
-                                       win_length, n_fft, blocks)
+        _difference_batch(seg, k1 - k0, tau_max, frame_length, hop_length, win_length, n_fft,
+                          blocks, out[k0:k1], buffers)
     return out
 
 
@@ -219,20 +233,30 @@ def _next_smooth(n: int) -> int:
     return best
 
 
-def _difference_batch(seg, n, tau_max, frame_length, hop_length, win_length, n_fft, blocks):
-    """Return e(τ) of the n frames that start in seg [shape=(n, tau_max + 1)]."""
+def _difference_batch(seg, n, tau_max, frame_length, hop_length, win_length, n_fft, blocks,
+                      out=None, buffers=None):
+    """Return e(τ) of the n frames that start in seg [shape=(n, tau_max + 1)].
+
+    Written into ``out`` if given; ``buffers`` (FFT rows zero past the hop, spectra,
+    correlations; at least n + 1, n + 1 and n rows) are used in place of fresh arrays.
+    """
     if blocks:
         # frame k = block k ++ block k+1: its spectrum is F_k + exp(-2πi f·hop/N) F_{k+1}.
-        padded = np.zeros((n + 1, n_fft))
+        if buffers is None:
+            padded, spec, corr = np.zeros((n + 1, n_fft)), None, None
+        else:
+            padded, spec, corr = buffers[0][:n + 1], buffers[1][:n + 1], buffers[2][:n]
         padded[:, :hop_length] = seg[:(n + 1) * hop_length].reshape(n + 1, hop_length)
-        spec = rfft_rows(padded)
-        cross = _block_cross_spectrum(spec, _block_shift(spec.shape[1], hop_length, n_fft))
+        spec = rfft_rows(padded, spec)
+        _block_cross_spectrum(spec, _block_shift(spec.shape[1], hop_length, n_fft))
+        corr = irfft_rows(spec[:n], n_fft, corr)
     else:
         frames = np.lib.stride_tricks.sliding_window_view(seg, frame_length)[::hop_length][:n]
         head = np.fft.rfft(frames[:, :win_length], n_fft)
-        cross = np.conj(head) * np.fft.rfft(frames, n_fft)
-    corr = irfft_rows(cross, n_fft)
-    return _energy_terms(seg, n, tau_max, hop_length, win_length, corr)
+        corr = irfft_rows(np.conj(head) * np.fft.rfft(frames, n_fft), n_fft)
+    out = np.empty((n, tau_max + 1)) if out is None else out
+    _energy_terms(seg, tau_max, hop_length, win_length, corr, out)
+    return out
 
 
 @functools.lru_cache(maxsize=8)
@@ -249,34 +273,66 @@ def _block_shift(n_bins: int, hop_length: int, n_fft: int) -> np.ndarray:
     return shift
 
 
-@kernel('c16[:,::1], c16[::1]', readonly=('shift',))
+@kernel('c16[:,::1], c16[::1]', readonly=('shift',), nogil=True)
 def _block_cross_spectrum(spec, shift):
-    """conj(F_k) · (F_k + shift · F_{k+1}) for every frame k, in one pass."""
+    """Overwrite row k of spec with conj(F_k) · (F_k + shift · F_{k+1}), k < len(spec) − 1.
+
+    In place, in one pass: row k is read before it is written, row k + 1 after.
+    """
     n, m = spec.shape[0] - 1, spec.shape[1]
-    out = np.empty((n, m), dtype=np.complex128)
     for k in range(n):
         for f in range(m):
             a = spec[k, f]
-            out[k, f] = a.conjugate() * (a + shift[f] * spec[k + 1, f])
-    return out
+            spec[k, f] = a.conjugate() * (a + shift[f] * spec[k + 1, f])
 
 
-@kernel('f8[::1], i8, i8, i8, i8, f8[:,::1]')
-def _energy_terms(seg, n, tau_max, hop, win, corr):
-    """Turn r(τ) into e(τ) = E(0) + E(τ) − 2 r(τ), E(τ) the energy of x[τ:τ+W]."""
-    out = np.empty((n, tau_max + 1))
-    for k in range(n):
-        s = k * hop
+@kernel('f8[::1], i8, i8, i8, f8[:,::1], f8[:,::1]', readonly=('seg', 'corr'), nogil=True)
+def _energy_terms(seg, tau_max, hop, win, corr, out):
+    """Turn r(τ) into e(τ) = E(0) + E(τ) − 2 r(τ) in out, E(τ) the energy of x[τ:τ+W].
+
+    Four frames side by side, each one's running energy summed term by term as one frame
+    alone sums it (the serial sums, not the arithmetic, bounded this kernel; issue 22).
+    """
+    n = out.shape[0]
+    k = 0
+    while k + 4 <= n:
+        # views: indices known >= 0, no negative-index wrap per load
+        x0, x1, x2, x3 = seg[k * hop:], seg[(k + 1) * hop:], seg[(k + 2) * hop:], seg[(k + 3) * hop:]
+        c0, c1, c2, c3 = corr[k], corr[k + 1], corr[k + 2], corr[k + 3]
+        o0, o1, o2, o3 = out[k], out[k + 1], out[k + 2], out[k + 3]
+        a0 = a1 = a2 = a3 = 0.0
+        for j in range(win):
+            a0 += x0[j] * x0[j]
+            a1 += x1[j] * x1[j]
+            a2 += x2[j] * x2[j]
+            a3 += x3[j] * x3[j]
+        z0, z1, z2, z3 = a0, a1, a2, a3
+        for tau in range(tau_max + 1):
+            if tau > 0:
+                a0 += x0[tau + win - 1] ** 2 - x0[tau - 1] ** 2
+                a1 += x1[tau + win - 1] ** 2 - x1[tau - 1] ** 2
+                a2 += x2[tau + win - 1] ** 2 - x2[tau - 1] ** 2
+                a3 += x3[tau + win - 1] ** 2 - x3[tau - 1] ** 2
+            v0 = z0 + a0 - 2.0 * c0[tau]
+            v1 = z1 + a1 - 2.0 * c1[tau]
+            v2 = z2 + a2 - 2.0 * c2[tau]
+            v3 = z3 + a3 - 2.0 * c3[tau]
+            o0[tau] = v0 if v0 > 0.0 else 0.0
+            o1[tau] = v1 if v1 > 0.0 else 0.0
+            o2[tau] = v2 if v2 > 0.0 else 0.0
+            o3[tau] = v3 if v3 > 0.0 else 0.0
+        k += 4
+    for k in range(k, n):
+        x = seg[k * hop:]
         energy = 0.0
         for j in range(win):
-            energy += seg[s + j] * seg[s + j]
+            energy += x[j] * x[j]
         e0 = energy
         for tau in range(tau_max + 1):
             if tau > 0:
-                energy += seg[s + tau + win - 1] ** 2 - seg[s + tau - 1] ** 2
+                energy += x[tau + win - 1] ** 2 - x[tau - 1] ** 2
             value = e0 + energy - 2.0 * corr[k, tau]
             out[k, tau] = value if value > 0.0 else 0.0
-    return out
 
 
 @functools.lru_cache(maxsize=8)
@@ -294,13 +350,21 @@ def hann_window(frame_length: int) -> tuple[np.ndarray, np.ndarray]:
     return window, window_ac
 
 
-@kernel()
+@kernel(error_model='numpy')
 def _cmnd(diff_k, cmnd):
-    """Fill cmnd with d'(τ) of one frame (eq. 2 normalised by its cumulative mean)."""
+    """Fill cmnd with d'(τ) of one frame (eq. 2 normalised by its cumulative mean).
+
+    The cumulative sums first (serial, in order), then the divisions, which do not wait on
+    one another and are vectorised (numpy's error model: no zero check in the loop; a zero
+    total is never divided by).
+    """
     cmnd[0] = 1.0
     total = 0.0
     for tau in range(1, len(cmnd)):
         total += diff_k[tau]
+        cmnd[tau] = total
+    for tau in range(1, len(cmnd)):
+        total = cmnd[tau]
         cmnd[tau] = diff_k[tau] * tau / total if total > 0.0 else 1.0
 
 
@@ -313,33 +377,100 @@ def _dot(x, tau):
     values apart in the last bit in one CI run of test_synthesis's block-wise test.
     """
     acc = 0.0
+    lagged = x[tau:]
     for j in range(len(x) - tau):
-        acc += x[j] * x[j + tau]
+        acc += x[j] * lagged[j]
     return acc
 
 
+#: How many lags :func:`_dots` sums side by side.
+_LAGS = 8
+
+
+@kernel(fastmath={'contract'})
+def _dots(x, tau, out):
+    """Write Σ_j x[j] x[j+τ+i] into out[i] for i = 0..7, each summed in order as :func:`_dot`.
+
+    Each of the eight is the serial sum of one lag, term by term as :func:`_dot` adds them
+    (not reassociated); they run side by side because a serial sum waits on its previous
+    term (a fused multiply-add's latency) where eight fill the processor: eight lags cost
+    about what one did (issue 22: the strengths were a third of YIN's decisions).
+    Needs τ + 7 <= len(x).
+    """
+    n = len(x)
+    common = n - tau - 7
+    lagged = x[tau:]            # indices known >= 0: no negative-index wrap per load
+    a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = 0.0
+    for j in range(common):
+        xj = x[j]
+        a0 += xj * lagged[j]
+        a1 += xj * lagged[j + 1]
+        a2 += xj * lagged[j + 2]
+        a3 += xj * lagged[j + 3]
+        a4 += xj * lagged[j + 4]
+        a5 += xj * lagged[j + 5]
+        a6 += xj * lagged[j + 6]
+        a7 += xj * lagged[j + 7]
+    for j in range(common, n - tau):        # the longer sums' last terms, in order
+        xj = x[j]
+        a0 += xj * lagged[j]
+        if j + 1 < n - tau:
+            a1 += xj * lagged[j + 1]
+        if j + 2 < n - tau:
+            a2 += xj * lagged[j + 2]
+        if j + 3 < n - tau:
+            a3 += xj * lagged[j + 3]
+        if j + 4 < n - tau:
+            a4 += xj * lagged[j + 4]
+        if j + 5 < n - tau:
+            a5 += xj * lagged[j + 5]
+        if j + 6 < n - tau:
+            a6 += xj * lagged[j + 6]
+    out[0], out[1], out[2], out[3] = a0, a1, a2, a3
+    out[4], out[5], out[6], out[7] = a4, a5, a6, a7
+
+
 @kernel()
-def _autocorr(xw, energy, window_ac, cache, tau):
-    """Boersma's s(τ) = r_xw(τ) / (r_xw(0) r_w(τ)) of the windowed frame xw, memoised."""
+def _autocorr(xw, energy, window_ac, cache, dots, tau):
+    """Boersma's s(τ) = r_xw(τ) / (r_xw(0) r_w(τ)) of the windowed frame xw, memoised.
+
+    A lag not yet known is computed with seven neighbours (:func:`_dots`), those the climb
+    of :func:`_nearest_peak` asks for next: above τ where it comes from below, below where
+    it comes from above, else τ − 3 .. τ + 4. Every s(τ) is the same number whichever
+    block computed it.
+    """
     if np.isnan(cache[tau]):
-        cache[tau] = _dot(xw, tau) / (energy * window_ac[tau])
+        last = min(len(cache), len(xw)) - _LAGS     # the highest first lag of a block
+        if last < 0:                                # a frame too short for a block
+            cache[tau] = _dot(xw, tau) / (energy * window_ac[tau])
+            return cache[tau]
+        if tau > 0 and not np.isnan(cache[tau - 1]):
+            start = tau
+        elif tau + 1 < len(cache) and not np.isnan(cache[tau + 1]):
+            start = tau - _LAGS + 1
+        else:
+            start = tau - _LAGS // 2 + 1
+        start = min(max(start, 0), last)
+        _dots(xw, start, dots)
+        for i in range(_LAGS):
+            cache[start + i] = dots[i] / (energy * window_ac[start + i])
     return cache[tau]
 
 
 @kernel()
-def _nearest_peak(xw, energy, window_ac, cache, tau, lo, hi):
+def _nearest_peak(xw, energy, window_ac, cache, dots, tau, lo, hi):
     """Climb s(τ) from tau to a local maximum in [lo, hi]; return (lag, refined lag, s)."""
-    here = _autocorr(xw, energy, window_ac, cache, tau)
+    here = _autocorr(xw, energy, window_ac, cache, dots, tau)
     while True:
-        if tau < hi and _autocorr(xw, energy, window_ac, cache, tau + 1) > here:
+        if tau < hi and _autocorr(xw, energy, window_ac, cache, dots, tau + 1) > here:
             tau += 1
-        elif tau > lo and _autocorr(xw, energy, window_ac, cache, tau - 1) > here:
+        elif tau > lo and _autocorr(xw, energy, window_ac, cache, dots, tau - 1) > here:
             tau -= 1
         else:
             break
         here = cache[tau]
-    a = _autocorr(xw, energy, window_ac, cache, tau - 1)
-    c = _autocorr(xw, energy, window_ac, cache, tau + 1)
+    a = _autocorr(xw, energy, window_ac, cache, dots, tau - 1)
+    c = _autocorr(xw, energy, window_ac, cache, dots, tau + 1)
     den = a - 2.0 * here + c
     shift, peak = 0.0, here
     if den < 0.0:
@@ -351,25 +482,69 @@ def _nearest_peak(xw, energy, window_ac, cache, tau, lo, hi):
 
 
 @kernel(fastmath={'contract'})
-def _windowed_frame(y, start, window, xw, half_peak):
-    """Write the mean-removed, windowed frame into xw; return (energy, local peak).
+def _window_stats(y, start, hop, window, half_peak, stats):
+    """Write (mean, energy, local peak) of the frames at start + i·hop into stats[i].
 
-    Summed in order, not reassociated (see :func:`_dot`): y[start:] lies elsewhere in
-    memory in a block than in the whole utterance.
+    Of the mean-removed, windowed frame ``xw = (y[s:s+N] − mean) · window``: the energy
+    Σ xw², and the largest |xw| within half_peak of the centre. Each sum is summed in
+    order, not reassociated (see :func:`_dots`): y[start:] lies elsewhere in memory in a
+    block than in the whole utterance. Four frames (len(stats) == 4) are summed side by
+    side, each frame's sums term by term as one frame alone sums them (the serial sums of
+    800 terms took half of YIN's decisions, issue 22); fewer, one at a time.
     """
     n = len(window)
-    mean = 0.0
-    for j in range(n):
-        mean += y[start + j]
-    mean /= n
-    energy = 0.0
-    for j in range(n):
-        xw[j] = (y[start + j] - mean) * window[j]
-        energy += xw[j] * xw[j]
-    peak = 0.0
-    for j in range(max(0, n // 2 - half_peak), min(n, n // 2 + half_peak)):
-        peak = max(peak, abs(xw[j]))
-    return energy, peak
+    lo, hi = max(0, n // 2 - half_peak), min(n, n // 2 + half_peak)
+    if stats.shape[0] == 4:
+        # views: indices known >= 0, no negative-index wrap per load
+        y0, y1 = y[start:start + n], y[start + hop:start + hop + n]
+        y2, y3 = y[start + 2 * hop:start + 2 * hop + n], y[start + 3 * hop:start + 3 * hop + n]
+        m0 = m1 = m2 = m3 = 0.0
+        for j in range(n):
+            m0 += y0[j]
+            m1 += y1[j]
+            m2 += y2[j]
+            m3 += y3[j]
+        m0 /= n
+        m1 /= n
+        m2 /= n
+        m3 /= n
+        e0 = e1 = e2 = e3 = 0.0
+        for j in range(n):
+            w = window[j]
+            v0 = (y0[j] - m0) * w
+            v1 = (y1[j] - m1) * w
+            v2 = (y2[j] - m2) * w
+            v3 = (y3[j] - m3) * w
+            e0 += v0 * v0
+            e1 += v1 * v1
+            e2 += v2 * v2
+            e3 += v3 * v3
+        p0 = p1 = p2 = p3 = 0.0
+        for j in range(lo, hi):
+            w = window[j]
+            p0 = max(p0, abs((y0[j] - m0) * w))
+            p1 = max(p1, abs((y1[j] - m1) * w))
+            p2 = max(p2, abs((y2[j] - m2) * w))
+            p3 = max(p3, abs((y3[j] - m3) * w))
+        stats[0, 0], stats[0, 1], stats[0, 2] = m0, e0, p0
+        stats[1, 0], stats[1, 1], stats[1, 2] = m1, e1, p1
+        stats[2, 0], stats[2, 1], stats[2, 2] = m2, e2, p2
+        stats[3, 0], stats[3, 1], stats[3, 2] = m3, e3, p3
+        return
+    for i in range(stats.shape[0]):
+        frame = y[start + i * hop:start + i * hop + n]
+        mean = 0.0
+        for j in range(n):
+            mean += frame[j]
+        mean /= n
+        energy = 0.0
+        for j in range(n):
+            v = (frame[j] - mean) * window[j]
+            energy += v * v
+        peak = 0.0
+        for j in range(lo, hi):
+            peak = max(peak, abs((frame[j] - mean) * window[j]))
+        stats[i, 0], stats[i, 1], stats[i, 2] = mean, energy, peak
 
 
 @kernel()
@@ -399,7 +574,7 @@ _YIN_TYPES = 'i8, i8, f8, f8, f8, f8, f8, f8[::1], f8[::1], i8, i8, f8, f8, f8, 
 
 
 @kernel(f'f8[:,::1], f8[::1], {_YIN_TYPES}', f'f8[:,::1], f4[::1], {_YIN_TYPES}',
-        readonly=('window', 'window_ac'))
+        readonly=('window', 'window_ac'), nogil=True)
 def _yin_decide(diff, y, hop, tau_min, threshold, voicing, silence, octave_cost, sr,
                 window, window_ac, half_peak, n_candidates, period_min, period_max,
                 peak_before, peak_floor):
@@ -407,7 +582,8 @@ def _yin_decide(diff, y, hop, tau_min, threshold, voicing, silence, octave_cost,
 
     The refined period is clipped to [period_min, period_max] = [sr/fmax, sr/fmin]. The
     silence level of frame k is ``silence · max(P_k, peak_floor)``, P_k the largest of
-    peak_before and |y| up to the end of frame k's window.
+    peak_before and |y| up to the end of frame k's window. Releases the GIL: the frames of
+    one recording can be decided on two threads (:func:`yin`).
     """
     n, m = diff.shape
     tau_max = m - 1
@@ -417,14 +593,19 @@ def _yin_decide(diff, y, hop, tau_min, threshold, voicing, silence, octave_cost,
     strength = np.zeros(n)
     voiced = np.zeros(n, dtype=np.bool_)
     cmnd = np.empty(m)
-    xw = np.empty(len(window))
+    n_window = len(window)
+    xw = np.empty(n_window)
     cache = np.empty(m + 1)
+    dots = np.empty(_LAGS)
+    stats = np.empty((4, 3))
     dips = np.empty(n_candidates, dtype=np.int64)
     running, scanned = peak_before, 0
     for k in range(n):
-        for j in range(scanned, k * hop + len(window)):
-            running = max(running, abs(y[j]))
-        scanned = k * hop + len(window)
+        if k % 4 == 0:      # the window statistics of this frame and the next three
+            _window_stats(y, k * hop, hop, window, half_peak, stats[:min(4, n - k)])
+        mean, energy, peak = stats[k % 4, 0], stats[k % 4, 1], stats[k % 4, 2]
+        running = _running_peak(y[scanned:], k * hop + n_window - scanned, running)
+        scanned = k * hop + n_window
         level = silence * max(running, peak_floor) / (1.0 + voicing)
         _cmnd(diff[k], cmnd)
         best = -1
@@ -434,11 +615,14 @@ def _yin_decide(diff, y, hop, tau_min, threshold, voicing, silence, octave_cost,
                     tau += 1
                 best = tau
                 break
-        energy, peak = _windowed_frame(y, k * hop, window, xw, half_peak)
         unvoiced = voicing + max(0.0, 2.0 - peak / level) if level > 0.0 else voicing
         # strengths are at most 1: a frame too quiet for any to win is not searched
         search = energy > 0.0 and unvoiced < 1.0
-        cache[:] = np.nan
+        if search:
+            frame = y[k * hop:k * hop + n_window]
+            for j in range(n_window):
+                xw[j] = (frame[j] - mean) * window[j]
+            cache[:] = np.nan
         if best >= 0:
             shift = 0.0
             if best < m - 1:
@@ -448,8 +632,8 @@ def _yin_decide(diff, y, hop, tau_min, threshold, voicing, silence, octave_cost,
                     shift = 0.5 * (a - c) / den
             period = best + shift
             if search:
-                strength[k] = _nearest_peak(xw, energy, window_ac, cache, best, tau_min,
-                                            tau_max)[2]
+                strength[k] = _nearest_peak(xw, energy, window_ac, cache, dots, best,
+                                            tau_min, tau_max)[2]
         else:
             best = tau_min
             for tau in range(tau_min + 1, m):
@@ -459,8 +643,8 @@ def _yin_decide(diff, y, hop, tau_min, threshold, voicing, silence, octave_cost,
             if search:
                 score = -np.inf
                 for i in range(_lowest_dips(cmnd, tau_min, dips)):
-                    at, refined, value = _nearest_peak(xw, energy, window_ac, cache, dips[i],
-                                                       tau_min, tau_max)
+                    at, refined, value = _nearest_peak(xw, energy, window_ac, cache, dots,
+                                                       dips[i], tau_min, tau_max)
                     if value + octave_cost * np.log2(sr / refined) > score:
                         score = value + octave_cost * np.log2(sr / refined)
                         best, period, strength[k] = at, refined, value
@@ -537,13 +721,85 @@ def yin(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ,
         raise ParameterError(f'running_peak={running_peak} must be a finite |sample| >= 0; '
                              'use 0 for a whole recording')
     n_frames = n_prosody_frames(len(y), frame_length=frame_length, hop_length=hop_length)
+    y = y if y.dtype == np.float32 else np.asarray(y, np.float64)   # float32: no 8 B/sample copy
+    args = (tau_min, tau_max, float(threshold), float(voicing_threshold),
+            float(silence_threshold), sr, fmin, fmax, frame_length, hop_length, win_length)
+    helper = _helper() if n_frames >= _SPLIT_FRAMES else None
+    if helper is None:
+        return PitchTrack(*_track(y, n_frames, float(running_peak), *args))
+    # frames depend on their own window and the running peak only: the second half goes
+    # to the helper thread, from the peak of everything before it (identical to one thread)
+    k0 = n_frames // 2
+    later = helper.submit(_later_track, y, k0, n_frames - k0, float(running_peak), args)
+    try:
+        first = _track(y[:(k0 - 1) * hop_length + frame_length], k0, float(running_peak),
+                       *args)
+    finally:
+        second = later.result()
+    return PitchTrack(*(np.concatenate(pair) for pair in zip(first, second)))
+
+
+def _track(y, n_frames, running_peak, tau_min, tau_max, threshold, voicing_threshold,
+           silence_threshold, sr, fmin, fmax, frame_length, hop_length, win_length) -> tuple:
+    """Return (f0, lag, confidence, strength, voiced) of the frames of y, on this thread."""
     diff = difference_function(y, n_frames, tau_max=tau_max, frame_length=frame_length,
                                hop_length=hop_length, win_length=win_length)
     window, window_ac = hann_window(frame_length)
-    y = y if y.dtype == np.float32 else np.asarray(y, np.float64)   # float32: no 8 B/sample copy
-    f0, lag, conf, strength, voiced = _yin_decide(
-        diff, y, hop_length, tau_min, float(threshold),
-        float(voicing_threshold), float(silence_threshold), OCTAVE_COST, float(sr), window,
-        window_ac, tau_max // 2 + 1, N_CANDIDATES, sr / fmax, sr / fmin,
-        float(running_peak), PEAK_FLOOR)
-    return PitchTrack(f0_hz=f0, lag=lag, confidence=conf, strength=strength, voiced=voiced)
+    return _yin_decide(
+        diff, y, hop_length, tau_min, threshold, voicing_threshold, silence_threshold,
+        OCTAVE_COST, float(sr), window, window_ac, tau_max // 2 + 1, N_CANDIDATES, sr / fmax,
+        sr / fmin, running_peak, PEAK_FLOOR)
+
+
+def _later_track(y, k0, n_frames, running_peak, args) -> tuple:
+    """:func:`_track` of y's frames from k0 on, given the running peak of y before them."""
+    hop_length = args[-2]
+    start = k0 * hop_length
+    return _track(y[start:], n_frames, _running_peak(y, start, running_peak), *args)
+
+
+@kernel('f4[::1], i8, f8', 'f8[::1], i8, f8', nogil=True)
+def _running_peak(y, stop, peak):
+    """Return the largest of peak and |y[:stop]|, as :func:`_yin_decide` carries it.
+
+    Python's max skips a NaN sample (it keeps the larger so far), so the order does not
+    matter: four maxima side by side (a serial compare costs a cycle or two per sample).
+    """
+    p0 = p1 = p2 = p3 = peak
+    quads = stop - stop % 4
+    for j in range(0, quads, 4):
+        p0 = max(p0, abs(y[j]))
+        p1 = max(p1, abs(y[j + 1]))
+        p2 = max(p2, abs(y[j + 2]))
+        p3 = max(p3, abs(y[j + 3]))
+    for j in range(quads, stop):
+        p0 = max(p0, abs(y[j]))
+    return max(max(p0, p1), max(p2, p3))
+
+
+def _helper():
+    """Return the executor of the thread that takes half of a long analysis, or None.
+
+    One worker, made at the first long analysis; none on a single CPU, where a second
+    thread only takes turns (``os.sched_getaffinity``: the CPUs this process may use).
+    """
+    global _POOL
+    with _POOL_LOCK:
+        if _POOL is None:
+            try:
+                cpus = len(os.sched_getaffinity(0))
+            except (AttributeError, OSError):
+                cpus = os.cpu_count() or 1
+            _POOL = (concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix='yin')
+                     if cpus > 1 else False)
+        return _POOL or None
+
+
+def _forget_helper() -> None:
+    """In a forked child: the parent's worker thread is not there (a new one is made)."""
+    global _POOL, _POOL_LOCK
+    _POOL, _POOL_LOCK = None, threading.Lock()
+
+
+if hasattr(os, 'register_at_fork'):
+    os.register_at_fork(after_in_child=_forget_helper)
