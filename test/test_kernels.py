@@ -106,8 +106,8 @@ def _workloads() -> None:
     y, sr = load_audio(HELLO)
     synth.plan(y, sr)
     stream_utterance(synth, y)
-    from gesture_synth.audio.pitch import _SPLIT_FRAMES, yin
-    long = np.resize(y, (_SPLIT_FRAMES + 1) * 400 + 400)      # split over two threads
+    from gesture_synth.audio.pitch import SPLIT_FRAMES, yin
+    long = np.resize(y, (SPLIT_FRAMES + 1) * 400 + 400)      # split over two threads
     yin(long, sr=sr)
     yin(long.astype(np.float32), sr=sr)
     h = random_model(np.random.default_rng(3), 3, 3, 4)

@@ -27,6 +27,16 @@ consecutive hop-long blocks, so each block is transformed once and reused by two
 The per-frame decisions (cumulative-mean-normalised difference, absolute threshold, the
 local minimum after it, parabolic refinement and eq. 3's confidence) run in a numba kernel.
 
+**Speed** (issue 22). The sums of a frame are serial, never reassociated, so that a frame's
+numbers do not depend on where its samples sit in memory (block by block or whole). A
+serial sum waits on its previous term, so the kernels sum several of them side by side,
+each term by term as alone: the window statistics of four frames, the running energies
+of four, the autocorrelations of eight lags. The kernels release the GIL, and a long
+analysis (:data:`SPLIT_FRAMES` frames or more: a file) runs its second half on a helper
+thread (:func:`helper_pool`): a frame depends on its own window and the running peak
+only, so the halves give the one-thread numbers. Both are checked to the bit against the
+forms they replaced (``test/test_pitch_reference.py``).
+
 **Voicing.** YIN's absolute threshold on d'(τ) alone calls a frame voiced only when its
 first 25 ms are almost exactly periodic, which misses most of the voiced frames that Praat
 finds in real speech (breathy, creaky and rapidly gliding voice). The voiced/unvoiced
@@ -105,8 +115,8 @@ N_CANDIDATES = 3
 _BATCH = 128
 #: Least number of frames that :func:`yin` splits over two threads: offline analyses (a
 #: file's 65 s blocks are 2600 frames); a live push of a frame or two stays on its thread.
-_SPLIT_FRAMES = 1024
-#: The executor of the helper thread (None: not made yet; False: one CPU, no helper).
+SPLIT_FRAMES = 1024
+#: The executor of :func:`helper_pool` (None: not made yet; False: one CPU, no helpers).
 _POOL = None
 _POOL_LOCK = threading.Lock()
 
@@ -297,7 +307,8 @@ def _energy_terms(seg, tau_max, hop, win, corr, out):
     k = 0
     while k + 4 <= n:
         # views: indices known >= 0, no negative-index wrap per load
-        x0, x1, x2, x3 = seg[k * hop:], seg[(k + 1) * hop:], seg[(k + 2) * hop:], seg[(k + 3) * hop:]
+        x0, x1 = seg[k * hop:], seg[(k + 1) * hop:]
+        x2, x3 = seg[(k + 2) * hop:], seg[(k + 3) * hop:]
         c0, c1, c2, c3 = corr[k], corr[k + 1], corr[k + 2], corr[k + 3]
         o0, o1, o2, o3 = out[k], out[k + 1], out[k + 2], out[k + 3]
         a0 = a1 = a2 = a3 = 0.0
@@ -441,7 +452,7 @@ def _autocorr(xw, energy, window_ac, cache, dots, tau):
     """
     if np.isnan(cache[tau]):
         last = min(len(cache), len(xw)) - _LAGS     # the highest first lag of a block
-        if last < 0:                                # a frame too short for a block
+        if last < 0 or tau > last + _LAGS - 1:      # a frame too short for a block
             cache[tau] = _dot(xw, tau) / (energy * window_ac[tau])
             return cache[tau]
         if tau > 0 and not np.isnan(cache[tau - 1]):
@@ -582,8 +593,8 @@ def _yin_decide(diff, y, hop, tau_min, threshold, voicing, silence, octave_cost,
 
     The refined period is clipped to [period_min, period_max] = [sr/fmax, sr/fmin]. The
     silence level of frame k is ``silence · max(P_k, peak_floor)``, P_k the largest of
-    peak_before and |y| up to the end of frame k's window. Releases the GIL: the frames of
-    one recording can be decided on two threads (:func:`yin`).
+    peak_before and |y| up to the end of frame k's window. Releases the GIL: the two halves
+    of a long analysis are decided on two threads (:func:`yin`).
     """
     n, m = diff.shape
     tau_max = m - 1
@@ -724,7 +735,7 @@ def yin(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ,
     y = y if y.dtype == np.float32 else np.asarray(y, np.float64)   # float32: no 8 B/sample copy
     args = (tau_min, tau_max, float(threshold), float(voicing_threshold),
             float(silence_threshold), sr, fmin, fmax, frame_length, hop_length, win_length)
-    helper = _helper() if n_frames >= _SPLIT_FRAMES else None
+    helper = helper_pool() if n_frames >= SPLIT_FRAMES else None
     if helper is None:
         return PitchTrack(*_track(y, n_frames, float(running_peak), *args))
     # frames depend on their own window and the running peak only: the second half goes
@@ -777,11 +788,13 @@ def _running_peak(y, stop, peak):
     return max(max(p0, p1), max(p2, p3))
 
 
-def _helper():
-    """Return the executor of the thread that takes half of a long analysis, or None.
+def helper_pool():
+    """Return the executor of the helper threads of offline analyses, or None on one CPU.
 
-    One worker, made at the first long analysis; none on a single CPU, where a second
-    thread only takes turns (``os.sched_getaffinity``: the CPUs this process may use).
+    :func:`yin` gives it the second half of a long analysis, and
+    :class:`~gesture_synth.audio.streaming.StreamingProsody` the rhythm envelope of a long
+    push beside it: two workers, made as they are first needed. None where this process
+    may use one CPU only (``os.sched_getaffinity``), where a second thread only takes turns.
     """
     global _POOL
     with _POOL_LOCK:
@@ -790,13 +803,13 @@ def _helper():
                 cpus = len(os.sched_getaffinity(0))
             except (AttributeError, OSError):
                 cpus = os.cpu_count() or 1
-            _POOL = (concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix='yin')
+            _POOL = (concurrent.futures.ThreadPoolExecutor(2, thread_name_prefix='analysis')
                      if cpus > 1 else False)
         return _POOL or None
 
 
 def _forget_helper() -> None:
-    """In a forked child: the parent's worker thread is not there (a new one is made)."""
+    """In a forked child: the parent's worker threads are not there (new ones are made)."""
     global _POOL, _POOL_LOCK
     _POOL, _POOL_LOCK = None, threading.Lock()
 

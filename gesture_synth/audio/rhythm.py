@@ -99,7 +99,7 @@ class RhythmEnvelope:
                                 self._step)
 
 
-@kernel('f8[:,::1], f8[:,::1], f8[::1], f8[:,::1], f8[:,::1], i8, i8')
+@kernel('f8[:,::1], f8[:,::1], f8[::1], f8[:,::1], f8[:,::1], i8, i8', nogil=True)
 def _envelope_kernel(band, low, x, zi_band, zi_low, first, step):
     """Band-pass, rectify and low-pass x in one pass; return every ``step``-th output.
 
@@ -112,6 +112,8 @@ def _envelope_kernel(band, low, x, zi_band, zi_low, first, step):
     input and a full-rate output: the rhythm envelope took 1.5 s of the hour of speech
     (``benchmarks/bench_long_input.py``). The envelope's own sections (:func:`_is_envelope`)
     run in :func:`_envelope_4_2`: the same envelope, the hour's in 0.36 s instead of 0.66.
+    Releases the GIL: the envelope of a long block is filtered beside its pitch
+    (:class:`~gesture_synth.audio.streaming.StreamingProsody`).
     """
     if _is_envelope(band, low):
         return _envelope_4_2(band, low, x, zi_band, zi_low, first, step)

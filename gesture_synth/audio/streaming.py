@@ -37,8 +37,8 @@ import logging
 import numpy as np
 
 from gesture_synth.errors import ParameterError
-from gesture_synth.audio.pitch import (FMAX_HZ, FMIN_HZ, SILENCE_THRESHOLD, THRESHOLD,
-                                       VOICING_THRESHOLD)
+from gesture_synth.audio.pitch import (FMAX_HZ, FMIN_HZ, SILENCE_THRESHOLD, SPLIT_FRAMES,
+                                       THRESHOLD, VOICING_THRESHOLD, helper_pool)
 from gesture_synth.audio.prosody import (DELTA_WIDTH, STD_FLOOR, NormStats, ProsodyFrames,
                                          delta_valid, extract_frames, frame_grid)
 from gesture_synth.audio.rhythm import RhythmEnvelope
@@ -202,18 +202,34 @@ class StreamingProsody:
         self._envelope: list[np.ndarray] = []
 
     def push(self, samples: np.ndarray) -> ProsodyFrames:
-        """Add samples [shape=(n,)] at ``sr``; return the frames they complete."""
+        """Add samples [shape=(n,)] at ``sr``; return the frames they complete.
+
+        A push of a long block (a file read block by block: ``pitch.SPLIT_FRAMES`` frames or
+        more) filters its rhythm envelope on a helper thread while its frames are analysed
+        (:func:`~gesture_synth.audio.pitch.helper_pool`), to the same numbers as on one
+        thread; a live push of a frame or two stays on the caller's thread.
+        """
         x = np.asarray(samples, dtype=np.float64).reshape(-1)
+        rhythm = None
         if self._rhythm is not None and len(x):
-            self._envelope.append(self._rhythm.push(x))
+            pool = (helper_pool() if (self._fill + len(x)) // self.hop_length >= SPLIT_FRAMES
+                    else None)
+            if pool is None:
+                self._envelope.append(self._rhythm.push(x))
+            else:
+                rhythm = pool.submit(self._rhythm.push, x)
         if self._fill + len(x) < self.frame_length:
             self._buf[self._fill:self._fill + len(x)] = x
             self._fill += len(x)
             self.running_peak = max(self.running_peak, float(np.abs(x).max(initial=0.0)))
             return _EMPTY
         work = np.concatenate([self._buf[:self._fill], x])
-        frames = extract_frames(work, running_peak=self.running_peak,
-                                first_frame=self.n_frames, **self._pitch_args)
+        try:
+            frames = extract_frames(work, running_peak=self.running_peak,
+                                    first_frame=self.n_frames, **self._pitch_args)
+        finally:
+            if rhythm is not None:
+                self._envelope.append(rhythm.result())
         self.running_peak = max(self.running_peak, float(np.abs(x).max()))
         rest = work[len(frames) * self.hop_length:]
         self._fill = len(rest)
