@@ -41,6 +41,13 @@ which every kernel is its dispatcher. A kernel given no types (a callee only, or
 pycc cannot compile, such as a LAPACK call) is always JIT. Both the ahead-of-time and the
 JIT forms are bit-identical (``test/test_kernels.py``).
 
+pycc compiles an exported function with numba's default flags, so a kernel with types
+takes no options but ``nogil=True``, which only changes the Python wrapper: its compiled
+form releases the GIL while it runs as its JIT form does (:func:`_nogil`), so that two
+threads can run kernels at once (YIN's halves of a file, issue 22). Options that change
+the code (``fastmath``, ``error_model``) go on the kernels it calls, compiled by their own
+dispatchers.
+
 ``GESTURE_SYNTH_JIT=1`` (or numba's own ``NUMBA_DISABLE_JIT=1``) in the environment makes
 every kernel JIT, whatever is built.
 """
@@ -96,7 +103,8 @@ class Kernel:
     ``py_func`` is the plain Python function; ``signatures`` the argument types of its
     compiled forms (numba's notation, e.g. ``'f8[:,::1], f8[::1], i8'``); ``readonly``
     names the array arguments it only reads (compiled as read-only, so that a read-only
-    array is taken); ``options`` go to ``numba.njit`` (e.g. ``fastmath``).
+    array is taken); ``options`` go to ``numba.njit`` (e.g. ``fastmath``; of a kernel with
+    types, only ``nogil``).
     """
 
     def __init__(self, py_func, signatures: tuple, readonly: tuple, options: dict):

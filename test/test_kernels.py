@@ -220,6 +220,21 @@ def test_a_read_only_argument_is_taken_where_the_kernel_only_reads_it(built):
         assert export['args'][9][3] is False and export['args'][10][3] is False
 
 
+def test_the_kernels_that_release_the_gil_are_built_so(built, monkeypatch):
+    """nogil=True is the one option a compiled kernel takes; the manifest says who has it."""
+    from gesture_synth.audio import pitch
+    nogil = {name for name, entry in built.items() if entry.get('nogil')}
+    assert {'gesture_synth.audio.pitch._yin_decide', 'gesture_synth.audio.pitch._energy_terms',
+            'gesture_synth.audio.rhythm._envelope_kernel'} <= nogil
+    assert all(kernels.REGISTRY[name].options.get('nogil') for name in nogil)
+    assert kernels._compiled_call(pitch._yin_decide) is not None
+    monkeypatch.setitem(built['gesture_synth.audio.pitch._yin_decide'], 'nogil', False)
+    assert kernels._compiled_call(pitch._yin_decide) is None    # built without: JIT
+    fast = kernels.Kernel(lambda x: x, ('f8',), (), {'fastmath': True, 'nogil': True})
+    with pytest.raises(TypeError, match="options {'fastmath': True}"):
+        kernels._export(None, fast, set())
+
+
 def test_an_edited_kernel_source_is_not_run_compiled(built, monkeypatch):
     from gesture_synth.motion._slew_kernel import slew_kernel
     assert kernels._compiled_call(slew_kernel) is not None

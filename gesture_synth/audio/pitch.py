@@ -361,21 +361,13 @@ def hann_window(frame_length: int) -> tuple[np.ndarray, np.ndarray]:
     return window, window_ac
 
 
-@kernel(error_model='numpy')
+@kernel()
 def _cmnd(diff_k, cmnd):
-    """Fill cmnd with d'(τ) of one frame (eq. 2 normalised by its cumulative mean).
-
-    The cumulative sums first (serial, in order), then the divisions, which do not wait on
-    one another and are vectorised (numpy's error model: no zero check in the loop; a zero
-    total is never divided by).
-    """
+    """Fill cmnd with d'(τ) of one frame (eq. 2 normalised by its cumulative mean)."""
     cmnd[0] = 1.0
     total = 0.0
     for tau in range(1, len(cmnd)):
         total += diff_k[tau]
-        cmnd[tau] = total
-    for tau in range(1, len(cmnd)):
-        total = cmnd[tau]
         cmnd[tau] = diff_k[tau] * tau / total if total > 0.0 else 1.0
 
 
