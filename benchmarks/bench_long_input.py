@@ -27,8 +27,9 @@ processes, with the numba cache filled by an earlier run: once plain, for the wa
 and peak RSS (target: 3 s, 500 MB), once under cProfile, whose cumulative times are split
 into the parts of :data:`PARTS` (a part's time includes loading its numba kernels from the
 cache; the first prosody frame loads YIN's). Beside it, in the same run, the package's
-YIN and Praat's pitch analysis (parselmouth ``to_pitch``, 60-500 Hz, 25 ms step: the peer
-of ``bench_features``) each time the same hour, minute by minute, and their ratio.
+YIN (on its two threads, then on one) and Praat's pitch analysis (parselmouth
+``to_pitch``, 60-500 Hz, 25 ms step: the peer of ``bench_features``) each time the same
+hour, minute by minute, and their ratio.
 
 Usage::
 
@@ -188,28 +189,41 @@ def profile_parts(path: pathlib.Path) -> tuple[float, list]:
     return total, parts
 
 
-def pitch_times(wav: pathlib.Path) -> tuple[float, float]:
-    """Return the seconds of (the package's YIN, Praat's to_pitch) over wav, minute by minute."""
+def pitch_times(wav: pathlib.Path) -> tuple[float, float, float]:
+    """Return the seconds of (the package's YIN, the same on one thread, Praat's to_pitch).
+
+    Over wav, minute by minute: a minute is 2399 frames, which YIN splits over two
+    threads (``pitch.SPLIT_FRAMES``); the second time it runs them all on this one.
+    """
     import parselmouth
-    from gesture_synth.audio.pitch import yin
+    from gesture_synth.audio import pitch
 
     def praat_pitch(block):
         return parselmouth.Sound(block, HOUR_RATE).to_pitch(
             time_step=0.025, pitch_floor=60.0, pitch_ceiling=500.0)
 
-    ours = praat = 0.0
+    def ours(block, split: int) -> float:
+        saved, pitch.SPLIT_FRAMES = pitch.SPLIT_FRAMES, split
+        try:
+            start = time.perf_counter()
+            pitch.yin(block, sr=HOUR_RATE)
+            return time.perf_counter() - start
+        finally:
+            pitch.SPLIT_FRAMES = saved
+
+    two = one = praat = 0.0
     with soundfile.SoundFile(str(wav)) as f:
         for i, block in enumerate(f.blocks(blocksize=60 * HOUR_RATE, dtype='float64')):
             if i == 0:                  # loads the numba kernels: not the analysis's time
-                yin(block[:HOUR_RATE], sr=HOUR_RATE)
+                pitch.yin(block[:HOUR_RATE], sr=HOUR_RATE)
+                pitch.yin(block, sr=HOUR_RATE)         # and starts the helper thread
                 praat_pitch(block[:HOUR_RATE])
-            start = time.perf_counter()
-            yin(block, sr=HOUR_RATE)
-            ours += time.perf_counter() - start
+            two += ours(block, pitch.SPLIT_FRAMES)
+            one += ours(block, 1 << 62)
             start = time.perf_counter()
             praat_pitch(block)
             praat += time.perf_counter() - start
-    return ours, praat
+    return two, one, praat
 
 
 def hour_table(minutes: float, *, warm: bool = True) -> str:
@@ -235,9 +249,9 @@ def hour_table(minutes: float, *, warm: bool = True) -> str:
                         str(folder / 'profiled.bvh')], check=True, stdout=subprocess.DEVNULL)
         total, parts = profile_parts(prof)
         try:
-            ours, praat = pitch_times(wav)
+            ours, one_thread, praat = pitch_times(wav)
         except ImportError:
-            ours = praat = float('nan')
+            ours = one_thread = praat = float('nan')
     rows = [f'synthesize -o out.bvh on {minutes:g} min of {what} at {HOUR_RATE} Hz: '
             f'wall {wall:.1f} s, peak RSS {rss:.0f} MB (targets for the hour: '
             f'{HOUR_TARGET_S:g} s, {HOUR_TARGET_MB} MB; warm numba cache)', '',
@@ -245,7 +259,8 @@ def hour_table(minutes: float, *, warm: bool = True) -> str:
     rows += [f'| {name} | {t:.2f} | {t / total:.0%} |' for name, t in parts]
     rows += ['', '| pitch of the same speech, minute by minute | time [s] | × real time |',
              '|---|---:|---:|']
-    for name, t in (('gesture_synth YIN (audio.pitch.yin)', ours),
+    for name, t in (('gesture_synth YIN (audio.pitch.yin), two threads', ours),
+                    ('gesture_synth YIN on one thread', one_thread),
                     ('Praat to_pitch (parselmouth), 60-500 Hz, 25 ms', praat)):
         rows.append(f'| {name} | {t:.2f} | {minutes * 60 / t:,.0f} |')
     rows.append(f'\nRatio YIN / Praat: {ours / praat:.2f} (below 1: ours is faster).')

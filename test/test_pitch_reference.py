@@ -18,7 +18,8 @@ The old difference function and per-frame decisions are kept in ``yin_reference`
 field of the track (f0, lag, confidence, strength, voicing) must be the same bytes on real
 speech (the examples, the ZEGGS take), on noise and silence, in float64 and float32, split
 over two threads or not, whole or block by block; and the kernels that the analyses of a
-file run on two threads must release the GIL, in their compiled and their JIT forms.
+file run on two threads must release the GIL, in their compiled and their JIT forms. The
+intensity (eq. 1), summed the same way now, is checked against its old kernel too.
 """
 
 import pathlib
@@ -159,6 +160,14 @@ def test_the_side_by_side_sums_are_the_serial_ones(rng):
                                                          134)
             assert four[i].tolist() == one[0].tolist()
             assert four[i, 1:].tolist() == [energy, peak]
+
+
+def test_the_intensity_matches_the_old_one(zeggs_speech):
+    from gesture_synth.audio.prosody import ENERGY_FLOOR, frame_intensity
+    for y in (zeggs_speech, zeggs_speech[:FRAME_LENGTH + 6 * HOP_LENGTH]):
+        n = n_prosody_frames(len(y), frame_length=FRAME_LENGTH, hop_length=HOP_LENGTH)
+        assert frame_intensity(y, n, FRAME_LENGTH, HOP_LENGTH).tobytes() == \
+            yin_reference._intensity(y, n, FRAME_LENGTH, HOP_LENGTH, ENERGY_FLOOR).tobytes()
 
 
 def test_a_file_read_block_by_block_is_the_whole_analysis(zeggs_speech):

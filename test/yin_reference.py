@@ -20,6 +20,8 @@ buffers reused, the kernels releasing the GIL, long analyses split over two thre
 kept verbatim but for the decorators (plain ``numba.njit``) and the FFTs (``np.fft``, which
 ``audio.fft`` equals to the bit, ``test_fft``), so that the new forms can be checked
 against them bit for bit (``test_pitch_reference.py``): ``yin`` here is the old ``pitch.yin``.
+With them, prosody's eq. 1 kernel as it was (``_intensity``), whose frames are now summed
+four side by side too.
 """
 
 import functools
@@ -366,3 +368,16 @@ def yin(y: np.ndarray, *, sr: int = WORKING_SR, fmin: float = FMIN_HZ,
         window_ac, tau_max // 2 + 1, N_CANDIDATES, sr / fmax, sr / fmin,
         float(running_peak), PEAK_FLOOR)
     return PitchTrack(f0_hz=f0, lag=lag, confidence=conf, strength=strength, voiced=voiced)
+
+
+@numba.njit(cache=True)
+def _intensity(y, n_frames, frame_length, hop_length, floor):
+    """Sum each frame in the same order whatever the batch, so streaming matches exactly."""
+    out = np.empty(n_frames)
+    for k in range(n_frames):
+        s = k * hop_length
+        acc = 0.0
+        for j in range(frame_length):
+            acc += y[s + j] * y[s + j]
+        out[k] = np.log(acc / frame_length + floor)
+    return out

@@ -123,15 +123,35 @@ def frame_intensity(y: np.ndarray, n_frames: int, frame_length: int,
                       ENERGY_FLOOR)
 
 
-@kernel('f8[::1], i8, i8, i8, f8')
+@kernel('f8[::1], i8, i8, i8, f8', readonly=('y',), nogil=True)
 def _intensity(y, n_frames, frame_length, hop_length, floor):
-    """Sum each frame in the same order whatever the batch, so streaming matches exactly."""
+    """Sum each frame in the same order whatever the batch, so streaming matches exactly.
+
+    Four frames side by side, each summed term by term as alone (a serial sum waits on its
+    previous term; issue 22), from views whose indices are known >= 0.
+    """
     out = np.empty(n_frames)
-    for k in range(n_frames):
+    k = 0
+    while k + 4 <= n_frames:
         s = k * hop_length
+        y0, y1 = y[s:], y[s + hop_length:]
+        y2, y3 = y[s + 2 * hop_length:], y[s + 3 * hop_length:]
+        a0 = a1 = a2 = a3 = 0.0
+        for j in range(frame_length):
+            a0 += y0[j] * y0[j]
+            a1 += y1[j] * y1[j]
+            a2 += y2[j] * y2[j]
+            a3 += y3[j] * y3[j]
+        out[k] = np.log(a0 / frame_length + floor)
+        out[k + 1] = np.log(a1 / frame_length + floor)
+        out[k + 2] = np.log(a2 / frame_length + floor)
+        out[k + 3] = np.log(a3 / frame_length + floor)
+        k += 4
+    for k in range(k, n_frames):
+        frame = y[k * hop_length:]
         acc = 0.0
         for j in range(frame_length):
-            acc += y[s + j] * y[s + j]
+            acc += frame[j] * frame[j]
         out[k] = np.log(acc / frame_length + floor)
     return out
 
