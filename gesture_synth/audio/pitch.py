@@ -761,7 +761,7 @@ def _later_track(y, k0, n_frames, running_peak, args) -> tuple:
     return _track(y[start:], n_frames, _running_peak(y, start, running_peak), *args)
 
 
-@kernel('f4[::1], i8, f8', 'f8[::1], i8, f8', nogil=True)
+@kernel('f4[::1], i8, f8', 'f8[::1], i8, f8', readonly=('y',), nogil=True)
 def _running_peak(y, stop, peak):
     """Return the largest of peak and |y[:stop]|, as :func:`_yin_decide` carries it.
 
