@@ -475,13 +475,15 @@ def _nogil(functions: set):
     The flag only changes the wrapper (it saves the thread state after unboxing the
     arguments and restores it before boxing the result), not the compiled function, so
     the result is the JIT form's to the bit. Set here per function, around pycc's calls
-    of numba's ``compile_extra``.
+    of numba's ``compile_extra``; a function that pycc compiled otherwise (another numba)
+    is logged, and ``test/test_pitch_reference.py`` checks that YIN's kernels release it.
     """
     from numba.pycc import compiler
-    compile_extra = compiler.compile_extra
+    compile_extra, seen = compiler.compile_extra, set()
 
     def per_function(typingctx, targetctx, func, args, return_type, flags, *rest, **kwargs):
         if func in functions:
+            seen.add(func)
             flags = flags.copy()
             flags.release_gil = True
         return compile_extra(typingctx, targetctx, func, args, return_type, flags, *rest,
@@ -491,6 +493,9 @@ def _nogil(functions: set):
         yield
     finally:
         compiler.compile_extra = compile_extra
+    for func in functions - seen:
+        _LOG.warning('kernels: pycc compiled %s without numba.core.compiler.compile_extra: '
+                     'its compiled form holds the GIL', func.__qualname__)
 
 
 def _constant(value: int):
