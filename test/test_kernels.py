@@ -106,6 +106,10 @@ def _workloads() -> None:
     y, sr = load_audio(HELLO)
     synth.plan(y, sr)
     stream_utterance(synth, y)
+    from gesture_synth.audio.pitch import SPLIT_FRAMES, yin
+    long = np.resize(y, (SPLIT_FRAMES + 1) * 400 + 400)      # split over two threads
+    yin(long, sr=sr)
+    yin(long.astype(np.float32), sr=sr)
     h = random_model(np.random.default_rng(3), 3, 3, 4)
     for lag in (0, 2, 6):                           # forced commits, right-censored ends
         decoder = IncrementalDecoder(h, lag, right_censored=True)
@@ -220,6 +224,21 @@ def test_a_read_only_argument_is_taken_where_the_kernel_only_reads_it(built):
     assert len(entry['exports']) == 2                              # y float64 and float32
     for export in entry['exports']:
         assert export['args'][9][3] is False and export['args'][10][3] is False
+
+
+def test_the_kernels_that_release_the_gil_are_built_so(built, monkeypatch):
+    """nogil=True is the one option a compiled kernel takes; the manifest says who has it."""
+    from gesture_synth.audio import pitch
+    nogil = {name for name, entry in built.items() if entry.get('nogil')}
+    assert {'gesture_synth.audio.pitch._yin_decide', 'gesture_synth.audio.pitch._energy_terms',
+            'gesture_synth.audio.rhythm._envelope_kernel'} <= nogil
+    assert all(kernels.REGISTRY[name].options.get('nogil') for name in nogil)
+    assert kernels._compiled_call(pitch._yin_decide) is not None
+    monkeypatch.setitem(built['gesture_synth.audio.pitch._yin_decide'], 'nogil', False)
+    assert kernels._compiled_call(pitch._yin_decide) is None    # built without: JIT
+    fast = kernels.Kernel(lambda x: x, ('f8',), (), {'fastmath': True, 'nogil': True})
+    with pytest.raises(TypeError, match="options {'fastmath': True}"):
+        kernels._export(None, fast, set())
 
 
 def test_an_edited_kernel_source_is_not_run_compiled(built, monkeypatch):
