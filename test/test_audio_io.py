@@ -15,6 +15,7 @@
 """Loading, checking and decoding speech audio: rates, channels and a bad-input table."""
 
 import os
+import threading
 import warnings
 
 import numpy as np
@@ -25,7 +26,8 @@ from numpy.testing import assert_allclose
 from conftest import espeak
 from gesture_synth import cli
 from gesture_synth.audio.io import (audio_blocks, check_speech, load_audio, load_speech,
-                                    PCM_FORMATS, pcm_to_float, reblock, SpeechCheck)
+                                    PCM_FORMATS, pcm_to_float, read_ahead, reblock,
+                                    SpeechCheck)
 from gesture_synth.errors import AudioError
 
 
@@ -251,6 +253,26 @@ def test_audio_blocks_are_load_audio_cut_in_blocks(tmp_path, rng):
     assert np.array_equal(np.concatenate(parts), whole)
     with pytest.raises(AudioError, match='no such audio file'):
         audio_blocks(tmp_path / 'missing.wav')      # refused before the first block
+
+
+def test_read_ahead_gives_the_items_in_turn_and_their_error_in_its_place():
+    # the next block is read on a thread while the caller analyses this one (issue 22):
+    # the caller sees the same items, the iterator's error after the items before it, and
+    # no reader thread is left once the generator ends or is closed
+    def items():
+        yield from range(5)
+        raise AudioError('bad block 5')
+
+    got = []
+    with pytest.raises(AudioError, match='bad block 5'):
+        for item in read_ahead(items()):
+            got.append(item)
+    assert got == list(range(5))
+    early = read_ahead(iter(range(100)))
+    assert [next(early), next(early)] == [0, 1]
+    early.close()
+    assert list(read_ahead(iter(()))) == []
+    assert not [t for t in threading.enumerate() if t.name.startswith('read_ahead')]
 
 
 def test_reblock_keeps_every_sample_in_order(rng):

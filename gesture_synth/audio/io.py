@@ -22,6 +22,7 @@ no state), :func:`check_speech` refuses audio that would give meaningless prosod
 """
 
 from collections.abc import Iterator
+import concurrent.futures
 from fractions import Fraction
 import logging
 import math
@@ -161,12 +162,33 @@ def _file_blocks(path: str, sr: int, block_frames: int) -> Iterator[np.ndarray]:
     try:
         with soundfile.SoundFile(path) as sf:
             frames, native = sf.frames, sf.samplerate
-            yield from reblock(_resampled_parts(sf, sr), block_frames)
+            yield from read_ahead(reblock(_resampled_parts(sf, sr), block_frames))
     except AudioError:
         raise
     except _DECODE_ERRORS as exc:
         raise _undecodable(path, exc) from None
     _warn_if_truncated(path, frames, native)
+
+
+def read_ahead(items: Iterator) -> Iterator:
+    """Yield the items of an iterator, the next one made on a reader thread meanwhile.
+
+    The file's next block is read and resampled while its caller analyses this one
+    (soundfile and the resampler release the GIL): in the offline hour the 0.3 s of reading
+    ran alone on one core, beside the analysis's idle share of the other (issue 22). The
+    same items in the same order; an exception of the iterator is raised here, in turn.
+    The thread is gone when this generator ends or is closed, so the file it reads may be
+    closed after it.
+    """
+    end = object()
+    with concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix='read_ahead') as reader:
+        pending = reader.submit(next, items, end)
+        try:
+            while (item := pending.result()) is not end:
+                pending = reader.submit(next, items, end)
+                yield item
+        finally:                       # closed early: let the read in flight finish
+            concurrent.futures.wait([pending])
 
 
 def reblock(parts, block_frames: int) -> Iterator[np.ndarray]:
