@@ -248,3 +248,47 @@ def test_recovery_from_samples(rng):
     true_frames = np.concatenate([[s] * k for s, _, k in segs])
     dec_frames = np.concatenate([[s] * k for s, _, k in dec])
     assert np.mean(true_frames == dec_frames) > 0.8
+
+
+def full_scan_loglik(h, labels):
+    """Eq. 17's best log-likelihood by scanning every start of every frame (numpy, no pruning)."""
+    labels = np.asarray(labels)
+    T, M, D = len(labels), h.n_states, h.d_max
+    with np.errstate(divide='ignore'):
+        log_b, log_d = np.log(h.B) * h.emission_weight, np.log(h.D)
+        log_a, log_pi = np.log(h.A), np.log(h.pi)
+    frame_b = log_b[:, labels].T                                                  # [T, M]
+    zeros = np.vstack([np.zeros(M), np.cumsum(np.isinf(frame_b), axis=0)])       # [T+1, M]
+    finite_b = np.where(np.isinf(frame_b), 0.0, frame_b)
+    emitted = np.vstack([np.zeros(M), np.cumsum(finite_b, axis=0)])
+    entering = np.full((T + 1, M), -np.inf)
+    entering[0] = log_pi
+    psi = np.full((T + 1, M), -np.inf)
+    for t in range(1, T + 1):
+        s = np.arange(max(0, t - D), t)
+        score = entering[s] + (emitted[t] - emitted[s]) + log_d[:, t - s - 1].T
+        score[zeros[t] > zeros[s]] = -np.inf        # a frame of zero probability inside
+        psi[t] = score.max(axis=0)
+        entering[t] = (psi[t][:, None] + log_a).max(axis=0)
+    return psi[T].max()
+
+
+@pytest.mark.parametrize('d', [100, 250])
+def test_pruned_scan_gives_the_full_scans_path(rng, d):
+    # the offline decoder skips the blocks of starts bounded below the best (issue 22); with
+    # phrases of many blocks it must still find eq. 17's best score and, ties included, the
+    # path of the incremental decoder, whose scan skips nothing
+    from gesture_synth.model.hsmm_incremental import IncrementalDecoder
+    for trial in range(4):
+        h = random_model(rng, int(rng.integers(2, 6)), 6, d, sparsity=0.3 * (trial % 2),
+                         emission_weight=(1.0, 0.35)[trial // 2])
+        _, labels = h.sample(200, rng)             # 10-25 k frames
+        segs, ll = h.decode(labels)
+        assert_allclose(ll, full_scan_loglik(h, labels), rtol=1e-12)
+        dec = IncrementalDecoder(h, 10 ** 9)
+        assert [s for x in labels for s in dec.push(x)] + dec.flush() == segs
+    flat = HSMM(np.full(3, 1 / 3), np.full((3, 3), 1 / 3), np.full((3, 4), 1 / 4),
+                np.full((3, d), 1 / d))                   # every segmentation of n parts ties
+    labels = rng.integers(0, 4, size=3 * d)
+    dec = IncrementalDecoder(flat, 10 ** 9)
+    assert [s for x in labels for s in dec.push(x)] + dec.flush() == flat.decode(labels)[0]

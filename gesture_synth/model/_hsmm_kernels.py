@@ -39,6 +39,9 @@ import numpy as np
 from gesture_synth.kernels import kernel
 
 NEG_INF = -np.inf
+#: Starts per block of the offline decoder's pruned scan (:func:`durations_pruned`): on the
+#: offline hour 16 / 32 / 64 scan 27 / 48 / 79 of 400 starts, 0.27 / 0.25 / 0.25 s.
+PRUNE_BLOCK = 32
 #: Root codes of the incremental decoder's survivor bookkeeping.
 ROOT_DEAD = -1
 ROOT_AT_C = -2
@@ -110,6 +113,72 @@ def durations(t, c, C, lz, Gd, R, table, psi, dur):
             dur[j] = 0
 
 
+@kernel()
+def window_maxima(table, B):
+    """Return w[j, k] = max of table[j, k : k + B] (a block's duration bound) [shape=(M, D)]."""
+    M, D = table.shape
+    out = np.full((M, D), NEG_INF)
+    for j in range(M):
+        for k in range(D):
+            m = NEG_INF
+            for q in range(k, min(k + B, D)):
+                if table[j, q] > m:
+                    m = table[j, q]
+            out[j, k] = m
+    return out
+
+
+@kernel()
+def durations_pruned(t, C, lz, Gd, R, table, wmax, bmax, B, bounds, psi, dur):
+    """:func:`durations` (offline, c = 0) that skips the blocks of starts that cannot win.
+
+    The starts s ∈ [lo, t) fall in blocks of B (s // B). For block b, ``bmax[j, b]`` is the
+    largest G[j, s] written in it and ``wmax[j, k0]`` the largest ``table[j, k]`` over the
+    block's B durations, so every G[j, s] + table[j, D − t + s] of the block is at most
+    their sum: rounded addition is monotone, so the bound holds in floating point. The block
+    of the highest bound is scanned first, then every other whose bound is not below the
+    best found so far; ties go to the earliest start, as :func:`durations` gives them. The
+    same ψ_t and durations to the bit, from 48 of the 400 starts on average (the shipped
+    model, the offline hour: 0.70 -> 0.25 s; issue 22).
+    """
+    M, D = table.shape
+    for j in range(M):
+        lo = max(t - D, lz[j])
+        b0 = lo // B
+        n_blocks = (t - 1) // B - b0 + 1
+        top, top_bound = -1, NEG_INF
+        for q in range(n_blocks):
+            b = b0 + q
+            bounds[q] = bmax[j, b] + wmax[j, max(D - t + b * B, 0)]
+            if bounds[q] > top_bound:
+                top, top_bound = q, bounds[q]
+        best, arg = NEG_INF, -1
+        for r in range(n_blocks + 1 if top >= 0 else 0):
+            q = top if r == 0 else r - 1
+            if r > 0 and (q == top or bounds[q] < best):
+                continue
+            b = b0 + q
+            s0, s1 = max(b * B, lo), min((b + 1) * B, t)
+            v, m = _argmax_sum(Gd[j], s0 % R, table[j], D - t + s0, s1 - s0)
+            if m >= 0 and (v > best or (v == best and s0 + m < arg)):
+                best, arg = v, s0 + m
+        if arg >= 0:
+            psi[j] = best + C[j]
+            dur[j] = t - arg
+        else:
+            psi[j] = NEG_INF
+            dur[j] = 0
+
+
+@kernel()
+def block_maxima(t, Gd, R, bmax, B):
+    """Take the entering scores just written at ring slot t % R into their block's maxima."""
+    for j in range(Gd.shape[0]):
+        g = Gd[j, t % R]
+        if g > bmax[j, t // B]:
+            bmax[j, t // B] = g
+
+
 @kernel('i8, f8[::1], f8[::1], f8[:,::1], f8[:,::1], i8, i8[::1]')
 def enter(t, C, psi, la, Gd, R, prev):
     """Best entering score of each state at t (max_i ψ_t(i) + log a_ij), into ring slot t % R."""
@@ -143,6 +212,9 @@ def enter_start(lpi, Gd, R, prev):
 def viterbi(labels, lpi, la, lb, bzero, ldr, lsr, right_censored, dur_all, prev_all):
     """Offline explicit-duration Viterbi over a whole sequence (eq. 17, exact).
 
+    Each frame's max over the segment starts skips the blocks of starts that are bounded
+    below the best (:func:`durations_pruned`): the same path and scores as the full scan.
+
     dur_all[t, j] is the duration of the best segment of j ending at t, prev_all[s, j] the
     state that the best entry into j at s comes from (-1 at s = 0) [shape=(T+1, M)].
     Returns the best final state, the duration of the last segment and the log-likelihood
@@ -151,22 +223,28 @@ def viterbi(labels, lpi, la, lb, bzero, ldr, lsr, right_censored, dur_all, prev_
     T = labels.shape[0]
     M, D = ldr.shape
     R = D + 1
+    B = PRUNE_BLOCK
     Gd = np.full((M, 2 * R), NEG_INF)
+    bmax = np.full((M, T // B + 1), NEG_INF)
+    wmax = window_maxima(ldr, B)
+    bounds = np.empty(D // B + 2)
     C = np.zeros(M)
     lz = np.zeros(M, dtype=np.int64)
     psi = np.empty(M)
     dur = np.empty(M, dtype=np.int64)
     prev = np.empty(M, dtype=np.int64)
     enter_start(lpi, Gd, R, prev)
+    block_maxima(0, Gd, R, bmax, B)
     prev_all[0, :] = prev
     for t in range(1, T + 1):
         advance(labels[t - 1], lb, bzero, C, lz, t)
         if t == T and right_censored:
             break
-        durations(t, 0, C, lz, Gd, R, ldr, psi, dur)
+        durations_pruned(t, C, lz, Gd, R, ldr, wmax, bmax, B, bounds, psi, dur)
         dur_all[t, :] = dur
         if t < T:
             enter(t, C, psi, la, Gd, R, prev)
+            block_maxima(t, Gd, R, bmax, B)
             prev_all[t, :] = prev
     if right_censored:
         durations(T, 0, C, lz, Gd, R, lsr, psi, dur)
