@@ -105,24 +105,28 @@ def run() -> NoReturn:
 
     The console script and ``python -m gesture_synth.cli``: the teardown of numba's objects
     cost 0.3-0.4 s after the work was done (:mod:`gesture_synth.process_exit`). A short
-    subcommand gets one BLAS thread first (:func:`one_blas_thread`).
+    subcommand gets one BLAS thread first (:func:`one_blas_thread`) and an allocator that
+    keeps freed memory (:func:`gesture_synth.allocator.keep_freed_memory`).
     """
-    one_blas_thread(sys.argv[1:])
+    if one_blas_thread(sys.argv[1:]):
+        from gesture_synth.allocator import keep_freed_memory
+        keep_freed_memory()
     finish(main())
 
 
-def one_blas_thread(argv: list) -> None:
+def one_blas_thread(argv: list) -> bool:
     """Give numpy's OpenBLAS one thread if ``argv`` runs a short subcommand (before numpy).
 
     OpenBLAS starts a thread per core, and its idle threads spin after every call: 0.3 s
     CPU of the 3 s ``synthesize`` (1.44-1.63 -> 1.15-1.35 s CPU, 4 runs each), which on a
     loaded machine is taken from the work itself. Its matrices are small, and the output
     is bit-identical (BVH, CSV and NPZ of examples/hello.wav and of its first 3 s). A
-    thread count set by the user is kept.
+    thread count set by the user is kept. Returns whether ``argv`` runs such a subcommand.
     """
     command = next((a for a in argv if not a.startswith('-')), None)
     if command in ONE_BLAS_THREAD:
         os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+    return command in ONE_BLAS_THREAD
 
 
 def _one_line_warning(prefix, message, category, filename, lineno, file=None,

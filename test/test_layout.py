@@ -28,7 +28,8 @@ PACKAGE = pathlib.Path(__file__).resolve().parents[1] / 'gesture_synth'
 #: Each stage may import only stages of a lower rank (or itself).
 RANK = {
     '__init__': 0, 'errors': 0,
-    'timing': 1, 'resources': 1, 'atomic': 1, 'process_exit': 1, 'kernels': 1,
+    'timing': 1, 'resources': 1, 'atomic': 1, 'process_exit': 1, 'allocator': 1,
+    'kernels': 1,
     'audio': 2, 'motion': 2,
     'model': 3, 'robot': 3,
     'synthesis': 4,
