@@ -32,7 +32,7 @@ from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
 from rclpy.signals import SignalHandlerOptions
 
 from gesture_synth.audio.process_group import kill_all_groups
-from gesture_synth.nodes.bridge.cpu_priority import lower_niceness
+from gesture_synth.nodes.bridge.cpu_priority import lower_niceness, niceness
 
 
 #: After Ctrl-C or SIGTERM a node's process ends within this [s], whatever its cleanup does.
@@ -93,7 +93,7 @@ def lower_to_parameter(node) -> None:
     if refused:
         node.get_logger().warning(refused)
     else:
-        node.get_logger().info(f'threads at niceness {os.getpriority(os.PRIO_PROCESS, 0)} '
+        node.get_logger().info(f'threads at niceness {niceness()} '
                                f'(parameter niceness {target})')
 
 
