@@ -85,6 +85,34 @@ def test_no_two_pi_jump_across_a_boundary():
     assert np.max(np.abs(np.diff(joined[:, 0]))) < 0.2
 
 
+@pytest.mark.parametrize('live', [False, True])
+def test_a_steady_motion_cut_into_phrases_keeps_moving_across_the_joins(rng, live):
+    """A ramp cut into consecutive phrases, joined at their recorded times: no held pose.
+
+    Known truth: the ramp moves one step per sample everywhere, so its joined phrases must
+    too, near enough. The warp's first sample of a phrase is its first frame, half a step
+    ahead of the ramp at that time; the join's correction of that half step decays over
+    the window, so each step stays within (0.5, 1.5) of the ramp's. Joined to the last
+    pose itself (the join before), the first sample of every phrase repeated the last one:
+    a step of 0.
+    """
+    step = 0.01
+    ramp = (step * np.arange(300))[:, None] * np.ones((1, 2))
+    cuts = np.concatenate([[0], np.sort(rng.choice(np.arange(10, 290), 12, replace=False)),
+                           [300]])
+    builder, parts = TrajectoryBuilder(['a', 'b'], 30.0), []
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        start, duration = a / 30.0, (b - a) / 30.0
+        if live:
+            builder.begin(ramp[a:b], start, duration)
+            parts += [builder.extend(start + k / 30.0) for k in range(1, b - a + 1)]
+        else:
+            parts.append(builder.append(ramp[a:b], start, duration))
+    steps = np.diff(join_trajectories(parts, ['a', 'b']).positions, axis=0)[1:]  # past the
+    assert steps.min() > 0.5 * step - 1e-12                         # first phrase's half step
+    assert steps.max() < 1.5 * step + 1e-12
+
+
 def test_baseline_covers_the_duration(rng):
     pool = smooth_pool(rng)
     traj, phrases = baseline_trajectory(pool, 12.0, fps=30.0, rng=rng)
@@ -138,9 +166,10 @@ class NumpyBuilder(TrajectoryBuilder):
         rel = np.clip(t - start_s, 0.0, None)
         out = warp_phrase(np.asarray(frames, dtype=float), rel, duration_s)
         if self.last is not None:
-            turns = np.round((self.last - out[0]) / (2 * np.pi))
+            aim = self.last + (0.0 if self.last_step is None else self.last_step)
+            turns = np.round((aim - out[0]) / (2 * np.pi))
             out = out + 2 * np.pi * turns
-            gap = self.last - out[0]
+            gap = aim - out[0]
             w = blend_weights(len(out), int(round(self.smooth_s * self.fps)),
                               self.tau_s * self.fps)
             out = out + w[:, None] * gap[None, :]
@@ -149,6 +178,10 @@ class NumpyBuilder(TrajectoryBuilder):
         if self.max_step is not None:
             out = slew_limit(out, self.max_step, self.last)
         self.next_index = int(idx[-1]) + 1
+        if len(out) >= 2:
+            self.last_step = out[-1] - out[-2]
+        elif self.last is not None:
+            self.last_step = out[-1] - self.last
         self.last = out[-1].copy()
         return Trajectory(self.channel_names, t, out, np.full(len(t), label, dtype=int))
 

@@ -18,8 +18,13 @@
 Each chosen phrase is time-warped to its decoded duration, shifted by whole turns so that it
 continues the previous phrase without a 2π jump, and blended into it over a short window by
 an exponentially decaying correction (the paper's exponential smoothing at phrase
-boundaries). The correction only touches the new phrase, so the builder can append phrase
-after phrase while the earlier ones are already playing. A slew limit (no step larger than
+boundaries). The correction is the jump from where the motion would be one sample on, had
+it gone on with its last step, to the new phrase's first sample: so a join never holds the
+last pose for a sample. (It did: joined to the last pose itself, every join stood still for
+one sample, and a recording cut into its own phrases and joined back at their recorded times
+came out with 7-10 % more kinetic-energy peaks than it has.) The correction only touches
+the new phrase, so the builder can append phrase after phrase while the earlier ones are
+already playing. A slew limit (no step larger than
 the largest step in the pool's own motion) and the pool's joint ranges bound the result.
 """
 
@@ -97,6 +102,7 @@ class TrajectoryBuilder:
         self.limits = limits
         self.next_index = 0          # index of the next output sample
         self.last = None             # last sample emitted [n_channels]
+        self.last_step = None        # last minus the sample before it (None: not two yet)
         self._piece = None           # the phrase :meth:`extend` realises (live timing)
         self._table, self._table_key = None, None     # blend weights, and their parameters
         self._cached = {}            # limits, max_step per channel: key -> (source, array)
@@ -106,7 +112,7 @@ class TrajectoryBuilder:
         """Realise one phrase over [start_s, start_s + duration_s) and return the new samples.
 
         Phrases must come in time order; a gap before ``start_s`` is filled by holding the
-        last pose. The warp (:func:`warp_phrase`), the join (:meth:`_join`) and the bounds
+        last pose. The warp (:func:`warp_phrase`), the join (module docstring) and the bounds
         (:meth:`_bound`) run in one kernel, :func:`_realise_kernel`, to the bit as those
         numpy steps: about 30 numpy calls a phrase were 0.3 s of the offline hour's
         2177 phrases (issue 22).
@@ -127,14 +133,33 @@ class TrajectoryBuilder:
                                    self.max_step is not None)
         c = len(self.channel_names)
         last = np.ascontiguousarray(self.last, dtype=float) if joined else _NO_LAST
-        out = _realise_kernel(frames, t, float(start_s), float(duration_s), last, joined,
+        out = _realise_kernel(frames, t, float(start_s), float(duration_s), last,
+                              self._step(c) if joined else _NO_LAST, joined,
                               self._blend_table(),
                               self._limit(0, c) if bounded else _NONE,
                               self._limit(1, c) if bounded else _NONE, bounded,
                               self._step_limit(c) if slewed else _NONE, slewed)
         self.next_index = end_index
-        self.last = out[-1].copy()
+        self._emitted(out)
         return Trajectory(self.channel_names, t, out, np.full(len(t), label, dtype=int))
+
+    def _step(self, n: int) -> np.ndarray:
+        """Return the last emitted step as contiguous float64s (zeros before two samples)."""
+        if self.last_step is None:
+            return np.zeros(n)
+        return np.ascontiguousarray(self.last_step, dtype=float)
+
+    def _target(self) -> np.ndarray:
+        """Return where the motion would be one sample on with its last step: a join's aim."""
+        return self.last + self._step(len(self.last))
+
+    def _emitted(self, out: np.ndarray) -> None:
+        """Remember the last sample of ``out`` (just emitted) and the step that reached it."""
+        if len(out) >= 2:
+            self.last_step = out[-1] - out[-2]
+        elif self.last is not None:
+            self.last_step = out[-1] - self.last
+        self.last = out[-1].copy()
 
     def _limit(self, k: int, n: int) -> np.ndarray:
         """Return ``limits[k]`` as one float64 per channel, contiguous (as the kernel takes it)."""
@@ -203,8 +228,9 @@ class TrajectoryBuilder:
             if self.last is None:             # the stream's first piece, as append: free
                 piece['join'] = None, None, None
             else:
-                turns = np.round((self.last - out[0]) / (2 * np.pi))
-                piece['join'] = (turns, self.last - (out[0] + 2 * np.pi * turns), idx[0])
+                target = self._target()
+                turns = np.round((target - out[0]) / (2 * np.pi))
+                piece['join'] = (turns, target - (out[0] + 2 * np.pi * turns), idx[0])
         turns, gap, k0 = piece['join']
         if k0 is None:
             out = self._bound(out)
@@ -212,7 +238,7 @@ class TrajectoryBuilder:
             out = out + 2 * np.pi * turns
             out = self._bound(out + self._blend(idx - k0)[:, None] * gap[None, :])
         self.next_index = int(idx[-1]) + 1
-        self.last = out[-1].copy()
+        self._emitted(out)
         return Trajectory(self.channel_names, t, out,
                           np.full(len(t), piece['label'], dtype=int))
 
@@ -262,15 +288,6 @@ class TrajectoryBuilder:
             self._table, self._table_key = table, key
         return self._table
 
-    def _join(self, out: np.ndarray) -> np.ndarray:
-        """Shift by whole turns to continue the last pose, then blend the jump away."""
-        turns = np.round((self.last - out[0]) / (2 * np.pi))
-        out = out + 2 * np.pi * turns
-        gap = self.last - out[0]
-        w = blend_weights(len(out), int(round(self.smooth_s * self.fps)),
-                          self.tau_s * self.fps)
-        return out + w[:, None] * gap[None, :]
-
     def _bound(self, out: np.ndarray) -> np.ndarray:
         """Apply the slew limit (relative to the last emitted sample) and the joint ranges."""
         if self.limits is not None:
@@ -291,17 +308,19 @@ _NONE.flags.writeable = False
 _NO_LAST = np.zeros(0)
 
 
-@kernel('f8[:,::1], f8[::1], f8, f8, f8[::1], b1, f8[::1], f8[::1], f8[::1], b1, f8[::1], b1',
-        readonly=('frames', 't', 'last', 'table', 'low', 'high', 'max_step'))
-def _realise_kernel(frames, t, start_s, duration_s, last, joined, table, low, high, bounded,
-                    max_step, slewed):
+@kernel('f8[:,::1], f8[::1], f8, f8, f8[::1], f8[::1], b1, f8[::1], f8[::1], f8[::1], b1, '
+        'f8[::1], b1',
+        readonly=('frames', 't', 'last', 'step', 'table', 'low', 'high', 'max_step'))
+def _realise_kernel(frames, t, start_s, duration_s, last, step, joined, table, low, high,
+                    bounded, max_step, slewed):
     """Return one phrase realised at the sample times ``t`` [shape=(len(t), n_channels)].
 
     The steps of :meth:`TrajectoryBuilder.append`, each with the arithmetic of its numpy
     form, in its order, so that the result is theirs to the bit (``test/test_animation.py``
     keeps that form): the warp of :func:`warp_phrase` at times ``max(t − start_s, 0)``;
-    if ``joined``, :meth:`TrajectoryBuilder._join` to the last sample ``last`` (the
-    whole-turn shift np.round(d / 2π) is np.rint, and the blend weights are ``table``,
+    if ``joined``, the join to the last sample ``last`` moved on by its last step ``step``
+    (the aim a = last + step; the whole-turn shift 2π·np.round((a − out[0]) / 2π), np.rint
+    here; then the gap a − out[0] blended away by the weights ``table``,
     :meth:`TrajectoryBuilder._blend_table`, which gives :func:`blend_weights` to the bit);
     if ``bounded``, ``np.clip`` into [``low``, ``high``] per channel (NaN stays, then
     max(x, low), then min(., high), as numpy's clip against per-channel bounds); if
@@ -331,8 +350,9 @@ def _realise_kernel(frames, t, start_s, duration_s, last, joined, table, low, hi
         shift = np.empty(c)
         gap = np.empty(c)
         for j in range(c):
-            shift[j] = two_pi * np.rint((last[j] - out[0, j]) / two_pi)
-            gap[j] = last[j] - (out[0, j] + shift[j])
+            aim = last[j] + step[j]
+            shift[j] = two_pi * np.rint((aim - out[0, j]) / two_pi)
+            gap[j] = aim - (out[0, j] + shift[j])
         for i in range(m):
             b = table[min(i, last_w)]
             for j in range(c):
