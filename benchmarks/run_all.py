@@ -31,6 +31,9 @@ Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdow
 - ``decode``: HSMM decoding of an hour of frames, offline and live, against peers;
 - ``dynamixel``: one servo control cycle over a pty;
 - ``features``: the prosody features against pitch trackers;
+- ``joins``: a model's pool phrases joined back at their recorded times against the
+  recording (kinetic-energy peaks per second, joins that hold the pose; ``--quick``: the
+  shipped model);
 - ``fuzz``: seeded adversarial messages to the subscriber node processes (crashes, hangs,
   peak RSS, joint_states and servo goal steps over the velocity limit) and the stop latency
   of every node (``--quick``: 100 messages a node, 2 stops; full: 100,000 and 20);
