@@ -19,13 +19,13 @@ Each chosen phrase is time-warped to its decoded duration, shifted by whole turn
 continues the previous phrase without a 2π jump, and blended into it over a short window by
 an exponentially decaying correction (the paper's exponential smoothing at phrase
 boundaries). The correction is the jump from where the motion would be one sample on, had
-it gone on with its last step, to the new phrase's first sample: so a join never holds the
-last pose for a sample. (It did: joined to the last pose itself, every join stood still for
-one sample, and a recording cut into its own phrases and joined back at their recorded times
-came out with 7-10 % more kinetic-energy peaks than it has.) The correction only touches
-the new phrase, so the builder can append phrase after phrase while the earlier ones are
-already playing. A slew limit (no step larger than
-the largest step in the pool's own motion) and the pool's joint ranges bound the result.
+it gone on with its last step, to the new phrase's first sample, so a join never holds the
+last pose for a sample. (Joined to the last pose itself, as before, a join stood still for
+one sample, and a recording cut into its own phrases and joined back at their recorded
+times came out with 5-9 % more kinetic-energy peaks than it has: benchmarks/bench_joins.py.)
+The correction only touches the new phrase, so the builder can append phrase after phrase
+while the earlier ones are already playing. A slew limit (no step larger than the largest
+step in the pool's own motion) and the pool's joint ranges bound the result.
 """
 
 import math
