@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Benchmark: does joining a recording's own phrases give the recording back?
+"""Benchmark: a recording's own phrases joined back at their recorded times, against it.
 
 A model's pool holds the training motion cut into its gesture phrases. Appended in their
 recorded order at their recorded times through the synthesis's trajectory builder (warp,
