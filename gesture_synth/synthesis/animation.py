@@ -111,9 +111,10 @@ class TrajectoryBuilder:
                label: int = -1) -> Trajectory:
         """Realise one phrase over [start_s, start_s + duration_s) and return the new samples.
 
-        Phrases must come in time order; a gap before ``start_s`` is filled by holding the
-        last pose. The warp (:func:`warp_phrase`), the join (module docstring) and the bounds
-        (:meth:`_bound`) run in one kernel, :func:`_realise_kernel`, to the bit as those
+        Phrases must come in time order; a gap before ``start_s`` is filled with the
+        phrase's first pose, which the join's blend reaches from the last sample. The warp
+        (:func:`warp_phrase`), the join (module docstring) and the bounds (:meth:`_bound`)
+        run in one kernel, :func:`_realise_kernel`, to the bit as those
         numpy steps: about 30 numpy calls a phrase were 0.3 s of the offline hour's
         2177 phrases (issue 22).
         """
