@@ -39,8 +39,6 @@ import argparse
 import pathlib
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
-from scipy.signal import find_peaks
 
 from gesture_synth.evaluation import follow, stroke_offsets
 from gesture_synth.model.gesture_model import GestureModel
@@ -48,12 +46,9 @@ from gesture_synth.synthesis.synthesizer import Synthesizer
 
 
 def ke_peaks_per_s(angles: np.ndarray, fps: float) -> float:
-    """Kinetic-energy peaks per second: the evaluation's stroke rule over the whole motion."""
-    ke = gaussian_filter1d(follow.kinetic_energy(angles, fps=fps),
-                           stroke_offsets.SMOOTH_S * fps, mode='nearest')
-    idx, _ = find_peaks(ke, distance=max(1, int(round(stroke_offsets.MIN_GAP_S * fps))),
-                        height=np.median(ke))
-    return len(idx) / (len(angles) / fps)
+    """Kinetic-energy peaks per second: the evaluation's strokes, every frame counted."""
+    every = np.ones(len(angles), dtype=bool)
+    return len(stroke_offsets.stroke_times(angles, fps, every)) / (len(angles) / fps)
 
 
 def rejoined(synth: Synthesizer) -> tuple:
