@@ -29,7 +29,10 @@ synthetic speaker (made on the fly, seed 99) in 25 ms chunks. Reported per lag:
 - algorithmic latency: the largest delay from a speech sample to its joint sample;
 - the per-frame times at lag 1 s of the first take's first 20 s (quick) or 60 s fed in real
   time, a chunk every 25 ms as a microphone gives them, beside the same speech in the
-  tight loop of the rows above: the frames of a paced chain find colder caches.
+  tight loop of the rows above: the frames of a paced chain find colder caches;
+- beside them, the peer of that rise: the same two feeds with fixed numpy work instead of
+  the chain (one and twenty rffts of a frame), what this machine charges any Python process
+  that waits 25 ms between frames.
 
 ``--hogs N`` runs N busy processes beside it (at its priority) and ``--nice K`` then adds K
 to its niceness (negative, as root: a priority above the hogs', as a robot runs its control
@@ -69,6 +72,8 @@ from cpu_hogs import cpu_hogs, set_niceness  # noqa: E402
 LAGS = (0.25, 0.5, 1.0, 2.0, 4.0)
 #: Speech fed in real time for the paced rows [s] (quick, full).
 PACED_S = (20.0, 60.0)
+#: Frames of the fixed-work peer of the paced rows (10 s at each pace).
+FLOOR_FRAMES = 400
 
 
 def frame_labels(segments, n):
@@ -202,6 +207,44 @@ def paced_rows(synth, y, seconds: float, lag_s: float = 1.0) -> str:
         cells = [f'{np.median(x) * 1e3:.3f} / {np.percentile(x, 99) * 1e3:.3f}'
                  for x in (p, d, a)]
         out.append(f'| {name} | ' + ' | '.join(cells) + ' |')
+    return '\n'.join(out + ['', floor_rows(min(len(y) // HOP_LENGTH, FLOOR_FRAMES))])
+
+
+def frame_times(work, n_frames: int, *, paced: bool) -> np.ndarray:
+    """Time ``work()`` once per 25 ms frame, fed in real time or in a tight loop [s]."""
+    times = np.empty(n_frames)
+    start = time.perf_counter()
+    for i in range(n_frames):
+        if paced:
+            time.sleep(max(0.0, start + i * HOP_S - time.perf_counter()))
+        t0 = time.perf_counter()
+        work()
+        times[i] = time.perf_counter() - t0
+    return times
+
+
+def floor_rows(n_frames: int) -> str:
+    """Return the machine's own price of real-time pace: fixed numpy work, both feeds.
+
+    The peer of :func:`paced_rows`: the same schedule with nothing of the chain, one (and
+    twenty) numpy rffts of a 400-sample frame, so that the rise from the tight loop to
+    real time can be read against what this machine charges any Python process that waits
+    25 ms between frames (a virtual CPU's caches and TLB refilled after idling).
+    """
+    frame = np.random.default_rng(0).standard_normal(HOP_LENGTH)
+    out = ['The same schedule with fixed work instead of the chain (the machine\'s floor), '
+           'ms per frame:', '',
+           '| work per frame | real time (median / p99) | tight loop (median / p99) | '
+           'real time ÷ tight, median |', '|---|---|---|---|']
+    for k in (1, 20):
+        def work(k=k):
+            for _ in range(k):
+                np.fft.rfft(frame)
+        paced, tight = (frame_times(work, n_frames, paced=p) for p in (True, False))
+        out.append(f'| {k} rfft of {HOP_LENGTH} samples | {np.median(paced) * 1e3:.3f} / '
+                   f'{np.percentile(paced, 99) * 1e3:.3f} | {np.median(tight) * 1e3:.3f} / '
+                   f'{np.percentile(tight, 99) * 1e3:.3f} | '
+                   f'{np.median(paced) / np.median(tight):.1f} |')
     return '\n'.join(out)
 
 
