@@ -84,6 +84,11 @@ def frame_labels(segments, n):
     return out
 
 
+def wait_for_frame(start: float, k: int) -> None:
+    """Sleep until frame ``k`` of a feed started at ``start`` is due (a chunk per 25 ms)."""
+    time.sleep(max(0.0, start + k * HOP_S - time.perf_counter()))
+
+
 def stream_take(synth, y, lag_s, *, paced: bool = False):
     """Stream one take in 25 ms chunks; return live object, trajectory, timings, latency.
 
@@ -96,7 +101,7 @@ def stream_take(synth, y, lag_s, *, paced: bool = False):
     start = time.perf_counter()
     for i in range(0, len(y), HOP_LENGTH):
         if paced:
-            time.sleep(max(0.0, start + i / WORKING_SR - time.perf_counter()))
+            wait_for_frame(start, i // HOP_LENGTH)
         t0 = time.perf_counter()
         labels, env = live.prosody.push(y[i:i + HOP_LENGTH])
         t1 = time.perf_counter()
@@ -216,7 +221,7 @@ def frame_times(work, n_frames: int, *, paced: bool) -> np.ndarray:
     start = time.perf_counter()
     for i in range(n_frames):
         if paced:
-            time.sleep(max(0.0, start + i * HOP_S - time.perf_counter()))
+            wait_for_frame(start, i)
         t0 = time.perf_counter()
         work()
         times[i] = time.perf_counter() - t0
@@ -229,7 +234,7 @@ def floor_rows(n_frames: int) -> str:
     The peer of :func:`paced_rows`: the same schedule with nothing of the chain, one (and
     twenty) numpy rffts of a 400-sample frame, so that the rise from the tight loop to
     real time can be read against what this machine charges any Python process that waits
-    25 ms between frames (a virtual CPU's caches and TLB refilled after idling).
+    25 ms between frames (the code and data it runs, gone cold in the wait).
     """
     frame = np.random.default_rng(0).standard_normal(HOP_LENGTH)
     out = ['The same schedule with fixed work instead of the chain (the machine\'s floor), '
@@ -241,7 +246,8 @@ def floor_rows(n_frames: int) -> str:
             for _ in range(k):
                 np.fft.rfft(frame)
         paced, tight = (frame_times(work, n_frames, paced=p) for p in (True, False))
-        out.append(f'| {k} rfft of {HOP_LENGTH} samples | {np.median(paced) * 1e3:.3f} / '
+        name = f'{k} numpy rfft{"s" if k > 1 else ""} of {HOP_LENGTH} samples'
+        out.append(f'| {name} | {np.median(paced) * 1e3:.3f} / '
                    f'{np.percentile(paced, 99) * 1e3:.3f} | {np.median(tight) * 1e3:.3f} / '
                    f'{np.percentile(tight, 99) * 1e3:.3f} | '
                    f'{np.median(paced) / np.median(tight):.1f} |')
