@@ -182,3 +182,36 @@ def test_stopping_the_node_stops_a_hung_engine_it_runs(tmp_path):
             proc.kill()
     assert codes == [0], node_log.read_text()
     assert all_dead(logged_pids(log)), node_log.read_text()
+
+
+def test_the_say_server_is_whole_before_its_node_can_run_it():
+    """A goal taken the moment the server joins its node finds everything its handler needs.
+
+    rclpy's own ActionServer joins the node one statement before it sets the logger that a
+    goal request's handler writes to (the control): a goal in that window killed the say
+    node's executor in CI. The node's server (:mod:`gesture_synth.nodes.bridge.action_server`)
+    has it already.
+    """
+    from rclpy.action import ActionServer
+    from gesture_synth.nodes.bridge.action_server import WholeActionServer
+    Say = _interfaces().Say
+    seen, servers = [], []
+    with ros_context() as ctx:
+        node = _probe_class()('whole_server_probe', context=ctx)
+        add = node.add_waitable
+
+        def add_and_look(waitable):
+            seen.append(hasattr(waitable, '_logger'))
+            add(waitable)
+
+        node.add_waitable = add_and_look
+        try:
+            for cls in (ActionServer, WholeActionServer):
+                servers.append(cls(node, Say, f'say_{cls.__name__}',
+                                   execute_callback=lambda handle: Say.Result()))
+        finally:
+            for server in servers:
+                server.destroy()
+            node.destroy_node()
+    assert seen == [False, True], ('rclpy now sets its logger before the server joins its '
+                                   'node: WholeActionServer can go' if seen[0] else seen)

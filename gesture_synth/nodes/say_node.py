@@ -53,7 +53,7 @@ import warnings
 from audio_common_msgs.msg import AudioDataStamped
 from gesture_synth_interfaces.action import Say
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action import CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -75,6 +75,7 @@ from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.synthesis.utterance_defaults import GAP_RANGE_S, GAP_S, LEAD_S
 from gesture_synth.synthesis.utterances import UtterancePlanner, UtteranceQueue
 from gesture_synth.timing import WORKING_SR
+from gesture_synth.nodes.bridge.action_server import WholeActionServer
 from gesture_synth.nodes.bridge.audio_info import latched_audio_info
 from gesture_synth.nodes.bridge.chain_gate import ChainGate
 from gesture_synth.nodes.bridge.conversions import to_time_msg, trajectory_to_msg
@@ -191,12 +192,11 @@ class SpeechGestures(LoggingBridge, Node):
                                  callback_group=calls)
         self.create_subscription(Empty, 'say_cancel', self._on_cancel_all, TRAJECTORY_QOS,
                                  callback_group=calls)
-        self._action = ActionServer(self, Say, 'say', execute_callback=self._execute,
-                                    goal_callback=self._on_goal,
-                                    cancel_callback=lambda handle: CancelResponse.ACCEPT,
-                                    callback_group=calls, goal_service_qos_profile=SERVICE_QOS,
-                                    result_service_qos_profile=SERVICE_QOS,
-                                    cancel_service_qos_profile=SERVICE_QOS)
+        self._action = WholeActionServer(
+            self, Say, 'say', execute_callback=self._execute, goal_callback=self._on_goal,
+            cancel_callback=lambda handle: CancelResponse.ACCEPT, callback_group=calls,
+            goal_service_qos_profile=SERVICE_QOS, result_service_qos_profile=SERVICE_QOS,
+            cancel_service_qos_profile=SERVICE_QOS)
 
     # -- the core, called ------------------------------------------------------------------
     def _now_s(self) -> float:

@@ -19,7 +19,8 @@
 trajectory and joint-state messages), ``runner`` (a node's process: spin, signals, exit),
 ``cpu_priority`` (the live chain's niceness, above other work),
 ``callbacks`` (throttled warnings, guarded callbacks), ``diagnostics``, ``chain_gate`` (a
-source's wait for its subscribers), ``audio_info`` (the audio format on the wire), and the
+source's wait for its subscribers), ``audio_info`` (the audio format on the wire),
+``action_server`` (an action server whole before an executor runs it), and the
 halves that several nodes are made of: ``audio_input`` (the audio subscriber of prosody_node
 and gesture_pipeline) and ``gesture_output`` (the trajectory publisher of decoder_node and
 gesture_pipeline); their stream policies live in the core
