@@ -32,10 +32,11 @@ Models trained on the whole ZEGGS take with the CLI's defaults, training seeds
   pairs whose synthesis beats every ablation there (issue 20's
   target: ≥ 80 %). A second table gives each ablation's mean.
 
-Configurations: the new defaults, and the paper-faithful settings (eq. 17 with w = 1, no
-rest, no stroke retiming, one unit per phrase) as the peer. Each row is one voice: mean ± sd
-over the seeds and how many (voice, seed) pairs meet each target; the last row counts all
-of them.
+Configurations: the new defaults, and the paper-faithful settings (eq. 14 counted per frame,
+eq. 17 with w = 1, no rest, no stroke retiming, one unit per phrase) as the peer. Each row
+is one voice: mean ± sd over the seeds and how many (voice, seed) pairs meet each target;
+the last row counts all of them. A last table gives, per model, its decoding's own energy r
+(``evaluation.decoded_energy``) on the passages and on its training take.
 ``--quick`` (CI smoke run): the shipped model (no training) on two voices.
 
 Usage: ``python benchmarks/bench_unseen_speech.py [--quick]``.
@@ -50,9 +51,10 @@ import time
 
 import numpy as np
 
-from gesture_synth.audio.io import to_working_rate
+from gesture_synth.audio.io import load_speech, to_working_rate
 from gesture_synth.evaluation.ablations import (ABLATION_NAMES, ablation_motion, ABLATIONS,
                                                 draw_count, live_rules)
+from gesture_synth.evaluation.decoded_energy import class_energies, decoded_energy_correlation
 from gesture_synth.evaluation.follow import evaluate_follow, interior_correlation
 from gesture_synth.synthesis.live import stream_utterance
 from gesture_synth.timing import WORKING_SR
@@ -70,17 +72,21 @@ TRAINING_SEEDS = 5
 #: name -> (training overrides, Synthesizer keyword arguments)
 CONFIGURATIONS = {
     'new defaults': ({}, {}),
-    'paper-faithful': ({'emission_weight': 1.0}, PAPER_SYNTHESIS),
+    'paper-faithful': ({'emission_weight': 1.0, 'emission_unit': 'frame'}, PAPER_SYNTHESIS),
 }
 QUICK_VOICES = ('en-us', 'de')
 
 
 #: Columns of one (voice, seed) pair, in the order :func:`scores` returns them.
 SCORES = (('r', 'r reversed', 'pause', 'interior r', 'interior r live') + ABLATIONS
-          + tuple(f'live {a}' for a in ABLATIONS))
+          + tuple(f'live {a}' for a in ABLATIONS)
+          + ('decoded energy r', 'decoded energy r, prosody alone'))
 #: Columns of the utterance timing's ablations, and of the live timing's.
 UTTERANCE_ABLATIONS = slice(5, 5 + len(ABLATIONS))
 LIVE_ABLATIONS = slice(5 + len(ABLATIONS), 5 + 2 * len(ABLATIONS))
+#: Columns of the decoding's own energy r (``evaluation.decoded_energy``): both streams, and
+#: the prosody labels alone (the model without its level stream).
+DECODED = slice(5 + 2 * len(ABLATIONS), 7 + 2 * len(ABLATIONS))
 
 
 def scores(synth: Synthesizer, paused: tuple, passage: tuple,
@@ -115,7 +121,24 @@ def scores(synth: Synthesizer, paused: tuple, passage: tuple,
     within += [ablation_r(live_rules(synth), a, live_decoded, live_chain=True)
                for a in ABLATIONS]
     return (matched['intensity_logke_r'], reversed_['intensity_logke_r'],
-            matched['pause_ke_ratio'], *within)
+            matched['pause_ke_ratio'], *within, *decoded_energy_r(synth, speech))
+
+
+def decoded_energy_r(synth: Synthesizer, speech: np.ndarray) -> tuple:
+    """Return the decoding's energy r on speech: both streams, then the prosody labels alone.
+
+    Before unit selection (:mod:`gesture_synth.evaluation.decoded_energy`): a negative value
+    says the HSMM put its vivid classes under the quiet speech, whatever comes after.
+    """
+    model = synth.model
+    energies = class_energies(model.pool, len(model.class_names))
+    n = int(len(speech) / WORKING_SR * synth.fps)
+    out = []
+    for m in (model, dataclasses.replace(model, level=None)):
+        decoded = Synthesizer(m).decode(speech, WORKING_SR)
+        out.append(decoded_energy_correlation(speech, WORKING_SR, decoded.segments, energies,
+                                              n, synth.fps))
+    return tuple(out)
 
 
 def models(name: str, quick: bool) -> list:
@@ -147,7 +170,7 @@ def ablation_table(name: str, results: dict) -> list:
         if per_seed is not None:
             everything.append(v)
         rows.append(f'| {name}: {voice} | '
-                    + ' | '.join(f'{np.nanmean(v[:, k]):.2f}' for k in range(3, v.shape[1]))
+                    + ' | '.join(f'{np.nanmean(v[:, k]):.2f}' for k in range(3, DECODED.start))
                     + ' |')
     return rows
 
@@ -178,7 +201,7 @@ def run(quick: bool) -> str:
            'interior r | interior r, live | interior r, best ablation | interior r > every '
            'ablation | live interior r > every ablation with the live rules |',
            '|' + '---|' * 14]
-    timings, pairs, ablation_rows = {}, {}, {}
+    timings, pairs, ablation_rows, seed_rows = {}, {}, {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         folder = pathlib.Path(tmp)
         audio = {v: (speech_with_pauses(folder, v), passage_speech(folder, v)) for v in voices}
@@ -190,6 +213,7 @@ def run(quick: bool) -> str:
             timings[name] = time.perf_counter() - start
             out += table(name, results)
             ablation_rows[name] = ablation_table(name, results)
+            seed_rows[name] = seed_table(name, results, synths, None if quick else TAKE.wav)
             pairs[name] = np.concatenate([np.array(v, dtype=float) for v in results.values()])
     source = ('the shipped model (synthetic speaker, no training)' if quick else
               f'models trained on the whole ZEGGS take {TAKE.wav.name}, training seeds '
@@ -202,11 +226,40 @@ def run(quick: bool) -> str:
             '|' + '---|' * (3 + 2 * len(ABLATIONS))]
     for rows in ablation_rows.values():
         out += rows
+    out += ['', 'Per model, what its decoding asks for before any unit is chosen '
+            '(`evaluation.decoded_energy`: r of the intensity with the decoded class\'s pool '
+            'energy on interior speech), on the passages (mean over the voices) and on its '
+            'own training take:', '',
+            '| configuration: model | interior r | decoded energy r | decoded energy r, '
+            'prosody labels alone | pairs > every ablation | decoded energy r, training take '
+            '| the same, prosody labels alone |', '|' + '---|' * 7]
+    for rows in seed_rows.values():
+        out += rows
     out += ['', f'espeak-ng voices {", ".join(voices)}: three sentences each followed by 1 s '
             f'of silence (r, pauses), and a passage of 13 sentences read as connected speech '
             f'(within speech); {source}. Seconds per configuration: '
             + ', '.join(f'{n} {t:.0f}' for n, t in timings.items()) + '.']
     return '\n'.join(out)
+
+
+def seed_table(name: str, results: dict, synths: list, take_wav) -> list:
+    """Markdown rows: per model (training seed), its passages' scores and its training take's.
+
+    ``take_wav`` is the training speech (None: the shipped model, whose speech is not here).
+    """
+    v = np.array(list(results.values()), dtype=float)          # [voices, seeds, SCORES]
+    take = load_speech(take_wav, sr=WORKING_SR)[0] if take_wav is not None else None
+    rows = []
+    for j, synth in enumerate(synths):
+        pairs = v[:, j]
+        own = decoded_energy_r(synth, take) if take is not None else (np.nan, np.nan)
+        model = 'the shipped model' if take is None else f'seed {j}'
+        rows.append(f'| {name}: {model} | {np.nanmean(pairs[:, 3]):.2f} | '
+                    + ' | '.join(f'{np.nanmean(pairs[:, k]):.2f}'
+                                 for k in range(DECODED.start, DECODED.stop))
+                    + f' | {int(beats_ablations(pairs)[0].sum())}/{len(pairs)} | '
+                    + ' | '.join('—' if np.isnan(x) else f'{x:.2f}' for x in own) + ' |')
+    return rows
 
 
 def beats_ablations(v: np.ndarray) -> tuple:

@@ -135,6 +135,10 @@ def args_train(p) -> None:
     p.add_argument('--energy-classes', action=argparse.BooleanOptionalAction, default=None,
                    help='split each gesture class into its calm and vivid phrases (two HSMM '
                         'states, not in the paper; default on, README)')
+    p.add_argument('--emission-unit', choices=('phrase', 'frame'), default=None,
+                   help="what one observation of the HSMM's emission matrix B is: a phrase "
+                        '(its label distribution; default, not in the paper, README) or a '
+                        'frame (eq. 14 as printed)')
     p.add_argument('--plot', default=None, help='duration histogram PNG (default: beside -o)')
     p.add_argument('--jobs', type=int, default=1,
                    help='processes for the per-take work (features, E-steps, decoding); -1: '
@@ -182,7 +186,7 @@ def training_options(args) -> dict:
             'prosody_states': args.prosody_states, 'gesture_branches': args.gesture_branches,
             'gesture_states': args.gesture_states, 'n_iter': args.n_iter, 'seed': args.seed,
             'joints': args.joints, 'level_emission': args.level_emission,
-            'energy_classes': args.energy_classes}
+            'energy_classes': args.energy_classes, 'emission_unit': args.emission_unit}
 
 
 # -- the rules beyond the paper ----------------------------------------------------------

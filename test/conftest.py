@@ -133,14 +133,15 @@ def synthetic_corpus(tmp_path_factory):
 def synthetic_model(synthetic_corpus, tmp_path_factory):
     """Return (model path, report, held-out recording) trained on all but the last take.
 
-    The HSMM's states are the clusterer's classes here (no energy halves, no level stream:
-    the paper's model), so that the estimates can be checked against the synthetic
-    speaker's known per-class truth; test_energy_classes trains the default.
+    The HSMM's states are the clusterer's classes here (no energy halves, no level stream,
+    B counted per frame: the paper's model), so that the estimates can be checked against
+    the synthetic speaker's known per-class truth; test_energy_classes trains the default.
     """
     from gesture_synth.model.training import find_recordings, train, TrainingSettings
     recordings = find_recordings(synthetic_corpus)
     model, report = train(recordings[:-1], TrainingSettings(
-        seed=0, energy_classes=False, level_emission=False), progress=False)
+        seed=0, energy_classes=False, level_emission=False, emission_unit='frame'),
+        progress=False)
     path = model.save(tmp_path_factory.mktemp('model') / 'synthetic.npz')
     return path, report, recordings[-1]
 

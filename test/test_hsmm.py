@@ -211,6 +211,32 @@ def test_estimate_smoothing_and_options():
     assert_allclose(h3.D[1], [1 / 3, 2 / 3], rtol=0, atol=1e-12)
 
 
+def test_estimate_phrase_emissions_by_hand():
+    # each phrase adds its own label distribution, whatever its length:
+    # state 0: phrases (0, 1) and (0,) -> [1/2, 1/2, 0] + [1, 0, 0] = [3/2, 1/2, 0] over 2
+    # state 1: (2, 2, 1), (2, 2) and (0,) -> [0, 1/3, 2/3] + [0, 0, 1] + [1, 0, 0] over 3
+    h = HSMM.estimate(HAND, n_states=2, n_labels=3, d_max=3, smoothing=0,
+                      emission_unit='phrase')
+    assert_allclose(h.B, [[3 / 4, 1 / 4, 0.0], [1 / 3, 1 / 9, 5 / 9]], rtol=0, atol=1e-12)
+    frames = HSMM.estimate(HAND, n_states=2, n_labels=3, d_max=3, smoothing=0)
+    for arr in ('pi', 'A', 'D'):                 # only B changes
+        assert_allclose(getattr(h, arr), getattr(frames, arr), rtol=0, atol=0)
+    # smoothing: α phrases of a uniform distribution per row, α/K per cell
+    s = HSMM.estimate(HAND, n_states=2, n_labels=3, d_max=3, smoothing=1.5,
+                      emission_unit='phrase')
+    assert_allclose(s.B[0], (np.array([1.5, 0.5, 0.0]) + 0.5) / 3.5, rtol=0, atol=1e-12)
+
+
+def test_a_long_phrase_weighs_as_much_as_a_short_one_per_phrase():
+    # class 0: one 40-frame phrase of label 0, one 2-frame phrase of label 1
+    seqs = [([(0, 0, 40), (0, 40, 2)], np.array([0] * 40 + [1] * 2))]
+    by_frame = HSMM.estimate(seqs, n_states=1, n_labels=2, smoothing=0)
+    by_phrase = HSMM.estimate(seqs, n_states=1, n_labels=2, smoothing=0,
+                              emission_unit='phrase')
+    assert_allclose(by_frame.B[0], [40 / 42, 2 / 42], rtol=0, atol=1e-12)
+    assert_allclose(by_phrase.B[0], [0.5, 0.5], rtol=0, atol=1e-12)
+
+
 def test_estimate_validation():
     with pytest.raises(ParameterError, match=r'labels must lie in \[0, 2\)'):
         HSMM.estimate(HAND, n_states=2, n_labels=2, d_max=3)
@@ -224,6 +250,10 @@ def test_estimate_validation():
         HSMM.estimate(HAND, n_states=2, n_labels=3, smoothing=-1)
     with pytest.raises(ParameterError, match='empty'):
         HSMM.estimate([], n_states=2, n_labels=3)
+    with pytest.raises(ParameterError, match="emission_unit='word'"):
+        HSMM.estimate(HAND, n_states=2, n_labels=3, emission_unit='word')
+    with pytest.raises(ParameterError, match='list of'):
+        HSMM.estimate(3, n_states=2, n_labels=3)
 
 
 @pytest.mark.slow

@@ -166,6 +166,24 @@ def test_no_seeds_in_semi_mode_is_refused(synthetic_corpus, capsys, tmp_path):
     assert 'seed spans' in capsys.readouterr().err
 
 
+def test_emission_unit_switches_only_how_b_is_counted(synthetic_corpus, tmp_path):
+    recs = find_recordings(synthetic_corpus)[:2]
+    args = ['train', '--audio'] + [str(r.wav) for r in recs] + ['--bvh'] + [
+        str(r.bvh) for r in recs] + ['--seeds'] + [str(r.seeds) for r in recs] + [
+        '--quiet', '--n-iter', '5', '--no-level-emission']
+    assert cli.main(args + ['-o', str(tmp_path / 'phrase.npz')]) == 0       # the default
+    assert cli.main(args + ['-o', str(tmp_path / 'frame.npz'), '--emission-unit', 'frame']) == 0
+    phrase, frame = (GestureModel.load(tmp_path / f'{u}.npz') for u in ('phrase', 'frame'))
+    assert phrase.settings['emission_unit'] == 'phrase'
+    assert frame.settings['emission_unit'] == 'frame'
+    assert phrase.class_names == frame.class_names                 # the same clustering
+    for name in ('pi', 'A', 'D'):
+        np.testing.assert_array_equal(getattr(phrase.hsmm, name), getattr(frame.hsmm, name))
+    assert not np.allclose(phrase.hsmm.B, frame.hsmm.B)
+
+
 def test_bad_settings_are_refused():
     with pytest.raises(ParameterError, match='mode'):
         TrainingSettings(mode='magic').validate()
+    with pytest.raises(ParameterError, match="emission_unit='word'"):
+        TrainingSettings(emission_unit='word').validate()

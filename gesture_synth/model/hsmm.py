@@ -278,7 +278,7 @@ class HSMM:
     @classmethod
     def estimate(cls, sequences, *, n_states: int, n_labels: int, d_max: int = 400,
                  smoothing: float = 1.0, duration_bandwidth: float = 2.0,
-                 self_transitions: bool = True) -> 'HSMM':
+                 self_transitions: bool = True, emission_unit: str = 'frame') -> 'HSMM':
         """Estimate Λ = (A, B, D, Π) by counting over segmented utterances (eq. 13–16).
 
         Parameters
@@ -304,6 +304,13 @@ class HSMM:
         self_transitions : bool
             Count same-class neighbours as transitions a_jj (default). If False the diagonal
             of A is forced to 0 and such pairs are left out (warned).
+        emission_unit : {'frame', 'phrase'}
+            What one observation of B is. ``'frame'``: eq. 14 as printed, O(j, k) counts
+            the frames of label k in class j's phrases, with ``smoothing`` added to every
+            cell. ``'phrase'``: each phrase adds its own label distribution (its counts ÷ its
+            length), so every phrase is one observation whatever its length, and
+            ``smoothing`` phrases' worth of a uniform distribution is added to each row
+            (:func:`phrase_emission_counts`, which says why).
         """
         m, k, dm = int(n_states), int(n_labels), int(d_max)
         if m < 1 or k < 1 or dm < 1:
@@ -314,13 +321,23 @@ class HSMM:
             raise ParameterError(f'smoothing must be a finite pseudo-count >= 0, got {smoothing}.')
         if not self_transitions and m < 2:
             raise ParameterError('self_transitions=False needs n_states >= 2.')
+        if emission_unit not in ('frame', 'phrase'):
+            raise ParameterError(f"emission_unit={emission_unit!r}: use 'frame' (eq. 14) or "
+                                 "'phrase'.")
+        try:
+            sequences = list(sequences)       # counted twice with emission_unit='phrase'
+        except TypeError:
+            raise ParameterError('sequences must be a list of (segments, labels) pairs.') from None
         c_pi, c_a, c_b, h = _count(sequences, m, k, dm, self_transitions)
+        b_prior = alpha                           # per cell: α frames, or α phrases per row
+        if emission_unit == 'phrase':
+            c_b, b_prior = phrase_emission_counts(sequences, m, k), alpha / k
         pi = _normalise(c_pi + alpha, 'pi')
         off = np.ones((m, m)) - (0 if self_transitions else np.eye(m))
         A = _normalise(c_a + alpha * off, 'A', allow_empty=True)
         if not self_transitions:
             A[np.eye(m, dtype=bool)] = 0.0
-        B = _normalise(c_b + alpha, 'B')
+        B = _normalise(c_b + b_prior, 'B')
         D = _normalise(_smooth_durations(h, alpha, float(duration_bandwidth)), 'D')
         return cls(pi, A, B, D)
 
@@ -398,6 +415,29 @@ def _count(sequences, m: int, k: int, dm: int, self_transitions: bool):
         warnings.warn(f'{dropped} same-class neighbour pairs were left out of A '
                       '(self_transitions=False).', stacklevel=3)
     return c_pi, c_a, c_b, h
+
+
+def phrase_emission_counts(sequences, m: int, k: int) -> np.ndarray:
+    """Return Σ over class j's phrases of each phrase's label distribution [shape=(m, k)].
+
+    Not in the paper, whose eq. 14 counts frames. The frames of one phrase are not
+    independent observations of its class: prosodic labels come in runs (ZEGGS: 0.2 s on
+    average, 8 frames), and a phrase lasts 1–3 s, so one long phrase that happens to hold a
+    label decides that label's column of B for its class. Counted per frame, a label met in
+    a few long phrases of a vivid class in training pulls the decoding to that class
+    wherever the label recurs; on espeak-ng speech in eight voices, one whole-take model
+    decoded its vivid classes under the quiet speech (``evaluation.decoded_energy``: r = −0.64
+    with the prosody labels alone, +0.46 on its own training take). Each phrase counted once,
+    the column is the mean over the phrases that hold the label (the README's decision
+    entry has the cross-validated tables).
+    """
+    out = np.zeros((m, k))
+    for segments, labels in sequences:
+        lab = np.asarray(labels)
+        for s, a, n in as_segments(segments, m, lab.shape[0], tile=False):
+            if n > 0:
+                out[s] += np.bincount(lab[a:a + n], minlength=k) / n
+    return out
 
 
 def _normalise(c: np.ndarray, name: str, allow_empty: bool = False) -> np.ndarray:

@@ -18,7 +18,13 @@ The paper's HSMM observes one stream, the frame-level prosody labels ξ (eq. 5),
 B[j, ξ] (eq. 14). This stream adds a second observation per 25 ms frame, the bin q of the
 frame's speech level (:class:`~gesture_synth.audio.speech_level.FrameLevels`: dB against
 the causal running level of the speech, so training and both timings compute it alike),
-with its own matrix E[j, q] counted exactly like eq. 14 over the same training phrases.
+with its own matrix E[j, q] counted like eq. 14, frame by frame, over the same training
+phrases. (B is counted phrase by phrase by default, :func:`~gesture_synth.model.hsmm.
+phrase_emission_counts`; E is not: its few bins are quantiles of the training frames, each
+met in most phrases, so no bin is rare enough for one long phrase to decide its column.
+Counted phrase by phrase too, E cost the pauses their rest, 0.46× the speaker's KE ratio
+against 0.69×, and the live chain its first fold's margin over the ablations, +0.020
+against +0.049: ZEGGS 3-fold CV, training seeds 0–4.)
 The streams are taken as independent given the class, so eq. 17's emission term becomes
 
     b_j(ξ_t, q_t)^w = (B[j, ξ_t] · E[j, q_t])^w,

@@ -19,7 +19,9 @@ For each recording (speech + the same session's motion capture): prosody feature
 and gesture features (eq. 6–7). Then prosody is clustered into prosodic units by a
 parallel-branch HMM (§2.1) and arm motion into gesture phrases, semi-supervised from a few
 labelled examples (§2.2.1) or unsupervised (§2.2.2). The gesture phrases are moved onto the
-25 ms prosody grid, the HSMM is counted from them (eq. 13–16), and every phrase goes into
+25 ms prosody grid, the HSMM is counted from them (eq. 13–16; B with each phrase one
+observation unless ``emission_unit='frame'``, :func:`~gesture_synth.model.hsmm.
+phrase_emission_counts`), and every phrase goes into
 the gesture pool with the rhythm vector of its speech (§2.3). With ``level_emission`` the
 HSMM also observes each frame's speech level (:mod:`gesture_synth.model.level_stream`).
 The per-take work (features, E-steps, decoding with the fitted clusterers) runs where
@@ -95,6 +97,7 @@ class TrainingSettings:
     emission_weight: float = None            # None: fitted to the phrase count
     level_emission: bool = True              # the HSMM's level stream (level_stream.py)
     energy_classes: bool = True              # calm/vivid halves of each class (energy_classes.py)
+    emission_unit: str = 'phrase'            # B counted per phrase; 'frame': eq. 14 (hsmm.py)
     alpha: float = 0.2
     beta: float = 0.5
 
@@ -107,6 +110,9 @@ class TrainingSettings:
                      'gesture_states', 'n_iter', 'd_max'):
             if getattr(self, name) is not None and int(getattr(self, name)) < 1:
                 raise ParameterError(f'{name}={getattr(self, name)!r} must be at least 1.')
+        if self.emission_unit not in ('frame', 'phrase'):
+            raise ParameterError(f"emission_unit={self.emission_unit!r}: use 'phrase' (each "
+                                 "phrase one observation of B) or 'frame' (eq. 14).")
 
 
 @dataclass
@@ -263,7 +269,8 @@ def _train(recordings: list, settings: TrainingSettings, runner: TakeRunner) -> 
             for seg, t, lab in zip(gesture_segments, takes, prosody_labels)]
     hsmm = HSMM.estimate(list(zip(grid, prosody_labels)), n_states=len(class_names),
                          n_labels=settings.prosody_branches, d_max=settings.d_max,
-                         duration_bandwidth=settings.duration_bandwidth)
+                         duration_bandwidth=settings.duration_bandwidth,
+                         emission_unit=settings.emission_unit)
     weight = settings.emission_weight or choose_emission_weight(
         hsmm, prosody_labels, sum(len(g) for g in grid))
     hsmm = with_weight(hsmm, weight)
