@@ -57,7 +57,8 @@ Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdow
   time, CPU, peak RSS, model and pool size, synthesis cost per hour of speech, and the
   ``--jobs 2`` time against ``--jobs 1`` (``--quick``: 1 minute);
 - ``unseen_speech``: models trained on the ZEGGS take on espeak-ng speech in eight voices
-  (r, its reversed-audio control, KE in pauses; ``--quick``: the shipped model, two voices).
+  (r, its reversed-audio control, KE in pauses, interior r against the ablations, and per
+  model its decoding's energy r; ``--quick``: the shipped model, two voices).
 """
 
 import argparse
