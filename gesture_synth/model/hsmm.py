@@ -425,11 +425,12 @@ def phrase_emission_counts(sequences, m: int, k: int) -> np.ndarray:
     average, 8 frames), and a phrase lasts 1–3 s, so one long phrase that happens to hold a
     label decides that label's column of B for its class. Counted per frame, a label met in
     a few long phrases of a vivid class in training pulls the decoding to that class
-    wherever the label recurs; on espeak-ng speech in eight voices, one whole-take model
-    decoded its vivid classes under the quiet speech (``evaluation.decoded_energy``: r = −0.64
-    with the prosody labels alone, +0.46 on its own training take). Each phrase counted once,
-    the column is the mean over the phrases that hold the label (the README's decision
-    entry has the cross-validated tables).
+    wherever the label recurs. On espeak-ng speech in eight voices, one whole-take ZEGGS model
+    decoded its vivid classes under the quiet speech (``evaluation.decoded_energy``: r −0.10,
+    against +0.54 on its own training take). Counted per phrase, a class's row of B is the
+    mean of its phrases' label distributions, so a label held by one long phrase weighs as
+    that one phrase; the same model then decoded with the speech's level (r +0.28). The
+    README's decision entry has the cross-validated tables.
     """
     out = np.zeros((m, k))
     for segments, labels in sequences:
