@@ -64,15 +64,12 @@ def decoded_energy_correlation(audio, sr: float, segments, energies: np.ndarray,
                                n_frames: int, fps: float) -> float:
     """Return r(intensity envelope, decoded class energy) on interior speech (NaN: too little).
 
-    The frames and the interior mask are :func:`follow.interior_series`' own, so the value
-    stands beside the motion's interior r of the same speech.
+    The frames and the interior mask are :func:`follow.interior_frames`, as for the motion's
+    interior r, so the value stands beside it on the same speech.
     """
-    y = follow.validate_audio(audio, sr)
+    inside, env = follow.interior_frames(audio, sr, n_frames, fps)
     series = decoded_energy(segments, energies, n_frames, fps)
-    inside = follow.interior_speech(follow.pause_mask(
-        follow.intensity_db(y, sr, n_frames, fps=fps), fps=fps), fps=fps)
     inside &= np.isfinite(series)
     if inside.sum() < 3:
         return float('nan')
-    env = follow.intensity_envelope(y, sr, n_frames, fps=fps)
     return follow.pearson(env[inside], series[inside])

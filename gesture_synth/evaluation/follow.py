@@ -365,6 +365,18 @@ def interior_speech(pauses, *, fps: float, margin_s: float = INTERIOR_MARGIN_S) 
     return nearest >= margin_s * fps - 1e-9
 
 
+def interior_frames(audio, sr: float, n_frames: int, fps: float) -> tuple:
+    """Return (interior-speech mask [bool], intensity envelope [dB]) of ``n_frames`` frames.
+
+    The frames every interior score is taken on: at least :data:`INTERIOR_MARGIN_S` from
+    any pause of the speech's own level.
+    """
+    y = validate_audio(audio, sr)
+    inside = interior_speech(pause_mask(intensity_db(y, sr, n_frames, fps=fps), fps=fps),
+                             fps=fps)
+    return inside, intensity_envelope(y, sr, n_frames, fps=fps)
+
+
 def interior_series(audio, sr: float, angles, fps: float) -> tuple:
     """Return (intensity envelope [dB], log kinetic energy) on the interior-speech frames.
 
@@ -372,8 +384,7 @@ def interior_series(audio, sr: float, angles, fps: float) -> tuple:
     pooling over folds (:func:`pooled_correlation`).
     """
     y, theta, n = validate(audio, sr, angles, fps)
-    inside = interior_speech(pause_mask(intensity_db(y, sr, n, fps=fps), fps=fps), fps=fps)
-    env = intensity_envelope(y, sr, n, fps=fps)
+    inside, env = interior_frames(y, sr, n, fps)
     log_ke = np.log(kinetic_energy(theta, fps=fps) + LOG_KE_FLOOR)
     return env[inside], log_ke[inside]
 

@@ -325,7 +325,7 @@ class HSMM:
             raise ParameterError(f"emission_unit={emission_unit!r}: use 'frame' (eq. 14) or "
                                  "'phrase'.")
         try:
-            sequences = list(sequences)       # counted twice with emission_unit='phrase'
+            sequences = list(sequences)       # read twice with emission_unit='phrase'
         except TypeError:
             raise ParameterError('sequences must be a list of (segments, labels) pairs.') from None
         c_pi, c_a, c_b, h = _count(sequences, m, k, dm, self_transitions)
@@ -377,10 +377,7 @@ def _count(sequences, m: int, k: int, dm: int, self_transitions: bool):
     c_pi, c_a = np.zeros(m), np.zeros((m, m))
     c_b, h = np.zeros((m, k)), np.zeros((m, dm))
     clipped = dropped = 0
-    try:
-        items = list(sequences)
-    except TypeError:
-        raise ParameterError('sequences must be a list of (segments, labels) pairs.') from None
+    items = sequences                   # a list: HSMM.estimate made it one
     if not items:
         raise ParameterError('sequences is empty; give at least one (segments, labels) pair.')
     for u, item in enumerate(items):
