@@ -16,12 +16,13 @@
 
 import numpy as np
 import pytest
+from scipy.stats import rankdata
 
 from gesture_synth.evaluation.stroke_offsets import offset_summary, stroke_offsets
 from gesture_synth.model.speaker_timing import (LEVELS, nearest_offsets, pause_energy,
                                                 take_offsets)
-from gesture_synth.synthesis.beat_alignment import (align_strokes, motion_beats, SpeakerOffsets,
-                                                    StrokeAligner)
+from gesture_synth.synthesis.beat_alignment import (align_strokes, motion_beats, OffsetRanks,
+                                                    RANK_WINDOW_S, SpeakerOffsets, StrokeAligner)
 from gesture_synth.synthesis.pauses import RestFilter
 
 from test_beat_alignment import FPS, intensity_peaks_at, random_take, stream_randomly, strokes_at
@@ -42,10 +43,9 @@ def test_nearest_offsets_by_brute_force(rng):
 def test_a_speaker_who_leads_the_peaks_is_measured_leading():
     peaks = np.arange(0.6, 14.0, 0.7)
     motion = strokes_at(peaks - 0.1, 15.0)                  # every stroke 0.1 s early
-    own, chance = take_offsets(motion, FPS, intensity_peaks_at(peaks, 15.0))
+    own = take_offsets(motion, FPS, intensity_peaks_at(peaks, 15.0))
     assert len(own) == len(peaks)
     np.testing.assert_allclose(own, -0.1, atol=1.5 / FPS)
-    assert np.ptp(chance) > 0.3                              # shifted peaks: anywhere
 
 
 def test_pause_energy_of_a_speaker_who_slows_in_pauses(rng):
@@ -62,21 +62,46 @@ def test_pause_energy_of_a_speaker_who_slows_in_pauses(rng):
     assert (p_sq / p_n) / (s_sq / s_n) < 0.5 * (steps.max() / steps.min())
 
 
-def uniform_chance(width=0.25):
-    """Return levels and chance quantiles uniform on ±width."""
+def uniform_levels(width=0.25):
+    """Return levels and quantiles uniform on ±width."""
     return LEVELS, np.linspace(-width, width, len(LEVELS))
 
 
-def test_offsets_equal_to_chance_leave_every_stroke_where_it_is():
-    levels, chance = uniform_chance()
-    same = SpeakerOffsets(levels, chance, chance)
-    for o in (-0.2, -0.05, 0.0, 0.13):
-        assert same.target(1.0, 1.0 + o) == pytest.approx(1.0 + o, abs=1e-12)
+def test_a_stroke_is_ranked_among_the_planned_offsets_before_it(rng):
+    # scipy's average ranks of each prefix are the reference: (rank - 1/2) / n
+    levels, speaker = uniform_levels()
+    ranks = OffsetRanks(SpeakerOffsets(levels, speaker))
+    planned = np.round(rng.uniform(-0.25, 0.25, 40), 2)          # with ties
+    got = [ranks.rank(float(i), o) for i, o in enumerate(planned)]
+    want = [(rankdata(planned[:i + 1])[-1] - 0.5) / (i + 1) for i in range(len(planned))]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    first = OffsetRanks(SpeakerOffsets(levels, speaker)).aim([(1.0, 1.2)])
+    assert first == [(pytest.approx(1.0 + np.median(speaker)), 1.2)]   # alone: the median
+
+
+def test_planned_strokes_all_late_still_take_the_speakers_offsets(rng):
+    levels = LEVELS
+    speaker = np.quantile(rng.normal(-0.05, 0.05, 20000), levels)
+    peaks = np.arange(200) * 0.5
+    pairs = [(p, p + o) for p, o in zip(peaks, rng.uniform(0.0, 0.25, len(peaks)))]
+    aimed = np.array([s - p for (s, _), p in zip(
+        OffsetRanks(SpeakerOffsets(levels, speaker)).aim(pairs), peaks)])
+    assert np.median(aimed) == pytest.approx(-0.05, abs=0.01)
+    assert np.percentile(aimed, 75) - np.percentile(aimed, 25) == pytest.approx(
+        np.interp(0.75, levels, speaker) - np.interp(0.25, levels, speaker), rel=0.15)
+
+
+def test_the_ranks_forget_what_lies_beyond_their_window():
+    ranks = OffsetRanks(SpeakerOffsets(*uniform_levels()))
+    for t in np.arange(0.0, 3 * RANK_WINDOW_S, 0.5):
+        ranks.rank(float(t), 0.0)
+    assert ranks.history[-1][0] - ranks.history[0][0] <= RANK_WINDOW_S
+    assert len(ranks.history) == int(RANK_WINDOW_S / 0.5) + 1
 
 
 def test_a_speaker_who_always_leads_gets_every_stroke_before_its_peak():
-    levels, chance = uniform_chance()
-    lead = SpeakerOffsets(levels, np.full(len(levels), -0.1), chance)
+    levels, _ = uniform_levels()
+    lead = SpeakerOffsets(levels, np.full(len(levels), -0.1))
     speech = [0.6, 1.4, 2.3, 3.1]
     planned = strokes_at([0.7, 1.5, 2.2, 3.2], 4.0)
     aligned = align_strokes(planned, FPS, intensity_peaks_at(speech, 4.0), offsets=lead)
@@ -85,23 +110,13 @@ def test_a_speaker_who_always_leads_gets_every_stroke_before_its_peak():
     assert lead.max_lead_s == pytest.approx(0.1)
 
 
-def test_the_map_keeps_the_order_of_the_offsets(rng):
-    levels, chance = uniform_chance()
-    speaker = np.sort(rng.normal(-0.05, 0.08, len(levels)))
-    m = SpeakerOffsets(levels, speaker, chance)
-    o = np.sort(rng.uniform(-0.25, 0.25, 50))
-    got = np.array([m.target(0.0, x) for x in o])
-    assert np.all(np.diff(got) >= -1e-12)
-    assert got.min() >= speaker[0] - 1e-12 and got.max() <= speaker[-1] + 1e-12
-
-
 def test_retimed_strokes_take_the_speakers_median_and_spread(rng):
     # independent scorer (evaluation.stroke_offsets, scipy peaks on the audio's level) on
     # strokes retimed towards a speaker of median lead 0.08 s and IQR 0.1 s
-    levels, chance = uniform_chance()
+    levels = LEVELS
     speaker = np.quantile(rng.normal(-0.08, 0.074, 20000), levels)
     speaker[[0, -1]] = np.clip(speaker[[0, -1]], -0.25, 0.25)
-    offsets = SpeakerOffsets(levels, speaker, chance)
+    offsets = SpeakerOffsets(levels, speaker)
     sr = 16000
     syll = np.arange(0.5, 59.0, 0.55) + rng.uniform(-0.05, 0.05, 107)
     strokes = syll + rng.uniform(-0.25, 0.25, len(syll))
@@ -120,8 +135,7 @@ def test_retimed_strokes_take_the_speakers_median_and_spread(rng):
 def test_streamed_alignment_with_speaker_offsets_equals_the_whole_signal(seed):
     rng = np.random.default_rng(seed)
     t, x, intensity = random_take(rng, 20.0)
-    levels, chance = uniform_chance()
-    offsets = SpeakerOffsets(levels, np.linspace(-0.2, 0.1, len(levels)), chance)
+    offsets = SpeakerOffsets(LEVELS, np.linspace(-0.2, 0.1, len(LEVELS)))
     want = align_strokes(x, FPS, intensity, offsets=offsets)
     parts = stream_randomly(StrokeAligner(FPS, offsets=offsets), t, x, intensity, rng)
     np.testing.assert_array_equal(np.concatenate([p.positions for p in parts]), want)
@@ -156,7 +170,7 @@ def test_a_trained_model_carries_the_speakers_timing(synthetic_model, tmp_path):
     model = GestureModel.load(path)
     timing = model.timing
     assert 0.0 <= float(timing['pause_ke_ratio']) < 1.0
-    assert len(timing['offset_quantiles']) == len(LEVELS) == len(timing['chance_quantiles'])
+    assert len(timing['offset_quantiles']) == len(LEVELS)
     assert np.all(np.diff(timing['offset_quantiles']) >= 0)
     again = GestureModel.load(model.save(tmp_path / 'again.npz'))
     np.testing.assert_array_equal(again.timing['offset_quantiles'],
@@ -173,4 +187,4 @@ def test_a_model_without_timing_runs_the_rules_as_they_were(synthetic_model):
     model.timing = {}
     synth = Synthesizer(model)
     assert synth.pause_energy is None and len(synth.stroke_offsets.offsets) == 0
-    assert synth.stroke_offsets.target(1.0, 1.2) == 1.0
+    assert synth.stroke_offsets.at(1.0, 0.3) == 1.0

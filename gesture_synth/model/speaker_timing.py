@@ -22,8 +22,7 @@ of the speech's kinetic energy in pauses where the speaker keeps 0.20):
 - **Stroke offsets**: each training stroke's time minus its nearest prosodic peak's, for
   strokes within :data:`~gesture_synth.synthesis.beat_alignment.MAX_SHIFT_S` of one, found
   by the retiming's own detectors (the rule acts on what they find). Kept as quantiles at
-  :data:`LEVELS`, beside the same offsets against the peaks circularly shifted (chance: a
-  stroke placed without regard to the speech, as unit selection places them).
+  :data:`LEVELS`: the retiming aims a planned stroke at the quantile of its rank.
 - **Pause ÷ speech kinetic energy**: mean squared joint step in pauses ÷ in speech, with the
   rest stage's own pause definition (:mod:`gesture_synth.audio.speech_activity`).
 
@@ -39,8 +38,6 @@ from gesture_synth.timing import HOP_S, WORKING_SR
 
 #: Quantile levels of the stored offset distributions.
 LEVELS = np.linspace(0.0, 1.0, 21)
-#: Circular shifts of the peaks for the chance offsets, as fractions of the take.
-CHANCE_SHIFTS = np.linspace(0.2, 0.8, 7)
 #: Fewest offsets a distribution is kept from; fewer leave the retiming at the peaks.
 MIN_OFFSETS = 10
 
@@ -56,15 +53,10 @@ def nearest_offsets(strokes_s: np.ndarray, peaks_s: np.ndarray, *,
     return off[np.abs(off) <= max_offset_s]
 
 
-def take_offsets(angles: np.ndarray, fps: float, intensity: np.ndarray) -> tuple:
-    """Return (offsets, chance offsets) [s] of one take's strokes to its prosodic peaks."""
+def take_offsets(angles: np.ndarray, fps: float, intensity: np.ndarray) -> np.ndarray:
+    """Return the offsets [s] of one take's strokes to its prosodic peaks."""
     x = np.asarray(angles, dtype=float).reshape(len(angles), -1)
-    strokes = motion_beats(x, fps)
-    peaks = prosodic_peaks(intensity, hop_s=HOP_S)
-    length = len(intensity) * HOP_S
-    chance = [nearest_offsets(strokes, np.sort((peaks + f * length) % length))
-              for f in CHANCE_SHIFTS]
-    return nearest_offsets(strokes, peaks), np.concatenate(chance)
+    return nearest_offsets(motion_beats(x, fps), prosodic_peaks(intensity, hop_s=HOP_S))
 
 
 def pause_energy(envelope: np.ndarray, rate: float, angles: np.ndarray, fps: float) -> tuple:
@@ -84,22 +76,19 @@ def speaker_timing(takes: list) -> dict:
     Returns
     -------
     dict of np.ndarray
-        ``levels``, ``offset_quantiles`` and ``chance_quantiles`` [s] (empty when fewer
-        than :data:`MIN_OFFSETS` strokes lie near a peak), and ``pause_ke_ratio`` (NaN
-        without pauses or without speech).
+        ``levels`` and ``offset_quantiles`` [s] (empty when fewer than :data:`MIN_OFFSETS`
+        strokes lie near a peak), and ``pause_ke_ratio`` (NaN without pauses or without
+        speech).
     """
-    offsets, chance, energy = [], [], np.zeros(4)
+    offsets, energy = [], np.zeros(4)
     for t in takes:
-        own, shuffled = take_offsets(t.motion.angles, t.motion.fps, t.frames.intensity)
-        offsets.append(own)
-        chance.append(shuffled)
+        offsets.append(take_offsets(t.motion.angles, t.motion.fps, t.frames.intensity))
         env, rate = rhythm.rhythm_envelope(t.audio, sr=WORKING_SR)
         energy += pause_energy(env, rate, t.motion.angles, t.motion.fps)
-    offsets, chance = np.concatenate(offsets), np.concatenate(chance)
-    enough = len(offsets) >= MIN_OFFSETS and len(chance) >= MIN_OFFSETS
+    offsets = np.concatenate(offsets)
+    enough = len(offsets) >= MIN_OFFSETS
     ratio = (energy[0] / energy[1]) / (energy[2] / energy[3]) \
         if energy[1] and energy[3] and energy[2] > 0 else float('nan')
     return {'levels': LEVELS.copy(),
             'offset_quantiles': np.quantile(offsets, LEVELS) if enough else np.zeros(0),
-            'chance_quantiles': np.quantile(chance, LEVELS) if enough else np.zeros(0),
             'pause_ke_ratio': np.array(float(ratio))}

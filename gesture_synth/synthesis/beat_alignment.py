@@ -26,6 +26,9 @@ retiming u(t) of the motion (output time t plays the planned motion at time u):
   a quarter of the median joint speed over the trailing :data:`SPEED_WINDOW_S`;
 * anchors pair each motion beat with the nearest prosodic peak within :data:`MAX_SHIFT_S`,
   one to one and in order;
+* each pair is aimed at the training speaker's offset from the peak of the same rank
+  among the planned offsets (:class:`OffsetRanks`): the strokes lead their peaks as the
+  speaker's do;
 * the warp reaches an anchor (s, m) (the stroke planned at m plays at s) from where it
   would be :func:`reach_s` before s, and returns to real time (u = t) over the reach after
   it; every segment plays at a rate within [1 / :data:`MAX_RATE`, :data:`MAX_RATE`] (an
@@ -59,6 +62,9 @@ from gesture_synth.timing import HOP_S
 
 #: Largest speed-up (and, inverted, slow-down) of the motion between two anchors.
 MAX_RATE = 1.5
+#: How far back a planned offset is ranked among the earlier ones [s]; bounds the memory
+#: of a long stream (longer than an utterance a robot says at once).
+RANK_WINDOW_S = 60.0
 
 
 def reach_s(max_shift_s: float = MAX_SHIFT_S, max_rate: float = MAX_RATE) -> float:
@@ -188,27 +194,22 @@ class SpeakerOffsets:
     """Where the training speaker puts a stroke relative to its peak, by rank (not in the paper).
 
     Built from the quantiles that training measured
-    (:func:`gesture_synth.model.speaker_timing.speaker_timing`): the offsets (stroke −
-    nearest peak) of the speaker's strokes, and the same against shifted peaks (chance, as
-    unit selection places strokes). A planned stroke at offset o from its peak is aimed at
-    the speaker's offset of the same rank, Q_speaker(F_chance(o)): the order-keeping map,
-    the least movement that turns chance offsets into the speaker's distribution (1-D
-    optimal transport), so that the retimed strokes have the speaker's lead and spread
-    instead of all sitting on the peaks. Without quantiles (too few training strokes) every
-    stroke is aimed at its peak.
+    (:func:`gesture_synth.model.speaker_timing.speaker_timing`) of the offsets (stroke −
+    nearest peak) of the speaker's strokes: the stroke of rank q among the planned ones is
+    aimed at the speaker's offset of rank q (:class:`OffsetRanks` ranks them). Without
+    quantiles (too few training strokes) every stroke is aimed at its peak.
     """
 
-    def __init__(self, levels=(), offset_quantiles=(), chance_quantiles=()):
+    def __init__(self, levels=(), offset_quantiles=()):
         self.levels = np.asarray(levels, dtype=float)
         self.offsets = np.asarray(offset_quantiles, dtype=float)
-        self.chance = np.asarray(chance_quantiles, dtype=float)
-        if not (len(self.levels) == len(self.offsets) == len(self.chance)):
-            raise ValueError('levels, offset and chance quantiles must have one length.')
+        if len(self.levels) != len(self.offsets):
+            raise ValueError('levels and offset quantiles must have one length.')
 
     @classmethod
     def from_timing(cls, timing: dict) -> 'SpeakerOffsets':
         """Return the map of a model's ``timing`` component (peaks only if it has none)."""
-        keys = ('levels', 'offset_quantiles', 'chance_quantiles')
+        keys = ('levels', 'offset_quantiles')
         if not timing or not all(k in timing for k in keys):
             return cls()
         return cls(*(timing[k] for k in keys))
@@ -218,31 +219,63 @@ class SpeakerOffsets:
         """Largest lead of a target before its peak [s] (0 without quantiles)."""
         return float(max(0.0, -self.offsets.min())) if len(self.offsets) else 0.0
 
-    def target(self, peak_s: float, stroke_s: float) -> float:
-        """Return where the stroke at ``stroke_s`` paired with ``peak_s`` is to play [s]."""
+    def at(self, peak_s: float, rank: float) -> float:
+        """Return where a stroke of ``rank`` (in (0, 1)) paired with ``peak_s`` is to play [s]."""
         if not len(self.offsets):
             return peak_s
-        rank = np.interp(stroke_s - peak_s, self.chance, self.levels)
         return peak_s + float(np.interp(rank, self.levels, self.offsets))
 
+
+class OffsetRanks:
+    """Aim the paired strokes of one stream at the speaker's offsets, by their running rank.
+
+    Each pair's planned offset o (stroke − peak) joins those of the pairs before it whose
+    peaks lie within ``window_s``; its mid-rank among them, (#{< o} + ½ #{= o}) / n, picks
+    the speaker's offset of that rank (:meth:`SpeakerOffsets.at`). Over an utterance this
+    is the order-keeping map from the utterance's own planned offsets to the speaker's
+    distribution (1-D optimal transport), whatever the planned offsets are: the retimed
+    strokes get the speaker's lead and spread instead of all sitting on the peaks.
+
+    Why the utterance's own offsets and not chance measured at training (circularly shifted
+    peaks, as this rule used before): unit selection places strokes at chance only on
+    average. On the ZEGGS take's held-out thirds (3 folds × 5 training seeds) the planned
+    offsets' median ran from −0.004 to +0.087 s over the 16–23 strokes of a third, and the
+    chance map carried that into the output: its strokes sat at a median of −0.014 s where
+    the speaker's (the target) is −0.035 s. Ranked among the utterance's own, −0.028 s.
+    Ranks use the past only, so the live timing computes the same targets as the utterance
+    timing; ``window_s`` only bounds the memory of a long stream.
+    """
+
+    def __init__(self, offsets: SpeakerOffsets, *, window_s: float = RANK_WINDOW_S):
+        self.offsets = offsets
+        self.window_s = float(window_s)
+        self.history = deque()                         # (peak [s], planned offset [s])
+
+    def rank(self, peak_s: float, offset_s: float) -> float:
+        """Add one planned offset; return its mid-rank among those in the window."""
+        self.history.append((peak_s, offset_s))
+        while self.history[0][0] < peak_s - self.window_s:
+            self.history.popleft()
+        past = np.fromiter((o for _, o in self.history), dtype=float, count=len(self.history))
+        return float((np.sum(past < offset_s) + 0.5 * np.sum(past == offset_s)) / len(past))
+
     def aim(self, pairs: list) -> list:
-        """Replace each (peak, stroke) pair's peak by its target (in the peaks' order).
+        """Replace each (peak, stroke) pair's peak by its target, the pairs in peak order.
 
         Targets out of order are left to :func:`accept_anchors`, which keeps an anchor only
         after the last one kept.
         """
-        return [(self.target(s, m), m) for s, m in pairs]
+        return [(self.offsets.at(s, self.rank(s, m - s)), m) for s, m in pairs]
 
 
-#: The retiming as it was: every stroke aimed at its peak.
 AT_PEAKS = SpeakerOffsets()
 
 
 def stroke_anchors(beats_s, peaks_s, duration_s: float, *, max_shift_s: float = MAX_SHIFT_S,
                    max_rate: float = MAX_RATE, offsets: SpeakerOffsets = AT_PEAKS) -> list:
     """Return the anchors (target, stroke) of the warp: pairs inside (0, duration_s) kept."""
-    pairs = [(s, m) for s, m in offsets.aim(pair_beats(beats_s, peaks_s,
-                                                       max_shift_s=max_shift_s))
+    pairs = [(s, m) for s, m in OffsetRanks(offsets).aim(pair_beats(beats_s, peaks_s,
+                                                                    max_shift_s=max_shift_s))
              if s < duration_s and m < duration_s]
     return accept_anchors(pairs, reach=reach_s(max_shift_s, max_rate), max_rate=max_rate)
 
@@ -333,6 +366,7 @@ class StrokeAligner:
         self.fps, self.hop = float(fps), float(hop_s)
         self.max_shift = float(max_shift_s)
         self.offsets = offsets
+        self.ranks = OffsetRanks(offsets)
         self.reach = reach_s(self.max_shift)
         self.margin_m, self.margin_p = _margins(self.fps, self.hop)
         self.gap_m = int(round(MIN_BEAT_GAP_S * self.fps))
@@ -418,7 +452,7 @@ class StrokeAligner:
         """Pair and accept the anchors of the peaks before ``until_s`` [s]."""
         if until_s <= self.done_s:
             return
-        pairs = self.offsets.aim([(s, m) for s, m in pair_beats(
+        pairs = self.ranks.aim([(s, m) for s, m in pair_beats(
             self.beats, self.peaks, max_shift_s=self.max_shift) if self.done_s <= s < until_s])
         if duration_s is not None:
             pairs = [(s, m) for s, m in pairs if s < duration_s and m < duration_s]
