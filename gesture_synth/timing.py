@@ -56,6 +56,15 @@ def prosody_frame_times(n_frames: int, *, sr: int = WORKING_SR,
     return (np.arange(n_frames) * hop_length + frame_length / 2.0) / sr
 
 
+def frame_centres_s(frames, *, hop_s: float = HOP_S, frame_length_s: float = FRAME_LENGTH_S):
+    """Return the centre of prosody frame k's window [s]: k·hop + half a window (k an array).
+
+    Frame k analyses the samples from k·hop on for one window (:data:`FRAME_LENGTH_S`), so
+    what it measures happened at k·hop + 25 ms, not at k·hop or half a hop after it.
+    """
+    return np.asarray(frames, dtype=float) * hop_s + frame_length_s / 2.0
+
+
 def seconds_to_frames(t_s, *, hop_s: float = HOP_S):
     """Convert seconds to the nearest prosody-frame index (works on scalars and arrays)."""
     out = np.rint(np.asarray(t_s, dtype=float) / hop_s).astype(int)

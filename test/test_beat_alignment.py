@@ -18,7 +18,9 @@ import numpy as np
 
 import pytest
 
+from gesture_synth.audio import prosody
 from gesture_synth.motion.trajectory import Trajectory
+from gesture_synth.timing import frame_centres_s, WORKING_SR
 from gesture_synth.synthesis.beat_alignment import (align_strokes, beat_anchors, local_peaks,
                                                     MAX_RATE, motion_beats, prosodic_peaks,
                                                     reach_s, StrokeAligner)
@@ -35,7 +37,7 @@ def strokes_at(times, duration_s):
 
 def intensity_peaks_at(times, duration_s):
     """Eq. 1-like intensity (natural log) with 10 dB syllable peaks at ``times``."""
-    t = (np.arange(int(duration_s / HOP)) + 0.5) * HOP
+    t = frame_centres_s(np.arange(int(duration_s / HOP)))
     return -8.0 + sum(2.3 * np.exp(-0.5 * ((t - c) / 0.04) ** 2) for c in times)
 
 
@@ -45,6 +47,20 @@ def test_peaks_and_beats_are_found_where_they_are():
                                atol=HOP)
     np.testing.assert_allclose(motion_beats(strokes_at(peaks, 3.5), FPS), peaks,
                                atol=1.5 / FPS)
+
+
+def test_a_peak_of_the_speech_is_timed_where_the_sound_peaks():
+    # eq. 1 on real samples (a 200 Hz tone swelling at known times): a frame's time is its
+    # window's centre, k·hop + 25 ms; (k + 0.5)·hop put every peak 12.5 ms early
+    sr = WORKING_SR
+    t = np.arange(int(3.0 * sr)) / sr
+    swells = [0.512, 1.237, 2.081]
+    y = sum(np.exp(-0.5 * ((t - c) / 0.03) ** 2) for c in swells) * np.sin(2 * np.pi * 200 * t)
+    frames = prosody.extract_frames(0.5 * y + 1e-4 * np.sin(2 * np.pi * 97 * t), sr=sr)
+    got = prosodic_peaks(frames.intensity)
+    assert len(got) == len(swells)
+    np.testing.assert_allclose(got, swells, atol=HOP / 2 + 1e-9)
+    np.testing.assert_allclose(frame_centres_s(np.arange(3)), frames.time_s[:3], atol=1e-12)
 
 
 def test_strokes_move_onto_the_peaks():

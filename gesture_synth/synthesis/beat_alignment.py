@@ -58,7 +58,7 @@ from gesture_synth.motion.beats import (_smooth3, joint_speed, local_peaks,  # n
                                         PEAK_PROMINENCE, prosodic_peak_frames, prosodic_peaks,
                                         SPEED_WINDOW_S, stroke_indices, STROKE_PROMINENCE)
 from gesture_synth.motion.trajectory import Trajectory
-from gesture_synth.timing import HOP_S
+from gesture_synth.timing import frame_centres_s, HOP_S
 
 #: Largest speed-up (and, inverted, slow-down) of the motion between two anchors.
 MAX_RATE = 1.5
@@ -241,7 +241,9 @@ class OffsetRanks:
     average. On the ZEGGS take's held-out thirds (3 folds × 5 training seeds) the planned
     offsets' median ran from −0.004 to +0.087 s over the 16–23 strokes of a third, and the
     chance map carried that into the output: its strokes sat at a median of −0.014 s where
-    the speaker's (the target) is −0.035 s. Ranked among the utterance's own, −0.028 s.
+    the speaker's (the target) is −0.035 s. Ranked among the utterance's own, −0.028 s
+    (both measured with the peaks still timed half a hop early; with them at their frames'
+    centres, −0.041 s against −0.047 s).
     Ranks use the past only, so the live timing computes the same targets as the utterance
     timing; ``window_s`` only bounds the memory of a long stream.
     """
@@ -445,7 +447,7 @@ class StrokeAligner:
         idx = prosodic_peak_frames(self.intensity, hop_s=self.hop) + self.f0
         lo = self._peaks_done
         hi = self.n_frames if final else self.n_frames - 1 - self.gap_p
-        self.peaks.extend((idx[(idx >= lo) & (idx < hi)] + 0.5) * self.hop)
+        self.peaks.extend(frame_centres_s(idx[(idx >= lo) & (idx < hi)], hop_s=self.hop))
         self._peaks_done = max(lo, hi)
 
     def _decide(self, until_s: float, duration_s) -> None:
