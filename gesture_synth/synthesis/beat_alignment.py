@@ -49,6 +49,7 @@ are kept, and the speed is bounded by MAX_RATE times the planned speed (the synt
 slew limit is applied after the warp).
 """
 
+import bisect
 from collections import deque
 
 import numpy as np
@@ -252,14 +253,24 @@ class OffsetRanks:
         self.offsets = offsets
         self.window_s = float(window_s)
         self.history = deque()                         # (peak [s], planned offset [s])
+        self._sorted = []                              # the window's offsets, ascending
 
     def rank(self, peak_s: float, offset_s: float) -> float:
-        """Add one planned offset; return its mid-rank among those in the window."""
+        """Add one planned offset; return its mid-rank among those in the window.
+
+        The window's offsets are kept sorted (bisect), so a rank costs a few microseconds
+        and an hour of strokes a few milliseconds (numpy comparisons over the window cost
+        80 ms an hour, against the offline hour's 3 s budget; issue 22).
+        """
+        offset_s = float(offset_s)
         self.history.append((peak_s, offset_s))
+        bisect.insort(self._sorted, offset_s)
         while self.history[0][0] < peak_s - self.window_s:
-            self.history.popleft()
-        past = np.fromiter((o for _, o in self.history), dtype=float, count=len(self.history))
-        return float((np.sum(past < offset_s) + 0.5 * np.sum(past == offset_s)) / len(past))
+            _, old = self.history.popleft()
+            del self._sorted[bisect.bisect_left(self._sorted, old)]
+        below = bisect.bisect_left(self._sorted, offset_s)
+        equal = bisect.bisect_right(self._sorted, offset_s) - below
+        return (below + 0.5 * equal) / len(self._sorted)
 
     def aim(self, pairs: list) -> list:
         """Replace each (peak, stroke) pair's peak by its target, the pairs in peak order.
