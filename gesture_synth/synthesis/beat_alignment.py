@@ -245,6 +245,7 @@ class OffsetRanks:
     the speaker's (the target) is −0.035 s. Ranked among the utterance's own, −0.028 s
     (both measured with the peaks still timed half a hop early; with them at their frames'
     centres, −0.041 s against −0.047 s).
+
     Ranks use the past only, so the live timing computes the same targets as the utterance
     timing; ``window_s`` only bounds the memory of a long stream.
     """
@@ -281,6 +282,7 @@ class OffsetRanks:
         return [(self.offsets.at(s, self.rank(s, m - s)), m) for s, m in pairs]
 
 
+#: The retiming as it was: every stroke aimed at its peak.
 AT_PEAKS = SpeakerOffsets()
 
 
