@@ -49,20 +49,22 @@ def n_prosody_frames(n_samples: int, *, frame_length: int = FRAME_LENGTH,
     return 1 + (n_samples - frame_length) // hop_length
 
 
+def frame_centres_s(frames, *, sr: int = WORKING_SR, frame_length: int = FRAME_LENGTH,
+                    hop_length: int = HOP_LENGTH) -> np.ndarray:
+    """Return the centre time of prosody frames ``frames`` (indices) [s].
+
+    Frame k analyses the ``frame_length`` samples from k·hop on, so what it measures
+    happened at k·hop + half a window (25 ms), not at k·hop or half a hop after it.
+    """
+    return (np.asarray(frames) * hop_length + frame_length / 2.0) / sr
+
+
 def prosody_frame_times(n_frames: int, *, sr: int = WORKING_SR,
                         frame_length: int = FRAME_LENGTH,
                         hop_length: int = HOP_LENGTH) -> np.ndarray:
     """Return the centre time of each prosody frame [shape=(n_frames,), s]."""
-    return (np.arange(n_frames) * hop_length + frame_length / 2.0) / sr
-
-
-def frame_centres_s(frames, *, hop_s: float = HOP_S, frame_length_s: float = FRAME_LENGTH_S):
-    """Return the centre of prosody frame k's window [s]: k·hop + half a window (k an array).
-
-    Frame k analyses the samples from k·hop on for one window (:data:`FRAME_LENGTH_S`), so
-    what it measures happened at k·hop + 25 ms, not at k·hop or half a hop after it.
-    """
-    return np.asarray(frames, dtype=float) * hop_s + frame_length_s / 2.0
+    return frame_centres_s(np.arange(n_frames), sr=sr, frame_length=frame_length,
+                           hop_length=hop_length)
 
 
 def seconds_to_frames(t_s, *, hop_s: float = HOP_S):

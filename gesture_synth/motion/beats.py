@@ -24,7 +24,7 @@ strokes fall relative to them, with the same detectors.
 
 import numpy as np
 
-from gesture_synth.timing import frame_centres_s, HOP_S
+from gesture_synth.timing import frame_centres_s, HOP_S, WORKING_SR
 
 #: Farthest a stroke is moved to meet a prosodic peak [s].
 MAX_SHIFT_S = 0.25
@@ -89,7 +89,8 @@ def prosodic_peaks(intensity: np.ndarray, *, hop_s: float = HOP_S) -> np.ndarray
         Eq. 1 per 25 ms frame. Peaks in pauses are harmless: the rest stage holds the
         motion there.
     """
-    return frame_centres_s(prosodic_peak_frames(intensity, hop_s=hop_s), hop_s=hop_s)
+    return frame_centres_s(prosodic_peak_frames(intensity, hop_s=hop_s),
+                           hop_length=int(round(hop_s * WORKING_SR)))
 
 
 def joint_speed(positions: np.ndarray, fps: float) -> np.ndarray:
