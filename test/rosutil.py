@@ -39,6 +39,8 @@ DOMAIN_ID = 1 + os.getpid() % 200
 REPO = pathlib.Path(__file__).resolve().parents[1]
 #: Liveness bound for a node process to stop [s]: a hang, not a timing window.
 STOP_BOUND_S = 60.0
+#: How long a hung node is given to write its stacks after SIGABRT before SIGKILL [s].
+ABORT_WAIT_S = 10.0
 
 
 def require_audio_msgs():
@@ -136,7 +138,9 @@ def stop_nodes(procs, sig: signal.Signals = signal.SIGINT) -> list:
     """Signal every node process still running, then return their exit codes.
 
     A process that has not exited STOP_BOUND_S after its signal is killed: its code is
-    'killed' (a hang; how fast they stop is measured in benchmarks/bench_fuzz.py).
+    'killed' (a hang; how fast they stop is measured in benchmarks/bench_fuzz.py). It is
+    sent SIGABRT first, on which a node (runner.init_with_python_signals) writes every
+    thread's stack to its log: the failure then shows where it hung.
     """
     for p in procs:
         if p.poll() is None:
@@ -146,7 +150,11 @@ def stop_nodes(procs, sig: signal.Signals = signal.SIGINT) -> list:
         try:
             codes.append(p.wait(timeout=STOP_BOUND_S))
         except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
+            p.send_signal(signal.SIGABRT)
+            try:
+                p.wait(timeout=ABORT_WAIT_S)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
             codes.append('killed')
     return codes

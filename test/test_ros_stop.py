@@ -69,3 +69,17 @@ def test_every_node_stops_on_sigint_and_sigterm_every_time(tmp_path, sentence_wa
             text = log.read_text()
             assert code == 0, f'{module}, round {k}, after {sig.name}: exit {code}\n{text}'
             assert 'Traceback' not in text, f'{module}, round {k}:\n{text}'
+
+
+def test_an_aborted_node_writes_where_each_thread_was(tmp_path):
+    # what stop_nodes does to a node that hangs: SIGABRT, on which the node's faulthandler
+    # writes every thread's Python stack to its log (here the node is only spinning)
+    log = tmp_path / 'player_node.log'
+    proc = spawn_node('player_node', {}, log, NS)
+    while NODES['player_node'][0] not in log.read_text():
+        assert proc.poll() is None, log.read_text()
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGABRT)
+    assert proc.wait(timeout=60) == -signal.SIGABRT
+    text = log.read_text()
+    assert 'most recent call first' in text and 'spin_until_stopped' in text, text

@@ -19,6 +19,7 @@
 steps, for a node (dynamixel_arms) whose stop runs a sequence of its own.
 """
 
+import faulthandler
 import logging
 import os
 import signal
@@ -174,10 +175,17 @@ def init_with_python_signals(args=None, *, deadline: bool = True) -> None:
     for good, 1 stop in about 20; SIGTERM also ended in an ExternalShutdownException
     traceback and exit code 1). Python's handlers run in the main thread, which
     :func:`spin_until_stopped` returns to at least every :data:`SPIN_POLL_S`.
+
+    A fatal signal (SIGABRT, SIGSEGV, …) first writes every thread's Python stack to
+    stderr (:mod:`faulthandler`: a C handler, it needs no GIL). A stop can still hang for
+    good when a C call holds the GIL, so that no thread of the exit deadline runs (1 stop of
+    140 in a CI run, pipeline_node after SIGTERM, not reproduced in 40 more). A supervisor
+    that aborts the hung process then learns where it hung (test/rosutil.stop_nodes does).
     """
     global _DEADLINE_ON_SIGNAL
     _DEADLINE_ON_SIGNAL = bool(deadline)
     STOP_REQUESTED.clear()
+    faulthandler.enable(all_threads=True)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _request_stop)
