@@ -89,8 +89,12 @@ def prosodic_peaks(intensity: np.ndarray, *, hop_s: float = HOP_S) -> np.ndarray
         Eq. 1 per 25 ms frame. Peaks in pauses are harmless: the rest stage holds the
         motion there.
     """
-    return frame_centres_s(prosodic_peak_frames(intensity, hop_s=hop_s),
-                           hop_length=int(round(hop_s * WORKING_SR)))
+    return frame_times(prosodic_peak_frames(intensity, hop_s=hop_s), hop_s=hop_s)
+
+
+def frame_times(frames, *, hop_s: float = HOP_S) -> np.ndarray:
+    """Return the times [s] of intensity frames ``frames`` (indices): their windows' centres."""
+    return frame_centres_s(frames, hop_length=int(round(hop_s * WORKING_SR)))
 
 
 def joint_speed(positions: np.ndarray, fps: float) -> np.ndarray:

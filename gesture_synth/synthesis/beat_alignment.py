@@ -54,12 +54,12 @@ from collections import deque
 
 import numpy as np
 
-from gesture_synth.motion.beats import (_smooth3, joint_speed, local_peaks,  # noqa: F401
-                                        MAX_SHIFT_S, MIN_BEAT_GAP_S, motion_beats,
+from gesture_synth.motion.beats import (_smooth3, frame_times, joint_speed,  # noqa: F401
+                                        local_peaks, MAX_SHIFT_S, MIN_BEAT_GAP_S, motion_beats,
                                         PEAK_PROMINENCE, prosodic_peak_frames, prosodic_peaks,
                                         SPEED_WINDOW_S, stroke_indices, STROKE_PROMINENCE)
 from gesture_synth.motion.trajectory import Trajectory
-from gesture_synth.timing import frame_centres_s, HOP_S, WORKING_SR
+from gesture_synth.timing import HOP_S
 
 #: Largest speed-up (and, inverted, slow-down) of the motion between two anchors.
 MAX_RATE = 1.5
@@ -379,7 +379,6 @@ class StrokeAligner:
     def __init__(self, fps: float, *, max_shift_s: float = MAX_SHIFT_S, hop_s: float = HOP_S,
                  offsets: SpeakerOffsets = AT_PEAKS):
         self.fps, self.hop = float(fps), float(hop_s)
-        self.hop_length = int(round(self.hop * WORKING_SR))      # peaks' frame centres
         self.max_shift = float(max_shift_s)
         self.offsets = offsets
         self.ranks = OffsetRanks(offsets)
@@ -461,8 +460,7 @@ class StrokeAligner:
         idx = prosodic_peak_frames(self.intensity, hop_s=self.hop) + self.f0
         lo = self._peaks_done
         hi = self.n_frames if final else self.n_frames - 1 - self.gap_p
-        self.peaks.extend(frame_centres_s(idx[(idx >= lo) & (idx < hi)],
-                                          hop_length=self.hop_length))
+        self.peaks.extend(frame_times(idx[(idx >= lo) & (idx < hi)], hop_s=self.hop))
         self._peaks_done = max(lo, hi)
 
     def _decide(self, until_s: float, duration_s) -> None:
