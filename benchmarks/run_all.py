@@ -56,6 +56,10 @@ Each ``bench_<name>.py`` exposes ``run(quick: bool) -> str`` returning a Markdow
 - ``training_scale``: ``train`` on 1, 10, 60 and 300 minutes of the synthetic speaker:
   time, CPU, peak RSS, model and pool size, synthesis cost per hour of speech, and the
   ``--jobs 2`` time against ``--jobs 1`` (``--quick``: 1 minute);
+- ``utterance_context``: the ZEGGS take's held-out thirds cut at their pauses into
+  utterances, planned one after another as the say action plans them, each alone or after
+  the speech said before it: does a louder utterance move more (r across utterances), and
+  the interior r within them (``--quick``: the first fold, one seed);
 - ``unseen_speech``: models trained on the ZEGGS take on espeak-ng speech in eight voices
   (r, its reversed-audio control, KE in pauses, interior r against the ablations, and per
   model its decoding's energy r; ``--quick``: the shipped model, two voices).

@@ -63,6 +63,7 @@ gesture_pipeline:
     latency_reserve_s: 0.15  # part of lag_s kept for chunking, transport, processing [s]
     niceness: -10            # threads lowered to this niceness at start (needs root/CAP_SYS_NICE)
     max_utterance_s: 30.0    # utterance timing: plan at the latest after this much audio [s]
+    context_s: 30.0          # utterance timing: plan after this much earlier speech [s]; read-only
     alpha: 0.2               # unit-selection weight of eq. 21, 0..1 (live)
     beta: 0.5                # unit-selection weight of eq. 21 (join cost), 0..1 (live)
     amplitude: 1.0           # gain on the motion around the pool mean pose, 0..2 (live)
@@ -91,6 +92,7 @@ speech_gestures:
     blend_s: 0.4             # rise from / return to rest, blend to rest on cancel [s]
     gap_s: 0.3               # rest between queued utterances [s]
     lead_s: 0.2              # an utterance that can start at once starts this long after [s]
+    context_s: 30.0          # plan each utterance after this much earlier speech [s]; read-only
     rest_pose: ''            # the arms' one rest pose file ('' = config/rest_pose.yaml); read-only
     frame_id: ''             # header.frame_id of audio and gesture_trajectory
     wait_for_subscribers: [gesture_trajectory]  # offer `say` once the player is up

@@ -557,7 +557,7 @@ def args_say(p) -> None:
     """Options of ``gesture-synth say``."""
     from gesture_synth.audio.tts_defaults import DEFAULT_VOICE, TIMEOUT_S
     from gesture_synth.robot.blend_defaults import BLEND_S
-    from gesture_synth.synthesis.utterance_defaults import GAP_S
+    from gesture_synth.synthesis.utterance_defaults import CONTEXT_S, GAP_S
     p.add_argument('text', nargs='*',
                    help='what to say; several texts are said one after another')
     p.add_argument('--wav', action='append', default=[], metavar='UTTERANCE.wav',
@@ -587,6 +587,10 @@ def args_say(p) -> None:
                    help=f'rest between utterances [s] (default {GAP_S:g})')
     p.add_argument('--blend', type=float, default=BLEND_S,
                    help=f'time to rise from and return to rest [s] (default {BLEND_S:g})')
+    p.add_argument('--context', type=float, default=None, metavar='S',
+                   help='plan each utterance after the last S seconds of the ones said before '
+                        f'it, its speaker\'s recent speech (default {CONTEXT_S:g}; 0 with '
+                        '--paper); 0: each on its own, as the paper (README)')
     p.add_argument('--fps', type=float, default=30.0, help='video frame rate')
     p.add_argument('--size', type=int, nargs=2, default=None, metavar=('W', 'H'),
                    help='video frame size in pixels')

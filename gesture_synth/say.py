@@ -29,7 +29,7 @@ import numpy as np
 
 from gesture_synth.errors import ParameterError
 from gesture_synth.robot.blend_defaults import BLEND_S
-from gesture_synth.synthesis.utterance_defaults import GAP_S
+from gesture_synth.synthesis.utterance_defaults import CONTEXT_S, GAP_S
 from gesture_synth.timing import HOP_S
 from gesture_synth.motion.trajectory import Trajectory
 
@@ -64,6 +64,7 @@ def plan_timeline(speeches, planner, *, gap_s: float = GAP_S, blend_s: float = B
                            velocity=planner.velocity_limits())
     for speech in speeches:
         queue.say(planner.plan(speech), now_s=0.0)
+        planner.said(speech)
     return queue
 
 
@@ -92,14 +93,23 @@ def class_track(queue) -> list:
     return out
 
 
+def context_s(args) -> float:
+    """Return the speech context of ``--context`` [s]: the default, or none with ``--paper``."""
+    if args.context is not None:
+        return args.context
+    return 0.0 if getattr(args, 'paper', False) else CONTEXT_S
+
+
 def main(args, synth_kwargs: dict = None) -> int:
     """Run ``gesture-synth say``; ``synth_kwargs`` are Synthesizer keywords (the rules)."""
     if not (args.output or args.bvh or args.csv or args.audio_out):
         raise ParameterError('Say where to write it: -o out.mp4, --bvh, --csv or --audio-out.')
+    from gesture_synth.synthesis.speech_context import check_context_s
     from gesture_synth.synthesis.utterances import UtterancePlanner
+    context = check_context_s(context_s(args))          # refused before the speech is made
     speeches = speak_all(args)
     planner = UtterancePlanner.load(args.model, urdf=args.urdf, retarget_config=args.retarget,
-                                    **(synth_kwargs or {}))
+                                    context_s=context, **(synth_kwargs or {}))
     queue = plan_timeline(speeches, planner, gap_s=args.gap, blend_s=args.blend)
     end = queue.end_s()
     rate = speeches[0].sample_rate

@@ -471,6 +471,9 @@ def test_parameter_file_blends_and_gaps_are_the_cores_defaults():
     say = cfg['speech_gestures']['ros__parameters']
     assert cfg['player_node']['ros__parameters']['blend_s'] == BLEND_S
     assert (say['blend_s'], say['gap_s'], say['lead_s']) == (BLEND_S, GAP_S, LEAD_S)
+    from gesture_synth.synthesis.utterance_defaults import CONTEXT_S
+    assert say['context_s'] == CONTEXT_S
+    assert cfg['gesture_pipeline']['ros__parameters']['context_s'] == CONTEXT_S
 
 
 def test_rviz_config_shows_the_avatar():

@@ -135,6 +135,8 @@ def test_utterance_timing_plans_the_whole_utterance(sentence_wav):
     np.testing.assert_allclose(got.positions, want.positions, rtol=0, atol=1e-4)
     assert [(p['start_s'], p['duration_s']) for p in phrases] == [
         pytest.approx((s * 0.025, k * 0.025)) for _, s, k in plan.segments]
+    # the next utterance is planned after this one (speech_context)
+    assert node.speech_context.duration_s == pytest.approx(len(x) / rate, abs=0.03)
 
 
 def test_parameters_of_the_yaml_are_accepted_and_bad_ones_refused():

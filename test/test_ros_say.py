@@ -164,6 +164,9 @@ def test_goal_to_audio_and_joint_states_same_stamp_then_a_queued_goal():
             spin.wait_for(lambda: g.samples(b) >= round(b.duration_s * g.say.rate), 5.0)
     a, b = res_a.result().result, res_b.result().result
     assert a.done and not a.cancelled and b.done, (a.message, b.message)
+    # both were said, so the next goal is planned after them (speech_context)
+    assert g.say.planner.context.duration_s == pytest.approx(a.duration_s + b.duration_s,
+                                                             abs=0.06)
     rate = g.say.rate
     for r in (a, b):
         chunks = g.chunks_between(_t(r.start), _t(r.start) + r.duration_s)
@@ -317,5 +320,6 @@ def test_the_rules_are_switched_by_parameters():
             s = node.planner.synth
             assert (s.rest_in_pauses, s.align_beats, s.split_phrases,
                     s.model.hsmm.emission_weight) == (False, True, False, 1.0)
+            assert node.planner.context.context_s == 0.0       # each utterance on its own
         finally:
             node.destroy_node()

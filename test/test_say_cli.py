@@ -94,6 +94,7 @@ def test_say_takes_another_tts_wav(tmp_path, capsys):
     (['say', '--csv', 'x.csv'], 'Nothing to say'),
     (['say', 'Hello.'], 'Say where to write it'),
     (['say', 'Hello.', '--tts', 'festival', '--csv', 'x.csv'], 'not an engine'),
+    (['say', 'Hello.', '--context', '-5', '--csv', 'x.csv'], 'is outside [0, 600] s'),
 ])
 def test_bad_input_is_one_line(argv, message, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
@@ -168,3 +169,13 @@ def test_a_hung_engine_fails_in_one_line_and_leaves_nothing(capsys, tmp_path):
     assert 'no answer within 1 s' in err and len(err.splitlines()) == 1, err
     pids = logged_pids(log)
     assert len(pids) == 2 and all_dead(pids)
+
+
+def test_context_defaults_to_the_speakers_recent_speech_and_paper_plans_alone():
+    from gesture_synth.cli import build_parser
+    from gesture_synth.say import context_s
+    from gesture_synth.synthesis.utterance_defaults import CONTEXT_S
+    parse = build_parser().parse_args
+    assert context_s(parse(['say', 'Hello.'])) == CONTEXT_S
+    assert context_s(parse(['say', 'Hello.', '--paper'])) == 0.0
+    assert context_s(parse(['say', 'Hello.', '--paper', '--context', '12'])) == 12.0

@@ -27,10 +27,12 @@ start +
 - ``utterance``: the audio of a stream is buffered; when the stream ends (no audio for
   ``end_idle_s`` of wall time, a stamp jump of ``new_stream_gap_s``, or ``max_utterance_s`` of
   audio) the utterance is planned whole
-  (:meth:`gesture_synth.synthesis.synthesizer.Synthesizer.plan`,
-  exact Viterbi, no lag) and published with header stamp = the time the plan is done: a
-  speaker that publishes its utterance before playing it starts the sound when the
-  trajectory arrives. Meant for text-to-speech; a microphone never ends a stream.
+  (:meth:`gesture_synth.synthesis.synthesizer.Synthesizer.plan`, exact Viterbi, no lag)
+  after the last ``context_s`` of the utterances before it
+  (:mod:`gesture_synth.synthesis.speech_context`), and published with header stamp = the
+  time the plan is done: a speaker that publishes its utterance before playing it starts
+  the sound when the trajectory arrives. Meant for text-to-speech; a microphone never ends
+  a stream.
 """
 
 import sys
@@ -40,13 +42,14 @@ import numpy as np
 from rclpy.node import Node
 
 from gesture_synth.synthesis.live import LiveSynthesizer, split_lag
+from gesture_synth.synthesis.speech_context import plan_in_context, SpeechContext
 from gesture_synth.synthesis.stream_policy import UtteranceAudio, warm_up
 from gesture_synth.timing import WORKING_SR
 from gesture_synth.motion.trajectory import Trajectory
 from gesture_synth.nodes.bridge.audio_input import AudioInput
 from gesture_synth.nodes.bridge.gesture_output import GestureOutput
-from gesture_synth.nodes.bridge.parameters import (declare_model_parameters, declare_niceness,
-                                                   describe)
+from gesture_synth.nodes.bridge.parameters import (declare_context, declare_model_parameters,
+                                                   declare_niceness, describe)
 from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
 
@@ -66,6 +69,7 @@ class PipelineNode(LoggingBridge, Node):
         self.declare_parameter('max_utterance_s', 30.0, describe(
             'Utterance timing: plan at the latest after this much audio [s].',
             lo=1.0, hi=600.0))
+        self.speech_context = SpeechContext(declare_context(self))
         self.timing = self.get_parameter('timing').value
         if self.timing not in TIMINGS:
             raise ValueError(f"timing={self.timing!r} must be 'live' or 'utterance'.")
@@ -107,10 +111,13 @@ class PipelineNode(LoggingBridge, Node):
                 finally:
                     self.live = None
             return
-        plan = self.synth.plan(self.buffer.take(), WORKING_SR)
-        self.out.publish(plan.trajectory, self.get_clock().now().nanoseconds * 1e-9)
+        samples = self.buffer.take()
+        trajectory, segments = plan_in_context(self.synth, samples, WORKING_SR,
+                                               self.speech_context)
+        self.speech_context.add(samples, WORKING_SR)
+        self.out.publish(trajectory, self.get_clock().now().nanoseconds * 1e-9)
         self.out.phrases.restart()
-        self.out.publish_phrases(plan.segments)
+        self.out.publish_phrases(segments)
         self.stats['utterances'] += 1
 
 

@@ -79,8 +79,8 @@ from gesture_synth.nodes.bridge.action_server import WholeActionServer
 from gesture_synth.nodes.bridge.audio_info import latched_audio_info
 from gesture_synth.nodes.bridge.chain_gate import ChainGate
 from gesture_synth.nodes.bridge.conversions import to_time_msg, trajectory_to_msg
-from gesture_synth.nodes.bridge.parameters import (declare_retargeting, declare_rule_parameters,
-                                                   describe)
+from gesture_synth.nodes.bridge.parameters import (declare_context, declare_retargeting,
+                                                   declare_rule_parameters, describe)
 from gesture_synth.nodes.bridge.qos import AUDIO_QOS, TRAJECTORY_QOS
 from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
@@ -141,9 +141,9 @@ class SpeechGestures(LoggingBridge, Node):
         d('frame_id', '', describe('header.frame_id of audio and gesture_trajectory.'))
         get = self.get_parameter
         retarget = declare_retargeting(self)
-        self.planner = UtterancePlanner(Synthesizer.load(get('model').value or None,
-                                                         **declare_rule_parameters(self)),
-                                        retarget)
+        rules = declare_rule_parameters(self)
+        self.planner = UtterancePlanner(Synthesizer.load(get('model').value or None, **rules),
+                                        retarget, context_s=declare_context(self))
         names = self.planner.joint_names
         self.queue = UtteranceQueue(names, rest_vector(names, load_rest_pose(
                                         get('rest_pose').value)),
@@ -234,6 +234,7 @@ class SpeechGestures(LoggingBridge, Node):
             if job.cancel.is_set():
                 raise Cancelled('cancelled before it started.')
             item = self.queue.say(utterance, self._now_s(), interrupt=interrupt)
+            self.planner.said(speech)
             self.pacer.add(item.id, pcm)
             job.item = item
             self._publish_due(self._now_s())

@@ -28,3 +28,9 @@ GAP_RANGE_S = (0.0, 60.0)
 #: (speech_gestures' ``lead_s``), and the leads accepted.
 LEAD_S = 0.2
 LEAD_RANGE_S = (0.0, 10.0)
+#: How much of the speaker's recent speech each utterance is planned after [s] by default
+#: (``gesture-synth say --context``, speech_gestures' ``context_s``; 0: each utterance on its
+#: own, as the paper), and the lengths accepted: as long as the live timing remembers a
+#: voice (the half-life of its running normalisation, ``audio.streaming.HALFLIFE_S``).
+CONTEXT_S = 30.0
+CONTEXT_RANGE_S = (0.0, 600.0)

@@ -44,8 +44,9 @@ import numpy as np
 from gesture_synth.errors import ParameterError
 from gesture_synth.robot.blend_defaults import BLEND_RANGE_S, BLEND_S
 from gesture_synth.robot.playback import smoothstep, smoothstep_s
-from gesture_synth.synthesis.utterance_defaults import (GAP_RANGE_S, GAP_S, LEAD_RANGE_S,
-                                                        LEAD_S)
+from gesture_synth.synthesis.speech_context import plan_in_context, SpeechContext
+from gesture_synth.synthesis.utterance_defaults import (CONTEXT_S, GAP_RANGE_S, GAP_S,
+                                                        LEAD_RANGE_S, LEAD_S)
 from gesture_synth.motion.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -86,19 +87,24 @@ class UtterancePlanner:
     synth : gesture_synth.synthesis.synthesizer.Synthesizer
     retarget : gesture_synth.robot.retarget.Retargeter, optional
         Maps the model's arm angles to the robot's joints; None keeps the model's channels.
+    context_s : float
+        How much of the speech said before (:meth:`said`) each utterance is planned after
+        [s] (:mod:`gesture_synth.synthesis.speech_context`); 0 plans each on its own.
     """
 
-    def __init__(self, synth, retarget=None):
+    def __init__(self, synth, retarget=None, *, context_s: float = CONTEXT_S):
         self.synth, self.retarget = synth, retarget
+        self.context = SpeechContext(context_s)
 
     @classmethod
-    def load(cls, model_path=None, *, urdf=None, retarget_config=None, **synth_kwargs):
+    def load(cls, model_path=None, *, urdf=None, retarget_config=None,
+             context_s: float = CONTEXT_S, **synth_kwargs):
         """Load a model (None: the shipped one) and a retargeting (None: the shipped avatar)."""
         from gesture_synth.robot.retarget import avatar_retargeter
         from gesture_synth.synthesis.synthesizer import Synthesizer
         synth = Synthesizer.load(model_path, **synth_kwargs)
         retarget, _ = avatar_retargeter(urdf, retarget_config)
-        return cls(synth, retarget)
+        return cls(synth, retarget, context_s=context_s)
 
     @property
     def joint_names(self) -> list:
@@ -117,13 +123,20 @@ class UtterancePlanner:
         return np.where(np.isfinite(v) & (v > 0), v, np.inf)
 
     def plan(self, speech) -> Utterance:
-        """Plan the motion of a whole utterance (exact decoding, no lag)."""
-        plan = self.synth.plan(speech.samples, speech.sample_rate)
-        traj = plan.trajectory
-        if self.retarget is not None:
-            traj = self.retarget.apply(traj)
+        """Plan the motion of a whole utterance after the speech said before it (exact, no lag).
+
+        Planning does not add the utterance to that speech: :meth:`said` does, once it is
+        said (a plan thrown away, or the warm-up's, is not).
+        """
+        planned, segments = plan_in_context(self.synth, speech.samples, speech.sample_rate,
+                                            self.context)
+        traj = planned if self.retarget is None else self.retarget.apply(planned)
         return Utterance(speech, on_grid(traj, speech.duration_s, self.synth.fps),
-                         list(plan.segments), plan.trajectory)
+                         segments, planned)
+
+    def said(self, speech) -> None:
+        """Remember an utterance as said: the next ones are planned after it."""
+        self.context.add(speech.samples, speech.sample_rate)
 
 
 def on_grid(traj: Trajectory, duration_s: float, fps: float) -> Trajectory:

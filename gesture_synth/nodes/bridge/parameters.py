@@ -115,6 +115,22 @@ def declare_model_parameters(node) -> tuple:
     return synth, lag_s, lag_s - reserve
 
 
+def declare_context(node) -> float:
+    """Declare ``context_s`` (read-only); return the speech context of the utterance timing [s].
+
+    How much of the speech said before each utterance is planned after
+    (:mod:`gesture_synth.synthesis.speech_context`); 0 with ``paper`` (declared before).
+    """
+    from gesture_synth.synthesis.utterance_defaults import CONTEXT_RANGE_S, CONTEXT_S
+    node.declare_parameter('context_s', CONTEXT_S, describe(
+        'Utterance timing: plan each utterance after this much of the speech said before it '
+        '[s] (0: each on its own, as the paper; 0 too with paper:=true); read-only.',
+        lo=CONTEXT_RANGE_S[0], hi=CONTEXT_RANGE_S[1], read_only=True))
+    if node.get_parameter('paper').value:
+        return 0.0
+    return float(node.get_parameter('context_s').value)
+
+
 def declare_niceness(node) -> int:
     """Declare ``niceness`` (read-only): what the node's process lowers its threads to.
 
