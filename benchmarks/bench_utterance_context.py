@@ -35,6 +35,10 @@ Scores, beside the real motion of the same utterances:
 - mean kinetic energy ÷ the real motion's, and the time to plan an utterance, against
   planning it alone (the peer, in the same run).
 
+The live timing (lag 1 s) streams each utterance as a stream of its own: from the training
+speech's statistics each time, or going on with what the last stream learned of the voice
+(:class:`~gesture_synth.synthesis.live.VoiceMemory`, as the nodes do with ``context_s`` > 0).
+
 A control that keeps the context and has no model: speech-gated random clips
 (:func:`gesture_synth.evaluation.ablations.gated_clips`) of the same utterances, planned
 after the same speech.
@@ -55,9 +59,10 @@ from gesture_synth.evaluation import ablations, crossval as cv
 from gesture_synth.evaluation import follow
 from gesture_synth.evaluation.paper import load_held_out
 from gesture_synth.model.training import default_settings, train
+from gesture_synth.synthesis.live import LiveSynthesizer
 from gesture_synth.synthesis.speech_context import after, SpeechContext
 from gesture_synth.synthesis.utterances import UtterancePlanner
-from gesture_synth.timing import WORKING_SR
+from gesture_synth.timing import HOP_LENGTH, WORKING_SR
 from zeggs_take import K, TAKE
 
 TRAINING_SEEDS = 5
@@ -69,6 +74,9 @@ EDGE_S = 0.3
 #: The contexts planned with [s]: 0 is the paper's, 30 the default.
 CONTEXTS = (0.0, 10.0, 30.0, 60.0)
 CONTROL = 'no model: speech-gated random clips, after 30 s'
+#: The live rows: name -> whether each stream goes on with the voice the last one heard.
+LIVE = {'live at lag 1 s, each stream fresh': False,
+        'live at lag 1 s, the voice remembered (context_s > 0)': True}
 
 
 class Utterance:
@@ -117,6 +125,19 @@ def planned(planner: UtterancePlanner, utterances: list) -> tuple:
         planner.said(speech)
         out.append(on_frames(plan.planned.sample(np.arange(u.n) / u.fps), u.n))
     return out, spent / max(1, len(utterances))
+
+
+def streamed(synth, utterances: list, remember: bool) -> list:
+    """Stream each utterance through the live timing; the voice remembered or not."""
+    out, voice = [], None
+    for u in utterances:
+        live = LiveSynthesizer(synth, voice=voice)
+        parts = [live.push(u.audio[k:k + HOP_LENGTH]) for k in range(0, len(u.audio),
+                                                                      HOP_LENGTH)]
+        parts.append(live.flush())
+        out.append(on_frames(np.concatenate([p.positions for p in parts if len(p)]), u.n))
+        voice = live.voice if remember else None
+    return out
 
 
 def gated(synth, utterances: list, rng: np.random.Generator) -> list:
@@ -181,6 +202,9 @@ def measure(quick: bool) -> tuple:
                     results.setdefault(name, {}).setdefault(seed, {})[f] = scores(utterances,
                                                                                   motions)
                     spent.setdefault(name, []).append(s)
+                for name, remember in LIVE.items():
+                    results.setdefault(name, {}).setdefault(seed, {})[f] = scores(
+                        utterances, streamed(synth, utterances, remember))
                 if not quick:
                     rng = np.random.default_rng(seed)
                     results.setdefault(CONTROL, {}).setdefault(seed, {})[f] = scores(

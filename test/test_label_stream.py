@@ -133,6 +133,20 @@ def test_a_new_stream_commits_the_old_one_and_starts_afresh(synth, labels):
     assert [e.begins for e in out].count(True) == 2
 
 
+def test_a_new_stream_goes_on_with_the_voices_level_reference(synth, labels):
+    assert synth.model.level is not None                    # the shipped model levels frames
+    dec = _decoder(synth, remember_voice=True)
+    _feed(dec, _chunks(labels[:50]))
+    meter = dec.live.levels.meter
+    _feed(dec, _chunks(labels[:50], START + 10.0))
+    assert dec.stats['streams'] == 2 and dec.live.levels.meter is meter
+    fresh = _decoder(synth)
+    _feed(fresh, _chunks(labels[:50]))
+    first = fresh.live.levels.meter
+    _feed(fresh, _chunks(labels[:50], START + 10.0))
+    assert fresh.live.levels.meter is not first
+
+
 def test_an_idle_segment_is_committed_after_end_idle_s(synth, labels):
     dec = _decoder(synth, end_idle_s=0.5)
     _feed(dec, _chunks(labels[:50]), now_s=100.0)

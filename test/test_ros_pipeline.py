@@ -117,6 +117,7 @@ def test_live_timing_equals_the_core(sentence_wav):
         [p.positions for p in parts])))
     got_t, got = _absolute(trajs, start + node.lag_s)
     assert len(trajs) > 3
+    assert node.voice is not None and node.voice.norm is not None     # for the next stream
     np.testing.assert_allclose(got_t, want.times, rtol=0, atol=1e-6)
     np.testing.assert_allclose(got, want.positions, rtol=0, atol=1e-4)
     assert [p['start_s'] for p in phrases] == pytest.approx(

@@ -159,6 +159,15 @@ class FrameLevels:
         """Log envelope [dB] of the frame in progress (a copy)."""
         return self._partial[:self._state[_FILLED]].tolist()
 
+    def next_stream(self) -> 'FrameLevels':
+        """Start a new stream on the same reference: drop the frame in progress; return self.
+
+        The histogram (the speech heard so far) is kept, so the new stream's first frames
+        are levelled against the voice, not against themselves.
+        """
+        self._state[_FILLED] = 0
+        return self
+
     def push(self, envelope) -> np.ndarray:
         """Add envelope samples; return the levels of the frames they complete [dB].
 

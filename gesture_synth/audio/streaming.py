@@ -155,6 +155,9 @@ class StreamingProsody:
         everything pushed so far, which the stream carries across chunks.
     prior, prior_weight_s, halflife_s
         Running normalisation, as :class:`RunningNorm`.
+    norm : RunningNorm, optional
+        A running normalisation to go on with instead (the previous stream's :attr:`norm`:
+        the same voice, remembered; ``prior`` and its weights are then not used).
     delta_width : int
         Regression-delta half-width N: feature rows lag the frames by N frames.
     rhythm : bool
@@ -174,7 +177,7 @@ class StreamingProsody:
                  silence_threshold: float = SILENCE_THRESHOLD,
                  prior: NormStats | None = None, prior_weight_s: float = PRIOR_WEIGHT_S,
                  halflife_s: float | None = HALFLIFE_S, delta_width: int = DELTA_WIDTH,
-                 rhythm: bool = True):
+                 rhythm: bool = True, norm: RunningNorm | None = None):
         if sr != WORKING_SR:
             raise ParameterError(f'sr={sr} but streaming needs {WORKING_SR} Hz input; '
                                  'resample before pushing (the prosody node does)')
@@ -194,12 +197,17 @@ class StreamingProsody:
         # next frame, whose running peak in the batch includes it anyway.
         self.running_peak = 0.0
         self.n_frames = 0
-        self._norm = RunningNorm(prior=prior, prior_weight_s=prior_weight_s,
-                                 halflife_s=halflife_s)
+        self._norm = norm if norm is not None else RunningNorm(
+            prior=prior, prior_weight_s=prior_weight_s, halflife_s=halflife_s)
         self._context = np.zeros((0, 3))
         self.n_features = 0
         self._rhythm = RhythmEnvelope(sr=sr) if rhythm else None
         self._envelope: list[np.ndarray] = []
+
+    @property
+    def norm(self) -> RunningNorm:
+        """The running normalisation (its statistics of the voice so far)."""
+        return self._norm
 
     def push(self, samples: np.ndarray) -> ProsodyFrames:
         """Add samples [shape=(n,)] at ``sr``; return the frames they complete.

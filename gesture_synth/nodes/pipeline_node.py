@@ -70,6 +70,7 @@ class PipelineNode(LoggingBridge, Node):
             'Utterance timing: plan at the latest after this much audio [s].',
             lo=1.0, hi=600.0))
         self.speech_context = SpeechContext(declare_context(self))
+        self.voice = None                   # what the next live stream goes on with
         self.timing = self.get_parameter('timing').value
         if self.timing not in TIMINGS:
             raise ValueError(f"timing={self.timing!r} must be 'live' or 'utterance'.")
@@ -91,7 +92,9 @@ class PipelineNode(LoggingBridge, Node):
                 self.audio.end_stream()
             return
         if self.live is None:
-            self.live = LiveSynthesizer(self.synth, self.budget_s)
+            self.live = LiveSynthesizer(self.synth, self.budget_s, voice=self.voice)
+            if self.speech_context.context_s > 0:
+                self.voice = self.live.voice
             self.out.phrases.restart()
         self._emit(self.live.push(samples), start_s + self.lag_s)
 

@@ -81,14 +81,19 @@ class LabelStreamDecoder:
         The longest gap filled with the last label.
     end_idle_s : float
         A segment without labels for this long is committed [s].
+    remember_voice : bool
+        Each segment goes on with the level reference of the one before (the voice heard
+        so far, :class:`~gesture_synth.synthesis.live.VoiceMemory`), not a new one.
 
     ``stats`` counts ``frames`` decoded, ``gaps``, ``streams`` (segments begun),
     ``idle_ends`` and ``bad_messages``: the caller's count of messages it could not use.
     """
 
     def __init__(self, synth, decode_lag: int, lag_s: float, max_gap_frames: int,
-                 end_idle_s: float):
+                 end_idle_s: float, *, remember_voice: bool = False):
         self.synth, self.decode_lag, self.lag_s = synth, int(decode_lag), float(lag_s)
+        self.remember_voice = bool(remember_voice)
+        self._levels = None             # the level meter the next segment goes on with
         self.end_idle_s = float(end_idle_s)
         self.policy = LabelStreamPolicy(max_gap_frames)
         self.feed, self.live, self.last_rx = EnvelopeFeed(), None, 0.0
@@ -187,7 +192,10 @@ class LabelStreamDecoder:
         else:
             self.feed = EnvelopeFeed(start_s, origin)
         self.live = LiveDecoder(self.synth.model, self.synth.realiser, self.decode_lag,
-                                keep_s=self.lag_s, rest_in_pauses=self.synth.rest_in_pauses)
+                                keep_s=self.lag_s, rest_in_pauses=self.synth.rest_in_pauses,
+                                levels=self._levels)
+        if self.remember_voice:
+            self._levels = self.live.levels.meter
         self._fresh = True
         self.stats['streams'] += 1
 

@@ -30,7 +30,14 @@ time being returned: the analysis window and the delta lookahead, the prosody la
 lag, and the motion's lag behind the labels. A player that also plays the speech delays it
 by ``lag_s``. The committed phrases (``segments``) come later, at most D_max frames
 after their speech.
+
+A new stream may go on with what the last one learned of the voice (:class:`VoiceMemory`:
+the running normalisation and the level stream's reference), as the utterance timing plans
+an utterance after the speech before it (:mod:`gesture_synth.synthesis.speech_context`);
+the nodes carry it from one utterance to the next unless ``context_s`` is 0.
 """
+
+from dataclasses import dataclass
 
 from collections import deque
 import math
@@ -40,7 +47,7 @@ import numpy as np
 from gesture_synth.model.clustering_online import OnlineLabeller
 from gesture_synth.model.hsmm_incremental import IncrementalDecoder
 from gesture_synth.audio.prosody import NormStats
-from gesture_synth.audio.streaming import StreamingProsody
+from gesture_synth.audio.streaming import RunningNorm, StreamingProsody
 from gesture_synth.audio.rhythm import ENVELOPE_RATE, rhythm_vector, rhythm_vectors
 from gesture_synth.audio.speech_activity import SPEECH_RANGE_DB
 from gesture_synth.audio.speech_level import FrameLevels, span_levels
@@ -157,11 +164,13 @@ class LiveProsody:
     """First half of the live chain: speech chunks in, prosody labels and rhythm out.
 
     This is what the prosody node runs: streaming features (eq. 1–4, running
-    normalisation) and the fixed-lag Viterbi labeller over Λ^p (eq. 5).
+    normalisation) and the fixed-lag Viterbi labeller over Λ^p (eq. 5). ``norm`` is a
+    running normalisation to go on with (the last stream's :attr:`norm`), else one started
+    from the training speech's statistics.
     """
 
-    def __init__(self, model, label_lag: int):
-        self.stream = StreamingProsody(prior=model_prior(model))
+    def __init__(self, model, label_lag: int, *, norm: RunningNorm = None):
+        self.stream = StreamingProsody(prior=model_prior(model), norm=norm)
         self.labeller = OnlineLabeller(model.prosody_hmm, label_lag)
         self.n_samples = 0
         self.last_intensity = np.zeros(0)   # eq. 1 of the frames the last push completed
@@ -180,6 +189,11 @@ class LiveProsody:
         labels = [lab for row in self.stream.features(frames)
                   for _, lab in self.labeller.push(row)]
         return labels, envelope
+
+    @property
+    def norm(self) -> RunningNorm:
+        """The running normalisation: what this stream learned of the voice's prosody."""
+        return self.stream.norm
 
     def flush(self) -> list:
         """End the stream: return the labels that were still held back."""
@@ -218,11 +232,17 @@ class LevelPairing:
     level is known (the envelope runs ahead of the labels, so only at the end of the
     stream); :meth:`flush` gives the last, partial frame its level and any frame beyond the
     envelope the floor, as :func:`~gesture_synth.audio.speech_level.frame_levels` does.
+    ``meter`` is a level meter to go on with (the last stream's: its reference is the voice
+    heard so far), else a new one.
     """
 
-    def __init__(self, model):
+    def __init__(self, model, meter: FrameLevels = None):
         self.model = model
-        self.meter = FrameLevels(ENVELOPE_RATE) if model.level is not None else None
+        if model.level is None:
+            self.meter = None
+        else:
+            self.meter = (meter.next_stream() if meter is not None
+                          else FrameLevels(ENVELOPE_RATE))
         self._labels, self._levels = deque(), deque()
 
     def push(self, labels, envelope=()) -> list:
@@ -298,17 +318,20 @@ class LiveDecoder:
         here (``push``, ``n_pushed``, ``tentative_since``, ``flush``). The default is that
         decoder on the model's decoding HSMM; the evaluation's live ablations give scripted
         phrases, so that they pass through these same post-decoding rules.
+    levels : FrameLevels, optional
+        The level meter of the stream before, to go on with (:class:`LevelPairing`).
     """
 
     def __init__(self, model, realiser, decode_lag: int, *, keep_s: float,
-                 rest_in_pauses: bool, align_shift_s: float = 0.0, decisions=None):
+                 rest_in_pauses: bool, align_shift_s: float = 0.0, decisions=None,
+                 levels: FrameLevels = None):
         self.model, self.realiser = model, realiser
         self.motion_lag = int(decode_lag)
         hsmm = model.decoding_hsmm
         commit_lag = max(self.motion_lag, hsmm.d_max)      # the HSMM decoder's lag bound
         self.decoder = decisions if decisions is not None else IncrementalDecoder(
             hsmm, commit_lag)
-        self.levels = LevelPairing(model)
+        self.levels = LevelPairing(model, levels)
         self.selector = realiser.selector()
         self.builder = realiser.new_builder()
         keep = max(keep_s, commit_lag * HOP_S) + hsmm.d_max * HOP_S + 2.0
@@ -519,6 +542,24 @@ def warm_up(model, realiser) -> None:
         pass
 
 
+@dataclass
+class VoiceMemory:
+    """What the live timing remembers of a voice from one stream to the next (not in the paper).
+
+    ``norm``: the running normalisation of the prosody (eq. 4's statistics, forgetting with
+    :data:`~gesture_synth.audio.streaming.HALFLIFE_S`); ``levels``: the level stream's
+    reference (the percentile of all the speech heard). Both None: a fresh start from the
+    training speech's statistics. The utterance timing's counterpart is its speech context
+    (:mod:`gesture_synth.synthesis.speech_context`): streams fresh each time, the same
+    ZEGGS utterances (3 folds x 5 seeds, lag 1 s) gave r(level, log KE) across utterances of
+    −0.08; with the voice carried, +0.12 (the speaker's +0.69;
+    ``benchmarks/bench_utterance_context.py``).
+    """
+
+    norm: RunningNorm = None
+    levels: FrameLevels = None
+
+
 class LiveSynthesizer:
     """Streaming synthesis with a bounded lag: ``push`` audio, get new trajectory samples.
 
@@ -534,18 +575,24 @@ class LiveSynthesizer:
         Lag budget [s] (see the module docstring).
     decisions : optional
         The phrase decisions, passed to :class:`LiveDecoder` (default: the HSMM's).
+    voice : VoiceMemory, optional
+        What the stream before learned of the voice (its :attr:`voice`), to go on with;
+        None starts from the training speech's statistics.
     """
 
-    def __init__(self, synth, lag_s: float = None, *, decisions=None):
+    def __init__(self, synth, lag_s: float = None, *, decisions=None,
+                 voice: 'VoiceMemory' = None):
         warm_up(synth.model, synth.realiser)
         self.synth = synth
         self.lag_s = synth.lag_s if lag_s is None else float(lag_s)
         self.label_lag, self.decode_lag, self.align_hold, self.align_shift_s = \
             live_lags(synth, self.lag_s)
-        self.prosody = LiveProsody(synth.model, self.label_lag)
+        voice = voice or VoiceMemory()
+        self.prosody = LiveProsody(synth.model, self.label_lag, norm=voice.norm)
         self.decoder = LiveDecoder(synth.model, synth.realiser, self.decode_lag,
                                    keep_s=self.lag_s, rest_in_pauses=synth.rest_in_pauses,
-                                   align_shift_s=self.align_shift_s, decisions=decisions)
+                                   align_shift_s=self.align_shift_s, decisions=decisions,
+                                   levels=voice.levels)
         self.labels = deque(maxlen=HISTORY)        # recent prosody labels (for inspection)
 
     @property
@@ -557,6 +604,11 @@ class LiveSynthesizer:
     def segments(self) -> list:
         """Gesture phrases committed so far."""
         return self.decoder.segments
+
+    @property
+    def voice(self) -> 'VoiceMemory':
+        """What this stream has learned of the voice, for the next stream to go on with."""
+        return VoiceMemory(self.prosody.norm, self.decoder.levels.meter)
 
     def push(self, samples: np.ndarray) -> Trajectory:
         """Feed speech at the working rate [shape=(n,)]; return the newly committed samples."""
