@@ -132,8 +132,8 @@ def streamed(synth, utterances: list, remember: bool) -> list:
     out, voice = [], None
     for u in utterances:
         live = LiveSynthesizer(synth, voice=voice)
-        parts = [live.push(u.audio[k:k + HOP_LENGTH]) for k in range(0, len(u.audio),
-                                                                      HOP_LENGTH)]
+        steps = range(0, len(u.audio), HOP_LENGTH)
+        parts = [live.push(u.audio[k:k + HOP_LENGTH]) for k in steps]
         parts.append(live.flush())
         out.append(on_frames(np.concatenate([p.positions for p in parts if len(p)]), u.n))
         voice = live.voice if remember else None
