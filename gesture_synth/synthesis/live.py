@@ -37,9 +37,8 @@ an utterance after the speech before it (:mod:`gesture_synth.synthesis.speech_co
 the nodes carry it from one utterance to the next unless ``context_s`` is 0.
 """
 
-from dataclasses import dataclass
-
 from collections import deque
+from dataclasses import dataclass
 import math
 
 import numpy as np
