@@ -37,7 +37,7 @@ Scores, beside the real motion of the same utterances:
 
 The live timing (lag 1 s) streams each utterance as a stream of its own: from the training
 speech's statistics each time, or going on with what the last stream learned of the voice
-(:class:`~gesture_synth.synthesis.live.VoiceMemory`, as the nodes do with ``context_s`` > 0).
+(:class:`~gesture_synth.synthesis.live.VoiceMemory`, as the nodes do with ``remember_voice``).
 
 A control that keeps the context and has no model: speech-gated random clips
 (:func:`gesture_synth.evaluation.ablations.gated_clips`) of the same utterances, planned
@@ -76,7 +76,7 @@ CONTEXTS = (0.0, 10.0, 30.0, 60.0)
 CONTROL = 'no model: speech-gated random clips, after 30 s'
 #: The live rows: name -> whether each stream goes on with the voice the last one heard.
 LIVE = {'live at lag 1 s, each stream fresh': False,
-        'live at lag 1 s, the voice remembered (context_s > 0)': True}
+        'live at lag 1 s, the voice remembered (remember_voice)': True}
 
 
 class Utterance:

@@ -19,7 +19,7 @@ prosody_node:
     lag_s: 1.0               # live lag budget [s], 0.2..10; decoder_node warns unless equal
     latency_reserve_s: 0.15  # part of lag_s kept for chunking, transport, processing [s]
     niceness: -10            # threads lowered to this niceness at start (needs root/CAP_SYS_NICE)
-    context_s: 30.0          # go on with the voice the last stream heard if > 0; read-only
+    remember_voice: false    # start each stream from the voice the last one heard; read-only
     stamped: true            # audio is AudioDataStamped (false: plain AudioData); read-only
     sample_rate: 16000       # audio rate [Hz] until audio_info arrives (any rate is resampled)
     channels: 1              # interleaved channels until audio_info arrives
@@ -35,7 +35,7 @@ decoder_node:
     lag_s: 1.0               # live decoding: commit gestures this long after the speech [s]
     latency_reserve_s: 0.15  # part of lag_s kept for chunking, transport, processing [s]
     niceness: -10            # threads lowered to this niceness at start (needs root/CAP_SYS_NICE)
-    context_s: 30.0          # go on with the voice the last stream heard if > 0; read-only
+    remember_voice: false    # start each stream from the voice the last one heard; read-only
     alpha: 0.2               # unit-selection weight of eq. 21, 0..1 (live)
     beta: 0.5                # unit-selection weight of eq. 21 (join cost), 0..1 (live)
     amplitude: 1.0           # gain on the motion around the pool mean pose, 0..2 (live)
@@ -65,7 +65,8 @@ gesture_pipeline:
     latency_reserve_s: 0.15  # part of lag_s kept for chunking, transport, processing [s]
     niceness: -10            # threads lowered to this niceness at start (needs root/CAP_SYS_NICE)
     max_utterance_s: 30.0    # utterance timing: plan at the latest after this much audio [s]
-    context_s: 30.0          # plan after this much earlier speech [s]; live: keep the voice; read-only
+    context_s: 30.0          # utterance timing: plan after this much earlier speech [s]; read-only
+    remember_voice: false    # live: start each stream from the voice the last one heard; read-only
     alpha: 0.2               # unit-selection weight of eq. 21, 0..1 (live)
     beta: 0.5                # unit-selection weight of eq. 21 (join cost), 0..1 (live)
     amplitude: 1.0           # gain on the motion around the pool mean pose, 0..2 (live)

@@ -473,8 +473,9 @@ def test_parameter_file_blends_and_gaps_are_the_cores_defaults():
     assert (say['blend_s'], say['gap_s'], say['lead_s']) == (BLEND_S, GAP_S, LEAD_S)
     from gesture_synth.synthesis.utterance_defaults import CONTEXT_S
     assert say['context_s'] == CONTEXT_S
+    assert cfg['gesture_pipeline']['ros__parameters']['context_s'] == CONTEXT_S
     for node in ('gesture_pipeline', 'prosody_node', 'decoder_node'):
-        assert cfg[node]['ros__parameters']['context_s'] == CONTEXT_S, node
+        assert cfg[node]['ros__parameters']['remember_voice'] is False, node
 
 
 def test_rviz_config_shows_the_avatar():

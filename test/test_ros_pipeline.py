@@ -117,11 +117,17 @@ def test_live_timing_equals_the_core(sentence_wav):
         [p.positions for p in parts])))
     got_t, got = _absolute(trajs, start + node.lag_s)
     assert len(trajs) > 3
-    assert node.voice is not None and node.voice.norm is not None     # for the next stream
+    assert node.voice is None                   # remember_voice is off: the next starts fresh
     np.testing.assert_allclose(got_t, want.times, rtol=0, atol=1e-6)
     np.testing.assert_allclose(got, want.positions, rtol=0, atol=1e-4)
     assert [p['start_s'] for p in phrases] == pytest.approx(
         [s * 0.025 for _, s, _ in live.segments])
+
+
+def test_the_live_timing_remembers_the_voice_when_asked(sentence_wav):
+    node, trajs, *_ = _run(sentence_wav, remember_voice=True)
+    assert len(trajs) > 3
+    assert node.voice is not None and node.voice.norm is not None   # the next stream's start
 
 
 def test_utterance_timing_plans_the_whole_utterance(sentence_wav):

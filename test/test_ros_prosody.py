@@ -227,8 +227,8 @@ def test_a_long_stamp_jump_starts_a_new_stream(sentence_wav):
     assert all(c.start_s == pytest.approx(t0) for c in first)
     assert second[0].first == 0 and second[0].start_s == pytest.approx(t + 5.0)
     assert node.audio.stats['streams'] == 2
-    # the second stream went on with the voice the first one heard (context_s > 0)
-    assert node.live.norm is node._norm and node._norm is not None
+    # remember_voice is off by default: the second stream started from the training speech
+    assert node._norm is None
 
 
 def test_parameters_of_the_yaml_are_accepted():

@@ -112,7 +112,12 @@ class Graph:
             Parameter('urdf', value=str(URDF)), Parameter('publish_rate_hz', value=50.0)])
         self.probe = _probe('say_probe', context=ctx)
         self.audio, self.trajectories, self.states, self.feedback = [], [], [], []
-        self.probe.create_subscription(AudioDataStamped, 'audio', self.audio.append, AUDIO_QOS)
+        # a deep queue for the audio too: at AUDIO_QOS's depth (100 chunks, 2 s) a probe that
+        # a loaded CI host stalled lost 10 chunks of a goal once
+        deep_audio = QoSProfile(depth=2000, reliability=AUDIO_QOS.reliability,
+                                history=AUDIO_QOS.history)
+        self.probe.create_subscription(AudioDataStamped, 'audio', self.audio.append,
+                                       deep_audio)
         self.probe.create_subscription(JointTrajectory, 'gesture_trajectory',
                                        self.trajectories.append, TRAJECTORY_QOS)
         # the probe analyses every tick, so it keeps a deep queue: the nodes and the probe

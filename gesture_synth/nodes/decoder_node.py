@@ -62,8 +62,8 @@ from gesture_synth.timing import D_MAX_FRAMES
 from gesture_synth.nodes.messages import msg_to_envelope, msg_to_labels
 from gesture_synth.nodes.bridge.callbacks import guarded
 from gesture_synth.nodes.bridge.gesture_output import GestureOutput
-from gesture_synth.nodes.bridge.parameters import (declare_context, declare_end_idle,
-                                                   declare_model_parameters, declare_niceness,
+from gesture_synth.nodes.bridge.parameters import (declare_end_idle, declare_model_parameters,
+                                                   declare_niceness, declare_remember_voice,
                                                    describe)
 from gesture_synth.nodes.bridge.qos import PROSODY_QOS
 from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
@@ -90,7 +90,7 @@ class DecoderNode(LoggingBridge, Node):
         self.decoding = LabelStreamDecoder(self.synth, self.decode_lag, self.lag_s,
                                            self.get_parameter('max_gap_frames').value,
                                            self.end_idle_s,
-                                           remember_voice=declare_context(self) > 0)
+                                           remember_voice=declare_remember_voice(self))
         self.stats = self.decoding.stats
         self.create_subscription(Int32MultiArray, 'prosody_labels', self._on_labels,
                                  PROSODY_QOS)

@@ -49,7 +49,8 @@ from gesture_synth.motion.trajectory import Trajectory
 from gesture_synth.nodes.bridge.audio_input import AudioInput
 from gesture_synth.nodes.bridge.gesture_output import GestureOutput
 from gesture_synth.nodes.bridge.parameters import (declare_context, declare_model_parameters,
-                                                   declare_niceness, describe)
+                                                   declare_niceness, declare_remember_voice,
+                                                   describe)
 from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
 
@@ -70,6 +71,7 @@ class PipelineNode(LoggingBridge, Node):
             'Utterance timing: plan at the latest after this much audio [s].',
             lo=1.0, hi=600.0))
         self.speech_context = SpeechContext(declare_context(self))
+        self.remember_voice = declare_remember_voice(self)
         self.voice = None                   # what the next live stream goes on with
         self.timing = self.get_parameter('timing').value
         if self.timing not in TIMINGS:
@@ -93,7 +95,7 @@ class PipelineNode(LoggingBridge, Node):
             return
         if self.live is None:
             self.live = LiveSynthesizer(self.synth, self.budget_s, voice=self.voice)
-            if self.speech_context.context_s > 0:
+            if self.remember_voice:
                 self.voice = self.live.voice
             self.out.phrases.restart()
         self._emit(self.live.push(samples), start_s + self.lag_s)

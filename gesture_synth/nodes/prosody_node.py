@@ -47,8 +47,8 @@ from gesture_synth.synthesis.live import LiveProsody, split_lag
 from gesture_synth.synthesis.stream_policy import warm_up
 from gesture_synth.nodes.messages import ENVELOPE_RATE, envelope_to_msg, labels_to_msg
 from gesture_synth.nodes.bridge.audio_input import AudioInput
-from gesture_synth.nodes.bridge.parameters import (declare_context, declare_model_parameters,
-                                                   declare_niceness)
+from gesture_synth.nodes.bridge.parameters import (declare_model_parameters, declare_niceness,
+                                                   declare_remember_voice)
 from gesture_synth.nodes.bridge.qos import PROSODY_QOS
 from gesture_synth.nodes.bridge.ros_logging import LoggingBridge
 from gesture_synth.nodes.bridge.runner import run
@@ -62,7 +62,7 @@ class ProsodyNode(LoggingBridge, Node):
         self.synth, self.lag_s, budget = declare_model_parameters(self)
         declare_niceness(self)
         self.label_lag = split_lag(budget)[0]
-        self.remember_voice = declare_context(self) > 0
+        self.remember_voice = declare_remember_voice(self)
         self._norm = None                   # the normalisation the next stream goes on with
         warm_up(self.synth, self.label_lag)
         self._labels_pub = self.create_publisher(Int32MultiArray, 'prosody_labels',

@@ -34,7 +34,7 @@ after their speech.
 A new stream may go on with what the last one learned of the voice (:class:`VoiceMemory`:
 the running normalisation and the level stream's reference), as the utterance timing plans
 an utterance after the speech before it (:mod:`gesture_synth.synthesis.speech_context`);
-the nodes carry it from one utterance to the next unless ``context_s`` is 0.
+the nodes carry it from one stream to the next with ``remember_voice:=true``.
 """
 
 from collections import deque

@@ -116,23 +116,35 @@ def declare_model_parameters(node) -> tuple:
 
 
 def declare_context(node) -> float:
-    """Declare ``context_s`` (read-only); return how long each utterance remembers the voice [s].
+    """Declare ``context_s`` (read-only); return the utterance timing's speech context [s].
 
-    The utterance timing plans each utterance after that much of the speech said before it
-    (:mod:`gesture_synth.synthesis.speech_context`); the live timing, if it is > 0, starts
-    each stream from what the last one learned of the voice
-    (:class:`~gesture_synth.synthesis.live.VoiceMemory`). 0 with ``paper`` (declared
-    before).
+    Each utterance is planned after that much of the speech said before it
+    (:mod:`gesture_synth.synthesis.speech_context`); 0 with ``paper`` (declared before).
     """
     from gesture_synth.synthesis.utterance_defaults import CONTEXT_RANGE_S, CONTEXT_S
     node.declare_parameter('context_s', CONTEXT_S, describe(
-        'Plan each utterance after this much of the speech said before it [s] (utterance '
-        'timing); if > 0 the live timing starts each stream from the voice the last one '
-        'heard. 0: each utterance on its own, as the paper (0 too with paper:=true); '
-        'read-only.', lo=CONTEXT_RANGE_S[0], hi=CONTEXT_RANGE_S[1], read_only=True))
+        'Utterance timing: plan each utterance after this much of the speech said before it '
+        '[s] (0: each on its own, as the paper; 0 too with paper:=true); read-only.',
+        lo=CONTEXT_RANGE_S[0], hi=CONTEXT_RANGE_S[1], read_only=True))
     if node.get_parameter('paper').value:
         return 0.0
     return float(node.get_parameter('context_s').value)
+
+
+def declare_remember_voice(node) -> bool:
+    """Declare ``remember_voice`` (read-only); return whether live streams go on with the voice.
+
+    True: each stream starts from what the last one learned of the voice
+    (:class:`~gesture_synth.synthesis.live.VoiceMemory`). Off by default: a fresh stream
+    forgets whatever came before it, a stream of noise or of a hostile sender included
+    (``test_ros_fuzz``); off too with ``paper`` (declared before).
+    """
+    node.declare_parameter('remember_voice', False, describe(
+        'Live timing: start each stream from what the last one learned of the voice (its '
+        'prosody normalisation and level reference) instead of the training speech; '
+        'read-only.', read_only=True))
+    return bool(node.get_parameter('remember_voice').value) and \
+        not node.get_parameter('paper').value
 
 
 def declare_niceness(node) -> int:
