@@ -16,6 +16,8 @@
 
 Every error is a ``ValueError`` subclass so that callers that only know the standard
 library still catch it; the command line turns them into one-line messages, no traceback.
+Warnings of usable but doubtful input are ``UserWarning`` subclasses, so that a caller can
+filter one kind by its class rather than by its message's words.
 """
 
 
@@ -53,3 +55,7 @@ class OutputError(GestureSynthError):
 
 class Cancelled(GestureSynthError):
     """A piece of work (a TTS process, a queued synthesis) was cancelled before it ended."""
+
+
+class ClippedAudioWarning(UserWarning):
+    """Speech with too many samples at full scale: usable, its pitch and intensity distorted."""

@@ -97,7 +97,7 @@ def context_s(args) -> float:
     """Return the speech context of ``--context`` [s]: the default, or none with ``--paper``."""
     if args.context is not None:
         return args.context
-    return 0.0 if getattr(args, 'paper', False) else CONTEXT_S
+    return 0.0 if args.paper else CONTEXT_S
 
 
 def main(args, synth_kwargs: dict = None) -> int:

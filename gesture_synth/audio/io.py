@@ -32,7 +32,7 @@ import warnings
 import numpy as np
 import soundfile
 
-from gesture_synth.errors import AudioError, ParameterError
+from gesture_synth.errors import AudioError, ClippedAudioWarning, ParameterError
 from gesture_synth.timing import FRAME_LENGTH_S, WORKING_SR
 
 logger = logging.getLogger(__name__)
@@ -325,9 +325,9 @@ def check_speech(y: np.ndarray, sr: int, *, min_duration_s: float = MIN_SPEECH_S
 
     Checks, in order: mono shape, finite samples, length >= min_duration_s (default one
     50 ms analysis window, so "Yes." of 0.3 s is accepted; only empty input is refused),
-    RMS above ``SILENCE_DBFS``. Warns (UserWarning) when more than ``CLIP_FRACTION`` of the
-    samples are at full scale (|y| >= ``CLIP_LEVEL``): the pitch and intensity of clipped
-    speech are distorted but still usable. :class:`SpeechCheck` is the same check taken
+    RMS above ``SILENCE_DBFS``. Warns (:class:`ClippedAudioWarning`, a UserWarning) when
+    more than ``CLIP_FRACTION`` of the samples are at full scale (|y| >= ``CLIP_LEVEL``):
+    the pitch and intensity of clipped speech are distorted but still usable. :class:`SpeechCheck` is the same check taken
     block by block.
     """
     y = np.asarray(y)
@@ -410,7 +410,8 @@ class SpeechCheck:
         if clipped > CLIP_FRACTION:
             warnings.warn(f'{100 * clipped:.2f}% of the samples are at full scale: the '
                           'recording is clipped, pitch and intensity will be distorted; '
-                          'record with a lower input gain', stacklevel=stacklevel)
+                          'record with a lower input gain', ClippedAudioWarning,
+                          stacklevel=stacklevel)
 
 
 def blocks(y: np.ndarray, block_frames: int = READ_BLOCK_FRAMES) -> Iterator[np.ndarray]:

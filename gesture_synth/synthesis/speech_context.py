@@ -40,14 +40,10 @@ import warnings
 import numpy as np
 
 from gesture_synth.audio import io as audio_io
-from gesture_synth.errors import ParameterError
+from gesture_synth.errors import ClippedAudioWarning, ParameterError
 from gesture_synth.motion.trajectory import Trajectory
 from gesture_synth.synthesis.utterance_defaults import CONTEXT_RANGE_S, CONTEXT_S
 from gesture_synth.timing import HOP_LENGTH, WORKING_SR
-
-#: What :func:`audio_io.check_speech` warns of a clipped utterance; the context's own
-#: utterances were checked when they were planned, so their clipping is not said again.
-_CLIPPED = r'.*samples are at full scale'
 
 
 def check_context_s(context_s: float) -> float:
@@ -110,8 +106,8 @@ def plan_in_context(synth, samples: np.ndarray, sample_rate: int,
         plan = synth.plan(y, WORKING_SR)
         return plan.trajectory, list(plan.segments)
     audio_io.check_speech(y, WORKING_SR)
-    with warnings.catch_warnings():
-        warnings.filterwarnings('ignore', message=_CLIPPED)
+    with warnings.catch_warnings():     # the context's clipping was said when it was planned
+        warnings.simplefilter('ignore', ClippedAudioWarning)
         plan = synth.plan(np.concatenate([before, y]), WORKING_SR)
     return after(plan.trajectory, plan.segments, len(before))
 
