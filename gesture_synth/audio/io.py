@@ -327,8 +327,8 @@ def check_speech(y: np.ndarray, sr: int, *, min_duration_s: float = MIN_SPEECH_S
     50 ms analysis window, so "Yes." of 0.3 s is accepted; only empty input is refused),
     RMS above ``SILENCE_DBFS``. Warns (:class:`ClippedAudioWarning`, a UserWarning) when
     more than ``CLIP_FRACTION`` of the samples are at full scale (|y| >= ``CLIP_LEVEL``):
-    the pitch and intensity of clipped speech are distorted but still usable. :class:`SpeechCheck` is the same check taken
-    block by block.
+    the pitch and intensity of clipped speech are distorted but still usable.
+    :class:`SpeechCheck` is the same check taken block by block.
     """
     y = np.asarray(y)
     if y.ndim != 1:
