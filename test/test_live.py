@@ -15,6 +15,7 @@
 """The live timing: chunked audio in, committed gestures out, within a bounded lag."""
 
 import os
+import pathlib
 
 import numpy as np
 import pytest
@@ -23,10 +24,10 @@ from gesture_synth.synthesis.animation import TrajectoryBuilder
 from gesture_synth.audio.io import load_speech
 from gesture_synth.errors import ParameterError
 from gesture_synth.model.gesture_model import GestureModel
-from gesture_synth.synthesis.live import (expected_durations, LiveSynthesizer, split_lag,
-                                          split_lag_aligned)
+from gesture_synth.synthesis.live import (expected_durations, hop_pieces, LiveSynthesizer,
+                                          split_lag, split_lag_aligned)
 from gesture_synth.synthesis.synthesizer import Synthesizer
-from gesture_synth.timing import WORKING_SR
+from gesture_synth.timing import HOP_LENGTH, WORKING_SR
 from gesture_synth.motion.trajectory import join_trajectories
 from live_twin import offline_twin
 
@@ -74,6 +75,44 @@ def test_chunk_size_does_not_change_anything(synth, speech):
         assert list(segments) == list(results[0][1])
         np.testing.assert_array_equal(traj.positions, results[0][2].positions)
         np.testing.assert_array_equal(traj.times, results[0][2].times)
+
+
+HELLO = pathlib.Path(__file__).resolve().parents[1] / 'examples' / 'hello.wav'
+
+
+def test_hop_pieces_cut_a_chunk_at_the_streams_hop_grid():
+    assert hop_pieces(0, 0) == [(0, 0)]
+    assert hop_pieces(0, HOP_LENGTH) == [(0, HOP_LENGTH)]
+    assert hop_pieces(0, HOP_LENGTH + 1) == [(0, HOP_LENGTH), (HOP_LENGTH, HOP_LENGTH + 1)]
+    h = HOP_LENGTH
+    assert hop_pieces(37, 2 * h) == [(0, h - 37), (h - 37, 2 * h - 37), (2 * h - 37, 2 * h)]
+    assert hop_pieces(HOP_LENGTH - 1, 2) == [(0, 1), (1, 2)]
+
+
+def test_chunks_longer_than_a_hop_give_what_a_25_ms_feed_gives(synth):
+    """Every chunking gives what a 25 ms feed gives (the known truth), on examples/hello.wav.
+
+    Pushed whole, a 50 ms or 1 s chunk of it used to move the joints up to 0.18 rad away
+    from the 25 ms feed: the rest stage and unit selection saw envelope beyond the hop of
+    the labels being decoded.
+    """
+    y, _ = load_speech(HELLO)
+    rng = np.random.default_rng(3)
+    expected = None
+    for chunk in (HOP_LENGTH, 2 * HOP_LENGTH, 3 * HOP_LENGTH + 37, WORKING_SR):
+        live, pieces, _ = stream(synth, y, chunk, 1.0)
+        traj = join_trajectories(pieces, synth.model.channel_names)
+        if expected is None:
+            expected = (list(live.segments), traj)
+            continue
+        assert list(live.segments) == expected[0]
+        np.testing.assert_array_equal(traj.positions, expected[1].positions)
+        np.testing.assert_array_equal(traj.times, expected[1].times)
+    live = LiveSynthesizer(synth, 1.0)
+    cuts = np.sort(rng.choice(np.arange(1, len(y)), 40, replace=False))
+    pieces = [live.push(p) for p in np.split(y, cuts)] + [live.flush()]
+    traj = join_trajectories(pieces, synth.model.channel_names)
+    np.testing.assert_array_equal(traj.positions, expected[1].positions)
 
 
 def assert_unbounded_lag_is_offline(synth, speech) -> list:

@@ -610,10 +610,22 @@ class LiveSynthesizer:
         return VoiceMemory(self.prosody.norm, self.decoder.levels.meter)
 
     def push(self, samples: np.ndarray) -> Trajectory:
-        """Feed speech at the working rate [shape=(n,)]; return the newly committed samples."""
-        labels, envelope = self.prosody.push(samples)
-        self.labels.extend(labels)
-        return self.decoder.push(labels, envelope, self.prosody.last_intensity)
+        """Feed speech at the working rate [shape=(n,)]; return the newly committed samples.
+
+        The chunk goes on one hop of the stream at a time (:func:`hop_pieces`), so that
+        what comes out does not depend on how the speech was chunked: the decoder takes
+        each hop's labels with that hop's envelope, as a 25 ms feed gives them. Pushed
+        whole, a long chunk let the rest stage and unit selection see envelope beyond the
+        labels' hop (examples/hello.wav: joint angles 0.18 rad apart between chunks of
+        25 ms and 1 s).
+        """
+        x = np.asarray(samples)
+        parts = []
+        for a, b in hop_pieces(self.prosody.n_samples, len(x)):
+            labels, envelope = self.prosody.push(x[a:b])
+            self.labels.extend(labels)
+            parts.append(self.decoder.push(labels, envelope, self.prosody.last_intensity))
+        return parts[0] if len(parts) == 1 else join_trajectories(parts, self.channel_names)
 
     def flush(self) -> Trajectory:
         """End the stream: commit and realise everything that is left."""
@@ -622,6 +634,18 @@ class LiveSynthesizer:
         head = self.decoder.push(labels)
         tail = self.decoder.flush(end_s=self.prosody.n_samples / WORKING_SR)
         return join_trajectories([head, tail], self.channel_names)
+
+
+def hop_pieces(pushed: int, n: int) -> list:
+    """Return the (start, end) of a chunk's pieces cut at the stream's hop grid.
+
+    ``pushed`` samples came before the chunk of ``n``; each piece ends on a multiple of
+    HOP_LENGTH from the stream start (the last one at the chunk's end). An empty chunk
+    is one empty piece.
+    """
+    cuts = list(range(HOP_LENGTH - pushed % HOP_LENGTH, n, HOP_LENGTH))
+    edges = [0] + cuts + [n]
+    return [(a, b) for a, b in zip(edges[:-1], edges[1:]) if b > a] or [(0, 0)]
 
 
 def stream_utterance(synth, audio: np.ndarray, *, chunk_s: float = HOP_S,
