@@ -51,6 +51,7 @@ smoke run: 2 processes a row, 1 cold; full: 7 a row, 3 cold).
 """
 
 import argparse
+import importlib.util
 import json
 import os
 import pathlib
@@ -209,6 +210,19 @@ def _built(tree: pathlib.Path, cache: pathlib.Path) -> str:
     return f'{"built" if built else "NOT built (JIT)"} in {tree}'
 
 
+def _bytecode(tree: pathlib.Path) -> str:
+    """Say how many of the package's modules in ``tree`` have current cached bytecode.
+
+    A module without it is compiled from source by every process that imports it where
+    ``PYTHONDONTWRITEBYTECODE`` is set (these machines): scripts/setup.sh writes it.
+    """
+    sources = sorted((tree / 'gesture_synth').rglob('*.py'))
+    current = sum(1 for src in sources
+                  if (pyc := pathlib.Path(importlib.util.cache_from_source(str(src)))).exists()
+                  and pyc.stat().st_mtime >= src.stat().st_mtime)
+    return f'{current} of {len(sources)} modules in {tree}'
+
+
 def _cell(samples: list) -> str:
     """Return 'wall / CPU' medians of samples."""
     return f'{_median(samples, 0):.2f} / {_median(samples, 1):.2f}'
@@ -247,7 +261,9 @@ def run(quick: bool, against=None) -> str:
     before = f' {trees[1]}: wall / CPU s |' if against else ''
     lines = [f'Load average {load0:.1f} before, {load1:.1f} after, on {os.cpu_count()} cores. '
              'Medians of fresh processes; wall / CPU seconds. Kernels compiled ahead of time '
-             f'(gesture-synth build-kernels): {built}.', '',
+             f'(gesture-synth build-kernels): {built}. Bytecode cached (scripts/setup.sh; '
+             f'PYTHONDONTWRITEBYTECODE={os.environ.get("PYTHONDONTWRITEBYTECODE", "")!r}): '
+             + ', '.join(_bytecode(t) for t in trees) + '.', '',
              f'| call | wall s | CPU s |{before} target s | runs | peer: wall / CPU s | '
              'ratio (wall) |',
              '| --- | --- | --- |' + ' --- |' * len(trees[1:]) + ' --- | --- | --- | --- |']
