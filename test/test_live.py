@@ -24,7 +24,7 @@ from gesture_synth.synthesis.animation import TrajectoryBuilder
 from gesture_synth.audio.io import load_speech
 from gesture_synth.errors import ParameterError
 from gesture_synth.model.gesture_model import GestureModel
-from gesture_synth.synthesis.live import (expected_durations, hop_pieces, LiveSynthesizer,
+from gesture_synth.synthesis.live import (hop_pieces, LiveSynthesizer, median_durations,
                                           split_lag, split_lag_aligned)
 from gesture_synth.synthesis.synthesizer import Synthesizer
 from gesture_synth.timing import HOP_LENGTH, WORKING_SR
@@ -220,17 +220,23 @@ def test_short_lag_does_not_cut_phrases(synth, speech, lag_s):
                   <= synth.model.pool.max_step()[None, :] + 1e-12)
 
 
-def test_expected_durations_by_brute_force(rng):
+def test_median_durations_by_brute_force(rng):
+    """Each open phrase's aim against the weighted median of the lengths it may still take."""
     D = rng.dirichlet(np.ones(12), size=3)
     D[1, 7:] = 0.0
     D[1] /= D[1].sum()
-    got = expected_durations(D)
+    D[2] = 0.0
+    D[2, 4] = 1.0                                   # one length only: known truth 5 frames
+    got = median_durations(D)
     for j in range(3):
         for n in range(1, 13):
-            d = np.arange(n, 13)
-            p = D[j, n - 1:]
-            want = (d * p).sum() / p.sum() if p.sum() > 0 else n
-            assert got[j, n - 1] == pytest.approx(max(want, n), rel=1e-12)
+            lengths, p = np.arange(n, 13), D[j, n - 1:]
+            if p.sum() == 0:
+                want = n
+            else:                                   # the smallest length holding half the mass
+                want = next(L for L, c in zip(lengths, np.cumsum(p)) if c >= 0.5 * p.sum())
+            assert got[j, n - 1] == want, (j, n)
+    assert list(got[2, :5]) == [5.0] * 5 and list(got[2, 5:]) == list(range(6, 13))
 
 
 def test_progressive_builder_equals_append(rng, synth):

@@ -201,8 +201,16 @@ class LiveProsody:
         return labels + [lab for _, lab in self.labeller.flush()]
 
 
-def expected_durations(D: np.ndarray) -> np.ndarray:
-    """E[d | d >= n] of every class, for n = 1..d_max [frames] (eq. 11's pmf D).
+def median_durations(D: np.ndarray) -> np.ndarray:
+    """median[d | d >= n] of every class, for n = 1..d_max [frames] (eq. 11's pmf D).
+
+    The length the live timing aims an open phrase at once it is ``n`` frames long. Its
+    unit is played to that end and re-warped when the real end comes, so what a wrong aim
+    costs is the change of the unit's rate, by the ratio of the two lengths; the median
+    minimises the expected |log| of that ratio (the median of log d is the log of the
+    median of d), where the mean E[d | d >= n], aimed at before, sits in the pmf's long
+    tail. ZEGGS, 3 folds x training seeds 0-4, live at lag 1 s: interior r 0.345 / 0.301 /
+    0.395 -> 0.349 / 0.319 / 0.405 (README, "Decisions worth knowing").
 
     Parameters
     ----------
@@ -212,14 +220,20 @@ def expected_durations(D: np.ndarray) -> np.ndarray:
     Returns
     -------
     np.ndarray [shape=(M, d_max)]
-        Entry ``[j, n-1]``: the expected length of a class-j phrase already ``n`` frames
-        long (``n`` itself where the pmf has no mass left).
+        Entry ``[j, n-1]``: the smallest length m >= n with P(d <= m | d >= n) >= 1/2, of
+        a class-j phrase already ``n`` frames long (``n`` itself where the pmf has no mass
+        left).
     """
-    n = np.arange(1, D.shape[1] + 1, dtype=float)
-    mass = np.cumsum(D[:, ::-1], axis=1)[:, ::-1]
-    moment = np.cumsum((D * n)[:, ::-1], axis=1)[:, ::-1]
-    out = np.divide(moment, mass, out=np.zeros_like(moment), where=mass > 1e-300)
-    return np.maximum(out, n[None, :])
+    M, d_max = D.shape
+    survival = np.cumsum(D[:, ::-1], axis=1)[:, ::-1]          # P(d >= n), n = 1..d_max
+    beyond = np.concatenate([survival[:, 1:], np.zeros((M, 1))], axis=1)   # P(d > m)
+    out = np.arange(1, d_max + 1, dtype=float)[None, :].repeat(M, axis=0)
+    for j in range(M):
+        has = survival[j] > 1e-300
+        # first m >= n with P(d > m) <= P(d >= n) / 2 (beyond is non-increasing)
+        m = np.searchsorted(-beyond[j], -0.5 * survival[j][has], side='left')
+        out[j, has] = m + 1.0
+    return out
 
 
 class LevelPairing:
@@ -283,7 +297,7 @@ class LiveDecoder:
     survivor path inside one open phrase). The motion is streamed from the best current
     knowledge up to ``decode_lag`` frames behind the newest label: committed phrases are
     played as the motion reaches them; beyond them the best path's uncommitted
-    phrases are played, the open one aimed at its expected length E[d | d >= elapsed]
+    phrases are played, the open one aimed at its median length median[d | d >= elapsed]
     (from D). Each phrase is cut into units of its class as the utterance timing cuts it
     (:meth:`Synthesizer.unit_spans`), and a unit is chosen (causally) when its span first
     covers the playback cursor. When the decoder later gives the phrase another end, the
@@ -341,7 +355,7 @@ class LiveDecoder:
                         if align_shift_s > 0 else None)
         self._last = None                          # last returned sample (slew limit)
         self.segments = deque(maxlen=HISTORY)      # recent committed gesture phrases
-        self._expected = expected_durations(hsmm.D)
+        self._aim = median_durations(hsmm.D)
         self._reset_play()
 
     def _reset_play(self) -> None:
@@ -441,8 +455,8 @@ class LiveDecoder:
         cursor = self.builder.next_index / self.realiser.fps
         path = self.decoder.tentative_since(int(cursor / HOP_S) - 1)
         for k, (state, start, n) in enumerate(path):
-            if k == len(path) - 1:                 # the open phrase: its expected end
-                stop = (start + self._expected[state, n - 1]) * HOP_S
+            if k == len(path) - 1:                 # the open phrase: its median end
+                stop = (start + self._aim[state, n - 1]) * HOP_S
             else:
                 stop = (start + n) * HOP_S
             if not self._reaches(stop):
