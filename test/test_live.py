@@ -115,6 +115,28 @@ def test_chunks_longer_than_a_hop_give_what_a_25_ms_feed_gives(synth):
     np.testing.assert_array_equal(traj.positions, expected[1].positions)
 
 
+def test_the_prosody_halfs_hops_decoded_apart_give_the_same_motion(synth):
+    """The split chain's core gives the motion of the whole chain fed 25 ms chunks.
+
+    What the prosody node publishes per hop of a 1 s chunk (``LiveProsody.push_by_hop``),
+    pushed into a decoder of its own, against the 25 ms feed (the known truth).
+    """
+    y, _ = load_speech(HELLO)
+    ref, pieces, _ = stream(synth, y, HOP_LENGTH, 1.0)
+    want = join_trajectories(pieces, synth.model.channel_names)
+    live = LiveSynthesizer(synth, 1.0)
+    prosody, decoder = live.prosody, live.decoder          # the two halves, used apart
+    parts = []
+    for i in range(0, len(y), WORKING_SR):
+        for labels, envelope, intensity in prosody.push_by_hop(y[i:i + WORKING_SR]):
+            parts.append(decoder.push(labels, envelope, intensity))
+    parts.append(decoder.push(prosody.flush()))
+    parts.append(decoder.flush(end_s=prosody.n_samples / WORKING_SR))
+    got = join_trajectories(parts, synth.model.channel_names)
+    assert list(decoder.segments) == list(ref.segments)
+    np.testing.assert_array_equal(got.positions, want.positions)
+
+
 def assert_unbounded_lag_is_offline(synth, speech) -> list:
     """Stream ``speech`` at an unbounded lag; check it against offline_twin; return phrases."""
     live, pieces, _ = stream(synth, speech, 800, 1e4)

@@ -21,8 +21,10 @@ once it has arrived, from the parameters ``sample_rate``, ``channels``, ``sample
 until then. Chunks are decoded (:func:`gesture_synth.audio.io.pcm_to_float`), resampled to
 16 kHz by a streaming polyphase filter that carries its state across chunks (the same filter
 as ``scipy.signal.resample_poly``, so chunk borders do not click) and pushed into
-:class:`gesture_synth.synthesis.live.LiveProsody`. Publishes ``prosody_labels`` and
-``rhythm_envelope`` in the layout of :mod:`gesture_synth.nodes.messages`.
+:class:`gesture_synth.synthesis.live.LiveProsody` one 25 ms hop at a time
+(``push_by_hop``). Publishes ``prosody_labels`` and ``rhythm_envelope`` in the layout of
+:mod:`gesture_synth.nodes.messages`, a message of each per hop that has any: the decoder
+then takes each hop's labels with that hop's envelope, however long the audio chunks are.
 
 Streams (policy: :class:`gesture_synth.synthesis.stream_policy.AudioStreamPolicy`): a stream starts
 with the first chunk (its header stamp is the stream start). A gap in the stamps (a chunk stamped
@@ -83,8 +85,8 @@ class ProsodyNode(LoggingBridge, Node):
         self.n_envelope = 0
 
     def _on_samples(self, start_s: float, samples: np.ndarray) -> None:
-        labels, envelope = self.live.push(samples)
-        self._publish(start_s, labels, envelope)
+        for labels, envelope, _ in self.live.push_by_hop(samples):
+            self._publish(start_s, labels, envelope)
 
     def _publish(self, start_s: float, labels, envelope=()) -> None:
         if len(envelope):

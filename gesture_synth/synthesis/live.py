@@ -189,6 +189,20 @@ class LiveProsody:
                   for _, lab in self.labeller.push(row)]
         return labels, envelope
 
+    def push_by_hop(self, samples: np.ndarray) -> list:
+        """Feed speech one hop of the stream at a time (:func:`hop_pieces`).
+
+        Returns one (labels, envelope, intensity) per piece: what a 25 ms feed gives, so
+        that the decoder can take each hop's labels with that hop's envelope whatever the
+        chunking (:meth:`LiveSynthesizer.push`, the prosody node's messages).
+        """
+        x = np.asarray(samples)
+        out = []
+        for a, b in hop_pieces(self.n_samples, len(x)):
+            labels, envelope = self.push(x[a:b])
+            out.append((labels, envelope, self.last_intensity))
+        return out
+
     @property
     def norm(self) -> RunningNorm:
         """The running normalisation: what this stream learned of the voice's prosody."""
@@ -633,12 +647,10 @@ class LiveSynthesizer:
         labels' hop (examples/hello.wav: joint angles 0.18 rad apart between chunks of
         25 ms and 1 s).
         """
-        x = np.asarray(samples)
         parts = []
-        for a, b in hop_pieces(self.prosody.n_samples, len(x)):
-            labels, envelope = self.prosody.push(x[a:b])
+        for labels, envelope, intensity in self.prosody.push_by_hop(samples):
             self.labels.extend(labels)
-            parts.append(self.decoder.push(labels, envelope, self.prosody.last_intensity))
+            parts.append(self.decoder.push(labels, envelope, intensity))
         return parts[0] if len(parts) == 1 else join_trajectories(parts, self.channel_names)
 
     def flush(self) -> Trajectory:
