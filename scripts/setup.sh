@@ -43,7 +43,7 @@ PY=${PYTHON:-python3}
 .venv/bin/gesture-synth build-kernels || echo "setup: kernels not compiled ahead of time" >&2
 # the package's bytecode, written once: pip does not compile an editable install, and where
 # PYTHONDONTWRITEBYTECODE is set (as on these machines) every process would otherwise
-# compile each module it imports from source (issue 22: a 3 s synthesize 0.32 -> 0.20 s)
+# compile each module it imports from source (issue 22: a 3 s synthesize 0.32 -> 0.23 s)
 .venv/bin/python -m compileall -q gesture_synth >/dev/null
 # numba's cache is empty after an install: compile what runs JIT (the kernels, if the
 # extension is missing) now, so that the first synthesize and node start only load them

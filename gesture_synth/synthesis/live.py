@@ -159,6 +159,18 @@ class RhythmBuffer:
                            np.asarray(ends_s) - offset)
 
 
+def hop_pieces(pushed: int, n: int) -> list:
+    """Return the (start, end) of a chunk's pieces cut at the stream's hop grid.
+
+    ``pushed`` samples came before the chunk of ``n``; each piece ends on a multiple of
+    HOP_LENGTH from the stream start (the last one at the chunk's end). An empty chunk
+    is one empty piece.
+    """
+    cuts = list(range(HOP_LENGTH - pushed % HOP_LENGTH, n, HOP_LENGTH))
+    edges = [0] + cuts + [n]
+    return [(a, b) for a, b in zip(edges[:-1], edges[1:]) if b > a] or [(0, 0)]
+
+
 class LiveProsody:
     """First half of the live chain: speech chunks in, prosody labels and rhythm out.
 
@@ -660,18 +672,6 @@ class LiveSynthesizer:
         head = self.decoder.push(labels)
         tail = self.decoder.flush(end_s=self.prosody.n_samples / WORKING_SR)
         return join_trajectories([head, tail], self.channel_names)
-
-
-def hop_pieces(pushed: int, n: int) -> list:
-    """Return the (start, end) of a chunk's pieces cut at the stream's hop grid.
-
-    ``pushed`` samples came before the chunk of ``n``; each piece ends on a multiple of
-    HOP_LENGTH from the stream start (the last one at the chunk's end). An empty chunk
-    is one empty piece.
-    """
-    cuts = list(range(HOP_LENGTH - pushed % HOP_LENGTH, n, HOP_LENGTH))
-    edges = [0] + cuts + [n]
-    return [(a, b) for a, b in zip(edges[:-1], edges[1:]) if b > a] or [(0, 0)]
 
 
 def stream_utterance(synth, audio: np.ndarray, *, chunk_s: float = HOP_S,
